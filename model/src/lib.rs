@@ -1,0 +1,396 @@
+//! The one definition of the lbcs Lyapunov function.
+//!
+//! Every formula of the model (`docs/math.md`) is written here once, as generic Rust over the small
+//! [`Scalar`] trait, and used in three roles:
+//!
+//! * with `f64`, it is the reference value of `L`;
+//! * with num-dual's `Dual64` (feature `num-dual`), it is differentiated by forward-mode autodiff;
+//! * with `lbcs-codegen`'s symbolic scalar, it is traced into an expression graph, differentiated
+//!   symbolically, and emitted as closed-form Rust kernels at build time.
+//!
+//! Because all three run this code, they cannot drift apart.
+//!
+//! The model is split where the generated code is split: the obstacle terms `β_i/W_i` depend on the
+//! joint state only through the [`Pose`] (cos θ, sin θ, the prismatic length `R`), so the generator
+//! emits one kernel per obstacle and a per-`n` kernel that takes their sum as an input.
+#![forbid(unsafe_code)]
+
+use core::ops::{Add, Div, Mul, Neg, Sub};
+
+/// The arithmetic the model needs, and nothing more.
+///
+/// `Copy` keeps the model's code as plain as the formulas it transcribes.
+pub trait Scalar:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// A literal constant of the model (such as ½), as opposed to a parameter.
+    fn constant(value: f64) -> Self;
+    /// `(sin x, cos x)`, computed together because the model always needs both.
+    fn sin_cos(self) -> (Self, Self);
+    /// `min(max(0, x), 1)`: the projection of the closest-point parameter `λ_i` onto the arm's
+    /// segment. Its derivative needs care (math.md, "Differentiating through the clamp"), so it is
+    /// its own operation rather than two comparisons.
+    fn clamp_unit(self) -> Self;
+}
+
+impl Scalar for f64 {
+    #[inline(always)]
+    fn constant(value: f64) -> Self {
+        value
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        f64::sin_cos(self)
+    }
+    #[inline(always)]
+    fn clamp_unit(self) -> Self {
+        self.clamp(0.0, 1.0)
+    }
+}
+
+#[cfg(feature = "num-dual")]
+impl Scalar for num_dual::Dual64 {
+    #[inline(always)]
+    fn constant(value: f64) -> Self {
+        num_dual::Dual64::from(value)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        num_dual::DualNum::sin_cos(&self)
+    }
+    /// The chain rule through the clamp: the derivative is that of the branch taken.
+    #[inline(always)]
+    fn clamp_unit(self) -> Self {
+        if self.re < 0.0 {
+            Self::constant(0.0)
+        } else if self.re > 1.0 {
+            Self::constant(1.0)
+        } else {
+            self
+        }
+    }
+}
+
+/// The parameters of link `k`: its travel limit and its two barrier gains.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Link<S> {
+    /// `r_k,max`: the link's extension stays in `(0, r_max)`.
+    pub r_max: S,
+    /// `γ_k`: gain of the barrier at full extension, `γ_k/Q_k`.
+    pub gamma: S,
+    /// `Υ_k`: gain of the barrier at full retraction, `Υ_k/S_k`.
+    pub upsilon: S,
+}
+
+/// The parameters shared by every term: base link, target centre and the attraction gain.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Globals<S> {
+    /// `l`: length of the revolute base link.
+    pub base: S,
+    /// `α`: the constant in the bracket, which keeps `L` attractive far from every barrier.
+    pub alpha: S,
+    /// `a`: x of the target centre.
+    pub a: S,
+    /// `b`: y of the target centre.
+    pub b: S,
+}
+
+/// A disk obstacle and the gain of its barrier.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Obstacle<S> {
+    /// x of the centre.
+    pub ox: S,
+    /// y of the centre.
+    pub oy: S,
+    /// Radius.
+    pub ro: S,
+    /// `β_i`: gain of the barrier `β_i/W_i`.
+    pub beta: S,
+}
+
+/// Which part of the arm the obstacle terms keep clear (math.md, erratum 7).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Coverage {
+    /// The paper's form: the prismatic segment from distance `l` to the end effector. The revolute
+    /// base link is not protected.
+    #[default]
+    Prismatic,
+    /// The whole arm, from the base to the end effector.
+    WholeArm,
+}
+
+impl Coverage {
+    /// Both modes, in a fixed order (for generators and tests).
+    pub const ALL: [Coverage; 2] = [Coverage::Prismatic, Coverage::WholeArm];
+
+    /// A short snake-case name, used in generated identifiers and file formats.
+    pub fn name(self) -> &'static str {
+        match self {
+            Coverage::Prismatic => "prismatic",
+            Coverage::WholeArm => "whole_arm",
+        }
+    }
+}
+
+/// What the obstacle terms see of the joint state: the arm's direction and its lengths.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose<S> {
+    /// cos θ.
+    pub cos: S,
+    /// sin θ.
+    pub sin: S,
+    /// `l`, the revolute base link.
+    pub base: S,
+    /// `R = Σ r_k`, the prismatic length.
+    pub prismatic: S,
+}
+
+impl<S: Scalar> Pose<S> {
+    /// The pose of joint state `(θ, r)` on an arm with base link `base`.
+    #[inline(always)]
+    pub fn new(theta: S, base: S, r: &[S]) -> Self {
+        let (sin, cos) = theta.sin_cos();
+        Pose {
+            cos,
+            sin,
+            base,
+            prismatic: sum(r),
+        }
+    }
+
+    /// `ρ = l + R`, the distance of the end effector from the base.
+    #[inline(always)]
+    pub fn reach(&self) -> S {
+        self.base + self.prismatic
+    }
+
+    /// The end effector `(x, y) = ρ (cos θ, sin θ)`.
+    #[inline(always)]
+    pub fn end_effector(&self) -> (S, S) {
+        let reach = self.reach();
+        (reach * self.cos, reach * self.sin)
+    }
+}
+
+/// `Σ xs`, or zero for no terms.
+#[inline(always)]
+pub fn sum<S: Scalar>(xs: &[S]) -> S {
+    xs.iter()
+        .copied()
+        .reduce(|acc, x| acc + x)
+        .unwrap_or_else(|| S::constant(0.0))
+}
+
+/// `H = ½((x − a)² + (y − b)²)`: attraction to the target centre.
+#[inline(always)]
+pub fn attraction<S: Scalar>(pose: &Pose<S>, globals: &Globals<S>) -> S {
+    let (x, y) = pose.end_effector();
+    let dx = x - globals.a;
+    let dy = y - globals.b;
+    S::constant(0.5) * (dx * dx + dy * dy)
+}
+
+/// `(S_k, Q_k) = (r_k, r_k,max − r_k)`: the link's distance to full retraction and to full
+/// extension. The domain is `S_k > 0` and `Q_k > 0`.
+#[inline(always)]
+pub fn link_slack<S: Scalar>(r: S, link: &Link<S>) -> (S, S) {
+    (r, link.r_max - r)
+}
+
+/// `γ_k/Q_k + Υ_k/S_k`: the link's two barrier terms.
+#[inline(always)]
+pub fn link_barrier<S: Scalar>(r: S, link: &Link<S>) -> S {
+    let (retraction, extension) = link_slack(r, link);
+    link.gamma / extension + link.upsilon / retraction
+}
+
+/// The length of the segment that `coverage` protects: `R`, or `ρ` for the whole arm.
+#[inline(always)]
+pub fn covered_length<S: Scalar>(pose: &Pose<S>, coverage: Coverage) -> S {
+    match coverage {
+        Coverage::Prismatic => pose.prismatic,
+        Coverage::WholeArm => pose.reach(),
+    }
+}
+
+/// `Ω_i`: the unclamped parameter of the point of the covered segment closest to the obstacle,
+/// measured from the end effector (`0`) towards the base of the segment (`1`).
+#[inline(always)]
+pub fn closest_point_parameter<S: Scalar>(
+    pose: &Pose<S>,
+    obstacle: &Obstacle<S>,
+    coverage: Coverage,
+) -> S {
+    let (x, y) = pose.end_effector();
+    (pose.cos * (x - obstacle.ox) + pose.sin * (y - obstacle.oy)) / covered_length(pose, coverage)
+}
+
+/// `(X_i, Y_i)`: the point of the covered segment closest to the obstacle's centre.
+#[inline(always)]
+pub fn closest_point<S: Scalar>(
+    pose: &Pose<S>,
+    obstacle: &Obstacle<S>,
+    coverage: Coverage,
+) -> (S, S) {
+    let lambda = closest_point_parameter(pose, obstacle, coverage).clamp_unit();
+    let (x, y) = pose.end_effector();
+    let back = lambda * covered_length(pose, coverage);
+    (x - back * pose.cos, y - back * pose.sin)
+}
+
+/// `W_i = ½((X_i − ox_i)² + (Y_i − oy_i)² − ro_i²)`: half the squared clearance between the covered
+/// segment and the obstacle's disk, positive while they do not touch.
+#[inline(always)]
+pub fn obstacle_clearance<S: Scalar>(
+    pose: &Pose<S>,
+    obstacle: &Obstacle<S>,
+    coverage: Coverage,
+) -> S {
+    let (cx, cy) = closest_point(pose, obstacle, coverage);
+    let dx = cx - obstacle.ox;
+    let dy = cy - obstacle.oy;
+    S::constant(0.5) * (dx * dx + dy * dy - obstacle.ro * obstacle.ro)
+}
+
+/// `β_i/W_i`: the obstacle's barrier term.
+#[inline(always)]
+pub fn obstacle_barrier<S: Scalar>(pose: &Pose<S>, obstacle: &Obstacle<S>, coverage: Coverage) -> S {
+    obstacle.beta / obstacle_clearance(pose, obstacle, coverage)
+}
+
+/// `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)`, given the obstacle sum `Σ β_i/W_i`.
+///
+/// The obstacle sum is an argument so that the generator can treat it as a call to the per-obstacle
+/// kernel; [`lyapunov`] supplies it from [`obstacle_barrier`].
+#[inline(always)]
+pub fn lyapunov_with_obstacles<S: Scalar>(
+    pose: &Pose<S>,
+    r: &[S],
+    links: &[Link<S>],
+    globals: &Globals<S>,
+    obstacle_sum: S,
+) -> S {
+    let links_sum = r
+        .iter()
+        .zip(links)
+        .map(|(&r, link)| link_barrier(r, link))
+        .fold(globals.alpha, |acc, term| acc + term);
+    attraction(pose, globals) * (links_sum + obstacle_sum)
+}
+
+/// The Lyapunov function `L(θ, r)`, with every term.
+///
+/// It assumes the state is in the domain (`S_k, Q_k, W_i > 0`); outside it the value has no meaning,
+/// and callers check the domain first.
+#[inline(always)]
+pub fn lyapunov<S: Scalar>(
+    theta: S,
+    r: &[S],
+    links: &[Link<S>],
+    globals: &Globals<S>,
+    obstacles: &[Obstacle<S>],
+    coverage: Coverage,
+) -> S {
+    let pose = Pose::new(theta, globals.base, r);
+    let obstacle_sum = obstacles
+        .iter()
+        .map(|obstacle| obstacle_barrier(&pose, obstacle, coverage))
+        .fold(S::constant(0.0), |acc, term| acc + term);
+    lyapunov_with_obstacles(&pose, r, links, globals, obstacle_sum)
+}
+
+macro_rules! impl_map {
+    ($($ty:ident { $($field:ident),* })*) => {$(
+        impl<S: Copy> $ty<S> {
+            /// The same parameters in another scalar type (for autodiff or tracing).
+            #[inline(always)]
+            pub fn map<T>(&self, mut f: impl FnMut(S) -> T) -> $ty<T> {
+                $ty { $($field: f(self.$field)),* }
+            }
+        }
+    )*};
+}
+
+impl_map! {
+    Link { r_max, gamma, upsilon }
+    Globals { base, alpha, a, b }
+    Obstacle { ox, oy, ro, beta }
+    Pose { cos, sin, base, prismatic }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn globals() -> Globals<f64> {
+        Globals {
+            base: 4.0,
+            alpha: 0.5,
+            a: 3.5,
+            b: 3.5,
+        }
+    }
+
+    #[test]
+    fn end_effector_is_reach_along_the_arm() {
+        let pose = Pose::new(0.3, 4.0, &[0.5, 0.25]);
+        let (x, y) = pose.end_effector();
+        assert!((x - 4.75 * 0.3f64.cos()).abs() < 1e-15);
+        assert!((y - 4.75 * 0.3f64.sin()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn interior_clearance_is_the_perpendicular_distance() {
+        // math.md: in the interior regime W = ½(|o|² − (u·o)² − ro²), independent of R.
+        let pose = Pose::new(0.0, 1.0, &[3.0]);
+        let obstacle = Obstacle {
+            ox: 2.5,
+            oy: 1.0,
+            ro: 0.5,
+            beta: 1.0,
+        };
+        let w = obstacle_clearance(&pose, &obstacle, Coverage::Prismatic);
+        assert!((w - 0.5 * (1.0 - 0.25)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn clamped_clearance_uses_the_segment_ends() {
+        // Obstacle beyond the end effector: λ clamps to 0, the closest point is the end effector.
+        let pose = Pose::new(0.0, 1.0, &[1.0]);
+        let obstacle = Obstacle {
+            ox: 4.0,
+            oy: 0.0,
+            ro: 1.0,
+            beta: 1.0,
+        };
+        assert_eq!(
+            closest_point(&pose, &obstacle, Coverage::Prismatic),
+            (2.0, 0.0)
+        );
+        // Obstacle behind the base of the prismatic segment: λ clamps to 1, the joint at `l`.
+        let behind = Obstacle { ox: -3.0, ..obstacle };
+        assert_eq!(closest_point(&pose, &behind, Coverage::Prismatic), (1.0, 0.0));
+        assert_eq!(closest_point(&pose, &behind, Coverage::WholeArm), (0.0, 0.0));
+    }
+
+    #[test]
+    fn lyapunov_vanishes_at_the_target_and_is_positive_elsewhere() {
+        let links = [Link {
+            r_max: 2.0,
+            gamma: 1e-3,
+            upsilon: 1e-3,
+        }; 2];
+        let g = Globals {
+            a: 5.0,
+            b: 0.0,
+            ..globals()
+        };
+        assert_eq!(lyapunov(0.0, &[0.5, 0.5], &links, &g, &[], Coverage::Prismatic), 0.0);
+        assert!(lyapunov(0.1, &[0.5, 0.5], &links, &g, &[], Coverage::Prismatic) > 0.0);
+    }
+}
