@@ -1,1 +1,31 @@
-//! placeholder
+//! # lbcs: Lyapunov-based velocity control of an RPⁿ robot arm
+//!
+//! A planar arm with a revolute base joint and `n` prismatic links must bring its end effector
+//! `(x, y) = (cos θ, sin θ)(l + Σ r_k)` into a target disk, avoid disk obstacles and keep every
+//! link inside `0 < r_k < r_k,max`. The Lyapunov function
+//! `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)` (see `docs/math.md`) gives the controllers
+//! `ω = −μ ∂L/∂θ` and `v_k = −φ_k ∂L/∂r_k`.
+//!
+//! * The model is defined once, in [`lbcs_model`], generically.
+//! * `build.rs` traces it with `lbcs-codegen` and emits closed-form, unrolled `∂L/∂θ, ∂L/∂r_k`
+//!   kernels for each `n ≤ N_MAX` ([`kernels`]); above that a num-dual [`reference`] takes over.
+//! * [`Controller<N>`] (compile-time `n`, for real-time loops) and [`DynController`] (runtime `n`)
+//!   evaluate the control law without allocating, and report a state outside the domain as a
+//!   [`DomainError`], never as a NaN.
+//! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]).
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+mod builtin;
+mod controller;
+mod error;
+pub mod kernels;
+pub mod reference;
+mod scenario;
+
+pub use builtin::{BUILTINS, DEFAULT_BUILTIN, builtin};
+pub use controller::{Control, ControlScalars, Controller, DynControl, DynController, Model};
+pub use error::{DomainError, ScenarioError};
+pub use kernels::N_MAX;
+pub use lbcs_model::{self as model, Coverage, Globals, Link, Obstacle, Pose};
+pub use scenario::{Arm, Gains, JointState, Report, Scenario, ScenarioWarning, Target};

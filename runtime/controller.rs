@@ -1,0 +1,451 @@
+//! The controllers `ω = −μ ∂L/∂θ`, `v_k = −φ_k ∂L/∂r_k`, on the generated kernels.
+//!
+//! [`Controller<N>`] fixes `n` at compile time, for real-time loops: it returns its output by value,
+//! never allocates and dispatches statically to the kernel for `N`. [`DynController`] takes `n`
+//! from a scenario file and writes into a [`DynControl`] that the caller allocates once. Both run
+//! the same code on the same kernels, so they give the same numbers bit for bit.
+
+use num_dual::Dual64;
+
+use crate::kernels::{self, ObstacleSum, ObstacleTerm};
+use crate::reference::{self, check_links};
+use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose, Scenario, ScenarioError};
+
+/// The parameters of `L`, borrowed: what every evaluation of the model needs besides the state.
+#[derive(Clone, Copy, Debug)]
+pub struct Model<'a> {
+    /// Per-link limits and barrier gains.
+    pub links: &'a [Link<f64>],
+    /// Base link, `α` and the target centre.
+    pub globals: &'a Globals<f64>,
+    /// The obstacles.
+    pub obstacles: &'a [Obstacle<f64>],
+    /// Which part of the arm the obstacle terms protect.
+    pub coverage: Coverage,
+}
+
+/// The scalar outputs of one controller evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlScalars {
+    /// `L`.
+    pub value: f64,
+    /// `∂L/∂θ`.
+    pub d_theta: f64,
+    /// `ω = −μ ∂L/∂θ`.
+    pub omega: f64,
+    /// `L̇ = −(μ (∂L/∂θ)² + Σ φ_k (∂L/∂r_k)²)`, the rate of `L` along the closed loop.
+    pub l_dot: f64,
+}
+
+/// One controller evaluation for an arm of `N` links.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Control<const N: usize> {
+    /// `L`, `∂L/∂θ`, `ω` and `L̇`.
+    pub scalars: ControlScalars,
+    /// `∂L/∂r_k`.
+    pub d_r: [f64; N],
+    /// `v_k = −φ_k ∂L/∂r_k`.
+    pub v: [f64; N],
+}
+
+/// The sum of the obstacle terms from the generated obstacle kernel, checking `W_i > 0`.
+#[inline(always)]
+fn obstacle_sum(
+    pose: &Pose<f64>,
+    obstacles: &[Obstacle<f64>],
+    coverage: Coverage,
+) -> Result<ObstacleSum, DomainError> {
+    #[inline(always)]
+    fn sum_with(
+        kernel: impl Fn(&Pose<f64>, &Obstacle<f64>) -> ObstacleTerm,
+        pose: &Pose<f64>,
+        obstacles: &[Obstacle<f64>],
+    ) -> Result<ObstacleSum, DomainError> {
+        let mut sum = ObstacleSum::default();
+        for (obstacle, o) in obstacles.iter().enumerate() {
+            let term = kernel(pose, o);
+            if !(term.clearance > 0.0) {
+                return Err(DomainError::Obstacle {
+                    obstacle,
+                    clearance: term.clearance,
+                });
+            }
+            sum.value += term.value;
+            sum.d_theta += term.d_theta;
+            sum.d_prismatic += term.d_prismatic;
+        }
+        Ok(sum)
+    }
+    match coverage {
+        Coverage::Prismatic => sum_with(kernels::obstacle_prismatic, pose, obstacles),
+        Coverage::WholeArm => sum_with(kernels::obstacle_whole_arm, pose, obstacles),
+    }
+}
+
+/// `L` and its gradient, writing `∂L/∂r_k` into `d_r`: the generated kernel for `n = r.len()`,
+/// or the num-dual reference above `N_MAX`. `seeds` is scratch for the reference, used only there.
+#[inline(always)]
+fn value_gradient(
+    model: &Model<'_>,
+    dual_links: &[Link<Dual64>],
+    theta: f64,
+    r: &[f64],
+    d_r: &mut [f64],
+    seeds: &mut [Dual64],
+) -> Result<(f64, f64), DomainError> {
+    check_links(theta, r, model.links)?;
+    let obstacles = |pose: &Pose<f64>| obstacle_sum(pose, model.obstacles, model.coverage);
+    let (value, d_theta) =
+        match kernels::dispatch_value_gradient(theta, r, model.links, model.globals, obstacles, d_r)
+        {
+            Some(result) => result?,
+            None => {
+                let pose = Pose::new(theta, model.globals.base, r);
+                reference::check_obstacles(&pose, model.obstacles, model.coverage)?;
+                reference::value_gradient_in_domain(model, theta, r, dual_links, seeds, d_r)
+            }
+        };
+    // One test for NaN and ±∞ in every output: any of them makes the sum non-finite.
+    if (value + d_theta + d_r.iter().sum::<f64>()).is_finite() {
+        Ok((value, d_theta))
+    } else {
+        Err(DomainError::NotFinite)
+    }
+}
+
+/// `L` alone: the generated value kernel, or the f64 reference above `N_MAX`.
+#[inline(always)]
+fn value_only(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainError> {
+    check_links(theta, r, model.links)?;
+    let obstacles = |pose: &Pose<f64>| {
+        let mut sum = 0.0;
+        for (obstacle, o) in model.obstacles.iter().enumerate() {
+            let term = kernels::obstacle_value(model.coverage, pose, o);
+            if !(term.clearance > 0.0) {
+                return Err(DomainError::Obstacle {
+                    obstacle,
+                    clearance: term.clearance,
+                });
+            }
+            sum += term.value;
+        }
+        Ok(sum)
+    };
+    let value = match kernels::dispatch_value(theta, r, model.links, model.globals, obstacles) {
+        Some(result) => result?,
+        None => return reference::value(model, theta, r),
+    };
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(DomainError::NotFinite)
+    }
+}
+
+/// Applies the control law to a gradient: `v_k = −φ_k g_k`, and returns `(ω, L̇)`.
+#[inline(always)]
+fn control_law(mu: f64, phi: &[f64], d_theta: f64, d_r: &[f64], v: &mut [f64]) -> (f64, f64) {
+    let mut rate = mu * d_theta * d_theta;
+    for ((v, &phi), &g) in v.iter_mut().zip(phi).zip(d_r) {
+        *v = -phi * g;
+        rate += phi * g * g;
+    }
+    (-mu * d_theta, -rate)
+}
+
+/// The parameters of a controller, stored once: the same fields for fixed and runtime `n`.
+#[derive(Clone, Debug, PartialEq)]
+struct Parameters<Links, Duals, Phi> {
+    links: Links,
+    dual_links: Duals,
+    phi: Phi,
+    mu: f64,
+    globals: Globals<f64>,
+    obstacles: Vec<Obstacle<f64>>,
+    coverage: Coverage,
+}
+
+impl<Links: AsRef<[Link<f64>]>, Duals, Phi> Parameters<Links, Duals, Phi> {
+    fn model(&self) -> Model<'_> {
+        Model {
+            links: self.links.as_ref(),
+            globals: &self.globals,
+            obstacles: &self.obstacles,
+            coverage: self.coverage,
+        }
+    }
+}
+
+/// Checks that every parameter is a positive finite number (the target centre and obstacle
+/// centres need only be finite) and that the per-link lists agree.
+fn check_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<(), ScenarioError> {
+    use crate::scenario::{require_finite, require_positive};
+    let n = model.links.len();
+    if n == 0 {
+        return Err(ScenarioError::NoLinks);
+    }
+    if phi.len() != n {
+        return Err(ScenarioError::LengthMismatch {
+            field: "phi".into(),
+            len: phi.len(),
+            expected: n,
+        });
+    }
+    let g = model.globals;
+    require_positive(|| "base".into(), g.base)?;
+    require_positive(|| "alpha".into(), g.alpha)?;
+    require_positive(|| "mu".into(), mu)?;
+    require_finite(|| "a".into(), g.a)?;
+    require_finite(|| "b".into(), g.b)?;
+    for (k, (link, &phi)) in model.links.iter().zip(phi).enumerate() {
+        require_positive(|| format!("links[{k}].r_max"), link.r_max)?;
+        require_positive(|| format!("links[{k}].gamma"), link.gamma)?;
+        require_positive(|| format!("links[{k}].upsilon"), link.upsilon)?;
+        require_positive(|| format!("phi[{k}]"), phi)?;
+    }
+    for (i, o) in model.obstacles.iter().enumerate() {
+        require_finite(|| format!("obstacles[{i}].ox"), o.ox)?;
+        require_finite(|| format!("obstacles[{i}].oy"), o.oy)?;
+        require_positive(|| format!("obstacles[{i}].ro"), o.ro)?;
+        require_positive(|| format!("obstacles[{i}].beta"), o.beta)?;
+    }
+    Ok(())
+}
+
+/// Splits a validated scenario into the kernels' parameter layout.
+fn parameters(
+    scenario: &Scenario,
+) -> Result<Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>, ScenarioError> {
+    scenario.validate()?;
+    let gains = &scenario.gains;
+    let links: Vec<Link<f64>> = scenario
+        .arm
+        .r_max
+        .iter()
+        .zip(&gains.gamma)
+        .zip(&gains.upsilon)
+        .map(|((&r_max, &gamma), &upsilon)| Link {
+            r_max,
+            gamma,
+            upsilon,
+        })
+        .collect();
+    Ok(Parameters {
+        dual_links: links.iter().map(|l| l.map(Dual64::from)).collect(),
+        links,
+        phi: gains.phi.clone(),
+        mu: gains.mu,
+        globals: Globals {
+            base: scenario.arm.base,
+            alpha: gains.alpha,
+            a: scenario.target.a,
+            b: scenario.target.b,
+        },
+        obstacles: scenario.obstacles.clone(),
+        coverage: scenario.coverage,
+    })
+}
+
+/// The controller for an arm of `N` links, fixed at compile time.
+///
+/// ```
+/// use lbcs::{builtin, Controller};
+///
+/// let scenario = builtin("paper-rp3").unwrap();
+/// let controller = Controller::<3>::new(&scenario)?;
+/// let control = controller.control(0.0, &[0.7, 0.6, 0.5])?;
+/// assert!(control.scalars.l_dot < 0.0); // L decreases along the closed loop
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct Controller<const N: usize> {
+    parameters: Parameters<[Link<f64>; N], [Link<Dual64>; N], [f64; N]>,
+}
+
+impl<const N: usize> Controller<N> {
+    /// Validates the scenario and builds its controller; the scenario must have `N` links.
+    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
+        let p = parameters(scenario)?;
+        let wrong = || ScenarioError::WrongLinkCount {
+            got: scenario.links(),
+            expected: N,
+        };
+        Ok(Controller {
+            parameters: Parameters {
+                links: p.links.try_into().map_err(|_| wrong())?,
+                dual_links: p.dual_links.try_into().map_err(|_| wrong())?,
+                phi: p.phi.try_into().map_err(|_| wrong())?,
+                mu: p.mu,
+                globals: p.globals,
+                obstacles: p.obstacles,
+                coverage: p.coverage,
+            },
+        })
+    }
+
+    /// The parameters of `L`.
+    pub fn model(&self) -> Model<'_> {
+        self.parameters.model()
+    }
+
+    /// `L`, its gradient, the velocities `ω, v_k` and `L̇` at the state `(θ, r)`, or the barrier
+    /// that the state crosses. Does not allocate.
+    #[inline]
+    pub fn control(&self, theta: f64, r: &[f64; N]) -> Result<Control<N>, DomainError> {
+        let p = &self.parameters;
+        let mut d_r = [0.0; N];
+        let mut seeds = [Dual64::from(0.0); N];
+        let (value, d_theta) =
+            value_gradient(&p.model(), &p.dual_links, theta, r, &mut d_r, &mut seeds)?;
+        let mut v = [0.0; N];
+        let (omega, l_dot) = control_law(p.mu, &p.phi, d_theta, &d_r, &mut v);
+        Ok(Control {
+            scalars: ControlScalars {
+                value,
+                d_theta,
+                omega,
+                l_dot,
+            },
+            d_r,
+            v,
+        })
+    }
+
+    /// `L` alone at `(θ, r)`, from the generated value kernel.
+    #[inline]
+    pub fn value(&self, theta: f64, r: &[f64; N]) -> Result<f64, DomainError> {
+        value_only(&self.model(), theta, r)
+    }
+}
+
+/// One controller evaluation for an arm whose `n` is known at run time. Allocate it once with
+/// [`DynController::output`] and reuse it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DynControl {
+    /// `L`, `∂L/∂θ`, `ω` and `L̇`.
+    pub scalars: ControlScalars,
+    /// `∂L/∂r_k`.
+    pub d_r: Vec<f64>,
+    /// `v_k = −φ_k ∂L/∂r_k`.
+    pub v: Vec<f64>,
+    seeds: Vec<Dual64>,
+}
+
+/// The controller for an arm whose number of links is known at run time (a scenario file).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DynController {
+    parameters: Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>,
+}
+
+impl DynController {
+    /// Validates the scenario and builds its controller.
+    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
+        Ok(DynController {
+            parameters: parameters(scenario)?,
+        })
+    }
+
+    /// A controller for the model's parameters and the gains `μ`, `φ_k`, without the checks that
+    /// need a whole scenario (reachability, the start pose). Every number is still checked.
+    pub fn from_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<Self, ScenarioError> {
+        check_model(model, mu, phi)?;
+        let links = model.links.to_vec();
+        Ok(DynController {
+            parameters: Parameters {
+                dual_links: links.iter().map(|l| l.map(Dual64::from)).collect(),
+                links,
+                phi: phi.to_vec(),
+                mu,
+                globals: *model.globals,
+                obstacles: model.obstacles.to_vec(),
+                coverage: model.coverage,
+            },
+        })
+    }
+
+    /// The number of prismatic links, `n`.
+    pub fn links(&self) -> usize {
+        self.parameters.links.len()
+    }
+
+    /// The parameters of `L`.
+    pub fn model(&self) -> Model<'_> {
+        self.parameters.model()
+    }
+
+    /// `μ`.
+    pub fn mu(&self) -> f64 {
+        self.parameters.mu
+    }
+
+    /// `φ_k`.
+    pub fn phi(&self) -> &[f64] {
+        &self.parameters.phi
+    }
+
+    /// A reusable output buffer for [`control_into`](Self::control_into).
+    pub fn output(&self) -> DynControl {
+        let n = self.links();
+        DynControl {
+            scalars: ControlScalars::default(),
+            d_r: vec![0.0; n],
+            v: vec![0.0; n],
+            seeds: vec![Dual64::from(0.0); n],
+        }
+    }
+
+    /// Evaluates the controller at `(θ, r)` into `out`, or returns the barrier that the state
+    /// crosses. Does not allocate.
+    #[inline]
+    pub fn control_into(
+        &self,
+        theta: f64,
+        r: &[f64],
+        out: &mut DynControl,
+    ) -> Result<(), DomainError> {
+        let n = self.links();
+        if r.len() != n || out.d_r.len() != n || out.v.len() != n || out.seeds.len() != n {
+            return Err(DomainError::LinkCount {
+                got: r.len(),
+                expected: n,
+            });
+        }
+        let p = &self.parameters;
+        let (value, d_theta) = value_gradient(
+            &p.model(),
+            &p.dual_links,
+            theta,
+            r,
+            &mut out.d_r,
+            &mut out.seeds,
+        )?;
+        let (omega, l_dot) = control_law(p.mu, &p.phi, d_theta, &out.d_r, &mut out.v);
+        out.scalars = ControlScalars {
+            value,
+            d_theta,
+            omega,
+            l_dot,
+        };
+        Ok(())
+    }
+
+    /// Evaluates the controller at `(θ, r)` into a new output (allocates; see
+    /// [`control_into`](Self::control_into)).
+    pub fn control(&self, theta: f64, r: &[f64]) -> Result<DynControl, DomainError> {
+        let mut out = self.output();
+        self.control_into(theta, r, &mut out)?;
+        Ok(out)
+    }
+
+    /// `L` alone at `(θ, r)`.
+    #[inline]
+    pub fn value(&self, theta: f64, r: &[f64]) -> Result<f64, DomainError> {
+        if r.len() != self.links() {
+            return Err(DomainError::LinkCount {
+                got: r.len(),
+                expected: self.links(),
+            });
+        }
+        value_only(&self.model(), theta, r)
+    }
+}

@@ -1,0 +1,60 @@
+//! The generated closed-form kernels, and the types they exchange with the runtime.
+//!
+//! `build.rs` runs `lbcs-codegen` for every `n` in `1..=N_MAX` and writes the kernels into
+//! `OUT_DIR`; they are included here. `lbcs codegen --n N` prints the same source.
+//!
+//! * `obstacle_{prismatic,whole_arm}(pose, obstacle) -> ObstacleTerm`: one obstacle's `β/W` with
+//!   its partials with respect to θ and `R`; `obstacle_value_{..}` gives the value alone.
+//! * `value_gradient_{n}(θ, r, links, globals, obstacles) -> ValueGradient<n>`: `L` and its `n + 1`
+//!   partials, unrolled over the links. The obstacle sum is supplied by the caller (a loop over the
+//!   obstacle kernel) because `q` is runtime data; the caller also checks the domain there.
+//! * `value_{n}`: `L` alone, from the same generator.
+//! * `dispatch_value_gradient` / `dispatch_value`: one `match` on `n`, `None` above `N_MAX`.
+
+pub use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose};
+
+/// One obstacle's barrier term `β_i/W_i` and its partials.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObstacleTerm {
+    /// `W_i`, half the squared clearance; the state is in the domain only while it is positive.
+    pub clearance: f64,
+    /// `β_i/W_i`.
+    pub value: f64,
+    /// `∂(β_i/W_i)/∂θ`.
+    pub d_theta: f64,
+    /// `∂(β_i/W_i)/∂R`, with `R = Σ r_k`.
+    pub d_prismatic: f64,
+}
+
+/// One obstacle's `W_i` and `β_i/W_i`, without derivatives.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObstacleValue {
+    /// `W_i`.
+    pub clearance: f64,
+    /// `β_i/W_i`.
+    pub value: f64,
+}
+
+/// `Σ_i β_i/W_i` and its partials with respect to θ and `R`: the input of the per-`n` kernel.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObstacleSum {
+    /// `Σ β_i/W_i`.
+    pub value: f64,
+    /// `∂/∂θ`.
+    pub d_theta: f64,
+    /// `∂/∂R`.
+    pub d_prismatic: f64,
+}
+
+/// `L` and its gradient for an arm of `N` links.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ValueGradient<const N: usize> {
+    /// `L`.
+    pub value: f64,
+    /// `∂L/∂θ`.
+    pub d_theta: f64,
+    /// `∂L/∂r_k`.
+    pub d_r: [f64; N],
+}
+
+include!(concat!(env!("OUT_DIR"), "/kernels.rs"));
