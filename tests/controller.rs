@@ -1,0 +1,100 @@
+//! The controllers: the control law, domain errors instead of NaNs, and fixed `n` = runtime `n`.
+
+use lbcs::{Controller, DomainError, DynController, builtin};
+
+#[test]
+fn fixed_and_runtime_n_give_identical_results() {
+    let scenario = builtin("paper-rp4").unwrap();
+    let fixed = Controller::<4>::new(&scenario).unwrap();
+    let dynamic = DynController::new(&scenario).unwrap();
+    for (theta, r) in [
+        (0.0, [0.7, 0.6, 0.5, 0.4]),
+        (0.9, [1.2, 0.3, 2.2, 0.01]),
+        (-2.0, [2.4, 2.4, 0.1, 1.0]),
+    ] {
+        let a = fixed.control(theta, &r).unwrap();
+        let b = dynamic.control(theta, &r).unwrap();
+        assert_eq!(a.scalars, b.scalars);
+        assert_eq!(a.d_r.as_slice(), b.d_r.as_slice());
+        assert_eq!(a.v.as_slice(), b.v.as_slice());
+        assert_eq!(
+            fixed.value(theta, &r).unwrap(),
+            dynamic.value(theta, &r).unwrap()
+        );
+    }
+}
+
+#[test]
+fn the_control_law_is_a_gradient_flow() {
+    let scenario = builtin("paper-rp3").unwrap();
+    let controller = Controller::<3>::new(&scenario).unwrap();
+    let c = controller.control(0.9, &[1.0, 0.8, 0.6]).unwrap();
+    let (mu, phi) = (scenario.gains.mu, &scenario.gains.phi);
+    assert_eq!(c.scalars.omega, -mu * c.scalars.d_theta);
+    let mut rate = mu * c.scalars.d_theta.powi(2);
+    for k in 0..3 {
+        assert_eq!(c.v[k], -phi[k] * c.d_r[k]);
+        rate += phi[k] * c.d_r[k].powi(2);
+    }
+    assert!((c.scalars.l_dot + rate).abs() <= 1e-15 * rate);
+    assert!(c.scalars.l_dot < 0.0);
+}
+
+#[test]
+fn every_barrier_crossing_is_an_error_not_a_nan() {
+    let scenario = builtin("paper-rp3").unwrap();
+    let controller = Controller::<3>::new(&scenario).unwrap();
+    assert_eq!(
+        controller.control(0.0, &[0.7, 0.0, 0.5]),
+        Err(DomainError::Retraction { link: 1, r: 0.0 })
+    );
+    assert_eq!(
+        controller.control(0.0, &[0.7, 0.6, 2.5]),
+        Err(DomainError::Extension {
+            link: 2,
+            r: 2.5,
+            r_max: 2.5
+        })
+    );
+    assert!(matches!(
+        controller.control(0.0, &[0.7, f64::NAN, 0.5]),
+        Err(DomainError::Retraction { link: 1, .. })
+    ));
+    assert_eq!(
+        controller.control(f64::INFINITY, &[0.7, 0.6, 0.5]),
+        Err(DomainError::Angle {
+            theta: f64::INFINITY
+        })
+    );
+    // The obstacle at (5.2, 2.1), radius 0.5, lies on the arm at θ = atan2(2.1, 5.2).
+    let theta = 2.1f64.atan2(5.2);
+    assert!(matches!(
+        controller.control(theta, &[0.7, 0.6, 0.5]),
+        Err(DomainError::Obstacle { obstacle: 0, clearance }) if clearance <= 0.0
+    ));
+    assert!(matches!(
+        controller.value(theta, &[0.7, 0.6, 0.5]),
+        Err(DomainError::Obstacle { obstacle: 0, .. })
+    ));
+
+    let dynamic = DynController::new(&scenario).unwrap();
+    assert_eq!(
+        dynamic.control(0.0, &[0.7, 0.6]).err(),
+        Some(DomainError::LinkCount {
+            got: 2,
+            expected: 3
+        })
+    );
+}
+
+#[test]
+fn a_controller_needs_the_scenario_s_number_of_links() {
+    let scenario = builtin("paper-rp3").unwrap();
+    assert_eq!(
+        Controller::<4>::new(&scenario).err(),
+        Some(lbcs::ScenarioError::WrongLinkCount {
+            got: 3,
+            expected: 4
+        })
+    );
+}

@@ -1,0 +1,259 @@
+//! Every kind of bad scenario is rejected with its own error, naming the field.
+
+use lbcs::{Coverage, Obstacle, Scenario, ScenarioError, ScenarioWarning, builtin};
+
+fn rp3() -> Scenario {
+    builtin("paper-rp3").unwrap()
+}
+
+fn error_of(scenario: &Scenario) -> ScenarioError {
+    scenario
+        .validate()
+        .expect_err("the scenario should be rejected")
+}
+
+#[test]
+fn builtins_are_valid() {
+    for (name, _) in lbcs::BUILTINS {
+        let scenario = builtin(name).unwrap();
+        assert_eq!(scenario.check().errors, vec![], "{name}");
+    }
+    assert!(builtin("no-such-scenario").is_none());
+}
+
+#[test]
+fn nan_and_infinity_are_rejected_by_field() {
+    let mut s = rp3();
+    s.target.a = f64::NAN;
+    assert!(
+        matches!(error_of(&s), ScenarioError::NotFinite { ref field, .. } if field == "target.a")
+    );
+
+    let mut s = rp3();
+    s.gains.phi[2] = f64::INFINITY;
+    assert!(
+        matches!(error_of(&s), ScenarioError::NotFinite { ref field, value } if field == "gains.phi[2]" && value.is_infinite())
+    );
+
+    let mut s = rp3();
+    s.initial.r[1] = f64::NAN;
+    assert!(
+        matches!(error_of(&s), ScenarioError::NotFinite { ref field, .. } if field == "initial.r[1]")
+    );
+
+    let mut s = rp3();
+    s.obstacles[0].oy = f64::NEG_INFINITY;
+    assert!(
+        matches!(error_of(&s), ScenarioError::NotFinite { ref field, .. } if field == "obstacles[0].oy")
+    );
+}
+
+#[test]
+fn non_positive_lengths_radii_and_gains_are_rejected() {
+    let cases: [(&str, fn(&mut Scenario)); 10] = [
+        ("arm.base", |s| s.arm.base = 0.0),
+        ("arm.r_max[1]", |s| s.arm.r_max[1] = -2.5),
+        ("gains.alpha", |s| s.gains.alpha = 0.0),
+        ("gains.mu", |s| s.gains.mu = -1e-3),
+        ("gains.gamma[0]", |s| s.gains.gamma[0] = 0.0),
+        ("gains.upsilon[2]", |s| s.gains.upsilon[2] = -1.0),
+        ("gains.phi[1]", |s| s.gains.phi[1] = 0.0),
+        ("target.radius", |s| s.target.radius = 0.0),
+        ("obstacles[0].ro", |s| s.obstacles[0].ro = -0.5),
+        ("obstacles[0].beta", |s| s.obstacles[0].beta = 0.0),
+    ];
+    for (field, spoil) in cases {
+        let mut s = rp3();
+        spoil(&mut s);
+        match error_of(&s) {
+            ScenarioError::NotPositive { field: got, .. } => assert_eq!(got, field),
+            other => panic!("{field}: expected NotPositive, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn initial_extension_outside_the_travel_is_rejected() {
+    for r in [0.0, -0.1, 2.5, 3.0] {
+        let mut s = rp3();
+        s.initial.r[2] = r;
+        assert_eq!(
+            error_of(&s),
+            ScenarioError::LinkOutOfRange {
+                field: "initial.r[2]".into(),
+                value: r,
+                r_max: 2.5
+            }
+        );
+    }
+}
+
+#[test]
+fn list_lengths_must_match_n_and_n_must_be_positive() {
+    let mut s = rp3();
+    s.gains.upsilon.pop();
+    assert_eq!(
+        error_of(&s),
+        ScenarioError::LengthMismatch {
+            field: "gains.upsilon".into(),
+            len: 2,
+            expected: 3
+        }
+    );
+
+    let mut s = rp3();
+    s.initial.r.push(0.5);
+    assert_eq!(
+        error_of(&s),
+        ScenarioError::LengthMismatch {
+            field: "initial.r".into(),
+            len: 4,
+            expected: 3
+        }
+    );
+
+    let mut s = rp3();
+    s.arm.r_max.clear();
+    s.gains.gamma.clear();
+    s.gains.upsilon.clear();
+    s.gains.phi.clear();
+    s.initial.r.clear();
+    assert!(s.check().errors.contains(&ScenarioError::NoLinks));
+}
+
+#[test]
+fn a_start_pose_inside_or_touching_an_obstacle_is_rejected() {
+    // The arm starts along +x with reach 5.8; an obstacle centred on it.
+    let mut s = rp3();
+    s.obstacles[0] = Obstacle {
+        ox: 5.0,
+        oy: 0.2,
+        ro: 0.5,
+        beta: 0.01,
+    };
+    assert!(matches!(
+        error_of(&s),
+        ScenarioError::StartInsideObstacle { obstacle: 0, clearance } if clearance <= 0.0
+    ));
+
+    // Touching: the closest point of the arm is exactly on the obstacle's edge.
+    let mut s = rp3();
+    s.obstacles[0] = Obstacle {
+        ox: 5.0,
+        oy: 0.5,
+        ro: 0.5,
+        beta: 0.01,
+    };
+    assert!(matches!(
+        error_of(&s),
+        ScenarioError::StartInsideObstacle { obstacle: 0, clearance } if clearance == 0.0
+    ));
+}
+
+#[test]
+fn an_obstacle_over_the_base_is_rejected() {
+    let mut s = rp3();
+    s.obstacles.push(Obstacle {
+        ox: 0.3,
+        oy: -0.2,
+        ro: 0.5,
+        beta: 0.01,
+    });
+    assert_eq!(
+        error_of(&s),
+        ScenarioError::ObstacleOverBase { obstacle: 1 }
+    );
+}
+
+#[test]
+fn an_unreachable_target_is_rejected() {
+    // Too close: inside the revolute link's length l = 4.
+    let mut s = rp3();
+    s.target.a = 1.0;
+    s.target.b = 1.0;
+    assert!(matches!(
+        error_of(&s),
+        ScenarioError::TargetUnreachable { min, max, .. } if min == 4.0 && max == 11.5
+    ));
+    // Too far: beyond l + Σ r_max = 11.5.
+    let mut s = rp3();
+    s.target.a = 12.0;
+    s.target.b = 0.0;
+    assert!(matches!(
+        error_of(&s),
+        ScenarioError::TargetUnreachable { distance, .. } if distance == 12.0
+    ));
+}
+
+#[test]
+fn a_target_inside_an_obstacle_is_rejected() {
+    let mut s = rp3();
+    s.obstacles[0].ox = 3.6;
+    s.obstacles[0].oy = 3.4;
+    assert_eq!(
+        error_of(&s),
+        ScenarioError::TargetInsideObstacle { obstacle: 0 }
+    );
+}
+
+#[test]
+fn check_reports_every_error_at_once() {
+    let mut s = rp3();
+    s.arm.base = -1.0;
+    s.gains.mu = f64::NAN;
+    s.obstacles[0].ro = 0.0;
+    let errors = s.check().errors;
+    assert_eq!(errors.len(), 3, "{errors:?}");
+}
+
+#[test]
+fn geometric_problems_that_are_not_fatal_are_warnings() {
+    // An obstacle on the line from the base to the target centre, away from the start pose.
+    let mut s = rp3();
+    s.obstacles[0] = Obstacle {
+        ox: 2.0,
+        oy: 2.0,
+        ro: 0.3,
+        beta: 0.01,
+    };
+    let warnings = s.validate().unwrap();
+    assert!(warnings.contains(&ScenarioWarning::LineOfSight { obstacle: 0 }));
+    // It reaches inside radius l, which the paper's coverage does not protect ...
+    assert!(warnings.contains(&ScenarioWarning::UnprotectedBaseLink {
+        obstacle: 0,
+        base: 4.0
+    }));
+    // ... and whole-arm coverage does.
+    s.coverage = Coverage::WholeArm;
+    let warnings = s.validate().unwrap();
+    assert!(
+        !warnings
+            .iter()
+            .any(|w| matches!(w, ScenarioWarning::UnprotectedBaseLink { .. }))
+    );
+
+    // A target disk that pokes out of the reachable annulus.
+    let mut s = rp3();
+    s.target.a = 11.45;
+    s.target.b = 0.0;
+    s.obstacles.clear();
+    assert!(
+        s.validate()
+            .unwrap()
+            .iter()
+            .any(|w| matches!(w, ScenarioWarning::TargetDiskPartlyUnreachable { .. }))
+    );
+}
+
+#[test]
+fn errors_name_the_field_and_the_reason() {
+    let mut s = rp3();
+    s.gains.gamma[1] = -3.0;
+    assert_eq!(
+        error_of(&s).to_string(),
+        "gains.gamma[1] = -3 must be positive"
+    );
+    let mut s = rp3();
+    s.target.a = 20.0;
+    assert!(error_of(&s).to_string().contains("outside the arm's reach"));
+}
