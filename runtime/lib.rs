@@ -29,3 +29,8 @@ pub use error::{DomainError, ScenarioError};
 pub use kernels::N_MAX;
 pub use lbcs_model::{self as model, Coverage, Globals, Link, Obstacle, Pose};
 pub use scenario::{Arm, Gains, JointState, Report, Scenario, ScenarioWarning, Target};
+
+/// The README's examples, compiled and run as doctests so that they stay true.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
