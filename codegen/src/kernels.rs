@@ -1,0 +1,427 @@
+//! The kernels: what is traced through the model for each, and the Rust function around the body.
+
+use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose};
+use proc_macro2::TokenStream;
+use quote::quote;
+
+use crate::emit::{Body, emit_body, ident};
+use crate::graph::{ExternalCall, Graph, NodeId, Op, Sym, with_active};
+use crate::{ClampRule, Error, KernelStats, Mutation, Options};
+
+/// A traced kernel: its graph and the nodes of its outputs.
+pub struct Traced {
+    /// The graph, with the partials built into it.
+    pub graph: Graph,
+    /// The output nodes, in the order of the kernel's result.
+    pub outputs: Vec<NodeId>,
+}
+
+/// The names of the inputs of the per-`n` kernels.
+fn link_field_names(k: usize) -> [String; 3] {
+    [
+        format!("r_max_{k}"),
+        format!("gamma_{k}"),
+        format!("upsilon_{k}"),
+    ]
+}
+
+/// Traces `L` for `n` links; with `gradient`, also its partials `(∂/∂θ, ∂/∂r_k…)`.
+///
+/// Outputs: `[L]`, or `[L, ∂L/∂θ, ∂L/∂r_0, …]`.
+pub fn trace_links(n: usize, gradient: bool, options: &Options) -> Traced {
+    let (mut graph, (value, theta, r)) = Graph::trace(|| {
+        let theta = Sym::input("theta");
+        let r: Vec<Sym> = (0..n).map(|k| Sym::input(&format!("r_{k}"))).collect();
+        let links: Vec<Link<Sym>> = (0..n)
+            .map(|k| {
+                let [r_max, gamma, upsilon] = link_field_names(k);
+                Link {
+                    r_max: Sym::input(&r_max),
+                    gamma: Sym::input(&gamma),
+                    upsilon: Sym::input(&upsilon),
+                }
+            })
+            .collect();
+        let globals = Globals {
+            base: Sym::input("base"),
+            alpha: Sym::input("alpha"),
+            a: Sym::input("a"),
+            b: Sym::input("b"),
+        };
+        let pose = Pose::new(theta, globals.base, &r);
+        let obstacle_sum = obstacle_sum_call(&pose, theta, gradient, options);
+        let value = lbcs_model::lyapunov_with_obstacles(&pose, &r, &links, &globals, obstacle_sum);
+        (value, theta, r)
+    });
+    let mut outputs = vec![value.id()];
+    if gradient {
+        let wrt: Vec<NodeId> = std::iter::once(theta.id())
+            .chain(r.iter().map(|r| r.id()))
+            .collect();
+        // The mutation drops the first reciprocal's adjoint: that of γ_0/Q_0, the first link
+        // barrier the model builds.
+        let skip = (options.mutation == Some(Mutation::FirstLinkBarrier)).then(|| {
+            (0..graph.len())
+                .map(|index| NodeId(index as u32))
+                .find(|id| matches!(graph.op(*id), Op::Recip(_)))
+        });
+        outputs.extend(graph.gradient(value.id(), &wrt, ClampRule::Envelope, skip.flatten()));
+    }
+    Traced { graph, outputs }
+}
+
+/// The caller's obstacle sum, as an external call on the pose. With `gradient` its result is an
+/// `ObstacleSum` whose `d_theta` and `d_prismatic` give the call's reverse-mode rule.
+fn obstacle_sum_call(pose: &Pose<Sym>, theta: Sym, gradient: bool, options: &Options) -> Sym {
+    let arguments = vec![
+        ("cos".to_owned(), pose.cos.id()),
+        ("sin".to_owned(), pose.sin.id()),
+        ("base".to_owned(), pose.base.id()),
+        ("prismatic".to_owned(), pose.prismatic.id()),
+    ];
+    let (outputs, partials) = if gradient {
+        let mut partials = Vec::new();
+        if options.mutation != Some(Mutation::ObstacleSumTheta) {
+            partials.push((theta.id(), 1));
+        }
+        if options.mutation != Some(Mutation::ObstacleSumPrismatic) {
+            partials.push((pose.prismatic.id(), 2));
+        }
+        let fields = ["value", "d_theta", "d_prismatic"];
+        (fields.map(|f| Some(f.to_owned())).to_vec(), partials)
+    } else {
+        (vec![None], Vec::new())
+    };
+    let call = ExternalCall {
+        callee: "obstacles".to_owned(),
+        binding: "obstacle_sum".to_owned(),
+        argument_type: "Pose".to_owned(),
+        arguments,
+        outputs,
+        partials,
+    };
+    Sym(with_active(|graph| graph.external(call))[0])
+}
+
+/// The pose and obstacle fields, the inputs of the obstacle kernels.
+const POSE_FIELDS: [&str; 4] = ["cos", "sin", "base", "prismatic"];
+const OBSTACLE_FIELDS: [&str; 4] = ["ox", "oy", "ro", "beta"];
+
+/// Traces one obstacle's `W` and `β/W`; with `gradient`, also `∂(β/W)/∂θ` and `∂(β/W)/∂R`.
+///
+/// Outputs: `[W, β/W]`, or `[W, β/W, ∂/∂θ, ∂/∂R]`.
+pub fn trace_obstacle(coverage: Coverage, gradient: bool, options: &Options) -> Traced {
+    let (mut graph, (clearance, barrier, pose)) = Graph::trace(|| {
+        let [cos, sin, base, prismatic] = POSE_FIELDS.map(Sym::input);
+        let [ox, oy, ro, beta] = OBSTACLE_FIELDS.map(Sym::input);
+        let pose = Pose {
+            cos,
+            sin,
+            base,
+            prismatic,
+        };
+        let obstacle = Obstacle { ox, oy, ro, beta };
+        let clearance = lbcs_model::obstacle_clearance(&pose, &obstacle, coverage);
+        let barrier = lbcs_model::obstacle_barrier(&pose, &obstacle, coverage);
+        (clearance, barrier, pose)
+    });
+    let mut outputs = vec![clearance.id(), barrier.id()];
+    if gradient {
+        let wrt = [pose.cos.id(), pose.sin.id(), pose.prismatic.id()];
+        let partials = graph.gradient(barrier.id(), &wrt, options.clamp, None);
+        let [d_cos, d_sin, d_prismatic] = [partials[0], partials[1], partials[2]];
+        // cos and sin are inputs, so ∂/∂θ comes from the chain rule through them:
+        // ∂/∂θ = (∂cos/∂θ)·∂/∂cos + (∂sin/∂θ)·∂/∂sin = cos·∂/∂sin − sin·∂/∂cos.
+        let along_sin = graph.mul(pose.cos.id(), d_sin);
+        let along_cos = graph.mul(pose.sin.id(), d_cos);
+        let d_theta = if options.mutation == Some(Mutation::ObstacleThetaSinTerm) {
+            graph.neg(along_cos)
+        } else {
+            graph.sub(along_sin, along_cos)
+        };
+        outputs.extend([d_theta, d_prismatic]);
+    }
+    Traced { graph, outputs }
+}
+
+/// `name` if the body reads that input, else `_`.
+fn pattern(graph: &Graph, body: &Body, name: &str) -> TokenStream {
+    let used = graph
+        .input_index(name)
+        .is_some_and(|index| body.used_inputs[index]);
+    if used {
+        let name = ident(name);
+        quote!(#name)
+    } else {
+        quote!(_)
+    }
+}
+
+/// `Struct { field, other: binding, unused: _ }`, shorthand where binding and field agree.
+fn struct_pattern(
+    graph: &Graph,
+    body: &Body,
+    type_name: &str,
+    fields: &[(&str, &str)],
+) -> TokenStream {
+    let type_name = ident(type_name);
+    let fields = fields.iter().map(|(field, binding)| {
+        let field_ident = ident(field);
+        let pattern = pattern(graph, body, binding);
+        if pattern.to_string() == *field {
+            quote!(#field_ident)
+        } else {
+            quote!(#field_ident: #pattern)
+        }
+    });
+    quote!(#type_name { #(#fields),* })
+}
+
+fn stats(name: String, body: &Body) -> KernelStats {
+    KernelStats {
+        name,
+        before_cse: body.tree,
+        after_cse: body.emitted,
+    }
+}
+
+/// `value_gradient_{n}` (with `gradient`) or `value_{n}`.
+pub fn link_function(
+    n: usize,
+    gradient: bool,
+    options: &Options,
+) -> Result<(TokenStream, KernelStats), Error> {
+    let traced = trace_links(n, gradient, options);
+    let graph = &traced.graph;
+    let body = emit_body(graph, &traced.outputs)?;
+    let r_patterns = (0..n).map(|k| pattern(graph, &body, &format!("r_{k}")));
+    let link_patterns = (0..n).map(|k| {
+        let [r_max, gamma, upsilon] = link_field_names(k);
+        struct_pattern(
+            graph,
+            &body,
+            "Link",
+            &[("r_max", &r_max), ("gamma", &gamma), ("upsilon", &upsilon)],
+        )
+    });
+    let globals_pattern = struct_pattern(
+        graph,
+        &body,
+        "Globals",
+        &[("base", "base"), ("alpha", "alpha"), ("a", "a"), ("b", "b")],
+    );
+    let theta = pattern(graph, &body, "theta");
+    let statements = &body.statements;
+    let outputs = &body.outputs;
+    let n_literal = proc_macro2::Literal::usize_unsuffixed(n);
+    let (name, doc, sum_type, result_type, result) = if gradient {
+        let (value, d_theta, d_r) = (&outputs[0], &outputs[1], &outputs[2..]);
+        (
+            format!("value_gradient_{n}"),
+            format!(
+                " `L` and its gradient for {n} link(s); `obstacles` supplies the obstacle sum and \
+                 its partials at the pose (and may reject the state)."
+            ),
+            quote!(ObstacleSum),
+            quote!(ValueGradient<#n_literal>),
+            quote!(ValueGradient { value: #value, d_theta: #d_theta, d_r: [#(#d_r),*] }),
+        )
+    } else {
+        let value = &outputs[0];
+        (
+            format!("value_{n}"),
+            format!(
+                " `L` for {n} link(s); `obstacles` supplies the obstacle sum at the pose (and may \
+                 reject the state)."
+            ),
+            quote!(f64),
+            quote!(f64),
+            quote!(#value),
+        )
+    };
+    let function_name = ident(&name);
+    let tokens = quote! {
+        #[doc = #doc]
+        #[inline]
+        #[allow(clippy::too_many_lines)]
+        pub fn #function_name<E>(
+            #theta: f64,
+            r: &[f64; #n_literal],
+            links: &[Link<f64>; #n_literal],
+            globals: &Globals<f64>,
+            obstacles: impl FnOnce(&Pose<f64>) -> Result<#sum_type, E>,
+        ) -> Result<#result_type, E> {
+            let [#(#r_patterns),*] = *r;
+            let [#(#link_patterns),*] = *links;
+            let #globals_pattern = *globals;
+            #(#statements)*
+            Ok(#result)
+        }
+    };
+    Ok((tokens, stats(name, &body)))
+}
+
+/// `obstacle_{mode}` (with `gradient`) or `obstacle_value_{mode}`.
+pub fn obstacle_function(
+    coverage: Coverage,
+    gradient: bool,
+    options: &Options,
+) -> Result<(TokenStream, KernelStats), Error> {
+    let traced = trace_obstacle(coverage, gradient, options);
+    let graph = &traced.graph;
+    let body = emit_body(graph, &traced.outputs)?;
+    let pose_fields = POSE_FIELDS.map(|f| (f, f));
+    let obstacle_fields = OBSTACLE_FIELDS.map(|f| (f, f));
+    let pose_pattern = struct_pattern(graph, &body, "Pose", &pose_fields);
+    let obstacle_pattern = struct_pattern(graph, &body, "Obstacle", &obstacle_fields);
+    let statements = &body.statements;
+    let outputs = &body.outputs;
+    let (clearance, value) = (&outputs[0], &outputs[1]);
+    let mode = coverage.name();
+    let (name, doc, result_type, result) = if gradient {
+        let (d_theta, d_prismatic) = (&outputs[2], &outputs[3]);
+        (
+            format!("obstacle_{mode}"),
+            format!(
+                " One obstacle's `β/W` with its partials by θ and `R` ({mode} coverage); the \
+                 caller checks `clearance > 0`."
+            ),
+            quote!(ObstacleTerm),
+            quote!(ObstacleTerm {
+                clearance: #clearance,
+                value: #value,
+                d_theta: #d_theta,
+                d_prismatic: #d_prismatic,
+            }),
+        )
+    } else {
+        (
+            format!("obstacle_value_{mode}"),
+            format!(
+                " One obstacle's `W` and `β/W` ({mode} coverage); the caller checks \
+                 `clearance > 0`."
+            ),
+            quote!(ObstacleValue),
+            quote!(ObstacleValue { clearance: #clearance, value: #value }),
+        )
+    };
+    let function_name = ident(&name);
+    let tokens = quote! {
+        #[doc = #doc]
+        #[inline]
+        pub fn #function_name(pose: &Pose<f64>, obstacle: &Obstacle<f64>) -> #result_type {
+            let #pose_pattern = *pose;
+            let #obstacle_pattern = *obstacle;
+            #(#statements)*
+            #result
+        }
+    };
+    Ok((tokens, stats(name, &body)))
+}
+
+/// `obstacle_term` and `obstacle_value`: the kernels by coverage mode.
+pub fn obstacle_dispatch() -> TokenStream {
+    let modes: Vec<TokenStream> = Coverage::ALL
+        .iter()
+        .map(|coverage| {
+            let variant = ident(match coverage {
+                Coverage::Prismatic => "Prismatic",
+                Coverage::WholeArm => "WholeArm",
+            });
+            quote!(Coverage::#variant)
+        })
+        .collect();
+    let term_kernels = Coverage::ALL.map(|c| ident(&format!("obstacle_{}", c.name())));
+    let value_kernels = Coverage::ALL.map(|c| ident(&format!("obstacle_value_{}", c.name())));
+    quote! {
+        /// The obstacle kernel for a coverage mode: `β/W` and its partials by θ and `R`.
+        #[inline]
+        pub fn obstacle_term(coverage: Coverage, pose: &Pose<f64>, obstacle: &Obstacle<f64>) -> ObstacleTerm {
+            match coverage {
+                #(#modes => #term_kernels(pose, obstacle),)*
+            }
+        }
+
+        /// The value-only obstacle kernel for a coverage mode: `W` and `β/W`.
+        #[inline]
+        pub fn obstacle_value(coverage: Coverage, pose: &Pose<f64>, obstacle: &Obstacle<f64>) -> ObstacleValue {
+            match coverage {
+                #(#modes => #value_kernels(pose, obstacle),)*
+            }
+        }
+    }
+}
+
+/// `N_MAX`, `dispatch_value_gradient` and `dispatch_value` for kernels `1..=n_max`.
+pub fn dispatch_tokens(n_max: usize) -> TokenStream {
+    let n_max_literal = proc_macro2::Literal::usize_unsuffixed(n_max);
+    let gradient_arms = (1..=n_max).map(|n| {
+        let n_literal = proc_macro2::Literal::usize_unsuffixed(n);
+        let kernel = ident(&format!("value_gradient_{n}"));
+        quote! {
+            #n_literal => {
+                let r = <&[f64; #n_literal]>::try_from(r).ok()?;
+                let links = <&[Link<f64>; #n_literal]>::try_from(links).ok()?;
+                let d_r = <&mut [f64; #n_literal]>::try_from(d_r).ok()?;
+                Some(#kernel(theta, r, links, globals, obstacles).map(|gradient| {
+                    for (out, partial) in d_r.iter_mut().zip(gradient.d_r) {
+                        *out = partial;
+                    }
+                    (gradient.value, gradient.d_theta)
+                }))
+            }
+        }
+    });
+    let value_arms = (1..=n_max).map(|n| {
+        let n_literal = proc_macro2::Literal::usize_unsuffixed(n);
+        let kernel = ident(&format!("value_{n}"));
+        quote! {
+            #n_literal => {
+                let r = <&[f64; #n_literal]>::try_from(r).ok()?;
+                let links = <&[Link<f64>; #n_literal]>::try_from(links).ok()?;
+                Some(#kernel(theta, r, links, globals, obstacles))
+            }
+        }
+    });
+    let (gradient_body, value_body) = if n_max == 0 {
+        (
+            quote!(let _ = (theta, r, links, globals, obstacles, d_r); None),
+            quote!(let _ = (theta, r, links, globals, obstacles); None),
+        )
+    } else {
+        (
+            quote!(match r.len() { #(#gradient_arms)* _ => None }),
+            quote!(match r.len() { #(#value_arms)* _ => None }),
+        )
+    };
+    quote! {
+        /// Largest `n` with a generated kernel.
+        pub const N_MAX: usize = #n_max_literal;
+
+        /// Runs the generated value+gradient kernel for `r.len()` links, writing `∂L/∂r_k` into
+        /// `d_r`; returns `(L, ∂L/∂θ)`, or `None` when no kernel exists for that `n` (or the
+        /// slices disagree).
+        pub fn dispatch_value_gradient<E>(
+            theta: f64,
+            r: &[f64],
+            links: &[Link<f64>],
+            globals: &Globals<f64>,
+            obstacles: impl FnOnce(&Pose<f64>) -> Result<ObstacleSum, E>,
+            d_r: &mut [f64],
+        ) -> Option<Result<(f64, f64), E>> {
+            #gradient_body
+        }
+
+        /// Runs the generated value-only kernel for `r.len()` links; `None` when none exists (or
+        /// the slices disagree).
+        pub fn dispatch_value<E>(
+            theta: f64,
+            r: &[f64],
+            links: &[Link<f64>],
+            globals: &Globals<f64>,
+            obstacles: impl FnOnce(&Pose<f64>) -> Result<f64, E>,
+        ) -> Option<Result<f64, E>> {
+            #value_body
+        }
+    }
+}
