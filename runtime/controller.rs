@@ -7,7 +7,7 @@
 
 use num_dual::Dual64;
 
-use crate::kernels::{self, ObstacleSum, ObstacleTerm};
+use crate::kernels::{self, obstacle_sum};
 use crate::reference::{self, check_links};
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose, Scenario, ScenarioError};
 
@@ -48,40 +48,6 @@ pub struct Control<const N: usize> {
     pub v: [f64; N],
 }
 
-/// The sum of the obstacle terms from the generated obstacle kernel, checking `W_i > 0`.
-#[inline(always)]
-fn obstacle_sum(
-    pose: &Pose<f64>,
-    obstacles: &[Obstacle<f64>],
-    coverage: Coverage,
-) -> Result<ObstacleSum, DomainError> {
-    #[inline(always)]
-    fn sum_with(
-        kernel: impl Fn(&Pose<f64>, &Obstacle<f64>) -> ObstacleTerm,
-        pose: &Pose<f64>,
-        obstacles: &[Obstacle<f64>],
-    ) -> Result<ObstacleSum, DomainError> {
-        let mut sum = ObstacleSum::default();
-        for (obstacle, o) in obstacles.iter().enumerate() {
-            let term = kernel(pose, o);
-            if !(term.clearance > 0.0) {
-                return Err(DomainError::Obstacle {
-                    obstacle,
-                    clearance: term.clearance,
-                });
-            }
-            sum.value += term.value;
-            sum.d_theta += term.d_theta;
-            sum.d_prismatic += term.d_prismatic;
-        }
-        Ok(sum)
-    }
-    match coverage {
-        Coverage::Prismatic => sum_with(kernels::obstacle_prismatic, pose, obstacles),
-        Coverage::WholeArm => sum_with(kernels::obstacle_whole_arm, pose, obstacles),
-    }
-}
-
 /// `L` and its gradient, writing `∂L/∂r_k` into `d_r`: the generated kernel for `n = r.len()`,
 /// or the num-dual reference above `N_MAX`. `seeds` is scratch for the reference, used only there.
 #[inline(always)]
@@ -95,16 +61,21 @@ fn value_gradient(
 ) -> Result<(f64, f64), DomainError> {
     check_links(theta, r, model.links)?;
     let obstacles = |pose: &Pose<f64>| obstacle_sum(pose, model.obstacles, model.coverage);
-    let (value, d_theta) =
-        match kernels::dispatch_value_gradient(theta, r, model.links, model.globals, obstacles, d_r)
-        {
-            Some(result) => result?,
-            None => {
-                let pose = Pose::new(theta, model.globals.base, r);
-                reference::check_obstacles(&pose, model.obstacles, model.coverage)?;
-                reference::value_gradient_in_domain(model, theta, r, dual_links, seeds, d_r)
-            }
-        };
+    let (value, d_theta) = match kernels::dispatch_value_gradient(
+        theta,
+        r,
+        model.links,
+        model.globals,
+        obstacles,
+        d_r,
+    ) {
+        Some(result) => result?,
+        None => {
+            let pose = Pose::new(theta, model.globals.base, r);
+            reference::check_obstacles(&pose, model.obstacles, model.coverage)?;
+            reference::value_gradient_in_domain(model, theta, r, dual_links, seeds, d_r)
+        }
+    };
     // One test for NaN and ±∞ in every output: any of them makes the sum non-finite.
     if (value + d_theta + d_r.iter().sum::<f64>()).is_finite() {
         Ok((value, d_theta))

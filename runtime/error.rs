@@ -14,7 +14,9 @@ pub enum DomainError {
         r: f64,
     },
     /// `Q_k = r_k,max − r_k ≤ 0`: link `k` is at or past full extension.
-    #[error("link {link}: r = {r} is not below r_max = {r_max} (extension barrier Q = r_max − r ≤ 0)")]
+    #[error(
+        "link {link}: r = {r} is not below r_max = {r_max} (extension barrier Q = r_max − r ≤ 0)"
+    )]
     Extension {
         /// Index of the link, from 0.
         link: usize,

@@ -13,6 +13,8 @@
 
 pub use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose};
 
+use crate::DomainError;
+
 /// One obstacle's barrier term `β_i/W_i` and its partials.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ObstacleTerm {
@@ -55,6 +57,41 @@ pub struct ValueGradient<const N: usize> {
     pub d_theta: f64,
     /// `∂L/∂r_k`.
     pub d_r: [f64; N],
+}
+
+/// `Σ β_i/W_i` and its partials from the generated obstacle kernel, checking `W_i > 0`: the
+/// obstacle input of the per-`n` kernels.
+#[inline(always)]
+pub fn obstacle_sum(
+    pose: &Pose<f64>,
+    obstacles: &[Obstacle<f64>],
+    coverage: Coverage,
+) -> Result<ObstacleSum, DomainError> {
+    #[inline(always)]
+    fn sum_with(
+        kernel: impl Fn(&Pose<f64>, &Obstacle<f64>) -> ObstacleTerm,
+        pose: &Pose<f64>,
+        obstacles: &[Obstacle<f64>],
+    ) -> Result<ObstacleSum, DomainError> {
+        let mut sum = ObstacleSum::default();
+        for (obstacle, o) in obstacles.iter().enumerate() {
+            let term = kernel(pose, o);
+            if !(term.clearance > 0.0) {
+                return Err(DomainError::Obstacle {
+                    obstacle,
+                    clearance: term.clearance,
+                });
+            }
+            sum.value += term.value;
+            sum.d_theta += term.d_theta;
+            sum.d_prismatic += term.d_prismatic;
+        }
+        Ok(sum)
+    }
+    match coverage {
+        Coverage::Prismatic => sum_with(obstacle_prismatic, pose, obstacles),
+        Coverage::WholeArm => sum_with(obstacle_whole_arm, pose, obstacles),
+    }
 }
 
 include!(concat!(env!("OUT_DIR"), "/kernels.rs"));

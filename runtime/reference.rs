@@ -14,10 +14,13 @@ use crate::{Coverage, DomainError, Link, Model, Obstacle, Pose};
 /// The happy path is one branch; the diagnosis runs only on failure.
 #[inline(always)]
 pub(crate) fn check_links(theta: f64, r: &[f64], links: &[Link<f64>]) -> Result<(), DomainError> {
-    let inside = r.iter().zip(links).fold(theta.is_finite(), |inside, (&r, link)| {
-        let (retraction, extension) = lbcs_model::link_slack(r, link);
-        inside & (retraction > 0.0) & (extension > 0.0)
-    });
+    let inside = r
+        .iter()
+        .zip(links)
+        .fold(theta.is_finite(), |inside, (&r, link)| {
+            let (retraction, extension) = lbcs_model::link_slack(r, link);
+            inside & (retraction > 0.0) & (extension > 0.0)
+        });
     if inside {
         Ok(())
     } else {
@@ -66,11 +69,7 @@ pub(crate) fn check_obstacles(
 }
 
 /// Checks that `(θ, r)` is in the domain of `L`.
-pub fn check_domain(
-    model: &Model<'_>,
-    theta: f64,
-    r: &[f64],
-) -> Result<(), DomainError> {
+pub fn check_domain(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<(), DomainError> {
     if r.len() != model.links.len() {
         return Err(DomainError::LinkCount {
             got: r.len(),
@@ -83,11 +82,7 @@ pub fn check_domain(
 }
 
 /// `L(θ, r)` in f64, straight from the model, or the barrier that the state crosses.
-pub fn value(
-    model: &Model<'_>,
-    theta: f64,
-    r: &[f64],
-) -> Result<f64, DomainError> {
+pub fn value(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainError> {
     check_domain(model, theta, r)?;
     let value = lbcs_model::lyapunov(
         theta,

@@ -1,23 +1,27 @@
 //! A controller call does not touch the heap: a counting global allocator proves it.
 //!
-//! This file is its own test binary, so the allocator counts nothing but these tests; they run
-//! serially under one lock because the count is global.
+//! The count is per thread, so the test harness's own threads do not disturb it.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use lbcs::{Controller, DynController, builtin};
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-static SERIAL: Mutex<()> = Mutex::new(());
+thread_local! {
+    // `const` initialisation: reading it never allocates, even the first time.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    ALLOCATIONS.with(|count| count.set(count.get() + 1));
+}
 
 // SAFETY: forwards to the system allocator unchanged; it only counts calls.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count_one();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -26,7 +30,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count_one();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -37,14 +41,13 @@ static GLOBAL: Counting = Counting;
 
 /// Allocations made while running `f`.
 fn allocations_in(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = ALLOCATIONS.with(Cell::get);
     f();
-    ALLOCATIONS.load(Ordering::SeqCst) - before
+    ALLOCATIONS.with(Cell::get) - before
 }
 
 #[test]
 fn a_fixed_n_controller_call_does_not_allocate() {
-    let _serial = SERIAL.lock().unwrap_or_else(|poison| poison.into_inner());
     let controller = Controller::<4>::new(&builtin("paper-rp4").unwrap()).unwrap();
     let count = allocations_in(|| {
         for k in 0..100 {
@@ -61,7 +64,6 @@ fn a_fixed_n_controller_call_does_not_allocate() {
 
 #[test]
 fn a_runtime_n_controller_call_does_not_allocate() {
-    let _serial = SERIAL.lock().unwrap_or_else(|poison| poison.into_inner());
     let controller = DynController::new(&builtin("paper-rp3").unwrap()).unwrap();
     let mut out = controller.output();
     let count = allocations_in(|| {
@@ -78,6 +80,5 @@ fn a_runtime_n_controller_call_does_not_allocate() {
 
 #[test]
 fn the_counter_sees_an_allocation() {
-    let _serial = SERIAL.lock().unwrap_or_else(|poison| poison.into_inner());
     assert!(allocations_in(|| drop(std::hint::black_box(vec![1u8; 64]))) > 0);
 }

@@ -40,9 +40,21 @@ fn reference_value_and_num_dual_gradient_match_the_oracle() {
 
         let (value, d_theta, d_r) = reference::value_gradient(&model, theta, r).unwrap();
         assert_oracle(id, "L (num-dual)", value, num(&e.l), noise.l);
-        assert_oracle(id, "∂L/∂θ (num-dual)", d_theta, num(&e.dl_dtheta), noise.dl_dtheta);
+        assert_oracle(
+            id,
+            "∂L/∂θ (num-dual)",
+            d_theta,
+            num(&e.dl_dtheta),
+            noise.dl_dtheta,
+        );
         for (k, (&got, want)) in d_r.iter().zip(&e.dl_dr).enumerate() {
-            assert_oracle(id, &format!("∂L/∂r_{k} (num-dual)"), got, num(want), noise.dl_dr[k]);
+            assert_oracle(
+                id,
+                &format!("∂L/∂r_{k} (num-dual)"),
+                got,
+                num(want),
+                noise.dl_dr[k],
+            );
         }
     }
 }
@@ -57,11 +69,23 @@ fn controller_matches_the_oracle_on_every_case() {
         let s = out.scalars;
         assert_oracle(id, "L", s.value, num(&e.l), noise.l);
         assert_oracle(id, "∂L/∂θ", s.d_theta, num(&e.dl_dtheta), noise.dl_dtheta);
-        assert_oracle(id, "ω", s.omega, num(&e.omega), case.params.mu * noise.dl_dtheta);
+        assert_oracle(
+            id,
+            "ω",
+            s.omega,
+            num(&e.omega),
+            case.params.mu * noise.dl_dtheta,
+        );
         assert_oracle(id, "L̇", s.l_dot, num(&e.ldot), noise.ldot);
         for k in 0..case.n {
             let noise_r = noise.dl_dr[k];
-            assert_oracle(id, &format!("∂L/∂r_{k}"), out.d_r[k], num(&e.dl_dr[k]), noise_r);
+            assert_oracle(
+                id,
+                &format!("∂L/∂r_{k}"),
+                out.d_r[k],
+                num(&e.dl_dr[k]),
+                noise_r,
+            );
             let noise_v = case.params.phi[k] * noise_r;
             assert_oracle(id, &format!("v_{k}"), out.v[k], num(&e.v[k]), noise_v);
         }

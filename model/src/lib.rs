@@ -259,7 +259,11 @@ pub fn obstacle_clearance<S: Scalar>(
 
 /// `β_i/W_i`: the obstacle's barrier term.
 #[inline(always)]
-pub fn obstacle_barrier<S: Scalar>(pose: &Pose<S>, obstacle: &Obstacle<S>, coverage: Coverage) -> S {
+pub fn obstacle_barrier<S: Scalar>(
+    pose: &Pose<S>,
+    obstacle: &Obstacle<S>,
+    coverage: Coverage,
+) -> S {
     obstacle.beta / obstacle_clearance(pose, obstacle, coverage)
 }
 
@@ -373,9 +377,18 @@ mod tests {
             (2.0, 0.0)
         );
         // Obstacle behind the base of the prismatic segment: λ clamps to 1, the joint at `l`.
-        let behind = Obstacle { ox: -3.0, ..obstacle };
-        assert_eq!(closest_point(&pose, &behind, Coverage::Prismatic), (1.0, 0.0));
-        assert_eq!(closest_point(&pose, &behind, Coverage::WholeArm), (0.0, 0.0));
+        let behind = Obstacle {
+            ox: -3.0,
+            ..obstacle
+        };
+        assert_eq!(
+            closest_point(&pose, &behind, Coverage::Prismatic),
+            (1.0, 0.0)
+        );
+        assert_eq!(
+            closest_point(&pose, &behind, Coverage::WholeArm),
+            (0.0, 0.0)
+        );
     }
 
     #[test]
@@ -390,7 +403,10 @@ mod tests {
             b: 0.0,
             ..globals()
         };
-        assert_eq!(lyapunov(0.0, &[0.5, 0.5], &links, &g, &[], Coverage::Prismatic), 0.0);
+        assert_eq!(
+            lyapunov(0.0, &[0.5, 0.5], &links, &g, &[], Coverage::Prismatic),
+            0.0
+        );
         assert!(lyapunov(0.1, &[0.5, 0.5], &links, &g, &[], Coverage::Prismatic) > 0.0);
     }
 }

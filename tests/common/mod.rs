@@ -84,12 +84,15 @@ struct File {
 /// Every oracle case (400: n = 1..4, q = 0..4, all three λ regimes).
 pub fn cases() -> Vec<Case> {
     let text = include_str!("../data/vectors.json");
-    serde_json::from_str::<File>(text).expect("tests/data/vectors.json parses").cases
+    serde_json::from_str::<File>(text)
+        .expect("tests/data/vectors.json parses")
+        .cases
 }
 
 /// Parses one of the oracle's 30-digit decimal strings.
 pub fn num(s: &str) -> f64 {
-    s.parse().unwrap_or_else(|_| panic!("oracle value {s:?} is a number"))
+    s.parse()
+        .unwrap_or_else(|_| panic!("oracle value {s:?} is a number"))
 }
 
 /// The oracle's tolerance: a small multiple of the case's f64 noise, or 1e-12 relative.
