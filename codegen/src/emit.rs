@@ -142,7 +142,11 @@ pub(crate) fn emit_body(graph: &Graph, outputs: &[NodeId]) -> Result<Body, Error
     // A reciprocal with one use, by a product, prints as a division: `a / b` rather than
     // `let t = 1.0 / b; a * t`.
     let mut inline_recip = vec![false; len];
-    for (index, _) in reachable.iter().enumerate().filter(|(_, reachable)| **reachable) {
+    for (index, _) in reachable
+        .iter()
+        .enumerate()
+        .filter(|(_, reachable)| **reachable)
+    {
         if let Op::Mul(a, b) = graph.op(NodeId(index as u32)) {
             let candidate = |id: NodeId| {
                 matches!(graph.op(id), Op::Recip(_)) && uses[id.index()] == 1 && a != b

@@ -283,7 +283,7 @@ pub fn obstacle_function(
         (
             format!("obstacle_{mode}"),
             format!(
-                " One obstacle's `β/W` with its partials by θ and `R` ({mode} coverage); the \
+                " One obstacle's `β/W` with its partials by θ and `R` (`{mode}` coverage); the \
                  caller checks `clearance > 0`."
             ),
             quote!(ObstacleTerm),
@@ -298,7 +298,7 @@ pub fn obstacle_function(
         (
             format!("obstacle_value_{mode}"),
             format!(
-                " One obstacle's `W` and `β/W` ({mode} coverage); the caller checks \
+                " One obstacle's `W` and `β/W` (`{mode}` coverage); the caller checks \
                  `clearance > 0`."
             ),
             quote!(ObstacleValue),
@@ -309,6 +309,7 @@ pub fn obstacle_function(
     let tokens = quote! {
         #[doc = #doc]
         #[inline]
+        #[must_use]
         pub fn #function_name(pose: &Pose<f64>, obstacle: &Obstacle<f64>) -> #result_type {
             let #pose_pattern = *pose;
             let #obstacle_pattern = *obstacle;
@@ -336,6 +337,7 @@ pub fn obstacle_dispatch() -> TokenStream {
     quote! {
         /// The obstacle kernel for a coverage mode: `β/W` and its partials by θ and `R`.
         #[inline]
+        #[must_use]
         pub fn obstacle_term(coverage: Coverage, pose: &Pose<f64>, obstacle: &Obstacle<f64>) -> ObstacleTerm {
             match coverage {
                 #(#modes => #term_kernels(pose, obstacle),)*
@@ -344,6 +346,7 @@ pub fn obstacle_dispatch() -> TokenStream {
 
         /// The value-only obstacle kernel for a coverage mode: `W` and `β/W`.
         #[inline]
+        #[must_use]
         pub fn obstacle_value(coverage: Coverage, pose: &Pose<f64>, obstacle: &Obstacle<f64>) -> ObstacleValue {
             match coverage {
                 #(#modes => #value_kernels(pose, obstacle),)*
