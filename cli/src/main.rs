@@ -1,1 +1,194 @@
-fn main() {}
+//! `lbcs`: simulate scenarios of the Lyapunov-based RPⁿ arm controller, evaluate the controller at
+//! a state, validate scenario files and print the build-time generated kernels.
+#![forbid(unsafe_code)]
+
+mod commands;
+mod error;
+mod eval;
+mod figures;
+mod file;
+mod output;
+mod sim_shim;
+mod simulate;
+/// The simulation API (the library's, once it lands).
+use sim_shim as sim;
+mod source;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::file::IntegratorName;
+
+/// Lyapunov-based control of an RPⁿ robot arm: simulate, evaluate, validate, generate.
+#[derive(Debug, Parser)]
+#[command(name = "lbcs", version, about, propagate_version = true)]
+#[command(after_help = "Examples:\n  lbcs simulate                       # the default built-in, paper-rp3, into out/\n  lbcs simulate my.toml --out runs/a\n  lbcs scenarios --show paper-rp4 > rp4.toml\n  lbcs check rp4.toml")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Simulate a scenario and write trajectory.csv, summary.json and figures.
+    #[command(after_help = "Examples:\n  lbcs simulate                              # paper-rp3 into out/\n  lbcs simulate --builtin paper-rp4 --out /tmp/rp4 --force\n  lbcs simulate my.toml --integrator rk4 --step 0.5 --t-final 2000")]
+    Simulate(SimulateArgs),
+    /// Evaluate L, its gradient and the controller at one state (JSON out).
+    #[command(after_help = "Examples:\n  lbcs eval my.toml                          # at the scenario's initial state\n  lbcs eval my.toml --theta 0.3 --r 1,1.2,0.8\n  echo '{\"theta\":0.3,\"r\":[1,1.2,0.8]}' | lbcs eval my.toml --stdin")]
+    Eval(EvalArgs),
+    /// Print the generated kernel source exactly as build.rs produces it.
+    #[command(after_help = "Examples:\n  lbcs codegen --n 3\n  lbcs codegen --n 4 --stats\n  lbcs codegen --obstacles")]
+    Codegen(CodegenArgs),
+    /// List the built-in scenarios, or print one as a scenario file.
+    #[command(after_help = "Examples:\n  lbcs scenarios\n  lbcs scenarios --show paper-rp3 > rp3.toml")]
+    Scenarios(ScenariosArgs),
+    /// Validate a scenario file: print every error and warning.
+    #[command(after_help = "Examples:\n  lbcs check my.toml\n  lbcs check --builtin paper-rp4")]
+    Check(CheckArgs),
+}
+
+/// Where a scenario comes from: a file, or a built-in by name.
+#[derive(Debug, Args)]
+struct SourceArgs {
+    /// A scenario file (.toml or .json).
+    #[arg(value_name = "FILE", conflicts_with = "builtin")]
+    file: Option<PathBuf>,
+    /// A built-in scenario (see `lbcs scenarios`).
+    #[arg(long, value_name = "NAME")]
+    builtin: Option<String>,
+}
+
+#[derive(Debug, Args)]
+struct SimulateArgs {
+    #[command(flatten)]
+    source: SourceArgs,
+    /// The output folder (created if missing).
+    #[arg(long, short, value_name = "DIR", default_value = "out")]
+    out: PathBuf,
+    /// Overwrite files in DIR even if lbcs did not write them.
+    #[arg(long)]
+    force: bool,
+    /// Also write PNG copies of the figures (needs a TrueType font on the system).
+    #[arg(long)]
+    png: bool,
+    /// Do not print the summary or a progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+    #[command(flatten)]
+    overrides: SimulationOverrides,
+}
+
+/// Command-line overrides of the scenario file's `[simulation]` table.
+#[derive(Debug, Default, Args)]
+pub struct SimulationOverrides {
+    /// The integrator.
+    #[arg(long, value_enum)]
+    pub integrator: Option<IntegratorName>,
+    /// RK4's fixed step (implies --integrator rk4 unless given).
+    #[arg(long)]
+    pub step: Option<f64>,
+    /// Dormand–Prince relative tolerance.
+    #[arg(long)]
+    pub rtol: Option<f64>,
+    /// Dormand–Prince absolute tolerance.
+    #[arg(long)]
+    pub atol: Option<f64>,
+    /// Dormand–Prince largest step.
+    #[arg(long)]
+    pub max_step: Option<f64>,
+    /// The model time at which the run stops.
+    #[arg(long)]
+    pub t_final: Option<f64>,
+    /// The most integrator steps.
+    #[arg(long)]
+    pub max_steps: Option<u64>,
+    /// Model time between recorded samples (0: every step).
+    #[arg(long)]
+    pub record_every: Option<f64>,
+    /// Keep integrating after arrival, up to t_final.
+    #[arg(long)]
+    pub continue_after_arrival: bool,
+}
+
+#[derive(Debug, Args)]
+struct EvalArgs {
+    #[command(flatten)]
+    source: SourceArgs,
+    /// θ of the state (default: the scenario's initial θ).
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "stdin")]
+    theta: Option<f64>,
+    /// r_k of the state, comma-separated (default: the scenario's initial r).
+    #[arg(long, value_delimiter = ',', num_args = 1.., allow_hyphen_values = true, conflicts_with = "stdin")]
+    r: Option<Vec<f64>>,
+    /// Read one JSON state per line ({"theta": .., "r": [..]}) and write one JSON result per line.
+    #[arg(long)]
+    stdin: bool,
+}
+
+#[derive(Debug, Args)]
+struct CodegenArgs {
+    /// The number of prismatic links.
+    #[arg(long, short, required_unless_present = "obstacles")]
+    n: Option<usize>,
+    /// Also print the kernels' operation counts (as comments after the source).
+    #[arg(long)]
+    stats: bool,
+    /// Print the obstacle kernels instead (both coverage modes).
+    #[arg(long, conflicts_with = "n")]
+    obstacles: bool,
+}
+
+#[derive(Debug, Args)]
+struct ScenariosArgs {
+    /// Print this built-in as a TOML scenario file.
+    #[arg(long, value_name = "NAME")]
+    show: Option<String>,
+}
+
+#[derive(Debug, Args)]
+struct CheckArgs {
+    #[command(flatten)]
+    source: SourceArgs,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Simulate(args) => {
+            source::load(args.source.file.as_deref(), args.source.builtin.as_deref(), true)
+                .and_then(|loaded| {
+                    simulate::run(
+                        &loaded,
+                        &simulate::Options {
+                            out: args.out,
+                            force: args.force,
+                            png: args.png,
+                            quiet: args.quiet,
+                            overrides: args.overrides,
+                        },
+                    )
+                })
+        }
+        Command::Eval(args) => source::load(
+            args.source.file.as_deref(),
+            args.source.builtin.as_deref(),
+            false,
+        )
+        .and_then(|loaded| eval::run(&loaded, args.theta, args.r, args.stdin)),
+        Command::Codegen(args) => commands::codegen(args.n, args.stats, args.obstacles),
+        Command::Scenarios(args) => commands::scenarios(args.show.as_deref()),
+        Command::Check(args) => commands::check(
+            args.source.file.as_deref(),
+            args.source.builtin.as_deref(),
+        ),
+    };
+    match result {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("lbcs: error: {error}");
+            ExitCode::from(error.exit_code())
+        }
+    }
+}

@@ -1,0 +1,98 @@
+//! The small subcommands: `codegen`, `scenarios` and `check`.
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use crate::error::{CliError, Result};
+use crate::source;
+
+/// `lbcs codegen`: the kernel source on stdout, exactly as `build.rs` writes it; `--stats` appends
+/// the op counts as comments, so that the output stays a Rust file.
+pub fn codegen(n: Option<usize>, stats: bool, obstacles: bool) -> Result<ExitCode> {
+    let options = lbcs_codegen::Options::default();
+    let failed = |e: lbcs_codegen::Error| CliError::input(format!("cannot generate the kernels: {e}"));
+    let (source, kernel_stats) = match (obstacles, n) {
+        (true, _) => (
+            lbcs_codegen::obstacle_kernels(&options).map_err(failed)?,
+            if stats {
+                lbcs_codegen::obstacle_kernel_stats(&options).map_err(failed)?
+            } else {
+                Vec::new()
+            },
+        ),
+        (false, Some(n)) => (
+            lbcs_codegen::link_kernels(n, &options).map_err(failed)?,
+            if stats {
+                lbcs_codegen::link_kernel_stats(n, &options).map_err(failed)?
+            } else {
+                Vec::new()
+            },
+        ),
+        (false, None) => return Err(CliError::usage("give --n N or --obstacles")),
+    };
+    print!("{source}");
+    if stats {
+        println!("\n// Op counts (lbcs codegen --stats):");
+        for kernel in &kernel_stats {
+            println!("// {kernel}");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `lbcs scenarios`: the built-ins, or one of them as a TOML file.
+pub fn scenarios(show: Option<&str>) -> Result<ExitCode> {
+    match show {
+        None => {
+            for (name, description) in lbcs::BUILTINS {
+                let marker = if name == lbcs::DEFAULT_BUILTIN {
+                    " (default)"
+                } else {
+                    ""
+                };
+                println!("{name:<12} {description}{marker}");
+            }
+        }
+        Some(name) => {
+            let file = source::builtin_file(name)?;
+            println!(
+                "# The built-in scenario `{name}` as a scenario file: copy it, edit it, and run\n\
+                 # `lbcs simulate FILE`. Its start angle, target and obstacles are a reconstruction\n\
+                 # of the paper's lost figures; the arm, gains and initial links are the paper's.\n\
+                 # See cli/README.md for every field, including [simulation].\n"
+            );
+            print!("{}", file.to_toml()?);
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `lbcs check`: every error and warning, exit 1 on an error.
+pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
+    let loaded = source::load(file, builtin, false)?;
+    crate::simulate::settings(&loaded.simulation, &Default::default())?;
+    let report = loaded.scenario.check();
+    for error in &report.errors {
+        println!("error: {error}");
+    }
+    for warning in &report.warnings {
+        println!("warning: {warning}");
+    }
+    let n = loaded.scenario.links();
+    if report.errors.is_empty() {
+        println!(
+            "{}: valid (n = {n} links, {} obstacles, {} warnings)",
+            loaded.name,
+            loaded.scenario.obstacles.len(),
+            report.warnings.len()
+        );
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "lbcs: error: {} is not a valid scenario ({} errors)",
+            loaded.name,
+            report.errors.len()
+        );
+        Ok(ExitCode::from(1))
+    }
+}

@@ -1,0 +1,63 @@
+//! The command's errors and their exit codes: 1 for a scenario or domain error, 2 for usage.
+
+use std::fmt;
+
+/// What went wrong, and so which exit code the process returns.
+#[derive(Debug)]
+pub struct CliError {
+    kind: Kind,
+    message: String,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    /// Bad input: a scenario file, a state, an output folder (exit 1).
+    Input,
+    /// The command line is wrong in a way clap cannot see (exit 2).
+    Usage,
+    /// A bug or an environment failure (exit 1, but worded as such).
+    Internal,
+}
+
+impl CliError {
+    /// A scenario, state or file problem.
+    pub fn input(message: impl Into<String>) -> Self {
+        CliError {
+            kind: Kind::Input,
+            message: message.into(),
+        }
+    }
+
+    /// A command-line problem that clap's parser does not catch.
+    pub fn usage(message: impl Into<String>) -> Self {
+        CliError {
+            kind: Kind::Usage,
+            message: message.into(),
+        }
+    }
+
+    /// Something that should not happen.
+    pub fn internal(message: impl Into<String>) -> Self {
+        CliError {
+            kind: Kind::Internal,
+            message: message.into(),
+        }
+    }
+
+    /// The process exit code.
+    pub fn exit_code(&self) -> u8 {
+        match self.kind {
+            Kind::Usage => 2,
+            Kind::Input | Kind::Internal => 1,
+        }
+    }
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+/// Shorthand for the commands' results.
+pub type Result<T, E = CliError> = std::result::Result<T, E>;

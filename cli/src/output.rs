@@ -1,0 +1,207 @@
+//! The output folder (created on demand, protected against overwriting foreign files) and the data
+//! files `trajectory.csv` and `summary.json`.
+
+use std::fmt::Write as _;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use lbcs::Scenario;
+use serde_json::json;
+
+use crate::error::{CliError, Result};
+use crate::sim::{Integrator, Outcome, Recording, Run, Settings};
+use crate::source::Loaded;
+
+/// The marker that says lbcs wrote the files in a folder, so it may overwrite them.
+pub const MARKER: &str = ".lbcs-output";
+
+/// An output folder that is safe to write into.
+#[derive(Debug)]
+pub struct OutputDir {
+    path: PathBuf,
+    force: bool,
+    owned: bool,
+}
+
+impl OutputDir {
+    /// Creates `path` if needed. Files in it are overwritten later only if the folder carries the
+    /// marker (lbcs wrote it) or `force` is set.
+    pub fn prepare(path: &Path, force: bool) -> Result<OutputDir> {
+        let fail = |what: &str, e: std::io::Error| {
+            CliError::input(format!("cannot {what} the output folder {}: {e}", path.display()))
+        };
+        if path.exists() && !path.is_dir() {
+            return Err(CliError::input(format!(
+                "the output path {} exists and is not a folder",
+                path.display()
+            )));
+        }
+        let owned = path.join(MARKER).is_file();
+        fs::create_dir_all(path).map_err(|e| fail("create", e))?;
+        let dir = OutputDir {
+            path: path.to_path_buf(),
+            force,
+            owned,
+        };
+        Ok(dir)
+    }
+
+    /// Writes `name` (text).
+    pub fn write(&self, name: &str, contents: &str) -> Result<PathBuf> {
+        self.write_bytes(name, contents.as_bytes())
+    }
+
+    /// Writes `name`, refusing to replace a file that lbcs did not write unless `--force`.
+    pub fn write_bytes(&self, name: &str, contents: &[u8]) -> Result<PathBuf> {
+        let path = self.path.join(name);
+        if path.exists() && !self.owned && !self.force {
+            return Err(CliError::input(format!(
+                "{} already exists and was not written by lbcs (no {MARKER} in {}); \
+                 use --force to overwrite it, or choose another --out",
+                path.display(),
+                self.path.display()
+            )));
+        }
+        self.mark()?;
+        fs::write(&path, contents)
+            .map_err(|e| CliError::input(format!("cannot write {}: {e}", path.display())))?;
+        Ok(path)
+    }
+
+    /// Marks the folder as lbcs's, before its first file is written.
+    fn mark(&self) -> Result<()> {
+        let marker = self.path.join(MARKER);
+        if marker.is_file() {
+            return Ok(());
+        }
+        fs::write(
+            &marker,
+            "This folder holds output of `lbcs simulate`, which may overwrite its files.\n",
+        )
+        .map_err(|e| CliError::input(format!("cannot write {}: {e}", marker.display())))
+    }
+
+    /// `out/{a, b, c}`, for the summary.
+    pub fn describe(&self, written: &[PathBuf]) -> String {
+        let names: Vec<String> = written
+            .iter()
+            .filter_map(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .collect();
+        format!("{}/{{{}}}", self.path.display(), names.join(", "))
+    }
+}
+
+/// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, W_1..W_m, step`.
+pub fn trajectory_csv(scenario: &Scenario, run: &Run) -> String {
+    let n = scenario.links();
+    let m = scenario.obstacles.len();
+    let mut text = String::from("t,theta");
+    for k in 1..=n {
+        let _ = write!(text, ",r_{k}");
+    }
+    text.push_str(",x,y,L,L_dot");
+    for i in 1..=m {
+        let _ = write!(text, ",W_{i}");
+    }
+    text.push_str(",step\n");
+    for s in &run.trajectory {
+        let _ = write!(text, "{},{}", s.t, s.theta);
+        for r in &s.r {
+            let _ = write!(text, ",{r}");
+        }
+        let _ = write!(text, ",{},{},{},{}", s.x, s.y, s.value, s.l_dot);
+        for w in &s.clearance {
+            let _ = write!(text, ",{w}");
+        }
+        let _ = writeln!(text, ",{}", s.step);
+    }
+    text
+}
+
+/// Replaces non-finite numbers, which JSON cannot hold, by `null`.
+fn number(x: f64) -> serde_json::Value {
+    if x.is_finite() { json!(x) } else { serde_json::Value::Null }
+}
+
+/// The run's outcome, statistics and summary, with the scenario and settings that produced it.
+pub fn summary_json(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Duration) -> Result<String> {
+    let s = &run.summary;
+    let outcome = match &run.outcome {
+        Outcome::Arrived { time } => json!({"kind": "arrived", "time": number(*time)}),
+        Outcome::Converged { time } => json!({"kind": "converged", "time": number(*time)}),
+        Outcome::LocalMinimum {
+            time,
+            theta,
+            r,
+            value,
+            gradient_norm,
+        } => json!({
+            "kind": "local_minimum", "time": number(*time), "theta": number(*theta),
+            "r": r.iter().map(|&x| number(x)).collect::<Vec<_>>(),
+            "value": number(*value), "gradient_norm": number(*gradient_norm),
+        }),
+        Outcome::StepLimit { steps, time } => {
+            json!({"kind": "step_limit", "steps": steps, "time": number(*time)})
+        }
+        Outcome::TimeLimit { time } => json!({"kind": "time_limit", "time": number(*time)}),
+        Outcome::LeftDomain { time, error } => {
+            json!({"kind": "left_domain", "time": number(*time), "error": error.to_string()})
+        }
+    };
+    let integrator = match settings.integrator {
+        Integrator::Rk4 { step } => json!({"method": "rk4", "step": step}),
+        Integrator::DormandPrince {
+            rtol,
+            atol,
+            initial_step,
+            max_step,
+        } => json!({
+            "method": "dormand_prince", "rtol": rtol, "atol": atol,
+            "initial_step": number(initial_step), "max_step": number(max_step),
+        }),
+    };
+    let recording = match settings.recording {
+        Recording::Nothing => json!("nothing"),
+        Recording::EveryStep => json!("every_step"),
+        Recording::Every(dt) => json!({"every": dt}),
+    };
+    let scenario_file = crate::file::ScenarioFile::from_scenario(&loaded.scenario, Some(&loaded.name), None);
+    let value = json!({
+        "generator": format!("lbcs {}", env!("CARGO_PKG_VERSION")),
+        "scenario_name": loaded.name,
+        "builtin": loaded.builtin,
+        "geometry": if loaded.builtin { "reconstructed" } else { "user" },
+        "outcome": outcome,
+        "arrival_time": s.arrival_time.map(number),
+        "final_state": {"theta": number(s.final_state.theta), "r": s.final_state.r.iter().map(|&x| number(x)).collect::<Vec<_>>()},
+        "final_value": number(s.final_value),
+        "final_distance": number(s.final_distance),
+        "min_clearance": s.min_clearance.iter().map(|&x| number(x)).collect::<Vec<_>>(),
+        "min_retraction": number(s.min_retraction),
+        "min_extension": number(s.min_extension),
+        "stats": {
+            "gradient_evaluations": run.stats.gradient_evaluations,
+            "accepted_steps": run.stats.accepted_steps,
+            "rejected_steps": run.stats.rejected_steps,
+            "value_rises": run.stats.value_rises,
+        },
+        "samples": run.trajectory.len(),
+        "wall_time_s": elapsed.as_secs_f64(),
+        "settings": {
+            "integrator": integrator,
+            "t_final": settings.t_final,
+            "max_steps": settings.max_steps,
+            "recording": recording,
+            "continue_after_arrival": settings.continue_after_arrival,
+        },
+        "scenario": scenario_file,
+    });
+    serde_json::to_string_pretty(&value)
+        .map(|mut text| {
+            text.push('\n');
+            text
+        })
+        .map_err(|e| CliError::internal(format!("cannot write JSON: {e}")))
+}

@@ -1,0 +1,95 @@
+//! Loading a scenario from a file or a built-in, and validating it with the library.
+
+use std::path::Path;
+
+use lbcs::{Report, Scenario};
+
+use crate::error::{CliError, Result};
+use crate::file::{ScenarioFile, SimulationFile};
+
+/// A scenario ready to use, and where it came from.
+#[derive(Debug)]
+pub struct Loaded {
+    /// The library's scenario, not yet validated.
+    pub scenario: Scenario,
+    /// The file's `[simulation]` table (empty for a built-in).
+    pub simulation: SimulationFile,
+    /// A name for summaries: the file's `name`, the file name or the built-in's name.
+    pub name: String,
+    /// Whether it is a built-in, whose geometry is a reconstruction of the paper's.
+    pub builtin: bool,
+}
+
+/// Loads `file`, or the built-in `builtin`, or (when `default` is set) the default built-in.
+pub fn load(file: Option<&Path>, builtin: Option<&str>, default: bool) -> Result<Loaded> {
+    match (file, builtin) {
+        (Some(path), _) => {
+            let parsed = crate::file::read(path)?;
+            Ok(Loaded {
+                scenario: parsed.scenario(),
+                name: parsed.name.clone().unwrap_or_else(|| path.display().to_string()),
+                simulation: parsed.simulation,
+                builtin: false,
+            })
+        }
+        (None, Some(name)) => load_builtin(name),
+        (None, None) if default => load_builtin(lbcs::DEFAULT_BUILTIN),
+        (None, None) => Err(CliError::usage(
+            "give a scenario FILE or --builtin NAME (see `lbcs scenarios`)",
+        )),
+    }
+}
+
+fn load_builtin(name: &str) -> Result<Loaded> {
+    let scenario = lbcs::builtin(name).ok_or_else(|| {
+        let names: Vec<&str> = lbcs::BUILTINS.iter().map(|(n, _)| *n).collect();
+        CliError::usage(format!(
+            "no built-in scenario called `{name}`; the built-ins are: {}",
+            names.join(", ")
+        ))
+    })?;
+    Ok(Loaded {
+        scenario,
+        simulation: SimulationFile::default(),
+        name: name.to_string(),
+        builtin: true,
+    })
+}
+
+/// A built-in as a scenario file.
+pub fn builtin_file(name: &str) -> Result<ScenarioFile> {
+    let loaded = load_builtin(name)?;
+    let description = lbcs::BUILTINS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, d)| *d);
+    Ok(ScenarioFile::from_scenario(
+        &loaded.scenario,
+        Some(name),
+        description,
+    ))
+}
+
+impl Loaded {
+    /// Validates the scenario: its warnings, or every error in one paragraph.
+    pub fn validate(&self) -> Result<Report> {
+        let report = self.scenario.check();
+        if report.errors.is_empty() {
+            Ok(report)
+        } else {
+            let errors: Vec<String> = report.errors.iter().map(|e| e.to_string()).collect();
+            Err(CliError::input(format!(
+                "{} is not a valid scenario: {}.",
+                self.name,
+                errors.join("; ")
+            )))
+        }
+    }
+
+    /// Prints the scenario's warnings to stderr.
+    pub fn warn(&self, report: &Report) {
+        for warning in &report.warnings {
+            eprintln!("lbcs: warning: {}: {warning}", self.name);
+        }
+    }
+}
