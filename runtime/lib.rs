@@ -22,6 +22,7 @@ mod error;
 pub mod kernels;
 pub mod reference;
 mod scenario;
+pub mod simulation;
 
 pub use builtin::{BUILTINS, DEFAULT_BUILTIN, builtin};
 pub use controller::{Control, ControlScalars, Controller, DynControl, DynController, Model};
