@@ -1,0 +1,565 @@
+//! Integration tests of the `lbcs` binary: every subcommand, happy paths, bad inputs, exit codes,
+//! and the figures' structure.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+const SMALL: &str = include_str!("data/small.toml");
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+}
+
+/// A fresh, empty folder for one test.
+fn temp_dir(tag: &str) -> PathBuf {
+    static COUNTER: AtomicUsize = AtomicUsize::new(0);
+    let dir = std::env::temp_dir().join(format!(
+        "lbcs-cli-test-{}-{tag}-{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes `contents` to `name` in a fresh folder and returns the path.
+fn scenario_file(name: &str, contents: &str) -> PathBuf {
+    let path = temp_dir(name.split('.').next().unwrap_or("f")).join(name);
+    std::fs::write(&path, contents).unwrap();
+    path
+}
+
+fn lbcs(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lbcs"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("run lbcs")
+}
+
+fn lbcs_with_stdin(args: &[&str], input: &str) -> Output {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lbcs"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run lbcs");
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    child.wait_with_output().unwrap()
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+/// Asserts the exit code, showing the output on failure.
+#[track_caller]
+fn assert_exit(output: &Output, code: i32) {
+    assert_eq!(
+        output.status.code(),
+        Some(code),
+        "stdout:\n{}\nstderr:\n{}",
+        stdout(output),
+        stderr(output)
+    );
+}
+
+/// An error is one readable paragraph: no panic, no backtrace.
+#[track_caller]
+fn assert_clean_error(output: &Output) {
+    let err = stderr(output);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!err.contains("RUST_BACKTRACE"), "{err}");
+    assert!(err.contains("error"), "{err}");
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+// ---- simulate ----
+
+fn parse_svg(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn simulate_small_file_writes_data_and_figures() {
+    let out = temp_dir("sim");
+    let output = lbcs(&["simulate", p(&data("small.toml")), "--out", p(&out)]);
+    assert_exit(&output, 0);
+    let text = stdout(&output);
+    for word in ["outcome", "arrival time", "gradient evaluations", "min clearance", "final distance"] {
+        assert!(text.contains(word), "summary lacks {word}:\n{text}");
+    }
+
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("t,theta,r_1,r_2,x,y,L,L_dot,W_1,step"));
+    assert!(lines.count() > 10);
+
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["outcome"]["kind"].is_string());
+    assert!(summary["stats"]["gradient_evaluations"].as_u64().unwrap() > 0);
+    assert_eq!(summary["min_clearance"].as_array().unwrap().len(), 1);
+
+    // arm.svg: one polyline per snapshot arm, a circle per obstacle and one for the target.
+    let svg = parse_svg(&out.join("arm.svg"));
+    let doc = roxmltree::Document::parse(&svg).expect("arm.svg is XML");
+    let class = |node: &roxmltree::Node, c: &str| node.attribute("class") == Some(c);
+    let arms: Vec<_> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("polyline"))
+        .collect();
+    assert!(arms.len() >= 3, "only {} arms", arms.len());
+    for arm in &arms {
+        assert!(class(arm, "arm"));
+        // base → joint at l → end effector
+        assert_eq!(arm.attribute("points").unwrap().split_whitespace().count(), 3);
+        assert!(arm.attribute("data-t").unwrap().parse::<f64>().is_ok());
+    }
+    let circles: Vec<_> = doc.descendants().filter(|n| n.has_tag_name("circle")).collect();
+    assert_eq!(circles.iter().filter(|c| class(c, "obstacle")).count(), 1);
+    assert_eq!(circles.iter().filter(|c| class(c, "target")).count(), 1);
+    assert_eq!(
+        doc.descendants()
+            .filter(|n| class(n, "end-effector-path"))
+            .count(),
+        1
+    );
+
+    for name in ["lyapunov.svg", "joints.svg"] {
+        let svg = parse_svg(&out.join(name));
+        let doc = roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(doc.root_element().has_tag_name("svg"));
+        assert!(
+            doc.descendants().any(|n| n.has_tag_name("polyline")),
+            "{name} has no line series"
+        );
+    }
+}
+
+#[test]
+fn simulate_json_file_has_the_same_schema() {
+    let (a, b) = (temp_dir("toml"), temp_dir("json"));
+    assert_exit(&lbcs(&["simulate", "-q", p(&data("small.toml")), "--out", p(&a)]), 0);
+    assert_exit(&lbcs(&["simulate", "-q", p(&data("small.json")), "--out", p(&b)]), 0);
+    assert_eq!(
+        std::fs::read_to_string(a.join("trajectory.csv")).unwrap(),
+        std::fs::read_to_string(b.join("trajectory.csv")).unwrap()
+    );
+}
+
+#[test]
+fn simulate_command_line_overrides_the_file() {
+    let out = temp_dir("override");
+    let output = lbcs(&[
+        "simulate", "-q", p(&data("small.toml")), "--out", p(&out), "--step", "0.5", "--t-final", "3",
+    ]);
+    assert_exit(&output, 0);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["settings"]["integrator"]["step"], 0.5);
+    assert_eq!(summary["settings"]["t_final"], 3.0);
+}
+
+#[test]
+fn simulate_protects_files_it_did_not_write() {
+    let out = temp_dir("foreign");
+    std::fs::write(out.join("arm.svg"), "mine").unwrap();
+    let file = data("small.toml");
+    let args = ["simulate", "-q", p(&file), "--out", p(&out)];
+    let output = lbcs(&args);
+    assert_exit(&output, 1);
+    assert_clean_error(&output);
+    assert!(stderr(&output).contains("--force"));
+    assert_eq!(std::fs::read_to_string(out.join("arm.svg")).unwrap(), "mine");
+
+    let mut forced = args.to_vec();
+    forced.push("--force");
+    assert_exit(&lbcs(&forced), 0);
+    // Now the folder is lbcs's own: a second run overwrites without --force.
+    assert_exit(&lbcs(&args), 0);
+}
+
+#[test]
+fn simulate_creates_nested_output_folders() {
+    let out = temp_dir("nested").join("a/b");
+    assert_exit(&lbcs(&["simulate", "-q", p(&data("small.toml")), "--out", p(&out)]), 0);
+    assert!(out.join("arm.svg").is_file());
+}
+
+#[test]
+fn simulate_png_writes_copies_or_says_why_not() {
+    let out = temp_dir("png");
+    let output = lbcs(&["simulate", "-q", p(&data("small.toml")), "--out", p(&out), "--png"]);
+    match output.status.code() {
+        Some(0) => {
+            let png = std::fs::read(out.join("arm.png")).unwrap();
+            assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        }
+        Some(1) => {
+            assert_clean_error(&output);
+            assert!(stderr(&output).contains("PNG") || stderr(&output).contains("font"));
+        }
+        other => panic!("exit {other:?}: {}", stderr(&output)),
+    }
+}
+
+#[test]
+fn simulate_unknown_builtin_is_a_usage_error() {
+    let output = lbcs(&["simulate", "--builtin", "nope", "--out", p(&temp_dir("x"))]);
+    assert_exit(&output, 2);
+    assert_clean_error(&output);
+    assert!(stderr(&output).contains("paper-rp3"));
+}
+
+#[test]
+fn simulate_file_and_builtin_together_is_a_usage_error() {
+    let output = lbcs(&["simulate", p(&data("small.toml")), "--builtin", "paper-rp3"]);
+    assert_exit(&output, 2);
+}
+
+#[test]
+fn simulate_rejects_an_unreachable_target() {
+    let path = scenario_file("far.toml", &SMALL.replace("a = 1.2\nb = 1.2", "a = 5.0\nb = 5.0"));
+    let output = lbcs(&["simulate", p(&path), "--out", p(&temp_dir("far"))]);
+    assert_exit(&output, 1);
+    assert_clean_error(&output);
+    assert!(stderr(&output).contains("reach"), "{}", stderr(&output));
+}
+
+#[test]
+fn simulate_rejects_a_start_inside_an_obstacle() {
+    let path = scenario_file("inside.toml", &SMALL.replace("oy = 0.7", "oy = 0.0"));
+    let output = lbcs(&["simulate", p(&path), "--out", p(&temp_dir("inside"))]);
+    assert_exit(&output, 1);
+    assert_clean_error(&output);
+    assert!(stderr(&output).contains("obstacles[0]"), "{}", stderr(&output));
+}
+
+#[test]
+fn simulate_rejects_bad_integrator_settings_by_name() {
+    let path = scenario_file("bad-step.toml", &SMALL.replace("step = 0.25", "step = -1.0"));
+    let output = lbcs(&["simulate", p(&path), "--out", p(&temp_dir("badstep"))]);
+    assert_exit(&output, 1);
+    assert!(stderr(&output).contains("simulation.step"), "{}", stderr(&output));
+}
+
+// ---- scenario files ----
+
+#[test]
+fn malformed_toml_names_the_file_line_and_column() {
+    let path = scenario_file("broken.toml", &SMALL.replace("mu = 0.05", "mu = = 0.05"));
+    let output = lbcs(&["check", p(&path)]);
+    assert_exit(&output, 1);
+    assert_clean_error(&output);
+    let err = stderr(&output);
+    let line = SMALL.lines().position(|l| l == "mu = 0.05").unwrap() + 1;
+    assert!(err.contains(&format!("broken.toml:{line}:")), "{err}");
+}
+
+#[test]
+fn an_unknown_key_is_rejected_with_its_name_and_place() {
+    let path = scenario_file("unknown.toml", &SMALL.replace("mu = 0.05", "mu = 0.05\nmuu = 1.0"));
+    let output = lbcs(&["check", p(&path)]);
+    assert_exit(&output, 1);
+    let err = stderr(&output);
+    let line = SMALL.lines().position(|l| l == "mu = 0.05").unwrap() + 2;
+    assert!(err.contains("muu"), "{err}");
+    assert!(err.contains(&format!("unknown.toml:{line}:")), "{err}");
+}
+
+#[test]
+fn a_wrong_type_names_the_field() {
+    let path = scenario_file("type.toml", &SMALL.replace("mu = 0.05", "mu = \"fast\""));
+    let err = stderr(&lbcs(&["check", p(&path)]));
+    assert!(err.contains("gains.mu"), "{err}");
+
+    let json = std::fs::read_to_string(data("small.json"))
+        .unwrap()
+        .replace("\"ro\": 0.2", "\"ro\": \"big\"");
+    let path = scenario_file("type.json", &json);
+    let output = lbcs(&["check", p(&path)]);
+    assert_exit(&output, 1);
+    let err = stderr(&output);
+    assert!(err.contains("obstacles[0].ro"), "{err}");
+    assert!(err.contains("type.json:7:"), "{err}");
+}
+
+#[test]
+fn an_unknown_key_in_json_is_rejected() {
+    let json = std::fs::read_to_string(data("small.json"))
+        .unwrap()
+        .replace("\"radius\": 0.05", "\"radius\": 0.05, \"colour\": 1");
+    let output = lbcs(&["check", p(&scenario_file("unknown.json", &json))]);
+    assert_exit(&output, 1);
+    assert!(stderr(&output).contains("colour"));
+}
+
+#[test]
+fn a_file_without_a_known_extension_is_a_usage_error() {
+    let output = lbcs(&["check", p(&scenario_file("scenario.yaml", SMALL))]);
+    assert_exit(&output, 2);
+}
+
+#[test]
+fn a_missing_file_is_an_error() {
+    let output = lbcs(&["check", "/nonexistent/lbcs.toml"]);
+    assert_exit(&output, 1);
+    assert_clean_error(&output);
+}
+
+#[test]
+fn a_single_gain_applies_to_every_link() {
+    let listed = SMALL.replace("gamma = 0.001", "gamma = [0.001, 0.001]");
+    let a = stdout(&lbcs(&["eval", p(&data("small.toml"))]));
+    let b = stdout(&lbcs(&["eval", p(&scenario_file("listed.toml", &listed))]));
+    assert!(!a.is_empty());
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_gain_list_of_the_wrong_length_names_the_field() {
+    let path = scenario_file("short.toml", &SMALL.replace("phi = [0.05, 0.04]", "phi = [0.05]"));
+    let output = lbcs(&["check", p(&path)]);
+    assert_exit(&output, 1);
+    assert!(stdout(&output).contains("gains.phi"), "{}", stdout(&output));
+}
+
+// ---- eval ----
+
+fn eval_json(args: &[&str]) -> serde_json::Value {
+    let output = lbcs(args);
+    assert_exit(&output, 0);
+    serde_json::from_str(&stdout(&output)).unwrap()
+}
+
+#[test]
+fn eval_reports_the_controller_at_the_initial_state() {
+    let v = eval_json(&["eval", p(&data("small.toml"))]);
+    for key in ["L", "dL_dtheta", "dL_dr", "omega", "v", "l_dot", "x", "y", "obstacles"] {
+        assert!(!v[key].is_null(), "missing {key}: {v}");
+    }
+    assert_eq!(v["x"], 2.0);
+    assert!(v["l_dot"].as_f64().unwrap() < 0.0);
+    let omega = v["omega"].as_f64().unwrap();
+    let d_theta = v["dL_dtheta"].as_f64().unwrap();
+    assert!((omega + 0.05 * d_theta).abs() < 1e-12);
+    let obstacle = &v["obstacles"][0];
+    assert!(obstacle["W"].as_f64().unwrap() > 0.0);
+    assert_eq!(obstacle["regime"], "interior");
+}
+
+#[test]
+fn eval_at_a_given_state_reports_each_lambda_regime() {
+    // Arm along +y: the obstacle at (1.9, 0.7) is behind the segment's base → clamp1.
+    let v = eval_json(&["eval", p(&data("small.toml")), "--theta", "1.5", "--r", "0.2,0.2"]);
+    assert_eq!(v["r"], serde_json::json!([0.2, 0.2]));
+    assert_eq!(v["obstacles"][0]["regime"], "clamp1");
+    // Arm short and pointing at the obstacle, far from it → the end effector is closest: clamp0.
+    let theta = (0.7f64).atan2(1.9).to_string();
+    let v = eval_json(&["eval", p(&data("small.toml")), "--theta", &theta, "--r", "0.1,0.1"]);
+    assert_eq!(v["obstacles"][0]["regime"], "clamp0");
+}
+
+#[test]
+fn eval_inside_an_obstacle_names_the_barrier() {
+    // θ = atan2(0.7, 1.9) points the arm through the obstacle's centre.
+    let theta = (0.7f64).atan2(1.9).to_string();
+    let output = lbcs(&["eval", p(&data("small.toml")), "--theta", &theta, "--r", "0.5,0.5"]);
+    assert_exit(&output, 1);
+    assert_clean_error(&output);
+    assert!(stderr(&output).contains("obstacle 0"), "{}", stderr(&output));
+}
+
+#[test]
+fn eval_beyond_a_link_limit_names_the_barrier() {
+    let output = lbcs(&["eval", p(&data("small.toml")), "--theta", "2", "--r", "1.5,0.5"]);
+    assert_exit(&output, 1);
+    assert!(stderr(&output).contains("extension barrier"), "{}", stderr(&output));
+    let output = lbcs(&["eval", p(&data("small.toml")), "--theta", "2", "--r", "-0.1,0.5"]);
+    assert_exit(&output, 1);
+    assert!(stderr(&output).contains("retraction barrier"), "{}", stderr(&output));
+}
+
+#[test]
+fn eval_with_the_wrong_number_of_links_is_an_error() {
+    let output = lbcs(&["eval", p(&data("small.toml")), "--theta", "2", "--r", "0.5"]);
+    assert_exit(&output, 1);
+    assert!(stderr(&output).contains("2 links"), "{}", stderr(&output));
+}
+
+#[test]
+fn eval_stdin_answers_one_line_per_state() {
+    let input = "{\"theta\": 0.0, \"r\": [0.5, 0.5]}\n\n{\"theta\": 1.0, \"r\": [0.4, 0.3]}\n";
+    let output = lbcs_with_stdin(&["eval", p(&data("small.toml")), "--stdin"], input);
+    assert_exit(&output, 0);
+    let text = stdout(&output);
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    assert_eq!(lines[1]["theta"], 1.0);
+    // The same numbers as the one-shot form.
+    let single = eval_json(&["eval", p(&data("small.toml"))]);
+    assert_eq!(lines[0]["L"], single["L"]);
+}
+
+#[test]
+fn eval_stdin_stops_at_a_bad_line_and_names_it() {
+    let input = "{\"theta\": 0.0, \"r\": [0.5, 0.5]}\n{\"theta\": 0.0}\n";
+    let output = lbcs_with_stdin(&["eval", p(&data("small.toml")), "--stdin"], input);
+    assert_exit(&output, 1);
+    assert!(stderr(&output).contains("line 2"), "{}", stderr(&output));
+    assert_eq!(stdout(&output).lines().count(), 1);
+}
+
+#[test]
+fn eval_without_a_scenario_is_a_usage_error() {
+    assert_exit(&lbcs(&["eval"]), 2);
+}
+
+#[test]
+fn eval_with_a_malformed_state_is_a_usage_error() {
+    assert_exit(&lbcs(&["eval", p(&data("small.toml")), "--r", "a,b"]), 2);
+}
+
+// ---- codegen ----
+
+#[test]
+fn codegen_prints_the_kernel_exactly_as_the_generator_does() {
+    let output = lbcs(&["codegen", "--n", "2"]);
+    assert_exit(&output, 0);
+    let expected = lbcs_codegen::link_kernels(2, &Default::default()).unwrap();
+    assert_eq!(stdout(&output), expected);
+}
+
+#[test]
+fn codegen_stats_adds_op_counts() {
+    let output = lbcs(&["codegen", "--n", "2", "--stats"]);
+    assert_exit(&output, 0);
+    let text = stdout(&output);
+    assert!(text.contains("Op counts"), "{text}");
+    assert!(text.contains("total"), "{text}");
+}
+
+#[test]
+fn codegen_obstacles_prints_the_obstacle_kernels() {
+    let output = lbcs(&["codegen", "--obstacles"]);
+    assert_exit(&output, 0);
+    assert_eq!(
+        stdout(&output),
+        lbcs_codegen::obstacle_kernels(&Default::default()).unwrap()
+    );
+}
+
+#[test]
+fn codegen_rejects_zero_links_and_missing_n() {
+    let output = lbcs(&["codegen", "--n", "0"]);
+    assert_exit(&output, 1);
+    assert_clean_error(&output);
+    assert_exit(&lbcs(&["codegen"]), 2);
+}
+
+// ---- scenarios ----
+
+#[test]
+fn scenarios_lists_the_builtins() {
+    let output = lbcs(&["scenarios"]);
+    assert_exit(&output, 0);
+    let text = stdout(&output);
+    assert!(text.contains("paper-rp3") && text.contains("paper-rp4"), "{text}");
+}
+
+#[test]
+fn scenarios_show_round_trips_through_a_file() {
+    for name in ["paper-rp3", "paper-rp4"] {
+        let output = lbcs(&["scenarios", "--show", name]);
+        assert_exit(&output, 0);
+        let path = scenario_file(&format!("{name}.toml"), &stdout(&output));
+        // Same scenario: the same evaluation as the built-in itself, bit for bit.
+        let from_file = eval_json(&["eval", p(&path)]);
+        let builtin = eval_json(&["eval", "--builtin", name]);
+        assert_eq!(from_file, builtin, "{name}");
+        assert_exit(&lbcs(&["check", p(&path)]), 0);
+    }
+}
+
+#[test]
+fn scenarios_show_unknown_is_a_usage_error() {
+    let output = lbcs(&["scenarios", "--show", "paper-rp9"]);
+    assert_exit(&output, 2);
+    assert_clean_error(&output);
+}
+
+// ---- check ----
+
+#[test]
+fn check_accepts_a_valid_file() {
+    let output = lbcs(&["check", p(&data("small.toml"))]);
+    assert_exit(&output, 0);
+    assert!(stdout(&output).contains("valid"));
+}
+
+#[test]
+fn check_prints_every_error_and_fails() {
+    let bad = SMALL
+        .replace("a = 1.2\nb = 1.2", "a = 5.0\nb = 5.0")
+        .replace("oy = 0.7", "oy = 0.0");
+    let output = lbcs(&["check", p(&scenario_file("bad.toml", &bad))]);
+    assert_exit(&output, 1);
+    let text = stdout(&output);
+    assert!(text.contains("error: target"), "{text}");
+    assert!(text.contains("error: obstacles[0]"), "{text}");
+}
+
+#[test]
+fn check_prints_warnings_without_failing() {
+    // An obstacle on the line of sight from the base to the target, clear of the start pose.
+    let blocked = SMALL.replace("ox = 1.9\noy = 0.7", "ox = 0.9\noy = 0.9");
+    let output = lbcs(&["check", p(&scenario_file("blocked.toml", &blocked))]);
+    assert_exit(&output, 0);
+    assert!(stdout(&output).contains("warning: obstacles[0] blocks the line of sight"), "{}", stdout(&output));
+}
+
+#[test]
+fn check_reports_a_bad_number_by_field() {
+    let path = scenario_file("neg.toml", &SMALL.replace("alpha = 0.5", "alpha = -0.5"));
+    let output = lbcs(&["check", p(&path)]);
+    assert_exit(&output, 1);
+    assert!(stdout(&output).contains("gains.alpha"), "{}", stdout(&output));
+}
+
+// ---- conventions ----
+
+#[test]
+fn every_subcommand_help_has_an_example() {
+    for command in ["simulate", "eval", "codegen", "scenarios", "check"] {
+        let output = lbcs(&[command, "--help"]);
+        assert_exit(&output, 0);
+        let text = stdout(&output);
+        assert!(text.contains("Examples:") && text.contains(&format!("lbcs {command}")), "{command}: {text}");
+    }
+}
+
+#[test]
+fn an_unknown_subcommand_or_flag_is_a_usage_error() {
+    assert_exit(&lbcs(&["frobnicate"]), 2);
+    assert_exit(&lbcs(&["check", "--frob"]), 2);
+}
