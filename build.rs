@@ -51,5 +51,55 @@ fn main() {
         .unwrap_or_else(|error| panic!("lbcs-codegen failed for the dispatch: {error}"));
     include("dispatch.rs", &dispatch);
 
+    // Kernels with a deliberate error in the derivative, for the property tests to prove that
+    // they catch one (tests/properties.rs). Small, and never called by the library.
+    let mut mutants = String::from(
+        "/// Kernels with a deliberate error in their derivative (lbcs-codegen's test-only `Mutation`\n\
+         /// option): the property tests prove that they catch each one. Never use them.\n\
+         #[doc(hidden)]\npub mod mutants {\n",
+    );
+    for (name, mutation) in MUTANTS {
+        let options = lbcs_codegen::Options {
+            mutation: Some(mutation),
+            ..options
+        };
+        let source = match mutation {
+            lbcs_codegen::Mutation::ObstacleThetaSinTerm => {
+                lbcs_codegen::obstacle_kernels(&options)
+            }
+            _ => lbcs_codegen::link_kernels(3, &options),
+        }
+        .unwrap_or_else(|error| panic!("lbcs-codegen failed for the mutant {name}: {error}"));
+        let file = format!("mutant_{name}.rs");
+        write_if_changed(&out_dir.join(&file), &source);
+        mutants.push_str(&format!(
+            "    /// Mutant `{name}`.\n    pub mod {name} {{\n        use super::super::*;\n        \
+             include!(concat!(env!(\"OUT_DIR\"), \"/{file}\"));\n    }}\n"
+        ));
+    }
+    mutants.push_str("}\n");
+    write_if_changed(&out_dir.join("mutants.rs"), &mutants);
+    includes.push_str("include!(concat!(env!(\"OUT_DIR\"), \"/mutants.rs\"));\n");
+
     write_if_changed(&out_dir.join("kernels.rs"), &includes);
 }
+
+/// The mutants, by module name: each drops one term of the derivative.
+const MUTANTS: [(&str, lbcs_codegen::Mutation); 4] = [
+    (
+        "obstacle_sum_prismatic",
+        lbcs_codegen::Mutation::ObstacleSumPrismatic,
+    ),
+    (
+        "obstacle_sum_theta",
+        lbcs_codegen::Mutation::ObstacleSumTheta,
+    ),
+    (
+        "first_link_barrier",
+        lbcs_codegen::Mutation::FirstLinkBarrier,
+    ),
+    (
+        "obstacle_theta_sin_term",
+        lbcs_codegen::Mutation::ObstacleThetaSinTerm,
+    ),
+];
