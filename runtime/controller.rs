@@ -183,10 +183,11 @@ fn check_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<(), ScenarioEr
     Ok(())
 }
 
+/// Parameters with `n` known at run time.
+type DynParameters = Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>;
+
 /// Splits a validated scenario into the kernels' parameter layout.
-fn parameters(
-    scenario: &Scenario,
-) -> Result<Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>, ScenarioError> {
+fn parameters(scenario: &Scenario) -> Result<DynParameters, ScenarioError> {
     scenario.validate()?;
     let gains = &scenario.gains;
     let links: Vec<Link<f64>> = scenario
@@ -305,7 +306,7 @@ pub struct DynControl {
 /// The controller for an arm whose number of links is known at run time (a scenario file).
 #[derive(Clone, Debug, PartialEq)]
 pub struct DynController {
-    parameters: Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>,
+    parameters: DynParameters,
 }
 
 impl DynController {

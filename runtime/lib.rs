@@ -15,6 +15,10 @@
 //! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+#![allow(
+    clippy::neg_cmp_op_on_partial_ord,
+    reason = "`!(x > 0.0)` is the domain test that also rejects NaN"
+)]
 
 mod builtin;
 mod controller;
