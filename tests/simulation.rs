@@ -1,0 +1,331 @@
+//! The closed-loop simulation: the paper's scenarios, the guards, the outcomes and the recording.
+
+use lbcs::simulation::{
+    Integrator, Outcome, Recording, Run, Sample, Settings, simulate, simulate_with,
+};
+use lbcs::{Coverage, DynController, Obstacle, Scenario, ScenarioError, Target, builtin};
+
+fn paper(name: &str) -> Scenario {
+    builtin(name).expect("a built-in scenario")
+}
+
+fn run(scenario: &Scenario, integrator: Integrator, recording: Recording) -> Run {
+    let settings = Settings {
+        integrator,
+        recording,
+        ..Settings::default()
+    };
+    simulate(scenario, &settings).expect("a valid scenario")
+}
+
+fn arrival(run: &Run) -> f64 {
+    match run.outcome {
+        Outcome::Arrived { time } => time,
+        ref other => panic!("expected arrival, got {other}"),
+    }
+}
+
+const RK4_HALF: Integrator = Integrator::Rk4 { step: 0.5 };
+
+/// Every recorded sample is in the domain, finite, and clear of every obstacle.
+fn assert_in_domain(scenario: &Scenario, samples: &[Sample]) {
+    assert!(!samples.is_empty());
+    for s in samples {
+        assert!(s.t.is_finite() && s.value.is_finite() && s.l_dot.is_finite(), "{s:?}");
+        assert!(s.x.is_finite() && s.y.is_finite() && s.theta.is_finite(), "{s:?}");
+        for (&r, &r_max) in s.r.iter().zip(&scenario.arm.r_max) {
+            assert!(r > 0.0 && r < r_max, "link outside its travel: {s:?}");
+        }
+        assert_eq!(s.clearance.len(), scenario.obstacles.len());
+        assert!(s.clearance.iter().all(|&c| c > 0.0), "touches an obstacle: {s:?}");
+    }
+}
+
+#[test]
+fn paper_scenarios_arrive_with_both_integrators_at_the_same_time() {
+    for name in ["paper-rp3", "paper-rp4"] {
+        let scenario = paper(name);
+        let adaptive = run(&scenario, Integrator::default(), Recording::Nothing);
+        let fixed = run(&scenario, RK4_HALF, Recording::Nothing);
+        let (t_dp, t_rk) = (arrival(&adaptive), arrival(&fixed));
+        println!(
+            "{name}: DP arrives at {t_dp:.6} ({}), RK4 h = 0.5 at {t_rk:.6} ({})",
+            adaptive.stats, fixed.stats
+        );
+        assert!((t_dp - t_rk).abs() <= 1e-3 * t_rk, "{t_dp} vs {t_rk}");
+        // The slow final approach puts arrival in the thousands of time units.
+        assert!(t_rk > 1000.0 && t_rk < 20000.0, "{t_rk}");
+        for r in [&adaptive, &fixed] {
+            assert_eq!(r.summary.arrival_time, Some(arrival(r)));
+            assert!(r.summary.final_distance <= scenario.target.radius);
+            assert!(r.trajectory.is_empty());
+            assert!(r.stats.gradient_evaluations > r.stats.accepted_steps);
+        }
+        // RK4 evaluates four stages per step, and nothing else.
+        assert_eq!(fixed.stats.gradient_evaluations, 4 * fixed.stats.accepted_steps + 1);
+        assert_eq!(fixed.stats.rejected_steps, 0);
+        // Adaptive steps are far fewer than RK4's at h = 0.5.
+        assert!(adaptive.stats.gradient_evaluations * 5 < fixed.stats.gradient_evaluations);
+    }
+}
+
+#[test]
+fn clearance_stays_positive_and_adaptive_steps_never_raise_l() {
+    for name in ["paper-rp3", "paper-rp4"] {
+        let scenario = paper(name);
+        for (integrator, recording) in [
+            (Integrator::default(), Recording::EveryStep),
+            (Integrator::default(), Recording::Every(25.0)),
+            (RK4_HALF, Recording::Every(25.0)),
+        ] {
+            let r = run(&scenario, integrator, recording);
+            assert_in_domain(&scenario, &r.trajectory);
+            let summary = &r.summary;
+            assert!(summary.min_clearance.iter().all(|&c| c > 0.0), "{summary:?}");
+            assert!(summary.min_retraction > 0.0 && summary.min_extension > 0.0);
+            // The summary is over every accepted step, so it bounds every sample.
+            for s in &r.trajectory {
+                for (c, min) in s.clearance.iter().zip(&summary.min_clearance) {
+                    assert!(c >= min || recording != Recording::EveryStep);
+                }
+            }
+            assert_eq!(r.stats.value_rises, 0, "{name} {integrator:?}");
+        }
+        // Independently of the counter: L never rises from one accepted DP state to the next.
+        let r = run(&scenario, Integrator::default(), Recording::EveryStep);
+        assert!(r.stats.rejected_steps > 0, "the guards were never exercised");
+        for pair in r.trajectory.windows(2) {
+            assert!(pair[1].value <= pair[0].value * (1.0 + 1e-10), "{pair:?}");
+            assert!(pair[1].l_dot <= 0.0);
+        }
+    }
+}
+
+#[test]
+fn arrival_is_located_inside_the_step() {
+    let scenario = paper("paper-rp3");
+    let r = run(&scenario, Integrator::Rk4 { step: 4.0 }, Recording::EveryStep);
+    let time = arrival(&r);
+    let (a, b, radius) = (scenario.target.a, scenario.target.b, scenario.target.radius);
+    let inside = |s: &Sample| (s.x - a).hypot(s.y - b) <= radius;
+    let first = r.trajectory.iter().position(inside).expect("an arrived sample");
+    let (before, after) = (&r.trajectory[first - 1], &r.trajectory[first]);
+    assert!(before.t < time && time < after.t, "{} < {time} < {}", before.t, after.t);
+    // Not rounded to a step: it agrees with the h = 0.5 run far better than h = 4.
+    let reference = arrival(&run(&scenario, RK4_HALF, Recording::Nothing));
+    assert!((time - reference).abs() < 0.05, "{time} vs {reference}");
+}
+
+#[test]
+fn recording_every_dt_samples_the_multiples_and_does_not_change_the_run() {
+    let scenario = paper("paper-rp3");
+    let plain = run(&scenario, Integrator::default(), Recording::Nothing);
+    let recorded = run(&scenario, Integrator::default(), Recording::Every(10.0));
+    assert_eq!(plain.outcome, recorded.outcome);
+    assert_eq!(plain.summary, recorded.summary);
+    assert_eq!(plain.stats.gradient_evaluations, recorded.stats.gradient_evaluations);
+    let (last, regular) = recorded.trajectory.split_last().expect("samples");
+    for (i, s) in regular.iter().enumerate() {
+        assert!((s.t - 10.0 * i as f64).abs() < 1e-9, "{} at {i}", s.t);
+        assert!(s.step > 0.0 || i == 0);
+    }
+    assert_eq!(last.t, recorded.summary.final_time);
+    assert_eq!(last.r, recorded.summary.final_state.r);
+    assert_eq!(recorded.stats.sample_evaluations as usize, regular.len());
+}
+
+/// The RP³ arm, pointing along +x, with a target at 60° and one obstacle at `angle` (degrees) and
+/// `distance` from the base.
+fn sweep(angle: f64, distance: f64, ro: f64, target_angle: f64, coverage: Coverage) -> Scenario {
+    let mut scenario = paper("paper-rp3");
+    let (t, o) = (target_angle.to_radians(), angle.to_radians());
+    scenario.target = Target {
+        a: 5.8 * t.cos(),
+        b: 5.8 * t.sin(),
+        radius: 0.1,
+    };
+    scenario.obstacles = vec![Obstacle {
+        ox: distance * o.cos(),
+        oy: distance * o.sin(),
+        ro,
+        beta: 0.01,
+    }];
+    scenario.coverage = coverage;
+    scenario
+}
+
+#[test]
+fn an_obstacle_against_the_side_of_the_arm_traps_it_in_a_local_minimum() {
+    // Mid-arm (the arm is 5.8 long), 25° round, in the way of the sweep to the target at 60°.
+    let scenario = sweep(25.0, 3.0, 0.5, 60.0, Coverage::WholeArm);
+    assert!(scenario.validate().expect("valid").is_empty());
+    let settings = Settings::default();
+    let mut calls = 0;
+    let r = simulate_with(&scenario, &settings, |_| calls += 1).unwrap();
+    let Outcome::LocalMinimum {
+        time,
+        theta,
+        r: ref links,
+        value,
+        gradient_norm,
+    } = r.outcome
+    else {
+        panic!("expected a local minimum, got {}", r.outcome);
+    };
+    println!("{} ({})", r.outcome, r.stats);
+    assert!(time < 0.5 * settings.t_final, "detected late: {time}");
+    // Stuck before the obstacle, far from the target, with L well above zero.
+    let obstacle_angle = 25f64.to_radians();
+    assert!(theta > 0.0 && theta < obstacle_angle, "{theta}");
+    assert!(value > 1.0 && gradient_norm < 1e-3);
+    assert_eq!(links, &r.summary.final_state.r);
+    assert!(r.summary.final_distance > 1.0);
+    assert!(r.summary.arrival_time.is_none());
+    assert!(r.summary.min_clearance[0] > 0.0);
+    assert_eq!(calls as u64, r.stats.accepted_steps / 1000);
+    // RK4 gets stuck too.
+    let fixed = simulate(
+        &scenario,
+        &Settings {
+            integrator: Integrator::Rk4 { step: 2.0 },
+            ..settings
+        },
+    )
+    .unwrap();
+    assert!(matches!(fixed.outcome, Outcome::LocalMinimum { .. }), "{}", fixed.outcome);
+}
+
+/// Distance from the obstacle's centre to the revolute base link, the segment `[0, l]` of the arm.
+fn base_link_distance(scenario: &Scenario, s: &Sample) -> f64 {
+    let o = &scenario.obstacles[0];
+    let (c, si) = (s.theta.cos(), s.theta.sin());
+    let along = (o.ox * c + o.oy * si).clamp(0.0, scenario.arm.base);
+    (along * c - o.ox).hypot(along * si - o.oy)
+}
+
+#[test]
+fn the_papers_coverage_lets_the_base_link_cut_an_obstacle_and_whole_arm_coverage_avoids_it() {
+    // Inside radius l = 4, on the way from θ = 0 to the target at 90°.
+    let prismatic = sweep(45.0, 2.0, 0.5, 90.0, Coverage::Prismatic);
+    let warnings = prismatic.validate().expect("warned, not rejected");
+    assert!(
+        warnings
+            .iter()
+            .any(|w| matches!(w, lbcs::ScenarioWarning::UnprotectedBaseLink { .. })),
+        "{warnings:?}"
+    );
+    let r = run(&prismatic, Integrator::default(), Recording::Every(5.0));
+    arrival(&r);
+    let ro = prismatic.obstacles[0].ro;
+    let deepest = r
+        .trajectory
+        .iter()
+        .map(|s| base_link_distance(&prismatic, s))
+        .fold(f64::INFINITY, f64::min);
+    assert!(deepest < ro, "the base link never entered: {deepest}");
+    // ... while the protected (prismatic) segment stays clear.
+    assert_in_domain(&prismatic, &r.trajectory);
+
+    let mut whole = prismatic.clone();
+    whole.coverage = Coverage::WholeArm;
+    assert!(whole.validate().expect("valid").is_empty());
+    let r = run(&whole, Integrator::default(), Recording::Every(5.0));
+    assert!(r.summary.arrival_time.is_none(), "{}", r.outcome);
+    assert_in_domain(&whole, &r.trajectory);
+    assert!(r.summary.min_clearance[0] > 0.0);
+    for s in &r.trajectory {
+        assert!(base_link_distance(&whole, s) > ro, "{s:?}");
+    }
+}
+
+#[test]
+fn a_too_large_rk4_step_is_detected_and_never_reports_a_nan() {
+    let scenario = paper("paper-rp4");
+    let controller = DynController::new(&scenario).unwrap();
+    let r = run(&scenario, Integrator::Rk4 { step: 8.0 }, Recording::EveryStep);
+    println!("RK4 h = 8: {} ({})", r.outcome, r.stats);
+    assert!(
+        r.stats.value_rises > 0 || matches!(r.outcome, Outcome::LeftDomain { .. }),
+        "{} {}",
+        r.outcome,
+        r.stats
+    );
+    assert_in_domain(&scenario, &r.trajectory);
+    let last = &r.summary.final_state;
+    assert!(controller.value(last.theta, &last.r).is_ok());
+    assert!(r.summary.final_value.is_finite());
+    // Within the accurate range, no step raises L.
+    let r = run(&scenario, Integrator::Rk4 { step: 4.0 }, Recording::Nothing);
+    assert_eq!(r.stats.value_rises, 0);
+}
+
+#[test]
+fn after_arrival_the_run_continues_on_request() {
+    let scenario = paper("paper-rp3");
+    let stop = run(&scenario, Integrator::default(), Recording::Nothing);
+    let settings = Settings {
+        continue_after_arrival: true,
+        t_final: 4000.0,
+        ..Settings::default()
+    };
+    let on = simulate(&scenario, &settings).unwrap();
+    assert_eq!(on.outcome, stop.outcome);
+    assert_eq!(on.summary.final_time, 4000.0);
+    assert!(on.summary.final_distance < 0.5 * stop.summary.final_distance);
+    // Long enough, L falls below its tolerance.
+    let settings = Settings {
+        t_final: 1e5,
+        ..settings
+    };
+    let on = simulate(&scenario, &settings).unwrap();
+    assert!(matches!(on.outcome, Outcome::Converged { .. }), "{}", on.outcome);
+    assert!(on.summary.final_value <= settings.converged_value);
+    assert_eq!(on.summary.arrival_time, stop.summary.arrival_time);
+}
+
+#[test]
+fn limits_end_the_run() {
+    let scenario = paper("paper-rp4");
+    let time = Settings {
+        t_final: 100.0,
+        ..Settings::default()
+    };
+    let r = simulate(&scenario, &time).unwrap();
+    assert_eq!(r.outcome, Outcome::TimeLimit { time: 100.0 });
+    assert_eq!(r.summary.final_time, 100.0);
+    let steps = Settings {
+        max_steps: 7,
+        ..Settings::default()
+    };
+    let r = simulate(&scenario, &steps).unwrap();
+    assert!(matches!(r.outcome, Outcome::StepLimit { steps: 7, .. }), "{}", r.outcome);
+    assert_eq!(r.stats.accepted_steps, 7);
+}
+
+#[test]
+fn invalid_settings_and_scenarios_are_errors_naming_the_field() {
+    let scenario = paper("paper-rp3");
+    let bad = Settings {
+        t_final: -1.0,
+        ..Settings::default()
+    };
+    assert_eq!(
+        simulate(&scenario, &bad).unwrap_err(),
+        ScenarioError::NotPositive {
+            field: "simulation.t_final".into(),
+            value: -1.0
+        }
+    );
+    let bad = Settings {
+        integrator: Integrator::Rk4 { step: f64::NAN },
+        ..Settings::default()
+    };
+    assert!(matches!(
+        bad.validate(),
+        Err(ScenarioError::NotFinite { ref field, .. }) if field == "simulation.integrator.step"
+    ));
+    let mut broken = scenario.clone();
+    broken.arm.base = 0.0;
+    assert!(simulate(&broken, &Settings::default()).is_err());
+    assert!(Settings::default().validate().is_ok());
+}
