@@ -273,6 +273,10 @@ pub struct Stats {
     pub accepted_steps: u64,
     /// Rejected steps (error too large, a stage outside the domain, or `L` rose).
     pub rejected_steps: u64,
+    /// Of the rejected steps, those with a stage outside the domain (DP's first guard).
+    pub domain_rejections: u64,
+    /// Of the rejected steps, those that would have raised `L` (DP's second guard).
+    pub rise_rejections: u64,
     /// Accepted steps on which `L` rose: zero for DP by construction, a warning sign for RK4.
     pub value_rises: u64,
 }
@@ -281,8 +285,14 @@ impl fmt::Display for Stats {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{} gradient evaluations, {} accepted / {} rejected steps, {} steps where L rose",
-            self.gradient_evaluations, self.accepted_steps, self.rejected_steps, self.value_rises
+            "{} gradient evaluations, {} accepted / {} rejected steps ({} outside the domain, \
+             {} raising L), {} accepted steps where L rose",
+            self.gradient_evaluations,
+            self.accepted_steps,
+            self.rejected_steps,
+            self.domain_rejections,
+            self.rise_rejections,
+            self.value_rises
         )
     }
 }
@@ -623,6 +633,7 @@ impl<'a> Engine<'a> {
                     let error = match self.try_step(DP, h_try) {
                         Err(error) => {
                             self.stats.rejected_steps += 1;
+                            self.stats.domain_rejections += 1;
                             if h_try * 0.25 < h_min {
                                 return Outcome::LeftDomain {
                                     time: self.t,
@@ -650,6 +661,7 @@ impl<'a> Engine<'a> {
                     }
                     if self.rose(self.p0.value, self.p1.value) {
                         self.stats.rejected_steps += 1;
+                        self.stats.rise_rejections += 1;
                         if h_try * 0.5 < h_min {
                             // No step, however small, lowers L measurably: L is stationary.
                             return self.stationary();

@@ -31,13 +31,22 @@ const RK4_HALF: Integrator = Integrator::Rk4 { step: 0.5 };
 fn assert_in_domain(scenario: &Scenario, samples: &[Sample]) {
     assert!(!samples.is_empty());
     for s in samples {
-        assert!(s.t.is_finite() && s.value.is_finite() && s.l_dot.is_finite(), "{s:?}");
-        assert!(s.x.is_finite() && s.y.is_finite() && s.theta.is_finite(), "{s:?}");
+        assert!(
+            s.t.is_finite() && s.value.is_finite() && s.l_dot.is_finite(),
+            "{s:?}"
+        );
+        assert!(
+            s.x.is_finite() && s.y.is_finite() && s.theta.is_finite(),
+            "{s:?}"
+        );
         for (&r, &r_max) in s.r.iter().zip(&scenario.arm.r_max) {
             assert!(r > 0.0 && r < r_max, "link outside its travel: {s:?}");
         }
         assert_eq!(s.clearance.len(), scenario.obstacles.len());
-        assert!(s.clearance.iter().all(|&c| c > 0.0), "touches an obstacle: {s:?}");
+        assert!(
+            s.clearance.iter().all(|&c| c > 0.0),
+            "touches an obstacle: {s:?}"
+        );
     }
 }
 
@@ -62,7 +71,10 @@ fn paper_scenarios_arrive_with_both_integrators_at_the_same_time() {
             assert!(r.stats.gradient_evaluations > r.stats.accepted_steps);
         }
         // RK4 evaluates four stages per step, and nothing else.
-        assert_eq!(fixed.stats.gradient_evaluations, 4 * fixed.stats.accepted_steps + 1);
+        assert_eq!(
+            fixed.stats.gradient_evaluations,
+            4 * fixed.stats.accepted_steps + 1
+        );
         assert_eq!(fixed.stats.rejected_steps, 0);
         // Adaptive steps are far fewer than RK4's at h = 0.5.
         assert!(adaptive.stats.gradient_evaluations * 5 < fixed.stats.gradient_evaluations);
@@ -81,7 +93,10 @@ fn clearance_stays_positive_and_adaptive_steps_never_raise_l() {
             let r = run(&scenario, integrator, recording);
             assert_in_domain(&scenario, &r.trajectory);
             let summary = &r.summary;
-            assert!(summary.min_clearance.iter().all(|&c| c > 0.0), "{summary:?}");
+            assert!(
+                summary.min_clearance.iter().all(|&c| c > 0.0),
+                "{summary:?}"
+            );
             assert!(summary.min_retraction > 0.0 && summary.min_extension > 0.0);
             // The summary is over every accepted step, so it bounds every sample.
             for s in &r.trajectory {
@@ -93,7 +108,10 @@ fn clearance_stays_positive_and_adaptive_steps_never_raise_l() {
         }
         // Independently of the counter: L never rises from one accepted DP state to the next.
         let r = run(&scenario, Integrator::default(), Recording::EveryStep);
-        assert!(r.stats.rejected_steps > 0, "the guards were never exercised");
+        assert!(
+            r.stats.rejected_steps > 0,
+            "the guards were never exercised"
+        );
         for pair in r.trajectory.windows(2) {
             assert!(pair[1].value <= pair[0].value * (1.0 + 1e-10), "{pair:?}");
             assert!(pair[1].l_dot <= 0.0);
@@ -104,13 +122,26 @@ fn clearance_stays_positive_and_adaptive_steps_never_raise_l() {
 #[test]
 fn arrival_is_located_inside_the_step() {
     let scenario = paper("paper-rp3");
-    let r = run(&scenario, Integrator::Rk4 { step: 4.0 }, Recording::EveryStep);
+    let r = run(
+        &scenario,
+        Integrator::Rk4 { step: 4.0 },
+        Recording::EveryStep,
+    );
     let time = arrival(&r);
     let (a, b, radius) = (scenario.target.a, scenario.target.b, scenario.target.radius);
     let inside = |s: &Sample| (s.x - a).hypot(s.y - b) <= radius;
-    let first = r.trajectory.iter().position(inside).expect("an arrived sample");
+    let first = r
+        .trajectory
+        .iter()
+        .position(inside)
+        .expect("an arrived sample");
     let (before, after) = (&r.trajectory[first - 1], &r.trajectory[first]);
-    assert!(before.t < time && time < after.t, "{} < {time} < {}", before.t, after.t);
+    assert!(
+        before.t < time && time < after.t,
+        "{} < {time} < {}",
+        before.t,
+        after.t
+    );
     // Not rounded to a step: it agrees with the h = 0.5 run far better than h = 4.
     let reference = arrival(&run(&scenario, RK4_HALF, Recording::Nothing));
     assert!((time - reference).abs() < 0.05, "{time} vs {reference}");
@@ -123,7 +154,10 @@ fn recording_every_dt_samples_the_multiples_and_does_not_change_the_run() {
     let recorded = run(&scenario, Integrator::default(), Recording::Every(10.0));
     assert_eq!(plain.outcome, recorded.outcome);
     assert_eq!(plain.summary, recorded.summary);
-    assert_eq!(plain.stats.gradient_evaluations, recorded.stats.gradient_evaluations);
+    assert_eq!(
+        plain.stats.gradient_evaluations,
+        recorded.stats.gradient_evaluations
+    );
     let (last, regular) = recorded.trajectory.split_last().expect("samples");
     for (i, s) in regular.iter().enumerate() {
         assert!((s.t - 10.0 * i as f64).abs() < 1e-9, "{} at {i}", s.t);
@@ -192,7 +226,11 @@ fn an_obstacle_against_the_side_of_the_arm_traps_it_in_a_local_minimum() {
         },
     )
     .unwrap();
-    assert!(matches!(fixed.outcome, Outcome::LocalMinimum { .. }), "{}", fixed.outcome);
+    assert!(
+        matches!(fixed.outcome, Outcome::LocalMinimum { .. }),
+        "{}",
+        fixed.outcome
+    );
 }
 
 /// Distance from the obstacle's centre to the revolute base link, the segment `[0, l]` of the arm.
@@ -242,7 +280,11 @@ fn the_papers_coverage_lets_the_base_link_cut_an_obstacle_and_whole_arm_coverage
 fn a_too_large_rk4_step_is_detected_and_never_reports_a_nan() {
     let scenario = paper("paper-rp4");
     let controller = DynController::new(&scenario).unwrap();
-    let r = run(&scenario, Integrator::Rk4 { step: 8.0 }, Recording::EveryStep);
+    let r = run(
+        &scenario,
+        Integrator::Rk4 { step: 8.0 },
+        Recording::EveryStep,
+    );
     println!("RK4 h = 8: {} ({})", r.outcome, r.stats);
     assert!(
         r.stats.value_rises > 0 || matches!(r.outcome, Outcome::LeftDomain { .. }),
@@ -278,7 +320,11 @@ fn after_arrival_the_run_continues_on_request() {
         ..settings
     };
     let on = simulate(&scenario, &settings).unwrap();
-    assert!(matches!(on.outcome, Outcome::Converged { .. }), "{}", on.outcome);
+    assert!(
+        matches!(on.outcome, Outcome::Converged { .. }),
+        "{}",
+        on.outcome
+    );
     assert!(on.summary.final_value <= settings.converged_value);
     assert_eq!(on.summary.arrival_time, stop.summary.arrival_time);
 }
@@ -298,7 +344,11 @@ fn limits_end_the_run() {
         ..Settings::default()
     };
     let r = simulate(&scenario, &steps).unwrap();
-    assert!(matches!(r.outcome, Outcome::StepLimit { steps: 7, .. }), "{}", r.outcome);
+    assert!(
+        matches!(r.outcome, Outcome::StepLimit { steps: 7, .. }),
+        "{}",
+        r.outcome
+    );
     assert_eq!(r.stats.accepted_steps, 7);
 }
 
@@ -328,4 +378,31 @@ fn invalid_settings_and_scenarios_are_errors_naming_the_field() {
     broken.arm.base = 0.0;
     assert!(simulate(&broken, &Settings::default()).is_err());
     assert!(Settings::default().validate().is_ok());
+}
+
+#[test]
+fn loose_tolerances_are_caught_by_the_guards() {
+    // Error control alone would let these steps cross a barrier or raise L; the guards do not.
+    for name in ["paper-rp3", "paper-rp4"] {
+        let scenario = paper(name);
+        let loose = Integrator::DormandPrince {
+            rtol: 0.1,
+            atol: 0.1,
+            initial_step: 1.0,
+            max_step: 1e4,
+        };
+        let r = run(&scenario, loose, Recording::EveryStep);
+        println!("{name}, rtol = atol = 0.1: {} ({})", r.outcome, r.stats);
+        assert!(
+            r.stats.domain_rejections + r.stats.rise_rejections > 0,
+            "{}",
+            r.stats
+        );
+        assert_eq!(r.stats.value_rises, 0);
+        assert_in_domain(&scenario, &r.trajectory);
+        for pair in r.trajectory.windows(2) {
+            assert!(pair[1].value <= pair[0].value * (1.0 + 1e-10), "{pair:?}");
+        }
+        assert!(r.summary.arrival_time.is_some(), "{}", r.outcome);
+    }
 }
