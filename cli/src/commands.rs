@@ -10,7 +10,8 @@ use crate::source;
 /// the op counts as comments, so that the output stays a Rust file.
 pub fn codegen(n: Option<usize>, stats: bool, obstacles: bool) -> Result<ExitCode> {
     let options = lbcs_codegen::Options::default();
-    let failed = |e: lbcs_codegen::Error| CliError::input(format!("cannot generate the kernels: {e}"));
+    let failed =
+        |e: lbcs_codegen::Error| CliError::input(format!("cannot generate the kernels: {e}"));
     let (source, kernel_stats) = match (obstacles, n) {
         (true, _) => (
             lbcs_codegen::obstacle_kernels(&options).map_err(failed)?,

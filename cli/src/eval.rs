@@ -53,7 +53,12 @@ struct ObstacleEvaluation {
 }
 
 /// Runs `lbcs eval`.
-pub fn run(loaded: &Loaded, theta: Option<f64>, r: Option<Vec<f64>>, stdin: bool) -> Result<ExitCode> {
+pub fn run(
+    loaded: &Loaded,
+    theta: Option<f64>,
+    r: Option<Vec<f64>>,
+    stdin: bool,
+) -> Result<ExitCode> {
     let report = loaded.validate()?;
     loaded.warn(&report);
     let controller = DynController::new(&loaded.scenario)

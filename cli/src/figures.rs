@@ -7,35 +7,36 @@ use lbcs::Scenario;
 use plotters::prelude::*;
 
 use crate::error::{CliError, Result};
-use crate::sim::{Run, Sample};
 use crate::source::Loaded;
+use lbcs::simulation::{Run, Sample};
 
-/// How many arms `arm.svg` draws at most (the start, the end and log-spaced times between).
-const SNAPSHOTS: usize = 6;
+/// How many arms `arm.svg` draws at most.
+const SNAPSHOTS: usize = 7;
 
-/// The samples drawn as arms: t = 0, the last sample, and times spaced evenly in log t between,
-/// because the motion is fast at first and slow near the target (math.md, "final approach").
+/// The samples drawn as arms: the start, the end, and samples spaced evenly along the end
+/// effector's path between. Even spacing in time would crowd the arms where the motion is slow
+/// (near the target and beside obstacles) and miss the passages that matter.
 pub fn snapshot_indices(trajectory: &[Sample]) -> Vec<usize> {
     let Some(last) = trajectory.len().checked_sub(1) else {
         return Vec::new();
     };
-    let t_end = trajectory[last].t;
-    let t_first = trajectory
-        .iter()
-        .map(|s| s.t)
-        .find(|&t| t > 0.0)
-        .unwrap_or(t_end)
-        .max(t_end * 1e-3);
-    let mut indices = vec![0];
-    let inner = SNAPSHOTS - 2;
-    if t_end > 0.0 && t_first < t_end {
-        let ratio = (t_end / t_first).ln();
-        for j in 0..inner {
-            let t = t_first * (ratio * j as f64 / inner as f64).exp();
-            let index = trajectory.partition_point(|s| s.t < t).min(last);
-            indices.push(index);
+    let mut arc = Vec::with_capacity(trajectory.len());
+    let mut length = 0.0;
+    for (i, s) in trajectory.iter().enumerate() {
+        if i > 0 {
+            let step = (s.x - trajectory[i - 1].x).hypot(s.y - trajectory[i - 1].y);
+            if step.is_finite() {
+                length += step;
+            }
         }
+        arc.push(length);
     }
+    let mut indices: Vec<usize> = (0..SNAPSHOTS)
+        .map(|j| {
+            let target = length * j as f64 / (SNAPSHOTS - 1) as f64;
+            arc.partition_point(|&a| a < target).min(last)
+        })
+        .collect();
     indices.push(last);
     indices.sort_unstable();
     indices.dedup();
@@ -191,7 +192,11 @@ pub fn arm_svg(loaded: &Loaded, run: &Run) -> String {
     // The end effector's path.
     if !trajectory.is_empty() {
         let mut d = String::new();
-        for (j, s) in trajectory.iter().filter(|s| s.x.is_finite() && s.y.is_finite()).enumerate() {
+        for (j, s) in trajectory
+            .iter()
+            .filter(|s| s.x.is_finite() && s.y.is_finite())
+            .enumerate()
+        {
             let _ = write!(
                 d,
                 "{}{:.2},{:.2} ",
@@ -284,7 +289,11 @@ fn nice_step(raw: f64) -> f64 {
 fn trim(x: f64) -> String {
     let text = format!("{:.6}", x);
     let text = text.trim_end_matches('0').trim_end_matches('.');
-    if text == "-0" { "0".into() } else { text.into() }
+    if text == "-0" {
+        "0".into()
+    } else {
+        text.into()
+    }
 }
 
 fn format_time(t: f64) -> String {
@@ -303,7 +312,9 @@ fn plot_error<E: std::fmt::Display>(e: E) -> CliError {
 fn log_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     let (lo, hi) = values
         .filter(|v| v.is_finite() && *v > 0.0)
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
     (lo <= hi).then(|| {
         if hi / lo < 10.0 {
             (lo / 3.0, hi * 3.0)
@@ -328,7 +339,12 @@ pub fn lyapunov_svg(run: &Run) -> Result<String> {
         let (t0, t1) = time_range(run);
         let series: [(&str, &str, fn(&Sample) -> f64, RGBColor); 2] = [
             ("L", "Lyapunov function L(t)", |s| s.value, BLUE),
-            ("|dL/dt|", "its rate |L̇(t)| (L̇ ≤ 0 along the closed loop)", |s| s.l_dot.abs(), RED),
+            (
+                "|dL/dt|",
+                "its rate |L̇(t)| (L̇ ≤ 0 along the closed loop)",
+                |s| s.l_dot.abs(),
+                RED,
+            ),
         ];
         for (panel, (label, title, value, colour)) in panels.iter().zip(series) {
             let Some((lo, hi)) = log_range(run.trajectory.iter().map(value)) else {
@@ -411,7 +427,10 @@ pub fn joints_svg(scenario: &Scenario, run: &Run) -> Result<String> {
 
         let r_top = scenario.arm.r_max.iter().copied().fold(0.0, f64::max) * 1.08;
         let mut chart = ChartBuilder::on(&bottom)
-            .caption("link extensions r_k(t), with their limits r_k,max (dashed)", ("sans-serif", 18))
+            .caption(
+                "link extensions r_k(t), with their limits r_k,max (dashed)",
+                ("sans-serif", 18),
+            )
             .margin(12)
             .x_label_area_size(36)
             .y_label_area_size(60)
@@ -427,12 +446,16 @@ pub fn joints_svg(scenario: &Scenario, run: &Run) -> Result<String> {
             let colour = Palette99::pick(k).to_rgba();
             chart
                 .draw_series(LineSeries::new(
-                    run.trajectory.iter().filter_map(|s| s.r.get(k).map(|&r| (s.t, r))),
+                    run.trajectory
+                        .iter()
+                        .filter_map(|s| s.r.get(k).map(|&r| (s.t, r))),
                     colour.stroke_width(2),
                 ))
                 .map_err(plot_error)?
                 .label(format!("r_{}", k + 1))
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
             chart
                 .draw_series(DashedLineSeries::new(
                     [(t0, r_max), (t1, r_max)],

@@ -224,6 +224,21 @@ pub struct SimulationFile {
     /// Keep integrating after the end effector enters the target disk.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub continue_after_arrival: Option<bool>,
+    /// `L` at or below this counts as converged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub converged_value: Option<f64>,
+    /// `|∇L|` at or below this counts as converged (inside the disk) or stuck (outside it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub converged_gradient: Option<f64>,
+    /// The model-time window over which progress is judged (`inf` turns stall detection off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stall_window: Option<f64>,
+    /// A relative decrease of `L` below this over the window, outside the disk, is a stall.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stall_tolerance: Option<f64>,
+    /// The relative rise of `L` on one step that counts as a rise (DP rejects, RK4 counts).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value_rise_tolerance: Option<f64>,
 }
 
 impl SimulationFile {
@@ -268,7 +283,8 @@ pub fn read(path: &Path) -> Result<ScenarioFile, CliError> {
 pub fn parse(text: &str, format: Format, origin: &str) -> Result<ScenarioFile, CliError> {
     match format {
         Format::Toml => {
-            let deserializer = toml::Deserializer::parse(text).map_err(|e| toml_error(origin, text, &e, None))?;
+            let deserializer =
+                toml::Deserializer::parse(text).map_err(|e| toml_error(origin, text, &e, None))?;
             serde_path_to_error::deserialize(deserializer).map_err(|e| {
                 let path = e.path().to_string();
                 toml_error(origin, text, e.inner(), Some(path))
@@ -276,13 +292,15 @@ pub fn parse(text: &str, format: Format, origin: &str) -> Result<ScenarioFile, C
         }
         Format::Json => {
             let mut deserializer = serde_json::Deserializer::from_str(text);
-            let file: ScenarioFile = serde_path_to_error::deserialize(&mut deserializer)
-                .map_err(|e| {
+            let file: ScenarioFile =
+                serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
                     let path = e.path().to_string();
                     let inner = e.into_inner();
                     json_error(origin, &inner, Some(path))
                 })?;
-            deserializer.end().map_err(|e| json_error(origin, &e, None))?;
+            deserializer
+                .end()
+                .map_err(|e| json_error(origin, &e, None))?;
             Ok(file)
         }
     }
@@ -377,7 +395,11 @@ impl ScenarioFile {
 
     /// The file form of a library scenario, with per-link gains compacted to one number where
     /// every link has the same value.
-    pub fn from_scenario(scenario: &Scenario, name: Option<&str>, description: Option<&str>) -> Self {
+    pub fn from_scenario(
+        scenario: &Scenario,
+        name: Option<&str>,
+        description: Option<&str>,
+    ) -> Self {
         ScenarioFile {
             name: name.map(str::to_string),
             description: description.map(str::to_string),

@@ -8,10 +8,7 @@ mod eval;
 mod figures;
 mod file;
 mod output;
-mod sim_shim;
 mod simulate;
-/// The simulation API (the library's, once it lands).
-use sim_shim as sim;
 mod source;
 
 use std::path::PathBuf;
@@ -24,7 +21,9 @@ use crate::file::IntegratorName;
 /// Lyapunov-based control of an RPⁿ robot arm: simulate, evaluate, validate, generate.
 #[derive(Debug, Parser)]
 #[command(name = "lbcs", version, about, propagate_version = true)]
-#[command(after_help = "Examples:\n  lbcs simulate                       # the default built-in, paper-rp3, into out/\n  lbcs simulate my.toml --out runs/a\n  lbcs scenarios --show paper-rp4 > rp4.toml\n  lbcs check rp4.toml")]
+#[command(
+    after_help = "Examples:\n  lbcs simulate                       # the default built-in, paper-rp3, into out/\n  lbcs simulate my.toml --out runs/a\n  lbcs scenarios --show paper-rp4 > rp4.toml\n  lbcs check rp4.toml"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -33,16 +32,24 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Simulate a scenario and write trajectory.csv, summary.json and figures.
-    #[command(after_help = "Examples:\n  lbcs simulate                              # paper-rp3 into out/\n  lbcs simulate --builtin paper-rp4 --out /tmp/rp4 --force\n  lbcs simulate my.toml --integrator rk4 --step 0.5 --t-final 2000")]
+    #[command(
+        after_help = "Examples:\n  lbcs simulate                              # paper-rp3 into out/\n  lbcs simulate --builtin paper-rp4 --out /tmp/rp4 --force\n  lbcs simulate my.toml --integrator rk4 --step 0.5 --t-final 2000"
+    )]
     Simulate(SimulateArgs),
     /// Evaluate L, its gradient and the controller at one state (JSON out).
-    #[command(after_help = "Examples:\n  lbcs eval my.toml                          # at the scenario's initial state\n  lbcs eval my.toml --theta 0.3 --r 1,1.2,0.8\n  echo '{\"theta\":0.3,\"r\":[1,1.2,0.8]}' | lbcs eval my.toml --stdin")]
+    #[command(
+        after_help = "Examples:\n  lbcs eval my.toml                          # at the scenario's initial state\n  lbcs eval my.toml --theta 0.3 --r 1,1.2,0.8\n  echo '{\"theta\":0.3,\"r\":[1,1.2,0.8]}' | lbcs eval my.toml --stdin"
+    )]
     Eval(EvalArgs),
     /// Print the generated kernel source exactly as build.rs produces it.
-    #[command(after_help = "Examples:\n  lbcs codegen --n 3\n  lbcs codegen --n 4 --stats\n  lbcs codegen --obstacles")]
+    #[command(
+        after_help = "Examples:\n  lbcs codegen --n 3\n  lbcs codegen --n 4 --stats\n  lbcs codegen --obstacles"
+    )]
     Codegen(CodegenArgs),
     /// List the built-in scenarios, or print one as a scenario file.
-    #[command(after_help = "Examples:\n  lbcs scenarios\n  lbcs scenarios --show paper-rp3 > rp3.toml")]
+    #[command(
+        after_help = "Examples:\n  lbcs scenarios\n  lbcs scenarios --show paper-rp3 > rp3.toml"
+    )]
     Scenarios(ScenariosArgs),
     /// Validate a scenario file: print every error and warning.
     #[command(after_help = "Examples:\n  lbcs check my.toml\n  lbcs check --builtin paper-rp4")]
@@ -156,21 +163,23 @@ struct CheckArgs {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Simulate(args) => {
-            source::load(args.source.file.as_deref(), args.source.builtin.as_deref(), true)
-                .and_then(|loaded| {
-                    simulate::run(
-                        &loaded,
-                        &simulate::Options {
-                            out: args.out,
-                            force: args.force,
-                            png: args.png,
-                            quiet: args.quiet,
-                            overrides: args.overrides,
-                        },
-                    )
-                })
-        }
+        Command::Simulate(args) => source::load(
+            args.source.file.as_deref(),
+            args.source.builtin.as_deref(),
+            true,
+        )
+        .and_then(|loaded| {
+            simulate::run(
+                &loaded,
+                &simulate::Options {
+                    out: args.out,
+                    force: args.force,
+                    png: args.png,
+                    quiet: args.quiet,
+                    overrides: args.overrides,
+                },
+            )
+        }),
         Command::Eval(args) => source::load(
             args.source.file.as_deref(),
             args.source.builtin.as_deref(),
@@ -179,10 +188,9 @@ fn main() -> ExitCode {
         .and_then(|loaded| eval::run(&loaded, args.theta, args.r, args.stdin)),
         Command::Codegen(args) => commands::codegen(args.n, args.stats, args.obstacles),
         Command::Scenarios(args) => commands::scenarios(args.show.as_deref()),
-        Command::Check(args) => commands::check(
-            args.source.file.as_deref(),
-            args.source.builtin.as_deref(),
-        ),
+        Command::Check(args) => {
+            commands::check(args.source.file.as_deref(), args.source.builtin.as_deref())
+        }
     };
     match result {
         Ok(code) => code,

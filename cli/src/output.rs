@@ -10,8 +10,8 @@ use lbcs::Scenario;
 use serde_json::json;
 
 use crate::error::{CliError, Result};
-use crate::sim::{Integrator, Outcome, Recording, Run, Settings};
 use crate::source::Loaded;
+use lbcs::simulation::{Integrator, Outcome, Recording, Run, Settings};
 
 /// The marker that says lbcs wrote the files in a folder, so it may overwrite them.
 pub const MARKER: &str = ".lbcs-output";
@@ -29,7 +29,10 @@ impl OutputDir {
     /// marker (lbcs wrote it) or `force` is set.
     pub fn prepare(path: &Path, force: bool) -> Result<OutputDir> {
         let fail = |what: &str, e: std::io::Error| {
-            CliError::input(format!("cannot {what} the output folder {}: {e}", path.display()))
+            CliError::input(format!(
+                "cannot {what} the output folder {}: {e}",
+                path.display()
+            ))
         };
         if path.exists() && !path.is_dir() {
             return Err(CliError::input(format!(
@@ -93,7 +96,8 @@ impl OutputDir {
     }
 }
 
-/// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, W_1..W_m, step`.
+/// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, clearance_1..m, step`
+/// (clearance: the signed distance from the covered arm to obstacle i's edge).
 pub fn trajectory_csv(scenario: &Scenario, run: &Run) -> String {
     let n = scenario.links();
     let m = scenario.obstacles.len();
@@ -103,7 +107,7 @@ pub fn trajectory_csv(scenario: &Scenario, run: &Run) -> String {
     }
     text.push_str(",x,y,L,L_dot");
     for i in 1..=m {
-        let _ = write!(text, ",W_{i}");
+        let _ = write!(text, ",clearance_{i}");
     }
     text.push_str(",step\n");
     for s in &run.trajectory {
@@ -122,11 +126,20 @@ pub fn trajectory_csv(scenario: &Scenario, run: &Run) -> String {
 
 /// Replaces non-finite numbers, which JSON cannot hold, by `null`.
 fn number(x: f64) -> serde_json::Value {
-    if x.is_finite() { json!(x) } else { serde_json::Value::Null }
+    if x.is_finite() {
+        json!(x)
+    } else {
+        serde_json::Value::Null
+    }
 }
 
 /// The run's outcome, statistics and summary, with the scenario and settings that produced it.
-pub fn summary_json(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Duration) -> Result<String> {
+pub fn summary_json(
+    loaded: &Loaded,
+    settings: &Settings,
+    run: &Run,
+    elapsed: Duration,
+) -> Result<String> {
     let s = &run.summary;
     let outcome = match &run.outcome {
         Outcome::Arrived { time } => json!({"kind": "arrived", "time": number(*time)}),
@@ -167,7 +180,8 @@ pub fn summary_json(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Du
         Recording::EveryStep => json!("every_step"),
         Recording::Every(dt) => json!({"every": dt}),
     };
-    let scenario_file = crate::file::ScenarioFile::from_scenario(&loaded.scenario, Some(&loaded.name), None);
+    let scenario_file =
+        crate::file::ScenarioFile::from_scenario(&loaded.scenario, Some(&loaded.name), None);
     let value = json!({
         "generator": format!("lbcs {}", env!("CARGO_PKG_VERSION")),
         "scenario_name": loaded.name,
@@ -179,6 +193,7 @@ pub fn summary_json(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Du
         "final_value": number(s.final_value),
         "final_distance": number(s.final_distance),
         "min_clearance": s.min_clearance.iter().map(|&x| number(x)).collect::<Vec<_>>(),
+        "final_time": number(s.final_time),
         "min_retraction": number(s.min_retraction),
         "min_extension": number(s.min_extension),
         "stats": {
@@ -186,6 +201,7 @@ pub fn summary_json(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Du
             "accepted_steps": run.stats.accepted_steps,
             "rejected_steps": run.stats.rejected_steps,
             "value_rises": run.stats.value_rises,
+            "sample_evaluations": run.stats.sample_evaluations,
         },
         "samples": run.trajectory.len(),
         "wall_time_s": elapsed.as_secs_f64(),
@@ -195,6 +211,11 @@ pub fn summary_json(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Du
             "max_steps": settings.max_steps,
             "recording": recording,
             "continue_after_arrival": settings.continue_after_arrival,
+            "converged_value": settings.converged_value,
+            "converged_gradient": settings.converged_gradient,
+            "stall_window": number(settings.stall_window),
+            "stall_tolerance": settings.stall_tolerance,
+            "value_rise_tolerance": settings.value_rise_tolerance,
         },
         "scenario": scenario_file,
     });

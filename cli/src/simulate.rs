@@ -8,9 +8,12 @@ use std::time::{Duration, Instant};
 use crate::error::{CliError, Result};
 use crate::file::{IntegratorName, SimulationFile};
 use crate::output::OutputDir;
-use crate::sim::{Integrator, Outcome, Recording, Run, Settings};
 use crate::source::Loaded;
 use crate::{SimulationOverrides, figures};
+use lbcs::simulation::{Integrator, Outcome, Recording, Run, Settings};
+
+/// Model time between recorded samples unless the file or the command line says otherwise.
+pub const DEFAULT_RECORD_EVERY: f64 = 1.0;
 
 /// The options of `lbcs simulate` besides the scenario.
 #[derive(Debug)]
@@ -33,14 +36,15 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
     let mut settings = Settings::default();
     let pick = |cli: Option<f64>, file: Option<f64>| cli.or(file);
     let step = pick(overrides.step, file.step);
-    let integrator = overrides
-        .integrator
-        .or(file.integrator)
-        .unwrap_or(if overrides.step.is_some() {
-            IntegratorName::Rk4
-        } else {
-            IntegratorName::default()
-        });
+    let integrator =
+        overrides
+            .integrator
+            .or(file.integrator)
+            .unwrap_or(if overrides.step.is_some() {
+                IntegratorName::Rk4
+            } else {
+                IntegratorName::default()
+            });
     let positive = |field: &str, value: f64| -> Result<f64> {
         if value.is_finite() && value > 0.0 {
             Ok(value)
@@ -83,7 +87,7 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
                     initial_step,
                     max_step,
                 } => (rtol, atol, initial_step, max_step),
-                Integrator::Rk4 { .. } => (1e-8, 1e-10, 1.0, f64::INFINITY),
+                Integrator::Rk4 { .. } => (1e-8, 1e-10, 0.1, 100.0),
             };
             if let Some(v) = pick(overrides.rtol, file.rtol) {
                 rtol = positive("rtol", v)?;
@@ -117,14 +121,37 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
     match pick(overrides.record_every, file.record_every) {
         Some(dt) if dt == 0.0 => settings.recording = Recording::EveryStep,
         Some(dt) => settings.recording = Recording::Every(positive("record_every", dt)?),
-        // The figures and the CSV need samples even if the library's default records none.
-        None if matches!(settings.recording, Recording::Nothing) => {
-            settings.recording = Recording::EveryStep
-        }
-        None => {}
+        // The figures and the CSV need samples (the library's default records none), and at one
+        // per time unit the fast start and the path around obstacles are smooth.
+        None => settings.recording = Recording::Every(DEFAULT_RECORD_EVERY),
     }
     settings.continue_after_arrival = overrides.continue_after_arrival
-        || file.continue_after_arrival.unwrap_or(settings.continue_after_arrival);
+        || file
+            .continue_after_arrival
+            .unwrap_or(settings.continue_after_arrival);
+    if let Some(v) = file.converged_value {
+        settings.converged_value = positive("converged_value", v)?;
+    }
+    if let Some(v) = file.converged_gradient {
+        settings.converged_gradient = positive("converged_gradient", v)?;
+    }
+    if let Some(v) = file.stall_window {
+        settings.stall_window = if v == f64::INFINITY {
+            v
+        } else {
+            positive("stall_window", v)?
+        };
+    }
+    if let Some(v) = file.stall_tolerance {
+        settings.stall_tolerance = positive("stall_tolerance", v)?;
+    }
+    if let Some(v) = file.value_rise_tolerance {
+        settings.value_rise_tolerance = positive("value_rise_tolerance", v)?;
+    }
+    // The library checks the whole set too (and names the field if we missed one).
+    settings
+        .validate()
+        .map_err(|e| CliError::input(format!("invalid simulation settings: {e}")))?;
     Ok(settings)
 }
 
@@ -146,7 +173,10 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     let elapsed = started.elapsed();
 
     let mut written = Vec::new();
-    written.push(out.write("trajectory.csv", &crate::output::trajectory_csv(&loaded.scenario, &run))?);
+    written.push(out.write(
+        "trajectory.csv",
+        &crate::output::trajectory_csv(&loaded.scenario, &run),
+    )?);
     let summary = crate::output::summary_json(loaded, &settings, &run, elapsed)?;
     written.push(out.write("summary.json", &summary)?);
     let svgs = [
@@ -185,12 +215,13 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
 fn with_progress(loaded: &Loaded, settings: &Settings, quiet: bool) -> Result<Run> {
     let invalid = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
     if quiet || !std::io::stderr().is_terminal() {
-        return crate::sim::simulate_with(&loaded.scenario, settings, |_| {}).map_err(invalid);
+        return lbcs::simulation::simulate_with(&loaded.scenario, settings, |_| {})
+            .map_err(invalid);
     }
     let started = Instant::now();
     let mut bar: Option<indicatif::ProgressBar> = None;
     let t_final = settings.t_final;
-    let run = crate::sim::simulate_with(&loaded.scenario, settings, |t| {
+    let run = lbcs::simulation::simulate_with(&loaded.scenario, settings, |t| {
         if bar.is_none() && started.elapsed() > Duration::from_millis(300) {
             let new = indicatif::ProgressBar::new(1000);
             new.set_style(
@@ -255,16 +286,22 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
         Some(t) => println!("arrival time:    {t:.2}"),
         None => println!("arrival time:    — (did not arrive)"),
     }
-    println!("final distance:  {:.4e} to the target centre", s.final_distance);
+    println!(
+        "final distance:  {:.4e} to the target centre",
+        s.final_distance
+    );
     println!("final L:         {:.4e}", s.final_value);
     let clearances: Vec<String> = s
         .min_clearance
         .iter()
         .enumerate()
-        .map(|(i, w)| format!("obstacle {i}: W = {w:.4e}"))
+        .map(|(i, d)| format!("obstacle {i}: {d:.4}"))
         .collect();
     if !clearances.is_empty() {
-        println!("min clearance:   {}", clearances.join(", "));
+        println!(
+            "min clearance:   {} (closest approach of the covered arm to the edge)",
+            clearances.join(", ")
+        );
     }
     println!(
         "min link slack:  retraction S = {:.4e}, extension Q = {:.4e}",

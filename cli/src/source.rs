@@ -27,7 +27,10 @@ pub fn load(file: Option<&Path>, builtin: Option<&str>, default: bool) -> Result
             let parsed = crate::file::read(path)?;
             Ok(Loaded {
                 scenario: parsed.scenario(),
-                name: parsed.name.clone().unwrap_or_else(|| path.display().to_string()),
+                name: parsed
+                    .name
+                    .clone()
+                    .unwrap_or_else(|| path.display().to_string()),
                 simulation: parsed.simulation,
                 builtin: false,
             })

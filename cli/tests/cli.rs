@@ -8,7 +8,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 const SMALL: &str = include_str!("data/small.toml");
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 /// A fresh, empty folder for one test.
@@ -102,13 +104,22 @@ fn simulate_small_file_writes_data_and_figures() {
     let output = lbcs(&["simulate", p(&data("small.toml")), "--out", p(&out)]);
     assert_exit(&output, 0);
     let text = stdout(&output);
-    for word in ["outcome", "arrival time", "gradient evaluations", "min clearance", "final distance"] {
+    for word in [
+        "outcome",
+        "arrival time",
+        "gradient evaluations",
+        "min clearance",
+        "final distance",
+    ] {
         assert!(text.contains(word), "summary lacks {word}:\n{text}");
     }
 
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next(), Some("t,theta,r_1,r_2,x,y,L,L_dot,W_1,step"));
+    assert_eq!(
+        lines.next(),
+        Some("t,theta,r_1,r_2,x,y,L,L_dot,clearance_1,step")
+    );
     assert!(lines.count() > 10);
 
     let summary: serde_json::Value =
@@ -129,10 +140,16 @@ fn simulate_small_file_writes_data_and_figures() {
     for arm in &arms {
         assert!(class(arm, "arm"));
         // base → joint at l → end effector
-        assert_eq!(arm.attribute("points").unwrap().split_whitespace().count(), 3);
+        assert_eq!(
+            arm.attribute("points").unwrap().split_whitespace().count(),
+            3
+        );
         assert!(arm.attribute("data-t").unwrap().parse::<f64>().is_ok());
     }
-    let circles: Vec<_> = doc.descendants().filter(|n| n.has_tag_name("circle")).collect();
+    let circles: Vec<_> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("circle"))
+        .collect();
     assert_eq!(circles.iter().filter(|c| class(c, "obstacle")).count(), 1);
     assert_eq!(circles.iter().filter(|c| class(c, "target")).count(), 1);
     assert_eq!(
@@ -156,8 +173,14 @@ fn simulate_small_file_writes_data_and_figures() {
 #[test]
 fn simulate_json_file_has_the_same_schema() {
     let (a, b) = (temp_dir("toml"), temp_dir("json"));
-    assert_exit(&lbcs(&["simulate", "-q", p(&data("small.toml")), "--out", p(&a)]), 0);
-    assert_exit(&lbcs(&["simulate", "-q", p(&data("small.json")), "--out", p(&b)]), 0);
+    assert_exit(
+        &lbcs(&["simulate", "-q", p(&data("small.toml")), "--out", p(&a)]),
+        0,
+    );
+    assert_exit(
+        &lbcs(&["simulate", "-q", p(&data("small.json")), "--out", p(&b)]),
+        0,
+    );
     assert_eq!(
         std::fs::read_to_string(a.join("trajectory.csv")).unwrap(),
         std::fs::read_to_string(b.join("trajectory.csv")).unwrap()
@@ -168,7 +191,15 @@ fn simulate_json_file_has_the_same_schema() {
 fn simulate_command_line_overrides_the_file() {
     let out = temp_dir("override");
     let output = lbcs(&[
-        "simulate", "-q", p(&data("small.toml")), "--out", p(&out), "--step", "0.5", "--t-final", "3",
+        "simulate",
+        "-q",
+        p(&data("small.toml")),
+        "--out",
+        p(&out),
+        "--step",
+        "0.5",
+        "--t-final",
+        "3",
     ]);
     assert_exit(&output, 0);
     let summary: serde_json::Value =
@@ -187,7 +218,10 @@ fn simulate_protects_files_it_did_not_write() {
     assert_exit(&output, 1);
     assert_clean_error(&output);
     assert!(stderr(&output).contains("--force"));
-    assert_eq!(std::fs::read_to_string(out.join("arm.svg")).unwrap(), "mine");
+    assert_eq!(
+        std::fs::read_to_string(out.join("arm.svg")).unwrap(),
+        "mine"
+    );
 
     let mut forced = args.to_vec();
     forced.push("--force");
@@ -199,14 +233,24 @@ fn simulate_protects_files_it_did_not_write() {
 #[test]
 fn simulate_creates_nested_output_folders() {
     let out = temp_dir("nested").join("a/b");
-    assert_exit(&lbcs(&["simulate", "-q", p(&data("small.toml")), "--out", p(&out)]), 0);
+    assert_exit(
+        &lbcs(&["simulate", "-q", p(&data("small.toml")), "--out", p(&out)]),
+        0,
+    );
     assert!(out.join("arm.svg").is_file());
 }
 
 #[test]
 fn simulate_png_writes_copies_or_says_why_not() {
     let out = temp_dir("png");
-    let output = lbcs(&["simulate", "-q", p(&data("small.toml")), "--out", p(&out), "--png"]);
+    let output = lbcs(&[
+        "simulate",
+        "-q",
+        p(&data("small.toml")),
+        "--out",
+        p(&out),
+        "--png",
+    ]);
     match output.status.code() {
         Some(0) => {
             let png = std::fs::read(out.join("arm.png")).unwrap();
@@ -236,7 +280,10 @@ fn simulate_file_and_builtin_together_is_a_usage_error() {
 
 #[test]
 fn simulate_rejects_an_unreachable_target() {
-    let path = scenario_file("far.toml", &SMALL.replace("a = 1.2\nb = 1.2", "a = 5.0\nb = 5.0"));
+    let path = scenario_file(
+        "far.toml",
+        &SMALL.replace("a = 1.2\nb = 1.2", "a = 5.0\nb = 5.0"),
+    );
     let output = lbcs(&["simulate", p(&path), "--out", p(&temp_dir("far"))]);
     assert_exit(&output, 1);
     assert_clean_error(&output);
@@ -249,15 +296,26 @@ fn simulate_rejects_a_start_inside_an_obstacle() {
     let output = lbcs(&["simulate", p(&path), "--out", p(&temp_dir("inside"))]);
     assert_exit(&output, 1);
     assert_clean_error(&output);
-    assert!(stderr(&output).contains("obstacles[0]"), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("obstacles[0]"),
+        "{}",
+        stderr(&output)
+    );
 }
 
 #[test]
 fn simulate_rejects_bad_integrator_settings_by_name() {
-    let path = scenario_file("bad-step.toml", &SMALL.replace("step = 0.25", "step = -1.0"));
+    let path = scenario_file(
+        "bad-step.toml",
+        &SMALL.replace("step = 0.25", "step = -1.0"),
+    );
     let output = lbcs(&["simulate", p(&path), "--out", p(&temp_dir("badstep"))]);
     assert_exit(&output, 1);
-    assert!(stderr(&output).contains("simulation.step"), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("simulation.step"),
+        "{}",
+        stderr(&output)
+    );
 }
 
 // ---- scenario files ----
@@ -275,7 +333,10 @@ fn malformed_toml_names_the_file_line_and_column() {
 
 #[test]
 fn an_unknown_key_is_rejected_with_its_name_and_place() {
-    let path = scenario_file("unknown.toml", &SMALL.replace("mu = 0.05", "mu = 0.05\nmuu = 1.0"));
+    let path = scenario_file(
+        "unknown.toml",
+        &SMALL.replace("mu = 0.05", "mu = 0.05\nmuu = 1.0"),
+    );
     let output = lbcs(&["check", p(&path)]);
     assert_exit(&output, 1);
     let err = stderr(&output);
@@ -335,7 +396,10 @@ fn a_single_gain_applies_to_every_link() {
 
 #[test]
 fn a_gain_list_of_the_wrong_length_names_the_field() {
-    let path = scenario_file("short.toml", &SMALL.replace("phi = [0.05, 0.04]", "phi = [0.05]"));
+    let path = scenario_file(
+        "short.toml",
+        &SMALL.replace("phi = [0.05, 0.04]", "phi = [0.05]"),
+    );
     let output = lbcs(&["check", p(&path)]);
     assert_exit(&output, 1);
     assert!(stdout(&output).contains("gains.phi"), "{}", stdout(&output));
@@ -352,7 +416,17 @@ fn eval_json(args: &[&str]) -> serde_json::Value {
 #[test]
 fn eval_reports_the_controller_at_the_initial_state() {
     let v = eval_json(&["eval", p(&data("small.toml"))]);
-    for key in ["L", "dL_dtheta", "dL_dr", "omega", "v", "l_dot", "x", "y", "obstacles"] {
+    for key in [
+        "L",
+        "dL_dtheta",
+        "dL_dr",
+        "omega",
+        "v",
+        "l_dot",
+        "x",
+        "y",
+        "obstacles",
+    ] {
         assert!(!v[key].is_null(), "missing {key}: {v}");
     }
     assert_eq!(v["x"], 2.0);
@@ -368,12 +442,26 @@ fn eval_reports_the_controller_at_the_initial_state() {
 #[test]
 fn eval_at_a_given_state_reports_each_lambda_regime() {
     // Arm along +y: the obstacle at (1.9, 0.7) is behind the segment's base → clamp1.
-    let v = eval_json(&["eval", p(&data("small.toml")), "--theta", "1.5", "--r", "0.2,0.2"]);
+    let v = eval_json(&[
+        "eval",
+        p(&data("small.toml")),
+        "--theta",
+        "1.5",
+        "--r",
+        "0.2,0.2",
+    ]);
     assert_eq!(v["r"], serde_json::json!([0.2, 0.2]));
     assert_eq!(v["obstacles"][0]["regime"], "clamp1");
     // Arm short and pointing at the obstacle, far from it → the end effector is closest: clamp0.
     let theta = (0.7f64).atan2(1.9).to_string();
-    let v = eval_json(&["eval", p(&data("small.toml")), "--theta", &theta, "--r", "0.1,0.1"]);
+    let v = eval_json(&[
+        "eval",
+        p(&data("small.toml")),
+        "--theta",
+        &theta,
+        "--r",
+        "0.1,0.1",
+    ]);
     assert_eq!(v["obstacles"][0]["regime"], "clamp0");
 }
 
@@ -381,20 +469,53 @@ fn eval_at_a_given_state_reports_each_lambda_regime() {
 fn eval_inside_an_obstacle_names_the_barrier() {
     // θ = atan2(0.7, 1.9) points the arm through the obstacle's centre.
     let theta = (0.7f64).atan2(1.9).to_string();
-    let output = lbcs(&["eval", p(&data("small.toml")), "--theta", &theta, "--r", "0.5,0.5"]);
+    let output = lbcs(&[
+        "eval",
+        p(&data("small.toml")),
+        "--theta",
+        &theta,
+        "--r",
+        "0.5,0.5",
+    ]);
     assert_exit(&output, 1);
     assert_clean_error(&output);
-    assert!(stderr(&output).contains("obstacle 0"), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("obstacle 0"),
+        "{}",
+        stderr(&output)
+    );
 }
 
 #[test]
 fn eval_beyond_a_link_limit_names_the_barrier() {
-    let output = lbcs(&["eval", p(&data("small.toml")), "--theta", "2", "--r", "1.5,0.5"]);
+    let output = lbcs(&[
+        "eval",
+        p(&data("small.toml")),
+        "--theta",
+        "2",
+        "--r",
+        "1.5,0.5",
+    ]);
     assert_exit(&output, 1);
-    assert!(stderr(&output).contains("extension barrier"), "{}", stderr(&output));
-    let output = lbcs(&["eval", p(&data("small.toml")), "--theta", "2", "--r", "-0.1,0.5"]);
+    assert!(
+        stderr(&output).contains("extension barrier"),
+        "{}",
+        stderr(&output)
+    );
+    let output = lbcs(&[
+        "eval",
+        p(&data("small.toml")),
+        "--theta",
+        "2",
+        "--r",
+        "-0.1,0.5",
+    ]);
     assert_exit(&output, 1);
-    assert!(stderr(&output).contains("retraction barrier"), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("retraction barrier"),
+        "{}",
+        stderr(&output)
+    );
 }
 
 #[test]
@@ -484,7 +605,10 @@ fn scenarios_lists_the_builtins() {
     let output = lbcs(&["scenarios"]);
     assert_exit(&output, 0);
     let text = stdout(&output);
-    assert!(text.contains("paper-rp3") && text.contains("paper-rp4"), "{text}");
+    assert!(
+        text.contains("paper-rp3") && text.contains("paper-rp4"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -535,7 +659,11 @@ fn check_prints_warnings_without_failing() {
     let blocked = SMALL.replace("ox = 1.9\noy = 0.7", "ox = 0.9\noy = 0.9");
     let output = lbcs(&["check", p(&scenario_file("blocked.toml", &blocked))]);
     assert_exit(&output, 0);
-    assert!(stdout(&output).contains("warning: obstacles[0] blocks the line of sight"), "{}", stdout(&output));
+    assert!(
+        stdout(&output).contains("warning: obstacles[0] blocks the line of sight"),
+        "{}",
+        stdout(&output)
+    );
 }
 
 #[test]
@@ -543,7 +671,11 @@ fn check_reports_a_bad_number_by_field() {
     let path = scenario_file("neg.toml", &SMALL.replace("alpha = 0.5", "alpha = -0.5"));
     let output = lbcs(&["check", p(&path)]);
     assert_exit(&output, 1);
-    assert!(stdout(&output).contains("gains.alpha"), "{}", stdout(&output));
+    assert!(
+        stdout(&output).contains("gains.alpha"),
+        "{}",
+        stdout(&output)
+    );
 }
 
 // ---- conventions ----
@@ -554,7 +686,10 @@ fn every_subcommand_help_has_an_example() {
         let output = lbcs(&[command, "--help"]);
         assert_exit(&output, 0);
         let text = stdout(&output);
-        assert!(text.contains("Examples:") && text.contains(&format!("lbcs {command}")), "{command}: {text}");
+        assert!(
+            text.contains("Examples:") && text.contains(&format!("lbcs {command}")),
+            "{command}: {text}"
+        );
     }
 }
 
