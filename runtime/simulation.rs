@@ -13,7 +13,16 @@
 //!
 //! Every buffer is allocated before the loop; with [`Recording::Nothing`] a run allocates nothing
 //! per step. Between accepted states the solution is interpolated: DP's own 4th-order dense output,
-//! or the cubic Hermite interpolant for RK4. Arrival and the recorded samples use it.
+//! or the cubic Hermite interpolant for RK4. Arrival (the first entry into the target disk, found
+//! by regula falsi on `distance² − r_τ²` along the interpolant) and the recorded samples use it.
+//!
+//! After each accepted step the run ends, in this order, on: arrival (unless
+//! `continue_after_arrival`); `L ≤ converged_value`, or `|∇L| ≤ converged_gradient` (converged
+//! inside the disk, a local minimum outside it); a stall (outside the disk, `L` fell by less than
+//! `stall_tolerance`, relatively, over a window: checked at checkpoints one window apart, so a
+//! stall is reported within two windows of its start); `t_final`; `max_steps`. A trapped arm
+//! therefore ends in [`Outcome::LocalMinimum`] in bounded time even though the gradient only
+//! decays exponentially.
 
 use std::fmt;
 
@@ -61,8 +70,10 @@ pub enum Recording {
     /// None: only the outcome, the statistics and the summary (for sweeps).
     #[default]
     Nothing,
-    /// A sample at every multiple of `Δt`, interpolated inside the step (see the module docs),
-    /// plus the final state.
+    /// A sample at every multiple of `Δt`, plus the final state. The state is interpolated inside
+    /// the accepted step (DP's dense output, or cubic Hermite for RK4) and the controller is
+    /// evaluated there for `L` and `L̇` (counted in [`Stats::sample_evaluations`]); should the
+    /// interpolant ever leave the domain, the nearer accepted state is recorded instead.
     Every(f64),
     /// Every accepted state, including the initial one.
     EveryStep,
@@ -500,6 +511,8 @@ struct Engine<'a> {
     summary: Summary,
     trajectory: Vec<Sample>,
     next_sample: f64,
+    /// The size of the last accepted step.
+    last_step: f64,
     /// A bound on rounding in `L` per unit `√L`, from the size of the workspace.
     rounding: f64,
 }
@@ -546,6 +559,7 @@ impl<'a> Engine<'a> {
             },
             trajectory,
             next_sample: 0.0,
+            last_step: 0.0,
             rounding: 64.0 * f64::EPSILON * scale,
             y0,
         }
@@ -567,8 +581,7 @@ impl<'a> Engine<'a> {
         if self.settings.recording != Recording::Nothing
             && self.trajectory.last().is_none_or(|s| s.t < self.t)
         {
-            let step = self.trajectory.last().map_or(0.0, |s| s.step);
-            let sample = sample(self.scenario, self.t, &self.y0, self.p0, step);
+            let sample = sample(self.scenario, self.t, &self.y0, self.p0, self.last_step);
             self.trajectory.push(sample);
         }
         Run {
@@ -819,6 +832,7 @@ impl<'a> Engine<'a> {
         std::mem::swap(first, &mut rest[last - 1]);
         self.p0 = self.p1;
         self.t = t1;
+        self.last_step = h;
         self.stats.accepted_steps += 1;
         self.observe_state();
         if self.settings.recording == Recording::EveryStep {
