@@ -469,7 +469,7 @@ pub fn joints_svg(scenario: &Scenario, run: &Run) -> Result<String> {
             .configure_series_labels()
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::LowerRight)
+            .position(SeriesLabelPosition::UpperRight)
             .draw()
             .map_err(plot_error)?;
         root.present().map_err(plot_error)?;
@@ -477,14 +477,49 @@ pub fn joints_svg(scenario: &Scenario, run: &Run) -> Result<String> {
     Ok(svg)
 }
 
-/// Whether PNG copies can be written: they need a TrueType font for the text.
-pub fn png_support() -> Result<()> {
-    Err(CliError::input(
-        "--png is not available in this build of lbcs; convert the SVGs instead (e.g. rsvg-convert)",
-    ))
+/// The system's fonts, for rendering the figures' text into PNGs; an error if there are none,
+/// since a PNG without its labels would mislead.
+pub fn png_support() -> Result<std::sync::Arc<resvg::usvg::fontdb::Database>> {
+    let mut fonts = resvg::usvg::fontdb::Database::new();
+    fonts.load_system_fonts();
+    if fonts.is_empty() {
+        return Err(CliError::input(
+            "--png needs a TrueType or OpenType font for the figures' text, and none was found in              the system font folders (such as /usr/share/fonts); install one (for example the              fonts-dejavu-core package) or convert the SVG files with another tool",
+        ));
+    }
+    // plotters asks for the generic "sans-serif", which fontdb maps to Arial: map it to a font
+    // that is there, DejaVu Sans if possible.
+    let family = fonts
+        .faces()
+        .flat_map(|face| face.families.iter().map(|(name, _)| name.clone()))
+        .find(|name| name == "DejaVu Sans")
+        .or_else(|| {
+            fonts
+                .faces()
+                .next()
+                .and_then(|f| f.families.first().map(|(n, _)| n.clone()))
+        });
+    if let Some(family) = family {
+        fonts.set_sans_serif_family(family);
+    }
+    Ok(std::sync::Arc::new(fonts))
 }
 
-/// A PNG rendering of `svg`.
-pub fn svg_to_png(_svg: &str) -> Result<Vec<u8>> {
-    png_support().map(|_| Vec::new())
+/// A PNG rendering of `svg` at its own size, with `fonts` for the text.
+pub fn svg_to_png(
+    svg: &str,
+    fonts: &std::sync::Arc<resvg::usvg::fontdb::Database>,
+) -> Result<Vec<u8>> {
+    use resvg::{tiny_skia, usvg};
+    let options = usvg::Options {
+        fontdb: fonts.clone(),
+        ..usvg::Options::default()
+    };
+    let tree = usvg::Tree::from_str(svg, &options).map_err(plot_error)?;
+    let size = tree.size().to_int_size();
+    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height())
+        .ok_or_else(|| CliError::internal("cannot allocate the PNG image"))?;
+    pixmap.fill(tiny_skia::Color::WHITE);
+    resvg::render(&tree, tiny_skia::Transform::default(), &mut pixmap.as_mut());
+    pixmap.encode_png().map_err(plot_error)
 }

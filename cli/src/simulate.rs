@@ -162,10 +162,12 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     if !options.quiet {
         loaded.warn(&report);
     }
-    if options.png {
-        // Fail before the run, not after it.
-        figures::png_support()?;
-    }
+    // Fail before the run, not after it.
+    let fonts = if options.png {
+        Some(figures::png_support()?)
+    } else {
+        None
+    };
     let out = OutputDir::prepare(&options.out, options.force)?;
 
     let started = Instant::now();
@@ -187,9 +189,9 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     for (name, svg) in &svgs {
         written.push(out.write(name, svg)?);
     }
-    if options.png {
+    if let Some(fonts) = &fonts {
         for (name, svg) in &svgs {
-            let png = figures::svg_to_png(svg)?;
+            let png = figures::svg_to_png(svg, fonts)?;
             written.push(out.write_bytes(&name.replace(".svg", ".png"), &png)?);
         }
     }
