@@ -6,9 +6,11 @@
 //!
 //! 1. the generated `L` equals the f64 reference `L`, to 1e-13 relative, and `L ≥ 0`;
 //! 2. the generated gradient equals the num-dual gradient of the reference, to 1e-12 relative to
-//!    the gradient's max-norm;
+//!    the gradient's max-norm (for states drawn near an obstacle barrier, 1 and 2 add the rounding
+//!    noise of the cancellation in `W_i`, see [`Noise`]);
 //! 3. the generated gradient matches central differences of the reference `L`
-//!    (`h = ∛ε·max(1, |q_i|)`), to 1e-6 relative to the gradient's max-norm (plus a rounding floor);
+//!    (`h = ∛ε·max(1, |q_i|)`, Richardson-extrapolated with `h/2`), to 1e-6 relative to the
+//!    gradient's max-norm (plus a rounding floor);
 //! 4. `L̇ = −(μ f² + Σ φ_k g_k²)` and `L̇` matches the central-difference rate of `L` along `(ω, v)`;
 //! 5. rotating the scene and θ together leaves `L` and its gradient unchanged, and `L` grows past
 //!    any bound as each barrier (`S_k`, `Q_k`, `W_i`) is approached;
@@ -548,14 +550,16 @@ fn relative_diff(got: f64, want: f64) -> f64 {
     }
 }
 
-/// The f64 rounding noise that two correct evaluations of `L` (or of its gradient) in different
-/// operation orders may differ by, beyond a few ulps: the cancellations in `W_i` and `H`.
+/// The f64 rounding noise by which two correct evaluations of `L` (or of its gradient) in
+/// different operation orders may differ, for a state near a barrier.
 ///
 /// `W_i = ½(|closest point − o_i|² − ro_i²)` is a difference of squares of size
-/// `M_i = ρ² + |o_i|² + ro_i²`, so its relative rounding error is about `ε·κ_i`, `κ_i = M_i/W_i`;
-/// likewise `H` with `κ_H = (ρ² + a² + b²)/H`. Each term of `L` (and of its gradient) carries the
-/// condition number of its own cancellation. For ordinary states this is far below the issue's
-/// 1e-13 / 1e-12 relative; near a barrier (`W_i ≈ 1e-6·ro_i²`) it dominates.
+/// `M_i = ρ² + |o_i|² + ro_i²`, so its rounding error relative to `W_i` is about `ε·κ_i`,
+/// `κ_i = M_i/W_i`, and each obstacle's share of `L` and of its gradient carries that condition
+/// number. With `W_i ≈ 1e-6·ro_i²` it reaches 1e-9 relative, beyond the 1e-13 / 1e-12, so
+/// for the states that [`any_case`] draws near a barrier the tolerance adds `4·noise` (measured:
+/// the actual excess stays below `0.42·noise`). For every other state it is zero: the issue's
+/// tolerances apply unchanged (measured: worst 3e-14 of `‖∇L‖∞`).
 #[derive(Clone, Copy, Debug)]
 struct Noise {
     value: f64,
@@ -563,57 +567,38 @@ struct Noise {
 }
 
 fn noise(case: &Case) -> Noise {
-    let pose = case.pose(case.theta, &case.r);
-    let (x, y) = pose.end_effector();
-    let reach = pose.reach();
-    let g = &case.globals;
-    let h = model::attraction(&pose, g);
-    let error = (x - g.a).hypot(y - g.b);
-    // |∇H| ≤ |e|·max(ρ, 1) (∂H/∂θ = ρ e·u⊥, ∂H/∂R = e·u).
-    let grad_h = error * reach.max(1.0);
-    let sizes = reach * reach + g.a * g.a + g.b * g.b;
-    let bracket = lbcs_bracket(case, &pose);
-    let (mut value, mut gradient) = (
-        bracket * sizes,
-        bracket * grad_h * sizes / h.max(f64::MIN_POSITIVE),
-    );
-    for o in &case.obstacles {
-        let term = kernels::obstacle_term(case.coverage, &pose, o);
-        let kappa = (reach * reach + o.ox * o.ox + o.oy * o.oy + o.ro * o.ro) / term.clearance;
-        value += h * term.value * kappa;
-        gradient +=
-            kappa * (h * term.d_theta.abs().max(term.d_prismatic.abs()) + term.value * grad_h);
+    let (mut value, mut gradient) = (0.0, 0.0);
+    if case.near_barrier {
+        let pose = case.pose(case.theta, &case.r);
+        let (x, y) = pose.end_effector();
+        let reach = pose.reach();
+        let g = &case.globals;
+        let h = model::attraction(&pose, g);
+        // |∇H| ≤ |e|·max(ρ, 1) (∂H/∂θ = ρ e·u⊥, ∂H/∂R = e·u, e = end effector − target).
+        let grad_h = (x - g.a).hypot(y - g.b) * reach.max(1.0);
+        for o in &case.obstacles {
+            let term = kernels::obstacle_term(case.coverage, &pose, o);
+            let kappa = (reach * reach + o.ox * o.ox + o.oy * o.oy + o.ro * o.ro) / term.clearance;
+            value += h * term.value * kappa;
+            gradient +=
+                kappa * (h * term.d_theta.abs().max(term.d_prismatic.abs()) + term.value * grad_h);
+        }
     }
     Noise {
-        value: EPS * value,
-        gradient: EPS * gradient,
+        value: 4.0 * EPS * value,
+        gradient: 4.0 * EPS * gradient,
     }
 }
 
-/// `B = α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i`, the bracket of `L`.
-fn lbcs_bracket(case: &Case, pose: &Pose<f64>) -> f64 {
-    let links: f64 = case
-        .r
-        .iter()
-        .zip(&case.links)
-        .map(|(&r, l)| model::link_barrier(r, l))
-        .sum();
-    let obstacles: f64 = case
-        .obstacles
-        .iter()
-        .map(|o| model::obstacle_barrier(pose, o, case.coverage))
-        .sum();
-    case.globals.alpha + links + obstacles
-}
-
-/// Property 1: `got` is the reference `L` to 1e-13 relative (plus the cancellation noise), and
+/// Property 1: `got` is the reference `L` to 1e-13 relative (plus the [`Noise`] near a barrier),
+/// and
 /// `L ≥ 0`.
 fn check_value(case: &Case, what: &str, got: f64) -> Result<(), TestCaseError> {
     let want = case
         .value_at(case.theta, &case.r)
         .map_err(|e| TestCaseError::fail(format!("reference: {e}")))?;
     prop_assert!(want >= 0.0, "reference L = {want:e} < 0");
-    let tol = VALUE_TOL * want.abs() + 16.0 * noise(case).value;
+    let tol = VALUE_TOL * want.abs() + noise(case).value;
     prop_assert!(
         (got - want).abs() <= tol,
         "L ({what}) = {got:e}, reference {want:e}, relative diff {:e}, |diff| {:e} > tol {tol:e}",
@@ -628,7 +613,7 @@ fn check_against_num_dual(case: &Case, kernel: Kernel<'_>) -> Result<(), TestCas
     let want = num_dual(case).map_err(|e| TestCaseError::fail(format!("num-dual: {e}")))?;
     let got = kernel(case).map_err(|e| TestCaseError::fail(format!("kernel: {e}")))?;
     let noise = noise(case);
-    let tol = VALUE_TOL * want.value.abs() + 16.0 * noise.value;
+    let tol = VALUE_TOL * want.value.abs() + noise.value;
     prop_assert!(
         (got.value - want.value).abs() <= tol,
         "L = {:e}, num-dual {:e}, |diff| {:e} > tol {tol:e}",
@@ -636,7 +621,7 @@ fn check_against_num_dual(case: &Case, kernel: Kernel<'_>) -> Result<(), TestCas
         want.value,
         (got.value - want.value).abs()
     );
-    let tol = DUAL_TOL * want.norm() + 16.0 * noise.gradient + 1e3 * f64::MIN_POSITIVE;
+    let tol = DUAL_TOL * want.norm() + noise.gradient + 1e3 * f64::MIN_POSITIVE;
     for (i, (g, w)) in got.gradient().zip(want.gradient()).enumerate() {
         prop_assert!(
             (g - w).abs() <= tol,
