@@ -8,7 +8,7 @@
 //!
 //! * The model is defined once, in [`lbcs_model`], generically.
 //! * `build.rs` traces it with `lbcs-codegen` and emits closed-form, unrolled `∂L/∂θ, ∂L/∂r_k`
-//!   kernels for each `n ≤ N_MAX` ([`kernels`]); above that a num-dual [`reference`] takes over.
+//!   kernels for each `n ≤ N_MAX` ([`kernels`]); above that a num-dual [`reference`](mod@reference) takes over.
 //! * [`Controller<N>`] (compile-time `n`, for real-time loops) and [`DynController`] (runtime `n`)
 //!   evaluate the control law without allocating, and report a state outside the domain as a
 //!   [`DomainError`], never as a NaN.

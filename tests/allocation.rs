@@ -82,3 +82,30 @@ fn a_runtime_n_controller_call_does_not_allocate() {
 fn the_counter_sees_an_allocation() {
     assert!(allocations_in(|| drop(std::hint::black_box(vec![1u8; 64]))) > 0);
 }
+
+/// The allocations of a whole run do not grow with its number of steps: every buffer is made
+/// before the first step, so an integrator step allocates nothing.
+#[test]
+fn an_integrator_step_does_not_allocate() {
+    use lbcs::simulation::{Integrator, Recording, Settings, simulate};
+    let scenario = builtin("paper-rp4").unwrap();
+    for integrator in [
+        Settings::default().integrator,
+        Integrator::Rk4 { step: 0.5 },
+    ] {
+        let run_with = |max_steps| {
+            let settings = Settings {
+                integrator,
+                max_steps,
+                recording: Recording::Nothing,
+                ..Settings::default()
+            };
+            allocations_in(|| {
+                let run = simulate(&scenario, &settings).unwrap();
+                assert_eq!(run.stats.accepted_steps, max_steps, "{integrator:?}");
+                std::hint::black_box(run);
+            })
+        };
+        assert_eq!(run_with(10), run_with(300), "{integrator:?}");
+    }
+}

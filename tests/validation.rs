@@ -50,7 +50,8 @@ fn nan_and_infinity_are_rejected_by_field() {
 
 #[test]
 fn non_positive_lengths_radii_and_gains_are_rejected() {
-    let cases: [(&str, fn(&mut Scenario)); 10] = [
+    type Spoil = fn(&mut Scenario);
+    let cases: [(&str, Spoil); 10] = [
         ("arm.base", |s| s.arm.base = 0.0),
         ("arm.r_max[1]", |s| s.arm.r_max[1] = -2.5),
         ("gains.alpha", |s| s.gains.alpha = 0.0),
