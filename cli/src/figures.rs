@@ -329,6 +329,9 @@ fn time_range(run: &Run) -> (f64, f64) {
     (0.0, if t_end > 0.0 { t_end } else { 1.0 })
 }
 
+/// A panel of `lyapunov.svg`: axis label, title, the quantity and its colour.
+type Series = (&'static str, &'static str, fn(&Sample) -> f64, RGBColor);
+
 /// `lyapunov.svg`: L and |L̇| against t on log axes (both span many decades, like Fig. 3).
 pub fn lyapunov_svg(run: &Run) -> Result<String> {
     let mut svg = String::new();
@@ -337,7 +340,7 @@ pub fn lyapunov_svg(run: &Run) -> Result<String> {
         root.fill(&WHITE).map_err(plot_error)?;
         let panels = root.split_evenly((2, 1));
         let (t0, t1) = time_range(run);
-        let series: [(&str, &str, fn(&Sample) -> f64, RGBColor); 2] = [
+        let series: [Series; 2] = [
             ("L", "Lyapunov function L(t)", |s| s.value, BLUE),
             (
                 "|dL/dt|",

@@ -119,7 +119,7 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
         settings.max_steps = steps;
     }
     match pick(overrides.record_every, file.record_every) {
-        Some(dt) if dt == 0.0 => settings.recording = Recording::EveryStep,
+        Some(0.0) => settings.recording = Recording::EveryStep,
         Some(dt) => settings.recording = Recording::Every(positive("record_every", dt)?),
         // The figures and the CSV need samples (the library's default records none), and at one
         // per time unit the fast start and the path around obstacles are smooth.
