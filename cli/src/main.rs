@@ -22,11 +22,13 @@ use crate::file::IntegratorName;
 #[derive(Debug, Parser)]
 #[command(name = "lbcs", version, about, propagate_version = true)]
 #[command(
-    after_help = "Examples:\n  lbcs simulate                       # the default built-in, paper-rp3, into out/\n  lbcs simulate my.toml --out runs/a\n  lbcs scenarios --show paper-rp4 > rp4.toml\n  lbcs check rp4.toml"
+    after_help = "Examples:\n  lbcs                                # = lbcs simulate: paper-rp3 into out/\n  lbcs simulate                       # the default built-in, paper-rp3, into out/\n  lbcs simulate my.toml --out runs/a\n  lbcs scenarios --show paper-rp4 > rp4.toml\n  lbcs check rp4.toml"
 )]
 struct Cli {
+    /// Without a subcommand, lbcs runs `simulate` on the default built-in (so that `cargo run
+    /// --release` shows the method at work).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -161,8 +163,14 @@ struct CheckArgs {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
+    let command = match Cli::parse().command {
+        Some(command) => command,
+        None => match Cli::parse_from(["lbcs", "simulate"]).command {
+            Some(command) => command,
+            None => return ExitCode::from(2),
+        },
+    };
+    let result = match command {
         Command::Simulate(args) => source::load(
             args.source.file.as_deref(),
             args.source.builtin.as_deref(),

@@ -698,3 +698,30 @@ fn an_unknown_subcommand_or_flag_is_a_usage_error() {
     assert_exit(&lbcs(&["frobnicate"]), 2);
     assert_exit(&lbcs(&["check", "--frob"]), 2);
 }
+
+#[test]
+fn the_readme_example_is_a_valid_scenario() {
+    let readme = include_str!("../README.md");
+    let example = readme
+        .split("```toml\n")
+        .nth(1)
+        .and_then(|rest| rest.split("```").next())
+        .expect("a TOML example in cli/README.md");
+    let output = lbcs(&["check", p(&scenario_file("readme.toml", example))]);
+    assert_exit(&output, 0);
+}
+
+#[test]
+fn no_subcommand_simulates_the_default_builtin_into_out() {
+    // paper-rp3 with the default integrator is a few thousand evaluations: fast enough here.
+    let dir = temp_dir("default");
+    let output = Command::new(env!("CARGO_BIN_EXE_lbcs"))
+        .current_dir(&dir)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert_exit(&output, 0);
+    assert!(stdout(&output).contains("paper-rp3"));
+    assert!(stdout(&output).contains("reconstructed"));
+    assert!(dir.join("out/arm.svg").is_file());
+}
