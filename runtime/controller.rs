@@ -237,16 +237,27 @@ pub struct Controller<const N: usize> {
 impl<const N: usize> Controller<N> {
     /// Validates the scenario and builds its controller; the scenario must have `N` links.
     pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
-        let p = parameters(scenario)?;
+        Self::from_dyn(parameters(scenario)?)
+    }
+
+    /// A controller for the model's parameters and the gains `μ`, `φ_k`, without the checks that
+    /// need a whole scenario (reachability, the start pose). Every number is still checked, and
+    /// the model must have `N` links.
+    pub fn from_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<Self, ScenarioError> {
+        Self::from_dyn(DynController::from_model(model, mu, phi)?.parameters)
+    }
+
+    /// Moves checked runtime-`n` parameters into fixed-size arrays.
+    fn from_dyn(p: DynParameters) -> Result<Self, ScenarioError> {
         let wrong = || ScenarioError::WrongLinkCount {
-            got: scenario.links(),
+            got: p.links.len(),
             expected: N,
         };
         Ok(Controller {
             parameters: Parameters {
-                links: p.links.try_into().map_err(|_| wrong())?,
-                dual_links: p.dual_links.try_into().map_err(|_| wrong())?,
-                phi: p.phi.try_into().map_err(|_| wrong())?,
+                links: p.links.as_slice().try_into().map_err(|_| wrong())?,
+                dual_links: p.dual_links.as_slice().try_into().map_err(|_| wrong())?,
+                phi: p.phi.as_slice().try_into().map_err(|_| wrong())?,
                 mu: p.mu,
                 globals: p.globals,
                 obstacles: p.obstacles,

@@ -32,9 +32,9 @@ fn the_control_law_is_a_gradient_flow() {
     let (mu, phi) = (scenario.gains.mu, &scenario.gains.phi);
     assert_eq!(c.scalars.omega, -mu * c.scalars.d_theta);
     let mut rate = mu * c.scalars.d_theta.powi(2);
-    for k in 0..3 {
-        assert_eq!(c.v[k], -phi[k] * c.d_r[k]);
-        rate += phi[k] * c.d_r[k].powi(2);
+    for ((&v, &g), &phi) in c.v.iter().zip(&c.d_r).zip(phi) {
+        assert_eq!(v, -phi * g);
+        rate += phi * g * g;
     }
     assert!((c.scalars.l_dot + rate).abs() <= 1e-15 * rate);
     assert!(c.scalars.l_dot < 0.0);

@@ -35,8 +35,8 @@ use std::f64::consts::PI;
 
 use lbcs::kernels::{self, ObstacleSum, ObstacleTerm, ValueGradient, obstacle_sum};
 use lbcs::{
-    Arm, Controller, Coverage, DomainError, DynController, Gains, Globals, JointState, Link, Model,
-    Obstacle, Pose, Scenario, Target, model, reference,
+    Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose, model,
+    reference,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{
@@ -125,8 +125,6 @@ struct Case {
     obstacles: Vec<Obstacle<f64>>,
     /// The regime each obstacle was placed in.
     regimes: Vec<Regime>,
-    /// A target disk radius (only for building a [`Scenario`]).
-    target_radius: f64,
     /// Whether some barrier was drawn near (1e-6..1e-3 relative).
     near_barrier: bool,
 }
@@ -333,7 +331,6 @@ fn build(
         globals,
         obstacles,
         regimes,
-        target_radius: 0.01,
         near_barrier,
     }
 }
@@ -359,34 +356,6 @@ impl Case {
     fn dyn_controller(&self) -> DynController {
         DynController::from_model(&self.model(), self.mu, &self.phi)
             .unwrap_or_else(|e| panic!("the strategy built invalid parameters ({e}): {self:#?}"))
-    }
-
-    /// The case as a whole scenario, for `Controller<N>::new`.
-    fn scenario(&self) -> Scenario {
-        Scenario {
-            arm: Arm {
-                base: self.globals.base,
-                r_max: self.links.iter().map(|l| l.r_max).collect(),
-            },
-            gains: Gains {
-                alpha: self.globals.alpha,
-                mu: self.mu,
-                gamma: self.links.iter().map(|l| l.gamma).collect(),
-                upsilon: self.links.iter().map(|l| l.upsilon).collect(),
-                phi: self.phi.clone(),
-            },
-            target: Target {
-                a: self.globals.a,
-                b: self.globals.b,
-                radius: self.target_radius,
-            },
-            obstacles: self.obstacles.clone(),
-            coverage: self.coverage,
-            initial: JointState {
-                theta: self.theta,
-                r: self.r.clone(),
-            },
-        }
     }
 
     /// The reference `L` at another state, or the barrier it crosses.
@@ -941,10 +910,9 @@ macro_rules! generated {
                 })
             }
 
-            /// `Controller<N>`, when the case is also a valid whole scenario (the target
-            /// reachable and outside every obstacle, no obstacle over the base).
+            /// `Controller<N>` for the case's model.
             fn fixed(case: &Case) -> Option<Controller<N>> {
-                Controller::<N>::new(&case.scenario()).ok()
+                Controller::<N>::from_model(&case.model(), case.mu, &case.phi).ok()
             }
 
             fn fixed_kernel(case: &Case) -> Result<Eval, DomainError> {
@@ -1166,20 +1134,7 @@ macro_rules! oracle_fixed_n {
                 let (links, globals, obstacles) = (case.links(), case.globals(), case.obstacles());
                 let (theta, r) = (case.state.theta, case.state.r.as_slice());
                 let sum = |pose: &Pose<f64>| obstacle_sum(pose, &obstacles, Coverage::Prismatic);
-                let scenario = Scenario {
-                    arm: Arm { base: globals.base, r_max: case.params.rmax.clone() },
-                    gains: Gains {
-                        alpha: globals.alpha,
-                        mu: case.params.mu,
-                        gamma: case.params.gamma.clone(),
-                        upsilon: case.params.upsilon.clone(),
-                        phi: case.params.phi.clone(),
-                    },
-                    target: Target { a: globals.a, b: globals.b, radius: case.params.r_tau },
-                    obstacles: obstacles.clone(),
-                    coverage: Coverage::Prismatic,
-                    initial: JointState { theta, r: r.to_vec() },
-                };
+                let model = lbcs::Model { links: &links, globals: &globals, obstacles: &obstacles, coverage: Coverage::Prismatic };
                 match case.n {
                     $($n => {
                         // The generated kernel, called directly.
@@ -1196,8 +1151,11 @@ macro_rules! oracle_fixed_n {
                         for k in 0..$n {
                             assert_oracle(id, &format!("∂L/∂r_{k} (kernel)"), g.d_r[k], num(&e.dl_dr[k]), noise.dl_dr[k]);
                         }
-                        // Controller<N>, when the oracle's case is a valid whole scenario.
-                        if let Ok(controller) = Controller::<$n>::new(&scenario) {
+                        // Controller<N>, built from the model (many oracle cases are not whole
+                        // valid scenarios: their targets are out of reach).
+                        {
+                            let controller = Controller::<$n>::from_model(&model, case.params.mu, &case.params.phi)
+                                .unwrap_or_else(|err| panic!("{id}: {err}"));
                             through_controller += 1;
                             let out = controller
                                 .control(theta, r.try_into().unwrap())
@@ -1218,9 +1176,7 @@ macro_rules! oracle_fixed_n {
                     n => panic!("{id}: the oracle has n = {n}, expected 1..=4"),
                 }
             }
-            // 192 of the 400 oracle cases are whole valid scenarios; the others (mostly a target
-            // outside the arm's reach, which the oracle does not need) went through the kernel.
-            assert!(through_controller >= 150, "only {through_controller} of 400 oracle cases built a Controller<N>");
+            assert_eq!(through_controller, 400, "every oracle case goes through Controller<N>");
         }
     };
 }
