@@ -60,7 +60,7 @@ pub fn scenarios(show: Option<&str>) -> Result<ExitCode> {
                 "# The built-in scenario `{name}` as a scenario file: copy it, edit it, and run\n\
                  # `lbcs simulate FILE`. Its start angle, target and obstacles are a reconstruction\n\
                  # of the paper's lost figures; the arm, gains and initial links are the paper's.\n\
-                 # See cli/README.md for every field, including [simulation].\n"
+                 # See the README (section \"Scenario files\") for every field, including [simulation].\n"
             );
             print!("{}", file.to_toml()?);
         }

@@ -701,12 +701,12 @@ fn an_unknown_subcommand_or_flag_is_a_usage_error() {
 
 #[test]
 fn the_readme_example_is_a_valid_scenario() {
-    let readme = include_str!("../README.md");
+    let readme = include_str!("../../README.md");
     let example = readme
         .split("```toml\n")
         .nth(1)
         .and_then(|rest| rest.split("```").next())
-        .expect("a TOML example in cli/README.md");
+        .expect("a TOML example in the README");
     let output = lbcs(&["check", p(&scenario_file("readme.toml", example))]);
     assert_exit(&output, 0);
 }
