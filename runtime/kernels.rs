@@ -67,31 +67,33 @@ pub fn obstacle_sum(
     obstacles: &[Obstacle<f64>],
     coverage: Coverage,
 ) -> Result<ObstacleSum, DomainError> {
-    #[inline(always)]
-    fn sum_with(
-        kernel: impl Fn(&Pose<f64>, &Obstacle<f64>) -> ObstacleTerm,
-        pose: &Pose<f64>,
-        obstacles: &[Obstacle<f64>],
-    ) -> Result<ObstacleSum, DomainError> {
-        let mut sum = ObstacleSum::default();
-        for (obstacle, o) in obstacles.iter().enumerate() {
-            let term = kernel(pose, o);
-            if !(term.clearance > 0.0) {
-                return Err(DomainError::Obstacle {
-                    obstacle,
-                    clearance: term.clearance,
-                });
-            }
-            sum.value += term.value;
-            sum.d_theta += term.d_theta;
-            sum.d_prismatic += term.d_prismatic;
-        }
-        Ok(sum)
-    }
     match coverage {
-        Coverage::Prismatic => sum_with(obstacle_prismatic, pose, obstacles),
-        Coverage::WholeArm => sum_with(obstacle_whole_arm, pose, obstacles),
+        Coverage::Prismatic => obstacle_sum_with(obstacle_prismatic, pose, obstacles),
+        Coverage::WholeArm => obstacle_sum_with(obstacle_whole_arm, pose, obstacles),
     }
+}
+
+/// [`obstacle_sum`] with a given obstacle kernel (one coverage mode's, or a test's mutant).
+#[inline(always)]
+pub fn obstacle_sum_with(
+    kernel: impl Fn(&Pose<f64>, &Obstacle<f64>) -> ObstacleTerm,
+    pose: &Pose<f64>,
+    obstacles: &[Obstacle<f64>],
+) -> Result<ObstacleSum, DomainError> {
+    let mut sum = ObstacleSum::default();
+    for (obstacle, o) in obstacles.iter().enumerate() {
+        let term = kernel(pose, o);
+        if !(term.clearance > 0.0) {
+            return Err(DomainError::Obstacle {
+                obstacle,
+                clearance: term.clearance,
+            });
+        }
+        sum.value += term.value;
+        sum.d_theta += term.d_theta;
+        sum.d_prismatic += term.d_prismatic;
+    }
+    Ok(sum)
 }
 
 include!(concat!(env!("OUT_DIR"), "/kernels.rs"));

@@ -33,7 +33,7 @@ mod common;
 
 use std::f64::consts::PI;
 
-use lbcs::kernels::{self, ObstacleSum, ObstacleTerm, ValueGradient, obstacle_sum};
+use lbcs::kernels::{self, ValueGradient, obstacle_sum, obstacle_sum_with};
 use lbcs::{
     Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose, model,
     reference,
@@ -462,28 +462,6 @@ fn dyn_kernel(case: &Case) -> Result<Eval, DomainError> {
         d_theta: out.scalars.d_theta,
         d_r: out.d_r,
     })
-}
-
-/// `Σ β_i/W_i` and its partials with a given obstacle kernel (for the obstacle mutant).
-fn obstacle_sum_with(
-    kernel: impl Fn(&Pose<f64>, &Obstacle<f64>) -> ObstacleTerm,
-    pose: &Pose<f64>,
-    obstacles: &[Obstacle<f64>],
-) -> Result<ObstacleSum, DomainError> {
-    let mut sum = ObstacleSum::default();
-    for (obstacle, o) in obstacles.iter().enumerate() {
-        let term = kernel(pose, o);
-        if term.clearance.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-            return Err(DomainError::Obstacle {
-                obstacle,
-                clearance: term.clearance,
-            });
-        }
-        sum.value += term.value;
-        sum.d_theta += term.d_theta;
-        sum.d_prismatic += term.d_prismatic;
-    }
-    Ok(sum)
 }
 
 /// Calls a per-`n` kernel (`value_gradient_{n}` or a mutant of it) on a case, with the obstacle
