@@ -367,7 +367,11 @@ criterion_group! {
     config = Criterion::default()
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(1))
-        .sample_size(30);
+        .sample_size(30)
+        // 256 benchmarks: criterion's default 100 000 bootstrap resamples and the plots would
+        // take longer than the measurements themselves.
+        .nresamples(10_000)
+        .without_plots();
     targets = gradient
 }
 criterion_main!(benches);

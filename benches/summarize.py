@@ -45,6 +45,19 @@ def load(path):
     return median / elements
 
 
+def load_best(path):
+    """The fastest sample, in ns per element: a noise-robust companion of the median on a busy
+    machine (contention only ever adds time)."""
+    sample = path / "new" / "sample.json"
+    if not sample.exists():
+        return None
+    data = json.loads(sample.read_text())
+    meta = json.loads((path / "new" / "benchmark.json").read_text())
+    throughput = meta.get("throughput") or {}
+    elements = throughput.get("Elements") or throughput.get("elements") or 1
+    return min(t / i for t, i in zip(data["times"], data["iters"])) / elements
+
+
 def fmt(x, digits=1):
     if x is None:
         return "–"
@@ -98,8 +111,30 @@ def main():
             print(f"| {n} | {q} | " + " | ".join(cells) + " |")
     print()
 
-    # The issue's targets.
-    print("### Targets\n")
+    best = {}
+    for variant, _ in VARIANTS:
+        for n in NS:
+            for q in QS:
+                best[(variant, n, q)] = load_best(root / "gradient" / variant / f"n{n:02}_q{q}")
+    targets(grid, "medians")
+    targets(best, "fastest samples")
+    print("### Gradient grid: fastest sample, ns per state\n")
+    for variant, title in VARIANTS:
+        print(f"**{variant}** (fastest sample)\n")
+        print("| n \\ q | " + " | ".join(f"q = {q}" for q in QS) + " |")
+        print("| --- | " + " | ".join("---:" for _ in QS) + " |")
+        for n in NS:
+            cells = [fmt(best[(variant, n, q)]) for q in QS]
+            print(f"| n = {n} | " + " | ".join(cells) + " |")
+        print()
+    controller_and_simulation(root)
+
+
+def targets(grid, label):
+    def g(variant, n, q):
+        return grid.get((variant, n, q))
+
+    print(f"### Targets (from the {label})\n")
     print("| target | measured | verdict |")
     print("| --- | --- | --- |")
     rows = []
@@ -128,7 +163,7 @@ def main():
                 worst[0] <= 1.3,
             )
         )
-    for base, factor, label in [("num_dual", 10, "num-dual"), ("central_diff", 20, "central differences")]:
+    for base, factor, what in [("num_dual", 10, "num-dual"), ("central_diff", 20, "central differences")]:
         sp = [
             (g(base, n, q) / g("generated", n, q), n, q)
             for n in NS
@@ -139,7 +174,7 @@ def main():
             least = min(sp)
             rows.append(
                 (
-                    f"≥ {factor}× faster than {label} (every n, q)",
+                    f"≥ {factor}× faster than {what} (every n, q)",
                     f"least {least[0]:.1f}× at n={least[1]}, q={least[2]}; "
                     f"{sum(s >= factor for s, _, _ in sp)}/{len(sp)} configs ≥ {factor}×",
                     least[0] >= factor,
@@ -148,17 +183,20 @@ def main():
     if gen164 and gen11:
         r = gen164 / gen11
         rows.append(("cost(n=16, q=4) / cost(n=1, q=1) ≤ 3", f"{gen164:.1f} / {gen11:.1f} ns = {r:.2f}×", r <= 3))
-    for label, measured, ok in rows:
-        print(f"| {label} | {measured} | {verdict(ok)} |")
+    for name, measured, ok in rows:
+        print(f"| {name} | {measured} | {verdict(ok)} |")
     print()
 
     # Linearity in n + q: least-squares fit of the generated cost on n and q.
+    print(f"Fits on the {label}:\n")
     pts = [(n, q, g("generated", n, q)) for n in NS for q in QS if g("generated", n, q)]
     if len(pts) >= 3:
         fit(pts, "generated")
         kpts = [(n, q, g("kernel", n, q)) for n in NS for q in QS if g("kernel", n, q)]
         fit(kpts, "kernel")
 
+
+def controller_and_simulation(root):
     # The controller and simulate benches (per call / per run).
     extra = []
     for group in ["controller/paper-rp3", "controller/paper-rp4"]:
