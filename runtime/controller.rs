@@ -50,6 +50,8 @@ pub struct Control<const N: usize> {
 
 /// `L` and its gradient, writing `∂L/∂r_k` into `d_r`: the generated kernel for `n = r.len()`,
 /// or the num-dual reference above `N_MAX`. `seeds` is scratch for the reference, used only there.
+///
+/// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
 #[inline(always)]
 fn value_gradient(
     model: &Model<'_>,
@@ -61,26 +63,15 @@ fn value_gradient(
 ) -> Result<(f64, f64), DomainError> {
     check_links(theta, r, model.links)?;
     let obstacles = |pose: &Pose<f64>| obstacle_sum(pose, model.obstacles, model.coverage);
-    let (value, d_theta) = match kernels::dispatch_value_gradient(
-        theta,
-        r,
-        model.links,
-        model.globals,
-        obstacles,
-        d_r,
-    ) {
-        Some(result) => result?,
+    match kernels::dispatch_value_gradient(theta, r, model.links, model.globals, obstacles, d_r) {
+        Some(result) => result,
         None => {
             let pose = Pose::new(theta, model.globals.base, r);
             reference::check_obstacles(&pose, model.obstacles, model.coverage)?;
-            reference::value_gradient_in_domain(model, theta, r, dual_links, seeds, d_r)
+            Ok(reference::value_gradient_in_domain(
+                model, theta, r, dual_links, seeds, d_r,
+            ))
         }
-    };
-    // One test for NaN and ±∞ in every output: any of them makes the sum non-finite.
-    if (value + d_theta + d_r.iter().sum::<f64>()).is_finite() {
-        Ok((value, d_theta))
-    } else {
-        Err(DomainError::NotFinite)
     }
 }
 
@@ -113,15 +104,33 @@ fn value_only(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainErr
     }
 }
 
-/// Applies the control law to a gradient: `v_k = −φ_k g_k`, and returns `(ω, L̇)`.
+/// Applies the control law to `L` and its gradient: writes `v_k = −φ_k g_k` and returns the
+/// scalars, or [`DomainError::NotFinite`] if any output overflowed.
 #[inline(always)]
-fn control_law(mu: f64, phi: &[f64], d_theta: f64, d_r: &[f64], v: &mut [f64]) -> (f64, f64) {
+fn control_law(
+    mu: f64,
+    phi: &[f64],
+    (value, d_theta): (f64, f64),
+    d_r: &[f64],
+    v: &mut [f64],
+) -> Result<ControlScalars, DomainError> {
     let mut rate = mu * d_theta * d_theta;
     for ((v, &phi), &g) in v.iter_mut().zip(phi).zip(d_r) {
         *v = -phi * g;
         rate += phi * g * g;
     }
-    (-mu * d_theta, -rate)
+    // One test for NaN and ±∞ in every output: with μ, φ_k > 0 and L ≥ 0, any of them makes
+    // `L − L̇ = L + μ f² + Σ φ_k g_k²` non-finite.
+    if (value + rate).is_finite() {
+        Ok(ControlScalars {
+            value,
+            d_theta,
+            omega: -mu * d_theta,
+            l_dot: -rate,
+        })
+    } else {
+        Err(DomainError::NotFinite)
+    }
 }
 
 /// The parameters of a controller, stored once: the same fields for fixed and runtime `n`.
@@ -278,20 +287,10 @@ impl<const N: usize> Controller<N> {
         let p = &self.parameters;
         let mut d_r = [0.0; N];
         let mut seeds = [Dual64::from(0.0); N];
-        let (value, d_theta) =
-            value_gradient(&p.model(), &p.dual_links, theta, r, &mut d_r, &mut seeds)?;
+        let gradient = value_gradient(&p.model(), &p.dual_links, theta, r, &mut d_r, &mut seeds)?;
         let mut v = [0.0; N];
-        let (omega, l_dot) = control_law(p.mu, &p.phi, d_theta, &d_r, &mut v);
-        Ok(Control {
-            scalars: ControlScalars {
-                value,
-                d_theta,
-                omega,
-                l_dot,
-            },
-            d_r,
-            v,
-        })
+        let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
+        Ok(Control { scalars, d_r, v })
     }
 
     /// `L` alone at `(θ, r)`, from the generated value kernel.
@@ -394,7 +393,7 @@ impl DynController {
             });
         }
         let p = &self.parameters;
-        let (value, d_theta) = value_gradient(
+        let gradient = value_gradient(
             &p.model(),
             &p.dual_links,
             theta,
@@ -402,13 +401,7 @@ impl DynController {
             &mut out.d_r,
             &mut out.seeds,
         )?;
-        let (omega, l_dot) = control_law(p.mu, &p.phi, d_theta, &out.d_r, &mut out.v);
-        out.scalars = ControlScalars {
-            value,
-            d_theta,
-            omega,
-            l_dot,
-        };
+        out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;
         Ok(())
     }
 

@@ -403,7 +403,9 @@ pub fn dispatch_tokens(n_max: usize) -> TokenStream {
 
         /// Runs the generated value+gradient kernel for `r.len()` links, writing `∂L/∂r_k` into
         /// `d_r`; returns `(L, ∂L/∂θ)`, or `None` when no kernel exists for that `n` (or the
-        /// slices disagree).
+        /// slices disagree). Always inlined: for a compile-time `n` the `match` then folds to
+        /// the one kernel, so `Controller<N>` dispatches statically.
+        #[inline(always)]
         pub fn dispatch_value_gradient<E>(
             theta: f64,
             r: &[f64],
@@ -416,7 +418,8 @@ pub fn dispatch_tokens(n_max: usize) -> TokenStream {
         }
 
         /// Runs the generated value-only kernel for `r.len()` links; `None` when none exists (or
-        /// the slices disagree).
+        /// the slices disagree). Always inlined, like `dispatch_value_gradient`.
+        #[inline(always)]
         pub fn dispatch_value<E>(
             theta: f64,
             r: &[f64],

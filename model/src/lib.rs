@@ -178,12 +178,34 @@ impl<S: Scalar> Pose<S> {
 }
 
 /// `Σ xs`, or zero for no terms.
+///
+/// The sum is a balanced tree of additions rather than a left-to-right chain: in the generated
+/// kernels its depth, and so its latency, is `log₂ n` instead of `n` (and it rounds no worse).
 #[inline(always)]
 pub fn sum<S: Scalar>(xs: &[S]) -> S {
-    xs.iter()
-        .copied()
-        .reduce(|acc, x| acc + x)
-        .unwrap_or_else(|| S::constant(0.0))
+    match xs {
+        [] => S::constant(0.0),
+        [x] => *x,
+        _ => {
+            let (left, right) = xs.split_at(xs.len() / 2);
+            sum(left) + sum(right)
+        }
+    }
+}
+
+/// `Σ_k (γ_k/Q_k + Υ_k/S_k)`, every link's barrier terms, as a balanced tree like [`sum`].
+#[inline(always)]
+pub fn link_barriers<S: Scalar>(r: &[S], links: &[Link<S>]) -> S {
+    match (r, links) {
+        ([], _) | (_, []) => S::constant(0.0),
+        ([r], [link, ..]) | ([r, ..], [link]) => link_barrier(*r, link),
+        _ => {
+            let half = r.len().min(links.len()) / 2;
+            let (r_left, r_right) = r.split_at(half);
+            let (links_left, links_right) = links.split_at(half);
+            link_barriers(r_left, links_left) + link_barriers(r_right, links_right)
+        }
+    }
 }
 
 /// `H = ½((x − a)² + (y − b)²)`: attraction to the target centre.
@@ -279,12 +301,8 @@ pub fn lyapunov_with_obstacles<S: Scalar>(
     globals: &Globals<S>,
     obstacle_sum: S,
 ) -> S {
-    let links_sum = r
-        .iter()
-        .zip(links)
-        .map(|(&r, link)| link_barrier(r, link))
-        .fold(globals.alpha, |acc, term| acc + term);
-    attraction(pose, globals) * (links_sum + obstacle_sum)
+    let bracket = globals.alpha + link_barriers(r, links) + obstacle_sum;
+    attraction(pose, globals) * bracket
 }
 
 /// The Lyapunov function `L(θ, r)`, with every term.

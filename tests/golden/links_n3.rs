@@ -24,8 +24,8 @@ pub fn value_gradient_3<E>(
     Link { r_max: r_max_2, gamma: gamma_2, upsilon: upsilon_2 }] = *links;
     let Globals { base, alpha, a, b } = *globals;
     let (t0, t1) = theta.sin_cos();
-    let t2 = r_0 + r_1;
-    let t3 = r_2 + t2;
+    let t2 = r_1 + r_2;
+    let t3 = r_0 + t2;
     let obstacle_sum = obstacles(
         &Pose {
             cos: t1,
@@ -40,66 +40,66 @@ pub fn value_gradient_3<E>(
     let t7 = 1.0_f64 / r_0;
     let t8 = upsilon_0 * t7;
     let t9 = t6 + t8;
-    let t10 = alpha + t9;
-    let t11 = r_max_1 - r_1;
-    let t12 = 1.0_f64 / t11;
-    let t13 = gamma_1 * t12;
-    let t14 = 1.0_f64 / r_1;
-    let t15 = upsilon_1 * t14;
-    let t16 = t13 + t15;
-    let t17 = t10 + t16;
-    let t18 = r_max_2 - r_2;
-    let t19 = 1.0_f64 / t18;
-    let t20 = gamma_2 * t19;
-    let t21 = 1.0_f64 / r_2;
-    let t22 = upsilon_2 * t21;
-    let t23 = t20 + t22;
-    let t24 = t17 + t23;
-    let t25 = base + t3;
-    let t26 = t1 * t25;
-    let t27 = t0 * t25;
-    let t28 = t26 - a;
-    let t29 = t27 - b;
-    let t30 = t28 * t28;
+    let t10 = r_max_1 - r_1;
+    let t11 = 1.0_f64 / t10;
+    let t12 = gamma_1 * t11;
+    let t13 = 1.0_f64 / r_1;
+    let t14 = upsilon_1 * t13;
+    let t15 = t12 + t14;
+    let t16 = r_max_2 - r_2;
+    let t17 = 1.0_f64 / t16;
+    let t18 = gamma_2 * t17;
+    let t19 = 1.0_f64 / r_2;
+    let t20 = upsilon_2 * t19;
+    let t21 = t18 + t20;
+    let t22 = t15 + t21;
+    let t23 = t9 + t22;
+    let t24 = alpha + t23;
+    let t25 = obstacle_sum.value + t24;
+    let t26 = base + t3;
+    let t27 = t1 * t26;
+    let t28 = t0 * t26;
+    let t29 = t27 - a;
+    let t30 = t28 - b;
     let t31 = t29 * t29;
-    let t32 = t30 + t31;
-    let t33 = 0.5_f64 * t32;
-    let t34 = obstacle_sum.value + t24;
-    let t35 = t33 * t34;
-    let t36 = t29 * t34;
-    let t37 = t28 * t34;
-    let t38 = t25 * t36;
+    let t32 = t30 * t30;
+    let t33 = t31 + t32;
+    let t34 = 0.5_f64 * t33;
+    let t35 = t25 * t34;
+    let t36 = t25 * t30;
+    let t37 = t25 * t29;
+    let t38 = t26 * t36;
     let t39 = t0 * t36;
-    let t40 = t25 * t37;
+    let t40 = t26 * t37;
     let t41 = t1 * t37;
     let t42 = t39 + t41;
-    let t43 = upsilon_2 * t33;
-    let t44 = t21 * t21;
+    let t43 = upsilon_2 * t34;
+    let t44 = t19 * t19;
     let t45 = t43 * t44;
-    let t46 = gamma_2 * t33;
-    let t47 = t19 * t19;
+    let t46 = gamma_2 * t34;
+    let t47 = t17 * t17;
     let t48 = t46 * t47;
     let t49 = t48 - t45;
-    let t50 = upsilon_1 * t33;
-    let t51 = t14 * t14;
+    let t50 = upsilon_1 * t34;
+    let t51 = t13 * t13;
     let t52 = t50 * t51;
-    let t53 = gamma_1 * t33;
-    let t54 = t12 * t12;
+    let t53 = gamma_1 * t34;
+    let t54 = t11 * t11;
     let t55 = t53 * t54;
     let t56 = t55 - t52;
-    let t57 = upsilon_0 * t33;
+    let t57 = upsilon_0 * t34;
     let t58 = t7 * t7;
     let t59 = t57 * t58;
-    let t60 = gamma_0 * t33;
+    let t60 = gamma_0 * t34;
     let t61 = t5 * t5;
     let t62 = t60 * t61;
     let t63 = t62 - t59;
-    let t64 = obstacle_sum.d_theta * t33;
-    let t65 = obstacle_sum.d_prismatic * t33;
+    let t64 = obstacle_sum.d_theta * t34;
+    let t65 = obstacle_sum.d_prismatic * t34;
     let t66 = t42 + t65;
-    let t67 = t49 + t66;
-    let t68 = t63 + t66;
-    let t69 = t56 + t66;
+    let t67 = t63 + t66;
+    let t68 = t56 + t66;
+    let t69 = t49 + t66;
     let t70 = t0 * t40;
     let t71 = t64 - t70;
     let t72 = t1 * t38;
@@ -107,7 +107,7 @@ pub fn value_gradient_3<E>(
     Ok(ValueGradient {
         value: t35,
         d_theta: t73,
-        d_r: [t68, t69, t67],
+        d_r: [t67, t68, t69],
     })
 }
 /// `L` for 3 link(s); `obstacles` supplies the obstacle sum at the pose (and may reject the state).
@@ -126,8 +126,8 @@ pub fn value_3<E>(
     Link { r_max: r_max_2, gamma: gamma_2, upsilon: upsilon_2 }] = *links;
     let Globals { base, alpha, a, b } = *globals;
     let (t0, t1) = theta.sin_cos();
-    let t2 = r_0 + r_1;
-    let t3 = r_2 + t2;
+    let t2 = r_1 + r_2;
+    let t3 = r_0 + t2;
     let obstacle_sum = obstacles(
         &Pose {
             cos: t1,
@@ -140,27 +140,27 @@ pub fn value_3<E>(
     let t5 = gamma_0 / t4;
     let t6 = upsilon_0 / r_0;
     let t7 = t5 + t6;
-    let t8 = alpha + t7;
-    let t9 = r_max_1 - r_1;
-    let t10 = gamma_1 / t9;
-    let t11 = upsilon_1 / r_1;
-    let t12 = t10 + t11;
-    let t13 = t8 + t12;
-    let t14 = r_max_2 - r_2;
-    let t15 = gamma_2 / t14;
-    let t16 = upsilon_2 / r_2;
-    let t17 = t15 + t16;
-    let t18 = t13 + t17;
-    let t19 = base + t3;
-    let t20 = t1 * t19;
-    let t21 = t0 * t19;
-    let t22 = t20 - a;
-    let t23 = t21 - b;
-    let t24 = t22 * t22;
+    let t8 = r_max_1 - r_1;
+    let t9 = gamma_1 / t8;
+    let t10 = upsilon_1 / r_1;
+    let t11 = t9 + t10;
+    let t12 = r_max_2 - r_2;
+    let t13 = gamma_2 / t12;
+    let t14 = upsilon_2 / r_2;
+    let t15 = t13 + t14;
+    let t16 = t11 + t15;
+    let t17 = t7 + t16;
+    let t18 = alpha + t17;
+    let t19 = obstacle_sum + t18;
+    let t20 = base + t3;
+    let t21 = t1 * t20;
+    let t22 = t0 * t20;
+    let t23 = t21 - a;
+    let t24 = t22 - b;
     let t25 = t23 * t23;
-    let t26 = t24 + t25;
-    let t27 = 0.5_f64 * t26;
-    let t28 = obstacle_sum + t18;
-    let t29 = t27 * t28;
+    let t26 = t24 * t24;
+    let t27 = t25 + t26;
+    let t28 = 0.5_f64 * t27;
+    let t29 = t19 * t28;
     Ok(t29)
 }
