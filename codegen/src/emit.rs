@@ -268,18 +268,19 @@ pub(crate) fn emit_body(graph: &Graph, outputs: &[NodeId]) -> Result<Body, Error
                     }
                 }
             }
-            Op::Clamp01(a) => {
+            Op::Clamp(a, lower, upper) => {
                 let a = emitter.operand(a)?;
+                let lower = emitter.operand(lower)?;
+                let upper = emitter.operand(upper)?;
                 emitter.emitted.clamp += 1;
-                emitter.bind(id, quote!(#a.clamp(0.0_f64, 1.0_f64)));
+                // `max`/`min` rather than `f64::clamp`, which panics on NaN bounds.
+                emitter.bind(id, quote!(#a.max(#lower).min(#upper)));
             }
-            Op::UnitIndicator(a) => {
+            Op::AtMost(a, b) => {
                 let a = emitter.operand(a)?;
+                let b = emitter.operand(b)?;
                 emitter.emitted.select += 1;
-                emitter.bind(
-                    id,
-                    quote!(if #a > 0.0_f64 && #a < 1.0_f64 { 1.0_f64 } else { 0.0_f64 }),
-                );
+                emitter.bind(id, quote!(if #a <= #b { 1.0_f64 } else { 0.0_f64 }));
             }
         }
     }
@@ -350,13 +351,13 @@ pub(crate) fn tree_counts_of(graph: &Graph, outputs: &[NodeId]) -> OpCounts {
                 own.cos = 1;
                 own.plus(c(a))
             }
-            Op::Clamp01(a) => {
+            Op::Clamp(a, lower, upper) => {
                 own.clamp = 1;
-                own.plus(c(a))
+                own.plus(c(a)).plus(c(lower)).plus(c(upper))
             }
-            Op::UnitIndicator(a) => {
+            Op::AtMost(a, b) => {
                 own.select = 1;
-                own.plus(c(a))
+                own.plus(c(a)).plus(c(b))
             }
             Op::External { .. } => {
                 own.call = 1;

@@ -42,10 +42,10 @@ pub enum Op {
     Sin(NodeId),
     /// `cos a`.
     Cos(NodeId),
-    /// `min(max(0, a), 1)`.
-    Clamp01(NodeId),
-    /// `1` if `0 < a < 1`, else `0`: the derivative of [`Op::Clamp01`] by the chain rule.
-    UnitIndicator(NodeId),
+    /// `min(max(a, lower), upper)`, for `lower ≤ upper`.
+    Clamp(NodeId, NodeId, NodeId),
+    /// `1` if `a ≤ b`, else `0`: which branch of an [`Op::Clamp`] is taken, for its derivative.
+    AtMost(NodeId, NodeId),
     /// Output `output` of external call `call` (see [`ExternalCall`]).
     External { call: u32, output: u32 },
 }
@@ -377,19 +377,24 @@ impl Graph {
         }
     }
 
-    /// `min(max(0, a), 1)`.
-    pub fn clamp01(&mut self, a: NodeId) -> NodeId {
-        match self.const_value(a).filter(|x| !x.is_nan()) {
-            Some(x) => self.constant(x.clamp(0.0, 1.0)),
-            None => self.intern(Op::Clamp01(a)),
+    /// `min(max(a, lower), upper)`; folded when all three are constants.
+    pub fn clamp(&mut self, a: NodeId, lower: NodeId, upper: NodeId) -> NodeId {
+        let constants = (
+            self.const_value(a),
+            self.const_value(lower),
+            self.const_value(upper),
+        );
+        match constants {
+            (Some(x), Some(lo), Some(hi)) => self.constant(x.max(lo).min(hi)),
+            _ => self.intern(Op::Clamp(a, lower, upper)),
         }
     }
 
-    /// `1` if `0 < a < 1`, else `0`.
-    pub fn unit_indicator(&mut self, a: NodeId) -> NodeId {
-        match self.const_value(a) {
-            Some(x) => self.constant(if x > 0.0 && x < 1.0 { 1.0 } else { 0.0 }),
-            None => self.intern(Op::UnitIndicator(a)),
+    /// `1` if `a ≤ b`, else `0`; folded when both are constants.
+    pub fn at_most(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        match (self.const_value(a), self.const_value(b)) {
+            (Some(x), Some(y)) => self.constant(if x <= y { 1.0 } else { 0.0 }),
+            _ => self.intern(Op::AtMost(a, b)),
         }
     }
 
@@ -433,13 +438,9 @@ impl Graph {
     pub fn operands(&self, id: NodeId) -> Vec<NodeId> {
         match self.op(id) {
             Op::Const(_) | Op::Input(_) => Vec::new(),
-            Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) => vec![a, b],
-            Op::Neg(a)
-            | Op::Recip(a)
-            | Op::Sin(a)
-            | Op::Cos(a)
-            | Op::Clamp01(a)
-            | Op::UnitIndicator(a) => vec![a],
+            Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::AtMost(a, b) => vec![a, b],
+            Op::Clamp(a, lower, upper) => vec![a, lower, upper],
+            Op::Neg(a) | Op::Recip(a) | Op::Sin(a) | Op::Cos(a) => vec![a],
             Op::External { call, .. } => self.calls[call as usize]
                 .arguments
                 .iter()
@@ -470,7 +471,7 @@ impl Graph {
             }
             let mut contributions: Vec<(NodeId, NodeId)> = Vec::new();
             match self.op(id) {
-                Op::Const(_) | Op::Input(_) | Op::UnitIndicator(_) => {}
+                Op::Const(_) | Op::Input(_) | Op::AtMost(..) => {}
                 Op::Add(a, b) => {
                     contributions.push((a, bar));
                     contributions.push((b, bar));
@@ -505,17 +506,28 @@ impl Graph {
                     let scaled = self.mul(bar, sin);
                     contributions.push((a, self.neg(scaled)));
                 }
-                Op::Clamp01(a) => match clamp {
-                    // λ_i = clamp(Ω_i) enters L only through W_i, which λ_i minimises over the
-                    // segment: at a clamp λ_i is locally constant, and in the interior ∂W_i/∂λ_i = 0
-                    // (envelope theorem). Either way the path through the clamp contributes
-                    // nothing, so the whole Ω_i subgraph drops out of the derivative.
-                    ClampRule::Envelope => {}
-                    ClampRule::ChainRule => {
-                        let indicator = self.unit_indicator(a);
-                        contributions.push((a, self.mul(bar, indicator)));
+                Op::Clamp(a, lower, upper) => {
+                    // A clamped bound passes its derivative on: at `a ≤ lower` the value is
+                    // `lower`, at `a ≥ upper` it is `upper`.
+                    let at_lower = self.at_most(a, lower);
+                    let at_upper = self.at_most(upper, a);
+                    contributions.push((lower, self.mul(bar, at_lower)));
+                    contributions.push((upper, self.mul(bar, at_upper)));
+                    match clamp {
+                        // The clamp projects onto the covered segment the point that minimises
+                        // the distance to the obstacle, and the value enters L only through that
+                        // distance. Where the projection is interior the distance is stationary
+                        // in it (envelope theorem: ∂W/∂t = 0), so the path through `a` adds
+                        // nothing, and the whole projection subgraph drops out of the derivative.
+                        ClampRule::Envelope => {}
+                        ClampRule::ChainRule => {
+                            let one = self.constant(1.0);
+                            let outside = self.add(at_lower, at_upper);
+                            let interior = self.sub(one, outside);
+                            contributions.push((a, self.mul(bar, interior)));
+                        }
                     }
-                },
+                }
                 Op::External { call, output: 0 } => {
                     let partials = self.calls[call as usize].partials.clone();
                     for (node, k) in partials {
@@ -563,9 +575,9 @@ impl Graph {
                 Op::Recip(a) => 1.0 / v(a),
                 Op::Sin(a) => v(a).sin(),
                 Op::Cos(a) => v(a).cos(),
-                Op::Clamp01(a) => v(a).clamp(0.0, 1.0),
-                Op::UnitIndicator(a) => {
-                    if v(a) > 0.0 && v(a) < 1.0 {
+                Op::Clamp(a, lower, upper) => v(a).max(v(lower)).min(v(upper)),
+                Op::AtMost(a, b) => {
+                    if v(a) <= v(b) {
                         1.0
                     } else {
                         0.0
@@ -643,7 +655,7 @@ impl Scalar for Sym {
     fn sin_cos(self) -> (Self, Self) {
         with_active(|graph| (Sym(graph.sin(self.0)), Sym(graph.cos(self.0))))
     }
-    fn clamp_unit(self) -> Self {
-        Sym(with_active(|graph| graph.clamp01(self.0)))
+    fn clamp_between(self, lower: Self, upper: Self) -> Self {
+        Sym(with_active(|graph| graph.clamp(self.0, lower.0, upper.0)))
     }
 }

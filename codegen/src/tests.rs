@@ -13,7 +13,7 @@ use crate::{ClampRule, Error, Mutation, Options, trace_links, trace_obstacle};
 // ---------------------------------------------------------------- an interpreter of emitted code
 
 /// Evaluates the straight-line Rust that the printer emits (lets, arithmetic, `sin_cos`, `clamp`,
-/// the indicator `if`, field accesses, `?` calls and the result struct), so that tests can check
+/// the `max`/`min` clamp, the indicator `if`, field accesses, `?` calls and the result struct), so that tests can check
 /// the printed code against the graph. `env` holds the inputs; `call` answers external calls.
 /// Answers an external call: `(field, value)` of its result (field `""` for a plain `f64`).
 type Call<'a> = &'a mut dyn FnMut(&[f64]) -> Vec<(String, f64)>;
@@ -57,6 +57,7 @@ impl Interpreter<'_> {
                     syn::BinOp::Div(_) => a / b,
                     syn::BinOp::Gt(_) => f64::from(u8::from(a > b)),
                     syn::BinOp::Lt(_) => f64::from(u8::from(a < b)),
+                    syn::BinOp::Le(_) => f64::from(u8::from(a <= b)),
                     syn::BinOp::And(_) => f64::from(u8::from(a != 0.0 && b != 0.0)),
                     ref op => panic!("unexpected operator {}", quote!(#op)),
                 })
@@ -80,7 +81,8 @@ impl Interpreter<'_> {
                     "sin_cos" => vec![receiver.sin(), receiver.cos()],
                     "sin" => one(receiver.sin()),
                     "cos" => one(receiver.cos()),
-                    "clamp" => one(receiver.clamp(args[0], args[1])),
+                    "max" => one(receiver.max(args[0])),
+                    "min" => one(receiver.min(args[0])),
                     other => panic!("unexpected method {other}"),
                 }
             }
@@ -214,14 +216,17 @@ fn constants_fold() {
     let quotient = g.div(three, two);
     let negated = g.neg(two);
     let sin = g.sin(two);
-    let clamp = g.clamp01(three);
+    let one = g.constant(1.0);
+    let clamp = g.clamp(three, one, two);
+    let at_most = g.at_most(two, three);
     assert_eq!(g.const_value(sum), Some(5.0));
     assert_eq!(g.const_value(product), Some(6.0));
     assert_eq!(g.const_value(difference), Some(-1.0));
     assert_eq!(g.const_value(quotient), Some(1.5));
     assert_eq!(g.const_value(negated), Some(-2.0));
     assert_eq!(g.const_value(sin), Some(2.0_f64.sin()));
-    assert_eq!(g.const_value(clamp), Some(1.0));
+    assert_eq!(g.const_value(clamp), Some(2.0));
+    assert_eq!(g.const_value(at_most), Some(1.0));
 }
 
 #[test]
@@ -373,10 +378,14 @@ fn each_op_prints_as_rust() {
     assert!(printed(|g, x, _| g.recip(x)).contains("let t0 = 1.0_f64 / x;"));
     assert!(printed(|g, x, y| g.div(x, y)).contains("let t0 = x / y;"));
     assert!(printed(|g, x, _| g.cos(x)).contains("let t0 = x.cos();"));
-    assert!(printed(|g, x, _| g.clamp01(x)).contains("let t0 = x.clamp(0.0_f64, 1.0_f64);"));
-    let indicator = printed(|g, x, _| g.unit_indicator(x));
+    let clamp = printed(|g, x, y| {
+        let zero = g.constant(0.0);
+        g.clamp(x, zero, y)
+    });
+    assert!(clamp.contains("let t0 = x.max(0.0_f64).min(y);"), "{clamp}");
+    let indicator = printed(|g, x, y| g.at_most(x, y));
     assert!(
-        indicator.contains("if x > 0.0_f64 && x < 1.0_f64 { 1.0_f64 } else { 0.0_f64 }"),
+        indicator.contains("if x <= y { 1.0_f64 } else { 0.0_f64 }"),
         "{indicator}"
     );
     let half = printed(|g, x, _| {
@@ -456,8 +465,10 @@ fn every_op_round_trips_through_the_printer() {
     let sin = g.sin(x); // Sin and Cos of one argument: sin_cos
     let cos = g.cos(x);
     let cos_y = g.cos(y); // Cos alone
-    let clamped = g.clamp01(difference); // Clamp01
-    let indicator = g.unit_indicator(y); // UnitIndicator
+    let zero = g.constant(0.0);
+    let one = g.constant(1.0);
+    let clamped = g.clamp(difference, zero, one); // Clamp
+    let indicator = g.at_most(y, one); // AtMost
     let scaled = g.mul(minus_half, clamped); // negative literal operand
     let terms = [quotient, inverse, sin, cos, cos_y, scaled, indicator];
     let output = terms[1..]
@@ -472,7 +483,7 @@ fn every_op_round_trips_through_the_printer() {
             + x.cos()
             + y.cos()
             + -0.5 * (x - 3.0).clamp(0.0, 1.0)
-            + if y > 0.0 && y < 1.0 { 1.0 } else { 0.0 }
+            + if y <= 1.0 { 1.0 } else { 0.0 }
     };
     for (xv, yv) in [(3.4, 0.5), (1.0, 2.0), (3.7, -0.3), (5.0, 0.99)] {
         let inputs = HashMap::from([("x".to_owned(), xv), ("y".to_owned(), yv)]);
@@ -508,7 +519,9 @@ fn each_op_differentiates_correctly() {
             g.mul(cube, inverse_square)
         }),
         ("clamp", |g, x, y| {
-            let c = g.clamp01(x);
+            // Bounds that move with y: the derivative flows to the active bound.
+            let lower = g.neg(y);
+            let c = g.clamp(x, lower, y);
             g.mul(c, y)
         }),
     ];

@@ -32,10 +32,10 @@ pub trait Scalar:
     fn constant(value: f64) -> Self;
     /// `(sin x, cos x)`, computed together because the model always needs both.
     fn sin_cos(self) -> (Self, Self);
-    /// `min(max(0, x), 1)`: the projection of the closest-point parameter `λ_i` onto the arm's
-    /// segment. Its derivative needs care (math.md, "Differentiating through the clamp"), so it is
-    /// its own operation rather than two comparisons.
-    fn clamp_unit(self) -> Self;
+    /// `min(max(x, lower), upper)`, for `lower ≤ upper`: the projection of a point onto the arm's
+    /// covered segment. Its derivative needs care (math.md, "Differentiating through the clamp"),
+    /// so it is its own operation rather than two comparisons.
+    fn clamp_between(self, lower: Self, upper: Self) -> Self;
 }
 
 impl Scalar for f64 {
@@ -48,8 +48,9 @@ impl Scalar for f64 {
         f64::sin_cos(self)
     }
     #[inline(always)]
-    fn clamp_unit(self) -> Self {
-        self.clamp(0.0, 1.0)
+    fn clamp_between(self, lower: Self, upper: Self) -> Self {
+        // Not `f64::clamp`, which panics on NaN bounds: a clamp must never panic.
+        self.max(lower).min(upper)
     }
 }
 
@@ -65,11 +66,11 @@ impl Scalar for num_dual::Dual64 {
     }
     /// The chain rule through the clamp: the derivative is that of the branch taken.
     #[inline(always)]
-    fn clamp_unit(self) -> Self {
-        if self.re < 0.0 {
-            Self::constant(0.0)
-        } else if self.re > 1.0 {
-            Self::constant(1.0)
+    fn clamp_between(self, lower: Self, upper: Self) -> Self {
+        if self.re < lower.re {
+            lower
+        } else if self.re > upper.re {
+            upper
         } else {
             self
         }
@@ -240,16 +241,57 @@ pub fn covered_length<S: Scalar>(pose: &Pose<S>, coverage: Coverage) -> S {
     }
 }
 
+/// The covered segment as distances from the base along the arm: `[l, ρ]` for the paper's
+/// coverage, `[0, ρ]` for the whole arm.
+#[inline(always)]
+pub fn covered_segment<S: Scalar>(pose: &Pose<S>, coverage: Coverage) -> (S, S) {
+    let start = match coverage {
+        Coverage::Prismatic => pose.base,
+        Coverage::WholeArm => S::constant(0.0),
+    };
+    (start, pose.reach())
+}
+
+/// The obstacle's centre in the arm's frame: `(u·o, u⊥·o)`, its distance along the arm and across
+/// it, with `u = (cos θ, sin θ)` and `u⊥ = (sin θ, −cos θ)`.
+#[inline(always)]
+pub fn obstacle_in_arm_frame<S: Scalar>(pose: &Pose<S>, obstacle: &Obstacle<S>) -> (S, S) {
+    (
+        pose.cos * obstacle.ox + pose.sin * obstacle.oy,
+        pose.sin * obstacle.ox - pose.cos * obstacle.oy,
+    )
+}
+
 /// `Ω_i`: the unclamped parameter of the point of the covered segment closest to the obstacle,
-/// measured from the end effector (`0`) towards the base of the segment (`1`).
+/// measured from the end effector (`0`) towards the start of the segment (`1`).
+///
+/// math.md writes it `(cos θ (x − ox) + sin θ (y − oy))/R`; with `cos² θ + sin² θ = 1` that is
+/// `(ρ − u·o)/R`. The model itself works with the distance along the arm instead (see
+/// [`closest_point_distance`]); this parameter names the λ regime for reports.
 #[inline(always)]
 pub fn closest_point_parameter<S: Scalar>(
     pose: &Pose<S>,
     obstacle: &Obstacle<S>,
     coverage: Coverage,
 ) -> S {
-    let (x, y) = pose.end_effector();
-    (pose.cos * (x - obstacle.ox) + pose.sin * (y - obstacle.oy)) / covered_length(pose, coverage)
+    let (along, _) = obstacle_in_arm_frame(pose, obstacle);
+    (pose.reach() - along) / covered_length(pose, coverage)
+}
+
+/// The distance from the base, along the arm, of the covered point closest to the obstacle: the
+/// projection `u·o` of its centre, clamped to the covered segment.
+///
+/// It is math.md's closest point written without a division: the point `ρ − λ_i·R` with
+/// `λ_i = clamp(Ω_i, 0, 1)` is `clamp(u·o, l, ρ)` (and `clamp(u·o, 0, ρ)` for the whole arm).
+#[inline(always)]
+pub fn closest_point_distance<S: Scalar>(
+    pose: &Pose<S>,
+    obstacle: &Obstacle<S>,
+    coverage: Coverage,
+) -> S {
+    let (along, _) = obstacle_in_arm_frame(pose, obstacle);
+    let (start, end) = covered_segment(pose, coverage);
+    along.clamp_between(start, end)
 }
 
 /// `(X_i, Y_i)`: the point of the covered segment closest to the obstacle's centre.
@@ -259,24 +301,25 @@ pub fn closest_point<S: Scalar>(
     obstacle: &Obstacle<S>,
     coverage: Coverage,
 ) -> (S, S) {
-    let lambda = closest_point_parameter(pose, obstacle, coverage).clamp_unit();
-    let (x, y) = pose.end_effector();
-    let back = lambda * covered_length(pose, coverage);
-    (x - back * pose.cos, y - back * pose.sin)
+    let distance = closest_point_distance(pose, obstacle, coverage);
+    (distance * pose.cos, distance * pose.sin)
 }
 
 /// `W_i = ½((X_i − ox_i)² + (Y_i − oy_i)² − ro_i²)`: half the squared clearance between the covered
 /// segment and the obstacle's disk, positive while they do not touch.
+///
+/// In the arm's frame the closest point is `t·u` with `t = clamp(u·o, start, end)`, and
+/// `|t·u − o|² = (t − u·o)² + (u⊥·o)²`: one subtraction and two squares, no division.
 #[inline(always)]
 pub fn obstacle_clearance<S: Scalar>(
     pose: &Pose<S>,
     obstacle: &Obstacle<S>,
     coverage: Coverage,
 ) -> S {
-    let (cx, cy) = closest_point(pose, obstacle, coverage);
-    let dx = cx - obstacle.ox;
-    let dy = cy - obstacle.oy;
-    S::constant(0.5) * (dx * dx + dy * dy - obstacle.ro * obstacle.ro)
+    let (along, across) = obstacle_in_arm_frame(pose, obstacle);
+    let (start, end) = covered_segment(pose, coverage);
+    let gap = along.clamp_between(start, end) - along;
+    S::constant(0.5) * (gap * gap + across * across - obstacle.ro * obstacle.ro)
 }
 
 /// `β_i/W_i`: the obstacle's barrier term.
@@ -407,6 +450,42 @@ mod tests {
             closest_point(&pose, &behind, Coverage::WholeArm),
             (0.0, 0.0)
         );
+    }
+
+    /// math.md's literal `Ω_i, λ_i, X_i, Y_i, W_i`, against which the division-free form is checked.
+    fn literal_clearance(pose: &Pose<f64>, o: &Obstacle<f64>, coverage: Coverage) -> f64 {
+        let (x, y) = pose.end_effector();
+        let length = covered_length(pose, coverage);
+        let omega = (pose.cos * (x - o.ox) + pose.sin * (y - o.oy)) / length;
+        let lambda = omega.clamp(0.0, 1.0);
+        let (cx, cy) = (
+            x - lambda * length * pose.cos,
+            y - lambda * length * pose.sin,
+        );
+        0.5 * ((cx - o.ox).powi(2) + (cy - o.oy).powi(2) - o.ro * o.ro)
+    }
+
+    #[test]
+    fn clearance_equals_the_literal_formula_in_every_regime() {
+        let mut worst: f64 = 0.0;
+        for i in 0..200 {
+            let theta = 0.37 * f64::from(i);
+            let pose = Pose::new(theta, 1.5, &[0.4 + 0.01 * f64::from(i % 7), 0.8]);
+            for (ox, oy) in [(2.0, 1.0), (-1.0, 0.5), (0.3, 0.2), (4.0, -3.0), (0.0, 2.6)] {
+                let o = Obstacle {
+                    ox,
+                    oy,
+                    ro: 0.1,
+                    beta: 1.0,
+                };
+                for coverage in Coverage::ALL {
+                    let w = obstacle_clearance(&pose, &o, coverage);
+                    let literal = literal_clearance(&pose, &o, coverage);
+                    worst = worst.max((w - literal).abs() / literal.abs().max(1.0));
+                }
+            }
+        }
+        assert!(worst < 1e-14, "worst relative difference {worst:e}");
     }
 
     #[test]

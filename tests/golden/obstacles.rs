@@ -2,17 +2,17 @@
 // obstacle kernels
 // options: clamp = envelope
 // obstacle_prismatic:
-//   before CSE: add 354, sub 345, mul 673, div 100, neg 12, sin 0, cos 0, clamp 83, select 0, call 0 (total 1567)
-//   after CSE:  add 8, sub 8, mul 27, div 2, neg 3, sin 0, cos 0, clamp 1, select 0, call 0 (total 49)
+//   before CSE: add 97, sub 66, mul 227, div 11, neg 8, sin 0, cos 0, clamp 27, select 1, call 0 (total 437)
+//   after CSE:  add 5, sub 4, mul 20, div 1, neg 3, sin 0, cos 0, clamp 1, select 1, call 0 (total 35)
 // obstacle_value_prismatic:
-//   before CSE: add 34, sub 34, mul 64, div 9, neg 0, sin 0, cos 0, clamp 8, select 0, call 0 (total 149)
-//   after CSE:  add 3, sub 7, mul 11, div 2, neg 0, sin 0, cos 0, clamp 1, select 0, call 0 (total 24)
+//   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, select 0, call 0 (total 61)
+//   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, select 0, call 0 (total 16)
 // obstacle_whole_arm:
-//   before CSE: add 519, sub 345, mul 673, div 100, neg 12, sin 0, cos 0, clamp 83, select 0, call 0 (total 1732)
-//   after CSE:  add 8, sub 8, mul 27, div 2, neg 3, sin 0, cos 0, clamp 1, select 0, call 0 (total 49)
+//   before CSE: add 97, sub 66, mul 227, div 11, neg 8, sin 0, cos 0, clamp 27, select 1, call 0 (total 437)
+//   after CSE:  add 5, sub 4, mul 20, div 1, neg 3, sin 0, cos 0, clamp 1, select 1, call 0 (total 35)
 // obstacle_value_whole_arm:
-//   before CSE: add 50, sub 34, mul 64, div 9, neg 0, sin 0, cos 0, clamp 8, select 0, call 0 (total 165)
-//   after CSE:  add 3, sub 7, mul 11, div 2, neg 0, sin 0, cos 0, clamp 1, select 0, call 0 (total 24)
+//   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, select 0, call 0 (total 61)
+//   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, select 0, call 0 (total 16)
 
 /// One obstacle's `β/W` with its partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
 #[inline]
@@ -20,60 +20,46 @@
 pub fn obstacle_prismatic(pose: &Pose<f64>, obstacle: &Obstacle<f64>) -> ObstacleTerm {
     let Pose { cos, sin, base, prismatic } = *pose;
     let Obstacle { ox, oy, ro, beta } = *obstacle;
-    let t0 = base + prismatic;
-    let t1 = cos * t0;
-    let t2 = sin * t0;
-    let t3 = t1 - ox;
-    let t4 = cos * t3;
-    let t5 = t2 - oy;
-    let t6 = sin * t5;
-    let t7 = t4 + t6;
-    let t8 = t7 / prismatic;
-    let t9 = t8.clamp(0.0_f64, 1.0_f64);
-    let t10 = prismatic * t9;
-    let t11 = cos * t10;
-    let t12 = t1 - t11;
-    let t13 = sin * t10;
-    let t14 = t2 - t13;
-    let t15 = t12 - ox;
-    let t16 = t14 - oy;
+    let t0 = cos * ox;
+    let t1 = sin * oy;
+    let t2 = t0 + t1;
+    let t3 = sin * ox;
+    let t4 = cos * oy;
+    let t5 = t3 - t4;
+    let t6 = base + prismatic;
+    let t7 = t2.max(base).min(t6);
+    let t8 = t7 - t2;
+    let t9 = t8 * t8;
+    let t10 = t5 * t5;
+    let t11 = t9 + t10;
+    let t12 = ro * ro;
+    let t13 = t11 - t12;
+    let t14 = 0.5_f64 * t13;
+    let t15 = 1.0_f64 / t14;
+    let t16 = beta * t15;
     let t17 = t15 * t15;
-    let t18 = t16 * t16;
-    let t19 = t17 + t18;
-    let t20 = ro * ro;
-    let t21 = t19 - t20;
-    let t22 = 0.5_f64 * t21;
-    let t23 = 1.0_f64 / t22;
-    let t24 = beta * t23;
-    let t25 = t23 * t23;
-    let t26 = beta * t25;
-    let t27 = -t26;
-    let t28 = t16 * t27;
-    let t29 = t15 * t27;
-    let t30 = -t28;
-    let t31 = -t29;
-    let t32 = t10 * t30;
-    let t33 = sin * t30;
-    let t34 = t10 * t31;
-    let t35 = cos * t31;
-    let t36 = t33 + t35;
-    let t37 = t9 * t36;
-    let t38 = t0 * t28;
-    let t39 = sin * t28;
-    let t40 = t32 + t38;
-    let t41 = t0 * t29;
-    let t42 = cos * t29;
-    let t43 = t34 + t41;
-    let t44 = t39 + t42;
-    let t45 = t37 + t44;
-    let t46 = cos * t40;
-    let t47 = sin * t43;
-    let t48 = t46 - t47;
+    let t18 = beta * t17;
+    let t19 = -t18;
+    let t20 = t5 * t19;
+    let t21 = t8 * t19;
+    let t22 = -t21;
+    let t23 = if t6 <= t2 { 1.0_f64 } else { 0.0_f64 };
+    let t24 = t21 * t23;
+    let t25 = -t20;
+    let t26 = oy * t25;
+    let t27 = ox * t20;
+    let t28 = oy * t22;
+    let t29 = t27 + t28;
+    let t30 = ox * t22;
+    let t31 = t26 + t30;
+    let t32 = cos * t29;
+    let t33 = sin * t31;
+    let t34 = t32 - t33;
     ObstacleTerm {
-        clearance: t22,
-        value: t24,
-        d_theta: t48,
-        d_prismatic: t45,
+        clearance: t14,
+        value: t16,
+        d_theta: t34,
+        d_prismatic: t24,
     }
 }
 /// One obstacle's `W` and `β/W` (`prismatic` coverage); the caller checks `clearance > 0`.
@@ -85,33 +71,25 @@ pub fn obstacle_value_prismatic(
 ) -> ObstacleValue {
     let Pose { cos, sin, base, prismatic } = *pose;
     let Obstacle { ox, oy, ro, beta } = *obstacle;
-    let t0 = base + prismatic;
-    let t1 = cos * t0;
-    let t2 = sin * t0;
-    let t3 = t1 - ox;
-    let t4 = cos * t3;
-    let t5 = t2 - oy;
-    let t6 = sin * t5;
-    let t7 = t4 + t6;
-    let t8 = t7 / prismatic;
-    let t9 = t8.clamp(0.0_f64, 1.0_f64);
-    let t10 = prismatic * t9;
-    let t11 = cos * t10;
-    let t12 = t1 - t11;
-    let t13 = sin * t10;
-    let t14 = t2 - t13;
-    let t15 = t12 - ox;
-    let t16 = t14 - oy;
-    let t17 = t15 * t15;
-    let t18 = t16 * t16;
-    let t19 = t17 + t18;
-    let t20 = ro * ro;
-    let t21 = t19 - t20;
-    let t22 = 0.5_f64 * t21;
-    let t23 = beta / t22;
+    let t0 = cos * ox;
+    let t1 = sin * oy;
+    let t2 = t0 + t1;
+    let t3 = sin * ox;
+    let t4 = cos * oy;
+    let t5 = t3 - t4;
+    let t6 = base + prismatic;
+    let t7 = t2.max(base).min(t6);
+    let t8 = t7 - t2;
+    let t9 = t8 * t8;
+    let t10 = t5 * t5;
+    let t11 = t9 + t10;
+    let t12 = ro * ro;
+    let t13 = t11 - t12;
+    let t14 = 0.5_f64 * t13;
+    let t15 = beta / t14;
     ObstacleValue {
-        clearance: t22,
-        value: t23,
+        clearance: t14,
+        value: t15,
     }
 }
 /// One obstacle's `β/W` with its partials by θ and `R` (`whole_arm` coverage); the caller checks `clearance > 0`.
@@ -120,60 +98,46 @@ pub fn obstacle_value_prismatic(
 pub fn obstacle_whole_arm(pose: &Pose<f64>, obstacle: &Obstacle<f64>) -> ObstacleTerm {
     let Pose { cos, sin, base, prismatic } = *pose;
     let Obstacle { ox, oy, ro, beta } = *obstacle;
-    let t0 = base + prismatic;
-    let t1 = cos * t0;
-    let t2 = sin * t0;
-    let t3 = t1 - ox;
-    let t4 = cos * t3;
-    let t5 = t2 - oy;
-    let t6 = sin * t5;
-    let t7 = t4 + t6;
-    let t8 = t7 / t0;
-    let t9 = t8.clamp(0.0_f64, 1.0_f64);
-    let t10 = t0 * t9;
-    let t11 = cos * t10;
-    let t12 = t1 - t11;
-    let t13 = sin * t10;
-    let t14 = t2 - t13;
-    let t15 = t12 - ox;
-    let t16 = t14 - oy;
+    let t0 = cos * ox;
+    let t1 = sin * oy;
+    let t2 = t0 + t1;
+    let t3 = sin * ox;
+    let t4 = cos * oy;
+    let t5 = t3 - t4;
+    let t6 = base + prismatic;
+    let t7 = t2.max(0.0_f64).min(t6);
+    let t8 = t7 - t2;
+    let t9 = t8 * t8;
+    let t10 = t5 * t5;
+    let t11 = t9 + t10;
+    let t12 = ro * ro;
+    let t13 = t11 - t12;
+    let t14 = 0.5_f64 * t13;
+    let t15 = 1.0_f64 / t14;
+    let t16 = beta * t15;
     let t17 = t15 * t15;
-    let t18 = t16 * t16;
-    let t19 = t17 + t18;
-    let t20 = ro * ro;
-    let t21 = t19 - t20;
-    let t22 = 0.5_f64 * t21;
-    let t23 = 1.0_f64 / t22;
-    let t24 = beta * t23;
-    let t25 = t23 * t23;
-    let t26 = beta * t25;
-    let t27 = -t26;
-    let t28 = t16 * t27;
-    let t29 = t15 * t27;
-    let t30 = -t28;
-    let t31 = -t29;
-    let t32 = t10 * t30;
-    let t33 = sin * t30;
-    let t34 = t10 * t31;
-    let t35 = cos * t31;
-    let t36 = t33 + t35;
-    let t37 = t9 * t36;
-    let t38 = t0 * t28;
-    let t39 = sin * t28;
-    let t40 = t32 + t38;
-    let t41 = t37 + t39;
-    let t42 = t0 * t29;
-    let t43 = cos * t29;
-    let t44 = t34 + t42;
-    let t45 = t41 + t43;
-    let t46 = cos * t40;
-    let t47 = sin * t44;
-    let t48 = t46 - t47;
+    let t18 = beta * t17;
+    let t19 = -t18;
+    let t20 = t5 * t19;
+    let t21 = t8 * t19;
+    let t22 = -t21;
+    let t23 = if t6 <= t2 { 1.0_f64 } else { 0.0_f64 };
+    let t24 = t21 * t23;
+    let t25 = -t20;
+    let t26 = oy * t25;
+    let t27 = ox * t20;
+    let t28 = oy * t22;
+    let t29 = t27 + t28;
+    let t30 = ox * t22;
+    let t31 = t26 + t30;
+    let t32 = cos * t29;
+    let t33 = sin * t31;
+    let t34 = t32 - t33;
     ObstacleTerm {
-        clearance: t22,
-        value: t24,
-        d_theta: t48,
-        d_prismatic: t45,
+        clearance: t14,
+        value: t16,
+        d_theta: t34,
+        d_prismatic: t24,
     }
 }
 /// One obstacle's `W` and `β/W` (`whole_arm` coverage); the caller checks `clearance > 0`.
@@ -185,33 +149,25 @@ pub fn obstacle_value_whole_arm(
 ) -> ObstacleValue {
     let Pose { cos, sin, base, prismatic } = *pose;
     let Obstacle { ox, oy, ro, beta } = *obstacle;
-    let t0 = base + prismatic;
-    let t1 = cos * t0;
-    let t2 = sin * t0;
-    let t3 = t1 - ox;
-    let t4 = cos * t3;
-    let t5 = t2 - oy;
-    let t6 = sin * t5;
-    let t7 = t4 + t6;
-    let t8 = t7 / t0;
-    let t9 = t8.clamp(0.0_f64, 1.0_f64);
-    let t10 = t0 * t9;
-    let t11 = cos * t10;
-    let t12 = t1 - t11;
-    let t13 = sin * t10;
-    let t14 = t2 - t13;
-    let t15 = t12 - ox;
-    let t16 = t14 - oy;
-    let t17 = t15 * t15;
-    let t18 = t16 * t16;
-    let t19 = t17 + t18;
-    let t20 = ro * ro;
-    let t21 = t19 - t20;
-    let t22 = 0.5_f64 * t21;
-    let t23 = beta / t22;
+    let t0 = cos * ox;
+    let t1 = sin * oy;
+    let t2 = t0 + t1;
+    let t3 = sin * ox;
+    let t4 = cos * oy;
+    let t5 = t3 - t4;
+    let t6 = base + prismatic;
+    let t7 = t2.max(0.0_f64).min(t6);
+    let t8 = t7 - t2;
+    let t9 = t8 * t8;
+    let t10 = t5 * t5;
+    let t11 = t9 + t10;
+    let t12 = ro * ro;
+    let t13 = t11 - t12;
+    let t14 = 0.5_f64 * t13;
+    let t15 = beta / t14;
     ObstacleValue {
-        clearance: t22,
-        value: t23,
+        clearance: t14,
+        value: t15,
     }
 }
 /// The obstacle kernel for a coverage mode: `β/W` and its partials by θ and `R`.
