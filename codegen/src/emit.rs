@@ -121,8 +121,13 @@ impl Emitter<'_> {
     }
 }
 
-/// Emits the nodes that `outputs` need, in arena order.
-pub(crate) fn emit_body(graph: &Graph, outputs: &[NodeId]) -> Result<Body, Error> {
+/// Emits the nodes that `outputs` need, in arena order. With `pair_reciprocals`, two reciprocals
+/// share one division (see [`reciprocal_pairs`]).
+pub(crate) fn emit_body(
+    graph: &Graph,
+    outputs: &[NodeId],
+    pair_reciprocals: bool,
+) -> Result<Body, Error> {
     let len = graph.len();
     let mut reachable = vec![false; len];
     let mut uses = vec![0_u32; len];
@@ -139,8 +144,21 @@ pub(crate) fn emit_body(graph: &Graph, outputs: &[NodeId]) -> Result<Body, Error
         }
     }
 
-    // A reciprocal with one use, by a product, prints as a division: `a / b` rather than
-    // `let t = 1.0 / b; a * t`.
+    let partner = if pair_reciprocals {
+        reciprocal_pairs(graph, &reachable)
+    } else {
+        vec![None; len]
+    };
+    let mut paired = vec![false; len];
+    for (first, second) in partner.iter().enumerate() {
+        if let Some(second) = second {
+            paired[first] = true;
+            paired[second.index()] = true;
+        }
+    }
+
+    // An unpaired reciprocal with one use, by a product, prints as a division: `a / b` rather
+    // than `let t = 1.0 / b; a * t`.
     let mut inline_recip = vec![false; len];
     for (index, _) in reachable
         .iter()
@@ -149,7 +167,10 @@ pub(crate) fn emit_body(graph: &Graph, outputs: &[NodeId]) -> Result<Body, Error
     {
         if let Op::Mul(a, b) = graph.op(NodeId(index as u32)) {
             let candidate = |id: NodeId| {
-                matches!(graph.op(id), Op::Recip(_)) && uses[id.index()] == 1 && a != b
+                matches!(graph.op(id), Op::Recip(_))
+                    && uses[id.index()] == 1
+                    && a != b
+                    && !paired[id.index()]
             };
             if candidate(b) {
                 inline_recip[b.index()] = true;
@@ -158,6 +179,9 @@ pub(crate) fn emit_body(graph: &Graph, outputs: &[NodeId]) -> Result<Body, Error
             }
         }
     }
+
+    // For the second reciprocal of a pair: the first's operand and the shared `1/(a·b)`.
+    let mut shared: Vec<Option<(NodeId, Ident)>> = vec![None; len];
 
     let mut emitter = Emitter {
         graph,
@@ -235,9 +259,34 @@ pub(crate) fn emit_body(graph: &Graph, outputs: &[NodeId]) -> Result<Body, Error
                 emitter.bind(id, quote!(-#a));
             }
             Op::Recip(a) => {
-                let a = emitter.operand(a)?;
-                emitter.emitted.div += 1;
-                emitter.bind(id, quote!(1.0_f64 / #a));
+                if let Some((first_operand, inverse)) = shared[index].take() {
+                    // `1/b = a · (1/(a·b))`.
+                    let a = emitter.operand(first_operand)?;
+                    emitter.emitted.mul += 1;
+                    emitter.bind(id, quote!(#a * #inverse));
+                } else if let Some(second) = partner[index] {
+                    // `1/a = b · (1/(a·b))`, and the partner's `1/b` is `a · (1/(a·b))`.
+                    let Op::Recip(b) = graph.op(second) else {
+                        return Err(Error::Internal("a reciprocal's partner is not one".into()));
+                    };
+                    let (a_tokens, b_tokens) = (emitter.operand(a)?, emitter.operand(b)?);
+                    let product = emitter.temp();
+                    let inverse = emitter.temp();
+                    emitter
+                        .statements
+                        .push(quote!(let #product = #a_tokens * #b_tokens;));
+                    emitter
+                        .statements
+                        .push(quote!(let #inverse = 1.0_f64 / #product;));
+                    emitter.emitted.mul += 2;
+                    emitter.emitted.div += 1;
+                    emitter.bind(id, quote!(#b_tokens * #inverse));
+                    shared[second.index()] = Some((a, inverse));
+                } else {
+                    let a = emitter.operand(a)?;
+                    emitter.emitted.div += 1;
+                    emitter.bind(id, quote!(1.0_f64 / #a));
+                }
             }
             Op::Sin(a) | Op::Cos(a) => {
                 if !matches!(emitter.names[index], Name::None) {
@@ -300,6 +349,38 @@ pub(crate) fn emit_body(graph: &Graph, outputs: &[NodeId]) -> Result<Body, Error
         emitted: emitter.emitted,
         tree,
     })
+}
+
+/// Pairs the reachable reciprocals: each with the next unpaired one whose operand is already
+/// computed where the first is emitted, so that `1/a` and `1/b` come from one division, `1/(a·b)`.
+///
+/// A division costs several multiplications' throughput, and the link barriers need two
+/// reciprocals per link (`1/Q_k`, `1/S_k`), which pair up. Each shared reciprocal costs about one
+/// ulp more; `a·b` would underflow only for `a·b < 2⁻¹⁰²²`, and the runtime reports the resulting
+/// infinity as an error, never as a number.
+fn reciprocal_pairs(graph: &Graph, reachable: &[bool]) -> Vec<Option<NodeId>> {
+    let standalone: Vec<NodeId> = (0..graph.len())
+        .map(|index| NodeId(index as u32))
+        .filter(|id| reachable[id.index()] && matches!(graph.op(*id), Op::Recip(_)))
+        .collect();
+    let mut partner = vec![None; graph.len()];
+    let mut taken = vec![false; standalone.len()];
+    for (i, &first) in standalone.iter().enumerate() {
+        if taken[i] {
+            continue;
+        }
+        let available = |id: &NodeId| match graph.op(*id) {
+            Op::Recip(operand) => operand.index() < first.index(),
+            _ => false,
+        };
+        if let Some(j) = (i + 1..standalone.len()).find(|&j| !taken[j] && available(&standalone[j]))
+        {
+            taken[i] = true;
+            taken[j] = true;
+            partner[first.index()] = Some(standalone[j]);
+        }
+    }
+    partner
 }
 
 /// The op counts of the expression trees of `outputs`, each shared node counted once per path

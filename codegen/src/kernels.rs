@@ -193,7 +193,7 @@ pub fn link_function(
 ) -> Result<(TokenStream, KernelStats), Error> {
     let traced = trace_links(n, gradient, options);
     let graph = &traced.graph;
-    let body = emit_body(graph, &traced.outputs)?;
+    let body = emit_body(graph, &traced.outputs, options.pair_reciprocals)?;
     let r_patterns = (0..n).map(|k| pattern(graph, &body, &format!("r_{k}")));
     let link_patterns = (0..n).map(|k| {
         let [r_max, gamma, upsilon] = link_field_names(k);
@@ -269,7 +269,7 @@ pub fn obstacle_function(
 ) -> Result<(TokenStream, KernelStats), Error> {
     let traced = trace_obstacle(coverage, gradient, options);
     let graph = &traced.graph;
-    let body = emit_body(graph, &traced.outputs)?;
+    let body = emit_body(graph, &traced.outputs, options.pair_reciprocals)?;
     let pose_fields = POSE_FIELDS.map(|f| (f, f));
     let obstacle_fields = OBSTACLE_FIELDS.map(|f| (f, f));
     let pose_pattern = struct_pattern(graph, &body, "Pose", &pose_fields);

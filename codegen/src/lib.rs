@@ -73,18 +73,35 @@ impl Mutation {
 }
 
 /// Generator options.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Options {
     /// How the clamp of the closest-point parameter is differentiated.
     pub clamp: ClampRule,
+    /// Compute two reciprocals with one division, `1/a = b/(a·b)` and `1/b = a/(a·b)` (on by
+    /// default: it halves the divisions of the link barriers, for about one ulp).
+    pub pair_reciprocals: bool,
     /// Test only: a deliberate error in the derivative.
     #[doc(hidden)]
     pub mutation: Option<Mutation>,
 }
 
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            clamp: ClampRule::default(),
+            pair_reciprocals: true,
+            mutation: None,
+        }
+    }
+}
+
 impl Options {
     fn describe(&self) -> String {
-        let mut text = format!("clamp = {}", self.clamp.name());
+        let mut text = format!(
+            "clamp = {}, pair_reciprocals = {}",
+            self.clamp.name(),
+            self.pair_reciprocals
+        );
         if let Some(mutation) = self.mutation {
             text.push_str(&format!(
                 ", MUTATION = {} (test only, wrong)",

@@ -186,7 +186,11 @@ fn run_emitted(
 
 /// A function around an emitted body with outputs `[o0, o1, …]`.
 fn body_source(graph: &Graph, outputs: &[NodeId]) -> Result<String, Error> {
-    let body = emit_body(graph, outputs)?;
+    body_source_with(graph, outputs, false)
+}
+
+fn body_source_with(graph: &Graph, outputs: &[NodeId], pair: bool) -> Result<String, Error> {
+    let body = emit_body(graph, outputs, pair)?;
     let statements = &body.statements;
     let results = &body.outputs;
     let tokens = quote! {
@@ -447,6 +451,34 @@ fn unreachable_nodes_are_not_emitted() {
     assert!(!source.contains("sin"), "{source}");
 }
 
+/// Two reciprocals share one division when paired, and the printed code still evaluates to both.
+#[test]
+fn paired_reciprocals_share_one_division() {
+    let mut g = Graph::new();
+    let x = g.input("x");
+    let y = g.input("y");
+    let (rx, ry) = (g.recip(x), g.recip(y));
+    // Each reciprocal is used twice, so neither is folded into a division.
+    let (sx, sy) = (g.mul(rx, rx), g.mul(ry, ry));
+    let outputs = [rx, ry, sx, sy];
+    let paired = body_source_with(&g, &outputs, true).unwrap();
+    assert_eq!(paired.matches(" / ").count(), 1, "{paired}");
+    assert!(paired.contains("let t0 = x * y;"), "{paired}");
+    let unpaired = body_source_with(&g, &outputs, false).unwrap();
+    assert_eq!(unpaired.matches(" / ").count(), 2, "{unpaired}");
+    for (xv, yv) in [(0.3, 1.7), (-2.5, 4.0e-3)] {
+        let inputs = HashMap::from([("x".to_owned(), xv), ("y".to_owned(), yv)]);
+        let values = run_emitted(&paired, "f", &inputs, &mut |_| unreachable!());
+        let expected = [1.0 / xv, 1.0 / yv, 1.0 / (xv * xv), 1.0 / (yv * yv)];
+        for (got, want) in values.iter().zip(expected) {
+            assert!(
+                (got - want).abs() <= 4.0 * f64::EPSILON * want.abs(),
+                "{got} vs {want}"
+            );
+        }
+    }
+}
+
 /// Builds an expression that uses every op, prints it, parses it, and evaluates the printed code
 /// against the graph interpreter and against plain f64 arithmetic.
 #[test]
@@ -695,7 +727,7 @@ fn obstacle_kernels_match_finite_differences_in_every_regime() {
     for clamp in [ClampRule::Envelope, ClampRule::ChainRule] {
         let error = obstacle_kernel_error(&Options {
             clamp,
-            mutation: None,
+            ..Options::default()
         });
         assert!(error < 1e-6, "{clamp:?}: {error}");
     }
@@ -720,7 +752,7 @@ fn envelope_and_chain_rule_agree() {
             true,
             &Options {
                 clamp: ClampRule::ChainRule,
-                mutation: None,
+                ..Options::default()
             },
         );
         assert!(
