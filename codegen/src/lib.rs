@@ -157,9 +157,9 @@ pub struct OpCounts {
     pub sin: u64,
     /// Cosines.
     pub cos: u64,
-    /// Clamps to `[0, 1]`.
+    /// Clamps (the projection onto the covered segment).
     pub clamp: u64,
-    /// Selects (the clamp's chain-rule indicator).
+    /// Selects (which branch of a clamp is taken, for its derivative).
     pub select: u64,
     /// Calls of a caller-supplied function (the obstacle sum).
     pub call: u64,
@@ -182,43 +182,37 @@ impl OpCounts {
         }
     }
 
+    /// The counts with their names, in the order of the generated headers.
+    pub fn by_kind(&self) -> [(&'static str, u64); 10] {
+        [
+            ("add", self.add),
+            ("sub", self.sub),
+            ("mul", self.mul),
+            ("div", self.div),
+            ("neg", self.neg),
+            ("sin", self.sin),
+            ("cos", self.cos),
+            ("clamp", self.clamp),
+            ("select", self.select),
+            ("call", self.call),
+        ]
+    }
+
     /// All operations, saturating.
     pub fn total(&self) -> u64 {
-        [
-            self.add,
-            self.sub,
-            self.mul,
-            self.div,
-            self.neg,
-            self.sin,
-            self.cos,
-            self.clamp,
-            self.select,
-            self.call,
-        ]
-        .into_iter()
-        .fold(0, u64::saturating_add)
+        self.by_kind()
+            .into_iter()
+            .fold(0, |total, (_, count)| total.saturating_add(count))
     }
 }
 
 impl fmt::Display for OpCounts {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "add {}, sub {}, mul {}, div {}, neg {}, sin {}, cos {}, clamp {}, select {}, call {} \
-             (total {})",
-            self.add,
-            self.sub,
-            self.mul,
-            self.div,
-            self.neg,
-            self.sin,
-            self.cos,
-            self.clamp,
-            self.select,
-            self.call,
-            self.total()
-        )
+        for (index, (kind, count)) in self.by_kind().into_iter().enumerate() {
+            let separator = if index == 0 { "" } else { ", " };
+            write!(f, "{separator}{kind} {count}")?;
+        }
+        write!(f, " (total {})", self.total())
     }
 }
 
