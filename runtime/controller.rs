@@ -7,7 +7,7 @@
 
 use num_dual::Dual64;
 
-use crate::kernels::{self, obstacle_sum};
+use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::reference::{self, check_links};
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose, Scenario, ScenarioError};
 
@@ -79,20 +79,7 @@ fn value_gradient(
 #[inline(always)]
 fn value_only(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainError> {
     check_links(theta, r, model.links)?;
-    let obstacles = |pose: &Pose<f64>| {
-        let mut sum = 0.0;
-        for (obstacle, o) in model.obstacles.iter().enumerate() {
-            let term = kernels::obstacle_value(model.coverage, pose, o);
-            if !(term.clearance > 0.0) {
-                return Err(DomainError::Obstacle {
-                    obstacle,
-                    clearance: term.clearance,
-                });
-            }
-            sum += term.value;
-        }
-        Ok(sum)
-    };
+    let obstacles = |pose: &Pose<f64>| obstacle_value_sum(pose, model.obstacles, model.coverage);
     let value = match kernels::dispatch_value(theta, r, model.links, model.globals, obstacles) {
         Some(result) => result?,
         None => return reference::value(model, theta, r),

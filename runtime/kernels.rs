@@ -81,19 +81,68 @@ pub fn obstacle_sum_with(
     obstacles: &[Obstacle<f64>],
 ) -> Result<ObstacleSum, DomainError> {
     let mut sum = ObstacleSum::default();
+    sum_while_clear(
+        obstacles,
+        |o| kernel(pose, o),
+        |term| term.clearance,
+        |term| {
+            sum.value += term.value;
+            sum.d_theta += term.d_theta;
+            sum.d_prismatic += term.d_prismatic;
+        },
+    )?;
+    Ok(sum)
+}
+
+/// `Σ β_i/W_i` alone from the generated value-only obstacle kernel, checking `W_i > 0`: the
+/// obstacle input of the value-only kernels.
+#[inline(always)]
+pub fn obstacle_value_sum(
+    pose: &Pose<f64>,
+    obstacles: &[Obstacle<f64>],
+    coverage: Coverage,
+) -> Result<f64, DomainError> {
+    let mut sum = 0.0;
+    let clearance = |term: &ObstacleValue| term.clearance;
+    let add = |term: ObstacleValue| sum += term.value;
+    match coverage {
+        Coverage::Prismatic => sum_while_clear(
+            obstacles,
+            |o| obstacle_value_prismatic(pose, o),
+            clearance,
+            add,
+        ),
+        Coverage::WholeArm => sum_while_clear(
+            obstacles,
+            |o| obstacle_value_whole_arm(pose, o),
+            clearance,
+            add,
+        ),
+    }?;
+    Ok(sum)
+}
+
+/// Adds up one term per obstacle, or stops at the first obstacle that the arm touches
+/// (`W_i ≤ 0`, or NaN): the one loop behind [`obstacle_sum_with`] and [`obstacle_value_sum`].
+#[inline(always)]
+fn sum_while_clear<T>(
+    obstacles: &[Obstacle<f64>],
+    mut term: impl FnMut(&Obstacle<f64>) -> T,
+    clearance: impl Fn(&T) -> f64,
+    mut add: impl FnMut(T),
+) -> Result<(), DomainError> {
     for (obstacle, o) in obstacles.iter().enumerate() {
-        let term = kernel(pose, o);
-        if !(term.clearance > 0.0) {
+        let term = term(o);
+        let clearance = clearance(&term);
+        if !(clearance > 0.0) {
             return Err(DomainError::Obstacle {
                 obstacle,
-                clearance: term.clearance,
+                clearance,
             });
         }
-        sum.value += term.value;
-        sum.d_theta += term.d_theta;
-        sum.d_prismatic += term.d_prismatic;
+        add(term);
     }
-    Ok(sum)
+    Ok(())
 }
 
 include!(concat!(env!("OUT_DIR"), "/kernels.rs"));
