@@ -267,6 +267,16 @@ impl<const N: usize> Controller<N> {
         self.parameters.model()
     }
 
+    /// `μ`.
+    pub fn mu(&self) -> f64 {
+        self.parameters.mu
+    }
+
+    /// `φ_k`.
+    pub fn phi(&self) -> &[f64; N] {
+        &self.parameters.phi
+    }
+
     /// `L`, its gradient, the velocities `ω, v_k` and `L̇` at the state `(θ, r)`, or the barrier
     /// that the state crosses. Does not allocate.
     #[inline]

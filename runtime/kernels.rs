@@ -11,52 +11,73 @@
 //! * `value_{n}`: `L` alone, from the same generator.
 //! * `dispatch_value_gradient` / `dispatch_value`: one `match` on `n`, `None` above `N_MAX`.
 
-pub use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose};
+pub use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, Scalar};
 
 use crate::DomainError;
 
+/// What the generated kernels compute with: `f64` for one state, or [`F64x4`](crate::batch::F64x4)
+/// for four states at once ([`crate::batch`]). The kernels are generic over it, so both run the
+/// same generated code.
+pub trait Real: Scalar {
+    /// `1` where `self ≤ other`, else `0`: which side of a clamp is active, for its derivative.
+    fn le_indicator(self, other: Self) -> Self;
+    /// `(sin x, cos x)` by [`crate::trig::sin_cos`], the generator's `Trig::Polynomial` option.
+    fn polynomial_sin_cos(self) -> (Self, Self);
+}
+
+impl Real for f64 {
+    #[inline(always)]
+    fn le_indicator(self, other: Self) -> Self {
+        if self <= other { 1.0 } else { 0.0 }
+    }
+    #[inline(always)]
+    fn polynomial_sin_cos(self) -> (Self, Self) {
+        crate::trig::sin_cos(self)
+    }
+}
+
 /// One obstacle's barrier term `β_i/W_i` and its partials.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ObstacleTerm {
+pub struct ObstacleTerm<S = f64> {
     /// `W_i`, half the squared clearance; the state is in the domain only while it is positive.
-    pub clearance: f64,
+    pub clearance: S,
     /// `β_i/W_i`.
-    pub value: f64,
+    pub value: S,
     /// `∂(β_i/W_i)/∂θ`.
-    pub d_theta: f64,
+    pub d_theta: S,
     /// `∂(β_i/W_i)/∂R`, with `R = Σ r_k`.
-    pub d_prismatic: f64,
+    pub d_prismatic: S,
 }
 
 /// One obstacle's `W_i` and `β_i/W_i`, without derivatives.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ObstacleValue {
+pub struct ObstacleValue<S = f64> {
     /// `W_i`.
-    pub clearance: f64,
+    pub clearance: S,
     /// `β_i/W_i`.
-    pub value: f64,
+    pub value: S,
 }
 
 /// `Σ_i β_i/W_i` and its partials with respect to θ and `R`: the input of the per-`n` kernel.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ObstacleSum {
+pub struct ObstacleSum<S = f64> {
     /// `Σ β_i/W_i`.
-    pub value: f64,
+    pub value: S,
     /// `∂/∂θ`.
-    pub d_theta: f64,
+    pub d_theta: S,
     /// `∂/∂R`.
-    pub d_prismatic: f64,
+    pub d_prismatic: S,
 }
 
 /// `L` and its gradient for an arm of `N` links.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ValueGradient<const N: usize> {
+pub struct ValueGradient<const N: usize, S = f64> {
     /// `L`.
-    pub value: f64,
+    pub value: S,
     /// `∂L/∂θ`.
-    pub d_theta: f64,
+    pub d_theta: S,
     /// `∂L/∂r_k`.
-    pub d_r: [f64; N],
+    pub d_r: [S; N],
 }
 
 /// `Σ β_i/W_i` and its partials from the generated obstacle kernel, checking `W_i > 0`: the

@@ -12,6 +12,8 @@
 //! * [`Controller<N>`] (compile-time `n`, for real-time loops) and [`DynController`] (runtime `n`)
 //!   evaluate the control law without allocating, and report a state outside the domain as a
 //!   [`DomainError`], never as a NaN.
+//! * [`Controller::control_batch`] evaluates many states four at a time, vectorised across
+//!   states ([`batch`]).
 //! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -20,6 +22,7 @@
     reason = "`!(x > 0.0)` is the domain test that also rejects NaN"
 )]
 
+pub mod batch;
 mod builtin;
 mod controller;
 mod error;
@@ -27,6 +30,7 @@ pub mod kernels;
 pub mod reference;
 mod scenario;
 pub mod simulation;
+pub mod trig;
 
 pub use builtin::{BUILTINS, DEFAULT_BUILTIN, builtin};
 pub use controller::{Control, ControlScalars, Controller, DynControl, DynController, Model};

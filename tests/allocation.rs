@@ -63,6 +63,24 @@ fn a_fixed_n_controller_call_does_not_allocate() {
 }
 
 #[test]
+fn a_batch_of_controller_calls_does_not_allocate() {
+    let controller = Controller::<4>::new(&builtin("paper-rp4").unwrap()).unwrap();
+    let mut states = [(0.0, [0.7, 0.6, 0.5, 0.4]); 11];
+    for (k, state) in states.iter_mut().enumerate() {
+        state.0 = 0.01 * k as f64;
+    }
+    states[5].1[0] = 0.0; // outside the domain: the error is data, and costs no allocation
+    let count = allocations_in(|| {
+        let mut errors = 0;
+        for control in controller.control_batch(&states) {
+            errors += usize::from(std::hint::black_box(control).is_err());
+        }
+        assert_eq!(errors, 1);
+    });
+    assert_eq!(count, 0);
+}
+
+#[test]
 fn a_runtime_n_controller_call_does_not_allocate() {
     let controller = DynController::new(&builtin("paper-rp3").unwrap()).unwrap();
     let mut out = controller.output();

@@ -15,7 +15,9 @@
 //! 5. rotating the scene and θ together leaves `L` and its gradient unchanged, and `L` grows past
 //!    any bound as each barrier (`S_k`, `Q_k`, `W_i`) is approached;
 //! 6. every oracle case (`tests/data/vectors.json`, n = 1..4) through the fixed-`N` path;
-//! 7. kernels with one dropped derivative term are caught by properties 2 and 3.
+//! 7. kernels with one dropped derivative term are caught by properties 2 and 3;
+//! 8. `Controller::control_batch` (lanes of states) gives `Controller::control`'s results bit for
+//!    bit, errors included, for batches of 1..=11 states with some outside the domain.
 //!
 //! Scenes are built valid by construction from unconstrained draws (so shrinking stays valid):
 //! each obstacle is placed at a chosen clearance from a chosen point of the arm, in one of the
@@ -852,6 +854,57 @@ fn check_every_growth(case: &Case) -> Result<(), TestCaseError> {
 /// The default config: it reads `PROPTEST_CASES` (256 when unset); failures persist in
 /// `proptest-regressions/properties.txt` (relative to the package root, cargo test's directory),
 /// and every test replays the seeds found there first.
+/// Extra states for a batch: the case's, then `draws` mapped onto the case's links, as fractions
+/// of `r_max` in [−0.1, 1.1] (so some are outside the domain), plus one non-finite angle.
+fn batch_states<const N: usize>(case: &Case, draws: &[(f64, [f64; N])]) -> Vec<(f64, [f64; N])> {
+    let r: [f64; N] = case.r.as_slice().try_into().expect("n = N");
+    let mut states = vec![(case.theta, r)];
+    for (theta, fractions) in draws {
+        let r = std::array::from_fn(|k| fractions[k] * case.links[k].r_max);
+        states.push((*theta, r));
+    }
+    if draws.len() % 3 == 1 {
+        states.push((f64::NAN, r));
+    }
+    states
+}
+
+/// `Controller::control_batch` gives exactly what `Controller::control` gives, state by state,
+/// errors included. (Compared through `Debug`, which prints every f64 exactly and NaN as NaN.)
+fn check_batch<const N: usize>(
+    case: &Case,
+    draws: &[(f64, [f64; N])],
+) -> Result<(), TestCaseError> {
+    let Ok(controller) = Controller::<N>::from_model(&case.model(), case.mu, &case.phi) else {
+        return Ok(());
+    };
+    let states = batch_states(case, draws);
+    let batch = controller.control_batch(&states);
+    prop_assert_eq!(batch.len(), states.len());
+    let mut count = 0;
+    for (got, (theta, r)) in batch.zip(&states) {
+        let want = controller.control(*theta, r);
+        prop_assert_eq!(
+            format!("{got:?}"),
+            format!("{want:?}"),
+            "state {} of {}",
+            count,
+            states.len()
+        );
+        count += 1;
+    }
+    prop_assert_eq!(count, states.len());
+    Ok(())
+}
+
+/// Up to 9 more states for [`check_batch`]: every chunk length, and a partial last chunk.
+fn batch_draws<const N: usize>() -> impl Strategy<Value = Vec<(f64, [f64; N])>> {
+    proptest::collection::vec(
+        (-PI..PI, proptest::array::uniform::<_, N>(-0.1f64..1.1)),
+        0..=9,
+    )
+}
+
 fn config() -> ProptestConfig {
     ProptestConfig {
         failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
@@ -933,6 +986,12 @@ macro_rules! generated {
                 }
 
                 #[test]
+                fn batch_matches_control_bit_for_bit(case in any_case(N), draws in batch_draws::<N>()) {
+                    case.check()?;
+                    check_batch::<N>(&case, &draws)?;
+                }
+
+                #[test]
                 fn l_dot_is_the_rate_of_l_along_the_controls(case in ordinary_case(N)) {
                     case.check()?;
                     check_dyn_rates(&case)?;
@@ -997,6 +1056,12 @@ macro_rules! fallback {
                 fn gradient_matches_central_differences(case in ordinary_case(N)) {
                     case.check()?;
                     check_against_differences(&case, &dyn_kernel)?;
+                }
+
+                #[test]
+                fn batch_matches_control_bit_for_bit(case in any_case(N), draws in batch_draws::<N>()) {
+                    case.check()?;
+                    check_batch::<N>(&case, &draws)?;
                 }
 
                 #[test]

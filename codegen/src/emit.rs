@@ -5,24 +5,25 @@ use proc_macro2::{Ident, Span, TokenStream};
 use quote::quote;
 
 use crate::graph::{Graph, NodeId, Op};
-use crate::{Error, OpCounts};
+use crate::{Error, OpCounts, Options, Trig};
 
 /// An identifier token.
 pub(crate) fn ident(name: &str) -> Ident {
     Ident::new(name, Span::call_site())
 }
 
-/// A typed, non-negative f64 literal such as `0.5_f64`.
-fn literal(value: f64) -> Result<TokenStream, Error> {
+/// A constant of the kernel's scalar type `S`, such as `S::constant(0.5_f64)`: the kernels are
+/// generic over `S` (one state in `f64`, or several in lanes).
+fn constant(value: f64) -> Result<TokenStream, Error> {
     if !value.is_finite() {
         return Err(Error::NonFinite(value));
     }
     let text = format!("{:?}_f64", value.abs());
     let literal = syn::LitFloat::new(&text, Span::call_site());
     Ok(if value.is_sign_negative() && value != 0.0 {
-        quote!(-#literal)
+        quote!(S::constant(-#literal))
     } else {
-        quote!(#literal)
+        quote!(S::constant(#literal))
     })
 }
 
@@ -66,14 +67,7 @@ impl Emitter<'_> {
     fn operand(&self, id: NodeId) -> Result<TokenStream, Error> {
         match &self.names[id.index()] {
             Name::Atom(tokens) => Ok(tokens.clone()),
-            Name::Literal(value) => {
-                let tokens = literal(*value)?;
-                Ok(if *value < 0.0 {
-                    quote!((#tokens))
-                } else {
-                    tokens
-                })
-            }
+            Name::Literal(value) => constant(*value),
             Name::None => Err(Error::Internal(format!(
                 "node {} used before it is emitted",
                 id.0
@@ -122,12 +116,17 @@ impl Emitter<'_> {
 }
 
 /// Emits the nodes that `outputs` need, in arena order. With `pair_reciprocals`, two reciprocals
-/// share one division (see [`reciprocal_pairs`]).
+/// share one division (see [`reciprocal_pairs`]); `trig` picks how a `sin_cos` pair is printed.
 pub(crate) fn emit_body(
     graph: &Graph,
     outputs: &[NodeId],
-    pair_reciprocals: bool,
+    options: &Options,
 ) -> Result<Body, Error> {
+    let Options {
+        pair_reciprocals,
+        trig,
+        ..
+    } = *options;
     let len = graph.len();
     let mut reachable = vec![false; len];
     let mut uses = vec![0_u32; len];
@@ -202,7 +201,7 @@ pub(crate) fn emit_body(
         match graph.op(id) {
             Op::Const(bits) => {
                 let value = f64::from_bits(bits);
-                literal(value)?;
+                constant(value)?;
                 emitter.names[index] = Name::Literal(value);
             }
             Op::Input(input) => {
@@ -275,17 +274,19 @@ pub(crate) fn emit_body(
                     emitter
                         .statements
                         .push(quote!(let #product = #a_tokens * #b_tokens;));
+                    let one = constant(1.0)?;
                     emitter
                         .statements
-                        .push(quote!(let #inverse = 1.0_f64 / #product;));
+                        .push(quote!(let #inverse = #one / #product;));
                     emitter.emitted.mul += 2;
                     emitter.emitted.div += 1;
                     emitter.bind(id, quote!(#b_tokens * #inverse));
                     shared[second.index()] = Some((a, inverse));
                 } else {
                     let a = emitter.operand(a)?;
+                    let one = constant(1.0)?;
                     emitter.emitted.div += 1;
-                    emitter.bind(id, quote!(1.0_f64 / #a));
+                    emitter.bind(id, quote!(#one / #a));
                 }
             }
             Op::Sin(a) | Op::Cos(a) => {
@@ -299,9 +300,12 @@ pub(crate) fn emit_body(
                     Some(partner) => {
                         let (sin_id, cos_id) = if is_sin { (id, partner) } else { (partner, id) };
                         let (sin, cos) = (emitter.temp(), emitter.temp());
-                        emitter
-                            .statements
-                            .push(quote!(let (#sin, #cos) = #receiver.sin_cos();));
+                        emitter.statements.push(match trig {
+                            Trig::Library => quote!(let (#sin, #cos) = #receiver.sin_cos();),
+                            Trig::Polynomial => {
+                                quote!(let (#sin, #cos) = #receiver.polynomial_sin_cos();)
+                            }
+                        });
                         emitter.names[sin_id.index()] = Name::Atom(quote!(#sin));
                         emitter.names[cos_id.index()] = Name::Atom(quote!(#cos));
                         emitter.emitted.sin += 1;
@@ -322,14 +326,13 @@ pub(crate) fn emit_body(
                 let lower = emitter.operand(lower)?;
                 let upper = emitter.operand(upper)?;
                 emitter.emitted.clamp += 1;
-                // `max`/`min` rather than `f64::clamp`, which panics on NaN bounds.
-                emitter.bind(id, quote!(#a.max(#lower).min(#upper)));
+                emitter.bind(id, quote!(#a.clamp_between(#lower, #upper)));
             }
             Op::AtMost(a, b) => {
                 let a = emitter.operand(a)?;
                 let b = emitter.operand(b)?;
                 emitter.emitted.select += 1;
-                emitter.bind(id, quote!(if #a <= #b { 1.0_f64 } else { 0.0_f64 }));
+                emitter.bind(id, quote!(#a.le_indicator(#b)));
             }
         }
     }
@@ -338,7 +341,7 @@ pub(crate) fn emit_body(
     let outputs = outputs
         .iter()
         .map(|output| match &emitter.names[output.index()] {
-            Name::Literal(value) => literal(*value),
+            Name::Literal(value) => constant(*value),
             _ => emitter.operand(*output),
         })
         .collect::<Result<Vec<_>, _>>()?;

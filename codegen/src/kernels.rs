@@ -193,7 +193,7 @@ pub fn link_function(
 ) -> Result<(TokenStream, KernelStats), Error> {
     let traced = trace_links(n, gradient, options);
     let graph = &traced.graph;
-    let body = emit_body(graph, &traced.outputs, options.pair_reciprocals)?;
+    let body = emit_body(graph, &traced.outputs, options)?;
     let r_patterns = (0..n).map(|k| pattern(graph, &body, &format!("r_{k}")));
     let link_patterns = (0..n).map(|k| {
         let [r_max, gamma, upsilon] = link_field_names(k);
@@ -222,8 +222,8 @@ pub fn link_function(
                 " `L` and its gradient for {n} link(s); `obstacles` supplies the obstacle sum and \
                  its partials at the pose (and may reject the state)."
             ),
-            quote!(ObstacleSum),
-            quote!(ValueGradient<#n_literal>),
+            quote!(ObstacleSum<S>),
+            quote!(ValueGradient<#n_literal, S>),
             quote!(ValueGradient { value: #value, d_theta: #d_theta, d_r: [#(#d_r),*] }),
         )
     } else {
@@ -234,8 +234,8 @@ pub fn link_function(
                 " `L` for {n} link(s); `obstacles` supplies the obstacle sum at the pose (and may \
                  reject the state)."
             ),
-            quote!(f64),
-            quote!(f64),
+            quote!(S),
+            quote!(S),
             quote!(#value),
         )
     };
@@ -244,12 +244,12 @@ pub fn link_function(
         #[doc = #doc]
         #[inline]
         #[allow(clippy::too_many_lines)]
-        pub fn #function_name<E>(
-            #theta: f64,
-            r: &[f64; #n_literal],
-            links: &[Link<f64>; #n_literal],
-            globals: &Globals<f64>,
-            obstacles: impl FnOnce(&Pose<f64>) -> Result<#sum_type, E>,
+        pub fn #function_name<S: Real, E>(
+            #theta: S,
+            r: &[S; #n_literal],
+            links: &[Link<S>; #n_literal],
+            globals: &Globals<S>,
+            obstacles: impl FnOnce(&Pose<S>) -> Result<#sum_type, E>,
         ) -> Result<#result_type, E> {
             let [#(#r_patterns),*] = *r;
             let [#(#link_patterns),*] = *links;
@@ -269,7 +269,7 @@ pub fn obstacle_function(
 ) -> Result<(TokenStream, KernelStats), Error> {
     let traced = trace_obstacle(coverage, gradient, options);
     let graph = &traced.graph;
-    let body = emit_body(graph, &traced.outputs, options.pair_reciprocals)?;
+    let body = emit_body(graph, &traced.outputs, options)?;
     let pose_fields = POSE_FIELDS.map(|f| (f, f));
     let obstacle_fields = OBSTACLE_FIELDS.map(|f| (f, f));
     let pose_pattern = struct_pattern(graph, &body, "Pose", &pose_fields);
@@ -286,7 +286,7 @@ pub fn obstacle_function(
                 " One obstacle's `β/W` with its partials by θ and `R` (`{mode}` coverage); the \
                  caller checks `clearance > 0`."
             ),
-            quote!(ObstacleTerm),
+            quote!(ObstacleTerm<S>),
             quote!(ObstacleTerm {
                 clearance: #clearance,
                 value: #value,
@@ -301,7 +301,7 @@ pub fn obstacle_function(
                 " One obstacle's `W` and `β/W` (`{mode}` coverage); the caller checks \
                  `clearance > 0`."
             ),
-            quote!(ObstacleValue),
+            quote!(ObstacleValue<S>),
             quote!(ObstacleValue { clearance: #clearance, value: #value }),
         )
     };
@@ -310,7 +310,7 @@ pub fn obstacle_function(
         #[doc = #doc]
         #[inline]
         #[must_use]
-        pub fn #function_name(pose: &Pose<f64>, obstacle: &Obstacle<f64>) -> #result_type {
+        pub fn #function_name<S: Real>(pose: &Pose<S>, obstacle: &Obstacle<S>) -> #result_type {
             let #pose_pattern = *pose;
             let #obstacle_pattern = *obstacle;
             #(#statements)*
@@ -338,7 +338,7 @@ pub fn obstacle_dispatch() -> TokenStream {
         /// The obstacle kernel for a coverage mode: `β/W` and its partials by θ and `R`.
         #[inline]
         #[must_use]
-        pub fn obstacle_term(coverage: Coverage, pose: &Pose<f64>, obstacle: &Obstacle<f64>) -> ObstacleTerm {
+        pub fn obstacle_term<S: Real>(coverage: Coverage, pose: &Pose<S>, obstacle: &Obstacle<S>) -> ObstacleTerm<S> {
             match coverage {
                 #(#modes => #term_kernels(pose, obstacle),)*
             }
@@ -347,7 +347,7 @@ pub fn obstacle_dispatch() -> TokenStream {
         /// The value-only obstacle kernel for a coverage mode: `W` and `β/W`.
         #[inline]
         #[must_use]
-        pub fn obstacle_value(coverage: Coverage, pose: &Pose<f64>, obstacle: &Obstacle<f64>) -> ObstacleValue {
+        pub fn obstacle_value<S: Real>(coverage: Coverage, pose: &Pose<S>, obstacle: &Obstacle<S>) -> ObstacleValue<S> {
             match coverage {
                 #(#modes => #value_kernels(pose, obstacle),)*
             }
@@ -363,9 +363,9 @@ pub fn dispatch_tokens(n_max: usize) -> TokenStream {
         let kernel = ident(&format!("value_gradient_{n}"));
         quote! {
             #n_literal => {
-                let r = <&[f64; #n_literal]>::try_from(r).ok()?;
-                let links = <&[Link<f64>; #n_literal]>::try_from(links).ok()?;
-                let d_r = <&mut [f64; #n_literal]>::try_from(d_r).ok()?;
+                let r = <&[S; #n_literal]>::try_from(r).ok()?;
+                let links = <&[Link<S>; #n_literal]>::try_from(links).ok()?;
+                let d_r = <&mut [S; #n_literal]>::try_from(d_r).ok()?;
                 Some(#kernel(theta, r, links, globals, obstacles).map(|gradient| {
                     for (out, partial) in d_r.iter_mut().zip(gradient.d_r) {
                         *out = partial;
@@ -380,8 +380,8 @@ pub fn dispatch_tokens(n_max: usize) -> TokenStream {
         let kernel = ident(&format!("value_{n}"));
         quote! {
             #n_literal => {
-                let r = <&[f64; #n_literal]>::try_from(r).ok()?;
-                let links = <&[Link<f64>; #n_literal]>::try_from(links).ok()?;
+                let r = <&[S; #n_literal]>::try_from(r).ok()?;
+                let links = <&[Link<S>; #n_literal]>::try_from(links).ok()?;
                 Some(#kernel(theta, r, links, globals, obstacles))
             }
         }
@@ -406,27 +406,27 @@ pub fn dispatch_tokens(n_max: usize) -> TokenStream {
         /// slices disagree). Always inlined: for a compile-time `n` the `match` then folds to
         /// the one kernel, so `Controller<N>` dispatches statically.
         #[inline(always)]
-        pub fn dispatch_value_gradient<E>(
-            theta: f64,
-            r: &[f64],
-            links: &[Link<f64>],
-            globals: &Globals<f64>,
-            obstacles: impl FnOnce(&Pose<f64>) -> Result<ObstacleSum, E>,
-            d_r: &mut [f64],
-        ) -> Option<Result<(f64, f64), E>> {
+        pub fn dispatch_value_gradient<S: Real, E>(
+            theta: S,
+            r: &[S],
+            links: &[Link<S>],
+            globals: &Globals<S>,
+            obstacles: impl FnOnce(&Pose<S>) -> Result<ObstacleSum<S>, E>,
+            d_r: &mut [S],
+        ) -> Option<Result<(S, S), E>> {
             #gradient_body
         }
 
         /// Runs the generated value-only kernel for `r.len()` links; `None` when none exists (or
         /// the slices disagree). Always inlined, like `dispatch_value_gradient`.
         #[inline(always)]
-        pub fn dispatch_value<E>(
-            theta: f64,
-            r: &[f64],
-            links: &[Link<f64>],
-            globals: &Globals<f64>,
-            obstacles: impl FnOnce(&Pose<f64>) -> Result<f64, E>,
-        ) -> Option<Result<f64, E>> {
+        pub fn dispatch_value<S: Real, E>(
+            theta: S,
+            r: &[S],
+            links: &[Link<S>],
+            globals: &Globals<S>,
+            obstacles: impl FnOnce(&Pose<S>) -> Result<S, E>,
+        ) -> Option<Result<S, E>> {
             #value_body
         }
     }

@@ -47,6 +47,28 @@ impl ClampRule {
     }
 }
 
+/// How the kernels evaluate `sin θ, cos θ` (once per call, the only transcendental in them).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Trig {
+    /// `theta.sin_cos()`: the C library, a call the optimiser cannot see into.
+    Library,
+    /// `trig::sin_cos(theta)`: the runtime's inlined fdlibm polynomials (within 2 ulp of the
+    /// library, property-tested against it), which the out-of-order core can overlap with the
+    /// link barriers' divisions.
+    #[default]
+    Polynomial,
+}
+
+impl Trig {
+    /// The name used in generated headers.
+    pub fn name(self) -> &'static str {
+        match self {
+            Trig::Library => "library",
+            Trig::Polynomial => "polynomial",
+        }
+    }
+}
+
 /// A deliberate error in the derivative, for tests that must prove they catch one. Never use it to
 /// generate real kernels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -80,6 +102,8 @@ pub struct Options {
     /// Compute two reciprocals with one division, `1/a = b/(a·b)` and `1/b = a/(a·b)` (on by
     /// default: it halves the divisions of the link barriers, for about one ulp).
     pub pair_reciprocals: bool,
+    /// How `sin θ, cos θ` are evaluated.
+    pub trig: Trig,
     /// Test only: a deliberate error in the derivative.
     #[doc(hidden)]
     pub mutation: Option<Mutation>,
@@ -90,6 +114,7 @@ impl Default for Options {
         Options {
             clamp: ClampRule::default(),
             pair_reciprocals: true,
+            trig: Trig::default(),
             mutation: None,
         }
     }
@@ -98,9 +123,10 @@ impl Default for Options {
 impl Options {
     fn describe(&self) -> String {
         let mut text = format!(
-            "clamp = {}, pair_reciprocals = {}",
+            "clamp = {}, pair_reciprocals = {}, trig = {}",
             self.clamp.name(),
-            self.pair_reciprocals
+            self.pair_reciprocals,
+            self.trig.name()
         );
         if let Some(mutation) = self.mutation {
             text.push_str(&format!(

@@ -8,7 +8,7 @@ use quote::quote;
 
 use crate::emit::emit_body;
 use crate::graph::{Graph, NodeId, Op};
-use crate::{ClampRule, Error, Mutation, Options, trace_links, trace_obstacle};
+use crate::{ClampRule, Error, Mutation, Options, Trig, trace_links, trace_obstacle};
 
 // ---------------------------------------------------------------- an interpreter of emitted code
 
@@ -78,11 +78,11 @@ impl Interpreter<'_> {
                 let receiver = self.scalar(&call.receiver);
                 let args: Vec<f64> = call.args.iter().map(|a| self.scalar(a)).collect();
                 match call.method.to_string().as_str() {
-                    "sin_cos" => vec![receiver.sin(), receiver.cos()],
+                    "sin_cos" | "polynomial_sin_cos" => vec![receiver.sin(), receiver.cos()],
                     "sin" => one(receiver.sin()),
                     "cos" => one(receiver.cos()),
-                    "max" => one(receiver.max(args[0])),
-                    "min" => one(receiver.min(args[0])),
+                    "clamp_between" => one(receiver.max(args[0]).min(args[1])),
+                    "le_indicator" => one(f64::from(u8::from(receiver <= args[0]))),
                     other => panic!("unexpected method {other}"),
                 }
             }
@@ -93,9 +93,13 @@ impl Interpreter<'_> {
                 .collect(),
             Expr::Array(array) => array.elems.iter().flat_map(|e| self.expr(e)).collect(),
             Expr::Call(call) => {
-                // `Ok(result)`
+                // `Ok(result)` or `S::constant(literal)`
                 assert_eq!(call.args.len(), 1);
-                self.expr(&call.args[0])
+                let callee = &call.func;
+                match quote!(#callee).to_string().replace(' ', "").as_str() {
+                    "Ok" | "S::constant" => self.expr(&call.args[0]),
+                    other => panic!("unexpected call {other}"),
+                }
             }
             Expr::Reference(reference) => self.expr(&reference.expr),
             Expr::Try(attempt) => {
@@ -190,7 +194,12 @@ fn body_source(graph: &Graph, outputs: &[NodeId]) -> Result<String, Error> {
 }
 
 fn body_source_with(graph: &Graph, outputs: &[NodeId], pair: bool) -> Result<String, Error> {
-    let body = emit_body(graph, outputs, pair)?;
+    let options = Options {
+        pair_reciprocals: pair,
+        trig: Trig::Library,
+        ..Options::default()
+    };
+    let body = emit_body(graph, outputs, &options)?;
     let statements = &body.statements;
     let results = &body.outputs;
     let tokens = quote! {
@@ -365,6 +374,23 @@ fn sin_and_cos_of_one_argument_print_one_sin_cos() {
     assert!(only_sin.contains("let t0 = x.sin();"), "{only_sin}");
 }
 
+#[test]
+fn trig_option_picks_the_sin_cos_printed() {
+    let polynomial = crate::link_kernels(1, &Options::default()).unwrap();
+    assert!(
+        polynomial.contains("= theta.polynomial_sin_cos();"),
+        "{polynomial}"
+    );
+    assert!(polynomial.contains("trig = polynomial"), "{polynomial}");
+    let library = Options {
+        trig: Trig::Library,
+        ..Options::default()
+    };
+    let library = crate::link_kernels(1, &library).unwrap();
+    assert!(library.contains("= theta.sin_cos();"), "{library}");
+    assert!(!library.contains("polynomial"), "{library}");
+}
+
 // ------------------------------------------------------------------------------------- printer
 
 fn printed(build: impl FnOnce(&mut Graph, NodeId, NodeId) -> NodeId) -> String {
@@ -379,24 +405,27 @@ fn each_op_prints_as_rust() {
     assert!(printed(|g, x, y| g.sub(x, y)).contains("let t0 = x - y;"));
     assert!(printed(|g, x, y| g.mul(x, y)).contains("let t0 = x * y;"));
     assert!(printed(|g, x, _| g.neg(x)).contains("let t0 = -x;"));
-    assert!(printed(|g, x, _| g.recip(x)).contains("let t0 = 1.0_f64 / x;"));
+    assert!(printed(|g, x, _| g.recip(x)).contains("let t0 = S::constant(1.0_f64) / x;"));
     assert!(printed(|g, x, y| g.div(x, y)).contains("let t0 = x / y;"));
     assert!(printed(|g, x, _| g.cos(x)).contains("let t0 = x.cos();"));
     let clamp = printed(|g, x, y| {
         let zero = g.constant(0.0);
         g.clamp(x, zero, y)
     });
-    assert!(clamp.contains("let t0 = x.max(0.0_f64).min(y);"), "{clamp}");
+    assert!(
+        clamp.contains("let t0 = x.clamp_between(S::constant(0.0_f64), y);"),
+        "{clamp}"
+    );
     let indicator = printed(|g, x, y| g.at_most(x, y));
     assert!(
-        indicator.contains("if x <= y { 1.0_f64 } else { 0.0_f64 }"),
+        indicator.contains("let t0 = x.le_indicator(y);"),
         "{indicator}"
     );
     let half = printed(|g, x, _| {
         let half = g.constant(0.5);
         g.mul(half, x)
     });
-    assert!(half.contains("0.5_f64 * x"), "{half}");
+    assert!(half.contains("S::constant(0.5_f64) * x"), "{half}");
 }
 
 #[test]
@@ -407,25 +436,28 @@ fn a_shared_reciprocal_is_bound_once() {
         let b = g.div(z, y);
         g.add(a, b)
     });
-    assert!(source.contains("let t0 = 1.0_f64 / y;"), "{source}");
+    assert!(
+        source.contains("let t0 = S::constant(1.0_f64) / y;"),
+        "{source}"
+    );
     assert_eq!(source.matches('/').count(), 1, "{source}");
 }
 
 #[test]
-fn negative_literals_are_parenthesised_as_operands() {
+fn literals_are_constants_of_the_scalar_type() {
     let source = printed(|g, x, _| {
         let minus_two = g.constant(-2.0);
         g.mul(x, minus_two)
     });
     assert!(
-        source.contains("(-2.0_f64) * x") || source.contains("x * (-2.0_f64)"),
+        source.contains("S::constant(-2.0_f64) * x")
+            || source.contains("x * S::constant(-2.0_f64)"),
         "{source}"
     );
-    // As a result, a negative literal needs no parentheses.
     let mut g = Graph::new();
     let minus_half = g.constant(-0.5);
     let source = body_source(&g, &[minus_half]).unwrap();
-    assert!(source.contains("[-0.5_f64]"), "{source}");
+    assert!(source.contains("[S::constant(-0.5_f64)]"), "{source}");
 }
 
 #[test]
@@ -1064,7 +1096,7 @@ fn generated_files_parse_and_carry_the_header() {
         syn::parse_file(file).expect("parses");
     }
     assert!(files[0].contains("before CSE") && files[0].contains("after CSE"));
-    assert!(files[2].contains("<&[Link<f64>; 3]>::try_from(links)"));
+    assert!(files[2].contains("<&[Link<S>; 3]>::try_from(links)"));
 }
 
 #[test]

@@ -1,0 +1,142 @@
+//! `sin_cos` as straight-line, inlinable code: the generator option `Trig::Polynomial`.
+//!
+//! `f64::sin_cos` is a call into the C library. It is accurate, but it is opaque to the optimiser:
+//! nothing in a kernel can be scheduled across it, and at small `n` the whole call waits on it. Here
+//! the argument is reduced to `r ∈ [−π/4, π/4]` by Cody–Waite with a three-part `π/2`, and `sin r`,
+//! `cos r` are fdlibm's minimax polynomials (`k_sin.c`, `k_cos.c`, as in musl), so the result is
+//! within a few ulp of the correctly rounded one (`tests/trig.rs` checks it against `f64::sin_cos`).
+//! The quadrant is applied with bit operations, not branches. Arguments outside
+//! [`POLYNOMIAL_RANGE`] (and NaN, ±∞) go to `f64::sin_cos`, the one branch, and a predictable one.
+
+#![allow(
+    clippy::excessive_precision,
+    reason = "fdlibm's constants, digit for digit as published; a test checks their bits"
+)]
+
+use core::f64::consts::FRAC_2_PI;
+
+use lbcs_model::Scalar;
+
+/// `|x|` up to which the reduction is exact in its first two parts (`k·PIO2_1`, `k·PIO2_2` need
+/// `|k| < 2^20`); beyond it [`sin_cos`] calls `f64::sin_cos`.
+pub const POLYNOMIAL_RANGE: f64 = 524_288.0 * core::f64::consts::FRAC_PI_2; // 2^19·π/2
+
+/// `1.5·2^52`: adding it rounds to an integer, which lands in the low mantissa bits.
+const TO_INTEGER: f64 = 6_755_399_441_055_744.0;
+
+/// `π/2 = PIO2_1 + PIO2_2 + PIO2_3 + PIO2_3T` to about 2^-160 (fdlibm `e_rem_pio2.c`). The first three
+/// have 33 significant bits, so `k·PIO2_j` is exact for `|k| < 2^20`; the tail matters next to
+/// the multiples of π/2, where `r` is small (without it `cos(π/2)` is 7 ulp off).
+const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
+const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
+const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
+const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32;
+
+/// `sin r ≈ r + r³·(S1 + r²·(S2 + … ))` on `[−π/4, π/4]` (fdlibm `k_sin.c`).
+const S1: f64 = -1.666_666_666_666_663_243_48e-01;
+const S2: f64 = 8.333_333_333_322_489_461_24e-03;
+const S3: f64 = -1.984_126_982_985_794_931_34e-04;
+const S4: f64 = 2.755_731_370_707_006_767_89e-06;
+const S5: f64 = -2.505_076_025_340_686_341_95e-08;
+const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+
+/// `cos r ≈ 1 − r²/2 + r⁴·(C1 + r²·(C2 + … ))` on `[−π/4, π/4]` (fdlibm `k_cos.c`).
+const C1: f64 = 4.166_666_666_666_660_190_37e-02;
+const C2: f64 = -1.388_888_888_887_410_957_49e-03;
+const C3: f64 = 2.480_158_728_947_672_941_78e-05;
+const C4: f64 = -2.755_731_435_139_066_330_35e-07;
+const C5: f64 = 2.087_572_321_298_174_827_90e-09;
+const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+
+/// `(sin x, cos x)`, within 2 ulp of `f64::sin_cos`, inlined into its caller. (`sin(−0)` is `+0`.)
+#[inline(always)]
+#[must_use]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() <= POLYNOMIAL_RANGE {
+        polynomial_sin_cos(x)
+    } else {
+        library_sin_cos(x)
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn library_sin_cos(x: f64) -> (f64, f64) {
+    x.sin_cos()
+}
+
+/// The lane-by-lane part of [`polynomial_sin_cos`]: integer work on the bits, which the shared
+/// arithmetic cannot express.
+pub(crate) trait Quadrant: Scalar {
+    /// `(sin, cos)` of `x` from those of the reduced `r`, for the quadrant `k mod 4` held in the low
+    /// bits of `shifted = x·2/π + 1.5·2^52`: `(s, c)`, `(c, −s)`, `(−s, −c)` or `(−c, s)`.
+    fn in_quadrant(shifted: Self, sin_r: Self, cos_r: Self) -> (Self, Self);
+}
+
+impl Quadrant for f64 {
+    #[inline(always)]
+    fn in_quadrant(shifted: f64, sin_r: f64, cos_r: f64) -> (f64, f64) {
+        let quadrant = shifted.to_bits();
+        let odd = quadrant & 1 == 1;
+        let (sin_unsigned, cos_unsigned) = if odd { (cos_r, sin_r) } else { (sin_r, cos_r) };
+        let sin_sign = (quadrant & 2) << 62;
+        let cos_sign = (quadrant.wrapping_add(1) & 2) << 62;
+        (
+            f64::from_bits(sin_unsigned.to_bits() ^ sin_sign),
+            f64::from_bits(cos_unsigned.to_bits() ^ cos_sign),
+        )
+    }
+}
+
+/// The reduction and the polynomials, for `|x| ≤ POLYNOMIAL_RANGE` (the caller checks). One
+/// definition for one state (`f64`) and for lanes of states ([`crate::batch::Lanes`], where the
+/// arithmetic vectorises), so both give the same bits. No branch.
+#[inline(always)]
+pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
+    let c = S::constant;
+    let shifted = x * c(FRAC_2_PI) + c(TO_INTEGER);
+    let k = shifted - c(TO_INTEGER);
+    let r = (((x - k * c(PIO2_1)) - k * c(PIO2_2)) - k * c(PIO2_3)) - k * c(PIO2_3T);
+
+    let z = r * r;
+    let w = z * z;
+    let sin_tail = c(S2) + z * (c(S3) + z * c(S4)) + z * w * (c(S5) + z * c(S6));
+    let sin_r = r + z * r * (c(S1) + z * sin_tail);
+    let cos_tail =
+        z * (c(C1) + z * (c(C2) + z * c(C3))) + w * w * (c(C4) + z * (c(C5) + z * c(C6)));
+    let half_z = c(0.5) * z;
+    let one_minus = c(1.0) - half_z;
+    let cos_r = one_minus + (((c(1.0) - one_minus) - half_z) + z * cos_tail);
+    S::in_quadrant(shifted, sin_r, cos_r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The constants are fdlibm's, whose sources give each one's bits in hex as well.
+    #[test]
+    fn constants_have_fdlibms_bits() {
+        let expected: [(f64, u64); 16] = [
+            (PIO2_1, 0x3FF9_21FB_5440_0000),
+            (PIO2_2, 0x3DD0_B461_1A60_0000),
+            (PIO2_3, 0x3BA3_198A_2E00_0000),
+            (PIO2_3T, 0x397B_839A_2520_49C1),
+            (S1, 0xBFC5_5555_5555_5549),
+            (S2, 0x3F81_1111_1110_F8A6),
+            (S3, 0xBF2A_01A0_19C1_61D5),
+            (S4, 0x3EC7_1DE3_57B1_FE7D),
+            (S5, 0xBE5A_E5E6_8A2B_9CEB),
+            (S6, 0x3DE5_D93A_5ACF_D57C),
+            (C1, 0x3FA5_5555_5555_554C),
+            (C2, 0xBF56_C16C_16C1_5177),
+            (C3, 0x3EFA_01A0_19CB_1590),
+            (C4, 0xBE92_7E4F_809C_52AD),
+            (C5, 0x3E21_EE9E_BDB4_B1C4),
+            (C6, 0xBDA8_FAE9_BE88_38D4),
+        ];
+        for (index, (value, bits)) in expected.into_iter().enumerate() {
+            assert_eq!(value.to_bits(), bits, "constant {index}");
+        }
+    }
+}
