@@ -5,6 +5,8 @@
 //!
 //! * `generated`: `Controller::<N>::control` — the generated kernel plus the domain checks, the
 //!   obstacle loop and the control law: what a real-time loop pays;
+//! * `batch`: `Controller::<N>::control_batch` over the same states, in lanes of
+//!   `lbcs::batch::LANES` states (the same results, bit for bit);
 //! * `kernel`: the raw generated `kernels::value_gradient_{n}` with a minimal obstacle loop;
 //! * `value_only`: `Controller::<N>::value`, the generated value-only kernel (plus checks);
 //! * `kernel_value`: the raw generated `kernels::value_{n}`;
@@ -13,7 +15,8 @@
 //!   It allocates its result and scratch (three small `Vec`s) on every call: acceptable for a
 //!   baseline, and the cost is noted in `BENCHMARKS.md`;
 //! * `central_diff`: central differences of `reference::value`, `2(n + 1)` evaluations;
-//! * `sin_cos`: `f64::sin_cos` over the same states' θ, the hardware yardstick.
+//! * `sin_cos`: `f64::sin_cos` over the same states' θ, the hardware yardstick;
+//! * `polynomial_sin_cos`: `lbcs::trig::sin_cos`, the kernels' own (the generator's default).
 //!
 //! `benches/summarize.py` turns criterion's estimates into the table of `BENCHMARKS.md`.
 #![allow(
@@ -255,6 +258,13 @@ fn bench_config<const N: usize>(
             }
         })
     });
+    group.bench_function(BenchmarkId::new("batch", &id), |b| {
+        b.iter(|| {
+            for control in case.controller.control_batch(black_box(states)) {
+                black_box(control.ok());
+            }
+        })
+    });
     group.bench_function(BenchmarkId::new("kernel", &id), |b| {
         b.iter(|| {
             for (theta, r) in states {
@@ -292,6 +302,13 @@ fn bench_config<const N: usize>(
         b.iter(|| {
             for (theta, _) in states {
                 black_box(black_box(*theta).sin_cos());
+            }
+        })
+    });
+    group.bench_function(BenchmarkId::new("polynomial_sin_cos", &id), |b| {
+        b.iter(|| {
+            for (theta, _) in states {
+                black_box(lbcs::trig::sin_cos(black_box(*theta)));
             }
         })
     });

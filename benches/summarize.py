@@ -16,6 +16,7 @@ NS = [1, 2, 3, 4, 6, 8, 12, 16]
 QS = [0, 1, 2, 4]
 VARIANTS = [
     ("generated", "generated (Controller::control)"),
+    ("batch", "generated, batched (Controller::control_batch)"),
     ("kernel", "raw kernel value_gradient_n"),
     ("value_only", "generated value only (Controller::value)"),
     ("kernel_value", "raw kernel value_n"),
@@ -23,6 +24,7 @@ VARIANTS = [
     ("num_dual", "num-dual gradient (reference::value_gradient)"),
     ("central_diff", "central differences (2(n+1) reference::value)"),
     ("sin_cos", "f64::sin_cos yardstick"),
+    ("polynomial_sin_cos", "lbcs::trig::sin_cos (the kernels' polynomial)"),
 ]
 
 
@@ -93,15 +95,18 @@ def main():
 
     print("### Ratios per (n, q)\n")
     print(
-        "| n | q | generated / sin_cos | generated / value_only | kernel / kernel_value "
+        "| n | q | generated / sin_cos | batch / sin_cos | generated / batch "
+        "| generated / value_only | kernel / kernel_value "
         "| num_dual / generated | central_diff / generated |"
     )
-    print("| --- | --- | ---: | ---: | ---: | ---: | ---: |")
+    print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for n in NS:
         for q in QS:
             gen = g("generated", n, q)
             vals = [
                 (gen, g("sin_cos", n, q)),
+                (g("batch", n, q), g("sin_cos", n, q)),
+                (gen, g("batch", n, q)),
                 (gen, g("value_only", n, q)),
                 (g("kernel", n, q), g("kernel_value", n, q)),
                 (g("num_dual", n, q), gen),
@@ -147,6 +152,11 @@ def targets(grid, label):
     if gen164 and sc164:
         r = gen164 / sc164
         rows.append(("value+gradient (n=16, q=4) ≤ 6× sin_cos", f"{gen164:.1f} / {sc164:.1f} ns = {r:.2f}×", r <= 6))
+    for (n, q, limit) in [(3, 1, 2.5), (16, 4, 6)]:
+        bat, sc = g("batch", n, q), g("sin_cos", n, q)
+        if bat and sc:
+            r = bat / sc
+            rows.append((f"batched value+gradient (n={n}, q={q}) ≤ {limit}× sin_cos", f"{bat:.1f} / {sc:.1f} ns = {r:.2f}×", r <= limit))
     ratios = [
         (g("generated", n, q) / g("value_only", n, q), n, q)
         for n in NS

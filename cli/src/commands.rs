@@ -9,7 +9,8 @@ use crate::source;
 /// `lbcs codegen`: the kernel source on stdout, exactly as `build.rs` writes it; `--stats` appends
 /// the op counts as comments, so that the output stays a Rust file.
 pub fn codegen(n: Option<usize>, stats: bool, obstacles: bool) -> Result<ExitCode> {
-    let options = lbcs_codegen::Options::default();
+    let failed_env = |e: lbcs_codegen::Error| CliError::input(e.to_string());
+    let options = lbcs_codegen::Options::from_env().map_err(failed_env)?;
     let failed =
         |e: lbcs_codegen::Error| CliError::input(format!("cannot generate the kernels: {e}"));
     let (source, kernel_stats) = match (obstacles, n) {

@@ -567,7 +567,8 @@ fn eval_with_a_malformed_state_is_a_usage_error() {
 fn codegen_prints_the_kernel_exactly_as_the_generator_does() {
     let output = lbcs(&["codegen", "--n", "2"]);
     assert_exit(&output, 0);
-    let expected = lbcs_codegen::link_kernels(2, &Default::default()).unwrap();
+    let expected =
+        lbcs_codegen::link_kernels(2, &lbcs_codegen::Options::from_env().unwrap()).unwrap();
     assert_eq!(stdout(&output), expected);
 }
 
@@ -586,8 +587,28 @@ fn codegen_obstacles_prints_the_obstacle_kernels() {
     assert_exit(&output, 0);
     assert_eq!(
         stdout(&output),
-        lbcs_codegen::obstacle_kernels(&Default::default()).unwrap()
+        lbcs_codegen::obstacle_kernels(&lbcs_codegen::Options::from_env().unwrap()).unwrap()
     );
+}
+
+#[test]
+fn codegen_follows_lbcs_trig_like_build_rs() {
+    let run = |trig: &str| {
+        Command::new(env!("CARGO_BIN_EXE_lbcs"))
+            .args(["codegen", "--n", "1"])
+            .env("LBCS_TRIG", trig)
+            .output()
+            .expect("run lbcs")
+    };
+    let library = run("library");
+    assert_exit(&library, 0);
+    assert!(String::from_utf8_lossy(&library.stdout).contains("= theta.sin_cos();"));
+    let polynomial = run("polynomial");
+    assert!(String::from_utf8_lossy(&polynomial.stdout).contains("= theta.polynomial_sin_cos();"));
+    let unknown = run("fast");
+    assert_exit(&unknown, 1);
+    assert_clean_error(&unknown);
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("LBCS_TRIG"));
 }
 
 #[test]

@@ -121,6 +121,21 @@ impl Default for Options {
 }
 
 impl Options {
+    /// The default options, with `trig` from the environment variable `LBCS_TRIG` (`polynomial`,
+    /// the default, or `library`): what `build.rs` generates, so that `lbcs codegen` can print the
+    /// same. An unknown value is an error that names it.
+    pub fn from_env() -> Result<Options, Error> {
+        let trig = match std::env::var("LBCS_TRIG").as_deref() {
+            Ok("polynomial") | Err(_) => Trig::Polynomial,
+            Ok("library") => Trig::Library,
+            Ok(other) => return Err(Error::UnknownTrig(other.to_string())),
+        };
+        Ok(Options {
+            trig,
+            ..Options::default()
+        })
+    }
+
     fn describe(&self) -> String {
         let mut text = format!(
             "clamp = {}, pair_reciprocals = {}, trig = {}",
@@ -143,6 +158,8 @@ impl Options {
 pub enum Error {
     /// Kernels exist for `n ≥ 1` only.
     InvalidLinkCount(usize),
+    /// `LBCS_TRIG` holds neither `polynomial` nor `library`.
+    UnknownTrig(String),
     /// A NaN or infinite constant reached the output; Rust has no literal for it.
     NonFinite(f64),
     /// The generated tokens did not parse as a Rust file (a generator bug).
@@ -156,6 +173,12 @@ impl fmt::Display for Error {
         match self {
             Error::InvalidLinkCount(n) => {
                 write!(f, "no kernel for n = {n}: an arm has n ≥ 1 links")
+            }
+            Error::UnknownTrig(value) => {
+                write!(
+                    f,
+                    "LBCS_TRIG must be `polynomial` or `library`, got {value:?}"
+                )
             }
             Error::NonFinite(value) => write!(f, "the kernel would contain the constant {value}"),
             Error::Syntax(message) => write!(f, "generated code does not parse: {message}"),
