@@ -3,7 +3,7 @@
 //! kernels across states.
 //!
 //! The lanes run the same generated kernels as one state does (they are generic over
-//! [`Real`](crate::kernels::Real)), with the same operations in the same order, so a batch gives
+//! [`Real`]), with the same operations in the same order, so a batch gives
 //! the same numbers as [`Controller::control`], bit for bit (`tests/batch.rs`). A state outside
 //! the domain is passed to [`Controller::control`] again, which names the barrier it crosses.
 
@@ -170,7 +170,8 @@ pub struct ControlBatch<'a, const N: usize> {
 
 impl<const N: usize> Controller<N> {
     /// [`control`](Self::control) at each `(θ, r)` of `states`, [`LANES`] at a time: the same results,
-    /// bit for bit, for a fraction of the time per state. Does not allocate.
+    /// bit for bit, in about three quarters of the time per state (`BENCHMARKS.md`). Does not
+    /// allocate. A state outside the domain costs a second, scalar evaluation, for its error.
     ///
     /// ```
     /// use lbcs::{builtin, Controller};

@@ -10,13 +10,17 @@
 //!   obstacle kernel) because `q` is runtime data; the caller also checks the domain there.
 //! * `value_{n}`: `L` alone, from the same generator.
 //! * `dispatch_value_gradient` / `dispatch_value`: one `match` on `n`, `None` above `N_MAX`.
+//!
+//! Every kernel is generic over its scalar `S:` [`Real`]: `f64` for one state, or
+//! [`Lanes`](crate::batch::Lanes) for several at once ([`crate::batch`]). Literals print as
+//! `S::constant(…)`, the clamp as `clamp_between`, its active side as `le_indicator`.
 
 pub use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, Scalar};
 
 use crate::DomainError;
 
-/// What the generated kernels compute with: `f64` for one state, or [`F64x4`](crate::batch::F64x4)
-/// for four states at once ([`crate::batch`]). The kernels are generic over it, so both run the
+/// What the generated kernels compute with: `f64` for one state, or [`Lanes`](crate::batch::Lanes)
+/// for several states at once ([`crate::batch`]). The kernels are generic over it, so both run the
 /// same generated code.
 pub trait Real: Scalar {
     /// `1` where `self ≤ other`, else `0`: which side of a clamp is active, for its derivative.
