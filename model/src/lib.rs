@@ -49,8 +49,15 @@ impl Scalar for f64 {
     }
     #[inline(always)]
     fn clamp_between(self, lower: Self, upper: Self) -> Self {
-        // Not `f64::clamp`, which panics on NaN bounds: a clamp must never panic.
-        self.max(lower).min(upper)
+        // Compare-and-select rather than `f64::clamp`, which panics on NaN bounds, or
+        // `max`/`min`, whose NaN rules cost five more instructions each (x86 `maxsd` alone does
+        // this). A NaN `self` gives `lower`, as `max`/`min` would; a NaN state is rejected anyway.
+        let at_least_lower = if self > lower { self } else { lower };
+        if at_least_lower < upper {
+            at_least_lower
+        } else {
+            upper
+        }
     }
 }
 
