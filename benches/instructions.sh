@@ -13,7 +13,7 @@ count() { # instructions inside `measured_loop` (the loop over the states) of on
         "$bin" "$@" 2>&1 | awk '/Collected/ {print $4}'
 }
 printf '| case | control: instructions per call | batch: instructions per state |\n| --- | ---: | ---: |\n'
-for case in n1q1 n3q1 n16q4; do
+for case in n1q1 n3q1 n16q0 n16q4; do
     row="| $case |"
     for mode in control batch; do
         row="$row $(( $(count "$case" "$mode" "$calls") / calls )) |"

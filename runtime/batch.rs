@@ -161,8 +161,10 @@ pub struct ControlBatch<'a, const N: usize> {
     pending: &'a [(f64, [f64; N])],
     /// The states evaluated into `results`.
     current: &'a [(f64, [f64; N])],
-    /// The results for `current`, valid where `inside`.
-    results: [Control<N>; LANES],
+    /// The results for `current`, lane by lane, valid where `inside`. Kept in lanes and unpacked
+    /// one state at a time by `next`: writing them out as `Control`s and copying those again
+    /// stalled on store forwarding (the batch was slower than `control` at n = 16).
+    results: LaneControl<N>,
     /// Which states of `current` are inside the domain (the others go to `Controller::control`).
     inside: [bool; LANES],
     next: usize,
@@ -193,11 +195,11 @@ impl<const N: usize> Controller<N> {
             globals: model.globals.map(splat),
             pending: states,
             current: &[],
-            results: [Control {
-                scalars: ControlScalars::default(),
-                d_r: [0.0; N],
-                v: [0.0; N],
-            }; LANES],
+            results: LaneControl {
+                scalars: [Lanes::default(); 4],
+                d_r: [Lanes::default(); N],
+                v: [Lanes::default(); N],
+            },
             inside: [false; LANES],
             next: 0,
         }
@@ -275,22 +277,49 @@ impl<const N: usize> ControlBatch<'_, N> {
             rate = rate + phi * g * g;
         }
         let omega = -Lanes::splat(mu) * d_theta;
-        // Every lane is written, so that the arithmetic above stays vectorised rather than being
-        // sunk lane by lane into a branch on `inside`.
-        for (lane, result) in self.results.iter_mut().enumerate() {
-            result.scalars = ControlScalars {
-                value: value.0[lane],
-                d_theta: d_theta.0[lane],
-                omega: omega.0[lane],
-                l_dot: -rate.0[lane],
-            };
-            for k in 0..N {
-                result.d_r[k] = d_r[k].0[lane];
-                result.v[k] = v[k].0[lane];
-            }
-            inside[lane] &= (value.0[lane] + rate.0[lane]).is_finite();
+        for (lane, inside) in inside.iter_mut().enumerate() {
+            *inside &= (value.0[lane] + rate.0[lane]).is_finite();
         }
+        self.results = LaneControl {
+            scalars: [value, d_theta, omega, -rate],
+            d_r,
+            v,
+        };
         self.inside = inside;
+    }
+}
+
+/// A [`Control`] for each lane, in lanes.
+#[derive(Clone, Copy, Debug)]
+struct LaneControl<const N: usize> {
+    /// `L`, `∂L/∂θ`, `ω`, `L̇`.
+    scalars: [Lanes; 4],
+    d_r: [Lanes; N],
+    v: [Lanes; N],
+}
+
+impl<const N: usize> LaneControl<N> {
+    /// The `Control` of one lane.
+    #[inline(always)]
+    fn lane(&self, lane: usize) -> Control<N> {
+        let [value, d_theta, omega, l_dot] = self.scalars;
+        let [value, d_theta, omega, l_dot] =
+            [value.0[lane], d_theta.0[lane], omega.0[lane], l_dot.0[lane]];
+        let mut control = Control {
+            scalars: ControlScalars {
+                value,
+                d_theta,
+                omega,
+                l_dot,
+            },
+            d_r: [0.0; N],
+            v: [0.0; N],
+        };
+        for k in 0..N {
+            control.d_r[k] = self.d_r[k].0[lane];
+            control.v[k] = self.v[k].0[lane];
+        }
+        control
     }
 }
 
@@ -329,7 +358,7 @@ impl<const N: usize> Iterator for ControlBatch<'_, N> {
         let (theta, r) = self.current.get(lane)?;
         self.next += 1;
         Some(if self.inside[lane] {
-            Ok(self.results[lane])
+            Ok(self.results.lane(lane))
         } else {
             self.controller.control(*theta, r)
         })
