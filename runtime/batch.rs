@@ -229,10 +229,11 @@ impl<const N: usize> ControlBatch<'_, N> {
         let controller = self.controller;
         let model = controller.model();
         let mut inside = [true; LANES];
-        for (r, link) in r.iter().zip(model.links) {
-            for (inside, &r) in inside.iter_mut().zip(&r.0) {
-                let (retraction, extension) = lbcs_model::link_slack(r, link);
-                *inside &= retraction > 0.0 && extension > 0.0;
+        for (&r, link) in r.iter().zip(&self.links) {
+            let (retraction, extension) = lbcs_model::link_slack(r, link);
+            let (retracted, extended) = (retraction.positive(), extension.positive());
+            for lane in 0..LANES {
+                inside[lane] &= retracted[lane] & extended[lane];
             }
         }
 
