@@ -55,7 +55,9 @@ fn run<const N: usize>(q: usize, batch: bool, calls: usize) {
     assert!(sum.is_finite(), "every state is inside the domain");
 }
 
-/// The measured part (callgrind's `--toggle-collect` names it; no function of lbcs has this name): `Σ L̇` over the states.
+/// The measured part (callgrind's `--toggle-collect` names it; no function of lbcs has this name):
+/// `Σ L̇` over the states, each whole `Control` passed through `black_box` as a real loop would use
+/// every velocity.
 #[inline(never)]
 fn measured_loop<const N: usize>(
     controller: &Controller<N>,
@@ -65,12 +67,12 @@ fn measured_loop<const N: usize>(
     let mut sum = 0.0;
     if batch {
         for control in controller.control_batch(states) {
-            sum += control.map_or(f64::NAN, |c| c.scalars.l_dot);
+            sum += black_box(control).map_or(f64::NAN, |c| c.scalars.l_dot);
         }
     } else {
         for (theta, r) in states {
             let control = controller.control(black_box(*theta), black_box(r));
-            sum += control.map_or(f64::NAN, |c| c.scalars.l_dot);
+            sum += black_box(control).map_or(f64::NAN, |c| c.scalars.l_dot);
         }
     }
     sum
