@@ -172,8 +172,9 @@ pub struct ControlBatch<'a, const N: usize> {
 
 impl<const N: usize> Controller<N> {
     /// [`control`](Self::control) at each `(θ, r)` of `states`, [`LANES`] at a time: the same results,
-    /// bit for bit, in about three quarters of the time per state (`BENCHMARKS.md`). Does not
-    /// allocate. A state outside the domain costs a second, scalar evaluation, for its error.
+    /// bit for bit, in 0.55–0.8 of the time per state at n ≤ 12 (`BENCHMARKS.md`; at n = 16 the
+    /// gain depends on the loop, measure yours). Does not allocate. A state outside the domain
+    /// costs a second, scalar evaluation, for its error.
     ///
     /// ```
     /// use lbcs::{builtin, Controller};
