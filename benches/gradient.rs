@@ -191,9 +191,7 @@ fn obstacle_sum(pose: &kernels::Pose<f64>, obstacles: &[Obstacle<f64>]) -> Resul
         if !(term.clearance > 0.0) {
             return Err(());
         }
-        sum.value += term.value;
-        sum.d_theta += term.d_theta;
-        sum.d_prismatic += term.d_prismatic;
+        sum = sum.plus(&term);
     }
     Ok(sum)
 }

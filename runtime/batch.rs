@@ -4,12 +4,13 @@
 //!
 //! The lanes run the same generated kernels as one state does (they are generic over
 //! [`Real`]), with the same operations in the same order, so a batch gives
-//! the same numbers as [`Controller::control`], bit for bit (`tests/batch.rs`). A state outside
+//! the same numbers as [`Controller::control`], bit for bit (property 8 of `tests/properties.rs`). A state outside
 //! the domain is passed to [`Controller::control`] again, which names the barrier it crosses.
 
 use core::convert::Infallible;
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
+use crate::controller::velocities;
 use crate::kernels::{self, ObstacleSum, ObstacleTerm, Real};
 use crate::trig::{self, POLYNOMIAL_RANGE};
 use crate::{Control, ControlScalars, Controller, Coverage, DomainError, Globals, Link, Obstacle};
@@ -27,7 +28,7 @@ pub const LANES: usize = if cfg!(target_feature = "avx") { 4 } else { 2 };
 pub struct Lanes(pub [f64; LANES]);
 
 impl Lanes {
-    /// All four lanes `value`.
+    /// Every lane `value`.
     #[inline(always)]
     #[must_use]
     pub fn splat(value: f64) -> Self {
@@ -269,16 +270,8 @@ impl<const N: usize> ControlBatch<'_, N> {
             return;
         };
 
-        // The control law of `Controller::control`, lane by lane, in the same order.
-        let (mu, phi) = (controller.mu(), controller.phi());
-        let mut rate = Lanes::splat(mu) * d_theta * d_theta;
         let mut v = [Lanes::default(); N];
-        for ((v, &phi), &g) in v.iter_mut().zip(phi).zip(&d_r) {
-            let phi = Lanes::splat(phi);
-            *v = -phi * g;
-            rate = rate + phi * g * g;
-        }
-        let omega = -Lanes::splat(mu) * d_theta;
+        let (omega, rate) = velocities(controller.mu(), controller.phi(), d_theta, &d_r, &mut v);
         for (lane, inside) in inside.iter_mut().enumerate() {
             *inside &= (value.0[lane] + rate.0[lane]).is_finite();
         }
@@ -326,7 +319,8 @@ impl<const N: usize> LaneControl<N> {
 }
 
 /// `Σ β_i/W_i` and its partials over the lanes, clearing `inside` for a lane that touches an
-/// obstacle: the lane form of [`kernels::obstacle_sum_with`], adding in the same order.
+/// obstacle: the lane form of [`kernels::obstacle_sum_with`] (which stops at the first such
+/// obstacle instead), adding by the same [`ObstacleSum::plus`].
 #[inline(always)]
 fn obstacle_sum(
     kernel: impl Fn(&Pose<Lanes>, &Obstacle<Lanes>) -> ObstacleTerm<Lanes>,
@@ -340,9 +334,7 @@ fn obstacle_sum(
         for (inside, clear) in inside.iter_mut().zip(term.clearance.positive()) {
             *inside &= clear;
         }
-        sum.value = sum.value + term.value;
-        sum.d_theta = sum.d_theta + term.d_theta;
-        sum.d_prismatic = sum.d_prismatic + term.d_prismatic;
+        sum = sum.plus(&term);
     }
     sum
 }

@@ -8,6 +8,7 @@
 use num_dual::Dual64;
 
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
+use crate::model::Scalar;
 use crate::reference::{self, check_links};
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose, Scenario, ScenarioError};
 
@@ -91,6 +92,27 @@ fn value_only(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainErr
     }
 }
 
+/// The control law on a gradient: writes `v_k = −φ_k g_k` and returns `(ω, μ f² + Σ φ_k g_k²)`,
+/// the second being `−L̇`. Generic so that one state (`f64`) and a batch's lanes run the same
+/// operations in the same order.
+#[inline(always)]
+pub(crate) fn velocities<S: Scalar>(
+    mu: f64,
+    phi: &[f64],
+    d_theta: S,
+    d_r: &[S],
+    v: &mut [S],
+) -> (S, S) {
+    let mu = S::constant(mu);
+    let mut rate = mu * d_theta * d_theta;
+    for ((v, &phi), &g) in v.iter_mut().zip(phi).zip(d_r) {
+        let phi = S::constant(phi);
+        *v = -phi * g;
+        rate = rate + phi * g * g;
+    }
+    (-mu * d_theta, rate)
+}
+
 /// Applies the control law to `L` and its gradient: writes `v_k = −φ_k g_k` and returns the
 /// scalars, or [`DomainError::NotFinite`] if any output overflowed.
 #[inline(always)]
@@ -101,18 +123,14 @@ fn control_law(
     d_r: &[f64],
     v: &mut [f64],
 ) -> Result<ControlScalars, DomainError> {
-    let mut rate = mu * d_theta * d_theta;
-    for ((v, &phi), &g) in v.iter_mut().zip(phi).zip(d_r) {
-        *v = -phi * g;
-        rate += phi * g * g;
-    }
+    let (omega, rate) = velocities(mu, phi, d_theta, d_r, v);
     // One test for NaN and ±∞ in every output: with μ, φ_k > 0 and L ≥ 0, any of them makes
     // `L − L̇ = L + μ f² + Σ φ_k g_k²` non-finite.
     if (value + rate).is_finite() {
         Ok(ControlScalars {
             value,
             d_theta,
-            omega: -mu * d_theta,
+            omega,
             l_dot: -rate,
         })
     } else {

@@ -73,6 +73,20 @@ pub struct ObstacleSum<S = f64> {
     pub d_prismatic: S,
 }
 
+impl<S: Scalar> ObstacleSum<S> {
+    /// The sum with one more obstacle's term: the one place the terms are added, so that one
+    /// state and a batch's lanes add them alike.
+    #[inline(always)]
+    #[must_use]
+    pub fn plus(self, term: &ObstacleTerm<S>) -> Self {
+        ObstacleSum {
+            value: self.value + term.value,
+            d_theta: self.d_theta + term.d_theta,
+            d_prismatic: self.d_prismatic + term.d_prismatic,
+        }
+    }
+}
+
 /// `L` and its gradient for an arm of `N` links.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ValueGradient<const N: usize, S = f64> {
@@ -110,11 +124,7 @@ pub fn obstacle_sum_with(
         obstacles,
         |o| kernel(pose, o),
         |term| term.clearance,
-        |term| {
-            sum.value += term.value;
-            sum.d_theta += term.d_theta;
-            sum.d_prismatic += term.d_prismatic;
-        },
+        |term| sum = sum.plus(&term),
     )?;
     Ok(sum)
 }

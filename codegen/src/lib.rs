@@ -52,9 +52,9 @@ impl ClampRule {
 pub enum Trig {
     /// `theta.sin_cos()`: the C library, a call the optimiser cannot see into.
     Library,
-    /// `trig::sin_cos(theta)`: the runtime's inlined fdlibm polynomials (within 2 ulp of the
-    /// library, property-tested against it), which the out-of-order core can overlap with the
-    /// link barriers' divisions.
+    /// `theta.polynomial_sin_cos()`: the runtime's inlined fdlibm polynomials,
+    /// `lbcs::trig::sin_cos` (within 2 ulp of the library, property-tested against it), which
+    /// vectorise across the lanes of a batch.
     #[default]
     Polynomial,
 }
