@@ -35,16 +35,20 @@ def criterion_dir():
     return Path(target) / "criterion"
 
 
+def elements(path):
+    """Elements per iteration of one benchmark (its throughput; 1 when none is set)."""
+    meta = json.loads((path / "new" / "benchmark.json").read_text())
+    throughput = meta.get("throughput") or {}
+    return throughput.get("Elements") or throughput.get("elements") or 1
+
+
 def load(path):
     """Median of one benchmark, in ns per element (per iteration when no throughput is set)."""
     estimates = path / "new" / "estimates.json"
     if not estimates.exists():
         return None
     median = json.loads(estimates.read_text())["median"]["point_estimate"]
-    meta = json.loads((path / "new" / "benchmark.json").read_text())
-    throughput = meta.get("throughput") or {}
-    elements = throughput.get("Elements") or throughput.get("elements") or 1
-    return median / elements
+    return median / elements(path)
 
 
 def load_best(path):
@@ -54,10 +58,29 @@ def load_best(path):
     if not sample.exists():
         return None
     data = json.loads(sample.read_text())
-    meta = json.loads((path / "new" / "benchmark.json").read_text())
-    throughput = meta.get("throughput") or {}
-    elements = throughput.get("Elements") or throughput.get("elements") or 1
-    return min(t / i for t, i in zip(data["times"], data["iters"])) / elements
+    return min(t / i for t, i in zip(data["times"], data["iters"])) / elements(path)
+
+
+def load_grid(root, loader):
+    """`loader` applied to every (variant, n, q) of the gradient grid."""
+    return {
+        (variant, n, q): loader(root / "gradient" / variant / f"n{n:02}_q{q}")
+        for variant, _ in VARIANTS
+        for n in NS
+        for q in QS
+    }
+
+
+def print_grid(grid, heading):
+    """One n × q table per variant; `heading(variant, title)` gives each table's heading."""
+    for variant, title in VARIANTS:
+        print(f"{heading(variant, title)}\n")
+        print("| n \\ q | " + " | ".join(f"q = {q}" for q in QS) + " |")
+        print("| --- | " + " | ".join("---:" for _ in QS) + " |")
+        for n in NS:
+            cells = [fmt(grid[(variant, n, q)]) for q in QS]
+            print(f"| n = {n} | " + " | ".join(cells) + " |")
+        print()
 
 
 def fmt(x, digits=1):
@@ -74,21 +97,10 @@ def verdict(ok):
 
 def main():
     root = criterion_dir()
-    grid = {}
-    for variant, _ in VARIANTS:
-        for n in NS:
-            for q in QS:
-                grid[(variant, n, q)] = load(root / "gradient" / variant / f"n{n:02}_q{q}")
+    grid = load_grid(root, load)
 
     print("### Gradient grid: median ns per state\n")
-    for variant, title in VARIANTS:
-        print(f"**{variant}**: {title}\n")
-        print("| n \\ q | " + " | ".join(f"q = {q}" for q in QS) + " |")
-        print("| --- | " + " | ".join("---:" for _ in QS) + " |")
-        for n in NS:
-            cells = [fmt(grid[(variant, n, q)]) for q in QS]
-            print(f"| n = {n} | " + " | ".join(cells) + " |")
-        print()
+    print_grid(grid, lambda variant, title: f"**{variant}**: {title}")
 
     def g(variant, n, q):
         return grid.get((variant, n, q))
@@ -116,22 +128,11 @@ def main():
             print(f"| {n} | {q} | " + " | ".join(cells) + " |")
     print()
 
-    best = {}
-    for variant, _ in VARIANTS:
-        for n in NS:
-            for q in QS:
-                best[(variant, n, q)] = load_best(root / "gradient" / variant / f"n{n:02}_q{q}")
+    best = load_grid(root, load_best)
     targets(grid, "medians")
     targets(best, "fastest samples")
     print("### Gradient grid: fastest sample, ns per state\n")
-    for variant, title in VARIANTS:
-        print(f"**{variant}** (fastest sample)\n")
-        print("| n \\ q | " + " | ".join(f"q = {q}" for q in QS) + " |")
-        print("| --- | " + " | ".join("---:" for _ in QS) + " |")
-        for n in NS:
-            cells = [fmt(best[(variant, n, q)]) for q in QS]
-            print(f"| n = {n} | " + " | ".join(cells) + " |")
-        print()
+    print_grid(best, lambda variant, title: f"**{variant}** (fastest sample)")
     controller_and_simulation(root)
 
 
@@ -207,20 +208,20 @@ def targets(grid, label):
 
 
 def controller_and_simulation(root):
-    # The controller and simulate benches (per call / per run).
+    # The controller and simulate benches (per call / per run); a group's folder is looked up as
+    # `controller_paper-rp3` first, then as `controller/paper-rp3`.
+    benches = [
+        (["controller/paper-rp3", "controller/paper-rp4"], ["fixed", "dyn"], 1.0, "ns per call"),
+        (["simulate/paper-rp3", "simulate/paper-rp4"], ["adaptive", "rk4_h0.5"], 1e6, "ms per run"),
+    ]
     extra = []
-    for group in ["controller/paper-rp3", "controller/paper-rp4"]:
-        for fn in ["fixed", "dyn"]:
-            v = load(root / group.replace("/", "_") / fn)
-            if v is None:
-                v = load(root / group / fn)
-            extra.append((f"{group}/{fn}", v, "ns per call"))
-    for group in ["simulate/paper-rp3", "simulate/paper-rp4"]:
-        for fn in ["adaptive", "rk4_h0.5"]:
-            v = load(root / group.replace("/", "_") / fn)
-            if v is None:
-                v = load(root / group / fn)
-            extra.append((f"{group}/{fn}", None if v is None else v / 1e6, "ms per run"))
+    for groups, functions, scale, unit in benches:
+        for group in groups:
+            for fn in functions:
+                v = load(root / group.replace("/", "_") / fn)
+                if v is None:
+                    v = load(root / group / fn)
+                extra.append((f"{group}/{fn}", None if v is None else v / scale, unit))
     if any(v is not None for _, v, _ in extra):
         print("### Controller and simulation\n")
         print("| bench | median | unit |")
