@@ -161,75 +161,20 @@ impl<Links: AsRef<[Link<f64>]>, Duals, Phi> Parameters<Links, Duals, Phi> {
     }
 }
 
-/// Checks that every parameter is a positive finite number (the target centre and obstacle
-/// centres need only be finite) and that the per-link lists agree.
+/// Checks every number of the model and the gains (the one validator, with the file's field paths).
 fn check_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<(), ScenarioError> {
-    use crate::scenario::{require_finite, require_positive};
-    let n = model.links.len();
-    if n == 0 {
-        return Err(ScenarioError::NoLinks);
-    }
-    if phi.len() != n {
-        return Err(ScenarioError::LengthMismatch {
-            field: "phi".into(),
-            len: phi.len(),
-            expected: n,
-        });
-    }
-    let g = model.globals;
-    require_positive(|| "base".into(), g.base)?;
-    require_positive(|| "alpha".into(), g.alpha)?;
-    require_positive(|| "mu".into(), mu)?;
-    require_finite(|| "a".into(), g.a)?;
-    require_finite(|| "b".into(), g.b)?;
-    for (k, (link, &phi)) in model.links.iter().zip(phi).enumerate() {
-        require_positive(|| format!("links[{k}].r_max"), link.r_max)?;
-        require_positive(|| format!("links[{k}].gamma"), link.gamma)?;
-        require_positive(|| format!("links[{k}].upsilon"), link.upsilon)?;
-        require_positive(|| format!("phi[{k}]"), phi)?;
-    }
-    for (i, o) in model.obstacles.iter().enumerate() {
-        require_finite(|| format!("obstacles[{i}].ox"), o.ox)?;
-        require_finite(|| format!("obstacles[{i}].oy"), o.oy)?;
-        require_positive(|| format!("obstacles[{i}].ro"), o.ro)?;
-        require_positive(|| format!("obstacles[{i}].beta"), o.beta)?;
-    }
-    Ok(())
+    let mut errors = Vec::new();
+    crate::validation::model_errors(model, mu, phi, &mut errors);
+    errors.into_iter().next().map_or(Ok(()), Err)
 }
 
 /// Parameters with `n` known at run time.
 type DynParameters = Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>;
 
-/// Splits a validated scenario into the kernels' parameter layout.
+/// Validates the whole scenario and splits it into the kernels' parameter layout.
 fn parameters(scenario: &Scenario) -> Result<DynParameters, ScenarioError> {
     scenario.validate()?;
-    let gains = &scenario.gains;
-    let links: Vec<Link<f64>> = scenario
-        .arm
-        .r_max
-        .iter()
-        .zip(&gains.gamma)
-        .zip(&gains.upsilon)
-        .map(|((&r_max, &gamma), &upsilon)| Link {
-            r_max,
-            gamma,
-            upsilon,
-        })
-        .collect();
-    Ok(Parameters {
-        dual_links: links.iter().map(|l| l.map(Dual64::from)).collect(),
-        links,
-        phi: gains.phi.clone(),
-        mu: gains.mu,
-        globals: Globals {
-            base: scenario.arm.base,
-            alpha: gains.alpha,
-            a: scenario.target.a,
-            b: scenario.target.b,
-        },
-        obstacles: scenario.obstacles.clone(),
-        coverage: scenario.coverage,
-    })
+    Ok(scenario.controller()?.parameters)
 }
 
 /// The controller for an arm of `N` links, fixed at compile time.

@@ -3,7 +3,18 @@
 /// A joint state at which `L` has no meaning: a barrier is crossed, or a number is not finite.
 ///
 /// The controller returns this instead of a NaN or a meaningless number.
+///
+/// ```
+/// use lbcs::{builtin, DomainError, DynController};
+///
+/// let controller = DynController::new(&builtin("paper-rp3").unwrap())?;
+/// let error = controller.control(0.0, &[0.7, 0.6, 0.0]).unwrap_err();
+/// assert_eq!(error, DomainError::Retraction { link: 2, r: 0.0 });
+/// assert_eq!(error.to_string(), "link 2: r = 0 is not above 0 (retraction barrier S = r ≤ 0)");
+/// # Ok::<(), lbcs::ScenarioError>(())
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum DomainError {
     /// `S_k = r_k ≤ 0`: link `k` is fully retracted (or `r_k` is NaN).
     #[error("link {link}: r = {r} is not above 0 (retraction barrier S = r ≤ 0)")]
@@ -26,12 +37,12 @@ pub enum DomainError {
         r_max: f64,
     },
     /// `W_i ≤ 0`: the covered part of the arm touches or crosses obstacle `i`.
-    #[error("obstacle {obstacle}: the arm touches or crosses it (clearance W = {clearance} ≤ 0)")]
+    #[error("obstacle {obstacle}: the covered arm touches or crosses it (barrier W = {w} ≤ 0)")]
     Obstacle {
         /// Index of the obstacle, from 0.
         obstacle: usize,
-        /// `W_i`.
-        clearance: f64,
+        /// `W_i`, half the squared clearance of the covered segment.
+        w: f64,
     },
     /// θ is NaN or infinite.
     #[error("θ = {theta} is not finite")]
@@ -47,14 +58,20 @@ pub enum DomainError {
         /// Links of the arm.
         expected: usize,
     },
-    /// `L` or its gradient overflowed, which happens only a hair's breadth from a barrier.
-    #[error("L or its gradient is not finite (the state is too close to a barrier)")]
+    /// `L`, its gradient or the control law overflowed f64: a hair's breadth from a barrier, or
+    /// with gains too large for f64 (validation names those at the initial state).
+    #[error(
+        "L, its gradient or the control law overflowed f64 (the state is a hair's breadth from a barrier, or the gains are too large)"
+    )]
     NotFinite,
 }
 
-/// Why a scenario is not valid. Each variant names the field (as a path such as
-/// `links[2].r_max` or `obstacles[0].ro`) and the reason.
+/// Why a scenario or its settings are not valid: the model or the control law would be undefined
+/// or meaningless. Each variant names the field as a path of the scenario file (`arm.r_max[2]`,
+/// `obstacles[0].ro`, `simulation.rtol`) and the reason. Problems of the task's *feasibility* (an
+/// unreachable target, a blocked line of sight) are [`ScenarioWarning`](crate::ScenarioWarning)s.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ScenarioError {
     /// A number is NaN or infinite.
     #[error("{field} = {value} is not a finite number")]
@@ -73,7 +90,7 @@ pub enum ScenarioError {
         value: f64,
     },
     /// The arm has no prismatic links.
-    #[error("the arm has no prismatic links (n = 0); it needs at least one")]
+    #[error("arm.r_max is empty: the arm has no prismatic links (n = 0); it needs at least one")]
     NoLinks,
     /// A per-link list has the wrong length.
     #[error("{field} has {len} entries, but the arm has n = {expected} links")]
@@ -86,14 +103,16 @@ pub enum ScenarioError {
         expected: usize,
     },
     /// A controller for a fixed number of links was built from a scenario with another number.
-    #[error("the scenario has n = {got} links, but this controller is built for {expected}")]
+    #[error(
+        "arm.r_max: the scenario has n = {got} links, but this controller is built for {expected}"
+    )]
     WrongLinkCount {
         /// Links of the scenario.
         got: usize,
         /// Links of the controller.
         expected: usize,
     },
-    /// An initial extension is outside `(0, r_max)`.
+    /// An initial extension is outside `(0, r_max)`: the start is outside the domain.
     #[error("{field} = {value} is outside the link's travel (0, {r_max})")]
     LinkOutOfRange {
         /// The field.
@@ -103,38 +122,46 @@ pub enum ScenarioError {
         /// The link's limit.
         r_max: f64,
     },
-    /// The arm's start pose touches or crosses an obstacle.
-    #[error(
-        "obstacles[{obstacle}]: the start pose touches or crosses it (clearance W = {clearance} ≤ 0)"
-    )]
+    /// The covered part of the arm touches or crosses an obstacle at the start: `W_i ≤ 0`, the
+    /// start is outside the domain.
+    #[error("obstacles[{obstacle}]: the start pose touches or crosses it (barrier W = {w} ≤ 0)")]
     StartInsideObstacle {
         /// The obstacle.
         obstacle: usize,
         /// `W_i` at the start.
-        clearance: f64,
+        w: f64,
     },
-    /// An obstacle covers the base of the arm, which can then never move clear of it.
-    #[error("obstacles[{obstacle}] covers the arm's base at the origin")]
-    ObstacleOverBase {
-        /// The obstacle.
-        obstacle: usize,
+    /// A gain so large that `L`, its gradient or the control law overflows f64 at the start.
+    #[error("{field} = {value} is too large: {quantity} overflows f64 at the initial state")]
+    Overflow {
+        /// The gain.
+        field: String,
+        /// Its value.
+        value: f64,
+        /// What overflows.
+        quantity: &'static str,
     },
-    /// The target centre is outside the arm's reach `(l, l + Σ r_k,max)`.
+    /// A setting that the integrator cannot meet in f64 arithmetic.
+    #[error("{field} = {value} cannot be met: {reason}")]
+    Unattainable {
+        /// The setting.
+        field: String,
+        /// Its value.
+        value: f64,
+        /// Why.
+        reason: String,
+    },
+    /// The recorded trajectory could exceed `simulation.memory_limit`.
     #[error(
-        "target: its centre is at distance {distance} from the base, outside the arm's reach ({min}, {max})"
+        "the run could record {samples:.3e} samples, about {} MiB, above simulation.memory_limit = {limit} bytes; raise simulation.record_every, lower simulation.t_final or simulation.max_steps, or raise simulation.memory_limit",
+        (estimate / 1048576.0).ceil()
     )]
-    TargetUnreachable {
-        /// `|(a, b)|`.
-        distance: f64,
-        /// `l`.
-        min: f64,
-        /// `l + Σ r_k,max`.
-        max: f64,
-    },
-    /// The target centre lies inside an obstacle.
-    #[error("target: its centre lies inside obstacles[{obstacle}]")]
-    TargetInsideObstacle {
-        /// The obstacle.
-        obstacle: usize,
+    MemoryLimit {
+        /// The most samples the run could record.
+        samples: f64,
+        /// Their size, in bytes.
+        estimate: f64,
+        /// The limit, in bytes.
+        limit: u64,
     },
 }

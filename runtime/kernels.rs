@@ -172,7 +172,7 @@ fn sum_while_clear<T>(
         if !(clearance > 0.0) {
             return Err(DomainError::Obstacle {
                 obstacle,
-                clearance,
+                w: clearance,
             });
         }
         add(term);

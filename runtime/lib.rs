@@ -12,7 +12,7 @@
 //! * [`Controller<N>`] (compile-time `n`, for real-time loops) and [`DynController`] (runtime `n`)
 //!   evaluate the control law without allocating, and report a state outside the domain as a
 //!   [`DomainError`], never as a NaN.
-//! * [`Controller::control_batch`] evaluates many states four at a time, vectorised across
+//! * [`Controller::control_batch`] evaluates many states in lanes of [`batch::LANES`] (2 on the x86-64 baseline, 4 with AVX), vectorised across
 //!   states ([`batch`]).
 //! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]).
 #![forbid(unsafe_code)]
@@ -26,11 +26,13 @@ pub mod batch;
 mod builtin;
 mod controller;
 mod error;
+pub mod geometry;
 pub mod kernels;
 pub mod reference;
 mod scenario;
 pub mod simulation;
 pub mod trig;
+mod validation;
 
 pub use builtin::{BUILTINS, DEFAULT_BUILTIN, builtin};
 pub use controller::{Control, ControlScalars, Controller, DynControl, DynController, Model};

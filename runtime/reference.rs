@@ -61,7 +61,7 @@ pub(crate) fn check_obstacles(
         if !(clearance > 0.0) {
             return Err(DomainError::Obstacle {
                 obstacle,
-                clearance,
+                w: clearance,
             });
         }
     }

@@ -1,6 +1,7 @@
 //! A scenario: the arm, its gains, the target, the obstacles and the initial state, with validation.
 
-use crate::{Coverage, Obstacle, ScenarioError};
+use crate::validation::{diagnose_overflow, model_errors, require_finite};
+use crate::{Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, ScenarioError};
 
 /// The arm: a revolute base link of length `l` and `n` prismatic links.
 #[derive(Clone, Debug, PartialEq)]
@@ -63,27 +64,23 @@ pub struct Scenario {
     pub initial: JointState,
 }
 
-/// A problem that does not make a scenario invalid, but that a user should know about.
+/// A problem of the task's feasibility or of the physical arm's safety: the model and the control
+/// law are defined, so a run or an evaluation goes ahead, and the outcome tells what happened.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ScenarioWarning {
-    /// The straight line from the base to the target centre crosses an obstacle: the arm cannot
-    /// point at the target, so the controller can converge only to the edge of the target disk,
-    /// if at all.
-    #[error("obstacles[{obstacle}] blocks the line of sight from the base to the target centre")]
-    LineOfSight {
-        /// The obstacle.
-        obstacle: usize,
-    },
-    /// With the paper's coverage, the revolute base link is not protected, and it crosses the
-    /// obstacle at the start pose or would at the target pose.
+    /// The target centre is outside the arm's reach `(l, l + Σ r_k,max)`: the arm can at best end
+    /// at the edge of its reach.
     #[error(
-        "obstacles[{obstacle}] reaches inside radius l = {base}: the paper's coverage does not protect the base link there (consider coverage = \"whole_arm\")"
+        "target: its centre is at distance {distance} from the base, outside the arm's reach ({min}, {max}): the arm cannot arrive"
     )]
-    UnprotectedBaseLink {
-        /// The obstacle.
-        obstacle: usize,
+    TargetUnreachable {
+        /// `|(a, b)|`.
+        distance: f64,
         /// `l`.
-        base: f64,
+        min: f64,
+        /// `l + Σ r_k,max`.
+        max: f64,
     },
     /// Part of the target disk lies outside the arm's reach; only the rest can be reached.
     #[error("target: part of the disk lies outside the arm's reach ({min}, {max})")]
@@ -93,10 +90,74 @@ pub enum ScenarioWarning {
         /// `l + Σ r_k,max`.
         max: f64,
     },
+    /// The target centre lies inside an obstacle: `L` cannot reach 0 there, and the arm can at
+    /// best reach the disk's part outside the obstacle.
+    #[error("target: its centre lies inside obstacles[{obstacle}]")]
+    TargetInsideObstacle {
+        /// The obstacle.
+        obstacle: usize,
+    },
+    /// The straight line from the base to the target centre crosses an obstacle: the arm cannot
+    /// point at the target, so the controller can converge only to the edge of the target disk,
+    /// if at all.
+    #[error("obstacles[{obstacle}] blocks the line of sight from the base to the target centre")]
+    LineOfSight {
+        /// The obstacle.
+        obstacle: usize,
+    },
+    /// An obstacle covers the arm's base at the origin: the physical arm collides with it in
+    /// every pose (only the paper's coverage, which ignores the base link, lets `L` be defined).
+    #[error(
+        "obstacles[{obstacle}] covers the arm's base at the origin: the arm collides with it in every pose"
+    )]
+    ObstacleOverBase {
+        /// The obstacle.
+        obstacle: usize,
+    },
+    /// With the paper's coverage the revolute base link is not protected, and this obstacle
+    /// reaches inside radius `l`, where the base link can sweep through it.
+    #[error(
+        "obstacles[{obstacle}] reaches inside radius l = {base}: the paper's coverage does not protect the base link there, which can sweep through it (consider coverage = \"whole_arm\")"
+    )]
+    UnprotectedBaseLink {
+        /// The obstacle.
+        obstacle: usize,
+        /// `l`.
+        base: f64,
+    },
+    /// More links than the generated kernels cover: the controller falls back to forward-mode
+    /// autodiff, whose cost per evaluation grows as `n·(n + q)`.
+    #[error(
+        "arm.r_max: n = {n} links is above N_MAX = {n_max}: the controller falls back to autodiff, whose cost per evaluation grows as n·(n + q) (tens of µs at n = 40, seconds per thousand steps at n = 1000)"
+    )]
+    AutodiffFallback {
+        /// `n`.
+        n: usize,
+        /// The largest `n` with a generated kernel.
+        n_max: usize,
+    },
+}
+
+impl ScenarioWarning {
+    /// The field of the scenario file that the warning is about.
+    pub fn field(&self) -> String {
+        match self {
+            ScenarioWarning::TargetUnreachable { .. }
+            | ScenarioWarning::TargetDiskPartlyUnreachable { .. }
+            | ScenarioWarning::TargetInsideObstacle { .. } => "target".into(),
+            ScenarioWarning::LineOfSight { obstacle }
+            | ScenarioWarning::ObstacleOverBase { obstacle }
+            | ScenarioWarning::UnprotectedBaseLink { obstacle, .. } => {
+                format!("obstacles[{obstacle}]")
+            }
+            ScenarioWarning::AutodiffFallback { .. } => "arm.r_max".into(),
+        }
+    }
 }
 
 /// The outcome of [`Scenario::check`]: every error and every warning.
 #[derive(Clone, Debug, Default, PartialEq)]
+#[must_use]
 pub struct Report {
     /// Problems that make the scenario invalid.
     pub errors: Vec<ScenarioError>,
@@ -121,58 +182,85 @@ impl Scenario {
 
     /// Checks the scenario and reports every error and warning.
     ///
-    /// Geometric checks run only once the numbers are sound, so that one bad number yields one
-    /// error rather than a cascade.
+    /// Errors are what makes `L` or the control law undefined or meaningless: a number that is
+    /// not finite or not positive, a length mismatch, a start outside the domain, gains that
+    /// overflow f64 at the start (the controller is evaluated there). Everything about the task's
+    /// feasibility is a warning. Geometric checks run only once the numbers are sound, so that one
+    /// bad number yields one error rather than a cascade.
+    ///
+    /// ```
+    /// use lbcs::{builtin, ScenarioWarning};
+    ///
+    /// let mut scenario = builtin("paper-rp3").unwrap();
+    /// scenario.target.a = 30.0; // far out of reach: a warning, not an error
+    /// let report = scenario.check();
+    /// assert!(report.errors.is_empty());
+    /// assert!(matches!(report.warnings[0], ScenarioWarning::TargetUnreachable { .. }));
+    /// assert_eq!(report.warnings[0].field(), "target");
+    /// ```
     pub fn check(&self) -> Report {
-        let mut errors = Vec::new();
-        self.check_numbers(&mut errors);
-        if !errors.is_empty() {
-            return Report {
-                errors,
-                warnings: Vec::new(),
-            };
+        let mut report = Report::default();
+        self.check_numbers(&mut report.errors);
+        if report.errors.is_empty() {
+            self.check_start(&mut report.errors);
+            self.check_feasibility(&mut report.warnings);
         }
-        let mut warnings = Vec::new();
-        self.check_geometry(&mut errors, &mut warnings);
-        Report { errors, warnings }
+        if report.errors.is_empty() {
+            self.check_evaluation(&mut report.errors);
+        }
+        report
     }
 
-    fn check_numbers(&self, errors: &mut Vec<ScenarioError>) {
+    /// The controller of this scenario's model, checking only what the model needs (its numbers
+    /// and lengths), not the initial state or the task's feasibility: for evaluating `L` at any
+    /// state in the domain.
+    pub fn controller(&self) -> Result<DynController, ScenarioError> {
+        let mut errors = Vec::new();
+        self.check_lengths(&mut errors);
+        match errors.into_iter().next() {
+            Some(error) => Err(error),
+            None => {
+                let (links, globals) = self.model_parts();
+                let model = self.model(&links, &globals);
+                DynController::from_model(&model, self.gains.mu, &self.gains.phi)
+            }
+        }
+    }
+
+    /// The per-link parameters and the globals of the model (lengths must agree).
+    fn model_parts(&self) -> (Vec<Link<f64>>, Globals<f64>) {
+        let g = &self.gains;
+        let links = (self.arm.r_max.iter().zip(&g.gamma).zip(&g.upsilon))
+            .map(|((&r_max, &gamma), &upsilon)| Link {
+                r_max,
+                gamma,
+                upsilon,
+            })
+            .collect();
+        let globals = Globals {
+            base: self.arm.base,
+            alpha: g.alpha,
+            a: self.target.a,
+            b: self.target.b,
+        };
+        (links, globals)
+    }
+
+    fn model<'a>(&'a self, links: &'a [Link<f64>], globals: &'a Globals<f64>) -> Model<'a> {
+        Model {
+            links,
+            globals,
+            obstacles: &self.obstacles,
+            coverage: self.coverage,
+        }
+    }
+
+    fn check_lengths(&self, errors: &mut Vec<ScenarioError>) {
         let n = self.links();
         if n == 0 {
             errors.push(ScenarioError::NoLinks);
+            return;
         }
-        let mut positive = |field: String, value: f64| {
-            errors.extend(require_positive(|| field, value).err());
-        };
-        positive("arm.base".into(), self.arm.base);
-        for (k, &r_max) in self.arm.r_max.iter().enumerate() {
-            positive(format!("arm.r_max[{k}]"), r_max);
-        }
-        positive("gains.alpha".into(), self.gains.alpha);
-        positive("gains.mu".into(), self.gains.mu);
-        for (name, list) in self.per_link_gains() {
-            for (k, &gain) in list.iter().enumerate() {
-                positive(format!("gains.{name}[{k}]"), gain);
-            }
-        }
-        positive("target.radius".into(), self.target.radius);
-        for (i, obstacle) in self.obstacles.iter().enumerate() {
-            positive(format!("obstacles[{i}].ro"), obstacle.ro);
-            positive(format!("obstacles[{i}].beta"), obstacle.beta);
-        }
-
-        let mut finite = |field: String, value: f64| {
-            errors.extend(require_finite(|| field, value).err());
-        };
-        finite("target.a".into(), self.target.a);
-        finite("target.b".into(), self.target.b);
-        finite("initial.theta".into(), self.initial.theta);
-        for (i, obstacle) in self.obstacles.iter().enumerate() {
-            finite(format!("obstacles[{i}].ox"), obstacle.ox);
-            finite(format!("obstacles[{i}].oy"), obstacle.oy);
-        }
-
         let lengths = self
             .per_link_gains()
             .map(|(name, list)| (format!("gains.{name}"), list.len()))
@@ -187,7 +275,25 @@ impl Scenario {
                 });
             }
         }
+    }
 
+    fn check_numbers(&self, errors: &mut Vec<ScenarioError>) {
+        self.check_lengths(errors);
+        if !errors.is_empty() {
+            return;
+        }
+        let (links, globals) = self.model_parts();
+        model_errors(
+            &self.model(&links, &globals),
+            self.gains.mu,
+            &self.gains.phi,
+            errors,
+        );
+        errors.extend(
+            crate::validation::require_positive(|| "target.radius".into(), self.target.radius)
+                .err(),
+        );
+        errors.extend(require_finite(|| "initial.theta".into(), self.initial.theta).err());
         for (k, (&r, &r_max)) in self.initial.r.iter().zip(&self.arm.r_max).enumerate() {
             let field = format!("initial.r[{k}]");
             if !r.is_finite() {
@@ -202,13 +308,39 @@ impl Scenario {
         }
     }
 
-    fn check_geometry(&self, errors: &mut Vec<ScenarioError>, warnings: &mut Vec<ScenarioWarning>) {
+    /// The start must be inside the domain: every covered segment clear of every obstacle.
+    fn check_start(&self, errors: &mut Vec<ScenarioError>) {
+        let pose = crate::Pose::new(self.initial.theta, self.arm.base, &self.initial.r);
+        for (i, obstacle) in self.obstacles.iter().enumerate() {
+            let clearance = lbcs_model::obstacle_clearance(&pose, obstacle, self.coverage);
+            if !(clearance > 0.0) {
+                errors.push(ScenarioError::StartInsideObstacle {
+                    obstacle: i,
+                    w: clearance,
+                });
+            }
+        }
+    }
+
+    /// The controller at the start: `L`, its gradient and the control law must be finite.
+    fn check_evaluation(&self, errors: &mut Vec<ScenarioError>) {
+        let evaluated = self
+            .controller()
+            .map(|controller| controller.control(self.initial.theta, &self.initial.r));
+        match evaluated {
+            Err(error) => errors.push(error),
+            Ok(Err(DomainError::NotFinite)) => errors.push(diagnose_overflow(self)),
+            Ok(_) => {}
+        }
+    }
+
+    fn check_feasibility(&self, warnings: &mut Vec<ScenarioWarning>) {
         let base = self.arm.base;
         let max = base + self.arm.r_max.iter().sum::<f64>();
         let target = &self.target;
         let distance = target.a.hypot(target.b);
         if !(distance > base && distance < max) {
-            errors.push(ScenarioError::TargetUnreachable {
+            warnings.push(ScenarioWarning::TargetUnreachable {
                 distance,
                 min: base,
                 max,
@@ -216,32 +348,27 @@ impl Scenario {
         } else if distance - target.radius <= base || distance + target.radius >= max {
             warnings.push(ScenarioWarning::TargetDiskPartlyUnreachable { min: base, max });
         }
-
-        let pose = crate::Pose::new(self.initial.theta, base, &self.initial.r);
         for (i, obstacle) in self.obstacles.iter().enumerate() {
             let centre_distance = obstacle.ox.hypot(obstacle.oy);
             if centre_distance <= obstacle.ro {
-                errors.push(ScenarioError::ObstacleOverBase { obstacle: i });
-                continue;
+                warnings.push(ScenarioWarning::ObstacleOverBase { obstacle: i });
+            } else if self.coverage == Coverage::Prismatic && centre_distance - obstacle.ro < base {
+                warnings.push(ScenarioWarning::UnprotectedBaseLink { obstacle: i, base });
             }
             if (target.a - obstacle.ox).hypot(target.b - obstacle.oy) <= obstacle.ro {
-                errors.push(ScenarioError::TargetInsideObstacle { obstacle: i });
-            }
-            let clearance = lbcs_model::obstacle_clearance(&pose, obstacle, self.coverage);
-            if !(clearance > 0.0) {
-                errors.push(ScenarioError::StartInsideObstacle {
-                    obstacle: i,
-                    clearance,
-                });
+                warnings.push(ScenarioWarning::TargetInsideObstacle { obstacle: i });
             }
             if segment_distance((0.0, 0.0), (target.a, target.b), (obstacle.ox, obstacle.oy))
                 <= obstacle.ro
             {
                 warnings.push(ScenarioWarning::LineOfSight { obstacle: i });
             }
-            if self.coverage == Coverage::Prismatic && centre_distance - obstacle.ro < base {
-                warnings.push(ScenarioWarning::UnprotectedBaseLink { obstacle: i, base });
-            }
+        }
+        if self.links() > crate::N_MAX {
+            warnings.push(ScenarioWarning::AutodiffFallback {
+                n: self.links(),
+                n_max: crate::N_MAX,
+            });
         }
     }
 
@@ -251,41 +378,6 @@ impl Scenario {
             ("upsilon", &self.gains.upsilon),
             ("phi", &self.gains.phi),
         ]
-    }
-}
-
-/// `value` must be finite; `field` names it in the error.
-pub(crate) fn require_finite(
-    field: impl FnOnce() -> String,
-    value: f64,
-) -> Result<(), ScenarioError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(ScenarioError::NotFinite {
-            field: field(),
-            value,
-        })
-    }
-}
-
-/// `value` must be finite and positive; `field` names it in the error.
-pub(crate) fn require_positive(
-    field: impl FnOnce() -> String,
-    value: f64,
-) -> Result<(), ScenarioError> {
-    if !value.is_finite() {
-        Err(ScenarioError::NotFinite {
-            field: field(),
-            value,
-        })
-    } else if value <= 0.0 {
-        Err(ScenarioError::NotPositive {
-            field: field(),
-            value,
-        })
-    } else {
-        Ok(())
     }
 }
 

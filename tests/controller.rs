@@ -70,7 +70,7 @@ fn every_barrier_crossing_is_an_error_not_a_nan() {
     let theta = 2.1f64.atan2(5.2);
     assert!(matches!(
         controller.control(theta, &[0.7, 0.6, 0.5]),
-        Err(DomainError::Obstacle { obstacle: 0, clearance }) if clearance <= 0.0
+        Err(DomainError::Obstacle { obstacle: 0, w }) if w <= 0.0
     ));
     assert!(matches!(
         controller.value(theta, &[0.7, 0.6, 0.5]),

@@ -134,7 +134,7 @@ fn a_start_pose_inside_or_touching_an_obstacle_is_rejected() {
     };
     assert!(matches!(
         error_of(&s),
-        ScenarioError::StartInsideObstacle { obstacle: 0, clearance } if clearance <= 0.0
+        ScenarioError::StartInsideObstacle { obstacle: 0, w } if w <= 0.0
     ));
 
     // Touching: the closest point of the arm is exactly on the obstacle's edge.
@@ -147,7 +147,7 @@ fn a_start_pose_inside_or_touching_an_obstacle_is_rejected() {
     };
     assert!(matches!(
         error_of(&s),
-        ScenarioError::StartInsideObstacle { obstacle: 0, clearance } if clearance == 0.0
+        ScenarioError::StartInsideObstacle { obstacle: 0, w } if w == 0.0
     ));
 }
 

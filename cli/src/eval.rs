@@ -3,11 +3,16 @@
 use std::io::{BufRead, Write};
 use std::process::ExitCode;
 
-use lbcs::{DynController, Pose, Scenario};
+use lbcs::geometry::{Regime, arm_clearance, distance_to_target};
+use lbcs::{DomainError, DynControl, DynController, Pose, Scenario};
 use serde::{Deserialize, Serialize};
+use serde_json::json;
 
 use crate::error::{CliError, Result};
 use crate::source::Loaded;
+
+/// The longest input line `--stdin` accepts, so that no input can exhaust memory.
+const MAX_LINE: u64 = 1 << 20;
 
 /// One state on standard input.
 #[derive(Debug, Deserialize)]
@@ -19,17 +24,17 @@ struct StateLine {
 
 /// Everything the controller computes at a state.
 #[derive(Debug, Serialize)]
-struct Evaluation {
+struct Evaluation<'a> {
     theta: f64,
-    r: Vec<f64>,
+    r: &'a [f64],
     #[serde(rename = "L")]
     value: f64,
     #[serde(rename = "dL_dtheta")]
     d_theta: f64,
     #[serde(rename = "dL_dr")]
-    d_r: Vec<f64>,
+    d_r: &'a [f64],
     omega: f64,
-    v: Vec<f64>,
+    v: &'a [f64],
     l_dot: f64,
     x: f64,
     y: f64,
@@ -37,85 +42,154 @@ struct Evaluation {
     obstacles: Vec<ObstacleEvaluation>,
 }
 
-/// One obstacle's clearance and closest-point regime.
+/// One obstacle's barrier quantity, physical clearance and closest-point regime.
 #[derive(Debug, Serialize)]
 struct ObstacleEvaluation {
+    /// `W_i`, the barrier's half squared clearance of the covered segment.
     #[serde(rename = "W")]
+    w: f64,
+    /// The physical arm's signed distance to the obstacle's edge (all parts, any coverage).
     clearance: f64,
     /// `Ω_i`, the unclamped closest-point parameter.
     #[serde(rename = "Omega")]
     omega: f64,
     /// `λ_i = clamp(Ω_i, 0, 1)`.
     lambda: f64,
-    /// `"interior"`, `"clamp0"` (closest point is the end effector) or `"clamp1"` (the joint at
-    /// the segment's base).
+    /// `"interior"`, `"clamp0"` (the end effector) or `"clamp1"` (the start of the segment).
     regime: &'static str,
 }
 
-/// Runs `lbcs eval`.
+/// Runs `lbcs eval`: the scenario's model must be defined (its numbers); its feasibility
+/// problems are warnings, and any state inside the domain is evaluated.
 pub fn run(
     loaded: &Loaded,
     theta: Option<f64>,
     r: Option<Vec<f64>>,
     stdin: bool,
 ) -> Result<ExitCode> {
-    let report = loaded.validate()?;
-    loaded.warn(&report);
-    let controller = DynController::new(&loaded.scenario)
+    let controller = loaded
+        .scenario
+        .controller()
         .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
+    loaded.warn(&loaded.scenario.check());
     if stdin {
         return batch(&loaded.scenario, &controller);
     }
     let theta = theta.unwrap_or(loaded.scenario.initial.theta);
     let r = r.unwrap_or_else(|| loaded.scenario.initial.r.clone());
-    let evaluation = evaluate(&loaded.scenario, &controller, theta, r)?;
+    let mut out = controller.output();
+    let evaluation = evaluate(&loaded.scenario, &controller, &mut out, theta, &r).map_err(|e| {
+        CliError::input(format!(
+            "the state θ = {theta}, r = {r:?} is outside the domain: {e}"
+        ))
+    })?;
     let text = serde_json::to_string_pretty(&evaluation)
         .map_err(|e| CliError::internal(format!("cannot write JSON: {e}")))?;
     println!("{text}");
     Ok(ExitCode::SUCCESS)
 }
 
-/// One JSON result per input line. A bad line stops the batch with an error naming the line, so
-/// that output lines always match input lines one to one.
+/// One JSON line per input line, in order: the evaluation, or `{"error": {...}}` for a line that
+/// is not a state or a state outside the domain. Exit 1 if any line failed. Reads one bounded line
+/// at a time, so memory stays constant however long the input.
 fn batch(scenario: &Scenario, controller: &DynController) -> Result<ExitCode> {
     let stdin = std::io::stdin();
+    let mut input = stdin.lock();
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
-    for (index, line) in stdin.lock().lines().enumerate() {
-        let line_number = index + 1;
-        let line = line.map_err(|e| CliError::input(format!("cannot read stdin: {e}")))?;
+    let mut control = controller.output();
+    let (mut line, mut line_number, mut failed) = (String::new(), 0usize, false);
+    loop {
+        line.clear();
+        let read = std::io::Read::take(&mut input, MAX_LINE)
+            .read_line(&mut line)
+            .map_err(|e| CliError::input(format!("cannot read stdin: {e}")))?;
+        if read == 0 {
+            break;
+        }
+        line_number += 1;
+        if !line.ends_with('\n') && read as u64 == MAX_LINE {
+            return Err(CliError::input(format!(
+                "stdin line {line_number}: longer than {MAX_LINE} bytes"
+            )));
+        }
         if line.trim().is_empty() {
             continue;
         }
-        let state: StateLine = serde_json::from_str(&line).map_err(|e| {
-            CliError::input(format!(
-                "stdin line {line_number}: not a state {{\"theta\": .., \"r\": [..]}}: {e}"
-            ))
-        })?;
-        let evaluation = evaluate(scenario, controller, state.theta, state.r)
-            .map_err(|e| CliError::input(format!("stdin line {line_number}: {e}")))?;
-        let text = serde_json::to_string(&evaluation)
-            .map_err(|e| CliError::internal(format!("cannot write JSON: {e}")))?;
-        writeln!(out, "{text}").map_err(|e| CliError::internal(format!("cannot write: {e}")))?;
+        let (answer, ok) = answer(scenario, controller, &mut control, &line);
+        failed |= !ok;
+        let write = writeln!(out, "{answer}").and_then(|()| out.flush());
         // Flush per line so that a pipeline can interleave requests and answers.
-        out.flush()
-            .map_err(|e| CliError::internal(format!("cannot write: {e}")))?;
+        write.map_err(|e| CliError::internal(format!("cannot write: {e}")))?;
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(if failed {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
 
-fn evaluate(
+/// The JSON answer to one input line.
+fn answer(
     scenario: &Scenario,
     controller: &DynController,
+    control: &mut DynControl,
+    line: &str,
+) -> (String, bool) {
+    let state: StateLine = match serde_json::from_str(line) {
+        Ok(state) => state,
+        Err(e) => {
+            let message = format!("not a state {{\"theta\": .., \"r\": [..]}}: {e}");
+            let error = json!({"error": {"kind": "parse", "message": message}});
+            return (error.to_string(), false);
+        }
+    };
+    match evaluate(scenario, controller, control, state.theta, &state.r) {
+        Ok(evaluation) => match serde_json::to_string(&evaluation) {
+            Ok(text) => (text, true),
+            Err(e) => (
+                json!({"error": {"kind": "internal", "message": e.to_string()}}).to_string(),
+                false,
+            ),
+        },
+        Err(error) => (
+            json!({"error": domain_error_json(&error)}).to_string(),
+            false,
+        ),
+    }
+}
+
+/// A domain error as JSON: its kind, the barrier's index and quantity, and the message.
+fn domain_error_json(error: &DomainError) -> serde_json::Value {
+    let mut value = match *error {
+        DomainError::Retraction { link, r } => json!({"kind": "retraction", "index": link, "r": r}),
+        DomainError::Extension { link, r, r_max } => {
+            json!({"kind": "extension", "index": link, "r": r, "r_max": r_max})
+        }
+        DomainError::Obstacle { obstacle, w } => {
+            json!({"kind": "obstacle", "index": obstacle, "W": w})
+        }
+        DomainError::Angle { theta } => json!({"kind": "angle", "theta": theta}),
+        DomainError::LinkCount { got, expected } => {
+            json!({"kind": "link_count", "got": got, "expected": expected})
+        }
+        _ => json!({"kind": "not_finite"}),
+    };
+    if let Some(object) = value.as_object_mut() {
+        object.insert("message".into(), json!(error.to_string()));
+    }
+    value
+}
+
+fn evaluate<'a>(
+    scenario: &Scenario,
+    controller: &DynController,
+    control: &'a mut DynControl,
     theta: f64,
-    r: Vec<f64>,
-) -> Result<Evaluation> {
-    let control = controller.control(theta, &r).map_err(|e| {
-        CliError::input(format!(
-            "the state θ = {theta}, r = {r:?} is outside the domain: {e}"
-        ))
-    })?;
-    let pose = Pose::new(theta, scenario.arm.base, &r);
+    r: &'a [f64],
+) -> Result<Evaluation<'a>, DomainError> {
+    controller.control_into(theta, r, control)?;
+    let pose = Pose::new(theta, scenario.arm.base, r);
     let (x, y) = pose.end_effector();
     let obstacles = scenario
         .obstacles
@@ -123,36 +197,27 @@ fn evaluate(
         .map(|obstacle| {
             let omega = lbcs::model::closest_point_parameter(&pose, obstacle, scenario.coverage);
             ObstacleEvaluation {
-                clearance: lbcs::model::obstacle_clearance(&pose, obstacle, scenario.coverage),
+                w: lbcs::model::obstacle_clearance(&pose, obstacle, scenario.coverage),
+                clearance: arm_clearance(&pose, obstacle, r).0,
                 omega,
                 lambda: omega.clamp(0.0, 1.0),
-                regime: regime(omega),
+                regime: Regime::of(omega).name(),
             }
         })
         .collect();
+    let control = &*control;
     Ok(Evaluation {
         theta,
+        r,
         value: control.scalars.value,
         d_theta: control.scalars.d_theta,
-        d_r: control.d_r.clone(),
+        d_r: &control.d_r,
         omega: control.scalars.omega,
-        v: control.v.clone(),
+        v: &control.v,
         l_dot: control.scalars.l_dot,
         x,
         y,
-        distance_to_target: (x - scenario.target.a).hypot(y - scenario.target.b),
+        distance_to_target: distance_to_target(scenario, theta, r),
         obstacles,
-        r,
     })
-}
-
-/// The closest-point regime of `Ω`.
-fn regime(omega: f64) -> &'static str {
-    if omega <= 0.0 {
-        "clamp0"
-    } else if omega >= 1.0 {
-        "clamp1"
-    } else {
-        "interior"
-    }
 }

@@ -123,7 +123,7 @@ pub fn arm_svg(loaded: &Loaded, run: &Run) -> String {
         svg,
         r#"<text x="{margin}" y="28" font-size="16">{} — {}{geometry}</text>"#,
         xml(&loaded.name),
-        xml(&crate::simulate::describe_outcome(&run.outcome)),
+        xml(&run.headline()),
     );
 
     // Axes with ticks, as lines (never polylines: those are the arms).

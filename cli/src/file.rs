@@ -47,9 +47,9 @@ pub struct ScenarioFile {
 #[serde(rename_all = "snake_case")]
 pub enum CoverageName {
     /// The paper's form: only the prismatic part of the arm is protected.
-    #[default]
     Prismatic,
-    /// The whole arm, base link included.
+    /// The whole arm, base link included (the default: safe).
+    #[default]
     WholeArm,
 }
 
@@ -239,6 +239,9 @@ pub struct SimulationFile {
     /// The relative rise of `L` on one step that counts as a rise (DP rejects, RK4 counts).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub value_rise_tolerance: Option<f64>,
+    /// The most bytes the recorded trajectory may take (estimated before the run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub memory_limit: Option<u64>,
 }
 
 impl SimulationFile {

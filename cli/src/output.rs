@@ -97,7 +97,7 @@ impl OutputDir {
 }
 
 /// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, clearance_1..m, step`
-/// (clearance: the signed distance from the covered arm to obstacle i's edge).
+/// (clearance: the signed distance from the physical arm to obstacle i's edge, negative inside).
 pub fn trajectory_csv(scenario: &Scenario, run: &Run) -> String {
     let n = scenario.links();
     let m = scenario.obstacles.len();
@@ -133,36 +133,54 @@ fn number(x: f64) -> serde_json::Value {
     }
 }
 
-/// The run's outcome, statistics and summary, with the scenario and settings that produced it.
-pub fn summary_json(
-    loaded: &Loaded,
-    settings: &Settings,
-    run: &Run,
-    elapsed: Duration,
-) -> Result<String> {
-    let s = &run.summary;
-    let outcome = match &run.outcome {
-        Outcome::Arrived { time } => json!({"kind": "arrived", "time": number(*time)}),
-        Outcome::Converged { time } => json!({"kind": "converged", "time": number(*time)}),
-        Outcome::LocalMinimum {
-            time,
-            theta,
-            r,
+/// The outcome as JSON: its kind, its time and its own fields.
+fn outcome_json(outcome: &Outcome) -> serde_json::Value {
+    let mut value = json!({"kind": outcome.name(), "time": number(outcome.time())});
+    let extra = match outcome {
+        Outcome::Stalled {
+            state,
             value,
             gradient_norm,
+            reason,
+            ..
         } => json!({
-            "kind": "local_minimum", "time": number(*time), "theta": number(*theta),
-            "r": r.iter().map(|&x| number(x)).collect::<Vec<_>>(),
+            "theta": number(state.theta),
+            "r": state.r.iter().map(|&x| number(x)).collect::<Vec<_>>(),
             "value": number(*value), "gradient_norm": number(*gradient_norm),
+            "reason": format!("{reason:?}"),
         }),
-        Outcome::StepLimit { steps, time } => {
-            json!({"kind": "step_limit", "steps": steps, "time": number(*time)})
-        }
-        Outcome::TimeLimit { time } => json!({"kind": "time_limit", "time": number(*time)}),
-        Outcome::LeftDomain { time, error } => {
-            json!({"kind": "left_domain", "time": number(*time), "error": error.to_string()})
-        }
+        Outcome::StepLimit { steps, .. } => json!({"steps": steps}),
+        Outcome::StepSizeUnderflow { step, .. } => json!({"step": number(*step)}),
+        Outcome::LeftDomain { error, .. } => json!({"error": error.to_string()}),
+        _ => json!({}),
     };
+    if let (Some(value), serde_json::Value::Object(extra)) = (value.as_object_mut(), extra) {
+        value.extend(extra);
+    }
+    value
+        .as_object_mut()
+        .map(|v| v.insert("message".into(), json!(outcome.to_string())));
+    value
+}
+
+/// The physical audit: closest approach per obstacle and every collision interval.
+fn audit_json(run: &Run) -> serde_json::Value {
+    let s = &run.summary;
+    json!({
+        "min_clearance": s.min_clearance.iter().map(|c| json!({
+            "clearance": number(c.clearance), "time": number(c.time), "part": c.part.to_string(),
+        })).collect::<Vec<_>>(),
+        "collisions": s.collisions.iter().map(|c| json!({
+            "obstacle": c.obstacle, "part": c.part.to_string(), "start": number(c.start),
+            "end": number(c.end), "ongoing": c.ongoing, "depth": number(c.depth),
+            "deepest_at": number(c.deepest_at),
+        })).collect::<Vec<_>>(),
+        "collisions_dropped": s.collisions_dropped,
+    })
+}
+
+/// The settings as JSON, with the file's field names.
+fn settings_json(settings: &Settings) -> serde_json::Value {
     let integrator = match settings.integrator {
         Integrator::Rk4 { step } => json!({"method": "rk4", "step": step}),
         Integrator::DormandPrince {
@@ -174,12 +192,37 @@ pub fn summary_json(
             "method": "dormand_prince", "rtol": rtol, "atol": atol,
             "initial_step": number(initial_step), "max_step": number(max_step),
         }),
+        _ => json!({"method": settings.integrator.name()}),
     };
     let recording = match settings.recording {
         Recording::Nothing => json!("nothing"),
         Recording::EveryStep => json!("every_step"),
         Recording::Every(dt) => json!({"every": dt}),
     };
+    json!({
+        "integrator": integrator,
+        "t_final": settings.t_final,
+        "max_steps": settings.max_steps,
+        "recording": recording,
+        "continue_after_arrival": settings.continue_after_arrival,
+        "converged_value": settings.converged_value,
+        "converged_gradient": settings.converged_gradient,
+        "stall_window": number(settings.stall_window),
+        "stall_tolerance": settings.stall_tolerance,
+        "value_rise_tolerance": settings.value_rise_tolerance,
+        "memory_limit": settings.memory_limit,
+    })
+}
+
+/// The run's verdict, outcome, physical audit, warnings, statistics and summary, with the scenario
+/// and settings that produced it.
+pub fn summary_json(
+    loaded: &Loaded,
+    settings: &Settings,
+    run: &Run,
+    elapsed: Duration,
+) -> Result<String> {
+    let s = &run.summary;
     let scenario_file =
         crate::file::ScenarioFile::from_scenario(&loaded.scenario, Some(&loaded.name), None);
     let value = json!({
@@ -187,12 +230,17 @@ pub fn summary_json(
         "scenario_name": loaded.name,
         "builtin": loaded.builtin,
         "geometry": if loaded.builtin { "reconstructed" } else { "user" },
-        "outcome": outcome,
+        "verdict": run.class().name(),
+        "headline": run.headline(),
+        "outcome": outcome_json(&run.outcome),
+        "warnings": run.warnings.iter().map(|w| json!({
+            "field": w.field(), "message": w.to_string(),
+        })).collect::<Vec<_>>(),
+        "audit": audit_json(run),
         "arrival_time": s.arrival_time.map(number),
         "final_state": {"theta": number(s.final_state.theta), "r": s.final_state.r.iter().map(|&x| number(x)).collect::<Vec<_>>()},
         "final_value": number(s.final_value),
         "final_distance": number(s.final_distance),
-        "min_clearance": s.min_clearance.iter().map(|&x| number(x)).collect::<Vec<_>>(),
         "final_time": number(s.final_time),
         "min_retraction": number(s.min_retraction),
         "min_extension": number(s.min_extension),
@@ -202,21 +250,11 @@ pub fn summary_json(
             "rejected_steps": run.stats.rejected_steps,
             "value_rises": run.stats.value_rises,
             "sample_evaluations": run.stats.sample_evaluations,
+            "audit_samples": run.stats.audit_samples,
         },
         "samples": run.trajectory.len(),
         "wall_time_s": elapsed.as_secs_f64(),
-        "settings": {
-            "integrator": integrator,
-            "t_final": settings.t_final,
-            "max_steps": settings.max_steps,
-            "recording": recording,
-            "continue_after_arrival": settings.continue_after_arrival,
-            "converged_value": settings.converged_value,
-            "converged_gradient": settings.converged_gradient,
-            "stall_window": number(settings.stall_window),
-            "stall_tolerance": settings.stall_tolerance,
-            "value_rise_tolerance": settings.value_rise_tolerance,
-        },
+        "settings": settings_json(settings),
         "scenario": scenario_file,
     });
     serde_json::to_string_pretty(&value)

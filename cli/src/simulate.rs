@@ -10,7 +10,7 @@ use crate::file::{IntegratorName, SimulationFile};
 use crate::output::OutputDir;
 use crate::source::Loaded;
 use crate::{SimulationOverrides, figures};
-use lbcs::simulation::{Integrator, Outcome, Recording, Run, Settings};
+use lbcs::simulation::{Integrator, OutcomeClass, Recording, Run, Settings};
 
 /// Model time between recorded samples unless the file or the command line says otherwise.
 pub const DEFAULT_RECORD_EVERY: f64 = 1.0;
@@ -31,36 +31,28 @@ pub struct Options {
 }
 
 /// The library's settings from the file's `[simulation]` table and the command line (which wins).
-/// Unset fields keep the library's defaults.
+/// Unset fields keep the library's defaults; the library's [`Settings::validate`] checks every
+/// number and names the field (`simulation.rtol`); here only what is the file's own: which fields
+/// belong to which integrator.
 pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Result<Settings> {
-    let mut settings = Settings::default();
     let pick = |cli: Option<f64>, file: Option<f64>| cli.or(file);
     let step = pick(overrides.step, file.step);
-    let integrator =
-        overrides
-            .integrator
-            .or(file.integrator)
-            .unwrap_or(if overrides.step.is_some() {
-                IntegratorName::Rk4
-            } else {
-                IntegratorName::default()
-            });
-    let positive = |field: &str, value: f64| -> Result<f64> {
-        if value.is_finite() && value > 0.0 {
-            Ok(value)
-        } else {
-            Err(CliError::input(format!(
-                "simulation.{field} = {value} must be a positive number"
-            )))
-        }
+    let rtol = pick(overrides.rtol, file.rtol);
+    let atol = pick(overrides.atol, file.atol);
+    let max_step = pick(overrides.max_step, file.max_step);
+    let implied = if overrides.step.is_some() {
+        IntegratorName::Rk4
+    } else {
+        IntegratorName::default()
     };
-    match integrator {
+    let mut settings = Settings::default();
+    settings.integrator = match overrides.integrator.or(file.integrator).unwrap_or(implied) {
         IntegratorName::Rk4 => {
             let dp_only = [
-                ("rtol", pick(overrides.rtol, file.rtol)),
-                ("atol", pick(overrides.atol, file.atol)),
+                ("rtol", rtol),
+                ("atol", atol),
                 ("initial_step", file.initial_step),
-                ("max_step", pick(overrides.max_step, file.max_step)),
+                ("max_step", max_step),
             ];
             if let Some((field, _)) = dp_only.iter().find(|(_, v)| v.is_some()) {
                 return Err(CliError::input(format!(
@@ -70,9 +62,7 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
             let step = step.ok_or_else(|| {
                 CliError::input("simulation.step is required with integrator = \"rk4\"")
             })?;
-            settings.integrator = Integrator::Rk4 {
-                step: positive("step", step)?,
-            };
+            Integrator::Rk4 { step }
         }
         IntegratorName::DormandPrince => {
             if step.is_some() {
@@ -80,88 +70,85 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
                     "simulation.step applies to the rk4 integrator; dormand_prince takes initial_step and max_step",
                 ));
             }
-            let (mut rtol, mut atol, mut initial_step, mut max_step) = match settings.integrator {
-                Integrator::DormandPrince {
-                    rtol,
-                    atol,
-                    initial_step,
-                    max_step,
-                } => (rtol, atol, initial_step, max_step),
-                Integrator::Rk4 { .. } => (1e-8, 1e-10, 0.1, 100.0),
+            let Integrator::DormandPrince {
+                rtol: rtol0,
+                atol: atol0,
+                initial_step: initial0,
+                max_step: max0,
+            } = Integrator::DORMAND_PRINCE
+            else {
+                unreachable!("DORMAND_PRINCE is a Dormand–Prince integrator")
             };
-            if let Some(v) = pick(overrides.rtol, file.rtol) {
-                rtol = positive("rtol", v)?;
+            Integrator::DormandPrince {
+                rtol: rtol.unwrap_or(rtol0),
+                atol: atol.unwrap_or(atol0),
+                initial_step: file.initial_step.unwrap_or(initial0),
+                max_step: max_step.unwrap_or(max0),
             }
-            if let Some(v) = pick(overrides.atol, file.atol) {
-                atol = positive("atol", v)?;
-            }
-            if let Some(v) = file.initial_step {
-                initial_step = positive("initial_step", v)?;
-            }
-            if let Some(v) = pick(overrides.max_step, file.max_step) {
-                max_step = positive("max_step", v)?;
-            }
-            settings.integrator = Integrator::DormandPrince {
-                rtol,
-                atol,
-                initial_step,
-                max_step,
-            };
         }
-    }
-    if let Some(t) = pick(overrides.t_final, file.t_final) {
-        settings.t_final = positive("t_final", t)?;
-    }
-    if let Some(steps) = overrides.max_steps.or(file.max_steps) {
-        if steps == 0 {
-            return Err(CliError::input("simulation.max_steps must be at least 1"));
+    };
+    let set = |target: &mut f64, value: Option<f64>| {
+        if let Some(value) = value {
+            *target = value;
         }
-        settings.max_steps = steps;
-    }
-    match pick(overrides.record_every, file.record_every) {
-        Some(0.0) => settings.recording = Recording::EveryStep,
-        Some(dt) => settings.recording = Recording::Every(positive("record_every", dt)?),
+    };
+    set(&mut settings.t_final, pick(overrides.t_final, file.t_final));
+    set(&mut settings.converged_value, file.converged_value);
+    set(&mut settings.converged_gradient, file.converged_gradient);
+    set(&mut settings.stall_window, file.stall_window);
+    set(&mut settings.stall_tolerance, file.stall_tolerance);
+    set(
+        &mut settings.value_rise_tolerance,
+        file.value_rise_tolerance,
+    );
+    settings.max_steps = overrides
+        .max_steps
+        .or(file.max_steps)
+        .unwrap_or(settings.max_steps);
+    settings.memory_limit = overrides
+        .memory_limit
+        .or(file.memory_limit)
+        .unwrap_or(settings.memory_limit);
+    settings.recording = match pick(overrides.record_every, file.record_every) {
+        Some(0.0) => Recording::EveryStep,
+        Some(dt) => Recording::Every(dt),
         // The figures and the CSV need samples (the library's default records none), and at one
         // per time unit the fast start and the path around obstacles are smooth.
-        None => settings.recording = Recording::Every(DEFAULT_RECORD_EVERY),
-    }
+        None => Recording::Every(DEFAULT_RECORD_EVERY),
+    };
     settings.continue_after_arrival = overrides.continue_after_arrival
         || file
             .continue_after_arrival
             .unwrap_or(settings.continue_after_arrival);
-    if let Some(v) = file.converged_value {
-        settings.converged_value = positive("converged_value", v)?;
-    }
-    if let Some(v) = file.converged_gradient {
-        settings.converged_gradient = positive("converged_gradient", v)?;
-    }
-    if let Some(v) = file.stall_window {
-        settings.stall_window = if v == f64::INFINITY {
-            v
-        } else {
-            positive("stall_window", v)?
-        };
-    }
-    if let Some(v) = file.stall_tolerance {
-        settings.stall_tolerance = positive("stall_tolerance", v)?;
-    }
-    if let Some(v) = file.value_rise_tolerance {
-        settings.value_rise_tolerance = positive("value_rise_tolerance", v)?;
-    }
-    // The library checks the whole set too (and names the field if we missed one).
     settings
         .validate()
         .map_err(|e| CliError::input(format!("invalid simulation settings: {e}")))?;
     Ok(settings)
 }
 
+/// The exit code of a finished run: 0 arrived, 3 ended without arriving, 4 collided or left the
+/// domain (1 and 2 are input and usage errors).
+pub fn exit_code(class: OutcomeClass) -> ExitCode {
+    ExitCode::from(if class.is_success() {
+        0
+    } else if class.is_unsafe() {
+        EXIT_UNSAFE
+    } else {
+        EXIT_SHORT
+    })
+}
+
+/// The run ended without arriving: stalled, a time or step limit, or the integrator gave up.
+pub const EXIT_SHORT: u8 = 3;
+/// A part of the arm collided with an obstacle, or a state left the model's domain.
+pub const EXIT_UNSAFE: u8 = 4;
+
 /// Runs `lbcs simulate`.
 pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     let report = loaded.validate()?;
     let settings = settings(&loaded.simulation, &options.overrides)?;
-    if !options.quiet {
-        loaded.warn(&report);
-    }
+    // Warnings are printed whatever --quiet says, as a compiler prints them.
+    loaded.warn(&report);
     // Fail before the run, not after it.
     let fonts = if options.png {
         Some(figures::png_support()?)
@@ -200,16 +187,7 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
         print_summary(loaded, &settings, &run, elapsed);
         println!("wrote {}", out.describe(&written));
     }
-    // A run that ends without arriving is still a successful simulation: the outcome is the
-    // result. Only a state that leaves the domain (a bug or a too-large step) is an error.
-    match &run.outcome {
-        Outcome::LeftDomain { time, error } => Err(CliError::input(format!(
-            "the run left the domain at t = {time}: {error}; the data up to then is in {} \
-             (try a smaller step or tighter tolerances)",
-            options.out.display()
-        ))),
-        _ => Ok(ExitCode::SUCCESS),
-    }
+    Ok(exit_code(run.class()))
 }
 
 /// Runs the simulation, with a progress bar on stderr if it is a terminal and the run takes more
@@ -246,27 +224,6 @@ fn with_progress(loaded: &Loaded, settings: &Settings, quiet: bool) -> Result<Ru
     run
 }
 
-/// A one-line description of the outcome.
-pub fn describe_outcome(outcome: &Outcome) -> String {
-    match outcome {
-        Outcome::Arrived { time } => format!("arrived in the target disk at t = {time:.2}"),
-        Outcome::Converged { time } => format!("converged at t = {time:.2}"),
-        Outcome::LocalMinimum {
-            time,
-            value,
-            gradient_norm,
-            ..
-        } => format!(
-            "stuck in a local minimum of L at t = {time:.2} (L = {value:.3e}, |∇L| = {gradient_norm:.2e})"
-        ),
-        Outcome::StepLimit { steps, time } => {
-            format!("stopped at the step limit ({steps} steps) at t = {time:.2}")
-        }
-        Outcome::TimeLimit { time } => format!("reached t_final = {time:.2} without arriving"),
-        Outcome::LeftDomain { time, error } => format!("left the domain at t = {time:.2}: {error}"),
-    }
-}
-
 fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Duration) {
     let s = &run.summary;
     let geometry = if loaded.builtin {
@@ -281,9 +238,14 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
             Integrator::Rk4 { step } => format!("RK4, step {step}"),
             Integrator::DormandPrince { rtol, atol, .. } =>
                 format!("Dormand–Prince 5(4), rtol {rtol:e}, atol {atol:e}"),
+            _ => settings.integrator.name().to_string(),
         }
     );
-    println!("outcome:         {}", describe_outcome(&run.outcome));
+    println!("verdict:         {}", run.class());
+    println!("outcome:         {}", run.headline());
+    for collision in &s.collisions {
+        println!("collision:       {collision}");
+    }
     match s.arrival_time {
         Some(t) => println!("arrival time:    {t:.2}"),
         None => println!("arrival time:    — (did not arrive)"),
@@ -293,16 +255,10 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
         s.final_distance
     );
     println!("final L:         {:.4e}", s.final_value);
-    let clearances: Vec<String> = s
-        .min_clearance
-        .iter()
-        .enumerate()
-        .map(|(i, d)| format!("obstacle {i}: {d:.4}"))
-        .collect();
-    if !clearances.is_empty() {
+    for (i, closest) in s.min_clearance.iter().enumerate() {
         println!(
-            "min clearance:   {} (closest approach of the covered arm to the edge)",
-            clearances.join(", ")
+            "min clearance:   obstacle {i}: {:.4} ({} at t = {:.2}; the physical arm's closest approach to the edge)",
+            closest.clearance, closest.part, closest.time
         );
     }
     println!(

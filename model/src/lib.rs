@@ -125,10 +125,11 @@ pub struct Obstacle<S> {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Coverage {
     /// The paper's form: the prismatic segment from distance `l` to the end effector. The revolute
-    /// base link is not protected.
-    #[default]
+    /// base link is not protected: an obstacle inside radius `l` can be crossed by it.
     Prismatic,
-    /// The whole arm, from the base to the end effector.
+    /// The whole arm, from the base to the end effector: the default, because it keeps the
+    /// physical arm clear of every obstacle.
+    #[default]
     WholeArm,
 }
 

@@ -1,0 +1,132 @@
+//! The physical arm: its parts as segments of one ray, and their signed distances to obstacles.
+//!
+//! The Lyapunov function protects only the part of the arm that its [`Coverage`](crate::Coverage)
+//! names, through `W_i`, a *barrier* quantity (half the squared clearance of the covered segment).
+//! What happened to the real arm is a separate question, answered here for every part: the
+//! revolute base link from the base to radius `l`, and each prismatic link. Every part lies on the
+//! ray from the base in direction `u = (cos θ, sin θ)`, so a part is an interval `[start, end]` of
+//! distances along it, and its distance to an obstacle's centre `o` is
+//! `|(clamp(u·o, start, end) − u·o, u⊥·o)|`.
+//!
+//! Throughout the crate, **clearance** means this signed distance from the arm (or one part) to an
+//! obstacle's edge: positive while they are apart, minus the penetration depth while they overlap.
+
+use std::fmt;
+
+use crate::{Obstacle, Pose, Scenario};
+
+/// A rigid part of the arm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ArmPart {
+    /// The revolute base link, from the base to the joint at radius `l`.
+    Base,
+    /// Prismatic link `k` (from 0).
+    Link(usize),
+}
+
+impl ArmPart {
+    /// The parts of an arm with `n` prismatic links, from the base outwards.
+    pub fn all(n: usize) -> impl Iterator<Item = ArmPart> {
+        (0..=n).map(ArmPart::from_index)
+    }
+
+    /// The part at position `index` from the base: 0 is the base link, `k + 1` is link `k`.
+    pub fn from_index(index: usize) -> ArmPart {
+        match index {
+            0 => ArmPart::Base,
+            k => ArmPart::Link(k - 1),
+        }
+    }
+
+    /// The inverse of [`from_index`](Self::from_index).
+    pub fn index(self) -> usize {
+        match self {
+            ArmPart::Base => 0,
+            ArmPart::Link(k) => k + 1,
+        }
+    }
+}
+
+impl fmt::Display for ArmPart {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ArmPart::Base => f.write_str("the base link"),
+            ArmPart::Link(k) => write!(f, "link {k}"),
+        }
+    }
+}
+
+/// The distances `[start, end]` from the base, along the arm, that `part` spans at extensions `r`.
+pub fn part_span(base: f64, r: &[f64], part: ArmPart) -> (f64, f64) {
+    match part {
+        ArmPart::Base => (0.0, base),
+        ArmPart::Link(k) => {
+            let start = base + r[..k].iter().sum::<f64>();
+            (start, start + r[k])
+        }
+    }
+}
+
+/// The signed distance from the segment `[start, end]` of the ray of `pose` to the obstacle's edge.
+pub fn span_clearance(pose: &Pose<f64>, (start, end): (f64, f64), obstacle: &Obstacle<f64>) -> f64 {
+    let (along, across) = lbcs_model::obstacle_in_arm_frame(pose, obstacle);
+    (along.clamp(start, end) - along).hypot(across) - obstacle.ro
+}
+
+/// The clearance of the whole arm from an obstacle, and the part that comes closest.
+pub fn arm_clearance(pose: &Pose<f64>, obstacle: &Obstacle<f64>, r: &[f64]) -> (f64, ArmPart) {
+    // The arm is the segment [0, ρ]; the part that holds the closest point is the one whose span
+    // contains the clamped projection.
+    let (along, _) = lbcs_model::obstacle_in_arm_frame(pose, obstacle);
+    let clearance = span_clearance(pose, (0.0, pose.reach()), obstacle);
+    let t = along.clamp(0.0, pose.reach());
+    let mut part = ArmPart::Base;
+    let mut end = pose.base;
+    for (k, &r) in r.iter().enumerate() {
+        if t <= end {
+            break;
+        }
+        part = ArmPart::Link(k);
+        end += r;
+    }
+    (clearance, part)
+}
+
+/// The end effector's distance from the target centre at `(θ, r)`.
+pub fn distance_to_target(scenario: &Scenario, theta: f64, r: &[f64]) -> f64 {
+    let (x, y) = Pose::new(theta, scenario.arm.base, r).end_effector();
+    (x - scenario.target.a).hypot(y - scenario.target.b)
+}
+
+/// Where the covered segment's closest point to an obstacle lies: math.md's `λ_i = clamp(Ω_i, 0, 1)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Regime {
+    /// `0 < Ω_i < 1`: inside the covered segment.
+    Interior,
+    /// `Ω_i ≤ 0`: the end effector.
+    EndEffector,
+    /// `Ω_i ≥ 1`: the start of the covered segment (the joint at `l`, or the base).
+    SegmentStart,
+}
+
+impl Regime {
+    /// The regime of `Ω_i`.
+    pub fn of(omega: f64) -> Regime {
+        if omega <= 0.0 {
+            Regime::EndEffector
+        } else if omega >= 1.0 {
+            Regime::SegmentStart
+        } else {
+            Regime::Interior
+        }
+    }
+
+    /// The report names: `interior`, `clamp0` (end effector), `clamp1` (start of the segment).
+    pub fn name(self) -> &'static str {
+        match self {
+            Regime::Interior => "interior",
+            Regime::EndEffector => "clamp0",
+            Regime::SegmentStart => "clamp1",
+        }
+    }
+}

@@ -1,0 +1,76 @@
+//! The closed loop `θ' = ω`, `r_k' = v_k`, integrated in time, with stated outcomes and a
+//! physical audit of the arm.
+//!
+//! Two integrators share one explicit Runge–Kutta engine:
+//!
+//! * [`Integrator::Rk4`], the paper's fixed-step RK4. A stage outside the domain ends the run with
+//!   [`Outcome::LeftDomain`]; steps on which `L` rose are counted, which makes a too-large step
+//!   visible.
+//! * [`Integrator::DormandPrince`], the default: Dormand–Prince 5(4) with FSAL, an rtol/atol error
+//!   norm and Hairer's PI step controller. It is *barrier-safe*: a stage outside the domain rejects
+//!   the step (and shrinks it fourfold), and so does an accepted state whose `L` is above the
+//!   previous one (beyond rounding), because the barriers are one-sided and a large step can jump
+//!   across one.
+//!
+//! Every buffer is allocated before the loop; with [`Recording::Nothing`] a run allocates nothing
+//! per step (a collision allocates its record). Between accepted states the solution is
+//! interpolated: DP's own 4th-order dense output, or the cubic Hermite interpolant for RK4.
+//! Arrival (the first entry into the target disk, found by regula falsi on `distance² − r_τ²`
+//! along the interpolant), the recorded samples and the audit use it. A run that stops on arrival
+//! ends *at* the located arrival state.
+//!
+//! **The physical audit** checks every part of the real arm (the base link and each prismatic
+//! link) against every obstacle at every accepted state and, by a displacement bound on the
+//! interpolant, between them, whatever the [`Coverage`](crate::Coverage) of the controller: see
+//! [`Summary::min_clearance`] and [`Summary::collisions`]. A collision outranks every outcome in
+//! [`Run::class`].
+//!
+//! After each accepted step the run ends, in this order, on: arrival (unless
+//! `continue_after_arrival`); `L ≤ converged_value`, or `|∇L| ≤ converged_gradient` (converged
+//! inside the disk, stalled outside it); a stall (outside the disk, `L` fell by less than
+//! `stall_tolerance`, relatively, over a window); `t_final`; `max_steps`.
+
+mod audit;
+mod engine;
+mod interpolant;
+mod outcome;
+mod settings;
+mod tableau;
+
+pub use audit::MAX_COLLISIONS;
+pub use outcome::{
+    ClosestApproach, Collision, Outcome, OutcomeClass, Run, Sample, StallReason, Stats, Summary,
+};
+pub use settings::{Integrator, MIN_RTOL, Recording, Settings};
+
+use crate::{DynController, Scenario, ScenarioError};
+
+/// Simulates the closed loop of `scenario`. Errors only for an invalid scenario or settings (and a
+/// recording that would exceed [`Settings::memory_limit`]); everything that happens during the
+/// run is in the [`Run`], with the scenario's warnings.
+///
+/// ```
+/// use lbcs::builtin;
+/// use lbcs::simulation::{simulate, Outcome, OutcomeClass, Settings};
+///
+/// let run = simulate(&builtin("paper-rp3").unwrap(), &Settings::default())?;
+/// assert!(matches!(run.outcome, Outcome::Arrived { .. }));
+/// assert_eq!(run.class(), OutcomeClass::Arrived);
+/// # Ok::<(), lbcs::ScenarioError>(())
+/// ```
+pub fn simulate(scenario: &Scenario, settings: &Settings) -> Result<Run, ScenarioError> {
+    simulate_with(scenario, settings, |_| {})
+}
+
+/// [`simulate`], calling `progress(t)` every thousand accepted steps (for a progress bar).
+pub fn simulate_with(
+    scenario: &Scenario,
+    settings: &Settings,
+    progress: impl FnMut(f64),
+) -> Result<Run, ScenarioError> {
+    settings.validate()?;
+    let warnings = scenario.validate()?;
+    settings.check_memory(scenario.links(), scenario.obstacles.len())?;
+    let controller = DynController::new(scenario)?;
+    Ok(engine::Engine::new(scenario, &controller, settings).run(warnings, progress))
+}

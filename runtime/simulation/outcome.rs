@@ -1,0 +1,404 @@
+//! What a run reports: how it ended, its class, its cost, its figures and its samples.
+
+use std::fmt;
+
+use crate::geometry::ArmPart;
+use crate::{DomainError, JointState, ScenarioWarning};
+
+/// How the integration ended. Every run ends with one of these, never with a hang or a panic.
+///
+/// This is what the *controller's* closed loop did; whether the physical arm hit an obstacle on
+/// the way is in [`Summary::collisions`], and [`Run::class`] combines both into one verdict.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Outcome {
+    /// The end effector entered the target disk at `time` (located inside the step; the run's
+    /// final state is the state at that instant). Also the outcome of a run that continued after
+    /// arrival and then hit its time or step limit.
+    Arrived {
+        /// The first entry into the disk.
+        time: f64,
+    },
+    /// `L` or (inside the target disk) `|∇L|` fell below its tolerance.
+    Converged {
+        /// When.
+        time: f64,
+    },
+    /// Outside the target disk, the arm stopped making progress: the gradient vanished, or `L`
+    /// fell by less than `stall_tolerance` over the stall window. The arm is stuck at, or creeping
+    /// towards, a critical point of `L` that is not the target.
+    Stalled {
+        /// When it was detected.
+        time: f64,
+        /// The state there.
+        state: JointState,
+        /// `L` there.
+        value: f64,
+        /// The Euclidean norm of `(∂L/∂θ, ∂L/∂r_k)` there.
+        gradient_norm: f64,
+        /// Which test fired.
+        reason: StallReason,
+    },
+    /// `max_steps` accepted steps were taken.
+    StepLimit {
+        /// The steps.
+        steps: u64,
+        /// The time reached.
+        time: f64,
+    },
+    /// `t_final` was reached before arrival.
+    TimeLimit {
+        /// `t_final`.
+        time: f64,
+    },
+    /// The adaptive step size fell below the resolution of the time without meeting the error
+    /// tolerances: the dynamics are too stiff here for these tolerances (typically a link started
+    /// a hair's breadth from its barrier, or rtol/atol are extreme). The state is in the domain.
+    StepSizeUnderflow {
+        /// The time reached.
+        time: f64,
+        /// The last step tried.
+        step: f64,
+    },
+    /// A stage of a fixed step left the domain or was not finite; the run stops at the last state
+    /// inside it. The adaptive integrator reports it only when no step, however small, stays in.
+    LeftDomain {
+        /// The time of the last state inside the domain.
+        time: f64,
+        /// The barrier that the step crossed.
+        error: DomainError,
+    },
+}
+
+/// Why a run counts as stalled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StallReason {
+    /// `|∇L| ≤ converged_gradient` outside the target disk.
+    GradientVanished,
+    /// `L` fell by less than `stall_tolerance` (relative) over `stall_window`.
+    NoProgress,
+    /// No step, however small, lowers `L` measurably.
+    Stationary,
+}
+
+impl Outcome {
+    /// A short name: `arrived`, `converged`, `stalled`, `step_limit`, `time_limit`,
+    /// `step_size_underflow`, `left_domain`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Outcome::Arrived { .. } => "arrived",
+            Outcome::Converged { .. } => "converged",
+            Outcome::Stalled { .. } => "stalled",
+            Outcome::StepLimit { .. } => "step_limit",
+            Outcome::TimeLimit { .. } => "time_limit",
+            Outcome::StepSizeUnderflow { .. } => "step_size_underflow",
+            Outcome::LeftDomain { .. } => "left_domain",
+        }
+    }
+
+    /// The time at which the outcome was decided.
+    pub fn time(&self) -> f64 {
+        match *self {
+            Outcome::Arrived { time }
+            | Outcome::Converged { time }
+            | Outcome::Stalled { time, .. }
+            | Outcome::StepLimit { time, .. }
+            | Outcome::TimeLimit { time }
+            | Outcome::StepSizeUnderflow { time, .. }
+            | Outcome::LeftDomain { time, .. } => time,
+        }
+    }
+}
+
+impl fmt::Display for Outcome {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Outcome::Arrived { time } => write!(f, "arrived in the target disk at t = {time:.2}"),
+            Outcome::Converged { time } => write!(f, "converged at the target at t = {time:.2}"),
+            Outcome::Stalled {
+                time,
+                value,
+                gradient_norm,
+                reason,
+                ..
+            } => {
+                let why = match reason {
+                    StallReason::GradientVanished => "the gradient vanished",
+                    StallReason::NoProgress => "L stopped decreasing",
+                    StallReason::Stationary => "no step lowers L",
+                };
+                write!(
+                    f,
+                    "stalled outside the target at t = {time:.2} ({why}: L = {value:.3e}, \
+                     |∇L| = {gradient_norm:.2e})"
+                )
+            }
+            Outcome::StepLimit { steps, time } => {
+                write!(
+                    f,
+                    "stopped at the step limit ({steps} steps) at t = {time:.2}"
+                )
+            }
+            Outcome::TimeLimit { time } => {
+                write!(f, "reached t_final = {time:.2} without arriving")
+            }
+            Outcome::StepSizeUnderflow { time, step } => write!(
+                f,
+                "the step size underflowed at t = {time:.2} (h = {step:.2e}): the dynamics are \
+                 too stiff for these tolerances"
+            ),
+            Outcome::LeftDomain { time, error } => {
+                write!(f, "left the domain at t = {time:.2}: {error}")
+            }
+        }
+    }
+}
+
+/// The verdict on a run: the controller's [`Outcome`] and the physical audit together. A
+/// collision outranks every outcome, so a run that arrived *through* an obstacle is `Collided`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum OutcomeClass {
+    /// The end effector reached the target (arrived or converged there), without a collision.
+    Arrived,
+    /// The arm stalled outside the target.
+    Stalled,
+    /// The time or step limit came first.
+    Limit,
+    /// The integrator could not continue (step-size underflow).
+    IntegrationFailed,
+    /// A part of the physical arm touched or crossed an obstacle.
+    Collided,
+    /// A state left the model's domain.
+    LeftDomain,
+}
+
+impl OutcomeClass {
+    /// The name used in files: `arrived`, `stalled`, `limit`, `integration_failed`, `collided`,
+    /// `left_domain`.
+    pub fn name(self) -> &'static str {
+        match self {
+            OutcomeClass::Arrived => "arrived",
+            OutcomeClass::Stalled => "stalled",
+            OutcomeClass::Limit => "limit",
+            OutcomeClass::IntegrationFailed => "integration_failed",
+            OutcomeClass::Collided => "collided",
+            OutcomeClass::LeftDomain => "left_domain",
+        }
+    }
+
+    /// Whether the run did what it was for: reach the target, safely.
+    pub fn is_success(self) -> bool {
+        self == OutcomeClass::Arrived
+    }
+
+    /// Whether the physical arm or the model's domain was violated (as opposed to merely ending
+    /// short of the target).
+    pub fn is_unsafe(self) -> bool {
+        matches!(self, OutcomeClass::Collided | OutcomeClass::LeftDomain)
+    }
+}
+
+impl fmt::Display for OutcomeClass {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The cost and the health of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Controller (gradient) evaluations by the integrator, rejected steps included.
+    pub gradient_evaluations: u64,
+    /// Extra controller evaluations made only to record interpolated samples and the located
+    /// arrival state.
+    pub sample_evaluations: u64,
+    /// Accepted steps.
+    pub accepted_steps: u64,
+    /// Rejected steps (error too large, a stage outside the domain, or `L` rose).
+    pub rejected_steps: u64,
+    /// Of the rejected steps, those with a stage outside the domain (DP's first guard).
+    pub domain_rejections: u64,
+    /// Of the rejected steps, those that would have raised `L` (DP's second guard).
+    pub rise_rejections: u64,
+    /// Accepted steps on which `L` rose: zero for DP by construction, a warning sign for RK4.
+    pub value_rises: u64,
+    /// States of the interpolant that the physical audit examined inside steps.
+    pub audit_samples: u64,
+}
+
+impl fmt::Display for Stats {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} gradient evaluations, {} accepted / {} rejected steps ({} outside the domain, \
+             {} raising L), {} accepted steps where L rose",
+            self.gradient_evaluations,
+            self.accepted_steps,
+            self.rejected_steps,
+            self.domain_rejections,
+            self.rise_rejections,
+            self.value_rises
+        )
+    }
+}
+
+/// An interval of time during which a part of the physical arm overlapped an obstacle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Collision {
+    /// The obstacle (index into the scenario's list).
+    pub obstacle: usize,
+    /// The part of the arm.
+    pub part: ArmPart,
+    /// When the part first touched the obstacle (located to a fraction 2⁻³⁰ of its step).
+    pub start: f64,
+    /// When it was clear again, or the end of the run.
+    pub end: f64,
+    /// Whether the run ended with the part still inside the obstacle.
+    pub ongoing: bool,
+    /// The deepest penetration: minus the most negative clearance seen.
+    pub depth: f64,
+    /// When the deepest penetration was seen.
+    pub deepest_at: f64,
+}
+
+impl fmt::Display for Collision {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let until = if self.ongoing {
+            " (still inside at the end)"
+        } else {
+            ""
+        };
+        write!(
+            f,
+            "{} crossed obstacle {} from t = {:.2} to t = {:.2}{until}, {:.4} deep at t = {:.2}",
+            self.part, self.obstacle, self.start, self.end, self.depth, self.deepest_at
+        )
+    }
+}
+
+/// The physical arm's closest approach to one obstacle over the whole run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClosestApproach {
+    /// The smallest clearance (signed distance from the arm to the obstacle's edge; negative is a
+    /// penetration), over the accepted states and the interpolant between them.
+    pub clearance: f64,
+    /// When.
+    pub time: f64,
+    /// Which part of the arm came closest.
+    pub part: ArmPart,
+}
+
+/// Figures of the whole run, taken over every accepted state and, for the obstacles, the
+/// interpolant between them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summary {
+    /// The first entry into the target disk, if any.
+    pub arrival_time: Option<f64>,
+    /// The time of the final state: the located arrival for a run that stops on arrival, else
+    /// the last accepted state.
+    pub final_time: f64,
+    /// The final state.
+    pub final_state: JointState,
+    /// `L` there.
+    pub final_value: f64,
+    /// The end effector's distance to the target centre there.
+    pub final_distance: f64,
+    /// Per obstacle, the physical arm's closest approach.
+    pub min_clearance: Vec<ClosestApproach>,
+    /// Every interval in which a part of the arm overlapped an obstacle, by start time (at most
+    /// [`MAX_COLLISIONS`](crate::simulation::MAX_COLLISIONS); more are counted in
+    /// `collisions_dropped`).
+    pub collisions: Vec<Collision>,
+    /// Collisions beyond the stored ones.
+    pub collisions_dropped: u64,
+    /// The minimum `S_k = r_k` over links and accepted states.
+    pub min_retraction: f64,
+    /// The minimum `Q_k = r_k,max − r_k` over links and accepted states.
+    pub min_extension: f64,
+}
+
+/// One recorded state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    /// Time.
+    pub t: f64,
+    /// θ.
+    pub theta: f64,
+    /// `r_k`.
+    pub r: Vec<f64>,
+    /// End-effector x.
+    pub x: f64,
+    /// End-effector y.
+    pub y: f64,
+    /// `L`.
+    pub value: f64,
+    /// `L̇`.
+    pub l_dot: f64,
+    /// Per obstacle, the physical arm's clearance (signed distance to its edge).
+    pub clearance: Vec<f64>,
+    /// The accepted step that contains (or ends at) this sample.
+    pub step: f64,
+}
+
+/// The result of [`simulate`](crate::simulation::simulate).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Run {
+    /// How the integration ended.
+    pub outcome: Outcome,
+    /// Its cost.
+    pub stats: Stats,
+    /// Its figures, with the physical audit.
+    pub summary: Summary,
+    /// The scenario's warnings ([`Scenario::check`](crate::Scenario::check)): they travel with
+    /// the result.
+    pub warnings: Vec<ScenarioWarning>,
+    /// The recorded samples; empty with [`Recording::Nothing`](crate::simulation::Recording).
+    pub trajectory: Vec<Sample>,
+}
+
+impl Run {
+    /// The verdict: a collision outranks everything, then the outcome decides.
+    ///
+    /// ```
+    /// use lbcs::simulation::{simulate, OutcomeClass, Settings};
+    ///
+    /// let run = simulate(&lbcs::builtin("paper-rp3").unwrap(), &Settings::default())?;
+    /// assert_eq!(run.class(), OutcomeClass::Arrived);
+    /// assert!(run.summary.collisions.is_empty());
+    /// # Ok::<(), lbcs::ScenarioError>(())
+    /// ```
+    pub fn class(&self) -> OutcomeClass {
+        if !self.summary.collisions.is_empty() {
+            return OutcomeClass::Collided;
+        }
+        match self.outcome {
+            Outcome::Arrived { .. } | Outcome::Converged { .. } => OutcomeClass::Arrived,
+            Outcome::Stalled { .. } => OutcomeClass::Stalled,
+            Outcome::StepLimit { .. } | Outcome::TimeLimit { .. } => OutcomeClass::Limit,
+            Outcome::StepSizeUnderflow { .. } => OutcomeClass::IntegrationFailed,
+            Outcome::LeftDomain { .. } => OutcomeClass::LeftDomain,
+        }
+    }
+
+    /// One line that says what happened to the physical arm first: the collision if there was
+    /// one, then the controller's outcome.
+    pub fn headline(&self) -> String {
+        match self.summary.collisions.first() {
+            Some(first) => {
+                let more =
+                    self.summary.collisions.len() as u64 - 1 + self.summary.collisions_dropped;
+                let more = if more > 0 {
+                    format!(" (and {more} more)")
+                } else {
+                    String::new()
+                };
+                format!(
+                    "COLLIDED: {first}{more}; the controller then {}",
+                    self.outcome
+                )
+            }
+            None => self.outcome.to_string(),
+        }
+    }
+}

@@ -1,0 +1,234 @@
+//! Everything that controls a run besides the scenario, and its validation.
+
+use crate::ScenarioError;
+use crate::simulation::Sample;
+
+/// How to integrate the closed loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Integrator {
+    /// The paper's classical RK4 with a fixed step `h` (the last step is cut to end at `t_final`).
+    Rk4 {
+        /// The step `h`.
+        step: f64,
+    },
+    /// Adaptive Dormand–Prince 5(4) with the domain and `L`-decrease guards.
+    DormandPrince {
+        /// Relative tolerance of the local error.
+        rtol: f64,
+        /// Absolute tolerance of the local error.
+        atol: f64,
+        /// The first step tried.
+        initial_step: f64,
+        /// The largest step allowed.
+        max_step: f64,
+    },
+}
+
+impl Integrator {
+    /// The default Dormand–Prince settings: rtol 1e-8, atol 1e-10, first step 0.1, largest 100.
+    /// Arrival times agree with RK4 at h = 0.5 to about 1e-7.
+    pub const DORMAND_PRINCE: Integrator = Integrator::DormandPrince {
+        rtol: 1e-8,
+        atol: 1e-10,
+        initial_step: 0.1,
+        max_step: 100.0,
+    };
+
+    /// The file name of the method: `rk4` or `dormand_prince`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Integrator::Rk4 { .. } => "rk4",
+            Integrator::DormandPrince { .. } => "dormand_prince",
+        }
+    }
+}
+
+impl Default for Integrator {
+    fn default() -> Self {
+        Integrator::DORMAND_PRINCE
+    }
+}
+
+/// Which states to keep in [`Run::trajectory`](crate::simulation::Run::trajectory).
+///
+/// ```
+/// use lbcs::simulation::{simulate, Recording, Settings};
+///
+/// let settings = Settings { recording: Recording::Every(10.0), ..Settings::default() };
+/// let run = simulate(&lbcs::builtin("paper-rp3").unwrap(), &settings)?;
+/// assert!(run.trajectory.windows(2).all(|w| w[0].t < w[1].t));
+/// # Ok::<(), lbcs::ScenarioError>(())
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Recording {
+    /// None: only the outcome, the statistics and the summary (for sweeps).
+    #[default]
+    Nothing,
+    /// A sample at every multiple of `Δt`, plus the final state. The state is interpolated inside
+    /// the accepted step (DP's dense output, or cubic Hermite for RK4) and the controller is
+    /// evaluated there for `L` and `L̇` (counted in
+    /// [`Stats::sample_evaluations`](crate::simulation::Stats::sample_evaluations)); should the
+    /// interpolant ever leave the domain, the nearer accepted state is recorded instead.
+    Every(f64),
+    /// Every accepted state, including the initial one.
+    EveryStep,
+}
+
+/// Everything that controls a run besides the scenario. [`Settings::default`] suits the paper's
+/// scenarios, whose final approach takes thousands of time units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    /// The integrator and its step control.
+    pub integrator: Integrator,
+    /// The run stops here at the latest.
+    pub t_final: f64,
+    /// The run stops after this many accepted steps at the latest.
+    pub max_steps: u64,
+    /// Which states to record.
+    pub recording: Recording,
+    /// Keep going after arrival, to `t_final` (or convergence) instead of stopping.
+    pub continue_after_arrival: bool,
+    /// `L` at or below this counts as converged.
+    pub converged_value: f64,
+    /// `|∇L|` at or below this counts as converged inside the target disk, and as a stall
+    /// (the gradient vanished) outside it.
+    pub converged_gradient: f64,
+    /// The window (time) over which progress is judged; `f64::INFINITY` disables stall detection.
+    pub stall_window: f64,
+    /// Outside the target disk, a relative decrease of `L` below this over `stall_window` is a
+    /// stall: the run ends in [`Outcome::Stalled`](crate::simulation::Outcome::Stalled).
+    pub stall_tolerance: f64,
+    /// A step "raises `L`" when `L` grows by more than this relative amount (plus a rounding floor
+    /// of a few ulps of the end-effector position). DP rejects such steps; RK4 counts them.
+    pub value_rise_tolerance: f64,
+    /// The most memory, in bytes, that the recorded trajectory may take (estimated before the run:
+    /// a run whose recording could exceed it is refused, not started).
+    pub memory_limit: u64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            integrator: Integrator::default(),
+            t_final: 1e5,
+            max_steps: 10_000_000,
+            recording: Recording::Nothing,
+            continue_after_arrival: false,
+            converged_value: 1e-12,
+            converged_gradient: 1e-12,
+            stall_window: 2000.0,
+            stall_tolerance: 1e-6,
+            value_rise_tolerance: 1e-10,
+            memory_limit: Settings::DEFAULT_MEMORY_LIMIT,
+        }
+    }
+}
+
+/// The smallest relative tolerance that f64 arithmetic can meet: below it the step controller
+/// shrinks the step until it underflows the time's resolution.
+pub const MIN_RTOL: f64 = 1e-14;
+
+impl Settings {
+    /// The default [`memory_limit`](Self::memory_limit): 2 GiB.
+    pub const DEFAULT_MEMORY_LIMIT: u64 = 2 << 30;
+
+    /// Checks every number. Errors name the field as in a scenario file's `[simulation]` table
+    /// (`simulation.rtol`, `simulation.record_every`, …).
+    ///
+    /// ```
+    /// use lbcs::simulation::{Integrator, Settings};
+    ///
+    /// let settings = Settings { integrator: Integrator::Rk4 { step: -1.0 }, ..Settings::default() };
+    /// let error = settings.validate().unwrap_err();
+    /// assert_eq!(error.to_string(), "simulation.step = -1 must be positive");
+    /// ```
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let positive = |field: &str, value: f64| {
+            crate::validation::require_positive(|| format!("simulation.{field}"), value)
+        };
+        match self.integrator {
+            Integrator::Rk4 { step } => {
+                positive("step", step)?;
+                if step < self.t_final * f64::EPSILON {
+                    return Err(ScenarioError::Unattainable {
+                        field: "simulation.step".into(),
+                        value: step,
+                        reason: format!(
+                            "it is below the resolution of the time near t_final = {}",
+                            self.t_final
+                        ),
+                    });
+                }
+            }
+            Integrator::DormandPrince {
+                rtol,
+                atol,
+                initial_step,
+                max_step,
+            } => {
+                positive("rtol", rtol)?;
+                if rtol < MIN_RTOL {
+                    return Err(ScenarioError::Unattainable {
+                        field: "simulation.rtol".into(),
+                        value: rtol,
+                        reason: format!(
+                            "f64 arithmetic cannot meet a relative tolerance below {MIN_RTOL:e}"
+                        ),
+                    });
+                }
+                positive("atol", atol)?;
+                positive("initial_step", initial_step)?;
+                positive("max_step", max_step)?;
+            }
+        }
+        positive("t_final", self.t_final)?;
+        if self.max_steps == 0 {
+            return Err(ScenarioError::NotPositive {
+                field: "simulation.max_steps".into(),
+                value: 0.0,
+            });
+        }
+        if let Recording::Every(dt) = self.recording {
+            positive("record_every", dt)?;
+        }
+        positive("converged_value", self.converged_value)?;
+        positive("converged_gradient", self.converged_gradient)?;
+        if self.stall_window != f64::INFINITY {
+            positive("stall_window", self.stall_window)?;
+        }
+        positive("stall_tolerance", self.stall_tolerance)?;
+        positive("value_rise_tolerance", self.value_rise_tolerance)
+    }
+
+    /// The most samples a run can record: `t_final/Δt + 2` for [`Recording::Every`], one per
+    /// accepted step and the initial state for [`Recording::EveryStep`] (bounded by `max_steps`).
+    /// As `f64`, so that no input overflows it.
+    pub fn max_samples(&self) -> f64 {
+        match self.recording {
+            Recording::Nothing => 0.0,
+            Recording::Every(dt) => (self.t_final / dt).floor() + 2.0,
+            Recording::EveryStep => self.max_steps as f64 + 2.0,
+        }
+    }
+
+    /// An upper bound on the bytes the recorded trajectory of an arm with `n` links and `q`
+    /// obstacles can take.
+    pub fn recording_bytes(&self, n: usize, q: usize) -> f64 {
+        let per_sample = std::mem::size_of::<Sample>() as f64 + 8.0 * (n + q) as f64;
+        self.max_samples() * per_sample
+    }
+
+    /// Refuses a run whose recording could exceed [`memory_limit`](Self::memory_limit).
+    pub fn check_memory(&self, n: usize, q: usize) -> Result<(), ScenarioError> {
+        let estimate = self.recording_bytes(n, q);
+        if estimate <= self.memory_limit as f64 {
+            return Ok(());
+        }
+        Err(ScenarioError::MemoryLimit {
+            samples: self.max_samples(),
+            estimate,
+            limit: self.memory_limit,
+        })
+    }
+}
