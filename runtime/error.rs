@@ -132,7 +132,7 @@ pub enum ScenarioError {
         w: f64,
     },
     /// A gain so large that `L`, its gradient or the control law overflows f64 at the start.
-    #[error("{field} = {value} is too large: {quantity} overflows f64 at the initial state")]
+    #[error("{field} = {value:e} is too large: {quantity} overflows f64 at the initial state")]
     Overflow {
         /// The gain.
         field: String,

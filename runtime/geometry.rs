@@ -68,9 +68,11 @@ pub fn part_span(base: f64, r: &[f64], part: ArmPart) -> (f64, f64) {
 }
 
 /// The signed distance from the segment `[start, end]` of the ray of `pose` to the obstacle's edge.
+/// (A span may be reversed, `end < start`, in an interpolated state outside the domain.)
 pub fn span_clearance(pose: &Pose<f64>, (start, end): (f64, f64), obstacle: &Obstacle<f64>) -> f64 {
     let (along, across) = lbcs_model::obstacle_in_arm_frame(pose, obstacle);
-    (along.clamp(start, end) - along).hypot(across) - obstacle.ro
+    let nearest = along.max(start.min(end)).min(start.max(end));
+    (nearest - along).hypot(across) - obstacle.ro
 }
 
 /// The clearance of the whole arm from an obstacle, and the part that comes closest.
@@ -79,7 +81,7 @@ pub fn arm_clearance(pose: &Pose<f64>, obstacle: &Obstacle<f64>, r: &[f64]) -> (
     // contains the clamped projection.
     let (along, _) = lbcs_model::obstacle_in_arm_frame(pose, obstacle);
     let clearance = span_clearance(pose, (0.0, pose.reach()), obstacle);
-    let t = along.clamp(0.0, pose.reach());
+    let t = along.max(0.0).min(pose.reach());
     let mut part = ArmPart::Base;
     let mut end = pose.base;
     for (k, &r) in r.iter().enumerate() {

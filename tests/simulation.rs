@@ -1,7 +1,8 @@
 //! The closed-loop simulation: the paper's scenarios, the guards, the outcomes and the recording.
 
+use lbcs::geometry::ArmPart;
 use lbcs::simulation::{
-    Integrator, Outcome, Recording, Run, Sample, Settings, simulate, simulate_with,
+    Integrator, Outcome, OutcomeClass, Recording, Run, Sample, Settings, simulate, simulate_with,
 };
 use lbcs::{Coverage, DynController, Obstacle, Scenario, ScenarioError, Target, builtin};
 
@@ -27,8 +28,10 @@ fn arrival(run: &Run) -> f64 {
 
 const RK4_HALF: Integrator = Integrator::Rk4 { step: 0.5 };
 
-/// Every recorded sample is in the domain, finite, and clear of every obstacle.
+/// Every recorded sample is in the controller's domain and finite; with whole-arm coverage the
+/// physical arm is clear of every obstacle too.
 fn assert_in_domain(scenario: &Scenario, samples: &[Sample]) {
+    let controller = DynController::new(scenario).unwrap();
     assert!(!samples.is_empty());
     for s in samples {
         assert!(
@@ -43,8 +46,9 @@ fn assert_in_domain(scenario: &Scenario, samples: &[Sample]) {
             assert!(r > 0.0 && r < r_max, "link outside its travel: {s:?}");
         }
         assert_eq!(s.clearance.len(), scenario.obstacles.len());
+        assert!(controller.value(s.theta, &s.r).is_ok(), "{s:?}");
         assert!(
-            s.clearance.iter().all(|&c| c > 0.0),
+            scenario.coverage == Coverage::Prismatic || s.clearance.iter().all(|&c| c > 0.0),
             "touches an obstacle: {s:?}"
         );
     }
@@ -94,14 +98,14 @@ fn clearance_stays_positive_and_adaptive_steps_never_raise_l() {
             assert_in_domain(&scenario, &r.trajectory);
             let summary = &r.summary;
             assert!(
-                summary.min_clearance.iter().all(|&c| c > 0.0),
+                summary.min_clearance.iter().all(|c| c.clearance > 0.0),
                 "{summary:?}"
             );
             assert!(summary.min_retraction > 0.0 && summary.min_extension > 0.0);
             // The summary is over every accepted step, so it bounds every sample.
             for s in &r.trajectory {
-                for (c, min) in s.clearance.iter().zip(&summary.min_clearance) {
-                    assert!(c >= min || recording != Recording::EveryStep);
+                for (&c, min) in s.clearance.iter().zip(&summary.min_clearance) {
+                    assert!(c >= min.clearance || recording != Recording::EveryStep);
                 }
             }
             assert_eq!(r.stats.value_rises, 0, "{name} {integrator:?}");
@@ -135,13 +139,17 @@ fn arrival_is_located_inside_the_step() {
         .iter()
         .position(inside)
         .expect("an arrived sample");
+    // The run ends at the located arrival: the last sample is on the edge of the disk.
     let (before, after) = (&r.trajectory[first - 1], &r.trajectory[first]);
+    assert_eq!(first, r.trajectory.len() - 1);
+    assert_eq!(after.t, time);
     assert!(
-        before.t < time && time < after.t,
-        "{} < {time} < {}",
-        before.t,
-        after.t
+        before.t < time && time - before.t <= 4.0,
+        "{} < {time}",
+        before.t
     );
+    assert!(((after.x - a).hypot(after.y - b) - radius).abs() < 1e-9);
+    assert_eq!(r.summary.final_time, time);
     // Not rounded to a step: it agrees with the h = 0.5 run far better than h = 4.
     let reference = arrival(&run(&scenario, RK4_HALF, Recording::Nothing));
     assert!((time - reference).abs() < 0.05, "{time} vs {reference}");
@@ -165,7 +173,11 @@ fn recording_every_dt_samples_the_multiples_and_does_not_change_the_run() {
     }
     assert_eq!(last.t, recorded.summary.final_time);
     assert_eq!(last.r, recorded.summary.final_state.r);
-    assert_eq!(recorded.stats.sample_evaluations as usize, regular.len());
+    // One evaluation per regular sample, and one at the located arrival (the final state).
+    assert_eq!(
+        recorded.stats.sample_evaluations as usize,
+        regular.len() + 1
+    );
 }
 
 /// The RP³ arm, pointing along +x, with a target at 60° and one obstacle at `angle` (degrees) and
@@ -196,16 +208,18 @@ fn an_obstacle_against_the_side_of_the_arm_traps_it_in_a_local_minimum() {
     let settings = Settings::default();
     let mut calls = 0;
     let r = simulate_with(&scenario, &settings, |_| calls += 1).unwrap();
-    let Outcome::LocalMinimum {
+    let Outcome::Stalled {
         time,
-        theta,
-        r: ref links,
+        state: ref stuck,
         value,
         gradient_norm,
+        ..
     } = r.outcome
     else {
-        panic!("expected a local minimum, got {}", r.outcome);
+        panic!("expected a stall, got {}", r.outcome);
     };
+    let (theta, links) = (stuck.theta, &stuck.r);
+    assert_eq!(r.class(), OutcomeClass::Stalled);
     println!("{} ({})", r.outcome, r.stats);
     assert!(time < 0.5 * settings.t_final, "detected late: {time}");
     // Stuck before the obstacle, far from the target, with L well above zero.
@@ -215,7 +229,7 @@ fn an_obstacle_against_the_side_of_the_arm_traps_it_in_a_local_minimum() {
     assert_eq!(links, &r.summary.final_state.r);
     assert!(r.summary.final_distance > 1.0);
     assert!(r.summary.arrival_time.is_none());
-    assert!(r.summary.min_clearance[0] > 0.0);
+    assert!(r.summary.min_clearance[0].clearance > 0.0);
     assert_eq!(calls as u64, r.stats.accepted_steps / 1000);
     // RK4 gets stuck too.
     let fixed = simulate(
@@ -227,7 +241,7 @@ fn an_obstacle_against_the_side_of_the_arm_traps_it_in_a_local_minimum() {
     )
     .unwrap();
     assert!(
-        matches!(fixed.outcome, Outcome::LocalMinimum { .. }),
+        matches!(fixed.outcome, Outcome::Stalled { .. }),
         "{}",
         fixed.outcome
     );
@@ -254,6 +268,13 @@ fn the_papers_coverage_lets_the_base_link_cut_an_obstacle_and_whole_arm_coverage
     );
     let r = run(&prismatic, Integrator::default(), Recording::Every(5.0));
     arrival(&r);
+    // The controller arrived, but the physical arm went through the obstacle: that is the verdict.
+    assert_eq!(r.class(), OutcomeClass::Collided);
+    let collision = r.summary.collisions[0];
+    assert_eq!((collision.obstacle, collision.part), (0, ArmPart::Base));
+    assert!(collision.start < collision.end && collision.depth > 0.0);
+    assert!(r.headline().starts_with("COLLIDED"), "{}", r.headline());
+    assert_eq!(r.summary.min_clearance[0].clearance, -collision.depth);
     let ro = prismatic.obstacles[0].ro;
     let deepest = r
         .trajectory
@@ -261,6 +282,8 @@ fn the_papers_coverage_lets_the_base_link_cut_an_obstacle_and_whole_arm_coverage
         .map(|s| base_link_distance(&prismatic, s))
         .fold(f64::INFINITY, f64::min);
     assert!(deepest < ro, "the base link never entered: {deepest}");
+    // The audit (which also searches between samples) saw at least as deep as the samples.
+    assert!(collision.depth >= ro - deepest - 1e-12);
     // ... while the protected (prismatic) segment stays clear.
     assert_in_domain(&prismatic, &r.trajectory);
 
@@ -270,7 +293,7 @@ fn the_papers_coverage_lets_the_base_link_cut_an_obstacle_and_whole_arm_coverage
     let r = run(&whole, Integrator::default(), Recording::Every(5.0));
     assert!(r.summary.arrival_time.is_none(), "{}", r.outcome);
     assert_in_domain(&whole, &r.trajectory);
-    assert!(r.summary.min_clearance[0] > 0.0);
+    assert!(r.summary.min_clearance[0].clearance > 0.0);
     for s in &r.trajectory {
         assert!(base_link_distance(&whole, s) > ro, "{s:?}");
     }
@@ -372,7 +395,7 @@ fn invalid_settings_and_scenarios_are_errors_naming_the_field() {
     };
     assert!(matches!(
         bad.validate(),
-        Err(ScenarioError::NotFinite { ref field, .. }) if field == "simulation.integrator.step"
+        Err(ScenarioError::NotFinite { ref field, .. }) if field == "simulation.step"
     ));
     let mut broken = scenario.clone();
     broken.arm.base = 0.0;
@@ -405,4 +428,179 @@ fn loose_tolerances_are_caught_by_the_guards() {
         }
         assert!(r.summary.arrival_time.is_some(), "{}", r.outcome);
     }
+}
+
+/// paper-rp3 with its obstacle moved inside radius l, onto the arm's way to the target.
+fn base_link_in_the_way(coverage: Coverage) -> Scenario {
+    let mut scenario = paper("paper-rp3");
+    scenario.obstacles[0].ox = 2.6;
+    scenario.obstacles[0].oy = 1.5;
+    scenario.coverage = coverage;
+    scenario
+}
+
+#[test]
+fn a_base_link_collision_is_the_verdict_under_the_papers_coverage_and_none_under_the_default() {
+    let prismatic = base_link_in_the_way(Coverage::Prismatic);
+    let r = simulate(&prismatic, &Settings::default()).unwrap();
+    // The controller arrives; the physical arm went through the obstacle on the way.
+    assert!(
+        matches!(r.outcome, Outcome::Arrived { .. }),
+        "{}",
+        r.outcome
+    );
+    assert_eq!(r.class(), OutcomeClass::Collided);
+    assert!(r.class().is_unsafe() && !r.class().is_success());
+    let [collision] = r.summary.collisions[..] else {
+        panic!("one collision expected: {:?}", r.summary.collisions);
+    };
+    assert_eq!((collision.obstacle, collision.part), (0, ArmPart::Base));
+    // The base link sweeps through the obstacle's centre: penetration ro = 0.5 (to 0.1 %).
+    assert!((collision.depth - 0.5).abs() < 1e-3, "{collision:?}");
+    assert!(!collision.ongoing && collision.start < collision.deepest_at);
+    assert!(collision.deepest_at < collision.end);
+    let closest = r.summary.min_clearance[0];
+    assert_eq!(closest.part, ArmPart::Base);
+    assert_eq!(closest.clearance, -collision.depth);
+    assert!(
+        r.headline()
+            .starts_with("COLLIDED: the base link crossed obstacle 0")
+    );
+    assert!(
+        r.warnings.iter().any(|w| matches!(
+            w,
+            lbcs::ScenarioWarning::UnprotectedBaseLink { obstacle: 0, .. }
+        )),
+        "{:?}",
+        r.warnings
+    );
+
+    // The default coverage protects the whole arm: no collision, whatever the outcome.
+    let mut default = base_link_in_the_way(Coverage::Prismatic);
+    default.coverage = Coverage::default();
+    assert_eq!(default.coverage, Coverage::WholeArm);
+    let r = simulate(&default, &Settings::default()).unwrap();
+    assert!(
+        r.summary.collisions.is_empty(),
+        "{:?}",
+        r.summary.collisions
+    );
+    assert!(r.summary.min_clearance[0].clearance > 0.0);
+    assert_ne!(r.class(), OutcomeClass::Collided);
+}
+
+#[test]
+fn a_large_step_cannot_jump_over_an_obstacle_unseen() {
+    // RK4 with h = 40 takes the base link across the obstacle within a few steps; the accepted
+    // states may all be clear of it, the interpolant between them is not.
+    let prismatic = base_link_in_the_way(Coverage::Prismatic);
+    let settings = Settings {
+        integrator: Integrator::Rk4 { step: 40.0 },
+        recording: Recording::EveryStep,
+        t_final: 400.0,
+        ..Settings::default()
+    };
+    let r = simulate(&prismatic, &settings).unwrap();
+    assert_eq!(r.class(), OutcomeClass::Collided, "{:?}", r.summary);
+    assert!(r.stats.audit_samples > 0);
+    assert!(
+        r.summary.collisions[0].depth > 0.4,
+        "{:?}",
+        r.summary.collisions
+    );
+}
+
+#[test]
+fn the_papers_arrival_times_are_unchanged() {
+    for (name, expected) in [("paper-rp3", 1509.23), ("paper-rp4", 9026.10)] {
+        let r = simulate(&paper(name), &Settings::default()).unwrap();
+        let time = arrival(&r);
+        assert!((time - expected).abs() < 0.005, "{name}: {time}");
+        assert_eq!(r.class(), OutcomeClass::Arrived);
+        assert_eq!(
+            r.summary.final_time, time,
+            "the run ends at the located arrival"
+        );
+        assert!((r.summary.final_distance - 0.1).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn a_recording_that_could_exhaust_memory_is_refused_before_the_run() {
+    for (record_every, t_final) in [(1e-9, 100.0), (5e-324, 100.0), (1.0, 1e20)] {
+        let settings = Settings {
+            recording: Recording::Every(record_every),
+            t_final,
+            ..Settings::default()
+        };
+        match simulate(&paper("paper-rp3"), &settings) {
+            Err(ScenarioError::MemoryLimit {
+                estimate, limit, ..
+            }) => {
+                assert!(estimate > limit as f64);
+                assert_eq!(limit, Settings::DEFAULT_MEMORY_LIMIT);
+            }
+            other => panic!("{record_every}, {t_final}: {other:?}"),
+        }
+    }
+    // Every step, bounded by max_steps.
+    let settings = Settings {
+        recording: Recording::EveryStep,
+        max_steps: u64::MAX,
+        ..Settings::default()
+    };
+    let error = simulate(&paper("paper-rp3"), &settings).unwrap_err();
+    assert!(
+        error.to_string().contains("simulation.memory_limit"),
+        "{error}"
+    );
+    // Raising the limit is the documented fix.
+    let settings = Settings {
+        recording: Recording::Every(1e-3),
+        t_final: 10.0,
+        memory_limit: 1 << 20,
+        ..Settings::default()
+    };
+    assert!(matches!(
+        simulate(&paper("paper-rp3"), &settings),
+        Err(ScenarioError::MemoryLimit { .. })
+    ));
+}
+
+#[test]
+fn unattainable_tolerances_are_errors_and_a_stiff_start_underflows_with_its_own_outcome() {
+    let tight = Settings {
+        integrator: Integrator::DormandPrince {
+            rtol: 1e-300,
+            atol: 1e-300,
+            initial_step: 0.1,
+            max_step: 100.0,
+        },
+        ..Settings::default()
+    };
+    let error = simulate(&paper("paper-rp3"), &tight).unwrap_err();
+    assert!(
+        matches!(error, ScenarioError::Unattainable { ref field, .. } if field == "simulation.rtol"),
+        "{error}"
+    );
+    // A link a hair's breadth from its barrier, with tolerances at the edge of f64.
+    let mut stiff = paper("paper-rp3");
+    stiff.initial.r[2] = 2.5 - 1e-6;
+    let settings = Settings {
+        integrator: Integrator::DormandPrince {
+            rtol: 1e-13,
+            atol: 1e-300,
+            initial_step: 0.1,
+            max_step: 100.0,
+        },
+        ..Settings::default()
+    };
+    let r = simulate(&stiff, &settings).unwrap();
+    assert!(
+        matches!(r.outcome, Outcome::StepSizeUnderflow { .. }),
+        "{}",
+        r.outcome
+    );
+    assert_eq!(r.class(), OutcomeClass::IntegrationFailed);
+    assert!(r.summary.final_value.is_finite());
 }

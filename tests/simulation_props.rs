@@ -1,7 +1,7 @@
 //! Property test: over random valid scenarios, every accepted state is inside the domain and every
 //! run ends with an outcome. `PROPTEST_CASES` sets the number of cases (default 32).
 
-use lbcs::simulation::{Integrator, Outcome, Recording, Settings, simulate};
+use lbcs::simulation::{Integrator, Outcome, OutcomeClass, Recording, Settings, simulate};
 use lbcs::{Arm, Coverage, Gains, JointState, Obstacle, Scenario, Target};
 use proptest::prelude::*;
 
@@ -128,11 +128,32 @@ proptest! {
             for (&r, &r_max) in s.r.iter().zip(&scenario.arm.r_max) {
                 prop_assert!(r > 0.0 && r < r_max, "link outside its travel: {:?}", s);
             }
-            prop_assert!(s.clearance.iter().all(|&c| c > 0.0), "touches an obstacle: {:?}", s);
+            // The barrier keeps the whole physical arm clear when it covers the whole arm.
+            let whole = scenario.coverage == Coverage::WholeArm;
+            prop_assert!(!whole || s.clearance.iter().all(|&c| c > 0.0), "touches an obstacle: {:?}", s);
+            // The audit's closest approach bounds every accepted state's clearance exactly, and
+            // an interpolated sample's to its tolerance (0.1 %), both up to rounding.
+            let slack = if every_step { 0.0 } else { 1e-3 };
+            for (&c, closest) in s.clearance.iter().zip(&run.summary.min_clearance) {
+                prop_assert!(
+                    closest.clearance <= c + slack * c.abs() + 1e-12 * (1.0 + c.abs()),
+                    "{:?} above the sample's {}", closest, c
+                );
+            }
             prop_assert!(s.value.is_finite() && s.value >= 0.0 && s.l_dot <= 0.0, "{:?}", s);
         }
         let summary = &run.summary;
-        prop_assert!(summary.min_clearance.iter().all(|&c| c > 0.0), "{:?}", summary);
+        // A collision is recorded exactly when the closest approach is a penetration, and it is
+        // the verdict.
+        let touched = summary.min_clearance.iter().any(|c| c.clearance <= 0.0);
+        prop_assert_eq!(touched, !summary.collisions.is_empty(), "{:?}", summary);
+        prop_assert_eq!(touched, run.class() == OutcomeClass::Collided);
+        // With whole-arm coverage and the default tolerances the arm never touches. A fixed RK4
+        // step, or DP with loose tolerances, may jump across a thin obstacle between two clear
+        // states, stage by stage inside the domain: the audit sees that on the interpolant.
+        if scenario.coverage == Coverage::WholeArm && integrator == Integrator::default() {
+            prop_assert!(!touched, "{:?}", summary);
+        }
         prop_assert!(summary.min_retraction > 0.0 && summary.min_extension > 0.0);
         prop_assert!(summary.final_value.is_finite());
         let last = run.trajectory.last().expect("the final sample");

@@ -151,8 +151,14 @@ fn a_start_pose_inside_or_touching_an_obstacle_is_rejected() {
     ));
 }
 
+fn warnings_of(scenario: &Scenario) -> Vec<ScenarioWarning> {
+    scenario
+        .validate()
+        .expect("a feasibility problem is a warning, not an error")
+}
+
 #[test]
-fn an_obstacle_over_the_base_is_rejected() {
+fn an_obstacle_over_the_base_is_a_warning_and_an_error_only_once_it_covers_the_start() {
     let mut s = rp3();
     s.obstacles.push(Obstacle {
         ox: 0.3,
@@ -160,41 +166,68 @@ fn an_obstacle_over_the_base_is_rejected() {
         ro: 0.5,
         beta: 0.01,
     });
-    assert_eq!(
+    // The paper's coverage ignores the base link: L is defined, the physical arm is not safe.
+    assert!(warnings_of(&s).contains(&ScenarioWarning::ObstacleOverBase { obstacle: 1 }));
+    // Covering the whole arm, the start itself is inside the obstacle: outside the domain.
+    s.coverage = Coverage::WholeArm;
+    assert!(matches!(
         error_of(&s),
-        ScenarioError::ObstacleOverBase { obstacle: 1 }
-    );
+        ScenarioError::StartInsideObstacle { obstacle: 1, .. }
+    ));
 }
 
 #[test]
-fn an_unreachable_target_is_rejected() {
+fn an_unreachable_target_is_a_warning() {
     // Too close: inside the revolute link's length l = 4.
     let mut s = rp3();
     s.target.a = 1.0;
     s.target.b = 1.0;
     assert!(matches!(
-        error_of(&s),
-        ScenarioError::TargetUnreachable { min, max, .. } if min == 4.0 && max == 11.5
+        warnings_of(&s)[0],
+        ScenarioWarning::TargetUnreachable { min, max, .. } if min == 4.0 && max == 11.5
     ));
     // Too far: beyond l + Σ r_max = 11.5.
     let mut s = rp3();
     s.target.a = 12.0;
     s.target.b = 0.0;
-    assert!(matches!(
-        error_of(&s),
-        ScenarioError::TargetUnreachable { distance, .. } if distance == 12.0
-    ));
+    let warning = warnings_of(&s)[0].clone();
+    assert!(
+        matches!(warning, ScenarioWarning::TargetUnreachable { distance, .. } if distance == 12.0)
+    );
+    assert_eq!(warning.field(), "target");
+    assert!(warning.to_string().contains("outside the arm's reach"));
 }
 
 #[test]
-fn a_target_inside_an_obstacle_is_rejected() {
+fn a_target_inside_an_obstacle_is_a_warning() {
     let mut s = rp3();
     s.obstacles[0].ox = 3.6;
     s.obstacles[0].oy = 3.4;
-    assert_eq!(
-        error_of(&s),
-        ScenarioError::TargetInsideObstacle { obstacle: 0 }
-    );
+    assert!(warnings_of(&s).contains(&ScenarioWarning::TargetInsideObstacle { obstacle: 0 }));
+}
+
+#[test]
+fn gains_that_overflow_l_or_the_control_law_are_errors_naming_the_gain() {
+    type Spoil = fn(&mut Scenario);
+    let cases: [(&str, Spoil); 5] = [
+        ("gains.alpha", |s| s.gains.alpha = 1e308),
+        ("gains.gamma[1]", |s| s.gains.gamma[1] = 1e308),
+        ("obstacles[0].beta", |s| s.obstacles[0].beta = 1e308),
+        ("gains.mu", |s| s.gains.mu = 1e308),
+        ("gains.phi[2]", |s| s.gains.phi[2] = f64::MAX),
+    ];
+    for (field, spoil) in cases {
+        let mut s = rp3();
+        spoil(&mut s);
+        match error_of(&s) {
+            ScenarioError::Overflow { field: got, .. } => assert_eq!(got, field),
+            other => panic!("{field}: expected Overflow, got {other:?}"),
+        }
+    }
+    // Large but harmless.
+    let mut s = rp3();
+    s.gains.alpha = 1e100;
+    assert!(s.validate().is_ok());
 }
 
 #[test]
@@ -255,6 +288,26 @@ fn errors_name_the_field_and_the_reason() {
         "gains.gamma[1] = -3 must be positive"
     );
     let mut s = rp3();
-    s.target.a = 20.0;
-    assert!(error_of(&s).to_string().contains("outside the arm's reach"));
+    s.arm.r_max[2] = f64::NAN;
+    assert_eq!(
+        error_of(&s).to_string(),
+        "arm.r_max[2] = NaN is not a finite number"
+    );
+}
+
+#[test]
+fn the_controller_of_a_model_needs_only_its_numbers() {
+    // A start outside the domain and an unreachable target: the model is still defined.
+    let mut s = rp3();
+    s.initial.r[0] = 9.0;
+    s.target.a = 30.0;
+    assert!(s.validate().is_err());
+    let controller = s.controller().expect("the model is defined");
+    assert!(controller.control(0.0, &[0.7, 0.6, 0.5]).is_ok());
+    // A bad number is still an error, with the file's field path.
+    s.gains.upsilon[1] = -1.0;
+    assert_eq!(
+        s.controller().unwrap_err().to_string(),
+        "gains.upsilon[1] = -1 must be positive"
+    );
 }

@@ -45,8 +45,7 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
     } else {
         IntegratorName::default()
     };
-    let mut settings = Settings::default();
-    settings.integrator = match overrides.integrator.or(file.integrator).unwrap_or(implied) {
+    let integrator = match overrides.integrator.or(file.integrator).unwrap_or(implied) {
         IntegratorName::Rk4 => {
             let dp_only = [
                 ("rtol", rtol),
@@ -86,6 +85,10 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
                 max_step: max_step.unwrap_or(max0),
             }
         }
+    };
+    let mut settings = Settings {
+        integrator,
+        ..Settings::default()
     };
     let set = |target: &mut f64, value: Option<f64>| {
         if let Some(value) = value {

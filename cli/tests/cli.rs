@@ -126,7 +126,10 @@ fn simulate_small_file_writes_data_and_figures() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(summary["outcome"]["kind"].is_string());
     assert!(summary["stats"]["gradient_evaluations"].as_u64().unwrap() > 0);
-    assert_eq!(summary["min_clearance"].as_array().unwrap().len(), 1);
+    assert_eq!(
+        summary["audit"]["min_clearance"].as_array().unwrap().len(),
+        1
+    );
 
     // arm.svg: one polyline per snapshot arm, a circle per obstacle and one for the target.
     let svg = parse_svg(&out.join("arm.svg"));
@@ -201,7 +204,8 @@ fn simulate_command_line_overrides_the_file() {
         "--t-final",
         "3",
     ]);
-    assert_exit(&output, 0);
+    // The time limit comes before arrival: the run ended short of the target.
+    assert_exit(&output, 3);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["settings"]["integrator"]["step"], 0.5);
@@ -279,15 +283,18 @@ fn simulate_file_and_builtin_together_is_a_usage_error() {
 }
 
 #[test]
-fn simulate_rejects_an_unreachable_target() {
+fn simulate_with_an_unreachable_target_warns_and_ends_short() {
     let path = scenario_file(
         "far.toml",
         &SMALL.replace("a = 1.2\nb = 1.2", "a = 5.0\nb = 5.0"),
     );
-    let output = lbcs(&["simulate", p(&path), "--out", p(&temp_dir("far"))]);
-    assert_exit(&output, 1);
-    assert_clean_error(&output);
-    assert!(stderr(&output).contains("reach"), "{}", stderr(&output));
+    let output = lbcs(&["simulate", "-q", p(&path), "--out", p(&temp_dir("far"))]);
+    assert_exit(&output, 3);
+    assert!(
+        stderr(&output).contains("lbcs: warning: small: target:"),
+        "{}",
+        stderr(&output)
+    );
 }
 
 #[test]
@@ -543,12 +550,17 @@ fn eval_stdin_answers_one_line_per_state() {
 }
 
 #[test]
-fn eval_stdin_stops_at_a_bad_line_and_names_it() {
-    let input = "{\"theta\": 0.0, \"r\": [0.5, 0.5]}\n{\"theta\": 0.0}\n";
+fn eval_stdin_answers_a_bad_line_with_an_error_and_goes_on() {
+    let input = "{\"theta\": 0.0, \"r\": [0.5, 0.5]}\n{\"theta\": 0.0}\n{\"theta\": 0.1, \"r\": [0.5, 0.5]}\n";
     let output = lbcs_with_stdin(&["eval", p(&data("small.toml")), "--stdin"], input);
     assert_exit(&output, 1);
-    assert!(stderr(&output).contains("line 2"), "{}", stderr(&output));
-    assert_eq!(stdout(&output).lines().count(), 1);
+    let lines: Vec<serde_json::Value> = stdout(&output)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    assert_eq!(lines[1]["error"]["kind"], "parse");
+    assert!(lines[2]["L"].is_number());
 }
 
 #[test]
@@ -670,7 +682,8 @@ fn check_prints_every_error_and_fails() {
     let output = lbcs(&["check", p(&scenario_file("bad.toml", &bad))]);
     assert_exit(&output, 1);
     let text = stdout(&output);
-    assert!(text.contains("error: target"), "{text}");
+    // The unreachable target is a warning; the start inside an obstacle is the error.
+    assert!(text.contains("warning: target"), "{text}");
     assert!(text.contains("error: obstacles[0]"), "{text}");
 }
 

@@ -2,13 +2,19 @@
 //! accepted state and between them, whatever the controller's coverage.
 //!
 //! At each accepted state the clearance of every (obstacle, part) pair is exact
-//! ([`crate::geometry`]). Between two audited states `a`, `b` of the interpolant, every point of a
-//! part moves by at most `D = max(|Δstart|, |Δend|) + end·|Δθ|` along the chord, so the clearance
-//! cannot fall below `(c_a + c_b − D)/2` there. With a safety factor of 2 on `D` (the path may be
-//! longer than its chord), an interval is bisected while that bound leaves room for a collision not
-//! yet seen, for a sign change to locate, or for a new closest approach; at most [`MAX_DEPTH`]
-//! times. A large step therefore cannot jump over an obstacle unseen, and the cost is one test per
-//! pair on every step that stays clear.
+//! ([`crate::geometry`]). Inside a step the state is the integrator's interpolant, a polynomial in
+//! the step fraction `s`, whose coordinates have speed bounds `|θ'(s)| ≤ M_θ`, `|r_j'(s)| ≤ M_j`
+//! ([`Interpolant::speed_bounds`]). A point of part `k` (the span `[start, end]` along the arm)
+//! then moves at most `L_k = E_k + end_max·M_θ` per unit `s`, with `E_k = Σ_{j ≤ k} M_j` the
+//! bound on the speed of its ends; so its clearance is `L_k`-Lipschitz in `s`, and between two
+//! audited states `a`, `b` it cannot fall below `(c_a + c_b − L_k (s_b − s_a))/2`.
+//!
+//! An interval is bisected while that bound leaves room for a collision not yet seen or holds a
+//! contact's start or end to locate (in time order, for the collision intervals), and, best first,
+//! while it leaves room for an approach more than 0.1 % closer than the closest seen; down to
+//! displacements of 1e-9, at most [`MAX_DEPTH`] levels, within a budget of states per pair and
+//! step. A large step therefore cannot jump over an obstacle unseen, and a step that stays clear
+//! costs one test per pair.
 
 use crate::geometry::{ArmPart, part_span, span_clearance};
 use crate::simulation::interpolant::Interpolant;
@@ -20,9 +26,6 @@ pub const MAX_COLLISIONS: usize = 1024;
 
 /// How many times an interval of a step may be halved: locates a contact to 2⁻³⁰ of its step.
 const MAX_DEPTH: u32 = 30;
-
-/// The safety factor on the chord's displacement bound.
-const PATH_FACTOR: f64 = 2.0;
 
 /// Displacements below this (in length units) are not resolved further.
 const RESOLUTION: f64 = 1e-9;
@@ -37,14 +40,31 @@ const BUDGET: u32 = 256;
 /// The most interpolated states the search for the closest approach examines per pair and step.
 const SEARCH_BUDGET: usize = 64;
 
-/// One audited state of one (obstacle, part) pair.
+/// One audited state of one (obstacle, part) pair: its fraction of the step and its clearance.
 #[derive(Clone, Copy, Debug)]
 struct Node {
-    /// Fraction of the step.
     s: f64,
-    theta: f64,
-    span: (f64, f64),
     clearance: f64,
+}
+
+/// The pair being audited and the Lipschitz constant of its clearance in `s` over this step.
+#[derive(Clone, Copy, Debug)]
+struct Pair {
+    obstacle: usize,
+    part: usize,
+    lipschitz: f64,
+}
+
+impl Pair {
+    /// How far the part can move between `a` and `b`.
+    fn moved(&self, a: &Node, b: &Node) -> f64 {
+        self.lipschitz * (b.s - a.s)
+    }
+
+    /// The lowest clearance the part can have between `a` and `b`.
+    fn lower_bound(&self, a: &Node, b: &Node) -> f64 {
+        0.5 * (a.clearance + b.clearance - self.moved(a, b))
+    }
 }
 
 /// Whether a pair is in contact now, and where its collision is recorded.
@@ -58,11 +78,10 @@ enum Contact {
 /// The audit's running record.
 pub(super) struct Audit<'a> {
     scenario: &'a Scenario,
-    /// θ at the last audited state.
-    theta: f64,
-    /// Per part, its span at the last audited state, and at the new one.
+    /// Per part, its span at the last audited state.
     spans: Vec<(f64, f64)>,
-    next_spans: Vec<(f64, f64)>,
+    /// Per coordinate, the interpolant's speed bound over the current step.
+    speeds: Vec<f64>,
     /// Per (obstacle, part), the clearance at the last audited state.
     clearances: Vec<f64>,
     contact: Vec<Contact>,
@@ -75,19 +94,9 @@ pub(super) struct Audit<'a> {
     budget: u32,
     /// The open intervals of the search for the closest approach (capacity `SEARCH_BUDGET + 2`).
     queue: Vec<(Node, Node)>,
+    /// Per part, the Lipschitz constant of its clearance over the current step.
+    lipschitz: Vec<f64>,
     scratch: Vec<f64>,
-}
-
-/// A bound on how far any point of the part moved from `a` to `b` (with the path's safety factor).
-fn moved(a: &Node, b: &Node) -> f64 {
-    PATH_FACTOR
-        * ((b.span.0 - a.span.0).abs().max((b.span.1 - a.span.1).abs())
-            + a.span.1.max(b.span.1) * (b.theta - a.theta).abs())
-}
-
-/// The lowest clearance the part can have between `a` and `b`.
-fn lower_bound(a: &Node, b: &Node) -> f64 {
-    0.5 * (a.clearance + b.clearance - moved(a, b))
 }
 
 /// Each part's span along the arm at extensions `r`, from the base outwards.
@@ -107,9 +116,9 @@ impl<'a> Audit<'a> {
         let pairs = parts * scenario.obstacles.len();
         let mut audit = Audit {
             scenario,
-            theta: y[0],
             spans: vec![(0.0, 0.0); parts],
-            next_spans: vec![(0.0, 0.0); parts],
+            speeds: vec![0.0; y.len()],
+            lipschitz: vec![0.0; parts],
             clearances: vec![f64::INFINITY; pairs],
             contact: vec![Contact::Clear; pairs],
             min: vec![
@@ -133,7 +142,12 @@ impl<'a> Audit<'a> {
             for p in 0..parts {
                 let c = span_clearance(&pose, audit.spans[p], obstacle);
                 audit.clearances[i * parts + p] = c;
-                audit.visit(i, p, 0.0, c);
+                let pair = Pair {
+                    obstacle: i,
+                    part: p,
+                    lipschitz: 0.0,
+                };
+                audit.visit(pair, 0.0, c);
             }
         }
         audit
@@ -144,128 +158,118 @@ impl<'a> Audit<'a> {
     pub fn step(&mut self, path: &Interpolant<'_>, t0: f64, s_end: f64, y_end: &[f64]) {
         let scenario = self.scenario;
         let parts = self.spans.len();
-        spans_into(scenario.arm.base, &y_end[1..], &mut self.next_spans);
+        self.bound_speeds(path);
+        spans_into(scenario.arm.base, &y_end[1..], &mut self.spans);
         let pose = Pose::new(y_end[0], scenario.arm.base, &y_end[1..]);
         for (i, obstacle) in scenario.obstacles.iter().enumerate() {
             for p in 0..parts {
-                let pair = i * parts + p;
+                let slot = i * parts + p;
+                let pair = Pair {
+                    obstacle: i,
+                    part: p,
+                    lipschitz: self.lipschitz[p],
+                };
                 let a = Node {
                     s: 0.0,
-                    theta: self.theta,
-                    span: self.spans[p],
-                    clearance: self.clearances[pair],
+                    clearance: self.clearances[slot],
                 };
-                let span = self.next_spans[p];
-                let clearance = span_clearance(&pose, span, obstacle);
+                let clearance = span_clearance(&pose, self.spans[p], obstacle);
                 let b = Node {
                     s: s_end,
-                    theta: y_end[0],
-                    span,
                     clearance,
                 };
-                self.budget = BUDGET;
-                self.scan((i, p), path, t0, a, b, 0);
-                self.search((i, p), path, t0, a, b);
-                self.clearances[pair] = clearance;
+                self.audit_pair(pair, path, t0, a, b);
+                self.clearances[slot] = clearance;
             }
         }
-        self.theta = y_end[0];
-        std::mem::swap(&mut self.spans, &mut self.next_spans);
+    }
+
+    /// Each part's Lipschitz constant over the step of `path`, from the spans at its start.
+    fn bound_speeds(&mut self, path: &Interpolant<'_>) {
+        path.speed_bounds(&mut self.speeds);
+        let (theta_speed, link_speeds) = (self.speeds[0], &self.speeds[1..]);
+        let base = self.scenario.arm.base;
+        self.lipschitz[0] = base * theta_speed;
+        let mut end_speed = 0.0;
+        for (k, &speed) in link_speeds.iter().enumerate() {
+            end_speed += speed;
+            let farthest = self.spans[k + 1].1.abs() + end_speed;
+            self.lipschitz[k + 1] = end_speed + farthest * theta_speed;
+        }
     }
 
     /// Visits the states strictly after `a` up to `b`, in time order, bisecting where a collision
     /// may hide or a contact's start or end is to be located.
-    fn scan(
-        &mut self,
-        (i, p): (usize, usize),
-        path: &Interpolant<'_>,
-        t0: f64,
-        a: Node,
-        b: Node,
-        depth: u32,
-    ) {
+    fn scan(&mut self, pair: Pair, path: &Interpolant<'_>, t0: f64, a: Node, b: Node, depth: u32) {
         let (clear_a, clear_b) = (a.clearance > 0.0, b.clearance > 0.0);
-        let split = clear_a != clear_b || (clear_a && clear_b && lower_bound(&a, &b) <= 0.0);
-        if split && depth < MAX_DEPTH && self.budget > 0 && moved(&a, &b) > RESOLUTION {
+        let split = clear_a != clear_b || (clear_a && clear_b && pair.lower_bound(&a, &b) <= 0.0);
+        if split && depth < MAX_DEPTH && self.budget > 0 && pair.moved(&a, &b) > RESOLUTION {
             self.budget -= 1;
-            let mid = self.node_at(i, p, path, 0.5 * (a.s + b.s));
-            self.scan((i, p), path, t0, a, mid, depth + 1);
-            self.scan((i, p), path, t0, mid, b, depth + 1);
+            let mid = self.node_at(pair, path, 0.5 * (a.s + b.s));
+            self.scan(pair, path, t0, a, mid, depth + 1);
+            self.scan(pair, path, t0, mid, b, depth + 1);
         } else {
-            self.visit(i, p, t0 + b.s * path.h, b.clearance);
+            self.visit(pair, t0 + b.s * path.h, b.clearance);
         }
     }
 
+    /// Audits one pair over `a..b`: first the search for its closest approach, whose states
+    /// partition the interval, then the scan of the pieces in time order.
+    fn audit_pair(&mut self, pair: Pair, path: &Interpolant<'_>, t0: f64, a: Node, b: Node) {
+        self.search(pair, path, a, b);
+        let mut pieces = std::mem::take(&mut self.queue);
+        pieces.sort_unstable_by(|x, y| x.0.s.total_cmp(&y.0.s));
+        self.budget = BUDGET;
+        for &(a, b) in &pieces {
+            self.scan(pair, path, t0, a, b, 0);
+        }
+        self.queue = pieces;
+    }
+
     /// Best-first branch and bound for a closer approach inside `a..b`: bisects the interval with
-    /// the lowest bound while that bound is more than the tolerance below the closest seen.
-    fn search(
-        &mut self,
-        (i, p): (usize, usize),
-        path: &Interpolant<'_>,
-        t0: f64,
-        a: Node,
-        b: Node,
-    ) {
+    /// the lowest bound while that bound is more than the tolerance below the closest seen. Leaves
+    /// the pieces in `queue`; what they show is recorded by the scan.
+    fn search(&mut self, pair: Pair, path: &Interpolant<'_>, a: Node, b: Node) {
         self.queue.clear();
         self.queue.push((a, b));
+        let mut closest = (self.min[pair.obstacle].clearance)
+            .min(a.clearance)
+            .min(b.clearance);
         for _ in 0..SEARCH_BUDGET {
             let lowest = (self.queue.iter().enumerate())
-                .filter(|(_, (a, b))| moved(a, b) > RESOLUTION)
-                .map(|(k, (a, b))| (k, lower_bound(a, b)))
+                .filter(|(_, (a, b))| pair.moved(a, b) > RESOLUTION)
+                .map(|(k, (a, b))| (k, pair.lower_bound(a, b)))
                 .min_by(|x, y| x.1.total_cmp(&y.1));
-            let closest = self.min[i].clearance;
             let tolerance = RESOLUTION + RELATIVE_TOLERANCE * closest.abs();
             let Some((k, _)) = lowest.filter(|&(_, bound)| bound < closest - tolerance) else {
                 return;
             };
             let (a, b) = self.queue.swap_remove(k);
-            let mid = self.node_at(i, p, path, 0.5 * (a.s + b.s));
-            self.closer(i, p, t0 + mid.s * path.h, mid.clearance);
+            let mid = self.node_at(pair, path, 0.5 * (a.s + b.s));
+            closest = closest.min(mid.clearance);
             self.queue.push((a, mid));
             self.queue.push((mid, b));
         }
     }
 
-    /// A clearance found by the search: a closer approach, and a deeper point of a collision.
-    fn closer(&mut self, i: usize, p: usize, t: f64, clearance: f64) {
-        let part = ArmPart::from_index(p);
-        if clearance < self.min[i].clearance {
-            self.min[i] = ClosestApproach {
-                clearance,
-                time: t,
-                part,
-            };
-        }
-        let deepest = self
-            .collisions
-            .iter_mut()
-            .rev()
-            .find(|c| c.obstacle == i && c.part == part && c.start <= t && t <= c.end);
-        if let Some(collision) = deepest.filter(|c| -clearance > c.depth) {
-            collision.depth = -clearance;
-            collision.deepest_at = t;
-        }
-    }
-
     /// The pair's node at fraction `s` of the step.
-    fn node_at(&mut self, i: usize, p: usize, path: &Interpolant<'_>, s: f64) -> Node {
+    fn node_at(&mut self, pair: Pair, path: &Interpolant<'_>, s: f64) -> Node {
         self.samples += 1;
-        self.budget -= 1;
         path.at(s, &mut self.scratch);
         let base = self.scenario.arm.base;
         let (theta, r) = (self.scratch[0], &self.scratch[1..]);
-        let span = part_span(base, r, ArmPart::from_index(p));
+        let span = part_span(base, r, ArmPart::from_index(pair.part));
         let pose = Pose::new(theta, base, r);
+        let obstacle = &self.scenario.obstacles[pair.obstacle];
         Node {
             s,
-            theta,
-            span,
-            clearance: span_clearance(&pose, span, &self.scenario.obstacles[i]),
+            clearance: span_clearance(&pose, span, obstacle),
         }
     }
 
     /// Folds one audited clearance into the closest approach and the collision intervals.
-    fn visit(&mut self, i: usize, p: usize, t: f64, clearance: f64) {
+    fn visit(&mut self, pair: Pair, t: f64, clearance: f64) {
+        let (i, p) = (pair.obstacle, pair.part);
         let part = ArmPart::from_index(p);
         if clearance < self.min[i].clearance {
             self.min[i] = ClosestApproach {

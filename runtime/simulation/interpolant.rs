@@ -23,4 +23,21 @@ impl Interpolant<'_> {
             *out = y0 + s * (diff + (1.0 - s) * (c3 + s * (c4 + (1.0 - s) * self.dense[i])));
         }
     }
+
+    /// For each coordinate, a bound on `|dy/ds|` over the whole step, `s ∈ [0, 1]`.
+    ///
+    /// In powers of `s` the interpolant is `y0 + (Δ + c₃)s + (c₄ − c₃ + d)s² − (c₄ + 2d)s³ + d s⁴`,
+    /// so `|y'(s)| ≤ |Δ + c₃| + 2|c₄ − c₃ + d| + 3|c₄ + 2d| + 4|d|` on `[0, 1]`.
+    pub fn speed_bounds(&self, out: &mut [f64]) {
+        for (i, out) in out.iter_mut().enumerate() {
+            let diff = self.y1[i] - self.y0[i];
+            let c3 = self.h * self.f0[i] - diff;
+            let c4 = diff - self.h * self.f1[i] - c3;
+            let d = self.dense[i];
+            *out = (diff + c3).abs()
+                + 2.0 * (c4 - c3 + d).abs()
+                + 3.0 * (c4 + 2.0 * d).abs()
+                + 4.0 * d.abs();
+        }
+    }
 }
