@@ -8,6 +8,7 @@ mod eval;
 mod figures;
 mod file;
 mod output;
+mod output_dir;
 mod simulate;
 mod source;
 

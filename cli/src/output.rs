@@ -1,9 +1,7 @@
-//! The output folder (created on demand, protected against overwriting foreign files) and the data
-//! files `trajectory.csv` and `summary.json`.
+//! The data files `trajectory.csv` and `summary.json` (the folder they go into is
+//! [`crate::output_dir`]'s).
 
 use std::fmt::Write as _;
-use std::fs;
-use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use lbcs::Scenario;
@@ -12,89 +10,6 @@ use serde_json::json;
 use crate::error::{CliError, Result};
 use crate::source::Loaded;
 use lbcs::simulation::{Integrator, Outcome, Recording, Run, Settings};
-
-/// The marker that says lbcs wrote the files in a folder, so it may overwrite them.
-pub const MARKER: &str = ".lbcs-output";
-
-/// An output folder that is safe to write into.
-#[derive(Debug)]
-pub struct OutputDir {
-    path: PathBuf,
-    force: bool,
-    owned: bool,
-}
-
-impl OutputDir {
-    /// Creates `path` if needed. Files in it are overwritten later only if the folder carries the
-    /// marker (lbcs wrote it) or `force` is set.
-    pub fn prepare(path: &Path, force: bool) -> Result<OutputDir> {
-        let fail = |what: &str, e: std::io::Error| {
-            CliError::input(format!(
-                "cannot {what} the output folder {}: {e}",
-                path.display()
-            ))
-        };
-        if path.exists() && !path.is_dir() {
-            return Err(CliError::input(format!(
-                "the output path {} exists and is not a folder",
-                path.display()
-            )));
-        }
-        let owned = path.join(MARKER).is_file();
-        fs::create_dir_all(path).map_err(|e| fail("create", e))?;
-        let dir = OutputDir {
-            path: path.to_path_buf(),
-            force,
-            owned,
-        };
-        Ok(dir)
-    }
-
-    /// Writes `name` (text).
-    pub fn write(&self, name: &str, contents: &str) -> Result<PathBuf> {
-        self.write_bytes(name, contents.as_bytes())
-    }
-
-    /// Writes `name`, refusing to replace a file that lbcs did not write unless `--force`.
-    pub fn write_bytes(&self, name: &str, contents: &[u8]) -> Result<PathBuf> {
-        let path = self.path.join(name);
-        if path.exists() && !self.owned && !self.force {
-            return Err(CliError::input(format!(
-                "{} already exists and was not written by lbcs (no {MARKER} in {}); \
-                 use --force to overwrite it, or choose another --out",
-                path.display(),
-                self.path.display()
-            )));
-        }
-        self.mark()?;
-        fs::write(&path, contents)
-            .map_err(|e| CliError::input(format!("cannot write {}: {e}", path.display())))?;
-        Ok(path)
-    }
-
-    /// Marks the folder as lbcs's, before its first file is written.
-    fn mark(&self) -> Result<()> {
-        let marker = self.path.join(MARKER);
-        if marker.is_file() {
-            return Ok(());
-        }
-        fs::write(
-            &marker,
-            "This folder holds output of `lbcs simulate`, which may overwrite its files.\n",
-        )
-        .map_err(|e| CliError::input(format!("cannot write {}: {e}", marker.display())))
-    }
-
-    /// `out/{a, b, c}`, for the summary.
-    pub fn describe(&self, written: &[PathBuf]) -> String {
-        let names: Vec<String> = written
-            .iter()
-            .filter_map(|p| p.file_name())
-            .map(|n| n.to_string_lossy().into_owned())
-            .collect();
-        format!("{}/{{{}}}", self.path.display(), names.join(", "))
-    }
-}
 
 /// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, clearance_1..m, step`
 /// (clearance: the signed distance from the covered arm to obstacle i's edge).

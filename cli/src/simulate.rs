@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use crate::error::{CliError, Result};
 use crate::file::{IntegratorName, SimulationFile};
-use crate::output::OutputDir;
+use crate::output_dir::OutputDir;
 use crate::source::Loaded;
 use crate::{SimulationOverrides, figures};
 use lbcs::simulation::{Integrator, Outcome, Recording, Run, Settings};
@@ -168,37 +168,26 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     } else {
         None
     };
-    let out = OutputDir::prepare(&options.out, options.force)?;
+    // Every name and conflict is decided, and the folder proven writable, before the run.
+    let mut out = OutputDir::plan(&options.out, &output_names(options.png), options.force)?;
+    if !options.quiet {
+        for note in out.notes() {
+            eprintln!("lbcs: note: {note}");
+        }
+    }
 
     let started = Instant::now();
     let run = with_progress(loaded, &settings, options.quiet)?;
     let elapsed = started.elapsed();
 
-    let mut written = Vec::new();
-    written.push(out.write(
-        "trajectory.csv",
-        &crate::output::trajectory_csv(&loaded.scenario, &run),
-    )?);
-    let summary = crate::output::summary_json(loaded, &settings, &run, elapsed)?;
-    written.push(out.write("summary.json", &summary)?);
-    let svgs = [
-        ("arm.svg", figures::arm_svg(loaded, &run)),
-        ("lyapunov.svg", figures::lyapunov_svg(&run)?),
-        ("joints.svg", figures::joints_svg(&loaded.scenario, &run)?),
-    ];
-    for (name, svg) in &svgs {
-        written.push(out.write(name, svg)?);
+    for (name, contents) in output_files(loaded, &settings, &run, elapsed, fonts.as_ref())? {
+        out.write(&name, &contents)?;
     }
-    if let Some(fonts) = &fonts {
-        for (name, svg) in &svgs {
-            let png = figures::svg_to_png(svg, fonts)?;
-            written.push(out.write_bytes(&name.replace(".svg", ".png"), &png)?);
-        }
-    }
+    let written = out.finish()?;
 
     if !options.quiet {
         print_summary(loaded, &settings, &run, elapsed);
-        println!("wrote {}", out.describe(&written));
+        println!("wrote {written}");
     }
     // A run that ends without arriving is still a successful simulation: the outcome is the
     // result. Only a state that leaves the domain (a bug or a too-large step) is an error.
@@ -210,6 +199,54 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
         ))),
         _ => Ok(ExitCode::SUCCESS),
     }
+}
+
+/// The data files `simulate` writes, before its figures.
+const DATA_FILES: [&str; 2] = ["trajectory.csv", "summary.json"];
+
+/// The figures, each also written as PNG with `--png`.
+const FIGURES: [&str; 3] = ["arm.svg", "lyapunov.svg", "joints.svg"];
+
+/// Every file `simulate` writes, in the order [`output_files`] makes them.
+fn output_names(png: bool) -> Vec<String> {
+    let pngs = FIGURES
+        .iter()
+        .filter(|_| png)
+        .map(|f| f.replace(".svg", ".png"));
+    let names = DATA_FILES.iter().chain(&FIGURES).map(|n| n.to_string());
+    names.chain(pngs).collect()
+}
+
+/// The contents of every file in [`output_names`], all made before the first is written.
+fn output_files(
+    loaded: &Loaded,
+    settings: &Settings,
+    run: &Run,
+    elapsed: Duration,
+    fonts: Option<&std::sync::Arc<resvg::usvg::fontdb::Database>>,
+) -> Result<Vec<(String, Vec<u8>)>> {
+    let figures = [
+        figures::arm_svg(loaded, run),
+        figures::lyapunov_svg(run)?,
+        figures::joints_svg(&loaded.scenario, run)?,
+    ];
+    let data = [
+        crate::output::trajectory_csv(&loaded.scenario, run),
+        crate::output::summary_json(loaded, settings, run, elapsed)?,
+    ];
+    let mut files: Vec<(String, Vec<u8>)> = DATA_FILES
+        .iter()
+        .zip(data)
+        .chain(FIGURES.iter().zip(figures.clone()))
+        .map(|(name, text)| (name.to_string(), text.into_bytes()))
+        .collect();
+    if let Some(fonts) = fonts {
+        for (name, svg) in FIGURES.iter().zip(&figures) {
+            let png = figures::svg_to_png(svg, fonts)?;
+            files.push((name.replace(".svg", ".png"), png));
+        }
+    }
+    Ok(files)
 }
 
 /// Runs the simulation, with a progress bar on stderr if it is a terminal and the run takes more

@@ -1,0 +1,428 @@
+//! The output folder, written so that no run can lose data.
+//!
+//! A command first [plans](OutputDir::plan) every file name it will write: every conflict is
+//! found, and the folder is proven writable, before anything is simulated or written. Then each
+//! [`write`](OutputDir::write) goes to a temporary name in the same folder and is renamed into
+//! place, so a final name only ever holds a whole file. The marker [`MARKER`] is written first as
+//! `incomplete` and marked `complete` by [`finish`](OutputDir::finish), so an interrupted run leaves
+//! a folder that says so. The marker records the size and SHA-256 of every file lbcs wrote; a file
+//! that is not recorded, or whose contents changed since, is never replaced without `--force`.
+//! Symbolic links in the folder are never followed or replaced.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::io::{ErrorKind, Read, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::error::{CliError, Result};
+
+/// The marker: says lbcs writes into this folder, whether its last run finished, and what it wrote.
+pub const MARKER: &str = ".lbcs-output";
+
+/// Appended (with a leading dot) to a file's name while it is being written.
+const TEMP_SUFFIX: &str = ".lbcs-tmp";
+
+/// The largest marker lbcs reads; a real one is well under a kilobyte per file.
+const MARKER_LIMIT: u64 = 1 << 20;
+
+/// Enough to recognise a file lbcs wrote: its size and the SHA-256 of its contents.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Fingerprint {
+    size: u64,
+    sha256: String,
+}
+
+impl Fingerprint {
+    fn of(bytes: &[u8]) -> Fingerprint {
+        let digest = Sha256::digest(bytes);
+        Fingerprint {
+            size: bytes.len() as u64,
+            sha256: digest.iter().map(|b| format!("{b:02x}")).collect(),
+        }
+    }
+}
+
+/// Whether the run that last wrote into the folder finished.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum State {
+    Incomplete,
+    Complete,
+}
+
+/// The marker's contents (JSON).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Marker {
+    about: String,
+    generator: String,
+    state: State,
+    /// Every file lbcs wrote here, with the versions it may hold: one, or two while it is being
+    /// replaced (the old until the rename, the new after it).
+    files: BTreeMap<String, Vec<Fingerprint>>,
+}
+
+impl Marker {
+    fn new() -> Marker {
+        Marker {
+            about: "lbcs writes into this folder; it replaces only the files listed here, and \
+                    only while their size and SHA-256 match."
+                .to_string(),
+            generator: format!("lbcs {}", env!("CARGO_PKG_VERSION")),
+            state: State::Incomplete,
+            files: BTreeMap::new(),
+        }
+    }
+}
+
+/// What a name in the folder holds now.
+enum Existing {
+    /// Nothing.
+    Absent,
+    /// A file lbcs wrote, unchanged since.
+    Ours(Fingerprint),
+    /// Something lbcs may not replace: the reason.
+    Refused(String),
+    /// A regular file lbcs did not write or that changed since, replaced because of `--force`.
+    Forced,
+}
+
+/// An output folder whose files have been planned; see the module documentation.
+#[derive(Debug)]
+pub struct OutputDir {
+    path: PathBuf,
+    force: bool,
+    planned: Vec<String>,
+    marker: Marker,
+    notes: Vec<String>,
+    /// The folder did not exist before the plan (it is removed again if nothing was written).
+    created: bool,
+    /// Temporary files of an interrupted run, removed before the first write.
+    stale: Vec<PathBuf>,
+    /// The marker has been written (as incomplete).
+    started: bool,
+    written: Vec<String>,
+}
+
+impl OutputDir {
+    /// The preflight: decides that every one of `names` may be written into `path` (creating the
+    /// folder if missing) and that the folder is writable, or says why not, naming every
+    /// conflict. Nothing in an existing folder is changed.
+    pub fn plan(path: &Path, names: &[String], force: bool) -> Result<OutputDir> {
+        let created = open_folder(path)?;
+        let (previous, notes) = read_marker(path, force)?;
+        let mut dir = OutputDir {
+            path: path.to_path_buf(),
+            force,
+            planned: names.to_vec(),
+            marker: Marker::new(),
+            notes,
+            created,
+            stale: Vec::new(),
+            started: false,
+            written: Vec::new(),
+        };
+        let mut refusals = Vec::new();
+        for name in names {
+            if let Some(reason) = unsafe_name(name) {
+                refusals.push(reason);
+            }
+        }
+        let recorded = previous.files.keys().filter(|name| !names.contains(name));
+        let known: Vec<&String> = names
+            .iter()
+            .chain(recorded)
+            .filter(|name| unsafe_name(name).is_none())
+            .collect();
+        for name in &known {
+            match dir.examine(name, previous.files.get(*name)) {
+                Existing::Ours(print) => {
+                    dir.marker.files.insert(name.to_string(), vec![print]);
+                }
+                // Not ours (any more), but this run does not write it: lbcs forgets it.
+                Existing::Refused(_) if !names.contains(name) => {}
+                Existing::Refused(reason) => refusals.push(reason),
+                Existing::Absent | Existing::Forced => {}
+            }
+        }
+        if !refusals.is_empty() {
+            return Err(CliError::input(format!(
+                "nothing was written: {}",
+                refusals.join("; ")
+            )));
+        }
+        let marker = MARKER.to_string();
+        dir.stale = known
+            .into_iter()
+            .chain([&marker])
+            .map(|name| dir.temporary(name))
+            .filter(|temp| fs::symlink_metadata(temp).is_ok_and(|m| m.is_file() || m.is_symlink()))
+            .collect();
+        dir.probe()?;
+        Ok(dir)
+    }
+
+    /// What the user should know about the folder (a previous run that did not finish).
+    pub fn notes(&self) -> &[String] {
+        &self.notes
+    }
+
+    /// Writes `name`, which must have been planned: to a temporary name, then renamed into place.
+    /// The first write marks the folder incomplete.
+    pub fn write(&mut self, name: &str, contents: &[u8]) -> Result<PathBuf> {
+        if !self.planned.iter().any(|p| p == name) {
+            return Err(CliError::internal(format!(
+                "{name} was not planned for {}",
+                self.path.display()
+            )));
+        }
+        // The folder may have changed while the simulation ran.
+        if let Existing::Refused(reason) = self.examine(name, self.marker.files.get(name)) {
+            let state = if self.started {
+                "; the folder is marked incomplete"
+            } else {
+                ", nothing was written"
+            };
+            return Err(CliError::input(format!("{reason}{state}")));
+        }
+        if !self.started {
+            self.remove_stale_temporaries()?;
+            self.save_marker()?;
+            self.started = true;
+        }
+        let print = Fingerprint::of(contents);
+        let versions = self.marker.files.entry(name.to_string()).or_default();
+        if !versions.contains(&print) {
+            versions.push(print.clone());
+            self.save_marker()?;
+        }
+        let path = self.write_atomically(name, contents)?;
+        self.marker.files.insert(name.to_string(), vec![print]);
+        self.written.push(name.to_string());
+        Ok(path)
+    }
+
+    /// Marks the folder complete, once every planned file is written; returns `dir/{a, b, c}`.
+    pub fn finish(mut self) -> Result<String> {
+        if let Some(missing) = self.planned.iter().find(|n| !self.written.contains(n)) {
+            return Err(CliError::internal(format!(
+                "{missing} was planned for {} but not written",
+                self.path.display()
+            )));
+        }
+        self.marker.state = State::Complete;
+        self.save_marker()?;
+        Ok(format!(
+            "{}/{{{}}}",
+            self.path.display(),
+            self.planned.join(", ")
+        ))
+    }
+
+    /// What `name` holds now, judged against the versions the marker recorded for it.
+    fn examine(&self, name: &str, recorded: Option<&Vec<Fingerprint>>) -> Existing {
+        let path = self.path.join(name);
+        let metadata = match fs::symlink_metadata(&path) {
+            Err(e) if e.kind() == ErrorKind::NotFound => return Existing::Absent,
+            Err(e) => return Existing::Refused(format!("cannot inspect {}: {e}", path.display())),
+            Ok(metadata) => metadata,
+        };
+        if metadata.file_type().is_symlink() {
+            return Existing::Refused(format!(
+                "{} is a symbolic link, which lbcs never follows or replaces \
+                 (remove it, or choose another --out)",
+                path.display()
+            ));
+        }
+        if !metadata.is_file() {
+            return Existing::Refused(format!(
+                "{} exists and is not a regular file (remove it, or choose another --out)",
+                path.display()
+            ));
+        }
+        let versions = recorded.map_or(&[][..], Vec::as_slice);
+        if versions.iter().any(|v| v.size == metadata.len()) {
+            match fs::read(&path) {
+                Ok(bytes) => {
+                    let print = Fingerprint::of(&bytes);
+                    if versions.contains(&print) {
+                        return Existing::Ours(print);
+                    }
+                }
+                Err(e) => {
+                    return Existing::Refused(format!("cannot read {}: {e}", path.display()));
+                }
+            }
+        }
+        if self.force {
+            return Existing::Forced;
+        }
+        let why = if versions.is_empty() {
+            "already exists and was not written by lbcs"
+        } else {
+            "was written by lbcs but has changed since (its size or SHA-256 differs from the \
+             record in .lbcs-output)"
+        };
+        Existing::Refused(format!(
+            "{} {why}; use --force to overwrite it, or choose another --out",
+            path.display()
+        ))
+    }
+
+    /// Creates and removes a file, so that a read-only folder is reported before the run.
+    fn probe(&self) -> Result<()> {
+        let path = self.path.join(format!(".lbcs-write-test{TEMP_SUFFIX}"));
+        let _ = fs::remove_file(&path);
+        fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+            .and_then(|_| fs::remove_file(&path))
+            .map_err(|e| {
+                CliError::input(format!(
+                    "cannot write into the output folder {}: {e}",
+                    self.path.display()
+                ))
+            })
+    }
+
+    /// Removes the temporary files an interrupted run left (lbcs's own names, found by the plan).
+    fn remove_stale_temporaries(&self) -> Result<()> {
+        for temp in &self.stale {
+            fs::remove_file(temp)
+                .or_else(|e| {
+                    if e.kind() == ErrorKind::NotFound {
+                        Ok(())
+                    } else {
+                        Err(e)
+                    }
+                })
+                .map_err(|e| CliError::input(format!("cannot remove {}: {e}", temp.display())))?;
+        }
+        Ok(())
+    }
+
+    fn temporary(&self, name: &str) -> PathBuf {
+        self.path.join(format!(".{name}{TEMP_SUFFIX}"))
+    }
+
+    fn save_marker(&self) -> Result<()> {
+        let mut text = serde_json::to_string_pretty(&self.marker)
+            .map_err(|e| CliError::internal(format!("cannot write the marker: {e}")))?;
+        text.push('\n');
+        self.write_atomically(MARKER, text.as_bytes()).map(|_| ())
+    }
+
+    /// Writes `contents` to a new temporary file beside `name`, syncs it and renames it to `name`
+    /// (a rename replaces a name, never what a link points to).
+    fn write_atomically(&self, name: &str, contents: &[u8]) -> Result<PathBuf> {
+        let temp = self.temporary(name);
+        let path = self.path.join(name);
+        let result = fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&temp)
+            .and_then(|mut file| {
+                file.write_all(contents)?;
+                file.sync_all()
+            })
+            .and_then(|()| fs::rename(&temp, &path));
+        result.map(|()| path.clone()).map_err(|e| {
+            let _ = fs::remove_file(&temp);
+            CliError::input(format!("cannot write {}: {e}", path.display()))
+        })
+    }
+}
+
+impl Drop for OutputDir {
+    /// A folder created by a plan that wrote nothing is removed again (only if still empty).
+    fn drop(&mut self) {
+        if self.created && !self.started {
+            let _ = fs::remove_dir(&self.path);
+        }
+    }
+}
+
+/// A name lbcs will not write whatever the folder holds: one that is not a plain file name, or
+/// is one of lbcs's own (the marker, a temporary file).
+fn unsafe_name(name: &str) -> Option<String> {
+    let plain = !name.is_empty()
+        && name != MARKER
+        && !name.ends_with(TEMP_SUFFIX)
+        && Path::new(name).file_name() == Some(name.as_ref());
+    (!plain).then(|| format!("`{name}` is not a plain file name lbcs may write"))
+}
+
+/// Makes sure `path` is a folder (a link to one is fine), creating it if missing; whether it
+/// was created.
+fn open_folder(path: &Path) -> Result<bool> {
+    let fail = |what: &str, e: std::io::Error| {
+        CliError::input(format!(
+            "cannot {what} the output folder {}: {e}",
+            path.display()
+        ))
+    };
+    match fs::metadata(path) {
+        Ok(metadata) if metadata.is_dir() => Ok(false),
+        Ok(_) => Err(CliError::input(format!(
+            "the output path {} exists and is not a folder",
+            path.display()
+        ))),
+        Err(e) if e.kind() == ErrorKind::NotFound && fs::symlink_metadata(path).is_err() => {
+            fs::create_dir_all(path).map_err(|e| fail("create", e))?;
+            Ok(true)
+        }
+        Err(e) => Err(fail("open", e)),
+    }
+}
+
+/// The folder's marker (an empty one if there is none) and the notes it calls for.
+fn read_marker(dir: &Path, force: bool) -> Result<(Marker, Vec<String>)> {
+    let path = dir.join(MARKER);
+    let refuse = |why: String| {
+        CliError::input(format!(
+            "nothing was written: {} {why}; check the folder and use --force, or choose \
+             another --out",
+            path.display()
+        ))
+    };
+    let metadata = match fs::symlink_metadata(&path) {
+        Err(e) if e.kind() == ErrorKind::NotFound => return Ok((Marker::new(), Vec::new())),
+        Err(e) => return Err(refuse(format!("cannot be inspected ({e})"))),
+        Ok(metadata) => metadata,
+    };
+    if metadata.file_type().is_symlink() || !metadata.is_file() {
+        // Never replaced, not even with --force: lbcs does not write through links.
+        return Err(CliError::input(format!(
+            "{} is not a regular file (a link or a folder); remove it, or choose another --out",
+            path.display()
+        )));
+    }
+    let mut text = String::new();
+    let read = fs::File::open(&path).and_then(|f| f.take(MARKER_LIMIT).read_to_string(&mut text));
+    let parsed = read
+        .map_err(|e| e.to_string())
+        .and_then(|_| serde_json::from_str::<Marker>(&text).map_err(|e| e.to_string()));
+    match parsed {
+        Ok(marker) => {
+            let notes = match marker.state {
+                State::Incomplete => vec![format!(
+                    "the previous run in {} did not finish (its marker says incomplete); \
+                     lbcs replaces the files it recorded there",
+                    dir.display()
+                )],
+                State::Complete => Vec::new(),
+            };
+            Ok((marker, notes))
+        }
+        Err(_) if force => Ok((Marker::new(), Vec::new())),
+        Err(e) => Err(refuse(format!(
+            "is not a marker this lbcs can read (an older lbcs's, which records no files, or \
+             an edited one: {e})"
+        ))),
+    }
+}
