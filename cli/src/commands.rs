@@ -6,6 +6,10 @@ use std::process::ExitCode;
 use crate::error::{CliError, Result};
 use crate::source;
 
+/// The most links `lbcs codegen --n` generates: at 256 the kernels are about 280 kB of source and
+/// take a fraction of a second; generation time and output grow faster than linearly beyond.
+pub const MAX_CODEGEN_LINKS: usize = 256;
+
 /// `lbcs codegen`: the kernel source on stdout, exactly as `build.rs` writes it; `--stats` appends
 /// the op counts as comments, so that the output stays a Rust file.
 pub fn codegen(n: Option<usize>, stats: bool, obstacles: bool) -> Result<ExitCode> {
@@ -22,6 +26,13 @@ pub fn codegen(n: Option<usize>, stats: bool, obstacles: bool) -> Result<ExitCod
                 Vec::new()
             },
         ),
+        (false, Some(n)) if n > MAX_CODEGEN_LINKS => {
+            return Err(CliError::input(format!(
+                "--n {n} is above the limit of {MAX_CODEGEN_LINKS} links for `lbcs codegen`; \
+                 give --n {MAX_CODEGEN_LINKS} or fewer (the library evaluates larger arms with \
+                 its num-dual reference, which needs no generated kernel)"
+            )));
+        }
         (false, Some(n)) => (
             lbcs_codegen::link_kernels(n, &options).map_err(failed)?,
             if stats {

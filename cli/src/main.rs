@@ -139,7 +139,7 @@ struct EvalArgs {
 
 #[derive(Debug, Args)]
 struct CodegenArgs {
-    /// The number of prismatic links.
+    /// The number of prismatic links, 1 to 256.
     #[arg(long, short, required_unless_present = "obstacles")]
     n: Option<usize>,
     /// Also print the kernels' operation counts (as comments after the source).

@@ -619,6 +619,22 @@ fn codegen_rejects_zero_links_and_missing_n() {
     assert_exit(&lbcs(&["codegen"]), 2);
 }
 
+#[test]
+fn codegen_caps_n_and_says_how() {
+    assert_exit(&lbcs(&["codegen", "--n", "256"]), 0);
+    for n in ["257", "100000"] {
+        let output = lbcs(&["codegen", "--n", n]);
+        assert_exit(&output, 1);
+        assert_clean_error(&output);
+        let err = stderr(&output);
+        assert!(err.contains(&format!("--n {n}")), "{err}");
+        assert!(err.contains("--n 256 or fewer"), "{err}");
+        assert!(stdout(&output).is_empty());
+    }
+    let help = stdout(&lbcs(&["codegen", "--help"]));
+    assert!(help.contains("1 to 256"), "{help}");
+}
+
 // ---- scenarios ----
 
 #[test]
