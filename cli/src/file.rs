@@ -8,7 +8,7 @@ use std::fmt;
 use std::path::Path;
 
 use lbcs::{Arm, Coverage, Gains, JointState, Obstacle, Scenario, Target};
-use serde::de::{self, Deserializer, SeqAccess, Visitor};
+use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
 use crate::error::CliError;
@@ -27,19 +27,58 @@ pub struct ScenarioFile {
     #[serde(default)]
     pub coverage: CoverageName,
     /// The arm.
+    #[serde(deserialize_with = "table")]
     pub arm: ArmFile,
     /// The initial joint state.
+    #[serde(deserialize_with = "table")]
     pub initial: InitialFile,
     /// The target disk.
+    #[serde(deserialize_with = "table")]
     pub target: TargetFile,
     /// The gains.
+    #[serde(deserialize_with = "table")]
     pub gains: GainsFile,
     /// The obstacles.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables")]
     pub obstacles: Vec<ObstacleFile>,
     /// How to simulate; every field has a default.
-    #[serde(default, skip_serializing_if = "SimulationFile::is_empty")]
+    #[serde(
+        default,
+        deserialize_with = "table",
+        skip_serializing_if = "SimulationFile::is_empty"
+    )]
     pub simulation: SimulationFile,
+}
+
+/// A table (a TOML table, a JSON object), never a positional list: serde's derive would accept
+/// `target = [1.2, 1.2, 0.05]` as the fields in order, which hides a mistake.
+struct Table<T>(T);
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Table<T> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct TableVisitor<T>(std::marker::PhantomData<T>);
+        impl<'de, T: Deserialize<'de>> Visitor<'de> for TableVisitor<T> {
+            type Value = Table<T>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a table of named fields (not a list)")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Table<T>, A::Error> {
+                T::deserialize(de::value::MapAccessDeserializer::new(map)).map(Table)
+            }
+        }
+        deserializer.deserialize_map(TableVisitor(std::marker::PhantomData))
+    }
+}
+
+fn table<'de, D: Deserializer<'de>, T: Deserialize<'de>>(deserializer: D) -> Result<T, D::Error> {
+    Table::deserialize(deserializer).map(|Table(value)| value)
+}
+
+fn tables<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    deserializer: D,
+) -> Result<Vec<T>, D::Error> {
+    let tables = Vec::<Table<T>>::deserialize(deserializer)?;
+    Ok(tables.into_iter().map(|Table(value)| value).collect())
 }
 
 /// `coverage = "prismatic" | "whole_arm"`.
@@ -263,7 +302,7 @@ impl Format {
         match path.extension().and_then(|e| e.to_str()) {
             Some(e) if e.eq_ignore_ascii_case("toml") => Ok(Format::Toml),
             Some(e) if e.eq_ignore_ascii_case("json") => Ok(Format::Json),
-            _ => Err(CliError::usage(format!(
+            _ => Err(CliError::input(format!(
                 "{}: a scenario file must end in .toml or .json",
                 path.display()
             ))),
@@ -279,20 +318,24 @@ pub fn read(path: &Path) -> Result<ScenarioFile, CliError> {
     parse(&text, format, &path.display().to_string())
 }
 
-/// Parses `text` in `format`; `origin` names the file in errors.
+/// Parses `text` in `format`; `origin` names the file in errors. A leading UTF-8 byte order mark
+/// is ignored in both formats (editors on Windows write one).
 pub fn parse(text: &str, format: Format, origin: &str) -> Result<ScenarioFile, CliError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     match format {
         Format::Toml => {
             let deserializer =
                 toml::Deserializer::parse(text).map_err(|e| toml_error(origin, text, &e, None))?;
-            serde_path_to_error::deserialize(deserializer).map_err(|e| {
-                let path = e.path().to_string();
-                toml_error(origin, text, e.inner(), Some(path))
-            })
+            let file: Table<ScenarioFile> = serde_path_to_error::deserialize(deserializer)
+                .map_err(|e| {
+                    let path = e.path().to_string();
+                    toml_error(origin, text, e.inner(), Some(path))
+                })?;
+            Ok(file.0)
         }
         Format::Json => {
             let mut deserializer = serde_json::Deserializer::from_str(text);
-            let file: ScenarioFile =
+            let Table(file): Table<ScenarioFile> =
                 serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
                     let path = e.path().to_string();
                     let inner = e.into_inner();
@@ -315,11 +358,39 @@ fn toml_error(origin: &str, text: &str, error: &toml::de::Error, path: Option<St
         }
         None => origin.to_string(),
     };
-    CliError::input(format!(
-        "{location}: {}{}",
-        error.message().trim_end(),
-        field_suffix(path)
-    ))
+    let mut message = error.message().trim_end().to_string();
+    if let Some(key) = error
+        .span()
+        .and_then(|span| duplicate(text, &message, span))
+    {
+        message = format!("{message} {key}");
+    }
+    CliError::input(format!("{location}: {message}{}", field_suffix(path)))
+}
+
+/// The name (and table) of a duplicate key or table, which the TOML parser's message leaves out:
+/// the text its span covers, and the `[header]` above it.
+fn duplicate(text: &str, message: &str, span: std::ops::Range<usize>) -> Option<String> {
+    if !message.starts_with("duplicate") {
+        return None;
+    }
+    let key = text.get(span.clone())?.trim();
+    if key.is_empty() || key.contains('\n') || key.len() > 200 {
+        return None;
+    }
+    let before = &text[..span.start];
+    if before.rsplit('\n').next()?.trim_start().starts_with('[') {
+        return Some(format!("`{key}` (the table `[{key}]` is defined twice)"));
+    }
+    let header = before
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|line| line.starts_with('['));
+    Some(match header {
+        Some(header) => format!("`{key}` in `{header}`"),
+        None => format!("`{key}`"),
+    })
 }
 
 fn json_error(origin: &str, error: &serde_json::Error, path: Option<String>) -> CliError {

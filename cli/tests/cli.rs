@@ -373,9 +373,63 @@ fn an_unknown_key_in_json_is_rejected() {
 }
 
 #[test]
-fn a_file_without_a_known_extension_is_a_usage_error() {
+fn a_file_without_a_known_extension_is_an_input_error() {
     let output = lbcs(&["check", p(&scenario_file("scenario.yaml", SMALL))]);
-    assert_exit(&output, 2);
+    assert_exit(&output, 1);
+    assert_clean_error(&output);
+    assert!(stderr(&output).contains(".toml or .json"));
+}
+
+#[test]
+fn a_list_where_a_table_belongs_names_the_field() {
+    let toml = SMALL
+        .replace("[target]\na = 1.2\nb = 1.2\nradius = 0.05\n", "")
+        .replace(
+            "name = \"small\"",
+            "name = \"small\"\ntarget = [1.2, 1.2, 0.05]",
+        );
+    let output = lbcs(&["check", p(&scenario_file("list.toml", &toml))]);
+    assert_exit(&output, 1);
+    let err = stderr(&output);
+    assert!(
+        err.contains("field `target`") && err.contains("list.toml:3:"),
+        "{err}"
+    );
+
+    let json = std::fs::read_to_string(data("small.json"))
+        .unwrap()
+        .replace(
+            "{\"base\": 1.0, \"r_max\": [1.0, 1.0]}",
+            "[1.0, [1.0, 1.0]]",
+        );
+    let output = lbcs(&["check", p(&scenario_file("list.json", &json))]);
+    assert_exit(&output, 1);
+    let err = stderr(&output);
+    assert!(
+        err.contains("field `arm`") && err.contains("list.json:3:"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_duplicate_toml_key_is_named_with_its_table() {
+    let toml = SMALL.replace("mu = 0.05", "mu = 0.05\nmu = 0.06");
+    let output = lbcs(&["check", p(&scenario_file("dup.toml", &toml))]);
+    assert_exit(&output, 1);
+    let err = stderr(&output);
+    assert!(err.contains("duplicate key `mu` in `[gains]`"), "{err}");
+}
+
+#[test]
+fn a_byte_order_mark_is_ignored_in_both_formats() {
+    let json = std::fs::read_to_string(data("small.json")).unwrap();
+    for (name, text) in [("bom.toml", SMALL.to_string()), ("bom.json", json)] {
+        let plain = stdout(&lbcs(&["eval", p(&scenario_file(name, &text))]));
+        let marked = format!("\u{feff}{text}");
+        let output = lbcs(&["eval", p(&scenario_file(name, &marked))]);
+        assert_exit(&output, 0);
+        assert_eq!(stdout(&output), plain, "{name}");
+    }
 }
 
 #[test]
