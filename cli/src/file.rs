@@ -313,9 +313,18 @@ impl Format {
 /// Reads and parses a scenario file (no validation yet).
 pub fn read(path: &Path) -> Result<ScenarioFile, CliError> {
     let format = Format::of(path)?;
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::input(format!("cannot read {}: {e}", path.display())))?;
-    parse(&text, format, &path.display().to_string())
+    let origin = path.display().to_string();
+    let bytes =
+        std::fs::read(path).map_err(|e| CliError::input(format!("cannot read {origin}: {e}")))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let valid = e.utf8_error().valid_up_to();
+        let text = String::from_utf8_lossy(&e.as_bytes()[..valid]);
+        let (line, column) = line_column(&text, valid);
+        CliError::input(format!(
+            "{origin}:{line}:{column}: not UTF-8 text (a scenario file must be UTF-8)"
+        ))
+    })?;
+    parse(&text, format, &origin)
 }
 
 /// Parses `text` in `format`; `origin` names the file in errors. A leading UTF-8 byte order mark
@@ -399,18 +408,26 @@ fn json_error(origin: &str, error: &serde_json::Error, path: Option<String>) -> 
     let message = message
         .rsplit_once(" at line ")
         .map_or(message.as_str(), |(head, _)| head);
+    // serde_json counts columns from 1, but says 0 at the start of a line.
     CliError::input(format!(
         "{origin}:{}:{}: {message}{}",
         error.line(),
-        error.column(),
+        error.column().max(1),
         field_suffix(path)
     ))
 }
 
+/// ` (field `a.b[0]`)`; the path's unknown segments (`?`, where parsing stopped) are dropped.
 fn field_suffix(path: Option<String>) -> String {
-    match path {
-        Some(path) if !path.is_empty() && path != "." => format!(" (field `{path}`)"),
-        _ => String::new(),
+    let path = path.unwrap_or_default();
+    let known: Vec<&str> = path
+        .split('.')
+        .filter(|s| !s.is_empty() && *s != "?")
+        .collect();
+    if known.is_empty() {
+        String::new()
+    } else {
+        format!(" (field `{}`)", known.join("."))
     }
 }
 

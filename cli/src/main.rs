@@ -35,6 +35,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Simulate a scenario and write trajectory.csv, summary.json and figures.
+    #[command(allow_negative_numbers = true)]
     #[command(
         after_help = "Examples:\n  lbcs simulate                              # paper-rp3 into out/\n  lbcs simulate --builtin paper-rp4 --out /tmp/rp4 --force\n  lbcs simulate my.toml --integrator rk4 --step 0.5 --t-final 2000"
     )]
@@ -45,6 +46,7 @@ enum Command {
     )]
     Eval(EvalArgs),
     /// Print the generated kernel source exactly as build.rs produces it.
+    #[command(allow_negative_numbers = true)]
     #[command(
         after_help = "Examples:\n  lbcs codegen --n 3\n  lbcs codegen --n 4 --stats\n  lbcs codegen --obstacles"
     )]
