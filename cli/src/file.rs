@@ -536,24 +536,4 @@ impl ScenarioFile {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn builtins_round_trip_through_toml() {
-        for (name, _) in lbcs::BUILTINS {
-            let scenario = lbcs::builtin(name).unwrap();
-            let text = ScenarioFile::from_scenario(&scenario, Some(name), None)
-                .to_toml()
-                .unwrap();
-            let back = parse(&text, Format::Toml, "x.toml").unwrap().scenario();
-            assert_eq!(back, scenario, "{text}");
-        }
-    }
-
-    #[test]
-    fn line_column_counts_from_one() {
-        assert_eq!(line_column("ab\ncd", 0), (1, 1));
-        assert_eq!(line_column("ab\ncd", 4), (2, 2));
-    }
-}
+mod tests;

@@ -1,0 +1,229 @@
+//! The scenario loader: unit tests, and a property test that feeds it mutated valid files.
+
+use proptest::prelude::*;
+
+use super::*;
+
+#[test]
+fn builtins_round_trip_through_toml() {
+    for (name, _) in lbcs::BUILTINS {
+        let scenario = lbcs::builtin(name).unwrap();
+        let text = ScenarioFile::from_scenario(&scenario, Some(name), None)
+            .to_toml()
+            .unwrap();
+        let back = parse(&text, Format::Toml, "x.toml").unwrap().scenario();
+        assert_eq!(back, scenario, "{text}");
+    }
+}
+
+#[test]
+fn line_column_counts_from_one() {
+    assert_eq!(line_column("ab\ncd", 0), (1, 1));
+    assert_eq!(line_column("ab\ncd", 4), (2, 2));
+}
+
+#[test]
+fn a_byte_order_mark_is_ignored() {
+    let plain = parse(SMALL_TOML, Format::Toml, "a.toml").unwrap();
+    let marked = parse(&format!("\u{feff}{SMALL_TOML}"), Format::Toml, "a.toml").unwrap();
+    assert_eq!(plain, marked);
+    let plain = parse(SMALL_JSON, Format::Json, "a.json").unwrap();
+    let marked = parse(&format!("\u{feff}{SMALL_JSON}"), Format::Json, "a.json").unwrap();
+    assert_eq!(plain, marked);
+}
+
+const SMALL_TOML: &str = include_str!("../../tests/data/small.toml");
+const SMALL_JSON: &str = include_str!("../../tests/data/small.json");
+
+/// What replaces a number: extremes, non-numbers and other types.
+const REPLACEMENTS: &[&str] = &[
+    "0",
+    "-0.0",
+    "1e308",
+    "-1e308",
+    "5e-324",
+    "1e-300",
+    "1e999",
+    "nan",
+    "inf",
+    "-inf",
+    "99999999999999999999999",
+    "-1",
+    "\"text\"",
+    "true",
+    "[]",
+    "{}",
+    "[1.0, 2.0]",
+    "",
+];
+
+/// One edit of a file's text; the numbers pick a line, a number or a place modulo their count.
+#[derive(Clone, Debug)]
+enum Mutation {
+    DeleteLine(usize),
+    DuplicateLine(usize),
+    SwapLines(usize, usize),
+    ReplaceNumber(usize, usize),
+    Truncate(usize),
+    Insert(usize, char),
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    let any = 0..10_000usize;
+    prop_oneof![
+        any.clone().prop_map(Mutation::DeleteLine),
+        any.clone().prop_map(Mutation::DuplicateLine),
+        (any.clone(), any.clone()).prop_map(|(a, b)| Mutation::SwapLines(a, b)),
+        (any.clone(), 0..REPLACEMENTS.len()).prop_map(|(a, b)| Mutation::ReplaceNumber(a, b)),
+        any.clone().prop_map(Mutation::Truncate),
+        (
+            any,
+            prop::sample::select(vec![
+                '[', ']', '{', '}', '=', '"', ',', '\n', '#', 'x', '\u{feff}'
+            ])
+        )
+            .prop_map(|(a, c)| Mutation::Insert(a, c)),
+    ]
+}
+
+/// The byte ranges of the numbers in `text`.
+fn numbers(text: &str) -> Vec<std::ops::Range<usize>> {
+    let mut spans = Vec::new();
+    let bytes = text.as_bytes();
+    let mut i = 0;
+    while i < bytes.len() {
+        let starts = bytes[i].is_ascii_digit() || (bytes[i] == b'-' && i + 1 < bytes.len());
+        if starts && (i == 0 || !bytes[i - 1].is_ascii_alphanumeric() && bytes[i - 1] != b'_') {
+            let start = i;
+            i += 1;
+            while i < bytes.len() && (bytes[i].is_ascii_digit() || b".eE+-".contains(&bytes[i])) {
+                i += 1;
+            }
+            spans.push(start..i);
+        } else {
+            i += 1;
+        }
+    }
+    spans
+}
+
+/// The nearest char boundary at or before `at`.
+fn boundary(text: &str, at: usize) -> usize {
+    (0..=at.min(text.len()))
+        .rev()
+        .find(|&i| text.is_char_boundary(i))
+        .unwrap_or(0)
+}
+
+fn apply(text: &str, mutation: &Mutation) -> String {
+    let mut lines: Vec<&str> = text.lines().collect();
+    let n = lines.len().max(1);
+    match *mutation {
+        Mutation::DeleteLine(i) if !lines.is_empty() => {
+            lines.remove(i % n);
+        }
+        Mutation::DuplicateLine(i) if !lines.is_empty() => lines.insert(i % n, lines[i % n]),
+        Mutation::SwapLines(a, b) if !lines.is_empty() => lines.swap(a % n, b % n),
+        Mutation::ReplaceNumber(k, r) => {
+            let spans = numbers(text);
+            if spans.is_empty() {
+                return text.to_string();
+            }
+            let span = spans[k % spans.len()].clone();
+            return format!(
+                "{}{}{}",
+                &text[..span.start],
+                REPLACEMENTS[r],
+                &text[span.end..]
+            );
+        }
+        Mutation::Truncate(at) => return text[..boundary(text, at % (text.len() + 1))].to_string(),
+        Mutation::Insert(at, c) => {
+            let at = boundary(text, at % (text.len() + 1));
+            return format!("{}{c}{}", &text[..at], &text[at..]);
+        }
+        _ => {}
+    }
+    lines.join("\n")
+}
+
+/// A parse error leads with `origin:line:column:`.
+fn has_position(message: &str, origin: &str) -> bool {
+    let Some(rest) = message.strip_prefix(&format!("{origin}:")) else {
+        return false;
+    };
+    let mut parts = rest.splitn(3, ':');
+    let mut number = || {
+        parts
+            .next()
+            .is_some_and(|p| p.parse::<usize>().is_ok_and(|n| n >= 1))
+    };
+    number() && number()
+}
+
+/// A validation message names a field of the file.
+fn names_a_field(message: &str) -> bool {
+    [
+        "arm",
+        "gains",
+        "initial",
+        "target",
+        "obstacles",
+        "simulation",
+        "coverage",
+    ]
+    .iter()
+    .any(|field| message.contains(field))
+}
+
+/// Loads `text` as the commands do (parse, then validate the scenario and the settings); every
+/// error must name a field or a position.
+fn check_loader(text: &str, format: Format, origin: &str) -> Result<(), TestCaseError> {
+    let file = match parse(text, format, origin) {
+        Ok(file) => file,
+        Err(error) => {
+            let message = error.to_string();
+            prop_assert!(
+                has_position(&message, origin) || message.contains("(field `"),
+                "no position or field: {message}\n--- text:\n{text}"
+            );
+            return Ok(());
+        }
+    };
+    let report = file.scenario().check();
+    for error in &report.errors {
+        let message = error.to_string();
+        prop_assert!(
+            names_a_field(&message),
+            "no field: {message}\n--- text:\n{text}"
+        );
+    }
+    if let Err(error) = crate::simulate::settings(&file.simulation, &Default::default()) {
+        let message = error.to_string();
+        prop_assert!(
+            message.contains("simulation."),
+            "no field: {message}\n--- text:\n{text}"
+        );
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(1500))]
+
+    #[test]
+    fn mutated_toml_never_panics_and_every_error_is_located(
+        mutations in prop::collection::vec(mutation(), 1..4)
+    ) {
+        let text = mutations.iter().fold(SMALL_TOML.to_string(), |t, m| apply(&t, m));
+        check_loader(&text, Format::Toml, "fuzz.toml")?;
+    }
+
+    #[test]
+    fn mutated_json_never_panics_and_every_error_is_located(
+        mutations in prop::collection::vec(mutation(), 1..4)
+    ) {
+        let text = mutations.iter().fold(SMALL_JSON.to_string(), |t, m| apply(&t, m));
+        check_loader(&text, Format::Json, "fuzz.json")?;
+    }
+}
