@@ -417,7 +417,7 @@ fn json_error(origin: &str, error: &serde_json::Error, path: Option<String>) -> 
     ))
 }
 
-/// ` (field `a.b[0]`)`; the path's unknown segments (`?`, where parsing stopped) are dropped.
+/// The ` (field `…`)` suffix; the path's unknown segments (`?`, where parsing stopped) are dropped.
 fn field_suffix(path: Option<String>) -> String {
     let path = path.unwrap_or_default();
     let known: Vec<&str> = path

@@ -38,9 +38,30 @@ struct Fingerprint {
 
 impl Fingerprint {
     fn of(bytes: &[u8]) -> Fingerprint {
-        let digest = Sha256::digest(bytes);
+        Fingerprint::from_digest(bytes.len() as u64, Sha256::digest(bytes).as_slice())
+    }
+
+    /// The fingerprint of the file at `path`, read in pieces (it may be large).
+    fn of_file(path: &Path) -> std::io::Result<Fingerprint> {
+        let mut file = fs::File::open(path)?;
+        let mut hasher = Sha256::new();
+        let mut buffer = vec![0; 1 << 16];
+        let mut size = 0;
+        loop {
+            match file.read(&mut buffer)? {
+                0 => break,
+                read => {
+                    hasher.update(&buffer[..read]);
+                    size += read as u64;
+                }
+            }
+        }
+        Ok(Fingerprint::from_digest(size, hasher.finalize().as_slice()))
+    }
+
+    fn from_digest(size: u64, digest: &[u8]) -> Fingerprint {
         Fingerprint {
-            size: bytes.len() as u64,
+            size,
             sha256: digest.iter().map(|b| format!("{b:02x}")).collect(),
         }
     }
@@ -246,9 +267,8 @@ impl OutputDir {
         }
         let versions = recorded.map_or(&[][..], Vec::as_slice);
         if versions.iter().any(|v| v.size == metadata.len()) {
-            match fs::read(&path) {
-                Ok(bytes) => {
-                    let print = Fingerprint::of(&bytes);
+            match Fingerprint::of_file(&path) {
+                Ok(print) => {
                     if versions.contains(&print) {
                         return Existing::Ours(print);
                     }
@@ -424,5 +444,121 @@ fn read_marker(dir: &Path, force: bool) -> Result<(Marker, Vec<String>)> {
             "is not a marker this lbcs can read (an older lbcs's, which records no files, or \
              an edited one: {e})"
         ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fresh(tag: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("lbcs-output-dir-{}-{tag}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        dir
+    }
+
+    fn names(list: &[&str]) -> Vec<String> {
+        list.iter().map(|n| n.to_string()).collect()
+    }
+
+    fn state(dir: &Path) -> (State, BTreeMap<String, Vec<Fingerprint>>) {
+        let marker: Marker =
+            serde_json::from_str(&fs::read_to_string(dir.join(MARKER)).unwrap()).unwrap();
+        (marker.state, marker.files)
+    }
+
+    #[test]
+    fn a_fingerprint_is_the_size_and_the_sha256() {
+        let print = Fingerprint::of(b"abc");
+        assert_eq!(print.size, 3);
+        assert_eq!(
+            print.sha256,
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        let dir = fresh("print");
+        fs::create_dir_all(&dir).unwrap();
+        let big: Vec<u8> = (0..200_000u32).map(|i| (i % 251) as u8).collect();
+        fs::write(dir.join("big"), &big).unwrap();
+        assert_eq!(
+            Fingerprint::of_file(&dir.join("big")).unwrap(),
+            Fingerprint::of(&big)
+        );
+    }
+
+    #[test]
+    fn only_plain_names_may_be_planned() {
+        for bad in [
+            "",
+            "../x",
+            "a/b",
+            "/etc/passwd",
+            ".",
+            "..",
+            MARKER,
+            ".a.lbcs-tmp",
+        ] {
+            assert!(unsafe_name(bad).is_some(), "{bad}");
+        }
+        assert!(unsafe_name("summary.json").is_none());
+        let dir = fresh("names");
+        assert!(OutputDir::plan(&dir, &names(&["ok.txt", "../escape"]), true).is_err());
+    }
+
+    #[test]
+    fn the_marker_is_incomplete_until_finish_and_holds_both_versions_mid_write() {
+        let dir = fresh("sequence");
+        let list = names(&["a.txt", "b.txt"]);
+        let mut out = OutputDir::plan(&dir, &list, false).unwrap();
+        out.write("a.txt", b"first a").unwrap();
+        out.write("b.txt", b"first b").unwrap();
+        assert_eq!(state(&dir).0, State::Incomplete);
+        out.finish().unwrap();
+        let (done, files) = state(&dir);
+        assert_eq!(done, State::Complete);
+        assert_eq!(files["a.txt"], vec![Fingerprint::of(b"first a")]);
+
+        // A second run stopped after its first file: incomplete, and b.txt still recognised.
+        let mut out = OutputDir::plan(&dir, &list, false).unwrap();
+        assert!(out.notes().is_empty());
+        out.write("a.txt", b"second a").unwrap();
+        drop(out);
+        let (stopped, files) = state(&dir);
+        assert_eq!(stopped, State::Incomplete);
+        assert_eq!(
+            files["a.txt"],
+            vec![Fingerprint::of(b"first a"), Fingerprint::of(b"second a")]
+        );
+        let out = OutputDir::plan(&dir, &list, false).unwrap();
+        assert_eq!(out.notes().len(), 1);
+        assert!(out.notes()[0].contains("did not finish"));
+    }
+
+    #[test]
+    fn an_unplanned_write_is_refused_and_a_missing_one_fails_finish() {
+        let dir = fresh("unplanned");
+        let mut out = OutputDir::plan(&dir, &names(&["a.txt", "b.txt"]), false).unwrap();
+        assert!(out.write("c.txt", b"c").is_err());
+        out.write("a.txt", b"a").unwrap();
+        assert!(out.finish().is_err());
+        assert_eq!(state(&dir).0, State::Incomplete);
+    }
+
+    #[test]
+    fn a_file_that_appears_during_the_run_is_not_replaced() {
+        let dir = fresh("appears");
+        let mut out = OutputDir::plan(&dir, &names(&["a.txt"]), false).unwrap();
+        fs::write(dir.join("a.txt"), "mine").unwrap();
+        let error = out.write("a.txt", b"lbcs").unwrap_err().to_string();
+        assert!(error.contains("nothing was written"), "{error}");
+        assert_eq!(fs::read_to_string(dir.join("a.txt")).unwrap(), "mine");
+        assert!(!dir.join(MARKER).exists());
+    }
+
+    #[test]
+    fn a_folder_the_plan_created_is_removed_if_nothing_was_written() {
+        let dir = fresh("created");
+        drop(OutputDir::plan(&dir, &names(&["a.txt"]), false).unwrap());
+        assert!(!dir.exists());
     }
 }
