@@ -170,10 +170,9 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     };
     // Every name and conflict is decided, and the folder proven writable, before the run.
     let mut out = OutputDir::plan(&options.out, &output_names(options.png), options.force)?;
-    if !options.quiet {
-        for note in out.notes() {
-            eprintln!("lbcs: note: {note}");
-        }
+    // Like warnings, printed whatever --quiet says.
+    for note in out.notes() {
+        eprintln!("lbcs: note: {note}");
     }
 
     let started = Instant::now();

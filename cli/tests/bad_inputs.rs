@@ -437,13 +437,7 @@ fn file_cases() -> Vec<Case> {
             1,
             &["gains.gamma"],
         ),
-        toml(
-            "unreachable-target",
-            "a = 1.2\nb = 1.2",
-            "a = 5.0\nb = 5.0",
-            1,
-            &["target"],
-        ),
+        toml("nan-target", "a = 1.2", "a = nan", 1, &["target.a"]),
         toml(
             "start-in-obstacle",
             "oy = 0.7",

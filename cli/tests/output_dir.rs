@@ -381,7 +381,7 @@ fn a_run_killed_at_any_moment_leaves_whole_files_and_an_honest_marker() {
     );
     // Whatever state the kills left, the next run proceeds without --force and says so.
     let leftover = marker(&out)["state"] == "incomplete";
-    let output = lbcs(&args("0.01")[..5]);
+    let output = lbcs(&args("0.01"));
     assert_exit(&output, 0);
     assert_eq!(stderr(&output).contains("did not finish"), leftover);
     assert_consistent(&out, "after the last run");
@@ -403,7 +403,7 @@ fn an_interrupted_run_is_reported_and_its_temporary_files_removed() {
     std::fs::write(out.join(MARKER), text).unwrap();
     std::fs::write(out.join(".trajectory.csv.lbcs-tmp"), "t,theta\n1,").unwrap();
 
-    let output = simulate(&out, &[]);
+    let output = simulate(&out, &["-q"]);
     assert_exit(&output, 0);
     let err = stderr(&output);
     assert!(
