@@ -79,7 +79,7 @@ struct SimulateArgs {
     /// The output folder (created if missing).
     #[arg(long, short, value_name = "DIR", default_value = "out")]
     out: PathBuf,
-    /// Overwrite files in DIR even if lbcs did not write them.
+    /// Replace files in DIR that lbcs did not write, or that changed since (never a symbolic link).
     #[arg(long)]
     force: bool,
     /// Also write PNG copies of the figures (needs a TrueType font on the system).

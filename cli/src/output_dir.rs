@@ -30,7 +30,6 @@ const MARKER_LIMIT: u64 = 1 << 20;
 
 /// Enough to recognise a file lbcs wrote: its size and the SHA-256 of its contents.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 struct Fingerprint {
     size: u64,
     sha256: String,
@@ -75,9 +74,8 @@ enum State {
     Complete,
 }
 
-/// The marker's contents (JSON).
+/// The marker's contents (JSON; fields a later lbcs may add are ignored).
 #[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 struct Marker {
     about: String,
     generator: String,

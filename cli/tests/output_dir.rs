@@ -1,7 +1,8 @@
 //! The output folder's guarantees, through the `lbcs` binary: a refused run changes nothing, a file
 //! lbcs did not write (or that changed since) is kept, links are never followed, a read-only folder
 //! is reported before the run, and a run killed at any moment leaves only whole files and a marker
-//! that says whether the run finished.
+//! that says whether the run finished. (Links, permissions and signals: Unix only.)
+#![cfg(unix)]
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -196,6 +197,23 @@ fn a_symlink_is_never_followed_or_replaced() {
     let out = temp_dir("link-marker");
     std::os::unix::fs::symlink(&elsewhere, out.join(MARKER)).unwrap();
     assert_exit(&simulate(&out, &["-q", "--force"]), 1);
+    assert_eq!(std::fs::read_to_string(&elsewhere).unwrap(), "precious\n");
+
+    // An output path that is a dangling link, or a link to a file, is not followed either.
+    let dir = temp_dir("link-out");
+    let dangling = dir.join("out");
+    std::os::unix::fs::symlink(dir.join("nowhere"), &dangling).unwrap();
+    assert_exit(&simulate(&dangling, &["-q", "--force"]), 1);
+    assert!(!dir.join("nowhere").exists());
+    let to_file = dir.join("to-file");
+    std::os::unix::fs::symlink(&elsewhere, &to_file).unwrap();
+    let output = simulate(&to_file, &["-q", "--force"]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("not a folder"),
+        "{}",
+        stderr(&output)
+    );
     assert_eq!(std::fs::read_to_string(&elsewhere).unwrap(), "precious\n");
 
     // A link under a name lbcs does not write is left alone.
