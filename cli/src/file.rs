@@ -310,12 +310,25 @@ impl Format {
     }
 }
 
+/// The largest scenario file lbcs reads (a scenario with 10⁴ links is well under 1 MiB).
+const MAX_FILE_BYTES: u64 = 16 << 20;
+
 /// Reads and parses a scenario file (no validation yet).
 pub fn read(path: &Path) -> Result<ScenarioFile, CliError> {
+    use std::io::Read as _;
     let format = Format::of(path)?;
     let origin = path.display().to_string();
-    let bytes =
-        std::fs::read(path).map_err(|e| CliError::input(format!("cannot read {origin}: {e}")))?;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|file| file.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| CliError::input(format!("cannot read {origin}: {e}")))?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(CliError::input(format!(
+            "{origin} is larger than {} MiB, far beyond any scenario (a few kilobytes); is it \
+             the right file?",
+            MAX_FILE_BYTES >> 20
+        )));
+    }
     let text = String::from_utf8(bytes).map_err(|e| {
         let valid = e.utf8_error().valid_up_to();
         let text = String::from_utf8_lossy(&e.as_bytes()[..valid]);

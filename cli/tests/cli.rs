@@ -381,6 +381,19 @@ fn a_file_without_a_known_extension_is_an_input_error() {
 }
 
 #[test]
+fn a_file_far_larger_than_any_scenario_is_refused_unread() {
+    let huge = format!("{SMALL}#{}\n", " ".repeat(17 << 20));
+    let output = lbcs(&["check", p(&scenario_file("huge.toml", &huge))]);
+    assert_exit(&output, 1);
+    assert_clean_error(&output);
+    assert!(
+        stderr(&output).contains("larger than 16 MiB"),
+        "{}",
+        stderr(&output)
+    );
+}
+
+#[test]
 fn a_list_where_a_table_belongs_names_the_field() {
     let toml = SMALL
         .replace("[target]\na = 1.2\nb = 1.2\nradius = 0.05\n", "")
