@@ -410,6 +410,7 @@ fn a_run_killed_at_any_moment_leaves_whole_files_and_an_honest_marker() {
         .collect();
     assert!(temporaries.is_empty(), "{temporaries:?}");
     eprintln!("{incomplete} of 9 signals during the writes left the folder marked incomplete");
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
