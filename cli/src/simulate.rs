@@ -233,19 +233,21 @@ fn output_files(
         crate::output::trajectory_csv(&loaded.scenario, run),
         crate::output::summary_json(loaded, settings, run, elapsed)?,
     ];
-    let mut files: Vec<(String, Vec<u8>)> = DATA_FILES
-        .iter()
-        .zip(data)
-        .chain(FIGURES.iter().zip(figures.clone()))
-        .map(|(name, text)| (name.to_string(), text.into_bytes()))
-        .collect();
+    let mut pngs = Vec::new();
     if let Some(fonts) = fonts {
         for (name, svg) in FIGURES.iter().zip(&figures) {
-            let png = figures::svg_to_png(svg, fonts)?;
-            files.push((name.replace(".svg", ".png"), png));
+            pngs.push((
+                name.replace(".svg", ".png"),
+                figures::svg_to_png(svg, fonts)?,
+            ));
         }
     }
-    Ok(files)
+    let texts = DATA_FILES
+        .iter()
+        .zip(data)
+        .chain(FIGURES.iter().zip(figures));
+    let files = texts.map(|(name, text)| (name.to_string(), text.into_bytes()));
+    Ok(files.chain(pngs).collect())
 }
 
 /// Runs the simulation, with a progress bar on stderr if it is a terminal and the run takes more
