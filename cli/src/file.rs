@@ -8,7 +8,7 @@ use std::fmt;
 use std::path::Path;
 
 use lbcs::{Arm, Coverage, Gains, JointState, Obstacle, Scenario, Target};
-use serde::de::{self, Deserializer, SeqAccess, Visitor};
+use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
 use crate::error::CliError;
@@ -27,19 +27,58 @@ pub struct ScenarioFile {
     #[serde(default)]
     pub coverage: CoverageName,
     /// The arm.
+    #[serde(deserialize_with = "table")]
     pub arm: ArmFile,
     /// The initial joint state.
+    #[serde(deserialize_with = "table")]
     pub initial: InitialFile,
     /// The target disk.
+    #[serde(deserialize_with = "table")]
     pub target: TargetFile,
     /// The gains.
+    #[serde(deserialize_with = "table")]
     pub gains: GainsFile,
     /// The obstacles.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables")]
     pub obstacles: Vec<ObstacleFile>,
     /// How to simulate; every field has a default.
-    #[serde(default, skip_serializing_if = "SimulationFile::is_empty")]
+    #[serde(
+        default,
+        deserialize_with = "table",
+        skip_serializing_if = "SimulationFile::is_empty"
+    )]
     pub simulation: SimulationFile,
+}
+
+/// A table (a TOML table, a JSON object), never a positional list: serde's derive would accept
+/// `target = [1.2, 1.2, 0.05]` as the fields in order, which hides a mistake.
+struct Table<T>(T);
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Table<T> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct TableVisitor<T>(std::marker::PhantomData<T>);
+        impl<'de, T: Deserialize<'de>> Visitor<'de> for TableVisitor<T> {
+            type Value = Table<T>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a table of named fields (not a list)")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Table<T>, A::Error> {
+                T::deserialize(de::value::MapAccessDeserializer::new(map)).map(Table)
+            }
+        }
+        deserializer.deserialize_map(TableVisitor(std::marker::PhantomData))
+    }
+}
+
+fn table<'de, D: Deserializer<'de>, T: Deserialize<'de>>(deserializer: D) -> Result<T, D::Error> {
+    Table::deserialize(deserializer).map(|Table(value)| value)
+}
+
+fn tables<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    deserializer: D,
+) -> Result<Vec<T>, D::Error> {
+    let tables = Vec::<Table<T>>::deserialize(deserializer)?;
+    Ok(tables.into_iter().map(|Table(value)| value).collect())
 }
 
 /// `coverage = "prismatic" | "whole_arm"`.
@@ -266,7 +305,7 @@ impl Format {
         match path.extension().and_then(|e| e.to_str()) {
             Some(e) if e.eq_ignore_ascii_case("toml") => Ok(Format::Toml),
             Some(e) if e.eq_ignore_ascii_case("json") => Ok(Format::Json),
-            _ => Err(CliError::usage(format!(
+            _ => Err(CliError::input(format!(
                 "{}: a scenario file must end in .toml or .json",
                 path.display()
             ))),
@@ -274,28 +313,54 @@ impl Format {
     }
 }
 
+/// The largest scenario file lbcs reads (a scenario with 10⁴ links is well under 1 MiB).
+const MAX_FILE_BYTES: u64 = 16 << 20;
+
 /// Reads and parses a scenario file (no validation yet).
 pub fn read(path: &Path) -> Result<ScenarioFile, CliError> {
+    use std::io::Read as _;
     let format = Format::of(path)?;
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::input(format!("cannot read {}: {e}", path.display())))?;
-    parse(&text, format, &path.display().to_string())
+    let origin = path.display().to_string();
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|file| file.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| CliError::input(format!("cannot read {origin}: {e}")))?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(CliError::input(format!(
+            "{origin} is larger than {} MiB, far beyond any scenario (a few kilobytes); is it \
+             the right file?",
+            MAX_FILE_BYTES >> 20
+        )));
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let valid = e.utf8_error().valid_up_to();
+        let text = String::from_utf8_lossy(&e.as_bytes()[..valid]);
+        let (line, column) = line_column(&text, valid);
+        CliError::input(format!(
+            "{origin}:{line}:{column}: not UTF-8 text (a scenario file must be UTF-8)"
+        ))
+    })?;
+    parse(&text, format, &origin)
 }
 
-/// Parses `text` in `format`; `origin` names the file in errors.
+/// Parses `text` in `format`; `origin` names the file in errors. A leading UTF-8 byte order mark
+/// is ignored in both formats (editors on Windows write one).
 pub fn parse(text: &str, format: Format, origin: &str) -> Result<ScenarioFile, CliError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     match format {
         Format::Toml => {
             let deserializer =
                 toml::Deserializer::parse(text).map_err(|e| toml_error(origin, text, &e, None))?;
-            serde_path_to_error::deserialize(deserializer).map_err(|e| {
-                let path = e.path().to_string();
-                toml_error(origin, text, e.inner(), Some(path))
-            })
+            let file: Table<ScenarioFile> = serde_path_to_error::deserialize(deserializer)
+                .map_err(|e| {
+                    let path = e.path().to_string();
+                    toml_error(origin, text, e.inner(), Some(path))
+                })?;
+            Ok(file.0)
         }
         Format::Json => {
             let mut deserializer = serde_json::Deserializer::from_str(text);
-            let file: ScenarioFile =
+            let Table(file): Table<ScenarioFile> =
                 serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
                     let path = e.path().to_string();
                     let inner = e.into_inner();
@@ -318,11 +383,39 @@ fn toml_error(origin: &str, text: &str, error: &toml::de::Error, path: Option<St
         }
         None => origin.to_string(),
     };
-    CliError::input(format!(
-        "{location}: {}{}",
-        error.message().trim_end(),
-        field_suffix(path)
-    ))
+    let mut message = error.message().trim_end().to_string();
+    if let Some(key) = error
+        .span()
+        .and_then(|span| duplicate(text, &message, span))
+    {
+        message = format!("{message} {key}");
+    }
+    CliError::input(format!("{location}: {message}{}", field_suffix(path)))
+}
+
+/// The name (and table) of a duplicate key or table, which the TOML parser's message leaves out:
+/// the text its span covers, and the `[header]` above it.
+fn duplicate(text: &str, message: &str, span: std::ops::Range<usize>) -> Option<String> {
+    if !message.starts_with("duplicate") {
+        return None;
+    }
+    let key = text.get(span.clone())?.trim();
+    if key.is_empty() || key.contains('\n') || key.len() > 200 {
+        return None;
+    }
+    let before = &text[..span.start];
+    if before.rsplit('\n').next()?.trim_start().starts_with('[') {
+        return Some(format!("`{key}` (the table `[{key}]` is defined twice)"));
+    }
+    let header = before
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|line| line.starts_with('['));
+    Some(match header {
+        Some(header) => format!("`{key}` in `{header}`"),
+        None => format!("`{key}`"),
+    })
 }
 
 fn json_error(origin: &str, error: &serde_json::Error, path: Option<String>) -> CliError {
@@ -331,18 +424,26 @@ fn json_error(origin: &str, error: &serde_json::Error, path: Option<String>) -> 
     let message = message
         .rsplit_once(" at line ")
         .map_or(message.as_str(), |(head, _)| head);
+    // serde_json counts columns from 1, but says 0 at the start of a line.
     CliError::input(format!(
         "{origin}:{}:{}: {message}{}",
         error.line(),
-        error.column(),
+        error.column().max(1),
         field_suffix(path)
     ))
 }
 
+/// The ` (field `…`)` suffix; the path's unknown segments (`?`, where parsing stopped) are dropped.
 fn field_suffix(path: Option<String>) -> String {
-    match path {
-        Some(path) if !path.is_empty() && path != "." => format!(" (field `{path}`)"),
-        _ => String::new(),
+    let path = path.unwrap_or_default();
+    let known: Vec<&str> = path
+        .split('.')
+        .filter(|s| !s.is_empty() && *s != "?")
+        .collect();
+    if known.is_empty() {
+        String::new()
+    } else {
+        format!(" (field `{}`)", known.join("."))
     }
 }
 
@@ -451,24 +552,4 @@ impl ScenarioFile {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn builtins_round_trip_through_toml() {
-        for (name, _) in lbcs::BUILTINS {
-            let scenario = lbcs::builtin(name).unwrap();
-            let text = ScenarioFile::from_scenario(&scenario, Some(name), None)
-                .to_toml()
-                .unwrap();
-            let back = parse(&text, Format::Toml, "x.toml").unwrap().scenario();
-            assert_eq!(back, scenario, "{text}");
-        }
-    }
-
-    #[test]
-    fn line_column_counts_from_one() {
-        assert_eq!(line_column("ab\ncd", 0), (1, 1));
-        assert_eq!(line_column("ab\ncd", 4), (2, 2));
-    }
-}
+mod tests;

@@ -8,6 +8,7 @@ mod eval;
 mod figures;
 mod file;
 mod output;
+mod output_dir;
 mod simulate;
 mod source;
 
@@ -34,6 +35,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Simulate a scenario and write trajectory.csv, summary.json and figures.
+    #[command(allow_negative_numbers = true)]
     #[command(
         after_help = "Examples:\n  lbcs simulate                              # paper-rp3 into out/\n  lbcs simulate --builtin paper-rp4 --out /tmp/rp4 --force\n  lbcs simulate my.toml --integrator rk4 --step 0.5 --t-final 2000\n\nExit codes:\n  0  arrived: the end effector reached the target disk, and no part of the arm touched an obstacle\n  1  an input error: the scenario, its settings or the output folder\n  2  a usage error on the command line\n  3  ended without arriving: stalled, a time or step limit, or the step size underflowed\n  4  unsafe: a part of the physical arm collided with an obstacle, or a state left the domain"
     )]
@@ -44,6 +46,7 @@ enum Command {
     )]
     Eval(EvalArgs),
     /// Print the generated kernel source exactly as build.rs produces it.
+    #[command(allow_negative_numbers = true)]
     #[command(
         after_help = "Examples:\n  lbcs codegen --n 3\n  lbcs codegen --n 4 --stats\n  lbcs codegen --obstacles"
     )]
@@ -76,7 +79,7 @@ struct SimulateArgs {
     /// The output folder (created if missing).
     #[arg(long, short, value_name = "DIR", default_value = "out")]
     out: PathBuf,
-    /// Overwrite files in DIR even if lbcs did not write them.
+    /// Replace files in DIR that lbcs did not write, or that changed since (never a symbolic link).
     #[arg(long)]
     force: bool,
     /// Also write PNG copies of the figures (needs a TrueType font on the system).
@@ -141,7 +144,7 @@ struct EvalArgs {
 
 #[derive(Debug, Args)]
 struct CodegenArgs {
-    /// The number of prismatic links.
+    /// The number of prismatic links, 1 to 256.
     #[arg(long, short, required_unless_present = "obstacles")]
     n: Option<usize>,
     /// Also print the kernels' operation counts (as comments after the source).
