@@ -1,0 +1,305 @@
+//! What `lbcs` tells about a run: the exit codes, the collision verdict, the warnings, `eval` on
+//! any state in the domain, exact number round trips, and the README's shell examples.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use proptest::prelude::*;
+
+fn temp_dir(tag: &str) -> PathBuf {
+    static COUNTER: AtomicUsize = AtomicUsize::new(0);
+    let dir = std::env::temp_dir().join(format!(
+        "lbcs-outcomes-{}-{tag}-{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn lbcs_in(dir: &Path, args: &[&str], input: Option<&str>) -> Output {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lbcs"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run lbcs");
+    let mut stdin = child.stdin.take().unwrap();
+    stdin.write_all(input.unwrap_or("").as_bytes()).unwrap();
+    drop(stdin);
+    child.wait_with_output().unwrap()
+}
+
+fn code(output: &Output) -> i32 {
+    output.status.code().expect("an exit code")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// paper-rp3 as a file, edited by `edit`, in a fresh folder.
+fn rp3_file(tag: &str, edit: impl Fn(String) -> String) -> (PathBuf, PathBuf) {
+    let dir = temp_dir(tag);
+    let shown = lbcs_in(&dir, &["scenarios", "--show", "paper-rp3"], None);
+    assert_eq!(code(&shown), 0);
+    let path = dir.join("scenario.toml");
+    std::fs::write(&path, edit(text(&shown.stdout))).unwrap();
+    (dir, path)
+}
+
+/// paper-rp3 with its obstacle inside radius l, on the arm's way: the base link sweeps through it
+/// under the paper's coverage.
+fn base_link_in_the_way(coverage: &str) -> impl Fn(String) -> String {
+    move |file: String| {
+        file.replace("ox = 5.2", "ox = 2.6")
+            .replace("oy = 2.1", "oy = 1.5")
+            .replace("coverage = \"prismatic\"", coverage)
+    }
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn a_base_link_collision_is_reported_first_everywhere_and_exits_4() {
+    let (dir, path) = rp3_file(
+        "collision",
+        base_link_in_the_way("coverage = \"prismatic\""),
+    );
+    let out = dir.join("out");
+    let output = lbcs_in(
+        &dir,
+        &["simulate", path.to_str().unwrap(), "--out", "out"],
+        None,
+    );
+    assert_eq!(code(&output), 4, "{}", text(&output.stderr));
+    let stdout = text(&output.stdout);
+    let verdict = stdout.lines().find(|l| l.starts_with("verdict:")).unwrap();
+    assert!(verdict.contains("collided"), "{stdout}");
+    let outcome = stdout.lines().find(|l| l.starts_with("outcome:")).unwrap();
+    assert!(
+        outcome.contains("COLLIDED: the base link crossed obstacle 0"),
+        "{stdout}"
+    );
+    assert!(outcome.contains("then arrived"), "{stdout}");
+    let json = summary(&out);
+    assert_eq!(json["verdict"], "collided");
+    assert_eq!(json["outcome"]["kind"], "arrived");
+    let collision = &json["audit"]["collisions"][0];
+    assert_eq!(collision["part"], "the base link");
+    assert!(collision["depth"].as_f64().unwrap() > 0.49);
+    assert!(
+        json["audit"]["min_clearance"][0]["clearance"]
+            .as_f64()
+            .unwrap()
+            < 0.0
+    );
+    // The warning that predicted it, on stderr and in summary.json, even with -q.
+    let quiet = lbcs_in(
+        &dir,
+        &["simulate", "-q", path.to_str().unwrap(), "--out", "out"],
+        None,
+    );
+    assert_eq!(code(&quiet), 4);
+    assert!(quiet.stdout.is_empty());
+    assert!(text(&quiet.stderr).contains("lbcs: warning: paper-rp3: obstacles[0] reaches inside"));
+    assert_eq!(json["warnings"][0]["field"], "obstacles[0]");
+    // The figure's title says it too.
+    let svg = std::fs::read_to_string(out.join("arm.svg")).unwrap();
+    assert!(svg.contains("COLLIDED"));
+}
+
+#[test]
+fn the_same_obstacle_under_the_default_coverage_is_never_hit() {
+    // Without a `coverage` line the file means whole_arm.
+    let (dir, path) = rp3_file("default", base_link_in_the_way(""));
+    let output = lbcs_in(
+        &dir,
+        &["simulate", path.to_str().unwrap(), "--out", "out"],
+        None,
+    );
+    let json = summary(&dir.join("out"));
+    assert_eq!(json["scenario"]["coverage"], "whole_arm");
+    assert!(json["audit"]["collisions"].as_array().unwrap().is_empty());
+    assert!(
+        json["audit"]["min_clearance"][0]["clearance"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    assert_ne!(code(&output), 4);
+}
+
+#[test]
+fn every_exit_code_is_produced() {
+    let dir = temp_dir("codes");
+    let run = |args: &[&str]| code(&lbcs_in(&dir, args, None));
+    assert_eq!(run(&["simulate", "-q", "--out", "a"]), 0, "arrived");
+    assert_eq!(run(&["simulate", "no-such-file.toml"]), 1, "input error");
+    assert_eq!(run(&["simulate", "--no-such-flag"]), 2, "usage error");
+    let short = ["simulate", "-q", "--out", "b", "--t-final", "100"];
+    assert_eq!(run(&short), 3, "ended without arriving");
+    // Left the domain: a fixed step far too large for the barriers.
+    let unsafe_step = ["simulate", "-q", "--out", "c", "--step", "400"];
+    assert_eq!(run(&unsafe_step), 4, "left the domain");
+    assert_eq!(summary(&dir.join("c"))["verdict"], "left_domain");
+    let help = text(&lbcs_in(&dir, &["simulate", "--help"], None).stdout);
+    for line in ["0  arrived", "3  ended without arriving", "4  unsafe"] {
+        assert!(help.contains(line), "--help lacks {line}");
+    }
+}
+
+#[test]
+fn eval_evaluates_a_scenario_whose_target_is_out_of_reach() {
+    let (dir, path) = rp3_file("far", |f| f.replace("a = 3.5", "a = 30.0"));
+    let output = lbcs_in(&dir, &["eval", path.to_str().unwrap()], None);
+    assert_eq!(code(&output), 0, "{}", text(&output.stderr));
+    assert!(text(&output.stderr).contains("lbcs: warning: paper-rp3: target"));
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert!(json["L"].as_f64().unwrap() > 0.0);
+    assert!(json["obstacles"][0]["clearance"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn eval_stdin_answers_every_line_even_past_states_outside_the_domain() {
+    let dir = temp_dir("stdin");
+    let input = "{\"theta\":0.9,\"r\":[1,1.2,0.8]}\n\
+                 {\"theta\":0.3,\"r\":[1,1.2,0.8]}\n\
+                 {\"theta\":0.9,\"r\":[1,1.2,9]}\n\
+                 not json\n\
+                 {\"theta\":1.0,\"r\":[1,1,1]}\n";
+    let args = ["eval", "--builtin", "paper-rp3", "--stdin"];
+    let output = lbcs_in(&dir, &args, Some(input));
+    assert_eq!(code(&output), 1);
+    let lines: Vec<serde_json::Value> = text(&output.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 5);
+    assert!(lines[0]["L"].is_number() && lines[4]["L"].is_number());
+    assert_eq!(lines[1]["error"]["kind"], "obstacle");
+    assert_eq!(lines[1]["error"]["index"], 0);
+    assert!(lines[1]["error"]["W"].as_f64().unwrap() < 0.0);
+    assert_eq!(lines[2]["error"]["kind"], "extension");
+    assert_eq!(lines[2]["error"]["index"], 2);
+    assert_eq!(lines[3]["error"]["kind"], "parse");
+    // Every line fine: exit 0.
+    let fine = lbcs_in(&dir, &args, Some("{\"theta\":0.9,\"r\":[1,1.2,0.8]}\n"));
+    assert_eq!(code(&fine), 0);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    /// Any f64 that `eval` prints reads back bit for bit: each case pipes 64 random states
+    /// through `--stdin` and compares the echoed θ and r.
+    #[test]
+    fn numbers_printed_by_eval_read_back_bit_for_bit(
+        thetas in prop::collection::vec(-1e3..1e3f64, 64),
+        links in prop::collection::vec(prop::array::uniform3(1e-3..2.499f64), 64),
+    ) {
+        let dir = temp_dir("roundtrip");
+        let input: String = thetas.iter().zip(&links).map(|(theta, r)| {
+            serde_json::json!({"theta": theta, "r": r}).to_string() + "\n"
+        }).collect();
+        let args = ["eval", "--builtin", "paper-rp3", "--stdin"];
+        let output = lbcs_in(&dir, &args, Some(&input));
+        let mut evaluated = Vec::new();
+        for ((line, theta), r) in text(&output.stdout).lines().zip(&thetas).zip(&links) {
+            let json: serde_json::Value = serde_json::from_str(line).unwrap();
+            // Every state echoes its numbers exactly, inside the domain or not.
+            let echoed = if json.get("error").is_some() { None } else { Some(&json) };
+            if let Some(json) = echoed {
+                prop_assert_eq!(json["theta"].as_f64().unwrap().to_bits(), theta.to_bits());
+                for (k, r) in r.iter().enumerate() {
+                    prop_assert_eq!(json["r"][k].as_f64().unwrap().to_bits(), r.to_bits());
+                }
+                evaluated.push(json.clone());
+            }
+        }
+        // And eval's own output, piped back in, is the same states with the same values.
+        let again: String = evaluated.iter().map(|json| {
+            serde_json::json!({"theta": json["theta"], "r": json["r"]}).to_string() + "\n"
+        }).collect();
+        let back = lbcs_in(&dir, &args, Some(&again));
+        let back: Vec<serde_json::Value> = text(&back.stdout).lines()
+            .map(|l| serde_json::from_str(l).unwrap()).collect();
+        prop_assert_eq!(&back, &evaluated);
+    }
+
+    /// The same through a JSON scenario file and summary.json: a random θ₀ written as shortest
+    /// round-trip text comes back in summary.json's scenario bit for bit.
+    #[test]
+    fn numbers_in_a_json_scenario_read_back_bit_for_bit(theta in -0.1..0.1f64) {
+        let dir = temp_dir("jsonfile");
+        let shown = lbcs_in(&dir, &["scenarios", "--show", "paper-rp3"], None);
+        let mut file: serde_json::Value =
+            toml::from_str::<serde_json::Value>(&text(&shown.stdout)).unwrap();
+        file["initial"]["theta"] = serde_json::json!(theta);
+        std::fs::write(dir.join("s.json"), file.to_string()).unwrap();
+        let args = ["simulate", "-q", "s.json", "--out", "o", "--t-final", "1"];
+        lbcs_in(&dir, &args, None);
+        let json = summary(&dir.join("o"));
+        let read = json["scenario"]["initial"]["theta"].as_f64().unwrap();
+        prop_assert_eq!(read.to_bits(), theta.to_bits());
+        let csv = std::fs::read_to_string(dir.join("o/trajectory.csv")).unwrap();
+        let first = csv.lines().nth(1).unwrap().split(',').nth(1).unwrap();
+        prop_assert_eq!(first.parse::<f64>().unwrap().to_bits(), theta.to_bits());
+    }
+}
+
+/// The README's shell examples, each run as written (in a fresh folder, with `lbcs` on the PATH).
+/// A line ending in `# exit N` must exit with N; every other line must succeed. Lines that run
+/// cargo are the README's own set-up and are left to CI.
+#[test]
+fn the_readme_shell_examples_run() {
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../README.md"))
+            .unwrap();
+    let dir = temp_dir("readme");
+    let bin = Path::new(env!("CARGO_BIN_EXE_lbcs")).parent().unwrap();
+    let path = format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let mut in_sh = false;
+    let mut ran = 0;
+    for line in readme.lines() {
+        if line.starts_with("```") {
+            in_sh = line == "```sh";
+            continue;
+        }
+        let command = line.split("  #").next().unwrap_or("").trim();
+        if !in_sh || command.is_empty() || command.contains("cargo ") {
+            continue;
+        }
+        let expected: i32 = line
+            .split("# exit ")
+            .nth(1)
+            .and_then(|c| c.split(':').next())
+            .map_or(0, |c| c.trim().parse().unwrap());
+        let output = Command::new("sh")
+            .args(["-c", command])
+            .current_dir(&dir)
+            .env("PATH", &path)
+            .output()
+            .unwrap();
+        assert_eq!(
+            output.status.code(),
+            Some(expected),
+            "README example `{command}`:\n{}{}",
+            text(&output.stdout),
+            text(&output.stderr)
+        );
+        ran += 1;
+    }
+    assert!(ran >= 6, "only {ran} examples found");
+}
