@@ -182,13 +182,17 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     let summary = crate::output::summary_json(loaded, &settings, &run, elapsed)?;
     written.push(out.write("summary.json", &summary)?);
     let svgs = [
-        ("arm.svg", figures::arm_svg(loaded, &run)),
-        ("lyapunov.svg", figures::lyapunov_svg(&run)?),
-        ("joints.svg", figures::joints_svg(&loaded.scenario, &run)?),
+        ("arm.svg", figures::arm_svg(loaded, &run, &[])),
+        ("lyapunov.svg", figures::lyapunov_svg(&run)),
+        ("joints.svg", figures::joints_svg(&loaded.scenario, &run)),
     ];
     for (name, svg) in &svgs {
         written.push(out.write(name, svg)?);
     }
+    let warnings: Vec<String> = report.warnings.iter().map(ToString::to_string).collect();
+    let outcome = describe_outcome(&run.outcome);
+    let page = figures::report_html(loaded, &run, &[], &outcome, &warnings)?;
+    written.push(out.write("report.html", &page)?);
     if let Some(fonts) = &fonts {
         for (name, svg) in &svgs {
             let png = figures::svg_to_png(svg, fonts)?;

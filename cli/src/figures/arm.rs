@@ -1,0 +1,353 @@
+//! `arm.svg`: the arm at snapshot times over the obstacles, the target disk and the end
+//! effector's path, in the workspace's own coordinates at equal scales (the paper's Fig. 2, 4, 5).
+//!
+//! Each snapshot is one `<g class="snapshot">`: the revolute base link (thick) from the base to
+//! the revolute joint at distance `l` (a ring), then the prismatic links (thin), with a square at
+//! each joint between two links and a dot at the end effector. Early snapshots are light, late
+//! ones dark; snapshots during a contact with an obstacle are drawn in the contact colour, and so
+//! is that obstacle's outline.
+
+use std::fmt::Write as _;
+
+use lbcs::simulation::{Run, Sample};
+
+use super::axis::{Axis, Panel, Rect};
+use super::labels::{self, Bounds, Disk, Obstructions};
+use super::svg::{self, SMALL, WIDTH, text_width, xml};
+use crate::source::Loaded;
+
+/// The colour of snapshots and obstacles in contact.
+pub const CONTACT: &str = "#e6007e";
+
+/// A stretch of time during which some part of the arm overlapped obstacle `obstacle`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    /// Start of the stretch.
+    pub from: f64,
+    /// Its end.
+    pub to: f64,
+    /// The obstacle's index in the scenario.
+    pub obstacle: usize,
+}
+
+impl Contact {
+    fn covers(&self, t: f64) -> bool {
+        t >= self.from && t <= self.to
+    }
+}
+
+/// The length unit written on the axes.
+pub const LENGTH_UNIT: &str = "length units";
+
+/// The workspace box that holds the base, the disks and the path, padded, with its aspect
+/// (height/width) kept in [0.5, 1.2] so that the figure stays a column figure.
+fn extent(loaded: &Loaded, trajectory: &[Sample]) -> [f64; 4] {
+    let scenario = &loaded.scenario;
+    let (mut x0, mut x1, mut y0, mut y1) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut include = |x: f64, y: f64, r: f64| {
+        if x.is_finite() && y.is_finite() && r.is_finite() {
+            (x0, x1, y0, y1) = (x0.min(x - r), x1.max(x + r), y0.min(y - r), y1.max(y + r));
+        }
+    };
+    let target = scenario.target;
+    include(target.a, target.b, target.radius);
+    for o in &scenario.obstacles {
+        include(o.ox, o.oy, o.ro);
+    }
+    for s in trajectory {
+        include(s.x, s.y, 0.0);
+    }
+    let pad = 0.06 * (x1 - x0).max(y1 - y0).max(1e-9);
+    let (mut w, mut h) = (x1 - x0 + 2.0 * pad, y1 - y0 + 2.0 * pad);
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    w = w.max(h / 1.2);
+    h = h.max(0.5 * w);
+    [cx - 0.5 * w, cx + 0.5 * w, cy - 0.5 * h, cy + 0.5 * h]
+}
+
+/// The panel at equal scales, and the top of the panel below the title.
+fn layout(extent: [f64; 4], top: f64) -> Panel {
+    let [x0, x1, y0, y1] = extent;
+    let axis = |lo, hi, name| Axis::range(lo, hi, &format!("{name} [{LENGTH_UNIT}]"));
+    let outer = |height| Rect {
+        left: 0.0,
+        top,
+        width: WIDTH,
+        height,
+    };
+    let trial = Panel::new("arm", axis(x0, x1, "x"), axis(y0, y1, "y"), outer(400.0));
+    let scale = trial.plot.width / (x1 - x0);
+    let height = 400.0 - trial.plot.height + (y1 - y0) * scale;
+    Panel::new("arm", axis(x0, x1, "x"), axis(y0, y1, "y"), outer(height))
+}
+
+/// The figure's title: the scenario and the outcome.
+pub fn title(loaded: &Loaded, run: &Run) -> String {
+    let geometry = if loaded.builtin {
+        " (geometry reconstructed)"
+    } else {
+        ""
+    };
+    let (_, outcome) = super::charts::outcome_marker(&run.outcome);
+    format!("{}{geometry}: {outcome}", loaded.name)
+}
+
+/// `arm.svg`, with the snapshots and obstacles of `contacts` in the contact colour.
+pub fn arm_svg(loaded: &Loaded, run: &Run, contacts: &[Contact]) -> String {
+    let title = title(loaded, run);
+    let top = svg::title_lines(&title, WIDTH - 16.0) as f64 * svg::LARGE * 1.25 + 8.0;
+    let panel = layout(extent(loaded, &run.trajectory), top);
+    let caption = caption(loaded.scenario.arm.base);
+    let caption_lines = svg::wrap(&caption, WIDTH - 16.0, SMALL);
+    let caption_top = panel.outer.top + panel.outer.height + 4.0;
+    let height = caption_top + caption_lines.len() as f64 * SMALL * 1.25 + 6.0;
+
+    let mut out = String::new();
+    svg::open(&mut out, "arm-figure", WIDTH, height, &title);
+    svg::title(&mut out, &title, 8.0, svg::LARGE + 4.0, WIDTH - 16.0);
+    panel.frame(&mut out);
+    disks(&mut out, &panel, loaded, contacts);
+    end_effector_path(&mut out, &panel, &run.trajectory);
+    snapshots(&mut out, &panel, loaded, run, contacts);
+    for (i, line) in caption_lines.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            r##"<text class="caption" x="8" y="{:.1}" fill="#333">{}</text>"##,
+            caption_top + (i as f64 + 0.8) * SMALL * 1.25,
+            xml(line)
+        );
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+fn caption(base: f64) -> String {
+    format!(
+        "Thick: base link to the revolute joint ○ at l = {}; thin: prismatic links, joints □, end \
+         effector •; light to dark: early to late; dashed: end-effector path.",
+        svg::trim(base)
+    )
+}
+
+/// The obstacles (with their numbers) and the target disk.
+fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact]) {
+    let scale = panel.plot.width / (panel.x.hi - panel.x.lo);
+    for (i, o) in loaded.scenario.obstacles.iter().enumerate() {
+        let touched = contacts.iter().any(|c| c.obstacle == i);
+        let (class, stroke, width) = if touched {
+            ("obstacle colliding", CONTACT, 3.0)
+        } else {
+            ("obstacle", "#d62728", 1.5)
+        };
+        let (cx, cy) = (panel.px(o.ox), panel.py(o.oy));
+        let _ = writeln!(
+            out,
+            r##"<circle class="{class}" data-index="{i}" cx="{cx:.2}" cy="{cy:.2}" r="{:.2}" fill="#d62728" fill-opacity="0.3" stroke="{stroke}" stroke-width="{width}"/>"##,
+            o.ro * scale
+        );
+        let _ = writeln!(
+            out,
+            r##"<text class="obstacle-label" x="{cx:.2}" y="{:.2}" fill="#8b0000" text-anchor="middle">O{}</text>"##,
+            cy + 0.35 * SMALL,
+            i + 1
+        );
+    }
+    let target = loaded.scenario.target;
+    let _ = writeln!(
+        out,
+        r##"<circle class="target" cx="{:.2}" cy="{:.2}" r="{:.2}" fill="#2ca02c" fill-opacity="0.35" stroke="#2ca02c" stroke-width="1.5"/>"##,
+        panel.px(target.a),
+        panel.py(target.b),
+        (target.radius * scale).max(2.0)
+    );
+}
+
+fn end_effector_path(out: &mut String, panel: &Panel, trajectory: &[Sample]) {
+    let _ = writeln!(
+        out,
+        r##"<polyline class="end-effector-path" points="{}" fill="none" stroke="#1f77b4" stroke-width="1.5" stroke-dasharray="5 4"/>"##,
+        svg::points(trajectory.iter().map(|s| (panel.px(s.x), panel.py(s.y))))
+    );
+}
+
+/// The pixel positions along the arm: the base, the revolute joint at `l`, the end of each
+/// prismatic link (the last is the end effector).
+pub fn joints(panel: &Panel, base: f64, sample: &Sample) -> Vec<(f64, f64)> {
+    let (c, s) = (sample.theta.cos(), sample.theta.sin());
+    let mut reach = base;
+    let mut points = vec![
+        (panel.px(0.0), panel.py(0.0)),
+        (panel.px(base * c), panel.py(base * s)),
+    ];
+    for r in &sample.r {
+        reach += r;
+        points.push((panel.px(reach * c), panel.py(reach * s)));
+    }
+    points
+}
+
+/// The snapshot samples: those of [`super::snapshot_indices`] and the first sample of each
+/// contact.
+fn snapshot_samples(run: &Run, contacts: &[Contact]) -> Vec<usize> {
+    let trajectory = &run.trajectory;
+    let mut indices = super::snapshot_indices(trajectory);
+    for contact in contacts {
+        if let Some(i) = trajectory.iter().position(|s| s.t >= contact.from) {
+            indices.push(i);
+        }
+    }
+    indices.sort_unstable();
+    indices.dedup();
+    indices
+}
+
+/// The snapshot arms, then their time labels placed clear of the disks and of each other.
+fn snapshots(out: &mut String, panel: &Panel, loaded: &Loaded, run: &Run, contacts: &[Contact]) {
+    let indices = snapshot_samples(run, contacts);
+    let count = indices.len().max(2) as f64;
+    let mut anchors = Vec::new();
+    let mut segments = Vec::new();
+    let mut colours = Vec::new();
+    for (j, &index) in indices.iter().enumerate() {
+        let sample = &run.trajectory[index];
+        let points = joints(panel, loaded.scenario.arm.base, sample);
+        let colliding = contacts.iter().any(|c| c.covers(sample.t));
+        let lightness = 0.72 - 0.72 * j as f64 / (count - 1.0);
+        let grey = |f: f64| {
+            let v = (f * 255.0) as u8;
+            format!("rgb({v},{v},{v})")
+        };
+        let colour = if colliding {
+            CONTACT.to_string()
+        } else {
+            grey(lightness)
+        };
+        draw_arm(out, &points, &colour, sample.t, colliding);
+        segments.extend(points.windows(2).map(|w| (w[0], w[1])));
+        anchors.push(*points.last().unwrap_or(&(0.0, 0.0)));
+        // Labels darker than their arms: light grey text does not read.
+        colours.push(if colliding {
+            colour
+        } else {
+            grey(0.6 * lightness)
+        });
+    }
+    let base = (panel.px(0.0), panel.py(0.0));
+    let _ = writeln!(
+        out,
+        r#"<circle class="base" cx="{:.2}" cy="{:.2}" r="5" fill="black"/>"#,
+        base.0, base.1
+    );
+    let texts: Vec<String> = indices
+        .iter()
+        .map(|&i| svg::at_time(run.trajectory[i].t))
+        .collect();
+    let obstructions = Obstructions {
+        area: Bounds {
+            left: panel.plot.left + 2.0,
+            top: panel.plot.top + 2.0,
+            width: panel.plot.width - 4.0,
+            height: panel.plot.height - 4.0,
+        },
+        disks: disk_pixels(panel, loaded),
+        segments,
+    };
+    time_labels(out, &anchors, &texts, &colours, &obstructions);
+}
+
+/// The target and obstacle disks in pixels, and the base.
+fn disk_pixels(panel: &Panel, loaded: &Loaded) -> Vec<Disk> {
+    let scale = panel.plot.width / (panel.x.hi - panel.x.lo);
+    let target = loaded.scenario.target;
+    let mut disks = vec![
+        Disk {
+            cx: panel.px(target.a),
+            cy: panel.py(target.b),
+            r: (target.radius * scale).max(2.0),
+        },
+        Disk {
+            cx: panel.px(0.0),
+            cy: panel.py(0.0),
+            r: 5.0,
+        },
+    ];
+    disks.extend(loaded.scenario.obstacles.iter().map(|o| Disk {
+        cx: panel.px(o.ox),
+        cy: panel.py(o.oy),
+        r: o.ro * scale,
+    }));
+    disks
+}
+
+fn draw_arm(out: &mut String, points: &[(f64, f64)], colour: &str, t: f64, colliding: bool) {
+    let class = if colliding {
+        "snapshot colliding"
+    } else {
+        "snapshot"
+    };
+    let (base, joint) = (points[0], points[1]);
+    let _ = writeln!(
+        out,
+        r#"<g class="{class}" data-t="{t}" stroke="{colour}" stroke-linecap="round" stroke-linejoin="round">
+<line class="base-link" x1="{:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" stroke-width="6"/>
+<polyline class="prismatic-links" points="{}" fill="none" stroke-width="2.5"/>
+<circle class="joint revolute" cx="{:.2}" cy="{:.2}" r="4.5" fill="white" stroke-width="2"/>"#,
+        base.0,
+        base.1,
+        joint.0,
+        joint.1,
+        svg::points(points[1..].iter().copied()),
+        joint.0,
+        joint.1,
+    );
+    let tip = points.len() - 1;
+    for &(x, y) in &points[2..tip] {
+        let _ = writeln!(
+            out,
+            r#"<rect class="joint prismatic" x="{:.2}" y="{:.2}" width="6" height="6" fill="white" stroke-width="1.5"/>"#,
+            x - 3.0,
+            y - 3.0
+        );
+    }
+    let (x, y) = points[tip];
+    let _ = writeln!(
+        out,
+        r#"<circle class="end-effector" cx="{x:.2}" cy="{y:.2}" r="3" fill="{colour}" stroke="none"/></g>"#
+    );
+}
+
+fn time_labels(
+    out: &mut String,
+    anchors: &[(f64, f64)],
+    texts: &[String],
+    colours: &[String],
+    obstructions: &Obstructions,
+) {
+    let sizes: Vec<(f64, f64)> = texts
+        .iter()
+        .map(|t| (text_width(t, SMALL), SMALL))
+        .collect();
+    let placed = labels::place(anchors, &sizes, obstructions, SMALL);
+    for (i, label) in placed.iter().enumerate() {
+        let b = label.bounds;
+        if let Some((x, y)) = label.leader {
+            let _ = writeln!(
+                out,
+                r#"<line class="leader" x1="{:.2}" y1="{:.2}" x2="{x:.2}" y2="{y:.2}" stroke="{}" stroke-width="1"/>"#,
+                anchors[i].0, anchors[i].1, colours[i]
+            );
+        }
+        let _ = writeln!(
+            out,
+            r#"<text class="snapshot-label" id="snapshot-label-{i}" x="{:.2}" y="{:.2}" fill="{}" stroke="white" stroke-width="5" stroke-linejoin="round" paint-order="stroke" data-box="{:.2} {:.2} {:.2} {:.2}">{}</text>"#,
+            b.left,
+            b.top + 0.8 * SMALL,
+            colours[i],
+            b.left,
+            b.top,
+            b.width,
+            b.height,
+            xml(&texts[i])
+        );
+    }
+}

@@ -1,0 +1,512 @@
+//! Axes and chart panels drawn as SVG with float coordinates: linear, logarithmic and symmetric-log
+//! scales, each with at least three labelled ticks over any range, and a panel that sizes its
+//! margins from its own tick labels, so that no label is clipped.
+
+use std::fmt::Write as _;
+
+use super::svg::{SMALL, power_of_ten, scientific, text_width, trim, xml};
+
+/// How values map onto an axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Scale {
+    /// Evenly.
+    Linear,
+    /// By `log₁₀` (positive values only).
+    Log,
+    /// `sign(v) · log₁₀(1 + |v|/c)`: logarithmic in magnitude on both sides of zero, linear
+    /// within `c` of it, so that a quantity spanning decades keeps its sign visible.
+    SymLog {
+        /// The linear threshold.
+        c: f64,
+    },
+}
+
+/// One axis: its range, scale and label.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Axis {
+    /// The lower end of the range.
+    pub lo: f64,
+    /// The upper end.
+    pub hi: f64,
+    /// The scale.
+    pub scale: Scale,
+    /// The label, with units.
+    pub label: String,
+}
+
+/// The finite values' (min, max), if any.
+fn extent(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    (lo <= hi).then_some((lo, hi))
+}
+
+impl Axis {
+    /// A linear axis over `values`, padded by `pad` of the span (a constant gets a unit span).
+    pub fn linear(values: impl Iterator<Item = f64>, pad: f64, label: &str) -> Axis {
+        let (lo, hi) = extent(values).unwrap_or((0.0, 1.0));
+        let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
+        let (lo, hi) = if hi > lo {
+            (lo - pad * span, hi + pad * span)
+        } else {
+            (lo - 0.5 * span, hi + 0.5 * span)
+        };
+        Axis::range(lo, hi, label)
+    }
+
+    /// A linear axis over exactly `[lo, hi]`.
+    pub fn range(lo: f64, hi: f64, label: &str) -> Axis {
+        Axis {
+            lo,
+            hi,
+            scale: Scale::Linear,
+            label: label.to_string(),
+        }
+    }
+
+    /// For positive values over a decade or more: a log axis. Otherwise (under a decade, or any
+    /// value ≤ 0), a linear one, whose ticks read better than one or two decade labels.
+    pub fn positive(values: impl Iterator<Item = f64> + Clone, label: &str) -> Axis {
+        match extent(values.clone()) {
+            Some((lo, hi)) if lo > 0.0 && hi / lo >= 10.0 => Axis {
+                lo: lo / 1.5,
+                hi: hi * 1.5,
+                scale: Scale::Log,
+                label: label.to_string(),
+            },
+            _ => Axis::linear(values, 0.06, label),
+        }
+    }
+
+    /// For a signed quantity whose magnitude spans decades: a symmetric-log axis that keeps zero
+    /// in view, its threshold the decade of the smallest non-zero magnitude (at most 10⁻¹² of the
+    /// largest). A magnitude within a decade gets a linear axis through zero.
+    pub fn signed(values: impl Iterator<Item = f64> + Clone, label: &str) -> Axis {
+        let magnitudes = values.clone().map(f64::abs).filter(|v| *v > 0.0);
+        let Some((small, large)) = extent(magnitudes) else {
+            return Axis::linear(values.chain([0.0]), 0.06, label);
+        };
+        if large / small < 10.0 {
+            return Axis::linear(values.chain([0.0]), 0.06, label);
+        }
+        let c = 10f64.powf(small.max(large * 1e-12).log10().floor());
+        let (lo, hi) = extent(values.chain([0.0])).unwrap_or((0.0, 0.0));
+        let mut axis = Axis {
+            lo,
+            hi,
+            scale: Scale::SymLog { c },
+            label: label.to_string(),
+        };
+        // Pad by 4 % of the transformed span, then map back.
+        let (f0, f1) = (axis.forward(lo), axis.forward(hi));
+        let pad = 0.04 * (f1 - f0);
+        axis.lo = axis.backward(f0 - pad);
+        axis.hi = axis.backward(f1 + pad);
+        axis
+    }
+
+    /// The scale's transform.
+    fn forward(&self, v: f64) -> f64 {
+        match self.scale {
+            Scale::Linear => v,
+            Scale::Log => v.log10(),
+            Scale::SymLog { c } => v.signum() * (v.abs() / c).ln_1p() / std::f64::consts::LN_10,
+        }
+    }
+
+    fn backward(&self, f: f64) -> f64 {
+        match self.scale {
+            Scale::Linear => f,
+            Scale::Log => 10f64.powf(f),
+            Scale::SymLog { c } => f.signum() * c * (10f64.powf(f.abs()) - 1.0),
+        }
+    }
+
+    /// Where `v` lies between the ends, 0 at `lo` and 1 at `hi` (NaN for a log axis's v ≤ 0).
+    pub fn fraction(&self, v: f64) -> f64 {
+        let (f0, f1) = (self.forward(self.lo), self.forward(self.hi));
+        (self.forward(v) - f0) / (f1 - f0)
+    }
+
+    /// The labelled ticks inside the range: at least three.
+    pub fn ticks(&self) -> Vec<(f64, String)> {
+        let inside =
+            |v: &f64| *v >= self.lo - 1e-12 * self.lo.abs() && *v <= self.hi * (1.0 + 1e-12);
+        match self.scale {
+            Scale::Linear => linear_ticks(self.lo, self.hi)
+                .into_iter()
+                .map(|v| (v, trim(v)))
+                .collect(),
+            Scale::Log => powers(log_ticks(self.lo, self.hi)),
+            Scale::SymLog { c } => {
+                // ±c sits a third of a decade from 0, too close to label: decades start at 10c.
+                let magnitudes = |bound: f64| {
+                    if bound.abs() > 10.0 * c {
+                        log_ticks(10.0 * c, bound.abs())
+                    } else {
+                        Vec::new()
+                    }
+                };
+                let mut ticks: Vec<f64> = magnitudes(self.lo).iter().map(|v| -v).collect();
+                ticks.push(0.0);
+                ticks.extend(magnitudes(self.hi));
+                if ticks.len() < 3 {
+                    ticks.extend([-c, c]);
+                }
+                ticks.retain(inside);
+                ticks.sort_by(f64::total_cmp);
+                powers(thin(ticks, 7))
+            }
+        }
+    }
+}
+
+/// Log-axis labels: plain numbers when every tick reads plainly, else powers of ten for all, so
+/// that one axis does not mix `0.01` and `10⁻⁴`.
+fn powers(ticks: Vec<f64>) -> Vec<(f64, String)> {
+    let plain = ticks
+        .iter()
+        .all(|v| *v == 0.0 || (1e-3..1e4).contains(&v.abs()));
+    ticks
+        .into_iter()
+        .map(|v| {
+            (
+                v,
+                if plain {
+                    scientific(v)
+                } else {
+                    power_of_ten(v)
+                },
+            )
+        })
+        .collect()
+}
+
+/// 1, 2 or 5 times a power of ten, at or above `raw`.
+pub fn nice_step(raw: f64) -> f64 {
+    let power = 10f64.powf(raw.log10().floor());
+    let mantissa = raw / power;
+    power
+        * if mantissa <= 1.0 {
+            1.0
+        } else if mantissa <= 2.0 {
+            2.0
+        } else if mantissa <= 5.0 {
+            5.0
+        } else {
+            10.0
+        }
+}
+
+/// Multiples of a nice step inside `[lo, hi]`, three to about seven of them.
+pub fn linear_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let span = hi - lo;
+    if !(span.is_finite() && span > 0.0) {
+        return vec![lo];
+    }
+    for parts in [5.0, 8.0, 12.0, 20.0] {
+        let step = nice_step(span / parts);
+        let first = (lo / step).ceil() as i64;
+        let last = (hi / step).floor() as i64;
+        if last - first >= 2 {
+            return (first..=last)
+                .map(|i| {
+                    let v = i as f64 * step;
+                    if v.abs() < 1e-9 * step { 0.0 } else { v }
+                })
+                .collect();
+        }
+    }
+    vec![lo, 0.5 * (lo + hi), hi]
+}
+
+/// Decades inside `[lo, hi]` (thinned to at most seven); with fewer than three, the 2 and 5 of
+/// each decade too, then every integer multiple.
+pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return Vec::new();
+    }
+    let (first, last) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let at = |mantissas: &[f64]| -> Vec<f64> {
+        (first..=last)
+            .flat_map(|e| mantissas.iter().map(move |m| m * 10f64.powi(e)))
+            .filter(|v| *v >= lo * (1.0 - 1e-12) && *v <= hi * (1.0 + 1e-12))
+            .collect()
+    };
+    for mantissas in [
+        &[1.0][..],
+        &[1.0, 2.0, 5.0],
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+    ] {
+        let ticks = at(mantissas);
+        if ticks.len() >= 3 {
+            return thin(ticks, 7);
+        }
+    }
+    at(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0])
+}
+
+/// Every k-th of `ticks` so that at most `most` remain (zero, when present, is kept).
+fn thin(ticks: Vec<f64>, most: usize) -> Vec<f64> {
+    if ticks.len() <= most {
+        return ticks;
+    }
+    let stride = ticks.len().div_ceil(most);
+    let anchor = ticks.iter().position(|v| *v == 0.0).unwrap_or(0);
+    ticks
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| i.abs_diff(anchor) % stride == 0)
+        .map(|(_, v)| v)
+        .collect()
+}
+
+/// Gives every panel the largest left and right margins among them, so that their time axes
+/// line up.
+pub fn align(panels: &mut [Panel]) {
+    let left = panels
+        .iter()
+        .map(|p| p.plot.left)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let right = panels
+        .iter()
+        .map(|p| p.plot.left + p.plot.width)
+        .fold(f64::INFINITY, f64::min);
+    for panel in panels {
+        panel.plot.left = left;
+        panel.plot.width = right - left;
+    }
+}
+
+/// A rectangle in SVG pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rect {
+    /// Left edge.
+    pub left: f64,
+    /// Top edge.
+    pub top: f64,
+    /// Width.
+    pub width: f64,
+    /// Height.
+    pub height: f64,
+}
+
+/// A chart panel: two axes and the plotting rectangle between their labels.
+#[derive(Clone, Debug)]
+pub struct Panel {
+    /// The horizontal axis.
+    pub x: Axis,
+    /// The vertical axis.
+    pub y: Axis,
+    /// The plotting area.
+    pub plot: Rect,
+    /// The whole panel, labels included.
+    pub outer: Rect,
+    /// A name for the SVG (`class` of its group, `id` of its clip path).
+    pub name: String,
+}
+
+impl Panel {
+    /// A panel filling `outer`, its margins sized to hold the tick labels and axis labels.
+    pub fn new(name: &str, x: Axis, y: Axis, outer: Rect) -> Panel {
+        let y_labels = y
+            .ticks()
+            .iter()
+            .map(|(_, l)| text_width(l, SMALL))
+            .fold(0.0, f64::max);
+        let last_x = x.ticks().last().map_or(0.0, |(_, l)| text_width(l, SMALL));
+        let left = 1.4 * SMALL + y_labels + 8.0;
+        let bottom = 2.9 * SMALL + 8.0;
+        let right = (0.5 * last_x).max(8.0) + 4.0;
+        Panel {
+            x,
+            y,
+            plot: Rect {
+                left: outer.left + left,
+                top: outer.top + 0.4 * SMALL,
+                width: outer.width - left - right,
+                height: outer.height - bottom - 0.4 * SMALL,
+            },
+            outer,
+            name: name.to_string(),
+        }
+    }
+
+    /// The pixel column of `x`.
+    pub fn px(&self, x: f64) -> f64 {
+        self.plot.left + self.x.fraction(x) * self.plot.width
+    }
+
+    /// The pixel row of `y`.
+    pub fn py(&self, y: f64) -> f64 {
+        self.plot.top + (1.0 - self.y.fraction(y)) * self.plot.height
+    }
+
+    /// The frame, ticks, tick labels and axis labels, and the clip path of the plotting area.
+    /// The group carries the mapping (`data-x-lo`, `data-x-hi`, `data-y-lo`, `data-y-hi`, and the
+    /// plot's `data-left`, `data-top`, `data-width`, `data-height`) for the report's script, which
+    /// uses it on linear axes.
+    pub fn frame(&self, svg: &mut String) {
+        let Rect {
+            left,
+            top,
+            width,
+            height,
+        } = self.plot;
+        let (bottom, name) = (top + height, &self.name);
+        let _ = writeln!(
+            svg,
+            r##"<clipPath id="clip-{name}"><rect x="{left:.2}" y="{top:.2}" width="{width:.2}" height="{height:.2}"/></clipPath>
+<g class="frame {name}" data-x-lo="{}" data-x-hi="{}" data-y-lo="{}" data-y-hi="{}" data-left="{left:.2}" data-width="{width:.2}" data-top="{top:.2}" data-height="{height:.2}">
+<rect x="{left:.2}" y="{top:.2}" width="{width:.2}" height="{height:.2}" fill="none" stroke="#444" stroke-width="1"/>"##,
+            self.x.lo, self.x.hi, self.y.lo, self.y.hi
+        );
+        let _ = writeln!(svg, r#"<g class="axis x">"#);
+        for (v, label) in self.x.ticks() {
+            let x = self.px(v);
+            let _ = writeln!(
+                svg,
+                r##"<line x1="{x:.2}" y1="{bottom:.2}" x2="{x:.2}" y2="{:.2}" stroke="#444"/><text class="tick-label" x="{x:.2}" y="{:.2}" text-anchor="middle">{}</text>"##,
+                bottom - 5.0,
+                bottom + 1.1 * SMALL,
+                xml(&label)
+            );
+        }
+        let _ = writeln!(
+            svg,
+            r#"<text class="axis-label" x="{:.2}" y="{:.2}" text-anchor="middle">{}</text></g>"#,
+            left + 0.5 * width,
+            bottom + 2.5 * SMALL,
+            xml(&self.x.label)
+        );
+        let _ = writeln!(svg, r#"<g class="axis y">"#);
+        for (v, label) in self.y.ticks() {
+            let y = self.py(v);
+            let _ = writeln!(
+                svg,
+                r##"<line x1="{left:.2}" y1="{y:.2}" x2="{:.2}" y2="{y:.2}" stroke="#444"/><text class="tick-label" x="{:.2}" y="{:.2}" text-anchor="end">{}</text>"##,
+                left + 5.0,
+                left - 5.0,
+                y + 0.35 * SMALL,
+                xml(&label)
+            );
+        }
+        let (lx, ly) = (self.outer.left + SMALL, top + 0.5 * height);
+        let _ = writeln!(
+            svg,
+            r#"<text class="axis-label" x="{lx:.2}" y="{ly:.2}" text-anchor="middle" transform="rotate(-90 {lx:.2} {ly:.2})">{}</text></g></g>"#,
+            xml(&self.y.label)
+        );
+    }
+
+    /// A curve through `points` (data coordinates), clipped to the plotting area.
+    pub fn curve(
+        &self,
+        svg: &mut String,
+        class: &str,
+        points: impl Iterator<Item = (f64, f64)>,
+        style: &str,
+    ) {
+        let pixels = points.map(|(x, y)| (self.px(x), self.py(y)));
+        let _ = writeln!(
+            svg,
+            r#"<polyline class="{class}" clip-path="url(#clip-{})" points="{}" fill="none" {style}/>"#,
+            self.name,
+            super::svg::points(pixels)
+        );
+    }
+
+    /// A vertical marker at `x` with a label at the top (inside the plot, on the side with room).
+    pub fn marker(&self, svg: &mut String, class: &str, x: f64, label: &str, colour: &str) {
+        let px = self.px(x);
+        if !(px.is_finite()
+            && px >= self.plot.left - 0.5
+            && px <= self.plot.left + self.plot.width + 0.5)
+        {
+            return;
+        }
+        let right_side = px - self.plot.left > text_width(label, SMALL) + 6.0;
+        let (tx, anchor) = if right_side {
+            (px - 4.0, "end")
+        } else {
+            (px + 4.0, "start")
+        };
+        let _ = writeln!(
+            svg,
+            r#"<g class="{class}"><line x1="{px:.2}" y1="{:.2}" x2="{px:.2}" y2="{:.2}" stroke="{colour}" stroke-width="1.5" stroke-dasharray="6 4"/><text x="{tx:.2}" y="{:.2}" fill="{colour}" stroke="white" stroke-width="5" stroke-linejoin="round" paint-order="stroke" text-anchor="{anchor}">{}</text></g>"#,
+            self.plot.top,
+            self.plot.top + self.plot.height,
+            self.plot.top + 1.1 * SMALL,
+            xml(label)
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_range_has_three_ticks() {
+        for (lo, hi) in [
+            (0.0, 1.0),
+            (0.0, 9026.1),
+            (-0.013, 0.002),
+            (3.2, 3.21),
+            (1.0, 1.0 + 1e-9),
+            (-5.0, 5.0),
+        ] {
+            let ticks = linear_ticks(lo, hi);
+            assert!(
+                ticks.len() >= 3 && ticks.len() <= 12,
+                "{lo}..{hi}: {ticks:?}"
+            );
+            assert!(ticks.iter().all(|t| *t >= lo - 1e-12 && *t <= hi + 1e-12));
+        }
+        for (lo, hi) in [
+            (1.0, 10.0),
+            (0.5, 6.0),
+            (1e-12, 1e3),
+            (2.0, 25.0),
+            (1e-30, 1e30),
+        ] {
+            let ticks = log_ticks(lo, hi);
+            assert!(
+                ticks.len() >= 3 && ticks.len() <= 9,
+                "{lo}..{hi}: {ticks:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn under_a_decade_the_axis_is_linear() {
+        let axis = Axis::positive([3.0, 5.0, 20.0].into_iter(), "L");
+        assert_eq!(axis.scale, Scale::Log);
+        let axis = Axis::positive([3.0, 5.0, 8.0].into_iter(), "L");
+        assert_eq!(axis.scale, Scale::Linear);
+        assert!(axis.ticks().len() >= 3);
+    }
+
+    #[test]
+    fn symlog_keeps_the_sign_and_zero() {
+        let values = [-120.0, -3.0, -1e-4, -1e-7, 0.0];
+        let axis = Axis::signed(values.into_iter(), "dL/dt");
+        assert!(matches!(axis.scale, Scale::SymLog { .. }));
+        let ticks = axis.ticks();
+        assert!(ticks.len() >= 3, "{ticks:?}");
+        assert!(ticks.iter().any(|(v, _)| *v == 0.0));
+        assert!(ticks.iter().all(|(v, _)| *v <= axis.hi));
+        // Monotone, and the ends map to 0 and 1.
+        assert!(axis.fraction(-120.0) < axis.fraction(-3.0));
+        assert!(axis.fraction(-1e-7) < axis.fraction(0.0));
+        assert!(
+            (axis.fraction(axis.lo)).abs() < 1e-12 && (axis.fraction(axis.hi) - 1.0).abs() < 1e-12
+        );
+        let flat = Axis::signed([-2.0, -3.0].into_iter(), "dL/dt");
+        assert_eq!(flat.scale, Scale::Linear);
+        assert!(flat.hi >= 0.0);
+    }
+}

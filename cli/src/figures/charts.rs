@@ -1,0 +1,272 @@
+//! The time series: `lyapunov.svg` (L, and L̇ with its sign, like the paper's Fig. 3) and
+//! `joints.svg` (θ, and the r_k with their limits), drawn on [`Panel`]s with float coordinates.
+
+use std::fmt::Write as _;
+
+use lbcs::Scenario;
+use lbcs::simulation::{Outcome, Run};
+
+use super::axis::{Axis, Panel, Rect, align, linear_ticks};
+use super::svg::{self, LARGE, SMALL, WIDTH, text_width, xml};
+
+/// The time axis of every chart, from 0 to the last sample.
+fn time_axis(run: &Run) -> Axis {
+    let end = run.trajectory.last().map_or(1.0, |s| s.t);
+    Axis::range(0.0, if end > 0.0 { end } else { 1.0 }, "t [time units]")
+}
+
+/// A panel's outer box: full width, `height` tall, from `top`, less `right` on the right.
+fn outer(top: f64, height: f64, right: f64) -> Rect {
+    Rect {
+        left: 0.0,
+        top,
+        width: WIDTH - right,
+        height,
+    }
+}
+
+/// The moment the outcome was decided, as a marker label: arrival, stall, or the limit.
+pub fn outcome_marker(outcome: &Outcome) -> (f64, String) {
+    let time = outcome.time();
+    let what = match outcome {
+        Outcome::Arrived { .. } => "arrival",
+        Outcome::Converged { .. } => "converged",
+        Outcome::LocalMinimum { .. } => "stall detected",
+        Outcome::StepLimit { .. } => "step limit",
+        Outcome::TimeLimit { .. } => "time limit",
+        Outcome::LeftDomain { .. } => "left the domain",
+    };
+    (time, format!("{what}, {}", svg::at_time(time)))
+}
+
+/// The panels of `lyapunov.svg` from `top` down: L, then L̇, their time axes aligned.
+pub fn lyapunov_panels(run: &Run, top: f64) -> [Panel; 2] {
+    let samples = &run.trajectory;
+    let value = Axis::positive(samples.iter().map(|s| s.value), "L [length²]");
+    let rate = Axis::signed(samples.iter().map(|s| s.l_dot), "L̇ [length²/time]");
+    let mut panels = [
+        Panel::new("lyapunov-L", time_axis(run), value, outer(top, 300.0, 0.0)),
+        Panel::new(
+            "lyapunov-rate",
+            time_axis(run),
+            rate,
+            outer(top + 300.0, 300.0, 0.0),
+        ),
+    ];
+    align(&mut panels);
+    panels
+}
+
+const LYAPUNOV_TITLE: &str = "Lyapunov function L(t) and its rate L̇(t) ≤ 0 along the closed loop";
+
+/// `lyapunov.svg`: L on a log axis (linear when it spans under a decade), and L̇ on a
+/// symmetric-log axis through zero, so that its sign shows; the outcome's time marked on both.
+pub fn lyapunov_svg(run: &Run) -> String {
+    let top = svg::title_lines(LYAPUNOV_TITLE, WIDTH - 16.0) as f64 * LARGE * 1.25 + 4.0;
+    let panels = lyapunov_panels(run, top);
+    let mut out = String::new();
+    svg::open(
+        &mut out,
+        "lyapunov-figure",
+        WIDTH,
+        top + 600.0,
+        LYAPUNOV_TITLE,
+    );
+    svg::title(&mut out, LYAPUNOV_TITLE, 8.0, LARGE + 4.0, WIDTH - 16.0);
+    let (time, label) = outcome_marker(&run.outcome);
+    let samples = &run.trajectory;
+    for (panel, (class, colour)) in panels
+        .iter()
+        .zip([("value", "#1f5fb4"), ("rate", "#c0392b")])
+    {
+        panel.frame(&mut out);
+        if class == "rate" && panel.py(0.0).is_finite() {
+            let y = panel.py(0.0);
+            let _ = writeln!(
+                out,
+                r##"<line class="zero-line" x1="{:.2}" y1="{y:.2}" x2="{:.2}" y2="{y:.2}" stroke="#888" stroke-width="1"/>"##,
+                panel.plot.left,
+                panel.plot.left + panel.plot.width
+            );
+        }
+        let points = samples
+            .iter()
+            .map(|s| (s.t, if class == "value" { s.value } else { s.l_dot }));
+        let style = format!(r#"stroke="{colour}" stroke-width="2" stroke-linejoin="round""#);
+        panel.curve(&mut out, class, points, &style);
+        panel.marker(&mut out, "outcome-time", time, &label, "#2a7d2a");
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// The colour of link `k` of `n`: a ramp from dark violet through teal to green (viridis, without
+/// its pale yellow end, which vanishes on white).
+pub fn link_colour(k: usize, n: usize) -> String {
+    const RAMP: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (173.0, 220.0, 48.0),
+    ];
+    let f = if n > 1 {
+        k as f64 / (n - 1) as f64
+    } else {
+        0.0
+    } * (RAMP.len() - 1) as f64;
+    let i = (f.floor() as usize).min(RAMP.len() - 2);
+    let u = f - i as f64;
+    let mix = |a: f64, b: f64| (a + (b - a) * u).round() as u8;
+    let (a, b) = (RAMP[i], RAMP[i + 1]);
+    format!("rgb({},{},{})", mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// Links up to this many get a legend; more get a colour bar.
+const LEGEND_LINKS: usize = 6;
+/// The width the colour bar takes from the right of the r_k panel.
+const COLOUR_BAR: f64 = 80.0;
+
+const JOINTS_TITLE: &str =
+    "Base angle θ(t) and link extensions r_k(t), with their limits r_k,max (dashed)";
+
+/// `joints.svg`: θ against t, then each r_k against t with its limit, in the link colour ramp,
+/// with a legend (n ≤ 6) or a colour bar (more links).
+pub fn joints_svg(scenario: &Scenario, run: &Run) -> String {
+    let n = scenario.links();
+    let top = svg::title_lines(JOINTS_TITLE, WIDTH - 16.0) as f64 * LARGE * 1.25 + 4.0;
+    let legend = if n <= LEGEND_LINKS { SMALL * 1.6 } else { 0.0 };
+    let bar = if n > LEGEND_LINKS { COLOUR_BAR } else { 0.0 };
+    let samples = &run.trajectory;
+    let theta = Axis::linear(samples.iter().map(|s| s.theta), 0.08, "θ [rad]");
+    let r_top = scenario
+        .arm
+        .r_max
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
+        .max(1e-9);
+    let links = Axis::range(0.0, r_top * 1.08, "r_k [length units]");
+    let mut panels = [
+        Panel::new(
+            "joints-theta",
+            time_axis(run),
+            theta,
+            outer(top, 260.0, 0.0),
+        ),
+        Panel::new(
+            "joints-r",
+            time_axis(run),
+            links,
+            outer(top + 260.0 + legend, 300.0, bar),
+        ),
+    ];
+    align(&mut panels);
+    let [theta, links] = panels;
+    let height = top + 560.0 + legend;
+
+    let mut out = String::new();
+    svg::open(&mut out, "joints-figure", WIDTH, height, JOINTS_TITLE);
+    svg::title(&mut out, JOINTS_TITLE, 8.0, LARGE + 4.0, WIDTH - 16.0);
+    theta.frame(&mut out);
+    let style = r#"stroke="black" stroke-width="2" stroke-linejoin="round""#;
+    theta.curve(
+        &mut out,
+        "theta",
+        samples.iter().map(|s| (s.t, s.theta)),
+        style,
+    );
+    links.frame(&mut out);
+    for (k, &r_max) in scenario.arm.r_max.iter().enumerate() {
+        let colour = link_colour(k, n);
+        let limit = format!(r#"stroke="{colour}" stroke-width="1.2" stroke-dasharray="7 4""#);
+        links.curve(
+            &mut out,
+            "r-limit",
+            [(links.x.lo, r_max), (links.x.hi, r_max)].into_iter(),
+            &limit,
+        );
+        let style = format!(
+            r#"stroke="{colour}" stroke-width="2" stroke-linejoin="round" data-link="{}""#,
+            k + 1
+        );
+        let points = samples.iter().filter_map(|s| s.r.get(k).map(|&r| (s.t, r)));
+        links.curve(&mut out, "r", points, &style);
+    }
+    if n <= LEGEND_LINKS {
+        legend_row(&mut out, n, top + 260.0 + 2.0);
+    } else {
+        colour_bar(&mut out, n, &links);
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// `— r_1  — r_2 …` in one row, centred.
+fn legend_row(out: &mut String, n: usize, top: f64) {
+    let entry = |k: usize| 34.0 + text_width(&format!("r_{k}"), SMALL) + 12.0;
+    let total: f64 = (1..=n).map(entry).sum();
+    let mut x = 0.5 * (WIDTH - total);
+    let y = top + SMALL;
+    let _ = writeln!(out, r#"<g class="legend">"#);
+    for k in 1..=n {
+        let colour = link_colour(k - 1, n);
+        let _ = writeln!(
+            out,
+            r#"<line x1="{x:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" stroke="{colour}" stroke-width="3"/><text class="legend-label" x="{:.2}" y="{y:.2}">r_{k}</text>"#,
+            y - 0.35 * SMALL,
+            x + 28.0,
+            y - 0.35 * SMALL,
+            x + 34.0
+        );
+        x += entry(k);
+    }
+    let _ = writeln!(out, "</g>");
+}
+
+/// A vertical colour bar beside the r_k panel: link 1 at the bottom, link n at the top.
+fn colour_bar(out: &mut String, n: usize, panel: &Panel) {
+    let (left, top, height) = (
+        panel.outer.left + panel.outer.width + 14.0,
+        panel.plot.top,
+        panel.plot.height,
+    );
+    let _ = writeln!(
+        out,
+        r#"<g class="colour-bar"><linearGradient id="link-ramp" x1="0" y1="1" x2="0" y2="0">"#
+    );
+    for j in 0..=8 {
+        let k = ((n - 1) as f64 * j as f64 / 8.0).round() as usize;
+        let _ = writeln!(
+            out,
+            r#"<stop offset="{:.3}" stop-color="{}"/>"#,
+            j as f64 / 8.0,
+            link_colour(k, n)
+        );
+    }
+    let _ = writeln!(
+        out,
+        r##"</linearGradient><rect x="{left:.2}" y="{top:.2}" width="16" height="{height:.2}" fill="url(#link-ramp)" stroke="#444"/>"##
+    );
+    let _ = writeln!(
+        out,
+        r#"<text class="axis-label" x="{:.2}" y="{:.2}" text-anchor="middle">k</text>"#,
+        left + 8.0,
+        top - 0.4 * SMALL
+    );
+    let last = n as f64;
+    let inner = linear_ticks(1.0, last)
+        .into_iter()
+        .filter(|k| *k > 1.5 && *k < 0.9 * last);
+    for k in std::iter::once(1.0).chain(inner).chain([last]) {
+        let y = top + height * (1.0 - (k - 1.0) / (n - 1) as f64);
+        let _ = writeln!(
+            out,
+            r##"<text class="tick-label" x="{:.2}" y="{:.2}">{}</text>"##,
+            left + 22.0,
+            y + 0.35 * SMALL,
+            xml(&svg::trim(k))
+        );
+    }
+    let _ = writeln!(out, "</g>");
+}

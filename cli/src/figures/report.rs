@@ -1,0 +1,133 @@
+//! `report.html`: one self-contained page per run (inline SVG, an inline script, no network) that
+//! animates the arm along the trajectory with play/pause and a time scrubber, moves a cursor over
+//! the L, L̇ and joint charts, and shows the outcome, the warnings and the scenario.
+
+use std::fmt::Write as _;
+
+use lbcs::simulation::Run;
+use serde_json::json;
+
+use super::arm::Contact;
+use super::svg::xml;
+use crate::error::{CliError, Result};
+use crate::source::Loaded;
+
+/// The most animation frames: samples are thinned evenly (the last one is kept) to stay below it,
+/// which keeps a long run's page small.
+const FRAMES: usize = 2000;
+
+const SCRIPT: &str = include_str!("report.js");
+const STYLE: &str = include_str!("report.css");
+
+/// A figure's `<svg>` element, without the XML head, for inlining.
+fn inline(svg: &str) -> &str {
+    svg.find("<svg").map_or(svg, |start| &svg[start..])
+}
+
+/// The animation's data: per frame t, θ, r, L and L̇, and the base link length.
+fn frames_json(loaded: &Loaded, run: &Run) -> String {
+    let samples = &run.trajectory;
+    let stride = samples.len().div_ceil(FRAMES).max(1);
+    let mut picked: Vec<_> = samples.iter().step_by(stride).collect();
+    if let Some(last) = samples.last()
+        && picked.last().is_none_or(|s| !std::ptr::eq(*s, last))
+    {
+        picked.push(last);
+    }
+    let column = |f: fn(&lbcs::simulation::Sample) -> f64| -> Vec<serde_json::Value> {
+        picked.iter().map(|s| finite(f(s))).collect()
+    };
+    let value = json!({
+        "base": loaded.scenario.arm.base,
+        "t": column(|s| s.t),
+        "theta": column(|s| s.theta),
+        "r": picked.iter().map(|s| s.r.iter().map(|&r| finite(r)).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "L": column(|s| s.value),
+        "Ldot": column(|s| s.l_dot),
+    });
+    // `</` cannot close the script element once escaped.
+    value.to_string().replace("</", "<\\/")
+}
+
+fn finite(x: f64) -> serde_json::Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        serde_json::Value::Null
+    }
+}
+
+/// The page for `run`. `outcome` and `warnings` are shown as given; `contacts` are drawn on the
+/// arm figure as in `arm.svg`.
+pub fn report_html(
+    loaded: &Loaded,
+    run: &Run,
+    contacts: &[Contact],
+    outcome: &str,
+    warnings: &[String],
+) -> Result<String> {
+    let scenario =
+        crate::file::ScenarioFile::from_scenario(&loaded.scenario, Some(&loaded.name), None)
+            .to_toml()
+            .map_err(|e| {
+                CliError::internal(format!("cannot write the scenario into the report: {e}"))
+            })?;
+    let mut page = String::new();
+    let _ = write!(
+        page,
+        r#"<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<meta name="generator" content="lbcs {version}">
+<title>lbcs report: {name}</title>
+<style>
+{STYLE}</style>
+</head>
+<body data-status="loading">
+<h1>{name}</h1>
+<p class="outcome" id="outcome">Outcome: {outcome}</p>
+"#,
+        version = env!("CARGO_PKG_VERSION"),
+        name = xml(&loaded.name),
+        outcome = xml(outcome),
+    );
+    warnings_section(&mut page, warnings);
+    let _ = write!(
+        page,
+        r#"<div class="controls"><button id="play" type="button">Play</button><input id="scrubber" type="range" min="0" max="0" step="1" value="0" aria-label="time"><span id="readout"></span></div>
+<section class="player">
+<div id="arm-view">
+{arm}</div>
+<div id="charts">
+{lyapunov}{joints}</div>
+</section>
+<h2>Scenario</h2>
+<pre id="scenario">{scenario}</pre>
+<p id="status">the script did not run</p>
+<script type="application/json" id="trajectory">{data}</script>
+<script>
+{SCRIPT}</script>
+</body>
+</html>
+"#,
+        arm = inline(&super::arm_svg(loaded, run, contacts)),
+        lyapunov = inline(&super::lyapunov_svg(run)),
+        joints = inline(&super::joints_svg(&loaded.scenario, run)),
+        scenario = xml(&scenario),
+        data = frames_json(loaded, run),
+    );
+    Ok(page)
+}
+
+fn warnings_section(page: &mut String, warnings: &[String]) {
+    if warnings.is_empty() {
+        page.push_str("<p class=\"warnings\" id=\"warnings\">Warnings: none.</p>\n");
+        return;
+    }
+    page.push_str("<h2>Warnings</h2>\n<ul class=\"warnings\" id=\"warnings\">\n");
+    for warning in warnings {
+        let _ = writeln!(page, "<li>{}</li>", xml(warning));
+    }
+    page.push_str("</ul>\n");
+}
