@@ -128,22 +128,14 @@ fn simulate_small_file_writes_data_and_figures() {
     assert!(summary["stats"]["gradient_evaluations"].as_u64().unwrap() > 0);
     assert_eq!(summary["min_clearance"].as_array().unwrap().len(), 1);
 
-    // arm.svg: one polyline per snapshot arm, a circle per obstacle and one for the target.
+    // arm.svg: one group per snapshot arm, a circle per obstacle and one for the target (the
+    // figures' structure in detail: tests/figures.rs).
     let svg = parse_svg(&out.join("arm.svg"));
     let doc = roxmltree::Document::parse(&svg).expect("arm.svg is XML");
     let class = |node: &roxmltree::Node, c: &str| node.attribute("class") == Some(c);
-    let arms: Vec<_> = doc
-        .descendants()
-        .filter(|n| n.has_tag_name("polyline"))
-        .collect();
+    let arms: Vec<_> = doc.descendants().filter(|n| class(n, "snapshot")).collect();
     assert!(arms.len() >= 3, "only {} arms", arms.len());
     for arm in &arms {
-        assert!(class(arm, "arm"));
-        // base → joint at l → end effector
-        assert_eq!(
-            arm.attribute("points").unwrap().split_whitespace().count(),
-            3
-        );
         assert!(arm.attribute("data-t").unwrap().parse::<f64>().is_ok());
     }
     let circles: Vec<_> = doc

@@ -351,3 +351,71 @@ fn time_labels(
         );
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lbcs::simulation::{Recording, Settings, simulate};
+
+    fn small() -> (Loaded, Run) {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml");
+        let loaded = crate::source::load(Some(&path), None, false).unwrap();
+        let settings = Settings {
+            recording: Recording::Every(1.0),
+            ..Settings::default()
+        };
+        let run = simulate(&loaded.scenario, &settings).unwrap();
+        (loaded, run)
+    }
+
+    #[test]
+    fn contacts_mark_their_snapshots_and_obstacle() {
+        let (loaded, run) = small();
+        let plain = arm_svg(&loaded, &run, &[]);
+        assert!(!plain.contains("colliding"));
+        // A hand-built contact with obstacle 0 over [4.5, 6.5]: the snapshot at its first sample
+        // is drawn even though the arc-length spacing would not pick it.
+        let contact = Contact {
+            from: 4.5,
+            to: 6.5,
+            obstacle: 0,
+        };
+        let svg = arm_svg(&loaded, &run, &[contact]);
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let classes = |class: &str| {
+            doc.descendants()
+                .filter(|n| n.attribute("class") == Some(class))
+                .collect::<Vec<_>>()
+        };
+        let colliding = classes("snapshot colliding");
+        assert!(!colliding.is_empty());
+        for arm in &colliding {
+            let t: f64 = arm.attribute("data-t").unwrap().parse().unwrap();
+            assert!(contact.covers(t), "t = {t}");
+            assert_eq!(arm.attribute("stroke"), Some(CONTACT));
+        }
+        for arm in classes("snapshot") {
+            let t: f64 = arm.attribute("data-t").unwrap().parse().unwrap();
+            assert!(
+                !contact.covers(t),
+                "t = {t} is in the contact but not marked"
+            );
+        }
+        let obstacle = classes("obstacle colliding");
+        assert_eq!(obstacle.len(), 1);
+        assert_eq!(obstacle[0].attribute("data-index"), Some("0"));
+    }
+
+    #[test]
+    fn the_arm_starts_at_the_base_and_ends_at_the_end_effector() {
+        let (loaded, run) = small();
+        let panel = layout(extent(&loaded, &run.trajectory), 40.0);
+        let sample = &run.trajectory[run.trajectory.len() / 2];
+        let points = joints(&panel, loaded.scenario.arm.base, sample);
+        assert_eq!(points.len(), loaded.scenario.links() + 2);
+        assert_eq!(points[0], (panel.px(0.0), panel.py(0.0)));
+        let tip = points[points.len() - 1];
+        assert!((tip.0 - panel.px(sample.x)).abs() < 1e-6);
+        assert!((tip.1 - panel.py(sample.y)).abs() < 1e-6);
+    }
+}

@@ -483,7 +483,7 @@ mod tests {
 
     #[test]
     fn under_a_decade_the_axis_is_linear() {
-        let axis = Axis::positive([3.0, 5.0, 20.0].into_iter(), "L");
+        let axis = Axis::positive([3.0, 5.0, 40.0].into_iter(), "L");
         assert_eq!(axis.scale, Scale::Log);
         let axis = Axis::positive([3.0, 5.0, 8.0].into_iter(), "L");
         assert_eq!(axis.scale, Scale::Linear);

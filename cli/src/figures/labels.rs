@@ -123,8 +123,8 @@ pub fn place(
 ) -> Vec<Placed> {
     let count = anchors.len().min(sizes.len());
     let mut placed: Vec<Placed> = Vec::with_capacity(count);
-    for i in 0..count {
-        let label = best(i, anchors, sizes[i], &placed, obstructions, font);
+    for (i, &size) in sizes.iter().enumerate().take(count) {
+        let label = best(i, anchors, size, &placed, obstructions, font);
         placed.push(label);
     }
     for _ in 0..3 {

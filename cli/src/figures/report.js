@@ -42,6 +42,9 @@
     var links = element(live, "polyline", { fill: "none", "stroke-width": 3.5, stroke: "#3d7ee6" });
     var joint = element(live, "circle", { r: 5, fill: "white", "stroke-width": 2.5 });
     var tip = element(live, "circle", { r: 4, fill: "#0b3d91", stroke: "none" });
+    var linkJoints = data.r[0].slice(1).map(function () {
+      return element(live, "rect", { width: 7, height: 7, fill: "white", "stroke-width": 2 });
+    });
 
     var cursors = Array.prototype.map.call(document.querySelectorAll("#charts g.frame"), function (frame) {
       var map = mapping(frame);
@@ -61,7 +64,14 @@
       var reach = data.base, points = [];
       var at = function (rho) { return arm.x(rho * c).toFixed(2) + "," + arm.y(rho * s).toFixed(2); };
       points.push(at(reach));
-      data.r[i].forEach(function (r) { reach += r; points.push(at(reach)); });
+      data.r[i].forEach(function (r, k) {
+        reach += r;
+        points.push(at(reach));
+        if (k < linkJoints.length) {
+          linkJoints[k].setAttribute("x", arm.x(reach * c) - 3.5);
+          linkJoints[k].setAttribute("y", arm.y(reach * s) - 3.5);
+        }
+      });
       baseLink.setAttribute("x1", arm.x(0)); baseLink.setAttribute("y1", arm.y(0));
       baseLink.setAttribute("x2", arm.x(data.base * c)); baseLink.setAttribute("y2", arm.y(data.base * s));
       links.setAttribute("points", points.join(" "));

@@ -1,0 +1,369 @@
+//! The figures' structure, read back with roxmltree (and, for the text, laid out with the system
+//! font by usvg): axis labels with units, at least three ticks on every axis, joint markers on
+//! every snapshot arm, snapshot labels whose boxes overlap neither each other nor the disks, text
+//! inside the figure, fonts of at least 8 pt at 85 mm, sub-pixel curves, the outcome marked.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Arc;
+
+use resvg::usvg;
+use roxmltree::{Document, Node};
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lbcs-figures-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn small() -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml"))
+        .unwrap()
+}
+
+/// Simulates `scenario` (TOML text) into a fresh folder.
+fn simulate(tag: &str, scenario: &str) -> PathBuf {
+    let dir = temp_dir(tag);
+    let file = dir.join("scenario.toml");
+    std::fs::write(&file, scenario).unwrap();
+    let out = dir.join("out");
+    let output = Command::new(env!("CARGO_BIN_EXE_lbcs"))
+        .args(["simulate", "-q"])
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    out
+}
+
+/// The small scenario with `n` equal links.
+fn many_links(n: usize) -> String {
+    let list = |v: &str| format!("[{}]", vec![v; n].join(", "));
+    small()
+        .replace("r_max = [1.0, 1.0]", &format!("r_max = {}", list("0.1")))
+        .replace("r = [0.5, 0.5]", &format!("r = {}", list("0.05")))
+        .replace("upsilon = [0.001, 0.001]", "upsilon = 0.001")
+        .replace("phi = [0.05, 0.04]", "phi = 0.05")
+}
+
+fn has_class(node: &Node, class: &str) -> bool {
+    node.attribute("class")
+        .is_some_and(|c| c.split_whitespace().any(|w| w == class))
+}
+
+fn number(node: &Node, name: &str) -> f64 {
+    node.attribute(name)
+        .unwrap_or_else(|| panic!("no {name} on {node:?}"))
+        .parse()
+        .unwrap()
+}
+
+fn by_class<'a, 'i>(doc: &'a Document<'i>, class: &str) -> Vec<Node<'a, 'i>> {
+    doc.descendants().filter(|n| has_class(n, class)).collect()
+}
+
+/// Axes: every frame has an x and a y axis, each with ≥ 3 tick labels and one axis label with
+/// units in brackets (θ's is `[rad]`; L's `[length²]`).
+fn check_axes(name: &str, doc: &Document) {
+    let frames = by_class(doc, "frame");
+    assert!(!frames.is_empty(), "{name}: no chart frame");
+    for frame in frames {
+        for axis in ["x", "y"] {
+            let group = frame
+                .children()
+                .find(|n| has_class(n, "axis") && has_class(n, axis))
+                .unwrap_or_else(|| panic!("{name}: a frame without its {axis} axis"));
+            let ticks = group
+                .children()
+                .filter(|n| has_class(n, "tick-label"))
+                .count();
+            assert!(ticks >= 3, "{name}: {axis} axis has {ticks} tick labels");
+            let labels: Vec<_> = group
+                .children()
+                .filter(|n| has_class(n, "axis-label"))
+                .collect();
+            assert_eq!(labels.len(), 1, "{name}: {axis} axis label");
+            let text = labels[0].text().unwrap_or("");
+            assert!(
+                text.contains('[') && text.ends_with(']'),
+                "{name}: `{text}` has no unit"
+            );
+        }
+    }
+}
+
+/// Fonts: at 85 mm across, every text is at least 8 pt (2.82 mm).
+fn check_fonts(name: &str, doc: &Document) {
+    let root = doc.root_element();
+    let width = number(&root, "width");
+    let inherited = number(&root, "font-size");
+    for text in doc.descendants().filter(|n| n.has_tag_name("text")) {
+        let size = text
+            .attribute("font-size")
+            .map_or(inherited, |s| s.parse().unwrap());
+        let points = size * 85.0 / width / 25.4 * 72.0;
+        assert!(points >= 8.0, "{name}: {:?} is {points:.1} pt", text.text());
+    }
+    let title = root.children().find(|n| n.has_tag_name("title"));
+    assert!(
+        title.and_then(|t| t.text()).is_some_and(|t| t.len() > 10),
+        "{name}: <title>"
+    );
+}
+
+/// Curves on sub-pixel coordinates: some polyline point has a fraction.
+fn check_float_coordinates(name: &str, doc: &Document) {
+    let fractional = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("polyline"))
+        .flat_map(|n| {
+            n.attribute("points")
+                .unwrap_or("")
+                .split([' ', ','])
+                .map(str::to_string)
+                .collect::<Vec<_>>()
+        })
+        .filter_map(|v| v.parse::<f64>().ok())
+        .any(|v| v.fract().abs() > 1e-9);
+    assert!(fractional, "{name}: every curve point is an integer");
+}
+
+/// The system's fonts as the PNG export sees them, or None when there are none.
+fn fonts() -> Option<Arc<usvg::fontdb::Database>> {
+    let mut fonts = usvg::fontdb::Database::new();
+    fonts.load_system_fonts();
+    if fonts.is_empty() {
+        return None;
+    }
+    fonts.set_sans_serif_family("DejaVu Sans");
+    Some(Arc::new(fonts))
+}
+
+/// Every text's glyph outline box in the figure, with its element id.
+fn glyph_boxes(
+    svg: &str,
+    fonts: &Arc<usvg::fontdb::Database>,
+) -> (usvg::Size, Vec<(String, usvg::Rect)>) {
+    let options = usvg::Options {
+        fontdb: fonts.clone(),
+        ..usvg::Options::default()
+    };
+    let tree = usvg::Tree::from_str(svg, &options).unwrap();
+    let mut boxes = Vec::new();
+    let mut stack = vec![tree.root()];
+    while let Some(group) = stack.pop() {
+        for node in group.children() {
+            match node {
+                usvg::Node::Group(g) => stack.push(g),
+                usvg::Node::Text(text) => {
+                    // The flattened glyphs are in the text's own coordinates.
+                    let glyphs = text
+                        .flattened()
+                        .bounding_box()
+                        .transform(text.abs_transform());
+                    if let Some(b) = glyphs {
+                        boxes.push((text.id().to_string(), b));
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    (tree.size(), boxes)
+}
+
+/// No text is clipped: every glyph box lies inside the figure; each snapshot label's glyphs lie
+/// inside the box the placement used (`data-box`), so the placement's boxes are honest.
+fn check_text_inside(name: &str, svg: &str, doc: &Document) {
+    let Some(fonts) = fonts() else {
+        eprintln!("{name}: no system font: glyph boxes not checked");
+        return;
+    };
+    let (size, boxes) = glyph_boxes(svg, &fonts);
+    assert!(boxes.len() > 10, "{name}: {} texts laid out", boxes.len());
+    for (id, b) in &boxes {
+        assert!(
+            b.left() >= 0.0
+                && b.top() >= 0.0
+                && b.right() <= size.width()
+                && b.bottom() <= size.height(),
+            "{name}: text {id} at {b:?} leaves the {size:?} figure"
+        );
+    }
+    for label in by_class(doc, "snapshot-label") {
+        let [x, y, w, h] = data_box(&label);
+        let id = label.attribute("id").unwrap();
+        let (_, glyphs) = boxes
+            .iter()
+            .find(|(i, _)| i == id)
+            .expect("a laid-out label");
+        let slack = 1.5;
+        assert!(
+            glyphs.left() as f64 >= x - slack
+                && glyphs.top() as f64 >= y - slack
+                && glyphs.right() as f64 <= x + w + slack
+                && glyphs.bottom() as f64 <= y + h + slack,
+            "{name}: {id}'s glyphs {glyphs:?} overflow its box {:?}",
+            [x, y, w, h]
+        );
+    }
+}
+
+fn data_box(label: &Node) -> [f64; 4] {
+    let values: Vec<f64> = label
+        .attribute("data-box")
+        .unwrap()
+        .split(' ')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    values.try_into().unwrap()
+}
+
+/// Every snapshot arm: a base link ending at the revolute joint at distance l, n − 1 link joints,
+/// n + 1 points on the prismatic polyline, and an end effector.
+fn check_arms(doc: &Document, links: usize, base: f64) {
+    let frame = by_class(doc, "frame")[0];
+    let scale =
+        number(&frame, "data-width") / (number(&frame, "data-x-hi") - number(&frame, "data-x-lo"));
+    let snapshots = by_class(doc, "snapshot");
+    assert!(snapshots.len() >= 3, "only {} snapshots", snapshots.len());
+    for arm in snapshots {
+        assert!(number(&arm, "data-t").is_finite());
+        let child = |class: &str| {
+            arm.children()
+                .filter(|n| has_class(n, class))
+                .collect::<Vec<_>>()
+        };
+        let base_link = child("base-link");
+        let revolute = child("revolute");
+        assert_eq!((base_link.len(), revolute.len()), (1, 1));
+        let (line, joint) = (base_link[0], revolute[0]);
+        assert!((number(&line, "x2") - number(&joint, "cx")).abs() < 0.01);
+        assert!((number(&line, "y2") - number(&joint, "cy")).abs() < 0.01);
+        let length = (number(&line, "x2") - number(&line, "x1"))
+            .hypot(number(&line, "y2") - number(&line, "y1"));
+        assert!(
+            (length - base * scale).abs() < 0.05,
+            "base link {length} px, not l = {base}"
+        );
+        assert_eq!(child("prismatic").len(), links - 1, "link joints");
+        assert_eq!(child("end-effector").len(), 1);
+        let polyline = child("prismatic-links");
+        assert_eq!(
+            polyline[0].attribute("points").unwrap().split(' ').count(),
+            links + 1
+        );
+    }
+}
+
+/// Snapshot labels: pairwise disjoint boxes, clear of the target and obstacle disks, inside the
+/// plot.
+fn check_labels(doc: &Document) {
+    let boxes: Vec<[f64; 4]> = by_class(doc, "snapshot-label")
+        .iter()
+        .map(data_box)
+        .collect();
+    assert!(boxes.len() >= 3);
+    for (i, a) in boxes.iter().enumerate() {
+        for b in &boxes[i + 1..] {
+            let apart = a[0] + a[2] <= b[0]
+                || b[0] + b[2] <= a[0]
+                || a[1] + a[3] <= b[1]
+                || b[1] + b[3] <= a[1];
+            assert!(apart, "labels overlap: {a:?} {b:?}");
+        }
+    }
+    let disks = doc.descendants().filter(|n| {
+        n.has_tag_name("circle") && (has_class(n, "target") || has_class(n, "obstacle"))
+    });
+    for disk in disks {
+        let (cx, cy, r) = (number(&disk, "cx"), number(&disk, "cy"), number(&disk, "r"));
+        for b in &boxes {
+            let (nx, ny) = (cx.clamp(b[0], b[0] + b[2]), cy.clamp(b[1], b[1] + b[3]));
+            assert!(
+                (nx - cx).hypot(ny - cy) >= r,
+                "label {b:?} on the disk at ({cx}, {cy})"
+            );
+        }
+    }
+    let frame = by_class(doc, "frame")[0];
+    let (left, top) = (number(&frame, "data-left"), number(&frame, "data-top"));
+    let (right, bottom) = (
+        left + number(&frame, "data-width"),
+        top + number(&frame, "data-height"),
+    );
+    for b in &boxes {
+        assert!(
+            b[0] >= left && b[1] >= top && b[0] + b[2] <= right && b[1] + b[3] <= bottom,
+            "{b:?}"
+        );
+    }
+}
+
+/// Every common check on one output folder, and the figure-specific ones.
+fn check_folder(out: &Path, links: usize, base: f64) {
+    for name in ["arm.svg", "lyapunov.svg", "joints.svg"] {
+        let svg = std::fs::read_to_string(out.join(name)).unwrap();
+        let doc = Document::parse(&svg).unwrap_or_else(|e| panic!("{name}: {e}"));
+        check_axes(name, &doc);
+        check_fonts(name, &doc);
+        check_float_coordinates(name, &doc);
+        check_text_inside(name, &svg, &doc);
+        match name {
+            "arm.svg" => {
+                check_arms(&doc, links, base);
+                check_labels(&doc);
+            }
+            "lyapunov.svg" => {
+                assert_eq!(
+                    by_class(&doc, "outcome-time").len(),
+                    2,
+                    "the outcome on both panels"
+                );
+                assert_eq!(by_class(&doc, "zero-line").len(), 1, "L̇'s zero");
+            }
+            _ => {
+                let (legend, bar) = (
+                    by_class(&doc, "legend").len(),
+                    by_class(&doc, "colour-bar").len(),
+                );
+                assert_eq!((legend, bar), if links <= 6 { (1, 0) } else { (0, 1) });
+            }
+        }
+    }
+}
+
+#[test]
+fn figures_of_a_small_run_are_paper_ready() {
+    check_folder(&simulate("small", &small()), 2, 1.0);
+}
+
+#[test]
+fn figures_of_a_24_link_arm_use_a_colour_bar() {
+    check_folder(&simulate("many", &many_links(24)), 24, 1.0);
+}
+
+#[test]
+fn figures_of_a_stuck_run_are_paper_ready() {
+    // paper-rp3 with the target at bearing 45°, distance 6.6: the obstacle traps the arm, L
+    // stalls within a decade (a linear L axis) and the stall time is marked.
+    let output = Command::new(env!("CARGO_BIN_EXE_lbcs"))
+        .args(["scenarios", "--show", "paper-rp3"])
+        .output()
+        .unwrap();
+    let scenario = String::from_utf8(output.stdout)
+        .unwrap()
+        .replace("a = 3.5\nb = 3.5", "a = 4.667\nb = 4.667");
+    assert!(scenario.contains("a = 4.667"));
+    let out = simulate("stuck", &scenario);
+    check_folder(&out, 3, 4.0);
+    let svg = std::fs::read_to_string(out.join("lyapunov.svg")).unwrap();
+    assert!(svg.contains("stall detected"), "the stall time is marked");
+}

@@ -1,0 +1,181 @@
+//! `report.html` in a real browser: headless Chromium opens the page from disk at two scrubber
+//! positions (set by the address's `#frame=0` and `#at=1`), and the test checks that the script ran without a
+//! console message, that it showed the frame asked for, and that the arm moved between the two
+//! screenshots. Without Chromium the test is skipped, unless `CI=true`, where it must run.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use resvg::tiny_skia::Pixmap;
+
+/// The window, in CSS pixels (the screenshots are taken at device scale 1).
+const WINDOW: (u32, u32) = (1400, 1100);
+
+fn chromium() -> Option<PathBuf> {
+    let candidates = [
+        std::env::var_os("CHROMIUM").map(PathBuf::from),
+        Some(PathBuf::from("/usr/bin/chromium")),
+        Some(PathBuf::from("/usr/bin/chromium-browser")),
+    ];
+    candidates.into_iter().flatten().find(|p| p.is_file())
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lbcs-browser-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs Chromium headless on `url` with `extra` arguments and a fresh profile.
+fn run_chromium(chromium: &Path, profile: &Path, url: &str, extra: &[String]) -> Output {
+    let output = Command::new(chromium)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--hide-scrollbars",
+            "--force-device-scale-factor=1",
+            "--enable-logging=stderr",
+            "--v=0",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("--window-size={},{}", WINDOW.0, WINDOW.1))
+        .args(extra)
+        .arg(url)
+        .output()
+        .expect("run chromium");
+    assert!(
+        output.status.success(),
+        "chromium failed on {url}:\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    output
+}
+
+/// What the page wrote into `<body>`: its status, the frame shown and the arm figure's box.
+struct PageState {
+    status: String,
+    frame: usize,
+    arm_box: [u32; 4],
+}
+
+fn attribute<'a>(body: &'a str, name: &str) -> &'a str {
+    let key = format!("{name}=\"");
+    let start = body
+        .find(&key)
+        .unwrap_or_else(|| panic!("no {name} in {body}"))
+        + key.len();
+    let end = body[start..].find('"').unwrap() + start;
+    &body[start..end]
+}
+
+fn page_state(dom: &str) -> PageState {
+    let start = dom.find("<body").expect("a <body> in the DOM");
+    let body = &dom[start..start + dom[start..].find('>').unwrap()];
+    let numbers: Vec<u32> = attribute(body, "data-arm-box")
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    PageState {
+        status: attribute(body, "data-status").to_string(),
+        frame: attribute(body, "data-frame").parse().unwrap(),
+        arm_box: numbers.try_into().expect("four numbers"),
+    }
+}
+
+/// Console messages that the page logged (Chromium prints them as `INFO:CONSOLE`).
+fn console_lines(output: &Output) -> Vec<String> {
+    String::from_utf8_lossy(&output.stderr)
+        .lines()
+        .filter(|l| l.contains(":CONSOLE") || l.contains("Uncaught"))
+        .map(str::to_string)
+        .collect()
+}
+
+/// Pixels that differ between the two screenshots inside `region`.
+fn changed_pixels(a: &Pixmap, b: &Pixmap, [x, y, w, h]: [u32; 4]) -> usize {
+    let mut changed = 0;
+    for row in y..(y + h).min(a.height()).min(b.height()) {
+        for column in x..(x + w).min(a.width()).min(b.width()) {
+            if a.pixel(column, row) != b.pixel(column, row) {
+                changed += 1;
+            }
+        }
+    }
+    changed
+}
+
+#[test]
+fn report_animates_the_arm_in_chromium() {
+    let Some(chromium) = chromium() else {
+        if std::env::var("CI").as_deref() == Ok("true") {
+            panic!("CI=true but Chromium is missing (install the `chromium` package)");
+        }
+        eprintln!("skipped: Chromium is not installed (/usr/bin/chromium); CI runs this test");
+        return;
+    };
+    let dir = temp_dir("report");
+    let out = dir.join("out");
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml");
+    let status = Command::new(env!("CARGO_BIN_EXE_lbcs"))
+        .args(["simulate", "-q"])
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let page = out.join("report.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    // Self-contained: nothing to fetch (the only URLs are the SVG namespace and `#` fragments).
+    for fetch in ["src=", "href=", "<link", "@import", "fetch("] {
+        assert!(!html.contains(fetch), "report.html contains {fetch}");
+    }
+
+    let mut shots = Vec::new();
+    for (i, position) in ["frame=0", "at=1"].into_iter().enumerate() {
+        let url = format!("file://{}#{position}", page.display());
+        let profile = dir.join(format!("profile-{i}"));
+        let dom = run_chromium(&chromium, &profile, &url, &["--dump-dom".into()]);
+        assert_eq!(
+            console_lines(&dom),
+            Vec::<String>::new(),
+            "console messages"
+        );
+        let state = page_state(&String::from_utf8_lossy(&dom.stdout));
+        assert_eq!(state.status, "ok", "the page's script reported a problem");
+        if i == 0 {
+            assert_eq!(state.frame, 0);
+        } else {
+            assert!(
+                state.frame > 10,
+                "#at=1 shows the last frame, not {}",
+                state.frame
+            );
+        }
+
+        let shot = dir.join(format!("screenshot-{i}.png"));
+        let profile = dir.join(format!("profile-shot-{i}"));
+        let screenshot = format!("--screenshot={}", shot.display());
+        let output = run_chromium(&chromium, &profile, &url, &[screenshot]);
+        assert_eq!(console_lines(&output), Vec::<String>::new());
+        let pixmap = Pixmap::load_png(&shot).expect("a PNG screenshot");
+        assert_eq!((pixmap.width(), pixmap.height()), WINDOW);
+        shots.push((pixmap, state.arm_box));
+    }
+    let (first, arm_box) = &shots[0];
+    let (second, same_box) = &shots[1];
+    assert_eq!(arm_box, same_box, "the layout does not depend on the frame");
+    let moved = changed_pixels(first, second, *arm_box);
+    assert!(moved > 300, "only {moved} pixels of the arm figure changed");
+    eprintln!(
+        "screenshots in {}: {moved} pixels of the arm figure changed",
+        dir.display()
+    );
+}
