@@ -17,7 +17,7 @@ use crate::error::{CliError, Result};
 use lbcs::simulation::Sample;
 
 /// How many arms `arm.svg` draws at most (besides the contacts').
-const SNAPSHOTS: usize = 7;
+const SNAPSHOTS: usize = 6;
 
 /// PNG pixels per SVG pixel: a 520 px figure becomes 1560 px, 466 dpi at 85 mm.
 const PNG_SCALE: f32 = 3.0;

@@ -57,7 +57,8 @@ fn extent(loaded: &Loaded, trajectory: &[Sample]) -> [f64; 4] {
     for s in trajectory {
         include(s.x, s.y, 0.0);
     }
-    let pad = 0.06 * (x1 - x0).max(y1 - y0).max(1e-9);
+    // Room for a label beside an arm at the edge.
+    let pad = 0.09 * (x1 - x0).max(y1 - y0).max(1e-9);
     let (mut w, mut h) = (x1 - x0 + 2.0 * pad, y1 - y0 + 2.0 * pad);
     let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
     w = w.max(h / 1.2);

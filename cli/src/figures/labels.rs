@@ -111,10 +111,12 @@ pub struct Placed {
 }
 
 /// Radii (in font sizes) of the candidate rings; beyond the first a leader line is drawn.
-const RINGS: [f64; 6] = [0.35, 1.0, 1.8, 2.8, 4.0, 5.5];
+const RINGS: [f64; 9] = [0.35, 1.0, 1.8, 2.8, 4.0, 5.5, 7.0, 9.0, 12.0];
 
-/// Places one label of size `(width, height)` per anchor: greedily in order, each clear of the
-/// ones before it, then three rounds of moving each label to its best place given all the others.
+/// Places one label of size `(width, height)` per anchor. A layout places the labels greedily in
+/// some order, each clear of the ones before it, then moves each to its best place given all the
+/// others, three rounds; of the layouts for four orders (as given, reversed, by x, by y) the
+/// cheapest wins.
 pub fn place(
     anchors: &[(f64, f64)],
     sizes: &[(f64, f64)],
@@ -122,23 +124,55 @@ pub fn place(
     font: f64,
 ) -> Vec<Placed> {
     let count = anchors.len().min(sizes.len());
-    let mut placed: Vec<Placed> = Vec::with_capacity(count);
-    for (i, &size) in sizes.iter().enumerate().take(count) {
-        let label = best(i, anchors, size, &placed, obstructions, font);
-        placed.push(label);
+    let forward: Vec<usize> = (0..count).collect();
+    let sorted = |key: fn(&(f64, f64)) -> f64| {
+        let mut order = forward.clone();
+        order.sort_by(|&a, &b| key(&anchors[a]).total_cmp(&key(&anchors[b])));
+        order
+    };
+    let orders = [
+        forward.clone(),
+        forward.iter().rev().copied().collect(),
+        sorted(|a| a.0),
+        sorted(|a| a.1),
+    ];
+    orders
+        .iter()
+        .map(|order| layout(order, anchors, sizes, obstructions, font))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map_or_else(Vec::new, |(_, placed)| placed)
+}
+
+/// One layout in `order`, and its cost.
+fn layout(
+    order: &[usize],
+    anchors: &[(f64, f64)],
+    sizes: &[(f64, f64)],
+    obstructions: &Obstructions,
+    font: f64,
+) -> (f64, Vec<Placed>) {
+    let mut placed: Vec<Option<Placed>> = vec![None; order.len()];
+    for &i in order {
+        let others: Vec<Placed> = placed.iter().flatten().copied().collect();
+        placed[i] = Some(best(i, anchors, sizes[i], &others, obstructions, font).1);
     }
+    let mut placed: Vec<Placed> = placed.into_iter().flatten().collect();
+    let mut total = 0.0;
     for _ in 0..3 {
-        for i in 0..count {
+        total = 0.0;
+        for &i in order {
             let others: Vec<Placed> = placed
                 .iter()
                 .enumerate()
                 .filter(|&(j, _)| j != i)
                 .map(|(_, p)| *p)
                 .collect();
-            placed[i] = best(i, anchors, sizes[i], &others, obstructions, font);
+            let (cost, label) = best(i, anchors, sizes[i], &others, obstructions, font);
+            placed[i] = label;
+            total += cost;
         }
     }
-    placed
+    (total, placed)
 }
 
 /// The cheapest candidate for label `i` given the labels `placed`.
@@ -149,7 +183,7 @@ fn best(
     placed: &[Placed],
     obstructions: &Obstructions,
     font: f64,
-) -> Placed {
+) -> (f64, Placed) {
     let (ax, ay) = anchors[i];
     let others: Vec<(f64, f64)> = anchors
         .iter()
@@ -184,7 +218,7 @@ fn best(
         leader: None,
         anchor: (ax, ay),
     };
-    best.map_or(fallback, |(_, p)| p)
+    best.unwrap_or((f64::INFINITY, fallback))
 }
 
 /// The box whose edge point in direction `angle` (y down) lies `radius` from the anchor.
@@ -203,9 +237,10 @@ fn candidate(ax: f64, ay: f64, w: f64, h: f64, radius: f64, angle: f64) -> Bound
     }
 }
 
-/// A box's cost: 1000 per forbidden overlap, or leader line through another label or across
-/// another leader (so that a crowded figure still gets its least bad place), 3 per crossed
-/// segment (worth moving five rings out for).
+/// A box's cost, in tiers: 10⁶ outside the drawing area (the text is lost); 10⁴ per disk or
+/// label it covers (the text or the disk is hidden); 1000 per disk or label its leader line
+/// passes through; 100 per other anchor it covers or leader it crosses; 3 per arm segment it or
+/// its leader crosses (worth moving three rings out for).
 fn cost(
     bounds: &Bounds,
     anchor: (f64, f64),
@@ -213,39 +248,60 @@ fn cost(
     placed: &[Placed],
     obstructions: &Obstructions,
 ) -> f64 {
-    let mut hard = 0usize;
-    hard += usize::from(!obstructions.area.contains(bounds));
-    hard += obstructions
-        .disks
-        .iter()
-        .filter(|d| bounds.meets_disk(d))
-        .count();
-    hard += placed
-        .iter()
-        .filter(|p| p.bounds.overlaps(bounds, 2.0))
-        .count();
-    hard += others
-        .iter()
-        .filter(|&&(x, y)| {
-            let (nx, ny) = bounds.nearest(x, y);
-            (nx - x).hypot(ny - y) < 3.0
-        })
-        .count();
+    let count = |n: usize, weight: f64| n as f64 * weight;
+    let outside = !obstructions.area.contains(bounds);
     let (nx, ny) = bounds.nearest(anchor.0, anchor.1);
+    let leader = (anchor, (nx, ny));
+    let disks = &obstructions.disks;
+    let covered = disks.iter().filter(|d| bounds.meets_disk(d)).count()
+        + placed
+            .iter()
+            .filter(|p| p.bounds.overlaps(bounds, 2.0))
+            .count();
+    let pierced = disks
+        .iter()
+        .filter(|d| leader_meets_disk(anchor, leader.1, d))
+        .count()
+        + placed
+            .iter()
+            .filter(|p| p.bounds.meets_segment(anchor, leader.1))
+            .count();
+    let near = |&&(x, y): &&(f64, f64)| {
+        let (px, py) = bounds.nearest(x, y);
+        (px - x).hypot(py - y) < 3.0
+    };
+    let tangled = others.iter().filter(near).count()
+        + placed
+            .iter()
+            .filter(|p| {
+                p.leader
+                    .is_some_and(|end| crosses(anchor, leader.1, p.anchor, end))
+            })
+            .count();
     let crossings = obstructions
         .segments
         .iter()
-        .filter(|(a, b)| bounds.meets_segment(*a, *b) || crosses(anchor, (nx, ny), *a, *b))
+        .filter(|(a, b)| bounds.meets_segment(*a, *b) || crosses(anchor, leader.1, *a, *b))
         .count();
-    let leader_crosses = placed
-        .iter()
-        .filter(|p| {
-            p.bounds.meets_segment(anchor, (nx, ny))
-                || p.leader
-                    .is_some_and(|end| crosses(anchor, (nx, ny), p.anchor, end))
-        })
-        .count();
-    1000.0 * (hard + leader_crosses) as f64 + 3.0 * crossings as f64
+    count(usize::from(outside), 1e6)
+        + count(covered, 1e4)
+        + count(pierced, 1000.0)
+        + count(tangled, 100.0)
+        + count(crossings, 2.0)
+}
+
+/// Whether the leader from `anchor` to `end` passes through `disk` (a leader from inside a disk,
+/// such as the end effector's in the target, may leave it).
+fn leader_meets_disk(anchor: (f64, f64), end: (f64, f64), disk: &Disk) -> bool {
+    let (dx, dy) = (end.0 - anchor.0, end.1 - anchor.1);
+    let length2 = dx * dx + dy * dy;
+    let outside = (anchor.0 - disk.cx).hypot(anchor.1 - disk.cy) > disk.r;
+    if !outside || length2 == 0.0 {
+        return false;
+    }
+    let u = (((disk.cx - anchor.0) * dx + (disk.cy - anchor.1) * dy) / length2).clamp(0.0, 1.0);
+    let (x, y) = (anchor.0 + u * dx, anchor.1 + u * dy);
+    (x - disk.cx).hypot(y - disk.cy) < disk.r + 3.0
 }
 
 /// Whether segments `p–q` and `a–b` cross properly (touching at an end does not count, so a
@@ -313,6 +369,21 @@ mod tests {
         assert_eq!(placed[0].leader, None);
         let (x, y) = placed[0].bounds.nearest(100.0, 100.0);
         assert!((x - 100.0).hypot(y - 100.0) < 10.0);
+    }
+
+    #[test]
+    fn leaders_do_not_cross_disks() {
+        let disk = Disk {
+            cx: 50.0,
+            cy: 50.0,
+            r: 10.0,
+        };
+        assert!(leader_meets_disk((30.0, 50.0), (70.0, 50.0), &disk));
+        assert!(!leader_meets_disk((30.0, 30.0), (70.0, 30.0), &disk));
+        assert!(
+            !leader_meets_disk((50.0, 50.0), (90.0, 50.0), &disk),
+            "from inside"
+        );
     }
 
     #[test]
