@@ -59,7 +59,16 @@
     var play = document.getElementById("play");
     scrubber.max = frames - 1;
 
+    // Frames during a contact with an obstacle are drawn in the contact colour.
+    var CONTACT = "#e6007e";
+    function inContact(t) {
+      return data.contacts.some(function (c) { return t >= c[0] && t <= c[1]; });
+    }
+
     function show(i) {
+      var touching = inContact(data.t[i]);
+      live.setAttribute("stroke", touching ? CONTACT : "#0b3d91");
+      links.setAttribute("stroke", touching ? CONTACT : "#3d7ee6");
       var theta = data.theta[i], c = Math.cos(theta), s = Math.sin(theta);
       var reach = data.base, points = [];
       var at = function (rho) { return arm.x(rho * c).toFixed(2) + "," + arm.y(rho * s).toFixed(2); };

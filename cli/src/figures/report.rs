@@ -24,8 +24,9 @@ fn inline(svg: &str) -> &str {
     svg.find("<svg").map_or(svg, |start| &svg[start..])
 }
 
-/// The animation's data: per frame t, θ, r, L and L̇, and the base link length.
-fn frames_json(loaded: &Loaded, run: &Run) -> String {
+/// The animation's data: per frame t, θ, r, L and L̇; the base link length; the contacts as
+/// `[from, to, obstacle]`.
+fn frames_json(loaded: &Loaded, run: &Run, contacts: &[Contact]) -> String {
     let samples = &run.trajectory;
     let stride = samples.len().div_ceil(FRAMES).max(1);
     let mut picked: Vec<_> = samples.iter().step_by(stride).collect();
@@ -44,6 +45,7 @@ fn frames_json(loaded: &Loaded, run: &Run) -> String {
         "r": picked.iter().map(|s| s.r.iter().map(|&r| finite(r)).collect::<Vec<_>>()).collect::<Vec<_>>(),
         "L": column(|s| s.value),
         "Ldot": column(|s| s.l_dot),
+        "contacts": contacts.iter().map(|c| json!([finite(c.from), finite(c.to), c.obstacle])).collect::<Vec<_>>(),
     });
     // `</` cannot close the script element once escaped.
     value.to_string().replace("</", "<\\/")
@@ -115,7 +117,7 @@ pub fn report_html(
         lyapunov = inline(&super::lyapunov_svg(run)),
         joints = inline(&super::joints_svg(&loaded.scenario, run)),
         scenario = xml(&scenario),
-        data = frames_json(loaded, run),
+        data = frames_json(loaded, run, contacts),
     );
     Ok(page)
 }
@@ -130,4 +132,82 @@ fn warnings_section(page: &mut String, warnings: &[String]) {
         let _ = writeln!(page, "<li>{}</li>", xml(warning));
     }
     page.push_str("</ul>\n");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lbcs::simulation::{Recording, Settings, simulate};
+
+    fn trajectory(page: &str) -> serde_json::Value {
+        let start = page.find(r#"id="trajectory">"#).unwrap() + r#"id="trajectory">"#.len();
+        let end = start + page[start..].find("</script>").unwrap();
+        serde_json::from_str(&page[start..end].replace("<\\/", "</")).unwrap()
+    }
+
+    #[test]
+    fn the_page_holds_the_given_outcome_warnings_and_contacts() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml");
+        let loaded = crate::source::load(Some(&path), None, false).unwrap();
+        let settings = Settings {
+            recording: Recording::EveryStep,
+            ..Settings::default()
+        };
+        let run = simulate(&loaded.scenario, &settings).unwrap();
+        let contacts = [Contact {
+            from: 1.0,
+            to: 2.0,
+            obstacle: 0,
+        }];
+        let warnings = ["obstacles[0] is <close>".to_string(), "second".to_string()];
+        let page = report_html(&loaded, &run, &contacts, "collided & stopped", &warnings).unwrap();
+        assert!(page.contains("Outcome: collided &amp; stopped"));
+        assert!(page.contains("<li>obstacles[0] is &lt;close&gt;</li>"));
+        assert!(page.contains("<li>second</li>"));
+        assert!(page.contains("snapshot colliding"));
+        let data = trajectory(&page);
+        let frames = data["t"].as_array().unwrap();
+        assert!(frames.len() <= FRAMES + 1 && frames.len() > 2);
+        // The last frame is the last sample, and every frame has n link lengths.
+        assert_eq!(
+            frames.last().unwrap().as_f64(),
+            run.trajectory.last().map(|s| s.t)
+        );
+        assert!(
+            data["r"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|r| r.as_array().unwrap().len() == 2)
+        );
+        assert_eq!(data["contacts"][0][2], 0);
+        let none = report_html(&loaded, &run, &[], "arrived", &[]).unwrap();
+        assert!(none.contains("Warnings: none."));
+    }
+
+    #[test]
+    fn long_runs_are_thinned_to_the_frame_limit() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml");
+        let loaded = crate::source::load(Some(&path), None, false).unwrap();
+        let settings = Settings {
+            recording: Recording::Every(0.01),
+            ..Settings::default()
+        };
+        let run = simulate(&loaded.scenario, &settings).unwrap();
+        assert!(run.trajectory.len() > FRAMES);
+        let data = trajectory(&frames_json_page(&loaded, &run));
+        let frames = data["t"].as_array().unwrap();
+        assert!(frames.len() <= FRAMES + 1, "{} frames", frames.len());
+        assert_eq!(
+            frames.last().unwrap().as_f64(),
+            run.trajectory.last().map(|s| s.t)
+        );
+    }
+
+    fn frames_json_page(loaded: &Loaded, run: &Run) -> String {
+        format!(
+            r#"<script id="trajectory">{}</script>"#,
+            frames_json(loaded, run, &[])
+        )
+    }
 }
