@@ -263,6 +263,28 @@ fn check_arms(doc: &Document, links: usize, base: f64) {
     }
 }
 
+/// One time format: `t = 12.3` (one decimal, no-break spaces) on every snapshot and marker.
+fn check_time_format(name: &str, doc: &Document) {
+    let times = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text());
+    for text in times.filter(|t| t.contains("t\u{a0}=")) {
+        let value = text.rsplit("t\u{a0}=\u{a0}").next().unwrap();
+        let (whole, decimals) = value.split_once('.').unwrap_or((value, ""));
+        assert!(
+            whole.chars().all(|c| c.is_ascii_digit()) && decimals.len() == 1,
+            "{name}: time `{text}`"
+        );
+    }
+    let count = doc
+        .descendants()
+        .filter_map(|n| n.text())
+        .filter(|t| t.contains("t = "))
+        .count();
+    assert_eq!(count, 0, "{name}: a time with breaking spaces");
+}
+
 /// Snapshot labels: pairwise disjoint boxes, clear of the target and obstacle disks, inside the
 /// plot.
 fn check_labels(doc: &Document) {
@@ -316,6 +338,7 @@ fn check_folder(out: &Path, links: usize, base: f64) {
         check_fonts(name, &doc);
         check_float_coordinates(name, &doc);
         check_text_inside(name, &svg, &doc);
+        check_time_format(name, &doc);
         match name {
             "arm.svg" => {
                 check_arms(&doc, links, base);

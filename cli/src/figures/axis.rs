@@ -281,6 +281,15 @@ pub fn align(panels: &mut [Panel]) {
     }
 }
 
+/// Where a marker's label sits: along the top or the bottom of the plot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Edge {
+    /// Below the top edge.
+    Top,
+    /// Above the bottom edge.
+    Bottom,
+}
+
 /// A rectangle in SVG pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Rect {
@@ -419,8 +428,9 @@ impl Panel {
         );
     }
 
-    /// A vertical marker at `x` with a label at the top (inside the plot, on the side with room).
-    pub fn marker(&self, svg: &mut String, class: &str, x: f64, label: &str, colour: &str) {
+    /// A vertical marker at `x` with a label along `edge` (inside the plot, on the side with room).
+    pub fn marker(&self, svg: &mut String, class: &str, x: f64, label: &str, edge: Edge) {
+        let colour = "#2a7d2a";
         let px = self.px(x);
         if !(px.is_finite()
             && px >= self.plot.left - 0.5
@@ -439,7 +449,10 @@ impl Panel {
             r#"<g class="{class}"><line x1="{px:.2}" y1="{:.2}" x2="{px:.2}" y2="{:.2}" stroke="{colour}" stroke-width="1.5" stroke-dasharray="6 4"/><text x="{tx:.2}" y="{:.2}" fill="{colour}" stroke="white" stroke-width="5" stroke-linejoin="round" paint-order="stroke" text-anchor="{anchor}">{}</text></g>"#,
             self.plot.top,
             self.plot.top + self.plot.height,
-            self.plot.top + 1.1 * SMALL,
+            match edge {
+                Edge::Top => self.plot.top + 1.1 * SMALL,
+                Edge::Bottom => self.plot.top + self.plot.height - 0.5 * SMALL,
+            },
             xml(label)
         );
     }

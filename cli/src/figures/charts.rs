@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use lbcs::Scenario;
 use lbcs::simulation::{Outcome, Run};
 
-use super::axis::{Axis, Panel, Rect, align, linear_ticks};
+use super::axis::{Axis, Edge, Panel, Rect, align, linear_ticks};
 use super::svg::{self, LARGE, SMALL, WIDTH, text_width, xml};
 
 /// The time axis of every chart, from 0 to the last sample.
@@ -94,7 +94,13 @@ pub fn lyapunov_svg(run: &Run) -> String {
             .map(|s| (s.t, if class == "value" { s.value } else { s.l_dot }));
         let style = format!(r#"stroke="{colour}" stroke-width="2" stroke-linejoin="round""#);
         panel.curve(&mut out, class, points, &style);
-        panel.marker(&mut out, "outcome-time", time, &label, "#2a7d2a");
+        // L ends low at the marker and L̇ ends near 0, at the top: the label goes opposite.
+        let edge = if class == "value" {
+            Edge::Top
+        } else {
+            Edge::Bottom
+        };
+        panel.marker(&mut out, "outcome-time", time, &label, edge);
     }
     out.push_str("</svg>\n");
     out
