@@ -263,13 +263,16 @@ fn check_arms(doc: &Document, links: usize, base: f64) {
     }
 }
 
-/// One time format: `t = 12.3` (one decimal, no-break spaces) on every snapshot and marker.
-fn check_time_format(name: &str, doc: &Document) {
+/// One time format: `t = 12.3` (one decimal, no-break spaces) on every snapshot and marker;
+/// returns how many times the figure writes.
+fn check_time_format(name: &str, doc: &Document) -> usize {
     let times = doc
         .descendants()
         .filter(|n| n.has_tag_name("text"))
         .filter_map(|n| n.text());
+    let mut found = 0;
     for text in times.filter(|t| t.contains("t\u{a0}=")) {
+        found += 1;
         let value = text.rsplit("t\u{a0}=\u{a0}").next().unwrap();
         let (whole, decimals) = value.split_once('.').unwrap_or((value, ""));
         assert!(
@@ -283,6 +286,7 @@ fn check_time_format(name: &str, doc: &Document) {
         .filter(|t| t.contains("t = "))
         .count();
     assert_eq!(count, 0, "{name}: a time with breaking spaces");
+    found
 }
 
 /// Snapshot labels: pairwise disjoint boxes, clear of the target and obstacle disks, inside the
@@ -338,13 +342,16 @@ fn check_folder(out: &Path, links: usize, base: f64) {
         check_fonts(name, &doc);
         check_float_coordinates(name, &doc);
         check_text_inside(name, &svg, &doc);
-        check_time_format(name, &doc);
+        let times = check_time_format(name, &doc);
         match name {
             "arm.svg" => {
+                // The title's outcome time and one per snapshot.
+                assert!(times > 3, "{times} times in arm.svg");
                 check_arms(&doc, links, base);
                 check_labels(&doc);
             }
             "lyapunov.svg" => {
+                assert_eq!(times, 2, "the outcome's time on both panels");
                 assert_eq!(
                     by_class(&doc, "outcome-time").len(),
                     2,
