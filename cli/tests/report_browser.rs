@@ -1,7 +1,7 @@
 //! `report.html` in a real browser: headless Chromium opens the page from disk at two scrubber
 //! positions (set by the address's `#frame=0` and `#at=1`), and the test checks that the script ran without a
-//! console message, that it showed the frame asked for, and that the arm moved between the two
-//! screenshots. Without Chromium the test is skipped, unless `CI=true`, where it must run.
+//! console message, that it showed the frame asked for, that the arm moved between the two
+//! screenshots, and that `#play` advances the animation. Without Chromium the test is skipped, unless `CI=true`, where it must run.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -174,6 +174,24 @@ fn report_animates_the_arm_in_chromium() {
     assert_eq!(arm_box, same_box, "the layout does not depend on the frame");
     let moved = changed_pixels(first, second, *arm_box);
     assert!(moved > 300, "only {moved} pixels of the arm figure changed");
+
+    // Play: three seconds of the browser's virtual time advance the animation (a quarter of
+    // the run), and the button offers to pause.
+    let url = format!("file://{}#frame=0&play", page.display());
+    let budget = [
+        "--dump-dom".to_string(),
+        "--virtual-time-budget=3000".into(),
+    ];
+    let dom = run_chromium(&chromium, &dir.join("profile-play"), &url, &budget);
+    assert_eq!(console_lines(&dom), Vec::<String>::new());
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    let state = page_state(&dom);
+    assert_eq!(state.status, "ok");
+    assert!(state.frame > 0, "the animation did not advance");
+    assert!(
+        dom.contains(">Pause</button>"),
+        "the button does not offer to pause"
+    );
     eprintln!(
         "screenshots in {}: {moved} pixels of the arm figure changed",
         dir.display()

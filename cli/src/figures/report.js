@@ -1,6 +1,7 @@
 // The report's player: the arm along the recorded trajectory, a play/pause button, a time
 // scrubber and a cursor on every time chart. The page works from disk: no network, no modules.
-// `#frame=K` or `#at=F` (0 ≤ F ≤ 1) in the address sets the starting frame.
+// `#frame=K` or `#at=F` (0 ≤ F ≤ 1) in the address sets the starting frame; `play` in it starts
+// playing.
 (function () {
   "use strict";
   var SVG = "http://www.w3.org/2000/svg";
@@ -96,14 +97,17 @@
       document.body.setAttribute("data-frame", i);
     }
 
+    // Timers rather than animation frames: 30 frames a second is plenty, and timers also run
+    // under a headless browser's virtual time, which lets a test watch the animation play.
     var playing = false, position = 0, last = null;
     var perSecond = Math.max(1, frames / 12); // the whole run in about twelve seconds
-    function tick(now) {
+    function tick() {
       if (!playing) { return; }
+      var now = window.performance.now();
       if (last !== null) { position = Math.min(frames - 1, position + (now - last) / 1000 * perSecond); }
       last = now;
       show(Math.floor(position));
-      if (position >= frames - 1) { toggle(); } else { window.requestAnimationFrame(tick); }
+      if (position >= frames - 1) { toggle(); } else { window.setTimeout(tick, 1000 / 30); }
     }
     function toggle() {
       playing = !playing;
@@ -111,7 +115,7 @@
       if (playing) {
         if (position >= frames - 1) { position = 0; }
         last = null;
-        window.requestAnimationFrame(tick);
+        tick();
       }
     }
     play.addEventListener("click", toggle);
@@ -125,6 +129,7 @@
     if (frame) { position = Math.min(frames - 1, parseInt(frame[1], 10)); }
     else if (fraction) { position = Math.round(Math.min(1, parseFloat(fraction[1])) * (frames - 1)); }
     show(position);
+    if (/play/.test(hash)) { toggle(); }
     var box = armSvg.getBoundingClientRect();
     document.body.setAttribute("data-arm-box", [box.left, box.top, box.width, box.height].map(Math.round).join(","));
     report("ok", "ready: " + frames + " frames");
