@@ -395,5 +395,5 @@ fn figures_of_a_stuck_run_are_paper_ready() {
     let out = simulate("stuck", &scenario);
     check_folder(&out, 3, 4.0);
     let svg = std::fs::read_to_string(out.join("lyapunov.svg")).unwrap();
-    assert!(svg.contains("stall detected"), "the stall time is marked");
+    assert!(svg.contains("local minimum, t"), "the stall time is marked");
 }

@@ -31,7 +31,7 @@ pub fn outcome_marker(outcome: &Outcome) -> (f64, String) {
     let what = match outcome {
         Outcome::Arrived { .. } => "arrival",
         Outcome::Converged { .. } => "converged",
-        Outcome::LocalMinimum { .. } => "stall detected",
+        Outcome::LocalMinimum { .. } => "local minimum",
         Outcome::StepLimit { .. } => "step limit",
         Outcome::TimeLimit { .. } => "time limit",
         Outcome::LeftDomain { .. } => "left the domain",
