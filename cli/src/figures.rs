@@ -1,6 +1,10 @@
 //! The figures: `arm.svg` (the arm at snapshot times, [`arm`]), `lyapunov.svg` and `joints.svg`
 //! (time series, [`charts`]), all written as SVG by hand on float coordinates with axes from
 //! [`axis`]; `report.html` ([`report`]), which inlines them and animates the arm; and PNG copies.
+//!
+//! Not plotters: its drawing backends take integer pixel coordinates (curves print as
+//! staircases), its log axes label one decade or none over a short range, and its text carries no
+//! classes for tests to find.
 
 pub mod arm;
 mod axis;
@@ -14,42 +18,9 @@ pub use charts::{joints_svg, lyapunov_svg};
 pub use report::report_html;
 
 use crate::error::{CliError, Result};
-use lbcs::simulation::Sample;
-
-/// How many arms `arm.svg` draws at most (besides the contacts').
-const SNAPSHOTS: usize = 6;
 
 /// PNG pixels per SVG pixel: a 520 px figure becomes 1560 px, 466 dpi at 85 mm.
 const PNG_SCALE: f32 = 3.0;
-/// The samples drawn as arms: the start, the end, and samples spaced evenly along the end
-/// effector's path between. Even spacing in time would crowd the arms where the motion is slow
-/// (near the target and beside obstacles) and miss the passages that matter.
-pub fn snapshot_indices(trajectory: &[Sample]) -> Vec<usize> {
-    let Some(last) = trajectory.len().checked_sub(1) else {
-        return Vec::new();
-    };
-    let mut arc = Vec::with_capacity(trajectory.len());
-    let mut length = 0.0;
-    for (i, s) in trajectory.iter().enumerate() {
-        if i > 0 {
-            let step = (s.x - trajectory[i - 1].x).hypot(s.y - trajectory[i - 1].y);
-            if step.is_finite() {
-                length += step;
-            }
-        }
-        arc.push(length);
-    }
-    let mut indices: Vec<usize> = (0..SNAPSHOTS)
-        .map(|j| {
-            let target = length * j as f64 / (SNAPSHOTS - 1) as f64;
-            arc.partition_point(|&a| a < target).min(last)
-        })
-        .collect();
-    indices.push(last);
-    indices.sort_unstable();
-    indices.dedup();
-    indices
-}
 
 fn plot_error<E: std::fmt::Display>(e: E) -> CliError {
     CliError::internal(format!("cannot draw a figure: {e}"))

@@ -187,11 +187,43 @@ pub fn joints(panel: &Panel, base: f64, sample: &Sample) -> Vec<(f64, f64)> {
     points
 }
 
-/// The snapshot samples: those of [`super::snapshot_indices`] and the first sample of each
-/// contact.
+/// How many arms `arm.svg` draws at most (besides the contacts').
+const SNAPSHOTS: usize = 6;
+
+/// The samples drawn as arms: the start, the end, and samples spaced evenly along the end
+/// effector's path between. Even spacing in time would crowd the arms where the motion is slow
+/// (near the target and beside obstacles) and miss the passages that matter.
+fn snapshot_indices(trajectory: &[Sample]) -> Vec<usize> {
+    let Some(last) = trajectory.len().checked_sub(1) else {
+        return Vec::new();
+    };
+    let mut arc = Vec::with_capacity(trajectory.len());
+    let mut length = 0.0;
+    for (i, s) in trajectory.iter().enumerate() {
+        if i > 0 {
+            let step = (s.x - trajectory[i - 1].x).hypot(s.y - trajectory[i - 1].y);
+            if step.is_finite() {
+                length += step;
+            }
+        }
+        arc.push(length);
+    }
+    let mut indices: Vec<usize> = (0..SNAPSHOTS)
+        .map(|j| {
+            let target = length * j as f64 / (SNAPSHOTS - 1) as f64;
+            arc.partition_point(|&a| a < target).min(last)
+        })
+        .collect();
+    indices.push(last);
+    indices.sort_unstable();
+    indices.dedup();
+    indices
+}
+
+/// The snapshot samples: those of [`snapshot_indices`] and the first sample of each contact.
 fn snapshot_samples(run: &Run, contacts: &[Contact]) -> Vec<usize> {
     let trajectory = &run.trajectory;
-    let mut indices = super::snapshot_indices(trajectory);
+    let mut indices = snapshot_indices(trajectory);
     for contact in contacts {
         if let Some(i) = trajectory.iter().position(|s| s.t >= contact.from) {
             indices.push(i);
@@ -302,7 +334,7 @@ fn draw_arm(out: &mut String, points: &[(f64, f64)], colour: &str, t: f64, colli
         joint.1,
     );
     let tip = points.len() - 1;
-    for &(x, y) in &points[2..tip] {
+    for &(x, y) in points.get(2..tip).unwrap_or_default() {
         let _ = writeln!(
             out,
             r#"<rect class="joint prismatic" x="{:.2}" y="{:.2}" width="6" height="6" fill="white" stroke-width="1.5"/>"#,
@@ -405,6 +437,17 @@ mod tests {
         let obstacle = classes("obstacle colliding");
         assert_eq!(obstacle.len(), 1);
         assert_eq!(obstacle[0].attribute("data-index"), Some("0"));
+    }
+
+    #[test]
+    fn snapshots_run_from_the_start_to_the_end() {
+        let (_, run) = small();
+        let indices = snapshot_indices(&run.trajectory);
+        assert_eq!(indices.first(), Some(&0));
+        assert_eq!(indices.last(), Some(&(run.trajectory.len() - 1)));
+        assert!(indices.len() >= 3 && indices.len() <= SNAPSHOTS);
+        assert!(indices.windows(2).all(|w| w[0] < w[1]));
+        assert!(snapshot_indices(&[]).is_empty());
     }
 
     #[test]
