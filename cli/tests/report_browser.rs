@@ -3,8 +3,10 @@
 //! console message, that it showed the frame asked for, that the arm moved between the two
 //! screenshots, and that `#play` advances the animation. Without Chromium the test is skipped, unless `CI=true`, where it must run.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 use resvg::tiny_skia::Pixmap;
 
@@ -27,9 +29,13 @@ fn temp_dir(tag: &str) -> PathBuf {
     dir
 }
 
+/// How long one Chromium run may take before the test kills it and fails (a hung browser must
+/// not hang the test suite).
+const DEADLINE: Duration = Duration::from_secs(60);
+
 /// Runs Chromium headless on `url` with `extra` arguments and a fresh profile.
 fn run_chromium(chromium: &Path, profile: &Path, url: &str, extra: &[String]) -> Output {
-    let output = Command::new(chromium)
+    let mut child = Command::new(chromium)
         .args([
             "--headless",
             "--no-sandbox",
@@ -39,6 +45,7 @@ fn run_chromium(chromium: &Path, profile: &Path, url: &str, extra: &[String]) ->
             "--disable-background-networking",
             "--disable-component-update",
             "--disable-sync",
+            "--disable-dev-shm-usage",
             "--hide-scrollbars",
             "--force-device-scale-factor=1",
             "--enable-logging=stderr",
@@ -48,8 +55,49 @@ fn run_chromium(chromium: &Path, profile: &Path, url: &str, extra: &[String]) ->
         .arg(format!("--window-size={},{}", WINDOW.0, WINDOW.1))
         .args(extra)
         .arg(url)
-        .output()
-        .expect("run chromium");
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start chromium");
+    // Drain both pipes while waiting, so that a full pipe cannot stall the browser.
+    let drain = |pipe: Option<Box<dyn Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            if let Some(mut pipe) = pipe {
+                let _ = pipe.read_to_end(&mut bytes);
+            }
+            bytes
+        })
+    };
+    let stdout = drain(
+        child
+            .stdout
+            .take()
+            .map(|p| Box::new(p) as Box<dyn Read + Send>),
+    );
+    let stderr = drain(
+        child
+            .stderr
+            .take()
+            .map(|p| Box::new(p) as Box<dyn Read + Send>),
+    );
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait for chromium") {
+            break status;
+        }
+        if started.elapsed() > DEADLINE {
+            let _ = child.kill();
+            panic!("chromium did not finish {url} within {DEADLINE:?}");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let output = Output {
+        status,
+        stdout: stdout.join().expect("chromium's stdout"),
+        stderr: stderr.join().expect("chromium's stderr"),
+    };
     assert!(
         output.status.success(),
         "chromium failed on {url}:\n{}",
