@@ -134,7 +134,7 @@ const LEGEND_LINKS: usize = 6;
 const COLOUR_BAR: f64 = 80.0;
 
 const JOINTS_TITLE: &str =
-    "Base angle θ(t) and link extensions r_k(t), with their limits r_k,max (dashed)";
+    "Base angle θ(t) and link extensions rₖ(t), with their limits rₖ,max (dashed)";
 
 /// `joints.svg`: θ against t, then each r_k against t with its limit, in the link colour ramp,
 /// with a legend (n ≤ 6) or a colour bar (more links).
@@ -152,7 +152,7 @@ pub fn joints_svg(scenario: &Scenario, run: &Run) -> String {
         .copied()
         .fold(0.0, f64::max)
         .max(1e-9);
-    let links = Axis::range(0.0, r_top * 1.08, "r_k [length units]");
+    let links = Axis::range(0.0, r_top * 1.08, "rₖ [length units]");
     let mut panels = [
         Panel::new(
             "joints-theta",
@@ -208,9 +208,10 @@ pub fn joints_svg(scenario: &Scenario, run: &Run) -> String {
     out
 }
 
-/// `— r_1  — r_2 …` in one row, centred.
+/// `— r₁  — r₂ …` in one row, centred.
 fn legend_row(out: &mut String, n: usize, top: f64) {
-    let entry = |k: usize| 34.0 + text_width(&format!("r_{k}"), SMALL) + 12.0;
+    let name = |k: usize| format!("r{}", svg::subscript(k));
+    let entry = |k: usize| 34.0 + text_width(&name(k), SMALL) + 12.0;
     let total: f64 = (1..=n).map(entry).sum();
     let mut x = 0.5 * (WIDTH - total);
     let y = top + SMALL;
@@ -219,11 +220,12 @@ fn legend_row(out: &mut String, n: usize, top: f64) {
         let colour = link_colour(k - 1, n);
         let _ = writeln!(
             out,
-            r#"<line x1="{x:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" stroke="{colour}" stroke-width="3"/><text class="legend-label" x="{:.2}" y="{y:.2}">r_{k}</text>"#,
+            r#"<line x1="{x:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" stroke="{colour}" stroke-width="3"/><text class="legend-label" x="{:.2}" y="{y:.2}">{}</text>"#,
             y - 0.35 * SMALL,
             x + 28.0,
             y - 0.35 * SMALL,
-            x + 34.0
+            x + 34.0,
+            name(k)
         );
         x += entry(k);
     }

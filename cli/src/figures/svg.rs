@@ -144,6 +144,15 @@ pub fn power_of_ten(v: f64) -> String {
     }
 }
 
+/// `n` in subscript digits, for link names: `r₁`, `r₁₂`.
+pub fn subscript(n: usize) -> String {
+    let digits = ['₀', '₁', '₂', '₃', '₄', '₅', '₆', '₇', '₈', '₉'];
+    n.to_string()
+        .chars()
+        .map(|c| digits[c as usize - '0' as usize])
+        .collect()
+}
+
 fn superscript(n: i32) -> String {
     let digits = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
     let mut text: String = n
@@ -196,6 +205,7 @@ mod tests {
         assert_eq!(scientific(1000.0), "1000");
         assert_eq!(scientific(9.9999999e5), "10⁶");
         assert_eq!(power_of_ten(0.01), "10⁻²");
+        assert_eq!(subscript(12), "₁₂");
         assert_eq!(power_of_ten(-1.0), "−10⁰");
     }
 
