@@ -36,7 +36,7 @@ impl Contact {
     }
 }
 
-/// The length unit written on the axes.
+/// The length unit written on the axes (the one place a scenario's own unit would go).
 pub const LENGTH_UNIT: &str = "length units";
 
 /// The workspace box that holds the base, the disks and the path, padded, with its aspect
@@ -66,7 +66,8 @@ fn extent(loaded: &Loaded, trajectory: &[Sample]) -> [f64; 4] {
     [cx - 0.5 * w, cx + 0.5 * w, cy - 0.5 * h, cy + 0.5 * h]
 }
 
-/// The panel at equal scales, and the top of the panel below the title.
+/// The panel from `top` (below the title) down, its height set so that both axes have the same
+/// scale.
 fn layout(extent: [f64; 4], top: f64) -> Panel {
     let [x0, x1, y0, y1] = extent;
     let axis = |lo, hi, name| Axis::range(lo, hi, &format!("{name} [{LENGTH_UNIT}]"));
