@@ -187,14 +187,17 @@ const DATA_FILES: [&str; 2] = ["trajectory.csv", "summary.json"];
 /// The figures, each also written as PNG with `--png`.
 const FIGURES: [&str; 3] = ["arm.svg", "lyapunov.svg", "joints.svg"];
 
+/// The animated page, after the figures.
+const REPORT: &str = "report.html";
+
 /// Every file `simulate` writes, in the order [`output_files`] makes them.
 fn output_names(png: bool) -> Vec<String> {
     let pngs = FIGURES
         .iter()
         .filter(|_| png)
         .map(|f| f.replace(".svg", ".png"));
-    let names = DATA_FILES.iter().chain(&FIGURES).map(|n| n.to_string());
-    names.chain(pngs).collect()
+    let names = DATA_FILES.iter().chain(&FIGURES).chain([&REPORT]);
+    names.map(|n| n.to_string()).chain(pngs).collect()
 }
 
 /// The contents of every file in [`output_names`], all made before the first is written.
@@ -205,11 +208,14 @@ fn output_files(
     elapsed: Duration,
     fonts: Option<&std::sync::Arc<resvg::usvg::fontdb::Database>>,
 ) -> Result<Vec<(String, Vec<u8>)>> {
+    let contacts = contacts(run);
     let figures = [
-        figures::arm_svg(loaded, run),
-        figures::lyapunov_svg(run)?,
-        figures::joints_svg(&loaded.scenario, run)?,
+        figures::arm_svg(loaded, run, &contacts),
+        figures::lyapunov_svg(run),
+        figures::joints_svg(&loaded.scenario, run),
     ];
+    let warnings: Vec<String> = run.warnings.iter().map(ToString::to_string).collect();
+    let page = figures::report_html(loaded, run, &contacts, &run.headline(), &warnings)?;
     let data = [
         crate::output::trajectory_csv(&loaded.scenario, run),
         crate::output::summary_json(loaded, settings, run, elapsed)?,
@@ -226,9 +232,21 @@ fn output_files(
     let texts = DATA_FILES
         .iter()
         .zip(data)
-        .chain(FIGURES.iter().zip(figures));
+        .chain(FIGURES.iter().zip(figures))
+        .chain([(&REPORT, page)]);
     let files = texts.map(|(name, text)| (name.to_string(), text.into_bytes()));
     Ok(files.chain(pngs).collect())
+}
+
+/// The audit's collisions, as the stretches of time the figures mark.
+fn contacts(run: &Run) -> Vec<figures::arm::Contact> {
+    (run.summary.collisions.iter())
+        .map(|c| figures::arm::Contact {
+            from: c.start,
+            to: c.end,
+            obstacle: c.obstacle,
+        })
+        .collect()
 }
 
 /// Runs the simulation, with a progress bar on stderr if it is a terminal and the run takes more
