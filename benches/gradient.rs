@@ -134,6 +134,7 @@ impl<const N: usize> Case<N> {
             }
             let (theta, r) = states[0];
             let scenario = Scenario {
+                waypoints: Vec::new(),
                 arm: Arm {
                     base,
                     r_max: vec![r_max; N],

@@ -64,6 +64,7 @@ fn paper(r0: &[f64], target: Target, obstacles: &[(f64, f64)]) -> Scenario {
             phi: vec![0.0002; n],
         },
         target,
+        waypoints: Vec::new(),
         obstacles: obstacles
             .iter()
             .map(|&(ox, oy)| Obstacle {

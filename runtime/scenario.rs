@@ -56,6 +56,9 @@ pub struct Scenario {
     pub gains: Gains,
     /// The target disk.
     pub target: Target,
+    /// Intermediate targets, visited in order before `target`: the controller drives to each in
+    /// turn with the same barriers, switching when the end effector enters its disk.
+    pub waypoints: Vec<Target>,
     /// The obstacles, each with its own `β_i`.
     pub obstacles: Vec<Obstacle<f64>>,
     /// Which part of the arm the obstacle terms protect.
@@ -125,6 +128,17 @@ pub enum ScenarioWarning {
         /// `l`.
         base: f64,
     },
+    /// A waypoint's centre is outside the arm's reach: the arm cannot enter its disk, and stays
+    /// on that leg.
+    #[error(
+        "waypoints[{waypoint}]: its centre is at distance {distance} from the base, outside the arm's reach"
+    )]
+    WaypointUnreachable {
+        /// The waypoint.
+        waypoint: usize,
+        /// `|(a, b)|`.
+        distance: f64,
+    },
     /// More links than the generated kernels cover: the controller falls back to forward-mode
     /// autodiff, whose cost per evaluation grows as `n·(n + q)`.
     #[error(
@@ -151,6 +165,9 @@ impl ScenarioWarning {
                 format!("obstacles[{obstacle}]")
             }
             ScenarioWarning::AutodiffFallback { .. } => "arm.r_max".into(),
+            ScenarioWarning::WaypointUnreachable { waypoint, .. } => {
+                format!("waypoints[{waypoint}]")
+            }
         }
     }
 }
@@ -209,6 +226,20 @@ impl Scenario {
             self.check_evaluation(&mut report.errors);
         }
         report
+    }
+
+    /// The scenario with `target` as its target and no waypoints: one leg of a route.
+    pub fn leg(&self, target: Target) -> Scenario {
+        Scenario {
+            target,
+            waypoints: Vec::new(),
+            ..self.clone()
+        }
+    }
+
+    /// The targets in the order the controller visits them: the waypoints, then the target.
+    pub fn route(&self) -> impl Iterator<Item = &Target> {
+        self.waypoints.iter().chain([&self.target])
     }
 
     /// The controller of this scenario's model, checking only what the model needs (its numbers
@@ -289,10 +320,17 @@ impl Scenario {
             &self.gains.phi,
             errors,
         );
-        errors.extend(
-            crate::validation::require_positive(|| "target.radius".into(), self.target.radius)
-                .err(),
+        let targets = std::iter::once(("target".to_string(), &self.target)).chain(
+            (self.waypoints.iter().enumerate()).map(|(i, w)| (format!("waypoints[{i}]"), w)),
         );
+        for (name, target) in targets {
+            let positive = crate::validation::require_positive;
+            errors.extend(positive(|| format!("{name}.radius"), target.radius).err());
+            if name != "target" {
+                errors.extend(require_finite(|| format!("{name}.a"), target.a).err());
+                errors.extend(require_finite(|| format!("{name}.b"), target.b).err());
+            }
+        }
         errors.extend(require_finite(|| "initial.theta".into(), self.initial.theta).err());
         for (k, (&r, &r_max)) in self.initial.r.iter().zip(&self.arm.r_max).enumerate() {
             let field = format!("initial.r[{k}]");
@@ -362,6 +400,15 @@ impl Scenario {
                 <= obstacle.ro
             {
                 warnings.push(ScenarioWarning::LineOfSight { obstacle: i });
+            }
+        }
+        for (i, w) in self.waypoints.iter().enumerate() {
+            let distance = w.a.hypot(w.b);
+            if !(distance > base && distance < max) {
+                warnings.push(ScenarioWarning::WaypointUnreachable {
+                    waypoint: i,
+                    distance,
+                });
             }
         }
         if self.links() > crate::N_MAX {

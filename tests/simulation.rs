@@ -604,3 +604,114 @@ fn unattainable_tolerances_are_errors_and_a_stiff_start_underflows_with_its_own_
     assert_eq!(r.class(), OutcomeClass::IntegrationFailed);
     assert!(r.summary.final_value.is_finite());
 }
+
+/// paper-rp3 with its target at bearing 45°, distance 6.6: the obstacle traps the arm.
+fn trapped() -> Scenario {
+    let mut scenario = paper("paper-rp3");
+    scenario.target.a = 4.667;
+    scenario.target.b = 4.667;
+    scenario
+}
+
+#[test]
+fn a_waypoint_below_the_obstacle_leads_the_trapped_arm_to_the_target() {
+    let trapped = trapped();
+    let stuck = simulate(&trapped, &Settings::default()).unwrap();
+    assert_eq!(stuck.class(), OutcomeClass::Stalled, "{}", stuck.outcome);
+    // Retracted below the obstacle's near edge, past its bearing.
+    let mut routed = trapped.clone();
+    routed.waypoints = vec![Target {
+        a: 4.6 * 0.7f64.cos(),
+        b: 4.6 * 0.7f64.sin(),
+        radius: 0.2,
+    }];
+    assert!(routed.validate().unwrap().is_empty());
+    let settings = Settings {
+        recording: Recording::Every(20.0),
+        ..Settings::default()
+    };
+    let r = simulate(&routed, &settings).unwrap();
+    assert_eq!(r.class(), OutcomeClass::Arrived, "{}", r.outcome);
+    let [switch] = r.summary.waypoint_times[..] else {
+        panic!("{:?}", r.summary.waypoint_times);
+    };
+    assert!(switch > 0.0 && switch < arrival(&r));
+    // The samples' legs: 0 up to the switch, 1 after it.
+    for s in &r.trajectory {
+        assert_eq!(s.leg, usize::from(s.t > switch), "{s:?}");
+    }
+    let at_switch = r.trajectory.iter().find(|s| s.t > switch).unwrap();
+    assert!(at_switch.value > 0.0);
+    assert_in_domain(&routed, &r.trajectory);
+}
+
+#[test]
+fn waypoints_are_visited_in_order_and_a_start_inside_one_switches_at_once() {
+    let mut scenario = paper("paper-rp3");
+    let start = (5.8, 0.0);
+    let second = Target {
+        a: 5.0 * 0.3f64.cos(),
+        b: 5.0 * 0.3f64.sin(),
+        radius: 0.15,
+    };
+    scenario.waypoints = vec![
+        Target {
+            a: start.0,
+            b: start.1,
+            radius: 0.1,
+        },
+        second,
+    ];
+    let r = simulate(&scenario, &Settings::default()).unwrap();
+    assert_eq!(r.class(), OutcomeClass::Arrived, "{}", r.outcome);
+    let times = &r.summary.waypoint_times;
+    assert_eq!(times.len(), 2);
+    assert_eq!(times[0], 0.0);
+    assert!(times[0] < times[1] && times[1] < arrival(&r));
+}
+
+/// Random waypoint lists: the switched controller never leaves the domain, visits the waypoints
+/// in order (never more than it has), and its samples' legs never decrease.
+mod waypoint_properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(256).min(64)
+        ))]
+
+        #[test]
+        fn switching_keeps_the_state_in_the_domain(
+            waypoints in prop::collection::vec((-1.5..1.5f64, 4.2..7.5f64, 0.05..0.5f64), 0..4),
+        ) {
+            let mut scenario = paper("paper-rp3");
+            scenario.waypoints = waypoints
+                .iter()
+                .map(|&(angle, distance, radius)| Target {
+                    a: distance * angle.cos(),
+                    b: distance * angle.sin(),
+                    radius,
+                })
+                .collect();
+            let settings = Settings {
+                t_final: 20_000.0,
+                recording: Recording::Every(50.0),
+                ..Settings::default()
+            };
+            let r = simulate(&scenario, &settings).unwrap();
+            prop_assert!(!matches!(r.outcome, Outcome::LeftDomain { .. }), "{}", r.outcome);
+            let times = &r.summary.waypoint_times;
+            prop_assert!(times.len() <= scenario.waypoints.len());
+            prop_assert!(times.windows(2).all(|w| w[0] <= w[1]));
+            if r.summary.arrival_time.is_some() {
+                prop_assert_eq!(times.len(), scenario.waypoints.len());
+            }
+            prop_assert!(r.trajectory.windows(2).all(|w| w[0].leg <= w[1].leg));
+            let controller = DynController::new(&scenario).unwrap();
+            for s in &r.trajectory {
+                prop_assert!(controller.value(s.theta, &s.r).is_ok(), "{:?}", s);
+            }
+        }
+    }
+}

@@ -33,6 +33,7 @@ fn scenario() -> impl Strategy<Value = Scenario> {
                 let distance = base + fraction * reach;
                 let (theta, alpha, mu, phi, barrier) = gains;
                 Scenario {
+                    waypoints: Vec::new(),
                     arm: Arm {
                         base,
                         r_max: r_max.clone(),

@@ -35,6 +35,13 @@ pub struct ScenarioFile {
     /// The target disk.
     #[serde(deserialize_with = "table")]
     pub target: TargetFile,
+    /// Intermediate targets, visited in order before `target` (`[[waypoints]]`).
+    #[serde(
+        default,
+        deserialize_with = "tables",
+        skip_serializing_if = "Vec::is_empty"
+    )]
+    pub waypoints: Vec<TargetFile>,
     /// The gains.
     #[serde(deserialize_with = "table")]
     pub gains: GainsFile,
@@ -138,6 +145,24 @@ pub struct GainsFile {
     pub upsilon: PerLink,
     /// `φ_k`.
     pub phi: PerLink,
+}
+
+impl TargetFile {
+    fn target(&self) -> Target {
+        Target {
+            a: self.a,
+            b: self.b,
+            radius: self.radius,
+        }
+    }
+
+    fn of(target: &Target) -> Self {
+        TargetFile {
+            a: target.a,
+            b: target.b,
+            radius: target.radius,
+        }
+    }
 }
 
 /// `[[obstacles]]`.
@@ -471,11 +496,8 @@ impl ScenarioFile {
                 upsilon: self.gains.upsilon.expand(n),
                 phi: self.gains.phi.expand(n),
             },
-            target: Target {
-                a: self.target.a,
-                b: self.target.b,
-                radius: self.target.radius,
-            },
+            target: self.target.target(),
+            waypoints: self.waypoints.iter().map(TargetFile::target).collect(),
             obstacles: self
                 .obstacles
                 .iter()
@@ -519,11 +541,8 @@ impl ScenarioFile {
                 theta: scenario.initial.theta,
                 r: scenario.initial.r.clone(),
             },
-            target: TargetFile {
-                a: scenario.target.a,
-                b: scenario.target.b,
-                radius: scenario.target.radius,
-            },
+            target: TargetFile::of(&scenario.target),
+            waypoints: scenario.waypoints.iter().map(TargetFile::of).collect(),
             gains: GainsFile {
                 alpha: scenario.gains.alpha,
                 mu: scenario.gains.mu,

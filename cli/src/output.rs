@@ -11,7 +11,7 @@ use crate::error::{CliError, Result};
 use crate::source::Loaded;
 use lbcs::simulation::{Integrator, Outcome, Recording, Run, Settings};
 
-/// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, clearance_1..m, step`
+/// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, clearance_1..m, step, leg`
 /// (clearance: the signed distance from the physical arm to obstacle i's edge, negative inside).
 pub fn trajectory_csv(scenario: &Scenario, run: &Run) -> String {
     let n = scenario.links();
@@ -24,7 +24,7 @@ pub fn trajectory_csv(scenario: &Scenario, run: &Run) -> String {
     for i in 1..=m {
         let _ = write!(text, ",clearance_{i}");
     }
-    text.push_str(",step\n");
+    text.push_str(",step,leg\n");
     for s in &run.trajectory {
         let _ = write!(text, "{},{}", s.t, s.theta);
         for r in &s.r {
@@ -34,7 +34,7 @@ pub fn trajectory_csv(scenario: &Scenario, run: &Run) -> String {
         for w in &s.clearance {
             let _ = write!(text, ",{w}");
         }
-        let _ = writeln!(text, ",{}", s.step);
+        let _ = writeln!(text, ",{},{}", s.step, s.leg);
     }
     text
 }
@@ -153,6 +153,7 @@ pub fn summary_json(
         })).collect::<Vec<_>>(),
         "audit": audit_json(run),
         "arrival_time": s.arrival_time.map(number),
+        "waypoint_times": s.waypoint_times.iter().map(|&t| number(t)).collect::<Vec<_>>(),
         "final_state": {"theta": number(s.final_state.theta), "r": s.final_state.r.iter().map(|&x| number(x)).collect::<Vec<_>>()},
         "final_value": number(s.final_value),
         "final_distance": number(s.final_distance),

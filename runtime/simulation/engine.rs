@@ -1,14 +1,15 @@
 //! The explicit Runge–Kutta engine that both integrators share: steps, step control, arrival,
 //! recording, the physical audit and the end conditions.
 
-use crate::geometry::distance_to_target;
 use crate::simulation::audit::Audit;
 use crate::simulation::interpolant::Interpolant;
 use crate::simulation::tableau::{DP, DP_DENSE, DP_ERROR, RK4};
 use crate::simulation::{
     Integrator, Outcome, Recording, Run, Sample, Settings, StallReason, Stats, Summary,
 };
-use crate::{DomainError, DynControl, DynController, JointState, Pose, Scenario, ScenarioWarning};
+use crate::{
+    DomainError, DynControl, DynController, JointState, Pose, Scenario, ScenarioWarning, Target,
+};
 
 /// Accepted steps between two calls of the progress callback.
 const PROGRESS_INTERVAL: u64 = 1000;
@@ -74,6 +75,10 @@ enum Attempt {
 /// The integration state and every buffer, allocated once.
 pub(super) struct Engine<'a> {
     scenario: &'a Scenario,
+    /// One controller per leg of the route (the waypoints, then the target).
+    legs: &'a [DynController],
+    /// The current leg, and its controller.
+    leg: usize,
     controller: &'a DynController,
     settings: &'a Settings,
     out: DynControl,
@@ -108,14 +113,13 @@ pub(super) struct Engine<'a> {
     /// was rejected (then the step may not grow).
     previous_error: f64,
     rejected_last: bool,
+    /// The time and `L` at the last stall checkpoint.
+    checkpoint: (f64, f64),
 }
 
 impl<'a> Engine<'a> {
-    pub fn new(
-        scenario: &'a Scenario,
-        controller: &'a DynController,
-        settings: &'a Settings,
-    ) -> Self {
+    pub fn new(scenario: &'a Scenario, legs: &'a [DynController], settings: &'a Settings) -> Self {
+        let controller = &legs[0];
         let m = scenario.links() + 1;
         let mut y0 = Vec::with_capacity(m);
         y0.push(scenario.initial.theta);
@@ -128,6 +132,8 @@ impl<'a> Engine<'a> {
         let reserve = settings.max_samples().min((1 << 20) as f64) as usize;
         Engine {
             scenario,
+            legs,
+            leg: 0,
             controller,
             settings,
             out: controller.output(),
@@ -144,6 +150,7 @@ impl<'a> Engine<'a> {
             stats: Stats::default(),
             summary: Summary {
                 arrival_time: None,
+                waypoint_times: Vec::with_capacity(scenario.waypoints.len()),
                 final_time: 0.0,
                 final_state: scenario.initial.clone(),
                 final_value: f64::NAN,
@@ -161,6 +168,7 @@ impl<'a> Engine<'a> {
             rounding: 64.0 * f64::EPSILON * scale,
             previous_error: 1e-4,
             rejected_last: false,
+            checkpoint: (0.0, f64::NAN),
             y0,
         }
     }
@@ -177,7 +185,7 @@ impl<'a> Engine<'a> {
         let summary = &mut self.summary;
         summary.final_time = self.t;
         summary.final_value = self.p0.value;
-        summary.final_distance = distance_to_target(self.scenario, theta, &r);
+        summary.final_distance = crate::geometry::distance_to_target(self.scenario, theta, &r);
         summary.final_state = JointState { theta, r };
         summary.min_clearance = std::mem::take(&mut self.audit.min);
         summary.collisions = std::mem::take(&mut self.audit.collisions);
@@ -187,7 +195,7 @@ impl<'a> Engine<'a> {
         if self.settings.recording != Recording::Nothing
             && self.trajectory.last().is_none_or(|s| s.t < self.t)
         {
-            let sample = sample(self.scenario, self.t, &self.y0, self.p0, self.last_step);
+            let sample = self.sample(self.t, &self.y0, self.p0, self.last_step);
             self.trajectory.push(sample);
         }
         Run {
@@ -212,7 +220,7 @@ impl<'a> Engine<'a> {
                 ..
             } => (initial_step.min(max_step), max_step),
         };
-        let mut checkpoint = (0.0, self.p0.value);
+        self.checkpoint = (self.t, self.p0.value);
         loop {
             let h_try = h.min(settings.t_final - self.t).min(max_step);
             let attempt = match settings.integrator {
@@ -233,7 +241,7 @@ impl<'a> Engine<'a> {
             if self.stats.accepted_steps.is_multiple_of(PROGRESS_INTERVAL) {
                 progress(self.t);
             }
-            if let Some(outcome) = self.converged().or_else(|| self.stalled(&mut checkpoint)) {
+            if let Some(outcome) = self.converged().or_else(|| self.stalled()) {
                 return outcome;
             }
             if let Some(outcome) = self.limit() {
@@ -252,8 +260,14 @@ impl<'a> Engine<'a> {
         };
         self.observe_state();
         if self.settings.recording == Recording::EveryStep {
-            self.trajectory
-                .push(sample(self.scenario, 0.0, &self.y0, self.p0, 0.0));
+            let sample = self.sample(0.0, &self.y0, self.p0, 0.0);
+            self.trajectory.push(sample);
+        }
+        // A start inside waypoints' disks switches past them at once.
+        while self.on_waypoint() && self.distance(&self.y0) <= self.target().radius {
+            if let Err(error) = self.switch() {
+                return Some(Outcome::LeftDomain { time: 0.0, error });
+            }
         }
         if self.distance(&self.y0) <= self.scenario.target.radius {
             self.summary.arrival_time = Some(0.0);
@@ -387,16 +401,18 @@ impl<'a> Engine<'a> {
         }
     }
 
-    /// Accepts the step `y0 → y1` of size `h`: arrival, audit, recording, summary. A run that
-    /// stops on arrival ends at the located arrival state inside the step. Returns the outcome
-    /// if the run ends with this step.
+    /// Accepts the step `y0 → y1` of size `h`: arrival or a waypoint's entry, audit, recording,
+    /// summary. A step in which the end effector enters a waypoint's disk, or the target's when
+    /// the run stops on arrival, ends at the located entry. Returns the outcome if the run ends
+    /// with this step.
     fn accept(&mut self, h: f64) -> Option<Outcome> {
         let last = self.last_stage();
         let t0 = self.t;
-        let stop = self
-            .arrival_in_step(h, last)
-            .filter(|_| !self.settings.continue_after_arrival);
-        let end = stop.and_then(|s| self.evaluate_end(h, last, s));
+        let entry = self.entry_in_step(h, last);
+        let waypoint = self.on_waypoint();
+        let stop = entry.filter(|_| !waypoint && !self.settings.continue_after_arrival);
+        let cut = if waypoint { entry } else { stop };
+        let end = cut.and_then(|s| self.evaluate_end(h, last, s));
         let s_end = end.map_or(1.0, |(s, _)| s);
         let path = interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last);
         let y_end = if end.is_some() { &self.end_y } else { &self.y1 };
@@ -416,23 +432,64 @@ impl<'a> Engine<'a> {
         self.stats.accepted_steps += 1;
         self.observe_state();
         if self.settings.recording == Recording::EveryStep {
-            self.trajectory
-                .push(sample(self.scenario, self.t, &self.y0, self.p0, h));
+            let sample = self.sample(self.t, &self.y0, self.p0, h);
+            self.trajectory.push(sample);
+        }
+        if waypoint && entry.is_some() {
+            if let Err(error) = self.switch() {
+                return Some(Outcome::LeftDomain {
+                    time: self.t,
+                    error,
+                });
+            }
+            return None;
         }
         stop.map(|_| Outcome::Arrived {
             time: self.summary.arrival_time.unwrap_or(self.t),
         })
     }
 
-    /// The fraction of the step at which the end effector first enters the target disk, if it
-    /// does in this step (and never did before); records the arrival time.
-    fn arrival_in_step(&mut self, h: f64, last: usize) -> Option<f64> {
-        let inside = self.distance(&self.y1) <= self.scenario.target.radius;
-        if self.summary.arrival_time.is_some() || !inside {
+    /// Whether the current leg drives to a waypoint (not the target).
+    fn on_waypoint(&self) -> bool {
+        self.leg < self.scenario.waypoints.len()
+    }
+
+    /// The current leg's target.
+    fn target(&self) -> &Target {
+        self.scenario
+            .waypoints
+            .get(self.leg)
+            .unwrap_or(&self.scenario.target)
+    }
+
+    /// Switches to the next leg at the accepted state `y0`: records the time, and evaluates the
+    /// next controller there (`L` jumps; the barriers, and so the domain, are the same).
+    fn switch(&mut self) -> Result<(), DomainError> {
+        self.summary.waypoint_times.push(self.t);
+        self.leg += 1;
+        self.controller = &self.legs[self.leg];
+        self.stats.gradient_evaluations += 1;
+        let (k0, _) = self.k.split_first_mut().expect("seven stages");
+        self.p0 = derivative(self.controller, &self.y0, &mut self.out, k0)?;
+        self.checkpoint = (self.t, self.p0.value);
+        // The step controller's memory belongs to the old vector field.
+        self.previous_error = 1e-4;
+        Ok(())
+    }
+
+    /// The fraction of the step at which the end effector first enters the current target's
+    /// disk, if it does in this step; for the final target, only the first time (recorded as the
+    /// arrival time).
+    fn entry_in_step(&mut self, h: f64, last: usize) -> Option<f64> {
+        let inside = self.distance(&self.y1) <= self.target().radius;
+        let arrived = !self.on_waypoint() && self.summary.arrival_time.is_some();
+        if arrived || !inside {
             return None;
         }
-        let s = self.locate_arrival(h, last);
-        self.summary.arrival_time = Some(self.t + s * h);
+        let s = self.locate_entry(h, last);
+        if !self.on_waypoint() {
+            self.summary.arrival_time = Some(self.t + s * h);
+        }
         Some(s)
     }
 
@@ -474,15 +531,16 @@ impl<'a> Engine<'a> {
                 Err(_) if s < 0.5 => (t0, &self.y0, self.p0),
                 Err(_) => (t0 + h, &self.y1, self.p1),
             };
-            self.trajectory.push(sample(self.scenario, t, y, point, h));
+            let sample = self.sample(t, y, point, h);
+            self.trajectory.push(sample);
             self.next_sample = dt * ((self.next_sample / dt).round() + 1.0);
         }
     }
 
-    /// The fraction of the step at which the end effector first enters the target disk, by the
-    /// Illinois variant of regula falsi on `distance² − r_τ²` along the interpolant.
-    fn locate_arrival(&mut self, h: f64, last: usize) -> f64 {
-        let radius = self.scenario.target.radius;
+    /// The fraction of the step at which the end effector first enters the current target's
+    /// disk, by the Illinois variant of regula falsi on `distance² − r_τ²` along the interpolant.
+    fn locate_entry(&mut self, h: f64, last: usize) -> f64 {
+        let radius = self.target().radius;
         let g = |engine: &mut Self, s: f64| {
             interpolant(&engine.y0, &engine.y1, &engine.k, &engine.dense, h, last)
                 .at(s, &mut engine.scratch);
@@ -541,16 +599,16 @@ impl<'a> Engine<'a> {
 
     /// Outside the disk, `L` hardly moved over a whole window: checked at checkpoints one window
     /// apart, so a stall is reported within two windows of its start.
-    fn stalled(&self, checkpoint: &mut (f64, f64)) -> Option<Outcome> {
-        if self.t - checkpoint.0 < self.settings.stall_window {
+    fn stalled(&mut self) -> Option<Outcome> {
+        if self.t - self.checkpoint.0 < self.settings.stall_window {
             return None;
         }
-        let (_, before) = *checkpoint;
-        let outside = self.distance(&self.y0) > self.scenario.target.radius;
+        let (_, before) = self.checkpoint;
+        let outside = self.distance(&self.y0) > self.target().radius;
         if outside && before - self.p0.value <= self.settings.stall_tolerance * before {
             return Some(self.stationary(StallReason::NoProgress));
         }
-        *checkpoint = (self.t, self.p0.value);
+        self.checkpoint = (self.t, self.p0.value);
         None
     }
 
@@ -574,7 +632,7 @@ impl<'a> Engine<'a> {
 
     /// The outcome for a state where `L` no longer decreases.
     fn stationary(&self, reason: StallReason) -> Outcome {
-        if self.distance(&self.y0) <= self.scenario.target.radius {
+        if !self.on_waypoint() && self.distance(&self.y0) <= self.scenario.target.radius {
             return Outcome::Converged { time: self.t };
         }
         Outcome::Stalled {
@@ -589,29 +647,31 @@ impl<'a> Engine<'a> {
         }
     }
 
-    /// The end effector's distance to the target centre at `y = (θ, r)`.
+    /// The end effector's distance to the current target's centre at `y = (θ, r)`.
     fn distance(&self, y: &[f64]) -> f64 {
-        distance_to_target(self.scenario, y[0], &y[1..])
+        let (x, y_end) = Pose::new(y[0], self.scenario.arm.base, &y[1..]).end_effector();
+        let target = self.target();
+        (x - target.a).hypot(y_end - target.b)
     }
-}
 
-fn sample(scenario: &Scenario, t: f64, y: &[f64], point: Point, step: f64) -> Sample {
-    let (theta, r) = (y[0], &y[1..]);
-    let pose = Pose::new(theta, scenario.arm.base, r);
-    let (x, y_end) = pose.end_effector();
-    Sample {
-        t,
-        theta,
-        r: r.to_vec(),
-        x,
-        y: y_end,
-        value: point.value,
-        l_dot: point.l_dot,
-        clearance: scenario
-            .obstacles
-            .iter()
-            .map(|o| crate::geometry::arm_clearance(&pose, o, r).0)
-            .collect(),
-        step,
+    fn sample(&self, t: f64, y: &[f64], point: Point, step: f64) -> Sample {
+        let scenario = self.scenario;
+        let (theta, r) = (y[0], &y[1..]);
+        let pose = Pose::new(theta, scenario.arm.base, r);
+        let (x, y_end) = pose.end_effector();
+        Sample {
+            t,
+            theta,
+            r: r.to_vec(),
+            x,
+            y: y_end,
+            value: point.value,
+            l_dot: point.l_dot,
+            clearance: (scenario.obstacles.iter())
+                .map(|o| crate::geometry::arm_clearance(&pose, o, r).0)
+                .collect(),
+            step,
+            leg: self.leg,
+        }
     }
 }

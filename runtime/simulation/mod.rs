@@ -25,6 +25,12 @@
 //! [`Summary::min_clearance`] and [`Summary::collisions`]. A collision outranks every outcome in
 //! [`Run::class`].
 //!
+//! **Waypoints** ([`Scenario::waypoints`](crate::Scenario::waypoints)) make the controller
+//! *switched*: it drives to each waypoint in turn with the same `L` but that waypoint's `H`, and
+//! switches to the next target at the located instant the end effector enters the waypoint's disk
+//! (`L` jumps there; the barriers, and so the domain, are the same on every leg). The switch
+//! times are in [`Summary::waypoint_times`], the leg of every sample in [`Sample::leg`].
+//!
 //! After each accepted step the run ends, in this order, on: arrival (unless
 //! `continue_after_arrival`); `L ≤ converged_value`, or `|∇L| ≤ converged_gradient` (converged
 //! inside the disk, stalled outside it); a stall (outside the disk, `L` fell by less than
@@ -71,6 +77,9 @@ pub fn simulate_with(
     settings.validate()?;
     let warnings = scenario.validate()?;
     settings.check_memory(scenario.links(), scenario.obstacles.len())?;
-    let controller = DynController::new(scenario)?;
-    Ok(engine::Engine::new(scenario, &controller, settings).run(warnings, progress))
+    // One controller per leg of the route: the same barriers, each with its own target.
+    let legs = (scenario.route())
+        .map(|target| scenario.leg(*target).controller())
+        .collect::<Result<Vec<DynController>, _>>()?;
+    Ok(engine::Engine::new(scenario, &legs, settings).run(warnings, progress))
 }

@@ -295,6 +295,9 @@ pub struct ClosestApproach {
 pub struct Summary {
     /// The first entry into the target disk, if any.
     pub arrival_time: Option<f64>,
+    /// When the end effector entered each waypoint's disk (and the controller switched to the
+    /// next target), in order; shorter than the waypoint list if the run ended before.
+    pub waypoint_times: Vec<f64>,
     /// The time of the final state: the located arrival for a run that stops on arrival, else
     /// the last accepted state.
     pub final_time: f64,
@@ -339,6 +342,9 @@ pub struct Sample {
     pub clearance: Vec<f64>,
     /// The accepted step that contains (or ends at) this sample.
     pub step: f64,
+    /// The leg of the route: the index of the waypoint being driven to, or the number of
+    /// waypoints once the controller drives to the target.
+    pub leg: usize,
 }
 
 /// The result of [`simulate`](crate::simulation::simulate).
