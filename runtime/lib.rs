@@ -15,6 +15,7 @@
 //! * [`Controller::control_batch`] evaluates many states four at a time, vectorised across
 //!   states ([`batch`]).
 //! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]).
+//! * [`sweep`] runs a scenario over a grid or random sample of its parameters, in parallel.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 #![allow(
@@ -30,6 +31,7 @@ pub mod kernels;
 pub mod reference;
 mod scenario;
 pub mod simulation;
+pub mod sweep;
 pub mod trig;
 
 pub use builtin::{BUILTINS, DEFAULT_BUILTIN, builtin};

@@ -1,0 +1,252 @@
+//! The axes of a sweep (a field path and its values) and how points are drawn from them.
+
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+
+use super::path::{FieldPath, PathError};
+
+/// The values an axis takes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Values {
+    /// These values, in this order.
+    List(Vec<f64>),
+    /// `steps` values from `start` to `stop`, both included: evenly spaced, or with `log` evenly
+    /// spaced in `log x` (a geometric progression; `start` and `stop` must then be positive).
+    /// Random samples are uniform (log-uniform) over `[start, stop]`.
+    Range {
+        /// The first value.
+        start: f64,
+        /// The last value.
+        stop: f64,
+        /// How many values, at least 2.
+        steps: usize,
+        /// Spaced evenly in `log x` rather than in `x`.
+        log: bool,
+    },
+}
+
+/// One axis of a sweep: a field of the scenario and the values it takes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Axis {
+    path: FieldPath,
+    values: Values,
+}
+
+/// Why an axis, or the sweep as a whole, cannot be run. Every variant names the field.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SweepError {
+    /// A field path is not one of the scenario schema's, or its index is out of range.
+    #[error(transparent)]
+    Path(#[from] PathError),
+    /// An axis's values are empty, not finite, or a range is malformed.
+    #[error("axis `{path}`: {reason}")]
+    Values {
+        /// The axis's path.
+        path: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The sweep has no axis.
+    #[error("a sweep needs at least one axis")]
+    NoAxes,
+    /// Two axes set the same field.
+    #[error("axis `{path}` is given twice")]
+    DuplicateAxis {
+        /// The path.
+        path: String,
+    },
+    /// More points than the cap ([`MAX_POINTS`](super::MAX_POINTS) unless raised).
+    #[error("the sweep has {points} points, more than the cap of {cap}; raise the cap to run it")]
+    TooManyPoints {
+        /// The points asked for (a grid's product of axis lengths).
+        points: u128,
+        /// The cap.
+        cap: usize,
+    },
+    /// `samples = 0`.
+    #[error("samples must be at least 1")]
+    NoSamples,
+    /// The simulation settings are invalid (for every point alike).
+    #[error("invalid simulation settings: {0}")]
+    Settings(crate::ScenarioError),
+    /// A point index passed to [`Sweep::run_points`](super::Sweep::run_points) is past the end.
+    #[error("point {index} is out of range: the sweep has {len} points")]
+    PointOutOfRange {
+        /// The index.
+        index: usize,
+        /// The number of points.
+        len: usize,
+    },
+    /// The worker threads could not be started.
+    #[error("cannot start the sweep's worker threads: {0}")]
+    Threads(String),
+}
+
+impl Axis {
+    /// An axis over the field at `path`. Its values must be finite; a range needs `steps ≥ 2`,
+    /// and `start, stop > 0` when `log`.
+    pub fn new(path: &str, values: Values) -> Result<Axis, SweepError> {
+        let path = FieldPath::parse(path)?;
+        let invalid = |reason: String| SweepError::Values {
+            path: path.to_string(),
+            reason,
+        };
+        match &values {
+            Values::List(list) if list.is_empty() => return Err(invalid("no values".into())),
+            Values::List(list) => {
+                if let Some(bad) = list.iter().find(|v| !v.is_finite()) {
+                    return Err(invalid(format!("the value {bad} is not a finite number")));
+                }
+            }
+            &Values::Range {
+                start,
+                stop,
+                steps,
+                log,
+            } => {
+                if !(start.is_finite() && stop.is_finite()) {
+                    return Err(invalid(format!(
+                        "range start = {start}, stop = {stop} must be finite"
+                    )));
+                }
+                if steps < 2 {
+                    return Err(invalid(format!(
+                        "range steps = {steps}: a range needs at least 2 steps (for one value \
+                         give a list of one)"
+                    )));
+                }
+                if log && !(start > 0.0 && stop > 0.0) {
+                    return Err(invalid(format!(
+                        "a log range needs start and stop above 0, not {start} and {stop}"
+                    )));
+                }
+            }
+        }
+        Ok(Axis { path, values })
+    }
+
+    /// The field this axis sets.
+    pub fn path(&self) -> &FieldPath {
+        &self.path
+    }
+
+    /// Its values.
+    pub fn values(&self) -> &Values {
+        &self.values
+    }
+
+    /// The number of values on a grid.
+    pub fn len(&self) -> usize {
+        match &self.values {
+            Values::List(list) => list.len(),
+            Values::Range { steps, .. } => *steps,
+        }
+    }
+
+    /// Never: an axis has at least one value.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// The `i`-th value on a grid (`i < len`).
+    pub fn value(&self, i: usize) -> f64 {
+        match self.values {
+            Values::List(ref list) => list[i.min(list.len() - 1)],
+            Values::Range {
+                start,
+                stop,
+                steps,
+                log,
+            } => {
+                let m = (steps - 1) as f64;
+                let i = i.min(steps - 1) as f64;
+                if log {
+                    // exp∘ln is not the identity in floating point: keep both ends exact.
+                    match i {
+                        0.0 => start,
+                        _ if i == m => stop,
+                        _ => (start.ln() * ((m - i) / m) + stop.ln() * (i / m)).exp(),
+                    }
+                } else {
+                    // Both ends exact, and round values such as 2.1 correctly rounded.
+                    (start * (m - i) + stop * i) / m
+                }
+            }
+        }
+    }
+
+    /// A random value: uniform (log-uniform) over a range, a uniform choice from a list.
+    fn sample(&self, rng: &mut ChaCha8Rng) -> f64 {
+        match self.values {
+            Values::List(ref list) => list[rng.random_range(0..list.len())],
+            Values::Range {
+                start, stop, log, ..
+            } => {
+                let u: f64 = rng.random();
+                if log {
+                    (start.ln() + u * (stop.ln() - start.ln())).exp()
+                } else {
+                    start + u * (stop - start)
+                }
+            }
+        }
+    }
+}
+
+/// Which points of the axes a sweep evaluates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampling {
+    /// Every combination of the axes' values. Point `i` is read in mixed radix with the **last**
+    /// axis fastest: for axes `a` (3 values) and `b` (2), the points are `(a0,b0), (a0,b1),
+    /// (a1,b0), …`.
+    Grid,
+    /// `count` random points. Point `i` is drawn from ChaCha8 seeded with `seed` on stream `i`, so
+    /// that each point depends only on `(seed, i)`: the same in every run, in any order, on any
+    /// number of threads.
+    Random {
+        /// The number of points.
+        count: usize,
+        /// The seed ([`DEFAULT_SEED`] unless chosen).
+        seed: u64,
+    },
+}
+
+/// The seed of [`Sampling::Random`] when the user gives none.
+pub const DEFAULT_SEED: u64 = 0x5EED;
+
+impl Sampling {
+    /// The number of points over `axes`, or an error above `cap`.
+    pub(super) fn count(&self, axes: &[Axis], cap: usize) -> Result<usize, SweepError> {
+        let points = match *self {
+            Sampling::Grid => axes
+                .iter()
+                .fold(1u128, |n, axis| n.saturating_mul(axis.len() as u128)),
+            Sampling::Random { count: 0, .. } => return Err(SweepError::NoSamples),
+            Sampling::Random { count, .. } => count as u128,
+        };
+        match usize::try_from(points) {
+            Ok(points) if points <= cap => Ok(points),
+            _ => Err(SweepError::TooManyPoints { points, cap }),
+        }
+    }
+
+    /// The axis values of point `index` (which the caller has checked is in range).
+    pub(super) fn point(&self, axes: &[Axis], index: usize) -> Vec<f64> {
+        match *self {
+            Sampling::Grid => {
+                let mut values = vec![0.0; axes.len()];
+                let mut rest = index;
+                for (value, axis) in values.iter_mut().zip(axes).rev() {
+                    *value = axis.value(rest % axis.len());
+                    rest /= axis.len();
+                }
+                values
+            }
+            Sampling::Random { seed, .. } => {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                rng.set_stream(index as u64);
+                axes.iter().map(|axis| axis.sample(&mut rng)).collect()
+            }
+        }
+    }
+}

@@ -1,0 +1,291 @@
+//! Parameter sweeps: one base [`Scenario`], one or more [axes](Axis) over fields of its schema,
+//! every point simulated in parallel and reported as a [`PointResult`] with its [`OutcomeClass`].
+//!
+//! Points are evaluated on a rayon pool of [`RunOptions::jobs`] threads and streamed back as they
+//! finish (in completion order; each result carries its point index). A point that is not a valid
+//! scenario is a result with its error, never a failure of the sweep. Setting
+//! [`RunOptions::cancel`] stops the sweep after the runs in progress; what finished is kept.
+//!
+//! ```
+//! use lbcs::simulation::Settings;
+//! use lbcs::sweep::{Axis, OutcomeClass, RunOptions, Sampling, Sweep, Values, MAX_POINTS};
+//!
+//! let base = lbcs::builtin("paper-rp3").unwrap();
+//! let axes = vec![
+//!     Axis::new("target.a", Values::List(vec![3.5, 0.0]))?,
+//!     Axis::new("target.b", Values::Range { start: 3.5, stop: 4.5, steps: 2, log: false })?,
+//! ];
+//! let sweep = Sweep::new(base, Settings::default(), axes, Sampling::Grid, MAX_POINTS)?;
+//! assert_eq!(sweep.len(), 4);
+//! assert_eq!(sweep.point(1), Some(vec![3.5, 4.5]));
+//!
+//! let mut results: Vec<_> = sweep.run(RunOptions::default())?.collect();
+//! results.sort_by_key(|r| r.index);
+//! assert_eq!(results[0].class(), OutcomeClass::Arrived);
+//! // (0, 3.5) lies inside the base radius l = 4: not a valid scenario, but still a result.
+//! assert_eq!(results[2].class(), OutcomeClass::Invalid);
+//! assert!(results[2].result.as_ref().unwrap_err().to_string().contains("reach"));
+//! # Ok::<(), lbcs::sweep::SweepError>(())
+//! ```
+
+mod axis;
+mod outcome;
+mod path;
+
+use std::num::NonZeroUsize;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use crate::simulation::{Settings, simulate};
+use crate::{Scenario, ScenarioError};
+
+pub use axis::{Axis, DEFAULT_SEED, Sampling, SweepError, Values};
+pub use outcome::{Measured, OutcomeClass, UnknownClass};
+pub use path::{FieldPath, KNOWN_PATHS, PathError, set};
+
+/// The most points a sweep may have unless the caller raises the cap: a million runs are hours
+/// of work even at the paper's quick scenarios, and the index space stays far from overflow.
+pub const MAX_POINTS: usize = 1_000_000;
+
+/// A base scenario, its settings, and the axes to sweep.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    base: Scenario,
+    settings: Settings,
+    axes: Vec<Axis>,
+    sampling: Sampling,
+    len: usize,
+}
+
+/// Why a point could not be simulated.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PointError {
+    /// The point is not a valid scenario.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// An axis's field is not in this scenario.
+    #[error(transparent)]
+    Path(#[from] PathError),
+}
+
+/// One evaluated point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointResult {
+    /// The point's index, `0..sweep.len()`.
+    pub index: usize,
+    /// The axis values, in the order of the axes.
+    pub values: Vec<f64>,
+    /// The run's figures, or why the point is not a valid scenario.
+    pub result: Result<Measured, PointError>,
+    /// The time the point took (building the scenario, validating, simulating).
+    pub wall_time: Duration,
+}
+
+impl PointResult {
+    /// The outcome class; [`OutcomeClass::Invalid`] for a point with an error.
+    pub fn class(&self) -> OutcomeClass {
+        match &self.result {
+            Ok(measured) => measured.class,
+            Err(_) => OutcomeClass::Invalid,
+        }
+    }
+}
+
+/// How to run a sweep.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Worker threads; `None` for rayon's default (every core, or `RAYON_NUM_THREADS`).
+    pub jobs: Option<NonZeroUsize>,
+    /// Set it to stop: no point starts after it is set, and the runs in progress finish.
+    pub cancel: Arc<AtomicBool>,
+}
+
+impl Sweep {
+    /// A sweep of `base` over `axes`. Every axis must set a field of `base` (an index in range)
+    /// and a field at most once; a grid may have at most `max_points` points (usually
+    /// [`MAX_POINTS`]), and so may a random sampling.
+    pub fn new(
+        base: Scenario,
+        settings: Settings,
+        axes: Vec<Axis>,
+        sampling: Sampling,
+        max_points: usize,
+    ) -> Result<Sweep, SweepError> {
+        if axes.is_empty() {
+            return Err(SweepError::NoAxes);
+        }
+        settings.validate().map_err(SweepError::Settings)?;
+        for (i, axis) in axes.iter().enumerate() {
+            if axes[..i].iter().any(|a| a.path() == axis.path()) {
+                return Err(SweepError::DuplicateAxis {
+                    path: axis.path().to_string(),
+                });
+            }
+            axis.path().set(&mut base.clone(), axis.value(0))?;
+        }
+        let len = sampling.count(&axes, max_points)?;
+        Ok(Sweep {
+            base,
+            settings,
+            axes,
+            sampling,
+            len,
+        })
+    }
+
+    /// The number of points.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Never: a sweep has at least one point.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The axes.
+    pub fn axes(&self) -> &[Axis] {
+        &self.axes
+    }
+
+    /// The base scenario.
+    pub fn base(&self) -> &Scenario {
+        &self.base
+    }
+
+    /// The settings of every run.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// How the points are drawn.
+    pub fn sampling(&self) -> Sampling {
+        self.sampling
+    }
+
+    /// The axis values of point `index`, or `None` past the end.
+    pub fn point(&self, index: usize) -> Option<Vec<f64>> {
+        (index < self.len).then(|| self.sampling.point(&self.axes, index))
+    }
+
+    /// The base scenario with the axes set to `values` (one per axis, as [`Sweep::point`] gives).
+    pub fn scenario(&self, values: &[f64]) -> Result<Scenario, PathError> {
+        let mut scenario = self.base.clone();
+        for (axis, &value) in self.axes.iter().zip(values) {
+            axis.path().set(&mut scenario, value)?;
+        }
+        Ok(scenario)
+    }
+
+    /// Simulates point `index` on the calling thread, or `None` past the end.
+    pub fn evaluate(&self, index: usize) -> Option<PointResult> {
+        let started = Instant::now();
+        let values = self.point(index)?;
+        let result = self
+            .scenario(&values)
+            .map_err(PointError::from)
+            .and_then(|scenario| Ok(simulate(&scenario, &self.settings)?))
+            .map(|run| Measured::of(run, &self.settings));
+        Some(PointResult {
+            index,
+            values,
+            result,
+            wall_time: started.elapsed(),
+        })
+    }
+
+    /// Runs every point in parallel; the results arrive as the points finish.
+    pub fn run(&self, options: RunOptions) -> Result<Results, SweepError> {
+        self.run_points((0..self.len).collect(), options)
+    }
+
+    /// Runs the points `indices` (for example those missing from an interrupted sweep).
+    pub fn run_points(
+        &self,
+        indices: Vec<usize>,
+        options: RunOptions,
+    ) -> Result<Results, SweepError> {
+        if let Some(&index) = indices.iter().find(|&&i| i >= self.len) {
+            return Err(SweepError::PointOutOfRange {
+                index,
+                len: self.len,
+            });
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(options.jobs.map_or(0, NonZeroUsize::get))
+            .build()
+            .map_err(|e| SweepError::Threads(e.to_string()))?;
+        let (sender, receiver) = mpsc::channel();
+        let stop = Arc::new(AtomicBool::new(false));
+        let total = indices.len();
+        let worker = {
+            let sweep = self.clone();
+            let stop = stop.clone();
+            let cancel = options.cancel;
+            std::thread::Builder::new()
+                .name("lbcs-sweep".into())
+                .spawn(move || {
+                    pool.install(|| {
+                        indices.into_par_iter().for_each_with(sender, |sender, i| {
+                            if cancel.load(Ordering::Relaxed) || stop.load(Ordering::Relaxed) {
+                                return;
+                            }
+                            if let Some(result) = sweep.evaluate(i) {
+                                // The receiver is gone only once `Results` is dropped, which
+                                // also sets `stop`.
+                                let _ = sender.send(result);
+                            }
+                        });
+                    });
+                })
+                .map_err(|e| SweepError::Threads(e.to_string()))?
+        };
+        Ok(Results {
+            receiver,
+            worker: Some(worker),
+            stop,
+            total,
+        })
+    }
+}
+
+/// The results of a running sweep, in the order the points finish. The iterator ends when every
+/// point has finished, or after a cancellation once the runs in progress have finished.
+/// Dropping it stops the sweep and waits for those runs.
+#[derive(Debug)]
+pub struct Results {
+    receiver: mpsc::Receiver<PointResult>,
+    worker: Option<JoinHandle<()>>,
+    stop: Arc<AtomicBool>,
+    total: usize,
+}
+
+impl Results {
+    /// The number of points this run was asked to evaluate.
+    pub fn total(&self) -> usize {
+        self.total
+    }
+}
+
+impl Iterator for Results {
+    type Item = PointResult;
+
+    fn next(&mut self) -> Option<PointResult> {
+        self.receiver.recv().ok()
+    }
+}
+
+impl Drop for Results {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(worker) = self.worker.take() {
+            // A worker panic has already been reported on stderr; nothing is left to clean up.
+            let _ = worker.join();
+        }
+    }
+}

@@ -1,0 +1,309 @@
+//! `lbcs::sweep`: grid order and size, ranges, random samples, invalid points, path errors, the
+//! point cap, cancellation, and parallel results equal to sequential ones.
+
+use std::num::NonZeroUsize;
+use std::sync::atomic::Ordering;
+
+use lbcs::builtin;
+use lbcs::simulation::Settings;
+use lbcs::sweep::{
+    Axis, DEFAULT_SEED, MAX_POINTS, OutcomeClass, PathError, PointError, RunOptions, Sampling,
+    Sweep, SweepError, Values,
+};
+use lbcs::{Scenario, ScenarioError};
+
+fn rp3() -> Scenario {
+    builtin("paper-rp3").expect("a built-in scenario")
+}
+
+fn list(path: &str, values: &[f64]) -> Axis {
+    Axis::new(path, Values::List(values.to_vec())).unwrap()
+}
+
+fn range(path: &str, start: f64, stop: f64, steps: usize, log: bool) -> Axis {
+    Axis::new(
+        path,
+        Values::Range {
+            start,
+            stop,
+            steps,
+            log,
+        },
+    )
+    .unwrap()
+}
+
+fn grid(axes: Vec<Axis>) -> Result<Sweep, SweepError> {
+    Sweep::new(rp3(), Settings::default(), axes, Sampling::Grid, MAX_POINTS)
+}
+
+fn one_job() -> RunOptions {
+    RunOptions {
+        jobs: NonZeroUsize::new(1),
+        ..RunOptions::default()
+    }
+}
+
+#[test]
+fn a_grid_has_every_combination_with_the_last_axis_fastest() {
+    let sweep = grid(vec![
+        list("target.a", &[3.0, 3.5, 4.0]),
+        range("target.b", 3.5, 4.5, 2, false),
+    ])
+    .unwrap();
+    assert_eq!(sweep.len(), 6);
+    let points: Vec<_> = (0..6).map(|i| sweep.point(i).unwrap()).collect();
+    assert_eq!(
+        points,
+        [
+            [3.0, 3.5],
+            [3.0, 4.5],
+            [3.5, 3.5],
+            [3.5, 4.5],
+            [4.0, 3.5],
+            [4.0, 4.5]
+        ]
+    );
+    assert_eq!(sweep.point(6), None);
+    assert!(sweep.evaluate(6).is_none());
+    let scenario = sweep.scenario(&points[3]).unwrap();
+    assert_eq!((scenario.target.a, scenario.target.b), (3.5, 4.5));
+}
+
+#[test]
+fn ranges_include_both_ends_and_round_values_exactly() {
+    let linear = range("target.a", 2.0, 8.0, 61, false);
+    assert_eq!(linear.len(), 61);
+    assert_eq!(linear.value(0), 2.0);
+    assert_eq!(linear.value(1), 2.1);
+    assert_eq!(linear.value(13), 3.3);
+    assert_eq!(linear.value(60), 8.0);
+    let log = range("gains.mu", 1e-4, 1e-2, 3, true);
+    assert_eq!(log.value(0), 1e-4);
+    assert!(
+        (log.value(1) / 1e-3 - 1.0).abs() < 1e-12,
+        "{}",
+        log.value(1)
+    );
+    assert!((log.value(2) / 1e-2 - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn malformed_axes_name_the_path_and_the_reason() {
+    let cases: [(&str, Values, &str); 4] = [
+        ("gains.mu", Values::List(vec![]), "no values"),
+        ("gains.mu", Values::List(vec![1.0, f64::NAN]), "finite"),
+        (
+            "target.a",
+            Values::Range {
+                start: 1.0,
+                stop: 2.0,
+                steps: 1,
+                log: false,
+            },
+            "at least 2 steps",
+        ),
+        (
+            "target.a",
+            Values::Range {
+                start: -1.0,
+                stop: 2.0,
+                steps: 3,
+                log: true,
+            },
+            "above 0",
+        ),
+    ];
+    for (path, values, reason) in cases {
+        let error = Axis::new(path, values).unwrap_err().to_string();
+        assert!(error.contains(path) && error.contains(reason), "{error}");
+    }
+}
+
+#[test]
+fn a_path_error_names_the_path() {
+    let error = Axis::new("gains.nope", Values::List(vec![1.0])).unwrap_err();
+    assert!(
+        matches!(&error, SweepError::Path(PathError::Unknown { path, .. }) if path == "gains.nope")
+    );
+    assert!(error.to_string().contains("`gains.nope`"), "{error}");
+    // The index is checked against the base scenario, which has one obstacle.
+    let error = grid(vec![list("obstacles[1].ox", &[1.0])]).unwrap_err();
+    assert_eq!(
+        error.to_string(),
+        "`obstacles[1].ox`: index 1 is out of range (obstacles has 1 entries)"
+    );
+    let error = grid(vec![list("target.a", &[1.0]), list("target.a", &[2.0])]).unwrap_err();
+    assert_eq!(
+        error,
+        SweepError::DuplicateAxis {
+            path: "target.a".into()
+        }
+    );
+    assert_eq!(grid(vec![]).unwrap_err(), SweepError::NoAxes);
+}
+
+#[test]
+fn invalid_points_are_results_with_their_error() {
+    // (5.2, 2.1) is the obstacle's centre, 3.0 on the b axis puts (3, 3) inside the base radius.
+    let sweep = grid(vec![
+        list("target.a", &[5.2, 3.5]),
+        list("target.b", &[2.1, 3.5]),
+    ])
+    .unwrap();
+    let mut results: Vec<_> = sweep.run(RunOptions::default()).unwrap().collect();
+    results.sort_by_key(|r| r.index);
+    assert_eq!(results.len(), 4);
+    assert_eq!(results[0].class(), OutcomeClass::Invalid);
+    assert_eq!(
+        results[0].result,
+        Err(PointError::Scenario(ScenarioError::TargetInsideObstacle {
+            obstacle: 0
+        }))
+    );
+    assert_eq!(results[3].class(), OutcomeClass::Arrived);
+    let measured = results[3].result.as_ref().unwrap();
+    assert!(measured.arrival_time.unwrap() > 0.0);
+    assert!(measured.final_distance <= 0.1);
+    assert!(measured.min_clearance.unwrap() > 0.0);
+    assert!(measured.gradient_evaluations > 0);
+}
+
+#[test]
+fn parallel_results_equal_sequential_ones() {
+    let sweep = grid(vec![
+        list("target.a", &[3.0, 3.5, 4.0]),
+        list("target.b", &[3.5, 4.5]),
+    ])
+    .unwrap();
+    let options = RunOptions {
+        jobs: NonZeroUsize::new(2),
+        ..RunOptions::default()
+    };
+    let mut parallel: Vec<_> = sweep.run(options).unwrap().collect();
+    parallel.sort_by_key(|r| r.index);
+    assert_eq!(parallel.len(), sweep.len());
+    for result in &parallel {
+        let sequential = sweep.evaluate(result.index).unwrap();
+        assert_eq!(result.values, sequential.values);
+        assert_eq!(result.result, sequential.result);
+    }
+    let some: Vec<_> = sweep.run_points(vec![4, 1], one_job()).unwrap().collect();
+    let mut indices: Vec<_> = some.iter().map(|r| r.index).collect();
+    indices.sort();
+    assert_eq!(indices, [1, 4]);
+    assert_eq!(
+        sweep.run_points(vec![6], one_job()).unwrap_err(),
+        SweepError::PointOutOfRange { index: 6, len: 6 }
+    );
+}
+
+#[test]
+fn seeded_samples_are_reproducible_and_inside_their_ranges() {
+    let axes = || {
+        vec![
+            range("target.a", 3.0, 5.0, 2, false),
+            range("gains.mu", 1e-4, 1e-2, 2, true),
+            list("initial.theta", &[0.0, 0.1, 0.2]),
+        ]
+    };
+    let sampled = |seed| {
+        let sampling = Sampling::Random { count: 50, seed };
+        Sweep::new(rp3(), Settings::default(), axes(), sampling, MAX_POINTS).unwrap()
+    };
+    let (a, b, c) = (sampled(DEFAULT_SEED), sampled(DEFAULT_SEED), sampled(7));
+    assert_eq!(a.len(), 50);
+    let points = |s: &Sweep| {
+        (0..s.len())
+            .map(|i| s.point(i).unwrap())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(points(&a), points(&b));
+    assert_ne!(points(&a), points(&c));
+    for p in points(&a) {
+        assert!(
+            (3.0..=5.0).contains(&p[0]) && (1e-4..=1e-2).contains(&p[1]),
+            "{p:?}"
+        );
+        assert!([0.0, 0.1, 0.2].contains(&p[2]), "{p:?}");
+    }
+    // Spread over the range, not stuck at one value.
+    let below = points(&a).iter().filter(|p| p[0] < 4.0).count();
+    assert!((10..=40).contains(&below), "{below}");
+    let error = Sweep::new(
+        rp3(),
+        Settings::default(),
+        axes(),
+        Sampling::Random { count: 0, seed: 1 },
+        MAX_POINTS,
+    )
+    .unwrap_err();
+    assert_eq!(error, SweepError::NoSamples);
+}
+
+#[test]
+fn the_point_cap_rejects_large_sweeps_without_allocating() {
+    let axes = |steps| {
+        vec![
+            range("target.a", 3.0, 5.0, steps, false),
+            range("target.b", 3.0, 5.0, steps, false),
+        ]
+    };
+    let error = grid(axes(1001)).unwrap_err();
+    assert_eq!(
+        error,
+        SweepError::TooManyPoints {
+            points: 1001 * 1001,
+            cap: MAX_POINTS
+        }
+    );
+    let raised = Sweep::new(
+        rp3(),
+        Settings::default(),
+        axes(1001),
+        Sampling::Grid,
+        2_000_000,
+    );
+    assert_eq!(raised.unwrap().len(), 1001 * 1001);
+    // A product beyond usize is an error, not an overflow.
+    let error = grid(axes(usize::MAX)).unwrap_err();
+    assert!(matches!(error, SweepError::TooManyPoints { .. }), "{error}");
+}
+
+#[test]
+fn invalid_settings_fail_the_whole_sweep() {
+    let settings = Settings {
+        t_final: -1.0,
+        ..Settings::default()
+    };
+    let error = Sweep::new(
+        rp3(),
+        settings,
+        vec![list("target.a", &[3.5])],
+        Sampling::Grid,
+        MAX_POINTS,
+    )
+    .unwrap_err();
+    assert!(error.to_string().contains("simulation.t_final"), "{error}");
+}
+
+#[test]
+fn cancellation_keeps_what_finished_and_starts_nothing_more() {
+    let sweep = grid(vec![range("target.a", 3.0, 3.7, 8, false)]).unwrap();
+    let options = one_job();
+    options.cancel.store(true, Ordering::Relaxed);
+    assert_eq!(sweep.run(options).unwrap().count(), 0);
+
+    let options = one_job();
+    let cancel = options.cancel.clone();
+    let mut results = Vec::new();
+    for result in sweep.run(options).unwrap() {
+        cancel.store(true, Ordering::Relaxed);
+        results.push(result);
+    }
+    // One job: at most the point in progress when the flag was set finishes after the first.
+    assert!((1..=2).contains(&results.len()), "{}", results.len());
+    for result in &results {
+        assert_eq!(result.result, sweep.evaluate(result.index).unwrap().result);
+    }
+}
