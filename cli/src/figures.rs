@@ -61,7 +61,7 @@ impl View {
 }
 
 /// Escapes text for XML.
-fn xml(text: &str) -> String {
+pub(crate) fn xml(text: &str) -> String {
     text.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
@@ -270,7 +270,7 @@ pub fn arm_svg(loaded: &Loaded, run: &Run) -> String {
 }
 
 /// 1, 2 or 5 times a power of ten, near `raw`.
-fn nice_step(raw: f64) -> f64 {
+pub(crate) fn nice_step(raw: f64) -> f64 {
     let power = 10f64.powf(raw.log10().floor());
     let mantissa = raw / power;
     power
@@ -286,7 +286,7 @@ fn nice_step(raw: f64) -> f64 {
 }
 
 /// A tick label without float noise.
-fn trim(x: f64) -> String {
+pub(crate) fn trim(x: f64) -> String {
     let text = format!("{:.6}", x);
     let text = text.trim_end_matches('0').trim_end_matches('.');
     if text == "-0" {

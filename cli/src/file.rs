@@ -282,14 +282,7 @@ pub fn read(path: &Path) -> Result<ScenarioFile, CliError> {
 /// Parses `text` in `format`; `origin` names the file in errors.
 pub fn parse(text: &str, format: Format, origin: &str) -> Result<ScenarioFile, CliError> {
     match format {
-        Format::Toml => {
-            let deserializer =
-                toml::Deserializer::parse(text).map_err(|e| toml_error(origin, text, &e, None))?;
-            serde_path_to_error::deserialize(deserializer).map_err(|e| {
-                let path = e.path().to_string();
-                toml_error(origin, text, e.inner(), Some(path))
-            })
-        }
+        Format::Toml => parse_toml(text, origin),
         Format::Json => {
             let mut deserializer = serde_json::Deserializer::from_str(text);
             let file: ScenarioFile =
@@ -304,6 +297,16 @@ pub fn parse(text: &str, format: Format, origin: &str) -> Result<ScenarioFile, C
             Ok(file)
         }
     }
+}
+
+/// Parses TOML `text` into any schema; errors read `origin:line:col: message (field `path`)`.
+pub fn parse_toml<T: de::DeserializeOwned>(text: &str, origin: &str) -> Result<T, CliError> {
+    let deserializer =
+        toml::Deserializer::parse(text).map_err(|e| toml_error(origin, text, &e, None))?;
+    serde_path_to_error::deserialize(deserializer).map_err(|e| {
+        let path = e.path().to_string();
+        toml_error(origin, text, e.inner(), Some(path))
+    })
 }
 
 /// `origin:line:col: message (field path)` from a TOML error's byte span.

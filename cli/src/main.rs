@@ -10,6 +10,7 @@ mod file;
 mod output;
 mod simulate;
 mod source;
+mod sweep;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -53,6 +54,12 @@ enum Command {
         after_help = "Examples:\n  lbcs scenarios\n  lbcs scenarios --show paper-rp3 > rp3.toml"
     )]
     Scenarios(ScenariosArgs),
+    /// Run a scenario over a grid or a random sample of its parameters, in parallel: sweep.csv,
+    /// summary.json and map.svg (the outcome of every point). Resumes an interrupted sweep.
+    #[command(
+        after_help = "Examples:\n  lbcs sweep --base paper-rp3 --axis target.a=2:8:61 --axis target.b=2:8:61 --out /tmp/sweep\n  lbcs sweep --axis gains.mu=1e-4:1e-2:9:log --axis gains.phi=1e-4,2e-4,4e-4 --jobs 2\n  lbcs sweep my-sweep.toml --out runs/mu --fresh\n\nA sweep file:\n  base = \"paper-rp3\"            # or base_file = \"my.toml\"\n  [[axis]]\n  path = \"target.a\"\n  range = { start = 2, stop = 8, steps = 61 }   # log = true for a geometric range\n  [[axis]]\n  path = \"obstacles[0].beta\"\n  values = [0.005, 0.01, 0.02]\n  [simulation]\n  t_final = 20000"
+    )]
+    Sweep(sweep::SweepArgs),
     /// Validate a scenario file: print every error and warning.
     #[command(after_help = "Examples:\n  lbcs check my.toml\n  lbcs check --builtin paper-rp4")]
     Check(CheckArgs),
@@ -196,6 +203,7 @@ fn main() -> ExitCode {
         .and_then(|loaded| eval::run(&loaded, args.theta, args.r, args.stdin)),
         Command::Codegen(args) => commands::codegen(args.n, args.stats, args.obstacles),
         Command::Scenarios(args) => commands::scenarios(args.show.as_deref()),
+        Command::Sweep(args) => sweep::run(args),
         Command::Check(args) => {
             commands::check(args.source.file.as_deref(), args.source.builtin.as_deref())
         }

@@ -1,0 +1,467 @@
+//! `map.svg`: the outcome class of every point of a one- or two-axis sweep, with arrival time as
+//! shade. When the axes are the target's coordinates the map is drawn to scale with the base, the
+//! reach annulus, the obstacles and the start pose: the controller's basin map.
+
+use std::fmt::Write as _;
+
+use lbcs::sweep::{OutcomeClass, Sampling, Sweep, Values};
+
+use super::table::{Row, counts};
+use crate::figures::{nice_step, trim, xml};
+
+/// The colour of a class (arrivals are shaded by [`arrival_colour`] instead).
+fn colour(class: OutcomeClass) -> &'static str {
+    match class {
+        OutcomeClass::Arrived => "#2e7d32",
+        OutcomeClass::LocalMinimum => "#ff7f0e",
+        OutcomeClass::Stalled => "#f2c12e",
+        OutcomeClass::Collided => "#c2185b",
+        OutcomeClass::LeftDomain => "#7b1fa2",
+        OutcomeClass::TimeLimit => "#1f77b4",
+        OutcomeClass::Invalid => "#d9d9d9",
+    }
+}
+
+/// Light green for the quickest arrival, dark green for the slowest (`f` in `[0, 1]`).
+fn arrival_colour(f: f64) -> String {
+    let f = if f.is_finite() {
+        f.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let mix = |a: f64, b: f64| (a + (b - a) * f).round() as u8;
+    format!(
+        "rgb({},{},{})",
+        mix(199.0, 20.0),
+        mix(233.0, 90.0),
+        mix(192.0, 30.0)
+    )
+}
+
+/// One axis of the map: the data range in plot coordinates (`log10 x` on a log axis) and the
+/// cell edges of each grid value.
+struct Scale {
+    log: bool,
+    lo: f64,
+    hi: f64,
+    px0: f64,
+    px_per_unit: f64,
+    /// Pixels grow downwards (the y axis).
+    flip: bool,
+}
+
+impl Scale {
+    fn of(sweep: &Sweep, axis: usize) -> Scale {
+        let a = &sweep.axes()[axis];
+        let log = matches!(a.values(), Values::Range { log: true, .. });
+        let (lo, hi) = edges(sweep, axis, log)
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(l, h)| {
+                (lo.min(l), hi.max(h))
+            });
+        Scale {
+            log,
+            lo,
+            hi,
+            px0: 0.0,
+            px_per_unit: 1.0,
+            flip: false,
+        }
+    }
+
+    fn t(&self, x: f64) -> f64 {
+        if self.log { x.log10() } else { x }
+    }
+
+    /// Pixel of plot coordinate `t`.
+    fn px(&self, t: f64) -> f64 {
+        if self.flip {
+            self.px0 + (self.hi - t) * self.px_per_unit
+        } else {
+            self.px0 + (t - self.lo) * self.px_per_unit
+        }
+    }
+
+    fn length(&self) -> f64 {
+        (self.hi - self.lo) * self.px_per_unit
+    }
+}
+
+/// Per grid value of `axis` (in index order), its cell's extent in plot coordinates: halfway to
+/// its neighbours in value order.
+fn edges(sweep: &Sweep, axis: usize, log: bool) -> Vec<(f64, f64)> {
+    let a = &sweep.axes()[axis];
+    let t = |x: f64| if log { x.log10() } else { x };
+    let ts: Vec<f64> = match (sweep.sampling(), a.values()) {
+        (Sampling::Grid, _) => (0..a.len()).map(|i| t(a.value(i))).collect(),
+        (Sampling::Random { .. }, Values::Range { start, stop, .. }) => vec![t(*start), t(*stop)],
+        (Sampling::Random { .. }, Values::List(list)) => list.iter().map(|&x| t(x)).collect(),
+    };
+    let mut sorted = ts.clone();
+    sorted.sort_by(f64::total_cmp);
+    sorted.dedup();
+    let gap = |j: usize| match sorted.len() {
+        1 => sorted[0].abs().max(1.0) * 0.1,
+        _ if j + 1 < sorted.len() => sorted[j + 1] - sorted[j],
+        _ => sorted[j] - sorted[j - 1],
+    };
+    ts.iter()
+        .map(|&x| {
+            let j = sorted.partition_point(|&s| s < x);
+            let left = if j == 0 { gap(0) } else { x - sorted[j - 1] };
+            let right = if j + 1 < sorted.len() {
+                sorted[j + 1] - x
+            } else {
+                gap(j)
+            };
+            (x - 0.5 * left, x + 0.5 * right)
+        })
+        .collect()
+}
+
+/// Whether the axes are `target.a` and `target.b`: then `(x axis, y axis)` in that order.
+fn target_axes(sweep: &Sweep) -> Option<(usize, usize)> {
+    let coordinate = |i: usize| sweep.axes().get(i)?.path().target_coordinate();
+    let linear = sweep
+        .axes()
+        .iter()
+        .all(|a| !matches!(a.values(), Values::Range { log: true, .. }));
+    match (coordinate(0), coordinate(1)) {
+        (Some(true), Some(false)) if linear => Some((0, 1)),
+        (Some(false), Some(true)) if linear => Some((1, 0)),
+        _ => None,
+    }
+}
+
+const PLOT: f64 = 640.0;
+const LEFT: f64 = 80.0;
+const TOP: f64 = 56.0;
+const LEGEND: f64 = 250.0;
+
+/// `map.svg` for a sweep of one or two axes (`None` for more).
+pub fn map_svg(sweep: &Sweep, rows: &[Row], title: &str) -> Option<String> {
+    let axes = sweep.axes().len();
+    if axes > 2 {
+        return None;
+    }
+    let to_scale = target_axes(sweep);
+    let (xi, yi) = to_scale.unwrap_or((0, 1));
+    let mut x = Scale::of(sweep, xi);
+    let mut y = (axes == 2).then(|| Scale::of(sweep, yi));
+    if let (Some(_), Some(y)) = (to_scale, y.as_mut()) {
+        // Take in the base and the start pose, so that the map shows where the arm comes from.
+        let s = sweep.base();
+        let reach = s.arm.base + s.initial.r.iter().sum::<f64>();
+        let (ex, ey) = (reach * s.initial.theta.cos(), reach * s.initial.theta.sin());
+        x.lo = x.lo.min(0.0).min(ex) - 0.4;
+        x.hi = x.hi.max(0.0).max(ex) + 0.4;
+        y.lo = y.lo.min(0.0).min(ey) - 0.4;
+        y.hi = y.hi.max(0.0).max(ey) + 0.4;
+    }
+    // Equal scales to scale; otherwise each axis fills the plot.
+    let span = |s: &Scale| (s.hi - s.lo).max(f64::MIN_POSITIVE);
+    match (&mut y, to_scale) {
+        (Some(y), Some(_)) => {
+            let unit = PLOT / span(&x).max(span(y));
+            (x.px_per_unit, y.px_per_unit) = (unit, unit);
+        }
+        (Some(y), None) => {
+            x.px_per_unit = PLOT / span(&x);
+            y.px_per_unit = PLOT / span(y);
+        }
+        (None, _) => x.px_per_unit = PLOT / span(&x),
+    }
+    x.px0 = LEFT;
+    let plot_height = y.as_ref().map_or(60.0, Scale::length);
+    if let Some(y) = y.as_mut() {
+        (y.px0, y.flip) = (TOP, true);
+    }
+    let width = LEFT + x.length() + 30.0 + LEGEND;
+    let height = (TOP + plot_height + 70.0).max(TOP + 330.0);
+
+    let mut svg = String::new();
+    let _ = writeln!(
+        svg,
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<!-- Generated by lbcs {version}: the outcome of every point of a sweep. -->
+<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{height:.0}" viewBox="0 0 {width:.0} {height:.0}" font-family="DejaVu Sans, Helvetica, Arial, sans-serif" font-size="13">
+<rect x="0" y="0" width="{width:.0}" height="{height:.0}" fill="white"/>
+<defs><clipPath id="plot"><rect x="{LEFT}" y="{TOP}" width="{:.1}" height="{plot_height:.1}"/></clipPath></defs>
+<text x="{LEFT}" y="30" font-size="16">{}</text>"#,
+        x.length(),
+        xml(title),
+        version = env!("CARGO_PKG_VERSION")
+    );
+    cells(&mut svg, sweep, rows, (xi, &x), y.as_ref().map(|y| (yi, y)));
+    if to_scale.is_some()
+        && let Some(y) = &y
+    {
+        scene(&mut svg, sweep, &x, y);
+    }
+    axes_svg(
+        &mut svg,
+        sweep,
+        (xi, &x),
+        y.as_ref().map(|y| (yi, y)),
+        plot_height,
+    );
+    legend(&mut svg, rows, LEFT + x.length() + 30.0, to_scale.is_some());
+    svg.push_str("</svg>\n");
+    Some(svg)
+}
+
+/// One `<rect class="cell">` per finished grid point (a `<circle class="cell">` per random point).
+fn cells(
+    svg: &mut String,
+    sweep: &Sweep,
+    rows: &[Row],
+    x: (usize, &Scale),
+    y: Option<(usize, &Scale)>,
+) {
+    let arrivals = rows.iter().filter_map(|r| r.arrival_time);
+    let (t_min, t_max) = arrivals.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
+        (lo.min(t), hi.max(t))
+    });
+    let x_edges = edges(sweep, x.0, x.1.log);
+    let y_edges = y.map(|(yi, ys)| edges(sweep, yi, ys.log));
+    let grid = sweep.sampling() == Sampling::Grid;
+    let _ = writeln!(svg, r#"<g class="cells" shape-rendering="crispEdges">"#);
+    for row in rows {
+        let fill = match (row.class, row.arrival_time) {
+            (OutcomeClass::Arrived, Some(t)) => arrival_colour((t - t_min) / (t_max - t_min)),
+            (class, _) => colour(class).to_string(),
+        };
+        let data = format!(
+            r#"data-point="{}" data-outcome="{}" fill="{fill}""#,
+            row.index, row.class
+        );
+        let value = |axis: usize| row.values.get(axis).copied().unwrap_or(0.0);
+        if !grid {
+            let cx = x.1.px(x.1.t(value(x.0)));
+            let cy = y.map_or(TOP + 30.0, |(yi, ys)| ys.px(ys.t(value(yi))));
+            let _ = writeln!(
+                svg,
+                r#"<circle class="cell" {data} cx="{cx:.2}" cy="{cy:.2}" r="4"/>"#
+            );
+            continue;
+        }
+        // The grid index of each axis, from the point index (the last axis fastest).
+        let lens: Vec<usize> = sweep.axes().iter().map(|a| a.len()).collect();
+        let coordinate =
+            |axis: usize| (row.index / lens[axis + 1..].iter().product::<usize>()) % lens[axis];
+        let (x0, x1) = x_edges[coordinate(x.0)];
+        let (px0, px1) = (x.1.px(x0), x.1.px(x1));
+        let (py0, py1) = match (y, &y_edges) {
+            (Some((yi, ys)), Some(ye)) => {
+                let (y0, y1) = ye[coordinate(yi)];
+                (ys.px(y1), ys.px(y0))
+            }
+            _ => (TOP, TOP + 60.0),
+        };
+        let _ = writeln!(
+            svg,
+            r#"<rect class="cell" {data} x="{px0:.2}" y="{py0:.2}" width="{:.2}" height="{:.2}"/>"#,
+            px1 - px0,
+            py1 - py0
+        );
+    }
+    let _ = writeln!(svg, "</g>");
+}
+
+/// The base, the reach annulus, the obstacles, the base scenario's target and the start pose, in
+/// the workspace's coordinates.
+fn scene(svg: &mut String, sweep: &Sweep, x: &Scale, y: &Scale) {
+    let s = sweep.base();
+    let unit = x.px_per_unit;
+    let (cx, cy) = (x.px(0.0), y.px(0.0));
+    let _ = writeln!(
+        svg,
+        r#"<g class="scene" clip-path="url(#plot)" fill="none">"#
+    );
+    let max = s.arm.base + s.arm.r_max.iter().sum::<f64>();
+    for radius in [s.arm.base, max] {
+        let _ = writeln!(
+            svg,
+            r##"<circle class="reach" cx="{cx:.2}" cy="{cy:.2}" r="{:.2}" stroke="#333" stroke-width="1.5" stroke-dasharray="6 4"/>"##,
+            radius * unit
+        );
+    }
+    for (i, o) in s.obstacles.iter().enumerate() {
+        let _ = writeln!(
+            svg,
+            r##"<circle class="obstacle" data-index="{i}" cx="{:.2}" cy="{:.2}" r="{:.2}" stroke="black" stroke-width="2.5"/><text x="{:.1}" y="{:.1}" fill="black" stroke="none" text-anchor="middle">O{}</text>"##,
+            x.px(o.ox),
+            y.px(o.oy),
+            o.ro * unit,
+            x.px(o.ox),
+            y.px(o.oy) + 4.0,
+            i + 1
+        );
+    }
+    let t = s.target;
+    let _ = writeln!(
+        svg,
+        r##"<circle class="target" cx="{:.2}" cy="{:.2}" r="{:.2}" stroke="black" stroke-width="2"/>"##,
+        x.px(t.a),
+        y.px(t.b),
+        (t.radius * unit).max(4.0)
+    );
+    let (c, sn) = (s.initial.theta.cos(), s.initial.theta.sin());
+    let reach = s.arm.base + s.initial.r.iter().sum::<f64>();
+    let _ = writeln!(
+        svg,
+        r##"<polyline class="arm" points="{cx:.2},{cy:.2} {:.2},{:.2} {:.2},{:.2}" stroke="black" stroke-width="3" stroke-linejoin="round"/><circle class="base" cx="{cx:.2}" cy="{cy:.2}" r="4" fill="black"/>"##,
+        x.px(s.arm.base * c),
+        y.px(s.arm.base * sn),
+        x.px(reach * c),
+        y.px(reach * sn)
+    );
+    let _ = writeln!(svg, "</g>");
+}
+
+/// Ticks at round values (powers of ten on a log axis), and each axis's path as its label.
+fn ticks(s: &Scale) -> Vec<(f64, String)> {
+    let step = if s.log {
+        (s.hi - s.lo).ceil().max(1.0) / 8.0
+    } else {
+        (s.hi - s.lo) / 8.0
+    };
+    let step = if s.log {
+        step.ceil().max(1.0)
+    } else {
+        nice_step(step)
+    };
+    let mut t = (s.lo / step).ceil() * step;
+    let mut ticks = Vec::new();
+    while t <= s.hi && ticks.len() < 20 {
+        let label = if s.log {
+            format!("1e{}", trim(t))
+        } else {
+            trim(t)
+        };
+        ticks.push((t, label));
+        t += step;
+    }
+    ticks
+}
+
+fn axes_svg(
+    svg: &mut String,
+    sweep: &Sweep,
+    x: (usize, &Scale),
+    y: Option<(usize, &Scale)>,
+    plot_height: f64,
+) {
+    let bottom = TOP + plot_height;
+    let _ = writeln!(svg, r##"<g class="axes" stroke="#666" stroke-width="1">"##);
+    let _ = writeln!(
+        svg,
+        r#"<rect x="{LEFT}" y="{TOP}" width="{:.1}" height="{plot_height:.1}" fill="none"/>"#,
+        x.1.length()
+    );
+    for (t, label) in ticks(x.1) {
+        let px = x.1.px(t);
+        let _ = writeln!(
+            svg,
+            r##"<line x1="{px:.1}" y1="{bottom:.1}" x2="{px:.1}" y2="{:.1}"/><text x="{px:.1}" y="{:.1}" stroke="none" fill="#333" text-anchor="middle">{label}</text>"##,
+            bottom + 5.0,
+            bottom + 19.0
+        );
+    }
+    let label = |axis: usize| xml(sweep.axes()[axis].path().as_str());
+    let _ = writeln!(
+        svg,
+        r##"<text x="{:.1}" y="{:.1}" stroke="none" fill="black" text-anchor="middle">{}</text>"##,
+        LEFT + x.1.length() / 2.0,
+        bottom + 40.0,
+        label(x.0)
+    );
+    if let Some((yi, ys)) = y {
+        for (t, text) in ticks(ys) {
+            let py = ys.px(t);
+            let _ = writeln!(
+                svg,
+                r##"<line x1="{:.1}" y1="{py:.1}" x2="{LEFT}" y2="{py:.1}"/><text x="{:.1}" y="{:.1}" stroke="none" fill="#333" text-anchor="end">{text}</text>"##,
+                LEFT - 5.0,
+                LEFT - 8.0,
+                py + 4.0
+            );
+        }
+        let _ = writeln!(
+            svg,
+            r##"<text transform="translate(22 {:.1}) rotate(-90)" stroke="none" fill="black" text-anchor="middle">{}</text>"##,
+            TOP + plot_height / 2.0,
+            label(yi)
+        );
+    }
+    let _ = writeln!(svg, "</g>");
+}
+
+/// The classes with their counts, the shade of arrival time, and (to scale) what the lines are.
+fn legend(svg: &mut String, rows: &[Row], left: f64, to_scale: bool) {
+    let counts = counts(rows);
+    let _ = writeln!(svg, r#"<g class="legend">"#);
+    let mut y = TOP + 8.0;
+    for class in OutcomeClass::ALL {
+        let fill = match class {
+            OutcomeClass::Arrived => arrival_colour(0.5),
+            _ => colour(class).to_string(),
+        };
+        let _ = writeln!(
+            svg,
+            r##"<rect x="{left}" y="{:.1}" width="14" height="14" fill="{fill}" stroke="#666"/><text x="{:.1}" y="{:.1}">{} ({})</text>"##,
+            y - 11.0,
+            left + 20.0,
+            y + 1.0,
+            class.name().replace('_', " "),
+            counts.get(class.name()).copied().unwrap_or(0)
+        );
+        y += 20.0;
+    }
+    let arrivals = rows.iter().filter_map(|r| r.arrival_time);
+    let (t_min, t_max) = arrivals.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
+        (lo.min(t), hi.max(t))
+    });
+    y += 10.0;
+    let _ = writeln!(
+        svg,
+        r#"<text x="{left}" y="{y:.1}">arrival time (shade):</text>"#
+    );
+    y += 8.0;
+    for k in 0..10 {
+        let _ = writeln!(
+            svg,
+            r#"<rect x="{:.1}" y="{y:.1}" width="18" height="12" fill="{}"/>"#,
+            left + 18.0 * k as f64,
+            arrival_colour(k as f64 / 9.0)
+        );
+    }
+    if t_min <= t_max {
+        let _ = writeln!(
+            svg,
+            r#"<text x="{left}" y="{:.1}" font-size="11">{t_min:.0}</text><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="end">{t_max:.0}</text>"#,
+            y + 26.0,
+            left + 180.0,
+            y + 26.0
+        );
+    }
+    y += 50.0;
+    let mut notes = vec!["blank: not run yet"];
+    if to_scale {
+        notes.extend([
+            "to scale; black circles: obstacles",
+            "dashed: reach l and l + Σ r_max",
+            "black ring: the base's target",
+            "black line: the arm at the start",
+        ]);
+    }
+    for note in notes {
+        let _ = writeln!(
+            svg,
+            r##"<text x="{left}" y="{y:.1}" font-size="12" fill="#444">{}</text>"##,
+            xml(note)
+        );
+        y += 17.0;
+    }
+    let _ = writeln!(svg, "</g>");
+}

@@ -1,0 +1,299 @@
+//! `lbcs sweep`: a scenario over a grid (or a random sample) of its parameters, in parallel, into
+//! `sweep.csv`, `summary.json` and `map.svg`. Interrupted sweeps resume where they stopped.
+
+mod definition;
+mod map;
+mod table;
+
+use std::io::IsTerminal;
+use std::num::NonZeroUsize;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use clap::Args;
+use lbcs::sweep::{MAX_POINTS, RunOptions, Sampling, Sweep};
+
+use crate::SimulationOverrides;
+use crate::error::{CliError, Result};
+use crate::figures;
+use crate::output::{MARKER, OutputDir};
+use definition::Resolved;
+use table::{Appender, Row};
+
+/// The exit code of a sweep stopped by Ctrl-C (128 + SIGINT, as shells report it).
+const INTERRUPTED: u8 = 130;
+
+/// `lbcs sweep`'s arguments.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// A sweep file (TOML): `base` or `base_file`, `[[axis]]` tables, optional `samples`, `seed`
+    /// and `[simulation]`.
+    #[arg(value_name = "FILE", conflicts_with_all = ["base", "base_file", "axes", "samples", "seed"])]
+    pub file: Option<PathBuf>,
+    /// A built-in scenario as the base (default: paper-rp3).
+    #[arg(long, value_name = "NAME", conflicts_with = "base_file")]
+    pub base: Option<String>,
+    /// A scenario file as the base.
+    #[arg(long, value_name = "FILE")]
+    pub base_file: Option<PathBuf>,
+    /// An axis: PATH=START:STOP:STEPS (add :log for a geometric range) or PATH=V1,V2,….
+    #[arg(long = "axis", value_name = "PATH=SPEC", allow_hyphen_values = true)]
+    pub axes: Vec<String>,
+    /// Random points instead of the grid.
+    #[arg(long, value_name = "N")]
+    pub samples: Option<usize>,
+    /// The seed of --samples (default 0x5EED = 24301).
+    #[arg(long, requires = "samples")]
+    pub seed: Option<u64>,
+    /// The output folder (created if missing).
+    #[arg(long, short, value_name = "DIR", default_value = "out/sweep")]
+    pub out: PathBuf,
+    /// Worker threads (default: every core).
+    #[arg(long, short)]
+    pub jobs: Option<NonZeroUsize>,
+    /// Overwrite files in DIR even if lbcs did not write them.
+    #[arg(long)]
+    pub force: bool,
+    /// Start over instead of resuming from DIR/sweep.csv.
+    #[arg(long)]
+    pub fresh: bool,
+    /// The most points allowed.
+    #[arg(long, value_name = "N", default_value_t = MAX_POINTS)]
+    pub max_points: usize,
+    /// Also write map.png (needs a TrueType font on the system).
+    #[arg(long)]
+    pub png: bool,
+    /// No progress bar and no summary.
+    #[arg(long, short)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub overrides: SimulationOverrides,
+}
+
+/// Runs `lbcs sweep`.
+pub fn run(args: SweepArgs) -> Result<ExitCode> {
+    let resolved = definition::resolve(&args)?;
+    let fonts = if args.png {
+        Some(figures::png_support()?)
+    } else {
+        None
+    };
+    let sweep = &resolved.sweep;
+    let csv_path = args.out.join("sweep.csv");
+    let owned = args.out.join(MARKER).is_file();
+    let out = OutputDir::prepare(&args.out, args.force)?;
+    let mut rows = previous_rows(&args, &out, &resolved, owned)?;
+    let mut done = vec![false; sweep.len()];
+    for row in &rows {
+        done[row.index] = true;
+    }
+    let todo: Vec<usize> = (0..sweep.len()).filter(|&i| !done[i]).collect();
+    let already = rows.len();
+    let started = Instant::now();
+    let context = |complete, ran| table::Context {
+        definition: serde_json::to_value(&resolved.file).unwrap_or_default(),
+        base_name: &resolved.base.name,
+        base_scenario: serde_json::to_value(crate::file::ScenarioFile::from_scenario(
+            sweep.base(),
+            Some(&resolved.base.name),
+            None,
+        ))
+        .unwrap_or_default(),
+        complete,
+        ran,
+        wall_time: started.elapsed().as_secs_f64(),
+    };
+    out.write(
+        "summary.json",
+        &table::summary(sweep, &rows, &context(false, 0))?,
+    )?;
+    // The folder is marked now; open it again so that the files just written count as lbcs's.
+    let out = OutputDir::prepare(&args.out, args.force)?;
+
+    let cancel = Arc::new(AtomicBool::new(false));
+    watch_ctrl_c(&cancel, args.quiet);
+    let options = RunOptions {
+        jobs: args.jobs,
+        cancel: cancel.clone(),
+    };
+    let bar = progress_bar(sweep.len(), already, args.quiet);
+    let mut appender = Appender::open(&csv_path)?;
+    let results = sweep
+        .run_points(todo, options)
+        .map_err(|e| CliError::internal(e.to_string()))?;
+    for result in results {
+        let row = Row::of(&result);
+        appender.append(&row)?;
+        rows.push(row);
+        if let Some(bar) = &bar {
+            bar.inc(1);
+            bar.set_message(count_line(&rows));
+        }
+    }
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    let ran = rows.len() - already;
+    let complete = rows.len() == sweep.len();
+    rows.sort_by_key(|r| r.index);
+
+    let mut written = vec![csv_path.clone()];
+    written.push(out.write(
+        "summary.json",
+        &table::summary(sweep, &rows, &context(complete, ran))?,
+    )?);
+    let title = format!("{}: outcome of {} points", resolved.base.name, sweep.len());
+    if let Some(svg) = map::map_svg(sweep, &rows, &title) {
+        written.push(out.write("map.svg", &svg)?);
+        if let Some(fonts) = &fonts {
+            written.push(out.write_bytes("map.png", &figures::svg_to_png(&svg, fonts)?)?);
+        }
+    }
+    if !args.quiet {
+        report(sweep, &rows, ran, already, started.elapsed().as_secs_f64());
+        println!("wrote {}", out.describe(&written));
+    }
+    if complete {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "lbcs: interrupted: {} of {} points done; run the same command again to resume",
+            rows.len(),
+            sweep.len()
+        );
+        Ok(ExitCode::from(INTERRUPTED))
+    }
+}
+
+/// The rows already in `DIR/sweep.csv` when resuming (none with `--fresh` or without one); a
+/// fresh start writes the header.
+fn previous_rows(
+    args: &SweepArgs,
+    out: &OutputDir,
+    resolved: &Resolved,
+    owned: bool,
+) -> Result<Vec<Row>> {
+    let sweep = &resolved.sweep;
+    let csv_path = args.out.join("sweep.csv");
+    let exists = csv_path.is_file();
+    if exists && !owned && !args.force {
+        return Err(CliError::input(format!(
+            "{} already exists and was not written by lbcs (no {MARKER} in {}); use --force to \
+             overwrite it, or choose another --out",
+            csv_path.display(),
+            args.out.display()
+        )));
+    }
+    if args.fresh || !exists || !owned {
+        out.write("sweep.csv", &table::header_line(sweep)?)?;
+        return Ok(Vec::new());
+    }
+    check_definition(&args.out, resolved)?;
+    let text = std::fs::read_to_string(&csv_path)
+        .map_err(|e| CliError::input(format!("cannot read {}: {e}", csv_path.display())))?;
+    let (rows, whole) = table::read(&text, sweep, &csv_path.display().to_string())?;
+    if text.is_empty() {
+        out.write("sweep.csv", &table::header_line(sweep)?)?;
+    } else if !whole {
+        // Drop the row cut off by the interruption: it will be run again.
+        let end = text.rfind('\n').map_or(0, |i| i + 1);
+        out.write("sweep.csv", &text[..end])?;
+    }
+    Ok(rows)
+}
+
+/// A resumed sweep must be the one that `summary.json` describes.
+fn check_definition(dir: &Path, resolved: &Resolved) -> Result<()> {
+    let path = dir.join("summary.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(());
+    };
+    let previous: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
+        CliError::input(format!(
+            "{}: {e}; use --fresh to start over",
+            path.display()
+        ))
+    })?;
+    let current = serde_json::to_value(&resolved.file).unwrap_or_default();
+    if previous.get("definition") != Some(&current) {
+        return Err(CliError::input(format!(
+            "{} holds another sweep (its definition differs from this one); use --fresh to start \
+             over, or another --out",
+            dir.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Ctrl-C sets `cancel` (the runs in progress finish, and their rows are kept); a second Ctrl-C
+/// quits at once (every finished row is already on disk).
+fn watch_ctrl_c(cancel: &Arc<AtomicBool>, quiet: bool) {
+    let flag = cancel.clone();
+    let handler = move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(i32::from(INTERRUPTED));
+        }
+        if !quiet {
+            eprintln!("\nlbcs: stopping after the runs in progress (Ctrl-C again to quit now)");
+        }
+    };
+    if let Err(e) = ctrlc::set_handler(handler) {
+        eprintln!("lbcs: warning: Ctrl-C will not stop the sweep cleanly: {e}");
+    }
+}
+
+fn progress_bar(total: usize, done: usize, quiet: bool) -> Option<indicatif::ProgressBar> {
+    if quiet || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(total as u64).with_position(done as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "[{elapsed_precise}] {wide_bar} {pos}/{len} · {per_sec} · ETA {eta} · {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.reset_eta();
+    Some(bar)
+}
+
+/// `arrived 120, stalled 3, invalid 12`: the classes seen so far.
+fn count_line(rows: &[Row]) -> String {
+    let counts = table::counts(rows);
+    let seen: Vec<String> = counts
+        .iter()
+        .filter(|&(_, &n)| n > 0)
+        .map(|(name, n)| format!("{name} {n}"))
+        .collect();
+    seen.join(", ")
+}
+
+fn report(sweep: &Sweep, rows: &[Row], ran: usize, already: usize, seconds: f64) {
+    let shape = match sweep.sampling() {
+        Sampling::Grid => sweep
+            .axes()
+            .iter()
+            .map(|a| format!("{} × {}", a.path(), a.len()))
+            .collect::<Vec<_>>()
+            .join(", "),
+        Sampling::Random { count, seed } => format!("{count} random points, seed {seed}"),
+    };
+    println!("sweep:    {} points ({shape})", sweep.len());
+    let rate = if seconds > 0.0 {
+        ran as f64 / seconds
+    } else {
+        0.0
+    };
+    println!(
+        "ran:      {ran} points in {seconds:.2} s ({rate:.1} points/s){}",
+        if already > 0 {
+            format!("; {already} were already done")
+        } else {
+            String::new()
+        }
+    );
+    println!("outcomes: {}", count_line(rows));
+}
