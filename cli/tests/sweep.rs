@@ -1,0 +1,448 @@
+//! `lbcs sweep`: every output file exists and parses, the sweep file and its errors, the point
+//! cap, and resumption after deleted rows, a cut-off row and Ctrl-C.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// A fresh, empty folder for one test.
+fn temp_dir(tag: &str) -> PathBuf {
+    static COUNTER: AtomicUsize = AtomicUsize::new(0);
+    let dir = std::env::temp_dir().join(format!(
+        "lbcs-sweep-test-{}-{tag}-{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn lbcs(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lbcs"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("run lbcs")
+}
+
+#[track_caller]
+fn assert_exit(output: &Output, code: i32) {
+    assert_eq!(
+        output.status.code(),
+        Some(code),
+        "stdout:\n{}\nstderr:\n{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// A 3 × 3 target grid of paper-rp3: (0.5, b) lies inside the base radius, so three points are
+/// invalid. Short runs (t_final 3000) keep the test quick.
+const GRID: [&str; 6] = [
+    "--axis",
+    "target.a=0.5,3.5,4",
+    "--axis",
+    "target.b=2.5:3.5:3",
+    "--t-final",
+    "3000",
+];
+
+fn sweep(out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "sweep",
+        "--base",
+        "paper-rp3",
+        "--out",
+        p(out),
+        "--jobs",
+        "2",
+    ];
+    args.extend(GRID);
+    args.extend(extra);
+    lbcs(&args)
+}
+
+/// The data rows of sweep.csv, each as its fields.
+fn rows(out: &Path) -> Vec<csv::StringRecord> {
+    let mut reader = csv::Reader::from_path(out.join("sweep.csv")).unwrap();
+    reader.records().map(Result::unwrap).collect()
+}
+
+fn points(rows: &[csv::StringRecord]) -> Vec<usize> {
+    rows.iter().map(|r| r[0].parse().unwrap()).collect()
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn sweep_writes_a_table_a_summary_and_a_map() {
+    let out = temp_dir("outputs");
+    let output = sweep(&out, &[]);
+    assert_exit(&output, 0);
+    assert!(stdout(&output).contains("9 points"), "{}", stdout(&output));
+
+    let mut reader = csv::Reader::from_path(out.join("sweep.csv")).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(
+        header,
+        [
+            "point",
+            "target.a",
+            "target.b",
+            "outcome",
+            "arrival_time",
+            "final_distance",
+            "min_clearance",
+            "final_L",
+            "gradient_evaluations",
+            "wall_time_s",
+            "error"
+        ]
+    );
+    let rows = rows(&out);
+    let mut indices = points(&rows);
+    indices.sort();
+    assert_eq!(indices, (0..9).collect::<Vec<_>>());
+    for row in &rows {
+        let (a, outcome, error) = (&row[1], &row[3], &row[10]);
+        if a == "0.5" {
+            assert_eq!(outcome, "invalid");
+            assert!(error.contains("outside the arm's reach"), "{error}");
+        } else {
+            assert_ne!(outcome, "invalid", "{row:?}");
+            assert!(
+                error.is_empty() && row[8].parse::<u64>().unwrap() > 0,
+                "{row:?}"
+            );
+        }
+    }
+    // (3.5, 3.5), the built-in's own target, arrives.
+    let base = rows
+        .iter()
+        .find(|r| &r[1] == "3.5" && &r[2] == "3.5")
+        .unwrap();
+    assert_eq!(&base[3], "arrived");
+    assert!(base[4].parse::<f64>().unwrap() > 1000.0);
+
+    let summary = summary(&out);
+    assert_eq!(summary["complete"], true);
+    assert_eq!(summary["points"], 9);
+    let counts = summary["counts"].as_object().unwrap();
+    let total: u64 = counts.values().map(|v| v.as_u64().unwrap()).sum();
+    assert_eq!(total, 9);
+    assert_eq!(counts["invalid"], 3);
+    assert_eq!(summary["slowest"].as_array().unwrap().len(), 9);
+    assert_eq!(summary["definition"]["simulation"]["t_final"], 3000.0);
+
+    let svg = std::fs::read_to_string(out.join("map.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).expect("map.svg is XML");
+    let class = |name: &str| {
+        doc.descendants()
+            .filter(|n| n.attribute("class") == Some(name))
+            .count()
+    };
+    assert_eq!(class("cell"), 9);
+    // The axes are the target's coordinates: drawn to scale with the scene.
+    assert_eq!(class("obstacle"), 1);
+    assert_eq!(class("reach"), 2);
+    assert_eq!(class("arm"), 1);
+    let invalid = doc
+        .descendants()
+        .filter(|n| n.attribute("data-outcome") == Some("invalid"))
+        .count();
+    assert_eq!(invalid, 3);
+}
+
+#[test]
+fn a_sweep_file_gives_the_same_sweep_and_errors_are_located() {
+    let dir = temp_dir("file");
+    let file = dir.join("s.toml");
+    std::fs::write(
+        &file,
+        "base = \"paper-rp3\"\n\n[[axis]]\npath = \"target.a\"\nvalues = [0.5, 3.5, 4]\n\n\
+         [[axis]]\npath = \"target.b\"\nrange = { start = 2.5, stop = 3.5, steps = 3 }\n\n\
+         [simulation]\nt_final = 3000\n",
+    )
+    .unwrap();
+    let (from_file, from_flags) = (dir.join("file"), dir.join("flags"));
+    assert_exit(&lbcs(&["sweep", p(&file), "--out", p(&from_file)]), 0);
+    assert_exit(&sweep(&from_flags, &[]), 0);
+    let classes = |out: &Path| {
+        let mut rows: Vec<(usize, String)> = rows(out)
+            .iter()
+            .map(|r| (r[0].parse().unwrap(), r[3].to_string()))
+            .collect();
+        rows.sort();
+        rows
+    };
+    assert_eq!(classes(&from_file), classes(&from_flags));
+
+    for (text, expected) in [
+        (
+            "base = \"paper-rp3\"\ncolour = 1\n",
+            "s.toml:2:1: unknown field `colour`",
+        ),
+        (
+            "base = \"paper-rp3\"\n[[axis]]\npath = \"target.a\"\nrange = { start = 1, stop = 2, steps = \"x\" }\n",
+            "(field `axis[0].range.steps`)",
+        ),
+        (
+            "base = \"paper-rp3\"\n[[axis]]\npath = \"target.a\"\nvalues = [1]\nrange = { start = 1, stop = 2, steps = 2 }\n",
+            "axis[0] (`target.a`): give exactly one of `values` and `range`",
+        ),
+        (
+            "base = \"paper-rp3\"\n[[axis]]\npath = \"target.c\"\nvalues = [1]\n",
+            "`target.c` is not a field of the scenario",
+        ),
+        (
+            "base = \"paper-rp3\"\n[[axis]]\npath = \"obstacles[3].ox\"\nvalues = [1]\n",
+            "`obstacles[3].ox`: index 3 is out of range (obstacles has 1 entries)",
+        ),
+    ] {
+        std::fs::write(&file, text).unwrap();
+        let output = lbcs(&["sweep", p(&file), "--out", p(&dir.join("bad"))]);
+        assert_exit(&output, 1);
+        assert!(stderr(&output).contains(expected), "{}", stderr(&output));
+    }
+}
+
+#[test]
+fn bad_command_lines_are_rejected_before_running() {
+    let out = temp_dir("usage");
+    let output = lbcs(&["sweep", "--axis", "target.a=2:8", "--out", p(&out)]);
+    assert_exit(&output, 2);
+    assert!(
+        stderr(&output).contains("--axis target.a=2:8"),
+        "{}",
+        stderr(&output)
+    );
+    let output = sweep(&out, &["--max-points", "4"]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("9 points, more than the cap of 4"),
+        "{}",
+        stderr(&output)
+    );
+    let output = sweep(&out, &["--record-every", "1"]);
+    assert_exit(&output, 2);
+}
+
+#[test]
+fn random_samples_over_three_axes_have_no_map() {
+    let out = temp_dir("samples");
+    let output = lbcs(&[
+        "sweep",
+        "--out",
+        p(&out),
+        "--samples",
+        "5",
+        "--seed",
+        "3",
+        "--t-final",
+        "1000",
+        "--axis",
+        "target.a=3:4:2",
+        "--axis",
+        "target.b=3.5:4.5:2",
+        "--axis",
+        "gains.mu=1e-3,2e-3",
+    ]);
+    assert_exit(&output, 0);
+    assert_eq!(rows(&out).len(), 5);
+    assert!(!out.join("map.svg").exists());
+    let again = temp_dir("samples");
+    let output = lbcs(&[
+        "sweep",
+        "--out",
+        p(&again),
+        "--samples",
+        "5",
+        "--seed",
+        "3",
+        "--t-final",
+        "1000",
+        "--axis",
+        "target.a=3:4:2",
+        "--axis",
+        "target.b=3.5:4.5:2",
+        "--axis",
+        "gains.mu=1e-3,2e-3",
+    ]);
+    assert_exit(&output, 0);
+    let values = |out: &Path| {
+        let mut rows: Vec<Vec<String>> = rows(out)
+            .iter()
+            .map(|r| r.iter().take(4).map(String::from).collect())
+            .collect();
+        rows.sort();
+        rows
+    };
+    assert_eq!(values(&out), values(&again));
+}
+
+#[test]
+fn a_rerun_runs_only_the_missing_points() {
+    let out = temp_dir("resume");
+    assert_exit(&sweep(&out, &[]), 0);
+    let csv = out.join("sweep.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    // Keep the header and rows 1, 2, 4, 5; drop three rows, and cut the last kept one short, as
+    // an interrupted write would.
+    let kept = [lines[0], lines[1], lines[2], lines[4], lines[5]];
+    let cut = &lines[6][..lines[6].len() / 2];
+    std::fs::write(&csv, format!("{}\n{cut}", kept.join("\n"))).unwrap();
+
+    let output = sweep(&out, &[]);
+    assert_exit(&output, 0);
+    assert!(
+        stdout(&output).contains("ran:      5 points")
+            && stdout(&output).contains("4 were already done"),
+        "{}",
+        stdout(&output)
+    );
+    let after = std::fs::read_to_string(&csv).unwrap();
+    assert!(
+        after.starts_with(&format!("{}\n", kept.join("\n"))),
+        "kept rows changed:\n{after}"
+    );
+    let mut indices = points(&rows(&out));
+    indices.sort();
+    assert_eq!(indices, (0..9).collect::<Vec<_>>(), "every point once");
+    assert_eq!(summary(&out)["complete"], true);
+
+    // Nothing is left: a third run runs nothing, and --fresh runs everything again.
+    let output = sweep(&out, &[]);
+    assert!(
+        stdout(&output).contains("ran:      0 points"),
+        "{}",
+        stdout(&output)
+    );
+    let output = sweep(&out, &["--fresh"]);
+    assert!(
+        stdout(&output).contains("ran:      9 points"),
+        "{}",
+        stdout(&output)
+    );
+    assert_eq!(rows(&out).len(), 9);
+}
+
+#[test]
+fn another_sweep_or_a_foreign_file_in_the_folder_is_refused() {
+    let out = temp_dir("refuse");
+    assert_exit(&sweep(&out, &[]), 0);
+    let output = sweep(&out, &["--rtol", "1e-7"]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("holds another sweep"),
+        "{}",
+        stderr(&output)
+    );
+    assert_exit(&sweep(&out, &["--rtol", "1e-7", "--fresh"]), 0);
+
+    let foreign = temp_dir("foreign");
+    std::fs::write(foreign.join("sweep.csv"), "mine\n").unwrap();
+    let output = sweep(&foreign, &[]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("not written by lbcs"),
+        "{}",
+        stderr(&output)
+    );
+    assert_eq!(
+        std::fs::read_to_string(foreign.join("sweep.csv")).unwrap(),
+        "mine\n"
+    );
+    assert_exit(&sweep(&foreign, &["--force"]), 0);
+    assert_eq!(rows(&foreign).len(), 9);
+}
+
+#[test]
+fn ctrl_c_keeps_the_finished_rows_and_a_rerun_completes_the_sweep() {
+    // 400 points, most of them trapped behind the obstacle (milliseconds each): the sweep is
+    // still running when the signal comes.
+    let out = temp_dir("interrupt");
+    let args = [
+        "sweep",
+        "--out",
+        p(&out),
+        "--jobs",
+        "1",
+        "--axis",
+        "target.a=5:8:20",
+        "--axis",
+        "target.b=4:8:20",
+    ];
+    let child = Command::new(env!("CARGO_BIN_EXE_lbcs"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let csv = out.join("sweep.csv");
+    let started = Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 4 {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no rows appeared"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let output = child.wait_with_output().unwrap();
+    assert_exit(&output, 130);
+    assert!(stderr(&output).contains("to resume"), "{}", stderr(&output));
+    let before = rows(&out);
+    assert!((3..400).contains(&before.len()), "{} rows", before.len());
+    assert_eq!(summary(&out)["complete"], false);
+    let before_text = std::fs::read_to_string(&csv).unwrap();
+
+    let output = lbcs(&args);
+    assert_exit(&output, 0);
+    let ran = 400 - before.len();
+    assert!(
+        stdout(&output).contains(&format!("ran:      {ran} points")),
+        "{}",
+        stdout(&output)
+    );
+    assert!(
+        std::fs::read_to_string(&csv)
+            .unwrap()
+            .starts_with(&before_text)
+    );
+    let indices: BTreeSet<usize> = points(&rows(&out)).into_iter().collect();
+    assert_eq!(
+        (indices.len(), rows(&out).len()),
+        (400, 400),
+        "every point, once"
+    );
+    let svg = std::fs::read_to_string(out.join("map.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let cells = doc
+        .descendants()
+        .filter(|n| n.attribute("class") == Some("cell"))
+        .count();
+    assert_eq!(cells, 400);
+}
