@@ -446,3 +446,31 @@ fn ctrl_c_keeps_the_finished_rows_and_a_rerun_completes_the_sweep() {
         .count();
     assert_eq!(cells, 400);
 }
+
+#[test]
+fn the_readme_sweep_file_is_valid() {
+    let readme = include_str!("../../README.md");
+    let example = readme
+        .split("```toml sweep\n")
+        .nth(1)
+        .and_then(|rest| rest.split("```").next())
+        .expect("a sweep file in the README");
+    let dir = temp_dir("readme");
+    let file = dir.join("sweep.toml");
+    std::fs::write(&file, example).unwrap();
+    // Parsed and built in full: only the cap stops it (61 × 3 points).
+    let output = lbcs(&[
+        "sweep",
+        p(&file),
+        "--out",
+        p(&dir.join("out")),
+        "--max-points",
+        "1",
+    ]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("183 points, more than the cap of 1"),
+        "{}",
+        stderr(&output)
+    );
+}

@@ -86,11 +86,6 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let owned = args.out.join(MARKER).is_file();
     let out = OutputDir::prepare(&args.out, args.force)?;
     let mut rows = previous_rows(&args, &out, &resolved, owned)?;
-    let mut done = vec![false; sweep.len()];
-    for row in &rows {
-        done[row.index] = true;
-    }
-    let todo: Vec<usize> = (0..sweep.len()).filter(|&i| !done[i]).collect();
     let already = rows.len();
     let started = Instant::now();
     let context = |complete, ran| table::Context {
@@ -113,29 +108,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     // The folder is marked now; open it again so that the files just written count as lbcs's.
     let out = OutputDir::prepare(&args.out, args.force)?;
 
-    let cancel = Arc::new(AtomicBool::new(false));
-    watch_ctrl_c(&cancel, args.quiet);
-    let options = RunOptions {
-        jobs: args.jobs,
-        cancel: cancel.clone(),
-    };
-    let bar = progress_bar(sweep.len(), already, args.quiet);
-    let mut appender = Appender::open(&csv_path)?;
-    let results = sweep
-        .run_points(todo, options)
-        .map_err(|e| CliError::internal(e.to_string()))?;
-    for result in results {
-        let row = Row::of(&result);
-        appender.append(&row)?;
-        rows.push(row);
-        if let Some(bar) = &bar {
-            bar.inc(1);
-            bar.set_message(count_line(&rows));
-        }
-    }
-    if let Some(bar) = &bar {
-        bar.finish_and_clear();
-    }
+    evaluate(&args, sweep, &csv_path, &mut rows, started)?;
     let ran = rows.len() - already;
     let complete = rows.len() == sweep.len();
     rows.sort_by_key(|r| r.index);
@@ -166,6 +139,54 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
         );
         Ok(ExitCode::from(INTERRUPTED))
     }
+}
+
+/// Runs the points missing from `rows` and appends each to `csv_path` (and to `rows`) as it
+/// finishes, with a progress bar; Ctrl-C ends it early.
+fn evaluate(
+    args: &SweepArgs,
+    sweep: &Sweep,
+    csv_path: &Path,
+    rows: &mut Vec<Row>,
+    started: Instant,
+) -> Result<()> {
+    let mut done = vec![false; sweep.len()];
+    for row in rows.iter() {
+        done[row.index] = true;
+    }
+    let todo: Vec<usize> = (0..sweep.len()).filter(|&i| !done[i]).collect();
+    let already = rows.len();
+    let cancel = Arc::new(AtomicBool::new(false));
+    watch_ctrl_c(&cancel, args.quiet);
+    let options = RunOptions {
+        jobs: args.jobs,
+        cancel,
+    };
+    let bar = progress_bar(sweep.len(), already, args.quiet);
+    let mut appender = Appender::open(csv_path)?;
+    let results = sweep
+        .run_points(todo, options)
+        .map_err(|e| CliError::internal(e.to_string()))?;
+    for result in results {
+        let row = Row::of(&result);
+        appender.append(&row)?;
+        rows.push(row);
+        if let Some(bar) = &bar {
+            // indicatif's own rate and ETA would count the resumed rows as instant progress.
+            let rate = (rows.len() - already) as f64 / started.elapsed().as_secs_f64();
+            let eta = (sweep.len() - rows.len()) as f64 / rate;
+            bar.inc(1);
+            bar.set_message(format!(
+                "{rate:.0} points/s · ETA {} · {}",
+                indicatif::HumanDuration(std::time::Duration::from_secs_f64(eta.min(1e9))),
+                count_line(rows)
+            ));
+        }
+    }
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    Ok(())
 }
 
 /// The rows already in `DIR/sweep.csv` when resuming (none with `--fresh` or without one); a
@@ -252,11 +273,10 @@ fn progress_bar(total: usize, done: usize, quiet: bool) -> Option<indicatif::Pro
     let bar = indicatif::ProgressBar::new(total as u64).with_position(done as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
-            "[{elapsed_precise}] {wide_bar} {pos}/{len} · {per_sec} · ETA {eta} · {msg}",
+            "[{elapsed_precise}] {wide_bar} {pos}/{len} · {msg}",
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    bar.reset_eta();
     Some(bar)
 }
 
