@@ -301,9 +301,73 @@ fn cancellation_keeps_what_finished_and_starts_nothing_more() {
         cancel.store(true, Ordering::Relaxed);
         results.push(result);
     }
-    // One job: at most the point in progress when the flag was set finishes after the first.
-    assert!((1..=2).contains(&results.len()), "{}", results.len());
+    // One job: after the first, at most the one queued and the one in progress arrive.
+    assert!((1..=3).contains(&results.len()), "{}", results.len());
     for result in &results {
         assert_eq!(result.result, sweep.evaluate(result.index).unwrap().result);
     }
+}
+
+#[test]
+fn outcome_classes_tell_a_vanished_gradient_from_a_stall_and_a_collision() {
+    use lbcs::simulation::{Outcome, Run, Stats, Summary};
+    use lbcs::{DomainError, JointState};
+    let settings = Settings::default();
+    let run = |outcome| Run {
+        outcome,
+        stats: Stats::default(),
+        summary: Summary {
+            arrival_time: None,
+            final_time: 1.0,
+            final_state: JointState {
+                theta: 0.0,
+                r: vec![1.0],
+            },
+            final_value: 1.0,
+            final_distance: 1.0,
+            min_clearance: vec![],
+            min_retraction: 1.0,
+            min_extension: 1.0,
+        },
+        trajectory: vec![],
+    };
+    let stuck = |gradient_norm| Outcome::LocalMinimum {
+        time: 1.0,
+        theta: 0.0,
+        r: vec![1.0],
+        value: 1.0,
+        gradient_norm,
+    };
+    let left = |error| Outcome::LeftDomain { time: 1.0, error };
+    for (outcome, class) in [
+        (Outcome::Arrived { time: 1.0 }, OutcomeClass::Arrived),
+        (Outcome::Converged { time: 1.0 }, OutcomeClass::Arrived),
+        (
+            stuck(settings.converged_gradient),
+            OutcomeClass::LocalMinimum,
+        ),
+        (stuck(1e-3), OutcomeClass::Stalled),
+        (
+            left(DomainError::Obstacle {
+                obstacle: 0,
+                clearance: -1e-9,
+            }),
+            OutcomeClass::Collided,
+        ),
+        (left(DomainError::NotFinite), OutcomeClass::LeftDomain),
+        (Outcome::TimeLimit { time: 1.0 }, OutcomeClass::TimeLimit),
+        (
+            Outcome::StepLimit {
+                steps: 10,
+                time: 1.0,
+            },
+            OutcomeClass::TimeLimit,
+        ),
+    ] {
+        assert_eq!(OutcomeClass::of(&run(outcome), &settings), class);
+    }
+    for class in OutcomeClass::ALL {
+        assert_eq!(class.name().parse::<OutcomeClass>(), Ok(class));
+    }
+    assert!("trapped".parse::<OutcomeClass>().is_err());
 }

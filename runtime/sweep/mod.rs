@@ -101,7 +101,9 @@ impl PointResult {
 pub struct RunOptions {
     /// Worker threads; `None` for rayon's default (every core, or `RAYON_NUM_THREADS`).
     pub jobs: Option<NonZeroUsize>,
-    /// Set it to stop: no point starts after it is set, and the runs in progress finish.
+    /// Set it to stop: no point starts after it is set, and the runs in progress finish. At most
+    /// `2 × jobs` results arrive after it is set: those queued (the queue holds `jobs`) and those
+    /// in progress.
     pub cancel: Arc<AtomicBool>,
 }
 
@@ -220,7 +222,8 @@ impl Sweep {
             .num_threads(options.jobs.map_or(0, NonZeroUsize::get))
             .build()
             .map_err(|e| SweepError::Threads(e.to_string()))?;
-        let (sender, receiver) = mpsc::channel();
+        // A bounded queue: workers wait for a slow consumer instead of piling up results.
+        let (sender, receiver) = mpsc::sync_channel(pool.current_num_threads());
         let stop = Arc::new(AtomicBool::new(false));
         let total = indices.len();
         let worker = {
@@ -246,7 +249,7 @@ impl Sweep {
                 .map_err(|e| SweepError::Threads(e.to_string()))?
         };
         Ok(Results {
-            receiver,
+            receiver: Some(receiver),
             worker: Some(worker),
             stop,
             total,
@@ -259,7 +262,7 @@ impl Sweep {
 /// Dropping it stops the sweep and waits for those runs.
 #[derive(Debug)]
 pub struct Results {
-    receiver: mpsc::Receiver<PointResult>,
+    receiver: Option<mpsc::Receiver<PointResult>>,
     worker: Option<JoinHandle<()>>,
     stop: Arc<AtomicBool>,
     total: usize,
@@ -276,13 +279,15 @@ impl Iterator for Results {
     type Item = PointResult;
 
     fn next(&mut self) -> Option<PointResult> {
-        self.receiver.recv().ok()
+        self.receiver.as_ref()?.recv().ok()
     }
 }
 
 impl Drop for Results {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
+        // Unblock any worker waiting to send, then wait for the runs in progress.
+        drop(self.receiver.take());
         if let Some(worker) = self.worker.take() {
             // A worker panic has already been reported on stderr; nothing is left to clean up.
             let _ = worker.join();
