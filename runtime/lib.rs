@@ -15,6 +15,7 @@
 //! * [`Controller::control_batch`] evaluates many states in lanes of [`batch::LANES`] (2 on the x86-64 baseline, 4 with AVX), vectorised across
 //!   states ([`batch`]).
 //! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]).
+//! * [`sweep`] runs a scenario over a grid or random sample of its parameters, in parallel.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 #![allow(
@@ -31,6 +32,7 @@ pub mod kernels;
 pub mod reference;
 mod scenario;
 pub mod simulation;
+pub mod sweep;
 pub mod trig;
 mod validation;
 
