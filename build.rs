@@ -6,6 +6,21 @@ use std::{env, fs, path::Path};
 /// Kernels exist for `1..=N_MAX` links; larger arms use the runtime's num-dual fallback.
 const DEFAULT_N_MAX: usize = 16;
 
+/// Hessian kernels exist for `1..=HESSIAN_N_MAX` links (at most `N_MAX`); larger arms use the
+/// runtime's second-order num-dual fallback.
+const DEFAULT_HESSIAN_N_MAX: usize = 16;
+
+/// A bound from the environment variable `name`, or `default`.
+fn bound(name: &str, default: usize) -> usize {
+    println!("cargo:rerun-if-env-changed={name}");
+    match env::var(name) {
+        Ok(value) => value.trim().parse::<usize>().unwrap_or_else(|_| {
+            panic!("lbcs build.rs: {name} must be a non-negative integer, got {value:?}")
+        }),
+        Err(_) => default,
+    }
+}
+
 /// Writes `contents` unless the file already holds exactly that, so that an unchanged kernel does
 /// not trigger a recompile.
 fn write_if_changed(path: &Path, contents: &str) {
@@ -19,14 +34,9 @@ fn write_if_changed(path: &Path, contents: &str) {
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
-    println!("cargo:rerun-if-env-changed=LBCS_N_MAX");
     println!("cargo:rerun-if-env-changed=LBCS_TRIG");
-    let n_max = match env::var("LBCS_N_MAX") {
-        Ok(value) => value.trim().parse::<usize>().unwrap_or_else(|_| {
-            panic!("lbcs build.rs: LBCS_N_MAX must be a non-negative integer, got {value:?}")
-        }),
-        Err(_) => DEFAULT_N_MAX,
-    };
+    let n_max = bound("LBCS_N_MAX", DEFAULT_N_MAX);
+    let hessian_n_max = bound("LBCS_HESSIAN_N_MAX", DEFAULT_HESSIAN_N_MAX).min(n_max);
     let out_dir = env::var_os("OUT_DIR").expect("cargo sets OUT_DIR for build scripts");
     let out_dir = Path::new(&out_dir);
     let options =
@@ -53,6 +63,21 @@ fn main() {
         .unwrap_or_else(|error| panic!("lbcs-codegen failed for the dispatch: {error}"));
     include("dispatch.rs", &dispatch);
 
+    let obstacle_hessians =
+        lbcs_codegen::obstacle_hessian_kernels(&options).unwrap_or_else(|error| {
+            panic!("lbcs-codegen failed for the obstacle Hessian kernels: {error}")
+        });
+    include("obstacle_hessians.rs", &obstacle_hessians);
+    for n in 1..=hessian_n_max {
+        let hessian = lbcs_codegen::hessian_kernels(n, &options).unwrap_or_else(|error| {
+            panic!("lbcs-codegen failed for the Hessian, n = {n}: {error}")
+        });
+        include(&format!("hessian_n{n:02}.rs"), &hessian);
+    }
+    let hessian_dispatch = lbcs_codegen::hessian_dispatch(hessian_n_max)
+        .unwrap_or_else(|error| panic!("lbcs-codegen failed for the Hessian dispatch: {error}"));
+    include("hessian_dispatch.rs", &hessian_dispatch);
+
     // Kernels with a deliberate error in the derivative, for the property tests to prove that
     // they catch one (tests/properties.rs). Small, and never called by the library.
     let mut mutants = String::from(
@@ -68,6 +93,9 @@ fn main() {
         let source = match mutation {
             lbcs_codegen::Mutation::ObstacleThetaSinTerm => {
                 lbcs_codegen::obstacle_kernels(&options)
+            }
+            lbcs_codegen::Mutation::HessianObstacleCross => {
+                lbcs_codegen::hessian_kernels(3, &options)
             }
             _ => lbcs_codegen::link_kernels(3, &options),
         }
@@ -87,7 +115,7 @@ fn main() {
 }
 
 /// The mutants, by module name: each drops one term of the derivative.
-const MUTANTS: [(&str, lbcs_codegen::Mutation); 4] = [
+const MUTANTS: [(&str, lbcs_codegen::Mutation); 5] = [
     (
         "obstacle_sum_prismatic",
         lbcs_codegen::Mutation::ObstacleSumPrismatic,
@@ -103,5 +131,9 @@ const MUTANTS: [(&str, lbcs_codegen::Mutation); 4] = [
     (
         "obstacle_theta_sin_term",
         lbcs_codegen::Mutation::ObstacleThetaSinTerm,
+    ),
+    (
+        "hessian_obstacle_cross",
+        lbcs_codegen::Mutation::HessianObstacleCross,
     ),
 ];

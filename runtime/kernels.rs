@@ -98,6 +98,96 @@ pub struct ValueGradient<const N: usize, S = f64> {
     pub d_r: [S; N],
 }
 
+/// One obstacle's barrier term `β_i/W_i` with its first and second partials by θ and `R`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObstacleHessianTerm<S = f64> {
+    /// `W_i`.
+    pub clearance: S,
+    /// `β_i/W_i`.
+    pub value: S,
+    /// `∂/∂θ`.
+    pub d_theta: S,
+    /// `∂/∂R`.
+    pub d_prismatic: S,
+    /// `∂²/∂θ²`.
+    pub d_theta_theta: S,
+    /// `∂²/∂θ∂R`.
+    pub d_theta_prismatic: S,
+    /// `∂²/∂R²`.
+    pub d_prismatic_prismatic: S,
+}
+
+/// `Σ_i β_i/W_i` with its first and second partials by θ and `R`: the input of the per-`n`
+/// Hessian kernel.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObstacleHessianSum<S = f64> {
+    /// `Σ β_i/W_i`.
+    pub value: S,
+    /// `∂/∂θ`.
+    pub d_theta: S,
+    /// `∂/∂R`.
+    pub d_prismatic: S,
+    /// `∂²/∂θ²`.
+    pub d_theta_theta: S,
+    /// `∂²/∂θ∂R`.
+    pub d_theta_prismatic: S,
+    /// `∂²/∂R²`.
+    pub d_prismatic_prismatic: S,
+}
+
+impl<S: Scalar> ObstacleHessianSum<S> {
+    /// The sum with one more obstacle's term.
+    #[inline(always)]
+    #[must_use]
+    pub fn plus(self, term: &ObstacleHessianTerm<S>) -> Self {
+        ObstacleHessianSum {
+            value: self.value + term.value,
+            d_theta: self.d_theta + term.d_theta,
+            d_prismatic: self.d_prismatic + term.d_prismatic,
+            d_theta_theta: self.d_theta_theta + term.d_theta_theta,
+            d_theta_prismatic: self.d_theta_prismatic + term.d_theta_prismatic,
+            d_prismatic_prismatic: self.d_prismatic_prismatic + term.d_prismatic_prismatic,
+        }
+    }
+}
+
+/// `L`, its gradient and its Hessian for an arm of `N` links. The Hessian is kept in blocks
+/// by the revolute and the prismatic coordinates, since `[[S; N + 1]; N + 1]` cannot be written
+/// for a generic `N` on stable Rust.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ValueGradientHessian<const N: usize, S = f64> {
+    /// `L`.
+    pub value: S,
+    /// `∂L/∂θ`.
+    pub d_theta: S,
+    /// `∂L/∂r_k`.
+    pub d_r: [S; N],
+    /// `∂²L/∂θ²`.
+    pub d_theta_theta: S,
+    /// `∂²L/∂θ∂r_k`.
+    pub d_theta_r: [S; N],
+    /// `∂²L/∂r_j∂r_k`, symmetric.
+    pub d_r_r: [[S; N]; N],
+}
+
+/// `Σ β_i/W_i` with its first and second partials from the generated obstacle Hessian kernel,
+/// checking `W_i > 0`: the obstacle input of the per-`n` Hessian kernels.
+#[inline(always)]
+pub fn obstacle_hessian_sum(
+    pose: &Pose<f64>,
+    obstacles: &[Obstacle<f64>],
+    coverage: Coverage,
+) -> Result<ObstacleHessianSum, DomainError> {
+    let mut sum = ObstacleHessianSum::default();
+    sum_while_clear(
+        obstacles,
+        |o| obstacle_hessian(coverage, pose, o),
+        |term| term.clearance,
+        |term| sum = sum.plus(&term),
+    )?;
+    Ok(sum)
+}
+
 /// `Σ β_i/W_i` and its partials from the generated obstacle kernel, checking `W_i > 0`: the
 /// obstacle input of the per-`n` kernels.
 #[inline(always)]

@@ -14,6 +14,8 @@
 //!   [`DomainError`], never as a NaN.
 //! * [`Controller::control_batch`] evaluates many states four at a time, vectorised across
 //!   states ([`batch`]).
+//! * [`Controller::hessian`] and [`DynController::hessian`] add the Hessian of `L` (generated
+//!   kernels, num-dual above [`kernels::HESSIAN_N_MAX`]), as nalgebra matrices.
 //! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -26,6 +28,7 @@ pub mod batch;
 mod builtin;
 mod controller;
 mod error;
+mod hessian;
 pub mod kernels;
 pub mod reference;
 mod scenario;
@@ -35,6 +38,7 @@ pub mod trig;
 pub use builtin::{BUILTINS, DEFAULT_BUILTIN, builtin};
 pub use controller::{Control, ControlScalars, Controller, DynControl, DynController, Model};
 pub use error::{DomainError, ScenarioError};
+pub use hessian::{DynSecondOrder, SecondOrder};
 pub use kernels::N_MAX;
 pub use lbcs_model::{self as model, Coverage, Globals, Link, Obstacle, Pose};
 pub use scenario::{Arm, Gains, JointState, Report, Scenario, ScenarioWarning, Target};

@@ -65,3 +65,17 @@ fn obstacle_kernels_match_golden_file() {
     let fresh = lbcs_codegen::obstacle_kernels(&Options::default()).unwrap();
     check("obstacles.rs", &fresh);
 }
+
+#[test]
+fn hessian_kernels_match_golden_files() {
+    for n in 1..=3 {
+        let fresh = lbcs_codegen::hessian_kernels(n, &Options::default()).unwrap();
+        check(&format!("hessian_n{n}.rs"), &fresh);
+    }
+}
+
+#[test]
+fn obstacle_hessian_kernels_match_golden_file() {
+    let fresh = lbcs_codegen::obstacle_hessian_kernels(&Options::default()).unwrap();
+    check("obstacle_hessians.rs", &fresh);
+}

@@ -64,8 +64,9 @@ pub struct ExternalCall {
     pub arguments: Vec<(String, NodeId)>,
     /// The field of the result that each output reads, or `None` for the result itself.
     pub outputs: Vec<Option<String>>,
-    /// The reverse-mode rule of output 0: `(node, k)` means `∂(output 0)/∂node = output k`.
-    pub partials: Vec<(NodeId, u32)>,
+    /// The reverse-mode rules: `(j, node, k)` means `∂(output j)/∂node = output k`. Rules for
+    /// outputs other than 0 let the partials themselves be differentiated (second derivatives).
+    pub partials: Vec<(u32, NodeId, u32)>,
 }
 
 /// A hash-consed expression DAG.
@@ -528,14 +529,13 @@ impl Graph {
                         }
                     }
                 }
-                Op::External { call, output: 0 } => {
+                Op::External { call, output } => {
                     let partials = self.calls[call as usize].partials.clone();
-                    for (node, k) in partials {
+                    for (_, node, k) in partials.into_iter().filter(|(j, ..)| *j == output) {
                         let partial = self.intern(Op::External { call, output: k });
                         contributions.push((node, self.mul(bar, partial)));
                     }
                 }
-                Op::External { .. } => {}
             }
             for (node, contribution) in contributions {
                 let slot = &mut adjoint[node.index()];

@@ -17,7 +17,7 @@ pub struct Traced {
 }
 
 /// The names of the inputs of the per-`n` kernels.
-fn link_field_names(k: usize) -> [String; 3] {
+pub(crate) fn link_field_names(k: usize) -> [String; 3] {
     [
         format!("r_max_{k}"),
         format!("gamma_{k}"),
@@ -25,10 +25,37 @@ fn link_field_names(k: usize) -> [String; 3] {
     ]
 }
 
+/// How many derivatives a kernel computes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) enum Order {
+    /// The value alone.
+    Value,
+    /// The value and the gradient.
+    Gradient,
+    /// The value, the gradient and the Hessian's upper triangle.
+    Hessian,
+}
+
+impl Order {
+    fn of_gradient(gradient: bool) -> Order {
+        if gradient {
+            Order::Gradient
+        } else {
+            Order::Value
+        }
+    }
+}
+
 /// Traces `L` for `n` links; with `gradient`, also its partials `(∂/∂θ, ∂/∂r_k…)`.
 ///
 /// Outputs: `[L]`, or `[L, ∂L/∂θ, ∂L/∂r_0, …]`.
 pub fn trace_links(n: usize, gradient: bool, options: &Options) -> Traced {
+    trace_links_to(n, Order::of_gradient(gradient), options)
+}
+
+/// [`trace_links`] up to `order`; the Hessian's upper triangle follows the gradient, row by row
+/// (see [`crate::hessian::upper_triangle`]).
+pub(crate) fn trace_links_to(n: usize, order: Order, options: &Options) -> Traced {
     let (mut graph, (value, theta, r)) = Graph::trace(|| {
         let theta = Sym::input("theta");
         let r: Vec<Sym> = (0..n).map(|k| Sym::input(&format!("r_{k}"))).collect();
@@ -49,12 +76,12 @@ pub fn trace_links(n: usize, gradient: bool, options: &Options) -> Traced {
             b: Sym::input("b"),
         };
         let pose = Pose::new(theta, globals.base, &r);
-        let obstacle_sum = obstacle_sum_call(&pose, theta, gradient, options);
+        let obstacle_sum = obstacle_sum_call(&pose, theta, order, options);
         let value = lbcs_model::lyapunov_with_obstacles(&pose, &r, &links, &globals, obstacle_sum);
         (value, theta, r)
     });
     let mut outputs = vec![value.id()];
-    if gradient {
+    if order >= Order::Gradient {
         let wrt: Vec<NodeId> = std::iter::once(theta.id())
             .chain(r.iter().map(|r| r.id()))
             .collect();
@@ -66,31 +93,50 @@ pub fn trace_links(n: usize, gradient: bool, options: &Options) -> Traced {
                 .find(|id| matches!(graph.op(*id), Op::Recip(_)))
         });
         outputs.extend(graph.gradient(value.id(), &wrt, ClampRule::Envelope, skip.flatten()));
+        if order == Order::Hessian {
+            let gradient = outputs[1..].to_vec();
+            outputs.extend(crate::hessian::upper_triangle(&mut graph, &gradient, &wrt));
+        }
     }
     Traced { graph, outputs }
 }
 
-/// The caller's obstacle sum, as an external call on the pose. With `gradient` its result is an
-/// `ObstacleSum` whose `d_theta` and `d_prismatic` give the call's reverse-mode rule.
-fn obstacle_sum_call(pose: &Pose<Sym>, theta: Sym, gradient: bool, options: &Options) -> Sym {
+/// The caller's obstacle sum, as an external call on the pose. With a gradient its result is an
+/// `ObstacleSum` whose `d_theta` and `d_prismatic` give the call's reverse-mode rule; with a
+/// Hessian, an `ObstacleHessianSum` whose second partials give the rules of those two.
+fn obstacle_sum_call(pose: &Pose<Sym>, theta: Sym, order: Order, options: &Options) -> Sym {
     let arguments = vec![
         ("cos".to_owned(), pose.cos.id()),
         ("sin".to_owned(), pose.sin.id()),
         ("base".to_owned(), pose.base.id()),
         ("prismatic".to_owned(), pose.prismatic.id()),
     ];
-    let (outputs, partials) = if gradient {
-        let mut partials = Vec::new();
+    let (theta, prismatic) = (theta.id(), pose.prismatic.id());
+    let mut partials = Vec::new();
+    if order >= Order::Gradient {
         if options.mutation != Some(Mutation::ObstacleSumTheta) {
-            partials.push((theta.id(), 1));
+            partials.push((0, theta, 1));
         }
         if options.mutation != Some(Mutation::ObstacleSumPrismatic) {
-            partials.push((pose.prismatic.id(), 2));
+            partials.push((0, prismatic, 2));
         }
-        let fields = ["value", "d_theta", "d_prismatic"];
-        (fields.map(|f| Some(f.to_owned())).to_vec(), partials)
+    }
+    if order == Order::Hessian {
+        partials.push((1, theta, 3));
+        if options.mutation != Some(Mutation::HessianObstacleCross) {
+            partials.push((1, prismatic, 4));
+        }
+        partials.extend([(2, theta, 4), (2, prismatic, 5)]);
+    }
+    let fields: &[&str] = match order {
+        Order::Value => &[],
+        Order::Gradient => &["value", "d_theta", "d_prismatic"],
+        Order::Hessian => &crate::hessian::OBSTACLE_SUM_FIELDS,
+    };
+    let outputs = if fields.is_empty() {
+        vec![None]
     } else {
-        (vec![None], Vec::new())
+        fields.iter().map(|f| Some((*f).to_owned())).collect()
     };
     let call = ExternalCall {
         callee: "obstacles".to_owned(),
@@ -104,13 +150,19 @@ fn obstacle_sum_call(pose: &Pose<Sym>, theta: Sym, gradient: bool, options: &Opt
 }
 
 /// The pose and obstacle fields, the inputs of the obstacle kernels.
-const POSE_FIELDS: [&str; 4] = ["cos", "sin", "base", "prismatic"];
-const OBSTACLE_FIELDS: [&str; 4] = ["ox", "oy", "ro", "beta"];
+pub(crate) const POSE_FIELDS: [&str; 4] = ["cos", "sin", "base", "prismatic"];
+pub(crate) const OBSTACLE_FIELDS: [&str; 4] = ["ox", "oy", "ro", "beta"];
 
 /// Traces one obstacle's `W` and `β/W`; with `gradient`, also `∂(β/W)/∂θ` and `∂(β/W)/∂R`.
 ///
 /// Outputs: `[W, β/W]`, or `[W, β/W, ∂/∂θ, ∂/∂R]`.
 pub fn trace_obstacle(coverage: Coverage, gradient: bool, options: &Options) -> Traced {
+    trace_obstacle_to(coverage, Order::of_gradient(gradient), options)
+}
+
+/// [`trace_obstacle`] up to `order`; with the Hessian, the outputs go on with `∂²/∂θ²`,
+/// `∂²/∂θ∂R` and `∂²/∂R²`.
+pub(crate) fn trace_obstacle_to(coverage: Coverage, order: Order, options: &Options) -> Traced {
     let (mut graph, (clearance, barrier, pose)) = Graph::trace(|| {
         let [cos, sin, base, prismatic] = POSE_FIELDS.map(Sym::input);
         let [ox, oy, ro, beta] = OBSTACLE_FIELDS.map(Sym::input);
@@ -126,26 +178,57 @@ pub fn trace_obstacle(coverage: Coverage, gradient: bool, options: &Options) -> 
         (clearance, barrier, pose)
     });
     let mut outputs = vec![clearance.id(), barrier.id()];
-    if gradient {
-        let wrt = [pose.cos.id(), pose.sin.id(), pose.prismatic.id()];
-        let partials = graph.gradient(barrier.id(), &wrt, options.clamp, None);
-        let [d_cos, d_sin, d_prismatic] = [partials[0], partials[1], partials[2]];
-        // cos and sin are inputs, so ∂/∂θ comes from the chain rule through them:
-        // ∂/∂θ = (∂cos/∂θ)·∂/∂cos + (∂sin/∂θ)·∂/∂sin = cos·∂/∂sin − sin·∂/∂cos.
-        let along_sin = graph.mul(pose.cos.id(), d_sin);
-        let along_cos = graph.mul(pose.sin.id(), d_cos);
-        let d_theta = if options.mutation == Some(Mutation::ObstacleThetaSinTerm) {
-            graph.neg(along_cos)
-        } else {
-            graph.sub(along_sin, along_cos)
-        };
+    if order >= Order::Gradient {
+        let [d_theta, d_prismatic] = pose_partials(
+            &mut graph,
+            &pose,
+            barrier.id(),
+            options.clamp,
+            options.mutation,
+        );
         outputs.extend([d_theta, d_prismatic]);
+        if order == Order::Hessian {
+            // The envelope rule holds for `W`, which the clamp minimises, not for its partials:
+            // the second pass takes the chain rule through the clamp (math.md).
+            let [theta_theta, theta_prismatic] =
+                pose_partials(&mut graph, &pose, d_theta, ClampRule::ChainRule, None);
+            let prismatic_prismatic = graph.gradient(
+                d_prismatic,
+                &[pose.prismatic.id()],
+                ClampRule::ChainRule,
+                None,
+            )[0];
+            outputs.extend([theta_theta, theta_prismatic, prismatic_prismatic]);
+        }
     }
     Traced { graph, outputs }
 }
 
+/// `[∂f/∂θ, ∂f/∂R]` of a function `f` of the pose. cos and sin are inputs, so `∂/∂θ` comes from
+/// the chain rule through them: `∂/∂θ = cos·∂/∂sin − sin·∂/∂cos`. The mutation
+/// `ObstacleThetaSinTerm` drops its first term.
+fn pose_partials(
+    graph: &mut Graph,
+    pose: &Pose<Sym>,
+    f: NodeId,
+    clamp: ClampRule,
+    mutation: Option<Mutation>,
+) -> [NodeId; 2] {
+    let wrt = [pose.cos.id(), pose.sin.id(), pose.prismatic.id()];
+    let partials = graph.gradient(f, &wrt, clamp, None);
+    let [d_cos, d_sin, d_prismatic] = [partials[0], partials[1], partials[2]];
+    let along_sin = graph.mul(pose.cos.id(), d_sin);
+    let along_cos = graph.mul(pose.sin.id(), d_cos);
+    let d_theta = if mutation == Some(Mutation::ObstacleThetaSinTerm) {
+        graph.neg(along_cos)
+    } else {
+        graph.sub(along_sin, along_cos)
+    };
+    [d_theta, d_prismatic]
+}
+
 /// `name` if the body reads that input, else `_`.
-fn pattern(graph: &Graph, body: &Body, name: &str) -> TokenStream {
+pub(crate) fn pattern(graph: &Graph, body: &Body, name: &str) -> TokenStream {
     let used = graph
         .input_index(name)
         .is_some_and(|index| body.used_inputs[index]);
@@ -158,7 +241,7 @@ fn pattern(graph: &Graph, body: &Body, name: &str) -> TokenStream {
 }
 
 /// `Struct { field, other: binding, unused: _ }`, shorthand where binding and field agree.
-fn struct_pattern(
+pub(crate) fn struct_pattern(
     graph: &Graph,
     body: &Body,
     type_name: &str,
@@ -177,7 +260,7 @@ fn struct_pattern(
     quote!(#type_name { #(#fields),* })
 }
 
-fn stats(name: String, body: &Body) -> KernelStats {
+pub(crate) fn stats(name: String, body: &Body) -> KernelStats {
     KernelStats {
         name,
         before_cse: body.tree,
@@ -185,13 +268,25 @@ fn stats(name: String, body: &Body) -> KernelStats {
     }
 }
 
+/// The name, doc, obstacle-sum type, result type and result expression of a kernel.
+pub(crate) type Signature = (String, String, TokenStream, TokenStream, TokenStream);
+
 /// `value_gradient_{n}` (with `gradient`) or `value_{n}`.
 pub fn link_function(
     n: usize,
     gradient: bool,
     options: &Options,
 ) -> Result<(TokenStream, KernelStats), Error> {
-    let traced = trace_links(n, gradient, options);
+    link_function_to(n, Order::of_gradient(gradient), options)
+}
+
+/// `value_{n}`, `value_gradient_{n}` or `value_gradient_hessian_{n}`, by `order`.
+pub(crate) fn link_function_to(
+    n: usize,
+    order: Order,
+    options: &Options,
+) -> Result<(TokenStream, KernelStats), Error> {
+    let traced = trace_links_to(n, order, options);
     let graph = &traced.graph;
     let body = emit_body(graph, &traced.outputs, options)?;
     let r_patterns = (0..n).map(|k| pattern(graph, &body, &format!("r_{k}")));
@@ -214,31 +309,7 @@ pub fn link_function(
     let statements = &body.statements;
     let outputs = &body.outputs;
     let n_literal = proc_macro2::Literal::usize_unsuffixed(n);
-    let (name, doc, sum_type, result_type, result) = if gradient {
-        let (value, d_theta, d_r) = (&outputs[0], &outputs[1], &outputs[2..]);
-        (
-            format!("value_gradient_{n}"),
-            format!(
-                " `L` and its gradient for {n} link(s); `obstacles` supplies the obstacle sum and \
-                 its partials at the pose (and may reject the state)."
-            ),
-            quote!(ObstacleSum<S>),
-            quote!(ValueGradient<#n_literal, S>),
-            quote!(ValueGradient { value: #value, d_theta: #d_theta, d_r: [#(#d_r),*] }),
-        )
-    } else {
-        let value = &outputs[0];
-        (
-            format!("value_{n}"),
-            format!(
-                " `L` for {n} link(s); `obstacles` supplies the obstacle sum at the pose (and may \
-                 reject the state)."
-            ),
-            quote!(S),
-            quote!(S),
-            quote!(#value),
-        )
-    };
+    let (name, doc, sum_type, result_type, result) = link_signature(n, order, outputs);
     let function_name = ident(&name);
     let tokens = quote! {
         #[doc = #doc]
@@ -261,13 +332,56 @@ pub fn link_function(
     Ok((tokens, stats(name, &body)))
 }
 
+/// The signature of the per-`n` kernel of `order`, around the body's `outputs`.
+fn link_signature(n: usize, order: Order, outputs: &[TokenStream]) -> Signature {
+    let n_literal = proc_macro2::Literal::usize_unsuffixed(n);
+    match order {
+        Order::Value => {
+            let value = &outputs[0];
+            (
+                format!("value_{n}"),
+                format!(
+                    " `L` for {n} link(s); `obstacles` supplies the obstacle sum at the pose (and \
+                     may reject the state)."
+                ),
+                quote!(S),
+                quote!(S),
+                quote!(#value),
+            )
+        }
+        Order::Gradient => {
+            let (value, d_theta, d_r) = (&outputs[0], &outputs[1], &outputs[2..]);
+            (
+                format!("value_gradient_{n}"),
+                format!(
+                    " `L` and its gradient for {n} link(s); `obstacles` supplies the obstacle sum \
+                     and its partials at the pose (and may reject the state)."
+                ),
+                quote!(ObstacleSum<S>),
+                quote!(ValueGradient<#n_literal, S>),
+                quote!(ValueGradient { value: #value, d_theta: #d_theta, d_r: [#(#d_r),*] }),
+            )
+        }
+        Order::Hessian => crate::hessian::link_signature(n, outputs),
+    }
+}
+
 /// `obstacle_{mode}` (with `gradient`) or `obstacle_value_{mode}`.
 pub fn obstacle_function(
     coverage: Coverage,
     gradient: bool,
     options: &Options,
 ) -> Result<(TokenStream, KernelStats), Error> {
-    let traced = trace_obstacle(coverage, gradient, options);
+    obstacle_function_to(coverage, Order::of_gradient(gradient), options)
+}
+
+/// `obstacle_value_{mode}`, `obstacle_{mode}` or `obstacle_hessian_{mode}`, by `order`.
+pub(crate) fn obstacle_function_to(
+    coverage: Coverage,
+    order: Order,
+    options: &Options,
+) -> Result<(TokenStream, KernelStats), Error> {
+    let traced = trace_obstacle_to(coverage, order, options);
     let graph = &traced.graph;
     let body = emit_body(graph, &traced.outputs, options)?;
     let pose_fields = POSE_FIELDS.map(|f| (f, f));
@@ -278,24 +392,26 @@ pub fn obstacle_function(
     let outputs = &body.outputs;
     let (clearance, value) = (&outputs[0], &outputs[1]);
     let mode = coverage.name();
-    let (name, doc, result_type, result) = if gradient {
-        let (d_theta, d_prismatic) = (&outputs[2], &outputs[3]);
-        (
-            format!("obstacle_{mode}"),
-            format!(
-                " One obstacle's `β/W` with its partials by θ and `R` (`{mode}` coverage); the \
+    let (name, doc, result_type, result) = match order {
+        Order::Hessian => crate::hessian::obstacle_signature(mode, outputs),
+        Order::Gradient => {
+            let (d_theta, d_prismatic) = (&outputs[2], &outputs[3]);
+            (
+                format!("obstacle_{mode}"),
+                format!(
+                    " One obstacle's `β/W` with its partials by θ and `R` (`{mode}` coverage); the \
                  caller checks `clearance > 0`."
-            ),
-            quote!(ObstacleTerm<S>),
-            quote!(ObstacleTerm {
-                clearance: #clearance,
-                value: #value,
-                d_theta: #d_theta,
-                d_prismatic: #d_prismatic,
-            }),
-        )
-    } else {
-        (
+                ),
+                quote!(ObstacleTerm<S>),
+                quote!(ObstacleTerm {
+                    clearance: #clearance,
+                    value: #value,
+                    d_theta: #d_theta,
+                    d_prismatic: #d_prismatic,
+                }),
+            )
+        }
+        Order::Value => (
             format!("obstacle_value_{mode}"),
             format!(
                 " One obstacle's `W` and `β/W` (`{mode}` coverage); the caller checks \
@@ -303,7 +419,7 @@ pub fn obstacle_function(
             ),
             quote!(ObstacleValue<S>),
             quote!(ObstacleValue { clearance: #clearance, value: #value }),
-        )
+        ),
     };
     let function_name = ident(&name);
     let tokens = quote! {

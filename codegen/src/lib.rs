@@ -18,6 +18,7 @@
 
 mod emit;
 mod graph;
+mod hessian;
 mod kernels;
 
 use core::fmt;
@@ -81,6 +82,9 @@ pub enum Mutation {
     FirstLinkBarrier,
     /// Drop the `cos θ·∂/∂sin θ` term of `∂/∂θ` in the obstacle kernels.
     ObstacleThetaSinTerm,
+    /// Drop `∂(∂(obstacle sum)/∂θ)/∂R`, one second-derivative term, in the per-`n` Hessian
+    /// kernels.
+    HessianObstacleCross,
 }
 
 impl Mutation {
@@ -90,6 +94,7 @@ impl Mutation {
             Mutation::ObstacleSumTheta => "obstacle-sum-theta",
             Mutation::FirstLinkBarrier => "first-link-barrier",
             Mutation::ObstacleThetaSinTerm => "obstacle-theta-sin-term",
+            Mutation::HessianObstacleCross => "hessian-obstacle-cross",
         }
     }
 }
@@ -372,6 +377,66 @@ pub fn dispatch(n_max: usize) -> Result<String, Error> {
         None,
         &[],
         kernels::dispatch_tokens(n_max),
+    )
+}
+
+fn hessian_parts(
+    n: usize,
+    options: &Options,
+) -> Result<(proc_macro2::TokenStream, Vec<KernelStats>), Error> {
+    if n == 0 {
+        return Err(Error::InvalidLinkCount(n));
+    }
+    let (tokens, stats) = kernels::link_function_to(n, kernels::Order::Hessian, options)?;
+    Ok((tokens, vec![stats]))
+}
+
+/// The source of `value_gradient_hessian_{n}`: `L`, its gradient and its Hessian's upper
+/// triangle, by differentiating the gradient graph once more (reverse over reverse).
+pub fn hessian_kernels(n: usize, options: &Options) -> Result<String, Error> {
+    let (tokens, stats) = hessian_parts(n, options)?;
+    render(&format!("Hessian, n = {n}"), Some(options), &stats, tokens)
+}
+
+/// The op counts of `value_gradient_hessian_{n}`.
+pub fn hessian_kernel_stats(n: usize, options: &Options) -> Result<Vec<KernelStats>, Error> {
+    hessian_parts(n, options).map(|(_, stats)| stats)
+}
+
+fn obstacle_hessian_parts(
+    options: &Options,
+) -> Result<(proc_macro2::TokenStream, Vec<KernelStats>), Error> {
+    let mut tokens = proc_macro2::TokenStream::new();
+    let mut stats = Vec::new();
+    for coverage in lbcs_model::Coverage::ALL {
+        let (kernel, kernel_stats) =
+            kernels::obstacle_function_to(coverage, kernels::Order::Hessian, options)?;
+        tokens.extend(kernel);
+        stats.push(kernel_stats);
+    }
+    tokens.extend(hessian::obstacle_dispatch());
+    Ok((tokens, stats))
+}
+
+/// The source of the obstacle Hessian kernels (both coverage modes) and `obstacle_hessian`.
+pub fn obstacle_hessian_kernels(options: &Options) -> Result<String, Error> {
+    let (tokens, stats) = obstacle_hessian_parts(options)?;
+    render("obstacle Hessian kernels", Some(options), &stats, tokens)
+}
+
+/// The op counts of the obstacle Hessian kernels.
+pub fn obstacle_hessian_kernel_stats(options: &Options) -> Result<Vec<KernelStats>, Error> {
+    obstacle_hessian_parts(options).map(|(_, stats)| stats)
+}
+
+/// The source of `HESSIAN_N_MAX` and `dispatch_value_gradient_hessian` for the Hessian kernels
+/// `1..=bound`.
+pub fn hessian_dispatch(bound: usize) -> Result<String, Error> {
+    render(
+        &format!("Hessian dispatch for n = 1..={bound}"),
+        None,
+        &[],
+        hessian::dispatch_tokens(bound),
     )
 }
 

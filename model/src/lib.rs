@@ -4,7 +4,8 @@
 //! [`Scalar`] trait, and used in three roles:
 //!
 //! * with `f64`, it is the reference value of `L`;
-//! * with num-dual's `Dual64` (feature `num-dual`), it is differentiated by forward-mode autodiff;
+//! * with num-dual's `Dual64` and `HyperDual64` (feature `num-dual`), it is differentiated by
+//!   forward-mode autodiff, to first and second order;
 //! * with `lbcs-codegen`'s symbolic scalar, it is traced into an expression graph, differentiated
 //!   symbolically, and emitted as closed-form Rust kernels at build time.
 //!
@@ -72,6 +73,31 @@ impl Scalar for num_dual::Dual64 {
         num_dual::DualNum::sin_cos(&self)
     }
     /// The chain rule through the clamp: the derivative is that of the branch taken.
+    #[inline(always)]
+    fn clamp_between(self, lower: Self, upper: Self) -> Self {
+        if self.re < lower.re {
+            lower
+        } else if self.re > upper.re {
+            upper
+        } else {
+            self
+        }
+    }
+}
+
+#[cfg(feature = "num-dual")]
+impl Scalar for num_dual::HyperDual64 {
+    #[inline(always)]
+    fn constant(value: f64) -> Self {
+        num_dual::HyperDual64::from_re(value)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        num_dual::DualNum::sin_cos(&self)
+    }
+    /// The chain rule through the clamp, to second order: the branch taken, with its first and
+    /// second derivatives (the clamp is piecewise linear, so a branch has no curvature of its
+    /// own).
     #[inline(always)]
     fn clamp_between(self, lower: Self, upper: Self) -> Self {
         if self.re < lower.re {
