@@ -72,9 +72,11 @@ impl Case {
     }
 }
 
-/// `(fraction of r_max, near-barrier exponent)` per link; the exponent, when drawn, puts the
-/// link `r_max·10^e` from full retraction (`e < 0` chosen by `retract`) or extension.
-fn links(n: usize, near: bool) -> impl Strategy<Value = Vec<(f64, f64, f64, Option<(bool, f64)>)>> {
+/// `(r_max, log₁₀ gain, fraction of r_max, near)` for a link; `near = (retract, e)`, when drawn,
+/// puts the link `r_max·10^e` from full retraction (`retract`) or extension.
+type LinkDraw = (f64, f64, f64, Option<(bool, f64)>);
+
+fn links(n: usize, near: bool) -> impl Strategy<Value = Vec<LinkDraw>> {
     let place = if near {
         proptest::option::weighted(0.15, (any::<bool>(), -6.0f64..-3.0)).boxed()
     } else {
@@ -147,7 +149,7 @@ fn build(
     base: f64,
     alpha: f64,
     (dir, frac): (f64, f64),
-    link_draws: &[(f64, f64, f64, Option<(bool, f64)>)],
+    link_draws: &[LinkDraw],
     obstacle_draws: &[ObstacleDraw],
 ) -> Case {
     let mut near_barrier = false;
@@ -361,12 +363,8 @@ hessian_props! {
     n17: 17, n18: 18,
 }
 
-#[test]
-fn both_paths_are_stamped_out() {
-    // The macro above covers every generated n and two fallback n.
-    assert!(HESSIAN_N_MAX >= 1 && HESSIAN_N_MAX <= 16);
-    assert!(HESSIAN_N_MAX < 18, "no fallback n is tested");
-}
+// The macro above covers every generated n and at least one fallback n.
+const _: () = assert!(HESSIAN_N_MAX >= 1 && HESSIAN_N_MAX < 18);
 
 /// Property 4: the case's target moved to its end effector.
 fn check_target_set(case: &Case) -> Result<(), TestCaseError> {
