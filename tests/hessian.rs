@@ -407,7 +407,9 @@ fn a_dropped_second_derivative_term_is_caught() {
             },
             TestRng::deterministic_rng(RngAlgorithm::ChaCha),
         );
-        runner.run(&cases(3, false, 1), |case| check(&case, &kernel(&case)))
+        runner
+            .run(&cases(3, false, 1), |case| check(&case, &kernel(&case)))
+            .map_err(|error| error.to_string())
     };
     let via = |generated: bool| {
         move |case: &Case| {
@@ -435,7 +437,7 @@ fn a_dropped_second_derivative_term_is_caught() {
     };
     run(&via(true)).expect("the real kernel passes the harness");
     let error = run(&via(false)).expect_err("the mutant is caught");
-    assert!(error.to_string().contains("vs num-dual"), "{error}");
+    assert!(error.contains("vs num-dual"), "{error}");
 }
 
 /// The strategy's cases reach every regime, both coverage modes and the near-barrier draws.
