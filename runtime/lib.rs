@@ -24,6 +24,7 @@
     reason = "`!(x > 0.0)` is the domain test that also rejects NaN"
 )]
 
+pub mod analysis;
 pub mod batch;
 mod builtin;
 mod controller;

@@ -1,0 +1,281 @@
+//! Critical points of `L`: where the closed loop can stop, found by Newton's method and told
+//! apart by the Hessian's eigenvalues.
+//!
+//! The controllers stop wherever `∇L = 0`. [`refine`] solves `∇L = 0` from a state by damped
+//! Newton, staying inside the domain; [`classify`] names what it found; [`verdict`] decides, for
+//! a state along a trajectory, whether the trajectory is settling into a verified local minimum
+//! and how fast.
+//!
+//! States are `z = (θ, r_1, …, r_n)`, as slices.
+//!
+//! Tolerances ([`Tolerances`]), scaled so that they do not depend on the scenario's units:
+//! * Newton has converged when a full (undamped) step is at most `step` times `max(1, ‖z‖∞)`:
+//!   Newton converges quadratically, so the error left is about the square of that step. A
+//!   gradient that is exactly zero has converged too, and so has one that no damped step can
+//!   decrease any more while it is at most `gradient · ‖∇²L‖max · max(1, ‖z‖∞)` (the rounding
+//!   floor of the gradient, whose terms are of the size of the Hessian times the state).
+//! * An eigenvalue `λ` counts as zero when `|λ| ≤ eigenvalue · ‖∇²L‖₂` (the largest `|λ|`):
+//!   rounding in the Hessian is relative to its norm.
+//! * The critical point is on the target set when the end effector is within `target · ρ` of the
+//!   target centre (`ρ = l + Σ r_k`, the arm's reach): there the attraction `H`, and so `L`,
+//!   vanishes.
+
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
+use crate::{DomainError, DynController, DynSecondOrder, Pose};
+
+/// The tolerances of [`refine`] and [`classify`] (see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerances {
+    /// A full Newton step below `step · max(1, ‖z‖∞)` ends the iteration.
+    pub step: f64,
+    /// When no step decreases `‖∇L‖` any more, a gradient below
+    /// `gradient · ‖∇²L‖max · max(1, ‖z‖∞)` (largest entry) has converged (to rounding).
+    pub gradient: f64,
+    /// Eigenvalues within `eigenvalue · ‖∇²L‖₂` of zero count as zero.
+    pub eigenvalue: f64,
+    /// An end effector within `target · ρ` of the target centre is on the target set.
+    pub target: f64,
+    /// Newton gives up after this many iterations.
+    pub max_iterations: usize,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances {
+            step: 1e-12,
+            gradient: 1e-12,
+            eigenvalue: 1e-9,
+            target: 1e-6,
+            max_iterations: 100,
+        }
+    }
+}
+
+/// What [`refine`] found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CriticalPoint {
+    /// The state `(θ, r_1, …, r_n)` where Newton stopped.
+    pub point: Vec<f64>,
+    /// `L` there.
+    pub value: f64,
+    /// `‖∇L‖₂` there.
+    pub gradient_norm: f64,
+    /// The Hessian's eigenvalues there, ascending.
+    pub eigenvalues: DVector<f64>,
+    /// The matching unit eigenvectors, as columns.
+    pub eigenvectors: DMatrix<f64>,
+    /// The Newton iterations taken.
+    pub iterations: usize,
+    /// Whether Newton converged (see [`Tolerances::step`]).
+    pub converged: bool,
+    /// The end effector's distance to the target centre, relative to the arm's reach.
+    pub relative_target_distance: f64,
+}
+
+/// The kind of a critical point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Class {
+    /// On the target set: `H = 0`, so `L = 0`, the global minimum.
+    Target,
+    /// Away from the target, the Hessian is positive definite: a strict local minimum, where the
+    /// controllers can be trapped.
+    LocalMinimum,
+    /// Some eigenvalues are negative: the flow leaves along those directions.
+    Saddle {
+        /// How many eigenvalues are negative.
+        unstable_directions: usize,
+    },
+    /// Away from the target, no eigenvalue is negative but one is zero within tolerance: second
+    /// order cannot tell.
+    Degenerate,
+    /// Newton did not converge: no critical point was found.
+    NotCritical,
+}
+
+/// `L`, `∇L` and `∇²L` at `z`.
+fn evaluate(controller: &DynController, z: &[f64]) -> Result<DynSecondOrder, DomainError> {
+    match z.split_first() {
+        Some((&theta, r)) => controller.hessian(theta, r),
+        None => Err(DomainError::LinkCount {
+            got: 0,
+            expected: controller.links(),
+        }),
+    }
+}
+
+/// The eigen-decomposition of a symmetric matrix, eigenvalues ascending.
+fn sorted_eigen(matrix: DMatrix<f64>) -> (DVector<f64>, DMatrix<f64>) {
+    let eigen = SymmetricEigen::new(matrix);
+    let mut order: Vec<usize> = (0..eigen.eigenvalues.len()).collect();
+    order.sort_by(|&i, &j| eigen.eigenvalues[i].total_cmp(&eigen.eigenvalues[j]));
+    let values = DVector::from_iterator(order.len(), order.iter().map(|&i| eigen.eigenvalues[i]));
+    let vectors = DMatrix::from_columns(
+        &order
+            .iter()
+            .map(|&i| eigen.eigenvectors.column(i).into_owned())
+            .collect::<Vec<_>>(),
+    );
+    (values, vectors)
+}
+
+/// The Newton step `−∇²L⁻¹ ∇L`, with every eigenvalue kept at least `floor` from zero (its sign
+/// kept), so that the step exists near singular Hessians and always decreases `‖∇L‖²`.
+fn newton_step(second: &DynSecondOrder, floor: f64) -> DVector<f64> {
+    let (values, vectors) = sorted_eigen(second.hessian.clone());
+    let along = vectors.transpose() * &second.gradient;
+    let scaled = DVector::from_iterator(
+        along.len(),
+        along.iter().zip(values.iter()).map(|(g, &l)| {
+            let l = if l < 0.0 { l.min(-floor) } else { l.max(floor) };
+            -g / l
+        }),
+    );
+    vectors * scaled
+}
+
+/// Solves `∇L = 0` from `state` by damped Newton (step halved until `‖∇L‖` decreases and the
+/// state stays in the domain), then takes the Hessian's eigen-decomposition there. Errors only
+/// when `state` itself is outside the domain.
+pub fn refine(
+    controller: &DynController,
+    state: &[f64],
+    tolerances: &Tolerances,
+) -> Result<CriticalPoint, DomainError> {
+    let mut z = state.to_vec();
+    let mut second = evaluate(controller, &z)?;
+    let mut converged = second.gradient.norm() == 0.0;
+    let mut iterations = 0;
+    while !converged && iterations < tolerances.max_iterations {
+        iterations += 1;
+        let norm = second.hessian.abs().max();
+        if norm == 0.0 {
+            break;
+        }
+        let step = newton_step(&second, norm * f64::EPSILON);
+        let mut accepted = None;
+        let mut damping = 1.0;
+        for _ in 0..40 {
+            let trial: Vec<f64> = z
+                .iter()
+                .zip(step.iter())
+                .map(|(z, d)| z + damping * d)
+                .collect();
+            if let Ok(next) = evaluate(controller, &trial)
+                && next.gradient.norm() < second.gradient.norm()
+            {
+                accepted = Some((trial, next));
+                break;
+            }
+            damping *= 0.5;
+        }
+        let size = z.iter().fold(1.0_f64, |m, z| m.max(z.abs()));
+        let Some((trial, next)) = accepted else {
+            converged = second.gradient.norm() <= tolerances.gradient * norm * size;
+            break;
+        };
+        converged = (damping == 1.0 && step.amax() <= tolerances.step * size)
+            || next.gradient.norm() == 0.0;
+        (z, second) = (trial, next);
+    }
+    let (eigenvalues, eigenvectors) = sorted_eigen(second.hessian.clone());
+    Ok(CriticalPoint {
+        relative_target_distance: relative_target_distance(controller, &z),
+        value: second.value,
+        gradient_norm: second.gradient.norm(),
+        point: z,
+        eigenvalues,
+        eigenvectors,
+        iterations,
+        converged,
+    })
+}
+
+/// `|end effector − target centre| / ρ` at `z`.
+fn relative_target_distance(controller: &DynController, z: &[f64]) -> f64 {
+    let globals = controller.model().globals;
+    let pose = Pose::new(z[0], globals.base, &z[1..]);
+    let (x, y) = pose.end_effector();
+    (x - globals.a).hypot(y - globals.b) / pose.reach()
+}
+
+/// The kind of the critical point (see [`Class`] and the tolerances in the module
+/// documentation). A saddle is a saddle even when some other eigenvalue is also near zero.
+pub fn classify(point: &CriticalPoint, tolerances: &Tolerances) -> Class {
+    if !point.converged {
+        return Class::NotCritical;
+    }
+    if point.relative_target_distance <= tolerances.target {
+        return Class::Target;
+    }
+    let zero = tolerances.eigenvalue * point.eigenvalues.amax();
+    let unstable_directions = point.eigenvalues.iter().filter(|l| **l < -zero).count();
+    if unstable_directions > 0 {
+        Class::Saddle {
+            unstable_directions,
+        }
+    } else if point.eigenvalues.iter().all(|l| *l > zero) {
+        Class::LocalMinimum
+    } else {
+        Class::Degenerate
+    }
+}
+
+/// The rates of the closed loop linearised at a critical point, `ż = −K ∇²L (z − z*)` with
+/// `K = diag(μ, φ_1, …, φ_n)`: the eigenvalues of `K·∇²L`, ascending. They are real, those of
+/// the symmetric `K^½ ∇²L K^½`, and all positive exactly when the Hessian is positive definite.
+pub fn linear_rates(controller: &DynController, hessian: &DMatrix<f64>) -> DVector<f64> {
+    let gains: Vec<f64> = std::iter::once(controller.mu())
+        .chain(controller.phi().iter().copied())
+        .map(f64::sqrt)
+        .collect();
+    let root = DMatrix::from_diagonal(&DVector::from_vec(gains));
+    sorted_eigen(&root * hessian * &root).0
+}
+
+/// The verdict on a state along a closed-loop trajectory (see [`verdict`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Verdict {
+    /// The critical point that Newton finds from the state.
+    pub critical: CriticalPoint,
+    /// Its kind.
+    pub class: Class,
+    /// The eigenvalues of `K·∇²L` at the critical point, ascending ([`linear_rates`]).
+    pub rates: DVector<f64>,
+    /// Whether the state is in the basin of a verified local minimum: see [`verdict`].
+    pub in_basin: bool,
+    /// For a local minimum, `1/(smallest rate)`: the time constant of the final approach.
+    pub time_constant: Option<f64>,
+}
+
+/// Refines and classifies from `state`, and tests whether the state is in the basin of a
+/// verified local minimum: Newton converges from the state to a [`Class::LocalMinimum`], the
+/// linearised flow contracts there (every eigenvalue of `K·∇²L` positive), and the Hessian at the
+/// state itself is positive definite, so that the state lies in the convex neighbourhood of the
+/// minimum rather than merely passing near it. A saddle never passes: the flow leaves it.
+///
+/// Errors only when `state` is outside the domain (or has the wrong length).
+pub fn verdict(
+    controller: &DynController,
+    state: &[f64],
+    tolerances: &Tolerances,
+) -> Result<Verdict, DomainError> {
+    let critical = refine(controller, state, tolerances)?;
+    let class = classify(&critical, tolerances);
+    let at_minimum = evaluate(controller, &critical.point)?;
+    let rates = linear_rates(controller, &at_minimum.hessian);
+    let contracts = rates.iter().all(|rate| *rate > 0.0);
+    let here = evaluate(controller, state)?;
+    let (local, _) = sorted_eigen(here.hessian);
+    let zero = tolerances.eigenvalue * local.amax();
+    let convex_here = local.iter().all(|l| *l > zero);
+    let in_basin = class == Class::LocalMinimum && contracts && convex_here;
+    let time_constant = (class == Class::LocalMinimum && contracts).then(|| 1.0 / rates[0]);
+    Ok(Verdict {
+        critical,
+        class,
+        rates,
+        in_basin,
+        time_constant,
+    })
+}

@@ -1,0 +1,148 @@
+//! `lbcs::analysis`: critical points of `L` found, classified and checked against an independent
+//! Newton solve.
+
+use approx::assert_abs_diff_eq;
+use lbcs::analysis::{self, Class, Tolerances};
+use lbcs::simulation::{Outcome, Settings, simulate};
+use lbcs::{DynController, Scenario, Target, builtin, model};
+use nalgebra::{DMatrix, DVector};
+use num_dual::HyperDual64;
+
+/// paper-rp3 with the target at bearing 45°, distance 6.6 from the base: the obstacle at
+/// (5.2, 2.1) blocks the sweep, and the arm stops in front of it.
+fn trapped() -> Scenario {
+    let mut scenario = builtin("paper-rp3").unwrap();
+    let bearing = std::f64::consts::FRAC_PI_4;
+    scenario.target = Target {
+        a: 6.6 * bearing.cos(),
+        b: 6.6 * bearing.sin(),
+        ..scenario.target
+    };
+    scenario
+}
+
+/// `∇L` and `∇²L` of the model itself by hyper-dual numbers (not through the runtime).
+fn model_derivatives(scenario: &Scenario, z: &[f64]) -> (DVector<f64>, DMatrix<f64>) {
+    let controller = DynController::new(scenario).unwrap();
+    let m = controller.model();
+    let h = HyperDual64::from_re;
+    let links: Vec<_> = m.links.iter().map(|l| l.map(h)).collect();
+    let obstacles: Vec<_> = m.obstacles.iter().map(|o| o.map(h)).collect();
+    let globals = m.globals.map(h);
+    let at = |i: usize, j: usize| {
+        let mut w: Vec<HyperDual64> = z.iter().copied().map(h).collect();
+        w[i].eps1 = 1.0;
+        w[j].eps2 = 1.0;
+        model::lyapunov(w[0], &w[1..], &links, &globals, &obstacles, m.coverage)
+    };
+    let gradient = DVector::from_fn(z.len(), |i, _| at(i, i).eps1);
+    let hessian = DMatrix::from_fn(z.len(), z.len(), |i, j| at(i, j).eps1eps2);
+    (gradient, hessian)
+}
+
+/// Plain Newton on the model's own derivatives, to a gradient at the rounding floor.
+fn independent_newton(scenario: &Scenario, start: &[f64]) -> Vec<f64> {
+    let mut z = DVector::from_column_slice(start);
+    for _ in 0..50 {
+        let (g, hessian) = model_derivatives(scenario, z.as_slice());
+        let step = hessian.lu().solve(&g).expect("a regular Hessian");
+        z -= &step;
+        if step.amax() < 1e-15 * z.amax() {
+            break;
+        }
+    }
+    z.as_slice().to_vec()
+}
+
+#[test]
+fn the_trapped_run_ends_at_a_verified_local_minimum() {
+    let scenario = trapped();
+    let run = simulate(&scenario, &Settings::default()).unwrap();
+    assert!(
+        matches!(run.outcome, Outcome::LocalMinimum { .. }),
+        "{}",
+        run.outcome
+    );
+    let end = &run.summary.final_state;
+    let state: Vec<f64> = std::iter::once(end.theta).chain(end.r.clone()).collect();
+    let controller = DynController::new(&scenario).unwrap();
+    let verdict = analysis::verdict(&controller, &state, &Tolerances::default()).unwrap();
+    assert_eq!(verdict.class, Class::LocalMinimum, "{verdict:?}");
+    assert!(verdict.in_basin, "{verdict:?}");
+    assert!(verdict.critical.value > 0.0);
+    assert!(verdict.critical.eigenvalues.iter().all(|l| *l > 0.0));
+    assert!(verdict.rates.iter().all(|l| *l > 0.0));
+    let time_constant = verdict.time_constant.unwrap();
+    assert_abs_diff_eq!(time_constant, 1.0 / verdict.rates[0]);
+    let exact = independent_newton(&scenario, &verdict.critical.point);
+    for (got, want) in verdict.critical.point.iter().zip(&exact) {
+        assert_abs_diff_eq!(*got, *want, epsilon = 1e-9);
+    }
+}
+
+/// paper-rp3's arm pointing away from the target, links short.
+fn away(scenario: &Scenario) -> Vec<f64> {
+    let bearing = scenario.target.b.atan2(scenario.target.a);
+    vec![bearing + std::f64::consts::PI, 0.3, 0.3, 0.3]
+}
+
+#[test]
+fn pointing_away_from_the_target_is_a_saddle() {
+    let scenario = builtin("paper-rp3").unwrap();
+    let controller = DynController::new(&scenario).unwrap();
+    let point = analysis::refine(&controller, &away(&scenario), &Tolerances::default()).unwrap();
+    assert!(point.converged, "{point:?}");
+    assert_eq!(
+        analysis::classify(&point, &Tolerances::default()),
+        Class::Saddle {
+            unstable_directions: 1
+        },
+        "{point:?}"
+    );
+    assert!(point.eigenvalues[0] < 0.0 && point.eigenvalues[1] > 0.0);
+    // The unstable direction is the base rotation.
+    assert!(point.eigenvectors[(0, 0)].abs() > 0.99, "{point:?}");
+    let verdict = analysis::verdict(&controller, &away(&scenario), &Tolerances::default()).unwrap();
+    assert!(!verdict.in_basin && verdict.time_constant.is_none());
+}
+
+#[test]
+fn the_arrival_state_refines_to_the_target_set() {
+    let scenario = builtin("paper-rp3").unwrap();
+    let run = simulate(&scenario, &Settings::default()).unwrap();
+    let end = &run.summary.final_state;
+    let state: Vec<f64> = std::iter::once(end.theta).chain(end.r.clone()).collect();
+    let controller = DynController::new(&scenario).unwrap();
+    let point = analysis::refine(&controller, &state, &Tolerances::default()).unwrap();
+    assert_eq!(
+        analysis::classify(&point, &Tolerances::default()),
+        Class::Target,
+        "{point:?}"
+    );
+    assert!(point.value < 1e-20, "{point:?}");
+}
+
+#[test]
+fn a_state_outside_the_domain_is_an_error() {
+    let scenario = builtin("paper-rp3").unwrap();
+    let controller = DynController::new(&scenario).unwrap();
+    let error = analysis::refine(&controller, &[0.0, 0.7, 0.6, 2.6], &Tolerances::default());
+    assert!(matches!(
+        error,
+        Err(lbcs::DomainError::Extension { link: 2, .. })
+    ));
+    assert!(analysis::refine(&controller, &[0.0, 0.7], &Tolerances::default()).is_err());
+}
+
+#[test]
+fn newton_that_cannot_converge_is_not_critical() {
+    let scenario = builtin("paper-rp3").unwrap();
+    let controller = DynController::new(&scenario).unwrap();
+    let tolerances = Tolerances {
+        max_iterations: 1,
+        ..Tolerances::default()
+    };
+    let point = analysis::refine(&controller, &[0.0, 0.7, 0.6, 0.5], &tolerances).unwrap();
+    assert!(!point.converged);
+    assert_eq!(analysis::classify(&point, &tolerances), Class::NotCritical);
+}
