@@ -2,6 +2,7 @@
 //! a state, validate scenario files and print the build-time generated kernels.
 #![forbid(unsafe_code)]
 
+mod analyze;
 mod commands;
 mod error;
 mod eval;
@@ -43,6 +44,11 @@ enum Command {
         after_help = "Examples:\n  lbcs eval my.toml                          # at the scenario's initial state\n  lbcs eval my.toml --theta 0.3 --r 1,1.2,0.8\n  echo '{\"theta\":0.3,\"r\":[1,1.2,0.8]}' | lbcs eval my.toml --stdin"
     )]
     Eval(EvalArgs),
+    /// Find the critical point of L that Newton reaches from a state, and classify it.
+    #[command(
+        after_help = "Examples:\n  lbcs analyze my.toml                       # from the end of a simulation run\n  lbcs analyze --builtin paper-rp3 --at-start\n  lbcs analyze my.toml --theta 3.9 --r 0.3,0.3,0.3 --json"
+    )]
+    Analyze(AnalyzeArgs),
     /// Print the generated kernel source exactly as build.rs produces it.
     #[command(
         after_help = "Examples:\n  lbcs codegen --n 3\n  lbcs codegen --n 4 --stats\n  lbcs codegen --obstacles"
@@ -137,6 +143,29 @@ struct EvalArgs {
 }
 
 #[derive(Debug, Args)]
+struct AnalyzeArgs {
+    #[command(flatten)]
+    source: SourceArgs,
+    /// θ of the start (default: the end of a simulation run; with --r alone, the initial θ).
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "at_start")]
+    theta: Option<f64>,
+    /// r_k of the start, comma-separated (default as for --theta).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        conflicts_with = "at_start"
+    )]
+    r: Option<Vec<f64>>,
+    /// Start from the scenario's initial state instead of the end of a run.
+    #[arg(long)]
+    at_start: bool,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
 struct CodegenArgs {
     /// The number of prismatic links.
     #[arg(long, short, required_unless_present = "obstacles")]
@@ -194,6 +223,19 @@ fn main() -> ExitCode {
             false,
         )
         .and_then(|loaded| eval::run(&loaded, args.theta, args.r, args.stdin)),
+        Command::Analyze(args) => source::load(
+            args.source.file.as_deref(),
+            args.source.builtin.as_deref(),
+            false,
+        )
+        .and_then(|loaded| {
+            let start = match (args.at_start, args.theta, args.r) {
+                (true, ..) => analyze::Start::Initial,
+                (false, None, None) => analyze::Start::EndOfRun,
+                (false, theta, r) => analyze::Start::State { theta, r },
+            };
+            analyze::run(&loaded, start, args.json)
+        }),
         Command::Codegen(args) => commands::codegen(args.n, args.stats, args.obstacles),
         Command::Scenarios(args) => commands::scenarios(args.show.as_deref()),
         Command::Check(args) => {

@@ -1,0 +1,180 @@
+//! `lbcs analyze`: the critical point of `L` that Newton finds from a state, its kind, the
+//! Hessian's eigenvalues and, for a local minimum, the time constant of the final approach.
+
+use std::process::ExitCode;
+
+use lbcs::DynController;
+use lbcs::analysis::{self, Class, Tolerances, Verdict};
+use serde::Serialize;
+
+use crate::SimulationOverrides;
+use crate::error::{CliError, Result};
+use crate::source::Loaded;
+
+/// Where the refinement starts.
+#[derive(Debug)]
+pub enum Start {
+    /// The given state (a missing half from the scenario's initial state).
+    State {
+        /// θ, or the initial θ.
+        theta: Option<f64>,
+        /// `r_k`, or the initial r.
+        r: Option<Vec<f64>>,
+    },
+    /// The scenario's initial state.
+    Initial,
+    /// The end state of a simulation with the scenario's `[simulation]` settings.
+    EndOfRun,
+}
+
+/// The JSON report.
+#[derive(Debug, Serialize)]
+struct Report {
+    /// Where Newton started: `(θ, r_1, …)`.
+    start: Vec<f64>,
+    /// `"target"`, `"local-minimum"`, `"saddle"`, `"degenerate"` or `"not-critical"`.
+    class: &'static str,
+    /// For a saddle, the number of negative eigenvalues.
+    unstable_directions: Option<usize>,
+    theta: f64,
+    r: Vec<f64>,
+    #[serde(rename = "L")]
+    value: f64,
+    gradient_norm: f64,
+    /// The Hessian's eigenvalues, ascending.
+    eigenvalues: Vec<f64>,
+    /// The eigenvectors, one per eigenvalue, in the coordinates `(θ, r_1, …)`.
+    eigenvectors: Vec<Vec<f64>>,
+    /// The eigenvalues of `K·∇²L`, `K = diag(μ, φ_k)`: the rates of the linearised closed loop.
+    rates: Vec<f64>,
+    /// For a local minimum, `1/(smallest rate)`.
+    time_constant: Option<f64>,
+    /// Whether the start lies in the basin of the local minimum (see `lbcs::analysis::verdict`).
+    start_in_basin: bool,
+    iterations: usize,
+    converged: bool,
+}
+
+fn class_name(class: Class) -> (&'static str, Option<usize>) {
+    match class {
+        Class::Target => ("target", None),
+        Class::LocalMinimum => ("local-minimum", None),
+        Class::Saddle {
+            unstable_directions,
+        } => ("saddle", Some(unstable_directions)),
+        Class::Degenerate => ("degenerate", None),
+        Class::NotCritical => ("not-critical", None),
+    }
+}
+
+/// The state to start from.
+fn start_state(loaded: &Loaded, start: Start) -> Result<Vec<f64>> {
+    let initial = &loaded.scenario.initial;
+    let (theta, r) = match start {
+        Start::State { theta, r } => (
+            theta.unwrap_or(initial.theta),
+            r.unwrap_or_else(|| initial.r.clone()),
+        ),
+        Start::Initial => (initial.theta, initial.r.clone()),
+        Start::EndOfRun => {
+            let settings =
+                crate::simulate::settings(&loaded.simulation, &SimulationOverrides::default())?;
+            let run = lbcs::simulation::simulate(&loaded.scenario, &settings)
+                .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
+            let end = run.summary.final_state;
+            (end.theta, end.r)
+        }
+    };
+    Ok(std::iter::once(theta).chain(r).collect())
+}
+
+/// Runs `lbcs analyze`.
+pub fn run(loaded: &Loaded, start: Start, json: bool) -> Result<ExitCode> {
+    let report = loaded.validate()?;
+    loaded.warn(&report);
+    let controller = DynController::new(&loaded.scenario)
+        .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
+    let state = start_state(loaded, start)?;
+    let verdict = analysis::verdict(&controller, &state, &Tolerances::default()).map_err(|e| {
+        CliError::input(format!(
+            "the state θ = {}, r = {:?} is outside the domain: {e}",
+            state[0],
+            &state[1..]
+        ))
+    })?;
+    let report = to_report(state, &verdict);
+    if json {
+        let text = serde_json::to_string_pretty(&report)
+            .map_err(|e| CliError::internal(format!("cannot write JSON: {e}")))?;
+        println!("{text}");
+    } else {
+        print_text(&report);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn to_report(start: Vec<f64>, verdict: &Verdict) -> Report {
+    let critical = &verdict.critical;
+    let (class, unstable_directions) = class_name(verdict.class);
+    Report {
+        start,
+        class,
+        unstable_directions,
+        theta: critical.point[0],
+        r: critical.point[1..].to_vec(),
+        value: critical.value,
+        gradient_norm: critical.gradient_norm,
+        eigenvalues: critical.eigenvalues.iter().copied().collect(),
+        eigenvectors: critical
+            .eigenvectors
+            .column_iter()
+            .map(|column| column.iter().copied().collect())
+            .collect(),
+        rates: verdict.rates.iter().copied().collect(),
+        time_constant: verdict.time_constant,
+        start_in_basin: verdict.in_basin,
+        iterations: critical.iterations,
+        converged: critical.converged,
+    }
+}
+
+fn print_text(report: &Report) {
+    let kind = match report.unstable_directions {
+        Some(k) => format!(
+            "{} ({k} unstable direction{})",
+            report.class,
+            if k == 1 { "" } else { "s" }
+        ),
+        None => report.class.to_string(),
+    };
+    println!("critical point: {kind}");
+    println!("  θ = {:.12}, r = {:.12?}", report.theta, report.r);
+    println!(
+        "  L = {:.6e}, |∇L| = {:.3e}",
+        report.value, report.gradient_norm
+    );
+    println!(
+        "  Newton: {} iterations, {}",
+        report.iterations,
+        if report.converged {
+            "converged"
+        } else {
+            "did not converge"
+        }
+    );
+    println!("  eigenvalues of ∇²L: {}", scientific(&report.eigenvalues));
+    println!("  rates of K·∇²L:     {}", scientific(&report.rates));
+    if let Some(time_constant) = report.time_constant {
+        println!("  time constant of the approach: {time_constant:.6e}");
+        println!(
+            "  the start is {}in its basin",
+            if report.start_in_basin { "" } else { "not " }
+        );
+    }
+}
+
+/// `[a, b, …]` with each number in scientific notation.
+fn scientific(values: &[f64]) -> String {
+    let items: Vec<String> = values.iter().map(|v| format!("{v:.6e}")).collect();
+    format!("[{}]", items.join(", "))
+}

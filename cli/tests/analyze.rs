@@ -1,0 +1,189 @@
+//! `lbcs analyze`: a saddle, a local minimum checked against an independent Newton solve, a
+//! target, and the errors.
+
+use std::path::PathBuf;
+use std::process::{Command, Output, Stdio};
+
+use approx::assert_abs_diff_eq;
+use lbcs::{DynController, Model};
+use nalgebra::{DMatrix, DVector};
+use serde_json::Value;
+
+fn lbcs(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lbcs"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("run lbcs")
+}
+
+#[track_caller]
+fn succeed(args: &[&str]) -> String {
+    let output = lbcs(args);
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "stdout:\n{stdout}\nstderr:\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    stdout
+}
+
+fn json(args: &[&str]) -> Value {
+    serde_json::from_str(&succeed(args)).expect("JSON out")
+}
+
+fn numbers(value: &Value) -> Vec<f64> {
+    value
+        .as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| x.as_f64().expect("a number"))
+        .collect()
+}
+
+/// paper-rp3 as printed by `lbcs scenarios --show`, with the target moved to bearing 45°,
+/// distance 6.6 from the base: the obstacle at (5.2, 2.1) stops the arm's sweep.
+fn trapped_file() -> PathBuf {
+    let text = succeed(&["scenarios", "--show", "paper-rp3"]);
+    let along = 6.6 * std::f64::consts::FRAC_PI_4.cos();
+    let moved = text
+        .replace("a = 3.5\n", &format!("a = {along:?}\n"))
+        .replace("b = 3.5\n", &format!("b = {along:?}\n"));
+    assert_ne!(moved, text, "the target lines were found");
+    let dir = std::env::temp_dir().join(format!("lbcs-analyze-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("trapped.toml");
+    std::fs::write(&path, moved).unwrap();
+    path
+}
+
+/// Newton on `∇L = 0` with the library's num-dual gradient (`lbcs::reference`) and a
+/// central-difference Jacobian of it: independent of the generated Hessian and of
+/// `lbcs::analysis`. Stops when the step is at rounding level.
+fn independent_newton(model: &Model<'_>, start: &[f64]) -> Vec<f64> {
+    let gradient = |z: &[f64]| {
+        let (_, d_theta, d_r) = lbcs::reference::value_gradient(model, z[0], &z[1..]).unwrap();
+        DVector::from_iterator(z.len(), std::iter::once(d_theta).chain(d_r))
+    };
+    let mut z = DVector::from_column_slice(start);
+    for _ in 0..50 {
+        let m = z.len();
+        let h = 1e-6;
+        let jacobian = DMatrix::from_fn(m, m, |i, j| {
+            let (mut plus, mut minus) = (z.clone(), z.clone());
+            plus[j] += h;
+            minus[j] -= h;
+            (gradient(plus.as_slice())[i] - gradient(minus.as_slice())[i]) / (2.0 * h)
+        });
+        let step = jacobian.lu().solve(&gradient(z.as_slice())).unwrap();
+        z -= &step;
+        if step.amax() < 1e-15 {
+            break;
+        }
+    }
+    z.as_slice().to_vec()
+}
+
+#[test]
+fn pointing_away_with_short_links_is_a_saddle() {
+    let away = (3.5f64).atan2(3.5) + std::f64::consts::PI;
+    let theta = format!("{away}");
+    let args = [
+        "analyze",
+        "--builtin",
+        "paper-rp3",
+        "--theta",
+        &theta,
+        "--r",
+        "0.3,0.3,0.3",
+    ];
+    let report = json(&[&args[..], &["--json"]].concat());
+    assert_eq!(report["class"], "saddle", "{report}");
+    assert_eq!(report["unstable_directions"], 1);
+    let eigenvalues = numbers(&report["eigenvalues"]);
+    assert_eq!(
+        eigenvalues.iter().filter(|l| **l < 0.0).count(),
+        1,
+        "{eigenvalues:?}"
+    );
+    assert!(report["time_constant"].is_null());
+    assert_eq!(report["start_in_basin"], false);
+    let text = succeed(&args);
+    assert!(text.contains("saddle (1 unstable direction)"), "{text}");
+    assert!(!text.contains("time constant"), "{text}");
+}
+
+#[test]
+fn the_trapped_scenario_ends_at_a_verified_local_minimum() {
+    let file = trapped_file();
+    let file = file.to_str().unwrap();
+    // By default Newton starts from the end of a simulation run.
+    let report = json(&["analyze", file, "--json"]);
+    assert_eq!(report["class"], "local-minimum", "{report}");
+    assert_eq!(report["converged"], true);
+    assert!(report["L"].as_f64().unwrap() > 0.0);
+    let eigenvalues = numbers(&report["eigenvalues"]);
+    assert!(eigenvalues.iter().all(|l| *l > 0.0), "{eigenvalues:?}");
+    let rates = numbers(&report["rates"]);
+    let time_constant = report["time_constant"].as_f64().unwrap();
+    assert_abs_diff_eq!(
+        time_constant,
+        1.0 / rates[0],
+        epsilon = 1e-6 * time_constant
+    );
+    assert_eq!(report["start_in_basin"], true);
+
+    let point: Vec<f64> = std::iter::once(report["theta"].as_f64().unwrap())
+        .chain(numbers(&report["r"]))
+        .collect();
+    let loaded = lbcs::builtin("paper-rp3").unwrap();
+    let along = 6.6 * std::f64::consts::FRAC_PI_4.cos();
+    let scenario = lbcs::Scenario {
+        target: lbcs::Target {
+            a: along,
+            b: along,
+            ..loaded.target
+        },
+        ..loaded
+    };
+    let controller = DynController::new(&scenario).unwrap();
+    let exact = independent_newton(&controller.model(), &point);
+    for (got, want) in point.iter().zip(&exact) {
+        assert_abs_diff_eq!(*got, *want, epsilon = 1e-9);
+    }
+    let text = succeed(&["analyze", file]);
+    assert!(text.contains("critical point: local-minimum"), "{text}");
+    assert!(text.contains("time constant of the approach"), "{text}");
+}
+
+#[test]
+fn paper_rp3_reaches_the_target_set_and_starts_away_from_any_critical_point() {
+    let report = json(&["analyze", "--builtin", "paper-rp3", "--json"]);
+    assert_eq!(report["class"], "target", "{report}");
+    assert!(report["L"].as_f64().unwrap() < 1e-20);
+    let at_start = json(&["analyze", "--builtin", "paper-rp3", "--at-start", "--json"]);
+    let start = numbers(&at_start["start"]);
+    assert_eq!(start, vec![0.0, 0.7, 0.6, 0.5]);
+}
+
+#[test]
+fn a_start_outside_the_domain_is_an_input_error() {
+    let output = lbcs(&["analyze", "--builtin", "paper-rp3", "--r", "0.7,0.6,2.6"]);
+    assert_eq!(output.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("link 2") && stderr.contains("extension barrier"),
+        "{stderr}"
+    );
+    let output = lbcs(&[
+        "analyze",
+        "--builtin",
+        "paper-rp3",
+        "--at-start",
+        "--theta",
+        "1",
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+}
