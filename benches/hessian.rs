@@ -34,7 +34,9 @@ fn bench_n<const N: usize>(c: &mut Criterion) {
     };
     let controller = Controller::<N>::from_model(&model, 1e-3, &[2e-4; N]).expect("valid");
     let (theta, r) = (0.3, [0.6; N]);
-    controller.hessian(theta, &r).expect("a state in the domain");
+    controller
+        .hessian(theta, &r)
+        .expect("a state in the domain");
 
     let mut group = c.benchmark_group(format!("hessian/n{N}"));
     group.bench_function("value_gradient", |b| {

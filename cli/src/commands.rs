@@ -7,31 +7,33 @@ use crate::error::{CliError, Result};
 use crate::source;
 
 /// `lbcs codegen`: the kernel source on stdout, exactly as `build.rs` writes it; `--stats` appends
-/// the op counts as comments, so that the output stays a Rust file.
-pub fn codegen(n: Option<usize>, stats: bool, obstacles: bool) -> Result<ExitCode> {
+/// the op counts as comments, so that the output stays a Rust file; `--hessian` prints the
+/// Hessian kernels instead.
+pub fn codegen(n: Option<usize>, stats: bool, obstacles: bool, hessian: bool) -> Result<ExitCode> {
     let failed_env = |e: lbcs_codegen::Error| CliError::input(e.to_string());
     let options = lbcs_codegen::Options::from_env().map_err(failed_env)?;
     let failed =
         |e: lbcs_codegen::Error| CliError::input(format!("cannot generate the kernels: {e}"));
-    let (source, kernel_stats) = match (obstacles, n) {
-        (true, _) => (
-            lbcs_codegen::obstacle_kernels(&options).map_err(failed)?,
-            if stats {
-                lbcs_codegen::obstacle_kernel_stats(&options).map_err(failed)?
-            } else {
-                Vec::new()
-            },
+    let (source, kernel_stats) = match (obstacles, n, hessian) {
+        (true, _, false) => (
+            lbcs_codegen::obstacle_kernels(&options),
+            lbcs_codegen::obstacle_kernel_stats(&options),
         ),
-        (false, Some(n)) => (
-            lbcs_codegen::link_kernels(n, &options).map_err(failed)?,
-            if stats {
-                lbcs_codegen::link_kernel_stats(n, &options).map_err(failed)?
-            } else {
-                Vec::new()
-            },
+        (true, _, true) => (
+            lbcs_codegen::obstacle_hessian_kernels(&options),
+            lbcs_codegen::obstacle_hessian_kernel_stats(&options),
         ),
-        (false, None) => return Err(CliError::usage("give --n N or --obstacles")),
+        (false, Some(n), false) => (
+            lbcs_codegen::link_kernels(n, &options),
+            lbcs_codegen::link_kernel_stats(n, &options),
+        ),
+        (false, Some(n), true) => (
+            lbcs_codegen::hessian_kernels(n, &options),
+            lbcs_codegen::hessian_kernel_stats(n, &options),
+        ),
+        (false, None, _) => return Err(CliError::usage("give --n N or --obstacles")),
     };
+    let (source, kernel_stats) = (source.map_err(failed)?, kernel_stats.map_err(failed)?);
     print!("{source}");
     if stats {
         println!("\n// Op counts (lbcs codegen --stats):");

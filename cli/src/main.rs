@@ -51,7 +51,7 @@ enum Command {
     Analyze(AnalyzeArgs),
     /// Print the generated kernel source exactly as build.rs produces it.
     #[command(
-        after_help = "Examples:\n  lbcs codegen --n 3\n  lbcs codegen --n 4 --stats\n  lbcs codegen --obstacles"
+        after_help = "Examples:\n  lbcs codegen --n 3\n  lbcs codegen --n 4 --stats\n  lbcs codegen --obstacles\n  lbcs codegen --n 3 --hessian"
     )]
     Codegen(CodegenArgs),
     /// List the built-in scenarios, or print one as a scenario file.
@@ -176,6 +176,9 @@ struct CodegenArgs {
     /// Print the obstacle kernels instead (both coverage modes).
     #[arg(long, conflicts_with = "n")]
     obstacles: bool,
+    /// Print the Hessian kernels (value, gradient and Hessian) instead.
+    #[arg(long)]
+    hessian: bool,
 }
 
 #[derive(Debug, Args)]
@@ -236,7 +239,9 @@ fn main() -> ExitCode {
             };
             analyze::run(&loaded, start, args.json)
         }),
-        Command::Codegen(args) => commands::codegen(args.n, args.stats, args.obstacles),
+        Command::Codegen(args) => {
+            commands::codegen(args.n, args.stats, args.obstacles, args.hessian)
+        }
         Command::Scenarios(args) => commands::scenarios(args.show.as_deref()),
         Command::Check(args) => {
             commands::check(args.source.file.as_deref(), args.source.builtin.as_deref())
