@@ -193,3 +193,91 @@ pub(crate) fn dispatch_tokens(bound: usize) -> TokenStream {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use lbcs_model::Coverage;
+
+    use super::triangle_index;
+    use crate::kernels::{Order, trace_obstacle_to};
+    use crate::{Error, Options};
+
+    #[test]
+    fn the_triangle_is_enumerated_row_by_row() {
+        let m = 4;
+        let mut next = 0;
+        for i in 0..m {
+            for j in i..m {
+                assert_eq!(triangle_index(m, i, j), next);
+                assert_eq!(triangle_index(m, j, i), next);
+                next += 1;
+            }
+        }
+    }
+
+    /// The obstacle Hessian, interpreted, against central differences of the interpreted
+    /// gradient, in each closest-point regime: the second pass must take the chain rule through
+    /// the clamp (in the interior the path through the projection matters).
+    #[test]
+    fn obstacle_second_partials_match_differences_of_the_first_in_every_regime() {
+        let traced = trace_obstacle_to(Coverage::Prismatic, Order::Hessian, &Options::default());
+        let graph = &traced.graph;
+        let eval = |theta: f64, prismatic: f64, ox: f64, oy: f64| {
+            let (sin, cos) = theta.sin_cos();
+            let mut inputs = vec![0.0; graph.input_names().len()];
+            for (name, value) in [
+                ("cos", cos),
+                ("sin", sin),
+                ("base", 1.0),
+                ("prismatic", prismatic),
+                ("ox", ox),
+                ("oy", oy),
+                ("ro", 0.3),
+                ("beta", 0.1),
+            ] {
+                if let Some(index) = graph.input_index(name) {
+                    inputs[index] = value;
+                }
+            }
+            let values = graph.eval_all(&inputs, &mut |_, _| Vec::new());
+            traced
+                .outputs
+                .iter()
+                .map(|o| values[o.index()])
+                .collect::<Vec<_>>()
+        };
+        // Interior (foot of the perpendicular on the segment), beyond the end, behind the start.
+        for (ox, oy) in [(1.8, 0.9), (3.5, 0.4), (0.2, -0.9)] {
+            let (theta, prismatic, h) = (0.1, 1.5, 1e-5);
+            let at = eval(theta, prismatic, ox, oy);
+            let by_theta = |s: f64| eval(theta + s, prismatic, ox, oy);
+            let by_prismatic = |s: f64| eval(theta, prismatic + s, ox, oy);
+            let difference =
+                |f: &dyn Fn(f64) -> Vec<f64>, k: usize| (f(h)[k] - f(-h)[k]) / (2.0 * h);
+            let expected = [
+                difference(&by_theta, 2),
+                difference(&by_prismatic, 2),
+                difference(&by_prismatic, 3),
+            ];
+            for (got, want) in at[4..].iter().zip(expected) {
+                assert!(
+                    (got - want).abs() <= 1e-6 * want.abs().max(1.0),
+                    "obstacle at ({ox}, {oy}): {got} vs {want}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn hessian_kernels_are_deterministic_and_need_a_link() {
+        let options = Options::default();
+        assert_eq!(
+            crate::hessian_kernels(0, &options),
+            Err(Error::InvalidLinkCount(0))
+        );
+        let once = crate::hessian_kernels(2, &options).unwrap();
+        assert_eq!(once, crate::hessian_kernels(2, &options).unwrap());
+        assert!(once.contains("pub fn value_gradient_hessian_2<S: Real, E>"));
+        syn::parse_file(&once).expect("parses");
+    }
+}
