@@ -127,3 +127,35 @@ fn an_integrator_step_does_not_allocate() {
         assert_eq!(run_with(10), run_with(300), "{integrator:?}");
     }
 }
+
+#[test]
+fn a_fixed_n_hessian_does_not_allocate_generated_or_fallback() {
+    let controller = Controller::<4>::new(&builtin("paper-rp4").unwrap()).unwrap();
+    let fallback_links = [lbcs::Link {
+        r_max: 1.0,
+        gamma: 1e-3,
+        upsilon: 1e-3,
+    }; 20];
+    let globals = lbcs::Globals {
+        base: 1.0,
+        alpha: 0.5,
+        a: 8.0,
+        b: 3.0,
+    };
+    let model = lbcs::Model {
+        links: &fallback_links,
+        globals: &globals,
+        obstacles: &[],
+        coverage: lbcs::Coverage::Prismatic,
+    };
+    let fallback = Controller::<20>::from_model(&model, 1e-3, &[2e-4; 20]).unwrap();
+    assert!(lbcs::kernels::HESSIAN_N_MAX < 20);
+    let count = allocations_in(|| {
+        for k in 0..10 {
+            let theta = 0.002 * k as f64;
+            std::hint::black_box(controller.hessian(theta, &[0.7, 0.6, 0.5, 0.4]).unwrap());
+            std::hint::black_box(fallback.hessian(theta, &[0.5; 20]).unwrap());
+        }
+    });
+    assert_eq!(count, 0);
+}
