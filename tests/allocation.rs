@@ -149,7 +149,7 @@ fn a_fixed_n_hessian_does_not_allocate_generated_or_fallback() {
         coverage: lbcs::Coverage::Prismatic,
     };
     let fallback = Controller::<20>::from_model(&model, 1e-3, &[2e-4; 20]).unwrap();
-    assert!(lbcs::kernels::HESSIAN_N_MAX < 20);
+    const { assert!(lbcs::kernels::HESSIAN_N_MAX < 20) };
     let count = allocations_in(|| {
         for k in 0..10 {
             let theta = 0.002 * k as f64;
