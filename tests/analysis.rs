@@ -146,3 +146,90 @@ fn newton_that_cannot_converge_is_not_critical() {
     assert!(!point.converged);
     assert_eq!(analysis::classify(&point, &tolerances), Class::NotCritical);
 }
+
+/// The verdict needs no stall: a third of the way to the stall detector's decision (t ≈ 54 000),
+/// the state is already in the verified minimum's basin, and Newton lands on the same point.
+#[test]
+fn the_trapped_run_is_in_the_basin_long_before_the_stall() {
+    let scenario = trapped();
+    let controller = DynController::new(&scenario).unwrap();
+    let end_of = |t_final: f64| {
+        let settings = Settings {
+            t_final,
+            ..Settings::default()
+        };
+        let run = simulate(&scenario, &settings).unwrap();
+        let end = run.summary.final_state;
+        (
+            run.outcome,
+            std::iter::once(end.theta).chain(end.r).collect::<Vec<_>>(),
+        )
+    };
+    let (outcome, stalled) = end_of(1e5);
+    let stall_time = outcome.time();
+    let (early_outcome, early) = end_of(stall_time / 3.0);
+    assert!(
+        matches!(early_outcome, Outcome::TimeLimit { .. }),
+        "{early_outcome}"
+    );
+    let tolerances = Tolerances::default();
+    let late = analysis::verdict(&controller, &stalled, &tolerances).unwrap();
+    let soon = analysis::verdict(&controller, &early, &tolerances).unwrap();
+    assert!(
+        soon.in_basin && soon.class == Class::LocalMinimum,
+        "{soon:?}"
+    );
+    for (a, b) in soon.critical.point.iter().zip(&late.critical.point) {
+        assert_abs_diff_eq!(*a, *b, epsilon = 1e-10);
+    }
+}
+
+/// A critical point with the given Hessian eigenvalues, converged, away from the target.
+fn point_with(eigenvalues: &[f64]) -> analysis::CriticalPoint {
+    let m = eigenvalues.len();
+    analysis::CriticalPoint {
+        point: vec![0.0; m],
+        value: 1.0,
+        gradient_norm: 0.0,
+        eigenvalues: DVector::from_column_slice(eigenvalues),
+        eigenvectors: DMatrix::identity(m, m),
+        iterations: 3,
+        converged: true,
+        relative_target_distance: 0.5,
+    }
+}
+
+#[test]
+fn classification_follows_the_scaled_eigenvalue_tolerance() {
+    let t = Tolerances::default();
+    assert_eq!(
+        analysis::classify(&point_with(&[1e-6, 2.0, 5.0]), &t),
+        Class::LocalMinimum
+    );
+    // Within `eigenvalue · max|λ|` of zero: second order cannot tell.
+    assert_eq!(
+        analysis::classify(&point_with(&[1e-12, 2.0, 5.0]), &t),
+        Class::Degenerate
+    );
+    assert_eq!(
+        analysis::classify(&point_with(&[-1e-12, 2.0, 5.0]), &t),
+        Class::Degenerate
+    );
+    // A negative eigenvalue makes a saddle, even next to a zero one.
+    assert_eq!(
+        analysis::classify(&point_with(&[-3.0, -1e-3, 0.0, 5.0]), &t),
+        Class::Saddle {
+            unstable_directions: 2
+        }
+    );
+    let on_target = analysis::CriticalPoint {
+        relative_target_distance: 1e-9,
+        ..point_with(&[0.0, 0.0, 5.0])
+    };
+    assert_eq!(analysis::classify(&on_target, &t), Class::Target);
+    let unconverged = analysis::CriticalPoint {
+        converged: false,
+        ..point_with(&[1.0, 2.0])
+    };
+    assert_eq!(analysis::classify(&unconverged, &t), Class::NotCritical);
+}
