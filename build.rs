@@ -1,5 +1,5 @@
-//! Generates the closed-form kernels into OUT_DIR with `lbcs-codegen`; `runtime/kernels.rs`
-//! includes `kernels.rs`, which includes the rest.
+//! Generates the closed-form kernels (value, gradient and Hessian) into OUT_DIR with
+//! `lbcs-codegen`; `runtime/kernels.rs` includes `kernels.rs`, which includes the rest.
 
 use std::{env, fs, path::Path};
 

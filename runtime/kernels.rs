@@ -10,6 +10,10 @@
 //!   obstacle kernel) because `q` is runtime data; the caller also checks the domain there.
 //! * `value_{n}`: `L` alone, from the same generator.
 //! * `dispatch_value_gradient` / `dispatch_value`: one `match` on `n`, `None` above `N_MAX`.
+//! * `value_gradient_hessian_{n}(…) -> ValueGradientHessian<n>` for `n ≤ HESSIAN_N_MAX`: also the
+//!   Hessian, in blocks (`∂²/∂θ²`, `∂²/∂θ∂r_k`, `∂²/∂r_j∂r_k`), each entry computed once; its
+//!   obstacle input comes from `obstacle_hessian_{mode}` (`obstacle_hessian_sum`), and
+//!   `dispatch_value_gradient_hessian` matches on `n` like the others.
 //!
 //! Every kernel is generic over its scalar `S:` [`Real`]: `f64` for one state, or
 //! [`Lanes`](crate::batch::Lanes) for several at once ([`crate::batch`]). Literals print as

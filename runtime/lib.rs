@@ -15,7 +15,8 @@
 //! * [`Controller::control_batch`] evaluates many states four at a time, vectorised across
 //!   states ([`batch`]).
 //! * [`Controller::hessian`] and [`DynController::hessian`] add the Hessian of `L` (generated
-//!   kernels, num-dual above [`kernels::HESSIAN_N_MAX`]), as nalgebra matrices.
+//!   kernels, num-dual above [`kernels::HESSIAN_N_MAX`]), as nalgebra matrices; [`analysis`] finds
+//!   the critical points of `L` from them and tells minima from saddles.
 //! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]

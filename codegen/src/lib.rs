@@ -4,6 +4,7 @@
 //! it on a symbolic scalar, [`Sym`], which records every operation into a hash-consed expression
 //! DAG ([`Graph`]); differentiates that DAG in reverse mode into the same arena, so the partials
 //! share subexpressions with the value; and prints the result as straight-line Rust.
+//! Differentiating the partials once more gives the Hessian kernels ([`hessian_kernels`]).
 //!
 //! ```no_run
 //! // build.rs
