@@ -73,6 +73,10 @@ pub struct DynSecondOrder {
 /// `(L, ∂L/∂θ, ∂²L/∂θ²)`, writing the rest into the slices (`d_r_r` is `n × n`): the generated
 /// kernel for `n = r.len()`, or `fallback` (num-dual, for a state in the domain) above
 /// `HESSIAN_N_MAX`. Every output is checked to be finite.
+///
+/// Always inlined, like the gradient's dispatch: for a compile-time `n` the `match` on `n` then
+/// folds to the one kernel, so that `Controller<N>` compiles one kernel, not all of them.
+#[inline(always)]
 fn value_gradient_hessian(
     model: &Model<'_>,
     theta: f64,

@@ -313,11 +313,27 @@ fn check_dyn(case: &Case) -> Result<(), TestCaseError> {
     check(case, &second.hessian)
 }
 
-fn config() -> ProptestConfig {
-    ProptestConfig {
+/// Runs `property` on `PROPTEST_CASES` cases of `strategy` (proptest's default configuration,
+/// without failure files), panicking with the minimal failing case. One non-generic runner for
+/// every `n` keeps the test crate quick to compile.
+fn run(strategy: BoxedStrategy<Case>, property: &dyn Fn(&Case) -> Result<(), TestCaseError>) {
+    let config = Config {
         failure_persistence: None,
-        ..ProptestConfig::default()
+        ..Config::default()
+    };
+    if let Err(error) = TestRunner::new(config).run(&strategy, |case| property(&case)) {
+        panic!("{error}");
     }
+}
+
+/// Properties 1–3 through [`Controller<N>`].
+fn check_fixed<const N: usize>(case: &Case) -> Result<(), TestCaseError> {
+    let controller = Controller::<N>::from_model(&case.model(), 1.0, &[1.0; N]).unwrap();
+    let r: [f64; N] = case.r.as_slice().try_into().unwrap();
+    let second = controller.hessian(case.theta, &r).unwrap();
+    let control = controller.control(case.theta, &r).unwrap();
+    prop_assert_eq!(second.value, control.scalars.value);
+    check(case, &second.hessian())
 }
 
 macro_rules! hessian_props {
@@ -326,32 +342,24 @@ macro_rules! hessian_props {
             use super::*;
             const N: usize = $n;
 
-            proptest! {
-                #![proptest_config(config())]
+            #[test]
+            fn matches_num_dual_and_differences_fixed_n() {
+                run(cases(N, true, 0), &check_fixed::<N>);
+            }
 
-                #[test]
-                fn matches_num_dual_and_differences_fixed_n(case in cases(N, true, 0)) {
-                    let controller = Controller::<N>::from_model(&case.model(), 1.0, &[1.0; N]).unwrap();
-                    let r: [f64; N] = case.r.as_slice().try_into().unwrap();
-                    let second = controller.hessian(case.theta, &r).unwrap();
-                    prop_assert_eq!(second.value, controller.control(case.theta, &r).unwrap().scalars.value);
-                    check(&case, &second.hessian())?;
-                }
+            #[test]
+            fn matches_num_dual_and_differences_dyn() {
+                run(cases(N, true, 0), &check_dyn);
+            }
 
-                #[test]
-                fn matches_num_dual_and_differences_dyn(case in cases(N, true, 0)) {
-                    check_dyn(&case)?;
-                }
+            #[test]
+            fn matches_central_differences_away_from_barriers() {
+                run(cases(N, false, 0), &check_dyn);
+            }
 
-                #[test]
-                fn matches_central_differences_away_from_barriers(case in cases(N, false, 0)) {
-                    check_dyn(&case)?;
-                }
-
-                #[test]
-                fn target_set_has_n_minus_1_zero_eigenvalues(case in cases(N, false, 0)) {
-                    check_target_set(&case)?;
-                }
+            #[test]
+            fn target_set_has_n_minus_1_zero_eigenvalues() {
+                run(cases(N, false, 0), &check_target_set);
             }
         }
     )*};
