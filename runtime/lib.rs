@@ -14,6 +14,9 @@
 //!   [`DomainError`], never as a NaN.
 //! * [`Controller::control_batch`] evaluates many states in lanes of [`batch::LANES`] (2 on the x86-64 baseline, 4 with AVX), vectorised across
 //!   states ([`batch`]).
+//! * [`Controller::hessian`] and [`DynController::hessian`] add the Hessian of `L` (generated
+//!   kernels, num-dual above [`kernels::HESSIAN_N_MAX`]), as nalgebra matrices; [`analysis`] finds
+//!   the critical points of `L` from them and tells minima from saddles.
 //! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]).
 //! * [`sweep`] runs a scenario over a grid or random sample of its parameters, in parallel.
 #![forbid(unsafe_code)]
@@ -23,11 +26,13 @@
     reason = "`!(x > 0.0)` is the domain test that also rejects NaN"
 )]
 
+pub mod analysis;
 pub mod batch;
 mod builtin;
 mod controller;
 mod error;
 pub mod geometry;
+mod hessian;
 pub mod kernels;
 pub mod reference;
 mod scenario;
@@ -39,6 +44,7 @@ mod validation;
 pub use builtin::{BUILTINS, DEFAULT_BUILTIN, builtin};
 pub use controller::{Control, ControlScalars, Controller, DynControl, DynController, Model};
 pub use error::{DomainError, ScenarioError};
+pub use hessian::{DynSecondOrder, SecondOrder};
 pub use kernels::N_MAX;
 pub use lbcs_model::{self as model, Coverage, Globals, Link, Obstacle, Pose};
 pub use scenario::{Arm, Gains, JointState, Report, Scenario, ScenarioWarning, Target};

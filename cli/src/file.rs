@@ -303,6 +303,10 @@ pub struct SimulationFile {
     /// The relative rise of `L` on one step that counts as a rise (DP rejects, RK4 counts).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub value_rise_tolerance: Option<f64>,
+    /// A relative decrease of `L` over the stall window below which the Hessian verifies a
+    /// suspected local minimum (`0`: off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verify_below: Option<f64>,
     /// The most bytes the recorded trajectory may take (estimated before the run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub memory_limit: Option<u64>,

@@ -100,6 +100,7 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
     set(&mut settings.converged_gradient, file.converged_gradient);
     set(&mut settings.stall_window, file.stall_window);
     set(&mut settings.stall_tolerance, file.stall_tolerance);
+    set(&mut settings.verify_below, file.verify_below);
     set(
         &mut settings.value_rise_tolerance,
         file.value_rise_tolerance,

@@ -115,6 +115,9 @@ pub(super) struct Engine<'a> {
     rejected_last: bool,
     /// The time and `L` at the last stall checkpoint.
     checkpoint: (f64, f64),
+    /// A local minimum the Hessian verified at the last checkpoint, awaiting confirmation at the
+    /// next: the outcome it would be, and `L − L*` then.
+    candidate: Option<(Outcome, f64)>,
 }
 
 impl<'a> Engine<'a> {
@@ -169,6 +172,7 @@ impl<'a> Engine<'a> {
             previous_error: 1e-4,
             rejected_last: false,
             checkpoint: (0.0, f64::NAN),
+            candidate: None,
             y0,
         }
     }
@@ -472,6 +476,7 @@ impl<'a> Engine<'a> {
         let (k0, _) = self.k.split_first_mut().expect("seven stages");
         self.p0 = derivative(self.controller, &self.y0, &mut self.out, k0)?;
         self.checkpoint = (self.t, self.p0.value);
+        self.candidate = None;
         // The step controller's memory belongs to the old vector field.
         self.previous_error = 1e-4;
         Ok(())
@@ -597,19 +602,73 @@ impl<'a> Engine<'a> {
             .then(|| self.stationary(StallReason::GradientVanished))
     }
 
-    /// Outside the disk, `L` hardly moved over a whole window: checked at checkpoints one window
-    /// apart, so a stall is reported within two windows of its start.
+    /// Outside the disk, progress is judged at checkpoints one window apart: slow progress asks
+    /// the Hessian for a verified local minimum (which ends the run at once), and `L` that hardly
+    /// moved over the window is a stall, reported within two windows of its start.
     fn stalled(&mut self) -> Option<Outcome> {
         if self.t - self.checkpoint.0 < self.settings.stall_window {
             return None;
         }
         let (_, before) = self.checkpoint;
         let outside = self.distance(&self.y0) > self.target().radius;
-        if outside && before - self.p0.value <= self.settings.stall_tolerance * before {
+        let decrease = before - self.p0.value;
+        if outside
+            && decrease <= self.settings.verify_below * before
+            && let Some(minimum) = self.verified_minimum()
+        {
+            return Some(minimum);
+        }
+        if outside && decrease <= self.settings.stall_tolerance * before {
             return Some(self.stationary(StallReason::NoProgress));
         }
         self.checkpoint = (self.t, self.p0.value);
         None
+    }
+
+    /// [`Outcome::LocalMinimum`] once the Hessian has verified the same local minimum of the
+    /// current leg's `L` at two checkpoints in a row, with the state in its basin at both and
+    /// `L − L*` positive and shrinking between them (the flow approaching it, not passing by).
+    fn verified_minimum(&mut self) -> Option<Outcome> {
+        let previous = self.candidate.take();
+        let found = self.minimum_here()?;
+        let Outcome::LocalMinimum { value, point, .. } = &found else {
+            return None;
+        };
+        let gap = self.p0.value - value;
+        let confirmed = previous.filter(|(before, gap_before)| {
+            let Outcome::LocalMinimum { point: p, .. } = before else {
+                return false;
+            };
+            let same = (p.theta - point.theta).abs() <= 1e-6 * (1.0 + point.theta.abs())
+                && (p.r.iter().zip(&point.r)).all(|(a, b)| (a - b).abs() <= 1e-6 * (1.0 + b.abs()));
+            same && gap >= 0.0 && gap <= *gap_before
+        });
+        if confirmed.is_some() {
+            return Some(found);
+        }
+        (gap >= 0.0).then(|| self.candidate = Some((found, gap)));
+        None
+    }
+
+    /// The local minimum the Hessian verifies from the current state, if any.
+    fn minimum_here(&mut self) -> Option<Outcome> {
+        let tolerances = crate::analysis::Tolerances::default();
+        let verdict = crate::analysis::verdict(self.controller, &self.y0, &tolerances).ok()?;
+        self.stats.verifications += 1;
+        let minimum = verdict.class == crate::analysis::Class::LocalMinimum && verdict.in_basin;
+        let point = &verdict.critical.point;
+        let mut eigenvalues: Vec<f64> = verdict.critical.eigenvalues.iter().copied().collect();
+        eigenvalues.sort_by(f64::total_cmp);
+        minimum.then(|| Outcome::LocalMinimum {
+            time: self.t,
+            point: JointState {
+                theta: point[0],
+                r: point[1..].to_vec(),
+            },
+            value: verdict.critical.value,
+            eigenvalues,
+            time_constant: verdict.time_constant.unwrap_or(f64::INFINITY),
+        })
     }
 
     /// The time or step limit, if reached (an arrival already made is the outcome then).

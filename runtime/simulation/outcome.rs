@@ -24,8 +24,27 @@ pub enum Outcome {
         /// When.
         time: f64,
     },
+    /// The arm is in the basin of a local minimum of `L` away from the target, verified by the
+    /// Hessian ([`crate::analysis::verdict`]) at two stall checkpoints in a row: each time Newton
+    /// from the current state converges to the same critical point, whose Hessian is positive
+    /// definite (every eigenvalue above the tolerance), the Hessian is positive definite at the
+    /// current state too, and `L − L*` is positive and shrinking. Reported long before the
+    /// gradient vanishes.
+    LocalMinimum {
+        /// When it was verified.
+        time: f64,
+        /// The minimum `(θ, r)`.
+        point: JointState,
+        /// `L` there (positive: away from the target).
+        value: f64,
+        /// The Hessian's eigenvalues there, ascending, all positive.
+        eigenvalues: Vec<f64>,
+        /// `1/λ_min(K·∇²L)`: the time constant of the remaining approach.
+        time_constant: f64,
+    },
     /// Outside the target disk, the arm stopped making progress: the gradient vanished, or `L`
-    /// fell by less than `stall_tolerance` over the stall window. The arm is stuck at, or creeping
+    /// fell by less than `stall_tolerance` over the stall window. No local minimum was verified
+    /// there (the Hessian found a saddle, a degenerate point, or Newton did not converge). The arm is stuck at, or creeping
     /// towards, a critical point of `L` that is not the target.
     Stalled {
         /// When it was detected.
@@ -88,6 +107,7 @@ impl Outcome {
         match self {
             Outcome::Arrived { .. } => "arrived",
             Outcome::Converged { .. } => "converged",
+            Outcome::LocalMinimum { .. } => "local_minimum",
             Outcome::Stalled { .. } => "stalled",
             Outcome::StepLimit { .. } => "step_limit",
             Outcome::TimeLimit { .. } => "time_limit",
@@ -101,6 +121,7 @@ impl Outcome {
         match *self {
             Outcome::Arrived { time }
             | Outcome::Converged { time }
+            | Outcome::LocalMinimum { time, .. }
             | Outcome::Stalled { time, .. }
             | Outcome::StepLimit { time, .. }
             | Outcome::TimeLimit { time }
@@ -115,6 +136,18 @@ impl fmt::Display for Outcome {
         match self {
             Outcome::Arrived { time } => write!(f, "arrived in the target disk at t = {time:.2}"),
             Outcome::Converged { time } => write!(f, "converged at the target at t = {time:.2}"),
+            Outcome::LocalMinimum {
+                time,
+                value,
+                eigenvalues,
+                time_constant,
+                ..
+            } => write!(
+                f,
+                "trapped in a verified local minimum of L at t = {time:.2} (L = {value:.3e}, \
+                 smallest Hessian eigenvalue {:.3e}, time constant {time_constant:.3e})",
+                eigenvalues.first().copied().unwrap_or(f64::NAN)
+            ),
             Outcome::Stalled {
                 time,
                 value,
@@ -161,7 +194,9 @@ impl fmt::Display for Outcome {
 pub enum OutcomeClass {
     /// The end effector reached the target (arrived or converged there), without a collision.
     Arrived,
-    /// The arm stalled outside the target.
+    /// The arm is trapped at a local minimum of `L` that the Hessian verified.
+    LocalMinimum,
+    /// The arm stalled outside the target at no verified minimum.
     Stalled,
     /// The time or step limit came first.
     Limit,
@@ -174,11 +209,12 @@ pub enum OutcomeClass {
 }
 
 impl OutcomeClass {
-    /// The name used in files: `arrived`, `stalled`, `limit`, `integration_failed`, `collided`,
-    /// `left_domain`.
+    /// The name used in files: `arrived`, `local_minimum`, `stalled`, `limit`,
+    /// `integration_failed`, `collided`, `left_domain`.
     pub fn name(self) -> &'static str {
         match self {
             OutcomeClass::Arrived => "arrived",
+            OutcomeClass::LocalMinimum => "local_minimum",
             OutcomeClass::Stalled => "stalled",
             OutcomeClass::Limit => "limit",
             OutcomeClass::IntegrationFailed => "integration_failed",
@@ -225,6 +261,8 @@ pub struct Stats {
     pub value_rises: u64,
     /// States of the interpolant that the physical audit examined inside steps.
     pub audit_samples: u64,
+    /// Hessian verifications of a suspected local minimum (at slow stall checkpoints).
+    pub verifications: u64,
 }
 
 impl fmt::Display for Stats {
@@ -380,6 +418,7 @@ impl Run {
         }
         match self.outcome {
             Outcome::Arrived { .. } | Outcome::Converged { .. } => OutcomeClass::Arrived,
+            Outcome::LocalMinimum { .. } => OutcomeClass::LocalMinimum,
             Outcome::Stalled { .. } => OutcomeClass::Stalled,
             Outcome::StepLimit { .. } | Outcome::TimeLimit { .. } => OutcomeClass::Limit,
             Outcome::StepSizeUnderflow { .. } => OutcomeClass::IntegrationFailed,

@@ -5,12 +5,6 @@ use std::str::FromStr;
 
 use crate::simulation::{Outcome, OutcomeClass, Run};
 
-/// Whether the run ended at a local minimum that the Hessian verified.
-fn is_verified_minimum(outcome: &Outcome) -> bool {
-    let _ = outcome;
-    false
-}
-
 /// How a point of a sweep ended, in the classes of a basin map: a run's
 /// [`simulation::OutcomeClass`](crate::simulation::OutcomeClass), or `Invalid` for a point that is
 /// not a valid scenario.
@@ -53,7 +47,7 @@ impl PointClass {
     pub fn of(run: &Run) -> PointClass {
         match run.class() {
             OutcomeClass::Arrived => PointClass::Arrived,
-            OutcomeClass::Stalled if is_verified_minimum(&run.outcome) => PointClass::LocalMinimum,
+            OutcomeClass::LocalMinimum => PointClass::LocalMinimum,
             OutcomeClass::Stalled => PointClass::Stalled,
             OutcomeClass::Collided => PointClass::Collided,
             OutcomeClass::LeftDomain => PointClass::LeftDomain,
