@@ -801,3 +801,41 @@ fn the_trapped_arms_minimum_is_verified_long_before_the_stall_detector_fires() {
         "{end:?} vs {point:?}"
     );
 }
+
+#[test]
+fn escape_places_a_waypoint_past_the_blocking_obstacle_and_arrives() {
+    use lbcs::simulation::{escape, escape_waypoint};
+    let trapped = trapped();
+    let attempts = escape(&trapped, &Settings::default(), 3).unwrap();
+    assert!(attempts.len() >= 2, "{}", attempts.len());
+    let (first, last) = (&attempts[0], attempts.last().unwrap());
+    assert_eq!(first.run.class(), OutcomeClass::LocalMinimum);
+    assert!(first.waypoint.is_none());
+    assert_eq!(
+        last.run.class(),
+        OutcomeClass::Arrived,
+        "{}",
+        last.run.outcome
+    );
+    assert_eq!(last.run.summary.waypoint_times.len(), 1);
+    // Every attempt starts where the previous one stopped, in one clock.
+    for pair in attempts.windows(2) {
+        let end = pair[0].start_time + pair[0].run.summary.final_time;
+        assert_eq!(pair[1].start_time, end);
+    }
+    // The rule: past the obstacle's bearing on the target's side, under its near edge.
+    let mut at_minimum = trapped.clone();
+    at_minimum.initial = first.run.summary.final_state.clone();
+    let w = escape_waypoint(&at_minimum, lbcs::simulation::ESCAPE_MARGIN).unwrap();
+    let o = &trapped.obstacles[0];
+    assert!(w.b.atan2(w.a) > o.oy.atan2(o.ox));
+    assert!(w.a.hypot(w.b) < o.ox.hypot(o.oy) - o.ro);
+    assert_eq!(last.waypoint, Some(w));
+    // An arriving run needs no attempt.
+    assert_eq!(
+        escape(&paper("paper-rp3"), &Settings::default(), 3)
+            .unwrap()
+            .len(),
+        1
+    );
+}

@@ -101,6 +101,10 @@ struct SimulateArgs {
     /// Do not print the summary or a progress bar.
     #[arg(long, short)]
     quiet: bool,
+    /// When the run ends trapped, place a waypoint past the blocking obstacle and continue, up to
+    /// K times (`lbcs::simulation::escape`); the outputs show the last attempt.
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    escape: usize,
     #[command(flatten)]
     overrides: SimulationOverrides,
 }
@@ -229,6 +233,7 @@ fn main() -> ExitCode {
                     force: args.force,
                     png: args.png,
                     quiet: args.quiet,
+                    escape: args.escape,
                     overrides: args.overrides,
                 },
             )

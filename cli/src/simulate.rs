@@ -10,7 +10,7 @@ use crate::file::{IntegratorName, SimulationFile};
 use crate::output_dir::OutputDir;
 use crate::source::Loaded;
 use crate::{SimulationOverrides, figures};
-use lbcs::simulation::{Integrator, OutcomeClass, Recording, Run, Settings};
+use lbcs::simulation::{Attempt, Integrator, OutcomeClass, Recording, Run, Settings};
 
 /// Model time between recorded samples unless the file or the command line says otherwise.
 pub const DEFAULT_RECORD_EVERY: f64 = 1.0;
@@ -26,6 +26,8 @@ pub struct Options {
     pub png: bool,
     /// No summary, no progress bar.
     pub quiet: bool,
+    /// Escape attempts from a trapped state (0: none).
+    pub escape: usize,
     /// Overrides of the file's `[simulation]`.
     pub overrides: SimulationOverrides,
 }
@@ -167,8 +169,29 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     }
 
     let started = Instant::now();
-    let run = with_progress(loaded, &settings, options.quiet)?;
+    let (run, escaped) = if options.escape > 0 {
+        escape(loaded, &settings, options.escape)?
+    } else {
+        (with_progress(loaded, &settings, options.quiet)?, None)
+    };
     let elapsed = started.elapsed();
+    // After an escape the outputs show the last attempt: its start, its waypoint.
+    let shown;
+    let loaded = match &escaped {
+        Some((scenario, attempts)) => {
+            if !options.quiet {
+                print_attempts(attempts);
+            }
+            shown = Loaded {
+                scenario: scenario.clone(),
+                simulation: loaded.simulation.clone(),
+                name: format!("{} (escape attempt {})", loaded.name, attempts.len() - 1),
+                builtin: loaded.builtin,
+            };
+            &shown
+        }
+        None => loaded,
+    };
 
     for (name, contents) in output_files(loaded, &settings, &run, elapsed, fonts.as_ref())? {
         out.write(&name, &contents)?;
@@ -237,6 +260,40 @@ fn output_files(
         .chain([(&REPORT, page)]);
     let files = texts.map(|(name, text)| (name.to_string(), text.into_bytes()));
     Ok(files.chain(pngs).collect())
+}
+
+/// The escape attempts: the last run, and the scenario it ran (its start and waypoint) with every
+/// attempt.
+fn escape(
+    loaded: &Loaded,
+    settings: &Settings,
+    attempts: usize,
+) -> Result<(Run, Option<(lbcs::Scenario, Vec<Attempt>)>)> {
+    let invalid = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
+    let all = lbcs::simulation::escape(&loaded.scenario, settings, attempts).map_err(invalid)?;
+    let mut scenario = loaded.scenario.clone();
+    if let [.., previous, last] = &all[..] {
+        scenario.initial = previous.run.summary.final_state.clone();
+        scenario.waypoints = last.waypoint.into_iter().collect();
+    }
+    let run = all.last().expect("one attempt at least").run.clone();
+    Ok((run, Some((scenario, all))))
+}
+
+/// One line per escape attempt.
+fn print_attempts(attempts: &[Attempt]) {
+    for (k, attempt) in attempts.iter().enumerate() {
+        let waypoint = attempt
+            .waypoint
+            .map_or("the scenario as given".to_string(), |w| {
+                format!("waypoint ({:.3}, {:.3}), radius {}", w.a, w.b, w.radius)
+            });
+        println!(
+            "attempt {k}:       from t = {:.2} with {waypoint}: {} (on the attempt's own clock)",
+            attempt.start_time,
+            attempt.run.headline()
+        );
+    }
 }
 
 /// The audit's collisions, as the stretches of time the figures mark.

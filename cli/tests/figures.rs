@@ -396,5 +396,8 @@ fn figures_of_a_stuck_run_are_paper_ready() {
     let out = simulate("stuck", &scenario);
     check_folder(&out, 3, 4.0);
     let svg = std::fs::read_to_string(out.join("lyapunov.svg")).unwrap();
-    assert!(svg.contains("local minimum, t"), "the verified minimum's time is marked");
+    assert!(
+        svg.contains("local minimum, t"),
+        "the verified minimum's time is marked"
+    );
 }

@@ -305,3 +305,33 @@ fn the_readme_shell_examples_run() {
     }
     assert!(ran >= 6, "only {ran} examples found");
 }
+
+#[test]
+fn escape_turns_a_trapped_run_into_an_arrival() {
+    let (dir, path) = rp3_file("escape", |f| {
+        f.replace("a = 3.5\nb = 3.5", "a = 4.667\nb = 4.667")
+    });
+    let path = path.to_str().unwrap();
+    let trapped = lbcs_in(&dir, &["simulate", "-q", path, "--out", "a"], None);
+    assert_eq!(code(&trapped), 3);
+    assert_eq!(summary(&dir.join("a"))["verdict"], "local_minimum");
+    let escaped = lbcs_in(
+        &dir,
+        &["simulate", path, "--out", "b", "--escape", "3"],
+        None,
+    );
+    assert_eq!(code(&escaped), 0, "{}", text(&escaped.stdout));
+    let stdout = text(&escaped.stdout);
+    assert!(
+        stdout.contains("attempt 0:") && stdout.contains("attempt 1:"),
+        "{stdout}"
+    );
+    let json = summary(&dir.join("b"));
+    assert_eq!(json["verdict"], "arrived");
+    assert_eq!(json["scenario"]["waypoints"].as_array().unwrap().len(), 1);
+    assert!(
+        std::fs::read_to_string(dir.join("b/arm.svg"))
+            .unwrap()
+            .contains("class=\"waypoint\"")
+    );
+}

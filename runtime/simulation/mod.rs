@@ -38,12 +38,14 @@
 
 mod audit;
 mod engine;
+mod escape;
 mod interpolant;
 mod outcome;
 mod settings;
 mod tableau;
 
 pub use audit::MAX_COLLISIONS;
+pub use escape::{Attempt, ESCAPE_MARGIN, escape, escape_waypoint};
 pub use outcome::{
     ClosestApproach, Collision, Outcome, OutcomeClass, Run, Sample, StallReason, Stats, Summary,
 };

@@ -49,8 +49,9 @@ fn extent(loaded: &Loaded, trajectory: &[Sample]) -> [f64; 4] {
             (x0, x1, y0, y1) = (x0.min(x - r), x1.max(x + r), y0.min(y - r), y1.max(y + r));
         }
     };
-    let target = scenario.target;
-    include(target.a, target.b, target.radius);
+    for target in scenario.route() {
+        include(target.a, target.b, target.radius);
+    }
     for o in &scenario.obstacles {
         include(o.ox, o.oy, o.ro);
     }
@@ -157,6 +158,20 @@ fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact])
             out,
             r##"<text class="obstacle-label" x="{cx:.2}" y="{:.2}" fill="#8b0000" text-anchor="middle">O{}</text>"##,
             cy + 0.35 * SMALL,
+            i + 1
+        );
+    }
+    for (i, w) in loaded.scenario.waypoints.iter().enumerate() {
+        let (cx, cy) = (panel.px(w.a), panel.py(w.b));
+        let _ = writeln!(
+            out,
+            r##"<circle class="waypoint" data-index="{i}" cx="{cx:.2}" cy="{cy:.2}" r="{:.2}" fill="none" stroke="#2ca02c" stroke-width="1.5" stroke-dasharray="4 3"/>"##,
+            (w.radius * scale).max(2.0)
+        );
+        let _ = writeln!(
+            out,
+            r##"<text class="waypoint-label" x="{cx:.2}" y="{:.2}" fill="#1b5e20" text-anchor="middle">W{}</text>"##,
+            cy - (w.radius * scale).max(2.0) - 0.3 * SMALL,
             i + 1
         );
     }
