@@ -262,13 +262,12 @@ fn output_files(
     Ok(files.chain(pngs).collect())
 }
 
-/// The escape attempts: the last run, and the scenario it ran (its start and waypoint) with every
-/// attempt.
-fn escape(
-    loaded: &Loaded,
-    settings: &Settings,
-    attempts: usize,
-) -> Result<(Run, Option<(lbcs::Scenario, Vec<Attempt>)>)> {
+/// What an escape adds to its last run: the scenario that run ran (its start and waypoint), and
+/// every attempt.
+type Escaped = (lbcs::Scenario, Vec<Attempt>);
+
+/// The escape attempts: the last run, with what the escape adds.
+fn escape(loaded: &Loaded, settings: &Settings, attempts: usize) -> Result<(Run, Option<Escaped>)> {
     let invalid = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
     let all = lbcs::simulation::escape(&loaded.scenario, settings, attempts).map_err(invalid)?;
     let mut scenario = loaded.scenario.clone();
