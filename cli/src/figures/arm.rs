@@ -185,12 +185,18 @@ fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact])
     );
 }
 
+/// The end effector's path, dashed, one colour per leg of the route (waypoints, then the target).
 fn end_effector_path(out: &mut String, panel: &Panel, trajectory: &[Sample]) {
-    let _ = writeln!(
-        out,
-        r##"<polyline class="end-effector-path" points="{}" fill="none" stroke="#1f77b4" stroke-width="1.5" stroke-dasharray="5 4"/>"##,
-        svg::points(trajectory.iter().map(|s| (panel.px(s.x), panel.py(s.y))))
-    );
+    const LEGS: [&str; 4] = ["#1f77b4", "#ff7f0e", "#9467bd", "#17becf"];
+    for leg in trajectory.chunk_by(|a, b| a.leg == b.leg) {
+        let colour = LEGS[leg[0].leg % LEGS.len()];
+        let _ = writeln!(
+            out,
+            r##"<polyline class="end-effector-path" data-leg="{}" points="{}" fill="none" stroke="{colour}" stroke-width="1.5" stroke-dasharray="5 4"/>"##,
+            leg[0].leg,
+            svg::points(leg.iter().map(|s| (panel.px(s.x), panel.py(s.y))))
+        );
+    }
 }
 
 /// The pixel positions along the arm: the base, the revolute joint at `l`, the end of each

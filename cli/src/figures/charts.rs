@@ -104,6 +104,17 @@ pub fn lyapunov_svg(run: &Run) -> String {
             Edge::Bottom
         };
         panel.marker(&mut out, "outcome-time", time, &label, edge);
+        // The switched controller's target changes at each waypoint: L jumps there. Labelled at
+        // the other edge from the outcome's, so the two never overlap.
+        let switch_edge = if class == "value" {
+            Edge::Bottom
+        } else {
+            Edge::Top
+        };
+        for (i, &t) in run.summary.waypoint_times.iter().enumerate() {
+            let label = format!("W{} reached (L jumps), {}", i + 1, svg::at_time(t));
+            panel.marker(&mut out, "switch-time", t, &label, switch_edge);
+        }
     }
     out.push_str("</svg>\n");
     out
