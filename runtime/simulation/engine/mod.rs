@@ -1,12 +1,13 @@
 //! The explicit Runge–Kutta engine that both integrators share: steps, step control, arrival,
-//! recording, the physical audit and the end conditions.
+//! recording, the physical audit and the end conditions. The step control is in [`steps`], the
+//! end conditions in [`ends`].
+
+mod ends;
+mod steps;
 
 use crate::simulation::audit::Audit;
 use crate::simulation::interpolant::Interpolant;
-use crate::simulation::tableau::{DP, DP_DENSE, DP_ERROR, RK4};
-use crate::simulation::{
-    Integrator, Outcome, Recording, Run, Sample, Settings, StallReason, Stats, Summary,
-};
+use crate::simulation::{Integrator, Outcome, Recording, Run, Sample, Settings, Stats, Summary};
 use crate::{
     DomainError, DynControl, DynController, JointState, Pose, Scenario, ScenarioWarning, Target,
 };
@@ -282,129 +283,6 @@ impl<'a> Engine<'a> {
         self.converged()
     }
 
-    /// One RK4 step; a stage outside the domain ends the run.
-    fn rk4_step(&mut self, h: f64) -> Attempt {
-        if let Err(error) = self.try_step(RK4, h) {
-            return Attempt::Stop(Outcome::LeftDomain {
-                time: self.t,
-                error,
-            });
-        }
-        if self.rose(self.p0.value, self.p1.value) {
-            self.stats.value_rises += 1;
-        }
-        Attempt::Accepted(h)
-    }
-
-    /// One DP attempt with its three guards: the domain, the error norm and the decrease of `L`.
-    fn dp_step(&mut self, h: f64, rtol: f64, atol: f64) -> Attempt {
-        let h_min = 16.0 * f64::EPSILON * self.t.abs().max(1.0);
-        if let Err(error) = self.try_step(DP, h) {
-            self.reject();
-            self.stats.domain_rejections += 1;
-            if h * 0.25 < h_min {
-                return Attempt::Stop(Outcome::LeftDomain {
-                    time: self.t,
-                    error,
-                });
-            }
-            return Attempt::Retry(h * 0.25);
-        }
-        let error = self.error_norm(h, rtol, atol);
-        if !(error <= 1.0) {
-            self.reject();
-            let next = h / (error.powf(0.17) / 0.9).min(5.0);
-            if !(next >= h_min) {
-                return Attempt::Stop(Outcome::StepSizeUnderflow {
-                    time: self.t,
-                    step: h,
-                });
-            }
-            return Attempt::Retry(next);
-        }
-        if self.rose(self.p0.value, self.p1.value) {
-            self.reject();
-            self.stats.rise_rejections += 1;
-            if h * 0.5 < h_min {
-                // No step, however small, lowers L measurably: L is stationary.
-                return Attempt::Stop(self.stationary(StallReason::Stationary));
-            }
-            return Attempt::Retry(h * 0.5);
-        }
-        self.dense_output(h);
-        Attempt::Accepted(self.next_step_size(h, error))
-    }
-
-    fn reject(&mut self) {
-        self.stats.rejected_steps += 1;
-        self.rejected_last = true;
-    }
-
-    /// Hairer's PI step control after an accepted DP step of size `h` with error norm `error`:
-    /// the next step.
-    fn next_step_size(&mut self, h: f64, error: f64) -> f64 {
-        let factor = (error.powf(0.17) / self.previous_error.powf(0.04) / 0.9).clamp(0.1, 5.0);
-        let mut next = h / factor;
-        if self.rejected_last {
-            next = next.min(h);
-        }
-        self.rejected_last = false;
-        self.previous_error = error.max(1e-4);
-        next
-    }
-
-    /// Computes the stages of one step of `tableau` from `y0` into `k`, and `y1`, `p1`.
-    fn try_step(&mut self, tableau: &[&[f64]], h: f64) -> Result<(), DomainError> {
-        for (s, row) in tableau.iter().enumerate() {
-            let (done, rest) = self.k.split_at_mut(s + 1);
-            for (i, arg) in self.scratch.iter_mut().enumerate() {
-                *arg = self.y0[i] + h * row.iter().zip(&*done).map(|(a, k)| a * k[i]).sum::<f64>();
-            }
-            self.stats.gradient_evaluations += 1;
-            let point = derivative(self.controller, &self.scratch, &mut self.out, &mut rest[0])?;
-            if s + 1 == tableau.len() {
-                self.p1 = point;
-                self.y1.copy_from_slice(&self.scratch);
-            }
-        }
-        Ok(())
-    }
-
-    /// DP's error norm: the RMS of the local error scaled by `atol + rtol·|y|`.
-    fn error_norm(&self, h: f64, rtol: f64, atol: f64) -> f64 {
-        let m = self.y0.len();
-        let sum: f64 = (0..m)
-            .map(|i| {
-                let e = h * DP_ERROR
-                    .iter()
-                    .zip(&self.k)
-                    .map(|(w, k)| w * k[i])
-                    .sum::<f64>();
-                let scale = atol + rtol * self.y0[i].abs().max(self.y1[i].abs());
-                (e / scale).powi(2)
-            })
-            .sum();
-        (sum / m as f64).sqrt()
-    }
-
-    fn dense_output(&mut self, h: f64) {
-        for (i, d) in self.dense.iter_mut().enumerate() {
-            *d = h * DP_DENSE
-                .iter()
-                .zip(&self.k)
-                .map(|(w, k)| w * k[i])
-                .sum::<f64>();
-        }
-    }
-
-    /// The index of the stage that holds `f(y1)`.
-    fn last_stage(&self) -> usize {
-        match self.settings.integrator {
-            Integrator::Rk4 { .. } => RK4.len(),
-            Integrator::DormandPrince { .. } => DP.len(),
-        }
-    }
-
     /// Accepts the step `y0 → y1` of size `h`: arrival or a waypoint's entry, audit, recording,
     /// summary. A step in which the end effector enters a waypoint's disk, or the target's when
     /// the run stops on arrival, ends at the located entry. Returns the outcome if the run ends
@@ -589,120 +467,6 @@ impl<'a> Engine<'a> {
         for (&r, &r_max) in r.iter().zip(&self.scenario.arm.r_max) {
             self.summary.min_retraction = self.summary.min_retraction.min(r);
             self.summary.min_extension = self.summary.min_extension.min(r_max - r);
-        }
-    }
-
-    /// `Converged` when `L` is small, or `|∇L|` is small inside the disk; `Stalled` when `|∇L|`
-    /// is small outside it.
-    fn converged(&self) -> Option<Outcome> {
-        if self.p0.value <= self.settings.converged_value {
-            return Some(Outcome::Converged { time: self.t });
-        }
-        (self.p0.gradient_norm <= self.settings.converged_gradient)
-            .then(|| self.stationary(StallReason::GradientVanished))
-    }
-
-    /// Outside the disk, progress is judged at checkpoints one window apart: slow progress asks
-    /// the Hessian for a verified local minimum (which ends the run at once), and `L` that hardly
-    /// moved over the window is a stall, reported within two windows of its start.
-    fn stalled(&mut self) -> Option<Outcome> {
-        if self.t - self.checkpoint.0 < self.settings.stall_window {
-            return None;
-        }
-        let (_, before) = self.checkpoint;
-        let outside = self.distance(&self.y0) > self.target().radius;
-        let decrease = before - self.p0.value;
-        if outside
-            && decrease <= self.settings.verify_below * before
-            && let Some(minimum) = self.verified_minimum()
-        {
-            return Some(minimum);
-        }
-        if outside && decrease <= self.settings.stall_tolerance * before {
-            return Some(self.stationary(StallReason::NoProgress));
-        }
-        self.checkpoint = (self.t, self.p0.value);
-        None
-    }
-
-    /// [`Outcome::LocalMinimum`] once the Hessian has verified the same local minimum of the
-    /// current leg's `L` at two checkpoints in a row, with the state in its basin at both and
-    /// `L − L*` positive and shrinking between them (the flow approaching it, not passing by).
-    fn verified_minimum(&mut self) -> Option<Outcome> {
-        let previous = self.candidate.take();
-        let found = self.minimum_here()?;
-        let Outcome::LocalMinimum { value, point, .. } = &found else {
-            return None;
-        };
-        let gap = self.p0.value - value;
-        let confirmed = previous.filter(|(before, gap_before)| {
-            let Outcome::LocalMinimum { point: p, .. } = before else {
-                return false;
-            };
-            let same = (p.theta - point.theta).abs() <= 1e-6 * (1.0 + point.theta.abs())
-                && (p.r.iter().zip(&point.r)).all(|(a, b)| (a - b).abs() <= 1e-6 * (1.0 + b.abs()));
-            same && gap >= 0.0 && gap <= *gap_before
-        });
-        if confirmed.is_some() {
-            return Some(found);
-        }
-        (gap >= 0.0).then(|| self.candidate = Some((found, gap)));
-        None
-    }
-
-    /// The local minimum the Hessian verifies from the current state, if any.
-    fn minimum_here(&mut self) -> Option<Outcome> {
-        let tolerances = crate::analysis::Tolerances::default();
-        let verdict = crate::analysis::verdict(self.controller, &self.y0, &tolerances).ok()?;
-        self.stats.verifications += 1;
-        let minimum = verdict.class == crate::analysis::Class::LocalMinimum && verdict.in_basin;
-        let point = &verdict.critical.point;
-        let mut eigenvalues: Vec<f64> = verdict.critical.eigenvalues.iter().copied().collect();
-        eigenvalues.sort_by(f64::total_cmp);
-        minimum.then(|| Outcome::LocalMinimum {
-            time: self.t,
-            point: JointState {
-                theta: point[0],
-                r: point[1..].to_vec(),
-            },
-            value: verdict.critical.value,
-            eigenvalues,
-            time_constant: verdict.time_constant.unwrap_or(f64::INFINITY),
-        })
-    }
-
-    /// The time or step limit, if reached (an arrival already made is the outcome then).
-    fn limit(&self) -> Option<Outcome> {
-        let arrived = self
-            .summary
-            .arrival_time
-            .map(|time| Outcome::Arrived { time });
-        if self.t >= self.settings.t_final {
-            return Some(arrived.unwrap_or(Outcome::TimeLimit { time: self.t }));
-        }
-        if self.stats.accepted_steps >= self.settings.max_steps {
-            return Some(arrived.unwrap_or(Outcome::StepLimit {
-                steps: self.stats.accepted_steps,
-                time: self.t,
-            }));
-        }
-        None
-    }
-
-    /// The outcome for a state where `L` no longer decreases.
-    fn stationary(&self, reason: StallReason) -> Outcome {
-        if !self.on_waypoint() && self.distance(&self.y0) <= self.scenario.target.radius {
-            return Outcome::Converged { time: self.t };
-        }
-        Outcome::Stalled {
-            time: self.t,
-            state: JointState {
-                theta: self.y0[0],
-                r: self.y0[1..].to_vec(),
-            },
-            value: self.p0.value,
-            gradient_norm: self.p0.gradient_norm,
-            reason,
         }
     }
 

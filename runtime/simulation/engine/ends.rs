@@ -1,0 +1,122 @@
+//! The end conditions checked after each accepted step: convergence, a verified local minimum, a
+//! stall, the time and step limits.
+
+use super::Engine;
+use crate::JointState;
+use crate::simulation::{Outcome, StallReason};
+
+impl Engine<'_> {
+    /// `Converged` when `L` is small, or `|∇L|` is small inside the disk; `Stalled` when `|∇L|`
+    /// is small outside it.
+    pub(super) fn converged(&self) -> Option<Outcome> {
+        if self.p0.value <= self.settings.converged_value {
+            return Some(Outcome::Converged { time: self.t });
+        }
+        (self.p0.gradient_norm <= self.settings.converged_gradient)
+            .then(|| self.stationary(StallReason::GradientVanished))
+    }
+
+    /// Outside the disk, progress is judged at checkpoints one window apart: slow progress asks
+    /// the Hessian for a verified local minimum (which ends the run at once), and `L` that hardly
+    /// moved over the window is a stall, reported within two windows of its start.
+    pub(super) fn stalled(&mut self) -> Option<Outcome> {
+        if self.t - self.checkpoint.0 < self.settings.stall_window {
+            return None;
+        }
+        let (_, before) = self.checkpoint;
+        let outside = self.distance(&self.y0) > self.target().radius;
+        let decrease = before - self.p0.value;
+        if outside
+            && decrease <= self.settings.verify_below * before
+            && let Some(minimum) = self.verified_minimum()
+        {
+            return Some(minimum);
+        }
+        if outside && decrease <= self.settings.stall_tolerance * before {
+            return Some(self.stationary(StallReason::NoProgress));
+        }
+        self.checkpoint = (self.t, self.p0.value);
+        None
+    }
+
+    /// [`Outcome::LocalMinimum`] once the Hessian has verified the same local minimum of the
+    /// current leg's `L` at two checkpoints in a row, with the state in its basin at both and
+    /// `L − L*` positive and shrinking between them (the flow approaching it, not passing by).
+    pub(super) fn verified_minimum(&mut self) -> Option<Outcome> {
+        let previous = self.candidate.take();
+        let found = self.minimum_here()?;
+        let Outcome::LocalMinimum { value, point, .. } = &found else {
+            return None;
+        };
+        let gap = self.p0.value - value;
+        let confirmed = previous.filter(|(before, gap_before)| {
+            let Outcome::LocalMinimum { point: p, .. } = before else {
+                return false;
+            };
+            let same = (p.theta - point.theta).abs() <= 1e-6 * (1.0 + point.theta.abs())
+                && (p.r.iter().zip(&point.r)).all(|(a, b)| (a - b).abs() <= 1e-6 * (1.0 + b.abs()));
+            same && gap >= 0.0 && gap <= *gap_before
+        });
+        if confirmed.is_some() {
+            return Some(found);
+        }
+        (gap >= 0.0).then(|| self.candidate = Some((found, gap)));
+        None
+    }
+
+    /// The local minimum the Hessian verifies from the current state, if any.
+    pub(super) fn minimum_here(&mut self) -> Option<Outcome> {
+        let tolerances = crate::analysis::Tolerances::default();
+        let verdict = crate::analysis::verdict(self.controller, &self.y0, &tolerances).ok()?;
+        self.stats.verifications += 1;
+        let minimum = verdict.class == crate::analysis::Class::LocalMinimum && verdict.in_basin;
+        let point = &verdict.critical.point;
+        let mut eigenvalues: Vec<f64> = verdict.critical.eigenvalues.iter().copied().collect();
+        eigenvalues.sort_by(f64::total_cmp);
+        minimum.then(|| Outcome::LocalMinimum {
+            time: self.t,
+            point: JointState {
+                theta: point[0],
+                r: point[1..].to_vec(),
+            },
+            value: verdict.critical.value,
+            eigenvalues,
+            time_constant: verdict.time_constant.unwrap_or(f64::INFINITY),
+        })
+    }
+
+    /// The time or step limit, if reached (an arrival already made is the outcome then).
+    pub(super) fn limit(&self) -> Option<Outcome> {
+        let arrived = self
+            .summary
+            .arrival_time
+            .map(|time| Outcome::Arrived { time });
+        if self.t >= self.settings.t_final {
+            return Some(arrived.unwrap_or(Outcome::TimeLimit { time: self.t }));
+        }
+        if self.stats.accepted_steps >= self.settings.max_steps {
+            return Some(arrived.unwrap_or(Outcome::StepLimit {
+                steps: self.stats.accepted_steps,
+                time: self.t,
+            }));
+        }
+        None
+    }
+
+    /// The outcome for a state where `L` no longer decreases.
+    pub(super) fn stationary(&self, reason: StallReason) -> Outcome {
+        if !self.on_waypoint() && self.distance(&self.y0) <= self.scenario.target.radius {
+            return Outcome::Converged { time: self.t };
+        }
+        Outcome::Stalled {
+            time: self.t,
+            state: JointState {
+                theta: self.y0[0],
+                r: self.y0[1..].to_vec(),
+            },
+            value: self.p0.value,
+            gradient_norm: self.p0.gradient_norm,
+            reason,
+        }
+    }
+}
