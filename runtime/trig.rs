@@ -2,7 +2,7 @@
 //!
 //! `f64::sin_cos` is a call into the C library. It is accurate, but it is opaque to the optimiser:
 //! nothing in a kernel can be scheduled across it, and at small `n` the whole call waits on it. Here
-//! the argument is reduced to `r ∈ [−π/4, π/4]` by Cody–Waite with a three-part `π/2`, and `sin r`,
+//! the argument is reduced to `r ∈ [−π/4, π/4]` by Cody–Waite with a four-part `π/2`, and `sin r`,
 //! `cos r` are fdlibm's minimax polynomials (`k_sin.c`, `k_cos.c`, as in musl), so the result is
 //! within a few ulp of the correctly rounded one (`tests/trig.rs` checks it against `f64::sin_cos`).
 //! The quadrant is applied with bit operations, not branches. Arguments outside

@@ -1,4 +1,4 @@
-//! Property tests of every generated derivative (issue 4).
+//! Property tests of every generated derivative: generated = num-dual = central differences.
 //!
 //! For every generated `n` (1..=16, `value_gradient_{n}` / `value_{n}`, called directly and through
 //! [`Controller<N>`] and [`DynController`]) and for the num-dual fallback (`n` = 17..=20, that is up

@@ -27,12 +27,14 @@ use core::fmt;
 pub use graph::{ExternalCall, Graph, NodeId, Op, Sym};
 pub use kernels::{Traced, trace_links, trace_obstacle};
 
-/// How the derivative of the clamp `λ = min(max(0, Ω), 1)` is taken. Both give the same gradient
-/// (math.md, "Differentiating through the clamp").
+/// How the derivative of the clamp `t = clamp(u·o, start, ρ)` (the closest point's distance along
+/// the arm) is taken in the gradient. Both give the same gradient (the model's docs,
+/// "Differentiating through the clamp"); second derivatives always use the chain rule.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum ClampRule {
-    /// The clamp contributes nothing: `λ` minimises `W`, so `∂W/∂λ = 0` in the interior and `λ` is
-    /// constant at the clamps. It prunes the `Ω` subgraph from the derivative.
+    /// The clamp contributes nothing: `t` minimises `W` over the segment, so `∂W/∂t = 0` in the
+    /// interior, and at the clamps `t` follows the segment's end. It prunes the projection's
+    /// subgraph from the derivative.
     #[default]
     Envelope,
     /// The chain rule through the clamp: its derivative is `1` for `0 < Ω < 1`, else `0`.
