@@ -347,6 +347,12 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
     } else {
         ""
     };
+    // What happened to the arm comes first.
+    println!("verdict:         {}", run.class());
+    println!("outcome:         {}", run.headline());
+    for collision in &s.collisions {
+        println!("collision:       {collision}");
+    }
     println!("scenario:        {}{geometry}", loaded.name);
     println!(
         "integrator:      {}",
@@ -357,11 +363,6 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
             _ => settings.integrator.name().to_string(),
         }
     );
-    println!("verdict:         {}", run.class());
-    println!("outcome:         {}", run.headline());
-    for collision in &s.collisions {
-        println!("collision:       {collision}");
-    }
     match s.arrival_time {
         Some(t) => println!("arrival time:    {t:.2}"),
         None => println!("arrival time:    — (did not arrive)"),

@@ -335,3 +335,22 @@ fn escape_turns_a_trapped_run_into_an_arrival() {
             .contains("class=\"waypoint\"")
     );
 }
+
+#[test]
+fn the_verdict_is_the_summarys_first_line() {
+    let (dir, path) = rp3_file("first", base_link_in_the_way("coverage = \"prismatic\""));
+    let output = lbcs_in(
+        &dir,
+        &["simulate", path.to_str().unwrap(), "--out", "o"],
+        None,
+    );
+    let stdout = text(&output.stdout);
+    let mut lines = stdout.lines();
+    assert_eq!(lines.next(), Some("verdict:         collided"), "{stdout}");
+    assert!(
+        lines
+            .next()
+            .unwrap()
+            .starts_with("outcome:         COLLIDED")
+    );
+}
