@@ -13,6 +13,7 @@
 /// assert_eq!(error.to_string(), "link 2: r = 0 is not above 0 (retraction barrier S = r ≤ 0)");
 /// # Ok::<(), lbcs::ScenarioError>(())
 /// ```
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum DomainError {
@@ -148,6 +149,15 @@ pub enum ScenarioError {
         field: String,
         /// Its value.
         value: f64,
+        /// Why.
+        reason: String,
+    },
+    /// A setting that does not belong with the others: a Dormand–Prince tolerance with RK4, RK4's
+    /// step with Dormand–Prince, or RK4 without its step.
+    #[error("{field} {reason}")]
+    Conflict {
+        /// The setting.
+        field: String,
         /// Why.
         reason: String,
     },

@@ -16,6 +16,7 @@ use std::fmt;
 use crate::{Obstacle, Pose, Scenario};
 
 /// A rigid part of the arm.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum ArmPart {
     /// The revolute base link, from the base to the joint at radius `l`.

@@ -26,6 +26,8 @@ pub mod batch;
 mod builtin;
 mod controller;
 mod error;
+#[cfg(feature = "serde")]
+pub mod file;
 pub mod geometry;
 pub mod kernels;
 pub mod reference;

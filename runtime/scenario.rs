@@ -5,6 +5,11 @@ use crate::{Coverage, DomainError, DynController, Globals, Link, Model, Obstacle
 
 /// The arm: a revolute base link of length `l` and `n` prismatic links.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct Arm {
     /// `l`, the revolute base link.
     pub base: f64,
@@ -14,6 +19,11 @@ pub struct Arm {
 
 /// Every gain of the controller. Per-link gains are per-link numbers.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct Gains {
     /// `α`, the constant of the bracket.
     pub alpha: f64,
@@ -29,6 +39,11 @@ pub struct Gains {
 
 /// The target disk: centre `(a, b)` and radius `r_τ`.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct Target {
     /// x of the centre.
     pub a: f64,
@@ -40,6 +55,11 @@ pub struct Target {
 
 /// A joint state `q = (θ, r_1, …, r_n)` with `n` known at run time.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct JointState {
     /// θ, the base angle.
     pub theta: f64,
@@ -49,6 +69,11 @@ pub struct JointState {
 
 /// Everything that defines a control problem: the model's parameters and the initial state.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(from = "crate::file::FileRepr", into = "crate::file::FileRepr")
+)]
 pub struct Scenario {
     /// The arm.
     pub arm: Arm,
@@ -66,6 +91,7 @@ pub struct Scenario {
 
 /// A problem of the task's feasibility or of the physical arm's safety: the model and the control
 /// law are defined, so a run or an evaluation goes ahead, and the outcome tells what happened.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ScenarioWarning {

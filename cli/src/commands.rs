@@ -74,7 +74,7 @@ pub fn scenarios(show: Option<&str>) -> Result<ExitCode> {
                  # of the paper's lost figures; the arm, gains and initial links are the paper's.\n\
                  # See the README (section \"Scenario files\") for every field, including [simulation].\n"
             );
-            print!("{}", file.to_toml()?);
+            print!("{}", file.to_toml());
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -6,7 +6,6 @@ mod commands;
 mod error;
 mod eval;
 mod figures;
-mod file;
 mod output;
 mod output_dir;
 mod simulate;
@@ -17,7 +16,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::file::IntegratorName;
+use crate::simulate::IntegratorArg;
 
 /// Lyapunov-based control of an RPⁿ robot arm: simulate, evaluate, validate, generate.
 #[derive(Debug, Parser)]
@@ -97,7 +96,7 @@ struct SimulateArgs {
 pub struct SimulationOverrides {
     /// The integrator.
     #[arg(long, value_enum)]
-    pub integrator: Option<IntegratorName>,
+    pub integrator: Option<IntegratorArg>,
     /// RK4's fixed step (implies --integrator rk4 unless given).
     #[arg(long)]
     pub step: Option<f64>,

@@ -138,8 +138,10 @@ pub fn summary_json(
     elapsed: Duration,
 ) -> Result<String> {
     let s = &run.summary;
-    let scenario_file =
-        crate::file::ScenarioFile::from_scenario(&loaded.scenario, Some(&loaded.name), None);
+    let scenario_file = lbcs::file::ScenarioFile {
+        name: Some(loaded.name.clone()),
+        ..lbcs::file::ScenarioFile::new(loaded.scenario.clone())
+    };
     let value = json!({
         "generator": format!("lbcs {}", env!("CARGO_PKG_VERSION")),
         "scenario_name": loaded.name,

@@ -6,11 +6,11 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use crate::error::{CliError, Result};
-use crate::file::{IntegratorName, SimulationFile};
 use crate::output_dir::OutputDir;
 use crate::source::Loaded;
 use crate::{SimulationOverrides, figures};
-use lbcs::simulation::{Integrator, OutcomeClass, Recording, Run, Settings};
+use lbcs::file::{IntegratorName, SimulationFile};
+use lbcs::simulation::{Integrator, OutcomeClass, Run, Settings};
 
 /// Model time between recorded samples unless the file or the command line says otherwise.
 pub const DEFAULT_RECORD_EVERY: f64 = 1.0;
@@ -30,99 +30,61 @@ pub struct Options {
     pub overrides: SimulationOverrides,
 }
 
-/// The library's settings from the file's `[simulation]` table and the command line (which wins).
-/// Unset fields keep the library's defaults; the library's [`Settings::validate`] checks every
-/// number and names the field (`simulation.rtol`); here only what is the file's own: which fields
-/// belong to which integrator.
+/// `--integrator`: the file's integrator names, with `dp` for short.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum IntegratorArg {
+    /// Adaptive Dormand–Prince 5(4), with `rtol`, `atol`, `initial_step`, `max_step`.
+    #[value(name = "dormand_prince", alias = "dp")]
+    DormandPrince,
+    /// Classical fixed-step Runge–Kutta 4, with `step`.
+    #[value(name = "rk4")]
+    Rk4,
+}
+
+impl From<IntegratorArg> for IntegratorName {
+    fn from(arg: IntegratorArg) -> Self {
+        match arg {
+            IntegratorArg::DormandPrince => IntegratorName::DormandPrince,
+            IntegratorArg::Rk4 => IntegratorName::Rk4,
+        }
+    }
+}
+
+/// The library's settings from the file's `[simulation]` table and the command line (which wins;
+/// `--step` alone implies RK4). Unset fields keep the library's defaults, except that a run
+/// records a sample every [`DEFAULT_RECORD_EVERY`]; the library checks which fields belong to
+/// which integrator and every number, and names the field (`simulation.rtol`).
 pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Result<Settings> {
-    let pick = |cli: Option<f64>, file: Option<f64>| cli.or(file);
-    let step = pick(overrides.step, file.step);
-    let rtol = pick(overrides.rtol, file.rtol);
-    let atol = pick(overrides.atol, file.atol);
-    let max_step = pick(overrides.max_step, file.max_step);
-    let implied = if overrides.step.is_some() {
-        IntegratorName::Rk4
-    } else {
-        IntegratorName::default()
-    };
-    let integrator = match overrides.integrator.or(file.integrator).unwrap_or(implied) {
-        IntegratorName::Rk4 => {
-            let dp_only = [
-                ("rtol", rtol),
-                ("atol", atol),
-                ("initial_step", file.initial_step),
-                ("max_step", max_step),
-            ];
-            if let Some((field, _)) = dp_only.iter().find(|(_, v)| v.is_some()) {
-                return Err(CliError::input(format!(
-                    "simulation.{field} applies to the dormand_prince integrator, not rk4 (rk4 takes `step`)"
-                )));
-            }
-            let step = step.ok_or_else(|| {
-                CliError::input("simulation.step is required with integrator = \"rk4\"")
-            })?;
-            Integrator::Rk4 { step }
-        }
-        IntegratorName::DormandPrince => {
-            if step.is_some() {
-                return Err(CliError::input(
-                    "simulation.step applies to the rk4 integrator; dormand_prince takes initial_step and max_step",
-                ));
-            }
-            let Integrator::DormandPrince {
-                rtol: rtol0,
-                atol: atol0,
-                initial_step: initial0,
-                max_step: max0,
-            } = Integrator::DORMAND_PRINCE
-            else {
-                unreachable!("DORMAND_PRINCE is a Dormand–Prince integrator")
-            };
-            Integrator::DormandPrince {
-                rtol: rtol.unwrap_or(rtol0),
-                atol: atol.unwrap_or(atol0),
-                initial_step: file.initial_step.unwrap_or(initial0),
-                max_step: max_step.unwrap_or(max0),
-            }
-        }
-    };
-    let mut settings = Settings {
-        integrator,
-        ..Settings::default()
-    };
-    let set = |target: &mut f64, value: Option<f64>| {
-        if let Some(value) = value {
-            *target = value;
-        }
-    };
-    set(&mut settings.t_final, pick(overrides.t_final, file.t_final));
-    set(&mut settings.converged_value, file.converged_value);
-    set(&mut settings.converged_gradient, file.converged_gradient);
-    set(&mut settings.stall_window, file.stall_window);
-    set(&mut settings.stall_tolerance, file.stall_tolerance);
-    set(
-        &mut settings.value_rise_tolerance,
-        file.value_rise_tolerance,
-    );
-    settings.max_steps = overrides
-        .max_steps
-        .or(file.max_steps)
-        .unwrap_or(settings.max_steps);
-    settings.memory_limit = overrides
-        .memory_limit
-        .or(file.memory_limit)
-        .unwrap_or(settings.memory_limit);
-    settings.recording = match pick(overrides.record_every, file.record_every) {
-        Some(0.0) => Recording::EveryStep,
-        Some(dt) => Recording::Every(dt),
+    let implied = overrides.step.map(|_| IntegratorName::Rk4);
+    let table = SimulationFile {
+        integrator: overrides
+            .integrator
+            .map(IntegratorName::from)
+            .or(file.integrator)
+            .or(implied),
+        step: overrides.step.or(file.step),
+        rtol: overrides.rtol.or(file.rtol),
+        atol: overrides.atol.or(file.atol),
+        max_step: overrides.max_step.or(file.max_step),
+        t_final: overrides.t_final.or(file.t_final),
+        max_steps: overrides.max_steps.or(file.max_steps),
+        memory_limit: overrides.memory_limit.or(file.memory_limit),
         // The figures and the CSV need samples (the library's default records none), and at one
         // per time unit the fast start and the path around obstacles are smooth.
-        None => Recording::Every(DEFAULT_RECORD_EVERY),
+        record_every: overrides
+            .record_every
+            .or(file.record_every)
+            .or(Some(DEFAULT_RECORD_EVERY)),
+        continue_after_arrival: if overrides.continue_after_arrival {
+            Some(true)
+        } else {
+            file.continue_after_arrival
+        },
+        ..file.clone()
     };
-    settings.continue_after_arrival = overrides.continue_after_arrival
-        || file
-            .continue_after_arrival
-            .unwrap_or(settings.continue_after_arrival);
+    let settings = table
+        .settings()
+        .map_err(|e| CliError::input(e.to_string()))?;
     settings
         .validate()
         .map_err(|e| CliError::input(format!("invalid simulation settings: {e}")))?;

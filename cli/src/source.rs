@@ -5,7 +5,7 @@ use std::path::Path;
 use lbcs::{Report, Scenario};
 
 use crate::error::{CliError, Result};
-use crate::file::{ScenarioFile, SimulationFile};
+use lbcs::file::{ScenarioFile, SimulationFile};
 
 /// A scenario ready to use, and where it came from.
 #[derive(Debug)]
@@ -24,9 +24,10 @@ pub struct Loaded {
 pub fn load(file: Option<&Path>, builtin: Option<&str>, default: bool) -> Result<Loaded> {
     match (file, builtin) {
         (Some(path), _) => {
-            let parsed = crate::file::read(path)?;
+            let parsed =
+                ScenarioFile::from_path(path).map_err(|e| CliError::input(e.to_string()))?;
             Ok(Loaded {
-                scenario: parsed.scenario(),
+                scenario: parsed.scenario,
                 name: parsed
                     .name
                     .clone()
@@ -66,11 +67,11 @@ pub fn builtin_file(name: &str) -> Result<ScenarioFile> {
         .iter()
         .find(|(n, _)| *n == name)
         .map(|(_, d)| *d);
-    Ok(ScenarioFile::from_scenario(
-        &loaded.scenario,
-        Some(name),
-        description,
-    ))
+    Ok(ScenarioFile {
+        name: Some(name.to_string()),
+        description: description.map(str::to_string),
+        ..ScenarioFile::new(loaded.scenario)
+    })
 }
 
 impl Loaded {

@@ -110,6 +110,11 @@ pub struct Globals<S> {
 
 /// A disk obstacle and the gain of its barrier.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct Obstacle<S> {
     /// x of the centre.
     pub ox: S,
@@ -123,6 +128,11 @@ pub struct Obstacle<S> {
 
 /// Which part of the arm the obstacle terms keep clear (math.md, erratum 7).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum Coverage {
     /// The paper's form: the prismatic segment from distance `l` to the end effector. The revolute
     /// base link is not protected: an obstacle inside radius `l` can be crossed by it.

@@ -9,6 +9,7 @@ use crate::{DomainError, JointState, ScenarioWarning};
 ///
 /// This is what the *controller's* closed loop did; whether the physical arm hit an obstacle on
 /// the way is in [`Summary::collisions`], and [`Run::class`] combines both into one verdict.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum Outcome {
@@ -71,6 +72,7 @@ pub enum Outcome {
 }
 
 /// Why a run counts as stalled.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum StallReason {
     /// `|∇L| ≤ converged_gradient` outside the target disk.
@@ -156,6 +158,7 @@ impl fmt::Display for Outcome {
 
 /// The verdict on a run: the controller's [`Outcome`] and the physical audit together. A
 /// collision outranks every outcome, so a run that arrived *through* an obstacle is `Collided`.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum OutcomeClass {
@@ -206,6 +209,7 @@ impl fmt::Display for OutcomeClass {
 }
 
 /// The cost and the health of a run.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Stats {
     /// Controller (gradient) evaluations by the integrator, rejected steps included.
@@ -244,6 +248,7 @@ impl fmt::Display for Stats {
 }
 
 /// An interval of time during which a part of the physical arm overlapped an obstacle.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Collision {
     /// The obstacle (index into the scenario's list).
@@ -278,6 +283,7 @@ impl fmt::Display for Collision {
 }
 
 /// The physical arm's closest approach to one obstacle over the whole run.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClosestApproach {
     /// The smallest clearance (signed distance from the arm to the obstacle's edge; negative is a
@@ -291,6 +297,7 @@ pub struct ClosestApproach {
 
 /// Figures of the whole run, taken over every accepted state and, for the obstacles, the
 /// interpolant between them.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
     /// The first entry into the target disk, if any.
@@ -319,6 +326,7 @@ pub struct Summary {
 }
 
 /// One recorded state.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sample {
     /// Time.
@@ -342,6 +350,7 @@ pub struct Sample {
 }
 
 /// The result of [`simulate`](crate::simulation::simulate).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Run {
     /// How the integration ended.

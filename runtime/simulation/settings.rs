@@ -77,6 +77,14 @@ pub enum Recording {
 
 /// Everything that controls a run besides the scenario. [`Settings::default`] suits the paper's
 /// scenarios, whose final approach takes thousands of time units.
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(
+        try_from = "crate::file::SimulationFile",
+        into = "crate::file::SimulationFile"
+    )
+)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Settings {
     /// The integrator and its step control.

@@ -9,7 +9,7 @@ use serde_json::json;
 
 use super::arm::Contact;
 use super::svg::xml;
-use crate::error::{CliError, Result};
+use crate::error::Result;
 use crate::source::Loaded;
 
 /// The most animation frames: samples are thinned evenly (the last one is kept) to stay below it,
@@ -68,12 +68,11 @@ pub fn report_html(
     outcome: &str,
     warnings: &[String],
 ) -> Result<String> {
-    let scenario =
-        crate::file::ScenarioFile::from_scenario(&loaded.scenario, Some(&loaded.name), None)
-            .to_toml()
-            .map_err(|e| {
-                CliError::internal(format!("cannot write the scenario into the report: {e}"))
-            })?;
+    let scenario = lbcs::file::ScenarioFile {
+        name: Some(loaded.name.clone()),
+        ..lbcs::file::ScenarioFile::new(loaded.scenario.clone())
+    }
+    .to_toml();
     let mut page = String::new();
     let _ = write!(
         page,

@@ -1,25 +1,104 @@
-//! The scenario loader: unit tests, and a property test that feeds it mutated valid files.
+//! The scenario loader: every built-in round-trips through its printed file, and a property
+//! test feeds the loader mutated valid files.
 
+use lbcs::Scenario;
+use lbcs::file::{Format, ScenarioFile};
+use lbcs::simulation::Settings;
 use proptest::prelude::*;
 
-use super::*;
+fn parse(text: &str, format: Format, origin: &str) -> Result<ScenarioFile, lbcs::file::FileError> {
+    ScenarioFile::parse(text, format, origin)
+}
 
+/// What `lbcs scenarios --show NAME` prints (a name and description, the scenario, no
+/// `[simulation]`) reads back to the same scenario, bit for bit.
 #[test]
-fn builtins_round_trip_through_toml() {
-    for (name, _) in lbcs::BUILTINS {
+fn every_builtin_round_trips_through_its_printed_file() {
+    for (name, description) in lbcs::BUILTINS {
         let scenario = lbcs::builtin(name).unwrap();
-        let text = ScenarioFile::from_scenario(&scenario, Some(name), None)
-            .to_toml()
-            .unwrap();
-        let back = parse(&text, Format::Toml, "x.toml").unwrap().scenario();
-        assert_eq!(back, scenario, "{text}");
+        let printed = ScenarioFile {
+            name: Some(name.to_string()),
+            description: Some(description.to_string()),
+            ..ScenarioFile::new(scenario.clone())
+        }
+        .to_toml();
+        assert_eq!(
+            Scenario::from_toml_str(&printed).unwrap(),
+            scenario,
+            "{printed}"
+        );
+        assert_eq!(
+            Scenario::from_toml_str(&lbcs::file::to_toml(&scenario)).unwrap(),
+            scenario
+        );
+        let file = ScenarioFile::from_toml_str(&printed).unwrap();
+        assert_eq!(file.name.as_deref(), Some(name));
+        assert_eq!(file.settings().unwrap(), Settings::default());
+        let json = serde_json::to_string(&scenario).unwrap();
+        assert_eq!(Scenario::from_json_str(&json).unwrap(), scenario, "{json}");
     }
 }
 
+/// One number for a per-link gain is the same for every link; a uniform list is written back as
+/// one number, a varying one as a list.
 #[test]
-fn line_column_counts_from_one() {
-    assert_eq!(line_column("ab\ncd", 0), (1, 1));
-    assert_eq!(line_column("ab\ncd", 4), (2, 2));
+fn one_number_is_every_link() {
+    let scenario = Scenario::from_toml_str(SMALL_TOML).unwrap();
+    assert_eq!(scenario.gains.gamma, vec![0.001; 2]);
+    let written = lbcs::file::to_toml(&scenario);
+    assert!(written.contains("gamma = 0.001\n"), "{written}");
+    assert!(written.contains("upsilon = 0.001\n"), "{written}");
+    assert!(written.contains("phi = [0.05, 0.04]\n"), "{written}");
+}
+
+/// Settings serialize with the file's `[simulation]` names and read back to the same settings;
+/// invalid ones are refused on reading, with the field's name.
+#[test]
+fn settings_round_trip_with_the_file_names() {
+    use lbcs::simulation::{Integrator, Recording};
+    let settings = Settings {
+        integrator: Integrator::Rk4 { step: 0.25 },
+        recording: Recording::Every(2.0),
+        ..Settings::default()
+    };
+    let json = serde_json::to_value(settings).unwrap();
+    assert_eq!(json["integrator"], "rk4");
+    assert_eq!(json["step"], 0.25);
+    assert_eq!(json["record_every"], 2.0);
+    assert_eq!(serde_json::from_value::<Settings>(json).unwrap(), settings);
+    let bad = serde_json::json!({"integrator": "rk4", "step": -1.0});
+    let error = serde_json::from_value::<Settings>(bad)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(error, "simulation.step = -1 must be positive");
+}
+
+/// Errors from strings and files lead with the origin and position, and name the field.
+#[test]
+fn errors_are_located() {
+    let error = Scenario::from_toml_str(&SMALL_TOML.replace("mu =", "mu = true #")).unwrap_err();
+    let message = error.to_string();
+    assert!(has_position(&message, "<string>"), "{message}");
+    assert!(message.ends_with("(field `gains.mu`)"), "{message}");
+    let error = Scenario::from_json_str("{\"arm\": []}")
+        .unwrap_err()
+        .to_string();
+    assert!(has_position(&error, "<string>"), "{error}");
+    assert!(error.contains("(field `arm`)"), "{error}");
+    let error = Scenario::from_path("no/such/file.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.starts_with("cannot read no/such/file.toml: "),
+        "{error}"
+    );
+    let error = Scenario::from_path("scenario.yaml")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        error,
+        "scenario.yaml: a scenario file must end in .toml or .json"
+    );
 }
 
 #[test]
@@ -32,8 +111,8 @@ fn a_byte_order_mark_is_ignored() {
     assert_eq!(plain, marked);
 }
 
-const SMALL_TOML: &str = include_str!("../../tests/data/small.toml");
-const SMALL_JSON: &str = include_str!("../../tests/data/small.json");
+const SMALL_TOML: &str = include_str!("../cli/tests/data/small.toml");
+const SMALL_JSON: &str = include_str!("../cli/tests/data/small.json");
 
 /// What replaces a number: extremes, non-numbers and other types.
 const REPLACEMENTS: &[&str] = &[
@@ -190,7 +269,7 @@ fn check_loader(text: &str, format: Format, origin: &str) -> Result<(), TestCase
             return Ok(());
         }
     };
-    let report = file.scenario().check();
+    let report = file.scenario.check();
     for error in &report.errors {
         let message = error.to_string();
         prop_assert!(
@@ -198,7 +277,7 @@ fn check_loader(text: &str, format: Format, origin: &str) -> Result<(), TestCase
             "no field: {message}\n--- text:\n{text}"
         );
     }
-    if let Err(error) = crate::simulate::settings(&file.simulation, &Default::default()) {
+    if let Err(error) = file.settings().and_then(|s| s.validate()) {
         let message = error.to_string();
         prop_assert!(
             message.contains("simulation."),
