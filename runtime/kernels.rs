@@ -40,6 +40,27 @@ impl Real for f64 {
     }
 }
 
+/// Single precision: the same generated kernels, for controllers on hardware with an `f32` unit.
+///
+/// Accuracy: every operation rounds to `u = 2⁻²⁴` relative, so an output is as good as its worst
+/// cancellation allows. `Q_k = r_k,max − r_k`, `x − a`, `y − b` and `W_i` (half a difference of
+/// squares, `d² − ρ²`) are computed by subtraction; near a barrier or the target their relative
+/// error grows as `(r_k,max + r_k)/Q_k`, `(|x| + |a|)/|x − a|`, `(d² + ρ²)/(d² − ρ²)`. A link within
+/// `10⁻⁴·r_max` of its limit, or an arm within `10⁻³·ρ` of an obstacle's edge, keeps only two or
+/// three correct digits in `L` and its gradient: the domain checks (`Q, S, W > 0`) stay exact in
+/// sign, but an f32 controller should keep a margin of a few `10⁻³` from every barrier.
+/// `tests/f32.rs` checks the f32 kernel against the f64 one within this derived bound.
+impl Real for f32 {
+    #[inline(always)]
+    fn le_indicator(self, other: Self) -> Self {
+        if self <= other { 1.0 } else { 0.0 }
+    }
+    #[inline(always)]
+    fn polynomial_sin_cos(self) -> (Self, Self) {
+        crate::trig::sin_cos_f32(self)
+    }
+}
+
 /// One obstacle's barrier term `β_i/W_i` and its partials.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ObstacleTerm<S = f64> {

@@ -59,6 +59,16 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+/// `(sin x, cos x)` in single precision: [`sin_cos`] in f64, rounded once. The f64 result is within
+/// 2 ulp (2⁻⁵¹ relative) of the true value, so the f32 result is within `0.5 + 2⁻²⁷` f32 ulp of it:
+/// correctly rounded but for rare double roundings, and always within 1 ulp.
+#[inline(always)]
+#[must_use]
+pub fn sin_cos_f32(x: f32) -> (f32, f32) {
+    let (sin, cos) = sin_cos(f64::from(x));
+    (sin as f32, cos as f32)
+}
+
 #[cold]
 #[inline(never)]
 fn library_sin_cos(x: f64) -> (f64, f64) {

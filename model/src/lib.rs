@@ -61,6 +61,28 @@ impl Scalar for f64 {
     }
 }
 
+/// Single precision, for embedded controllers; constants are rounded to the nearest `f32`.
+impl Scalar for f32 {
+    #[inline(always)]
+    fn constant(value: f64) -> Self {
+        value as f32
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        f32::sin_cos(self)
+    }
+    #[inline(always)]
+    fn clamp_between(self, lower: Self, upper: Self) -> Self {
+        // As for f64: compare-and-select, a NaN `self` gives `lower`.
+        let at_least_lower = if self > lower { self } else { lower };
+        if at_least_lower < upper {
+            at_least_lower
+        } else {
+            upper
+        }
+    }
+}
+
 #[cfg(feature = "num-dual")]
 impl Scalar for num_dual::Dual64 {
     #[inline(always)]
@@ -437,7 +459,7 @@ mod tests {
             ro: 0.5,
             beta: 1.0,
         };
-        let w = obstacle_clearance(&pose, &obstacle, Coverage::Prismatic);
+        let w: f64 = obstacle_clearance(&pose, &obstacle, Coverage::Prismatic);
         assert!((w - 0.5 * (1.0 - 0.25)).abs() < 1e-15);
     }
 
