@@ -4,7 +4,7 @@
 //!
 //! The lanes run the same generated kernels as one state does (they are generic over
 //! [`Real`]), with the same operations in the same order, so a batch gives
-//! the same numbers as [`Controller::control`], bit for bit (property 8 of `tests/properties.rs`). A state outside
+//! the same numbers as [`Controller::control`], bit for bit. A state outside
 //! the domain is passed to [`Controller::control`] again, which names the barrier it crosses.
 
 use core::convert::Infallible;

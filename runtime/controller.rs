@@ -274,6 +274,21 @@ pub struct DynControl {
 }
 
 /// The controller for an arm whose number of links is known at run time (a scenario file).
+///
+/// ```
+/// use lbcs::{builtin, Controller, DynController};
+///
+/// let scenario = builtin("paper-rp3").unwrap();
+/// let controller = DynController::new(&scenario)?;
+/// let mut out = controller.output(); // allocated once
+/// controller.control_into(0.0, &[0.7, 0.6, 0.5], &mut out)?; // then no allocation per call
+/// assert_eq!(out.v.len(), 3);
+/// // The same numbers as the compile-time controller, bit for bit.
+/// let fixed = Controller::<3>::new(&scenario)?.control(0.0, &[0.7, 0.6, 0.5])?;
+/// assert_eq!(out.scalars, fixed.scalars);
+/// assert_eq!(out.v, fixed.v);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct DynController {
     parameters: DynParameters,

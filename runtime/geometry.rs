@@ -101,7 +101,7 @@ pub fn distance_to_target(scenario: &Scenario, theta: f64, r: &[f64]) -> f64 {
     (x - scenario.target.a).hypot(y - scenario.target.b)
 }
 
-/// Where the covered segment's closest point to an obstacle lies: math.md's `λ_i = clamp(Ω_i, 0, 1)`.
+/// Where the covered segment's closest point to an obstacle lies: the model's `λ_i = clamp(Ω_i, 0, 1)` ([`crate::model`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Regime {
     /// `0 < Ω_i < 1`: inside the covered segment.

@@ -49,7 +49,8 @@ impl Real for f64 {
 /// `10⁻⁴·r_max` of its limit, or an arm within `10⁻³·ρ` of an obstacle's edge, keeps only two or
 /// three correct digits in `L` and its gradient: the domain checks (`Q, S, W > 0`) stay exact in
 /// sign, but an f32 controller should keep a margin of a few `10⁻³` from every barrier.
-/// `tests/f32.rs` checks the f32 kernel against the f64 one within this derived bound.
+/// A property test checks the f32 kernel against the f64 one within a bound derived from these
+/// conditions.
 impl Real for f32 {
     #[inline(always)]
     fn le_indicator(self, other: Self) -> Self {

@@ -3,18 +3,43 @@
 //! A planar arm with a revolute base joint and `n` prismatic links must bring its end effector
 //! `(x, y) = (cos θ, sin θ)(l + Σ r_k)` into a target disk, avoid disk obstacles and keep every
 //! link inside `0 < r_k < r_k,max`. The Lyapunov function
-//! `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)` (see `docs/math.md`) gives the controllers
-//! `ω = −μ ∂L/∂θ` and `v_k = −φ_k ∂L/∂r_k`.
+//! `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)` (defined in [`model`], the `lbcs-model` crate)
+//! gives the controllers `ω = −μ ∂L/∂θ` and `v_k = −φ_k ∂L/∂r_k`.
 //!
-//! * The model is defined once, in [`lbcs_model`], generically.
+//! ```
+//! use lbcs::{builtin, Controller, DomainError};
+//!
+//! fn main() -> Result<(), Box<dyn std::error::Error>> {
+//!     // A scenario: the paper's RP³ arm.
+//!     let scenario = builtin("paper-rp3").expect("a built-in scenario");
+//!
+//!     // A controller for n = 3 links, fixed at compile time: no allocation, static dispatch to
+//!     // the generated kernel for n = 3.
+//!     let controller = Controller::<3>::new(&scenario)?;
+//!
+//!     let control = controller.control(0.0, &[0.7, 0.6, 0.5])?;
+//!     assert!(control.scalars.l_dot <= 0.0);
+//!
+//!     // Outside the domain the controller says which barrier was crossed.
+//!     let error = controller.control(0.0, &[0.7, 0.6, 2.5]).unwrap_err();
+//!     assert!(matches!(error, DomainError::Extension { link: 2, .. }));
+//!     Ok(())
+//! }
+//! ```
+//!
+//! * The model is defined once, in [`model`], generically.
 //! * `build.rs` traces it with `lbcs-codegen` and emits closed-form, unrolled `∂L/∂θ, ∂L/∂r_k`
-//!   kernels for each `n ≤ N_MAX` ([`kernels`]); above that a num-dual [`reference`](mod@reference) takes over.
+//!   kernels for each `n ≤ N_MAX` ([`kernels`], generic over `f64`, `f32` and batch lanes); above
+//!   that a num-dual [`reference`](mod@reference) takes over.
 //! * [`Controller<N>`] (compile-time `n`, for real-time loops) and [`DynController`] (runtime `n`)
 //!   evaluate the control law without allocating, and report a state outside the domain as a
 //!   [`DomainError`], never as a NaN.
-//! * [`Controller::control_batch`] evaluates many states in lanes of [`batch::LANES`] (2 on the x86-64 baseline, 4 with AVX), vectorised across
-//!   states ([`batch`]).
-//! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]).
+//! * [`Controller::control_batch`] evaluates many states in lanes of [`batch::LANES`] (2 on the
+//!   x86-64 baseline, 4 with AVX), vectorised across states ([`batch`]).
+//! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]);
+//!   [`simulation::simulate`] integrates the closed loop and audits the physical arm.
+//! * With the `serde` and `toml` features, `lbcs::file` reads and writes scenario files
+//!   (`Scenario::from_toml_str`, `Scenario::from_json_str`, `Scenario::from_path`).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 #![allow(

@@ -4,7 +4,7 @@
 //! nothing in a kernel can be scheduled across it, and at small `n` the whole call waits on it. Here
 //! the argument is reduced to `r ∈ [−π/4, π/4]` by Cody–Waite with a three-part `π/2`, and `sin r`,
 //! `cos r` are fdlibm's minimax polynomials (`k_sin.c`, `k_cos.c`, as in musl), so the result is
-//! within a few ulp of the correctly rounded one (`tests/trig.rs` checks it against `f64::sin_cos`).
+//! within a few ulp of the correctly rounded one (a property test checks it against `f64::sin_cos`).
 //! The quadrant is applied with bit operations, not branches. Arguments outside
 //! [`POLYNOMIAL_RANGE`] (and NaN, ±∞) go to `f64::sin_cos`, the one branch, and a predictable one.
 

@@ -26,7 +26,7 @@ pub use graph::{ExternalCall, Graph, NodeId, Op, Sym};
 pub use kernels::{Traced, trace_links, trace_obstacle};
 
 /// How the derivative of the clamp `λ = min(max(0, Ω), 1)` is taken. Both give the same gradient
-/// (math.md, "Differentiating through the clamp").
+/// (`lbcs-model`'s crate docs, "Differentiating through the clamp").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum ClampRule {
     /// The clamp contributes nothing: `λ` minimises `W`, so `∂W/∂λ = 0` in the interior and `λ` is

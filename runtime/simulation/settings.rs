@@ -77,6 +77,21 @@ pub enum Recording {
 
 /// Everything that controls a run besides the scenario. [`Settings::default`] suits the paper's
 /// scenarios, whose final approach takes thousands of time units.
+///
+/// ```
+/// use lbcs::simulation::{simulate, Integrator, Outcome, Settings};
+///
+/// // The paper's fixed-step RK4, stopping at t = 50 (long before arrival).
+/// let settings = Settings {
+///     integrator: Integrator::Rk4 { step: 0.5 },
+///     t_final: 50.0,
+///     ..Settings::default()
+/// };
+/// settings.validate()?;
+/// let run = simulate(&lbcs::builtin("paper-rp3").unwrap(), &settings)?;
+/// assert_eq!(run.outcome, Outcome::TimeLimit { time: 50.0 });
+/// # Ok::<(), lbcs::ScenarioError>(())
+/// ```
 #[cfg_attr(
     feature = "serde",
     derive(serde::Serialize, serde::Deserialize),
