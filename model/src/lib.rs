@@ -52,7 +52,11 @@
 //! kinks, so a derivative check covers the three regimes (λ interior, clamped at 0, clamped at 1).
 //! In the interior, `W_i = ½(|o_i|² − (u·o_i)² − ro_i²)` with `u = (cos θ, sin θ)`, independent
 //! of `R`.
+#![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
+
+#[cfg(not(any(feature = "std", feature = "libm")))]
+compile_error!("lbcs-model needs `sin_cos`: enable the `std` feature (the default) or `libm`");
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -84,7 +88,10 @@ impl Scalar for f64 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        f64::sin_cos(self)
+        #[cfg(feature = "std")]
+        return f64::sin_cos(self);
+        #[cfg(not(feature = "std"))]
+        return libm::sincos(self);
     }
     #[inline(always)]
     fn clamp_between(self, lower: Self, upper: Self) -> Self {
@@ -108,7 +115,10 @@ impl Scalar for f32 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        f32::sin_cos(self)
+        #[cfg(feature = "std")]
+        return f32::sin_cos(self);
+        #[cfg(not(feature = "std"))]
+        return libm::sincosf(self);
     }
     #[inline(always)]
     fn clamp_between(self, lower: Self, upper: Self) -> Self {
