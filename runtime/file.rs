@@ -28,6 +28,11 @@
 //! upsilon = [0.01, 0.02]          # or one per link
 //! phi = 0.01
 //!
+//! [[waypoints]]                  # optional: intermediate targets, visited in order
+//! a = 1.5
+//! b = 0.0
+//! radius = 0.1
+//!
 //! [[obstacles]]
 //! ox = 1.0
 //! oy = -0.5
@@ -51,9 +56,9 @@ use crate::{Arm, Coverage, Gains, JointState, Obstacle, Scenario, ScenarioError,
 
 mod parse;
 
-#[cfg(feature = "toml")]
-pub use parse::to_toml;
 pub use parse::{FileError, Format, MAX_FILE_BYTES};
+#[cfg(feature = "toml")]
+pub use parse::{parse_toml, to_toml};
 
 /// A whole scenario file: the scenario, its name and description, and its `[simulation]` table.
 ///
@@ -383,6 +388,12 @@ pub struct FileRepr {
     initial: JointState,
     #[serde(deserialize_with = "table::one")]
     target: Target,
+    #[serde(
+        default,
+        deserialize_with = "table::many",
+        skip_serializing_if = "Vec::is_empty"
+    )]
+    waypoints: Vec<Target>,
     #[serde(deserialize_with = "table::one")]
     gains: GainsFile,
     #[serde(default, deserialize_with = "table::many")]
@@ -409,6 +420,7 @@ impl From<FileRepr> for ScenarioFile {
             },
             arm: file.arm,
             target: file.target,
+            waypoints: file.waypoints,
             obstacles: file.obstacles,
             coverage: file.coverage,
             initial: file.initial,
@@ -429,6 +441,7 @@ impl From<ScenarioFile> for FileRepr {
             arm,
             gains,
             target,
+            waypoints,
             obstacles,
             coverage,
             initial,
@@ -440,6 +453,7 @@ impl From<ScenarioFile> for FileRepr {
             arm,
             initial,
             target,
+            waypoints,
             gains: GainsFile {
                 alpha: gains.alpha,
                 mu: gains.mu,

@@ -40,6 +40,7 @@
 //!   [`simulation::simulate`] integrates the closed loop and audits the physical arm.
 //! * With the `serde` and `toml` features, `lbcs::file` reads and writes scenario files
 //!   (`Scenario::from_toml_str`, `Scenario::from_json_str`, `Scenario::from_path`).
+//! * [`sweep`] runs a scenario over a grid or random sample of its parameters, in parallel.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 #![allow(
@@ -58,6 +59,7 @@ pub mod kernels;
 pub mod reference;
 mod scenario;
 pub mod simulation;
+pub mod sweep;
 pub mod trig;
 mod validation;
 

@@ -306,3 +306,24 @@ proptest! {
         check_loader(&text, Format::Json, "fuzz.json")?;
     }
 }
+
+/// `[[waypoints]]` are read into `Scenario::waypoints` and written back.
+#[test]
+fn waypoints_round_trip() {
+    let text = format!("{SMALL_TOML}\n[[waypoints]]\na = 1.5\nb = 0.25\nradius = 0.1\n");
+    let scenario = Scenario::from_toml_str(&text).unwrap();
+    assert_eq!(scenario.waypoints.len(), 1);
+    assert_eq!(
+        (scenario.waypoints[0].a, scenario.waypoints[0].b),
+        (1.5, 0.25)
+    );
+    let written = lbcs::file::to_toml(&scenario);
+    assert_eq!(
+        Scenario::from_toml_str(&written).unwrap(),
+        scenario,
+        "{written}"
+    );
+    let listed = format!("waypoints = [[1.5, 0.25, 0.1]]\n{SMALL_TOML}");
+    let error = Scenario::from_toml_str(&listed).unwrap_err().to_string();
+    assert!(error.contains("a table of named fields"), "{error}");
+}

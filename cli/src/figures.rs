@@ -7,11 +7,11 @@
 //! classes for tests to find.
 
 pub mod arm;
-mod axis;
+pub(crate) mod axis;
 mod charts;
 mod labels;
 mod report;
-mod svg;
+pub(crate) mod svg;
 
 pub use arm::arm_svg;
 pub use charts::{joints_svg, lyapunov_svg};

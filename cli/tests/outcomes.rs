@@ -257,7 +257,8 @@ proptest! {
 
 /// The README's shell examples, each run as written (in a fresh folder, with `lbcs` on the PATH).
 /// A line ending in `# exit N` must exit with N; every other line must succeed. Lines that run
-/// cargo are the README's own set-up and are left to CI.
+/// cargo are the README's own set-up and are left to CI, and lines marked `# slow` (a full sweep)
+/// are left to the sweep's own tests.
 #[test]
 fn the_readme_shell_examples_run() {
     let readme =
@@ -278,7 +279,8 @@ fn the_readme_shell_examples_run() {
             continue;
         }
         let command = line.split("  #").next().unwrap_or("").trim();
-        if !in_sh || command.is_empty() || command.contains("cargo ") {
+        let slow = line.contains("# slow");
+        if !in_sh || command.is_empty() || command.contains("cargo ") || slow {
             continue;
         }
         let expected: i32 = line

@@ -153,15 +153,7 @@ impl ScenarioFile {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         match format {
             #[cfg(feature = "toml")]
-            Format::Toml => {
-                let deserializer = toml::Deserializer::parse(text)
-                    .map_err(|e| toml_error(origin, text, &e, None))?;
-                let Table(file) = serde_path_to_error::deserialize(deserializer).map_err(|e| {
-                    let path = e.path().to_string();
-                    toml_error(origin, text, e.inner(), Some(path))
-                })?;
-                Ok(file)
-            }
+            Format::Toml => parse_toml(text, origin).map(|Table(file)| file),
             Format::Json => {
                 let mut deserializer = serde_json::Deserializer::from_str(text);
                 let Table(file) =
@@ -222,6 +214,22 @@ impl Scenario {
     pub fn from_path(path: impl AsRef<Path>) -> Result<Scenario, FileError> {
         ScenarioFile::from_path(path).map(|file| file.scenario)
     }
+}
+
+/// Parses TOML `text` into any schema, with the errors of scenario files: `origin:line:col:
+/// message (field `path`)`, duplicate keys named (for files that sit beside scenario files, such
+/// as sweep definitions).
+#[cfg(feature = "toml")]
+pub fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    origin: &str,
+) -> Result<T, FileError> {
+    let deserializer =
+        toml::Deserializer::parse(text).map_err(|e| toml_error(origin, text, &e, None))?;
+    serde_path_to_error::deserialize(deserializer).map_err(|e| {
+        let path = e.path().to_string();
+        toml_error(origin, text, e.inner(), Some(path))
+    })
 }
 
 /// `scenario` as a TOML scenario file, per-link gains compacted to one number where every link
