@@ -200,6 +200,10 @@ pub struct SimulationFile {
     /// The relative rise of `L` on one step that counts as a rise (DP rejects, RK4 counts).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub value_rise_tolerance: Option<f64>,
+    /// A relative decrease of `L` over the stall window below which the Hessian verifies a
+    /// suspected local minimum (`0`: off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verify_below: Option<f64>,
     /// The most bytes the recorded trajectory may take (estimated before the run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub memory_limit: Option<u64>,
@@ -251,6 +255,7 @@ impl SimulationFile {
             value_rise_tolerance: self
                 .value_rise_tolerance
                 .unwrap_or(defaults.value_rise_tolerance),
+            verify_below: self.verify_below.unwrap_or(defaults.verify_below),
             memory_limit: self.memory_limit.unwrap_or(defaults.memory_limit),
         })
     }
@@ -323,6 +328,7 @@ impl From<Settings> for SimulationFile {
             stall_window: Some(settings.stall_window),
             stall_tolerance: Some(settings.stall_tolerance),
             value_rise_tolerance: Some(settings.value_rise_tolerance),
+            verify_below: Some(settings.verify_below),
             memory_limit: Some(settings.memory_limit),
             ..SimulationFile::default()
         };

@@ -208,25 +208,55 @@ fn an_obstacle_against_the_side_of_the_arm_traps_it_in_a_local_minimum() {
     let settings = Settings::default();
     let mut calls = 0;
     let r = simulate_with(&scenario, &settings, |_| calls += 1).unwrap();
-    let Outcome::Stalled {
+    let Outcome::LocalMinimum {
         time,
-        state: ref stuck,
+        ref point,
         value,
-        gradient_norm,
-        ..
+        ref eigenvalues,
+        time_constant,
     } = r.outcome
     else {
-        panic!("expected a stall, got {}", r.outcome);
+        panic!("expected a verified local minimum, got {}", r.outcome);
     };
-    let (theta, links) = (stuck.theta, &stuck.r);
-    assert_eq!(r.class(), OutcomeClass::Stalled);
+    assert_eq!(r.class(), OutcomeClass::LocalMinimum);
     println!("{} ({})", r.outcome, r.stats);
-    assert!(time < 0.5 * settings.t_final, "detected late: {time}");
-    // Stuck before the obstacle, far from the target, with L well above zero.
+    // Stuck before the obstacle, far from the target, with L well above zero, at a point whose
+    // Hessian is positive definite.
     let obstacle_angle = 25f64.to_radians();
-    assert!(theta > 0.0 && theta < obstacle_angle, "{theta}");
-    assert!(value > 1.0 && gradient_norm < 1e-3);
-    assert_eq!(links, &r.summary.final_state.r);
+    assert!(
+        point.theta > 0.0 && point.theta < obstacle_angle,
+        "{point:?}"
+    );
+    assert!(
+        value > 1.0 && eigenvalues.iter().all(|&l| l > 0.0),
+        "{eigenvalues:?}"
+    );
+    assert!(time_constant > 0.0 && time_constant.is_finite());
+    assert!(r.stats.verifications >= 2);
+    // The stall detector alone (verification off) comes later.
+    let unverified = Settings {
+        verify_below: 0.0,
+        ..settings
+    };
+    let stall = simulate(&scenario, &unverified).unwrap();
+    let Outcome::Stalled {
+        time: stall_time,
+        gradient_norm,
+        ..
+    } = stall.outcome
+    else {
+        panic!("expected a stall, got {}", stall.outcome);
+    };
+    assert!(
+        time < stall_time,
+        "verified at {time}, stalled at {stall_time}"
+    );
+    assert!(gradient_norm < 1e-3);
+    let links = &point.r;
+    assert!(
+        (links.iter().zip(&r.summary.final_state.r)).all(|(a, b)| (a - b).abs() < 1e-2),
+        "the minimum is near the final state"
+    );
     assert!(r.summary.final_distance > 1.0);
     assert!(r.summary.arrival_time.is_none());
     assert!(r.summary.min_clearance[0].clearance > 0.0);
@@ -241,7 +271,10 @@ fn an_obstacle_against_the_side_of_the_arm_traps_it_in_a_local_minimum() {
     )
     .unwrap();
     assert!(
-        matches!(fixed.outcome, Outcome::Stalled { .. }),
+        matches!(
+            fixed.outcome,
+            Outcome::LocalMinimum { .. } | Outcome::Stalled { .. }
+        ),
         "{}",
         fixed.outcome
     );
@@ -426,7 +459,17 @@ fn loose_tolerances_are_caught_by_the_guards() {
         for pair in r.trajectory.windows(2) {
             assert!(pair[1].value <= pair[0].value * (1.0 + 1e-10), "{pair:?}");
         }
-        assert!(r.summary.arrival_time.is_some(), "{}", r.outcome);
+        // The loose path differs from the accurate one: paper-rp4's ends in the basin of a
+        // local minimum (verified; from its end state the accurate integrator stays trapped
+        // too), or jumps an obstacle between two clear states, which the audit reports.
+        assert!(
+            matches!(
+                r.class(),
+                OutcomeClass::Arrived | OutcomeClass::LocalMinimum | OutcomeClass::Collided
+            ),
+            "{}",
+            r.outcome
+        );
     }
 }
 
@@ -617,7 +660,12 @@ fn trapped() -> Scenario {
 fn a_waypoint_below_the_obstacle_leads_the_trapped_arm_to_the_target() {
     let trapped = trapped();
     let stuck = simulate(&trapped, &Settings::default()).unwrap();
-    assert_eq!(stuck.class(), OutcomeClass::Stalled, "{}", stuck.outcome);
+    assert_eq!(
+        stuck.class(),
+        OutcomeClass::LocalMinimum,
+        "{}",
+        stuck.outcome
+    );
     // Retracted below the obstacle's near edge, past its bearing.
     let mut routed = trapped.clone();
     routed.waypoints = vec![Target {
@@ -714,4 +762,80 @@ mod waypoint_properties {
             }
         }
     }
+}
+
+#[test]
+fn the_trapped_arms_minimum_is_verified_long_before_the_stall_detector_fires() {
+    let scenario = trapped();
+    let verified = simulate(&scenario, &Settings::default()).unwrap();
+    let Outcome::LocalMinimum {
+        time,
+        ref point,
+        value,
+        ref eigenvalues,
+        ..
+    } = verified.outcome
+    else {
+        panic!("{}", verified.outcome);
+    };
+    assert!(value > 0.0 && eigenvalues.iter().all(|&l| l > 0.0));
+    let unverified = Settings {
+        verify_below: 0.0,
+        ..Settings::default()
+    };
+    let stall = simulate(&scenario, &unverified).unwrap();
+    assert!(
+        matches!(stall.outcome, Outcome::Stalled { .. }),
+        "{}",
+        stall.outcome
+    );
+    let stall_time = stall.outcome.time();
+    assert!(
+        3.0 * time <= stall_time,
+        "verified at {time}, stalled at {stall_time}"
+    );
+    // The stall ends creeping towards the same point.
+    let end = &stall.summary.final_state;
+    assert!(
+        (end.theta - point.theta).abs() < 1e-2,
+        "{end:?} vs {point:?}"
+    );
+}
+
+#[test]
+fn escape_places_a_waypoint_past_the_blocking_obstacle_and_arrives() {
+    use lbcs::simulation::{escape, escape_waypoint};
+    let trapped = trapped();
+    let attempts = escape(&trapped, &Settings::default(), 3).unwrap();
+    assert!(attempts.len() >= 2, "{}", attempts.len());
+    let (first, last) = (&attempts[0], attempts.last().unwrap());
+    assert_eq!(first.run.class(), OutcomeClass::LocalMinimum);
+    assert!(first.waypoint.is_none());
+    assert_eq!(
+        last.run.class(),
+        OutcomeClass::Arrived,
+        "{}",
+        last.run.outcome
+    );
+    assert_eq!(last.run.summary.waypoint_times.len(), 1);
+    // Every attempt starts where the previous one stopped, in one clock.
+    for pair in attempts.windows(2) {
+        let end = pair[0].start_time + pair[0].run.summary.final_time;
+        assert_eq!(pair[1].start_time, end);
+    }
+    // The rule: past the obstacle's bearing on the target's side, under its near edge.
+    let mut at_minimum = trapped.clone();
+    at_minimum.initial = first.run.summary.final_state.clone();
+    let w = escape_waypoint(&at_minimum, lbcs::simulation::ESCAPE_MARGIN).unwrap();
+    let o = &trapped.obstacles[0];
+    assert!(w.b.atan2(w.a) > o.oy.atan2(o.ox));
+    assert!(w.a.hypot(w.b) < o.ox.hypot(o.oy) - o.ro);
+    assert_eq!(last.waypoint, Some(w));
+    // An arriving run needs no attempt.
+    assert_eq!(
+        escape(&paper("paper-rp3"), &Settings::default(), 3)
+            .unwrap()
+            .len(),
+        1
+    );
 }

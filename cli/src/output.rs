@@ -64,6 +64,19 @@ fn outcome_json(outcome: &Outcome) -> serde_json::Value {
             "value": number(*value), "gradient_norm": number(*gradient_norm),
             "reason": format!("{reason:?}"),
         }),
+        Outcome::LocalMinimum {
+            point,
+            value,
+            eigenvalues,
+            time_constant,
+            ..
+        } => json!({
+            "theta": number(point.theta),
+            "r": point.r.iter().map(|&x| number(x)).collect::<Vec<_>>(),
+            "value": number(*value),
+            "eigenvalues": eigenvalues.iter().map(|&x| number(x)).collect::<Vec<_>>(),
+            "time_constant": number(*time_constant),
+        }),
         Outcome::StepLimit { steps, .. } => json!({"steps": steps}),
         Outcome::StepSizeUnderflow { step, .. } => json!({"step": number(*step)}),
         Outcome::LeftDomain { error, .. } => json!({"error": error.to_string()}),

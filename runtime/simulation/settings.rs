@@ -122,6 +122,11 @@ pub struct Settings {
     /// Outside the target disk, a relative decrease of `L` below this over `stall_window` is a
     /// stall: the run ends in [`Outcome::Stalled`](crate::simulation::Outcome::Stalled).
     pub stall_tolerance: f64,
+    /// At a stall checkpoint, a relative decrease of `L` below this over the window (outside the
+    /// target disk) asks the Hessian whether the arm is in the basin of a local minimum; a
+    /// verified one ends the run in [`Outcome::LocalMinimum`](crate::simulation::Outcome) at once.
+    /// `0` turns the verification off.
+    pub verify_below: f64,
     /// A step "raises `L`" when `L` grows by more than this relative amount (plus a rounding floor
     /// of a few ulps of the end-effector position). DP rejects such steps; RK4 counts them.
     pub value_rise_tolerance: f64,
@@ -142,6 +147,7 @@ impl Default for Settings {
             converged_gradient: 1e-12,
             stall_window: 2000.0,
             stall_tolerance: 1e-6,
+            verify_below: 1e-2,
             value_rise_tolerance: 1e-10,
             memory_limit: Settings::DEFAULT_MEMORY_LIMIT,
         }
@@ -221,6 +227,7 @@ impl Settings {
             positive("stall_window", self.stall_window)?;
         }
         positive("stall_tolerance", self.stall_tolerance)?;
+        crate::validation::require_finite(|| "simulation.verify_below".into(), self.verify_below)?;
         positive("value_rise_tolerance", self.value_rise_tolerance)
     }
 

@@ -31,6 +31,7 @@ pub fn outcome_marker(outcome: &Outcome) -> (f64, String) {
     let what = match outcome {
         Outcome::Arrived { .. } => "arrival",
         Outcome::Converged { .. } => "converged",
+        Outcome::LocalMinimum { .. } => "local minimum",
         Outcome::Stalled { .. } => "stalled",
         Outcome::StepLimit { .. } => "step limit",
         Outcome::TimeLimit { .. } => "time limit",
