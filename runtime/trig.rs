@@ -4,7 +4,7 @@
 //! nothing in a kernel can be scheduled across it, and at small `n` the whole call waits on it. Here
 //! the argument is reduced to `r ∈ [−π/4, π/4]` by Cody–Waite with a four-part `π/2`, and `sin r`,
 //! `cos r` are fdlibm's minimax polynomials (`k_sin.c`, `k_cos.c`, as in musl), so the result is
-//! within a few ulp of the correctly rounded one (`tests/trig.rs` checks it against `f64::sin_cos`).
+//! within a few ulp of the correctly rounded one (a property test checks it against `f64::sin_cos`).
 //! The quadrant is applied with bit operations, not branches. Arguments outside
 //! [`POLYNOMIAL_RANGE`] (and NaN, ±∞) go to `f64::sin_cos`, the one branch, and a predictable one.
 
@@ -57,6 +57,16 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     } else {
         library_sin_cos(x)
     }
+}
+
+/// `(sin x, cos x)` in single precision: [`sin_cos`] in f64, rounded once. The f64 result is within
+/// 2 ulp (2⁻⁵¹ relative) of the true value, so the f32 result is within `0.5 + 2⁻²⁷` f32 ulp of it:
+/// correctly rounded but for rare double roundings, and always within 1 ulp.
+#[inline(always)]
+#[must_use]
+pub fn sin_cos_f32(x: f32) -> (f32, f32) {
+    let (sin, cos) = sin_cos(f64::from(x));
+    (sin as f32, cos as f32)
 }
 
 #[cold]

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use lbcs::file::{IntegratorName, SimulationFile};
 use lbcs::simulation::{Recording, Settings};
 use lbcs::sweep::{Axis, DEFAULT_SEED, Sampling, Sweep, Values};
 use serde::{Deserialize, Serialize};
@@ -10,7 +11,6 @@ use serde::{Deserialize, Serialize};
 use super::SweepArgs;
 use crate::SimulationOverrides;
 use crate::error::{CliError, Result};
-use crate::file::{IntegratorName, SimulationFile};
 use crate::source::{self, Loaded};
 
 /// A sweep file. The command-line form is turned into one too, so that `summary.json` records
@@ -143,7 +143,8 @@ pub fn resolve(args: &SweepArgs) -> Result<Resolved> {
 }
 
 fn read(path: &Path) -> Result<SweepFile> {
-    if crate::file::Format::of(path)? != crate::file::Format::Toml {
+    let format = lbcs::file::Format::of(path).map_err(|e| CliError::input(e.to_string()))?;
+    if format != lbcs::file::Format::Toml {
         return Err(CliError::usage(format!(
             "{}: a sweep file is TOML (.toml)",
             path.display()
@@ -151,7 +152,8 @@ fn read(path: &Path) -> Result<SweepFile> {
     }
     let text = std::fs::read_to_string(path)
         .map_err(|e| CliError::input(format!("cannot read {}: {e}", path.display())))?;
-    crate::file::parse_toml(&text, &path.display().to_string())
+    lbcs::file::parse_toml(&text, &path.display().to_string())
+        .map_err(|e| CliError::input(e.to_string()))
 }
 
 fn from_flags(args: &SweepArgs) -> Result<SweepFile> {
@@ -253,7 +255,8 @@ fn axis_of(i: usize, axis: &AxisFile) -> Result<Axis> {
 /// The command line's simulation overrides as a `[simulation]` table (`--step` implies RK4).
 fn overrides_table(o: &SimulationOverrides) -> SimulationFile {
     SimulationFile {
-        integrator: o.integrator.or(o.step.map(|_| IntegratorName::Rk4)),
+        integrator: (o.integrator.map(IntegratorName::from))
+            .or(o.step.map(|_| IntegratorName::Rk4)),
         step: o.step,
         rtol: o.rtol,
         atol: o.atol,

@@ -102,11 +102,10 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let context = |complete, ran| table::Context {
         definition: serde_json::to_value(&resolved.file).unwrap_or_default(),
         base_name: &resolved.base.name,
-        base_scenario: serde_json::to_value(crate::file::ScenarioFile::from_scenario(
-            sweep.base(),
-            Some(&resolved.base.name),
-            None,
-        ))
+        base_scenario: serde_json::to_value(lbcs::file::ScenarioFile {
+            name: Some(resolved.base.name.clone()),
+            ..lbcs::file::ScenarioFile::new(sweep.base().clone())
+        })
         .unwrap_or_default(),
         complete,
         ran,
