@@ -148,6 +148,7 @@ pub fn summary_json(
     loaded: &Loaded,
     settings: &Settings,
     run: &Run,
+    attempts: &[lbcs::simulation::Attempt],
     elapsed: Duration,
 ) -> Result<String> {
     let s = &run.summary;
@@ -157,6 +158,13 @@ pub fn summary_json(
     };
     let value = json!({
         "generator": format!("lbcs {}", env!("CARGO_PKG_VERSION")),
+        "escape_attempts": attempts.iter().map(|a| json!({
+            "waypoint": a.waypoint.map(|w| json!({"a": number(w.a), "b": number(w.b), "radius": number(w.radius)})),
+            "start_time": number(a.start_time),
+            "verdict": a.run.class().name(),
+            "headline": a.run.headline(),
+            "final_time": number(a.run.summary.final_time),
+        })).collect::<Vec<_>>(),
         "scenario_name": loaded.name,
         "builtin": loaded.builtin,
         "geometry": if loaded.builtin { "reconstructed" } else { "user" },

@@ -154,7 +154,9 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
         None => loaded,
     };
 
-    for (name, contents) in output_files(loaded, &settings, &run, elapsed, fonts.as_ref())? {
+    let attempts: &[Attempt] = escaped.as_ref().map_or(&[], |(_, attempts)| attempts);
+    let files = output_files(loaded, &settings, &run, attempts, elapsed, fonts.as_ref())?;
+    for (name, contents) in files {
         out.write(&name, &contents)?;
     }
     let written = out.finish()?;
@@ -190,6 +192,7 @@ fn output_files(
     loaded: &Loaded,
     settings: &Settings,
     run: &Run,
+    attempts: &[Attempt],
     elapsed: Duration,
     fonts: Option<&std::sync::Arc<resvg::usvg::fontdb::Database>>,
 ) -> Result<Vec<(String, Vec<u8>)>> {
@@ -203,7 +206,7 @@ fn output_files(
     let page = figures::report_html(loaded, run, &contacts, &run.headline(), &warnings)?;
     let data = [
         crate::output::trajectory_csv(&loaded.scenario, run),
-        crate::output::summary_json(loaded, settings, run, elapsed)?,
+        crate::output::summary_json(loaded, settings, run, attempts, elapsed)?,
     ];
     let mut pngs = Vec::new();
     if let Some(fonts) = fonts {

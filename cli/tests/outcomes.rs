@@ -329,6 +329,13 @@ fn escape_turns_a_trapped_run_into_an_arrival() {
     let json = summary(&dir.join("b"));
     assert_eq!(json["verdict"], "arrived");
     assert_eq!(json["scenario"]["waypoints"].as_array().unwrap().len(), 1);
+    // Every attempt is reported, each on the one clock of the escape.
+    let attempts = json["escape_attempts"].as_array().unwrap();
+    assert_eq!(attempts.len(), 2);
+    assert_eq!(attempts[0]["verdict"], "local_minimum");
+    assert!(attempts[0]["waypoint"].is_null() && attempts[1]["waypoint"]["a"].is_number());
+    assert_eq!(attempts[1]["verdict"], "arrived");
+    assert_eq!(attempts[1]["start_time"], attempts[0]["final_time"]);
     assert!(
         std::fs::read_to_string(dir.join("b/arm.svg"))
             .unwrap()
