@@ -13,7 +13,7 @@
 
 use std::fmt;
 
-use crate::{Obstacle, Pose, Scenario};
+use crate::{Obstacle, Pose, Scenario, Target};
 
 /// A rigid part of the arm.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -95,10 +95,16 @@ pub fn arm_clearance(pose: &Pose<f64>, obstacle: &Obstacle<f64>, r: &[f64]) -> (
     (clearance, part)
 }
 
-/// The end effector's distance from the target centre at `(θ, r)`.
+/// The end effector's distance from the scenario's target centre at `(θ, r)`.
 pub fn distance_to_target(scenario: &Scenario, theta: f64, r: &[f64]) -> f64 {
-    let (x, y) = Pose::new(theta, scenario.arm.base, r).end_effector();
-    (x - scenario.target.a).hypot(y - scenario.target.b)
+    distance_to(&scenario.target, scenario.arm.base, theta, r)
+}
+
+/// The end effector's distance from `target`'s centre at `(θ, r)`, for an arm with base link
+/// `base` (a waypoint, or the target).
+pub fn distance_to(target: &Target, base: f64, theta: f64, r: &[f64]) -> f64 {
+    let (x, y) = Pose::new(theta, base, r).end_effector();
+    (x - target.a).hypot(y - target.b)
 }
 
 /// Where the covered segment's closest point to an obstacle lies: the model's `λ_i = clamp(Ω_i, 0, 1)` ([`crate::model`]).

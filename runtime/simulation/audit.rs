@@ -142,12 +142,7 @@ impl<'a> Audit<'a> {
             for p in 0..parts {
                 let c = span_clearance(&pose, audit.spans[p], obstacle);
                 audit.clearances[i * parts + p] = c;
-                let pair = Pair {
-                    obstacle: i,
-                    part: p,
-                    lipschitz: 0.0,
-                };
-                audit.visit(pair, 0.0, c);
+                audit.visit(i, p, 0.0, c);
             }
         }
         audit
@@ -209,7 +204,7 @@ impl<'a> Audit<'a> {
             self.scan(pair, path, t0, a, mid, depth + 1);
             self.scan(pair, path, t0, mid, b, depth + 1);
         } else {
-            self.visit(pair, t0 + b.s * path.h, b.clearance);
+            self.visit(pair.obstacle, pair.part, t0 + b.s * path.h, b.clearance);
         }
     }
 
@@ -268,8 +263,7 @@ impl<'a> Audit<'a> {
     }
 
     /// Folds one audited clearance into the closest approach and the collision intervals.
-    fn visit(&mut self, pair: Pair, t: f64, clearance: f64) {
-        let (i, p) = (pair.obstacle, pair.part);
+    fn visit(&mut self, i: usize, p: usize, t: f64, clearance: f64) {
         let part = ArmPart::from_index(p);
         if clearance < self.min[i].clearance {
             self.min[i] = ClosestApproach {

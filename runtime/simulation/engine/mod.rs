@@ -472,9 +472,7 @@ impl<'a> Engine<'a> {
 
     /// The end effector's distance to the current target's centre at `y = (θ, r)`.
     fn distance(&self, y: &[f64]) -> f64 {
-        let (x, y_end) = Pose::new(y[0], self.scenario.arm.base, &y[1..]).end_effector();
-        let target = self.target();
-        (x - target.a).hypot(y_end - target.b)
+        crate::geometry::distance_to(self.target(), self.scenario.arm.base, y[0], &y[1..])
     }
 
     fn sample(&self, t: f64, y: &[f64], point: Point, step: f64) -> Sample {
