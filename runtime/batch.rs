@@ -319,7 +319,7 @@ impl<const N: usize> LaneControl<N> {
 }
 
 /// `Σ β_i/W_i` and its partials over the lanes, clearing `inside` for a lane that touches an
-/// obstacle: the lane form of [`kernels::obstacle_sum_with`] (which stops at the first such
+/// obstacle: the lane form of [`kernels::obstacle_sum`] (which stops at the first such
 /// obstacle instead), adding by the same [`ObstacleSum::plus`].
 #[inline(always)]
 fn obstacle_sum(

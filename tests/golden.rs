@@ -1,7 +1,8 @@
 //! The generated kernels, pinned: `tests/golden/*.rs` must equal fresh `lbcs-codegen` output, so
 //! that any change to the generated code is visible in review.
 //!
-//! `LBCS_BLESS=1 cargo test --test golden` rewrites the files.
+//! `LBCS_BLESS=1 cargo test --test golden` rewrites the files. They are named as build.rs names
+//! the files it writes into OUT_DIR (`links_n03.rs`).
 
 use std::path::PathBuf;
 
@@ -56,7 +57,7 @@ fn check(name: &str, fresh: &str) {
 fn link_kernels_match_golden_files() {
     for n in 1..=3 {
         let fresh = lbcs_codegen::link_kernels(n, &Options::default()).unwrap();
-        check(&format!("links_n{n}.rs"), &fresh);
+        check(&format!("links_n{n:02}.rs"), &fresh);
     }
 }
 
@@ -70,7 +71,7 @@ fn obstacle_kernels_match_golden_file() {
 fn hessian_kernels_match_golden_files() {
     for n in 1..=3 {
         let fresh = lbcs_codegen::hessian_kernels(n, &Options::default()).unwrap();
-        check(&format!("hessian_n{n}.rs"), &fresh);
+        check(&format!("hessian_n{n:02}.rs"), &fresh);
     }
 }
 

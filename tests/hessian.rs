@@ -405,7 +405,7 @@ fn check_target_set(case: &Case) -> Result<(), TestCaseError> {
 /// and the same harness passes with the real kernel.
 #[test]
 fn a_dropped_second_derivative_term_is_caught() {
-    use lbcs::kernels::mutants::hessian_obstacle_cross;
+    use lbcs_mutants::hessian_obstacle_cross;
 
     let run = |kernel: &dyn Fn(&Case) -> DMatrix<f64>| {
         let mut runner = TestRunner::new_with_rng(

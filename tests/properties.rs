@@ -35,7 +35,7 @@ mod common;
 
 use std::f64::consts::PI;
 
-use lbcs::kernels::{self, ValueGradient, obstacle_sum, obstacle_sum_with};
+use lbcs::kernels::{self, ObstacleSum, ObstacleTerm, ValueGradient, obstacle_sum};
 use lbcs::{
     Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose, model,
     reference,
@@ -1262,8 +1262,8 @@ fn assert_caught(
 }
 
 /// A wrong kernel for `n = 3`, made by hand from the real one: it drops one term of the gradient.
-/// These prove today that properties 2 and 3 catch such errors; the generator's own mutants
-/// (`lbcs::kernels::mutants`) are tested below.
+/// These prove that properties 2 and 3 catch such errors; the generator's own mutants
+/// (the test crate `lbcs_mutants`) are tested below.
 fn hand_mutant(case: &Case, drop: Barrier) -> Result<Eval, DomainError> {
     let mut g = call_kernel!(kernels::value_gradient_3, case)?;
     let pose = case.pose(case.theta, &case.r);
@@ -1312,12 +1312,35 @@ fn properties_2_and_3_catch_hand_made_mutants() {
     }
 }
 
-/// The generator's own mutants (`lbcs_codegen::Mutation`, built by build.rs into
-/// `lbcs::kernels::mutants`): each drops one term of the derivative, and properties 2 and 3 must
-/// both catch each one, on the same strategies as the real kernels.
+/// `Σ β_i/W_i` and its partials by a given obstacle kernel, in obstacle order, failing at the first
+/// obstacle that the arm touches: the runtime's obstacle sum with the kernel as a parameter.
+fn obstacle_sum_by(
+    kernel: fn(&Pose<f64>, &Obstacle<f64>) -> ObstacleTerm,
+    pose: &Pose<f64>,
+    obstacles: &[Obstacle<f64>],
+) -> Result<ObstacleSum, DomainError> {
+    obstacles
+        .iter()
+        .enumerate()
+        .try_fold(ObstacleSum::default(), |sum, (obstacle, o)| {
+            let term = kernel(pose, o);
+            if term.clearance > 0.0 {
+                Ok(sum.plus(&term))
+            } else {
+                Err(DomainError::Obstacle {
+                    obstacle,
+                    w: term.clearance,
+                })
+            }
+        })
+}
+
+/// The generator's own mutants (`lbcs_codegen::mutants`, generated into the test crate
+/// `lbcs_mutants`): each drops one term of the derivative, and properties 2 and 3 must both catch
+/// each one, on the same strategies as the real kernels.
 #[test]
 fn properties_2_and_3_catch_the_generator_mutants() {
-    use lbcs::kernels::mutants;
+    use lbcs_mutants as mutants;
 
     let obstacle_sum_prismatic =
         |case: &Case| call_kernel!(mutants::obstacle_sum_prismatic::value_gradient_3, case);
@@ -1333,7 +1356,7 @@ fn properties_2_and_3_catch_the_generator_mutants() {
             case,
             |pose: &Pose<f64>, obstacles: &[Obstacle<f64>], coverage: Coverage| {
                 assert_eq!(coverage, Coverage::Prismatic);
-                obstacle_sum_with(
+                obstacle_sum_by(
                     mutants::obstacle_theta_sin_term::obstacle_prismatic,
                     pose,
                     obstacles,
@@ -1370,7 +1393,7 @@ fn properties_2_and_3_catch_the_generator_mutants() {
         call_kernel!(
             kernels::value_gradient_3,
             case,
-            |pose: &Pose<f64>, obstacles: &[Obstacle<f64>], _| obstacle_sum_with(
+            |pose: &Pose<f64>, obstacles: &[Obstacle<f64>], _| obstacle_sum_by(
                 kernels::obstacle_prismatic,
                 pose,
                 obstacles

@@ -1,10 +1,13 @@
 //! From graph to Rust tokens: one `let` per emitted node, in arena (topological) order, and the op
 //! counts of what was emitted and of the expression tree it stands for.
 
+use std::collections::HashSet;
+
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::quote;
 
 use crate::graph::{Graph, NodeId, Op};
+use crate::stats::tree_counts_of;
 use crate::{Error, OpCounts, Options, Trig};
 
 /// An identifier token.
@@ -43,7 +46,7 @@ pub(crate) struct Body {
 
 /// How a node is referred to once emitted.
 #[derive(Clone)]
-enum Name {
+enum Ref {
     /// Not referable (not reachable, or folded into its single user).
     None,
     /// An atom that can appear as an operand as is: an identifier or a field access.
@@ -52,39 +55,354 @@ enum Name {
     Literal(f64),
 }
 
-struct Emitter<'g> {
-    graph: &'g Graph,
-    names: Vec<Name>,
+/// What the emitter decides before it prints: which nodes the outputs need, how often each is
+/// used, and how reciprocals print.
+pub(crate) struct Plan {
+    pub(crate) reachable: Vec<bool>,
+    /// For the first reciprocal of a pair, the second (see [`reciprocal_pairs`]).
+    partner: Vec<Option<NodeId>>,
     /// Reciprocals printed inside their single `Mul` user as a division.
     inline_recip: Vec<bool>,
+}
+
+impl Plan {
+    pub(crate) fn new(graph: &Graph, outputs: &[NodeId], pair_reciprocals: bool) -> Plan {
+        let len = graph.len();
+        let mut reachable = vec![false; len];
+        let mut uses = vec![0_u32; len];
+        for output in outputs {
+            reachable[output.index()] = true;
+            uses[output.index()] += 1;
+        }
+        for index in (0..len).rev() {
+            if reachable[index] {
+                for operand in graph.operands(NodeId(index as u32)) {
+                    reachable[operand.index()] = true;
+                    uses[operand.index()] += 1;
+                }
+            }
+        }
+        let partner = if pair_reciprocals {
+            reciprocal_pairs(graph, &reachable)
+        } else {
+            vec![None; len]
+        };
+        let mut paired = vec![false; len];
+        for (first, second) in partner.iter().enumerate() {
+            if let Some(second) = second {
+                paired[first] = true;
+                paired[second.index()] = true;
+            }
+        }
+        // An unpaired reciprocal with one use, by a product, prints as a division: `a / b` rather
+        // than `let t = 1.0 / b; a * t`.
+        let mut inline_recip = vec![false; len];
+        for index in (0..len).filter(|index| reachable[*index]) {
+            if let Op::Mul(a, b) = graph.op(NodeId(index as u32)) {
+                let candidate = |id: NodeId| {
+                    matches!(graph.op(id), Op::Recip(_))
+                        && uses[id.index()] == 1
+                        && a != b
+                        && !paired[id.index()]
+                };
+                if candidate(b) {
+                    inline_recip[b.index()] = true;
+                } else if candidate(a) {
+                    inline_recip[a.index()] = true;
+                }
+            }
+        }
+        Plan {
+            reachable,
+            partner,
+            inline_recip,
+        }
+    }
+}
+
+/// The name of the statement-level comment marker that [`crate::render`] turns into `// …`
+/// lines (a token stream carries no comments).
+pub(crate) const COMMENT_MARKER: &str = "__lbcs_comment";
+
+/// The kernels' parameters and other names a temporary must not shadow.
+const RESERVED: [&str; 8] = [
+    "theta",
+    "r",
+    "links",
+    "globals",
+    "obstacles",
+    "pose",
+    "obstacle",
+    "S",
+];
+
+struct Emitter<'g> {
+    graph: &'g Graph,
+    plan: Plan,
+    trig: Trig,
+    refs: Vec<Ref>,
+    /// The identifiers bound so far (and the inputs'), so that a repeated name gets a suffix.
+    taken: HashSet<String>,
     next_temp: usize,
+    /// For the second reciprocal of a pair: the first's operand and the shared `1/(a·b)`.
+    shared: Vec<Option<(NodeId, Ident)>>,
     statements: Vec<TokenStream>,
     emitted: OpCounts,
     emitted_calls: Vec<bool>,
+    used_inputs: Vec<bool>,
 }
 
-impl Emitter<'_> {
+impl<'g> Emitter<'g> {
+    fn new(graph: &'g Graph, plan: Plan, trig: Trig) -> Self {
+        let len = graph.len();
+        let taken = graph
+            .input_names()
+            .iter()
+            .cloned()
+            .chain(graph.calls().iter().map(|call| call.binding.clone()))
+            .chain(RESERVED.iter().map(|name| (*name).to_owned()))
+            .collect();
+        Emitter {
+            graph,
+            plan,
+            trig,
+            refs: vec![Ref::None; len],
+            taken,
+            next_temp: 0,
+            shared: vec![None; len],
+            statements: Vec::new(),
+            emitted: OpCounts::default(),
+            emitted_calls: vec![false; graph.calls().len()],
+            used_inputs: vec![false; graph.input_names().len()],
+        }
+    }
+
     fn operand(&self, id: NodeId) -> Result<TokenStream, Error> {
-        match &self.names[id.index()] {
-            Name::Atom(tokens) => Ok(tokens.clone()),
-            Name::Literal(value) => constant(*value),
-            Name::None => Err(Error::Internal(format!(
+        match &self.refs[id.index()] {
+            Ref::Atom(tokens) => Ok(tokens.clone()),
+            Ref::Literal(value) => constant(*value),
+            Ref::None => Err(Error::Internal(format!(
                 "node {} used before it is emitted",
                 id.0
             ))),
         }
     }
 
-    fn temp(&mut self) -> Ident {
-        let name = ident(&format!("t{}", self.next_temp));
-        self.next_temp += 1;
-        name
+    /// A fresh identifier: `name`, or `name_2`, `name_3`… where it is taken; `t0, t1…` without one.
+    fn fresh(&mut self, name: Option<String>) -> Ident {
+        let name = match name {
+            Some(name) => (1..)
+                .map(|k| {
+                    if k == 1 {
+                        name.clone()
+                    } else {
+                        format!("{name}_{k}")
+                    }
+                })
+                .find(|candidate| !self.taken.contains(candidate))
+                .unwrap_or(name),
+            None => loop {
+                let candidate = format!("t{}", self.next_temp);
+                self.next_temp += 1;
+                if !self.taken.contains(&candidate) {
+                    break candidate;
+                }
+            },
+        };
+        self.taken.insert(name.clone());
+        ident(&name)
+    }
+
+    /// The identifier of node `id`: its model name, `inv_x` for the reciprocal of a named `x`, or
+    /// a numbered temporary.
+    fn name_of(&mut self, id: NodeId) -> Ident {
+        let name = self.graph.label(id).map(str::to_owned).or_else(|| {
+            let Op::Recip(a) = self.graph.op(id) else {
+                return None;
+            };
+            let operand = self.operand(a).ok()?.to_string();
+            is_identifier(&operand).then(|| format!("inv_{operand}"))
+        });
+        self.fresh(name)
+    }
+
+    fn comment(&mut self, text: &str) {
+        let marker = ident(COMMENT_MARKER);
+        self.statements.push(quote!(#marker!(#text);));
     }
 
     fn bind(&mut self, id: NodeId, expression: TokenStream) {
-        let name = self.temp();
+        if let Some(note) = self.graph.note(id) {
+            self.comment(note);
+        }
+        let name = self.name_of(id);
         self.statements.push(quote!(let #name = #expression;));
-        self.names[id.index()] = Name::Atom(quote!(#name));
+        self.refs[id.index()] = Ref::Atom(quote!(#name));
+    }
+
+    fn emit_node(&mut self, id: NodeId) -> Result<(), Error> {
+        let graph = self.graph;
+        let index = id.index();
+        match graph.op(id) {
+            Op::Const(bits) => {
+                let value = f64::from_bits(bits);
+                constant(value)?;
+                self.refs[index] = Ref::Literal(value);
+            }
+            Op::Input(input) => {
+                self.used_inputs[input as usize] = true;
+                let name = ident(&graph.input_names()[input as usize]);
+                self.refs[index] = Ref::Atom(quote!(#name));
+            }
+            Op::External { call, output } => self.emit_external(id, call, output)?,
+            Op::Recip(_) if self.plan.inline_recip[index] => {}
+            Op::Recip(a) => self.emit_recip(id, a)?,
+            Op::Mul(a, b) => self.emit_mul(id, a, b)?,
+            Op::Sin(a) | Op::Cos(a) => self.emit_sin_cos(id, a)?,
+            Op::Add(a, b) => {
+                let (a, b) = (self.operand(a)?, self.operand(b)?);
+                self.emitted.add += 1;
+                self.bind(id, quote!(#a + #b));
+            }
+            Op::Sub(a, b) => {
+                let (a, b) = (self.operand(a)?, self.operand(b)?);
+                self.emitted.sub += 1;
+                self.bind(id, quote!(#a - #b));
+            }
+            Op::Neg(a) => {
+                let a = self.operand(a)?;
+                self.emitted.neg += 1;
+                self.bind(id, quote!(-#a));
+            }
+            Op::Clamp(a, lower, upper) => {
+                let a = self.operand(a)?;
+                let (lower, upper) = (self.operand(lower)?, self.operand(upper)?);
+                self.emitted.clamp += 1;
+                self.bind(id, quote!(#a.clamp_between(#lower, #upper)));
+            }
+            Op::LeIndicator(a, b) => {
+                let (a, b) = (self.operand(a)?, self.operand(b)?);
+                self.emitted.le_indicator += 1;
+                self.bind(id, quote!(#a.le_indicator(#b)));
+            }
+        }
+        Ok(())
+    }
+
+    /// An output of an external call, emitting the call on first use.
+    fn emit_external(&mut self, id: NodeId, call: u32, output: u32) -> Result<(), Error> {
+        self.emit_call(call)?;
+        let external = &self.graph.calls()[call as usize];
+        let binding = ident(&external.binding);
+        self.refs[id.index()] = Ref::Atom(match &external.outputs[output as usize] {
+            Some(field) => {
+                let field = ident(field);
+                quote!(#binding.#field)
+            }
+            None => quote!(#binding),
+        });
+        Ok(())
+    }
+
+    /// `a * b`, or `a / d` where `b = 1/d` is printed inline.
+    fn emit_mul(&mut self, id: NodeId, a: NodeId, b: NodeId) -> Result<(), Error> {
+        let inline = |node: NodeId| self.plan.inline_recip[node.index()];
+        let (numerator, denominator) = match (self.graph.op(a), self.graph.op(b)) {
+            (_, Op::Recip(d)) if inline(b) => (a, Some(d)),
+            (Op::Recip(d), _) if inline(a) => (b, Some(d)),
+            _ => (a, None),
+        };
+        let numerator_tokens = self.operand(numerator)?;
+        match denominator {
+            Some(d) => {
+                let d = self.operand(d)?;
+                self.emitted.div += 1;
+                self.bind(id, quote!(#numerator_tokens / #d));
+            }
+            None => {
+                let b = self.operand(b)?;
+                self.emitted.mul += 1;
+                self.bind(id, quote!(#numerator_tokens * #b));
+            }
+        }
+        Ok(())
+    }
+
+    /// `1/a`: alone, or as the first of a pair (one division for both), or as the second.
+    fn emit_recip(&mut self, id: NodeId, a: NodeId) -> Result<(), Error> {
+        if let Some((first_operand, inverse)) = self.shared[id.index()].take() {
+            // `1/b = a · (1/(a·b))`.
+            let a = self.operand(first_operand)?;
+            self.emitted.mul += 1;
+            self.bind(id, quote!(#a * #inverse));
+            return Ok(());
+        }
+        let one = constant(1.0)?;
+        let Some(second) = self.plan.partner[id.index()] else {
+            let a = self.operand(a)?;
+            self.emitted.div += 1;
+            self.bind(id, quote!(#one / #a));
+            return Ok(());
+        };
+        // `1/a = b · (1/(a·b))`, and the partner's `1/b` is `a · (1/(a·b))`.
+        let Op::Recip(b) = self.graph.op(second) else {
+            return Err(Error::Internal("a reciprocal's partner is not one".into()));
+        };
+        let (a_tokens, b_tokens) = (self.operand(a)?, self.operand(b)?);
+        let (a_text, b_text) = (a_tokens.to_string(), b_tokens.to_string());
+        self.comment(&format!(
+            "1/{a_text} and 1/{b_text} by one division: {b_text}/({a_text}·{b_text}) and \
+             {a_text}/({a_text}·{b_text})"
+        ));
+        let pair_name = (is_identifier(&a_text) && is_identifier(&b_text))
+            .then(|| format!("{a_text}_{b_text}"));
+        let product = self.fresh(pair_name.clone());
+        let inverse = self.fresh(pair_name.map(|name| format!("inv_{name}")));
+        self.statements
+            .push(quote!(let #product = #a_tokens * #b_tokens;));
+        self.statements
+            .push(quote!(let #inverse = #one / #product;));
+        self.emitted.mul += 2;
+        self.emitted.div += 1;
+        self.bind(id, quote!(#b_tokens * #inverse));
+        self.shared[second.index()] = Some((a, inverse));
+        Ok(())
+    }
+
+    /// `sin a` or `cos a`; with both reachable, one `sin_cos` call names the pair.
+    fn emit_sin_cos(&mut self, id: NodeId, a: NodeId) -> Result<(), Error> {
+        let graph = self.graph;
+        if !matches!(self.refs[id.index()], Ref::None) {
+            return Ok(()); // named with its partner by `sin_cos`
+        }
+        let is_sin = matches!(graph.op(id), Op::Sin(_));
+        let partner = graph.lookup_op(if is_sin { Op::Cos(a) } else { Op::Sin(a) });
+        let receiver = self.operand(a)?;
+        match partner.filter(|p| self.plan.reachable[p.index()]) {
+            Some(partner) => {
+                let (sin_id, cos_id) = if is_sin { (id, partner) } else { (partner, id) };
+                let (sin, cos) = (self.name_of(sin_id), self.name_of(cos_id));
+                self.statements.push(match self.trig {
+                    Trig::Library => quote!(let (#sin, #cos) = #receiver.sin_cos();),
+                    Trig::Polynomial => {
+                        quote!(let (#sin, #cos) = #receiver.polynomial_sin_cos();)
+                    }
+                });
+                self.refs[sin_id.index()] = Ref::Atom(quote!(#sin));
+                self.refs[cos_id.index()] = Ref::Atom(quote!(#cos));
+                self.emitted.sin += 1;
+                self.emitted.cos += 1;
+            }
+            None if is_sin => {
+                self.emitted.sin += 1;
+                self.bind(id, quote!(#receiver.sin()));
+            }
+            None => {
+                self.emitted.cos += 1;
+                self.bind(id, quote!(#receiver.cos()));
+            }
+        }
+        Ok(())
     }
 
     fn emit_call(&mut self, call: u32) -> Result<(), Error> {
@@ -115,240 +433,35 @@ impl Emitter<'_> {
     }
 }
 
-/// Emits the nodes that `outputs` need, in arena order. With `pair_reciprocals`, two reciprocals
-/// share one division (see [`reciprocal_pairs`]); `trig` picks how a `sin_cos` pair is printed.
+/// Whether `text` (a printed operand) is a plain identifier, fit to build a name from.
+fn is_identifier(text: &str) -> bool {
+    !text.is_empty() && text.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// Emits the nodes that `outputs` need, in arena (topological) order, named by the model where it
+/// named them. With `pair_reciprocals`, two reciprocals share one division (see
+/// [`reciprocal_pairs`]); `trig` picks how a `sin_cos` pair is printed.
 pub(crate) fn emit_body(
     graph: &Graph,
     outputs: &[NodeId],
     options: &Options,
 ) -> Result<Body, Error> {
-    let Options {
-        pair_reciprocals,
-        trig,
-        ..
-    } = *options;
-    let len = graph.len();
-    let mut reachable = vec![false; len];
-    let mut uses = vec![0_u32; len];
-    for output in outputs {
-        reachable[output.index()] = true;
-        uses[output.index()] += 1;
-    }
-    for index in (0..len).rev() {
-        if reachable[index] {
-            for operand in graph.operands(NodeId(index as u32)) {
-                reachable[operand.index()] = true;
-                uses[operand.index()] += 1;
-            }
+    let plan = Plan::new(graph, outputs, options.pair_reciprocals);
+    let mut emitter = Emitter::new(graph, plan, options.trig);
+    for index in 0..graph.len() {
+        if emitter.plan.reachable[index] {
+            emitter.emit_node(NodeId(index as u32))?;
         }
     }
-
-    let partner = if pair_reciprocals {
-        reciprocal_pairs(graph, &reachable)
-    } else {
-        vec![None; len]
-    };
-    let mut paired = vec![false; len];
-    for (first, second) in partner.iter().enumerate() {
-        if let Some(second) = second {
-            paired[first] = true;
-            paired[second.index()] = true;
-        }
-    }
-
-    // An unpaired reciprocal with one use, by a product, prints as a division: `a / b` rather
-    // than `let t = 1.0 / b; a * t`.
-    let mut inline_recip = vec![false; len];
-    for (index, _) in reachable
-        .iter()
-        .enumerate()
-        .filter(|(_, reachable)| **reachable)
-    {
-        if let Op::Mul(a, b) = graph.op(NodeId(index as u32)) {
-            let candidate = |id: NodeId| {
-                matches!(graph.op(id), Op::Recip(_))
-                    && uses[id.index()] == 1
-                    && a != b
-                    && !paired[id.index()]
-            };
-            if candidate(b) {
-                inline_recip[b.index()] = true;
-            } else if candidate(a) {
-                inline_recip[a.index()] = true;
-            }
-        }
-    }
-
-    // For the second reciprocal of a pair: the first's operand and the shared `1/(a·b)`.
-    let mut shared: Vec<Option<(NodeId, Ident)>> = vec![None; len];
-
-    let mut emitter = Emitter {
-        graph,
-        names: vec![Name::None; len],
-        inline_recip,
-        next_temp: 0,
-        statements: Vec::new(),
-        emitted: OpCounts::default(),
-        emitted_calls: vec![false; graph.calls().len()],
-    };
-    let mut used_inputs = vec![false; graph.input_names().len()];
-
-    for index in 0..len {
-        if !reachable[index] {
-            continue;
-        }
-        let id = NodeId(index as u32);
-        match graph.op(id) {
-            Op::Const(bits) => {
-                let value = f64::from_bits(bits);
-                constant(value)?;
-                emitter.names[index] = Name::Literal(value);
-            }
-            Op::Input(input) => {
-                used_inputs[input as usize] = true;
-                let name = ident(&graph.input_names()[input as usize]);
-                emitter.names[index] = Name::Atom(quote!(#name));
-            }
-            Op::External { call, output } => {
-                emitter.emit_call(call)?;
-                let external = &graph.calls()[call as usize];
-                let binding = ident(&external.binding);
-                emitter.names[index] = Name::Atom(match &external.outputs[output as usize] {
-                    Some(field) => {
-                        let field = ident(field);
-                        quote!(#binding.#field)
-                    }
-                    None => quote!(#binding),
-                });
-            }
-            Op::Recip(_) if emitter.inline_recip[index] => {}
-            Op::Add(a, b) => {
-                let (a, b) = (emitter.operand(a)?, emitter.operand(b)?);
-                emitter.emitted.add += 1;
-                emitter.bind(id, quote!(#a + #b));
-            }
-            Op::Sub(a, b) => {
-                let (a, b) = (emitter.operand(a)?, emitter.operand(b)?);
-                emitter.emitted.sub += 1;
-                emitter.bind(id, quote!(#a - #b));
-            }
-            Op::Mul(a, b) => {
-                let (numerator, denominator) = match (graph.op(a), graph.op(b)) {
-                    (_, Op::Recip(d)) if emitter.inline_recip[b.index()] => (a, Some(d)),
-                    (Op::Recip(d), _) if emitter.inline_recip[a.index()] => (b, Some(d)),
-                    _ => (a, None),
-                };
-                let numerator_tokens = emitter.operand(numerator)?;
-                match denominator {
-                    Some(d) => {
-                        let d = emitter.operand(d)?;
-                        emitter.emitted.div += 1;
-                        emitter.bind(id, quote!(#numerator_tokens / #d));
-                    }
-                    None => {
-                        let b = emitter.operand(b)?;
-                        emitter.emitted.mul += 1;
-                        emitter.bind(id, quote!(#numerator_tokens * #b));
-                    }
-                }
-            }
-            Op::Neg(a) => {
-                let a = emitter.operand(a)?;
-                emitter.emitted.neg += 1;
-                emitter.bind(id, quote!(-#a));
-            }
-            Op::Recip(a) => {
-                if let Some((first_operand, inverse)) = shared[index].take() {
-                    // `1/b = a · (1/(a·b))`.
-                    let a = emitter.operand(first_operand)?;
-                    emitter.emitted.mul += 1;
-                    emitter.bind(id, quote!(#a * #inverse));
-                } else if let Some(second) = partner[index] {
-                    // `1/a = b · (1/(a·b))`, and the partner's `1/b` is `a · (1/(a·b))`.
-                    let Op::Recip(b) = graph.op(second) else {
-                        return Err(Error::Internal("a reciprocal's partner is not one".into()));
-                    };
-                    let (a_tokens, b_tokens) = (emitter.operand(a)?, emitter.operand(b)?);
-                    let product = emitter.temp();
-                    let inverse = emitter.temp();
-                    emitter
-                        .statements
-                        .push(quote!(let #product = #a_tokens * #b_tokens;));
-                    let one = constant(1.0)?;
-                    emitter
-                        .statements
-                        .push(quote!(let #inverse = #one / #product;));
-                    emitter.emitted.mul += 2;
-                    emitter.emitted.div += 1;
-                    emitter.bind(id, quote!(#b_tokens * #inverse));
-                    shared[second.index()] = Some((a, inverse));
-                } else {
-                    let a = emitter.operand(a)?;
-                    let one = constant(1.0)?;
-                    emitter.emitted.div += 1;
-                    emitter.bind(id, quote!(#one / #a));
-                }
-            }
-            Op::Sin(a) | Op::Cos(a) => {
-                if !matches!(emitter.names[index], Name::None) {
-                    continue; // named with its partner by `sin_cos`
-                }
-                let is_sin = matches!(graph.op(id), Op::Sin(_));
-                let partner = graph.lookup_op(if is_sin { Op::Cos(a) } else { Op::Sin(a) });
-                let receiver = emitter.operand(a)?;
-                match partner.filter(|p| reachable[p.index()]) {
-                    Some(partner) => {
-                        let (sin_id, cos_id) = if is_sin { (id, partner) } else { (partner, id) };
-                        let (sin, cos) = (emitter.temp(), emitter.temp());
-                        emitter.statements.push(match trig {
-                            Trig::Library => quote!(let (#sin, #cos) = #receiver.sin_cos();),
-                            Trig::Polynomial => {
-                                quote!(let (#sin, #cos) = #receiver.polynomial_sin_cos();)
-                            }
-                        });
-                        emitter.names[sin_id.index()] = Name::Atom(quote!(#sin));
-                        emitter.names[cos_id.index()] = Name::Atom(quote!(#cos));
-                        emitter.emitted.sin += 1;
-                        emitter.emitted.cos += 1;
-                    }
-                    None if is_sin => {
-                        emitter.emitted.sin += 1;
-                        emitter.bind(id, quote!(#receiver.sin()));
-                    }
-                    None => {
-                        emitter.emitted.cos += 1;
-                        emitter.bind(id, quote!(#receiver.cos()));
-                    }
-                }
-            }
-            Op::Clamp(a, lower, upper) => {
-                let a = emitter.operand(a)?;
-                let lower = emitter.operand(lower)?;
-                let upper = emitter.operand(upper)?;
-                emitter.emitted.clamp += 1;
-                emitter.bind(id, quote!(#a.clamp_between(#lower, #upper)));
-            }
-            Op::AtMost(a, b) => {
-                let a = emitter.operand(a)?;
-                let b = emitter.operand(b)?;
-                emitter.emitted.select += 1;
-                emitter.bind(id, quote!(#a.le_indicator(#b)));
-            }
-        }
-    }
-
     let tree = tree_counts_of(graph, outputs);
     let outputs = outputs
         .iter()
-        .map(|output| match &emitter.names[output.index()] {
-            Name::Literal(value) => constant(*value),
-            _ => emitter.operand(*output),
-        })
+        .map(|output| emitter.operand(*output))
         .collect::<Result<Vec<_>, _>>()?;
     Ok(Body {
         statements: emitter.statements,
         outputs,
-        used_inputs,
+        used_inputs: emitter.used_inputs,
         emitted: emitter.emitted,
         tree,
     })
@@ -384,76 +497,4 @@ fn reciprocal_pairs(graph: &Graph, reachable: &[bool]) -> Vec<Option<NodeId>> {
         }
     }
     partner
-}
-
-/// The op counts of the expression trees of `outputs`, each shared node counted once per path
-/// (dynamic programming over the DAG, saturating, without expanding the tree).
-pub(crate) fn tree_counts_of(graph: &Graph, outputs: &[NodeId]) -> OpCounts {
-    let mut counts: Vec<OpCounts> = Vec::with_capacity(graph.len());
-    for index in 0..graph.len() {
-        let c = |id: NodeId| counts[id.index()];
-        let mut own = OpCounts::default();
-        let total = match graph.op(NodeId(index as u32)) {
-            Op::Const(_) | Op::Input(_) => own,
-            Op::Add(a, b) => {
-                own.add = 1;
-                own.plus(c(a)).plus(c(b))
-            }
-            Op::Sub(a, b) => {
-                own.sub = 1;
-                own.plus(c(a)).plus(c(b))
-            }
-            Op::Mul(a, b) => match (graph.op(a), graph.op(b)) {
-                // `a · (1/d)` is the tree `a / d`: one division.
-                (_, Op::Recip(d)) | (Op::Recip(d), _) => {
-                    let other = if matches!(graph.op(b), Op::Recip(_)) {
-                        a
-                    } else {
-                        b
-                    };
-                    own.div = 1;
-                    own.plus(c(other)).plus(c(d))
-                }
-                _ => {
-                    own.mul = 1;
-                    own.plus(c(a)).plus(c(b))
-                }
-            },
-            Op::Neg(a) => {
-                own.neg = 1;
-                own.plus(c(a))
-            }
-            Op::Recip(a) => {
-                own.div = 1;
-                own.plus(c(a))
-            }
-            Op::Sin(a) => {
-                own.sin = 1;
-                own.plus(c(a))
-            }
-            Op::Cos(a) => {
-                own.cos = 1;
-                own.plus(c(a))
-            }
-            Op::Clamp(a, lower, upper) => {
-                own.clamp = 1;
-                own.plus(c(a)).plus(c(lower)).plus(c(upper))
-            }
-            Op::AtMost(a, b) => {
-                own.select = 1;
-                own.plus(c(a)).plus(c(b))
-            }
-            Op::External { .. } => {
-                own.call = 1;
-                graph
-                    .operands(NodeId(index as u32))
-                    .into_iter()
-                    .fold(own, |acc, operand| acc.plus(c(operand)))
-            }
-        };
-        counts.push(total);
-    }
-    outputs.iter().fold(OpCounts::default(), |acc, output| {
-        acc.plus(counts[output.index()])
-    })
 }

@@ -38,7 +38,7 @@ pub(crate) fn upper_triangle(
 ) -> Vec<NodeId> {
     let mut entries = Vec::new();
     for (i, &partial) in gradient.iter().enumerate() {
-        entries.extend(graph.gradient(partial, &wrt[i..], ClampRule::ChainRule, None));
+        entries.extend(graph.gradient(partial, &wrt[i..], ClampRule::ChainRule));
     }
     entries
 }

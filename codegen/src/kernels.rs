@@ -92,7 +92,12 @@ pub(crate) fn trace_links_to(n: usize, order: Order, options: &Options) -> Trace
                 .map(|index| NodeId(index as u32))
                 .find(|id| matches!(graph.op(*id), Op::Recip(_)))
         });
-        outputs.extend(graph.gradient(value.id(), &wrt, ClampRule::Envelope, skip.flatten()));
+        outputs.extend(graph.gradient_skipping(
+            value.id(),
+            &wrt,
+            ClampRule::Envelope,
+            skip.flatten(),
+        ));
         if order == Order::Hessian {
             let gradient = outputs[1..].to_vec();
             outputs.extend(crate::hessian::upper_triangle(&mut graph, &gradient, &wrt));
@@ -192,12 +197,8 @@ pub(crate) fn trace_obstacle_to(coverage: Coverage, order: Order, options: &Opti
             // the second pass takes the chain rule through the clamp (math.md).
             let [theta_theta, theta_prismatic] =
                 pose_partials(&mut graph, &pose, d_theta, ClampRule::ChainRule, None);
-            let prismatic_prismatic = graph.gradient(
-                d_prismatic,
-                &[pose.prismatic.id()],
-                ClampRule::ChainRule,
-                None,
-            )[0];
+            let prismatic_prismatic =
+                graph.gradient(d_prismatic, &[pose.prismatic.id()], ClampRule::ChainRule)[0];
             outputs.extend([theta_theta, theta_prismatic, prismatic_prismatic]);
         }
     }
@@ -215,7 +216,7 @@ fn pose_partials(
     mutation: Option<Mutation>,
 ) -> [NodeId; 2] {
     let wrt = [pose.cos.id(), pose.sin.id(), pose.prismatic.id()];
-    let partials = graph.gradient(f, &wrt, clamp, None);
+    let partials = graph.gradient(f, &wrt, clamp);
     let [d_cos, d_sin, d_prismatic] = [partials[0], partials[1], partials[2]];
     let along_sin = graph.mul(pose.cos.id(), d_sin);
     let along_cos = graph.mul(pose.sin.id(), d_cos);
@@ -364,15 +365,6 @@ fn link_signature(n: usize, order: Order, outputs: &[TokenStream]) -> Signature 
         }
         Order::Hessian => crate::hessian::link_signature(n, outputs),
     }
-}
-
-/// `obstacle_{mode}` (with `gradient`) or `obstacle_value_{mode}`.
-pub fn obstacle_function(
-    coverage: Coverage,
-    gradient: bool,
-    options: &Options,
-) -> Result<(TokenStream, KernelStats), Error> {
-    obstacle_function_to(coverage, Order::of_gradient(gradient), options)
 }
 
 /// `obstacle_value_{mode}`, `obstacle_{mode}` or `obstacle_hessian_{mode}`, by `order`.

@@ -21,6 +21,13 @@ mod emit;
 mod graph;
 mod hessian;
 mod kernels;
+mod mutation;
+mod stats;
+
+use mutation::Mutation;
+#[cfg(feature = "mutants")]
+pub use mutation::mutants;
+pub use stats::{KernelStats, OpCounts};
 
 use core::fmt;
 
@@ -32,12 +39,13 @@ pub use kernels::{Traced, trace_links, trace_obstacle};
 /// "Differentiating through the clamp"); second derivatives always use the chain rule.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum ClampRule {
-    /// The clamp contributes nothing: `t` minimises `W` over the segment, so `∂W/∂t = 0` in the
-    /// interior, and at the clamps `t` follows the segment's end. It prunes the projection's
-    /// subgraph from the derivative.
+    /// The envelope theorem: `t` minimises `W` over the segment, so `∂W/∂t = 0` where `t = u·o`
+    /// is interior, and only a clamped bound (`start` or `ρ`) passes its derivative on. The
+    /// projection `u·o` then drops out of the derivative.
     #[default]
     Envelope,
-    /// The chain rule through the clamp: its derivative is `1` for `0 < Ω < 1`, else `0`.
+    /// The chain rule through the clamp: `∂t/∂(u·o)` is `1` where `start < u·o < ρ`, else `0`,
+    /// and a clamped bound passes its derivative on.
     ChainRule,
 }
 
@@ -73,37 +81,9 @@ impl Trig {
     }
 }
 
-/// A deliberate error in the derivative, for tests that must prove they catch one. Never use it to
-/// generate real kernels.
+/// Generator options. Start from [`Options::default`] or [`Options::from_env`] and set fields.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Mutation {
-    /// Drop `R̄ += Ō·∂(obstacle sum)/∂R` in the per-`n` kernels.
-    ObstacleSumPrismatic,
-    /// Drop `θ̄ += Ō·∂(obstacle sum)/∂θ` in the per-`n` kernels.
-    ObstacleSumTheta,
-    /// Drop the adjoint of link 0's extension barrier `γ_0/Q_0` in the per-`n` kernels.
-    FirstLinkBarrier,
-    /// Drop the `cos θ·∂/∂sin θ` term of `∂/∂θ` in the obstacle kernels.
-    ObstacleThetaSinTerm,
-    /// Drop `∂(∂(obstacle sum)/∂θ)/∂R`, one second-derivative term, in the per-`n` Hessian
-    /// kernels.
-    HessianObstacleCross,
-}
-
-impl Mutation {
-    fn name(self) -> &'static str {
-        match self {
-            Mutation::ObstacleSumPrismatic => "obstacle-sum-prismatic",
-            Mutation::ObstacleSumTheta => "obstacle-sum-theta",
-            Mutation::FirstLinkBarrier => "first-link-barrier",
-            Mutation::ObstacleThetaSinTerm => "obstacle-theta-sin-term",
-            Mutation::HessianObstacleCross => "hessian-obstacle-cross",
-        }
-    }
-}
-
-/// Generator options.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub struct Options {
     /// How the clamp of the closest-point parameter is differentiated.
     pub clamp: ClampRule,
@@ -112,9 +92,9 @@ pub struct Options {
     pub pair_reciprocals: bool,
     /// How `sin θ, cos θ` are evaluated.
     pub trig: Trig,
-    /// Test only: a deliberate error in the derivative.
-    #[doc(hidden)]
-    pub mutation: Option<Mutation>,
+    /// A deliberate error in the derivative: set only by [`mutants`] (feature `mutants`, for the
+    /// test crate), so never in a user's kernels.
+    pub(crate) mutation: Option<Mutation>,
 }
 
 impl Default for Options {
@@ -197,103 +177,6 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
-/// Arithmetic operations by kind.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub struct OpCounts {
-    /// Additions.
-    pub add: u64,
-    /// Subtractions.
-    pub sub: u64,
-    /// Multiplications.
-    pub mul: u64,
-    /// Divisions (including reciprocals `1/x`).
-    pub div: u64,
-    /// Negations.
-    pub neg: u64,
-    /// Sines (a `sin_cos` counts one sine and one cosine).
-    pub sin: u64,
-    /// Cosines.
-    pub cos: u64,
-    /// Clamps (the projection onto the covered segment).
-    pub clamp: u64,
-    /// Selects (which branch of a clamp is taken, for its derivative).
-    pub select: u64,
-    /// Calls of a caller-supplied function (the obstacle sum).
-    pub call: u64,
-}
-
-impl OpCounts {
-    /// The sum, saturating.
-    pub fn plus(self, other: OpCounts) -> OpCounts {
-        OpCounts {
-            add: self.add.saturating_add(other.add),
-            sub: self.sub.saturating_add(other.sub),
-            mul: self.mul.saturating_add(other.mul),
-            div: self.div.saturating_add(other.div),
-            neg: self.neg.saturating_add(other.neg),
-            sin: self.sin.saturating_add(other.sin),
-            cos: self.cos.saturating_add(other.cos),
-            clamp: self.clamp.saturating_add(other.clamp),
-            select: self.select.saturating_add(other.select),
-            call: self.call.saturating_add(other.call),
-        }
-    }
-
-    /// The counts with their names, in the order of the generated headers.
-    pub fn by_kind(&self) -> [(&'static str, u64); 10] {
-        [
-            ("add", self.add),
-            ("sub", self.sub),
-            ("mul", self.mul),
-            ("div", self.div),
-            ("neg", self.neg),
-            ("sin", self.sin),
-            ("cos", self.cos),
-            ("clamp", self.clamp),
-            ("select", self.select),
-            ("call", self.call),
-        ]
-    }
-
-    /// All operations, saturating.
-    pub fn total(&self) -> u64 {
-        self.by_kind()
-            .into_iter()
-            .fold(0, |total, (_, count)| total.saturating_add(count))
-    }
-}
-
-impl fmt::Display for OpCounts {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (index, (kind, count)) in self.by_kind().into_iter().enumerate() {
-            let separator = if index == 0 { "" } else { ", " };
-            write!(f, "{separator}{kind} {count}")?;
-        }
-        write!(f, " (total {})", self.total())
-    }
-}
-
-/// The op counts of one generated kernel.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct KernelStats {
-    /// The kernel's function name.
-    pub name: String,
-    /// The expression tree's operations, shared subexpressions counted once per use.
-    pub before_cse: OpCounts,
-    /// The operations actually emitted.
-    pub after_cse: OpCounts,
-}
-
-impl fmt::Display for KernelStats {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{}: before CSE: {}; after CSE: {}",
-            self.name, self.before_cse, self.after_cse
-        )
-    }
-}
-
 /// Parses and pretty-prints `tokens` behind the `@generated` header.
 fn render(
     what: &str,
@@ -316,8 +199,49 @@ fn render(
         ));
     }
     text.push('\n');
-    text.push_str(&prettyplease::unparse(&file));
+    text.push_str(&comments_from_markers(&prettyplease::unparse(&file)));
     Ok(text)
+}
+
+/// The printed file with each comment marker statement (see [`emit::COMMENT_MARKER`]), which the
+/// printer may break over several lines, turned into a `// …` line at its indentation.
+fn comments_from_markers(printed: &str) -> String {
+    let prefix = format!("{}!(", emit::COMMENT_MARKER);
+    let mut text = String::with_capacity(printed.len());
+    let mut marker: Option<(String, String)> = None; // (indentation, arguments so far)
+    for line in printed.lines() {
+        let trimmed = line.trim_start();
+        if marker.is_none()
+            && let Some(rest) = trimmed.strip_prefix(&prefix)
+        {
+            marker = Some((line[..line.len() - trimmed.len()].to_owned(), String::new()));
+            text_of_marker(&mut marker, rest, &mut text);
+            continue;
+        }
+        if marker.is_some() {
+            text_of_marker(&mut marker, trimmed, &mut text);
+            continue;
+        }
+        text.push_str(line);
+        text.push('\n');
+    }
+    text
+}
+
+/// Adds `part` to the open comment `marker`; at its closing `);`, writes the comment to `text`.
+fn text_of_marker(marker: &mut Option<(String, String)>, part: &str, text: &mut String) {
+    let Some((indent, arguments)) = marker else {
+        return;
+    };
+    arguments.push_str(part);
+    let Some(literal) = arguments.strip_suffix(");") else {
+        return;
+    };
+    let comment = syn::parse_str::<syn::LitStr>(literal.trim_end_matches(','))
+        .map(|literal| literal.value())
+        .unwrap_or_else(|_| literal.to_owned());
+    text.push_str(&format!("{indent}// {comment}\n"));
+    *marker = None;
 }
 
 fn link_parts(
@@ -346,31 +270,42 @@ pub fn link_kernel_stats(n: usize, options: &Options) -> Result<Vec<KernelStats>
     link_parts(n, options).map(|(_, stats)| stats)
 }
 
+/// The obstacle kernels of `orders` for both coverage modes, followed by `dispatch`.
 fn obstacle_parts(
+    orders: &[kernels::Order],
+    dispatch: proc_macro2::TokenStream,
     options: &Options,
 ) -> Result<(proc_macro2::TokenStream, Vec<KernelStats>), Error> {
     let mut tokens = proc_macro2::TokenStream::new();
     let mut stats = Vec::new();
     for coverage in lbcs_model::Coverage::ALL {
-        for gradient in [true, false] {
-            let (kernel, kernel_stats) = kernels::obstacle_function(coverage, gradient, options)?;
+        for &order in orders {
+            let (kernel, kernel_stats) = kernels::obstacle_function_to(coverage, order, options)?;
             tokens.extend(kernel);
             stats.push(kernel_stats);
         }
     }
-    tokens.extend(kernels::obstacle_dispatch());
+    tokens.extend(dispatch);
     Ok((tokens, stats))
+}
+
+/// The first-order obstacle kernels: with the gradient, and the value alone.
+fn obstacle_first_order_parts(
+    options: &Options,
+) -> Result<(proc_macro2::TokenStream, Vec<KernelStats>), Error> {
+    let orders = [kernels::Order::Gradient, kernels::Order::Value];
+    obstacle_parts(&orders, kernels::obstacle_dispatch(), options)
 }
 
 /// The source of the obstacle kernels (both coverage modes) and `obstacle_term`/`obstacle_value`.
 pub fn obstacle_kernels(options: &Options) -> Result<String, Error> {
-    let (tokens, stats) = obstacle_parts(options)?;
+    let (tokens, stats) = obstacle_first_order_parts(options)?;
     render("obstacle kernels", Some(options), &stats, tokens)
 }
 
 /// The op counts of the obstacle kernels.
 pub fn obstacle_kernel_stats(options: &Options) -> Result<Vec<KernelStats>, Error> {
-    obstacle_parts(options).map(|(_, stats)| stats)
+    obstacle_first_order_parts(options).map(|(_, stats)| stats)
 }
 
 /// The source of `N_MAX`, `dispatch_value_gradient` and `dispatch_value` for kernels `1..=n_max`.
@@ -409,16 +344,11 @@ pub fn hessian_kernel_stats(n: usize, options: &Options) -> Result<Vec<KernelSta
 fn obstacle_hessian_parts(
     options: &Options,
 ) -> Result<(proc_macro2::TokenStream, Vec<KernelStats>), Error> {
-    let mut tokens = proc_macro2::TokenStream::new();
-    let mut stats = Vec::new();
-    for coverage in lbcs_model::Coverage::ALL {
-        let (kernel, kernel_stats) =
-            kernels::obstacle_function_to(coverage, kernels::Order::Hessian, options)?;
-        tokens.extend(kernel);
-        stats.push(kernel_stats);
-    }
-    tokens.extend(hessian::obstacle_dispatch());
-    Ok((tokens, stats))
+    obstacle_parts(
+        &[kernels::Order::Hessian],
+        hessian::obstacle_dispatch(),
+        options,
+    )
 }
 
 /// The source of the obstacle Hessian kernels (both coverage modes) and `obstacle_hessian`.

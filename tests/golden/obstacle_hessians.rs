@@ -2,11 +2,11 @@
 // obstacle Hessian kernels
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial
 // obstacle_hessian_prismatic:
-//   before CSE: add 529, sub 348, mul 1224, div 59, neg 73, sin 0, cos 0, clamp 139, select 9, call 0 (total 2381)
-//   after CSE:  add 14, sub 9, mul 48, div 1, neg 10, sin 0, cos 0, clamp 1, select 2, call 0 (total 85)
+//   before CSE: add 529, sub 348, mul 1224, div 59, neg 73, sin 0, cos 0, clamp 139, le_indicator 9, call 0 (total 2381)
+//   after CSE:  add 14, sub 9, mul 48, div 1, neg 10, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 85)
 // obstacle_hessian_whole_arm:
-//   before CSE: add 529, sub 348, mul 1224, div 59, neg 73, sin 0, cos 0, clamp 139, select 9, call 0 (total 2381)
-//   after CSE:  add 14, sub 9, mul 48, div 1, neg 10, sin 0, cos 0, clamp 1, select 2, call 0 (total 85)
+//   before CSE: add 529, sub 348, mul 1224, div 59, neg 73, sin 0, cos 0, clamp 139, le_indicator 9, call 0 (total 2381)
+//   after CSE:  add 14, sub 9, mul 48, div 1, neg 10, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 85)
 
 /// One obstacle's `β/W` with its first and second partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
 #[inline]
@@ -19,97 +19,99 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;
-    let t2 = t0 + t1;
-    let t3 = sin * ox;
-    let t4 = cos * oy;
-    let t5 = t3 - t4;
-    let t6 = base + prismatic;
-    let t7 = t2.clamp_between(base, t6);
-    let t8 = t7 - t2;
-    let t9 = t8 * t8;
-    let t10 = t5 * t5;
-    let t11 = t9 + t10;
-    let t12 = ro * ro;
-    let t13 = t11 - t12;
-    let t14 = S::constant(0.5_f64) * t13;
-    let t15 = S::constant(1.0_f64) / t14;
-    let t16 = beta * t15;
-    let t17 = t15 * t15;
-    let t18 = beta * t17;
-    let t19 = -t18;
-    let t20 = t5 * t19;
-    let t21 = t8 * t19;
-    let t22 = -t21;
-    let t23 = t2.le_indicator(base);
-    let t24 = t6.le_indicator(t2);
-    let t25 = t21 * t24;
-    let t26 = -t20;
-    let t27 = oy * t26;
-    let t28 = ox * t20;
-    let t29 = oy * t22;
-    let t30 = t28 + t29;
-    let t31 = ox * t22;
-    let t32 = t27 + t31;
-    let t33 = cos * t30;
-    let t34 = sin * t32;
-    let t35 = t33 - t34;
-    let t36 = -sin;
-    let t37 = ox * t36;
-    let t38 = t4 + t37;
-    let t39 = oy * t36;
-    let t40 = t0 - t39;
-    let t41 = -t38;
-    let t42 = t19 * t41;
-    let t43 = t8 * t41;
-    let t44 = t19 * t40;
-    let t45 = t5 * t40;
-    let t46 = t43 + t45;
-    let t47 = -t46;
-    let t48 = beta * t47;
-    let t49 = S::constant(2.0_f64) * t48;
-    let t50 = t15 * t49;
-    let t51 = t17 * t50;
-    let t52 = -t51;
-    let t53 = t5 * t52;
-    let t54 = t44 + t53;
-    let t55 = t8 * t52;
-    let t56 = t42 + t55;
-    let t57 = t24 * t56;
-    let t58 = t23 + t24;
-    let t59 = S::constant(1.0_f64) - t58;
-    let t60 = t56 * t59;
-    let t61 = t60 - t56;
-    let t62 = -t54;
-    let t63 = oy * t62;
-    let t64 = t30 + t63;
-    let t65 = ox * t54;
-    let t66 = t65 - t32;
-    let t67 = oy * t61;
-    let t68 = t66 + t67;
-    let t69 = ox * t61;
-    let t70 = t64 + t69;
-    let t71 = cos * t68;
-    let t72 = sin * t70;
-    let t73 = t71 - t72;
-    let t74 = t19 * t24;
-    let t75 = t8 * t24;
-    let t76 = -t75;
-    let t77 = beta * t76;
-    let t78 = S::constant(2.0_f64) * t77;
-    let t79 = t15 * t78;
-    let t80 = t17 * t79;
-    let t81 = -t80;
-    let t82 = t8 * t81;
-    let t83 = t74 + t82;
-    let t84 = t24 * t83;
+    let along = t0 + t1;
+    let t2 = sin * ox;
+    let t3 = cos * oy;
+    let across = t2 - t3;
+    let rho = base + prismatic;
+    let t = along.clamp_between(base, rho);
+    let gap = t - along;
+    let t4 = gap * gap;
+    let t5 = across * across;
+    let t6 = t4 + t5;
+    let t7 = ro * ro;
+    let t8 = t6 - t7;
+    let w = S::constant(0.5_f64) * t8;
+    let inv_w = S::constant(1.0_f64) / w;
+    let barrier = beta * inv_w;
+    let t9 = inv_w * inv_w;
+    let t10 = beta * t9;
+    let t11 = -t10;
+    let t12 = across * t11;
+    let t13 = gap * t11;
+    let t14 = -t13;
+    // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
+    let at_start = along.le_indicator(base);
+    // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
+    let at_end = rho.le_indicator(along);
+    let t15 = t13 * at_end;
+    let t16 = -t12;
+    let t17 = oy * t16;
+    let t18 = ox * t12;
+    let t19 = oy * t14;
+    let t20 = t18 + t19;
+    let t21 = ox * t14;
+    let t22 = t17 + t21;
+    let t23 = cos * t20;
+    let t24 = sin * t22;
+    let t25 = t23 - t24;
+    let t26 = -sin;
+    let t27 = ox * t26;
+    let t28 = t3 + t27;
+    let t29 = oy * t26;
+    let t30 = t0 - t29;
+    let t31 = -t28;
+    let t32 = t11 * t31;
+    let t33 = gap * t31;
+    let t34 = t11 * t30;
+    let t35 = across * t30;
+    let t36 = t33 + t35;
+    let t37 = -t36;
+    let t38 = beta * t37;
+    let t39 = S::constant(2.0_f64) * t38;
+    let t40 = inv_w * t39;
+    let t41 = t9 * t40;
+    let t42 = -t41;
+    let t43 = across * t42;
+    let t44 = t34 + t43;
+    let t45 = gap * t42;
+    let t46 = t32 + t45;
+    let t47 = at_end * t46;
+    let t48 = at_start + at_end;
+    let t49 = S::constant(1.0_f64) - t48;
+    let t50 = t46 * t49;
+    let t51 = t50 - t46;
+    let t52 = -t44;
+    let t53 = oy * t52;
+    let t54 = t20 + t53;
+    let t55 = ox * t44;
+    let t56 = t55 - t22;
+    let t57 = oy * t51;
+    let t58 = t56 + t57;
+    let t59 = ox * t51;
+    let t60 = t54 + t59;
+    let t61 = cos * t58;
+    let t62 = sin * t60;
+    let t63 = t61 - t62;
+    let t64 = t11 * at_end;
+    let t65 = gap * at_end;
+    let t66 = -t65;
+    let t67 = beta * t66;
+    let t68 = S::constant(2.0_f64) * t67;
+    let t69 = inv_w * t68;
+    let t70 = t9 * t69;
+    let t71 = -t70;
+    let t72 = gap * t71;
+    let t73 = t64 + t72;
+    let t74 = at_end * t73;
     ObstacleHessianTerm {
-        clearance: t14,
-        value: t16,
-        d_theta: t35,
-        d_prismatic: t25,
-        d_theta_theta: t73,
-        d_theta_prismatic: t57,
-        d_prismatic_prismatic: t84,
+        clearance: w,
+        value: barrier,
+        d_theta: t25,
+        d_prismatic: t15,
+        d_theta_theta: t63,
+        d_theta_prismatic: t47,
+        d_prismatic_prismatic: t74,
     }
 }
 /// One obstacle's `β/W` with its first and second partials by θ and `R` (`whole_arm` coverage); the caller checks `clearance > 0`.
@@ -123,97 +125,99 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;
-    let t2 = t0 + t1;
-    let t3 = sin * ox;
-    let t4 = cos * oy;
-    let t5 = t3 - t4;
-    let t6 = base + prismatic;
-    let t7 = t2.clamp_between(S::constant(0.0_f64), t6);
-    let t8 = t7 - t2;
-    let t9 = t8 * t8;
-    let t10 = t5 * t5;
-    let t11 = t9 + t10;
-    let t12 = ro * ro;
-    let t13 = t11 - t12;
-    let t14 = S::constant(0.5_f64) * t13;
-    let t15 = S::constant(1.0_f64) / t14;
-    let t16 = beta * t15;
-    let t17 = t15 * t15;
-    let t18 = beta * t17;
-    let t19 = -t18;
-    let t20 = t5 * t19;
-    let t21 = t8 * t19;
-    let t22 = -t21;
-    let t23 = t2.le_indicator(S::constant(0.0_f64));
-    let t24 = t6.le_indicator(t2);
-    let t25 = t21 * t24;
-    let t26 = -t20;
-    let t27 = oy * t26;
-    let t28 = ox * t20;
-    let t29 = oy * t22;
-    let t30 = t28 + t29;
-    let t31 = ox * t22;
-    let t32 = t27 + t31;
-    let t33 = cos * t30;
-    let t34 = sin * t32;
-    let t35 = t33 - t34;
-    let t36 = -sin;
-    let t37 = ox * t36;
-    let t38 = t4 + t37;
-    let t39 = oy * t36;
-    let t40 = t0 - t39;
-    let t41 = -t38;
-    let t42 = t19 * t41;
-    let t43 = t8 * t41;
-    let t44 = t19 * t40;
-    let t45 = t5 * t40;
-    let t46 = t43 + t45;
-    let t47 = -t46;
-    let t48 = beta * t47;
-    let t49 = S::constant(2.0_f64) * t48;
-    let t50 = t15 * t49;
-    let t51 = t17 * t50;
-    let t52 = -t51;
-    let t53 = t5 * t52;
-    let t54 = t44 + t53;
-    let t55 = t8 * t52;
-    let t56 = t42 + t55;
-    let t57 = t24 * t56;
-    let t58 = t23 + t24;
-    let t59 = S::constant(1.0_f64) - t58;
-    let t60 = t56 * t59;
-    let t61 = t60 - t56;
-    let t62 = -t54;
-    let t63 = oy * t62;
-    let t64 = t30 + t63;
-    let t65 = ox * t54;
-    let t66 = t65 - t32;
-    let t67 = oy * t61;
-    let t68 = t66 + t67;
-    let t69 = ox * t61;
-    let t70 = t64 + t69;
-    let t71 = cos * t68;
-    let t72 = sin * t70;
-    let t73 = t71 - t72;
-    let t74 = t19 * t24;
-    let t75 = t8 * t24;
-    let t76 = -t75;
-    let t77 = beta * t76;
-    let t78 = S::constant(2.0_f64) * t77;
-    let t79 = t15 * t78;
-    let t80 = t17 * t79;
-    let t81 = -t80;
-    let t82 = t8 * t81;
-    let t83 = t74 + t82;
-    let t84 = t24 * t83;
+    let along = t0 + t1;
+    let t2 = sin * ox;
+    let t3 = cos * oy;
+    let across = t2 - t3;
+    let rho = base + prismatic;
+    let t = along.clamp_between(S::constant(0.0_f64), rho);
+    let gap = t - along;
+    let t4 = gap * gap;
+    let t5 = across * across;
+    let t6 = t4 + t5;
+    let t7 = ro * ro;
+    let t8 = t6 - t7;
+    let w = S::constant(0.5_f64) * t8;
+    let inv_w = S::constant(1.0_f64) / w;
+    let barrier = beta * inv_w;
+    let t9 = inv_w * inv_w;
+    let t10 = beta * t9;
+    let t11 = -t10;
+    let t12 = across * t11;
+    let t13 = gap * t11;
+    let t14 = -t13;
+    // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
+    let at_start = along.le_indicator(S::constant(0.0_f64));
+    // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
+    let at_end = rho.le_indicator(along);
+    let t15 = t13 * at_end;
+    let t16 = -t12;
+    let t17 = oy * t16;
+    let t18 = ox * t12;
+    let t19 = oy * t14;
+    let t20 = t18 + t19;
+    let t21 = ox * t14;
+    let t22 = t17 + t21;
+    let t23 = cos * t20;
+    let t24 = sin * t22;
+    let t25 = t23 - t24;
+    let t26 = -sin;
+    let t27 = ox * t26;
+    let t28 = t3 + t27;
+    let t29 = oy * t26;
+    let t30 = t0 - t29;
+    let t31 = -t28;
+    let t32 = t11 * t31;
+    let t33 = gap * t31;
+    let t34 = t11 * t30;
+    let t35 = across * t30;
+    let t36 = t33 + t35;
+    let t37 = -t36;
+    let t38 = beta * t37;
+    let t39 = S::constant(2.0_f64) * t38;
+    let t40 = inv_w * t39;
+    let t41 = t9 * t40;
+    let t42 = -t41;
+    let t43 = across * t42;
+    let t44 = t34 + t43;
+    let t45 = gap * t42;
+    let t46 = t32 + t45;
+    let t47 = at_end * t46;
+    let t48 = at_start + at_end;
+    let t49 = S::constant(1.0_f64) - t48;
+    let t50 = t46 * t49;
+    let t51 = t50 - t46;
+    let t52 = -t44;
+    let t53 = oy * t52;
+    let t54 = t20 + t53;
+    let t55 = ox * t44;
+    let t56 = t55 - t22;
+    let t57 = oy * t51;
+    let t58 = t56 + t57;
+    let t59 = ox * t51;
+    let t60 = t54 + t59;
+    let t61 = cos * t58;
+    let t62 = sin * t60;
+    let t63 = t61 - t62;
+    let t64 = t11 * at_end;
+    let t65 = gap * at_end;
+    let t66 = -t65;
+    let t67 = beta * t66;
+    let t68 = S::constant(2.0_f64) * t67;
+    let t69 = inv_w * t68;
+    let t70 = t9 * t69;
+    let t71 = -t70;
+    let t72 = gap * t71;
+    let t73 = t64 + t72;
+    let t74 = at_end * t73;
     ObstacleHessianTerm {
-        clearance: t14,
-        value: t16,
-        d_theta: t35,
-        d_prismatic: t25,
-        d_theta_theta: t73,
-        d_theta_prismatic: t57,
-        d_prismatic_prismatic: t84,
+        clearance: w,
+        value: barrier,
+        d_theta: t25,
+        d_prismatic: t15,
+        d_theta_theta: t63,
+        d_theta_prismatic: t47,
+        d_prismatic_prismatic: t74,
     }
 }
 /// The obstacle Hessian kernel for a coverage mode: `β/W` with its first and second

@@ -2,17 +2,17 @@
 // obstacle kernels
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial
 // obstacle_prismatic:
-//   before CSE: add 97, sub 66, mul 227, div 11, neg 8, sin 0, cos 0, clamp 27, select 1, call 0 (total 437)
-//   after CSE:  add 5, sub 4, mul 20, div 1, neg 3, sin 0, cos 0, clamp 1, select 1, call 0 (total 35)
+//   before CSE: add 97, sub 66, mul 227, div 11, neg 8, sin 0, cos 0, clamp 27, le_indicator 1, call 0 (total 437)
+//   after CSE:  add 5, sub 4, mul 20, div 1, neg 3, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 35)
 // obstacle_value_prismatic:
-//   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, select 0, call 0 (total 61)
-//   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, select 0, call 0 (total 16)
+//   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
+//   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 16)
 // obstacle_whole_arm:
-//   before CSE: add 97, sub 66, mul 227, div 11, neg 8, sin 0, cos 0, clamp 27, select 1, call 0 (total 437)
-//   after CSE:  add 5, sub 4, mul 20, div 1, neg 3, sin 0, cos 0, clamp 1, select 1, call 0 (total 35)
+//   before CSE: add 97, sub 66, mul 227, div 11, neg 8, sin 0, cos 0, clamp 27, le_indicator 1, call 0 (total 437)
+//   after CSE:  add 5, sub 4, mul 20, div 1, neg 3, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 35)
 // obstacle_value_whole_arm:
-//   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, select 0, call 0 (total 61)
-//   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, select 0, call 0 (total 16)
+//   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
+//   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 16)
 
 /// One obstacle's `β/W` with its partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
 #[inline]
@@ -25,44 +25,45 @@ pub fn obstacle_prismatic<S: Real>(
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;
-    let t2 = t0 + t1;
-    let t3 = sin * ox;
-    let t4 = cos * oy;
-    let t5 = t3 - t4;
-    let t6 = base + prismatic;
-    let t7 = t2.clamp_between(base, t6);
-    let t8 = t7 - t2;
-    let t9 = t8 * t8;
-    let t10 = t5 * t5;
-    let t11 = t9 + t10;
-    let t12 = ro * ro;
-    let t13 = t11 - t12;
-    let t14 = S::constant(0.5_f64) * t13;
-    let t15 = S::constant(1.0_f64) / t14;
-    let t16 = beta * t15;
-    let t17 = t15 * t15;
-    let t18 = beta * t17;
-    let t19 = -t18;
-    let t20 = t5 * t19;
-    let t21 = t8 * t19;
-    let t22 = -t21;
-    let t23 = t6.le_indicator(t2);
-    let t24 = t21 * t23;
-    let t25 = -t20;
-    let t26 = oy * t25;
-    let t27 = ox * t20;
-    let t28 = oy * t22;
-    let t29 = t27 + t28;
-    let t30 = ox * t22;
-    let t31 = t26 + t30;
-    let t32 = cos * t29;
-    let t33 = sin * t31;
-    let t34 = t32 - t33;
+    let along = t0 + t1;
+    let t2 = sin * ox;
+    let t3 = cos * oy;
+    let across = t2 - t3;
+    let rho = base + prismatic;
+    let t = along.clamp_between(base, rho);
+    let gap = t - along;
+    let t4 = gap * gap;
+    let t5 = across * across;
+    let t6 = t4 + t5;
+    let t7 = ro * ro;
+    let t8 = t6 - t7;
+    let w = S::constant(0.5_f64) * t8;
+    let inv_w = S::constant(1.0_f64) / w;
+    let barrier = beta * inv_w;
+    let t9 = inv_w * inv_w;
+    let t10 = beta * t9;
+    let t11 = -t10;
+    let t12 = across * t11;
+    let t13 = gap * t11;
+    let t14 = -t13;
+    // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
+    let at_end = rho.le_indicator(along);
+    let t15 = t13 * at_end;
+    let t16 = -t12;
+    let t17 = oy * t16;
+    let t18 = ox * t12;
+    let t19 = oy * t14;
+    let t20 = t18 + t19;
+    let t21 = ox * t14;
+    let t22 = t17 + t21;
+    let t23 = cos * t20;
+    let t24 = sin * t22;
+    let t25 = t23 - t24;
     ObstacleTerm {
-        clearance: t14,
-        value: t16,
-        d_theta: t34,
-        d_prismatic: t24,
+        clearance: w,
+        value: barrier,
+        d_theta: t25,
+        d_prismatic: t15,
     }
 }
 /// One obstacle's `W` and `β/W` (`prismatic` coverage); the caller checks `clearance > 0`.
@@ -76,23 +77,23 @@ pub fn obstacle_value_prismatic<S: Real>(
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;
-    let t2 = t0 + t1;
-    let t3 = sin * ox;
-    let t4 = cos * oy;
-    let t5 = t3 - t4;
-    let t6 = base + prismatic;
-    let t7 = t2.clamp_between(base, t6);
-    let t8 = t7 - t2;
-    let t9 = t8 * t8;
-    let t10 = t5 * t5;
-    let t11 = t9 + t10;
-    let t12 = ro * ro;
-    let t13 = t11 - t12;
-    let t14 = S::constant(0.5_f64) * t13;
-    let t15 = beta / t14;
+    let along = t0 + t1;
+    let t2 = sin * ox;
+    let t3 = cos * oy;
+    let across = t2 - t3;
+    let rho = base + prismatic;
+    let t = along.clamp_between(base, rho);
+    let gap = t - along;
+    let t4 = gap * gap;
+    let t5 = across * across;
+    let t6 = t4 + t5;
+    let t7 = ro * ro;
+    let t8 = t6 - t7;
+    let w = S::constant(0.5_f64) * t8;
+    let barrier = beta / w;
     ObstacleValue {
-        clearance: t14,
-        value: t15,
+        clearance: w,
+        value: barrier,
     }
 }
 /// One obstacle's `β/W` with its partials by θ and `R` (`whole_arm` coverage); the caller checks `clearance > 0`.
@@ -106,44 +107,45 @@ pub fn obstacle_whole_arm<S: Real>(
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;
-    let t2 = t0 + t1;
-    let t3 = sin * ox;
-    let t4 = cos * oy;
-    let t5 = t3 - t4;
-    let t6 = base + prismatic;
-    let t7 = t2.clamp_between(S::constant(0.0_f64), t6);
-    let t8 = t7 - t2;
-    let t9 = t8 * t8;
-    let t10 = t5 * t5;
-    let t11 = t9 + t10;
-    let t12 = ro * ro;
-    let t13 = t11 - t12;
-    let t14 = S::constant(0.5_f64) * t13;
-    let t15 = S::constant(1.0_f64) / t14;
-    let t16 = beta * t15;
-    let t17 = t15 * t15;
-    let t18 = beta * t17;
-    let t19 = -t18;
-    let t20 = t5 * t19;
-    let t21 = t8 * t19;
-    let t22 = -t21;
-    let t23 = t6.le_indicator(t2);
-    let t24 = t21 * t23;
-    let t25 = -t20;
-    let t26 = oy * t25;
-    let t27 = ox * t20;
-    let t28 = oy * t22;
-    let t29 = t27 + t28;
-    let t30 = ox * t22;
-    let t31 = t26 + t30;
-    let t32 = cos * t29;
-    let t33 = sin * t31;
-    let t34 = t32 - t33;
+    let along = t0 + t1;
+    let t2 = sin * ox;
+    let t3 = cos * oy;
+    let across = t2 - t3;
+    let rho = base + prismatic;
+    let t = along.clamp_between(S::constant(0.0_f64), rho);
+    let gap = t - along;
+    let t4 = gap * gap;
+    let t5 = across * across;
+    let t6 = t4 + t5;
+    let t7 = ro * ro;
+    let t8 = t6 - t7;
+    let w = S::constant(0.5_f64) * t8;
+    let inv_w = S::constant(1.0_f64) / w;
+    let barrier = beta * inv_w;
+    let t9 = inv_w * inv_w;
+    let t10 = beta * t9;
+    let t11 = -t10;
+    let t12 = across * t11;
+    let t13 = gap * t11;
+    let t14 = -t13;
+    // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
+    let at_end = rho.le_indicator(along);
+    let t15 = t13 * at_end;
+    let t16 = -t12;
+    let t17 = oy * t16;
+    let t18 = ox * t12;
+    let t19 = oy * t14;
+    let t20 = t18 + t19;
+    let t21 = ox * t14;
+    let t22 = t17 + t21;
+    let t23 = cos * t20;
+    let t24 = sin * t22;
+    let t25 = t23 - t24;
     ObstacleTerm {
-        clearance: t14,
-        value: t16,
-        d_theta: t34,
-        d_prismatic: t24,
+        clearance: w,
+        value: barrier,
+        d_theta: t25,
+        d_prismatic: t15,
     }
 }
 /// One obstacle's `W` and `β/W` (`whole_arm` coverage); the caller checks `clearance > 0`.
@@ -157,23 +159,23 @@ pub fn obstacle_value_whole_arm<S: Real>(
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;
-    let t2 = t0 + t1;
-    let t3 = sin * ox;
-    let t4 = cos * oy;
-    let t5 = t3 - t4;
-    let t6 = base + prismatic;
-    let t7 = t2.clamp_between(S::constant(0.0_f64), t6);
-    let t8 = t7 - t2;
-    let t9 = t8 * t8;
-    let t10 = t5 * t5;
-    let t11 = t9 + t10;
-    let t12 = ro * ro;
-    let t13 = t11 - t12;
-    let t14 = S::constant(0.5_f64) * t13;
-    let t15 = beta / t14;
+    let along = t0 + t1;
+    let t2 = sin * ox;
+    let t3 = cos * oy;
+    let across = t2 - t3;
+    let rho = base + prismatic;
+    let t = along.clamp_between(S::constant(0.0_f64), rho);
+    let gap = t - along;
+    let t4 = gap * gap;
+    let t5 = across * across;
+    let t6 = t4 + t5;
+    let t7 = ro * ro;
+    let t8 = t6 - t7;
+    let w = S::constant(0.5_f64) * t8;
+    let barrier = beta / w;
     ObstacleValue {
-        clearance: t14,
-        value: t15,
+        clearance: w,
+        value: barrier,
     }
 }
 /// The obstacle kernel for a coverage mode: `β/W` and its partials by θ and `R`.

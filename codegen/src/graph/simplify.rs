@@ -1,0 +1,237 @@
+//! The rewrite rules: every op passes through one of these on its way into the arena, which folds
+//! constants, drops identities and puts commutative operands in one order, so that equal
+//! expressions share a node.
+
+use super::{Graph, NodeId, Op};
+
+impl Graph {
+    /// The constant `value` if it is finite: folding must not invent NaN or infinity.
+    fn fold(&mut self, value: f64) -> Option<NodeId> {
+        value.is_finite().then(|| self.constant(value))
+    }
+
+    fn is_const(&self, id: NodeId, value: f64) -> bool {
+        self.const_value(id) == Some(value)
+    }
+
+    /// The operand order of a commutative op, so that `a ∘ b` and `b ∘ a` share a node: literals
+    /// first (they read as coefficients), then by id.
+    fn canonical_order(&self, a: NodeId, b: NodeId) -> (NodeId, NodeId) {
+        let key = |id: NodeId| (self.const_value(id).is_none(), id);
+        if key(a) <= key(b) { (a, b) } else { (b, a) }
+    }
+
+    /// `a + b`, simplified.
+    pub fn add(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        if let (Some(x), Some(y)) = (self.const_value(a), self.const_value(b))
+            && let Some(folded) = self.fold(x + y)
+        {
+            return folded;
+        }
+        if self.is_const(a, 0.0) {
+            return b;
+        }
+        if self.is_const(b, 0.0) {
+            return a;
+        }
+        // x + (−y) = x − y, for negated nodes and negative literals alike.
+        if let Op::Neg(y) = self.op(b) {
+            return self.sub(a, y);
+        }
+        if let Op::Neg(x) = self.op(a) {
+            return self.sub(b, x);
+        }
+        if let Some(c) = self.const_value(b).filter(|c| *c < 0.0) {
+            let positive = self.constant(-c);
+            return self.sub(a, positive);
+        }
+        if let Some(c) = self.const_value(a).filter(|c| *c < 0.0) {
+            let positive = self.constant(-c);
+            return self.sub(b, positive);
+        }
+        let (a, b) = self.canonical_order(a, b);
+        self.intern(Op::Add(a, b))
+    }
+
+    /// `a - b`, simplified.
+    pub fn sub(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        if let (Some(x), Some(y)) = (self.const_value(a), self.const_value(b))
+            && let Some(folded) = self.fold(x - y)
+        {
+            return folded;
+        }
+        if a == b {
+            return self.constant(0.0);
+        }
+        if self.is_const(b, 0.0) {
+            return a;
+        }
+        if self.is_const(a, 0.0) {
+            return self.neg(b);
+        }
+        // x − (−y) = x + y.
+        if let Op::Neg(y) = self.op(b) {
+            return self.add(a, y);
+        }
+        if let Some(c) = self.const_value(b).filter(|c| *c < 0.0) {
+            let positive = self.constant(-c);
+            return self.add(a, positive);
+        }
+        self.intern(Op::Sub(a, b))
+    }
+
+    /// `a * b`, simplified.
+    pub fn mul(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        if let (Some(x), Some(y)) = (self.const_value(a), self.const_value(b))
+            && let Some(folded) = self.fold(x * y)
+        {
+            return folded;
+        }
+        if self.is_const(a, 0.0) || self.is_const(b, 0.0) {
+            return self.constant(0.0);
+        }
+        if self.is_const(a, 1.0) {
+            return b;
+        }
+        if self.is_const(b, 1.0) {
+            return a;
+        }
+        if self.is_const(a, -1.0) {
+            return self.neg(b);
+        }
+        if self.is_const(b, -1.0) {
+            return self.neg(a);
+        }
+        // x · (1/x) = 1 (the model only divides by quantities that the domain keeps nonzero).
+        if self.op(b) == Op::Recip(a) || self.op(a) == Op::Recip(b) {
+            return self.constant(1.0);
+        }
+        // Gather literal factors: c·(−x) = (−c)·x and c·(d·x) = (cd)·x, so that the adjoints'
+        // ½·2 and sign flips fold away.
+        let literal = |graph: &Graph, id: NodeId| graph.const_value(id);
+        let (factor, other) = match (literal(self, a), literal(self, b)) {
+            (Some(c), None) => (Some(c), b),
+            (None, Some(c)) => (Some(c), a),
+            _ => (None, a),
+        };
+        if let Some(c) = factor {
+            match self.op(other) {
+                Op::Neg(x) => {
+                    let minus = self.constant(-c);
+                    return self.mul(minus, x);
+                }
+                Op::Mul(p, q) => {
+                    let inner = match (literal(self, p), literal(self, q)) {
+                        (Some(d), None) => Some((d, q)),
+                        (None, Some(d)) => Some((d, p)),
+                        _ => None,
+                    };
+                    if let Some((d, x)) = inner
+                        && (c * d).is_finite()
+                    {
+                        let product = self.constant(c * d);
+                        return self.mul(product, x);
+                    }
+                }
+                _ => {}
+            }
+        }
+        let (a, b) = self.canonical_order(a, b);
+        self.intern(Op::Mul(a, b))
+    }
+
+    /// `-a`, simplified.
+    pub fn neg(&mut self, a: NodeId) -> NodeId {
+        if let Some(x) = self.const_value(a) {
+            return self.constant(-x);
+        }
+        match self.op(a) {
+            Op::Neg(x) => x,
+            Op::Sub(x, y) => self.sub(y, x),
+            _ => self.intern(Op::Neg(a)),
+        }
+    }
+
+    /// `1 / a`, simplified.
+    pub fn recip(&mut self, a: NodeId) -> NodeId {
+        if let Some(x) = self.const_value(a)
+            && let Some(folded) = self.fold(1.0 / x)
+        {
+            return folded;
+        }
+        match self.op(a) {
+            Op::Recip(x) => x,
+            _ => self.intern(Op::Recip(a)),
+        }
+    }
+
+    /// `a / b`, built as `a · (1/b)`.
+    pub fn div(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        let inverse = self.recip(b);
+        self.mul(a, inverse)
+    }
+
+    /// `sin a`.
+    pub fn sin(&mut self, a: NodeId) -> NodeId {
+        match self
+            .const_value(a)
+            .and_then(|x| x.sin().is_finite().then(|| x.sin()))
+        {
+            Some(value) => self.constant(value),
+            None => self.intern(Op::Sin(a)),
+        }
+    }
+
+    /// `cos a`.
+    pub fn cos(&mut self, a: NodeId) -> NodeId {
+        match self
+            .const_value(a)
+            .and_then(|x| x.cos().is_finite().then(|| x.cos()))
+        {
+            Some(value) => self.constant(value),
+            None => self.intern(Op::Cos(a)),
+        }
+    }
+
+    /// `min(max(a, lower), upper)`; folded when all three are constants.
+    pub fn clamp(&mut self, a: NodeId, lower: NodeId, upper: NodeId) -> NodeId {
+        let constants = (
+            self.const_value(a),
+            self.const_value(lower),
+            self.const_value(upper),
+        );
+        match constants {
+            (Some(x), Some(lo), Some(hi)) => self.constant(x.max(lo).min(hi)),
+            _ => self.intern(Op::Clamp(a, lower, upper)),
+        }
+    }
+
+    /// `1` if `a ≤ b`, else `0`; folded when both are constants.
+    pub fn le_indicator(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        match (self.const_value(a), self.const_value(b)) {
+            (Some(x), Some(y)) => self.constant(if x <= y { 1.0 } else { 0.0 }),
+            _ => self.intern(Op::LeIndicator(a, b)),
+        }
+    }
+
+    /// `a^k` by multiplications (repeated squaring); a negative `k` takes the reciprocal.
+    pub fn powi(&mut self, a: NodeId, k: i32) -> NodeId {
+        if k < 0 {
+            let positive = self.powi(a, k.unsigned_abs().try_into().unwrap_or(i32::MAX));
+            return self.recip(positive);
+        }
+        match k {
+            0 => self.constant(1.0),
+            1 => a,
+            _ => {
+                let half = self.powi(a, k / 2);
+                let square = self.mul(half, half);
+                if k % 2 == 0 {
+                    square
+                } else {
+                    self.mul(square, a)
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,53 @@
+//! The derivative of every op against central finite differences.
+
+use super::fixtures::*;
+use crate::ClampRule;
+use crate::graph::{Graph, NodeId};
+
+/// The derivative of each op against central finite differences of the interpreter.
+#[test]
+fn each_op_differentiates_correctly() {
+    type Build = fn(&mut Graph, NodeId, NodeId) -> NodeId;
+    let cases: [(&str, Build); 11] = [
+        ("add", |g, x, y| g.add(x, y)),
+        ("sub", |g, x, y| g.sub(x, y)),
+        ("mul", |g, x, y| g.mul(x, y)),
+        ("square", |g, x, _| g.mul(x, x)),
+        ("neg", |g, x, _| g.neg(x)),
+        ("recip", |g, x, _| g.recip(x)),
+        ("div", |g, x, y| g.div(x, y)),
+        ("sin", |g, x, _| g.sin(x)),
+        ("cos", |g, x, _| g.cos(x)),
+        ("powi", |g, x, y| {
+            let cube = g.powi(x, 3);
+            let inverse_square = g.powi(y, -2);
+            g.mul(cube, inverse_square)
+        }),
+        ("clamp", |g, x, y| {
+            // Bounds that move with y: the derivative flows to the active bound.
+            let lower = g.neg(y);
+            let c = g.clamp(x, lower, y);
+            g.mul(c, y)
+        }),
+    ];
+    for (name, build) in cases {
+        for (xv, yv) in [(0.3, 1.7), (0.8, -0.6), (1.4, 2.2), (-0.4, 0.9)] {
+            let (mut g, x, y) = graph_xy();
+            let output = build(&mut g, x, y);
+            let partials = g.gradient(output, &[x, y], ClampRule::ChainRule);
+            let h = 1e-6;
+            let fd_x = (g.eval(output, &[xv + h, yv]) - g.eval(output, &[xv - h, yv])) / (2.0 * h);
+            let fd_y = (g.eval(output, &[xv, yv + h]) - g.eval(output, &[xv, yv - h])) / (2.0 * h);
+            let dx = g.eval(partials[0], &[xv, yv]);
+            let dy = g.eval(partials[1], &[xv, yv]);
+            assert!(
+                (dx - fd_x).abs() < 1e-6 * (1.0 + fd_x.abs()),
+                "{name} ∂x: {dx} vs {fd_x}"
+            );
+            assert!(
+                (dy - fd_y).abs() < 1e-6 * (1.0 + fd_y.abs()),
+                "{name} ∂y: {dy} vs {fd_y}"
+            );
+        }
+    }
+}

@@ -1,0 +1,105 @@
+//! The obstacle terms: the covered segment, its point closest to an obstacle, the clearance `W_i`
+//! and the barrier `β_i/W_i`.
+
+use crate::{Coverage, Obstacle, Pose, Scalar};
+
+/// The length of the segment that `coverage` protects: `R`, or `ρ` for the whole arm.
+#[inline(always)]
+pub fn covered_length<S: Scalar>(pose: &Pose<S>, coverage: Coverage) -> S {
+    match coverage {
+        Coverage::Prismatic => pose.prismatic,
+        Coverage::WholeArm => pose.reach(),
+    }
+}
+
+/// The covered segment as distances from the base along the arm: `[l, ρ]` for the paper's
+/// coverage, `[0, ρ]` for the whole arm.
+#[inline(always)]
+pub fn covered_segment<S: Scalar>(pose: &Pose<S>, coverage: Coverage) -> (S, S) {
+    let start = match coverage {
+        Coverage::Prismatic => pose.base,
+        Coverage::WholeArm => S::constant(0.0),
+    };
+    (start, pose.reach())
+}
+
+/// The obstacle's centre in the arm's frame: `(u·o, u⊥·o)`, its distance along the arm and across
+/// it, with `u = (cos θ, sin θ)` and `u⊥ = (sin θ, −cos θ)`.
+#[inline(always)]
+pub fn obstacle_in_arm_frame<S: Scalar>(pose: &Pose<S>, obstacle: &Obstacle<S>) -> (S, S) {
+    (
+        (pose.cos * obstacle.ox + pose.sin * obstacle.oy).named("along", None),
+        (pose.sin * obstacle.ox - pose.cos * obstacle.oy).named("across", None),
+    )
+}
+
+/// `Ω_i`: the unclamped parameter of the point of the covered segment closest to the obstacle,
+/// measured from the end effector (`0`) towards the start of the segment (`1`).
+///
+/// The crate docs write it `(cos θ (x − ox) + sin θ (y − oy))/R`; with `cos² θ + sin² θ = 1` that is
+/// `(ρ − u·o)/R`. The model itself works with the distance along the arm instead (see
+/// [`closest_point_distance`]); this parameter names the λ regime for reports.
+#[inline(always)]
+pub fn closest_point_parameter<S: Scalar>(
+    pose: &Pose<S>,
+    obstacle: &Obstacle<S>,
+    coverage: Coverage,
+) -> S {
+    let (along, _) = obstacle_in_arm_frame(pose, obstacle);
+    (pose.reach() - along) / covered_length(pose, coverage)
+}
+
+/// The distance from the base, along the arm, of the covered point closest to the obstacle: the
+/// projection `u·o` of its centre, clamped to the covered segment.
+///
+/// It is the crate docs' closest point written without a division: the point `ρ − λ_i·R` with
+/// `λ_i = clamp(Ω_i, 0, 1)` is `clamp(u·o, l, ρ)` (and `clamp(u·o, 0, ρ)` for the whole arm).
+#[inline(always)]
+pub fn closest_point_distance<S: Scalar>(
+    pose: &Pose<S>,
+    obstacle: &Obstacle<S>,
+    coverage: Coverage,
+) -> S {
+    let (along, _) = obstacle_in_arm_frame(pose, obstacle);
+    let (start, end) = covered_segment(pose, coverage);
+    along.clamp_between(start, end)
+}
+
+/// `(X_i, Y_i)`: the point of the covered segment closest to the obstacle's centre.
+#[inline(always)]
+pub fn closest_point<S: Scalar>(
+    pose: &Pose<S>,
+    obstacle: &Obstacle<S>,
+    coverage: Coverage,
+) -> (S, S) {
+    let distance = closest_point_distance(pose, obstacle, coverage);
+    (distance * pose.cos, distance * pose.sin)
+}
+
+/// `W_i = ½((X_i − ox_i)² + (Y_i − oy_i)² − ro_i²)`: half the squared clearance between the covered
+/// segment and the obstacle's disk, positive while they do not touch.
+///
+/// In the arm's frame the closest point is `t·u` with `t = clamp(u·o, start, end)`, and
+/// `|t·u − o|² = (t − u·o)² + (u⊥·o)²`: one subtraction and two squares, no division.
+#[inline(always)]
+pub fn obstacle_clearance<S: Scalar>(
+    pose: &Pose<S>,
+    obstacle: &Obstacle<S>,
+    coverage: Coverage,
+) -> S {
+    let (along, across) = obstacle_in_arm_frame(pose, obstacle);
+    let (start, end) = covered_segment(pose, coverage);
+    let t = along.clamp_between(start, end).named("t", None);
+    let gap = (t - along).named("gap", None);
+    (S::constant(0.5) * (gap * gap + across * across - obstacle.ro * obstacle.ro)).named("w", None)
+}
+
+/// `β_i/W_i`: the obstacle's barrier term.
+#[inline(always)]
+pub fn obstacle_barrier<S: Scalar>(
+    pose: &Pose<S>,
+    obstacle: &Obstacle<S>,
+    coverage: Coverage,
+) -> S {
+    (obstacle.beta / obstacle_clearance(pose, obstacle, coverage)).named("barrier", None)
+}
