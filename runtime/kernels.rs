@@ -222,10 +222,23 @@ pub fn obstacle_sum(
     obstacles: &[Obstacle<f64>],
     coverage: Coverage,
 ) -> Result<ObstacleSum, DomainError> {
+    match coverage {
+        Coverage::Prismatic => obstacle_sum_with(obstacle_prismatic, pose, obstacles),
+        Coverage::WholeArm => obstacle_sum_with(obstacle_whole_arm, pose, obstacles),
+    }
+}
+
+/// [`obstacle_sum`] with a given obstacle kernel (one coverage mode's).
+#[inline(always)]
+fn obstacle_sum_with(
+    kernel: impl Fn(&Pose<f64>, &Obstacle<f64>) -> ObstacleTerm,
+    pose: &Pose<f64>,
+    obstacles: &[Obstacle<f64>],
+) -> Result<ObstacleSum, DomainError> {
     let mut sum = ObstacleSum::default();
     sum_while_clear(
         obstacles,
-        |o| obstacle_term(coverage, pose, o),
+        |o| kernel(pose, o),
         |term| term.clearance,
         |term| sum = sum.plus(&term),
     )?;
@@ -261,7 +274,7 @@ pub fn obstacle_value_sum(
 }
 
 /// Adds up one term per obstacle, or stops at the first obstacle that the arm touches
-/// (`W_i ≤ 0`, or NaN): the one loop behind [`obstacle_sum`] and [`obstacle_value_sum`].
+/// (`W_i ≤ 0`, or NaN): the one loop behind [`obstacle_sum_with`] and [`obstacle_value_sum`].
 #[inline(always)]
 fn sum_while_clear<T>(
     obstacles: &[Obstacle<f64>],

@@ -95,38 +95,28 @@ impl Scalar for f32 {
     }
 }
 
+/// `Scalar` for num-dual's numbers: the chain rule through the clamp, to every order (the branch
+/// taken, with its derivatives; the clamp is piecewise linear, so a branch has no curvature of its
+/// own).
 #[cfg(feature = "num-dual")]
-impl Scalar for num_dual::Dual64 {
-    #[inline(always)]
-    fn constant(value: f64) -> Self {
-        num_dual::Dual64::from(value)
-    }
-    #[inline(always)]
-    fn sin_cos(self) -> (Self, Self) {
-        num_dual::DualNum::sin_cos(&self)
-    }
-    /// The chain rule through the clamp: the derivative is that of the branch taken.
-    #[inline(always)]
-    fn clamp_between(self, lower: Self, upper: Self) -> Self {
-        branch_taken(self, lower, upper)
-    }
+macro_rules! dual_scalar {
+    ($($dual:ty),*) => {$(
+        impl Scalar for $dual {
+            #[inline(always)]
+            fn constant(value: f64) -> Self {
+                <$dual>::from(value)
+            }
+            #[inline(always)]
+            fn sin_cos(self) -> (Self, Self) {
+                num_dual::DualNum::sin_cos(&self)
+            }
+            #[inline(always)]
+            fn clamp_between(self, lower: Self, upper: Self) -> Self {
+                branch_taken(self, lower, upper)
+            }
+        }
+    )*};
 }
 
 #[cfg(feature = "num-dual")]
-impl Scalar for num_dual::HyperDual64 {
-    #[inline(always)]
-    fn constant(value: f64) -> Self {
-        num_dual::HyperDual64::from_re(value)
-    }
-    #[inline(always)]
-    fn sin_cos(self) -> (Self, Self) {
-        num_dual::DualNum::sin_cos(&self)
-    }
-    /// The chain rule through the clamp, to second order: the branch taken, with its first and
-    /// second derivatives (the clamp is piecewise linear, so a branch has no curvature of its
-    /// own).
-    #[inline(always)]
-    fn clamp_between(self, lower: Self, upper: Self) -> Self {
-        branch_taken(self, lower, upper)
-    }
-}
+dual_scalar!(num_dual::Dual64, num_dual::HyperDual64);

@@ -51,32 +51,32 @@ pub fn value_gradient_1<S: Real, E>(
     let t5 = t3 + t4;
     let h = S::constant(0.5_f64) * t5;
     let lyapunov = bracket * h;
-    let t6 = bracket * dy;
-    let t7 = bracket * dx;
-    let t8 = rho * t6;
-    let t9 = sin * t6;
-    let t10 = rho * t7;
-    let t11 = cos * t7;
-    let t12 = t9 + t11;
-    let t13 = upsilon_0 * h;
-    let t14 = inv_r_0 * inv_r_0;
-    let t15 = t13 * t14;
-    let t16 = t12 - t15;
-    let t17 = gamma_0 * h;
-    let t18 = inv_q_0 * inv_q_0;
-    let t19 = t17 * t18;
-    let t20 = t16 + t19;
-    let t21 = obstacle_sum.d_theta * h;
-    let t22 = obstacle_sum.d_prismatic * h;
-    let t23 = t20 + t22;
-    let t24 = sin * t10;
-    let t25 = t21 - t24;
-    let t26 = cos * t8;
-    let t27 = t25 + t26;
+    let dy_bar = bracket * dy;
+    let dx_bar = bracket * dx;
+    let sin_bar = rho * dy_bar;
+    let t6 = sin * dy_bar;
+    let cos_bar = rho * dx_bar;
+    let t7 = cos * dx_bar;
+    let rho_bar = t6 + t7;
+    let t8 = upsilon_0 * h;
+    let t9 = inv_r_0 * inv_r_0;
+    let t10 = t8 * t9;
+    let t11 = rho_bar - t10;
+    let t12 = gamma_0 * h;
+    let t13 = inv_q_0 * inv_q_0;
+    let t14 = t12 * t13;
+    let t15 = t11 + t14;
+    let t16 = obstacle_sum.d_theta * h;
+    let t17 = obstacle_sum.d_prismatic * h;
+    let r_0_bar = t15 + t17;
+    let t18 = sin * cos_bar;
+    let t19 = t16 - t18;
+    let t20 = cos * sin_bar;
+    let theta_bar = t19 + t20;
     Ok(ValueGradient {
         value: lyapunov,
-        d_theta: t27,
-        d_r: [t23],
+        d_theta: theta_bar,
+        d_r: [r_0_bar],
     })
 }
 /// `L` for 1 link(s); `obstacles` supplies the obstacle sum at the pose (and may reject the state).

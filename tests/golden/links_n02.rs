@@ -56,40 +56,40 @@ pub fn value_gradient_2<S: Real, E>(
     let t9 = t7 + t8;
     let h = S::constant(0.5_f64) * t9;
     let lyapunov = bracket * h;
-    let t10 = bracket * dy;
-    let t11 = bracket * dx;
-    let t12 = rho * t10;
-    let t13 = sin * t10;
-    let t14 = rho * t11;
-    let t15 = cos * t11;
-    let t16 = t13 + t15;
-    let t17 = upsilon_1 * h;
-    let t18 = inv_r_1 * inv_r_1;
-    let t19 = t17 * t18;
-    let t20 = gamma_1 * h;
-    let t21 = inv_q_1 * inv_q_1;
-    let t22 = t20 * t21;
-    let t23 = t22 - t19;
-    let t24 = upsilon_0 * h;
-    let t25 = inv_r_0 * inv_r_0;
-    let t26 = t24 * t25;
-    let t27 = gamma_0 * h;
-    let t28 = inv_q_0 * inv_q_0;
-    let t29 = t27 * t28;
-    let t30 = t29 - t26;
-    let t31 = obstacle_sum.d_theta * h;
-    let t32 = obstacle_sum.d_prismatic * h;
-    let t33 = t16 + t32;
-    let t34 = t30 + t33;
-    let t35 = t23 + t33;
-    let t36 = sin * t14;
-    let t37 = t31 - t36;
-    let t38 = cos * t12;
-    let t39 = t37 + t38;
+    let dy_bar = bracket * dy;
+    let dx_bar = bracket * dx;
+    let sin_bar = rho * dy_bar;
+    let t10 = sin * dy_bar;
+    let cos_bar = rho * dx_bar;
+    let t11 = cos * dx_bar;
+    let rho_bar = t10 + t11;
+    let t12 = upsilon_1 * h;
+    let t13 = inv_r_1 * inv_r_1;
+    let t14 = t12 * t13;
+    let t15 = gamma_1 * h;
+    let t16 = inv_q_1 * inv_q_1;
+    let t17 = t15 * t16;
+    let t18 = t17 - t14;
+    let t19 = upsilon_0 * h;
+    let t20 = inv_r_0 * inv_r_0;
+    let t21 = t19 * t20;
+    let t22 = gamma_0 * h;
+    let t23 = inv_q_0 * inv_q_0;
+    let t24 = t22 * t23;
+    let t25 = t24 - t21;
+    let t26 = obstacle_sum.d_theta * h;
+    let t27 = obstacle_sum.d_prismatic * h;
+    let prismatic_bar = rho_bar + t27;
+    let r_0_bar = t25 + prismatic_bar;
+    let r_1_bar = t18 + prismatic_bar;
+    let t28 = sin * cos_bar;
+    let t29 = t26 - t28;
+    let t30 = cos * sin_bar;
+    let theta_bar = t29 + t30;
     Ok(ValueGradient {
         value: lyapunov,
-        d_theta: t39,
-        d_r: [t34, t35],
+        d_theta: theta_bar,
+        d_r: [r_0_bar, r_1_bar],
     })
 }
 /// `L` for 2 link(s); `obstacles` supplies the obstacle sum at the pose (and may reject the state).

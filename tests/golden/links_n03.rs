@@ -68,48 +68,48 @@ pub fn value_gradient_3<S: Real, E>(
     let t14 = t12 + t13;
     let h = S::constant(0.5_f64) * t14;
     let lyapunov = bracket * h;
-    let t15 = bracket * dy;
-    let t16 = bracket * dx;
-    let t17 = rho * t15;
-    let t18 = sin * t15;
-    let t19 = rho * t16;
-    let t20 = cos * t16;
-    let t21 = t18 + t20;
-    let t22 = upsilon_2 * h;
-    let t23 = inv_r_2 * inv_r_2;
-    let t24 = t22 * t23;
-    let t25 = gamma_2 * h;
-    let t26 = inv_q_2 * inv_q_2;
-    let t27 = t25 * t26;
-    let t28 = t27 - t24;
-    let t29 = upsilon_1 * h;
-    let t30 = inv_r_1 * inv_r_1;
-    let t31 = t29 * t30;
-    let t32 = gamma_1 * h;
-    let t33 = inv_q_1 * inv_q_1;
-    let t34 = t32 * t33;
-    let t35 = t34 - t31;
-    let t36 = upsilon_0 * h;
-    let t37 = inv_r_0 * inv_r_0;
-    let t38 = t36 * t37;
-    let t39 = gamma_0 * h;
-    let t40 = inv_q_0 * inv_q_0;
-    let t41 = t39 * t40;
-    let t42 = t41 - t38;
-    let t43 = obstacle_sum.d_theta * h;
-    let t44 = obstacle_sum.d_prismatic * h;
-    let t45 = t21 + t44;
-    let t46 = t42 + t45;
-    let t47 = t35 + t45;
-    let t48 = t28 + t45;
-    let t49 = sin * t19;
-    let t50 = t43 - t49;
-    let t51 = cos * t17;
-    let t52 = t50 + t51;
+    let dy_bar = bracket * dy;
+    let dx_bar = bracket * dx;
+    let sin_bar = rho * dy_bar;
+    let t15 = sin * dy_bar;
+    let cos_bar = rho * dx_bar;
+    let t16 = cos * dx_bar;
+    let rho_bar = t15 + t16;
+    let t17 = upsilon_2 * h;
+    let t18 = inv_r_2 * inv_r_2;
+    let t19 = t17 * t18;
+    let t20 = gamma_2 * h;
+    let t21 = inv_q_2 * inv_q_2;
+    let t22 = t20 * t21;
+    let t23 = t22 - t19;
+    let t24 = upsilon_1 * h;
+    let t25 = inv_r_1 * inv_r_1;
+    let t26 = t24 * t25;
+    let t27 = gamma_1 * h;
+    let t28 = inv_q_1 * inv_q_1;
+    let t29 = t27 * t28;
+    let t30 = t29 - t26;
+    let t31 = upsilon_0 * h;
+    let t32 = inv_r_0 * inv_r_0;
+    let t33 = t31 * t32;
+    let t34 = gamma_0 * h;
+    let t35 = inv_q_0 * inv_q_0;
+    let t36 = t34 * t35;
+    let t37 = t36 - t33;
+    let t38 = obstacle_sum.d_theta * h;
+    let t39 = obstacle_sum.d_prismatic * h;
+    let prismatic_bar = rho_bar + t39;
+    let r_0_bar = t37 + prismatic_bar;
+    let r_1_bar = t30 + prismatic_bar;
+    let r_2_bar = t23 + prismatic_bar;
+    let t40 = sin * cos_bar;
+    let t41 = t38 - t40;
+    let t42 = cos * sin_bar;
+    let theta_bar = t41 + t42;
     Ok(ValueGradient {
         value: lyapunov,
-        d_theta: t52,
-        d_r: [t46, t47, t48],
+        d_theta: theta_bar,
+        d_r: [r_0_bar, r_1_bar, r_2_bar],
     })
 }
 /// `L` for 3 link(s); `obstacles` supplies the obstacle sum at the pose (and may reject the state).

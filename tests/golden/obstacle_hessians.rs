@@ -32,86 +32,86 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     let t7 = ro * ro;
     let t8 = t6 - t7;
     let w = S::constant(0.5_f64) * t8;
-    let inv_w = S::constant(1.0_f64) / w;
-    let barrier = beta * inv_w;
-    let t9 = inv_w * inv_w;
+    let beta_bar = S::constant(1.0_f64) / w;
+    let barrier = beta * beta_bar;
+    let t9 = beta_bar * beta_bar;
     let t10 = beta * t9;
-    let t11 = -t10;
-    let t12 = across * t11;
-    let t13 = gap * t11;
-    let t14 = -t13;
+    let w_bar = -t10;
+    let across_bar = across * w_bar;
+    let gap_bar = gap * w_bar;
+    let along_bar = -gap_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_start = along.le_indicator(base);
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t15 = t13 * at_end;
-    let t16 = -t12;
-    let t17 = oy * t16;
-    let t18 = ox * t12;
-    let t19 = oy * t14;
-    let t20 = t18 + t19;
-    let t21 = ox * t14;
-    let t22 = t17 + t21;
-    let t23 = cos * t20;
-    let t24 = sin * t22;
-    let t25 = t23 - t24;
-    let t26 = -sin;
-    let t27 = ox * t26;
-    let t28 = t3 + t27;
-    let t29 = oy * t26;
-    let t30 = t0 - t29;
-    let t31 = -t28;
-    let t32 = t11 * t31;
-    let t33 = gap * t31;
-    let t34 = t11 * t30;
-    let t35 = across * t30;
-    let t36 = t33 + t35;
-    let t37 = -t36;
-    let t38 = beta * t37;
-    let t39 = S::constant(2.0_f64) * t38;
-    let t40 = inv_w * t39;
-    let t41 = t9 * t40;
-    let t42 = -t41;
-    let t43 = across * t42;
-    let t44 = t34 + t43;
-    let t45 = gap * t42;
-    let t46 = t32 + t45;
-    let t47 = at_end * t46;
-    let t48 = at_start + at_end;
-    let t49 = S::constant(1.0_f64) - t48;
-    let t50 = t46 * t49;
-    let t51 = t50 - t46;
-    let t52 = -t44;
-    let t53 = oy * t52;
-    let t54 = t20 + t53;
-    let t55 = ox * t44;
-    let t56 = t55 - t22;
-    let t57 = oy * t51;
-    let t58 = t56 + t57;
-    let t59 = ox * t51;
-    let t60 = t54 + t59;
-    let t61 = cos * t58;
-    let t62 = sin * t60;
-    let t63 = t61 - t62;
-    let t64 = t11 * at_end;
-    let t65 = gap * at_end;
-    let t66 = -t65;
-    let t67 = beta * t66;
-    let t68 = S::constant(2.0_f64) * t67;
-    let t69 = inv_w * t68;
-    let t70 = t9 * t69;
-    let t71 = -t70;
-    let t72 = gap * t71;
-    let t73 = t64 + t72;
-    let t74 = at_end * t73;
+    let rho_bar = gap_bar * at_end;
+    let t11 = -across_bar;
+    let t12 = oy * t11;
+    let t13 = ox * across_bar;
+    let t14 = oy * along_bar;
+    let sin_bar = t13 + t14;
+    let t15 = ox * along_bar;
+    let cos_bar = t12 + t15;
+    let t16 = cos * sin_bar;
+    let t17 = sin * cos_bar;
+    let t18 = t16 - t17;
+    let t19 = -sin;
+    let t20 = ox * t19;
+    let t21 = t3 + t20;
+    let t22 = oy * t19;
+    let t23 = t0 - t22;
+    let t24 = -t21;
+    let t25 = w_bar * t24;
+    let t26 = gap * t24;
+    let t27 = w_bar * t23;
+    let t28 = across * t23;
+    let t29 = t26 + t28;
+    let t30 = -t29;
+    let t31 = beta * t30;
+    let t32 = S::constant(2.0_f64) * t31;
+    let t33 = beta_bar * t32;
+    let t34 = t9 * t33;
+    let t35 = -t34;
+    let t36 = across * t35;
+    let t37 = t27 + t36;
+    let t38 = gap * t35;
+    let t39 = t25 + t38;
+    let t40 = at_end * t39;
+    let t41 = at_start + at_end;
+    let t42 = S::constant(1.0_f64) - t41;
+    let t43 = t39 * t42;
+    let t44 = t43 - t39;
+    let t45 = -t37;
+    let t46 = oy * t45;
+    let t47 = sin_bar + t46;
+    let t48 = ox * t37;
+    let t49 = t48 - cos_bar;
+    let t50 = oy * t44;
+    let t51 = t49 + t50;
+    let t52 = ox * t44;
+    let t53 = t47 + t52;
+    let t54 = cos * t51;
+    let t55 = sin * t53;
+    let t56 = t54 - t55;
+    let t57 = w_bar * at_end;
+    let w_bar_bar = gap * at_end;
+    let t58 = -w_bar_bar;
+    let t59 = beta * t58;
+    let t60 = S::constant(2.0_f64) * t59;
+    let beta_bar_bar = beta_bar * t60;
+    let t61 = t9 * beta_bar_bar;
+    let w_bar_2 = -t61;
+    let t62 = gap * w_bar_2;
+    let gap_bar_2 = t57 + t62;
+    let rho_bar_2 = at_end * gap_bar_2;
     ObstacleHessianTerm {
         clearance: w,
         value: barrier,
-        d_theta: t25,
-        d_prismatic: t15,
-        d_theta_theta: t63,
-        d_theta_prismatic: t47,
-        d_prismatic_prismatic: t74,
+        d_theta: t18,
+        d_prismatic: rho_bar,
+        d_theta_theta: t56,
+        d_theta_prismatic: t40,
+        d_prismatic_prismatic: rho_bar_2,
     }
 }
 /// One obstacle's `β/W` with its first and second partials by θ and `R` (`whole_arm` coverage); the caller checks `clearance > 0`.
@@ -138,86 +138,86 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     let t7 = ro * ro;
     let t8 = t6 - t7;
     let w = S::constant(0.5_f64) * t8;
-    let inv_w = S::constant(1.0_f64) / w;
-    let barrier = beta * inv_w;
-    let t9 = inv_w * inv_w;
+    let beta_bar = S::constant(1.0_f64) / w;
+    let barrier = beta * beta_bar;
+    let t9 = beta_bar * beta_bar;
     let t10 = beta * t9;
-    let t11 = -t10;
-    let t12 = across * t11;
-    let t13 = gap * t11;
-    let t14 = -t13;
+    let w_bar = -t10;
+    let across_bar = across * w_bar;
+    let gap_bar = gap * w_bar;
+    let along_bar = -gap_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_start = along.le_indicator(S::constant(0.0_f64));
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t15 = t13 * at_end;
-    let t16 = -t12;
-    let t17 = oy * t16;
-    let t18 = ox * t12;
-    let t19 = oy * t14;
-    let t20 = t18 + t19;
-    let t21 = ox * t14;
-    let t22 = t17 + t21;
-    let t23 = cos * t20;
-    let t24 = sin * t22;
-    let t25 = t23 - t24;
-    let t26 = -sin;
-    let t27 = ox * t26;
-    let t28 = t3 + t27;
-    let t29 = oy * t26;
-    let t30 = t0 - t29;
-    let t31 = -t28;
-    let t32 = t11 * t31;
-    let t33 = gap * t31;
-    let t34 = t11 * t30;
-    let t35 = across * t30;
-    let t36 = t33 + t35;
-    let t37 = -t36;
-    let t38 = beta * t37;
-    let t39 = S::constant(2.0_f64) * t38;
-    let t40 = inv_w * t39;
-    let t41 = t9 * t40;
-    let t42 = -t41;
-    let t43 = across * t42;
-    let t44 = t34 + t43;
-    let t45 = gap * t42;
-    let t46 = t32 + t45;
-    let t47 = at_end * t46;
-    let t48 = at_start + at_end;
-    let t49 = S::constant(1.0_f64) - t48;
-    let t50 = t46 * t49;
-    let t51 = t50 - t46;
-    let t52 = -t44;
-    let t53 = oy * t52;
-    let t54 = t20 + t53;
-    let t55 = ox * t44;
-    let t56 = t55 - t22;
-    let t57 = oy * t51;
-    let t58 = t56 + t57;
-    let t59 = ox * t51;
-    let t60 = t54 + t59;
-    let t61 = cos * t58;
-    let t62 = sin * t60;
-    let t63 = t61 - t62;
-    let t64 = t11 * at_end;
-    let t65 = gap * at_end;
-    let t66 = -t65;
-    let t67 = beta * t66;
-    let t68 = S::constant(2.0_f64) * t67;
-    let t69 = inv_w * t68;
-    let t70 = t9 * t69;
-    let t71 = -t70;
-    let t72 = gap * t71;
-    let t73 = t64 + t72;
-    let t74 = at_end * t73;
+    let rho_bar = gap_bar * at_end;
+    let t11 = -across_bar;
+    let t12 = oy * t11;
+    let t13 = ox * across_bar;
+    let t14 = oy * along_bar;
+    let sin_bar = t13 + t14;
+    let t15 = ox * along_bar;
+    let cos_bar = t12 + t15;
+    let t16 = cos * sin_bar;
+    let t17 = sin * cos_bar;
+    let t18 = t16 - t17;
+    let t19 = -sin;
+    let t20 = ox * t19;
+    let t21 = t3 + t20;
+    let t22 = oy * t19;
+    let t23 = t0 - t22;
+    let t24 = -t21;
+    let t25 = w_bar * t24;
+    let t26 = gap * t24;
+    let t27 = w_bar * t23;
+    let t28 = across * t23;
+    let t29 = t26 + t28;
+    let t30 = -t29;
+    let t31 = beta * t30;
+    let t32 = S::constant(2.0_f64) * t31;
+    let t33 = beta_bar * t32;
+    let t34 = t9 * t33;
+    let t35 = -t34;
+    let t36 = across * t35;
+    let t37 = t27 + t36;
+    let t38 = gap * t35;
+    let t39 = t25 + t38;
+    let t40 = at_end * t39;
+    let t41 = at_start + at_end;
+    let t42 = S::constant(1.0_f64) - t41;
+    let t43 = t39 * t42;
+    let t44 = t43 - t39;
+    let t45 = -t37;
+    let t46 = oy * t45;
+    let t47 = sin_bar + t46;
+    let t48 = ox * t37;
+    let t49 = t48 - cos_bar;
+    let t50 = oy * t44;
+    let t51 = t49 + t50;
+    let t52 = ox * t44;
+    let t53 = t47 + t52;
+    let t54 = cos * t51;
+    let t55 = sin * t53;
+    let t56 = t54 - t55;
+    let t57 = w_bar * at_end;
+    let w_bar_bar = gap * at_end;
+    let t58 = -w_bar_bar;
+    let t59 = beta * t58;
+    let t60 = S::constant(2.0_f64) * t59;
+    let beta_bar_bar = beta_bar * t60;
+    let t61 = t9 * beta_bar_bar;
+    let w_bar_2 = -t61;
+    let t62 = gap * w_bar_2;
+    let gap_bar_2 = t57 + t62;
+    let rho_bar_2 = at_end * gap_bar_2;
     ObstacleHessianTerm {
         clearance: w,
         value: barrier,
-        d_theta: t25,
-        d_prismatic: t15,
-        d_theta_theta: t63,
-        d_theta_prismatic: t47,
-        d_prismatic_prismatic: t74,
+        d_theta: t18,
+        d_prismatic: rho_bar,
+        d_theta_theta: t56,
+        d_theta_prismatic: t40,
+        d_prismatic_prismatic: rho_bar_2,
     }
 }
 /// The obstacle Hessian kernel for a coverage mode: `β/W` with its first and second

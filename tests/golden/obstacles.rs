@@ -38,32 +38,32 @@ pub fn obstacle_prismatic<S: Real>(
     let t7 = ro * ro;
     let t8 = t6 - t7;
     let w = S::constant(0.5_f64) * t8;
-    let inv_w = S::constant(1.0_f64) / w;
-    let barrier = beta * inv_w;
-    let t9 = inv_w * inv_w;
+    let beta_bar = S::constant(1.0_f64) / w;
+    let barrier = beta * beta_bar;
+    let t9 = beta_bar * beta_bar;
     let t10 = beta * t9;
-    let t11 = -t10;
-    let t12 = across * t11;
-    let t13 = gap * t11;
-    let t14 = -t13;
+    let w_bar = -t10;
+    let across_bar = across * w_bar;
+    let gap_bar = gap * w_bar;
+    let along_bar = -gap_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t15 = t13 * at_end;
-    let t16 = -t12;
-    let t17 = oy * t16;
-    let t18 = ox * t12;
-    let t19 = oy * t14;
-    let t20 = t18 + t19;
-    let t21 = ox * t14;
-    let t22 = t17 + t21;
-    let t23 = cos * t20;
-    let t24 = sin * t22;
-    let t25 = t23 - t24;
+    let rho_bar = gap_bar * at_end;
+    let t11 = -across_bar;
+    let t12 = oy * t11;
+    let t13 = ox * across_bar;
+    let t14 = oy * along_bar;
+    let sin_bar = t13 + t14;
+    let t15 = ox * along_bar;
+    let cos_bar = t12 + t15;
+    let t16 = cos * sin_bar;
+    let t17 = sin * cos_bar;
+    let t18 = t16 - t17;
     ObstacleTerm {
         clearance: w,
         value: barrier,
-        d_theta: t25,
-        d_prismatic: t15,
+        d_theta: t18,
+        d_prismatic: rho_bar,
     }
 }
 /// One obstacle's `W` and `β/W` (`prismatic` coverage); the caller checks `clearance > 0`.
@@ -120,32 +120,32 @@ pub fn obstacle_whole_arm<S: Real>(
     let t7 = ro * ro;
     let t8 = t6 - t7;
     let w = S::constant(0.5_f64) * t8;
-    let inv_w = S::constant(1.0_f64) / w;
-    let barrier = beta * inv_w;
-    let t9 = inv_w * inv_w;
+    let beta_bar = S::constant(1.0_f64) / w;
+    let barrier = beta * beta_bar;
+    let t9 = beta_bar * beta_bar;
     let t10 = beta * t9;
-    let t11 = -t10;
-    let t12 = across * t11;
-    let t13 = gap * t11;
-    let t14 = -t13;
+    let w_bar = -t10;
+    let across_bar = across * w_bar;
+    let gap_bar = gap * w_bar;
+    let along_bar = -gap_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t15 = t13 * at_end;
-    let t16 = -t12;
-    let t17 = oy * t16;
-    let t18 = ox * t12;
-    let t19 = oy * t14;
-    let t20 = t18 + t19;
-    let t21 = ox * t14;
-    let t22 = t17 + t21;
-    let t23 = cos * t20;
-    let t24 = sin * t22;
-    let t25 = t23 - t24;
+    let rho_bar = gap_bar * at_end;
+    let t11 = -across_bar;
+    let t12 = oy * t11;
+    let t13 = ox * across_bar;
+    let t14 = oy * along_bar;
+    let sin_bar = t13 + t14;
+    let t15 = ox * along_bar;
+    let cos_bar = t12 + t15;
+    let t16 = cos * sin_bar;
+    let t17 = sin * cos_bar;
+    let t18 = t16 - t17;
     ObstacleTerm {
         clearance: w,
         value: barrier,
-        d_theta: t25,
-        d_prismatic: t15,
+        d_theta: t18,
+        d_prismatic: rho_bar,
     }
 }
 /// One obstacle's `W` and `β/W` (`whole_arm` coverage); the caller checks `clearance > 0`.

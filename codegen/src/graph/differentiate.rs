@@ -10,7 +10,8 @@ const ENVELOPE_NOTE: &str =
 
 impl Graph {
     /// The partials `∂output/∂wrt` by reverse-mode differentiation, built into this graph so that
-    /// they share subexpressions with `output`.
+    /// they share subexpressions with `output`. Where `output` is named (a value of the model),
+    /// the adjoint `x̄ = ∂output/∂x` of a named node or input `x` is named `x_bar`.
     pub fn gradient(&mut self, output: NodeId, wrt: &[NodeId], clamp: ClampRule) -> Vec<NodeId> {
         self.gradient_skipping(output, wrt, clamp, None)
     }
@@ -24,11 +25,16 @@ impl Graph {
         clamp: ClampRule,
         skip: Option<NodeId>,
     ) -> Vec<NodeId> {
+        let name_adjoints = self.label(output).is_some();
         let mut adjoint: Vec<Option<NodeId>> = vec![None; output.index() + 1];
         adjoint[output.index()] = Some(self.constant(1.0));
         for index in (0..=output.index()).rev() {
             let Some(bar) = adjoint[index] else { continue };
             let id = NodeId(index as u32);
+            if name_adjoints && let Some(name) = self.name_of(id) {
+                let label = format!("{name}_bar");
+                self.set_label(bar, label);
+            }
             if Some(id) == skip {
                 continue;
             }
@@ -46,6 +52,14 @@ impl Graph {
                 None => self.constant(0.0),
             })
             .collect()
+    }
+
+    /// The name of node `id` for its adjoint's: its label, or an input's name.
+    fn name_of(&self, id: NodeId) -> Option<&str> {
+        match self.op(id) {
+            Op::Input(index) => Some(&self.inputs[index as usize]),
+            _ => self.label(id),
+        }
     }
 
     /// What node `id`, whose adjoint is `bar`, adds to the adjoints of its operands:

@@ -173,23 +173,19 @@ impl Graph {
 
     /// `sin a`.
     pub fn sin(&mut self, a: NodeId) -> NodeId {
-        match self
-            .const_value(a)
-            .and_then(|x| x.sin().is_finite().then(|| x.sin()))
-        {
-            Some(value) => self.constant(value),
-            None => self.intern(Op::Sin(a)),
-        }
+        self.folded_or(a, f64::sin, Op::Sin(a))
     }
 
     /// `cos a`.
     pub fn cos(&mut self, a: NodeId) -> NodeId {
-        match self
-            .const_value(a)
-            .and_then(|x| x.cos().is_finite().then(|| x.cos()))
-        {
+        self.folded_or(a, f64::cos, Op::Cos(a))
+    }
+
+    /// `f(a)` folded when `a` is a constant and the result finite, else the node `op`.
+    fn folded_or(&mut self, a: NodeId, f: fn(f64) -> f64, op: Op) -> NodeId {
+        match self.const_value(a).map(f).filter(|value| value.is_finite()) {
             Some(value) => self.constant(value),
-            None => self.intern(Op::Cos(a)),
+            None => self.intern(op),
         }
     }
 

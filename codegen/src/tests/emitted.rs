@@ -149,8 +149,9 @@ fn tracing_nests_and_restores() {
     assert_eq!(outer.len(), 2);
 }
 
-/// The kernels name their temporaries as the model's docs name the quantities, and say in a
-/// comment where two reciprocals share a division and where the envelope rule drops a path.
+/// The kernels name their temporaries as the model's docs name the quantities (and `x_bar` the
+/// adjoint of `x`), and say in a comment where two reciprocals share a division and where the
+/// envelope rule drops a path.
 #[test]
 fn kernels_read_like_the_derivation() {
     let options = Options::default();
@@ -168,6 +169,9 @@ fn kernels_read_like_the_derivation() {
         "let h = S::constant(0.5_f64) * ",
         "let bracket = obstacle_sum.value + ",
         "let lyapunov = bracket * h;",
+        "let dx_bar = bracket * dx;",
+        "let prismatic_bar = rho_bar + ",
+        "d_r: [r_0_bar, r_1_bar],",
     ] {
         assert!(links.contains(line), "no `{line}` in\n{links}");
     }
@@ -180,6 +184,8 @@ fn kernels_read_like_the_derivation() {
         "let w = S::constant(0.5_f64) * ",
         "// envelope step: ∂W/∂t = 0 inside the segment",
         "let at_end = rho.le_indicator(along);",
+        "let w_bar = -",
+        "let rho_bar = gap_bar * at_end;",
     ] {
         assert!(obstacles.contains(line), "no `{line}` in\n{obstacles}");
     }
