@@ -271,7 +271,14 @@ impl<const N: usize> ControlBatch<'_, N> {
         };
 
         let mut v = [Lanes::default(); N];
-        let (omega, rate) = velocities(controller.mu(), controller.phi(), d_theta, &d_r, &mut v);
+        let (omega, rate) = velocities(
+            controller.mu(),
+            controller.phi(),
+            Lanes::splat,
+            d_theta,
+            &d_r,
+            &mut v,
+        );
         for (lane, inside) in inside.iter_mut().enumerate() {
             *inside &= (value.0[lane] + rate.0[lane]).is_finite();
         }

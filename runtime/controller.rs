@@ -5,54 +5,75 @@
 //! from a scenario file and writes into a [`DynControl`] that the caller allocates once. Both run
 //! the same code on the same kernels, so they give the same numbers bit for bit.
 
+#[cfg(feature = "std")]
 use num_dual::Dual64;
 
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::model::Scalar;
-use crate::reference::{self, check_links};
-use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose, Scenario, ScenarioError};
+use crate::parameters::{self, DefaultObstacles, ObstacleStorage, ParameterError, Precision};
+use crate::reference::check_links;
+use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose};
+#[cfg(feature = "std")]
+use crate::{Scenario, ScenarioError, reference};
 
 /// The parameters of `L`, borrowed: what every evaluation of the model needs besides the state.
+/// A model is given in `f64` (the default `S`); an `f32` controller keeps its own rounded copy.
 #[derive(Clone, Copy, Debug)]
-pub struct Model<'a> {
+pub struct Model<'a, S = f64> {
     /// Per-link limits and barrier gains.
-    pub links: &'a [Link<f64>],
+    pub links: &'a [Link<S>],
     /// Base link, `α` and the target centre.
-    pub globals: &'a Globals<f64>,
+    pub globals: &'a Globals<S>,
     /// The obstacles.
-    pub obstacles: &'a [Obstacle<f64>],
+    pub obstacles: &'a [Obstacle<S>],
     /// Which part of the arm the obstacle terms protect.
     pub coverage: Coverage,
 }
 
-/// The scalar outputs of one controller evaluation.
+/// The scalar outputs of one controller evaluation, in the controller's precision `S`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ControlScalars {
+pub struct ControlScalars<S = f64> {
     /// `L`.
-    pub value: f64,
+    pub value: S,
     /// `∂L/∂θ`.
-    pub d_theta: f64,
+    pub d_theta: S,
     /// `ω = −μ ∂L/∂θ`.
-    pub omega: f64,
+    pub omega: S,
     /// `L̇ = −(μ (∂L/∂θ)² + Σ φ_k (∂L/∂r_k)²)`, the rate of `L` along the closed loop.
-    pub l_dot: f64,
+    pub l_dot: S,
 }
 
-/// One controller evaluation for an arm of `N` links.
+/// One controller evaluation for an arm of `N` links, in the controller's precision `S`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Control<const N: usize> {
+pub struct Control<const N: usize, S = f64> {
     /// `L`, `∂L/∂θ`, `ω` and `L̇`.
-    pub scalars: ControlScalars,
+    pub scalars: ControlScalars<S>,
     /// `∂L/∂r_k`.
-    pub d_r: [f64; N],
+    pub d_r: [S; N],
     /// `v_k = −φ_k ∂L/∂r_k`.
-    pub v: [f64; N],
+    pub v: [S; N],
+}
+
+/// `L` and its gradient from the generated kernel for `n = r.len()`, writing `∂L/∂r_k` into `d_r`,
+/// after the link checks; `None` above `N_MAX` (the links are then inside their travel).
+#[inline(always)]
+pub(crate) fn generated_value_gradient<S: Precision>(
+    model: &Model<'_, S>,
+    theta: S,
+    r: &[S],
+    d_r: &mut [S],
+) -> Result<Option<(S, S)>, DomainError> {
+    check_links(theta, r, model.links)?;
+    let obstacles = |pose: &Pose<S>| obstacle_sum(pose, model.obstacles, model.coverage);
+    kernels::dispatch_value_gradient(theta, r, model.links, model.globals, obstacles, d_r)
+        .transpose()
 }
 
 /// `L` and its gradient, writing `∂L/∂r_k` into `d_r`: the generated kernel for `n = r.len()`,
 /// or the num-dual reference above `N_MAX`. `seeds` is scratch for the reference, used only there.
 ///
 /// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
+#[cfg(feature = "std")]
 #[inline(always)]
 fn value_gradient(
     model: &Model<'_>,
@@ -62,28 +83,44 @@ fn value_gradient(
     d_r: &mut [f64],
     seeds: &mut [Dual64],
 ) -> Result<(f64, f64), DomainError> {
-    check_links(theta, r, model.links)?;
-    let obstacles = |pose: &Pose<f64>| obstacle_sum(pose, model.obstacles, model.coverage);
-    match kernels::dispatch_value_gradient(theta, r, model.links, model.globals, obstacles, d_r) {
-        Some(result) => result,
-        None => {
-            let pose = Pose::new(theta, model.globals.base, r);
-            reference::check_obstacles(&pose, model.obstacles, model.coverage)?;
-            Ok(reference::value_gradient_in_domain(
-                model, theta, r, dual_links, seeds, d_r,
-            ))
-        }
+    match generated_value_gradient(model, theta, r, d_r)? {
+        Some(gradient) => Ok(gradient),
+        None => reference_value_gradient(model, dual_links, theta, r, d_r, seeds),
     }
 }
 
-/// `L` alone: the generated value kernel, or the f64 reference above `N_MAX`.
+/// The fallback above `N_MAX`, for a state whose links are inside their travel: the obstacle
+/// checks, then num-dual. Out of line, so that the kernel's caller stays small.
+#[cfg(feature = "std")]
+#[inline(never)]
+pub(crate) fn reference_value_gradient(
+    model: &Model<'_>,
+    dual_links: &[Link<Dual64>],
+    theta: f64,
+    r: &[f64],
+    d_r: &mut [f64],
+    seeds: &mut [Dual64],
+) -> Result<(f64, f64), DomainError> {
+    let pose = Pose::new(theta, model.globals.base, r);
+    reference::check_obstacles(&pose, model.obstacles, model.coverage)?;
+    Ok(reference::value_gradient_in_domain(
+        model, theta, r, dual_links, seeds, d_r,
+    ))
+}
+
+/// `L` alone: the generated value kernel, or `fallback` above `N_MAX` (the f64 reference).
 #[inline(always)]
-fn value_only(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainError> {
+pub(crate) fn value_only<S: Precision>(
+    model: &Model<'_, S>,
+    theta: S,
+    r: &[S],
+    fallback: impl FnOnce() -> Result<S, DomainError>,
+) -> Result<S, DomainError> {
     check_links(theta, r, model.links)?;
-    let obstacles = |pose: &Pose<f64>| obstacle_value_sum(pose, model.obstacles, model.coverage);
+    let obstacles = |pose: &Pose<S>| obstacle_value_sum(pose, model.obstacles, model.coverage);
     let value = match kernels::dispatch_value(theta, r, model.links, model.globals, obstacles) {
         Some(result) => result?,
-        None => return reference::value(model, theta, r),
+        None => return fallback(),
     };
     if value.is_finite() {
         Ok(value)
@@ -93,20 +130,21 @@ fn value_only(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainErr
 }
 
 /// The control law on a gradient: writes `v_k = −φ_k g_k` and returns `(ω, μ f² + Σ φ_k g_k²)`,
-/// the second being `−L̇`. Generic so that one state (`f64`) and a batch's lanes run the same
-/// operations in the same order.
+/// the second being `−L̇`, with the gains lifted into `S` by `lift`. Generic so that one state
+/// (`f64`, `f32`) and a batch's lanes run the same operations in the same order.
 #[inline(always)]
-pub(crate) fn velocities<S: Scalar>(
-    mu: f64,
-    phi: &[f64],
+pub(crate) fn velocities<G: Copy, S: Scalar>(
+    mu: G,
+    phi: &[G],
+    lift: impl Fn(G) -> S,
     d_theta: S,
     d_r: &[S],
     v: &mut [S],
 ) -> (S, S) {
-    let mu = S::constant(mu);
+    let mu = lift(mu);
     let mut rate = mu * d_theta * d_theta;
     for ((v, &phi), &g) in v.iter_mut().zip(phi).zip(d_r) {
-        let phi = S::constant(phi);
+        let phi = lift(phi);
         *v = -phi * g;
         rate = rate + phi * g * g;
     }
@@ -116,14 +154,14 @@ pub(crate) fn velocities<S: Scalar>(
 /// Applies the control law to `L` and its gradient: writes `v_k = −φ_k g_k` and returns the
 /// scalars, or [`DomainError::NotFinite`] if any output overflowed.
 #[inline(always)]
-fn control_law(
-    mu: f64,
-    phi: &[f64],
-    (value, d_theta): (f64, f64),
-    d_r: &[f64],
-    v: &mut [f64],
-) -> Result<ControlScalars, DomainError> {
-    let (omega, rate) = velocities(mu, phi, d_theta, d_r, v);
+fn control_law<S: Precision>(
+    mu: S,
+    phi: &[S],
+    (value, d_theta): (S, S),
+    d_r: &[S],
+    v: &mut [S],
+) -> Result<ControlScalars<S>, DomainError> {
+    let (omega, rate) = velocities(mu, phi, |gain| gain, d_theta, d_r, v);
     // One test for NaN and ±∞ in every output: with μ, φ_k > 0 and L ≥ 0, any of them makes
     // `L − L̇ = L + μ f² + Σ φ_k g_k²` non-finite.
     if (value + rate).is_finite() {
@@ -140,28 +178,31 @@ fn control_law(
 
 /// The parameters of a controller, stored once: the same fields for fixed and runtime `n`.
 #[derive(Clone, Debug, PartialEq)]
-struct Parameters<Links, Duals, Phi> {
+struct Parameters<Links, Duals, Phi, S = f64, O = DefaultObstacles<f64>> {
     links: Links,
     dual_links: Duals,
     phi: Phi,
-    mu: f64,
-    globals: Globals<f64>,
-    obstacles: Vec<Obstacle<f64>>,
+    mu: S,
+    globals: Globals<S>,
+    obstacles: O,
     coverage: Coverage,
 }
 
-impl<Links: AsRef<[Link<f64>]>, Duals, Phi> Parameters<Links, Duals, Phi> {
-    fn model(&self) -> Model<'_> {
+impl<Links: AsRef<[Link<S>]>, Duals, Phi, S, O: AsRef<[Obstacle<S>]>>
+    Parameters<Links, Duals, Phi, S, O>
+{
+    fn model(&self) -> Model<'_, S> {
         Model {
             links: self.links.as_ref(),
             globals: &self.globals,
-            obstacles: &self.obstacles,
+            obstacles: self.obstacles.as_ref(),
             coverage: self.coverage,
         }
     }
 }
 
 /// Checks every number of the model and the gains (the one validator, with the file's field paths).
+#[cfg(feature = "std")]
 fn check_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<(), ScenarioError> {
     let mut errors = Vec::new();
     crate::validation::model_errors(model, mu, phi, &mut errors);
@@ -169,15 +210,19 @@ fn check_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<(), ScenarioEr
 }
 
 /// Parameters with `n` known at run time.
+#[cfg(feature = "std")]
 type DynParameters = Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>;
 
 /// Validates the whole scenario and splits it into the kernels' parameter layout.
+#[cfg(feature = "std")]
 fn parameters(scenario: &Scenario) -> Result<DynParameters, ScenarioError> {
     scenario.validate()?;
     Ok(scenario.controller()?.parameters)
 }
 
-/// The controller for an arm of `N` links, fixed at compile time.
+/// The controller for an arm of `N` links, fixed at compile time, computing in `S` (`f64` by
+/// default, or `f32`) and keeping its obstacles in `O` (a `Vec` by default with `std`, or an
+/// array `[Obstacle<S>; Q]` without a heap; see [`ObstacleStorage`]).
 ///
 /// ```
 /// use lbcs::{builtin, Controller};
@@ -186,80 +231,113 @@ fn parameters(scenario: &Scenario) -> Result<DynParameters, ScenarioError> {
 /// let controller = Controller::<3>::new(&scenario)?;
 /// let control = controller.control(0.0, &[0.7, 0.6, 0.5])?;
 /// assert!(control.scalars.l_dot < 0.0); // L decreases along the closed loop
+///
+/// // The same controller in single precision, for a microcontroller's f32 unit.
+/// let narrow = Controller::<3, f32>::new(&scenario)?;
+/// let control32 = narrow.control(0.0, &[0.7, 0.6, 0.5])?;
+/// assert!((f64::from(control32.scalars.value) - control.scalars.value).abs() < 1e-5 * control.scalars.value);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
+///
+/// A controller in `S = f32`, or one built without `std`, has no num-dual fallback: it needs a
+/// generated kernel, `N ≤` [`N_MAX`](crate::N_MAX), which its constructors assert at compile time.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Controller<const N: usize> {
-    parameters: Parameters<[Link<f64>; N], [Link<Dual64>; N], [f64; N]>,
+pub struct Controller<const N: usize, S: Precision = f64, O = DefaultObstacles<S>> {
+    parameters: Parameters<[Link<S>; N], (), [S; N], S, O>,
 }
 
-impl<const N: usize> Controller<N> {
-    /// Validates the scenario and builds its controller; the scenario must have `N` links.
-    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
-        Self::from_dyn(parameters(scenario)?)
-    }
-
-    /// A controller for the model's parameters and the gains `μ`, `φ_k`, without the checks that
-    /// need a whole scenario (reachability, the start pose). Every number is still checked, and
-    /// the model must have `N` links.
-    pub fn from_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<Self, ScenarioError> {
-        Self::from_dyn(DynController::from_model(model, mu, phi)?.parameters)
-    }
-
-    /// Moves checked runtime-`n` parameters into fixed-size arrays.
-    fn from_dyn(p: DynParameters) -> Result<Self, ScenarioError> {
-        let wrong = || ScenarioError::WrongLinkCount {
-            got: p.links.len(),
-            expected: N,
-        };
+impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
+    /// A controller for the model's parameters and the gains `μ`, `φ_k`, rounded once to `S`,
+    /// without allocating and without `std`. Every number is checked, in f64 and again after
+    /// rounding (a gain that overflows or vanishes in `f32` is an error); the model must have
+    /// `N` links and `O` must hold its obstacles. (With `std`, [`from_model`](Self::from_model)
+    /// does the same with the scenario validator's errors.)
+    ///
+    /// ```
+    /// use lbcs::{Controller, Coverage, Globals, Link, Model, Obstacle};
+    ///
+    /// let links = [Link { r_max: 1.0, gamma: 0.01, upsilon: 0.01 }; 3];
+    /// let globals = Globals { base: 0.5, alpha: 0.5, a: 1.2, b: 1.2 };
+    /// let obstacles = [Obstacle { ox: 1.9, oy: 0.7, ro: 0.2, beta: 0.01 }];
+    /// let model = Model { links: &links, globals: &globals, obstacles: &obstacles, coverage: Coverage::WholeArm };
+    /// // One obstacle, stored inline: no heap.
+    /// let controller = Controller::<3, f32, [Obstacle<f32>; 1]>::from_parameters(&model, 1.0, &[1.0; 3])?;
+    /// let control = controller.control(0.1, &[0.4, 0.5, 0.6])?;
+    /// assert!(control.scalars.l_dot < 0.0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn from_parameters(
+        model: &Model<'_>,
+        mu: f64,
+        phi: &[f64],
+    ) -> Result<Self, ParameterError> {
+        S::assert_kernel_for::<N>();
+        let (links, globals, obstacles, mu, phi) = parameters::convert(model, mu, phi)?;
         Ok(Controller {
             parameters: Parameters {
-                links: p.links.as_slice().try_into().map_err(|_| wrong())?,
-                dual_links: p.dual_links.as_slice().try_into().map_err(|_| wrong())?,
-                phi: p.phi.as_slice().try_into().map_err(|_| wrong())?,
-                mu: p.mu,
-                globals: p.globals,
-                obstacles: p.obstacles,
-                coverage: p.coverage,
+                links,
+                dual_links: (),
+                phi,
+                mu,
+                globals,
+                obstacles,
+                coverage: model.coverage,
             },
         })
     }
 
-    /// The parameters of `L`.
-    pub fn model(&self) -> Model<'_> {
+    /// The parameters of `L`, in `S`.
+    pub fn model(&self) -> Model<'_, S> {
         self.parameters.model()
     }
 
     /// `μ`.
-    pub fn mu(&self) -> f64 {
+    pub fn mu(&self) -> S {
         self.parameters.mu
     }
 
     /// `φ_k`.
-    pub fn phi(&self) -> &[f64; N] {
+    pub fn phi(&self) -> &[S; N] {
         &self.parameters.phi
     }
 
     /// `L`, its gradient, the velocities `ω, v_k` and `L̇` at the state `(θ, r)`, or the barrier
     /// that the state crosses. Does not allocate.
     #[inline]
-    pub fn control(&self, theta: f64, r: &[f64; N]) -> Result<Control<N>, DomainError> {
+    pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
         let p = &self.parameters;
-        let mut d_r = [0.0; N];
-        let mut seeds = [Dual64::from(0.0); N];
-        let gradient = value_gradient(&p.model(), &p.dual_links, theta, r, &mut d_r, &mut seeds)?;
-        let mut v = [0.0; N];
+        let mut d_r = [S::ZERO; N];
+        let gradient = S::fixed_value_gradient(&p.model(), theta, r, &mut d_r)?;
+        let mut v = [S::ZERO; N];
         let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
         Ok(Control { scalars, d_r, v })
     }
 
     /// `L` alone at `(θ, r)`, from the generated value kernel.
     #[inline]
-    pub fn value(&self, theta: f64, r: &[f64; N]) -> Result<f64, DomainError> {
-        value_only(&self.model(), theta, r)
+    pub fn value(&self, theta: S, r: &[S; N]) -> Result<S, DomainError> {
+        S::fixed_value(&self.model(), theta, r)
     }
 }
 
+#[cfg(feature = "std")]
+impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
+    /// Validates the scenario and builds its controller; the scenario must have `N` links.
+    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
+        let p = parameters(scenario)?;
+        Ok(Self::from_parameters(&p.model(), p.mu, &p.phi)?)
+    }
+
+    /// A controller for the model's parameters and the gains `μ`, `φ_k`, without the checks that
+    /// need a whole scenario (reachability, the start pose). Every number is still checked (in
+    /// f64 by the scenario validator, then in `S`), and the model must have `N` links.
+    pub fn from_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<Self, ScenarioError> {
+        check_model(model, mu, phi)?;
+        Ok(Self::from_parameters(model, mu, phi)?)
+    }
+}
+
+#[cfg(feature = "std")]
 /// One controller evaluation for an arm whose `n` is known at run time. Allocate it once with
 /// [`DynController::output`] and reuse it.
 #[derive(Clone, Debug, PartialEq)]
@@ -273,6 +351,7 @@ pub struct DynControl {
     seeds: Vec<Dual64>,
 }
 
+#[cfg(feature = "std")]
 /// The controller for an arm whose number of links is known at run time (a scenario file).
 ///
 /// ```
@@ -294,6 +373,7 @@ pub struct DynController {
     parameters: DynParameters,
 }
 
+#[cfg(feature = "std")]
 impl DynController {
     /// Validates the scenario and builds its controller.
     pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
@@ -397,6 +477,7 @@ impl DynController {
                 expected: self.links(),
             });
         }
-        value_only(&self.model(), theta, r)
+        let model = self.model();
+        value_only(&model, theta, r, || reference::value(&model, theta, r))
     }
 }

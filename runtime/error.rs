@@ -1,5 +1,8 @@
 //! Errors: a state outside the model's domain, and a scenario that is not valid.
 
+#[cfg(feature = "std")]
+use crate::ParameterError;
+
 /// A joint state at which `L` has no meaning: a barrier is crossed, or a number is not finite.
 ///
 /// The controller returns this instead of a NaN or a meaningless number.
@@ -71,6 +74,7 @@ pub enum DomainError {
 /// or meaningless. Each variant names the field as a path of the scenario file (`arm.r_max[2]`,
 /// `obstacles[0].ro`, `simulation.rtol`) and the reason. Problems of the task's *feasibility* (an
 /// unreachable target, a blocked line of sight) are [`ScenarioWarning`](crate::ScenarioWarning)s.
+#[cfg(feature = "std")]
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ScenarioError {
@@ -102,6 +106,27 @@ pub enum ScenarioError {
         len: usize,
         /// The number of links.
         expected: usize,
+    },
+    /// A valid f64 number that an `f32` controller cannot hold: it overflows, or a positive
+    /// number rounds to 0.
+    #[error("{field} = {value:e} is not representable in {precision}: it rounds to {rounded:e}")]
+    NotRepresentable {
+        /// The field.
+        field: String,
+        /// Its f64 value.
+        value: f64,
+        /// The controller's precision.
+        precision: &'static str,
+        /// What it rounds to.
+        rounded: f64,
+    },
+    /// A fixed-size controller's obstacle storage cannot hold the scenario's obstacles.
+    #[error("obstacles: {got} obstacles do not fit the controller's storage `{storage}`")]
+    ObstacleCount {
+        /// The scenario's obstacles.
+        got: usize,
+        /// The storage type.
+        storage: &'static str,
     },
     /// A controller for a fixed number of links was built from a scenario with another number.
     #[error(
@@ -174,4 +199,48 @@ pub enum ScenarioError {
         /// The limit, in bytes.
         limit: u64,
     },
+}
+
+#[cfg(feature = "std")]
+/// The allocation-free constructor's diagnosis, with the field as a path string.
+impl From<ParameterError> for ScenarioError {
+    fn from(error: ParameterError) -> Self {
+        match error {
+            ParameterError::NotFinite { field, value } => ScenarioError::NotFinite {
+                field: field.to_string(),
+                value,
+            },
+            ParameterError::NotPositive { field, value } => ScenarioError::NotPositive {
+                field: field.to_string(),
+                value,
+            },
+            ParameterError::NotRepresentable {
+                field,
+                value,
+                precision,
+                rounded,
+            } => ScenarioError::NotRepresentable {
+                field: field.to_string(),
+                value,
+                precision,
+                rounded,
+            },
+            ParameterError::NoLinks => ScenarioError::NoLinks,
+            ParameterError::LinkCount {
+                field: "gains.phi",
+                got,
+                expected,
+            } => ScenarioError::LengthMismatch {
+                field: "gains.phi".into(),
+                len: got,
+                expected,
+            },
+            ParameterError::LinkCount { got, expected, .. } => {
+                ScenarioError::WrongLinkCount { got, expected }
+            }
+            ParameterError::ObstacleCount { got, storage } => {
+                ScenarioError::ObstacleCount { got, storage }
+            }
+        }
+    }
 }

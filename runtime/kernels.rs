@@ -21,7 +21,7 @@
 
 pub use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, Scalar};
 
-use crate::DomainError;
+use crate::{DomainError, Precision};
 
 /// What the generated kernels compute with: `f64` for one state, or [`Lanes`](crate::batch::Lanes)
 /// for several states at once ([`crate::batch`]). The kernels are generic over it, so both run the
@@ -215,13 +215,13 @@ pub fn obstacle_hessian_sum(
 }
 
 /// `Σ β_i/W_i` and its partials from the generated obstacle kernel, checking `W_i > 0`: the
-/// obstacle input of the per-`n` kernels.
+/// obstacle input of the per-`n` kernels, in `f64` or `f32`.
 #[inline(always)]
-pub fn obstacle_sum(
-    pose: &Pose<f64>,
-    obstacles: &[Obstacle<f64>],
+pub fn obstacle_sum<S: Precision>(
+    pose: &Pose<S>,
+    obstacles: &[Obstacle<S>],
     coverage: Coverage,
-) -> Result<ObstacleSum, DomainError> {
+) -> Result<ObstacleSum<S>, DomainError> {
     match coverage {
         Coverage::Prismatic => obstacle_sum_with(obstacle_prismatic, pose, obstacles),
         Coverage::WholeArm => obstacle_sum_with(obstacle_whole_arm, pose, obstacles),
@@ -230,11 +230,11 @@ pub fn obstacle_sum(
 
 /// [`obstacle_sum`] with a given obstacle kernel (one coverage mode's, or a test's mutant).
 #[inline(always)]
-pub fn obstacle_sum_with(
-    kernel: impl Fn(&Pose<f64>, &Obstacle<f64>) -> ObstacleTerm,
-    pose: &Pose<f64>,
-    obstacles: &[Obstacle<f64>],
-) -> Result<ObstacleSum, DomainError> {
+pub fn obstacle_sum_with<S: Precision>(
+    kernel: impl Fn(&Pose<S>, &Obstacle<S>) -> ObstacleTerm<S>,
+    pose: &Pose<S>,
+    obstacles: &[Obstacle<S>],
+) -> Result<ObstacleSum<S>, DomainError> {
     let mut sum = ObstacleSum::default();
     sum_while_clear(
         obstacles,
@@ -248,14 +248,14 @@ pub fn obstacle_sum_with(
 /// `Σ β_i/W_i` alone from the generated value-only obstacle kernel, checking `W_i > 0`: the
 /// obstacle input of the value-only kernels.
 #[inline(always)]
-pub fn obstacle_value_sum(
-    pose: &Pose<f64>,
-    obstacles: &[Obstacle<f64>],
+pub fn obstacle_value_sum<S: Precision>(
+    pose: &Pose<S>,
+    obstacles: &[Obstacle<S>],
     coverage: Coverage,
-) -> Result<f64, DomainError> {
-    let mut sum = 0.0;
-    let clearance = |term: &ObstacleValue| term.clearance;
-    let add = |term: ObstacleValue| sum += term.value;
+) -> Result<S, DomainError> {
+    let mut sum = S::ZERO;
+    let clearance = |term: &ObstacleValue<S>| term.clearance;
+    let add = |term: ObstacleValue<S>| sum = sum + term.value;
     match coverage {
         Coverage::Prismatic => sum_while_clear(
             obstacles,
@@ -276,19 +276,19 @@ pub fn obstacle_value_sum(
 /// Adds up one term per obstacle, or stops at the first obstacle that the arm touches
 /// (`W_i ≤ 0`, or NaN): the one loop behind [`obstacle_sum_with`] and [`obstacle_value_sum`].
 #[inline(always)]
-fn sum_while_clear<T>(
-    obstacles: &[Obstacle<f64>],
-    mut term: impl FnMut(&Obstacle<f64>) -> T,
-    clearance: impl Fn(&T) -> f64,
+fn sum_while_clear<S: Precision, T>(
+    obstacles: &[Obstacle<S>],
+    mut term: impl FnMut(&Obstacle<S>) -> T,
+    clearance: impl Fn(&T) -> S,
     mut add: impl FnMut(T),
 ) -> Result<(), DomainError> {
     for (obstacle, o) in obstacles.iter().enumerate() {
         let term = term(o);
         let clearance = clearance(&term);
-        if !(clearance > 0.0) {
+        if !(clearance > S::ZERO) {
             return Err(DomainError::Obstacle {
                 obstacle,
-                w: clearance,
+                w: clearance.into(),
             });
         }
         add(term);

@@ -44,6 +44,7 @@
 //! * With the `serde` and `toml` features, `lbcs::file` reads and writes scenario files
 //!   (`Scenario::from_toml_str`, `Scenario::from_json_str`, `Scenario::from_path`).
 //! * [`sweep`] runs a scenario over a grid or random sample of its parameters, in parallel.
+#![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 #![allow(
@@ -51,32 +52,54 @@
     reason = "`!(x > 0.0)` is the domain test that also rejects NaN"
 )]
 
+#[cfg(feature = "std")]
 pub mod analysis;
+#[cfg(feature = "std")]
 pub mod batch;
+#[cfg(feature = "std")]
 mod builtin;
 mod controller;
 mod error;
 #[cfg(feature = "serde")]
 pub mod file;
+mod fixed;
+#[cfg(feature = "std")]
 pub mod geometry;
+#[cfg(feature = "std")]
 mod hessian;
 pub mod kernels;
+mod parameters;
+#[cfg(feature = "std")]
 pub mod reference;
+#[cfg(not(feature = "std"))]
+mod reference;
+#[cfg(feature = "std")]
 mod scenario;
+#[cfg(feature = "std")]
 pub mod simulation;
+#[cfg(feature = "std")]
 pub mod sweep;
 pub mod trig;
+#[cfg(feature = "std")]
 mod validation;
 
+#[cfg(feature = "std")]
 pub use builtin::{BUILTINS, DEFAULT_BUILTIN, builtin};
-pub use controller::{Control, ControlScalars, Controller, DynControl, DynController, Model};
-pub use error::{DomainError, ScenarioError};
+pub use controller::{Control, ControlScalars, Controller, Model};
+#[cfg(feature = "std")]
+pub use controller::{DynControl, DynController};
+pub use error::DomainError;
+#[cfg(feature = "std")]
+pub use error::ScenarioError;
+#[cfg(feature = "std")]
 pub use hessian::{DynSecondOrder, SecondOrder};
 pub use kernels::N_MAX;
 pub use lbcs_model::{self as model, Coverage, Globals, Link, Obstacle, Pose};
+pub use parameters::{DefaultObstacles, Field, ObstacleStorage, ParameterError, Precision};
+#[cfg(feature = "std")]
 pub use scenario::{Arm, Gains, JointState, Report, Scenario, ScenarioWarning, Target};
 
 /// The README's examples, compiled and run as doctests so that they stay true.
-#[cfg(doctest)]
+#[cfg(all(doctest, feature = "std"))]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;

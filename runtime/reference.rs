@@ -5,21 +5,28 @@
 //! It is the oracle of the property tests, and the fallback for arms with more than
 //! [`N_MAX`](crate::N_MAX) links, for which no kernel is generated.
 
+#[cfg(feature = "std")]
 use num_dual::{Dual64, HyperDual64};
 
-use crate::{Coverage, DomainError, Link, Model, Obstacle, Pose};
+#[cfg(feature = "std")]
+use crate::{Coverage, Model, Obstacle, Pose};
+use crate::{DomainError, Link, Precision};
 
 /// Checks `0 < r_k < r_k,max` for every link and that θ is finite.
 ///
 /// The happy path is one branch; the diagnosis runs only on failure.
 #[inline(always)]
-pub(crate) fn check_links(theta: f64, r: &[f64], links: &[Link<f64>]) -> Result<(), DomainError> {
+pub(crate) fn check_links<S: Precision>(
+    theta: S,
+    r: &[S],
+    links: &[Link<S>],
+) -> Result<(), DomainError> {
     let inside = r
         .iter()
         .zip(links)
         .fold(theta.is_finite(), |inside, (&r, link)| {
             let (retraction, extension) = lbcs_model::link_slack(r, link);
-            inside & (retraction > 0.0) & (extension > 0.0)
+            inside & (retraction > S::ZERO) & (extension > S::ZERO)
         });
     if inside {
         Ok(())
@@ -30,26 +37,29 @@ pub(crate) fn check_links(theta: f64, r: &[f64], links: &[Link<f64>]) -> Result<
 
 #[cold]
 #[inline(never)]
-fn diagnose_links(theta: f64, r: &[f64], links: &[Link<f64>]) -> DomainError {
+fn diagnose_links<S: Precision>(theta: S, r: &[S], links: &[Link<S>]) -> DomainError {
     if !theta.is_finite() {
-        return DomainError::Angle { theta };
+        return DomainError::Angle {
+            theta: theta.into(),
+        };
     }
     for (link, (&r, l)) in r.iter().zip(links).enumerate() {
         let (retraction, extension) = lbcs_model::link_slack(r, l);
-        if !(retraction > 0.0) {
-            return DomainError::Retraction { link, r };
+        if !(retraction > S::ZERO) {
+            return DomainError::Retraction { link, r: r.into() };
         }
-        if !(extension > 0.0) {
+        if !(extension > S::ZERO) {
             return DomainError::Extension {
                 link,
-                r,
-                r_max: l.r_max,
+                r: r.into(),
+                r_max: l.r_max.into(),
             };
         }
     }
     DomainError::NotFinite
 }
 
+#[cfg(feature = "std")]
 /// Checks `W_i > 0` for every obstacle, straight from the model.
 pub(crate) fn check_obstacles(
     pose: &Pose<f64>,
@@ -68,6 +78,7 @@ pub(crate) fn check_obstacles(
     Ok(())
 }
 
+#[cfg(feature = "std")]
 /// Checks that `(θ, r)` is in the domain of `L`.
 pub fn check_domain(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<(), DomainError> {
     if r.len() != model.links.len() {
@@ -81,6 +92,7 @@ pub fn check_domain(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<(), Doma
     check_obstacles(&pose, model.obstacles, model.coverage)
 }
 
+#[cfg(feature = "std")]
 /// `L(θ, r)` in f64, straight from the model, or the barrier that the state crosses.
 pub fn value(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainError> {
     check_domain(model, theta, r)?;
@@ -99,6 +111,7 @@ pub fn value(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainErro
     }
 }
 
+#[cfg(feature = "std")]
 /// `L` and `∂L/∂θ` by num-dual, writing `∂L/∂r_k` into `d_r`, for a state already known to be in
 /// the domain.
 ///
@@ -143,6 +156,7 @@ pub(crate) fn value_gradient_in_domain(
     (by_theta.re, by_theta.eps)
 }
 
+#[cfg(feature = "std")]
 /// `L` and its gradient `(∂L/∂θ, ∂L/∂r_1, …)` by num-dual, or the barrier that the state crosses.
 ///
 /// Allocates its scratch; the controllers use the allocation-free path.
@@ -164,6 +178,7 @@ pub fn value_gradient(
     }
 }
 
+#[cfg(feature = "std")]
 /// `L`, `∂L/∂θ` and `∂²L/∂θ²` by num-dual's hyper-dual numbers, writing `∂L/∂r_k` into `d_r`,
 /// `∂²L/∂θ∂r_k` into `d_theta_r` and `∂²L/∂r_j∂r_k` into `d_r_r` (`n × n`, symmetric), for a
 /// state already known to be in the domain.

@@ -3,6 +3,7 @@
 //! and by [`DynController::from_model`](crate::DynController::from_model) alike; and the diagnosis
 //! of gains too large for f64.
 
+use crate::parameters::Sign;
 use crate::{Model, Pose, Scenario, ScenarioError};
 
 /// `value` must be finite; `field` names it in the error.
@@ -61,36 +62,16 @@ pub(crate) fn model_errors(
             expected: n,
         });
     }
-    let mut positive = |field: &dyn Fn() -> String, value: f64| {
-        errors.extend(require_positive(field, value).err());
-    };
-    let g = model.globals;
-    positive(&|| "arm.base".into(), g.base);
-    for (k, link) in model.links.iter().enumerate() {
-        positive(&|| format!("arm.r_max[{k}]"), link.r_max);
-    }
-    positive(&|| "gains.alpha".into(), g.alpha);
-    positive(&|| "gains.mu".into(), mu);
-    for (k, link) in model.links.iter().enumerate() {
-        positive(&|| format!("gains.gamma[{k}]"), link.gamma);
-        positive(&|| format!("gains.upsilon[{k}]"), link.upsilon);
-    }
-    for (k, &phi) in phi.iter().enumerate() {
-        positive(&|| format!("gains.phi[{k}]"), phi);
-    }
-    for (i, o) in model.obstacles.iter().enumerate() {
-        positive(&|| format!("obstacles[{i}].ro"), o.ro);
-        positive(&|| format!("obstacles[{i}].beta"), o.beta);
-    }
-    let mut finite = |field: &dyn Fn() -> String, value: f64| {
-        errors.extend(require_finite(field, value).err());
-    };
-    finite(&|| "target.a".into(), g.a);
-    finite(&|| "target.b".into(), g.b);
-    for (i, o) in model.obstacles.iter().enumerate() {
-        finite(&|| format!("obstacles[{i}].ox"), o.ox);
-        finite(&|| format!("obstacles[{i}].oy"), o.oy);
-    }
+    crate::parameters::visit_numbers(model, mu, phi, |field, value, sign| {
+        let field = || field.to_string();
+        errors.extend(
+            match sign {
+                Sign::Positive => require_positive(field, value),
+                Sign::Any => require_finite(field, value),
+            }
+            .err(),
+        );
+    });
 }
 
 /// Names the gain that makes `L`, its gradient or the control law overflow at the initial state
