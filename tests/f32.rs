@@ -21,6 +21,7 @@
 
 use lbcs::kernels::{self, Globals, Link, Obstacle, ObstacleSum, Pose};
 use lbcs::trig::{POLYNOMIAL_RANGE, sin_cos_f32};
+use lbcs::{Controller, Coverage, DomainError, Model, ParameterError};
 use proptest::prelude::*;
 
 const U: f64 = 1.0 / 16_777_216.0; // 2⁻²⁴
@@ -231,4 +232,235 @@ fn most_cases_are_checked() {
         })
         .count();
     assert!(checked > 500, "{checked} of 1000 checked");
+}
+
+/// Gains of the control law: `μ` and `φ_k`.
+fn gains() -> impl Strategy<Value = (f64, [f64; N])> {
+    (0.1..2.0f64, prop::array::uniform3(0.1..2.0f64))
+}
+
+/// The f64 and f32 controllers of a case, with whole-arm coverage.
+fn controllers(case: &Case, (mu, phi): (f64, [f64; N])) -> (Controller<N>, Controller<N, f32>) {
+    let obstacles = [case.obstacle];
+    let model = Model {
+        links: &case.links,
+        globals: &case.globals,
+        obstacles: &obstacles,
+        coverage: Coverage::WholeArm,
+    };
+    let wide = Controller::<N>::from_model(&model, mu, &phi).unwrap();
+    let narrow = Controller::<N, f32>::from_model(&model, mu, &phi).unwrap();
+    (wide, narrow)
+}
+
+/// Which barrier a domain error names (its values differ between the precisions).
+fn barrier(error: &DomainError) -> (&'static str, usize) {
+    match *error {
+        DomainError::Retraction { link, .. } => ("retraction", link),
+        DomainError::Extension { link, .. } => ("extension", link),
+        DomainError::Obstacle { obstacle, .. } => ("obstacle", obstacle),
+        DomainError::Angle { .. } => ("angle", 0),
+        DomainError::LinkCount { .. } => ("link count", 0),
+        _ => ("not finite", 0),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2048, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// `Controller::<3, f32>` agrees with `Controller::<3>` within the derived bounds: `L` and
+    /// its partials as for the kernel, and the control law on them. With `g` a partial and `e`
+    /// its bound, `ω = −μ ∂L/∂θ` and `v_k = −φ_k ∂L/∂r_k` add one rounding and the gain's,
+    /// `|Δω| ≤ μ e + 4u|ω|`; each term `p g²` of `−L̇` is off by `p (2|g| e + e²) + 4u p g²`, and
+    /// summing `n + 1` positive terms adds `(n + 1)u|L̇|`.
+    #[test]
+    fn f32_controller_is_within_the_derived_bound(case in case(), gains in gains()) {
+        let Some(conditioning) = conditioning(&case) else { return Ok(()) };
+        let (wide, narrow) = controllers(&case, gains);
+        let (Ok(c64), Ok(c32)) = (
+            wide.control(case.theta, &case.r),
+            narrow.control(case.theta as f32, &case.r.map(|r| r as f32)),
+        ) else {
+            return Ok(());
+        };
+        let (mu, phi) = gains;
+        let close = |name: &str, ours: f32, reference: f64, bound: f64| {
+            let error = (f64::from(ours) - reference).abs();
+            prop_assert!(error <= bound, "{name}: {ours} vs {reference}, bound {bound:e}");
+            Ok(())
+        };
+        let s = &c64.scalars;
+        close("L", c32.scalars.value, s.value, value_bound(s.value, conditioning))?;
+        let e = gradient_bound(s.value, conditioning);
+        close("dL/dθ", c32.scalars.d_theta, s.d_theta, e)?;
+        close("ω", c32.scalars.omega, s.omega, mu * e + 4.0 * U * s.omega.abs())?;
+        let mut rate_bound = mu * (2.0 * s.d_theta.abs() * e + e * e)
+            + (N as f64 + 5.0) * U * s.l_dot.abs();
+        for k in 0..N {
+            close("dL/dr", c32.d_r[k], c64.d_r[k], e)?;
+            close("v", c32.v[k], c64.v[k], phi[k] * e + 4.0 * U * c64.v[k].abs())?;
+            rate_bound += phi[k] * (2.0 * c64.d_r[k].abs() * e + e * e);
+        }
+        close("L̇", c32.scalars.l_dot, s.l_dot, rate_bound)?;
+        let value = narrow.value(case.theta as f32, &case.r.map(|r| r as f32)).unwrap();
+        close("value()", value, s.value, value_bound(s.value, conditioning))?;
+    }
+
+    /// Both controllers reject the same states, naming the same barrier, whenever the state is
+    /// further than 10⁻³ (relative) from every barrier: the f32 rounding of the state and the
+    /// parameters cannot move it across one.
+    #[test]
+    fn f32_and_f64_controllers_reject_the_same_states(
+        case in case(),
+        fraction in prop::array::uniform3(-0.3..1.3f64),
+        gains in gains(),
+    ) {
+        let mut case = case;
+        case.r = [0, 1, 2].map(|k| fraction[k] * case.links[k].r_max);
+        let margin = 1e-3;
+        for (r, link) in case.r.iter().zip(&case.links) {
+            if r.abs() < margin * link.r_max || (link.r_max - r).abs() < margin * link.r_max {
+                return Ok(());
+            }
+        }
+        let pose = Pose::new(case.theta, case.globals.base, &case.r);
+        let w = lbcs::model::obstacle_clearance(&pose, &case.obstacle, Coverage::WholeArm);
+        let (x, y) = pose.end_effector();
+        let scale = case.obstacle.ox.hypot(case.obstacle.oy).max(x.hypot(y)) + case.obstacle.ro;
+        if w.abs() < margin * scale * scale {
+            return Ok(());
+        }
+        let (wide, narrow) = controllers(&case, gains);
+        let r32 = case.r.map(|r| r as f32);
+        match (wide.control(case.theta, &case.r), narrow.control(case.theta as f32, &r32)) {
+            (Ok(_), Ok(_)) => {}
+            (Err(a), Err(b)) => prop_assert_eq!(barrier(&a), barrier(&b), "{} / {}", a, b),
+            (a, b) => prop_assert!(false, "f64 {:?}, f32 {:?}", a.map(|_| ()), b.map(|_| ())),
+        }
+    }
+}
+
+/// The f32 controller reports a crossed barrier with the f32 state's numbers, exactly.
+#[test]
+fn f32_domain_errors_carry_the_f32_state() {
+    let scenario = lbcs::builtin("paper-rp3").unwrap();
+    let narrow = Controller::<3, f32>::new(&scenario).unwrap();
+    let r_max = scenario.arm.r_max[2] as f32;
+    let error = narrow.control(0.0, &[0.7, 0.6, r_max + 0.1]).unwrap_err();
+    assert_eq!(
+        error,
+        DomainError::Extension {
+            link: 2,
+            r: f64::from(r_max + 0.1),
+            r_max: f64::from(r_max)
+        }
+    );
+    assert!(matches!(
+        narrow.control(f32::NAN, &[0.7, 0.6, 0.5]),
+        Err(DomainError::Angle { theta }) if theta.is_nan()
+    ));
+}
+
+/// A gain that is valid in f64 but not in f32 is an error naming it, in `from_model` and in the
+/// allocation-free `from_parameters`.
+#[test]
+fn f32_controllers_refuse_parameters_lost_in_rounding() {
+    let links = [Link {
+        r_max: 1.0,
+        gamma: 1e300,
+        upsilon: 0.01,
+    }; N];
+    let globals = Globals {
+        base: 0.5,
+        alpha: 0.5,
+        a: 1.2,
+        b: 1.2,
+    };
+    let model = Model {
+        links: &links,
+        globals: &globals,
+        obstacles: &[],
+        coverage: Coverage::WholeArm,
+    };
+    assert!(Controller::<N>::from_model(&model, 1.0, &[1.0; N]).is_ok());
+    let error = Controller::<N, f32>::from_model(&model, 1.0, &[1.0; N]).unwrap_err();
+    assert_eq!(
+        error.to_string(),
+        "gains.gamma[0] = 1e300 is not representable in f32: it rounds to inf"
+    );
+    let error = Controller::<N, f32, [Obstacle<f32>; 0]>::from_parameters(&model, 1.0, &[1.0; N])
+        .unwrap_err();
+    assert!(matches!(
+        error,
+        ParameterError::NotRepresentable {
+            field: lbcs::Field {
+                name: "gains.gamma",
+                index: Some(0)
+            },
+            ..
+        }
+    ));
+    // A storage of the wrong size is refused, not truncated.
+    let links = [Link {
+        gamma: 0.01,
+        ..links[0]
+    }; N];
+    let model = Model {
+        links: &links,
+        ..model
+    };
+    let error = Controller::<N, f32, [Obstacle<f32>; 2]>::from_parameters(&model, 1.0, &[1.0; N]);
+    assert!(matches!(
+        error,
+        Err(ParameterError::ObstacleCount { got: 0, .. })
+    ));
+}
+
+/// The f32 controller runs the same kernel as `Controller::<3>` on the rounded inputs: at a
+/// built-in's start it matches the f64 controller to single precision.
+#[test]
+fn f32_controller_matches_at_a_builtin_start() {
+    let scenario = lbcs::builtin("paper-rp3").unwrap();
+    let (theta, r) = (scenario.initial.theta, &scenario.initial.r);
+    let r: [f64; 3] = r.as_slice().try_into().unwrap();
+    let wide = Controller::<3>::new(&scenario)
+        .unwrap()
+        .control(theta, &r)
+        .unwrap();
+    let narrow = Controller::<3, f32>::new(&scenario)
+        .unwrap()
+        .control(theta as f32, &r.map(|r| r as f32))
+        .unwrap();
+    let relative = |a: f32, b: f64| (f64::from(a) - b).abs() / b.abs();
+    assert!(relative(narrow.scalars.value, wide.scalars.value) < 1e-5);
+    assert!(relative(narrow.scalars.l_dot, wide.scalars.l_dot) < 1e-4);
+}
+
+/// The rejection test sees both outcomes often: states inside the domain and states outside it
+/// by each kind of barrier.
+#[test]
+fn the_rejection_test_sees_both_outcomes() {
+    use proptest::strategy::ValueTree;
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    let strategy = (case(), prop::array::uniform3(-0.3..1.3f64));
+    let mut seen = std::collections::BTreeMap::new();
+    for _ in 0..1000 {
+        let (mut case, fraction) = strategy.new_tree(&mut runner).unwrap().current();
+        case.r = [0, 1, 2].map(|k| fraction[k] * case.links[k].r_max);
+        let (wide, _) = controllers(&case, (1.0, [1.0; N]));
+        let kind = wide
+            .control(case.theta, &case.r)
+            .err()
+            .map_or("inside", |e| barrier(&e).0);
+        *seen.entry(kind).or_insert(0) += 1;
+    }
+    // The link barriers are checked first, so an obstacle is the named barrier less often.
+    for (kind, least) in [
+        ("inside", 100),
+        ("retraction", 100),
+        ("extension", 100),
+        ("obstacle", 5),
+    ] {
+        assert!(seen.get(kind).copied().unwrap_or(0) >= least, "{seen:?}");
+    }
 }
