@@ -67,6 +67,8 @@ mod fixed;
 pub mod geometry;
 #[cfg(feature = "std")]
 mod hessian;
+#[cfg(feature = "std")]
+mod interop;
 pub mod kernels;
 mod parameters;
 #[cfg(feature = "std")]

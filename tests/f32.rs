@@ -296,10 +296,10 @@ proptest! {
         close("ω", c32.scalars.omega, s.omega, mu * e + 4.0 * U * s.omega.abs())?;
         let mut rate_bound = mu * (2.0 * s.d_theta.abs() * e + e * e)
             + (N as f64 + 5.0) * U * s.l_dot.abs();
-        for k in 0..N {
+        for (k, phi) in phi.into_iter().enumerate() {
             close("dL/dr", c32.d_r[k], c64.d_r[k], e)?;
-            close("v", c32.v[k], c64.v[k], phi[k] * e + 4.0 * U * c64.v[k].abs())?;
-            rate_bound += phi[k] * (2.0 * c64.d_r[k].abs() * e + e * e);
+            close("v", c32.v[k], c64.v[k], phi * e + 4.0 * U * c64.v[k].abs())?;
+            rate_bound += phi * (2.0 * c64.d_r[k].abs() * e + e * e);
         }
         close("L̇", c32.scalars.l_dot, s.l_dot, rate_bound)?;
         let value = narrow.value(case.theta as f32, &case.r.map(|r| r as f32)).unwrap();
