@@ -8,6 +8,24 @@
 //!
 //! States are `z = (θ, r_1, …, r_n)`, as slices.
 //!
+//! ```
+//! use lbcs::analysis::{self, Class, Tolerances};
+//! use lbcs::{builtin, DynController};
+//!
+//! let scenario = builtin("paper-rp3").unwrap();
+//! let controller = DynController::new(&scenario)?;
+//! // The arm pointing straight away from the target: Newton finds a saddle there, which the
+//! // flow leaves by turning the base.
+//! let away = scenario.target.b.atan2(scenario.target.a) + std::f64::consts::PI;
+//! let tolerances = Tolerances::default();
+//! let point = analysis::refine(&controller, &[away, 0.3, 0.3, 0.3], &tolerances)?;
+//! assert!(point.converged);
+//! assert_eq!(analysis::classify(&point, &tolerances), Class::Saddle { unstable_directions: 1 });
+//! let verdict = analysis::verdict(&controller, &[away, 0.3, 0.3, 0.3], &tolerances)?;
+//! assert!(!verdict.in_basin && verdict.time_constant.is_none());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! Tolerances ([`Tolerances`]), scaled so that they do not depend on the scenario's units:
 //! * Newton has converged when a full (undamped) step is at most `step` times `max(1, ‖z‖∞)`:
 //!   Newton converges quadratically, so the error left is about the square of that step. A
@@ -137,6 +155,20 @@ fn newton_step(second: &DynSecondOrder, floor: f64) -> DVector<f64> {
 /// Solves `∇L = 0` from `state` by damped Newton (step halved until `‖∇L‖` decreases and the
 /// state stays in the domain), then takes the Hessian's eigen-decomposition there. Errors only
 /// when `state` itself is outside the domain.
+///
+/// ```
+/// use lbcs::analysis::{refine, Tolerances};
+/// use lbcs::{builtin, DomainError, DynController};
+///
+/// let controller = DynController::new(&builtin("paper-rp3").unwrap())?;
+/// // Link 2 past its limit: no critical point to look for.
+/// let error = refine(&controller, &[0.0, 0.7, 0.6, 2.6], &Tolerances::default()).unwrap_err();
+/// assert!(matches!(error, DomainError::Extension { link: 2, .. }));
+/// // One Newton iteration is not enough to converge from the start.
+/// let few = Tolerances { max_iterations: 1, ..Tolerances::default() };
+/// assert!(!refine(&controller, &[0.0, 0.7, 0.6, 0.5], &few)?.converged);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn refine(
     controller: &DynController,
     state: &[f64],
@@ -201,6 +233,17 @@ fn relative_target_distance(controller: &DynController, z: &[f64]) -> f64 {
 
 /// The kind of the critical point (see [`Class`] and the tolerances in the module
 /// documentation). A saddle is a saddle even when some other eigenvalue is also near zero.
+///
+/// ```
+/// use lbcs::analysis::{classify, refine, Class, Tolerances};
+/// use lbcs::{builtin, DynController};
+///
+/// let controller = DynController::new(&builtin("paper-rp3").unwrap())?;
+/// let few = Tolerances { max_iterations: 1, ..Tolerances::default() };
+/// let point = refine(&controller, &[0.0, 0.7, 0.6, 0.5], &few)?;
+/// assert_eq!(classify(&point, &few), Class::NotCritical);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn classify(point: &CriticalPoint, tolerances: &Tolerances) -> Class {
     if !point.converged {
         return Class::NotCritical;
@@ -224,6 +267,18 @@ pub fn classify(point: &CriticalPoint, tolerances: &Tolerances) -> Class {
 /// The rates of the closed loop linearised at a critical point, `ż = −K ∇²L (z − z*)` with
 /// `K = diag(μ, φ_1, …, φ_n)`: the eigenvalues of `K·∇²L`, ascending. They are real, those of
 /// the symmetric `K^½ ∇²L K^½`, and all positive exactly when the Hessian is positive definite.
+///
+/// ```
+/// use lbcs::analysis::linear_rates;
+/// use lbcs::{builtin, DynController};
+///
+/// let controller = DynController::new(&builtin("paper-rp3").unwrap())?;
+/// let hessian = controller.hessian(0.0, &[0.7, 0.6, 0.5])?.hessian;
+/// let rates = linear_rates(&controller, &hessian);
+/// assert_eq!(rates.len(), 4);
+/// assert!(rates.as_slice().windows(2).all(|w| w[0] <= w[1])); // ascending
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn linear_rates(controller: &DynController, hessian: &DMatrix<f64>) -> DVector<f64> {
     let gains: Vec<f64> = std::iter::once(controller.mu())
         .chain(controller.phi().iter().copied())
@@ -254,7 +309,8 @@ pub struct Verdict {
 /// state itself is positive definite, so that the state lies in the convex neighbourhood of the
 /// minimum rather than merely passing near it. A saddle never passes: the flow leaves it.
 ///
-/// Errors only when `state` is outside the domain (or has the wrong length).
+/// Errors only when `state` is outside the domain (or has the wrong length); the module
+/// documentation has an example.
 pub fn verdict(
     controller: &DynController,
     state: &[f64],

@@ -23,6 +23,17 @@ pub const BUILTINS: [(&str, &str); 2] = [
 pub const DEFAULT_BUILTIN: &str = "paper-rp3";
 
 /// The built-in scenario called `name`, if there is one.
+///
+/// ```
+/// use lbcs::{builtin, BUILTINS};
+///
+/// for (name, _description) in BUILTINS {
+///     let scenario = builtin(name).unwrap();
+///     assert!(scenario.validate().is_ok());
+/// }
+/// assert_eq!(builtin("paper-rp3").unwrap().arm.r_max.len(), 3);
+/// assert!(builtin("no-such-scenario").is_none());
+/// ```
 pub fn builtin(name: &str) -> Option<Scenario> {
     match name {
         "paper-rp3" => Some(paper(

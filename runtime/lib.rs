@@ -34,6 +34,12 @@
 //! * [`Controller<N>`] (compile-time `n`, for real-time loops) and [`DynController`] (runtime `n`)
 //!   evaluate the control law without allocating, and report a state outside the domain as a
 //!   [`DomainError`], never as a NaN.
+//! * `Controller<N, f32>` computes in single precision on the same kernels ([`Precision`]), and
+//!   `Controller<N, S, [Obstacle<S>; Q]>` keeps its obstacles inline ([`ObstacleStorage`]). Without
+//!   the default `std` feature the crate is `#![no_std]` and needs no allocator: the kernels,
+//!   [`Controller`] (built by [`Controller::from_parameters`]), [`DomainError`] and [`trig`].
+//! * With `std`, nalgebra vectors in and out: `Controller::control_vector`,
+//!   [`Control::gradient`], `JointState` ↔ `DVector`.
 //! * [`Controller::control_batch`] evaluates many states in lanes of [`batch::LANES`] (2 on the
 //!   x86-64 baseline, 4 with AVX), vectorised across states ([`batch`]).
 //! * [`Controller::hessian`] and [`DynController::hessian`] add the Hessian of `L` (generated

@@ -68,6 +68,22 @@ pub struct JointState {
 }
 
 /// Everything that defines a control problem: the model's parameters and the initial state.
+///
+/// Start from a built-in or a file (`Scenario::from_toml_str`, `from_json_str`, `from_path`, with
+/// the `serde`/`toml` features), change what you need, and validate:
+///
+/// ```
+/// use lbcs::{builtin, Obstacle, ScenarioError};
+///
+/// let mut scenario = builtin("paper-rp3").unwrap();
+/// scenario.obstacles.push(Obstacle { ox: -3.0, oy: 3.0, ro: 0.5, beta: 0.1 });
+/// assert!(scenario.validate().is_ok());
+///
+/// scenario.obstacles[1].ro = -0.5;
+/// let error = scenario.validate().unwrap_err();
+/// assert!(matches!(error, ScenarioError::NotPositive { .. }));
+/// assert_eq!(error.to_string(), "obstacles[1].ro = -0.5 must be positive");
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(
     feature = "serde",

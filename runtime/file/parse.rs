@@ -210,6 +210,20 @@ impl Scenario {
     }
 
     /// Reads a scenario from a `.toml` or `.json` file, as [`ScenarioFile::from_path`].
+    ///
+    /// ```
+    /// let scenario = lbcs::builtin("paper-rp3").unwrap();
+    /// let path = std::env::temp_dir().join(format!("lbcs-doc-{}.toml", std::process::id()));
+    /// std::fs::write(&path, lbcs::file::to_toml(&scenario))?;
+    /// assert_eq!(lbcs::Scenario::from_path(&path)?, scenario);
+    ///
+    /// // Errors name the file, the position and the field.
+    /// std::fs::write(&path, "[arm]\nbase = -1\n")?;
+    /// let error = lbcs::Scenario::from_path(&path).unwrap_err();
+    /// assert!(error.to_string().contains(".toml"), "{error}");
+    /// std::fs::remove_file(&path)?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     #[cfg(feature = "toml")]
     pub fn from_path(path: impl AsRef<Path>) -> Result<Scenario, FileError> {
         ScenarioFile::from_path(path).map(|file| file.scenario)

@@ -9,6 +9,25 @@ use crate::{DomainError, JointState, ScenarioWarning};
 ///
 /// This is what the *controller's* closed loop did; whether the physical arm hit an obstacle on
 /// the way is in [`Summary::collisions`], and [`Run::class`] combines both into one verdict.
+///
+/// ```
+/// use lbcs::builtin;
+/// use lbcs::simulation::{simulate, Outcome, Settings};
+///
+/// // Stopped long before the arm can arrive: the time limit.
+/// let settings = Settings { t_final: 100.0, ..Settings::default() };
+/// let run = simulate(&builtin("paper-rp3").unwrap(), &settings)?;
+/// assert_eq!(run.outcome, Outcome::TimeLimit { time: 100.0 });
+/// assert_eq!(run.outcome.time(), 100.0);
+/// assert_eq!(run.outcome.to_string(), "reached t_final = 100.00 without arriving");
+/// // A match names what the run did; `Outcome` is non-exhaustive, so keep a catch-all arm.
+/// let arrived = match run.outcome {
+///     Outcome::Arrived { time } | Outcome::Converged { time } => Some(time),
+///     _ => None,
+/// };
+/// assert_eq!(arrived, None);
+/// # Ok::<(), lbcs::ScenarioError>(())
+/// ```
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
