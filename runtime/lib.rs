@@ -34,6 +34,12 @@
 //! * [`Controller<N>`] (compile-time `n`, for real-time loops) and [`DynController`] (runtime `n`)
 //!   evaluate the control law without allocating, and report a state outside the domain as a
 //!   [`DomainError`], never as a NaN.
+//! * `Controller<N, f32>` computes in single precision on the same kernels ([`Precision`]), and
+//!   `Controller<N, S, [Obstacle<S>; Q]>` keeps its obstacles inline ([`ObstacleStorage`]). Without
+//!   the default `std` feature the crate is `#![no_std]` and needs no allocator: the kernels,
+//!   [`Controller`] (built by [`Controller::from_parameters`]), [`DomainError`] and [`trig`].
+//! * With `std`, nalgebra vectors in and out: `Controller::control_vector`,
+//!   [`Control::gradient`], `JointState` ↔ `DVector`.
 //! * [`Controller::control_batch`] evaluates many states in lanes of [`batch::LANES`] (2 on the
 //!   x86-64 baseline, 4 with AVX), vectorised across states ([`batch`]).
 //! * [`Controller::hessian`] and [`DynController::hessian`] add the Hessian of `L` (generated
@@ -44,6 +50,7 @@
 //! * With the `serde` and `toml` features, `lbcs::file` reads and writes scenario files
 //!   (`Scenario::from_toml_str`, `Scenario::from_json_str`, `Scenario::from_path`).
 //! * [`sweep`] runs a scenario over a grid or random sample of its parameters, in parallel.
+#![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 #![allow(
@@ -51,32 +58,56 @@
     reason = "`!(x > 0.0)` is the domain test that also rejects NaN"
 )]
 
+#[cfg(feature = "std")]
 pub mod analysis;
+#[cfg(feature = "std")]
 pub mod batch;
+#[cfg(feature = "std")]
 mod builtin;
 mod controller;
 mod error;
 #[cfg(feature = "serde")]
 pub mod file;
+mod fixed;
+#[cfg(feature = "std")]
 pub mod geometry;
+#[cfg(feature = "std")]
 mod hessian;
+#[cfg(feature = "std")]
+mod interop;
 pub mod kernels;
+mod parameters;
+#[cfg(feature = "std")]
 pub mod reference;
+#[cfg(not(feature = "std"))]
+mod reference;
+#[cfg(feature = "std")]
 mod scenario;
+#[cfg(feature = "std")]
 pub mod simulation;
+#[cfg(feature = "std")]
 pub mod sweep;
 pub mod trig;
+#[cfg(feature = "std")]
 mod validation;
 
+#[cfg(feature = "std")]
 pub use builtin::{BUILTINS, DEFAULT_BUILTIN, builtin};
-pub use controller::{Control, ControlScalars, Controller, DynControl, DynController, Model};
-pub use error::{DomainError, ScenarioError};
+pub use controller::{Control, ControlScalars, Controller, Model};
+#[cfg(feature = "std")]
+pub use controller::{DynControl, DynController};
+pub use error::DomainError;
+#[cfg(feature = "std")]
+pub use error::ScenarioError;
+#[cfg(feature = "std")]
 pub use hessian::{DynSecondOrder, SecondOrder};
 pub use kernels::N_MAX;
 pub use lbcs_model::{self as model, Coverage, Globals, Link, Obstacle, Pose};
+pub use parameters::{DefaultObstacles, Field, ObstacleStorage, ParameterError, Precision};
+#[cfg(feature = "std")]
 pub use scenario::{Arm, Gains, JointState, Report, Scenario, ScenarioWarning, Target};
 
 /// The README's examples, compiled and run as doctests so that they stay true.
-#[cfg(doctest)]
+#[cfg(all(doctest, feature = "std"))]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
