@@ -123,7 +123,7 @@ impl<const N: usize> Case<N> {
                 tries += 1;
                 let theta = rng.range(-std::f64::consts::PI, std::f64::consts::PI);
                 let r: [f64; N] = std::array::from_fn(|_| rng.range(0.02 * r_max, 0.98 * r_max));
-                if reference::check_domain(&model, theta, &r).is_ok()
+                if model.check_domain(theta, &r).is_ok()
                     && reference::value(&model, theta, &r).is_ok()
                 {
                     states.push((theta, r));

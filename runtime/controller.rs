@@ -9,21 +9,9 @@ use num_dual::Dual64;
 
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::model::Scalar;
-use crate::reference::{self, check_links};
+use crate::domain::{Model, check_links, check_obstacles};
+use crate::reference;
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose, Scenario, ScenarioError};
-
-/// The parameters of `L`, borrowed: what every evaluation of the model needs besides the state.
-#[derive(Clone, Copy, Debug)]
-pub struct Model<'a> {
-    /// Per-link limits and barrier gains.
-    pub links: &'a [Link<f64>],
-    /// Base link, `α` and the target centre.
-    pub globals: &'a Globals<f64>,
-    /// The obstacles.
-    pub obstacles: &'a [Obstacle<f64>],
-    /// Which part of the arm the obstacle terms protect.
-    pub coverage: Coverage,
-}
 
 /// The scalar outputs of one controller evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -68,7 +56,7 @@ fn value_gradient(
         Some(result) => result,
         None => {
             let pose = Pose::new(theta, model.globals.base, r);
-            reference::check_obstacles(&pose, model.obstacles, model.coverage)?;
+            check_obstacles(&pose, model.obstacles, model.coverage)?;
             Ok(reference::value_gradient_in_domain(
                 model, theta, r, dual_links, seeds, d_r,
             ))

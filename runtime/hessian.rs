@@ -11,8 +11,9 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use num_dual::HyperDual64;
 
 use crate::kernels::{self, obstacle_hessian_sum};
-use crate::reference::{self, check_links};
-use crate::{Controller, DomainError, DynController, Link, Model, Pose};
+use crate::domain::{Model, check_links};
+use crate::reference;
+use crate::{Controller, DomainError, DynController, Link, Pose};
 
 /// `L`, its gradient and its Hessian at one state of an arm of `N` links.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -92,7 +93,7 @@ fn value_gradient_hessian(
     ) {
         Some(result) => result?,
         None => {
-            reference::check_domain(model, theta, r)?;
+            model.check_domain(theta, r)?;
             fallback(d_r, d_theta_r, d_r_r)
         }
     };

@@ -55,6 +55,7 @@ pub mod analysis;
 pub mod batch;
 mod builtin;
 mod controller;
+mod domain;
 mod error;
 #[cfg(feature = "serde")]
 pub mod file;
@@ -69,7 +70,8 @@ pub mod trig;
 mod validation;
 
 pub use builtin::{BUILTINS, DEFAULT_BUILTIN, builtin};
-pub use controller::{Control, ControlScalars, Controller, DynControl, DynController, Model};
+pub use controller::{Control, ControlScalars, Controller, DynControl, DynController};
+pub use domain::Model;
 pub use error::{DomainError, ScenarioError};
 pub use hessian::{DynSecondOrder, SecondOrder};
 pub use kernels::N_MAX;

@@ -7,83 +7,12 @@
 
 use num_dual::{Dual64, HyperDual64};
 
-use crate::{Coverage, DomainError, Link, Model, Obstacle, Pose};
-
-/// Checks `0 < r_k < r_k,max` for every link and that θ is finite.
-///
-/// The happy path is one branch; the diagnosis runs only on failure.
-#[inline(always)]
-pub(crate) fn check_links(theta: f64, r: &[f64], links: &[Link<f64>]) -> Result<(), DomainError> {
-    let inside = r
-        .iter()
-        .zip(links)
-        .fold(theta.is_finite(), |inside, (&r, link)| {
-            let (retraction, extension) = lbcs_model::link_slack(r, link);
-            inside & (retraction > 0.0) & (extension > 0.0)
-        });
-    if inside {
-        Ok(())
-    } else {
-        Err(diagnose_links(theta, r, links))
-    }
-}
-
-#[cold]
-#[inline(never)]
-fn diagnose_links(theta: f64, r: &[f64], links: &[Link<f64>]) -> DomainError {
-    if !theta.is_finite() {
-        return DomainError::Angle { theta };
-    }
-    for (link, (&r, l)) in r.iter().zip(links).enumerate() {
-        let (retraction, extension) = lbcs_model::link_slack(r, l);
-        if !(retraction > 0.0) {
-            return DomainError::Retraction { link, r };
-        }
-        if !(extension > 0.0) {
-            return DomainError::Extension {
-                link,
-                r,
-                r_max: l.r_max,
-            };
-        }
-    }
-    DomainError::NotFinite
-}
-
-/// Checks `W_i > 0` for every obstacle, straight from the model.
-pub(crate) fn check_obstacles(
-    pose: &Pose<f64>,
-    obstacles: &[Obstacle<f64>],
-    coverage: Coverage,
-) -> Result<(), DomainError> {
-    for (obstacle, o) in obstacles.iter().enumerate() {
-        let clearance = lbcs_model::obstacle_clearance(pose, o, coverage);
-        if !(clearance > 0.0) {
-            return Err(DomainError::Obstacle {
-                obstacle,
-                w: clearance,
-            });
-        }
-    }
-    Ok(())
-}
-
-/// Checks that `(θ, r)` is in the domain of `L`.
-pub fn check_domain(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<(), DomainError> {
-    if r.len() != model.links.len() {
-        return Err(DomainError::LinkCount {
-            got: r.len(),
-            expected: model.links.len(),
-        });
-    }
-    check_links(theta, r, model.links)?;
-    let pose = Pose::new(theta, model.globals.base, r);
-    check_obstacles(&pose, model.obstacles, model.coverage)
-}
+use crate::Model;
+use crate::{DomainError, Link, Pose};
 
 /// `L(θ, r)` in f64, straight from the model, or the barrier that the state crosses.
 pub fn value(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainError> {
-    check_domain(model, theta, r)?;
+    model.check_domain(theta, r)?;
     let value = lbcs_model::lyapunov(
         theta,
         r,
@@ -151,7 +80,7 @@ pub fn value_gradient(
     theta: f64,
     r: &[f64],
 ) -> Result<(f64, f64, Vec<f64>), DomainError> {
-    check_domain(model, theta, r)?;
+    model.check_domain(theta, r)?;
     let dual_links: Vec<_> = model.links.iter().map(|l| l.map(Dual64::from)).collect();
     let mut seeds = vec![Dual64::from(0.0); r.len()];
     let mut d_r = vec![0.0; r.len()];

@@ -392,7 +392,7 @@ impl Case {
     /// Guards the construction: the state is in the domain and each obstacle is in the regime
     /// it was placed in. A failure here is a bug of the strategy, not of the kernels.
     fn check(&self) -> Result<(), TestCaseError> {
-        reference::check_domain(&self.model(), self.theta, &self.r).map_err(|e| {
+        self.model().check_domain(self.theta, &self.r).map_err(|e| {
             TestCaseError::fail(format!("strategy built a state outside the domain: {e}"))
         })?;
         let pose = self.pose(self.theta, &self.r);
