@@ -7,9 +7,10 @@
 //!   obstacle loop and the control law: what a real-time loop pays;
 //! * `batch`: `Controller::<N>::control_batch` over the same states, in lanes of
 //!   `lbcs::batch::LANES` states (the same results, bit for bit);
-//! * `kernel`: the raw generated `kernels::value_gradient_{n}` with a minimal obstacle loop;
+//! * `kernel`: the raw generated `kernels::value_gradient_{n}` with the library's obstacle loop
+//!   (`kernels::obstacle_sum`);
 //! * `value_only`: `Controller::<N>::value`, the generated value-only kernel (plus checks);
-//! * `kernel_value`: the raw generated `kernels::value_{n}`;
+//! * `kernel_value`: the raw generated `kernels::value_{n}` (with `kernels::obstacle_value_sum`);
 //! * `reference_value`: `reference::value`, the f64 model (with its domain checks), no derivatives;
 //! * `num_dual`: `reference::value_gradient`, forward-mode num-dual over the model, `n + 1` passes.
 //!   It allocates its result and scratch (three small `Vec`s) on every call: acceptable for a
@@ -30,7 +31,7 @@ use std::time::Duration;
 use criterion::{
     BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main,
 };
-use lbcs::kernels::{self, ObstacleSum, ValueGradient};
+use lbcs::kernels::{self, ValueGradient};
 use lbcs::{
     Arm, Controller, Coverage, Gains, Globals, JointState, Link, Model, Obstacle, Scenario, Target,
     reference,
@@ -183,34 +184,6 @@ impl<const N: usize> Case<N> {
     }
 }
 
-/// The obstacle loop of a raw kernel call: the generated obstacle kernel, summed, checking `W > 0`.
-#[inline(always)]
-fn obstacle_sum(pose: &kernels::Pose<f64>, obstacles: &[Obstacle<f64>]) -> Result<ObstacleSum, ()> {
-    let mut sum = ObstacleSum::default();
-    for o in obstacles {
-        let term = kernels::obstacle_prismatic(pose, o);
-        if !(term.clearance > 0.0) {
-            return Err(());
-        }
-        sum = sum.plus(&term);
-    }
-    Ok(sum)
-}
-
-/// The value-only obstacle loop of a raw kernel call.
-#[inline(always)]
-fn obstacle_value(pose: &kernels::Pose<f64>, obstacles: &[Obstacle<f64>]) -> Result<f64, ()> {
-    let mut sum = 0.0;
-    for o in obstacles {
-        let term = kernels::obstacle_value_prismatic(pose, o);
-        if !(term.clearance > 0.0) {
-            return Err(());
-        }
-        sum += term.value;
-    }
-    Ok(sum)
-}
-
 /// Central differences of the f64 reference: `2(n + 1)` evaluations of `reference::value`.
 #[inline(always)]
 fn central_diff<const N: usize>(model: &Model<'_>, theta: f64, r: &[f64; N]) -> (f64, [f64; N]) {
@@ -349,13 +322,13 @@ macro_rules! configs {
                     q,
                     |theta, r, links, globals, obstacles| {
                         kernels::$gradient(theta, r, links, globals, |pose| {
-                            obstacle_sum(pose, obstacles)
+                            kernels::obstacle_sum(pose, obstacles, Coverage::Prismatic)
                         })
                         .ok()
                     },
                     |theta, r, links, globals, obstacles| {
                         kernels::$value(theta, r, links, globals, |pose| {
-                            obstacle_value(pose, obstacles)
+                            kernels::obstacle_value_sum(pose, obstacles, Coverage::Prismatic)
                         })
                         .ok()
                     },

@@ -11,7 +11,7 @@ use core::convert::Infallible;
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
 use crate::controller::velocities;
-use crate::kernels::{self, ObstacleSum, ObstacleTerm, Real};
+use crate::kernels::{self, ObstacleSum, Real};
 use crate::trig::{self, POLYNOMIAL_RANGE};
 use crate::{Control, ControlScalars, Controller, Coverage, DomainError, Globals, Link, Obstacle};
 use crate::{Pose, model::Scalar};
@@ -241,20 +241,12 @@ impl<const N: usize> ControlBatch<'_, N> {
 
         let mut d_r = [Lanes::default(); N];
         let obstacles = |pose: &Pose<Lanes>| {
-            Ok::<_, Infallible>(match model.coverage {
-                Coverage::Prismatic => obstacle_sum(
-                    kernels::obstacle_prismatic,
-                    pose,
-                    model.obstacles,
-                    &mut inside,
-                ),
-                Coverage::WholeArm => obstacle_sum(
-                    kernels::obstacle_whole_arm,
-                    pose,
-                    model.obstacles,
-                    &mut inside,
-                ),
-            })
+            Ok::<_, Infallible>(obstacle_sum(
+                pose,
+                model.obstacles,
+                model.coverage,
+                &mut inside,
+            ))
         };
         let gradient = kernels::dispatch_value_gradient(
             theta,
@@ -319,18 +311,18 @@ impl<const N: usize> LaneControl<N> {
 }
 
 /// `Σ β_i/W_i` and its partials over the lanes, clearing `inside` for a lane that touches an
-/// obstacle: the lane form of [`kernels::obstacle_sum_with`] (which stops at the first such
-/// obstacle instead), adding by the same [`ObstacleSum::plus`].
+/// obstacle: the lane form of [`kernels::obstacle_sum`] (which stops at the first such obstacle
+/// instead), adding the same terms in the same order by [`ObstacleSum::plus`].
 #[inline(always)]
 fn obstacle_sum(
-    kernel: impl Fn(&Pose<Lanes>, &Obstacle<Lanes>) -> ObstacleTerm<Lanes>,
     pose: &Pose<Lanes>,
     obstacles: &[Obstacle<f64>],
+    coverage: Coverage,
     inside: &mut [bool; LANES],
 ) -> ObstacleSum<Lanes> {
     let mut sum = ObstacleSum::<Lanes>::default();
     for obstacle in obstacles {
-        let term = kernel(pose, &obstacle.map(Lanes::splat));
+        let term = kernels::obstacle_term(coverage, pose, &obstacle.map(Lanes::splat));
         for (inside, clear) in inside.iter_mut().zip(term.clearance.positive()) {
             *inside &= clear;
         }

@@ -7,9 +7,9 @@
 
 use num_dual::Dual64;
 
+use crate::domain::{Model, check_links, check_obstacles};
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::model::Scalar;
-use crate::domain::{Model, check_links, check_obstacles};
 use crate::reference;
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose, Scenario, ScenarioError};
 

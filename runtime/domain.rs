@@ -1,7 +1,8 @@
 //! The domain of `L`: its parameters ([`Model`]) and the checks that a state lies inside
 //! `S_k > 0, Q_k > 0, W_i > 0`, which every evaluation runs before it computes anything.
 //!
-//! The controllers' hot path runs `check_links` before the generated kernel; the reference
+//! The controllers' hot path runs `check_links` before the generated kernel and
+//! `check_clearance` on each obstacle kernel's `W_i`; the reference
 //! checks a whole state straight from the model ([`Model::check_domain`]). A state outside the
 //! domain is a [`DomainError`] that names the barrier it crosses, never a NaN.
 
@@ -68,15 +69,20 @@ pub(crate) fn check_obstacles(
     coverage: Coverage,
 ) -> Result<(), DomainError> {
     for (obstacle, o) in obstacles.iter().enumerate() {
-        let clearance = lbcs_model::obstacle_clearance(pose, o, coverage);
-        if !(clearance > 0.0) {
-            return Err(DomainError::Obstacle {
-                obstacle,
-                w: clearance,
-            });
-        }
+        check_clearance(obstacle, lbcs_model::obstacle_clearance(pose, o, coverage))?;
     }
     Ok(())
+}
+
+/// Checks `W_i > 0` for obstacle `obstacle` (NaN fails): the one obstacle test, on the model's
+/// `W_i` ([`check_obstacles`]) or on a generated obstacle kernel's (the kernels' obstacle sums).
+#[inline(always)]
+pub(crate) fn check_clearance(obstacle: usize, w: f64) -> Result<(), DomainError> {
+    if w > 0.0 {
+        Ok(())
+    } else {
+        Err(DomainError::Obstacle { obstacle, w })
+    }
 }
 
 impl Model<'_> {

@@ -10,8 +10,8 @@
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use num_dual::HyperDual64;
 
-use crate::kernels::{self, obstacle_hessian_sum};
 use crate::domain::{Model, check_links};
+use crate::kernels::{self, obstacle_hessian_sum};
 use crate::reference;
 use crate::{Controller, DomainError, DynController, Link, Pose};
 

@@ -4,7 +4,10 @@
 //! `OUT_DIR`; they are included here. `lbcs codegen --n N` prints the same source.
 //!
 //! * `obstacle_{prismatic,whole_arm}(pose, obstacle) -> ObstacleTerm`: one obstacle's `β/W` with
-//!   its partials with respect to θ and `R`; `obstacle_value_{..}` gives the value alone.
+//!   its partials with respect to θ and `R`; `obstacle_value_{..}` gives the value alone;
+//!   `obstacle_term` and `obstacle_value` pick the kernel by [`Coverage`]. [`obstacle_sum`],
+//!   [`obstacle_value_sum`] and [`obstacle_hessian_sum`] add their terms in order and check each
+//!   `W_i > 0`: the one obstacle loop of one state ([`crate::batch`] has its lane form).
 //! * `value_gradient_{n}(θ, r, links, globals, obstacles) -> ValueGradient<n>`: `L` and its `n + 1`
 //!   partials, unrolled over the links. The obstacle sum is supplied by the caller (a loop over the
 //!   obstacle kernel) because `q` is runtime data; the caller also checks the domain there.
@@ -22,6 +25,7 @@
 pub use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, Scalar};
 
 use crate::DomainError;
+use crate::domain::check_clearance;
 
 /// What the generated kernels compute with: `f64` for one state, or [`Lanes`](crate::batch::Lanes)
 /// for several states at once ([`crate::batch`]). The kernels are generic over it, so both run the
@@ -222,10 +226,14 @@ pub fn obstacle_sum(
     obstacles: &[Obstacle<f64>],
     coverage: Coverage,
 ) -> Result<ObstacleSum, DomainError> {
-    match coverage {
-        Coverage::Prismatic => obstacle_sum_with(obstacle_prismatic, pose, obstacles),
-        Coverage::WholeArm => obstacle_sum_with(obstacle_whole_arm, pose, obstacles),
-    }
+    let mut sum = ObstacleSum::default();
+    sum_while_clear(
+        obstacles,
+        |o| obstacle_term(coverage, pose, o),
+        |term| term.clearance,
+        |term| sum = sum.plus(&term),
+    )?;
+    Ok(sum)
 }
 
 /// [`obstacle_sum`] with a given obstacle kernel (one coverage mode's, or a test's mutant).
@@ -254,27 +262,18 @@ pub fn obstacle_value_sum(
     coverage: Coverage,
 ) -> Result<f64, DomainError> {
     let mut sum = 0.0;
-    let clearance = |term: &ObstacleValue| term.clearance;
-    let add = |term: ObstacleValue| sum += term.value;
-    match coverage {
-        Coverage::Prismatic => sum_while_clear(
-            obstacles,
-            |o| obstacle_value_prismatic(pose, o),
-            clearance,
-            add,
-        ),
-        Coverage::WholeArm => sum_while_clear(
-            obstacles,
-            |o| obstacle_value_whole_arm(pose, o),
-            clearance,
-            add,
-        ),
-    }?;
+    sum_while_clear(
+        obstacles,
+        |o| obstacle_value(coverage, pose, o),
+        |term| term.clearance,
+        |term| sum += term.value,
+    )?;
     Ok(sum)
 }
 
 /// Adds up one term per obstacle, or stops at the first obstacle that the arm touches
-/// (`W_i ≤ 0`, or NaN): the one loop behind [`obstacle_sum_with`] and [`obstacle_value_sum`].
+/// (`W_i ≤ 0`, or NaN): the one loop behind [`obstacle_sum`], [`obstacle_value_sum`] and
+/// [`obstacle_hessian_sum`].
 #[inline(always)]
 fn sum_while_clear<T>(
     obstacles: &[Obstacle<f64>],
@@ -284,13 +283,7 @@ fn sum_while_clear<T>(
 ) -> Result<(), DomainError> {
     for (obstacle, o) in obstacles.iter().enumerate() {
         let term = term(o);
-        let clearance = clearance(&term);
-        if !(clearance > 0.0) {
-            return Err(DomainError::Obstacle {
-                obstacle,
-                w: clearance,
-            });
-        }
+        check_clearance(obstacle, clearance(&term))?;
         add(term);
     }
     Ok(())

@@ -50,10 +50,8 @@ pub(crate) fn value_gradient_in_domain(
     let globals = globals.map(Dual64::from);
     let pass = |theta: Dual64, seeds: &[Dual64]| {
         let pose = Pose::new(theta, globals.base, seeds);
-        let obstacle_sum = obstacles
-            .iter()
-            .map(|o| lbcs_model::obstacle_barrier(&pose, &o.map(Dual64::from), coverage))
-            .fold(Dual64::from(0.0), |acc, term| acc + term);
+        let dual_obstacles = obstacles.iter().map(|o| o.map(Dual64::from));
+        let obstacle_sum = lbcs_model::obstacle_barriers(&pose, dual_obstacles, coverage);
         lbcs_model::lyapunov_with_obstacles(&pose, seeds, dual_links, &globals, obstacle_sum)
     };
     for (seed, &r) in seeds.iter_mut().zip(r) {
@@ -134,12 +132,8 @@ pub(crate) fn value_gradient_hessian_in_domain(
                 }
             }
             let pose = Pose::new(angle, globals.base, seeds);
-            let obstacle_sum = obstacles
-                .iter()
-                .map(|o| {
-                    lbcs_model::obstacle_barrier(&pose, &o.map(HyperDual64::from_re), coverage)
-                })
-                .fold(HyperDual64::from_re(0.0), |acc, term| acc + term);
+            let dual_obstacles = obstacles.iter().map(|o| o.map(HyperDual64::from_re));
+            let obstacle_sum = lbcs_model::obstacle_barriers(&pose, dual_obstacles, coverage);
             let l = lbcs_model::lyapunov_with_obstacles(
                 &pose,
                 seeds,

@@ -392,9 +392,11 @@ impl Case {
     /// Guards the construction: the state is in the domain and each obstacle is in the regime
     /// it was placed in. A failure here is a bug of the strategy, not of the kernels.
     fn check(&self) -> Result<(), TestCaseError> {
-        self.model().check_domain(self.theta, &self.r).map_err(|e| {
-            TestCaseError::fail(format!("strategy built a state outside the domain: {e}"))
-        })?;
+        self.model()
+            .check_domain(self.theta, &self.r)
+            .map_err(|e| {
+                TestCaseError::fail(format!("strategy built a state outside the domain: {e}"))
+            })?;
         let pose = self.pose(self.theta, &self.r);
         for (i, (o, &regime)) in self.obstacles.iter().zip(&self.regimes).enumerate() {
             let omega = model::closest_point_parameter(&pose, o, self.coverage);
@@ -933,11 +935,7 @@ macro_rules! generated {
                 let r = case.r.as_slice().try_into().expect("n = N");
                 let links = case.links.as_slice().try_into().expect("n = N");
                 kernels::$value(case.theta, r, links, &case.globals, |pose: &Pose<f64>| {
-                    let mut sum = 0.0;
-                    for o in &case.obstacles {
-                        sum += kernels::obstacle_value(case.coverage, pose, o).value;
-                    }
-                    Ok::<_, DomainError>(sum)
+                    kernels::obstacle_value_sum(pose, &case.obstacles, case.coverage)
                 })
             }
 

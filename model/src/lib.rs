@@ -447,10 +447,29 @@ pub fn obstacle_barrier<S: Scalar>(
     obstacle.beta / obstacle_clearance(pose, obstacle, coverage)
 }
 
+/// `Σ_i β_i/W_i`, every obstacle's barrier term, added in order from zero.
+///
+/// The obstacles come as an iterator so that a caller can convert them to its scalar on the way
+/// (num-dual's, without a scratch copy). The order is the one in which the runtime adds the
+/// generated obstacle kernels' terms (`ObstacleSum::plus`): `q` is runtime data, so the sum is
+/// a loop, not the balanced tree of [`sum`].
+#[inline(always)]
+pub fn obstacle_barriers<S: Scalar>(
+    pose: &Pose<S>,
+    obstacles: impl IntoIterator<Item = Obstacle<S>>,
+    coverage: Coverage,
+) -> S {
+    obstacles
+        .into_iter()
+        .fold(S::constant(0.0), |sum, obstacle| {
+            sum + obstacle_barrier(pose, &obstacle, coverage)
+        })
+}
+
 /// `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)`, given the obstacle sum `Σ β_i/W_i`.
 ///
 /// The obstacle sum is an argument so that the generator can treat it as a call to the per-obstacle
-/// kernel; [`lyapunov`] supplies it from [`obstacle_barrier`].
+/// kernel; [`lyapunov`] supplies it from [`obstacle_barriers`].
 #[inline(always)]
 pub fn lyapunov_with_obstacles<S: Scalar>(
     pose: &Pose<S>,
@@ -477,10 +496,7 @@ pub fn lyapunov<S: Scalar>(
     coverage: Coverage,
 ) -> S {
     let pose = Pose::new(theta, globals.base, r);
-    let obstacle_sum = obstacles
-        .iter()
-        .map(|obstacle| obstacle_barrier(&pose, obstacle, coverage))
-        .fold(S::constant(0.0), |acc, term| acc + term);
+    let obstacle_sum = obstacle_barriers(&pose, obstacles.iter().copied(), coverage);
     lyapunov_with_obstacles(&pose, r, links, globals, obstacle_sum)
 }
 
