@@ -7,8 +7,8 @@
 
 use num_dual::{Dual64, HyperDual64};
 
-use crate::Model;
-use crate::{DomainError, Link, Pose};
+use crate::kernels::ValueGradient;
+use crate::{DomainError, Link, Model, Pose};
 
 /// `L(θ, r)` in f64, straight from the model, or the barrier that the state crosses.
 pub fn value(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainError> {
@@ -70,14 +70,43 @@ pub(crate) fn value_gradient_in_domain(
     (by_theta.re, by_theta.eps)
 }
 
+/// `L` and its gradient for an arm whose `n` is known at run time: the reference's counterpart of
+/// [`ValueGradient`], whose `d_r` is an array of compile-time length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DynValueGradient {
+    /// `L`.
+    pub value: f64,
+    /// `∂L/∂θ`.
+    pub d_theta: f64,
+    /// `∂L/∂r_k`.
+    pub d_r: Vec<f64>,
+}
+
+impl DynValueGradient {
+    /// The gradient in the coordinates `(θ, r_1, …, r_n)`.
+    pub fn gradient(&self) -> impl Iterator<Item = f64> + '_ {
+        core::iter::once(self.d_theta).chain(self.d_r.iter().copied())
+    }
+}
+
+impl<const N: usize> From<ValueGradient<N>> for DynValueGradient {
+    fn from(g: ValueGradient<N>) -> Self {
+        DynValueGradient {
+            value: g.value,
+            d_theta: g.d_theta,
+            d_r: g.d_r.to_vec(),
+        }
+    }
+}
+
 /// `L` and its gradient `(∂L/∂θ, ∂L/∂r_1, …)` by num-dual, or the barrier that the state crosses.
 ///
-/// Allocates its scratch; the controllers use the allocation-free path.
+/// Allocates its scratch and its result; the controllers use the allocation-free path.
 pub fn value_gradient(
     model: &Model<'_>,
     theta: f64,
     r: &[f64],
-) -> Result<(f64, f64, Vec<f64>), DomainError> {
+) -> Result<DynValueGradient, DomainError> {
     model.check_domain(theta, r)?;
     let dual_links: Vec<_> = model.links.iter().map(|l| l.map(Dual64::from)).collect();
     let mut seeds = vec![Dual64::from(0.0); r.len()];
@@ -85,7 +114,11 @@ pub fn value_gradient(
     let (value, d_theta) =
         value_gradient_in_domain(model, theta, r, &dual_links, &mut seeds, &mut d_r);
     if value.is_finite() && d_theta.is_finite() && d_r.iter().all(|d| d.is_finite()) {
-        Ok((value, d_theta, d_r))
+        Ok(DynValueGradient {
+            value,
+            d_theta,
+            d_r,
+        })
     } else {
         Err(DomainError::NotFinite)
     }

@@ -38,7 +38,11 @@ fn reference_value_and_num_dual_gradient_match_the_oracle() {
         let value = reference::value(&model, theta, r).unwrap();
         assert_oracle(id, "L (f64 reference)", value, num(&e.l), noise.l);
 
-        let (value, d_theta, d_r) = reference::value_gradient(&model, theta, r).unwrap();
+        let reference::DynValueGradient {
+            value,
+            d_theta,
+            d_r,
+        } = reference::value_gradient(&model, theta, r).unwrap();
         assert_oracle(id, "L (num-dual)", value, num(&e.l), noise.l);
         assert_oracle(
             id,

@@ -35,7 +35,7 @@ mod common;
 
 use std::f64::consts::PI;
 
-use lbcs::kernels::{self, ValueGradient, obstacle_sum, obstacle_sum_with};
+use lbcs::kernels::{self, obstacle_sum, obstacle_sum_with};
 use lbcs::{
     Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose, model,
     reference,
@@ -418,31 +418,11 @@ impl Case {
 // ---------------------------------------------------------------------------------------------
 
 /// `L` and its gradient `(∂L/∂θ, ∂L/∂r_k)`, from whichever path.
-#[derive(Clone, Debug, PartialEq)]
-struct Eval {
-    value: f64,
-    d_theta: f64,
-    d_r: Vec<f64>,
-}
+type Eval = reference::DynValueGradient;
 
-impl<const N: usize> From<ValueGradient<N>> for Eval {
-    fn from(g: ValueGradient<N>) -> Self {
-        Eval {
-            value: g.value,
-            d_theta: g.d_theta,
-            d_r: g.d_r.to_vec(),
-        }
-    }
-}
-
-impl Eval {
-    fn gradient(&self) -> impl Iterator<Item = f64> + '_ {
-        std::iter::once(self.d_theta).chain(self.d_r.iter().copied())
-    }
-
-    fn norm(&self) -> f64 {
-        self.gradient().fold(0.0, |m, g| m.max(g.abs()))
-    }
+/// The gradient's max-norm.
+fn norm(eval: &Eval) -> f64 {
+    eval.gradient().fold(0.0, |m, g| m.max(g.abs()))
 }
 
 /// A way to evaluate `L` and its gradient on a case: a generated kernel, a controller, a mutant.
@@ -450,12 +430,7 @@ type Kernel<'a> = &'a dyn Fn(&Case) -> Result<Eval, DomainError>;
 
 /// The num-dual gradient of the f64 reference.
 fn num_dual(case: &Case) -> Result<Eval, DomainError> {
-    let (value, d_theta, d_r) = reference::value_gradient(&case.model(), case.theta, &case.r)?;
-    Ok(Eval {
-        value,
-        d_theta,
-        d_r,
-    })
+    reference::value_gradient(&case.model(), case.theta, &case.r)
 }
 
 /// The runtime-`n` controller (generated kernels up to `N_MAX`, num-dual above).
@@ -572,7 +547,7 @@ fn check_against_num_dual(case: &Case, kernel: Kernel<'_>) -> Result<(), TestCas
         want.value,
         (got.value - want.value).abs()
     );
-    let tol = DUAL_TOL * want.norm() + noise.gradient + 1e3 * f64::MIN_POSITIVE;
+    let tol = DUAL_TOL * norm(&want) + noise.gradient + 1e3 * f64::MIN_POSITIVE;
     for (i, (g, w)) in got.gradient().zip(want.gradient()).enumerate() {
         prop_assert!(
             (g - w).abs() <= tol,
@@ -580,7 +555,7 @@ fn check_against_num_dual(case: &Case, kernel: Kernel<'_>) -> Result<(), TestCas
              (1e-12·‖∇L‖∞ = {:e}, noise {:e})",
             coordinate(i),
             (g - w).abs(),
-            DUAL_TOL * want.norm(),
+            DUAL_TOL * norm(&want),
             noise.gradient
         );
     }
@@ -647,7 +622,7 @@ fn rounding_floor(case: &Case, value: f64, h: f64) -> f64 {
 /// cross it or the truncation error would swamp the comparison.
 fn check_against_differences(case: &Case, kernel: Kernel<'_>) -> Result<(), TestCaseError> {
     let got = kernel(case).map_err(|e| TestCaseError::fail(format!("kernel: {e}")))?;
-    let norm = got.norm();
+    let norm = norm(&got);
     for (i, g) in got.gradient().enumerate() {
         let (fd, h) = central_difference(case, i)
             .map_err(|e| TestCaseError::fail(format!("central difference left the domain: {e}")))?;
@@ -750,7 +725,7 @@ fn check_rotation(case: &Case, angle: f64, kernel: Kernel<'_>) -> Result<(), Tes
         b.value,
         a.value
     );
-    let tol = 1e-10 * a.norm();
+    let tol = 1e-10 * norm(&a);
     for (i, (x, y)) in b.gradient().zip(a.gradient()).enumerate() {
         prop_assert!(
             (x - y).abs() <= tol,

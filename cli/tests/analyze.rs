@@ -64,8 +64,8 @@ fn trapped_file() -> PathBuf {
 /// `lbcs::analysis`. Stops when the step is at rounding level.
 fn independent_newton(model: &Model<'_>, start: &[f64]) -> Vec<f64> {
     let gradient = |z: &[f64]| {
-        let (_, d_theta, d_r) = lbcs::reference::value_gradient(model, z[0], &z[1..]).unwrap();
-        DVector::from_iterator(z.len(), std::iter::once(d_theta).chain(d_r))
+        let g = lbcs::reference::value_gradient(model, z[0], &z[1..]).unwrap();
+        DVector::from_iterator(z.len(), g.gradient())
     };
     let mut z = DVector::from_column_slice(start);
     for _ in 0..50 {
