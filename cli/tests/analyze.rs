@@ -1,33 +1,22 @@
 //! `lbcs analyze`: a saddle, a local minimum checked against an independent Newton solve, a
 //! target, and the errors.
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
 
 use approx::assert_abs_diff_eq;
+use common::{assert_exit, lbcs, stdout, temp_dir};
 use lbcs::{DynController, Model};
 use nalgebra::{DMatrix, DVector};
 use serde_json::Value;
 
-fn lbcs(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lbcs"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("run lbcs")
-}
-
+/// Runs `lbcs` with `args`, which must succeed, and returns its stdout.
 #[track_caller]
 fn succeed(args: &[&str]) -> String {
     let output = lbcs(args);
-    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
-    assert_eq!(
-        output.status.code(),
-        Some(0),
-        "stdout:\n{stdout}\nstderr:\n{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    stdout
+    assert_exit(&output, 0);
+    stdout(&output)
 }
 
 fn json(args: &[&str]) -> Value {
@@ -52,9 +41,7 @@ fn trapped_file() -> PathBuf {
         .replace("a = 3.5\n", &format!("a = {along:?}\n"))
         .replace("b = 3.5\n", &format!("b = {along:?}\n"));
     assert_ne!(moved, text, "the target lines were found");
-    let dir = std::env::temp_dir().join(format!("lbcs-analyze-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("trapped.toml");
+    let path = temp_dir("trapped").join("trapped.toml");
     std::fs::write(&path, moved).unwrap();
     path
 }

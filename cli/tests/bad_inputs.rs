@@ -1,8 +1,9 @@
 //! A table of bad scenario files and command lines: each one's exit code, and the field or the
 //! `file:line:` position its message names.
 
-use std::path::PathBuf;
-use std::process::{Command, Stdio};
+mod common;
+
+use common::{lbcs, stderr, stdout, temp_dir};
 
 const SMALL: &str = include_str!("data/small.toml");
 const SMALL_JSON: &str = include_str!("data/small.json");
@@ -715,25 +716,11 @@ fn command_cases() -> Vec<(Vec<&'static str>, i32, &'static [&'static str])> {
     ]
 }
 
-fn lbcs(args: &[&str]) -> (Option<i32>, String) {
-    let output = Command::new(env!("CARGO_BIN_EXE_lbcs"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("run lbcs");
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&output.stdout),
-        String::from_utf8_lossy(&output.stderr)
-    );
+/// The exit code and everything `lbcs` printed.
+fn run(args: &[&str]) -> (Option<i32>, String) {
+    let output = lbcs(args);
+    let text = format!("{}{}", stdout(&output), stderr(&output));
     (output.status.code(), text)
-}
-
-fn temp_dir() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("lbcs-bad-inputs-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 /// What is wrong with one run's answer, if anything.
@@ -750,7 +737,7 @@ fn judge(case: &str, got: (Option<i32>, String), code: i32, expect: &[String]) -
 
 #[test]
 fn every_bad_input_fails_cleanly_and_names_its_field_or_position() {
-    let dir = temp_dir();
+    let dir = temp_dir("files");
     let files = file_cases();
     let commands = command_cases();
     assert!(files.len() + commands.len() >= 60);
@@ -768,12 +755,12 @@ fn every_bad_input_fails_cleanly_and_names_its_field_or_position() {
             .iter()
             .map(|e| e.replace('@', &file_name))
             .collect();
-        let got = lbcs(&["check", path.to_str().unwrap()]);
+        let got = run(&["check", path.to_str().unwrap()]);
         failures.extend(judge(&file_name, got, case.code, &expect));
     }
     for (args, code, expect) in &commands {
         let expect: Vec<String> = expect.iter().map(|e| e.to_string()).collect();
-        failures.extend(judge(&args.join(" "), lbcs(args), *code, &expect));
+        failures.extend(judge(&args.join(" "), run(args), *code, &expect));
     }
     let _ = std::fs::remove_dir_all(&dir);
     assert!(

@@ -1,82 +1,20 @@
 //! Integration tests of the `lbcs` binary: every subcommand, happy paths, bad inputs, exit codes,
 //! and the figures' structure.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::process::Output;
+
+use common::{assert_exit, command, data, lbcs, p, stderr, stdout, temp_dir, with_stdin};
 
 const SMALL: &str = include_str!("data/small.toml");
-
-fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(name)
-}
-
-/// A fresh, empty folder for one test.
-fn temp_dir(tag: &str) -> PathBuf {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "lbcs-cli-test-{}-{tag}-{}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Writes `contents` to `name` in a fresh folder and returns the path.
 fn scenario_file(name: &str, contents: &str) -> PathBuf {
     let path = temp_dir(name.split('.').next().unwrap_or("f")).join(name);
     std::fs::write(&path, contents).unwrap();
     path
-}
-
-fn lbcs(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lbcs"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("run lbcs")
-}
-
-fn lbcs_with_stdin(args: &[&str], input: &str) -> Output {
-    use std::io::Write;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_lbcs"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("run lbcs");
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(input.as_bytes())
-        .unwrap();
-    child.wait_with_output().unwrap()
-}
-
-fn stdout(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
-
-/// Asserts the exit code, showing the output on failure.
-#[track_caller]
-fn assert_exit(output: &Output, code: i32) {
-    assert_eq!(
-        output.status.code(),
-        Some(code),
-        "stdout:\n{}\nstderr:\n{}",
-        stdout(output),
-        stderr(output)
-    );
 }
 
 /// An error is one readable paragraph: no panic, no backtrace.
@@ -86,10 +24,6 @@ fn assert_clean_error(output: &Output) {
     assert!(!err.contains("panicked"), "{err}");
     assert!(!err.contains("RUST_BACKTRACE"), "{err}");
     assert!(err.contains("error"), "{err}");
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
 }
 
 // ---- simulate ----
@@ -594,7 +528,7 @@ fn eval_with_the_wrong_number_of_links_is_an_error() {
 #[test]
 fn eval_stdin_answers_one_line_per_state() {
     let input = "{\"theta\": 0.0, \"r\": [0.5, 0.5]}\n\n{\"theta\": 1.0, \"r\": [0.4, 0.3]}\n";
-    let output = lbcs_with_stdin(&["eval", p(&data("small.toml")), "--stdin"], input);
+    let output = with_stdin(command(&["eval", p(&data("small.toml")), "--stdin"]), input);
     assert_exit(&output, 0);
     let text = stdout(&output);
     let lines: Vec<serde_json::Value> = text
@@ -611,7 +545,7 @@ fn eval_stdin_answers_one_line_per_state() {
 #[test]
 fn eval_stdin_answers_a_bad_line_with_an_error_and_goes_on() {
     let input = "{\"theta\": 0.0, \"r\": [0.5, 0.5]}\n{\"theta\": 0.0}\n{\"theta\": 0.1, \"r\": [0.5, 0.5]}\n";
-    let output = lbcs_with_stdin(&["eval", p(&data("small.toml")), "--stdin"], input);
+    let output = with_stdin(command(&["eval", p(&data("small.toml")), "--stdin"]), input);
     assert_exit(&output, 1);
     let lines: Vec<serde_json::Value> = stdout(&output)
         .lines()
@@ -665,8 +599,7 @@ fn codegen_obstacles_prints_the_obstacle_kernels() {
 #[test]
 fn codegen_follows_lbcs_trig_like_build_rs() {
     let run = |trig: &str| {
-        Command::new(env!("CARGO_BIN_EXE_lbcs"))
-            .args(["codegen", "--n", "1"])
+        command(&["codegen", "--n", "1"])
             .env("LBCS_TRIG", trig)
             .output()
             .expect("run lbcs")
@@ -824,11 +757,7 @@ fn the_readme_example_is_a_valid_scenario() {
 fn no_subcommand_simulates_the_default_builtin_into_out() {
     // paper-rp3 with the default integrator is a few thousand evaluations: fast enough here.
     let dir = temp_dir("default");
-    let output = Command::new(env!("CARGO_BIN_EXE_lbcs"))
-        .current_dir(&dir)
-        .stdin(Stdio::null())
-        .output()
-        .unwrap();
+    let output = command(&[]).current_dir(&dir).output().unwrap();
     assert_exit(&output, 0);
     assert!(stdout(&output).contains("paper-rp3"));
     assert!(stdout(&output).contains("reconstructed"));

@@ -3,23 +3,17 @@
 //! every snapshot arm, snapshot labels whose boxes overlap neither each other nor the disks, text
 //! inside the figure, fonts of at least 8 pt at 85 mm, sub-pixel curves, the outcome marked.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::Arc;
 
+use common::{command, data, lbcs, p, stderr, stdout, temp_dir};
 use resvg::usvg;
 use roxmltree::{Document, Node};
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("lbcs-figures-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 fn small() -> String {
-    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml"))
-        .unwrap()
+    std::fs::read_to_string(data("small.toml")).unwrap()
 }
 
 /// Simulates `scenario` (TOML text) into a fresh folder.
@@ -28,18 +22,14 @@ fn simulate(tag: &str, scenario: &str) -> PathBuf {
     let file = dir.join("scenario.toml");
     std::fs::write(&file, scenario).unwrap();
     let out = dir.join("out");
-    let output = Command::new(env!("CARGO_BIN_EXE_lbcs"))
-        .args(["simulate", "-q"])
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
+    let output = command(&["simulate", "-q", p(&file), "--out", p(&out)])
         .output()
         .unwrap();
     // Arrived (0) or ended short of the target (3): either way a finished run with figures.
     assert!(
         matches!(output.status.code(), Some(0 | 3)),
         "{}",
-        String::from_utf8_lossy(&output.stderr)
+        stderr(&output)
     );
     out
 }
@@ -385,13 +375,8 @@ fn figures_of_a_24_link_arm_use_a_colour_bar() {
 fn figures_of_a_stuck_run_are_paper_ready() {
     // paper-rp3 with the target at bearing 45°, distance 6.6: the obstacle traps the arm, L
     // stalls within a decade (a linear L axis) and the stall time is marked.
-    let output = Command::new(env!("CARGO_BIN_EXE_lbcs"))
-        .args(["scenarios", "--show", "paper-rp3"])
-        .output()
-        .unwrap();
-    let scenario = String::from_utf8(output.stdout)
-        .unwrap()
-        .replace("a = 3.5\nb = 3.5", "a = 4.667\nb = 4.667");
+    let output = lbcs(&["scenarios", "--show", "paper-rp3"]);
+    let scenario = stdout(&output).replace("a = 3.5\nb = 3.5", "a = 4.667\nb = 4.667");
     assert!(scenario.contains("a = 4.667"));
     let out = simulate("stuck", &scenario);
     check_folder(&out, 3, 4.0);

@@ -4,11 +4,14 @@
 //! that says whether the run finished. (Links, permissions and signals: Unix only.)
 #![cfg(unix)]
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::process::{Child, Output};
 use std::time::{Duration, Instant};
+
+use common::{assert_exit, command, data, lbcs, p, stderr, temp_dir};
 
 use sha2::{Digest, Sha256};
 
@@ -21,62 +24,12 @@ const OUTPUTS: [&str; 5] = [
     "joints.svg",
 ];
 
-fn small() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml")
-}
-
-/// A fresh, empty folder for one test.
-fn temp_dir(tag: &str) -> PathBuf {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "lbcs-out-test-{}-{tag}-{}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn command(args: &[&str]) -> Command {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_lbcs"));
-    command
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
-    command
-}
-
-fn lbcs(args: &[&str]) -> Output {
-    command(args).output().expect("run lbcs")
-}
-
 /// `lbcs simulate` of the small test scenario into `out`, with `extra` arguments.
 fn simulate(out: &Path, extra: &[&str]) -> Output {
-    let file = small();
+    let file = data("small.toml");
     let mut args = vec!["simulate", p(&file), "--out", p(out)];
     args.extend_from_slice(extra);
     lbcs(&args)
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
-
-#[track_caller]
-fn assert_exit(output: &Output, code: i32) {
-    assert_eq!(
-        output.status.code(),
-        Some(code),
-        "stdout:\n{}\nstderr:\n{}",
-        String::from_utf8_lossy(&output.stdout),
-        stderr(output)
-    );
 }
 
 /// Every entry of a folder: its name, and its bytes (a file) or its target (a link).
@@ -253,7 +206,7 @@ fn a_read_only_folder_is_reported_before_the_run() {
         return;
     }
     // A run of many minutes: only a check before it can answer within the limit.
-    let file = small();
+    let file = data("small.toml");
     let child = command(&[
         "simulate",
         p(&file),
@@ -327,7 +280,10 @@ fn assert_consistent(out: &Path, when: &str) {
 /// Sends SIGINT to `child` (with the `kill` command: no unsafe code) and waits for it.
 fn interrupt(child: Child) -> Output {
     let id = child.id().to_string();
-    let _ = Command::new("kill").args(["-INT", &id]).status().unwrap();
+    let _ = std::process::Command::new("kill")
+        .args(["-INT", &id])
+        .status()
+        .unwrap();
     wait_at_most(child, Duration::from_secs(120))
 }
 

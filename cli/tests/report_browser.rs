@@ -3,10 +3,14 @@
 //! console message, that it showed the frame asked for, that the arm moved between the two
 //! screenshots, and that `#play` advances the animation. Without Chromium the test is skipped, unless `CI=true`, where it must run.
 
+mod common;
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
+
+use common::{assert_exit, data, lbcs, p, temp_dir};
 
 use resvg::tiny_skia::Pixmap;
 
@@ -20,13 +24,6 @@ fn chromium() -> Option<PathBuf> {
         Some(PathBuf::from("/usr/bin/chromium-browser")),
     ];
     candidates.into_iter().flatten().find(|p| p.is_file())
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("lbcs-browser-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 /// How long one Chromium run may take before the test kills it and fails (a hung browser must
@@ -170,15 +167,11 @@ fn report_animates_the_arm_in_chromium() {
     };
     let dir = temp_dir("report");
     let out = dir.join("out");
-    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/small.toml");
-    let status = Command::new(env!("CARGO_BIN_EXE_lbcs"))
-        .args(["simulate", "-q"])
-        .arg(&scenario)
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(status.success());
+    let scenario = data("small.toml");
+    assert_exit(
+        &lbcs(&["simulate", "-q", p(&scenario), "--out", p(&out)]),
+        0,
+    );
     let page = out.join("report.html");
     let html = std::fs::read_to_string(&page).unwrap();
     // Self-contained: nothing to fetch (the only URLs are the SVG namespace and `#` fragments).

@@ -2,54 +2,13 @@
 //! cap, and resumption after deleted rows, a cut-off row and Ctrl-C.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod common;
+
+use std::path::Path;
+use std::process::Output;
 use std::time::{Duration, Instant};
 
-/// A fresh, empty folder for one test.
-fn temp_dir(tag: &str) -> PathBuf {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "lbcs-sweep-test-{}-{tag}-{}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn lbcs(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lbcs"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("run lbcs")
-}
-
-#[track_caller]
-fn assert_exit(output: &Output, code: i32) {
-    assert_eq!(
-        output.status.code(),
-        Some(code),
-        "stdout:\n{}\nstderr:\n{}",
-        String::from_utf8_lossy(&output.stdout),
-        String::from_utf8_lossy(&output.stderr)
-    );
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
-
-fn stdout(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
+use common::{assert_exit, command, lbcs, p, stderr, stdout, temp_dir};
 
 /// A 3 × 3 target grid of paper-rp3: (0.5, b) lies inside the base radius, so three points are
 /// invalid. Short runs (t_final 3000) keep the test quick.
@@ -397,13 +356,7 @@ fn ctrl_c_keeps_the_finished_rows_and_a_rerun_completes_the_sweep() {
         "--axis",
         "target.b=4:8:20",
     ];
-    let child = Command::new(env!("CARGO_BIN_EXE_lbcs"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = command(&args).spawn().unwrap();
     let csv = out.join("sweep.csv");
     let started = Instant::now();
     while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 4 {
@@ -413,7 +366,7 @@ fn ctrl_c_keeps_the_finished_rows_and_a_rerun_completes_the_sweep() {
         );
         std::thread::sleep(Duration::from_millis(5));
     }
-    let status = Command::new("kill")
+    let status = std::process::Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
         .unwrap();
