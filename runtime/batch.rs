@@ -241,12 +241,9 @@ impl<const N: usize> ControlBatch<'_, N> {
 
         let mut d_r = [Lanes::default(); N];
         let obstacles = |pose: &Pose<Lanes>| {
-            Ok::<_, Infallible>(obstacle_sum(
-                pose,
-                model.obstacles,
-                model.coverage,
-                &mut inside,
-            ))
+            Ok::<_, Infallible>(kernels::with_coverage(model.coverage, |coverage| {
+                obstacle_sum(pose, model.obstacles, coverage, &mut inside)
+            }))
         };
         let gradient = kernels::dispatch_value_gradient(
             theta,

@@ -226,14 +226,16 @@ pub fn obstacle_sum(
     obstacles: &[Obstacle<f64>],
     coverage: Coverage,
 ) -> Result<ObstacleSum, DomainError> {
-    let mut sum = ObstacleSum::default();
-    sum_while_clear(
-        obstacles,
-        |o| obstacle_term(coverage, pose, o),
-        |term| term.clearance,
-        |term| sum = sum.plus(&term),
-    )?;
-    Ok(sum)
+    with_coverage(coverage, |coverage| {
+        let mut sum = ObstacleSum::default();
+        sum_while_clear(
+            obstacles,
+            |o| obstacle_term(coverage, pose, o),
+            |term| term.clearance,
+            |term| sum = sum.plus(&term),
+        )?;
+        Ok(sum)
+    })
 }
 
 /// [`obstacle_sum`] with a given obstacle kernel (one coverage mode's, or a test's mutant).
@@ -261,14 +263,27 @@ pub fn obstacle_value_sum(
     obstacles: &[Obstacle<f64>],
     coverage: Coverage,
 ) -> Result<f64, DomainError> {
-    let mut sum = 0.0;
-    sum_while_clear(
-        obstacles,
-        |o| obstacle_value(coverage, pose, o),
-        |term| term.clearance,
-        |term| sum += term.value,
-    )?;
-    Ok(sum)
+    with_coverage(coverage, |coverage| {
+        let mut sum = 0.0;
+        sum_while_clear(
+            obstacles,
+            |o| obstacle_value(coverage, pose, o),
+            |term| term.clearance,
+            |term| sum += term.value,
+        )?;
+        Ok(sum)
+    })
+}
+
+/// `f(coverage)`, with `coverage` a constant in each of two copies of `f`: the generated
+/// dispatchers (`obstacle_term`, `obstacle_value`) inside `f` then fold to one kernel, and an
+/// obstacle loop in `f` holds no branch on the mode (LLVM was measured not to hoist it itself).
+#[inline(always)]
+pub(crate) fn with_coverage<R>(coverage: Coverage, f: impl FnOnce(Coverage) -> R) -> R {
+    match coverage {
+        Coverage::Prismatic => f(Coverage::Prismatic),
+        Coverage::WholeArm => f(Coverage::WholeArm),
+    }
 }
 
 /// Adds up one term per obstacle, or stops at the first obstacle that the arm touches
