@@ -11,7 +11,7 @@ use crate::domain::{Model, check_links, check_obstacles};
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::model::Scalar;
 use crate::reference;
-use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose, Scenario, ScenarioError};
+use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose, ScenarioError};
 
 /// The scalar outputs of one controller evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -159,12 +159,6 @@ fn check_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<(), ScenarioEr
 /// Parameters with `n` known at run time.
 type DynParameters = Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>;
 
-/// Validates the whole scenario and splits it into the kernels' parameter layout.
-fn parameters(scenario: &Scenario) -> Result<DynParameters, ScenarioError> {
-    scenario.validate()?;
-    Ok(scenario.controller()?.parameters)
-}
-
 /// The controller for an arm of `N` links, fixed at compile time.
 ///
 /// ```
@@ -182,11 +176,6 @@ pub struct Controller<const N: usize> {
 }
 
 impl<const N: usize> Controller<N> {
-    /// Validates the scenario and builds its controller; the scenario must have `N` links.
-    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
-        Self::from_dyn(parameters(scenario)?)
-    }
-
     /// A controller for the model's parameters and the gains `μ`, `φ_k`, without the checks that
     /// need a whole scenario (reachability, the start pose). Every number is still checked, and
     /// the model must have `N` links.
@@ -283,13 +272,6 @@ pub struct DynController {
 }
 
 impl DynController {
-    /// Validates the scenario and builds its controller.
-    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
-        Ok(DynController {
-            parameters: parameters(scenario)?,
-        })
-    }
-
     /// A controller for the model's parameters and the gains `μ`, `φ_k`, without the checks that
     /// need a whole scenario (reachability, the start pose). Every number is still checked.
     pub fn from_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<Self, ScenarioError> {

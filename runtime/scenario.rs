@@ -1,7 +1,10 @@
 //! A scenario: the arm, its gains, the target, the obstacles and the initial state, with validation.
 
-use crate::validation::{diagnose_overflow, model_errors, require_finite};
-use crate::{Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, ScenarioError};
+use crate::validation::{model_errors, require_finite};
+use crate::{
+    Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose,
+    ScenarioError,
+};
 
 /// The arm: a revolute base link of length `l` and `n` prismatic links.
 #[derive(Clone, Debug, PartialEq)]
@@ -374,7 +377,7 @@ impl Scenario {
 
     /// The start must be inside the domain: every covered segment clear of every obstacle.
     fn check_start(&self, errors: &mut Vec<ScenarioError>) {
-        let pose = crate::Pose::new(self.initial.theta, self.arm.base, &self.initial.r);
+        let pose = Pose::new(self.initial.theta, self.arm.base, &self.initial.r);
         for (i, obstacle) in self.obstacles.iter().enumerate() {
             let clearance = lbcs_model::obstacle_clearance(&pose, obstacle, self.coverage);
             if !(clearance > 0.0) {
@@ -451,6 +454,89 @@ impl Scenario {
             ("upsilon", &self.gains.upsilon),
             ("phi", &self.gains.phi),
         ]
+    }
+}
+
+/// The controllers of a scenario. (Here rather than beside the controllers: a scenario builds
+/// on the controllers, which know nothing of scenarios.)
+impl<const N: usize> Controller<N> {
+    /// Validates the scenario and builds its controller; the scenario must have `N` links.
+    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
+        scenario.validate()?;
+        let (links, globals) = scenario.model_parts();
+        let model = scenario.model(&links, &globals);
+        Controller::from_model(&model, scenario.gains.mu, &scenario.gains.phi)
+    }
+}
+
+impl DynController {
+    /// Validates the scenario and builds its controller.
+    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
+        scenario.validate()?;
+        scenario.controller()
+    }
+}
+
+/// Names the gain that makes `L`, its gradient or the control law overflow at the initial state
+/// of `scenario` (whose numbers are valid and whose start is inside the domain).
+///
+/// `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)`: if `L` itself overflows, the culprit is the
+/// largest term of the bracket; if only the gradient or `μ (∂L/∂θ)²`, `φ_k (∂L/∂r_k)²` do, it is
+/// the larger of the bracket's largest gain and the largest velocity gain.
+fn diagnose_overflow(scenario: &Scenario) -> ScenarioError {
+    let (gains, initial) = (&scenario.gains, &scenario.initial);
+    let pose = Pose::new(initial.theta, scenario.arm.base, &initial.r);
+    let mut terms = vec![("gains.alpha".to_string(), gains.alpha, gains.alpha)];
+    for (k, (&r, &r_max)) in initial.r.iter().zip(&scenario.arm.r_max).enumerate() {
+        terms.push((
+            format!("gains.gamma[{k}]"),
+            gains.gamma[k],
+            gains.gamma[k] / (r_max - r),
+        ));
+        terms.push((
+            format!("gains.upsilon[{k}]"),
+            gains.upsilon[k],
+            gains.upsilon[k] / r,
+        ));
+    }
+    for (i, o) in scenario.obstacles.iter().enumerate() {
+        let w = lbcs_model::obstacle_clearance(&pose, o, scenario.coverage);
+        terms.push((format!("obstacles[{i}].beta"), o.beta, o.beta / w));
+    }
+    let bracket: f64 = terms.iter().map(|t| t.2).sum();
+    let (x, y) = pose.end_effector();
+    let h = 0.5 * ((x - scenario.target.a).powi(2) + (y - scenario.target.b).powi(2));
+    let term = terms
+        .iter()
+        .max_by(|a, b| a.2.abs().total_cmp(&b.2.abs()))
+        .cloned()
+        .unwrap_or_default();
+    if !(h * bracket).is_finite() {
+        return ScenarioError::Overflow {
+            field: term.0,
+            value: term.1,
+            quantity: "L = H·(α + Σ γ/Q + Σ Υ/S + Σ β/W)",
+        };
+    }
+    let velocity = std::iter::once(("gains.mu".to_string(), gains.mu))
+        .chain(
+            gains
+                .phi
+                .iter()
+                .enumerate()
+                .map(|(k, &p)| (format!("gains.phi[{k}]"), p)),
+        )
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or_default();
+    let (field, value) = if velocity.1 >= term.2 {
+        velocity
+    } else {
+        (term.0, term.1)
+    };
+    ScenarioError::Overflow {
+        field,
+        value,
+        quantity: "the gradient of L or the control law (ω, v, L̇)",
     }
 }
 

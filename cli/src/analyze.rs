@@ -7,8 +7,8 @@ use lbcs::DynController;
 use lbcs::analysis::{self, Class, Tolerances, Verdict};
 use serde::Serialize;
 
-use crate::SimulationOverrides;
 use crate::error::{CliError, Result};
+use crate::simulate::SimulationOverrides;
 use crate::source::Loaded;
 
 /// Where the refinement starts.

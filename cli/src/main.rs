@@ -18,7 +18,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::simulate::IntegratorArg;
+use crate::simulate::SimulationOverrides;
 
 /// Lyapunov-based control of an RPⁿ robot arm: simulate, evaluate, validate, generate.
 #[derive(Debug, Parser)]
@@ -106,41 +106,6 @@ struct SimulateArgs {
     escape: usize,
     #[command(flatten)]
     overrides: SimulationOverrides,
-}
-
-/// Command-line overrides of the scenario file's `[simulation]` table.
-#[derive(Debug, Default, Args)]
-pub struct SimulationOverrides {
-    /// The integrator.
-    #[arg(long, value_enum)]
-    pub integrator: Option<IntegratorArg>,
-    /// RK4's fixed step (implies --integrator rk4 unless given).
-    #[arg(long)]
-    pub step: Option<f64>,
-    /// Dormand–Prince relative tolerance.
-    #[arg(long)]
-    pub rtol: Option<f64>,
-    /// Dormand–Prince absolute tolerance.
-    #[arg(long)]
-    pub atol: Option<f64>,
-    /// Dormand–Prince largest step.
-    #[arg(long)]
-    pub max_step: Option<f64>,
-    /// The model time at which the run stops.
-    #[arg(long)]
-    pub t_final: Option<f64>,
-    /// The most integrator steps.
-    #[arg(long)]
-    pub max_steps: Option<u64>,
-    /// Model time between recorded samples (0: every step).
-    #[arg(long)]
-    pub record_every: Option<f64>,
-    /// Keep integrating after arrival, up to t_final.
-    #[arg(long)]
-    pub continue_after_arrival: bool,
-    /// The most bytes the recorded trajectory may take (default 2 GiB; estimated before the run).
-    #[arg(long, value_name = "BYTES")]
-    pub memory_limit: Option<u64>,
 }
 
 #[derive(Debug, Args)]

@@ -6,9 +6,9 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use crate::error::{CliError, Result};
+use crate::figures;
 use crate::output_dir::OutputDir;
 use crate::source::Loaded;
-use crate::{SimulationOverrides, figures};
 use lbcs::file::{IntegratorName, SimulationFile};
 use lbcs::simulation::{Attempt, Integrator, OutcomeClass, Run, Settings};
 
@@ -30,6 +30,41 @@ pub struct Options {
     pub escape: usize,
     /// Overrides of the file's `[simulation]`.
     pub overrides: SimulationOverrides,
+}
+
+/// Command-line overrides of the scenario file's `[simulation]` table.
+#[derive(Debug, Default, clap::Args)]
+pub struct SimulationOverrides {
+    /// The integrator.
+    #[arg(long, value_enum)]
+    pub integrator: Option<IntegratorArg>,
+    /// RK4's fixed step (implies --integrator rk4 unless given).
+    #[arg(long)]
+    pub step: Option<f64>,
+    /// Dormand–Prince relative tolerance.
+    #[arg(long)]
+    pub rtol: Option<f64>,
+    /// Dormand–Prince absolute tolerance.
+    #[arg(long)]
+    pub atol: Option<f64>,
+    /// Dormand–Prince largest step.
+    #[arg(long)]
+    pub max_step: Option<f64>,
+    /// The model time at which the run stops.
+    #[arg(long)]
+    pub t_final: Option<f64>,
+    /// The most integrator steps.
+    #[arg(long)]
+    pub max_steps: Option<u64>,
+    /// Model time between recorded samples (0: every step).
+    #[arg(long)]
+    pub record_every: Option<f64>,
+    /// Keep integrating after arrival, up to t_final.
+    #[arg(long)]
+    pub continue_after_arrival: bool,
+    /// The most bytes the recorded trajectory may take (default 2 GiB; estimated before the run).
+    #[arg(long, value_name = "BYTES")]
+    pub memory_limit: Option<u64>,
 }
 
 /// `--integrator`: the file's integrator names, with `dp` for short.

@@ -9,8 +9,8 @@ use lbcs::sweep::{Axis, DEFAULT_SEED, Sampling, Sweep, Values};
 use serde::{Deserialize, Serialize};
 
 use super::SweepArgs;
-use crate::SimulationOverrides;
 use crate::error::{CliError, Result};
+use crate::simulate::SimulationOverrides;
 use crate::source::{self, Loaded};
 
 /// A sweep file. The command-line form is turned into one too, so that `summary.json` records

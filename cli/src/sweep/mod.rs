@@ -16,10 +16,10 @@ use std::time::Instant;
 use clap::Args;
 use lbcs::sweep::{MAX_POINTS, RunOptions, Sampling, Sweep};
 
-use crate::SimulationOverrides;
 use crate::error::{CliError, Result};
 use crate::figures;
 use crate::output_dir::{MARKER, OutputDir};
+use crate::simulate::SimulationOverrides;
 use definition::Resolved;
 use table::{Appender, Row};
 
