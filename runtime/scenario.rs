@@ -415,6 +415,9 @@ impl Scenario {
         } else if distance - target.radius <= base || distance + target.radius >= max {
             warnings.push(ScenarioWarning::TargetDiskPartlyUnreachable { min: base, max });
         }
+        // The line of sight from the base to the target is the covered segment of a whole arm
+        // pointed at the target and reaching it: the model's clearance says whether it cuts a disk.
+        let sight = Pose::new(target.b.atan2(target.a), distance, &[]);
         for (i, obstacle) in self.obstacles.iter().enumerate() {
             let centre_distance = obstacle.ox.hypot(obstacle.oy);
             if centre_distance <= obstacle.ro {
@@ -425,9 +428,7 @@ impl Scenario {
             if (target.a - obstacle.ox).hypot(target.b - obstacle.oy) <= obstacle.ro {
                 warnings.push(ScenarioWarning::TargetInsideObstacle { obstacle: i });
             }
-            if segment_distance((0.0, 0.0), (target.a, target.b), (obstacle.ox, obstacle.oy))
-                <= obstacle.ro
-            {
+            if lbcs_model::obstacle_clearance(&sight, obstacle, Coverage::WholeArm) <= 0.0 {
                 warnings.push(ScenarioWarning::LineOfSight { obstacle: i });
             }
         }
@@ -538,16 +539,4 @@ fn diagnose_overflow(scenario: &Scenario) -> ScenarioError {
         value,
         quantity: "the gradient of L or the control law (ω, v, L̇)",
     }
-}
-
-/// Distance from point `p` to the segment from `a` to `b`.
-fn segment_distance(a: (f64, f64), b: (f64, f64), p: (f64, f64)) -> f64 {
-    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-    let length_squared = dx * dx + dy * dy;
-    let t = if length_squared > 0.0 {
-        (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / length_squared).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (a.0 + t * dx - p.0).hypot(a.1 + t * dy - p.1)
 }
