@@ -235,6 +235,7 @@ pub fn linear_rates(controller: &DynController, hessian: &DMatrix<f64>) -> DVect
 
 /// The verdict on a state along a closed-loop trajectory (see [`verdict`]).
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Verdict {
     /// The critical point that Newton finds from the state.
     pub critical: CriticalPoint,

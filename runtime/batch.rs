@@ -10,11 +10,12 @@
 use core::convert::Infallible;
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
+use crate::Pose;
 use crate::controller::velocities;
 use crate::kernels::{self, ObstacleSum, Real};
 use crate::trig::{self, POLYNOMIAL_RANGE};
 use crate::{Control, ControlScalars, Controller, Coverage, DomainError, Globals, Link, Obstacle};
-use crate::{Pose, model::Scalar};
+use lbcs_model::Scalar;
 
 /// States per [`Lanes`]: as many `f64` as one vector register holds, 4 with AVX, else 2 (SSE2, the
 /// x86-64 baseline). Wider lanes than registers spill: measured 4 lanes on SSE2 at n = 16 made
@@ -188,6 +189,7 @@ impl<const N: usize> Controller<N> {
     /// }
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
+    #[must_use = "the iterator is lazy: it evaluates the states as it is consumed"]
     pub fn control_batch<'a>(&'a self, states: &'a [(f64, [f64; N])]) -> ControlBatch<'a, N> {
         let model = self.model();
         let splat = Lanes::splat;

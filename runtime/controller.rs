@@ -9,9 +9,9 @@ use num_dual::Dual64;
 
 use crate::domain::{Model, check_links, check_obstacles};
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
-use crate::model::Scalar;
 use crate::reference;
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose, ScenarioError};
+use lbcs_model::Scalar;
 
 /// The scalar outputs of one controller evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -203,16 +203,19 @@ impl<const N: usize> Controller<N> {
     }
 
     /// The parameters of `L`.
+    #[must_use]
     pub fn model(&self) -> Model<'_> {
         self.parameters.model()
     }
 
     /// `μ`.
+    #[must_use]
     pub fn mu(&self) -> f64 {
         self.parameters.mu
     }
 
     /// `φ_k`.
+    #[must_use]
     pub fn phi(&self) -> &[f64; N] {
         &self.parameters.phi
     }
@@ -291,26 +294,31 @@ impl DynController {
     }
 
     /// The number of prismatic links, `n`.
+    #[must_use]
     pub fn links(&self) -> usize {
         self.parameters.links.len()
     }
 
     /// The parameters of `L`.
+    #[must_use]
     pub fn model(&self) -> Model<'_> {
         self.parameters.model()
     }
 
     /// `μ`.
+    #[must_use]
     pub fn mu(&self) -> f64 {
         self.parameters.mu
     }
 
     /// `φ_k`.
+    #[must_use]
     pub fn phi(&self) -> &[f64] {
         &self.parameters.phi
     }
 
     /// A reusable output buffer for [`control_into`](Self::control_into).
+    #[must_use]
     pub fn output(&self) -> DynControl {
         let n = self.links();
         DynControl {

@@ -107,7 +107,7 @@ pub fn distance_to(target: &Target, base: f64, theta: f64, r: &[f64]) -> f64 {
     (x - target.a).hypot(y - target.b)
 }
 
-/// Where the covered segment's closest point to an obstacle lies: the model's `λ_i = clamp(Ω_i, 0, 1)` ([`crate::model`]).
+/// Where the covered segment's closest point to an obstacle lies: the model's `λ_i = clamp(Ω_i, 0, 1)` ([`lbcs_model`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Regime {
     /// `0 < Ω_i < 1`: inside the covered segment.

@@ -34,6 +34,7 @@ pub struct SecondOrder<const N: usize> {
 
 impl<const N: usize> SecondOrder<N> {
     /// The gradient `(∂L/∂θ, ∂L/∂r_1, …)` as one vector (allocates).
+    #[must_use]
     pub fn gradient(&self) -> DVector<f64> {
         DVector::from_iterator(
             N + 1,
@@ -42,6 +43,7 @@ impl<const N: usize> SecondOrder<N> {
     }
 
     /// The symmetric `(n + 1) × (n + 1)` Hessian in the coordinates `(θ, r_1, …)` (allocates).
+    #[must_use]
     pub fn hessian(&self) -> DMatrix<f64> {
         DMatrix::from_fn(N + 1, N + 1, |i, j| match (i, j) {
             (0, 0) => self.theta_theta,
@@ -51,6 +53,7 @@ impl<const N: usize> SecondOrder<N> {
     }
 
     /// The same, with `n` known at run time.
+    #[must_use]
     pub fn to_dyn(&self) -> DynSecondOrder {
         DynSecondOrder {
             value: self.value,

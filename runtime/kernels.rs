@@ -22,7 +22,7 @@
 //! [`Lanes`](crate::batch::Lanes) for several at once ([`crate::batch`]). Literals print as
 //! `S::constant(…)`, the clamp as `clamp_between`, its active side as `le_indicator`.
 
-pub use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, Scalar};
+use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, Scalar};
 
 use crate::DomainError;
 use crate::domain::check_clearance;

@@ -3,8 +3,9 @@
 //! A planar arm with a revolute base joint and `n` prismatic links must bring its end effector
 //! `(x, y) = (cos θ, sin θ)(l + Σ r_k)` into a target disk, avoid disk obstacles and keep every
 //! link inside `0 < r_k < r_k,max`. The Lyapunov function
-//! `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)` (defined in [`model`], the `lbcs-model` crate)
-//! gives the controllers `ω = −μ ∂L/∂θ` and `v_k = −φ_k ∂L/∂r_k`.
+//! `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)` (defined in the `lbcs-model` crate, re-exported
+//! under its own name as [`lbcs_model`]) gives the controllers `ω = −μ ∂L/∂θ` and
+//! `v_k = −φ_k ∂L/∂r_k`.
 //!
 //! ```
 //! use lbcs::{builtin, Controller, DomainError};
@@ -27,7 +28,7 @@
 //! }
 //! ```
 //!
-//! * The model is defined once, in [`model`], generically.
+//! * The model is defined once, in [`lbcs_model`], generically.
 //! * `build.rs` traces it with `lbcs-codegen` and emits closed-form, unrolled `∂L/∂θ, ∂L/∂r_k`
 //!   kernels for each `n ≤ N_MAX` ([`kernels`], generic over `f64`, `f32` and batch lanes); above
 //!   that a num-dual [`reference`](mod@reference) takes over.
@@ -75,7 +76,7 @@ pub use domain::Model;
 pub use error::{DomainError, ScenarioError};
 pub use hessian::{DynSecondOrder, SecondOrder};
 pub use kernels::N_MAX;
-pub use lbcs_model::{self as model, Coverage, Globals, Link, Obstacle, Pose};
+pub use lbcs_model::{self, Coverage, Globals, Link, Obstacle, Pose};
 pub use scenario::{Arm, Gains, JointState, Report, Scenario, ScenarioWarning, Target};
 
 /// The README's examples, compiled and run as doctests so that they stay true.

@@ -204,6 +204,7 @@ impl ScenarioWarning {
 /// The outcome of [`Scenario::check`]: every error and every warning.
 #[derive(Clone, Debug, Default, PartialEq)]
 #[must_use]
+#[non_exhaustive]
 pub struct Report {
     /// Problems that make the scenario invalid.
     pub errors: Vec<ScenarioError>,
@@ -213,6 +214,7 @@ pub struct Report {
 
 impl Scenario {
     /// The number of prismatic links, `n`.
+    #[must_use]
     pub fn links(&self) -> usize {
         self.arm.r_max.len()
     }
@@ -244,6 +246,7 @@ impl Scenario {
     /// assert!(matches!(report.warnings[0], ScenarioWarning::TargetUnreachable { .. }));
     /// assert_eq!(report.warnings[0].field(), "target");
     /// ```
+    #[must_use = "check only reports the problems; `validate` returns the first as an error"]
     pub fn check(&self) -> Report {
         let mut report = Report::default();
         self.check_numbers(&mut report.errors);
@@ -258,6 +261,7 @@ impl Scenario {
     }
 
     /// The scenario with `target` as its target and no waypoints: one leg of a route.
+    #[must_use]
     pub fn leg(&self, target: Target) -> Scenario {
         Scenario {
             target,

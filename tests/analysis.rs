@@ -4,7 +4,7 @@
 use approx::assert_abs_diff_eq;
 use lbcs::analysis::{self, Class, Tolerances};
 use lbcs::simulation::{Outcome, Settings, simulate};
-use lbcs::{DynController, Scenario, Target, builtin, model};
+use lbcs::{DynController, Scenario, Target, builtin};
 use nalgebra::{DMatrix, DVector};
 use num_dual::HyperDual64;
 
@@ -33,7 +33,7 @@ fn model_derivatives(scenario: &Scenario, z: &[f64]) -> (DVector<f64>, DMatrix<f
         let mut w: Vec<HyperDual64> = z.iter().copied().map(h).collect();
         w[i].eps1 = 1.0;
         w[j].eps2 = 1.0;
-        model::lyapunov(w[0], &w[1..], &links, &globals, &obstacles, m.coverage)
+        lbcs_model::lyapunov(w[0], &w[1..], &links, &globals, &obstacles, m.coverage)
     };
     let gradient = DVector::from_fn(z.len(), |i, _| at(i, i).eps1);
     let hessian = DMatrix::from_fn(z.len(), z.len(), |i, j| at(i, j).eps1eps2);

@@ -19,8 +19,9 @@
 //! `∂(γ/Q)/∂r = (γ/Q)/Q`); a term's relative error is that of `L` plus the same again for the
 //! extra factor, so `|∂L₃₂ − ∂L₆₄| ≤ 2·value_bound/m` ([`gradient_bound`]).
 
-use lbcs::kernels::{self, Globals, Link, Obstacle, ObstacleSum, Pose};
+use lbcs::kernels::{self, ObstacleSum};
 use lbcs::trig::{POLYNOMIAL_RANGE, sin_cos_f32};
+use lbcs::{Globals, Link, Obstacle, Pose};
 use proptest::prelude::*;
 
 const U: f64 = 1.0 / 16_777_216.0; // 2⁻²⁴

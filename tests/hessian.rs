@@ -26,7 +26,7 @@ use std::f64::consts::PI;
 use approx::{abs_diff_eq, relative_eq};
 use lbcs::kernels::{self, HESSIAN_N_MAX, obstacle_hessian_sum};
 use lbcs::{
-    Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose, model,
+    Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose,
 };
 use nalgebra::{DMatrix, SymmetricEigen};
 use num_dual::HyperDual64;
@@ -234,7 +234,7 @@ fn num_dual_hessian(case: &Case) -> DMatrix<f64> {
             .collect();
         z[i].eps1 = 1.0;
         z[j].eps2 = 1.0;
-        model::lyapunov(z[0], &z[1..], &links, &globals, &obstacles, case.coverage).eps1eps2
+        lbcs_model::lyapunov(z[0], &z[1..], &links, &globals, &obstacles, case.coverage).eps1eps2
     })
 }
 
@@ -459,7 +459,7 @@ fn the_strategy_covers_every_regime() {
         near |= case.near_barrier;
         let pose = Pose::new(case.theta, case.globals.base, &case.r);
         for o in &case.obstacles {
-            let omega = model::closest_point_parameter(&pose, o, case.coverage);
+            let omega = lbcs_model::closest_point_parameter(&pose, o, case.coverage);
             seen[if omega < 0.0 {
                 1
             } else if omega > 1.0 {

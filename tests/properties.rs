@@ -37,7 +37,7 @@ use std::f64::consts::PI;
 
 use lbcs::kernels::{self, obstacle_sum, obstacle_sum_with};
 use lbcs::{
-    Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose, model,
+    Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose,
     reference,
 };
 use proptest::prelude::*;
@@ -399,7 +399,7 @@ impl Case {
             })?;
         let pose = self.pose(self.theta, &self.r);
         for (i, (o, &regime)) in self.obstacles.iter().zip(&self.regimes).enumerate() {
-            let omega = model::closest_point_parameter(&pose, o, self.coverage);
+            let omega = lbcs_model::closest_point_parameter(&pose, o, self.coverage);
             let got = if omega < 0.0 {
                 Regime::Clamp0
             } else if omega > 1.0 {
@@ -499,7 +499,7 @@ fn noise(case: &Case) -> Noise {
         let (x, y) = pose.end_effector();
         let reach = pose.reach();
         let g = &case.globals;
-        let h = model::attraction(&pose, g);
+        let h = lbcs_model::attraction(&pose, g);
         // |∇H| ≤ |e|·max(ρ, 1) (∂H/∂θ = ρ e·u⊥, ∂H/∂R = e·u, e = end effector − target).
         let grad_h = (x - g.a).hypot(y - g.b) * reach.max(1.0);
         for o in &case.obstacles {
@@ -783,7 +783,7 @@ fn check_growth(case: &Case, barrier: Barrier) -> Result<(), TestCaseError> {
             Barrier::Obstacle(i) => {
                 // Move the centre towards the closest point, a quarter of the clearance left.
                 let pose = case.pose(case.theta, &case.r);
-                let (cx, cy) = model::closest_point(&pose, &case.obstacles[i], case.coverage);
+                let (cx, cy) = lbcs_model::closest_point(&pose, &case.obstacles[i], case.coverage);
                 let o = &mut case.obstacles[i];
                 let (dx, dy) = (o.ox - cx, o.oy - cy);
                 let d = dx.hypot(dy);
@@ -1240,7 +1240,7 @@ fn assert_caught(
 fn hand_mutant(case: &Case, drop: Barrier) -> Result<Eval, DomainError> {
     let mut g = call_kernel!(kernels::value_gradient_3, case)?;
     let pose = case.pose(case.theta, &case.r);
-    let h = model::attraction(&pose, &case.globals);
+    let h = lbcs_model::attraction(&pose, &case.globals);
     match drop {
         // Drop H·∂(Σ β/W)/∂R from every ∂L/∂r_k.
         Barrier::Obstacle(_) => {

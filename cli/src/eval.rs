@@ -195,9 +195,10 @@ fn evaluate<'a>(
         .obstacles
         .iter()
         .map(|obstacle| {
-            let omega = lbcs::model::closest_point_parameter(&pose, obstacle, scenario.coverage);
+            let omega =
+                lbcs::lbcs_model::closest_point_parameter(&pose, obstacle, scenario.coverage);
             ObstacleEvaluation {
-                w: lbcs::model::obstacle_clearance(&pose, obstacle, scenario.coverage),
+                w: lbcs::lbcs_model::obstacle_clearance(&pose, obstacle, scenario.coverage),
                 clearance: arm_clearance(&pose, obstacle, r).0,
                 omega,
                 lambda: omega.clamp(0.0, 1.0),

@@ -17,6 +17,7 @@ pub const ESCAPE_MARGIN: f64 = 0.1;
 /// One attempt of [`escape`]: the waypoint it added (none for the first run) and its run, whose
 /// times start at `start_time` of the whole escape.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Attempt {
     /// The intermediate target placed before this attempt.
     pub waypoint: Option<Target>,

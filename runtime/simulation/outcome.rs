@@ -93,6 +93,7 @@ pub enum Outcome {
 /// Why a run counts as stalled.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum StallReason {
     /// `|∇L| ≤ converged_gradient` outside the target disk.
     GradientVanished,
@@ -247,6 +248,7 @@ impl fmt::Display for OutcomeClass {
 /// The cost and the health of a run.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct Stats {
     /// Controller (gradient) evaluations by the integrator, rejected steps included.
     pub gradient_evaluations: u64,
@@ -323,6 +325,7 @@ impl fmt::Display for Collision {
 /// The physical arm's closest approach to one obstacle over the whole run.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct ClosestApproach {
     /// The smallest clearance (signed distance from the arm to the obstacle's edge; negative is a
     /// penetration), over the accepted states and the interpolant between them.

@@ -34,6 +34,7 @@ pub struct Axis {
 
 /// Why an axis, or the sweep as a whole, cannot be run. Every variant names the field.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SweepError {
     /// A field path is not one of the scenario schema's, or its index is out of range.
     #[error(transparent)]

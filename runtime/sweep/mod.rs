@@ -64,6 +64,7 @@ pub struct Sweep {
 
 /// Why a point could not be simulated.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum PointError {
     /// The point is not a valid scenario.
     #[error(transparent)]
@@ -75,6 +76,7 @@ pub enum PointError {
 
 /// One evaluated point.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct PointResult {
     /// The point's index, `0..sweep.len()`.
     pub index: usize,
@@ -261,6 +263,7 @@ impl Sweep {
 /// point has finished, or after a cancellation once the runs in progress have finished.
 /// Dropping it stops the sweep and waits for those runs.
 #[derive(Debug)]
+#[non_exhaustive]
 pub struct Results {
     receiver: Option<mpsc::Receiver<PointResult>>,
     worker: Option<JoinHandle<()>>,

@@ -7,6 +7,7 @@ use crate::Scenario;
 
 /// Why a field path cannot be used. Every variant names the path as written.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
 pub enum PathError {
     /// The path does not name a number of the scenario schema.
     #[error("`{path}` is not a field of the scenario: {reason}")]
