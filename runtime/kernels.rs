@@ -22,6 +22,11 @@
 //! [`Lanes`](crate::batch::Lanes) for several at once ([`crate::batch`]). Literals print as
 //! `S::constant(…)`, the clamp as `clamp_between`, its active side as `le_indicator`.
 
+#![allow(
+    clippy::too_many_lines,
+    reason = "the generated kernels and dispatchers are unrolled, straight-line code"
+)]
+
 use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, Scalar};
 
 use crate::DomainError;

@@ -47,6 +47,7 @@
 //! * [`sweep`] runs a scenario over a grid or random sample of its parameters, in parallel.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+#![warn(clippy::too_many_lines)]
 #![allow(
     clippy::neg_cmp_op_on_partial_ord,
     reason = "`!(x > 0.0)` is the domain test that also rejects NaN"

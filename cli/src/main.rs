@@ -1,6 +1,7 @@
 //! `lbcs`: simulate scenarios of the Lyapunov-based RPⁿ arm controller, evaluate the controller at
 //! a state, validate scenario files and print the build-time generated kernels.
 #![forbid(unsafe_code)]
+#![warn(clippy::too_many_lines)]
 
 mod analyze;
 mod commands;
