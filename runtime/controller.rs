@@ -8,27 +8,13 @@
 #[cfg(feature = "std")]
 use num_dual::Dual64;
 
+use crate::domain::{Model, check_links};
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
-use crate::model::Scalar;
 use crate::parameters::{self, DefaultObstacles, ObstacleStorage, ParameterError, Precision};
-use crate::reference::check_links;
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose};
 #[cfg(feature = "std")]
-use crate::{Scenario, ScenarioError, reference};
-
-/// The parameters of `L`, borrowed: what every evaluation of the model needs besides the state.
-/// A model is given in `f64` (the default `S`); an `f32` controller keeps its own rounded copy.
-#[derive(Clone, Copy, Debug)]
-pub struct Model<'a, S = f64> {
-    /// Per-link limits and barrier gains.
-    pub links: &'a [Link<S>],
-    /// Base link, `α` and the target centre.
-    pub globals: &'a Globals<S>,
-    /// The obstacles.
-    pub obstacles: &'a [Obstacle<S>],
-    /// Which part of the arm the obstacle terms protect.
-    pub coverage: Coverage,
-}
+use crate::{ScenarioError, domain::check_obstacles, reference};
+use lbcs_model::Scalar;
 
 /// The scalar outputs of one controller evaluation, in the controller's precision `S`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -102,7 +88,7 @@ pub(crate) fn reference_value_gradient(
     seeds: &mut [Dual64],
 ) -> Result<(f64, f64), DomainError> {
     let pose = Pose::new(theta, model.globals.base, r);
-    reference::check_obstacles(&pose, model.obstacles, model.coverage)?;
+    check_obstacles(&pose, model.obstacles, model.coverage)?;
     Ok(reference::value_gradient_in_domain(
         model, theta, r, dual_links, seeds, d_r,
     ))
@@ -213,13 +199,6 @@ fn check_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<(), ScenarioEr
 #[cfg(feature = "std")]
 type DynParameters = Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>;
 
-/// Validates the whole scenario and splits it into the kernels' parameter layout.
-#[cfg(feature = "std")]
-fn parameters(scenario: &Scenario) -> Result<DynParameters, ScenarioError> {
-    scenario.validate()?;
-    Ok(scenario.controller()?.parameters)
-}
-
 /// The controller for an arm of `N` links, fixed at compile time, computing in `S` (`f64` by
 /// default, or `f32`) and keeping its obstacles in `O` (a `Vec` by default with `std`, or an
 /// array `[Obstacle<S>; Q]` without a heap; see [`ObstacleStorage`]).
@@ -287,16 +266,19 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     }
 
     /// The parameters of `L`, in `S`.
+    #[must_use]
     pub fn model(&self) -> Model<'_, S> {
         self.parameters.model()
     }
 
     /// `μ`.
+    #[must_use]
     pub fn mu(&self) -> S {
         self.parameters.mu
     }
 
     /// `φ_k`.
+    #[must_use]
     pub fn phi(&self) -> &[S; N] {
         &self.parameters.phi
     }
@@ -322,12 +304,6 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
 
 #[cfg(feature = "std")]
 impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
-    /// Validates the scenario and builds its controller; the scenario must have `N` links.
-    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
-        let p = parameters(scenario)?;
-        Ok(Self::from_parameters(&p.model(), p.mu, &p.phi)?)
-    }
-
     /// A controller for the model's parameters and the gains `μ`, `φ_k`, without the checks that
     /// need a whole scenario (reachability, the start pose). Every number is still checked (in
     /// f64 by the scenario validator, then in `S`), and the model must have `N` links.
@@ -375,13 +351,6 @@ pub struct DynController {
 
 #[cfg(feature = "std")]
 impl DynController {
-    /// Validates the scenario and builds its controller.
-    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
-        Ok(DynController {
-            parameters: parameters(scenario)?,
-        })
-    }
-
     /// A controller for the model's parameters and the gains `μ`, `φ_k`, without the checks that
     /// need a whole scenario (reachability, the start pose). Every number is still checked.
     pub fn from_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<Self, ScenarioError> {
@@ -401,26 +370,31 @@ impl DynController {
     }
 
     /// The number of prismatic links, `n`.
+    #[must_use]
     pub fn links(&self) -> usize {
         self.parameters.links.len()
     }
 
     /// The parameters of `L`.
+    #[must_use]
     pub fn model(&self) -> Model<'_> {
         self.parameters.model()
     }
 
     /// `μ`.
+    #[must_use]
     pub fn mu(&self) -> f64 {
         self.parameters.mu
     }
 
     /// `φ_k`.
+    #[must_use]
     pub fn phi(&self) -> &[f64] {
         &self.parameters.phi
     }
 
     /// A reusable output buffer for [`control_into`](Self::control_into).
+    #[must_use]
     pub fn output(&self) -> DynControl {
         let n = self.links();
         DynControl {

@@ -10,9 +10,10 @@
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use num_dual::HyperDual64;
 
+use crate::domain::{Model, check_links};
 use crate::kernels::{self, obstacle_hessian_sum};
-use crate::reference::{self, check_links};
-use crate::{Controller, DomainError, DynController, Link, Model, Pose};
+use crate::reference;
+use crate::{Controller, DomainError, DynController, Link, Pose};
 
 /// `L`, its gradient and its Hessian at one state of an arm of `N` links.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -33,6 +34,7 @@ pub struct SecondOrder<const N: usize> {
 
 impl<const N: usize> SecondOrder<N> {
     /// The gradient `(∂L/∂θ, ∂L/∂r_1, …)` as one vector (allocates).
+    #[must_use]
     pub fn gradient(&self) -> DVector<f64> {
         DVector::from_iterator(
             N + 1,
@@ -41,6 +43,7 @@ impl<const N: usize> SecondOrder<N> {
     }
 
     /// The symmetric `(n + 1) × (n + 1)` Hessian in the coordinates `(θ, r_1, …)` (allocates).
+    #[must_use]
     pub fn hessian(&self) -> DMatrix<f64> {
         DMatrix::from_fn(N + 1, N + 1, |i, j| match (i, j) {
             (0, 0) => self.theta_theta,
@@ -50,6 +53,7 @@ impl<const N: usize> SecondOrder<N> {
     }
 
     /// The same, with `n` known at run time.
+    #[must_use]
     pub fn to_dyn(&self) -> DynSecondOrder {
         DynSecondOrder {
             value: self.value,
@@ -92,7 +96,7 @@ fn value_gradient_hessian(
     ) {
         Some(result) => result?,
         None => {
-            reference::check_domain(model, theta, r)?;
+            model.check_domain(theta, r)?;
             fallback(d_r, d_theta_r, d_r_r)
         }
     };

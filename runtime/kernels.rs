@@ -4,7 +4,10 @@
 //! `OUT_DIR`; they are included here. `lbcs codegen --n N` prints the same source.
 //!
 //! * `obstacle_{prismatic,whole_arm}(pose, obstacle) -> ObstacleTerm`: one obstacle's `β/W` with
-//!   its partials with respect to θ and `R`; `obstacle_value_{..}` gives the value alone.
+//!   its partials with respect to θ and `R`; `obstacle_value_{..}` gives the value alone;
+//!   `obstacle_term` and `obstacle_value` pick the kernel by [`Coverage`]. [`obstacle_sum`],
+//!   [`obstacle_value_sum`] and [`obstacle_hessian_sum`] add their terms in order and check each
+//!   `W_i > 0`: the one obstacle loop of one state ([`crate::batch`] has its lane form).
 //! * `value_gradient_{n}(θ, r, links, globals, obstacles) -> ValueGradient<n>`: `L` and its `n + 1`
 //!   partials, unrolled over the links. The obstacle sum is supplied by the caller (a loop over the
 //!   obstacle kernel) because `q` is runtime data; the caller also checks the domain there.
@@ -19,8 +22,14 @@
 //! [`Lanes`](crate::batch::Lanes) for several at once ([`crate::batch`]). Literals print as
 //! `S::constant(…)`, the clamp as `clamp_between`, its active side as `le_indicator`.
 
-pub use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, Scalar};
+#![allow(
+    clippy::too_many_lines,
+    reason = "the generated kernels and dispatchers are unrolled, straight-line code"
+)]
 
+use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, Scalar};
+
+use crate::domain::check_clearance;
 use crate::{DomainError, Precision};
 
 /// What the generated kernels compute with: `f64` for one state, or [`Lanes`](crate::batch::Lanes)
@@ -222,27 +231,16 @@ pub fn obstacle_sum<S: Precision>(
     obstacles: &[Obstacle<S>],
     coverage: Coverage,
 ) -> Result<ObstacleSum<S>, DomainError> {
-    match coverage {
-        Coverage::Prismatic => obstacle_sum_with(obstacle_prismatic, pose, obstacles),
-        Coverage::WholeArm => obstacle_sum_with(obstacle_whole_arm, pose, obstacles),
-    }
-}
-
-/// [`obstacle_sum`] with a given obstacle kernel (one coverage mode's).
-#[inline(always)]
-fn obstacle_sum_with<S: Precision>(
-    kernel: impl Fn(&Pose<S>, &Obstacle<S>) -> ObstacleTerm<S>,
-    pose: &Pose<S>,
-    obstacles: &[Obstacle<S>],
-) -> Result<ObstacleSum<S>, DomainError> {
-    let mut sum = ObstacleSum::default();
-    sum_while_clear(
-        obstacles,
-        |o| kernel(pose, o),
-        |term| term.clearance,
-        |term| sum = sum.plus(&term),
-    )?;
-    Ok(sum)
+    with_coverage(coverage, |coverage| {
+        let mut sum = ObstacleSum::default();
+        sum_while_clear(
+            obstacles,
+            |o| obstacle_term(coverage, pose, o),
+            |term| term.clearance,
+            |term| sum = sum.plus(&term),
+        )?;
+        Ok(sum)
+    })
 }
 
 /// `Σ β_i/W_i` alone from the generated value-only obstacle kernel, checking `W_i > 0`: the
@@ -253,28 +251,32 @@ pub fn obstacle_value_sum<S: Precision>(
     obstacles: &[Obstacle<S>],
     coverage: Coverage,
 ) -> Result<S, DomainError> {
-    let mut sum = S::ZERO;
-    let clearance = |term: &ObstacleValue<S>| term.clearance;
-    let add = |term: ObstacleValue<S>| sum = sum + term.value;
+    with_coverage(coverage, |coverage| {
+        let mut sum = S::ZERO;
+        sum_while_clear(
+            obstacles,
+            |o| obstacle_value(coverage, pose, o),
+            |term| term.clearance,
+            |term| sum = sum + term.value,
+        )?;
+        Ok(sum)
+    })
+}
+
+/// `f(coverage)`, with `coverage` a constant in each of two copies of `f`: the generated
+/// dispatchers (`obstacle_term`, `obstacle_value`) inside `f` then fold to one kernel, and an
+/// obstacle loop in `f` holds no branch on the mode (LLVM was measured not to hoist it itself).
+#[inline(always)]
+pub(crate) fn with_coverage<R>(coverage: Coverage, f: impl FnOnce(Coverage) -> R) -> R {
     match coverage {
-        Coverage::Prismatic => sum_while_clear(
-            obstacles,
-            |o| obstacle_value_prismatic(pose, o),
-            clearance,
-            add,
-        ),
-        Coverage::WholeArm => sum_while_clear(
-            obstacles,
-            |o| obstacle_value_whole_arm(pose, o),
-            clearance,
-            add,
-        ),
-    }?;
-    Ok(sum)
+        Coverage::Prismatic => f(Coverage::Prismatic),
+        Coverage::WholeArm => f(Coverage::WholeArm),
+    }
 }
 
 /// Adds up one term per obstacle, or stops at the first obstacle that the arm touches
-/// (`W_i ≤ 0`, or NaN): the one loop behind [`obstacle_sum_with`] and [`obstacle_value_sum`].
+/// (`W_i ≤ 0`, or NaN): the one loop behind [`obstacle_sum`], [`obstacle_value_sum`] and
+/// [`obstacle_hessian_sum`].
 #[inline(always)]
 fn sum_while_clear<S: Precision, T>(
     obstacles: &[Obstacle<S>],
@@ -284,13 +286,7 @@ fn sum_while_clear<S: Precision, T>(
 ) -> Result<(), DomainError> {
     for (obstacle, o) in obstacles.iter().enumerate() {
         let term = term(o);
-        let clearance = clearance(&term);
-        if !(clearance > S::ZERO) {
-            return Err(DomainError::Obstacle {
-                obstacle,
-                w: clearance.into(),
-            });
-        }
+        check_clearance(obstacle, clearance(&term))?;
         add(term);
     }
     Ok(())

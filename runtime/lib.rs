@@ -53,6 +53,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+#![warn(clippy::too_many_lines)]
 #![allow(
     clippy::neg_cmp_op_on_partial_ord,
     reason = "`!(x > 0.0)` is the domain test that also rejects NaN"
@@ -65,6 +66,7 @@ pub mod batch;
 #[cfg(feature = "std")]
 mod builtin;
 mod controller;
+mod domain;
 mod error;
 #[cfg(feature = "serde")]
 pub mod file;
@@ -79,8 +81,6 @@ pub mod kernels;
 mod parameters;
 #[cfg(feature = "std")]
 pub mod reference;
-#[cfg(not(feature = "std"))]
-mod reference;
 #[cfg(feature = "std")]
 mod scenario;
 #[cfg(feature = "std")]
@@ -93,16 +93,17 @@ mod validation;
 
 #[cfg(feature = "std")]
 pub use builtin::{BUILTINS, DEFAULT_BUILTIN, builtin};
-pub use controller::{Control, ControlScalars, Controller, Model};
+pub use controller::{Control, ControlScalars, Controller};
 #[cfg(feature = "std")]
 pub use controller::{DynControl, DynController};
+pub use domain::Model;
 pub use error::DomainError;
 #[cfg(feature = "std")]
 pub use error::ScenarioError;
 #[cfg(feature = "std")]
 pub use hessian::{DynSecondOrder, SecondOrder};
 pub use kernels::N_MAX;
-pub use lbcs_model::{self as model, Coverage, Globals, Link, Obstacle, Pose};
+pub use lbcs_model::{self, Coverage, Globals, Link, Obstacle, Pose};
 pub use parameters::{DefaultObstacles, Field, ObstacleStorage, ParameterError, Precision};
 #[cfg(feature = "std")]
 pub use scenario::{Arm, Gains, JointState, Report, Scenario, ScenarioWarning, Target};

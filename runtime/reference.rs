@@ -5,97 +5,14 @@
 //! It is the oracle of the property tests, and the fallback for arms with more than
 //! [`N_MAX`](crate::N_MAX) links, for which no kernel is generated.
 
-#[cfg(feature = "std")]
 use num_dual::{Dual64, HyperDual64};
 
-#[cfg(feature = "std")]
-use crate::{Coverage, Model, Obstacle, Pose};
-use crate::{DomainError, Link, Precision};
+use crate::kernels::ValueGradient;
+use crate::{DomainError, Link, Model, Pose};
 
-/// Checks `0 < r_k < r_k,max` for every link and that θ is finite.
-///
-/// The happy path is one branch; the diagnosis runs only on failure.
-#[inline(always)]
-pub(crate) fn check_links<S: Precision>(
-    theta: S,
-    r: &[S],
-    links: &[Link<S>],
-) -> Result<(), DomainError> {
-    let inside = r
-        .iter()
-        .zip(links)
-        .fold(theta.is_finite(), |inside, (&r, link)| {
-            let (retraction, extension) = lbcs_model::link_slack(r, link);
-            inside & (retraction > S::ZERO) & (extension > S::ZERO)
-        });
-    if inside {
-        Ok(())
-    } else {
-        Err(diagnose_links(theta, r, links))
-    }
-}
-
-#[cold]
-#[inline(never)]
-fn diagnose_links<S: Precision>(theta: S, r: &[S], links: &[Link<S>]) -> DomainError {
-    if !theta.is_finite() {
-        return DomainError::Angle {
-            theta: theta.into(),
-        };
-    }
-    for (link, (&r, l)) in r.iter().zip(links).enumerate() {
-        let (retraction, extension) = lbcs_model::link_slack(r, l);
-        if !(retraction > S::ZERO) {
-            return DomainError::Retraction { link, r: r.into() };
-        }
-        if !(extension > S::ZERO) {
-            return DomainError::Extension {
-                link,
-                r: r.into(),
-                r_max: l.r_max.into(),
-            };
-        }
-    }
-    DomainError::NotFinite
-}
-
-#[cfg(feature = "std")]
-/// Checks `W_i > 0` for every obstacle, straight from the model.
-pub(crate) fn check_obstacles(
-    pose: &Pose<f64>,
-    obstacles: &[Obstacle<f64>],
-    coverage: Coverage,
-) -> Result<(), DomainError> {
-    for (obstacle, o) in obstacles.iter().enumerate() {
-        let clearance = lbcs_model::obstacle_clearance(pose, o, coverage);
-        if !(clearance > 0.0) {
-            return Err(DomainError::Obstacle {
-                obstacle,
-                w: clearance,
-            });
-        }
-    }
-    Ok(())
-}
-
-#[cfg(feature = "std")]
-/// Checks that `(θ, r)` is in the domain of `L`.
-pub fn check_domain(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<(), DomainError> {
-    if r.len() != model.links.len() {
-        return Err(DomainError::LinkCount {
-            got: r.len(),
-            expected: model.links.len(),
-        });
-    }
-    check_links(theta, r, model.links)?;
-    let pose = Pose::new(theta, model.globals.base, r);
-    check_obstacles(&pose, model.obstacles, model.coverage)
-}
-
-#[cfg(feature = "std")]
 /// `L(θ, r)` in f64, straight from the model, or the barrier that the state crosses.
 pub fn value(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainError> {
-    check_domain(model, theta, r)?;
+    model.check_domain(theta, r)?;
     let value = lbcs_model::lyapunov(
         theta,
         r,
@@ -111,7 +28,6 @@ pub fn value(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainErro
     }
 }
 
-#[cfg(feature = "std")]
 /// `L` and `∂L/∂θ` by num-dual, writing `∂L/∂r_k` into `d_r`, for a state already known to be in
 /// the domain.
 ///
@@ -134,10 +50,8 @@ pub(crate) fn value_gradient_in_domain(
     let globals = globals.map(Dual64::from);
     let pass = |theta: Dual64, seeds: &[Dual64]| {
         let pose = Pose::new(theta, globals.base, seeds);
-        let obstacle_sum = obstacles
-            .iter()
-            .map(|o| lbcs_model::obstacle_barrier(&pose, &o.map(Dual64::from), coverage))
-            .fold(Dual64::from(0.0), |acc, term| acc + term);
+        let dual_obstacles = obstacles.iter().map(|o| o.map(Dual64::from));
+        let obstacle_sum = lbcs_model::obstacle_barriers(&pose, dual_obstacles, coverage);
         lbcs_model::lyapunov_with_obstacles(&pose, seeds, dual_links, &globals, obstacle_sum)
     };
     for (seed, &r) in seeds.iter_mut().zip(r) {
@@ -156,29 +70,60 @@ pub(crate) fn value_gradient_in_domain(
     (by_theta.re, by_theta.eps)
 }
 
-#[cfg(feature = "std")]
+/// `L` and its gradient for an arm whose `n` is known at run time: the reference's counterpart of
+/// [`ValueGradient`], whose `d_r` is an array of compile-time length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DynValueGradient {
+    /// `L`.
+    pub value: f64,
+    /// `∂L/∂θ`.
+    pub d_theta: f64,
+    /// `∂L/∂r_k`.
+    pub d_r: Vec<f64>,
+}
+
+impl DynValueGradient {
+    /// The gradient in the coordinates `(θ, r_1, …, r_n)`.
+    pub fn gradient(&self) -> impl Iterator<Item = f64> + '_ {
+        core::iter::once(self.d_theta).chain(self.d_r.iter().copied())
+    }
+}
+
+impl<const N: usize> From<ValueGradient<N>> for DynValueGradient {
+    fn from(g: ValueGradient<N>) -> Self {
+        DynValueGradient {
+            value: g.value,
+            d_theta: g.d_theta,
+            d_r: g.d_r.to_vec(),
+        }
+    }
+}
+
 /// `L` and its gradient `(∂L/∂θ, ∂L/∂r_1, …)` by num-dual, or the barrier that the state crosses.
 ///
-/// Allocates its scratch; the controllers use the allocation-free path.
+/// Allocates its scratch and its result; the controllers use the allocation-free path.
 pub fn value_gradient(
     model: &Model<'_>,
     theta: f64,
     r: &[f64],
-) -> Result<(f64, f64, Vec<f64>), DomainError> {
-    check_domain(model, theta, r)?;
+) -> Result<DynValueGradient, DomainError> {
+    model.check_domain(theta, r)?;
     let dual_links: Vec<_> = model.links.iter().map(|l| l.map(Dual64::from)).collect();
     let mut seeds = vec![Dual64::from(0.0); r.len()];
     let mut d_r = vec![0.0; r.len()];
     let (value, d_theta) =
         value_gradient_in_domain(model, theta, r, &dual_links, &mut seeds, &mut d_r);
     if value.is_finite() && d_theta.is_finite() && d_r.iter().all(|d| d.is_finite()) {
-        Ok((value, d_theta, d_r))
+        Ok(DynValueGradient {
+            value,
+            d_theta,
+            d_r,
+        })
     } else {
         Err(DomainError::NotFinite)
     }
 }
 
-#[cfg(feature = "std")]
 /// `L`, `∂L/∂θ` and `∂²L/∂θ²` by num-dual's hyper-dual numbers, writing `∂L/∂r_k` into `d_r`,
 /// `∂²L/∂θ∂r_k` into `d_theta_r` and `∂²L/∂r_j∂r_k` into `d_r_r` (`n × n`, symmetric), for a
 /// state already known to be in the domain.
@@ -220,12 +165,8 @@ pub(crate) fn value_gradient_hessian_in_domain(
                 }
             }
             let pose = Pose::new(angle, globals.base, seeds);
-            let obstacle_sum = obstacles
-                .iter()
-                .map(|o| {
-                    lbcs_model::obstacle_barrier(&pose, &o.map(HyperDual64::from_re), coverage)
-                })
-                .fold(HyperDual64::from_re(0.0), |acc, term| acc + term);
+            let dual_obstacles = obstacles.iter().map(|o| o.map(HyperDual64::from_re));
+            let obstacle_sum = lbcs_model::obstacle_barriers(&pose, dual_obstacles, coverage);
             let l = lbcs_model::lyapunov_with_obstacles(
                 &pose,
                 seeds,

@@ -19,9 +19,11 @@
 //! `∂(γ/Q)/∂r = (γ/Q)/Q`); a term's relative error is that of `L` plus the same again for the
 //! extra factor, so `|∂L₃₂ − ∂L₆₄| ≤ 2·value_bound/m` ([`gradient_bound`]).
 
-use lbcs::kernels::{self, Globals, Link, Obstacle, ObstacleSum, Pose};
+use lbcs::kernels::{self, ObstacleSum};
 use lbcs::trig::{POLYNOMIAL_RANGE, sin_cos_f32};
-use lbcs::{Controller, Coverage, DomainError, Model, ParameterError};
+use lbcs::{
+    Controller, Coverage, DomainError, Globals, Link, Model, Obstacle, ParameterError, Pose,
+};
 use proptest::prelude::*;
 
 const U: f64 = 1.0 / 16_777_216.0; // 2⁻²⁴
@@ -324,7 +326,7 @@ proptest! {
             }
         }
         let pose = Pose::new(case.theta, case.globals.base, &case.r);
-        let w = lbcs::model::obstacle_clearance(&pose, &case.obstacle, Coverage::WholeArm);
+        let w = lbcs::lbcs_model::obstacle_clearance(&pose, &case.obstacle, Coverage::WholeArm);
         let (x, y) = pose.end_effector();
         let scale = case.obstacle.ox.hypot(case.obstacle.oy).max(x.hypot(y)) + case.obstacle.ro;
         if w.abs() < margin * scale * scale {

@@ -35,9 +35,9 @@ mod common;
 
 use std::f64::consts::PI;
 
-use lbcs::kernels::{self, ObstacleSum, ObstacleTerm, ValueGradient, obstacle_sum};
+use lbcs::kernels::{self, ObstacleSum, ObstacleTerm, obstacle_sum};
 use lbcs::{
-    Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose, model,
+    Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose,
     reference,
 };
 use proptest::prelude::*;
@@ -392,12 +392,14 @@ impl Case {
     /// Guards the construction: the state is in the domain and each obstacle is in the regime
     /// it was placed in. A failure here is a bug of the strategy, not of the kernels.
     fn check(&self) -> Result<(), TestCaseError> {
-        reference::check_domain(&self.model(), self.theta, &self.r).map_err(|e| {
-            TestCaseError::fail(format!("strategy built a state outside the domain: {e}"))
-        })?;
+        self.model()
+            .check_domain(self.theta, &self.r)
+            .map_err(|e| {
+                TestCaseError::fail(format!("strategy built a state outside the domain: {e}"))
+            })?;
         let pose = self.pose(self.theta, &self.r);
         for (i, (o, &regime)) in self.obstacles.iter().zip(&self.regimes).enumerate() {
-            let omega = model::closest_point_parameter(&pose, o, self.coverage);
+            let omega = lbcs_model::closest_point_parameter(&pose, o, self.coverage);
             let got = if omega < 0.0 {
                 Regime::Clamp0
             } else if omega > 1.0 {
@@ -416,31 +418,11 @@ impl Case {
 // ---------------------------------------------------------------------------------------------
 
 /// `L` and its gradient `(∂L/∂θ, ∂L/∂r_k)`, from whichever path.
-#[derive(Clone, Debug, PartialEq)]
-struct Eval {
-    value: f64,
-    d_theta: f64,
-    d_r: Vec<f64>,
-}
+type Eval = reference::DynValueGradient;
 
-impl<const N: usize> From<ValueGradient<N>> for Eval {
-    fn from(g: ValueGradient<N>) -> Self {
-        Eval {
-            value: g.value,
-            d_theta: g.d_theta,
-            d_r: g.d_r.to_vec(),
-        }
-    }
-}
-
-impl Eval {
-    fn gradient(&self) -> impl Iterator<Item = f64> + '_ {
-        std::iter::once(self.d_theta).chain(self.d_r.iter().copied())
-    }
-
-    fn norm(&self) -> f64 {
-        self.gradient().fold(0.0, |m, g| m.max(g.abs()))
-    }
+/// The gradient's max-norm.
+fn norm(eval: &Eval) -> f64 {
+    eval.gradient().fold(0.0, |m, g| m.max(g.abs()))
 }
 
 /// A way to evaluate `L` and its gradient on a case: a generated kernel, a controller, a mutant.
@@ -448,12 +430,7 @@ type Kernel<'a> = &'a dyn Fn(&Case) -> Result<Eval, DomainError>;
 
 /// The num-dual gradient of the f64 reference.
 fn num_dual(case: &Case) -> Result<Eval, DomainError> {
-    let (value, d_theta, d_r) = reference::value_gradient(&case.model(), case.theta, &case.r)?;
-    Ok(Eval {
-        value,
-        d_theta,
-        d_r,
-    })
+    reference::value_gradient(&case.model(), case.theta, &case.r)
 }
 
 /// The runtime-`n` controller (generated kernels up to `N_MAX`, num-dual above).
@@ -522,7 +499,7 @@ fn noise(case: &Case) -> Noise {
         let (x, y) = pose.end_effector();
         let reach = pose.reach();
         let g = &case.globals;
-        let h = model::attraction(&pose, g);
+        let h = lbcs_model::attraction(&pose, g);
         // |∇H| ≤ |e|·max(ρ, 1) (∂H/∂θ = ρ e·u⊥, ∂H/∂R = e·u, e = end effector − target).
         let grad_h = (x - g.a).hypot(y - g.b) * reach.max(1.0);
         for o in &case.obstacles {
@@ -570,7 +547,7 @@ fn check_against_num_dual(case: &Case, kernel: Kernel<'_>) -> Result<(), TestCas
         want.value,
         (got.value - want.value).abs()
     );
-    let tol = DUAL_TOL * want.norm() + noise.gradient + 1e3 * f64::MIN_POSITIVE;
+    let tol = DUAL_TOL * norm(&want) + noise.gradient + 1e3 * f64::MIN_POSITIVE;
     for (i, (g, w)) in got.gradient().zip(want.gradient()).enumerate() {
         prop_assert!(
             (g - w).abs() <= tol,
@@ -578,7 +555,7 @@ fn check_against_num_dual(case: &Case, kernel: Kernel<'_>) -> Result<(), TestCas
              (1e-12·‖∇L‖∞ = {:e}, noise {:e})",
             coordinate(i),
             (g - w).abs(),
-            DUAL_TOL * want.norm(),
+            DUAL_TOL * norm(&want),
             noise.gradient
         );
     }
@@ -645,7 +622,7 @@ fn rounding_floor(case: &Case, value: f64, h: f64) -> f64 {
 /// cross it or the truncation error would swamp the comparison.
 fn check_against_differences(case: &Case, kernel: Kernel<'_>) -> Result<(), TestCaseError> {
     let got = kernel(case).map_err(|e| TestCaseError::fail(format!("kernel: {e}")))?;
-    let norm = got.norm();
+    let norm = norm(&got);
     for (i, g) in got.gradient().enumerate() {
         let (fd, h) = central_difference(case, i)
             .map_err(|e| TestCaseError::fail(format!("central difference left the domain: {e}")))?;
@@ -748,7 +725,7 @@ fn check_rotation(case: &Case, angle: f64, kernel: Kernel<'_>) -> Result<(), Tes
         b.value,
         a.value
     );
-    let tol = 1e-10 * a.norm();
+    let tol = 1e-10 * norm(&a);
     for (i, (x, y)) in b.gradient().zip(a.gradient()).enumerate() {
         prop_assert!(
             (x - y).abs() <= tol,
@@ -806,7 +783,7 @@ fn check_growth(case: &Case, barrier: Barrier) -> Result<(), TestCaseError> {
             Barrier::Obstacle(i) => {
                 // Move the centre towards the closest point, a quarter of the clearance left.
                 let pose = case.pose(case.theta, &case.r);
-                let (cx, cy) = model::closest_point(&pose, &case.obstacles[i], case.coverage);
+                let (cx, cy) = lbcs_model::closest_point(&pose, &case.obstacles[i], case.coverage);
                 let o = &mut case.obstacles[i];
                 let (dx, dy) = (o.ox - cx, o.oy - cy);
                 let d = dx.hypot(dy);
@@ -933,11 +910,7 @@ macro_rules! generated {
                 let r = case.r.as_slice().try_into().expect("n = N");
                 let links = case.links.as_slice().try_into().expect("n = N");
                 kernels::$value(case.theta, r, links, &case.globals, |pose: &Pose<f64>| {
-                    let mut sum = 0.0;
-                    for o in &case.obstacles {
-                        sum += kernels::obstacle_value(case.coverage, pose, o).value;
-                    }
-                    Ok::<_, DomainError>(sum)
+                    kernels::obstacle_value_sum(pose, &case.obstacles, case.coverage)
                 })
             }
 
@@ -1267,7 +1240,7 @@ fn assert_caught(
 fn hand_mutant(case: &Case, drop: Barrier) -> Result<Eval, DomainError> {
     let mut g = call_kernel!(kernels::value_gradient_3, case)?;
     let pose = case.pose(case.theta, &case.r);
-    let h = model::attraction(&pose, &case.globals);
+    let h = lbcs_model::attraction(&pose, &case.globals);
     match drop {
         // Drop H·∂(Σ β/W)/∂R from every ∂L/∂r_k.
         Barrier::Obstacle(_) => {

@@ -72,7 +72,8 @@ pub use lyapunov::{
 };
 pub use obstacle::{
     closest_point, closest_point_distance, closest_point_parameter, covered_length,
-    covered_segment, obstacle_barrier, obstacle_clearance, obstacle_in_arm_frame,
+    covered_segment, obstacle_barrier, obstacle_barriers, obstacle_clearance,
+    obstacle_in_arm_frame,
 };
 pub use params::{Coverage, Globals, Link, Obstacle};
 pub use pose::Pose;

@@ -1,6 +1,6 @@
 //! `L` and its attraction and link-barrier terms.
 
-use crate::{Coverage, Globals, Link, Obstacle, Pose, Scalar, obstacle_barrier};
+use crate::{Coverage, Globals, Link, Obstacle, Pose, Scalar, obstacle_barriers};
 
 /// `Σ xs`, or zero for no terms.
 ///
@@ -74,7 +74,7 @@ fn link_barrier_at<S: Scalar>(k: usize, r: S, link: &Link<S>) -> S {
 /// `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)`, given the obstacle sum `Σ β_i/W_i`.
 ///
 /// The obstacle sum is an argument so that the generator can treat it as a call to the per-obstacle
-/// kernel; [`lyapunov`] supplies it from [`obstacle_barrier`].
+/// kernel; [`lyapunov`] supplies it from [`obstacle_barriers`].
 #[inline(always)]
 pub fn lyapunov_with_obstacles<S: Scalar>(
     pose: &Pose<S>,
@@ -102,9 +102,6 @@ pub fn lyapunov<S: Scalar>(
     coverage: Coverage,
 ) -> S {
     let pose = Pose::new(theta, globals.base, r);
-    let obstacle_sum = obstacles
-        .iter()
-        .map(|obstacle| obstacle_barrier(&pose, obstacle, coverage))
-        .fold(S::constant(0.0), |acc, term| acc + term);
+    let obstacle_sum = obstacle_barriers(&pose, obstacles.iter().copied(), coverage);
     lyapunov_with_obstacles(&pose, r, links, globals, obstacle_sum)
 }

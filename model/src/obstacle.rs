@@ -103,3 +103,22 @@ pub fn obstacle_barrier<S: Scalar>(
 ) -> S {
     (obstacle.beta / obstacle_clearance(pose, obstacle, coverage)).named("barrier", None)
 }
+
+/// `Σ_i β_i/W_i`, every obstacle's barrier term, added in order from zero.
+///
+/// The obstacles come as an iterator so that a caller can convert them to its scalar on the way
+/// (num-dual's, without a scratch copy). The order is the one in which the runtime adds the
+/// generated obstacle kernels' terms (`ObstacleSum::plus`): `q` is runtime data, so the sum is
+/// a loop, not the balanced tree of [`sum`](crate::sum).
+#[inline(always)]
+pub fn obstacle_barriers<S: Scalar>(
+    pose: &Pose<S>,
+    obstacles: impl IntoIterator<Item = Obstacle<S>>,
+    coverage: Coverage,
+) -> S {
+    obstacles
+        .into_iter()
+        .fold(S::constant(0.0), |sum, obstacle| {
+            sum + obstacle_barrier(pose, &obstacle, coverage)
+        })
+}

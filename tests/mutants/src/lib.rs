@@ -10,6 +10,8 @@ macro_rules! mutants {
         #[allow(clippy::all, missing_docs)]
         pub mod $name {
             use lbcs::kernels::*;
+            #[allow(unused_imports)]
+            use lbcs::{Coverage, Globals, Link, Obstacle, Pose};
             include!(concat!(env!("OUT_DIR"), "/", stringify!($name), ".rs"));
         }
     )*};
