@@ -3,7 +3,7 @@
 
 use std::{env, fs, path::Path};
 
-/// Kernels exist for `1..=N_MAX` links; larger arms use the runtime's num-dual fallback.
+/// Unrolled kernels exist for `1..=N_MAX` links; larger arms use the kernels for any `n`.
 const DEFAULT_N_MAX: usize = 16;
 
 /// Hessian kernels exist for `1..=HESSIAN_N_MAX` links (at most `N_MAX`); larger arms use the
@@ -59,6 +59,9 @@ fn main() {
             .unwrap_or_else(|error| panic!("lbcs-codegen failed for n = {n}: {error}"));
         include(&format!("links_n{n:02}.rs"), &links);
     }
+    let any_n = lbcs_codegen::any_n_kernels(&options)
+        .unwrap_or_else(|error| panic!("lbcs-codegen failed for the any-n kernels: {error}"));
+    include("any_n.rs", &any_n);
     let dispatch = lbcs_codegen::dispatch(n_max)
         .unwrap_or_else(|error| panic!("lbcs-codegen failed for the dispatch: {error}"));
     include("dispatch.rs", &dispatch);

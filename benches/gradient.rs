@@ -18,7 +18,18 @@
 //! * `sin_cos`: `f64::sin_cos` over the same states' θ, the hardware yardstick;
 //! * `polynomial_sin_cos`: `lbcs::trig::sin_cos`, the kernels' own (the generator's default).
 //!
-//! `benches/summarize.py` turns criterion's estimates into the table of `BENCHMARKS.md`.
+//! A second group, `any_n`, times the path above `N_MAX` (the kernels for any `n`, one per link
+//! and one per pose) for n ∈ {16, 17, 20, 40, 100, 1000} × q ∈ {1, 4}, beside the generated
+//! `n = 16`, so that its cost at the boundary and its growth in `n` can be read off:
+//!
+//! * `control`: `Controller::<N>::control` (generated for n = 16, any-n above);
+//! * `kernel`: the raw `kernels::value_gradient_any_n` with the minimal obstacle loop;
+//! * `num_dual`: `reference::value_gradient`, the previous path above `N_MAX` (n = 20 only).
+//!
+//! `cargo bench --bench gradient -- any_n` runs it alone.
+//!
+//! Every result goes to `black_box` by reference, so that the optimiser neither drops it nor
+//! copies it. `benches/summarize.py` turns criterion's estimates into the table of `BENCHMARKS.md`.
 #![allow(
     clippy::neg_cmp_op_on_partial_ord,
     reason = "`!(x > 0.0)` is the domain test that also rejects NaN"
@@ -250,7 +261,8 @@ fn bench_config<const N: usize>(
         b.iter(|| {
             for (theta, r) in states {
                 black_box(
-                    case.controller
+                    &case
+                        .controller
                         .control(black_box(*theta), black_box(r))
                         .ok(),
                 );
@@ -260,14 +272,14 @@ fn bench_config<const N: usize>(
     group.bench_function(BenchmarkId::new("batch", &id), |b| {
         b.iter(|| {
             for control in case.controller.control_batch(black_box(states)) {
-                black_box(control.ok());
+                black_box(&control.ok());
             }
         })
     });
     group.bench_function(BenchmarkId::new("kernel", &id), |b| {
         b.iter(|| {
             for (theta, r) in states {
-                black_box(raw_gradient(
+                black_box(&raw_gradient(
                     black_box(*theta),
                     black_box(r),
                     &case.links,
@@ -280,14 +292,14 @@ fn bench_config<const N: usize>(
     group.bench_function(BenchmarkId::new("value_only", &id), |b| {
         b.iter(|| {
             for (theta, r) in states {
-                black_box(case.controller.value(black_box(*theta), black_box(r)).ok());
+                black_box(&case.controller.value(black_box(*theta), black_box(r)).ok());
             }
         })
     });
     group.bench_function(BenchmarkId::new("kernel_value", &id), |b| {
         b.iter(|| {
             for (theta, r) in states {
-                black_box(raw_value(
+                black_box(&raw_value(
                     black_box(*theta),
                     black_box(r),
                     &case.links,
@@ -300,14 +312,14 @@ fn bench_config<const N: usize>(
     group.bench_function(BenchmarkId::new("sin_cos", &id), |b| {
         b.iter(|| {
             for (theta, _) in states {
-                black_box(black_box(*theta).sin_cos());
+                black_box(&black_box(*theta).sin_cos());
             }
         })
     });
     group.bench_function(BenchmarkId::new("polynomial_sin_cos", &id), |b| {
         b.iter(|| {
             for (theta, _) in states {
-                black_box(lbcs::trig::sin_cos(black_box(*theta)));
+                black_box(&lbcs::trig::sin_cos(black_box(*theta)));
             }
         })
     });
@@ -315,7 +327,7 @@ fn bench_config<const N: usize>(
     group.bench_function(BenchmarkId::new("reference_value", &id), |b| {
         b.iter(|| {
             for (theta, r) in states {
-                black_box(reference::value(&model, black_box(*theta), black_box(r)).ok());
+                black_box(&reference::value(&model, black_box(*theta), black_box(r)).ok());
             }
         })
     });
@@ -325,14 +337,14 @@ fn bench_config<const N: usize>(
     group.bench_function(BenchmarkId::new("num_dual", &id), |b| {
         b.iter(|| {
             for (theta, r) in states {
-                black_box(reference::value_gradient(&model, black_box(*theta), black_box(r)).ok());
+                black_box(&reference::value_gradient(&model, black_box(*theta), black_box(r)).ok());
             }
         })
     });
     group.bench_function(BenchmarkId::new("central_diff", &id), |b| {
         b.iter(|| {
             for (theta, r) in states {
-                black_box(central_diff(&model, black_box(*theta), black_box(r)));
+                black_box(&central_diff(&model, black_box(*theta), black_box(r)));
             }
         })
     });
@@ -378,6 +390,69 @@ fn gradient(c: &mut Criterion) {
     }
 }
 
+/// The `any_n` group for one `(n, q)`.
+fn bench_any_n<const N: usize>(c: &mut Criterion, q: usize) {
+    let case = Case::<N>::new(q);
+    let id = format!("n{N:04}_q{q}");
+    let mut group = c.benchmark_group("any_n");
+    group.throughput(Throughput::Elements(STATES as u64));
+    let states = &case.states;
+    group.bench_function(BenchmarkId::new("control", &id), |b| {
+        b.iter(|| {
+            for (theta, r) in states {
+                black_box(
+                    &case
+                        .controller
+                        .control(black_box(*theta), black_box(r))
+                        .ok(),
+                );
+            }
+        })
+    });
+    group.bench_function(BenchmarkId::new("kernel", &id), |b| {
+        b.iter(|| {
+            let mut d_r = [0.0; N];
+            for (theta, r) in states {
+                let result = kernels::value_gradient_any_n(
+                    black_box(*theta),
+                    black_box(r),
+                    &case.links,
+                    &case.globals,
+                    |pose| obstacle_sum(pose, &case.obstacles),
+                    &mut d_r,
+                );
+                black_box(&result.ok());
+                black_box(&d_r);
+            }
+        })
+    });
+    if N == 20 {
+        let model = case.model();
+        group.sampling_mode(SamplingMode::Flat);
+        group.bench_function(BenchmarkId::new("num_dual", &id), |b| {
+            b.iter(|| {
+                for (theta, r) in states {
+                    black_box(
+                        &reference::value_gradient(&model, black_box(*theta), black_box(r)).ok(),
+                    );
+                }
+            })
+        });
+    }
+    group.finish();
+}
+
+fn any_n(c: &mut Criterion) {
+    for q in [1, 4] {
+        bench_any_n::<16>(c, q);
+        bench_any_n::<17>(c, q);
+        bench_any_n::<20>(c, q);
+        bench_any_n::<40>(c, q);
+        bench_any_n::<100>(c, q);
+        bench_any_n::<1000>(c, q);
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
@@ -388,6 +463,6 @@ criterion_group! {
         // take longer than the measurements themselves.
         .nresamples(10_000)
         .without_plots();
-    targets = gradient
+    targets = gradient, any_n
 }
 criterion_main!(benches);

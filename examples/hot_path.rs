@@ -56,8 +56,8 @@ fn run<const N: usize>(q: usize, batch: bool, calls: usize) {
 }
 
 /// The measured part (callgrind's `--toggle-collect` names it; no function of lbcs has this name):
-/// `Σ L̇` over the states, each whole `Control` passed through `black_box` as a real loop would use
-/// every velocity.
+/// `Σ L̇` over the states, each whole `Control` passed through `black_box` (by reference, so that
+/// it is not copied) as a real loop would use every velocity.
 #[inline(never)]
 fn measured_loop<const N: usize>(
     controller: &Controller<N>,
@@ -67,12 +67,16 @@ fn measured_loop<const N: usize>(
     let mut sum = 0.0;
     if batch {
         for control in controller.control_batch(states) {
-            sum += black_box(control).map_or(f64::NAN, |c| c.scalars.l_dot);
+            sum += black_box(&control)
+                .as_ref()
+                .map_or(f64::NAN, |c| c.scalars.l_dot);
         }
     } else {
         for (theta, r) in states {
             let control = controller.control(black_box(*theta), black_box(r));
-            sum += black_box(control).map_or(f64::NAN, |c| c.scalars.l_dot);
+            sum += black_box(&control)
+                .as_ref()
+                .map_or(f64::NAN, |c| c.scalars.l_dot);
         }
     }
     sum

@@ -256,16 +256,17 @@ impl<const N: usize> ControlBatch<'_, N> {
                 ),
             })
         };
-        let gradient = kernels::dispatch_value_gradient(
-            theta,
-            &r,
-            &self.links,
-            &self.globals,
-            obstacles,
-            &mut d_r,
-        );
+        let (links, globals) = (&self.links, &self.globals);
+        let gradient = if N > kernels::N_MAX {
+            Some(kernels::value_gradient_any_n(
+                theta, &r, links, globals, obstacles, &mut d_r,
+            ))
+        } else {
+            kernels::dispatch_value_gradient(theta, &r, links, globals, obstacles, &mut d_r)
+        };
         let Some(Ok((value, d_theta))) = gradient else {
-            // No generated kernel for this `n`: every state takes the scalar path.
+            // The slices disagree (they cannot: every array has `N` entries): every state takes
+            // the scalar path.
             self.inside = [false; LANES];
             return;
         };

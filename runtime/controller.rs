@@ -5,11 +5,9 @@
 //! from a scenario file and writes into a [`DynControl`] that the caller allocates once. Both run
 //! the same code on the same kernels, so they give the same numbers bit for bit.
 
-use num_dual::Dual64;
-
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::model::Scalar;
-use crate::reference::{self, check_links};
+use crate::reference::check_links;
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose, Scenario, ScenarioError};
 
 /// The parameters of `L`, borrowed: what every evaluation of the model needs besides the state.
@@ -50,40 +48,34 @@ pub struct Control<const N: usize> {
 }
 
 /// `L` and its gradient, writing `∂L/∂r_k` into `d_r`: the generated kernel for `n = r.len()`,
-/// or the num-dual reference above `N_MAX`. `seeds` is scratch for the reference, used only there.
+/// or the generated kernels for any `n` above `N_MAX`.
 ///
 /// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
 #[inline(always)]
 fn value_gradient(
     model: &Model<'_>,
-    dual_links: &[Link<Dual64>],
     theta: f64,
     r: &[f64],
     d_r: &mut [f64],
-    seeds: &mut [Dual64],
 ) -> Result<(f64, f64), DomainError> {
     check_links(theta, r, model.links)?;
     let obstacles = |pose: &Pose<f64>| obstacle_sum(pose, model.obstacles, model.coverage);
-    match kernels::dispatch_value_gradient(theta, r, model.links, model.globals, obstacles, d_r) {
+    let (links, globals) = (model.links, model.globals);
+    match kernels::dispatch_value_gradient(theta, r, links, globals, obstacles, d_r) {
         Some(result) => result,
-        None => {
-            let pose = Pose::new(theta, model.globals.base, r);
-            reference::check_obstacles(&pose, model.obstacles, model.coverage)?;
-            Ok(reference::value_gradient_in_domain(
-                model, theta, r, dual_links, seeds, d_r,
-            ))
-        }
+        None => kernels::value_gradient_any_n(theta, r, links, globals, obstacles, d_r),
     }
 }
 
-/// `L` alone: the generated value kernel, or the f64 reference above `N_MAX`.
+/// `L` alone: the generated value kernel, or the kernels for any `n` above `N_MAX`.
 #[inline(always)]
 fn value_only(model: &Model<'_>, theta: f64, r: &[f64]) -> Result<f64, DomainError> {
     check_links(theta, r, model.links)?;
     let obstacles = |pose: &Pose<f64>| obstacle_value_sum(pose, model.obstacles, model.coverage);
-    let value = match kernels::dispatch_value(theta, r, model.links, model.globals, obstacles) {
+    let (links, globals) = (model.links, model.globals);
+    let value = match kernels::dispatch_value(theta, r, links, globals, obstacles) {
         Some(result) => result?,
-        None => return reference::value(model, theta, r),
+        None => kernels::value_any_n(theta, r, links, globals, obstacles)?,
     };
     if value.is_finite() {
         Ok(value)
@@ -140,9 +132,8 @@ fn control_law(
 
 /// The parameters of a controller, stored once: the same fields for fixed and runtime `n`.
 #[derive(Clone, Debug, PartialEq)]
-struct Parameters<Links, Duals, Phi> {
+struct Parameters<Links, Phi> {
     links: Links,
-    dual_links: Duals,
     phi: Phi,
     mu: f64,
     globals: Globals<f64>,
@@ -150,7 +141,7 @@ struct Parameters<Links, Duals, Phi> {
     coverage: Coverage,
 }
 
-impl<Links: AsRef<[Link<f64>]>, Duals, Phi> Parameters<Links, Duals, Phi> {
+impl<Links: AsRef<[Link<f64>]>, Phi> Parameters<Links, Phi> {
     fn model(&self) -> Model<'_> {
         Model {
             links: self.links.as_ref(),
@@ -169,7 +160,7 @@ fn check_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<(), ScenarioEr
 }
 
 /// Parameters with `n` known at run time.
-type DynParameters = Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>;
+type DynParameters = Parameters<Vec<Link<f64>>, Vec<f64>>;
 
 /// Validates the whole scenario and splits it into the kernels' parameter layout.
 fn parameters(scenario: &Scenario) -> Result<DynParameters, ScenarioError> {
@@ -190,7 +181,7 @@ fn parameters(scenario: &Scenario) -> Result<DynParameters, ScenarioError> {
 /// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Controller<const N: usize> {
-    parameters: Parameters<[Link<f64>; N], [Link<Dual64>; N], [f64; N]>,
+    parameters: Parameters<[Link<f64>; N], [f64; N]>,
 }
 
 impl<const N: usize> Controller<N> {
@@ -215,7 +206,6 @@ impl<const N: usize> Controller<N> {
         Ok(Controller {
             parameters: Parameters {
                 links: p.links.as_slice().try_into().map_err(|_| wrong())?,
-                dual_links: p.dual_links.as_slice().try_into().map_err(|_| wrong())?,
                 phi: p.phi.as_slice().try_into().map_err(|_| wrong())?,
                 mu: p.mu,
                 globals: p.globals,
@@ -246,8 +236,7 @@ impl<const N: usize> Controller<N> {
     pub fn control(&self, theta: f64, r: &[f64; N]) -> Result<Control<N>, DomainError> {
         let p = &self.parameters;
         let mut d_r = [0.0; N];
-        let mut seeds = [Dual64::from(0.0); N];
-        let gradient = value_gradient(&p.model(), &p.dual_links, theta, r, &mut d_r, &mut seeds)?;
+        let gradient = value_gradient(&p.model(), theta, r, &mut d_r)?;
         let mut v = [0.0; N];
         let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
         Ok(Control { scalars, d_r, v })
@@ -270,7 +259,6 @@ pub struct DynControl {
     pub d_r: Vec<f64>,
     /// `v_k = −φ_k ∂L/∂r_k`.
     pub v: Vec<f64>,
-    seeds: Vec<Dual64>,
 }
 
 /// The controller for an arm whose number of links is known at run time (a scenario file).
@@ -309,7 +297,6 @@ impl DynController {
         let links = model.links.to_vec();
         Ok(DynController {
             parameters: Parameters {
-                dual_links: links.iter().map(|l| l.map(Dual64::from)).collect(),
                 links,
                 phi: phi.to_vec(),
                 mu,
@@ -347,7 +334,6 @@ impl DynController {
             scalars: ControlScalars::default(),
             d_r: vec![0.0; n],
             v: vec![0.0; n],
-            seeds: vec![Dual64::from(0.0); n],
         }
     }
 
@@ -361,21 +347,14 @@ impl DynController {
         out: &mut DynControl,
     ) -> Result<(), DomainError> {
         let n = self.links();
-        if r.len() != n || out.d_r.len() != n || out.v.len() != n || out.seeds.len() != n {
+        if r.len() != n || out.d_r.len() != n || out.v.len() != n {
             return Err(DomainError::LinkCount {
                 got: r.len(),
                 expected: n,
             });
         }
         let p = &self.parameters;
-        let gradient = value_gradient(
-            &p.model(),
-            &p.dual_links,
-            theta,
-            r,
-            &mut out.d_r,
-            &mut out.seeds,
-        )?;
+        let gradient = value_gradient(&p.model(), theta, r, &mut out.d_r)?;
         out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;
         Ok(())
     }

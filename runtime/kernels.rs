@@ -10,6 +10,10 @@
 //!   obstacle kernel) because `q` is runtime data; the caller also checks the domain there.
 //! * `value_{n}`: `L` alone, from the same generator.
 //! * `dispatch_value_gradient` / `dispatch_value`: one `match` on `n`, `None` above `N_MAX`.
+//! * For any `n` (the path above `N_MAX`): `link_barrier_term(r, link) -> LinkBarrierTerm` and
+//!   `pose_value_gradient(θ, R, Σ ℓ, globals, obstacles) -> PoseGradient`, since `L` reads the
+//!   extensions only through `R = Σ r_k` and `Σ ℓ_k`; [`value_gradient_any_n`] loops over the links
+//!   around them (and `link_barrier_value`, `pose_value`, [`value_any_n`] for `L` alone).
 //! * `value_gradient_hessian_{n}(…) -> ValueGradientHessian<n>` for `n ≤ HESSIAN_N_MAX`: also the
 //!   Hessian, in blocks (`∂²/∂θ²`, `∂²/∂θ∂r_k`, `∂²/∂r_j∂r_k`), each entry computed once; its
 //!   obstacle input comes from `obstacle_hessian_{mode}` (`obstacle_hessian_sum`), and
@@ -122,6 +126,81 @@ pub struct ValueGradient<const N: usize, S = f64> {
     pub d_theta: S,
     /// `∂L/∂r_k`.
     pub d_r: [S; N],
+}
+
+/// One link's barrier `ℓ_k = γ_k/Q_k + Υ_k/S_k` and its derivative: the link kernel for any `n`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LinkBarrierTerm<S = f64> {
+    /// `ℓ_k`.
+    pub value: S,
+    /// `dℓ_k/dr_k`.
+    pub d_r: S,
+}
+
+/// `L` and its partials at a pose, from the pose kernel for any `n`: by θ, by `R = Σ r_k` and by
+/// the link sum `Σ ℓ_k`, each with the others held fixed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PoseGradient<S = f64> {
+    /// `L`.
+    pub value: S,
+    /// `∂L/∂θ`.
+    pub d_theta: S,
+    /// `∂L/∂R`, the part of `∂L/∂r_k` common to every link.
+    pub d_prismatic: S,
+    /// `∂L/∂(Σ ℓ_k) = H`, the factor of `ℓ_k'` in `∂L/∂r_k`.
+    pub d_link_sum: S,
+}
+
+/// `L` and its gradient for any number of links, writing `∂L/∂r_k` into `d_r`; returns
+/// `(L, ∂L/∂θ)`. The path above [`N_MAX`]: one loop over the links (`Σ ℓ_k`, `ℓ_k'`), `R`, the
+/// pose kernel, then `∂L/∂r_k = ∂L/∂R + H·ℓ_k'`: `O(n + q)`, no allocation.
+///
+/// `r`, `links` and `d_r` have the same length (the shortest bounds the loop). The caller checks
+/// the links' domain; `obstacles` checks the obstacles', as for the per-`n` kernels.
+#[inline]
+pub fn value_gradient_any_n<S: Real, E>(
+    theta: S,
+    r: &[S],
+    links: &[Link<S>],
+    globals: &Globals<S>,
+    obstacles: impl FnOnce(&Pose<S>) -> Result<ObstacleSum<S>, E>,
+    d_r: &mut [S],
+) -> Result<(S, S), E> {
+    let mut link_sum = S::constant(0.0);
+    for ((d_r, &r), link) in d_r.iter_mut().zip(r).zip(links) {
+        let term = link_barrier_term(r, link);
+        link_sum = link_sum + term.value;
+        *d_r = term.d_r;
+    }
+    let pose = pose_value_gradient(theta, prismatic_length(r), link_sum, globals, obstacles)?;
+    for d_r in d_r.iter_mut() {
+        *d_r = pose.d_prismatic + pose.d_link_sum * *d_r;
+    }
+    Ok((pose.value, pose.d_theta))
+}
+
+/// `R = Σ r_k` as the model adds it ([`lbcs_model::sum`], a balanced tree), so that the pose is
+/// the reference's to the bit: near the target `H` is a difference of nearly equal numbers, and
+/// another order of the sum would change it far more than its rounding.
+#[inline(always)]
+fn prismatic_length<S: Scalar>(r: &[S]) -> S {
+    lbcs_model::sum(r)
+}
+
+/// `L` alone for any number of links: [`value_gradient_any_n`] without the derivatives.
+#[inline]
+pub fn value_any_n<S: Real, E>(
+    theta: S,
+    r: &[S],
+    links: &[Link<S>],
+    globals: &Globals<S>,
+    obstacles: impl FnOnce(&Pose<S>) -> Result<S, E>,
+) -> Result<S, E> {
+    let mut link_sum = S::constant(0.0);
+    for (&r, link) in r.iter().zip(links) {
+        link_sum = link_sum + link_barrier_value(r, link);
+    }
+    pose_value(theta, prismatic_length(r), link_sum, globals, obstacles)
 }
 
 /// One obstacle's barrier term `β_i/W_i` with its first and second partials by θ and `R`.

@@ -2,8 +2,8 @@
 //!
 //! The gradient is forward-mode autodiff with `Dual64`, one pass per coordinate: `O(n·(n + q))`
 //! work and no allocation (`Dual64` is `Copy`, so the model stays generic over a `Copy` scalar).
-//! It is the oracle of the property tests, and the fallback for arms with more than
-//! [`N_MAX`](crate::N_MAX) links, for which no kernel is generated.
+//! It is the oracle of the property tests, for every `n` (the generated kernels for `n ≤`
+//! [`N_MAX`](crate::N_MAX) and the kernels for any `n` above it).
 
 use num_dual::{Dual64, HyperDual64};
 

@@ -165,17 +165,6 @@ pub enum ScenarioWarning {
         /// `|(a, b)|`.
         distance: f64,
     },
-    /// More links than the generated kernels cover: the controller falls back to forward-mode
-    /// autodiff, whose cost per evaluation grows as `n·(n + q)`.
-    #[error(
-        "arm.r_max: n = {n} links is above N_MAX = {n_max}: the controller falls back to autodiff, whose cost per evaluation grows as n·(n + q) (tens of µs at n = 40, seconds per thousand steps at n = 1000)"
-    )]
-    AutodiffFallback {
-        /// `n`.
-        n: usize,
-        /// The largest `n` with a generated kernel.
-        n_max: usize,
-    },
 }
 
 impl ScenarioWarning {
@@ -190,7 +179,6 @@ impl ScenarioWarning {
             | ScenarioWarning::UnprotectedBaseLink { obstacle, .. } => {
                 format!("obstacles[{obstacle}]")
             }
-            ScenarioWarning::AutodiffFallback { .. } => "arm.r_max".into(),
             ScenarioWarning::WaypointUnreachable { waypoint, .. } => {
                 format!("waypoints[{waypoint}]")
             }
@@ -436,12 +424,6 @@ impl Scenario {
                     distance,
                 });
             }
-        }
-        if self.links() > crate::N_MAX {
-            warnings.push(ScenarioWarning::AutodiffFallback {
-                n: self.links(),
-                n_max: crate::N_MAX,
-            });
         }
     }
 

@@ -159,3 +159,52 @@ fn a_fixed_n_hessian_does_not_allocate_generated_or_fallback() {
     });
     assert_eq!(count, 0);
 }
+
+/// Above `N_MAX` (the kernels for any `n`): `Controller<N>`, its batch and `DynController`, for an
+/// arm of 40 links with obstacles, allocate nothing per call, errors included.
+#[test]
+fn a_controller_call_above_n_max_does_not_allocate() {
+    const N: usize = 40;
+    const { assert!(lbcs::N_MAX < N) };
+    let links = [lbcs::Link {
+        r_max: 1.0,
+        gamma: 1e-3,
+        upsilon: 1e-3,
+    }; N];
+    let globals = lbcs::Globals {
+        base: 1.0,
+        alpha: 0.5,
+        a: 8.0,
+        b: 3.0,
+    };
+    let obstacles = [lbcs::Obstacle {
+        ox: 3.0,
+        oy: -4.0,
+        ro: 0.5,
+        beta: 1e-2,
+    }; 4];
+    let model = lbcs::Model {
+        links: &links,
+        globals: &globals,
+        obstacles: &obstacles,
+        coverage: lbcs::Coverage::WholeArm,
+    };
+    let fixed = Controller::<N>::from_model(&model, 1e-3, &[2e-4; N]).unwrap();
+    let dynamic = DynController::from_model(&model, 1e-3, &[2e-4; N]).unwrap();
+    let mut out = dynamic.output();
+    let mut states = [(0.0, [0.5; N]); 5];
+    states[3].1[7] = 1.0; // at full extension: outside the domain
+    let count = allocations_in(|| {
+        for k in 0..50 {
+            let theta = 0.002 * k as f64;
+            std::hint::black_box(&fixed.control(theta, &[0.5; N]).unwrap());
+            std::hint::black_box(fixed.value(theta, &[0.5; N]).unwrap());
+            dynamic.control_into(theta, &[0.5; N], &mut out).unwrap();
+            std::hint::black_box(&out);
+            std::hint::black_box(dynamic.value(theta, &[0.5; N]).unwrap());
+        }
+        let errors = fixed.control_batch(&states).filter(Result::is_err).count();
+        assert_eq!(errors, 1);
+    });
+    assert_eq!(count, 0);
+}

@@ -1,8 +1,9 @@
 //! Property tests of every generated derivative: generated = num-dual = central differences.
 //!
 //! For every generated `n` (1..=16, `value_gradient_{n}` / `value_{n}`, called directly and through
-//! [`Controller<N>`] and [`DynController`]) and for the num-dual fallback (`n` = 17..=20, that is up
-//! to `N_MAX + 4`, through [`DynController`]), on random valid scenes with 0..=6 obstacles:
+//! [`Controller<N>`] and [`DynController`]; the kernels for any `n`, `value_gradient_any_n`, called
+//! directly too) and above `N_MAX` (`n` = 17..=40, the kernels for any `n`, called directly and
+//! through [`Controller<N>`] and [`DynController`]), on random valid scenes with 0..=6 obstacles:
 //!
 //! 1. the generated `L` equals the f64 reference `L`, to 1e-13 relative, and `L ≥ 0`;
 //! 2. the generated gradient equals the num-dual gradient of the reference, to 1e-12 relative to
@@ -17,7 +18,9 @@
 //! 6. every oracle case (`tests/data/vectors.json`, n = 1..4) through the fixed-`N` path;
 //! 7. kernels with one dropped derivative term are caught by properties 2 and 3;
 //! 8. `Controller::control_batch` (lanes of states) gives `Controller::control`'s results bit for
-//!    bit, errors included, for batches of 1..=11 states with some outside the domain.
+//!    bit, errors included, for batches of 1..=11 states with some outside the domain;
+//! 9. above `N_MAX`, the controllers reject a state outside the domain with the reference's
+//!    [`DomainError`] (the same barrier, link or obstacle, and the same `W_i` to rounding).
 //!
 //! Scenes are built valid by construction from unconstrained draws (so shrinking stays valid):
 //! each obstacle is placed at a chosen clearance from a chosen point of the arm, in one of the
@@ -28,7 +31,7 @@
 //! every clamp kink at a distance that a finite-difference step cannot cross.
 //!
 //! Case counts: each property runs `PROPTEST_CASES` cases (proptest's default config reads it;
-//! 256 when unset, as in CI). The fallback `n` (17..=20) use the same count. A deep run:
+//! 256 when unset, as in CI). The `n` above `N_MAX` (17..=40) use the same count. A deep run:
 //! `PROPTEST_CASES=20000 cargo test --release --test properties`.
 
 mod common;
@@ -456,7 +459,36 @@ fn num_dual(case: &Case) -> Result<Eval, DomainError> {
     })
 }
 
-/// The runtime-`n` controller (generated kernels up to `N_MAX`, num-dual above).
+/// The kernels for any `n`, called directly (the path above `N_MAX`, for every `n`).
+fn any_n_kernel(case: &Case) -> Result<Eval, DomainError> {
+    let mut d_r = vec![0.0; case.n()];
+    let (value, d_theta) = kernels::value_gradient_any_n(
+        case.theta,
+        &case.r,
+        &case.links,
+        &case.globals,
+        |pose: &Pose<f64>| obstacle_sum(pose, &case.obstacles, case.coverage),
+        &mut d_r,
+    )?;
+    Ok(Eval {
+        value,
+        d_theta,
+        d_r,
+    })
+}
+
+/// The value-only kernels for any `n`, called directly.
+fn any_n_value(case: &Case) -> Result<f64, DomainError> {
+    kernels::value_any_n(
+        case.theta,
+        &case.r,
+        &case.links,
+        &case.globals,
+        |pose: &Pose<f64>| kernels::obstacle_value_sum(pose, &case.obstacles, case.coverage),
+    )
+}
+
+/// The runtime-`n` controller (generated kernels up to `N_MAX`, the kernels for any `n` above).
 fn dyn_kernel(case: &Case) -> Result<Eval, DomainError> {
     let out = case.dyn_controller().control(case.theta, &case.r)?;
     Ok(Eval {
@@ -897,6 +929,50 @@ fn check_batch<const N: usize>(
     Ok(())
 }
 
+/// Property 9: both controllers reject each state of [`batch_states`] exactly when the reference
+/// does, with its error: the same barrier and index, and for an obstacle the same `W_i` to
+/// rounding (the kernels compute it in another order).
+fn check_domain_errors<const N: usize>(
+    case: &Case,
+    draws: &[(f64, [f64; N])],
+) -> Result<(), TestCaseError> {
+    let Ok(fixed) = Controller::<N>::from_model(&case.model(), case.mu, &case.phi) else {
+        return Ok(());
+    };
+    let dynamic = case.dyn_controller();
+    for (theta, r) in batch_states(case, draws) {
+        let want = reference::check_domain(&case.model(), theta, &r);
+        let got = [
+            ("Controller::control", fixed.control(theta, &r).map(drop)),
+            ("Controller::value", fixed.value(theta, &r).map(drop)),
+            (
+                "DynController::control",
+                dynamic.control(theta, &r).map(drop),
+            ),
+            ("DynController::value", dynamic.value(theta, &r).map(drop)),
+        ];
+        for (what, got) in got {
+            let same = match (got, want) {
+                (
+                    Err(DomainError::Obstacle { obstacle, w }),
+                    Err(DomainError::Obstacle {
+                        obstacle: want_obstacle,
+                        w: want_w,
+                    }),
+                ) => {
+                    obstacle == want_obstacle && (w - want_w).abs() <= 1e-12 * want_w.abs().max(1.0)
+                }
+                _ => format!("{got:?}") == format!("{want:?}"),
+            };
+            prop_assert!(
+                same,
+                "{what} at θ = {theta}, r = {r:?}: {got:?}, reference {want:?}"
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Up to 9 more states for [`check_batch`]: every chunk length, and a partial last chunk.
 fn batch_draws<const N: usize>() -> impl Strategy<Value = Vec<(f64, [f64; N])>> {
     proptest::collection::vec(
@@ -963,6 +1039,7 @@ macro_rules! generated {
                     case.check()?;
                     check_value(&case, "value kernel", value_kernel(&case)?)?;
                     check_value(&case, "value+gradient kernel", kernel(&case)?.value)?;
+                    check_value(&case, "value kernel for any n", any_n_value(&case)?)?;
                     check_value(&case, "DynController", case.dyn_controller().value(case.theta, &case.r)?)?;
                     if let Some(controller) = fixed(&case) {
                         let r: [f64; N] = case.r.as_slice().try_into().unwrap();
@@ -975,6 +1052,7 @@ macro_rules! generated {
                     case.check()?;
                     check_against_num_dual(&case, &kernel)?;
                     check_against_num_dual(&case, &dyn_kernel)?;
+                    check_against_num_dual(&case, &any_n_kernel)?;
                     // Controller<N> and DynController run the same code: bit for bit equal.
                     prop_assert_eq!(fixed_kernel(&case)?, dyn_kernel(&case)?);
                 }
@@ -983,6 +1061,7 @@ macro_rules! generated {
                 fn gradient_matches_central_differences(case in ordinary_case(N)) {
                     case.check()?;
                     check_against_differences(&case, &kernel)?;
+                    check_against_differences(&case, &any_n_kernel)?;
                 }
 
                 #[test]
@@ -1023,8 +1102,9 @@ macro_rules! generated {
     )*};
 }
 
-/// Tests for `n > N_MAX`: `DynController` on the num-dual fallback.
-macro_rules! fallback {
+/// Tests for `n > N_MAX`: the kernels for any `n`, called directly and through `Controller<N>`
+/// and `DynController`.
+macro_rules! above_n_max {
     ($($name:ident: $n:literal;)*) => {$(
         mod $name {
             use super::*;
@@ -1036,32 +1116,60 @@ macro_rules! fallback {
                 assert!(N > lbcs::N_MAX);
             }
 
+            /// `Controller<N>` for the case's model.
+            fn fixed(case: &Case) -> Option<Controller<N>> {
+                Controller::<N>::from_model(&case.model(), case.mu, &case.phi).ok()
+            }
+
+            fn fixed_kernel(case: &Case) -> Result<Eval, DomainError> {
+                let Some(controller) = fixed(case) else {
+                    return any_n_kernel(case);
+                };
+                let r: [f64; N] = case.r.as_slice().try_into().expect("n = N");
+                let out = controller.control(case.theta, &r)?;
+                Ok(Eval { value: out.scalars.value, d_theta: out.scalars.d_theta, d_r: out.d_r.to_vec() })
+            }
+
             proptest! {
                 #![proptest_config(config())]
 
                 #[test]
                 fn value_matches_the_reference(case in any_case(N)) {
                     case.check()?;
-                    check_value(&case, "DynController (fallback)", case.dyn_controller().value(case.theta, &case.r)?)?;
-                    check_value(&case, "DynController::control (fallback)", dyn_kernel(&case)?.value)?;
+                    check_value(&case, "value kernel for any n", any_n_value(&case)?)?;
+                    check_value(&case, "DynController", case.dyn_controller().value(case.theta, &case.r)?)?;
+                    check_value(&case, "DynController::control", dyn_kernel(&case)?.value)?;
+                    if let Some(controller) = fixed(&case) {
+                        let r: [f64; N] = case.r.as_slice().try_into().unwrap();
+                        check_value(&case, "Controller<N>", controller.value(case.theta, &r)?)?;
+                    }
                 }
 
                 #[test]
                 fn gradient_matches_num_dual(case in any_case(N)) {
                     case.check()?;
+                    check_against_num_dual(&case, &any_n_kernel)?;
                     check_against_num_dual(&case, &dyn_kernel)?;
+                    // Controller<N> and DynController run the same code: bit for bit equal.
+                    prop_assert_eq!(fixed_kernel(&case)?, dyn_kernel(&case)?);
                 }
 
                 #[test]
                 fn gradient_matches_central_differences(case in ordinary_case(N)) {
                     case.check()?;
-                    check_against_differences(&case, &dyn_kernel)?;
+                    check_against_differences(&case, &any_n_kernel)?;
                 }
 
                 #[test]
                 fn batch_matches_control_bit_for_bit(case in any_case(N), draws in batch_draws::<N>()) {
                     case.check()?;
                     check_batch::<N>(&case, &draws)?;
+                }
+
+                #[test]
+                fn domain_errors_match_the_reference(case in any_case(N), draws in batch_draws::<N>()) {
+                    case.check()?;
+                    check_domain_errors::<N>(&case, &draws)?;
                 }
 
                 #[test]
@@ -1076,7 +1184,7 @@ macro_rules! fallback {
                     angle in -PI..PI,
                 ) {
                     case.check()?;
-                    check_rotation(&case, angle, &dyn_kernel)?;
+                    check_rotation(&case, angle, &any_n_kernel)?;
                 }
 
                 #[test]
@@ -1108,11 +1216,31 @@ generated! {
     n16: 16 => value_gradient_16, value_16;
 }
 
-fallback! {
+above_n_max! {
     n17: 17;
     n18: 18;
     n19: 19;
     n20: 20;
+    n21: 21;
+    n22: 22;
+    n23: 23;
+    n24: 24;
+    n25: 25;
+    n26: 26;
+    n27: 27;
+    n28: 28;
+    n29: 29;
+    n30: 30;
+    n31: 31;
+    n32: 32;
+    n33: 33;
+    n34: 34;
+    n35: 35;
+    n36: 36;
+    n37: 37;
+    n38: 38;
+    n39: 39;
+    n40: 40;
 }
 
 #[test]
@@ -1121,7 +1249,7 @@ fn every_generated_n_is_stamped_out() {
     assert_eq!(
         lbcs::N_MAX,
         16,
-        "extend generated! and fallback! to the new N_MAX"
+        "extend generated! and above_n_max! to the new N_MAX"
     );
 }
 
@@ -1306,6 +1434,57 @@ fn properties_2_and_3_catch_hand_made_mutants() {
         assert_caught(
             &format!("{drop:?} vs central differences"),
             ordinary_case(3),
+            |case| check_against_differences(case, &mutant),
+            "gradient vs central differences",
+        );
+    }
+}
+
+/// The kernels for any `n`, with one of the two parts of `∂L/∂r_k = ∂L/∂R + H·ℓ_k'` dropped:
+/// the common part (`common`) or the link's own.
+fn any_n_mutant(case: &Case, common: bool) -> Result<Eval, DomainError> {
+    let mut g = any_n_kernel(case)?;
+    let terms: Vec<_> = case
+        .r
+        .iter()
+        .zip(&case.links)
+        .map(|(&r, link)| kernels::link_barrier_term(r, link))
+        .collect();
+    let prismatic = case.r.iter().sum();
+    let link_sum = terms.iter().map(|term| term.value).sum();
+    let pose = kernels::pose_value_gradient(
+        case.theta,
+        prismatic,
+        link_sum,
+        &case.globals,
+        |pose: &Pose<f64>| obstacle_sum(pose, &case.obstacles, case.coverage),
+    )?;
+    for (d, term) in g.d_r.iter_mut().zip(&terms) {
+        *d -= if common {
+            pose.d_prismatic
+        } else {
+            pose.d_link_sum * term.d_r
+        };
+    }
+    Ok(g)
+}
+
+/// Properties 2 and 3 catch each part of the gradient for any `n` dropped, above `N_MAX`.
+#[test]
+fn properties_2_and_3_catch_a_wrong_gradient_for_any_n() {
+    const N: usize = 20;
+    const { assert!(lbcs::N_MAX < N) };
+    for common in [true, false] {
+        let mutant = move |case: &Case| any_n_mutant(case, common);
+        assert_caught(
+            &format!("any n without the common part = {common}, vs num-dual"),
+            any_case(N),
+            |case| check_against_num_dual(case, &mutant),
+            "gradient vs num-dual",
+        );
+        assert_caught(
+            &format!("any n without the common part = {common}, vs central differences"),
+            ordinary_case(N),
             |case| check_against_differences(case, &mutant),
             "gradient vs central differences",
         );

@@ -104,7 +104,12 @@ pub(crate) fn trace_links_to(n: usize, order: Order, options: &Options) -> Trace
 /// The caller's obstacle sum, as an external call on the pose. With a gradient its result is an
 /// `ObstacleSum` whose `d_theta` and `d_prismatic` give the call's reverse-mode rule; with a
 /// Hessian, an `ObstacleHessianSum` whose second partials give the rules of those two.
-fn obstacle_sum_call(pose: &Pose<Sym>, theta: Sym, order: Order, options: &Options) -> Sym {
+pub(crate) fn obstacle_sum_call(
+    pose: &Pose<Sym>,
+    theta: Sym,
+    order: Order,
+    options: &Options,
+) -> Sym {
     let arguments = vec![
         ("cos".to_owned(), pose.cos.id()),
         ("sin".to_owned(), pose.sin.id()),

@@ -17,6 +17,7 @@
 //! defines the types they use (`ObstacleTerm`, `ObstacleSum`, `ValueGradient`, …).
 #![forbid(unsafe_code)]
 
+mod any_n;
 mod emit;
 mod graph;
 mod hessian;
@@ -371,6 +372,18 @@ pub fn obstacle_kernels(options: &Options) -> Result<String, Error> {
 /// The op counts of the obstacle kernels.
 pub fn obstacle_kernel_stats(options: &Options) -> Result<Vec<KernelStats>, Error> {
     obstacle_parts(options).map(|(_, stats)| stats)
+}
+
+/// The source of the kernels for any `n` (`link_barrier_term`, `pose_value_gradient` and their
+/// value-only forms): `L` through `R = Σ r_k` and the link sum, for a loop over the links.
+pub fn any_n_kernels(options: &Options) -> Result<String, Error> {
+    let (tokens, stats) = any_n::parts(options)?;
+    render("kernels for any n", Some(options), &stats, tokens)
+}
+
+/// The op counts of the kernels for any `n`.
+pub fn any_n_kernel_stats(options: &Options) -> Result<Vec<KernelStats>, Error> {
+    any_n::parts(options).map(|(_, stats)| stats)
 }
 
 /// The source of `N_MAX`, `dispatch_value_gradient` and `dispatch_value` for kernels `1..=n_max`.

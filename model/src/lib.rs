@@ -447,6 +447,22 @@ pub fn obstacle_barrier<S: Scalar>(
     obstacle.beta / obstacle_clearance(pose, obstacle, coverage)
 }
 
+/// `L = H·(α + Σ_k ℓ_k + Σ_i β_i/W_i)`, given the link sum `Σ_k ℓ_k` (every
+/// [`link_barrier`]) and the obstacle sum `Σ_i β_i/W_i`.
+///
+/// `L` depends on the extensions `r_k` only through `R = Σ r_k` (in the pose) and the link sum,
+/// so `∂L/∂r_k = ∂L/∂R + H·ℓ_k'(r_k)`: the generator's kernels for any `n` are built on this form.
+#[inline(always)]
+pub fn lyapunov_with_sums<S: Scalar>(
+    pose: &Pose<S>,
+    globals: &Globals<S>,
+    link_sum: S,
+    obstacle_sum: S,
+) -> S {
+    let bracket = globals.alpha + link_sum + obstacle_sum;
+    attraction(pose, globals) * bracket
+}
+
 /// `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)`, given the obstacle sum `Σ β_i/W_i`.
 ///
 /// The obstacle sum is an argument so that the generator can treat it as a call to the per-obstacle
@@ -459,8 +475,7 @@ pub fn lyapunov_with_obstacles<S: Scalar>(
     globals: &Globals<S>,
     obstacle_sum: S,
 ) -> S {
-    let bracket = globals.alpha + link_barriers(r, links) + obstacle_sum;
-    attraction(pose, globals) * bracket
+    lyapunov_with_sums(pose, globals, link_barriers(r, links), obstacle_sum)
 }
 
 /// The Lyapunov function `L(θ, r)`, with every term.
