@@ -2,7 +2,8 @@
 //! (`benches/instructions.sh`): deterministic where wall-clock medians on a shared machine are not.
 //!
 //! `cargo run --release --example hot_path -- CASE MODE CALLS`, with CASE one of `n1q1`, `n3q1`,
-//! `n16q0`, `n16q4` and MODE `control` (one `Controller::control` per call) or `batch` (`control_batch`
+//! `n16q0`, `n16q1`, `n16q4` (generated kernels), `n17q1`, `n20q1`, `n20q4`, `n100q1`, `n1000q1`, `n1000q4`
+//! (the kernels for any `n`) and MODE `control` (one `Controller::control` per call) or `batch` (`control_batch`
 //! over CALLS states).
 
 use std::hint::black_box;
@@ -85,7 +86,9 @@ fn measured_loop<const N: usize>(
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let [case, mode, calls] = args.as_slice() else {
-        eprintln!("usage: hot_path n1q1|n3q1|n16q0|n16q4 control|batch CALLS");
+        eprintln!(
+            "usage: hot_path n1q1|n3q1|n16q0|n16q1|n16q4|n17q1|n20q1|n20q4|n100q1|n1000q1|n1000q4 control|batch CALLS"
+        );
         return ExitCode::from(2);
     };
     let (Ok(calls), batch) = (calls.parse::<usize>(), mode == "batch") else {
@@ -96,7 +99,15 @@ fn main() -> ExitCode {
         "n1q1" => run::<1>(1, batch, calls),
         "n3q1" => run::<3>(1, batch, calls),
         "n16q0" => run::<16>(0, batch, calls),
+        "n16q1" => run::<16>(1, batch, calls),
         "n16q4" => run::<16>(4, batch, calls),
+        // Above N_MAX: the kernels for any n.
+        "n17q1" => run::<17>(1, batch, calls),
+        "n20q1" => run::<20>(1, batch, calls),
+        "n20q4" => run::<20>(4, batch, calls),
+        "n100q1" => run::<100>(1, batch, calls),
+        "n1000q1" => run::<1000>(1, batch, calls),
+        "n1000q4" => run::<1000>(4, batch, calls),
         _ => {
             eprintln!("hot_path: unknown case {case:?}");
             return ExitCode::from(2);

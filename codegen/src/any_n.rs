@@ -103,6 +103,7 @@ fn link_function(order: Order, options: &Options) -> Result<(TokenStream, Kernel
         #[doc = #doc]
         #[inline(always)]
         #[must_use]
+        #[allow(clippy::let_and_return)]
         pub fn #function_name<S: Real>(#r: S, link: &Link<S>) -> #result_type {
             let #link_pattern = *link;
             #(#statements)*
