@@ -6,14 +6,11 @@
 //! the same code on the same kernels, so they give the same numbers bit for bit.
 
 #[cfg(feature = "std")]
-use num_dual::Dual64;
-
+use crate::ScenarioError;
 use crate::domain::{Model, check_links};
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::parameters::{self, DefaultObstacles, ObstacleStorage, ParameterError, Precision};
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose};
-#[cfg(feature = "std")]
-use crate::{ScenarioError, domain::check_obstacles, reference};
 use lbcs_model::Scalar;
 
 /// The scalar outputs of one controller evaluation, in the controller's precision `S`.
@@ -40,73 +37,40 @@ pub struct Control<const N: usize, S = f64> {
     pub v: [S; N],
 }
 
-/// `L` and its gradient from the generated kernel for `n = r.len()`, writing `∂L/∂r_k` into `d_r`,
-/// after the link checks; `None` above `N_MAX` (the links are then inside their travel).
+/// `L` and its gradient, writing `∂L/∂r_k` into `d_r`, after the link checks: the generated
+/// kernel for `n = r.len()`, or the generated kernels for any `n` above `N_MAX` (a loop over the
+/// links around one pose kernel; O(n + q), no allocation).
+///
+/// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
 #[inline(always)]
-pub(crate) fn generated_value_gradient<S: Precision>(
+pub(crate) fn value_gradient<S: Precision>(
     model: &Model<'_, S>,
     theta: S,
     r: &[S],
     d_r: &mut [S],
-) -> Result<Option<(S, S)>, DomainError> {
+) -> Result<(S, S), DomainError> {
     check_links(theta, r, model.links)?;
     let obstacles = |pose: &Pose<S>| obstacle_sum(pose, model.obstacles, model.coverage);
-    kernels::dispatch_value_gradient(theta, r, model.links, model.globals, obstacles, d_r)
-        .transpose()
-}
-
-/// `L` and its gradient, writing `∂L/∂r_k` into `d_r`: the generated kernel for `n = r.len()`,
-/// or the num-dual reference above `N_MAX`. `seeds` is scratch for the reference, used only there.
-///
-/// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
-#[cfg(feature = "std")]
-#[inline(always)]
-fn value_gradient(
-    model: &Model<'_>,
-    dual_links: &[Link<Dual64>],
-    theta: f64,
-    r: &[f64],
-    d_r: &mut [f64],
-    seeds: &mut [Dual64],
-) -> Result<(f64, f64), DomainError> {
-    match generated_value_gradient(model, theta, r, d_r)? {
-        Some(gradient) => Ok(gradient),
-        None => reference_value_gradient(model, dual_links, theta, r, d_r, seeds),
+    let (links, globals) = (model.links, model.globals);
+    match kernels::dispatch_value_gradient(theta, r, links, globals, obstacles, d_r) {
+        Some(result) => result,
+        None => kernels::value_gradient_any_n(theta, r, links, globals, obstacles, d_r),
     }
 }
 
-/// The fallback above `N_MAX`, for a state whose links are inside their travel: the obstacle
-/// checks, then num-dual. Out of line, so that the kernel's caller stays small.
-#[cfg(feature = "std")]
-#[inline(never)]
-pub(crate) fn reference_value_gradient(
-    model: &Model<'_>,
-    dual_links: &[Link<Dual64>],
-    theta: f64,
-    r: &[f64],
-    d_r: &mut [f64],
-    seeds: &mut [Dual64],
-) -> Result<(f64, f64), DomainError> {
-    let pose = Pose::new(theta, model.globals.base, r);
-    check_obstacles(&pose, model.obstacles, model.coverage)?;
-    Ok(reference::value_gradient_in_domain(
-        model, theta, r, dual_links, seeds, d_r,
-    ))
-}
-
-/// `L` alone: the generated value kernel, or `fallback` above `N_MAX` (the f64 reference).
+/// `L` alone: the generated value kernel, or the kernels for any `n` above `N_MAX`.
 #[inline(always)]
 pub(crate) fn value_only<S: Precision>(
     model: &Model<'_, S>,
     theta: S,
     r: &[S],
-    fallback: impl FnOnce() -> Result<S, DomainError>,
 ) -> Result<S, DomainError> {
     check_links(theta, r, model.links)?;
     let obstacles = |pose: &Pose<S>| obstacle_value_sum(pose, model.obstacles, model.coverage);
-    let value = match kernels::dispatch_value(theta, r, model.links, model.globals, obstacles) {
+    let (links, globals) = (model.links, model.globals);
+    let value = match kernels::dispatch_value(theta, r, links, globals, obstacles) {
         Some(result) => result?,
-        None => return fallback(),
+        None => kernels::value_any_n(theta, r, links, globals, obstacles)?,
     };
     if value.is_finite() {
         Ok(value)
@@ -164,9 +128,8 @@ fn control_law<S: Precision>(
 
 /// The parameters of a controller, stored once: the same fields for fixed and runtime `n`.
 #[derive(Clone, Debug, PartialEq)]
-struct Parameters<Links, Duals, Phi, S = f64, O = DefaultObstacles<f64>> {
+struct Parameters<Links, Phi, S = f64, O = DefaultObstacles<f64>> {
     links: Links,
-    dual_links: Duals,
     phi: Phi,
     mu: S,
     globals: Globals<S>,
@@ -174,9 +137,7 @@ struct Parameters<Links, Duals, Phi, S = f64, O = DefaultObstacles<f64>> {
     coverage: Coverage,
 }
 
-impl<Links: AsRef<[Link<S>]>, Duals, Phi, S, O: AsRef<[Obstacle<S>]>>
-    Parameters<Links, Duals, Phi, S, O>
-{
+impl<Links: AsRef<[Link<S>]>, Phi, S, O: AsRef<[Obstacle<S>]>> Parameters<Links, Phi, S, O> {
     fn model(&self) -> Model<'_, S> {
         Model {
             links: self.links.as_ref(),
@@ -197,7 +158,7 @@ fn check_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<(), ScenarioEr
 
 /// Parameters with `n` known at run time.
 #[cfg(feature = "std")]
-type DynParameters = Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>;
+type DynParameters = Parameters<Vec<Link<f64>>, Vec<f64>>;
 
 /// The controller for an arm of `N` links, fixed at compile time, computing in `S` (`f64` by
 /// default, or `f32`) and keeping its obstacles in `O` (a `Vec` by default with `std`, or an
@@ -218,11 +179,11 @@ type DynParameters = Parameters<Vec<Link<f64>>, Vec<Link<Dual64>>, Vec<f64>>;
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 ///
-/// A controller in `S = f32`, or one built without `std`, has no num-dual fallback: it needs a
-/// generated kernel, `N ≤` [`N_MAX`](crate::N_MAX), which its constructors assert at compile time.
+/// Any `N` works, in either precision and without `std`: above [`N_MAX`](crate::N_MAX) the
+/// controller runs the generated kernels for any `n` (one per link, one per pose).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Controller<const N: usize, S: Precision = f64, O = DefaultObstacles<S>> {
-    parameters: Parameters<[Link<S>; N], (), [S; N], S, O>,
+    parameters: Parameters<[Link<S>; N], [S; N], S, O>,
 }
 
 impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
@@ -250,12 +211,10 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
         mu: f64,
         phi: &[f64],
     ) -> Result<Self, ParameterError> {
-        S::assert_kernel_for::<N>();
         let (links, globals, obstacles, mu, phi) = parameters::convert(model, mu, phi)?;
         Ok(Controller {
             parameters: Parameters {
                 links,
-                dual_links: (),
                 phi,
                 mu,
                 globals,
@@ -289,7 +248,7 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
         let p = &self.parameters;
         let mut d_r = [S::ZERO; N];
-        let gradient = S::fixed_value_gradient(&p.model(), theta, r, &mut d_r)?;
+        let gradient = value_gradient(&p.model(), theta, r, &mut d_r)?;
         let mut v = [S::ZERO; N];
         let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
         Ok(Control { scalars, d_r, v })
@@ -298,7 +257,7 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     /// `L` alone at `(θ, r)`, from the generated value kernel.
     #[inline]
     pub fn value(&self, theta: S, r: &[S; N]) -> Result<S, DomainError> {
-        S::fixed_value(&self.model(), theta, r)
+        value_only(&self.model(), theta, r)
     }
 }
 
@@ -324,7 +283,6 @@ pub struct DynControl {
     pub d_r: Vec<f64>,
     /// `v_k = −φ_k ∂L/∂r_k`.
     pub v: Vec<f64>,
-    seeds: Vec<Dual64>,
 }
 
 #[cfg(feature = "std")]
@@ -358,7 +316,6 @@ impl DynController {
         let links = model.links.to_vec();
         Ok(DynController {
             parameters: Parameters {
-                dual_links: links.iter().map(|l| l.map(Dual64::from)).collect(),
                 links,
                 phi: phi.to_vec(),
                 mu,
@@ -401,7 +358,6 @@ impl DynController {
             scalars: ControlScalars::default(),
             d_r: vec![0.0; n],
             v: vec![0.0; n],
-            seeds: vec![Dual64::from(0.0); n],
         }
     }
 
@@ -415,21 +371,14 @@ impl DynController {
         out: &mut DynControl,
     ) -> Result<(), DomainError> {
         let n = self.links();
-        if r.len() != n || out.d_r.len() != n || out.v.len() != n || out.seeds.len() != n {
+        if r.len() != n || out.d_r.len() != n || out.v.len() != n {
             return Err(DomainError::LinkCount {
                 got: r.len(),
                 expected: n,
             });
         }
         let p = &self.parameters;
-        let gradient = value_gradient(
-            &p.model(),
-            &p.dual_links,
-            theta,
-            r,
-            &mut out.d_r,
-            &mut out.seeds,
-        )?;
+        let gradient = value_gradient(&p.model(), theta, r, &mut out.d_r)?;
         out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;
         Ok(())
     }
@@ -451,7 +400,6 @@ impl DynController {
                 expected: self.links(),
             });
         }
-        let model = self.model();
-        value_only(&model, theta, r, || reference::value(&model, theta, r))
+        value_only(&self.model(), theta, r)
     }
 }

@@ -70,7 +70,6 @@ mod domain;
 mod error;
 #[cfg(feature = "serde")]
 pub mod file;
-mod fixed;
 #[cfg(feature = "std")]
 pub mod geometry;
 #[cfg(feature = "std")]

@@ -12,15 +12,7 @@ use crate::{Globals, Link, Model, Obstacle};
 /// hardware with a single-precision unit. Both run the same generated kernels; the f32 accuracy
 /// is derived in the docs of [`Real`]'s `f32` implementation.
 pub trait Precision:
-    Real
-    + PartialOrd
-    + Into<f64>
-    + Default
-    + fmt::Debug
-    + Send
-    + Sync
-    + 'static
-    + crate::fixed::Evaluate
+    Real + PartialOrd + Into<f64> + Default + fmt::Debug + Send + Sync + 'static
 {
     /// The type's name, for error messages.
     const NAME: &'static str;

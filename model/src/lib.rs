@@ -68,7 +68,8 @@ mod scalar;
 mod tests;
 
 pub use lyapunov::{
-    attraction, link_barrier, link_barriers, link_slack, lyapunov, lyapunov_with_obstacles, sum,
+    attraction, link_barrier, link_barriers, link_slack, lyapunov, lyapunov_with_obstacles,
+    lyapunov_with_sums, sum,
 };
 pub use obstacle::{
     closest_point, closest_point_distance, closest_point_parameter, covered_length,

@@ -84,7 +84,22 @@ pub fn lyapunov_with_obstacles<S: Scalar>(
     obstacle_sum: S,
 ) -> S {
     let barriers = link_barriers(r, links).named("link_barriers", None);
-    let bracket = (globals.alpha + barriers + obstacle_sum).named("bracket", None);
+    lyapunov_with_sums(pose, globals, barriers, obstacle_sum)
+}
+
+/// `L = H·(α + Σ_k ℓ_k + Σ_i β_i/W_i)`, given the link sum `Σ_k ℓ_k` (every
+/// [`link_barrier`]) and the obstacle sum `Σ_i β_i/W_i`.
+///
+/// `L` depends on the extensions `r_k` only through `R = Σ r_k` (in the pose) and the link sum,
+/// so `∂L/∂r_k = ∂L/∂R + H·ℓ_k'(r_k)`: the generator's kernels for any `n` are built on this form.
+#[inline(always)]
+pub fn lyapunov_with_sums<S: Scalar>(
+    pose: &Pose<S>,
+    globals: &Globals<S>,
+    link_sum: S,
+    obstacle_sum: S,
+) -> S {
+    let bracket = (globals.alpha + link_sum + obstacle_sum).named("bracket", None);
     (attraction(pose, globals) * bracket).named("lyapunov", None)
 }
 
