@@ -317,9 +317,15 @@ pub(crate) fn link_function_to(
     let n_literal = proc_macro2::Literal::usize_unsuffixed(n);
     let (name, doc, sum_type, result_type, result) = link_signature(n, order, outputs);
     let function_name = ident(&name);
+    // Always inlined (but the large Hessians): with a plain `#[inline]` LLVM kept the kernel out
+    // of line in `control`, which then paid for the call and the spills around it.
+    let inline = match order {
+        Order::Hessian => quote!(#[inline]),
+        Order::Value | Order::Gradient => quote!(#[inline(always)]),
+    };
     let tokens = quote! {
         #[doc = #doc]
-        #[inline]
+        #inline
         #[allow(clippy::too_many_lines)]
         pub fn #function_name<S: Real, E>(
             #theta: S,
@@ -421,7 +427,7 @@ pub(crate) fn obstacle_function_to(
     let function_name = ident(&name);
     let tokens = quote! {
         #[doc = #doc]
-        #[inline]
+        #[inline(always)]
         #[must_use]
         pub fn #function_name<S: Real>(pose: &Pose<S>, obstacle: &Obstacle<S>) -> #result_type {
             let #pose_pattern = *pose;

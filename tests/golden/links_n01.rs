@@ -9,7 +9,7 @@
 //   after CSE:  add 5, sub 3, mul 11, div 1, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 23)
 
 /// `L` and its gradient for 1 link(s); `obstacles` supplies the obstacle sum and its partials at the pose (and may reject the state).
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_lines)]
 pub fn value_gradient_1<S: Real, E>(
     theta: S,
@@ -80,7 +80,7 @@ pub fn value_gradient_1<S: Real, E>(
     })
 }
 /// `L` for 1 link(s); `obstacles` supplies the obstacle sum at the pose (and may reject the state).
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_lines)]
 pub fn value_1<S: Real, E>(
     theta: S,

@@ -9,7 +9,7 @@
 //   after CSE:  add 8, sub 4, mul 16, div 2, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 33)
 
 /// `L` and its gradient for 2 link(s); `obstacles` supplies the obstacle sum and its partials at the pose (and may reject the state).
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_lines)]
 pub fn value_gradient_2<S: Real, E>(
     theta: S,
@@ -93,7 +93,7 @@ pub fn value_gradient_2<S: Real, E>(
     })
 }
 /// `L` for 2 link(s); `obstacles` supplies the obstacle sum at the pose (and may reject the state).
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_lines)]
 pub fn value_2<S: Real, E>(
     theta: S,

@@ -9,7 +9,7 @@
 //   after CSE:  add 11, sub 5, mul 21, div 3, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 43)
 
 /// `L` and its gradient for 3 link(s); `obstacles` supplies the obstacle sum and its partials at the pose (and may reject the state).
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_lines)]
 pub fn value_gradient_3<S: Real, E>(
     theta: S,
@@ -113,7 +113,7 @@ pub fn value_gradient_3<S: Real, E>(
     })
 }
 /// `L` for 3 link(s); `obstacles` supplies the obstacle sum at the pose (and may reject the state).
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_lines)]
 pub fn value_3<S: Real, E>(
     theta: S,

@@ -9,7 +9,7 @@
 //   after CSE:  add 14, sub 9, mul 48, div 1, neg 10, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 85)
 
 /// One obstacle's `β/W` with its first and second partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
-#[inline]
+#[inline(always)]
 #[must_use]
 pub fn obstacle_hessian_prismatic<S: Real>(
     pose: &Pose<S>,
@@ -115,7 +115,7 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     }
 }
 /// One obstacle's `β/W` with its first and second partials by θ and `R` (`whole_arm` coverage); the caller checks `clearance > 0`.
-#[inline]
+#[inline(always)]
 #[must_use]
 pub fn obstacle_hessian_whole_arm<S: Real>(
     pose: &Pose<S>,

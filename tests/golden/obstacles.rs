@@ -15,7 +15,7 @@
 //   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 16)
 
 /// One obstacle's `β/W` with its partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
-#[inline]
+#[inline(always)]
 #[must_use]
 pub fn obstacle_prismatic<S: Real>(
     pose: &Pose<S>,
@@ -67,7 +67,7 @@ pub fn obstacle_prismatic<S: Real>(
     }
 }
 /// One obstacle's `W` and `β/W` (`prismatic` coverage); the caller checks `clearance > 0`.
-#[inline]
+#[inline(always)]
 #[must_use]
 pub fn obstacle_value_prismatic<S: Real>(
     pose: &Pose<S>,
@@ -97,7 +97,7 @@ pub fn obstacle_value_prismatic<S: Real>(
     }
 }
 /// One obstacle's `β/W` with its partials by θ and `R` (`whole_arm` coverage); the caller checks `clearance > 0`.
-#[inline]
+#[inline(always)]
 #[must_use]
 pub fn obstacle_whole_arm<S: Real>(
     pose: &Pose<S>,
@@ -149,7 +149,7 @@ pub fn obstacle_whole_arm<S: Real>(
     }
 }
 /// One obstacle's `W` and `β/W` (`whole_arm` coverage); the caller checks `clearance > 0`.
-#[inline]
+#[inline(always)]
 #[must_use]
 pub fn obstacle_value_whole_arm<S: Real>(
     pose: &Pose<S>,
