@@ -3,8 +3,8 @@
 //! A planar arm with a revolute base joint and `n` prismatic links must bring its end effector
 //! `(x, y) = (cos θ, sin θ)(l + Σ r_k)` into a target disk, avoid disk obstacles and keep every
 //! link inside `0 < r_k < r_k,max`. The Lyapunov function
-//! `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)` (defined in [`model`], the `lbcs-model` crate)
-//! gives the controllers `ω = −μ ∂L/∂θ` and `v_k = −φ_k ∂L/∂r_k`.
+//! `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)` (defined in the `lbcs-model` crate,
+//! re-exported as [`lbcs_model`]) gives the controllers `ω = −μ ∂L/∂θ` and `v_k = −φ_k ∂L/∂r_k`.
 //!
 //! ```
 //! use lbcs::{builtin, Controller, DomainError};
@@ -27,10 +27,11 @@
 //! }
 //! ```
 //!
-//! * The model is defined once, in [`model`], generically.
+//! * The model is defined once, in [`lbcs_model`], generically.
 //! * `build.rs` traces it with `lbcs-codegen` and emits closed-form, unrolled `∂L/∂θ, ∂L/∂r_k`
 //!   kernels for each `n ≤ N_MAX` ([`kernels`], generic over `f64`, `f32` and batch lanes); above
-//!   that a num-dual [`reference`](mod@reference) takes over.
+//!   that, generated kernels for any `n` (one per link, one per pose: O(n + q), no allocation).
+//!   The num-dual [`reference`](mod@reference) is the property tests' oracle.
 //! * [`Controller<N>`] (compile-time `n`, for real-time loops) and [`DynController`] (runtime `n`)
 //!   evaluate the control law without allocating, and report a state outside the domain as a
 //!   [`DomainError`], never as a NaN.
