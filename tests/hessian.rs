@@ -300,13 +300,18 @@ fn check_dyn(case: &Case) -> Result<(), TestCaseError> {
         prop_assert_eq!(second.value, control.scalars.value);
         prop_assert!(second.gradient.iter().copied().eq(first));
     } else {
+        // The Hessian is num-dual's there and `control` the generated kernels for any `n`, which
+        // round differently where `W_i` cancels (tests/properties.rs bounds that noise). So the
+        // Hessian's value and gradient are held to the num-dual reference's first-order pass.
+        let reference =
+            lbcs::reference::value_gradient(&controller.model(), case.theta, &case.r).unwrap();
         prop_assert!(relative_eq!(
             second.value,
-            control.scalars.value,
+            reference.value,
             max_relative = 1e-13
         ));
         let scale = second.gradient.amax();
-        for (got, want) in second.gradient.iter().zip(first) {
+        for (got, want) in second.gradient.iter().zip(reference.gradient()) {
             prop_assert!(abs_diff_eq!(*got, want, epsilon = 1e-12 * scale));
         }
     }
@@ -331,8 +336,14 @@ fn check_fixed<const N: usize>(case: &Case) -> Result<(), TestCaseError> {
     let controller = Controller::<N>::from_model(&case.model(), 1.0, &[1.0; N]).unwrap();
     let r: [f64; N] = case.r.as_slice().try_into().unwrap();
     let second = controller.hessian(case.theta, &r).unwrap();
-    let control = controller.control(case.theta, &r).unwrap();
-    prop_assert_eq!(second.value, control.scalars.value);
+    if N <= HESSIAN_N_MAX {
+        let control = controller.control(case.theta, &r).unwrap();
+        prop_assert_eq!(second.value, control.scalars.value);
+    } else {
+        // num-dual's Hessian against num-dual's first-order pass (see `check_dyn`).
+        let reference = lbcs::reference::value(&case.model(), case.theta, &case.r).unwrap();
+        prop_assert!(relative_eq!(second.value, reference, max_relative = 1e-13));
+    }
     check(case, &second.hessian())
 }
 

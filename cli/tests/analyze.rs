@@ -178,7 +178,7 @@ fn a_start_outside_the_domain_is_an_input_error() {
 #[test]
 fn codegen_prints_the_hessian_kernels_as_build_rs_writes_them() {
     let golden =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/golden/hessian_n3.rs");
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/golden/hessian_n03.rs");
     let golden = std::fs::read_to_string(golden).unwrap();
     assert_eq!(succeed(&["codegen", "--n", "3", "--hessian"]), golden);
     let obstacles = succeed(&["codegen", "--obstacles", "--hessian", "--stats"]);
