@@ -43,7 +43,7 @@ pub struct Control<const N: usize, S = f64> {
 ///
 /// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
 #[inline(always)]
-pub(crate) fn value_gradient<S: Precision>(
+fn value_gradient<S: Precision>(
     model: &Model<'_, S>,
     theta: S,
     r: &[S],
@@ -60,11 +60,7 @@ pub(crate) fn value_gradient<S: Precision>(
 
 /// `L` alone: the generated value kernel, or the kernels for any `n` above `N_MAX`.
 #[inline(always)]
-pub(crate) fn value_only<S: Precision>(
-    model: &Model<'_, S>,
-    theta: S,
-    r: &[S],
-) -> Result<S, DomainError> {
+fn value_only<S: Precision>(model: &Model<'_, S>, theta: S, r: &[S]) -> Result<S, DomainError> {
     check_links(theta, r, model.links)?;
     let obstacles = |pose: &Pose<S>| obstacle_value_sum(pose, model.obstacles, model.coverage);
     let (links, globals) = (model.links, model.globals);
