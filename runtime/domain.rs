@@ -24,9 +24,14 @@ pub struct Model<'a, S = f64> {
     pub coverage: Coverage,
 }
 
-/// Checks `0 < r_k < r_k,max` for every link and that θ is finite.
+/// Checks `0 < r_k < r_k,max` for every link and that θ is finite, for links with `r_k,max > 0`
+/// (every controller's constructor checks it; [`Model::check_domain`] checks it first).
 ///
-/// The happy path is one branch; the diagnosis runs only on failure.
+/// With `r_k,max > 0`, `S_k` and `Q_k` cannot both be negative, so
+/// `S_k > 0 ∧ Q_k > 0` is `Q_k·S_k > 0`: one test per link, on the very product whose reciprocal
+/// the kernels take (`pair_reciprocals`), which LLVM then computes once. (Where the product
+/// underflows to 0 the barriers overflow anyway; the diagnosis then says
+/// [`DomainError::NotFinite`].) The happy path is one branch; the diagnosis runs only on failure.
 #[inline(always)]
 pub(crate) fn check_links<S: Precision>(
     theta: S,
@@ -38,7 +43,7 @@ pub(crate) fn check_links<S: Precision>(
         .zip(links)
         .fold(theta.is_finite(), |inside, (&r, link)| {
             let (retraction, extension) = lbcs_model::link_slack(r, link);
-            inside & (retraction > S::ZERO) & (extension > S::ZERO)
+            inside & (extension * retraction > S::ZERO)
         });
     if inside {
         Ok(())
@@ -107,6 +112,19 @@ impl Model<'_> {
             return Err(DomainError::LinkCount {
                 got: r.len(),
                 expected: self.links.len(),
+            });
+        }
+        if let Some((link, l)) = self
+            .links
+            .iter()
+            .enumerate()
+            .find(|(_, l)| !(l.r_max > 0.0))
+        {
+            // `0 < r_k < r_k,max` holds for no `r_k`.
+            return Err(DomainError::Extension {
+                link,
+                r: r[link],
+                r_max: l.r_max,
             });
         }
         check_links(theta, r, self.links)?;

@@ -5,7 +5,7 @@
 //! the argument is reduced to `r ∈ [−π/4, π/4]` by Cody–Waite with a four-part `π/2`, and `sin r`,
 //! `cos r` are fdlibm's minimax polynomials (`k_sin.c`, `k_cos.c`, as in musl), so the result is
 //! within a few ulp of the correctly rounded one (a property test checks it against `f64::sin_cos`).
-//! The quadrant is applied with bit operations, not branches. Arguments outside
+//! The quadrant is applied by a table of quarter turns, not branches. Arguments outside
 //! [`POLYNOMIAL_RANGE`] (and NaN, ±∞) go to `f64::sin_cos`, the one branch, and a predictable one.
 
 #![allow(
@@ -86,17 +86,20 @@ pub(crate) trait Quadrant: Scalar {
 impl Quadrant for f64 {
     #[inline(always)]
     fn in_quadrant(shifted: f64, sin_r: f64, cos_r: f64) -> (f64, f64) {
-        let quadrant = shifted.to_bits();
-        let odd = quadrant & 1 == 1;
-        let (sin_unsigned, cos_unsigned) = if odd { (cos_r, sin_r) } else { (sin_r, cos_r) };
-        let sin_sign = (quadrant & 2) << 62;
-        let cos_sign = (quadrant.wrapping_add(1) & 2) << 62;
-        (
-            f64::from_bits(sin_unsigned.to_bits() ^ sin_sign),
-            f64::from_bits(cos_unsigned.to_bits() ^ cos_sign),
-        )
+        let [a, b, c, d] = QUARTER_TURNS[(shifted.to_bits() & 3) as usize];
+        (a * sin_r + b * cos_r, c * sin_r + d * cos_r)
     }
 }
+
+/// The rotations by `k·π/2`, `k mod 4`: `(sin x, cos x) = (a·sin r + b·cos r, c·sin r + d·cos r)`
+/// for `x = r + k·π/2`. The products by `±1` and `0` and the sums with `±0` are exact, so the
+/// result is `±sin r` or `±cos r` to the bit, from one table load and no branch.
+const QUARTER_TURNS: [[f64; 4]; 4] = [
+    [1.0, 0.0, 0.0, 1.0],
+    [0.0, 1.0, -1.0, 0.0],
+    [-1.0, 0.0, 0.0, -1.0],
+    [0.0, -1.0, 1.0, 0.0],
+];
 
 /// The reduction and the polynomials, for `|x| ≤ POLYNOMIAL_RANGE` (the caller checks). One
 /// definition for one state (`f64`) and for lanes of states ([`crate::batch::Lanes`], where the
@@ -108,15 +111,18 @@ pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
     let k = shifted - c(TO_INTEGER);
     let r = (((x - k * c(PIO2_1)) - k * c(PIO2_2)) - k * c(PIO2_3)) - k * c(PIO2_3T);
 
+    // Both polynomials in `z = r²` by Horner's rule, step by step side by side: the same
+    // operations on two numbers, which the vectoriser packs into one register.
     let z = r * r;
-    let w = z * z;
-    let sin_tail = c(S2) + z * (c(S3) + z * c(S4)) + z * w * (c(S5) + z * c(S6));
-    let sin_r = r + z * r * (c(S1) + z * sin_tail);
-    let cos_tail =
-        z * (c(C1) + z * (c(C2) + z * c(C3))) + w * w * (c(C4) + z * (c(C5) + z * c(C6)));
+    let (mut sin_poly, mut cos_poly) = (c(S6), c(C6));
+    for (s, k) in [(S5, C5), (S4, C4), (S3, C3), (S2, C2), (S1, C1)] {
+        sin_poly = sin_poly * z + c(s);
+        cos_poly = cos_poly * z + c(k);
+    }
+    let sin_r = r + z * r * sin_poly;
     let half_z = c(0.5) * z;
     let one_minus = c(1.0) - half_z;
-    let cos_r = one_minus + (((c(1.0) - one_minus) - half_z) + z * cos_tail);
+    let cos_r = one_minus + (((c(1.0) - one_minus) - half_z) + z * (z * cos_poly));
     S::in_quadrant(shifted, sin_r, cos_r)
 }
 

@@ -98,3 +98,44 @@ fn a_controller_needs_the_scenario_s_number_of_links() {
         })
     );
 }
+
+/// `Model::check_domain` takes any model, also one no controller accepts: with `r_k,max ≤ 0` no
+/// extension is inside, even where `S_k` and `Q_k` are both negative (their product is positive,
+/// which is the controllers' one test per link on validated parameters).
+#[test]
+fn a_link_with_no_travel_admits_no_extension() {
+    use lbcs::{Coverage, Globals, Link, Model};
+    let links = [
+        Link {
+            r_max: 1.0,
+            gamma: 0.01,
+            upsilon: 0.01,
+        },
+        Link {
+            r_max: -1.0,
+            gamma: 0.01,
+            upsilon: 0.01,
+        },
+    ];
+    let globals = Globals {
+        base: 0.5,
+        alpha: 0.5,
+        a: 1.2,
+        b: 1.2,
+    };
+    let model = Model {
+        links: &links,
+        globals: &globals,
+        obstacles: &[],
+        coverage: Coverage::Prismatic,
+    };
+    assert_eq!(
+        model.check_domain(0.0, &[0.5, -0.5]),
+        Err(DomainError::Extension {
+            link: 1,
+            r: -0.5,
+            r_max: -1.0
+        })
+    );
+    assert!(model.check_domain(0.0, &[0.5, 0.5]).is_err());
+}

@@ -18,7 +18,9 @@ use quote::quote;
 
 use crate::emit::{emit_body, ident};
 use crate::graph::{Graph, Sym};
-use crate::kernels::{Order, Traced, obstacle_sum_call, pattern, stats, struct_pattern};
+use crate::kernels::{
+    Order, Reads, Traced, destructure, destructure_globals, obstacle_sum_call, pattern, stats,
+};
 use crate::{ClampRule, Error, KernelStats, Options};
 
 /// The link's fields, as inputs of the link kernel.
@@ -77,7 +79,14 @@ fn link_function(order: Order, options: &Options) -> Result<(TokenStream, Kernel
     let graph = &traced.graph;
     let body = emit_body(graph, &traced.outputs, options)?;
     let r = pattern(graph, &body, "r");
-    let link_pattern = struct_pattern(graph, &body, "Link", &LINK_FIELDS.map(|f| (f, f)));
+    let link = destructure(
+        graph,
+        &body,
+        "Link",
+        &LINK_FIELDS.map(|f| (f, f)),
+        quote!(link),
+        Reads::All,
+    );
     let statements = &body.statements;
     let outputs = &body.outputs;
     let value = &outputs[0];
@@ -105,7 +114,7 @@ fn link_function(order: Order, options: &Options) -> Result<(TokenStream, Kernel
         #[must_use]
         #[allow(clippy::let_and_return)]
         pub fn #function_name<S: Real>(#r: S, link: &Link<S>) -> #result_type {
-            let #link_pattern = *link;
+            #link
             #(#statements)*
             #result
         }
@@ -122,8 +131,8 @@ fn pose_function(order: Order, options: &Options) -> Result<(TokenStream, Kernel
         let pattern = pattern(graph, &body, name);
         quote!(#pattern: S)
     });
-    let globals_pattern = struct_pattern(graph, &body, "Globals", &GLOBAL_FIELDS.map(|f| (f, f)));
-    let statements = &body.statements;
+    let [early_globals, late_globals] = destructure_globals(graph, &body);
+    let (before_call, after_call) = body.statements.split_at(body.before_call.0);
     let outputs = &body.outputs;
     let value = &outputs[0];
     let (name, doc, sum_type, result_type, result) = if order >= Order::Gradient {
@@ -163,8 +172,10 @@ fn pose_function(order: Order, options: &Options) -> Result<(TokenStream, Kernel
             globals: &Globals<S>,
             obstacles: impl FnOnce(&Pose<S>) -> Result<#sum_type, E>,
         ) -> Result<#result_type, E> {
-            let #globals_pattern = *globals;
-            #(#statements)*
+            #early_globals
+            #(#before_call)*
+            #late_globals
+            #(#after_call)*
             Ok(#result)
         }
     };

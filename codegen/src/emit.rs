@@ -38,6 +38,10 @@ pub(crate) struct Body {
     pub outputs: Vec<TokenStream>,
     /// Which inputs (by input index) the body reads.
     pub used_inputs: Vec<bool>,
+    /// How many of `statements` come up to and including the first external call (all of them
+    /// without a call), and which inputs those read: a kernel reads its other inputs after the
+    /// call, so that they are not held across it ([`crate::kernels`]).
+    pub before_call: (usize, Vec<bool>),
     /// Operations actually emitted.
     pub emitted: OpCounts,
     /// Operations of the expression trees of the outputs, counted with multiplicity.
@@ -150,6 +154,7 @@ struct Emitter<'g> {
     emitted: OpCounts,
     emitted_calls: Vec<bool>,
     used_inputs: Vec<bool>,
+    before_call: Option<(usize, Vec<bool>)>,
 }
 
 impl<'g> Emitter<'g> {
@@ -174,10 +179,15 @@ impl<'g> Emitter<'g> {
             emitted: OpCounts::default(),
             emitted_calls: vec![false; graph.calls().len()],
             used_inputs: vec![false; graph.input_names().len()],
+            before_call: None,
         }
     }
 
-    fn operand(&self, id: NodeId) -> Result<TokenStream, Error> {
+    /// How the statements refer to node `id` (marking an input as read).
+    fn operand(&mut self, id: NodeId) -> Result<TokenStream, Error> {
+        if let Op::Input(input) = self.graph.op(id) {
+            self.used_inputs[input as usize] = true;
+        }
         match &self.refs[id.index()] {
             Ref::Atom(tokens) => Ok(tokens.clone()),
             Ref::Literal(value) => constant(*value),
@@ -250,7 +260,6 @@ impl<'g> Emitter<'g> {
                 self.refs[index] = Ref::Literal(value);
             }
             Op::Input(input) => {
-                self.used_inputs[input as usize] = true;
                 let name = ident(&graph.input_names()[input as usize]);
                 self.refs[index] = Ref::Atom(quote!(#name));
             }
@@ -429,6 +438,9 @@ impl<'g> Emitter<'g> {
         self.statements
             .push(quote!(let #binding = #callee(&#argument_type { #(#fields),* })?;));
         self.emitted.call += 1;
+        if self.before_call.is_none() {
+            self.before_call = Some((self.statements.len(), self.used_inputs.clone()));
+        }
         Ok(())
     }
 }
@@ -458,10 +470,14 @@ pub(crate) fn emit_body(
         .iter()
         .map(|output| emitter.operand(*output))
         .collect::<Result<Vec<_>, _>>()?;
+    let before_call = emitter
+        .before_call
+        .unwrap_or_else(|| (emitter.statements.len(), emitter.used_inputs.clone()));
     Ok(Body {
         statements: emitter.statements,
         outputs,
         used_inputs: emitter.used_inputs,
+        before_call,
         emitted: emitter.emitted,
         tree,
     })

@@ -233,12 +233,41 @@ fn pose_partials(
     [d_theta, d_prismatic]
 }
 
+/// Which of a kernel's inputs a destructuring binds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Reads {
+    /// Every input the body reads.
+    All,
+    /// Those that the statements up to the obstacle call read (what the pose needs).
+    BeforeCall,
+    /// The others, read after the call: LLVM holds a value read before the obstacle loop across
+    /// it, in a register or spilled to the stack, where it would not reload it (measured: `n = 16`,
+    /// `control` 912 → 846 instructions per call).
+    AfterCall,
+}
+
+impl Reads {
+    /// Whether a destructuring for `self` binds input `index` of `body`.
+    fn binds(self, body: &Body, index: usize) -> bool {
+        let (used, early) = (body.used_inputs[index], body.before_call.1[index]);
+        match self {
+            Reads::All => used,
+            Reads::BeforeCall => early,
+            Reads::AfterCall => used && !early,
+        }
+    }
+}
+
+/// Whether `reads` binds the input `name`.
+fn binds(graph: &Graph, body: &Body, name: &str, reads: Reads) -> bool {
+    graph
+        .input_index(name)
+        .is_some_and(|index| reads.binds(body, index))
+}
+
 /// `name` if the body reads that input, else `_`.
 pub(crate) fn pattern(graph: &Graph, body: &Body, name: &str) -> TokenStream {
-    let used = graph
-        .input_index(name)
-        .is_some_and(|index| body.used_inputs[index]);
-    if used {
+    if binds(graph, body, name, Reads::All) {
         let name = ident(name);
         quote!(#name)
     } else {
@@ -246,24 +275,81 @@ pub(crate) fn pattern(graph: &Graph, body: &Body, name: &str) -> TokenStream {
     }
 }
 
-/// `Struct { field, other: binding, unused: _ }`, shorthand where binding and field agree.
+/// `Struct { field, other: binding, .. }` with the fields that `reads` binds (shorthand where
+/// binding and field agree), or `None` where it binds none.
 pub(crate) fn struct_pattern(
     graph: &Graph,
     body: &Body,
     type_name: &str,
     fields: &[(&str, &str)],
-) -> TokenStream {
+    reads: Reads,
+) -> Option<TokenStream> {
     let type_name = ident(type_name);
-    let fields = fields.iter().map(|(field, binding)| {
-        let field_ident = ident(field);
-        let pattern = pattern(graph, body, binding);
-        if pattern.to_string() == *field {
-            quote!(#field_ident)
-        } else {
-            quote!(#field_ident: #pattern)
-        }
-    });
-    quote!(#type_name { #(#fields),* })
+    let bound: Vec<_> = fields
+        .iter()
+        .filter(|(_, binding)| binds(graph, body, binding, reads))
+        .map(|(field, binding)| {
+            let (field, binding) = (ident(field), ident(binding));
+            if field == binding {
+                quote!(#field)
+            } else {
+                quote!(#field: #binding)
+            }
+        })
+        .collect();
+    let rest = (bound.len() < fields.len()).then(|| quote!(..));
+    (!bound.is_empty()).then(|| quote!(#type_name { #(#bound,)* #rest }))
+}
+
+/// `let Struct { … } = *source;` for the fields that `reads` binds, or nothing.
+pub(crate) fn destructure(
+    graph: &Graph,
+    body: &Body,
+    type_name: &str,
+    fields: &[(&str, &str)],
+    source: TokenStream,
+    reads: Reads,
+) -> Option<TokenStream> {
+    let pattern = struct_pattern(graph, body, type_name, fields, reads)?;
+    Some(quote!(let #pattern = *#source;))
+}
+
+/// `let [Link { … }, …] = *links;` for the link fields that `reads` binds, or nothing.
+fn destructure_links(graph: &Graph, body: &Body, n: usize, reads: Reads) -> Option<TokenStream> {
+    let patterns: Vec<_> = (0..n)
+        .map(|k| {
+            let [r_max, gamma, upsilon] = link_field_names(k);
+            let fields = [
+                ("r_max", &*r_max),
+                ("gamma", &*gamma),
+                ("upsilon", &*upsilon),
+            ];
+            struct_pattern(graph, body, "Link", &fields, reads)
+        })
+        .collect();
+    if patterns.iter().all(Option::is_none) {
+        return None;
+    }
+    let patterns = patterns.into_iter().map(|p| p.unwrap_or_else(|| quote!(_)));
+    Some(quote!(let [#(#patterns),*] = *links;))
+}
+
+/// The fields of `Globals`, each bound to a name of its own.
+pub(crate) const GLOBAL_FIELDS: [(&str, &str); 4] =
+    [("base", "base"), ("alpha", "alpha"), ("a", "a"), ("b", "b")];
+
+/// `let Globals { … } = *globals;` before the obstacle call and after it (either may be empty).
+pub(crate) fn destructure_globals(graph: &Graph, body: &Body) -> [Option<TokenStream>; 2] {
+    [Reads::BeforeCall, Reads::AfterCall].map(|reads| {
+        destructure(
+            graph,
+            body,
+            "Globals",
+            &GLOBAL_FIELDS,
+            quote!(globals),
+            reads,
+        )
+    })
 }
 
 pub(crate) fn stats(name: String, body: &Body) -> KernelStats {
@@ -296,23 +382,11 @@ pub(crate) fn link_function_to(
     let graph = &traced.graph;
     let body = emit_body(graph, &traced.outputs, options)?;
     let r_patterns = (0..n).map(|k| pattern(graph, &body, &format!("r_{k}")));
-    let link_patterns = (0..n).map(|k| {
-        let [r_max, gamma, upsilon] = link_field_names(k);
-        struct_pattern(
-            graph,
-            &body,
-            "Link",
-            &[("r_max", &r_max), ("gamma", &gamma), ("upsilon", &upsilon)],
-        )
-    });
-    let globals_pattern = struct_pattern(
-        graph,
-        &body,
-        "Globals",
-        &[("base", "base"), ("alpha", "alpha"), ("a", "a"), ("b", "b")],
-    );
+    let [early_links, late_links] = [Reads::BeforeCall, Reads::AfterCall]
+        .map(|reads| destructure_links(graph, &body, n, reads));
+    let [early_globals, late_globals] = destructure_globals(graph, &body);
     let theta = pattern(graph, &body, "theta");
-    let statements = &body.statements;
+    let (before_call, after_call) = body.statements.split_at(body.before_call.0);
     let outputs = &body.outputs;
     let n_literal = proc_macro2::Literal::usize_unsuffixed(n);
     let (name, doc, sum_type, result_type, result) = link_signature(n, order, outputs);
@@ -335,9 +409,12 @@ pub(crate) fn link_function_to(
             obstacles: impl FnOnce(&Pose<S>) -> Result<#sum_type, E>,
         ) -> Result<#result_type, E> {
             let [#(#r_patterns),*] = *r;
-            let [#(#link_patterns),*] = *links;
-            let #globals_pattern = *globals;
-            #(#statements)*
+            #early_links
+            #early_globals
+            #(#before_call)*
+            #late_links
+            #late_globals
+            #(#after_call)*
             Ok(#result)
         }
     };
@@ -389,8 +466,15 @@ pub(crate) fn obstacle_function_to(
     let body = emit_body(graph, &traced.outputs, options)?;
     let pose_fields = POSE_FIELDS.map(|f| (f, f));
     let obstacle_fields = OBSTACLE_FIELDS.map(|f| (f, f));
-    let pose_pattern = struct_pattern(graph, &body, "Pose", &pose_fields);
-    let obstacle_pattern = struct_pattern(graph, &body, "Obstacle", &obstacle_fields);
+    let pose = destructure(graph, &body, "Pose", &pose_fields, quote!(pose), Reads::All);
+    let obstacle = destructure(
+        graph,
+        &body,
+        "Obstacle",
+        &obstacle_fields,
+        quote!(obstacle),
+        Reads::All,
+    );
     let statements = &body.statements;
     let outputs = &body.outputs;
     let (clearance, value) = (&outputs[0], &outputs[1]);
@@ -430,8 +514,8 @@ pub(crate) fn obstacle_function_to(
         #[inline(always)]
         #[must_use]
         pub fn #function_name<S: Real>(pose: &Pose<S>, obstacle: &Obstacle<S>) -> #result_type {
-            let #pose_pattern = *pose;
-            let #obstacle_pattern = *obstacle;
+            #pose
+            #obstacle
             #(#statements)*
             #result
         }

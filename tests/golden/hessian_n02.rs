@@ -16,12 +16,13 @@ pub fn value_gradient_hessian_2<S: Real, E>(
     obstacles: impl FnOnce(&Pose<S>) -> Result<ObstacleHessianSum<S>, E>,
 ) -> Result<ValueGradientHessian<2, S>, E> {
     let [r_0, r_1] = *r;
-    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
-    Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 }] = *links;
-    let Globals { base, alpha, a, b } = *globals;
+    let Globals { base, .. } = *globals;
     let (sin, cos) = theta.polynomial_sin_cos();
     let prismatic = r_0 + r_1;
     let obstacle_sum = obstacles(&Pose { cos, sin, base, prismatic })?;
+    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
+    Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 }] = *links;
+    let Globals { alpha, a, b, .. } = *globals;
     let q_0 = r_max_0 - r_0;
     // 1/q_0 and 1/r_0 by one division: r_0/(q_0·r_0) and q_0/(q_0·r_0)
     let q_0_r_0 = q_0 * r_0;

@@ -19,8 +19,7 @@ pub fn value_gradient_1<S: Real, E>(
     obstacles: impl FnOnce(&Pose<S>) -> Result<ObstacleSum<S>, E>,
 ) -> Result<ValueGradient<1, S>, E> {
     let [r_0] = *r;
-    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 }] = *links;
-    let Globals { base, alpha, a, b } = *globals;
+    let Globals { base, .. } = *globals;
     let (sin, cos) = theta.polynomial_sin_cos();
     let obstacle_sum = obstacles(
         &Pose {
@@ -30,6 +29,8 @@ pub fn value_gradient_1<S: Real, E>(
             prismatic: r_0,
         },
     )?;
+    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 }] = *links;
+    let Globals { alpha, a, b, .. } = *globals;
     let q_0 = r_max_0 - r_0;
     // 1/q_0 and 1/r_0 by one division: r_0/(q_0·r_0) and q_0/(q_0·r_0)
     let q_0_r_0 = q_0 * r_0;
@@ -90,8 +91,7 @@ pub fn value_1<S: Real, E>(
     obstacles: impl FnOnce(&Pose<S>) -> Result<S, E>,
 ) -> Result<S, E> {
     let [r_0] = *r;
-    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 }] = *links;
-    let Globals { base, alpha, a, b } = *globals;
+    let Globals { base, .. } = *globals;
     let (sin, cos) = theta.polynomial_sin_cos();
     let obstacle_sum = obstacles(
         &Pose {
@@ -101,6 +101,8 @@ pub fn value_1<S: Real, E>(
             prismatic: r_0,
         },
     )?;
+    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 }] = *links;
+    let Globals { alpha, a, b, .. } = *globals;
     let q_0 = r_max_0 - r_0;
     // 1/q_0 and 1/r_0 by one division: r_0/(q_0·r_0) and q_0/(q_0·r_0)
     let q_0_r_0 = q_0 * r_0;

@@ -19,14 +19,15 @@ pub fn value_gradient_3<S: Real, E>(
     obstacles: impl FnOnce(&Pose<S>) -> Result<ObstacleSum<S>, E>,
 ) -> Result<ValueGradient<3, S>, E> {
     let [r_0, r_1, r_2] = *r;
-    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
-    Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 },
-    Link { r_max: r_max_2, gamma: gamma_2, upsilon: upsilon_2 }] = *links;
-    let Globals { base, alpha, a, b } = *globals;
+    let Globals { base, .. } = *globals;
     let (sin, cos) = theta.polynomial_sin_cos();
     let t0 = r_1 + r_2;
     let prismatic = r_0 + t0;
     let obstacle_sum = obstacles(&Pose { cos, sin, base, prismatic })?;
+    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
+    Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 },
+    Link { r_max: r_max_2, gamma: gamma_2, upsilon: upsilon_2 }] = *links;
+    let Globals { alpha, a, b, .. } = *globals;
     let q_0 = r_max_0 - r_0;
     // 1/q_0 and 1/r_0 by one division: r_0/(q_0·r_0) and q_0/(q_0·r_0)
     let q_0_r_0 = q_0 * r_0;
@@ -123,14 +124,15 @@ pub fn value_3<S: Real, E>(
     obstacles: impl FnOnce(&Pose<S>) -> Result<S, E>,
 ) -> Result<S, E> {
     let [r_0, r_1, r_2] = *r;
-    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
-    Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 },
-    Link { r_max: r_max_2, gamma: gamma_2, upsilon: upsilon_2 }] = *links;
-    let Globals { base, alpha, a, b } = *globals;
+    let Globals { base, .. } = *globals;
     let (sin, cos) = theta.polynomial_sin_cos();
     let t0 = r_1 + r_2;
     let prismatic = r_0 + t0;
     let obstacle_sum = obstacles(&Pose { cos, sin, base, prismatic })?;
+    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
+    Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 },
+    Link { r_max: r_max_2, gamma: gamma_2, upsilon: upsilon_2 }] = *links;
+    let Globals { alpha, a, b, .. } = *globals;
     let q_0 = r_max_0 - r_0;
     // 1/q_0 and 1/r_0 by one division: r_0/(q_0·r_0) and q_0/(q_0·r_0)
     let q_0_r_0 = q_0 * r_0;
