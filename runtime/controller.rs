@@ -90,9 +90,9 @@ pub(crate) fn velocities<G: Copy, S: Scalar>(
     let mu = lift(mu);
     let mut rate = mu * d_theta * d_theta;
     for ((v, &phi), &g) in v.iter_mut().zip(phi).zip(d_r) {
-        let phi = lift(phi);
-        *v = -phi * g;
-        rate = rate + phi * g * g;
+        let phi_g = lift(phi) * g;
+        *v = -phi_g;
+        rate = rate + phi_g * g;
     }
     (-mu * d_theta, rate)
 }
