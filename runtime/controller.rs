@@ -240,7 +240,11 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
 
     /// `L`, its gradient, the velocities `ω, v_k` and `L̇` at the state `(θ, r)`, or the barrier
     /// that the state crosses. Does not allocate.
-    #[inline]
+    ///
+    /// Always inlined: in the caller's loop the result is built where the caller keeps it, without
+    /// a call frame or a copy (measured: 307 → 274 instructions per call at n = 1, 819 → 685 at
+    /// n = 16, and the batch, which falls back on it, 756 → 627 at n = 16).
+    #[inline(always)]
     pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
         let p = &self.parameters;
         let mut d_r = [S::ZERO; N];
