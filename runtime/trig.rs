@@ -59,14 +59,64 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
-/// `(sin x, cos x)` in single precision: [`sin_cos`] in f64, rounded once. The f64 result is within
-/// 2 ulp (2⁻⁵¹ relative) of the true value, so the f32 result is within `0.5 + 2⁻²⁷` f32 ulp of it:
-/// correctly rounded but for rare double roundings, and always within 1 ulp.
+/// `(sin x, cos x)` in single precision, computed in single precision: a microcontroller's FPU
+/// (Cortex-M4F, M33) has no double precision, where every f64 operation is a library call.
+/// `|x| ≤` [`POLYNOMIAL_RANGE_F32`] is reduced by a three-part `π/2` and evaluated by Cephes'
+/// `sinf`/`cosf` polynomials: within 2 f32 ulp of `max(|value|, 1/16)` of the exact result (1.54
+/// measured; relative to the value itself it is coarser next to the zeros, where the reduction's
+/// absolute error shows), which property tests check against `f64::sin_cos`. Beyond, [`sin_cos`]
+/// in f64, rounded once (within 1 ulp).
 #[inline(always)]
 #[must_use]
 pub fn sin_cos_f32(x: f32) -> (f32, f32) {
+    if x.abs() <= POLYNOMIAL_RANGE_F32 {
+        polynomial_sin_cos_f32(x)
+    } else {
+        wide_sin_cos_f32(x)
+    }
+}
+
+/// [`sin_cos_f32`] beyond [`POLYNOMIAL_RANGE_F32`] (and NaN, ±∞): [`sin_cos`] in f64, rounded
+/// once. Out of line, so that the f64 arithmetic stays out of the single-precision kernels.
+#[cold]
+#[inline(never)]
+fn wide_sin_cos_f32(x: f32) -> (f32, f32) {
     let (sin, cos) = sin_cos(f64::from(x));
     (sin as f32, cos as f32)
+}
+
+/// `|x|` up to which [`sin_cos_f32`] reduces in single precision: `k·PIO2_1F` and `k·PIO2_2F`
+/// are exact for `|k| < 2^12`, here `|k| ≤ 2^11`.
+pub const POLYNOMIAL_RANGE_F32: f32 = 2048.0 * core::f32::consts::FRAC_PI_2;
+
+/// `1.5·2^23`: adding it rounds an f32 to an integer, which lands in the low mantissa bits.
+const TO_INTEGER_F32: f32 = 12_582_912.0;
+
+/// `π/2 = PIO2_1F + PIO2_2F + PIO2_3F` to 2⁻⁴⁹; the first two have 8 and 12 significant bits.
+const PIO2_1F: f32 = 1.570_312_5;
+const PIO2_2F: f32 = 4.837_513e-4;
+const PIO2_3F: f32 = 7.549_79e-8;
+
+/// Cephes `sinf`: `sin r ≈ r + r³·(S1F + r²·(S2F + r²·S3F))` on `[−π/4, π/4]`.
+const S1F: f32 = -1.666_665_5e-1;
+const S2F: f32 = 8.332_161e-3;
+const S3F: f32 = -1.951_529_6e-4;
+
+/// Cephes `cosf`: `cos r ≈ 1 − r²/2 + r⁴·(C1F + r²·(C2F + r²·C3F))` on `[−π/4, π/4]`.
+const C1F: f32 = 4.166_664_6e-2;
+const C2F: f32 = -1.388_731_6e-3;
+const C3F: f32 = 2.443_315_7e-5;
+
+/// The reduction and the polynomials in f32, for `|x| ≤ POLYNOMIAL_RANGE_F32`. No branch.
+#[inline(always)]
+fn polynomial_sin_cos_f32(x: f32) -> (f32, f32) {
+    let shifted = x * core::f32::consts::FRAC_2_PI + TO_INTEGER_F32;
+    let k = shifted - TO_INTEGER_F32;
+    let r = ((x - k * PIO2_1F) - k * PIO2_2F) - k * PIO2_3F;
+    let z = r * r;
+    let sin_r = r + r * z * (S1F + z * (S2F + z * S3F));
+    let cos_r = (1.0 - 0.5 * z) + z * z * (C1F + z * (C2F + z * C3F));
+    f32::in_quadrant(shifted, sin_r, cos_r)
 }
 
 #[cold]
@@ -90,6 +140,25 @@ impl Quadrant for f64 {
         (a * sin_r + b * cos_r, c * sin_r + d * cos_r)
     }
 }
+
+impl Quadrant for f32 {
+    #[inline(always)]
+    fn in_quadrant(shifted: f32, sin_r: f32, cos_r: f32) -> (f32, f32) {
+        let [a, b, c, d] = QUARTER_TURNS_F32[(shifted.to_bits() & 3) as usize];
+        (a * sin_r + b * cos_r, c * sin_r + d * cos_r)
+    }
+}
+
+/// [`QUARTER_TURNS`] in single precision.
+const QUARTER_TURNS_F32: [[f32; 4]; 4] = {
+    let mut narrow = [[0.0; 4]; 4];
+    let mut k = 0;
+    while k < 16 {
+        narrow[k / 4][k % 4] = QUARTER_TURNS[k / 4][k % 4] as f32;
+        k += 1;
+    }
+    narrow
+};
 
 /// The rotations by `k·π/2`, `k mod 4`: `(sin x, cos x) = (a·sin r + b·cos r, c·sin r + d·cos r)`
 /// for `x = r + k·π/2`. The products by `±1` and `0` and the sums with `±0` are exact, so the
@@ -129,6 +198,25 @@ pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The single-precision constants: Cephes' coefficients and the split of `π/2`, bit for bit.
+    #[test]
+    fn single_precision_constants_have_their_bits() {
+        let expected: [(f32, u32); 9] = [
+            (PIO2_1F, 0x3FC9_0000),
+            (PIO2_2F, 0x39FD_A000),
+            (PIO2_3F, 0x33A2_2169),
+            (S1F, 0xBE2A_AAA3),
+            (S2F, 0x3C08_839E),
+            (S3F, 0xB94C_A1F9),
+            (C1F, 0x3D2A_AAA5),
+            (C2F, 0xBAB6_061A),
+            (C3F, 0x37CC_F5CE),
+        ];
+        for (index, (value, bits)) in expected.into_iter().enumerate() {
+            assert_eq!(value.to_bits(), bits, "constant {index}");
+        }
+    }
 
     /// The constants are fdlibm's, whose sources give each one's bits in hex as well.
     #[test]

@@ -5,13 +5,13 @@
 //! inputs are rounded once. `L = H·B` with `H = ½(Δx² + Δy²)`, `Δx = x − a`, `Δy = y − b`, and
 //! `B = α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i`, every term of `B` positive. To first order:
 //!
-//! * `x = cos θ·(l + R)` has relative error `≤ (n + 3)u` (the sum `R` of `n` terms, `sin_cos` to
-//!   1 ulp, one product); `Δx` then has `≤ (n + 4)u·(|x| + |a|)/|Δx|`, and `H` has
-//!   `≤ 2(n + 5)u·κ_H` with `κ_H = ((|x| + |a|)|Δx| + (|y| + |b|)|Δy|)/(Δx² + Δy²)`;
-//! * `γ_k/Q_k` has `≤ u(r_max + r)/Q_k + 2u = u·κ_Qk + 2u`; `β_i/W_i` has `≤ (n + 8)u·κ_W` with
+//! * `x = cos θ·(l + R)` has relative error `≤ (n + 5)u` (the sum `R` of `n` terms, `sin_cos` to
+//!   2 ulp, one product); `Δx` then has `≤ (n + 6)u·(|x| + |a|)/|Δx|`, and `H` has
+//!   `≤ 2(n + 7)u·κ_H` with `κ_H = ((|x| + |a|)|Δx| + (|y| + |b|)|Δy|)/(Δx² + Δy²)`;
+//! * `γ_k/Q_k` has `≤ u(r_max + r)/Q_k + 2u = u·κ_Qk + 2u`; `β_i/W_i` has `≤ (n + 10)u·κ_W` with
 //!   `κ_W = (d² + ρ²)/(d² − ρ²)` (d the distance from the covered arm to the centre); a sum of
 //!   positive terms adds `≤ (2n + q)u` to the worst of them;
-//! * so `|L₃₂ − L₆₄| ≤ u·|L|·(2(n + 5)κ_H + max κ_Qk + (n + 8)κ_W + 3n + 8)`, doubled for the
+//! * so `|L₃₂ − L₆₄| ≤ u·|L|·(2(n + 7)κ_H + max κ_Qk + (n + 10)κ_W + 3n + 8)`, doubled for the
 //!   second-order terms and the f64 reference's own error ([`value_bound`]).
 //!
 //! Each partial derivative is a sum of terms, each at most `|L|/m` with the margin
@@ -20,7 +20,7 @@
 //! extra factor, so `|∂L₃₂ − ∂L₆₄| ≤ 2·value_bound/m` ([`gradient_bound`]).
 
 use lbcs::kernels::{self, ObstacleSum};
-use lbcs::trig::{POLYNOMIAL_RANGE, sin_cos_f32};
+use lbcs::trig::{POLYNOMIAL_RANGE, POLYNOMIAL_RANGE_F32, sin_cos_f32};
 use lbcs::{
     Controller, Coverage, DomainError, Globals, Link, Model, Obstacle, ParameterError, Pose,
 };
@@ -140,12 +140,39 @@ fn conditioning(case: &Case) -> Option<(f64, f64, f64, f64)> {
     (margin > 1e-3 && w > 1e-3).then_some((kappa_h, kappa_q, kappa_w, margin / (1.0 + reach)))
 }
 
+/// The error of `sin_cos_f32(x)` against f64's `sin_cos`, in f32 ulps of `max(|value|, 1/16)`.
+fn sin_cos_f32_error(x: f32) -> f64 {
+    let (sin, cos) = sin_cos_f32(x);
+    let (sin64, cos64) = f64::from(x).sin_cos();
+    let error = |ours: f32, exact: f64| {
+        (f64::from(ours) - exact).abs() / ulp32(exact.abs().max(1.0 / 16.0) as f32)
+    };
+    error(sin, sin64).max(error(cos, cos64))
+}
+
+/// Every 31st f32 of `[0, 4π]`, both signs (about 3.5 million arguments): the worst error is under
+/// 2 ulp (1.54 measured over the whole range, sampled every 13th f32).
+#[test]
+fn sin_cos_f32_is_within_two_ulp_over_two_turns() {
+    let top = (4.0 * std::f32::consts::PI).to_bits();
+    let worst = (0..=top / 31)
+        .map(|i| f32::from_bits(31 * i))
+        .flat_map(|x| [x, -x])
+        .map(sin_cos_f32_error)
+        .fold(0.0, f64::max);
+    assert!(worst <= 2.0, "worst {worst} ulp");
+    assert!(
+        worst > 1.0,
+        "the sweep reaches the polynomials' worst cases ({worst} ulp)"
+    );
+}
+
 /// The derived bound on `|L₃₂ − L₆₄|` (module doc).
 fn value_bound(value: f64, (kappa_h, kappa_q, kappa_w, _): (f64, f64, f64, f64)) -> f64 {
     let n = N as f64;
     2.0 * U
         * value.abs()
-        * (2.0 * (n + 5.0) * kappa_h + kappa_q + (n + 8.0) * kappa_w + 3.0 * n + 8.0)
+        * (2.0 * (n + 7.0) * kappa_h + kappa_q + (n + 10.0) * kappa_w + 3.0 * n + 8.0)
 }
 
 /// The derived bound on each `|∂L₃₂ − ∂L₆₄|` (module doc).
@@ -156,9 +183,20 @@ fn gradient_bound(value: f64, conditioning: (f64, f64, f64, f64)) -> f64 {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 4096, failure_persistence: None, ..ProptestConfig::default() })]
 
-    /// Within 1 f32 ulp of f64's `sin_cos` (module doc of `trig::sin_cos_f32`).
+    /// Computed in f32: within 2 ulp of `max(|value|, 1/16)` of f64's `sin_cos` (module doc of
+    /// `trig::sin_cos_f32`).
     #[test]
-    fn sin_cos_f32_is_within_one_ulp(x in -(POLYNOMIAL_RANGE as f32)..(POLYNOMIAL_RANGE as f32)) {
+    fn sin_cos_f32_is_within_two_ulp(x in -POLYNOMIAL_RANGE_F32..POLYNOMIAL_RANGE_F32) {
+        prop_assert!(sin_cos_f32_error(x) <= 2.0, "x = {x:e}: {} ulp", sin_cos_f32_error(x));
+    }
+
+    /// Beyond its range, `sin_cos_f32` rounds the f64 `sin_cos`: within 1 ulp.
+    #[test]
+    fn sin_cos_f32_beyond_its_range_is_within_one_ulp(
+        x in POLYNOMIAL_RANGE_F32..(POLYNOMIAL_RANGE as f32),
+        negative: bool,
+    ) {
+        let x = if negative { -x } else { x };
         let (sin, cos) = sin_cos_f32(x);
         let (sin64, cos64) = f64::from(x).sin_cos();
         prop_assert!((f64::from(sin) - sin64).abs() <= ulp32(sin64 as f32), "sin {x}");
