@@ -50,11 +50,29 @@ fn value_gradient<S: Precision>(
     d_r: &mut [S],
 ) -> Result<(S, S), DomainError> {
     check_links(theta, r, model.links)?;
-    let obstacles = |pose: &Pose<S>| obstacle_sum(pose, model.obstacles, model.coverage);
     let (links, globals) = (model.links, model.globals);
-    match kernels::dispatch_value_gradient(theta, r, links, globals, obstacles, d_r) {
+    match kernels::dispatch_value_gradient(theta, r, links, globals, obstacle_input(model), d_r) {
         Some(result) => result,
-        None => kernels::value_gradient_any_n(theta, r, links, globals, obstacles, d_r),
+        None => kernels::value_gradient_any_n(theta, r, links, globals, obstacle_input(model), d_r),
+    }
+}
+
+/// The kernels' `obstacles` input: `Σ β_i/W_i` at the pose, as a closure that is always inlined.
+///
+/// It consumes a token, so it is `FnOnce` only and the kernel's call reaches its body directly:
+/// an `Fn` closure is called through the `FnOnce` shim, which LLVM inlines by cost alone (the
+/// obstacle loop of both coverage modes is near its threshold), and with `-C target-cpu=native`
+/// it stayed a call, with `vzeroupper` and the kernel's live values spilled around it.
+#[inline(always)]
+fn obstacle_input<'a, S: Precision>(
+    model: &'a Model<'_, S>,
+) -> impl FnOnce(&Pose<S>) -> Result<kernels::ObstacleSum<S>, DomainError> + 'a {
+    struct Token;
+    let token = Token;
+    #[inline(always)]
+    move |pose: &Pose<S>| {
+        let Token = token;
+        obstacle_sum(pose, model.obstacles, model.coverage)
     }
 }
 
