@@ -140,6 +140,39 @@ fn control_law<S: Precision>(
     }
 }
 
+/// The links' parameters by column, each field contiguous. With AVX-512 enabled at compile time,
+/// [`Controller::control`] reads its links from them ([`LinkColumns::links`], a copy that LLVM
+/// keeps in registers), so that the loads of one field over the links are consecutive: from the
+/// links themselves (a field every three words) LLVM gathered them with 512-bit permutes, and a
+/// single 512-bit instruction per state slowed the whole evaluation by up to 1.5× on the machine
+/// of BENCHMARKS.md.
+#[derive(Clone, Debug, PartialEq)]
+struct LinkColumns<const N: usize, S> {
+    r_max: [S; N],
+    gamma: [S; N],
+    upsilon: [S; N],
+}
+
+impl<const N: usize, S: Copy> LinkColumns<N, S> {
+    fn new(links: &[Link<S>; N]) -> Self {
+        LinkColumns {
+            r_max: links.map(|link| link.r_max),
+            gamma: links.map(|link| link.gamma),
+            upsilon: links.map(|link| link.upsilon),
+        }
+    }
+
+    /// The links again, from the columns.
+    #[inline(always)]
+    fn links(&self) -> [Link<S>; N] {
+        core::array::from_fn(|k| Link {
+            r_max: self.r_max[k],
+            gamma: self.gamma[k],
+            upsilon: self.upsilon[k],
+        })
+    }
+}
+
 /// The parameters of a controller, stored once: the same fields for fixed and runtime `n`.
 #[derive(Clone, Debug, PartialEq)]
 struct Parameters<Links, Phi, S = f64, O = DefaultObstacles<f64>> {
@@ -198,6 +231,7 @@ type DynParameters = Parameters<Vec<Link<f64>>, Vec<f64>>;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Controller<const N: usize, S: Precision = f64, O = DefaultObstacles<S>> {
     parameters: Parameters<[Link<S>; N], [S; N], S, O>,
+    columns: LinkColumns<N, S>,
 }
 
 impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
@@ -227,6 +261,7 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     ) -> Result<Self, ParameterError> {
         let (links, globals, obstacles, mu, phi) = parameters::convert(model, mu, phi)?;
         Ok(Controller {
+            columns: LinkColumns::new(&links),
             parameters: Parameters {
                 links,
                 phi,
@@ -262,7 +297,19 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
         let p = &self.parameters;
         let mut d_r = [S::ZERO; N];
-        let gradient = value_gradient(&p.model(), theta, r, &mut d_r)?;
+        // Only with AVX-512 (on x86-64 the copy costs a few instructions per state), and not above
+        // N_MAX, where the kernels for any n loop over the links.
+        let links;
+        let model = if cfg!(target_feature = "avx512f") && N <= kernels::N_MAX {
+            links = self.columns.links();
+            Model {
+                links: &links,
+                ..p.model()
+            }
+        } else {
+            p.model()
+        };
+        let gradient = value_gradient(&model, theta, r, &mut d_r)?;
         let mut v = [S::ZERO; N];
         let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
         Ok(Control { scalars, d_r, v })

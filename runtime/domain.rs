@@ -33,18 +33,48 @@ pub(crate) fn check_links<S: Precision>(
     r: &[S],
     links: &[Link<S>],
 ) -> Result<(), DomainError> {
-    let inside = r
-        .iter()
-        .zip(links)
-        .fold(theta.is_finite(), |inside, (&r, link)| {
-            let (retraction, extension) = lbcs_model::link_slack(r, link);
-            inside & (retraction > S::ZERO) & (extension > S::ZERO)
-        });
-    if inside {
+    // Two forms of one test (a unit test holds them equal): with AVX-512 enabled at compile time,
+    // LLVM vectorised the `&` of the 2n comparisons 2n lanes wide, into 512-bit compares, and a
+    // single 512-bit instruction per state slowed the whole evaluation by up to 1.5× on the
+    // machine of BENCHMARKS.md; reductions in `S` it keeps at most 256 bits wide.
+    let inside = if cfg!(target_feature = "avx512f") {
+        links_inside_by_reduction(r, links)
+    } else {
+        links_inside_by_masks(r, links)
+    };
+    if theta.is_finite() & inside {
         Ok(())
     } else {
         Err(diagnose_links(theta, r, links))
     }
+}
+
+/// `r_k > 0` and `r_k,max − r_k > 0` for every link, as the `&` of the comparisons.
+#[inline(always)]
+fn links_inside_by_masks<S: Precision>(r: &[S], links: &[Link<S>]) -> bool {
+    r.iter().zip(links).fold(true, |inside, (&r, link)| {
+        let (retraction, extension) = lbcs_model::link_slack(r, link);
+        inside & (retraction > S::ZERO) & (extension > S::ZERO)
+    })
+}
+
+/// The same test as [`links_inside_by_masks`], by reductions: the least of every link's nearer
+/// slack is positive, and their sum is not NaN (the minimum skips a NaN slack, the sum keeps it).
+#[inline(always)]
+fn links_inside_by_reduction<S: Precision>(r: &[S], links: &[Link<S>]) -> bool {
+    let (least, total) = r.iter().zip(links).fold(
+        (S::from_f64(f64::INFINITY), S::ZERO),
+        |(least, total), (&r, link)| {
+            let (retraction, extension) = lbcs_model::link_slack(r, link);
+            let nearer = if retraction < extension {
+                retraction
+            } else {
+                extension
+            };
+            (if nearer < least { nearer } else { least }, total + nearer)
+        },
+    );
+    (least > S::ZERO) & (total >= S::ZERO)
 }
 
 #[cold]
@@ -112,5 +142,55 @@ impl Model<'_> {
         check_links(theta, r, self.links)?;
         let pose = Pose::new(theta, self.globals.base, r);
         check_obstacles(&pose, self.obstacles, self.coverage)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{links_inside_by_masks, links_inside_by_reduction};
+    use crate::Link;
+
+    /// Both forms of the link test agree, on every combination of special and ordinary values
+    /// of `r_k` and `r_k,max` (NaN, ±∞, ±0, the bounds, inside and outside).
+    #[test]
+    fn link_tests_agree() {
+        let values = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            5e-324,
+            0.3,
+            1.0,
+            2.5,
+            -1.0,
+            f64::MAX,
+        ];
+        let link = |r_max| Link {
+            r_max,
+            gamma: 1.0,
+            upsilon: 1.0,
+        };
+        let mut checked = 0;
+        for &r_max in &values {
+            for &r in &values {
+                for &(r_other, r_max_other) in &[(0.5, 1.0), (f64::NAN, 1.0), (2.0, 1.0)] {
+                    let r = [r_other, r];
+                    let links = [link(r_max_other), link(r_max)];
+                    for n in 0..=2 {
+                        let (r, links) = (&r[2 - n..], &links[2 - n..]);
+                        assert_eq!(
+                            links_inside_by_masks(r, links),
+                            links_inside_by_reduction(r, links),
+                            "r = {r:?}, links = {links:?}"
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, values.len() * values.len() * 9);
     }
 }
