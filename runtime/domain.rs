@@ -38,18 +38,48 @@ pub(crate) fn check_links<S: Precision>(
     r: &[S],
     links: &[Link<S>],
 ) -> Result<(), DomainError> {
-    let inside = r
-        .iter()
-        .zip(links)
-        .fold(theta.is_finite(), |inside, (&r, link)| {
-            let (retraction, extension) = lbcs_model::link_slack(r, link);
-            inside & (extension * retraction > S::ZERO)
-        });
-    if inside {
+    // Two forms of one test (a unit test holds them equal): with AVX-512 enabled at compile time,
+    // LLVM vectorised the `&` of the comparisons as wide as the links, into 512-bit compares, and
+    // a single 512-bit instruction per state slowed the whole evaluation by up to 1.5× on the
+    // machine of BENCHMARKS.md; reductions in `S` it keeps at most 256 bits wide.
+    let inside = if cfg!(target_feature = "avx512f") {
+        links_inside_by_reduction(r, links)
+    } else {
+        links_inside_by_products(r, links)
+    };
+    if theta.is_finite() & inside {
         Ok(())
     } else {
         Err(diagnose_links(theta, r, links))
     }
+}
+
+/// `S_k·Q_k > 0` for every link, as the `&` of the comparisons.
+#[inline(always)]
+fn links_inside_by_products<S: Precision>(r: &[S], links: &[Link<S>]) -> bool {
+    r.iter().zip(links).fold(true, |inside, (&r, link)| {
+        let (retraction, extension) = lbcs_model::link_slack(r, link);
+        inside & (extension * retraction > S::ZERO)
+    })
+}
+
+/// The same test as [`links_inside_by_products`], by reductions: the least of every link's nearer
+/// slack is positive, and their sum is not NaN (the minimum skips a NaN slack, the sum keeps it).
+#[inline(always)]
+fn links_inside_by_reduction<S: Precision>(r: &[S], links: &[Link<S>]) -> bool {
+    let (least, total) = r.iter().zip(links).fold(
+        (S::from_f64(f64::INFINITY), S::ZERO),
+        |(least, total), (&r, link)| {
+            let (retraction, extension) = lbcs_model::link_slack(r, link);
+            let nearer = if retraction < extension {
+                retraction
+            } else {
+                extension
+            };
+            (if nearer < least { nearer } else { least }, total + nearer)
+        },
+    );
+    (least > S::ZERO) & (total >= S::ZERO)
 }
 
 #[cold]
@@ -130,5 +160,66 @@ impl Model<'_> {
         check_links(theta, r, self.links)?;
         let pose = Pose::new(theta, self.globals.base, r);
         check_obstacles(&pose, self.obstacles, self.coverage)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{links_inside_by_products, links_inside_by_reduction};
+    use crate::Link;
+
+    /// Both forms of the link test agree, on every combination of special and ordinary values
+    /// of `r_k` and `r_k,max > 0` (NaN, ±∞, ±0, the bounds, inside and outside), but where
+    /// `S_k·Q_k` underflows to 0, which the product form rejects (the barriers overflow there).
+    #[test]
+    fn link_tests_agree() {
+        let values = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            5e-324,
+            0.3,
+            1.0,
+            2.5,
+            -1.0,
+            f64::MAX,
+        ];
+        let link = |r_max| Link {
+            r_max,
+            gamma: 1.0,
+            upsilon: 1.0,
+        };
+        let underflows = |r: &[f64], links: &[Link<f64>]| {
+            r.iter()
+                .zip(links)
+                .any(|(&r, l)| r > 0.0 && l.r_max - r > 0.0 && (l.r_max - r) * r == 0.0)
+        };
+        let (mut checked, mut underflowed) = (0, 0);
+        for &r_max in values.iter().filter(|&&r_max| r_max > 0.0) {
+            for &r in &values {
+                for &(r_other, r_max_other) in &[(0.5, 1.0), (f64::NAN, 1.0), (2.0, 1.0)] {
+                    let r = [r_other, r];
+                    let links = [link(r_max_other), link(r_max)];
+                    for n in 0..=2 {
+                        let (r, links) = (&r[2 - n..], &links[2 - n..]);
+                        let by_reduction = links_inside_by_reduction(r, links);
+                        let expected = by_reduction && !underflows(r, links);
+                        underflowed += usize::from(by_reduction != expected);
+                        assert_eq!(
+                            links_inside_by_products(r, links),
+                            expected,
+                            "r = {r:?}, links = {links:?}"
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        let positive = values.iter().filter(|&&r_max| r_max > 0.0).count();
+        assert_eq!(checked, positive * values.len() * 9);
+        assert!(underflowed > 0, "the values reach an underflowing product");
     }
 }
