@@ -12,6 +12,7 @@ use core::ops::{Add, Div, Mul, Neg, Sub};
 
 use crate::Pose;
 use crate::controller::velocities;
+use crate::isa::{AVX2_LANES, Isa, Target, Work};
 use crate::kernels::{self, ObstacleSum, Real};
 use crate::trig::{self, POLYNOMIAL_RANGE};
 use crate::{Control, ControlScalars, Controller, Coverage, DomainError, Globals, Link, Obstacle};
@@ -22,25 +23,42 @@ use lbcs_model::Scalar;
 /// the batch slower than one state at a time.
 pub const LANES: usize = if cfg!(target_feature = "avx") { 4 } else { 2 };
 
-/// [`LANES`] `f64`, one per state: the scalar type of the batch kernels. Every operation acts
-/// lane by lane.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[repr(align(32))]
-pub struct Lanes(pub [f64; LANES]);
+/// The most states per chunk that a batch uses with AVX2 ([`Isa::Avx2Fma`](crate::Isa)) on
+/// more links than this, it keeps [`LANES`]: MEASURED_WIDE.
+const WIDE_N_MAX: usize = 8;
 
-impl Lanes {
+/// The most lanes any instruction set uses.
+const MAX_LANES: usize = if LANES > AVX2_LANES {
+    LANES
+} else {
+    AVX2_LANES
+};
+
+/// `W` `f64` (by default [`LANES`]), one per state: the scalar type of the batch kernels. Every
+/// operation acts lane by lane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(align(32))]
+pub struct Lanes<const W: usize = LANES>(pub [f64; W]);
+
+impl<const W: usize> Default for Lanes<W> {
+    fn default() -> Self {
+        Lanes([0.0; W])
+    }
+}
+
+impl<const W: usize> Lanes<W> {
     /// Every lane `value`.
     #[inline(always)]
     #[must_use]
     pub fn splat(value: f64) -> Self {
-        Lanes([value; LANES])
+        Lanes([value; W])
     }
 
     /// Lane by lane `f(self)`. (Plain loops over the lanes: LLVM unrolls and vectorises them,
     /// where `array::map` was measured to stay an out-of-line call.)
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        let mut out = [0.0; LANES];
+        let mut out = [0.0; W];
         for (out, x) in out.iter_mut().zip(self.0) {
             *out = f(x);
         }
@@ -50,7 +68,7 @@ impl Lanes {
     /// Lane by lane `f(self, other)`.
     #[inline(always)]
     fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
-        let mut out = [0.0; LANES];
+        let mut out = [0.0; W];
         for ((out, a), b) in out.iter_mut().zip(self.0).zip(other.0) {
             *out = f(a, b);
         }
@@ -60,7 +78,7 @@ impl Lanes {
     /// Lane by lane `f(self)`, for a function with two results.
     #[inline(always)]
     fn map_pair(self, f: impl Fn(f64) -> (f64, f64)) -> (Self, Self) {
-        let (mut first, mut second) = ([0.0; LANES], [0.0; LANES]);
+        let (mut first, mut second) = ([0.0; W], [0.0; W]);
         for ((first, second), x) in first.iter_mut().zip(&mut second).zip(self.0) {
             (*first, *second) = f(x);
         }
@@ -69,8 +87,8 @@ impl Lanes {
 
     /// Which lanes are `> 0` (false for NaN).
     #[inline(always)]
-    fn positive(self) -> [bool; LANES] {
-        let mut out = [false; LANES];
+    fn positive(self) -> [bool; W] {
+        let mut out = [false; W];
         for (out, x) in out.iter_mut().zip(self.0) {
             *out = x > 0.0;
         }
@@ -80,10 +98,10 @@ impl Lanes {
 
 macro_rules! lanewise {
     ($($Trait:ident $method:ident $op:tt),*) => {$(
-        impl $Trait for Lanes {
-            type Output = Lanes;
+        impl<const W: usize> $Trait for Lanes<W> {
+            type Output = Lanes<W>;
             #[inline(always)]
-            fn $method(self, other: Lanes) -> Lanes {
+            fn $method(self, other: Lanes<W>) -> Lanes<W> {
                 self.zip(other, |a, b| a $op b)
             }
         }
@@ -92,15 +110,15 @@ macro_rules! lanewise {
 
 lanewise!(Add add +, Sub sub -, Mul mul *, Div div /);
 
-impl Neg for Lanes {
-    type Output = Lanes;
+impl<const W: usize> Neg for Lanes<W> {
+    type Output = Lanes<W>;
     #[inline(always)]
-    fn neg(self) -> Lanes {
+    fn neg(self) -> Lanes<W> {
         self.map(|x| -x)
     }
 }
 
-impl Scalar for Lanes {
+impl<const W: usize> Scalar for Lanes<W> {
     #[inline(always)]
     fn constant(value: f64) -> Self {
         Lanes::splat(value)
@@ -112,7 +130,7 @@ impl Scalar for Lanes {
     }
     #[inline(always)]
     fn clamp_between(self, lower: Self, upper: Self) -> Self {
-        let mut out = [0.0; LANES];
+        let mut out = [0.0; W];
         for (l, out) in out.iter_mut().enumerate() {
             *out = self.0[l].clamp_between(lower.0[l], upper.0[l]);
         }
@@ -120,7 +138,7 @@ impl Scalar for Lanes {
     }
 }
 
-impl Real for Lanes {
+impl<const W: usize> Real for Lanes<W> {
     #[inline(always)]
     fn le_indicator(self, other: Self) -> Self {
         self.zip(other, f64::le_indicator)
@@ -141,11 +159,11 @@ impl Real for Lanes {
     }
 }
 
-impl trig::Quadrant for Lanes {
+impl<const W: usize> trig::Quadrant for Lanes<W> {
     #[inline(always)]
     fn in_quadrant(shifted: Self, sin_r: Self, cos_r: Self) -> (Self, Self) {
-        let (mut sin, mut cos) = ([0.0; LANES], [0.0; LANES]);
-        for lane in 0..LANES {
+        let (mut sin, mut cos) = ([0.0; W], [0.0; W]);
+        for lane in 0..W {
             (sin[lane], cos[lane]) =
                 f64::in_quadrant(shifted.0[lane], sin_r.0[lane], cos_r.0[lane]);
         }
@@ -157,8 +175,37 @@ impl trig::Quadrant for Lanes {
 #[derive(Clone, Debug)]
 pub struct ControlBatch<'a, const N: usize> {
     controller: &'a Controller<N>,
-    links: [Link<Lanes>; N],
-    globals: Globals<Lanes>,
+    /// The model in [`LANES`] lanes.
+    narrow: Splat<N, LANES>,
+    /// The model in 4 lanes, for a controller that runs AVX2 (and n ≤ 8).
+    wide: Option<Splat<N, AVX2_LANES>>,
+    chunks: Chunks<'a, N>,
+    /// The next state of `chunks.current` to return.
+    next: usize,
+}
+
+/// The model's links and globals in `W` lanes, splatted once per batch: the kernels read them
+/// in place (a copy per chunk, even of the first lanes of wider ones, cost 200 instructions per
+/// state at n = 16).
+#[derive(Clone, Debug)]
+struct Splat<const N: usize, const W: usize> {
+    links: [Link<Lanes<W>>; N],
+    globals: Globals<Lanes<W>>,
+}
+
+impl<const N: usize, const W: usize> Splat<N, W> {
+    fn new(controller: &Controller<N>) -> Self {
+        let model = controller.model();
+        Splat {
+            links: core::array::from_fn(|k| model.links[k].map(Lanes::splat)),
+            globals: model.globals.map(Lanes::splat),
+        }
+    }
+}
+
+/// The states of a batch, and the results of the chunk being returned.
+#[derive(Clone, Debug)]
+struct Chunks<'a, const N: usize> {
     /// States not evaluated yet.
     pending: &'a [(f64, [f64; N])],
     /// The states evaluated into `results`.
@@ -166,17 +213,16 @@ pub struct ControlBatch<'a, const N: usize> {
     /// The results for `current`, lane by lane, valid where `inside`. Kept in lanes and unpacked
     /// one state at a time by `next`: writing them out as `Control`s and copying those again
     /// stalled on store forwarding (the batch was slower than `control` at n = 16).
-    results: LaneControl<N>,
+    results: LaneControl<N, MAX_LANES>,
     /// Which states of `current` are inside the domain (the others go to `Controller::control`).
-    inside: [bool; LANES],
-    next: usize,
+    inside: [bool; MAX_LANES],
 }
 
 impl<const N: usize> Controller<N> {
-    /// [`control`](Self::control) at each `(θ, r)` of `states`, [`LANES`] at a time: the same results,
-    /// bit for bit, in 0.55–0.8 of the time per state at n ≤ 12 (`BENCHMARKS.md`; at n = 16 the
-    /// gain depends on the loop, measure yours). Does not allocate. A state outside the domain
-    /// costs a second, scalar evaluation, for its error.
+    /// [`control`](Self::control) at each `(θ, r)` of `states`, a few at a time ([`LANES`] on the
+    /// baseline, 4 with [`Isa::Avx2Fma`](crate::Isa::Avx2Fma) for n ≤ 8): the same results, bit
+    /// for bit, in less time per state (`BENCHMARKS.md`). Does not allocate. A state outside the
+    /// domain costs a second, scalar evaluation, for its error.
     ///
     /// ```
     /// use lbcs::{builtin, Controller};
@@ -191,63 +237,104 @@ impl<const N: usize> Controller<N> {
     /// ```
     #[must_use = "the iterator is lazy: it evaluates the states as it is consumed"]
     pub fn control_batch<'a>(&'a self, states: &'a [(f64, [f64; N])]) -> ControlBatch<'a, N> {
-        let model = self.model();
-        let splat = Lanes::splat;
+        let wide = self.isa() == Isa::Avx2Fma && LANES < AVX2_LANES && N <= WIDE_N_MAX;
         ControlBatch {
             controller: self,
-            links: core::array::from_fn(|k| model.links[k].map(splat)),
-            globals: model.globals.map(splat),
-            pending: states,
-            current: &[],
-            results: LaneControl {
-                scalars: [Lanes::default(); 4],
-                d_r: [Lanes::default(); N],
-                v: [Lanes::default(); N],
+            narrow: Splat::new(self),
+            wide: wide.then(|| Splat::new(self)),
+            chunks: Chunks {
+                pending: states,
+                current: &[],
+                results: LaneControl {
+                    scalars: [Lanes::default(); 4],
+                    d_r: [Lanes::default(); N],
+                    v: [Lanes::default(); N],
+                },
+                inside: [false; MAX_LANES],
             },
-            inside: [false; LANES],
             next: 0,
         }
     }
 }
 
+/// The next chunk of a batch, as work for one instruction set ([`crate::isa`]).
+struct NextChunk<'b, 'a, const N: usize>(&'b mut ControlBatch<'a, N>);
+
+impl<const N: usize> Work for NextChunk<'_, '_, N> {
+    type Output = ();
+    #[inline(always)]
+    fn run<T: Target, const W: usize>(self, _: T) {
+        let batch = self.0;
+        let controller = batch.controller;
+        match &batch.wide {
+            Some(wide) if W > LANES => batch
+                .chunks
+                .evaluate_next::<T, AVX2_LANES>(controller, wide),
+            _ => batch
+                .chunks
+                .evaluate_next::<T, LANES>(controller, &batch.narrow),
+        }
+    }
+}
+
 impl<const N: usize> ControlBatch<'_, N> {
-    /// Evaluates the next (up to) [`LANES`] states into `results`.
-    fn evaluate_next(&mut self) {
-        let take = self.pending.len().min(LANES);
+    /// Evaluates the next chunk of states on the controller's instruction set. Out of line: a
+    /// call per chunk is cheap, and the iterator's loop stays small around the lane kernels.
+    #[inline(never)]
+    fn evaluate_chunk(&mut self) {
+        self.controller.detected().run(NextChunk(self));
+    }
+
+    /// [`Controller::control`] for a state that a chunk found outside the domain (rare), for its
+    /// error: out of line, so that `next` stays small enough to inline.
+    #[inline(never)]
+    fn control_outside(&self, theta: f64, r: &[f64; N]) -> Result<Control<N>, DomainError> {
+        self.controller.control(theta, r)
+    }
+}
+
+impl<const N: usize> Chunks<'_, N> {
+    /// Evaluates the next (up to) `W` states into `results`. (`T` only keeps each instruction
+    /// set's instance apart, closures included.)
+    #[inline(always)]
+    fn evaluate_next<T: Target, const W: usize>(
+        &mut self,
+        controller: &Controller<N>,
+        splat: &Splat<N, W>,
+    ) {
+        let take = self.pending.len().min(W);
         (self.current, self.pending) = self.pending.split_at(take);
         let Some(last) = take.checked_sub(1) else {
             return;
         };
         // Short chunks repeat their last state in the spare lanes.
         let state = |lane: usize| &self.current[lane.min(last)];
-        let mut theta = Lanes::default();
-        let mut r = [Lanes::default(); N];
-        for lane in 0..LANES {
+        let mut theta = Lanes::<W>::default();
+        let mut r = [Lanes::<W>::default(); N];
+        for lane in 0..W {
             let (theta_lane, r_lane) = state(lane);
             theta.0[lane] = *theta_lane;
             for (r, &r_lane) in r.iter_mut().zip(r_lane) {
                 r.0[lane] = r_lane;
             }
         }
-
-        let controller = self.controller;
         let model = controller.model();
-        let mut inside = [true; LANES];
-        for (&r, link) in r.iter().zip(&self.links) {
+        let (links, globals) = (&splat.links, &splat.globals);
+        let mut inside = [true; W];
+        for (&r, link) in r.iter().zip(links) {
             let (retraction, extension) = lbcs_model::link_slack(r, link);
             let (retracted, extended) = (retraction.positive(), extension.positive());
-            for lane in 0..LANES {
+            for lane in 0..W {
                 inside[lane] &= retracted[lane] & extended[lane];
             }
         }
 
-        let mut d_r = [Lanes::default(); N];
-        let obstacles = |pose: &Pose<Lanes>| {
+        let mut d_r = [Lanes::<W>::default(); N];
+        let obstacles = |pose: &Pose<Lanes<W>>| {
             Ok::<_, Infallible>(kernels::with_coverage(model.coverage, |coverage| {
-                obstacle_sum(pose, model.obstacles, coverage, &mut inside)
+                obstacle_sum::<T, W>(pose, model.obstacles, coverage, &mut inside)
             }))
         };
-        let (links, globals) = (&self.links, &self.globals);
         let gradient = if N > kernels::N_MAX {
             Some(kernels::value_gradient_any_n(
                 theta, &r, links, globals, obstacles, &mut d_r,
@@ -258,11 +345,10 @@ impl<const N: usize> ControlBatch<'_, N> {
         let Some(Ok((value, d_theta))) = gradient else {
             // The slices disagree (they cannot: every array has `N` entries): every state takes
             // the scalar path.
-            self.inside = [false; LANES];
+            self.inside = [false; MAX_LANES];
             return;
         };
-
-        let mut v = [Lanes::default(); N];
+        let mut v = [Lanes::<W>::default(); N];
         let (omega, rate) = velocities(
             controller.mu(),
             controller.phi(),
@@ -274,25 +360,41 @@ impl<const N: usize> ControlBatch<'_, N> {
         for (lane, inside) in inside.iter_mut().enumerate() {
             *inside &= (value.0[lane] + rate.0[lane]).is_finite();
         }
-        self.results = LaneControl {
-            scalars: [value, d_theta, omega, -rate],
-            d_r,
-            v,
-        };
-        self.inside = inside;
+        self.results
+            .store(&[value, d_theta, omega, -rate], &d_r, &v);
+        self.inside[..W].copy_from_slice(&inside);
     }
 }
 
 /// A [`Control`] for each lane, in lanes.
 #[derive(Clone, Copy, Debug)]
-struct LaneControl<const N: usize> {
+struct LaneControl<const N: usize, const W: usize> {
     /// `L`, `∂L/∂θ`, `ω`, `L̇`.
-    scalars: [Lanes; 4],
-    d_r: [Lanes; N],
-    v: [Lanes; N],
+    scalars: [Lanes<W>; 4],
+    d_r: [Lanes<W>; N],
+    v: [Lanes<W>; N],
 }
 
-impl<const N: usize> LaneControl<N> {
+impl<const N: usize, const W: usize> LaneControl<N, W> {
+    /// Keeps the results of a chunk of `V ≤ W` lanes in the first `V` lanes.
+    #[inline(always)]
+    fn store<const V: usize>(
+        &mut self,
+        scalars: &[Lanes<V>; 4],
+        d_r: &[Lanes<V>; N],
+        v: &[Lanes<V>; N],
+    ) {
+        for (out, lanes) in self.scalars.iter_mut().zip(scalars) {
+            out.0[..V].copy_from_slice(&lanes.0);
+        }
+        for (out, lanes) in self.d_r.iter_mut().zip(d_r) {
+            out.0[..V].copy_from_slice(&lanes.0);
+        }
+        for (out, lanes) in self.v.iter_mut().zip(v) {
+            out.0[..V].copy_from_slice(&lanes.0);
+        }
+    }
+
     /// The `Control` of one lane.
     #[inline(always)]
     fn lane(&self, lane: usize) -> Control<N> {
@@ -319,15 +421,16 @@ impl<const N: usize> LaneControl<N> {
 
 /// `Σ β_i/W_i` and its partials over the lanes, clearing `inside` for a lane that touches an
 /// obstacle: the lane form of [`kernels::obstacle_sum`] (which stops at the first such obstacle
-/// instead), adding the same terms in the same order by [`ObstacleSum::plus`].
+/// instead), adding the same terms in the same order by [`ObstacleSum::plus`]. (`T` keeps each
+/// instruction set's instance apart.)
 #[inline(always)]
-fn obstacle_sum(
-    pose: &Pose<Lanes>,
+fn obstacle_sum<T: Target, const W: usize>(
+    pose: &Pose<Lanes<W>>,
     obstacles: &[Obstacle<f64>],
     coverage: Coverage,
-    inside: &mut [bool; LANES],
-) -> ObstacleSum<Lanes> {
-    let mut sum = ObstacleSum::<Lanes>::default();
+    inside: &mut [bool; W],
+) -> ObstacleSum<Lanes<W>> {
+    let mut sum = ObstacleSum::<Lanes<W>>::default();
     for obstacle in obstacles {
         let term = kernels::obstacle_term(coverage, pose, &obstacle.map(Lanes::splat));
         for (inside, clear) in inside.iter_mut().zip(term.clearance.positive()) {
@@ -343,22 +446,23 @@ impl<const N: usize> Iterator for ControlBatch<'_, N> {
 
     #[inline]
     fn next(&mut self) -> Option<Self::Item> {
-        if self.next == self.current.len() {
-            self.evaluate_next();
+        if self.next == self.chunks.current.len() {
+            self.evaluate_chunk();
             self.next = 0;
         }
         let lane = self.next;
-        let (theta, r) = self.current.get(lane)?;
+        let (theta, r) = self.chunks.current.get(lane)?;
         self.next += 1;
-        Some(if self.inside[lane] {
-            Ok(self.results.lane(lane))
+        Some(if self.chunks.inside[lane] {
+            Ok(self.chunks.results.lane(lane))
         } else {
-            self.controller.control(*theta, r)
+            self.control_outside(*theta, r)
         })
     }
 
     fn size_hint(&self) -> (usize, Option<usize>) {
-        let len = self.pending.len() + self.current.len() - self.next;
+        let chunks = &self.chunks;
+        let len = chunks.pending.len() + chunks.current.len() - self.next;
         (len, Some(len))
     }
 }

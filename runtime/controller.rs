@@ -8,7 +8,8 @@
 #[cfg(feature = "std")]
 use crate::ScenarioError;
 use crate::domain::{Model, check_links};
-use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
+use crate::isa::{Detected, Isa, Target, Work};
+use crate::kernels::{self, obstacle_value_sum};
 use crate::parameters::{self, DefaultObstacles, ObstacleStorage, ParameterError, Precision};
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose};
 use lbcs_model::Scalar;
@@ -42,15 +43,17 @@ pub struct Control<const N: usize, S = f64> {
 /// links around one pose kernel; O(n + q), no allocation).
 ///
 /// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
+/// (`target` picks the instruction set's instance of the obstacle sum, [`crate::isa`].)
 #[inline(always)]
 fn value_gradient<S: Precision>(
+    target: impl Target,
     model: &Model<'_, S>,
     theta: S,
     r: &[S],
     d_r: &mut [S],
 ) -> Result<(S, S), DomainError> {
     check_links(theta, r, model.links)?;
-    let obstacles = |pose: &Pose<S>| obstacle_sum(pose, model.obstacles, model.coverage);
+    let obstacles = |pose: &Pose<S>| target.obstacle_sum(pose, model.obstacles, model.coverage);
     let (links, globals) = (model.links, model.globals);
     match kernels::dispatch_value_gradient(theta, r, links, globals, obstacles, d_r) {
         Some(result) => result,
@@ -180,6 +183,8 @@ type DynParameters = Parameters<Vec<Link<f64>>, Vec<f64>>;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Controller<const N: usize, S: Precision = f64, O = DefaultObstacles<S>> {
     parameters: Parameters<[Link<S>; N], [S; N], S, O>,
+    /// The instruction set that `control` and `control_batch` run with.
+    isa: Detected,
 }
 
 impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
@@ -217,7 +222,32 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
                 obstacles,
                 coverage: model.coverage,
             },
+            isa: Detected::best(),
         })
+    }
+
+    /// The same controller, running with `isa` if this CPU has it, else with [`Isa::Baseline`].
+    /// A new controller runs with the best one ([`Isa::detect`] with `std`; without it, the
+    /// build's target features decide). Every instruction set gives the same results, bit for
+    /// bit: only the speed differs.
+    #[must_use]
+    pub fn with_isa(self, isa: Isa) -> Self {
+        Controller {
+            isa: Detected::new(isa),
+            ..self
+        }
+    }
+
+    /// The instruction set that [`control`](Self::control) (and `control_batch`) run with.
+    #[must_use]
+    pub fn isa(&self) -> Isa {
+        self.isa.isa()
+    }
+
+    /// The instruction set, to run work with.
+    #[cfg(feature = "std")]
+    pub(crate) fn detected(&self) -> Detected {
+        self.isa
     }
 
     /// The parameters of `L`, in `S`.
@@ -242,9 +272,24 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     /// that the state crosses. Does not allocate.
     #[inline]
     pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
+        self.isa.run(ControlAt {
+            controller: self,
+            theta,
+            r,
+        })
+    }
+
+    /// [`control`](Self::control) as `target`'s instance.
+    #[inline(always)]
+    fn control_on(
+        &self,
+        target: impl Target,
+        theta: S,
+        r: &[S; N],
+    ) -> Result<Control<N, S>, DomainError> {
         let p = &self.parameters;
         let mut d_r = [S::ZERO; N];
-        let gradient = value_gradient(&p.model(), theta, r, &mut d_r)?;
+        let gradient = value_gradient(target, &p.model(), theta, r, &mut d_r)?;
         let mut v = [S::ZERO; N];
         let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
         Ok(Control { scalars, d_r, v })
@@ -254,6 +299,21 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     #[inline]
     pub fn value(&self, theta: S, r: &[S; N]) -> Result<S, DomainError> {
         value_only(&self.model(), theta, r)
+    }
+}
+
+/// [`Controller::control`] at one state, as work for an instruction set ([`crate::isa`]).
+struct ControlAt<'a, const N: usize, S: Precision, O> {
+    controller: &'a Controller<N, S, O>,
+    theta: S,
+    r: &'a [S; N],
+}
+
+impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Work for ControlAt<'_, N, S, O> {
+    type Output = Result<Control<N, S>, DomainError>;
+    #[inline(always)]
+    fn run<T: Target, const W: usize>(self, target: T) -> Self::Output {
+        self.controller.control_on(target, self.theta, self.r)
     }
 }
 
@@ -281,6 +341,27 @@ pub struct DynControl {
     pub v: Vec<f64>,
 }
 
+/// [`DynController::control_into`] at one state, as work for an instruction set.
+#[cfg(feature = "std")]
+struct ControlInto<'a> {
+    parameters: &'a DynParameters,
+    theta: f64,
+    r: &'a [f64],
+    out: &'a mut DynControl,
+}
+
+#[cfg(feature = "std")]
+impl Work for ControlInto<'_> {
+    type Output = Result<(), DomainError>;
+    #[inline(always)]
+    fn run<T: Target, const W: usize>(self, target: T) -> Self::Output {
+        let (p, out) = (self.parameters, self.out);
+        let gradient = value_gradient(target, &p.model(), self.theta, self.r, &mut out.d_r)?;
+        out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;
+        Ok(())
+    }
+}
+
 #[cfg(feature = "std")]
 /// The controller for an arm whose number of links is known at run time (a scenario file).
 ///
@@ -301,6 +382,8 @@ pub struct DynControl {
 #[derive(Clone, Debug, PartialEq)]
 pub struct DynController {
     parameters: DynParameters,
+    /// The instruction set that `control_into` runs with.
+    isa: Detected,
 }
 
 #[cfg(feature = "std")]
@@ -319,7 +402,24 @@ impl DynController {
                 obstacles: model.obstacles.to_vec(),
                 coverage: model.coverage,
             },
+            isa: Detected::best(),
         })
+    }
+
+    /// The same controller, running with `isa` if this CPU has it, else with [`Isa::Baseline`]
+    /// (as [`Controller::with_isa`]).
+    #[must_use]
+    pub fn with_isa(self, isa: Isa) -> Self {
+        DynController {
+            isa: Detected::new(isa),
+            ..self
+        }
+    }
+
+    /// The instruction set that [`control_into`](Self::control_into) runs with.
+    #[must_use]
+    pub fn isa(&self) -> Isa {
+        self.isa.isa()
     }
 
     /// The number of prismatic links, `n`.
@@ -373,10 +473,12 @@ impl DynController {
                 expected: n,
             });
         }
-        let p = &self.parameters;
-        let gradient = value_gradient(&p.model(), theta, r, &mut out.d_r)?;
-        out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;
-        Ok(())
+        self.isa.run(ControlInto {
+            parameters: &self.parameters,
+            theta,
+            r,
+            out,
+        })
     }
 
     /// Evaluates the controller at `(θ, r)` into a new output (allocates; see

@@ -43,6 +43,8 @@
 //!   [`Control::gradient`], `JointState` ↔ `DVector`.
 //! * [`Controller::control_batch`] evaluates many states in lanes of [`batch::LANES`] (2 on the
 //!   x86-64 baseline, 4 with AVX), vectorised across states ([`batch`]).
+//! * Both detect AVX2 and FMA once, when the controller is built, and then run an instance of the
+//!   same code compiled for them ([`Isa`], [`Controller::with_isa`]): the same bits, faster.
 //! * [`Controller::hessian`] and [`DynController::hessian`] add the Hessian of `L` (generated
 //!   kernels, num-dual above [`kernels::HESSIAN_N_MAX`]), as nalgebra matrices; [`analysis`] finds
 //!   the critical points of `L` from them and tells minima from saddles.
@@ -52,7 +54,7 @@
 //!   (`Scenario::from_toml_str`, `Scenario::from_json_str`, `Scenario::from_path`).
 //! * [`sweep`] runs a scenario over a grid or random sample of its parameters, in parallel.
 #![cfg_attr(not(feature = "std"), no_std)]
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 #![warn(missing_docs)]
 #![warn(clippy::too_many_lines)]
 #![allow(
@@ -73,10 +75,13 @@ mod error;
 pub mod file;
 #[cfg(feature = "std")]
 pub mod geometry;
+// The one module with `unsafe`: running the AVX2+FMA instance of the kernels after detection.
 #[cfg(feature = "std")]
 mod hessian;
 #[cfg(feature = "std")]
 mod interop;
+#[allow(unsafe_code)]
+mod isa;
 pub mod kernels;
 mod parameters;
 #[cfg(feature = "std")]
@@ -102,6 +107,7 @@ pub use error::DomainError;
 pub use error::ScenarioError;
 #[cfg(feature = "std")]
 pub use hessian::{DynSecondOrder, SecondOrder};
+pub use isa::Isa;
 pub use kernels::N_MAX;
 pub use lbcs_model::{self, Coverage, Globals, Link, Obstacle, Pose};
 pub use parameters::{DefaultObstacles, Field, ObstacleStorage, ParameterError, Precision};

@@ -1,6 +1,6 @@
 //! The controllers: the control law, domain errors instead of NaNs, and fixed `n` = runtime `n`.
 
-use lbcs::{Controller, DomainError, DynController, builtin};
+use lbcs::{Controller, DomainError, DynController, Isa, builtin};
 
 #[test]
 fn fixed_and_runtime_n_give_identical_results() {
@@ -96,5 +96,58 @@ fn a_controller_needs_the_scenario_s_number_of_links() {
             got: 3,
             expected: 4
         })
+    );
+}
+
+/// A controller told to use AVX2+FMA runs it exactly when this CPU has both (else the
+/// baseline), and a new controller picks it then (unless `LBCS_ISA` or valgrind says otherwise).
+#[test]
+fn with_isa_falls_back_to_the_baseline_without_the_cpu_features() {
+    #[cfg(target_arch = "x86_64")]
+    let has_them = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
+    #[cfg(not(target_arch = "x86_64"))]
+    let has_them = false;
+    let want = if has_them {
+        Isa::Avx2Fma
+    } else {
+        Isa::Baseline
+    };
+    assert_eq!(Isa::Avx2Fma.is_available(), has_them);
+    assert!(Isa::Baseline.is_available());
+    let controller = Controller::<3>::new(&builtin("paper-rp3").unwrap()).unwrap();
+    assert_eq!(controller.clone().with_isa(Isa::Avx2Fma).isa(), want);
+    assert_eq!(
+        controller.clone().with_isa(Isa::Baseline).isa(),
+        Isa::Baseline
+    );
+    assert_eq!(controller.isa(), Isa::detect());
+    let dynamic = DynController::new(&builtin("paper-rp3").unwrap()).unwrap();
+    assert_eq!(dynamic.with_isa(Isa::Avx2Fma).isa(), want);
+    if std::env::var_os("LBCS_ISA").is_none() && std::env::var_os("LD_PRELOAD").is_none() {
+        assert_eq!(Isa::detect(), want);
+    }
+}
+
+/// `LBCS_ISA=baseline` makes new controllers run the baseline: this test runs itself again, in a
+/// child process with the variable set.
+#[test]
+fn lbcs_isa_baseline_forces_the_baseline() {
+    const NAME: &str = "lbcs_isa_baseline_forces_the_baseline";
+    if std::env::var_os("LBCS_ISA").is_some_and(|value| value == "baseline") {
+        assert_eq!(Isa::detect(), Isa::Baseline);
+        let controller = Controller::<3>::new(&builtin("paper-rp3").unwrap()).unwrap();
+        assert_eq!(controller.isa(), Isa::Baseline);
+        return;
+    }
+    let child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([NAME, "--exact"])
+        .env("LBCS_ISA", "baseline")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&child.stdout);
+    assert!(
+        child.status.success() && stdout.contains("1 passed"),
+        "the child test did not pass: {stdout}{}",
+        String::from_utf8_lossy(&child.stderr)
     );
 }

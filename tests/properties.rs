@@ -18,7 +18,9 @@
 //! 6. every oracle case (`tests/data/vectors.json`, n = 1..4) through the fixed-`N` path;
 //! 7. kernels with one dropped derivative term are caught by properties 2 and 3;
 //! 8. `Controller::control_batch` (lanes of states) gives `Controller::control`'s results bit for
-//!    bit, errors included, for batches of 1..=11 states with some outside the domain;
+//!    bit, errors included, for batches of 1..=11 states with some outside the domain, and on
+//!    every instruction set this CPU has ([`Isa`]: the baseline and AVX2+FMA) `control` (f64 and
+//!    f32), `control_batch` and `DynController::control` give the baseline's results bit for bit;
 //! 9. above `N_MAX`, the controllers reject a state outside the domain with the reference's
 //!    [`DomainError`] (the same barrier, link or obstacle, and the same `W_i` to rounding).
 //!
@@ -40,7 +42,7 @@ use std::f64::consts::PI;
 
 use lbcs::kernels::{self, ObstacleSum, ObstacleTerm, obstacle_sum};
 use lbcs::{
-    Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose,
+    Controller, Coverage, DomainError, DynController, Globals, Isa, Link, Model, Obstacle, Pose,
     reference,
 };
 use proptest::prelude::*;
@@ -878,8 +880,14 @@ fn batch_states<const N: usize>(case: &Case, draws: &[(f64, [f64; N])]) -> Vec<(
     states
 }
 
-/// `Controller::control_batch` gives exactly what `Controller::control` gives, state by state,
-/// errors included. (Compared through `Debug`, which prints every f64 exactly and NaN as NaN.)
+/// The instruction sets to test: all of them (a controller told to use one that this CPU lacks
+/// runs the baseline, so this is every path the CPU can take).
+const ISAS: [Isa; 2] = [Isa::Baseline, Isa::Avx2Fma];
+
+/// On each instruction set, `Controller::control_batch` gives exactly what `Controller::control`
+/// gives, state by state, errors included, and both give the baseline's `control`; so do the
+/// `f32` controller and `DynController`. (Compared through `Debug`, which prints every float
+/// exactly and NaN as NaN.)
 fn check_batch<const N: usize>(
     case: &Case,
     draws: &[(f64, [f64; N])],
@@ -888,21 +896,58 @@ fn check_batch<const N: usize>(
         return Ok(());
     };
     let states = batch_states(case, draws);
-    let batch = controller.control_batch(&states);
-    prop_assert_eq!(batch.len(), states.len());
-    let mut count = 0;
-    for (got, (theta, r)) in batch.zip(&states) {
-        let want = controller.control(*theta, r);
-        prop_assert_eq!(
-            format!("{got:?}"),
-            format!("{want:?}"),
-            "state {} of {}",
-            count,
-            states.len()
-        );
-        count += 1;
+    let baseline = controller.clone().with_isa(Isa::Baseline);
+    for isa in ISAS {
+        let controller = controller.clone().with_isa(isa);
+        prop_assert_eq!(controller.isa(), isa.available_or_baseline());
+        let batch = controller.control_batch(&states);
+        prop_assert_eq!(batch.len(), states.len());
+        let mut count = 0;
+        for (got, (theta, r)) in batch.zip(&states) {
+            let want = format!("{:?}", controller.control(*theta, r));
+            let what = format!("state {count} of {} on {isa:?}", states.len());
+            prop_assert_eq!(format!("{got:?}"), want.clone(), "batch, {}", what);
+            let on_baseline = format!("{:?}", baseline.control(*theta, r));
+            prop_assert_eq!(on_baseline, want, "control against the baseline, {}", what);
+            count += 1;
+        }
+        prop_assert_eq!(count, states.len());
     }
-    prop_assert_eq!(count, states.len());
+    check_isas_f32_and_dyn(case, &states)
+}
+
+/// Both instruction sets give the same bits in `f32` (`Controller<N, f32>::control`) and in
+/// `DynController::control`.
+fn check_isas_f32_and_dyn<const N: usize>(
+    case: &Case,
+    states: &[(f64, [f64; N])],
+) -> Result<(), TestCaseError> {
+    let narrow = Controller::<N, f32>::from_model(&case.model(), case.mu, &case.phi).ok();
+    let dynamic = case.dyn_controller();
+    for (theta, r) in states {
+        let r32 = r.map(|r| r as f32);
+        let [on_baseline, on_avx2] = ISAS.map(|isa| {
+            let f32_result = narrow
+                .clone()
+                .map(|c| c.with_isa(isa).control(*theta as f32, &r32));
+            let dyn_result = dynamic.clone().with_isa(isa).control(*theta, r);
+            (format!("{f32_result:?}"), format!("{dyn_result:?}"))
+        });
+        prop_assert_eq!(
+            &on_avx2.0,
+            &on_baseline.0,
+            "f32 at θ = {}, r = {:?}",
+            theta,
+            r
+        );
+        prop_assert_eq!(
+            &on_avx2.1,
+            &on_baseline.1,
+            "DynController at θ = {}, r = {:?}",
+            theta,
+            r
+        );
+    }
     Ok(())
 }
 

@@ -1,0 +1,205 @@
+//! The instruction set a controller runs its kernels with, chosen once when it is built.
+//!
+//! A default build targets the x86-64 baseline (SSE2), which every x86-64 CPU runs, while most
+//! have AVX2 and FMA. So a controller detects them once, at construction, and then runs an
+//! instance of the same generated code compiled for them ([`Isa::Avx2Fma`]): VEX three-operand
+//! encoding (fewer register moves and spills in the long straight-line kernels) and, for a
+//! batch, 4 states per 256-bit register instead of 2. MEASURED_GAIN
+//!
+//! Both instances run the same operations in the same order: Rust never contracts `a·b + c` into
+//! a fused multiply-add by itself, so enabling FMA changes no result, and the two give the same
+//! bits (a property test holds them to it).
+//!
+//! Calling a `#[target_feature]` function from code compiled without those features is `unsafe`:
+//! the caller must know that the CPU has them. This is the one module of the crate that does it,
+//! only through a [`Detected`], which holds [`Isa::Avx2Fma`] only once the CPU said it has both.
+//! Without `std` there is no run-time detection: the build's own target features decide.
+
+use crate::kernels::{self, ObstacleSum};
+use crate::{Coverage, DomainError, Obstacle, Pose, Precision};
+
+/// The instruction set a controller evaluates with. A new controller picks the best one this CPU
+/// has ([`Isa::detect`]); `with_isa` tells it to use another (for example [`Isa::Baseline`], to
+/// compare the two).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Isa {
+    /// The compilation target's own features: runs on every CPU the binary runs on.
+    Baseline,
+    /// x86-64 with AVX2 and FMA: the same code compiled for them, with 4-state batch lanes.
+    Avx2Fma,
+}
+
+impl Isa {
+    /// The best instruction set of this CPU, unless the environment variable `LBCS_ISA` is
+    /// `baseline` or the process runs under valgrind (3.19 cannot decode some AVX2 moves, such
+    /// as `vmovq xmm, xmm`, and instruction counts under it should stay possible).
+    #[cfg(feature = "std")]
+    #[must_use]
+    pub fn detect() -> Isa {
+        let says = |name: &str, part: &str| {
+            std::env::var_os(name).is_some_and(|value| value.to_string_lossy().contains(part))
+        };
+        if says("LBCS_ISA", "baseline") || says("LD_PRELOAD", "vgpreload") {
+            Isa::Baseline
+        } else {
+            Isa::Avx2Fma.available_or_baseline()
+        }
+    }
+
+    /// Whether this CPU runs `self` (without `std`: whether the build targets it).
+    #[must_use]
+    pub fn is_available(self) -> bool {
+        match self {
+            Isa::Baseline => true,
+            #[cfg(all(target_arch = "x86_64", feature = "std"))]
+            Isa::Avx2Fma => {
+                std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+            }
+            #[cfg(not(all(target_arch = "x86_64", feature = "std")))]
+            Isa::Avx2Fma => cfg!(all(
+                target_arch = "x86_64",
+                target_feature = "avx2",
+                target_feature = "fma"
+            )),
+        }
+    }
+
+    /// `self` if this CPU runs it, else [`Isa::Baseline`].
+    #[must_use]
+    pub fn available_or_baseline(self) -> Isa {
+        if self.is_available() {
+            self
+        } else {
+            Isa::Baseline
+        }
+    }
+}
+
+/// Lanes of a batch on the baseline: one register of `f64` ([`crate::batch::LANES`]).
+#[cfg(feature = "std")]
+pub(crate) const BASELINE_LANES: usize = crate::batch::LANES;
+/// Without `std` there is no batch: one state at a time.
+#[cfg(not(feature = "std"))]
+pub(crate) const BASELINE_LANES: usize = 1;
+
+/// Lanes of a batch with AVX2: one 256-bit register of `f64`.
+#[cfg(any(target_arch = "x86_64", feature = "std"))]
+pub(crate) const AVX2_LANES: usize = 4;
+
+/// Which instance of generic code runs. Distinct types give distinct instances of the generated
+/// kernels, each inlined into its one caller and so compiled for that caller's features; a value
+/// of a `Target` is the proof that the CPU runs them (only this module makes one).
+pub(crate) trait Target: Copy {
+    /// [`kernels::obstacle_sum`] for one state, compiled for this instruction set. The generated
+    /// kernels call it through a closure, which LLVM need not inline into the instruction set's
+    /// instance; on AVX2 it is therefore its own `#[target_feature]` function.
+    fn obstacle_sum<S: Precision>(
+        self,
+        pose: &Pose<S>,
+        obstacles: &[Obstacle<S>],
+        coverage: Coverage,
+    ) -> Result<ObstacleSum<S>, DomainError>;
+}
+
+/// [`Isa::Baseline`]'s instance.
+#[derive(Clone, Copy)]
+pub(crate) struct OnBaseline(());
+
+impl Target for OnBaseline {
+    #[inline(always)]
+    fn obstacle_sum<S: Precision>(
+        self,
+        pose: &Pose<S>,
+        obstacles: &[Obstacle<S>],
+        coverage: Coverage,
+    ) -> Result<ObstacleSum<S>, DomainError> {
+        kernels::obstacle_sum(pose, obstacles, coverage)
+    }
+}
+
+/// [`Isa::Avx2Fma`]'s instance: made only by `run_avx2_fma`, which only [`Detected::run`]
+/// calls, after detection.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct OnAvx2Fma(());
+
+#[cfg(target_arch = "x86_64")]
+impl Target for OnAvx2Fma {
+    #[inline(always)]
+    fn obstacle_sum<S: Precision>(
+        self,
+        pose: &Pose<S>,
+        obstacles: &[Obstacle<S>],
+        coverage: Coverage,
+    ) -> Result<ObstacleSum<S>, DomainError> {
+        // SAFETY: an `OnAvx2Fma` exists only inside `run_avx2_fma`, which `Detected::run` calls
+        // only when the CPU has AVX2 and FMA.
+        unsafe { obstacle_sum_avx2_fma(pose, obstacles, coverage) }
+    }
+}
+
+/// [`kernels::obstacle_sum`] compiled with AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn obstacle_sum_avx2_fma<S: Precision>(
+    pose: &Pose<S>,
+    obstacles: &[Obstacle<S>],
+    coverage: Coverage,
+) -> Result<ObstacleSum<S>, DomainError> {
+    kernels::obstacle_sum(pose, obstacles, coverage)
+}
+
+/// Code to be compiled once per instruction set: a generic closure. Its `run` must be
+/// `#[inline(always)]`, and so must everything hot that it calls, so that it is compiled into the
+/// `#[target_feature]` function that calls it.
+pub(crate) trait Work {
+    /// What the work returns.
+    type Output;
+    /// Does the work as `target`'s instance, with batches of `W` lanes.
+    fn run<T: Target, const W: usize>(self, target: T) -> Self::Output;
+}
+
+/// An [`Isa`] that this CPU runs: the only way to [`run`](Detected::run) code for one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) struct Detected(Isa);
+
+impl Detected {
+    /// `isa` if this CPU runs it, else the baseline.
+    pub(crate) fn new(isa: Isa) -> Detected {
+        Detected(isa.available_or_baseline())
+    }
+
+    /// What a new controller runs: [`Isa::detect`] with `std`; without it, the best instruction
+    /// set that the build targets.
+    pub(crate) fn best() -> Detected {
+        #[cfg(feature = "std")]
+        return Detected(Isa::detect());
+        #[cfg(not(feature = "std"))]
+        return Detected::new(Isa::Avx2Fma);
+    }
+
+    /// The instruction set.
+    pub(crate) fn isa(self) -> Isa {
+        self.0
+    }
+
+    /// Runs `work` compiled for the instruction set.
+    #[inline(always)]
+    pub(crate) fn run<K: Work>(self, work: K) -> K::Output {
+        #[cfg(target_arch = "x86_64")]
+        if self.0 == Isa::Avx2Fma {
+            // SAFETY: a `Detected` holds `Isa::Avx2Fma` only if `Isa::is_available` found AVX2
+            // and FMA on this CPU, or in the build's target features (`Detected::new`; `best`
+            // takes `Isa::detect`'s answer, which is `available_or_baseline`'s).
+            return unsafe { run_avx2_fma(work) };
+        }
+        work.run::<_, BASELINE_LANES>(OnBaseline(()))
+    }
+}
+
+/// `work` compiled with AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn run_avx2_fma<K: Work>(work: K) -> K::Output {
+    work.run::<_, AVX2_LANES>(OnAvx2Fma(()))
+}
