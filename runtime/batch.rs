@@ -23,8 +23,9 @@ use lbcs_model::Scalar;
 /// the batch slower than one state at a time.
 pub const LANES: usize = if cfg!(target_feature = "avx") { 4 } else { 2 };
 
-/// The most states per chunk that a batch uses with AVX2 ([`Isa::Avx2Fma`](crate::Isa)) on
-/// more links than this, it keeps [`LANES`]: MEASURED_WIDE.
+/// The most links for which a batch on [`Isa::Avx2Fma`](crate::Isa::Avx2Fma) uses 4 lanes; above,
+/// it keeps [`LANES`]. At n = 16 four lanes measured no faster than two (79 and 81 ns per state,
+/// q = 4) and would splat 1.5 KB of links per batch.
 const WIDE_N_MAX: usize = 8;
 
 /// The most lanes any instruction set uses.
@@ -279,7 +280,8 @@ impl<const N: usize> Work for NextChunk<'_, '_, N> {
 
 impl<const N: usize> ControlBatch<'_, N> {
     /// Evaluates the next chunk of states on the controller's instruction set. Out of line: a
-    /// call per chunk is cheap, and the iterator's loop stays small around the lane kernels.
+    /// call per chunk is cheap, and `next` stays small enough to inline into the caller's loop
+    /// (measured: inlining it instead cost 239 → 262 instructions per state at n = 1).
     #[inline(never)]
     fn evaluate_chunk(&mut self) {
         self.controller.detected().run(NextChunk(self));

@@ -9,7 +9,7 @@
 use crate::ScenarioError;
 use crate::domain::{Model, check_links};
 use crate::isa::{Detected, Isa, Target, Work};
-use crate::kernels::{self, obstacle_value_sum};
+use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::parameters::{self, DefaultObstacles, ObstacleStorage, ParameterError, Precision};
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose};
 use lbcs_model::Scalar;
@@ -43,17 +43,17 @@ pub struct Control<const N: usize, S = f64> {
 /// links around one pose kernel; O(n + q), no allocation).
 ///
 /// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
-/// (`target` picks the instruction set's instance of the obstacle sum, [`crate::isa`].)
+/// (`T` only keeps each instruction set's instance apart, closures included: [`crate::isa`].)
 #[inline(always)]
-fn value_gradient<S: Precision>(
-    target: impl Target,
+fn value_gradient<S: Precision, T: Target>(
+    _: T,
     model: &Model<'_, S>,
     theta: S,
     r: &[S],
     d_r: &mut [S],
 ) -> Result<(S, S), DomainError> {
     check_links(theta, r, model.links)?;
-    let obstacles = |pose: &Pose<S>| target.obstacle_sum(pose, model.obstacles, model.coverage);
+    let obstacles = |pose: &Pose<S>| obstacle_sum(pose, model.obstacles, model.coverage);
     let (links, globals) = (model.links, model.globals);
     match kernels::dispatch_value_gradient(theta, r, links, globals, obstacles, d_r) {
         Some(result) => result,

@@ -4,7 +4,14 @@
 //! have AVX2 and FMA. So a controller detects them once, at construction, and then runs an
 //! instance of the same generated code compiled for them ([`Isa::Avx2Fma`]): VEX three-operand
 //! encoding (fewer register moves and spills in the long straight-line kernels) and, for a
-//! batch, 4 states per 256-bit register instead of 2. MEASURED_GAIN
+//! batch, 4 states per 256-bit register instead of 2 (up to n = 8).
+//!
+//! What that buys, measured on a Sapphire Rapids Xeon (default build, no `RUSTFLAGS`), as the
+//! ratio to SymPy's generated C in the same run of the side-by-side harness
+//! (`FLAVORS=baseline ../shared/perf-anchors/run.sh . 1:1 3:1 8:1 16:4`), before → after:
+//! `control` 1.05 → 1.01 (n = 1, q = 1), 1.00 → 0.95 (3:1), 1.14 → 0.90 (8:1), 0.80 → 0.72
+//! (16:4); `control_batch` 0.88 → 0.66, 0.89 → 0.84, 1.06 → 0.84, 0.78 → 0.75. The baseline path
+//! keeps its instruction counts (valgrind runs it).
 //!
 //! Both instances run the same operations in the same order: Rust never contracts `a·b + c` into
 //! a fused multiply-add by itself, so enabling FMA changes no result, and the two give the same
@@ -14,9 +21,6 @@
 //! the caller must know that the CPU has them. This is the one module of the crate that does it,
 //! only through a [`Detected`], which holds [`Isa::Avx2Fma`] only once the CPU said it has both.
 //! Without `std` there is no run-time detection: the build's own target features decide.
-
-use crate::kernels::{self, ObstacleSum};
-use crate::{Coverage, DomainError, Obstacle, Pose, Precision};
 
 /// The instruction set a controller evaluates with. A new controller picks the best one this CPU
 /// has ([`Isa::detect`]); `with_isa` tells it to use another (for example [`Isa::Baseline`], to
@@ -87,67 +91,26 @@ pub(crate) const BASELINE_LANES: usize = 1;
 pub(crate) const AVX2_LANES: usize = 4;
 
 /// Which instance of generic code runs. Distinct types give distinct instances of the generated
-/// kernels, each inlined into its one caller and so compiled for that caller's features; a value
-/// of a `Target` is the proof that the CPU runs them (only this module makes one).
-pub(crate) trait Target: Copy {
-    /// [`kernels::obstacle_sum`] for one state, compiled for this instruction set. The generated
-    /// kernels call it through a closure, which LLVM need not inline into the instruction set's
-    /// instance; on AVX2 it is therefore its own `#[target_feature]` function.
-    fn obstacle_sum<S: Precision>(
-        self,
-        pose: &Pose<S>,
-        obstacles: &[Obstacle<S>],
-        coverage: Coverage,
-    ) -> Result<ObstacleSum<S>, DomainError>;
-}
+/// kernels (and of the closures around them), each inlined into its one caller and so compiled
+/// for that caller's features. (Measured: with `#[inline(always)]` down to the kernels, the AVX2
+/// instance of `control` holds every kernel, the obstacle sum included, and calls no baseline
+/// code but the cold diagnosis of a domain error and the library `sin_cos` of an angle beyond
+/// the polynomial's range.)
+pub(crate) trait Target: Copy {}
 
 /// [`Isa::Baseline`]'s instance.
 #[derive(Clone, Copy)]
-pub(crate) struct OnBaseline(());
+struct OnBaseline;
 
-impl Target for OnBaseline {
-    #[inline(always)]
-    fn obstacle_sum<S: Precision>(
-        self,
-        pose: &Pose<S>,
-        obstacles: &[Obstacle<S>],
-        coverage: Coverage,
-    ) -> Result<ObstacleSum<S>, DomainError> {
-        kernels::obstacle_sum(pose, obstacles, coverage)
-    }
-}
+impl Target for OnBaseline {}
 
-/// [`Isa::Avx2Fma`]'s instance: made only by `run_avx2_fma`, which only [`Detected::run`]
-/// calls, after detection.
+/// [`Isa::Avx2Fma`]'s instance, made only in `run_avx2_fma`.
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy)]
-struct OnAvx2Fma(());
+struct OnAvx2Fma;
 
 #[cfg(target_arch = "x86_64")]
-impl Target for OnAvx2Fma {
-    #[inline(always)]
-    fn obstacle_sum<S: Precision>(
-        self,
-        pose: &Pose<S>,
-        obstacles: &[Obstacle<S>],
-        coverage: Coverage,
-    ) -> Result<ObstacleSum<S>, DomainError> {
-        // SAFETY: an `OnAvx2Fma` exists only inside `run_avx2_fma`, which `Detected::run` calls
-        // only when the CPU has AVX2 and FMA.
-        unsafe { obstacle_sum_avx2_fma(pose, obstacles, coverage) }
-    }
-}
-
-/// [`kernels::obstacle_sum`] compiled with AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn obstacle_sum_avx2_fma<S: Precision>(
-    pose: &Pose<S>,
-    obstacles: &[Obstacle<S>],
-    coverage: Coverage,
-) -> Result<ObstacleSum<S>, DomainError> {
-    kernels::obstacle_sum(pose, obstacles, coverage)
-}
+impl Target for OnAvx2Fma {}
 
 /// Code to be compiled once per instruction set: a generic closure. Its `run` must be
 /// `#[inline(always)]`, and so must everything hot that it calls, so that it is compiled into the
@@ -160,7 +123,7 @@ pub(crate) trait Work {
 }
 
 /// An [`Isa`] that this CPU runs: the only way to [`run`](Detected::run) code for one.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Detected(Isa);
 
 impl Detected {
@@ -193,7 +156,7 @@ impl Detected {
             // takes `Isa::detect`'s answer, which is `available_or_baseline`'s).
             return unsafe { run_avx2_fma(work) };
         }
-        work.run::<_, BASELINE_LANES>(OnBaseline(()))
+        work.run::<_, BASELINE_LANES>(OnBaseline)
     }
 }
 
@@ -201,5 +164,5 @@ impl Detected {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn run_avx2_fma<K: Work>(work: K) -> K::Output {
-    work.run::<_, AVX2_LANES>(OnAvx2Fma(()))
+    work.run::<_, AVX2_LANES>(OnAvx2Fma)
 }
