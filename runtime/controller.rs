@@ -93,9 +93,9 @@ pub(crate) fn velocities<G: Copy, S: Scalar>(
     let mu = lift(mu);
     let mut rate = mu * d_theta * d_theta;
     for ((v, &phi), &g) in v.iter_mut().zip(phi).zip(d_r) {
-        let phi = lift(phi);
-        *v = -phi * g;
-        rate = rate + phi * g * g;
+        let phi_g = lift(phi) * g;
+        *v = -phi_g;
+        rate = rate + phi_g * g;
     }
     (-mu * d_theta, rate)
 }
@@ -270,7 +270,12 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
 
     /// `L`, its gradient, the velocities `ω, v_k` and `L̇` at the state `(θ, r)`, or the barrier
     /// that the state crosses. Does not allocate.
-    #[inline]
+    ///
+    /// Always inlined: in the caller's loop the baseline's result is built where the caller keeps
+    /// it, without a call frame or a copy (measured: 307 → 274 instructions per call at n = 1,
+    /// 819 → 685 at n = 16, and the batch, which falls back on it, 756 → 627 at n = 16). The
+    /// AVX2 instance ([`crate::isa`]) is one call, which cannot be inlined into baseline code.
+    #[inline(always)]
     pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
         self.isa.run(ControlAt {
             controller: self,
