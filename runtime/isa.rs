@@ -8,10 +8,12 @@
 //!
 //! What that buys, measured on a Sapphire Rapids Xeon (default build, no `RUSTFLAGS`), as the
 //! ratio to SymPy's generated C in the same run of the side-by-side harness
-//! (`FLAVORS=baseline ../shared/perf-anchors/run.sh . 1:1 3:1 8:1 16:4`), before → after:
-//! `control` 1.05 → 1.01 (n = 1, q = 1), 1.00 → 0.95 (3:1), 1.14 → 0.90 (8:1), 0.80 → 0.72
-//! (16:4); `control_batch` 0.88 → 0.66, 0.89 → 0.84, 1.06 → 0.84, 0.78 → 0.75. The baseline path
-//! keeps its instruction counts (valgrind runs it).
+//! (`FLAVORS=baseline ../shared/perf-anchors/run.sh . 1:1 3:1 8:1 16:4`), baseline → dispatched:
+//! `control` 1.10 → 1.09 (n = 1, q = 1), 1.02 → 1.04 (3:1), 1.10 → 0.91 (8:1), 0.76 → 0.72
+//! (16:4); `control_batch` 0.79 → 0.68, 0.82 → 0.76, 1.04 → 0.80, and at 16:4 (2 lanes on both)
+//! 0.77 → 0.76. So the gain is the batch's up to n = 8 and `control`'s at n ≥ 8, where the
+//! baseline's two-operand SSE2 code spills most. The baseline path keeps its instruction counts
+//! (valgrind runs it).
 //!
 //! Both instances run the same operations in the same order: Rust never contracts `a·b + c` into
 //! a fused multiply-add by itself, so enabling FMA changes no result, and the two give the same
