@@ -274,7 +274,7 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     /// Always inlined: in the caller's loop the baseline's result is built where the caller keeps
     /// it, without a call frame or a copy (measured: 307 → 274 instructions per call at n = 1,
     /// 819 → 685 at n = 16, and the batch, which falls back on it, 756 → 627 at n = 16). The
-    /// AVX2 instance ([`crate::isa`]) is one call, which cannot be inlined into baseline code.
+    /// AVX2 instance ([`Isa::Avx2Fma`]) is one call, which cannot be inlined into baseline code.
     #[inline(always)]
     pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
         self.isa.run(ControlAt {
