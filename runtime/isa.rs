@@ -12,8 +12,8 @@
 //! `control` 1.10 → 1.10 (n = 1, q = 1), 1.02 → 1.04 (3:1), 1.10 → 0.90 (8:1), 0.76 → 0.72
 //! (16:4); `control_batch` 0.79 → 0.68, 0.82 → 0.71, 1.04 → 0.78, and at 16:4 (2 lanes on both)
 //! 0.77 → 0.75. So the gain is the batch's up to n = 8 and `control`'s at n ≥ 8, where the
-//! baseline's two-operand SSE2 code spills most. The baseline path keeps its instruction counts
-//! (valgrind runs it).
+//! baseline's two-operand SSE2 code spills most. The baseline path (the one valgrind runs) pays
+//! for the dispatch in instructions: 1–3 % in `control`, up to 10 % in the batch at n ≥ 8.
 //!
 //! Both instances run the same operations in the same order: Rust never contracts `a·b + c` into
 //! a fused multiply-add by itself, so enabling FMA changes no result, and the two give the same
