@@ -8,6 +8,7 @@
 #[cfg(feature = "std")]
 use crate::ScenarioError;
 use crate::domain::{Model, check_links};
+use crate::isa::{Detected, Isa, Target, Work};
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::parameters::{self, DefaultObstacles, ObstacleStorage, ParameterError, Precision};
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose};
@@ -42,8 +43,10 @@ pub struct Control<const N: usize, S = f64> {
 /// links around one pose kernel; O(n + q), no allocation).
 ///
 /// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
+/// (`T` only keeps each instruction set's instance apart, closures included: [`crate::isa`].)
 #[inline(always)]
-fn value_gradient<S: Precision>(
+fn value_gradient<S: Precision, T: Target>(
+    _: T,
     model: &Model<'_, S>,
     theta: S,
     r: &[S],
@@ -232,6 +235,8 @@ type DynParameters = Parameters<Vec<Link<f64>>, Vec<f64>>;
 pub struct Controller<const N: usize, S: Precision = f64, O = DefaultObstacles<S>> {
     parameters: Parameters<[Link<S>; N], [S; N], S, O>,
     columns: LinkColumns<N, S>,
+    /// The instruction set that `control` and `control_batch` run with.
+    isa: Detected,
 }
 
 impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
@@ -270,7 +275,32 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
                 obstacles,
                 coverage: model.coverage,
             },
+            isa: Detected::best(),
         })
+    }
+
+    /// The same controller, running with `isa` if this CPU has it, else with [`Isa::Baseline`].
+    /// A new controller runs with the best one ([`Isa::detect`] with `std`; without it, the
+    /// build's target features decide). Every instruction set gives the same results, bit for
+    /// bit: only the speed differs.
+    #[must_use]
+    pub fn with_isa(self, isa: Isa) -> Self {
+        Controller {
+            isa: Detected::new(isa),
+            ..self
+        }
+    }
+
+    /// The instruction set that [`control`](Self::control) (and `control_batch`) run with.
+    #[must_use]
+    pub fn isa(&self) -> Isa {
+        self.isa.isa()
+    }
+
+    /// The instruction set, to run work with.
+    #[cfg(feature = "std")]
+    pub(crate) fn detected(&self) -> Detected {
+        self.isa
     }
 
     /// The parameters of `L`, in `S`.
@@ -294,11 +324,27 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     /// `L`, its gradient, the velocities `ω, v_k` and `L̇` at the state `(θ, r)`, or the barrier
     /// that the state crosses. Does not allocate.
     ///
-    /// Always inlined: in the caller's loop the result is built where the caller keeps it, without
-    /// a call frame or a copy (measured: 307 → 274 instructions per call at n = 1, 819 → 685 at
-    /// n = 16, and the batch, which falls back on it, 756 → 627 at n = 16).
+    /// Always inlined: in the caller's loop the baseline's result is built where the caller keeps
+    /// it, without a call frame or a copy (measured: 307 → 274 instructions per call at n = 1,
+    /// 819 → 685 at n = 16, and the batch, which falls back on it, 756 → 627 at n = 16). The
+    /// AVX2 instance ([`Isa::Avx2Fma`]) is one call, which cannot be inlined into baseline code.
     #[inline(always)]
     pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
+        self.isa.run(ControlAt {
+            controller: self,
+            theta,
+            r,
+        })
+    }
+
+    /// [`control`](Self::control) as `target`'s instance.
+    #[inline(always)]
+    fn control_on(
+        &self,
+        target: impl Target,
+        theta: S,
+        r: &[S; N],
+    ) -> Result<Control<N, S>, DomainError> {
         let p = &self.parameters;
         let mut d_r = [S::ZERO; N];
         // Only with AVX-512 (on x86-64 the copy costs a few instructions per state), and not above
@@ -313,7 +359,7 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
         } else {
             p.model()
         };
-        let gradient = value_gradient(&model, theta, r, &mut d_r)?;
+        let gradient = value_gradient(target, &model, theta, r, &mut d_r)?;
         let mut v = [S::ZERO; N];
         let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
         Ok(Control { scalars, d_r, v })
@@ -323,6 +369,21 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     #[inline]
     pub fn value(&self, theta: S, r: &[S; N]) -> Result<S, DomainError> {
         value_only(&self.model(), theta, r)
+    }
+}
+
+/// [`Controller::control`] at one state, as work for an instruction set ([`crate::isa`]).
+struct ControlAt<'a, const N: usize, S: Precision, O> {
+    controller: &'a Controller<N, S, O>,
+    theta: S,
+    r: &'a [S; N],
+}
+
+impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Work for ControlAt<'_, N, S, O> {
+    type Output = Result<Control<N, S>, DomainError>;
+    #[inline(always)]
+    fn run<T: Target, const W: usize>(self, target: T) -> Self::Output {
+        self.controller.control_on(target, self.theta, self.r)
     }
 }
 
@@ -350,6 +411,27 @@ pub struct DynControl {
     pub v: Vec<f64>,
 }
 
+/// [`DynController::control_into`] at one state, as work for an instruction set.
+#[cfg(feature = "std")]
+struct ControlInto<'a> {
+    parameters: &'a DynParameters,
+    theta: f64,
+    r: &'a [f64],
+    out: &'a mut DynControl,
+}
+
+#[cfg(feature = "std")]
+impl Work for ControlInto<'_> {
+    type Output = Result<(), DomainError>;
+    #[inline(always)]
+    fn run<T: Target, const W: usize>(self, target: T) -> Self::Output {
+        let (p, out) = (self.parameters, self.out);
+        let gradient = value_gradient(target, &p.model(), self.theta, self.r, &mut out.d_r)?;
+        out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;
+        Ok(())
+    }
+}
+
 #[cfg(feature = "std")]
 /// The controller for an arm whose number of links is known at run time (a scenario file).
 ///
@@ -370,6 +452,8 @@ pub struct DynControl {
 #[derive(Clone, Debug, PartialEq)]
 pub struct DynController {
     parameters: DynParameters,
+    /// The instruction set that `control_into` runs with.
+    isa: Detected,
 }
 
 #[cfg(feature = "std")]
@@ -388,7 +472,24 @@ impl DynController {
                 obstacles: model.obstacles.to_vec(),
                 coverage: model.coverage,
             },
+            isa: Detected::best(),
         })
+    }
+
+    /// The same controller, running with `isa` if this CPU has it, else with [`Isa::Baseline`]
+    /// (as [`Controller::with_isa`]).
+    #[must_use]
+    pub fn with_isa(self, isa: Isa) -> Self {
+        DynController {
+            isa: Detected::new(isa),
+            ..self
+        }
+    }
+
+    /// The instruction set that [`control_into`](Self::control_into) runs with.
+    #[must_use]
+    pub fn isa(&self) -> Isa {
+        self.isa.isa()
     }
 
     /// The number of prismatic links, `n`.
@@ -442,10 +543,12 @@ impl DynController {
                 expected: n,
             });
         }
-        let p = &self.parameters;
-        let gradient = value_gradient(&p.model(), theta, r, &mut out.d_r)?;
-        out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;
-        Ok(())
+        self.isa.run(ControlInto {
+            parameters: &self.parameters,
+            theta,
+            r,
+            out,
+        })
     }
 
     /// Evaluates the controller at `(θ, r)` into a new output (allocates; see
