@@ -176,6 +176,12 @@ impl<const N: usize, S: Copy> LinkColumns<N, S> {
     }
 }
 
+/// The most links for which [`Controller::control`] runs its AVX2 instance: that instance is one
+/// call, which returns the whole `Control` through memory, and above n = 8 the copy cost more
+/// than AVX2 saved (side by side, `control`/SymPy-C at 16:1: 0.91 on the baseline instance, 1.06
+/// on the AVX2 one; at 8:1, 1.14 and 0.88).
+const AVX2_CONTROL_N_MAX: usize = 8;
+
 /// The parameters of a controller, stored once: the same fields for fixed and runtime `n`.
 #[derive(Clone, Debug, PartialEq)]
 struct Parameters<Links, Phi, S = f64, O = DefaultObstacles<f64>> {
@@ -291,7 +297,8 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
         }
     }
 
-    /// The instruction set that [`control`](Self::control) (and `control_batch`) run with.
+    /// The instruction set that [`control`](Self::control) (for `N ≤ 8`; above, the baseline,
+    /// which measured faster there) and `control_batch` run with.
     #[must_use]
     pub fn isa(&self) -> Isa {
         self.isa.isa()
@@ -330,7 +337,12 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     /// AVX2 instance ([`Isa::Avx2Fma`]) is one call, which cannot be inlined into baseline code.
     #[inline(always)]
     pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
-        self.isa.run(ControlAt {
+        let isa = if N <= AVX2_CONTROL_N_MAX {
+            self.isa
+        } else {
+            Detected::new(Isa::Baseline)
+        };
+        isa.run(ControlAt {
             controller: self,
             theta,
             r,
