@@ -9,10 +9,12 @@
 //! What that buys, measured on a Sapphire Rapids Xeon (default build, no `RUSTFLAGS`), as the
 //! ratio to SymPy's generated C in the same run of the side-by-side harness
 //! (`FLAVORS=baseline ../shared/perf-anchors/run.sh . 1:1 3:1 8:1 16:4`), baseline → dispatched:
-//! `control` 1.10 → 1.10 (n = 1, q = 1), 1.02 → 1.04 (3:1), 1.10 → 0.90 (8:1), 0.76 → 0.72
-//! (16:4); `control_batch` 0.79 → 0.68, 0.82 → 0.71, 1.04 → 0.78, and at 16:4 (2 lanes on both)
-//! 0.77 → 0.75. So the gain is the batch's up to n = 8 and `control`'s at n ≥ 8, where the
-//! baseline's two-operand SSE2 code spills most. The baseline path (the one valgrind runs) pays
+//! `control` 1.10 → 1.10 (n = 1, q = 1), 1.02 → 1.04 (3:1), 1.10 → 0.90 (8:1); `control_batch`
+//! 0.79 → 0.68, 0.82 → 0.71, 1.04 → 0.78, and at 16:4 (2 lanes on both) 0.77 → 0.75. So the gain
+//! is the batch's up to n = 8 and `control`'s around n = 8, where the baseline's two-operand SSE2
+//! code spills most. Above n = 8 `control` keeps the baseline instance: there the AVX2 one, an
+//! out-of-line call returning the whole `Control` through memory, measured slower (16:1: 0.91 on
+//! the baseline, 1.06 on AVX2). The baseline path (the one valgrind runs) pays
 //! for the dispatch in instructions: 1–3 % in `control`, up to 10 % in the batch at n ≥ 8.
 //!
 //! Both instances run the same operations in the same order: Rust never contracts `a·b + c` into

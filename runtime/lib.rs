@@ -75,11 +75,11 @@ mod error;
 pub mod file;
 #[cfg(feature = "std")]
 pub mod geometry;
-// The one module with `unsafe`: running the AVX2+FMA instance of the kernels after detection.
 #[cfg(feature = "std")]
 mod hessian;
 #[cfg(feature = "std")]
 mod interop;
+// The one module with `unsafe`: running the AVX2+FMA instance of the kernels after detection.
 #[allow(unsafe_code)]
 mod isa;
 pub mod kernels;

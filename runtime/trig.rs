@@ -125,11 +125,12 @@ fn library_sin_cos(x: f64) -> (f64, f64) {
     x.sin_cos()
 }
 
-/// The lane-by-lane part of [`polynomial_sin_cos`]: integer work on the bits, which the shared
-/// arithmetic cannot express.
+/// The lane-by-lane part of [`polynomial_sin_cos`] (and of the f32 form): the quadrant read from
+/// the bits, which the shared arithmetic cannot express, applied by [`QUARTER_TURNS`].
 pub(crate) trait Quadrant: Scalar {
     /// `(sin, cos)` of `x` from those of the reduced `r`, for the quadrant `k mod 4` held in the low
-    /// bits of `shifted = x·2/π + 1.5·2^52`: `(s, c)`, `(c, −s)`, `(−s, −c)` or `(−c, s)`.
+    /// bits of `shifted = x·2/π + 1.5·2^52` (`1.5·2^23` in f32): `(s, c)`, `(c, −s)`, `(−s, −c)` or
+    /// `(−c, s)`.
     fn in_quadrant(shifted: Self, sin_r: Self, cos_r: Self) -> (Self, Self);
 }
 

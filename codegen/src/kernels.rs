@@ -242,7 +242,7 @@ pub(crate) enum Reads {
     BeforeCall,
     /// The others, read after the call: LLVM holds a value read before the obstacle loop across
     /// it, in a register or spilled to the stack, where it would not reload it (measured: `n = 16`,
-    /// `control` 912 → 846 instructions per call).
+    /// `control` 912 → 839 instructions per call).
     AfterCall,
 }
 
