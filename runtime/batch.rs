@@ -23,10 +23,10 @@ use lbcs_model::Scalar;
 /// the batch slower than one state at a time.
 pub const LANES: usize = if cfg!(target_feature = "avx") { 4 } else { 2 };
 
-/// The most links for which a batch on [`Isa::Avx2Fma`](crate::Isa::Avx2Fma) uses 4 lanes; above,
-/// it keeps [`LANES`]. At n = 16 four lanes measured no faster than two (79 and 81 ns per state,
-/// q = 4) and would splat 1.5 KB of links per batch.
-const WIDE_N_MAX: usize = 8;
+/// The most links for which a batch on [`Isa::Avx2Fma`](crate::Isa::Avx2Fma) uses 4 lanes: every
+/// generated kernel (measured side by side at n = 16, batch/SymPy-C, 2 → 4 lanes: q = 1 0.90 →
+/// 0.83, q = 4 0.75 → 0.67). Above, the kernels for any `n` keep [`LANES`] (not measured with 4).
+const WIDE_N_MAX: usize = kernels::N_MAX;
 
 /// The most lanes any instruction set uses.
 const MAX_LANES: usize = if LANES > AVX2_LANES {
@@ -178,7 +178,7 @@ pub struct ControlBatch<'a, const N: usize> {
     controller: &'a Controller<N>,
     /// The model in [`LANES`] lanes.
     narrow: Splat<N, LANES>,
-    /// The model in 4 lanes, for a controller that runs AVX2 (and n ≤ 8).
+    /// The model in 4 lanes, for a controller that runs AVX2 (and n ≤ `WIDE_N_MAX`).
     wide: Option<Splat<N, AVX2_LANES>>,
     chunks: Chunks<'a, N>,
     /// The next state of `chunks.current` to return.
@@ -221,7 +221,7 @@ struct Chunks<'a, const N: usize> {
 
 impl<const N: usize> Controller<N> {
     /// [`control`](Self::control) at each `(θ, r)` of `states`, a few at a time ([`LANES`] on the
-    /// baseline, 4 with [`Isa::Avx2Fma`](crate::Isa::Avx2Fma) for n ≤ 8): the same results, bit
+    /// baseline, 4 with [`Isa::Avx2Fma`](crate::Isa::Avx2Fma) up to [`N_MAX`](crate::N_MAX)): the same results, bit
     /// for bit, in less time per state (`BENCHMARKS.md`). Does not allocate. A state outside the
     /// domain costs a second, scalar evaluation, for its error.
     ///

@@ -143,12 +143,14 @@ fn control_law<S: Precision>(
     }
 }
 
-/// The links' parameters by column, each field contiguous. With AVX-512 enabled at compile time,
-/// [`Controller::control`] reads its links from them ([`LinkColumns::links`], a copy that LLVM
-/// keeps in registers), so that the loads of one field over the links are consecutive: from the
-/// links themselves (a field every three words) LLVM gathered them with 512-bit permutes, and a
-/// single 512-bit instruction per state slowed the whole evaluation by up to 1.5× on the machine
-/// of BENCHMARKS.md.
+/// The links' parameters by column, each field contiguous. An instance with vectors of 256 bits
+/// or more ([`Target::WIDE_VECTORS`]) reads its links from them ([`LinkColumns::links`], a copy
+/// that LLVM keeps in registers), so that the loads of one field over the links are consecutive:
+/// from the links themselves (a field every three words) LLVM's SLP vectoriser gathered them with
+/// permutes and spilled the result. Measured side by side (`control`/SymPy-C, AVX2 instance):
+/// 16:1 1.05 → 0.72, 16:4 0.89 → 0.73, 4:1 1.03 → 0.94, 3:1 1.01 → 0.96, 8:1 0.88 → 0.85 (6:2
+/// 0.92 → 0.96); with AVX-512 enabled at compile time, a single 512-bit permute per state had
+/// slowed the whole evaluation by up to 1.5×.
 #[derive(Clone, Debug, PartialEq)]
 struct LinkColumns<const N: usize, S> {
     r_max: [S; N],
@@ -175,12 +177,6 @@ impl<const N: usize, S: Copy> LinkColumns<N, S> {
         })
     }
 }
-
-/// The most links for which [`Controller::control`] runs its AVX2 instance: that instance is one
-/// call, which returns the whole `Control` through memory, and above n = 8 the copy cost more
-/// than AVX2 saved (side by side, `control`/SymPy-C at 16:1: 0.91 on the baseline instance, 1.06
-/// on the AVX2 one; at 8:1, 1.14 and 0.88).
-const AVX2_CONTROL_N_MAX: usize = 8;
 
 /// The parameters of a controller, stored once: the same fields for fixed and runtime `n`.
 #[derive(Clone, Debug, PartialEq)]
@@ -297,8 +293,7 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
         }
     }
 
-    /// The instruction set that [`control`](Self::control) (for `N ≤ 8`; above, the baseline,
-    /// which measured faster there) and `control_batch` run with.
+    /// The instruction set that [`control`](Self::control) and `control_batch` run with.
     #[must_use]
     pub fn isa(&self) -> Isa {
         self.isa.isa()
@@ -337,12 +332,7 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     /// AVX2 instance ([`Isa::Avx2Fma`]) is one call, which cannot be inlined into baseline code.
     #[inline(always)]
     pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
-        let isa = if N <= AVX2_CONTROL_N_MAX {
-            self.isa
-        } else {
-            Detected::new(Isa::Baseline)
-        };
-        isa.run(ControlAt {
+        self.isa.run(ControlAt {
             controller: self,
             theta,
             r,
@@ -351,18 +341,18 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
 
     /// [`control`](Self::control) as `target`'s instance.
     #[inline(always)]
-    fn control_on(
+    fn control_on<T: Target>(
         &self,
-        target: impl Target,
+        target: T,
         theta: S,
         r: &[S; N],
     ) -> Result<Control<N, S>, DomainError> {
         let p = &self.parameters;
         let mut d_r = [S::ZERO; N];
-        // Only with AVX-512 (on x86-64 the copy costs a few instructions per state), and not above
-        // N_MAX, where the kernels for any n loop over the links.
+        // Only with wide vectors (on the SSE2 baseline the copy costs a few instructions per
+        // state), and not above N_MAX, where the kernels for any n loop over the links.
         let links;
-        let model = if cfg!(target_feature = "avx512f") && N <= kernels::N_MAX {
+        let model = if T::WIDE_VECTORS && N <= kernels::N_MAX {
             links = self.columns.links();
             Model {
                 links: &links,

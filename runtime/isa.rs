@@ -3,19 +3,17 @@
 //! A default build targets the x86-64 baseline (SSE2), which every x86-64 CPU runs, while most
 //! have AVX2 and FMA. So a controller detects them once, at construction, and then runs an
 //! instance of the same generated code compiled for them ([`Isa::Avx2Fma`]): VEX three-operand
-//! encoding (fewer register moves and spills in the long straight-line kernels) and, for a
-//! batch, 4 states per 256-bit register instead of 2 (up to n = 8).
+//! encoding (fewer register moves and spills in the long straight-line kernels), links handed to
+//! the kernels by column, which LLVM's SLP vectoriser packs across the links into 256-bit
+//! registers ([`Target::WIDE_VECTORS`]), and, for a batch, 4 states per register instead of 2.
 //!
 //! What that buys, measured on a Sapphire Rapids Xeon (default build, no `RUSTFLAGS`), as the
-//! ratio to SymPy's generated C in the same run of the side-by-side harness
-//! (`FLAVORS=baseline ../shared/perf-anchors/run.sh . 1:1 3:1 8:1 16:4`), baseline → dispatched:
-//! `control` 1.10 → 1.10 (n = 1, q = 1), 1.02 → 1.04 (3:1), 1.10 → 0.90 (8:1); `control_batch`
-//! 0.79 → 0.68, 0.82 → 0.71, 1.04 → 0.78, and at 16:4 (2 lanes on both) 0.77 → 0.75. So the gain
-//! is the batch's up to n = 8 and `control`'s around n = 8, where the baseline's two-operand SSE2
-//! code spills most. Above n = 8 `control` keeps the baseline instance: there the AVX2 one, an
-//! out-of-line call returning the whole `Control` through memory, measured slower (16:1: 0.91 on
-//! the baseline, 1.06 on AVX2). The baseline path (the one valgrind runs) pays
-//! for the dispatch in instructions: 1–3 % in `control`, up to 10 % in the batch at n ≥ 8.
+//! ratio to SymPy's generated C in one run of the side-by-side harness
+//! (`FLAVORS=baseline ../shared/perf-anchors/run.sh .`), baseline instance → AVX2 instance:
+//! `control` 1.10 → 1.05 at n = 1, q = 1, 1.02 → 0.98 at 3:1, 1.14 → 0.85 at 8:1, 0.91 → 0.71
+//! at 16:1, 0.79 → 0.72 at 16:4; `control_batch` 0.79 → 0.69, 0.82 → 0.71, 1.04 → 0.78, and
+//! 0.77 → 0.67 at 16:4. The baseline path (the one valgrind runs) pays for the dispatch in
+//! instructions: 1–3 % in `control`, up to 10 % in the batch at n ≥ 8.
 //!
 //! Both instances run the same operations in the same order: Rust never contracts `a·b + c` into
 //! a fused multiply-add by itself, so enabling FMA changes no result, and the two give the same
@@ -100,13 +98,20 @@ pub(crate) const AVX2_LANES: usize = 4;
 /// instance of `control` holds every kernel, the obstacle sum included, and calls no baseline
 /// code but the cold diagnosis of a domain error and the library `sin_cos` of an angle beyond
 /// the polynomial's range.)
-pub(crate) trait Target: Copy {}
+pub(crate) trait Target: Copy {
+    /// Whether the instance has `f64` vectors of 256 bits or more, which LLVM's SLP vectoriser
+    /// fills across the links: the controller then hands the kernels its links by column
+    /// (`controller::LinkColumns`).
+    const WIDE_VECTORS: bool;
+}
 
 /// [`Isa::Baseline`]'s instance.
 #[derive(Clone, Copy)]
 struct OnBaseline;
 
-impl Target for OnBaseline {}
+impl Target for OnBaseline {
+    const WIDE_VECTORS: bool = cfg!(target_feature = "avx");
+}
 
 /// [`Isa::Avx2Fma`]'s instance, made only in `run_avx2_fma`.
 #[cfg(target_arch = "x86_64")]
@@ -114,7 +119,9 @@ impl Target for OnBaseline {}
 struct OnAvx2Fma;
 
 #[cfg(target_arch = "x86_64")]
-impl Target for OnAvx2Fma {}
+impl Target for OnAvx2Fma {
+    const WIDE_VECTORS: bool = true;
+}
 
 /// Code to be compiled once per instruction set: a generic closure. Its `run` must be
 /// `#[inline(always)]`, and so must everything hot that it calls, so that it is compiled into the
