@@ -181,8 +181,9 @@ pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
     let k = shifted - c(TO_INTEGER);
     let r = (((x - k * c(PIO2_1)) - k * c(PIO2_2)) - k * c(PIO2_3)) - k * c(PIO2_3T);
 
-    // Both polynomials in `z = r²` by Horner's rule, step by step side by side: the same
-    // operations on two numbers, which the vectoriser packs into one register.
+    // Both polynomials in `z = r²` by Horner's rule, step by step side by side: two independent
+    // chains that the CPU overlaps. (LLVM does not pack them into one register for one state;
+    // lanes of states it vectorises across the states.)
     let z = r * r;
     let (mut sin_poly, mut cos_poly) = (c(S6), c(C6));
     for (s, k) in [(S5, C5), (S4, C4), (S3, C3), (S2, C2), (S1, C1)] {
