@@ -1547,14 +1547,14 @@ fn properties_2_and_3_catch_the_generator_mutants() {
         |case: &Case| call_kernel!(mutants::first_link_barrier::value_gradient_3, case);
     // The obstacle mutant enters through the obstacle sum: the real per-n kernel, fed by a local
     // loop over the mutant obstacle kernel (prismatic coverage, so the strategy fixes that mode).
-    let obstacle_theta_sin_term = |case: &Case| {
+    let obstacle_theta_first_term = |case: &Case| {
         call_kernel!(
             kernels::value_gradient_3,
             case,
             |pose: &Pose<f64>, obstacles: &[Obstacle<f64>], coverage: Coverage| {
                 assert_eq!(coverage, Coverage::Prismatic);
                 obstacle_sum_by(
-                    mutants::obstacle_theta_sin_term::obstacle_prismatic,
+                    mutants::obstacle_theta_first_term::obstacle_prismatic,
                     pose,
                     obstacles,
                 )
@@ -1566,8 +1566,8 @@ fn properties_2_and_3_catch_the_generator_mutants() {
         ("obstacle_sum_theta", &obstacle_sum_theta, None),
         ("first_link_barrier", &first_link_barrier, None),
         (
-            "obstacle_theta_sin_term",
-            &obstacle_theta_sin_term,
+            "obstacle_theta_first_term",
+            &obstacle_theta_first_term,
             Some(Coverage::Prismatic),
         ),
     ];

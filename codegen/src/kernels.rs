@@ -173,7 +173,7 @@ pub fn trace_obstacle(coverage: Coverage, gradient: bool, options: &Options) -> 
 /// [`trace_obstacle`] up to `order`; with the Hessian, the outputs go on with `∂²/∂θ²`,
 /// `∂²/∂θ∂R` and `∂²/∂R²`.
 pub(crate) fn trace_obstacle_to(coverage: Coverage, order: Order, options: &Options) -> Traced {
-    let (mut graph, (clearance, barrier, pose)) = Graph::trace(|| {
+    let (mut graph, (clearance, barrier, pose, frame)) = Graph::trace(|| {
         let [cos, sin, base, prismatic] = POSE_FIELDS.map(Sym::input);
         let [ox, oy, ro, beta] = OBSTACLE_FIELDS.map(Sym::input);
         let pose = Pose {
@@ -185,13 +185,15 @@ pub(crate) fn trace_obstacle_to(coverage: Coverage, order: Order, options: &Opti
         let obstacle = Obstacle { ox, oy, ro, beta };
         let clearance = lbcs_model::obstacle_clearance(&pose, &obstacle, coverage);
         let barrier = lbcs_model::obstacle_barrier(&pose, &obstacle, coverage);
-        (clearance, barrier, pose)
+        let (along, across) = lbcs_model::obstacle_in_arm_frame(&pose, &obstacle);
+        (clearance, barrier, pose, [along.id(), across.id()])
     });
     let mut outputs = vec![clearance.id(), barrier.id()];
     if order >= Order::Gradient {
         let [d_theta, d_prismatic] = pose_partials(
             &mut graph,
             &pose,
+            frame,
             barrier.id(),
             options.clamp,
             options.mutation,
@@ -200,8 +202,14 @@ pub(crate) fn trace_obstacle_to(coverage: Coverage, order: Order, options: &Opti
         if order == Order::Hessian {
             // The envelope rule holds for `W`, which the clamp minimises, not for its partials:
             // the second pass takes the chain rule through the clamp (math.md).
-            let [theta_theta, theta_prismatic] =
-                pose_partials(&mut graph, &pose, d_theta, ClampRule::ChainRule, None);
+            let [theta_theta, theta_prismatic] = pose_partials(
+                &mut graph,
+                &pose,
+                frame,
+                d_theta,
+                ClampRule::ChainRule,
+                None,
+            );
             let prismatic_prismatic =
                 graph.gradient(d_prismatic, &[pose.prismatic.id()], ClampRule::ChainRule)[0];
             outputs.extend([theta_theta, theta_prismatic, prismatic_prismatic]);
@@ -210,27 +218,36 @@ pub(crate) fn trace_obstacle_to(coverage: Coverage, order: Order, options: &Opti
     Traced { graph, outputs }
 }
 
-/// `[∂f/∂θ, ∂f/∂R]` of a function `f` of the pose. cos and sin are inputs, so `∂/∂θ` comes from
-/// the chain rule through them: `∂/∂θ = cos·∂/∂sin − sin·∂/∂cos`. The mutation
-/// `ObstacleThetaSinTerm` drops its first term.
+/// `[∂f/∂θ, ∂f/∂R]` of a function `f` of the pose. θ turns the arm's frame `[along, across]`
+/// (`u·o`, `u⊥·o`: [`lbcs_model::obstacle_in_arm_frame`]): `∂along/∂θ = −across`,
+/// `∂across/∂θ = along`. Where `f` reads cos and sin only through the frame, as the obstacle
+/// terms do, `∂f/∂θ = along·∂f/∂across − across·∂f/∂along`: three operations on adjoints that the
+/// gradient computes anyway. Otherwise, the chain rule through cos and sin (inputs):
+/// `cos·∂f/∂sin − sin·∂f/∂cos`. The mutation `ObstacleThetaFirstTerm` drops the first term.
 fn pose_partials(
     graph: &mut Graph,
     pose: &Pose<Sym>,
+    frame: [NodeId; 2],
     f: NodeId,
     clamp: ClampRule,
     mutation: Option<Mutation>,
 ) -> [NodeId; 2] {
-    let wrt = [pose.cos.id(), pose.sin.id(), pose.prismatic.id()];
-    let partials = graph.gradient(f, &wrt, clamp);
-    let [d_cos, d_sin, d_prismatic] = [partials[0], partials[1], partials[2]];
-    let along_sin = graph.mul(pose.cos.id(), d_sin);
-    let along_cos = graph.mul(pose.sin.id(), d_cos);
-    let d_theta = if mutation == Some(Mutation::ObstacleThetaSinTerm) {
-        graph.neg(along_cos)
+    let trig = [pose.cos.id(), pose.sin.id()];
+    // `∂f/∂θ = a·∂f/∂b − b·∂f/∂a` for `[a, b]` the frame, or cos and sin.
+    let [a, b] = if graph.depends_only_through(f, &trig, &frame) {
+        frame
     } else {
-        graph.sub(along_sin, along_cos)
+        trig
     };
-    [d_theta, d_prismatic]
+    let partials = graph.gradient(f, &[a, b, pose.prismatic.id()], clamp);
+    let first = graph.mul(a, partials[1]);
+    let second = graph.mul(b, partials[0]);
+    let d_theta = if mutation == Some(Mutation::ObstacleThetaFirstTerm) {
+        graph.neg(second)
+    } else {
+        graph.sub(first, second)
+    };
+    [d_theta, partials[2]]
 }
 
 /// Which of a kernel's inputs a destructuring binds.

@@ -14,8 +14,8 @@ pub enum Mutation {
     ObstacleSumTheta,
     /// Drop the adjoint of link 0's extension barrier `γ_0/Q_0` in the per-`n` kernels.
     FirstLinkBarrier,
-    /// Drop the `cos θ·∂/∂sin θ` term of `∂/∂θ` in the obstacle kernels.
-    ObstacleThetaSinTerm,
+    /// Drop the first term of `∂/∂θ` in the obstacle kernels: `along·∂/∂across`.
+    ObstacleThetaFirstTerm,
     /// Drop `∂(∂(obstacle sum)/∂θ)/∂R`, one second-derivative term, in the per-`n` Hessian
     /// kernels.
     HessianObstacleCross,
@@ -28,7 +28,7 @@ impl Mutation {
         Mutation::ObstacleSumPrismatic,
         Mutation::ObstacleSumTheta,
         Mutation::FirstLinkBarrier,
-        Mutation::ObstacleThetaSinTerm,
+        Mutation::ObstacleThetaFirstTerm,
         Mutation::HessianObstacleCross,
     ];
 
@@ -38,7 +38,7 @@ impl Mutation {
             Mutation::ObstacleSumPrismatic => "obstacle_sum_prismatic",
             Mutation::ObstacleSumTheta => "obstacle_sum_theta",
             Mutation::FirstLinkBarrier => "first_link_barrier",
-            Mutation::ObstacleThetaSinTerm => "obstacle_theta_sin_term",
+            Mutation::ObstacleThetaFirstTerm => "obstacle_theta_first_term",
             Mutation::HessianObstacleCross => "hessian_obstacle_cross",
         }
     }
@@ -51,7 +51,7 @@ pub mod mutants {
     use crate::{Error, Options};
 
     /// The kernel file that `mutation` spoils, generated with it: the obstacle kernels for
-    /// [`Mutation::ObstacleThetaSinTerm`], the Hessian kernel for `n = 3` for
+    /// [`Mutation::ObstacleThetaFirstTerm`], the Hessian kernel for `n = 3` for
     /// [`Mutation::HessianObstacleCross`], else the per-`n` kernels for `n = 3`.
     pub fn source(mutation: Mutation, options: &Options) -> Result<String, Error> {
         let options = Options {
@@ -59,7 +59,7 @@ pub mod mutants {
             ..*options
         };
         match mutation {
-            Mutation::ObstacleThetaSinTerm => crate::obstacle_kernels(&options),
+            Mutation::ObstacleThetaFirstTerm => crate::obstacle_kernels(&options),
             Mutation::HessianObstacleCross => crate::hessian_kernels(3, &options),
             _ => crate::link_kernels(3, &options),
         }

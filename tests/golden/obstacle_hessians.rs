@@ -2,11 +2,11 @@
 // obstacle Hessian kernels
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial
 // obstacle_hessian_prismatic:
-//   before CSE: add 529, sub 348, mul 1224, div 59, neg 73, sin 0, cos 0, clamp 139, le_indicator 9, call 0 (total 2381)
-//   after CSE:  add 14, sub 9, mul 48, div 1, neg 10, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 85)
+//   before CSE: add 327, sub 217, mul 757, div 36, neg 21, sin 0, cos 0, clamp 86, le_indicator 7, call 0 (total 1451)
+//   after CSE:  add 10, sub 7, mul 37, div 1, neg 6, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 64)
 // obstacle_hessian_whole_arm:
-//   before CSE: add 529, sub 348, mul 1224, div 59, neg 73, sin 0, cos 0, clamp 139, le_indicator 9, call 0 (total 2381)
-//   after CSE:  add 14, sub 9, mul 48, div 1, neg 10, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 85)
+//   before CSE: add 327, sub 217, mul 757, div 36, neg 21, sin 0, cos 0, clamp 86, le_indicator 7, call 0 (total 1451)
+//   after CSE:  add 10, sub 7, mul 37, div 1, neg 6, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 64)
 
 /// One obstacle's `β/W` with its first and second partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
 #[inline(always)]
@@ -45,72 +45,51 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let rho_bar = gap_bar * at_end;
-    let t11 = -across_bar;
-    let t12 = oy * t11;
-    let t13 = ox * across_bar;
-    let t14 = oy * along_bar;
-    let sin_bar = t13 + t14;
-    let t15 = ox * along_bar;
-    let cos_bar = t12 + t15;
-    let t16 = cos * sin_bar;
-    let t17 = sin * cos_bar;
-    let t18 = t16 - t17;
-    let t19 = -sin;
-    let t20 = ox * t19;
-    let t21 = t3 + t20;
-    let t22 = oy * t19;
-    let t23 = t0 - t22;
-    let t24 = -t21;
-    let t25 = w_bar * t24;
-    let t26 = gap * t24;
-    let t27 = w_bar * t23;
-    let t28 = across * t23;
-    let t29 = t26 + t28;
-    let t30 = -t29;
-    let t31 = beta * t30;
-    let t32 = S::constant(2.0_f64) * t31;
-    let t33 = beta_bar * t32;
-    let t34 = t9 * t33;
-    let t35 = -t34;
-    let t36 = across * t35;
-    let t37 = t27 + t36;
-    let t38 = gap * t35;
-    let t39 = t25 + t38;
-    let t40 = at_end * t39;
-    let t41 = at_start + at_end;
-    let t42 = S::constant(1.0_f64) - t41;
-    let t43 = t39 * t42;
-    let t44 = t43 - t39;
-    let t45 = -t37;
-    let t46 = oy * t45;
-    let t47 = sin_bar + t46;
-    let t48 = ox * t37;
-    let t49 = t48 - cos_bar;
-    let t50 = oy * t44;
-    let t51 = t49 + t50;
-    let t52 = ox * t44;
-    let t53 = t47 + t52;
-    let t54 = cos * t51;
-    let t55 = sin * t53;
-    let t56 = t54 - t55;
-    let t57 = w_bar * at_end;
+    let t11 = along * across_bar;
+    let t12 = across * along_bar;
+    let t13 = t11 - t12;
+    let t14 = across * gap;
+    let t15 = along * w_bar;
+    let t16 = along * across;
+    let t17 = gap_bar + t15;
+    let t18 = t14 + t16;
+    let t19 = -t18;
+    let t20 = beta * t19;
+    let t21 = S::constant(2.0_f64) * t20;
+    let t22 = beta_bar * t21;
+    let t23 = t9 * t22;
+    let t24 = -t23;
+    let t25 = across * t24;
+    let t26 = t17 + t25;
+    let t27 = gap * t24;
+    let t28 = across_bar + t27;
+    let t29 = across_bar - t28;
+    let t30 = at_end * t28;
+    let t31 = at_start + at_end;
+    let t32 = S::constant(1.0_f64) - t31;
+    let t33 = t28 * t32;
+    let t34 = t29 + t33;
+    let t35 = along * t26;
+    let t36 = across * t34;
+    let t37 = t35 - t36;
+    let t38 = w_bar * at_end;
     let w_bar_bar = gap * at_end;
-    let t58 = -w_bar_bar;
-    let t59 = beta * t58;
-    let t60 = S::constant(2.0_f64) * t59;
-    let beta_bar_bar = beta_bar * t60;
-    let t61 = t9 * beta_bar_bar;
-    let w_bar_2 = -t61;
-    let t62 = gap * w_bar_2;
-    let gap_bar_2 = t57 + t62;
+    let t39 = -w_bar_bar;
+    let t40 = beta * t39;
+    let t41 = S::constant(2.0_f64) * t40;
+    let beta_bar_bar = beta_bar * t41;
+    let t42 = t9 * beta_bar_bar;
+    let w_bar_2 = -t42;
+    let t43 = gap * w_bar_2;
+    let gap_bar_2 = t38 + t43;
     let rho_bar_2 = at_end * gap_bar_2;
     ObstacleHessianTerm {
         clearance: w,
         value: barrier,
-        d_theta: t18,
+        d_theta: t13,
         d_prismatic: rho_bar,
-        d_theta_theta: t56,
-        d_theta_prismatic: t40,
+        d_theta_theta: t37,
+        d_theta_prismatic: t30,
         d_prismatic_prismatic: rho_bar_2,
     }
 }
@@ -151,72 +130,51 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let rho_bar = gap_bar * at_end;
-    let t11 = -across_bar;
-    let t12 = oy * t11;
-    let t13 = ox * across_bar;
-    let t14 = oy * along_bar;
-    let sin_bar = t13 + t14;
-    let t15 = ox * along_bar;
-    let cos_bar = t12 + t15;
-    let t16 = cos * sin_bar;
-    let t17 = sin * cos_bar;
-    let t18 = t16 - t17;
-    let t19 = -sin;
-    let t20 = ox * t19;
-    let t21 = t3 + t20;
-    let t22 = oy * t19;
-    let t23 = t0 - t22;
-    let t24 = -t21;
-    let t25 = w_bar * t24;
-    let t26 = gap * t24;
-    let t27 = w_bar * t23;
-    let t28 = across * t23;
-    let t29 = t26 + t28;
-    let t30 = -t29;
-    let t31 = beta * t30;
-    let t32 = S::constant(2.0_f64) * t31;
-    let t33 = beta_bar * t32;
-    let t34 = t9 * t33;
-    let t35 = -t34;
-    let t36 = across * t35;
-    let t37 = t27 + t36;
-    let t38 = gap * t35;
-    let t39 = t25 + t38;
-    let t40 = at_end * t39;
-    let t41 = at_start + at_end;
-    let t42 = S::constant(1.0_f64) - t41;
-    let t43 = t39 * t42;
-    let t44 = t43 - t39;
-    let t45 = -t37;
-    let t46 = oy * t45;
-    let t47 = sin_bar + t46;
-    let t48 = ox * t37;
-    let t49 = t48 - cos_bar;
-    let t50 = oy * t44;
-    let t51 = t49 + t50;
-    let t52 = ox * t44;
-    let t53 = t47 + t52;
-    let t54 = cos * t51;
-    let t55 = sin * t53;
-    let t56 = t54 - t55;
-    let t57 = w_bar * at_end;
+    let t11 = along * across_bar;
+    let t12 = across * along_bar;
+    let t13 = t11 - t12;
+    let t14 = across * gap;
+    let t15 = along * w_bar;
+    let t16 = along * across;
+    let t17 = gap_bar + t15;
+    let t18 = t14 + t16;
+    let t19 = -t18;
+    let t20 = beta * t19;
+    let t21 = S::constant(2.0_f64) * t20;
+    let t22 = beta_bar * t21;
+    let t23 = t9 * t22;
+    let t24 = -t23;
+    let t25 = across * t24;
+    let t26 = t17 + t25;
+    let t27 = gap * t24;
+    let t28 = across_bar + t27;
+    let t29 = across_bar - t28;
+    let t30 = at_end * t28;
+    let t31 = at_start + at_end;
+    let t32 = S::constant(1.0_f64) - t31;
+    let t33 = t28 * t32;
+    let t34 = t29 + t33;
+    let t35 = along * t26;
+    let t36 = across * t34;
+    let t37 = t35 - t36;
+    let t38 = w_bar * at_end;
     let w_bar_bar = gap * at_end;
-    let t58 = -w_bar_bar;
-    let t59 = beta * t58;
-    let t60 = S::constant(2.0_f64) * t59;
-    let beta_bar_bar = beta_bar * t60;
-    let t61 = t9 * beta_bar_bar;
-    let w_bar_2 = -t61;
-    let t62 = gap * w_bar_2;
-    let gap_bar_2 = t57 + t62;
+    let t39 = -w_bar_bar;
+    let t40 = beta * t39;
+    let t41 = S::constant(2.0_f64) * t40;
+    let beta_bar_bar = beta_bar * t41;
+    let t42 = t9 * beta_bar_bar;
+    let w_bar_2 = -t42;
+    let t43 = gap * w_bar_2;
+    let gap_bar_2 = t38 + t43;
     let rho_bar_2 = at_end * gap_bar_2;
     ObstacleHessianTerm {
         clearance: w,
         value: barrier,
-        d_theta: t18,
+        d_theta: t13,
         d_prismatic: rho_bar,
-        d_theta_theta: t56,
-        d_theta_prismatic: t40,
+        d_theta_theta: t37,
+        d_theta_prismatic: t30,
         d_prismatic_prismatic: rho_bar_2,
     }
 }

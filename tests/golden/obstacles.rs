@@ -2,14 +2,14 @@
 // obstacle kernels
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial
 // obstacle_prismatic:
-//   before CSE: add 97, sub 66, mul 227, div 11, neg 8, sin 0, cos 0, clamp 27, le_indicator 1, call 0 (total 437)
-//   after CSE:  add 5, sub 4, mul 20, div 1, neg 3, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 35)
+//   before CSE: add 65, sub 45, mul 153, div 7, neg 4, sin 0, cos 0, clamp 18, le_indicator 1, call 0 (total 293)
+//   after CSE:  add 3, sub 4, mul 16, div 1, neg 2, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 28)
 // obstacle_value_prismatic:
 //   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
 //   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 16)
 // obstacle_whole_arm:
-//   before CSE: add 97, sub 66, mul 227, div 11, neg 8, sin 0, cos 0, clamp 27, le_indicator 1, call 0 (total 437)
-//   after CSE:  add 5, sub 4, mul 20, div 1, neg 3, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 35)
+//   before CSE: add 65, sub 45, mul 153, div 7, neg 4, sin 0, cos 0, clamp 18, le_indicator 1, call 0 (total 293)
+//   after CSE:  add 3, sub 4, mul 16, div 1, neg 2, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 28)
 // obstacle_value_whole_arm:
 //   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
 //   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 16)
@@ -49,20 +49,13 @@ pub fn obstacle_prismatic<S: Real>(
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let rho_bar = gap_bar * at_end;
-    let t11 = -across_bar;
-    let t12 = oy * t11;
-    let t13 = ox * across_bar;
-    let t14 = oy * along_bar;
-    let sin_bar = t13 + t14;
-    let t15 = ox * along_bar;
-    let cos_bar = t12 + t15;
-    let t16 = cos * sin_bar;
-    let t17 = sin * cos_bar;
-    let t18 = t16 - t17;
+    let t11 = along * across_bar;
+    let t12 = across * along_bar;
+    let t13 = t11 - t12;
     ObstacleTerm {
         clearance: w,
         value: barrier,
-        d_theta: t18,
+        d_theta: t13,
         d_prismatic: rho_bar,
     }
 }
@@ -131,20 +124,13 @@ pub fn obstacle_whole_arm<S: Real>(
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let rho_bar = gap_bar * at_end;
-    let t11 = -across_bar;
-    let t12 = oy * t11;
-    let t13 = ox * across_bar;
-    let t14 = oy * along_bar;
-    let sin_bar = t13 + t14;
-    let t15 = ox * along_bar;
-    let cos_bar = t12 + t15;
-    let t16 = cos * sin_bar;
-    let t17 = sin * cos_bar;
-    let t18 = t16 - t17;
+    let t11 = along * across_bar;
+    let t12 = across * along_bar;
+    let t13 = t11 - t12;
     ObstacleTerm {
         clearance: w,
         value: barrier,
-        d_theta: t18,
+        d_theta: t13,
         d_prismatic: rho_bar,
     }
 }

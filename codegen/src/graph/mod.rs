@@ -211,6 +211,28 @@ impl Graph {
             .collect()
     }
 
+    /// Whether `output` depends on `inputs` only through the nodes `through`: every path from
+    /// `output` down to one of `inputs` passes one of them.
+    pub(crate) fn depends_only_through(
+        &self,
+        output: NodeId,
+        inputs: &[NodeId],
+        through: &[NodeId],
+    ) -> bool {
+        let mut seen = vec![false; output.index() + 1];
+        let mut pending = vec![output];
+        while let Some(id) = pending.pop() {
+            if through.contains(&id) || std::mem::replace(&mut seen[id.index()], true) {
+                continue;
+            }
+            if inputs.contains(&id) {
+                return false;
+            }
+            pending.extend(self.operands(id));
+        }
+        true
+    }
+
     /// The operands of a node (for an external output, the call's arguments).
     pub fn operands(&self, id: NodeId) -> Vec<NodeId> {
         match self.op(id) {

@@ -67,7 +67,7 @@ fn obstacle_kernels_match_finite_differences_in_every_regime() {
 #[test]
 fn obstacle_mutation_is_caught() {
     let options = Options {
-        mutation: Some(Mutation::ObstacleThetaSinTerm),
+        mutation: Some(Mutation::ObstacleThetaFirstTerm),
         ..Options::default()
     };
     assert!(obstacle_kernel_error(&options) > 1e-3);
