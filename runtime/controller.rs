@@ -42,18 +42,24 @@ pub struct Control<const N: usize, S = f64> {
 /// kernel for `n = r.len()`, or the generated kernels for any `n` above `N_MAX` (a loop over the
 /// links around one pose kernel; O(n + q), no allocation).
 ///
+/// `links` are `model.links` as the kernel is to read them (a copy from columns in a wide
+/// instance, `LinkColumns`); the link checks read `model.links`, so that the copy stays in
+/// registers: handed to the checks' out-of-line diagnosis, it had to be written to memory, which
+/// cost `control` at n = 4 on the native build 1.27× SymPy-C, against 0.90× without.
+///
 /// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
 /// (`T` only keeps each instruction set's instance apart, closures included: [`crate::isa`].)
 #[inline(always)]
 fn value_gradient<S: Precision, T: Target>(
     _: T,
     model: &Model<'_, S>,
+    links: &[Link<S>],
     theta: S,
     r: &[S],
     d_r: &mut [S],
 ) -> Result<(S, S), DomainError> {
     check_links(theta, r, model.links)?;
-    let (links, globals) = (model.links, model.globals);
+    let globals = model.globals;
     match kernels::dispatch_value_gradient(theta, r, links, globals, obstacle_input(model), d_r) {
         Some(result) => result,
         None => kernels::value_gradient_any_n(theta, r, links, globals, obstacle_input(model), d_r),
@@ -144,8 +150,8 @@ fn control_law<S: Precision>(
 }
 
 /// The links' parameters by column, each field contiguous. An instance with vectors of 256 bits
-/// or more ([`Target::WIDE_VECTORS`]) reads its links from them ([`LinkColumns::links`], a copy
-/// that LLVM keeps in registers), so that the loads of one field over the links are consecutive:
+/// or more ([`Target::WIDE_VECTORS`]) hands the kernel its links from them ([`LinkColumns::links`],
+/// a copy that LLVM keeps in registers), so that the loads of one field over the links are consecutive:
 /// from the links themselves (a field every three words) LLVM's SLP vectoriser gathered them with
 /// permutes and spilled the result. Measured side by side (`control`/SymPy-C, AVX2 instance):
 /// 16:1 1.05 → 0.72, 16:4 0.89 → 0.73, 4:1 1.03 → 0.94, 3:1 1.01 → 0.96, 8:1 0.88 → 0.85 (6:2
@@ -351,17 +357,14 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
         let mut d_r = [S::ZERO; N];
         // Only with wide vectors (on the SSE2 baseline the copy costs a few instructions per
         // state), and not above N_MAX, where the kernels for any n loop over the links.
-        let links;
-        let model = if T::WIDE_VECTORS && N <= kernels::N_MAX {
-            links = self.columns.links();
-            Model {
-                links: &links,
-                ..p.model()
-            }
+        let columns;
+        let links = if T::WIDE_VECTORS && N <= kernels::N_MAX {
+            columns = self.columns.links();
+            &columns
         } else {
-            p.model()
+            &p.links
         };
-        let gradient = value_gradient(target, &model, theta, r, &mut d_r)?;
+        let gradient = value_gradient(target, &p.model(), links, theta, r, &mut d_r)?;
         let mut v = [S::ZERO; N];
         let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
         Ok(Control { scalars, d_r, v })
@@ -428,7 +431,15 @@ impl Work for ControlInto<'_> {
     #[inline(always)]
     fn run<T: Target, const W: usize>(self, target: T) -> Self::Output {
         let (p, out) = (self.parameters, self.out);
-        let gradient = value_gradient(target, &p.model(), self.theta, self.r, &mut out.d_r)?;
+        let model = p.model();
+        let gradient = value_gradient(
+            target,
+            &model,
+            model.links,
+            self.theta,
+            self.r,
+            &mut out.d_r,
+        )?;
         out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;
         Ok(())
     }
