@@ -39,8 +39,10 @@
 use std::hint::black_box;
 use std::time::Duration;
 
+use criterion::measurement::WallTime;
 use criterion::{
-    BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main,
+    BenchmarkGroup, BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group,
+    criterion_main,
 };
 use lbcs::kernels::{self, ValueGradient};
 use lbcs::{
@@ -211,6 +213,27 @@ fn central_diff<const N: usize>(model: &Model<'_>, theta: f64, r: &[f64; N]) -> 
     (d_theta, d_r)
 }
 
+/// `Controller::control` at each of `case`'s states, as benchmark `name/id` of `group`.
+fn bench_control<const N: usize>(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    id: &str,
+    case: &Case<N>,
+) {
+    group.bench_function(BenchmarkId::new(name, id), |b| {
+        b.iter(|| {
+            for (theta, r) in &case.states {
+                black_box(
+                    &case
+                        .controller
+                        .control(black_box(*theta), black_box(r))
+                        .ok(),
+                );
+            }
+        })
+    });
+}
+
 /// Every variant for one `(n, q)`. The raw kernels come in as closures (static dispatch, inlined).
 fn bench_config<const N: usize>(
     c: &mut Criterion,
@@ -230,18 +253,7 @@ fn bench_config<const N: usize>(
     group.throughput(Throughput::Elements(STATES as u64));
     let states = &case.states;
 
-    group.bench_function(BenchmarkId::new("generated", &id), |b| {
-        b.iter(|| {
-            for (theta, r) in states {
-                black_box(
-                    &case
-                        .controller
-                        .control(black_box(*theta), black_box(r))
-                        .ok(),
-                );
-            }
-        })
-    });
+    bench_control(&mut group, "generated", &id, &case);
     group.bench_function(BenchmarkId::new("batch", &id), |b| {
         b.iter(|| {
             for control in case.controller.control_batch(black_box(states)) {
@@ -370,18 +382,7 @@ fn bench_any_n<const N: usize>(c: &mut Criterion, q: usize) {
     let mut group = c.benchmark_group("any_n");
     group.throughput(Throughput::Elements(STATES as u64));
     let states = &case.states;
-    group.bench_function(BenchmarkId::new("control", &id), |b| {
-        b.iter(|| {
-            for (theta, r) in states {
-                black_box(
-                    &case
-                        .controller
-                        .control(black_box(*theta), black_box(r))
-                        .ok(),
-                );
-            }
-        })
-    });
+    bench_control(&mut group, "control", &id, &case);
     group.bench_function(BenchmarkId::new("kernel", &id), |b| {
         b.iter(|| {
             let mut d_r = [0.0; N];

@@ -322,6 +322,8 @@ impl<const N: usize> Chunks<'_, N> {
         }
         let model = controller.model();
         let (links, globals) = (&splat.links, &splat.globals);
+        // The lane form of `domain::check_links`, by both slacks rather than their product: in
+        // lanes the product form measured slower (3:1, 294 → 343 instructions per state).
         let mut inside = [true; W];
         for (&r, link) in r.iter().zip(links) {
             let (retraction, extension) = lbcs_model::link_slack(r, link);
