@@ -24,7 +24,7 @@ mutants! {
     obstacle_sum_theta,
     /// `value_gradient_3` without the adjoint of link 0's extension barrier `γ_0/Q_0`.
     first_link_barrier,
-    /// The obstacle kernels without the `cos θ·∂/∂sin θ` term of `∂/∂θ`.
+    /// The obstacle kernels without the first term of `∂/∂θ`, `along·∂/∂across`.
     obstacle_theta_first_term,
     /// `value_gradient_hessian_3` without `∂(∂(obstacle sum)/∂θ)/∂R`.
     hessian_obstacle_cross,
