@@ -8,12 +8,12 @@
 //! registers ([`Target::WIDE_VECTORS`]), and, for a batch, 4 states per register instead of 2.
 //!
 //! What that buys, measured on a Sapphire Rapids Xeon (default build, no `RUSTFLAGS`), as the
-//! ratio to SymPy's generated C in one run of the side-by-side harness
-//! (`FLAVORS=baseline ../shared/perf-anchors/run.sh .`), baseline instance → AVX2 instance:
-//! `control` 1.10 → 1.05 at n = 1, q = 1, 1.02 → 0.98 at 3:1, 1.14 → 0.85 at 8:1, 0.91 → 0.71
-//! at 16:1, 0.79 → 0.72 at 16:4; `control_batch` 0.79 → 0.69, 0.82 → 0.71, 1.04 → 0.78, and
-//! 0.77 → 0.67 at 16:4. The baseline path (the one valgrind runs) pays for the dispatch in
-//! instructions: 1–3 % in `control`, up to 10 % in the batch at n ≥ 8.
+//! ratio to SymPy's generated C in the side-by-side harness, `LBCS_ISA=baseline` against the
+//! detected AVX2 (`FLAVORS=baseline ../shared/perf-anchors/run.sh . 1:1 3:1 8:1 16:1 16:4`):
+//! `control` 1.02 → 0.96, 0.96 → 0.93, 1.07 → 0.85, 0.86 → 0.67, 0.76 → 0.69; `control_batch`
+//! 0.77 → 0.66, 0.88 → 0.67, 1.06 → 0.79, 0.89 → 0.78, 0.73 → 0.66. The baseline path (the one
+//! valgrind runs) pays for the dispatch in instructions: 1–3 % in `control`, up to 10 % in the
+//! batch at n ≥ 8.
 //!
 //! Both instances run the same operations in the same order: Rust never contracts `a·b + c` into
 //! a fused multiply-add by itself, so enabling FMA changes no result, and the two give the same
