@@ -51,3 +51,21 @@ fn each_op_differentiates_correctly() {
         }
     }
 }
+
+/// `depends_only_through`: a function of `u = c·x + s·y` reads `c` and `s` only through `u`;
+/// adding `c` itself gives it a second path.
+#[test]
+fn dependence_through_a_node_is_found_and_a_bypass_is_not_missed() {
+    let mut g = Graph::new();
+    let [c, s, x, y] = ["c", "s", "x", "y"].map(|name| g.input(name));
+    let (cx, sy) = (g.mul(c, x), g.mul(s, y));
+    let u = g.add(cx, sy);
+    let square = g.mul(u, u);
+    let f = g.mul(square, x);
+    assert!(g.depends_only_through(f, &[c, s], &[u]));
+    assert!(g.depends_only_through(f, &[c, s], &[square]));
+    assert!(!g.depends_only_through(f, &[c, s], &[cx]));
+    let bypass = g.add(f, c);
+    assert!(!g.depends_only_through(bypass, &[c, s], &[u]));
+    assert!(g.depends_only_through(bypass, &[s], &[u]));
+}
