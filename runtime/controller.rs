@@ -153,10 +153,10 @@ fn control_law<S: Precision>(
 /// or more ([`Target::WIDE_VECTORS`]) hands the kernel its links from them
 /// ([`LinkColumns::links`], a copy that LLVM keeps in registers), so that the loads of one field
 /// over the links are consecutive: from the links themselves (a field every three words) LLVM's
-/// SLP vectoriser gathered them with permutes and spilled the result. Measured side by side (`control`/SymPy-C, AVX2 instance):
-/// 16:1 1.05 → 0.72, 16:4 0.89 → 0.73, 4:1 1.03 → 0.94, 3:1 1.01 → 0.96, 8:1 0.88 → 0.85 (6:2
-/// 0.92 → 0.96); with AVX-512 enabled at compile time, a single 512-bit permute per state had
-/// slowed the whole evaluation by up to 1.5×.
+/// SLP vectoriser gathered them with permutes and spilled the result. Measured side by side
+/// (`control`/SymPy-C, AVX2 instance): 16:1 1.05 → 0.72, 16:4 0.89 → 0.73, 4:1 1.03 → 0.94,
+/// 3:1 1.01 → 0.96, 8:1 0.88 → 0.85 (6:2 0.92 → 0.96); with AVX-512 enabled at compile time, a
+/// single 512-bit permute per state had slowed the whole evaluation by up to 1.5×.
 #[derive(Clone, Debug, PartialEq)]
 struct LinkColumns<const N: usize, S> {
     r_max: [S; N],
