@@ -181,19 +181,18 @@ pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
     let k = shifted - c(TO_INTEGER);
     let r = (((x - k * c(PIO2_1)) - k * c(PIO2_2)) - k * c(PIO2_3)) - k * c(PIO2_3T);
 
-    // Both polynomials in `z = r²` by Horner's rule, step by step side by side: two independent
-    // chains that the CPU overlaps. (LLVM does not pack them into one register for one state;
-    // lanes of states it vectorises across the states.)
+    // Both polynomials split as in fdlibm's `k_sin.c` and `k_cos.c`, in `z = r²` and `w = z²`:
+    // a high and a low half that the CPU evaluates side by side, so the longest chain is four
+    // multiply–adds instead of Horner's six.
     let z = r * r;
-    let (mut sin_poly, mut cos_poly) = (c(S6), c(C6));
-    for (s, k) in [(S5, C5), (S4, C4), (S3, C3), (S2, C2), (S1, C1)] {
-        sin_poly = sin_poly * z + c(s);
-        cos_poly = cos_poly * z + c(k);
-    }
-    let sin_r = r + z * r * sin_poly;
+    let w = z * z;
+    let sin_poly = (c(S2) + z * (c(S3) + z * c(S4))) + z * w * (c(S5) + z * c(S6));
+    let sin_r = r + z * r * (c(S1) + z * sin_poly);
+    let cos_poly =
+        z * (c(C1) + z * (c(C2) + z * c(C3))) + w * w * (c(C4) + z * (c(C5) + z * c(C6)));
     let half_z = c(0.5) * z;
     let one_minus = c(1.0) - half_z;
-    let cos_r = one_minus + (((c(1.0) - one_minus) - half_z) + z * (z * cos_poly));
+    let cos_r = one_minus + (((c(1.0) - one_minus) - half_z) + z * cos_poly);
     S::in_quadrant(shifted, sin_r, cos_r)
 }
 
