@@ -221,9 +221,10 @@ pub(crate) fn trace_obstacle_to(coverage: Coverage, order: Order, options: &Opti
 /// `[∂f/∂θ, ∂f/∂R]` of a function `f` of the pose. θ turns the arm's frame `[along, across]`
 /// (`u·o`, `u⊥·o`: [`lbcs_model::obstacle_in_arm_frame`]): `∂along/∂θ = −across`,
 /// `∂across/∂θ = along`. Where `f` reads cos and sin only through the frame, as the obstacle
-/// terms do, `∂f/∂θ = along·∂f/∂across − across·∂f/∂along`: three operations on adjoints that the
-/// gradient computes anyway. Otherwise, the chain rule through cos and sin (inputs):
-/// `cos·∂f/∂sin − sin·∂f/∂cos`. The mutation `ObstacleThetaFirstTerm` drops the first term.
+/// terms do, `∂f/∂θ = along·∂f/∂across − across·∂f/∂along`, on adjoints that the gradient
+/// computes anyway, with their common factors taken out (for `β/W`, `(across·t)·W̄`: docs/math.md).
+/// Otherwise, the chain rule through cos and sin (inputs): `cos·∂f/∂sin − sin·∂f/∂cos`. The
+/// mutation `ObstacleThetaFirstTerm` drops the first term.
 fn pose_partials(
     graph: &mut Graph,
     pose: &Pose<Sym>,
@@ -240,12 +241,11 @@ fn pose_partials(
         trig
     };
     let partials = graph.gradient(f, &[a, b, pose.prismatic.id()], clamp);
-    let first = graph.mul(a, partials[1]);
-    let second = graph.mul(b, partials[0]);
     let d_theta = if mutation == Some(Mutation::ObstacleThetaFirstTerm) {
+        let second = graph.mul(b, partials[0]);
         graph.neg(second)
     } else {
-        graph.sub(first, second)
+        graph.difference_of_products([a, partials[1]], [b, partials[0]])
     };
     [d_theta, partials[2]]
 }

@@ -2,11 +2,11 @@
 // obstacle Hessian kernels
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial
 // obstacle_hessian_prismatic:
-//   before CSE: add 327, sub 217, mul 757, div 36, neg 21, sin 0, cos 0, clamp 86, le_indicator 7, call 0 (total 1451)
-//   after CSE:  add 10, sub 7, mul 37, div 1, neg 6, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 64)
+//   before CSE: add 252, sub 163, mul 578, div 28, neg 16, sin 0, cos 0, clamp 70, le_indicator 7, call 0 (total 1114)
+//   after CSE:  add 7, sub 6, mul 35, div 1, neg 5, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 57)
 // obstacle_hessian_whole_arm:
-//   before CSE: add 327, sub 217, mul 757, div 36, neg 21, sin 0, cos 0, clamp 86, le_indicator 7, call 0 (total 1451)
-//   after CSE:  add 10, sub 7, mul 37, div 1, neg 6, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 64)
+//   before CSE: add 252, sub 163, mul 578, div 28, neg 16, sin 0, cos 0, clamp 70, le_indicator 7, call 0 (total 1114)
+//   after CSE:  add 7, sub 6, mul 35, div 1, neg 5, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 57)
 
 /// One obstacle's `β/W` with its first and second partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
 #[inline(always)]
@@ -39,57 +39,50 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     let w_bar = -t10;
     let across_bar = across * w_bar;
     let gap_bar = gap * w_bar;
-    let along_bar = -gap_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_start = along.le_indicator(base);
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let rho_bar = gap_bar * at_end;
-    let t11 = along * across_bar;
-    let t12 = across * along_bar;
-    let t13 = t11 - t12;
-    let t14 = across * gap;
-    let t15 = along * w_bar;
-    let t16 = along * across;
-    let t17 = gap_bar + t15;
-    let t18 = t14 + t16;
+    let t11 = across * t;
+    let t12 = w_bar * t11;
+    let t13 = t * w_bar;
+    let t14 = -t11;
+    let t15 = beta * t14;
+    let t16 = S::constant(2.0_f64) * t15;
+    let t17 = beta_bar * t16;
+    let t18 = t9 * t17;
     let t19 = -t18;
-    let t20 = beta * t19;
-    let t21 = S::constant(2.0_f64) * t20;
-    let t22 = beta_bar * t21;
-    let t23 = t9 * t22;
-    let t24 = -t23;
-    let t25 = across * t24;
-    let t26 = t17 + t25;
-    let t27 = gap * t24;
-    let t28 = across_bar + t27;
-    let t29 = across_bar - t28;
-    let t30 = at_end * t28;
-    let t31 = at_start + at_end;
-    let t32 = S::constant(1.0_f64) - t31;
-    let t33 = t28 * t32;
-    let t34 = t29 + t33;
-    let t35 = along * t26;
-    let t36 = across * t34;
-    let t37 = t35 - t36;
-    let t38 = w_bar * at_end;
+    let t20 = across * t19;
+    let t21 = t13 + t20;
+    let t22 = gap * t19;
+    let t23 = across_bar + t22;
+    let t24 = at_end * t23;
+    let t25 = at_start + at_end;
+    let t26 = S::constant(1.0_f64) - t25;
+    let t27 = t23 * t26;
+    let t28 = t27 - t22;
+    let t29 = along * t21;
+    let t30 = across * t28;
+    let t31 = t29 - t30;
+    let t32 = w_bar * at_end;
     let w_bar_bar = gap * at_end;
-    let t39 = -w_bar_bar;
-    let t40 = beta * t39;
-    let t41 = S::constant(2.0_f64) * t40;
-    let beta_bar_bar = beta_bar * t41;
-    let t42 = t9 * beta_bar_bar;
-    let w_bar_2 = -t42;
-    let t43 = gap * w_bar_2;
-    let gap_bar_2 = t38 + t43;
+    let t33 = -w_bar_bar;
+    let t34 = beta * t33;
+    let t35 = S::constant(2.0_f64) * t34;
+    let beta_bar_bar = beta_bar * t35;
+    let t36 = t9 * beta_bar_bar;
+    let w_bar_2 = -t36;
+    let t37 = gap * w_bar_2;
+    let gap_bar_2 = t32 + t37;
     let rho_bar_2 = at_end * gap_bar_2;
     ObstacleHessianTerm {
         clearance: w,
         value: barrier,
-        d_theta: t13,
+        d_theta: t12,
         d_prismatic: rho_bar,
-        d_theta_theta: t37,
-        d_theta_prismatic: t30,
+        d_theta_theta: t31,
+        d_theta_prismatic: t24,
         d_prismatic_prismatic: rho_bar_2,
     }
 }
@@ -124,57 +117,50 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     let w_bar = -t10;
     let across_bar = across * w_bar;
     let gap_bar = gap * w_bar;
-    let along_bar = -gap_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_start = along.le_indicator(S::constant(0.0_f64));
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let rho_bar = gap_bar * at_end;
-    let t11 = along * across_bar;
-    let t12 = across * along_bar;
-    let t13 = t11 - t12;
-    let t14 = across * gap;
-    let t15 = along * w_bar;
-    let t16 = along * across;
-    let t17 = gap_bar + t15;
-    let t18 = t14 + t16;
+    let t11 = across * t;
+    let t12 = w_bar * t11;
+    let t13 = t * w_bar;
+    let t14 = -t11;
+    let t15 = beta * t14;
+    let t16 = S::constant(2.0_f64) * t15;
+    let t17 = beta_bar * t16;
+    let t18 = t9 * t17;
     let t19 = -t18;
-    let t20 = beta * t19;
-    let t21 = S::constant(2.0_f64) * t20;
-    let t22 = beta_bar * t21;
-    let t23 = t9 * t22;
-    let t24 = -t23;
-    let t25 = across * t24;
-    let t26 = t17 + t25;
-    let t27 = gap * t24;
-    let t28 = across_bar + t27;
-    let t29 = across_bar - t28;
-    let t30 = at_end * t28;
-    let t31 = at_start + at_end;
-    let t32 = S::constant(1.0_f64) - t31;
-    let t33 = t28 * t32;
-    let t34 = t29 + t33;
-    let t35 = along * t26;
-    let t36 = across * t34;
-    let t37 = t35 - t36;
-    let t38 = w_bar * at_end;
+    let t20 = across * t19;
+    let t21 = t13 + t20;
+    let t22 = gap * t19;
+    let t23 = across_bar + t22;
+    let t24 = at_end * t23;
+    let t25 = at_start + at_end;
+    let t26 = S::constant(1.0_f64) - t25;
+    let t27 = t23 * t26;
+    let t28 = t27 - t22;
+    let t29 = along * t21;
+    let t30 = across * t28;
+    let t31 = t29 - t30;
+    let t32 = w_bar * at_end;
     let w_bar_bar = gap * at_end;
-    let t39 = -w_bar_bar;
-    let t40 = beta * t39;
-    let t41 = S::constant(2.0_f64) * t40;
-    let beta_bar_bar = beta_bar * t41;
-    let t42 = t9 * beta_bar_bar;
-    let w_bar_2 = -t42;
-    let t43 = gap * w_bar_2;
-    let gap_bar_2 = t38 + t43;
+    let t33 = -w_bar_bar;
+    let t34 = beta * t33;
+    let t35 = S::constant(2.0_f64) * t34;
+    let beta_bar_bar = beta_bar * t35;
+    let t36 = t9 * beta_bar_bar;
+    let w_bar_2 = -t36;
+    let t37 = gap * w_bar_2;
+    let gap_bar_2 = t32 + t37;
     let rho_bar_2 = at_end * gap_bar_2;
     ObstacleHessianTerm {
         clearance: w,
         value: barrier,
-        d_theta: t13,
+        d_theta: t12,
         d_prismatic: rho_bar,
-        d_theta_theta: t37,
-        d_theta_prismatic: t30,
+        d_theta_theta: t31,
+        d_theta_prismatic: t24,
         d_prismatic_prismatic: rho_bar_2,
     }
 }

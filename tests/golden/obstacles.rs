@@ -2,14 +2,14 @@
 // obstacle kernels
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial
 // obstacle_prismatic:
-//   before CSE: add 65, sub 45, mul 153, div 7, neg 4, sin 0, cos 0, clamp 18, le_indicator 1, call 0 (total 293)
-//   after CSE:  add 3, sub 4, mul 16, div 1, neg 2, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 28)
+//   before CSE: add 49, sub 32, mul 112, div 5, neg 2, sin 0, cos 0, clamp 14, le_indicator 1, call 0 (total 215)
+//   after CSE:  add 3, sub 3, mul 15, div 1, neg 1, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 25)
 // obstacle_value_prismatic:
 //   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
 //   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 16)
 // obstacle_whole_arm:
-//   before CSE: add 65, sub 45, mul 153, div 7, neg 4, sin 0, cos 0, clamp 18, le_indicator 1, call 0 (total 293)
-//   after CSE:  add 3, sub 4, mul 16, div 1, neg 2, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 28)
+//   before CSE: add 49, sub 32, mul 112, div 5, neg 2, sin 0, cos 0, clamp 14, le_indicator 1, call 0 (total 215)
+//   after CSE:  add 3, sub 3, mul 15, div 1, neg 1, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 25)
 // obstacle_value_whole_arm:
 //   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
 //   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 16)
@@ -43,19 +43,16 @@ pub fn obstacle_prismatic<S: Real>(
     let t9 = beta_bar * beta_bar;
     let t10 = beta * t9;
     let w_bar = -t10;
-    let across_bar = across * w_bar;
     let gap_bar = gap * w_bar;
-    let along_bar = -gap_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let rho_bar = gap_bar * at_end;
-    let t11 = along * across_bar;
-    let t12 = across * along_bar;
-    let t13 = t11 - t12;
+    let t11 = across * t;
+    let t12 = w_bar * t11;
     ObstacleTerm {
         clearance: w,
         value: barrier,
-        d_theta: t13,
+        d_theta: t12,
         d_prismatic: rho_bar,
     }
 }
@@ -118,19 +115,16 @@ pub fn obstacle_whole_arm<S: Real>(
     let t9 = beta_bar * beta_bar;
     let t10 = beta * t9;
     let w_bar = -t10;
-    let across_bar = across * w_bar;
     let gap_bar = gap * w_bar;
-    let along_bar = -gap_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let rho_bar = gap_bar * at_end;
-    let t11 = along * across_bar;
-    let t12 = across * along_bar;
-    let t13 = t11 - t12;
+    let t11 = across * t;
+    let t12 = w_bar * t11;
     ObstacleTerm {
         clearance: w,
         value: barrier,
-        d_theta: t13,
+        d_theta: t12,
         d_prismatic: rho_bar,
     }
 }

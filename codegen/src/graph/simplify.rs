@@ -34,6 +34,17 @@ impl Graph {
         if self.is_const(b, 0.0) {
             return a;
         }
+        // x + (y − x) = y: the obstacle terms' `along + gap`, with `gap = t − along`.
+        if let Op::Sub(y, x) = self.op(b)
+            && x == a
+        {
+            return y;
+        }
+        if let Op::Sub(y, x) = self.op(a)
+            && x == b
+        {
+            return y;
+        }
         // x + (−y) = x − y, for negated nodes and negative literals alike.
         if let Op::Neg(y) = self.op(b) {
             return self.sub(a, y);
@@ -138,6 +149,96 @@ impl Graph {
         }
         let (a, b) = self.canonical_order(a, b);
         self.intern(Op::Mul(a, b))
+    }
+
+    /// `a·x − b·y`, with the factors common to both products taken out: `c·(a'·x' − b'·y')`.
+    /// A product's factors are read through nested products and negations, as deep as a common
+    /// factor lies, and the factors left are multiplied in the order of their ids (the latest
+    /// last, so that the longest chain gains the fewest operations). Without a common factor,
+    /// the two products as they are.
+    pub fn difference_of_products(&mut self, [a, x]: [NodeId; 2], [b, y]: [NodeId; 2]) -> NodeId {
+        let common = self.factor_tree(&[a, x]);
+        let common: Vec<NodeId> = self
+            .factor_tree(&[b, y])
+            .into_iter()
+            .filter(|id| common.contains(id))
+            .collect();
+        if common.is_empty() {
+            let (first, second) = (self.mul(a, x), self.mul(b, y));
+            return self.sub(first, second);
+        }
+        let (mut left, left_negative) = self.factors_down_to(&[a, x], &common);
+        let (mut right, right_negative) = self.factors_down_to(&[b, y], &common);
+        let mut shared = Vec::new();
+        left.retain(
+            |factor| match right.iter().position(|other| other == factor) {
+                Some(index) => {
+                    shared.push(right.swap_remove(index));
+                    false
+                }
+                None => true,
+            },
+        );
+        let (left, right) = (self.product(left), self.product(right));
+        let rest = match (left_negative, right_negative) {
+            (false, false) => self.sub(left, right),
+            (false, true) => self.add(left, right),
+            (true, false) => {
+                let sum = self.add(left, right);
+                self.neg(sum)
+            }
+            (true, true) => self.sub(right, left),
+        };
+        shared.push(rest);
+        self.product(shared)
+    }
+
+    /// Every node of the product of `terms` that is a factor of it, through nested products and
+    /// negations.
+    fn factor_tree(&self, terms: &[NodeId]) -> Vec<NodeId> {
+        let mut tree = Vec::new();
+        let mut pending = terms.to_vec();
+        while let Some(id) = pending.pop() {
+            if !tree.contains(&id) {
+                tree.push(id);
+                match self.op(id) {
+                    Op::Mul(p, q) => pending.extend([p, q]),
+                    Op::Neg(p) => pending.push(p),
+                    _ => {}
+                }
+            }
+        }
+        tree
+    }
+
+    /// The factors of the product of `terms`, expanded through products and negations down to
+    /// the nodes of `common` (or to factors that hold none of them), and whether an odd number
+    /// of negations was passed.
+    fn factors_down_to(&self, terms: &[NodeId], common: &[NodeId]) -> (Vec<NodeId>, bool) {
+        let (mut factors, mut negative) = (Vec::new(), false);
+        let mut pending = terms.to_vec();
+        while let Some(id) = pending.pop() {
+            let holds_common = || self.factor_tree(&[id]).iter().any(|id| common.contains(id));
+            match self.op(id) {
+                _ if common.contains(&id) || !holds_common() => factors.push(id),
+                Op::Mul(p, q) => pending.extend([p, q]),
+                Op::Neg(p) => {
+                    negative = !negative;
+                    pending.push(p);
+                }
+                _ => factors.push(id),
+            }
+        }
+        (factors, negative)
+    }
+
+    /// The product of `factors` (1 if there are none), multiplied in the order of their ids.
+    fn product(&mut self, mut factors: Vec<NodeId>) -> NodeId {
+        factors.sort_unstable();
+        let one = self.constant(1.0);
+        factors
+            .into_iter()
+            .fold(one, |product, factor| self.mul(product, factor))
     }
 
     /// `-a`, simplified.

@@ -177,3 +177,50 @@ fn trig_option_picks_the_sin_cos_printed() {
     assert!(library.contains("= theta.sin_cos();"), "{library}");
     assert!(!library.contains("polynomial"), "{library}");
 }
+
+#[test]
+fn a_sum_that_undoes_a_difference_is_its_first_term() {
+    let (mut g, x, y) = graph_xy();
+    let difference = g.sub(y, x);
+    assert_eq!(g.add(x, difference), y);
+    assert_eq!(g.add(difference, x), y);
+    let other = g.sub(x, y);
+    assert_ne!(g.add(x, other), y, "x + (x − y) is not y");
+}
+
+/// The obstacle terms' θ-partial: `u·(v·w̄) − v·(−(g·w̄))` with `g = t − u` is `(v·t)·w̄`, and a
+/// difference without a common factor stays two products. Each form has the value of the
+/// original, at random points.
+#[test]
+fn common_factors_come_out_of_a_difference_of_products() {
+    let mut g = Graph::new();
+    let [u, v, t, k, z] = ["u", "v", "t", "k", "z"].map(|name| g.input(name));
+    let w_bar = g.mul(k, z);
+    let gap = g.sub(t, u);
+    let v_bar = g.mul(v, w_bar);
+    let gap_bar = g.mul(gap, w_bar);
+    let u_bar = g.neg(gap_bar);
+    let factored = g.difference_of_products([u, v_bar], [v, u_bar]);
+    let v_t = g.mul(v, t);
+    assert_eq!(
+        factored,
+        g.mul(v_t, w_bar),
+        "v·t first, the latest factor last"
+    );
+    let plain = g.difference_of_products([u, t], [v, z]);
+    let (ut, vz) = (g.mul(u, t), g.mul(v, z));
+    assert_eq!(plain, g.sub(ut, vz));
+    // Negated left factors and a common factor at the top of one product only.
+    let minus_v_bar = g.neg(v_bar);
+    let mixed = g.difference_of_products([minus_v_bar, u], [w_bar, z]);
+    let mut rng = Rng(7);
+    for _ in 0..100 {
+        let inputs: Vec<f64> = (0..5).map(|_| rng.uniform(-2.0, 2.0)).collect();
+        let [u, v, t, k, z] = [0, 1, 2, 3, 4].map(|i| inputs[i]);
+        let w_bar = k * z;
+        let expected = u * (v * w_bar) - v * (-((t - u) * w_bar));
+        assert!((g.eval(factored, &inputs) - expected).abs() < 1e-12);
+        let expected = -(v * w_bar) * u - w_bar * z;
+        assert!((g.eval(mixed, &inputs) - expected).abs() < 1e-12);
+    }
+}
