@@ -866,10 +866,15 @@ fn check_every_growth(case: &Case) -> Result<(), TestCaseError> {
 /// `proptest-regressions/properties.txt` (relative to the package root, cargo test's directory),
 /// and every test replays the seeds found there first.
 /// Extra states for a batch: the case's, then `draws` mapped onto the case's links, as fractions
-/// of `r_max` in [−0.1, 1.1] (so some are outside the domain), plus one non-finite angle.
+/// of `r_max` in [−0.1, 1.1] (so some are outside the domain), plus one non-finite angle, and
+/// angles in every quadrant where sine or cosine is ±0 or tiny (the signs of zero the lanes'
+/// quadrant must reproduce).
 fn batch_states<const N: usize>(case: &Case, draws: &[(f64, [f64; N])]) -> Vec<(f64, [f64; N])> {
+    use std::f64::consts::{FRAC_PI_2, PI};
     let r: [f64; N] = case.r.as_slice().try_into().expect("n = N");
     let mut states = vec![(case.theta, r)];
+    let quadrants = [0.0, -0.0, 1e-300, -1e-300, FRAC_PI_2, PI, -FRAC_PI_2, 1.5 * PI, -PI];
+    states.extend(quadrants.map(|theta| (theta, r)));
     for (theta, fractions) in draws {
         let r = std::array::from_fn(|k| fractions[k] * case.links[k].r_max);
         states.push((*theta, r));
