@@ -873,7 +873,17 @@ fn batch_states<const N: usize>(case: &Case, draws: &[(f64, [f64; N])]) -> Vec<(
     use std::f64::consts::{FRAC_PI_2, PI};
     let r: [f64; N] = case.r.as_slice().try_into().expect("n = N");
     let mut states = vec![(case.theta, r)];
-    let quadrants = [0.0, -0.0, 1e-300, -1e-300, FRAC_PI_2, PI, -FRAC_PI_2, 1.5 * PI, -PI];
+    let quadrants = [
+        0.0,
+        -0.0,
+        1e-300,
+        -1e-300,
+        FRAC_PI_2,
+        PI,
+        -FRAC_PI_2,
+        1.5 * PI,
+        -PI,
+    ];
     states.extend(quadrants.map(|theta| (theta, r)));
     for (theta, fractions) in draws {
         let r = std::array::from_fn(|k| fractions[k] * case.links[k].r_max);

@@ -153,9 +153,9 @@ impl Graph {
 
     /// `a·x − b·y`, with the factors common to both products taken out: `c·(a'·x' − b'·y')`.
     /// A product's factors are read through nested products and negations, as deep as a common
-    /// factor lies, and the factors left are multiplied in the order of their ids (the latest
-    /// last, so that the longest chain gains the fewest operations). Without a common factor,
-    /// the two products as they are.
+    /// factor lies. The factors are multiplied in the order of their ids, which is the order in
+    /// which they are computed, so that the last one to be ready waits for one multiplication.
+    /// Without a common factor, the two products as they are.
     pub fn difference_of_products(&mut self, [a, x]: [NodeId; 2], [b, y]: [NodeId; 2]) -> NodeId {
         let common = self.factor_tree(&[a, x]);
         let common: Vec<NodeId> = self
