@@ -38,7 +38,7 @@
 
 mod common;
 
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_PI_2, PI};
 
 use lbcs::kernels::{self, ObstacleSum, ObstacleTerm, obstacle_sum};
 use lbcs::{
@@ -862,15 +862,10 @@ fn check_every_growth(case: &Case) -> Result<(), TestCaseError> {
 // The tests, stamped out for each n
 // ---------------------------------------------------------------------------------------------
 
-/// The default config: it reads `PROPTEST_CASES` (256 when unset); failures persist in
-/// `proptest-regressions/properties.txt` (relative to the package root, cargo test's directory),
-/// and every test replays the seeds found there first.
 /// Extra states for a batch: the case's, then `draws` mapped onto the case's links, as fractions
 /// of `r_max` in [−0.1, 1.1] (so some are outside the domain), plus one non-finite angle, and
-/// angles in every quadrant where sine or cosine is ±0 or tiny (the signs of zero the lanes'
-/// quadrant must reproduce).
+/// angles in every quadrant where sine or cosine is ±0 or tiny, which the draws rarely reach.
 fn batch_states<const N: usize>(case: &Case, draws: &[(f64, [f64; N])]) -> Vec<(f64, [f64; N])> {
-    use std::f64::consts::{FRAC_PI_2, PI};
     let r: [f64; N] = case.r.as_slice().try_into().expect("n = N");
     let mut states = vec![(case.theta, r)];
     let quadrants = [
@@ -1018,6 +1013,9 @@ fn batch_draws<const N: usize>() -> impl Strategy<Value = Vec<(f64, [f64; N])>> 
     )
 }
 
+/// The default config: it reads `PROPTEST_CASES` (256 when unset); failures persist in
+/// `proptest-regressions/properties.txt` (relative to the package root, cargo test's directory),
+/// and every test replays the seeds found there first.
 fn config() -> ProptestConfig {
     ProptestConfig {
         failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
