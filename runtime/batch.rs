@@ -403,9 +403,9 @@ impl<const N: usize, const W: usize> LaneControl<N, W> {
     /// The `Control` of one lane.
     #[inline(always)]
     fn lane(&self, lane: usize) -> Control<N> {
-        let [value, d_theta, omega, l_dot] = self.scalars;
-        let [value, d_theta, omega, l_dot] =
-            [value.0[lane], d_theta.0[lane], omega.0[lane], l_dot.0[lane]];
+        // Each value read in place: copying the four lanes out first cost 12–17 instructions
+        // per state (baseline path, 1:1 219 → 207, 8:1 508 → 491).
+        let [value, d_theta, omega, l_dot] = self.scalars.each_ref().map(|lanes| lanes.0[lane]);
         let mut control = Control {
             scalars: ControlScalars {
                 value,
