@@ -25,7 +25,8 @@ pub const LANES: usize = if cfg!(target_feature = "avx") { 4 } else { 2 };
 
 /// The most links for which a batch on [`Isa::Avx2Fma`](crate::Isa::Avx2Fma) uses 4 lanes: every
 /// generated kernel (measured side by side at n = 16, batch/SymPy-C, 2 → 4 lanes: q = 1 0.90 →
-/// 0.83, q = 4 0.75 → 0.67). Above, the kernels for any `n` keep [`LANES`] (not measured with 4).
+/// 0.83, q = 4 0.75 → 0.67 on a Sapphire Rapids; 0.68 → 0.59 and 0.58 → 0.48 on a Zen 3). Above,
+/// the kernels for any `n` keep [`LANES`] (not measured with 4).
 const WIDE_N_MAX: usize = kernels::N_MAX;
 
 /// The most lanes any instruction set uses.
