@@ -462,11 +462,13 @@ impl<const N: usize> Iterator for ControlBatch<'_, N> {
         let lane = self.next;
         let (theta, r) = self.chunks.current.get(lane)?;
         self.next += 1;
-        Some(if self.chunks.inside[lane] {
-            Ok(self.chunks.results.lane(lane))
-        } else {
-            self.control_outside(*theta, r)
-        })
+        // The rare state outside the domain returns early. As one `if … else` expression, the
+        // in-domain item was built in memory and copied by wider loads than its stores, which
+        // stalled on store forwarding; this way its values reach the caller in registers.
+        if !self.chunks.inside[lane] {
+            return Some(self.control_outside(*theta, r));
+        }
+        Some(Ok(self.chunks.results.lane(lane)))
     }
 
     fn size_hint(&self) -> (usize, Option<usize>) {
