@@ -181,18 +181,22 @@ pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
     let k = shifted - c(TO_INTEGER);
     let r = (((x - k * c(PIO2_1)) - k * c(PIO2_2)) - k * c(PIO2_3)) - k * c(PIO2_3T);
 
-    // Both polynomials split as in fdlibm's `k_sin.c` and `k_cos.c`, in `z = r²` and `w = z²`:
-    // a high and a low half that the CPU evaluates side by side, so the longest chain is four
-    // multiply–adds instead of Horner's six.
+    // Both polynomials in Estrin's form, in `z = r²` and `w = z²`: pairs `a + z·b` side by side,
+    // each times its power of `z` (with the leading `r³` or `z²` folded in), so that the longest
+    // chain from `r` is three products and three sums instead of Horner's six multiply–adds.
     let z = r * r;
     let w = z * z;
-    let sin_poly = (c(S2) + z * (c(S3) + z * c(S4))) + z * w * (c(S5) + z * c(S6));
-    let sin_r = r + z * r * (c(S1) + z * sin_poly);
-    let cos_poly =
-        z * (c(C1) + z * (c(C2) + z * c(C3))) + w * w * (c(C4) + z * (c(C5) + z * c(C6)));
+    let r3 = z * r;
+    let r3_w = r3 * w;
+    let sin_tail =
+        (r3 * (c(S1) + z * c(S2)) + r3_w * (c(S3) + z * c(S4))) + (r3_w * w) * (c(S5) + z * c(S6));
+    let sin_r = r + sin_tail;
+    let w2 = w * w;
+    let cos_tail =
+        (w * (c(C1) + z * c(C2)) + w2 * (c(C3) + z * c(C4))) + (w2 * w) * (c(C5) + z * c(C6));
     let half_z = c(0.5) * z;
     let one_minus = c(1.0) - half_z;
-    let cos_r = one_minus + (((c(1.0) - one_minus) - half_z) + z * cos_poly);
+    let cos_r = one_minus + (((c(1.0) - one_minus) - half_z) + cos_tail);
     S::in_quadrant(shifted, sin_r, cos_r)
 }
 
