@@ -182,8 +182,8 @@ pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
     let r = (((x - k * c(PIO2_1)) - k * c(PIO2_2)) - k * c(PIO2_3)) - k * c(PIO2_3T);
 
     // Both polynomials in Estrin's form, in `z = r²` and `w = z²`: pairs `a + z·b` side by side,
-    // each times its power of `z` (with the leading `r³` or `z²` folded in), so that the longest
-    // chain from `r` is three products and three sums instead of Horner's six multiply–adds.
+    // each times its power of `z` (with the leading `r³` or `z²` folded in). The longest chain
+    // from `r` is five products and three sums, against nine operations in fdlibm's split form.
     let z = r * r;
     let w = z * z;
     let r3 = z * r;
