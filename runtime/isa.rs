@@ -113,12 +113,22 @@ impl Target for OnBaseline {
     const WIDE_VECTORS: bool = cfg!(target_feature = "avx");
 }
 
-/// [`Isa::Avx2Fma`]'s instance, made only in `run_avx2_fma`.
-#[cfg(target_arch = "x86_64")]
+/// [`Isa::Avx2Fma`]'s instance, made only in `run_avx2_fma`. A build whose target has AVX2 and
+/// FMA (`-C target-cpu=native` on most x86-64 CPUs) compiles the baseline for them already, with
+/// the same lanes: there [`OnBaseline`] serves both, as one instance. (Two, inlined side by side
+/// into one caller, spilled more: measured with `FLAVORS=native`, the batch at 2:1 and 4:4 took
+/// 0.43× and 0.44× SymPy-C's time, against 0.32× and 0.25× with one.)
+#[cfg(all(
+    target_arch = "x86_64",
+    not(all(target_feature = "avx2", target_feature = "fma"))
+))]
 #[derive(Clone, Copy)]
 struct OnAvx2Fma;
 
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(
+    target_arch = "x86_64",
+    not(all(target_feature = "avx2", target_feature = "fma"))
+))]
 impl Target for OnAvx2Fma {
     const WIDE_VECTORS: bool = true;
 }
@@ -160,7 +170,10 @@ impl Detected {
     /// Runs `work` compiled for the instruction set.
     #[inline(always)]
     pub(crate) fn run<K: Work>(self, work: K) -> K::Output {
-        #[cfg(target_arch = "x86_64")]
+        #[cfg(all(
+            target_arch = "x86_64",
+            not(all(target_feature = "avx2", target_feature = "fma"))
+        ))]
         if self.0 == Isa::Avx2Fma {
             // SAFETY: a `Detected` holds `Isa::Avx2Fma` only if `Isa::is_available` found AVX2
             // and FMA on this CPU, or in the build's target features (`Detected::new`; `best`
@@ -172,7 +185,10 @@ impl Detected {
 }
 
 /// `work` compiled with AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(
+    target_arch = "x86_64",
+    not(all(target_feature = "avx2", target_feature = "fma"))
+))]
 #[target_feature(enable = "avx2,fma")]
 fn run_avx2_fma<K: Work>(work: K) -> K::Output {
     work.run::<_, AVX2_LANES>(OnAvx2Fma)
