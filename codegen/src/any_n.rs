@@ -19,7 +19,8 @@ use quote::quote;
 use crate::emit::{emit_body, ident};
 use crate::graph::{Graph, Sym};
 use crate::kernels::{
-    Order, Reads, Traced, destructure, destructure_globals, obstacle_sum_call, pattern, stats,
+    Order, Reads, Traced, destructure, destructure_globals, obstacle_sum_call, pattern,
+    reassociated, stats,
 };
 use crate::{ClampRule, Error, KernelStats, Options};
 
@@ -68,7 +69,9 @@ pub(crate) fn trace_pose(order: Order, options: &Options) -> Traced {
     });
     let mut outputs = vec![value.id()];
     if order >= Order::Gradient {
+        let first = graph.next_id();
         outputs.extend(graph.gradient(value.id(), &wrt, options.clamp));
+        outputs = reassociated(&mut graph, outputs, first, options);
     }
     Traced { graph, outputs }
 }

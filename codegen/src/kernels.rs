@@ -82,6 +82,7 @@ pub(crate) fn trace_links_to(n: usize, order: Order, options: &Options) -> Trace
     });
     let mut outputs = vec![value.id()];
     if order >= Order::Gradient {
+        let first = graph.next_id();
         let wrt: Vec<NodeId> = std::iter::once(theta.id())
             .chain(r.iter().map(|r| r.id()))
             .collect();
@@ -98,12 +99,29 @@ pub(crate) fn trace_links_to(n: usize, order: Order, options: &Options) -> Trace
             ClampRule::Envelope,
             skip.flatten(),
         ));
+        outputs = reassociated(&mut graph, outputs, first, options);
         if order == Order::Hessian {
             let gradient = outputs[1..].to_vec();
             outputs.extend(crate::hessian::upper_triangle(&mut graph, &gradient, &wrt));
         }
     }
     Traced { graph, outputs }
+}
+
+/// `outputs` with the nodes from `first` on, those of the derivative, reassociated for latency
+/// if `options` say so (`Graph::reassociated_for_latency`). Before a Hessian is taken of them, so
+/// that a Hessian kernel's gradient has the gradient kernel's bits.
+pub(crate) fn reassociated(
+    graph: &mut Graph,
+    outputs: Vec<NodeId>,
+    first: NodeId,
+    options: &Options,
+) -> Vec<NodeId> {
+    if options.reassociate_products {
+        graph.reassociated_for_latency(&outputs, first)
+    } else {
+        outputs
+    }
 }
 
 /// The caller's obstacle sum, as an external call on the pose. With a gradient its result is an
@@ -190,7 +208,8 @@ pub(crate) fn trace_obstacle_to(coverage: Coverage, order: Order, options: &Opti
     });
     let mut outputs = vec![clearance.id(), barrier.id()];
     if order >= Order::Gradient {
-        let [d_theta, d_prismatic] = pose_partials(
+        let first = graph.next_id();
+        let partials = pose_partials(
             &mut graph,
             &pose,
             frame,
@@ -198,7 +217,9 @@ pub(crate) fn trace_obstacle_to(coverage: Coverage, order: Order, options: &Opti
             options.clamp,
             options.mutation,
         );
-        outputs.extend([d_theta, d_prismatic]);
+        outputs.extend(partials);
+        outputs = reassociated(&mut graph, outputs, first, options);
+        let [d_theta, d_prismatic] = [outputs[2], outputs[3]];
         if order == Order::Hessian {
             // The envelope rule holds for `W`, which the clamp minimises, not for its partials:
             // the second pass takes the chain rule through the clamp (math.md).

@@ -93,6 +93,10 @@ pub struct Options {
     pub pair_reciprocals: bool,
     /// How `sin θ, cos θ` are evaluated.
     pub trig: Trig,
+    /// Multiply the factors of each product earliest-ready first, so that a late value waits for
+    /// one multiplication, not for every factor after it (on by default; it changes rounding,
+    /// not values: see `graph::reassociate`).
+    pub reassociate_products: bool,
     /// A deliberate error in the derivative: set only by [`mutants`] (feature `mutants`, for the
     /// test crate), so never in a user's kernels.
     pub(crate) mutation: Option<Mutation>,
@@ -104,6 +108,7 @@ impl Default for Options {
             clamp: ClampRule::default(),
             pair_reciprocals: true,
             trig: Trig::default(),
+            reassociate_products: true,
             mutation: None,
         }
     }
@@ -127,10 +132,11 @@ impl Options {
 
     fn describe(&self) -> String {
         let mut text = format!(
-            "clamp = {}, pair_reciprocals = {}, trig = {}",
+            "clamp = {}, pair_reciprocals = {}, trig = {}, reassociate_products = {}",
             self.clamp.name(),
             self.pair_reciprocals,
-            self.trig.name()
+            self.trig.name(),
+            self.reassociate_products
         );
         if let Some(mutation) = self.mutation {
             text.push_str(&format!(

@@ -1,14 +1,16 @@
 //! The expression arena: a hash-consed DAG of scalar operations.
 //!
 //! The arena and its ops live here; the rewrite rules that every op passes through on its way in
-//! are in [`simplify`], reverse-mode differentiation in [`differentiate`], and the symbolic scalar
-//! that records the model into an arena in [`trace`].
+//! are in [`simplify`], reverse-mode differentiation in [`differentiate`], the order of each
+//! product's factors in [`reassociate`], and the symbolic scalar that records the model into an
+//! arena in [`trace`].
 
 use std::collections::HashMap;
 
 mod differentiate;
 #[cfg(test)]
 mod eval;
+mod reassociate;
 mod simplify;
 mod trace;
 
@@ -98,6 +100,11 @@ impl Graph {
     /// The number of nodes.
     pub fn len(&self) -> usize {
         self.nodes.len()
+    }
+
+    /// The id the next new node gets: every node from it on is newer than those now in the graph.
+    pub(crate) fn next_id(&self) -> NodeId {
+        NodeId(u32::try_from(self.nodes.len()).expect("graph has fewer than 2^32 nodes"))
     }
 
     /// Whether the graph has no nodes.

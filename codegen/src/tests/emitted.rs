@@ -151,7 +151,8 @@ fn tracing_nests_and_restores() {
 
 /// The kernels name their temporaries as the model's docs name the quantities (and `x_bar` the
 /// adjoint of `x`), and say in a comment where two reciprocals share a division and where the
-/// envelope rule drops a path.
+/// envelope rule drops a path. (Adjoints that the reassociation for latency folds into the products
+/// after them, such as `dx_bar`, have no statement of their own.)
 #[test]
 fn kernels_read_like_the_derivation() {
     let options = Options::default();
@@ -169,8 +170,8 @@ fn kernels_read_like_the_derivation() {
         "let h = S::constant(0.5_f64) * ",
         "let bracket = obstacle_sum.value + ",
         "let lyapunov = bracket * h;",
-        "let dx_bar = bracket * dx;",
-        "let prismatic_bar = rho_bar + ",
+        "let rho_bar = ",
+        "let prismatic_bar = ",
         "d_r: [r_0_bar, r_1_bar],",
     ] {
         assert!(links.contains(line), "no `{line}` in\n{links}");
@@ -184,8 +185,8 @@ fn kernels_read_like_the_derivation() {
         "let w = S::constant(0.5_f64) * ",
         "// envelope step: ∂W/∂t = 0 inside the segment",
         "let at_end = rho.le_indicator(along);",
-        "let w_bar = -",
-        "let rho_bar = gap_bar * at_end;",
+        "let beta_bar = S::constant(1.0_f64) / w;",
+        "let rho_bar = ",
     ] {
         assert!(obstacles.contains(line), "no `{line}` in\n{obstacles}");
     }

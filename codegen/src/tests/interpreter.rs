@@ -206,6 +206,7 @@ pub(super) fn body_source_with(
     let options = Options {
         pair_reciprocals: pair,
         trig: Trig::Library,
+        reassociate_products: false,
         ..Options::default()
     };
     let body = emit_body(graph, outputs, &options)?;

@@ -7,4 +7,5 @@ mod fixtures;
 mod interpreter;
 mod kernels;
 mod printer;
+mod reassociation;
 mod simplifier;
