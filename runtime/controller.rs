@@ -105,6 +105,11 @@ fn value_only<S: Precision>(model: &Model<'_, S>, theta: S, r: &[S]) -> Result<S
 /// The control law on a gradient: writes `v_k = −φ_k g_k` and returns `(ω, μ f² + Σ φ_k g_k²)`,
 /// the second being `−L̇`, with the gains lifted into `S` by `lift`. Generic so that one state
 /// (`f64`, `f32`) and a batch's lanes run the same operations in the same order.
+///
+/// From [`PARTIAL_SUMS_FROM`] links on, the terms go into [`PARTIAL_SUMS`] sums side by side,
+/// link `k` into sum `k mod 4` (`μ f²` into the first): one running sum was a chain of `n`
+/// additions after the last partial, at the end of every evaluation. The other sums start at
+/// `−0`, which the first addition drops (and with fewer links, so does their total).
 #[inline(always)]
 pub(crate) fn velocities<G: Copy, S: Scalar>(
     mu: G,
@@ -115,14 +120,31 @@ pub(crate) fn velocities<G: Copy, S: Scalar>(
     v: &mut [S],
 ) -> (S, S) {
     let mu = lift(mu);
-    let mut rate = mu * d_theta * d_theta;
-    for ((v, &phi), &g) in v.iter_mut().zip(phi).zip(d_r) {
+    // Link `k`'s sum is `k & spread`: a mask, as a modulo by a run-time count is a division.
+    let spread = if d_r.len() >= PARTIAL_SUMS_FROM {
+        PARTIAL_SUMS - 1
+    } else {
+        0
+    };
+    let mut partial = [-S::constant(0.0); PARTIAL_SUMS];
+    partial[0] = mu * d_theta * d_theta;
+    for (k, ((v, &phi), &g)) in v.iter_mut().zip(phi).zip(d_r).enumerate() {
         let phi_g = lift(phi) * g;
         *v = -phi_g;
-        rate = rate + phi_g * g;
+        let sum = &mut partial[(k & spread) % PARTIAL_SUMS];
+        *sum = *sum + phi_g * g;
     }
-    (-mu * d_theta, rate)
+    let [a, b, c, d] = partial;
+    (-mu * d_theta, (a + b) + (c + d))
 }
+
+/// The sums side by side in [`velocities`].
+const PARTIAL_SUMS: usize = 4;
+
+/// The fewest links for which [`velocities`] sums side by side. (Measured side by side, against
+/// one running sum: n = 16 `control`/SymPy-C 0.56 → 0.50, batch 0.45 → 0.43; n = 4 batch
+/// 0.36 → 0.40.)
+const PARTIAL_SUMS_FROM: usize = 8;
 
 /// Applies the control law to `L` and its gradient: writes `v_k = −φ_k g_k` and returns the
 /// scalars, or [`DomainError::NotFinite`] if any output overflowed.
