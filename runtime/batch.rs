@@ -223,7 +223,7 @@ struct Chunks<'a, const N: usize> {
 impl<const N: usize> Controller<N> {
     /// [`control`](Self::control) at each `(θ, r)` of `states`, a few at a time ([`LANES`] on the
     /// baseline, 4 with [`Isa::Avx2Fma`](crate::Isa::Avx2Fma) up to [`N_MAX`](crate::N_MAX)): the
-    /// same results, bit for bit, in less time per state (`BENCHMARKS.md`: 0.35–0.74× the time of
+    /// same results, bit for bit, in less time per state (`BENCHMARKS.md`: 0.36–0.87× the time of
     /// `control` up to n = 16 on AVX2). Does not allocate. A state outside the
     /// domain costs a second, scalar evaluation, for its error.
     ///
