@@ -2,8 +2,8 @@
 // n = 3
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // value_gradient_3:
-//   before CSE: add 248, sub 89, mul 120, div 66, neg 0, sin 31, cos 31, clamp 0, le_indicator 0, call 1 (total 586)
-//   after CSE:  add 17, sub 9, mul 51, div 3, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 83)
+//   before CSE: add 209, sub 77, mul 96, div 66, neg 0, sin 25, cos 25, clamp 0, le_indicator 0, call 1 (total 499)
+//   after CSE:  add 17, sub 9, mul 48, div 3, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 80)
 // value_3:
 //   before CSE: add 22, sub 7, mul 8, div 6, neg 0, sin 3, cos 3, clamp 0, le_indicator 0, call 1 (total 50)
 //   after CSE:  add 11, sub 5, mul 21, div 3, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 43)
@@ -69,46 +69,43 @@ pub fn value_gradient_3<S: Real, E>(
     let t14 = t12 + t13;
     let h = S::constant(0.5_f64) * t14;
     let lyapunov = bracket * h;
-    let t15 = upsilon_2 * h;
-    let t16 = inv_r_2 * inv_r_2;
-    let t17 = t15 * t16;
-    let t18 = gamma_2 * h;
-    let t19 = inv_q_2 * inv_q_2;
-    let t20 = t18 * t19;
-    let t21 = t20 - t17;
-    let t22 = upsilon_1 * h;
-    let t23 = inv_r_1 * inv_r_1;
-    let t24 = t22 * t23;
-    let t25 = gamma_1 * h;
-    let t26 = inv_q_1 * inv_q_1;
-    let t27 = t25 * t26;
-    let t28 = t27 - t24;
-    let t29 = upsilon_0 * h;
-    let t30 = inv_r_0 * inv_r_0;
-    let t31 = t29 * t30;
-    let t32 = gamma_0 * h;
-    let t33 = inv_q_0 * inv_q_0;
-    let t34 = t32 * t33;
-    let t35 = t34 - t31;
-    let t36 = obstacle_sum.d_theta * h;
-    let t37 = obstacle_sum.d_prismatic * h;
-    let t38 = rho * dy;
-    let t39 = sin * dy;
+    let t15 = inv_r_2 * inv_r_2;
+    let t16 = inv_q_2 * inv_q_2;
+    let t17 = gamma_2 * t16;
+    let t18 = upsilon_2 * t15;
+    let t19 = t17 - t18;
+    let t20 = h * t19;
+    let t21 = inv_r_1 * inv_r_1;
+    let t22 = inv_q_1 * inv_q_1;
+    let t23 = gamma_1 * t22;
+    let t24 = upsilon_1 * t21;
+    let t25 = t23 - t24;
+    let t26 = h * t25;
+    let t27 = inv_r_0 * inv_r_0;
+    let t28 = inv_q_0 * inv_q_0;
+    let t29 = gamma_0 * t28;
+    let t30 = upsilon_0 * t27;
+    let t31 = t29 - t30;
+    let t32 = h * t31;
+    let t33 = obstacle_sum.d_theta * h;
+    let t34 = obstacle_sum.d_prismatic * h;
+    let t35 = rho * dy;
+    let t36 = sin * dy;
+    let t37 = bracket * t36;
+    let t38 = rho * dx;
+    let t39 = cos * dx;
     let t40 = bracket * t39;
-    let t41 = rho * dx;
-    let t42 = cos * dx;
-    let t43 = bracket * t42;
-    let rho_bar = t40 + t43;
-    let prismatic_bar = t37 + rho_bar;
-    let r_0_bar = t35 + prismatic_bar;
-    let r_1_bar = t28 + prismatic_bar;
-    let r_2_bar = t21 + prismatic_bar;
-    let t44 = sin * t41;
+    let rho_bar = t37 + t40;
+    let prismatic_bar = t34 + rho_bar;
+    let r_0_bar = t32 + prismatic_bar;
+    let r_1_bar = t26 + prismatic_bar;
+    let r_2_bar = t20 + prismatic_bar;
+    let t41 = sin * t38;
+    let t42 = bracket * t41;
+    let t43 = t33 - t42;
+    let t44 = cos * t35;
     let t45 = bracket * t44;
-    let t46 = t36 - t45;
-    let t47 = cos * t38;
-    let t48 = bracket * t47;
-    let theta_bar = t46 + t48;
+    let theta_bar = t43 + t45;
     Ok(ValueGradient {
         value: lyapunov,
         d_theta: theta_bar,

@@ -42,7 +42,7 @@ impl Graph {
                 let slot = &mut adjoint[node.index()];
                 *slot = Some(match *slot {
                     None => contribution,
-                    Some(previous) => self.add(previous, contribution),
+                    Some(previous) => self.accumulate(previous, contribution),
                 });
             }
         }
@@ -52,6 +52,32 @@ impl Graph {
                 None => self.constant(0.0),
             })
             .collect()
+    }
+
+    /// `previous + contribution`, two parts of one adjoint. Where they are a product and a
+    /// negated product, their common factors come out ([`Graph::difference_of_products`]): the
+    /// link barriers' `(γ·H)·(1/Q)² − (Υ·H)·(1/S)²` becomes `H·(γ·(1/Q)² − Υ·(1/S)²)`, one
+    /// multiplication fewer, and what `H` multiplies is ready before `H` is.
+    fn accumulate(&mut self, previous: NodeId, contribution: NodeId) -> NodeId {
+        let product = |graph: &Graph, id: NodeId| match graph.op(id) {
+            Op::Mul(a, b) => Some([a, b]),
+            _ => None,
+        };
+        let negated = |graph: &Graph, id: NodeId| match graph.op(id) {
+            Op::Neg(x) => product(graph, x),
+            _ => None,
+        };
+        match (
+            product(self, previous),
+            negated(self, contribution),
+            negated(self, previous),
+            product(self, contribution),
+        ) {
+            (Some(plus), Some(minus), ..) | (.., Some(minus), Some(plus)) => {
+                self.difference_of_products(plus, minus)
+            }
+            _ => self.add(previous, contribution),
+        }
     }
 
     /// The name of node `id` for its adjoint's: its label, or an input's name.

@@ -69,3 +69,28 @@ fn dependence_through_a_node_is_found_and_a_bypass_is_not_missed() {
     assert!(!g.depends_only_through(bypass, &[c, s], &[u]));
     assert!(g.depends_only_through(bypass, &[s], &[u]));
 }
+
+/// The two parts of a link barrier's adjoint share the factor `H`, which comes out of their
+/// difference: `∂/∂r [H·(γ/(m − r) + Υ/r)] = H·(γ/(m − r)² − Υ/r²)`, one product by `H`.
+#[test]
+fn a_common_factor_comes_out_of_an_adjoint() {
+    let mut g = Graph::new();
+    let [r, m, gamma, upsilon, h] = ["r", "m", "gamma", "upsilon", "h"].map(|name| g.input(name));
+    let extension = g.sub(m, r);
+    let inv_extension = g.recip(extension);
+    let inv_r = g.recip(r);
+    let first = g.mul(gamma, inv_extension);
+    let second = g.mul(upsilon, inv_r);
+    let barrier = g.add(first, second);
+    let output = g.mul(h, barrier);
+    let [partial] = g.gradient(output, &[r], ClampRule::ChainRule)[..] else {
+        panic!("one partial")
+    };
+    match g.op(partial) {
+        crate::Op::Mul(a, b) => assert!(a == h || b == h, "{:?}", g.op(partial)),
+        other => panic!("H times the difference, not {other:?}"),
+    }
+    let inputs = [0.3, 1.1, 0.02, 0.05, 0.7];
+    let expected = 0.7 * (0.02 / (1.1_f64 - 0.3).powi(2) - 0.05 / 0.3_f64.powi(2));
+    assert!(relative_error(g.eval(partial, &inputs), expected) < 1e-15);
+}
