@@ -5,9 +5,10 @@
 //! then waits through every factor after it: `sin·(ρ·(bracket·dx))`. A compiler keeps the written
 //! order of floating-point products (another order rounds differently), so the generator picks
 //! it: the factors of each product are multiplied earliest first, by an estimate of when each is
-//! ready, and the latest waits for one multiplication, `bracket·(sin·(ρ·dx))`. That changes the
-//! rounding, not the value; the property tests hold the kernels to num-dual, to finite
-//! differences and to the oracle.
+//! ready, and the latest waits for one multiplication, `bracket·(sin·(ρ·dx))`; the terms of a sum
+//! likewise. Only operations near the critical path are rebuilt (the others could not shorten
+//! it), and a shared sum stays whole. That changes the rounding, not the value; the property tests
+//! hold the kernels to num-dual, to finite differences and to the oracle.
 
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap, HashSet};
