@@ -93,9 +93,9 @@ pub struct Options {
     pub pair_reciprocals: bool,
     /// How `sin θ, cos θ` are evaluated.
     pub trig: Trig,
-    /// Multiply the factors of each product earliest-ready first, so that a late value waits for
-    /// one multiplication, not for every factor after it (on by default; it changes rounding,
-    /// not values: see `graph::reassociate`).
+    /// Reassociate the derivative's products and sums near the critical path, earliest-ready
+    /// first, so that a late value waits for one operation, not for every factor after it (on
+    /// by default; it changes rounding, not values: see `graph::reassociate`).
     pub reassociate_products: bool,
     /// A deliberate error in the derivative: set only by [`mutants`] (feature `mutants`, for the
     /// test crate), so never in a user's kernels.
