@@ -113,24 +113,31 @@ impl Target for OnBaseline {
     const WIDE_VECTORS: bool = cfg!(target_feature = "avx");
 }
 
-/// [`Isa::Avx2Fma`]'s instance, made only in `run_avx2_fma`. A build whose target has AVX2 and
-/// FMA (`-C target-cpu=native` on most x86-64 CPUs) compiles the baseline for them already, with
-/// the same lanes: there [`OnBaseline`] serves both, as one instance. (Two, inlined side by side
-/// into one caller, spilled more: measured with `FLAVORS=native`, the batch at 2:1 and 4:4 took
-/// 0.43× and 0.44× SymPy-C's time, against 0.32× and 0.25× with one.)
+/// [`Isa::Avx2Fma`]'s instance. A build whose target has AVX2 and FMA (`-C target-cpu=native` on
+/// most x86-64 CPUs) compiles the baseline for them already, with the same lanes: there
+/// [`OnBaseline`] serves both, as one instance, and this module is left out. (Two, inlined side
+/// by side into one caller, spilled more: measured with `FLAVORS=native`, the batch at 2:1 and
+/// 4:4 took 0.43× and 0.44× SymPy-C's time, against 0.32× and 0.25× with one.)
 #[cfg(all(
     target_arch = "x86_64",
     not(all(target_feature = "avx2", target_feature = "fma"))
 ))]
-#[derive(Clone, Copy)]
-struct OnAvx2Fma;
+mod avx2_fma {
+    use super::{AVX2_LANES, Target, Work};
 
-#[cfg(all(
-    target_arch = "x86_64",
-    not(all(target_feature = "avx2", target_feature = "fma"))
-))]
-impl Target for OnAvx2Fma {
-    const WIDE_VECTORS: bool = true;
+    /// The instance's marker type, made only in [`run`].
+    #[derive(Clone, Copy)]
+    struct OnAvx2Fma;
+
+    impl Target for OnAvx2Fma {
+        const WIDE_VECTORS: bool = true;
+    }
+
+    /// `work` compiled with AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) fn run<K: Work>(work: K) -> K::Output {
+        work.run::<_, AVX2_LANES>(OnAvx2Fma)
+    }
 }
 
 /// Code to be compiled once per instruction set: a generic closure. Its `run` must be
@@ -178,18 +185,8 @@ impl Detected {
             // SAFETY: a `Detected` holds `Isa::Avx2Fma` only if `Isa::is_available` found AVX2
             // and FMA on this CPU, or in the build's target features (`Detected::new`; `best`
             // takes `Isa::detect`'s answer, which is `available_or_baseline`'s).
-            return unsafe { run_avx2_fma(work) };
+            return unsafe { avx2_fma::run(work) };
         }
         work.run::<_, BASELINE_LANES>(OnBaseline)
     }
-}
-
-/// `work` compiled with AVX2 and FMA.
-#[cfg(all(
-    target_arch = "x86_64",
-    not(all(target_feature = "avx2", target_feature = "fma"))
-))]
-#[target_feature(enable = "avx2,fma")]
-fn run_avx2_fma<K: Work>(work: K) -> K::Output {
-    work.run::<_, AVX2_LANES>(OnAvx2Fma)
 }
