@@ -200,32 +200,53 @@ impl Graph {
             .collect()
     }
 
+    /// Signed `operands` (`true`: negated, or subtracted), read through the latest one as long
+    /// as that makes their combination ready sooner: `open` gives an operand's own operands, or
+    /// `None` for one that stays whole. The one loop of [`Graph::product_for_latency`] and
+    /// [`Graph::sum_for_latency`].
+    fn opened_while_sooner(
+        &self,
+        mut operands: Vec<(NodeId, bool)>,
+        ready: &mut ReadyTimes,
+        open: impl Fn(&Graph, NodeId, bool) -> Option<Vec<(NodeId, bool)>>,
+    ) -> Vec<(NodeId, bool)> {
+        loop {
+            let times: Vec<u32> = operands.iter().map(|&(o, _)| ready.of(self, o)).collect();
+            let latest = (0..operands.len())
+                .max_by_key(|&i| (times[i], operands[i].0))
+                .expect("an operation has operands");
+            let (operand, negative) = operands[latest];
+            let Some(inner) = open(self, operand, negative) else {
+                return operands;
+            };
+            let mut opened = operands.clone();
+            opened.swap_remove(latest);
+            opened.extend(inner);
+            let opened_times = opened.iter().map(|&(o, _)| ready.of(self, o)).collect();
+            if combined_ready(opened_times) >= combined_ready(times) {
+                return operands;
+            }
+            operands = opened;
+        }
+    }
+
     /// `a·b` with the factors of both read through nested products and negations as long as that
     /// makes the product ready sooner (always the latest factor, so that a shared product is
     /// opened only where its late factor would otherwise wait), then multiplied earliest first.
     fn product_for_latency(&mut self, a: NodeId, b: NodeId, ready: &mut ReadyTimes) -> NodeId {
-        let mut factors = vec![a, b];
-        let mut negative = false;
-        loop {
-            let times: Vec<u32> = factors.iter().map(|&f| ready.of(self, f)).collect();
-            let latest = (0..factors.len())
-                .max_by_key(|&i| (times[i], factors[i]))
-                .expect("a product has factors");
-            let (inner, flips) = match self.op(factors[latest]) {
-                Op::Mul(p, q) => (vec![p, q], false),
-                Op::Neg(p) => (vec![p], true),
-                _ => break,
-            };
-            let mut opened = factors.clone();
-            opened.swap_remove(latest);
-            opened.extend(inner);
-            let opened_times = opened.iter().map(|&f| ready.of(self, f)).collect();
-            if combined_ready(opened_times) >= combined_ready(times) {
-                break;
-            }
-            factors = opened;
-            negative ^= flips;
-        }
+        let signed = self.opened_while_sooner(
+            vec![(a, false), (b, false)],
+            ready,
+            |graph, factor, negative| match graph.op(factor) {
+                Op::Mul(p, q) => Some(vec![(p, negative), (q, false)]),
+                Op::Neg(p) => Some(vec![(p, !negative)]),
+                _ => None,
+            },
+        );
+        let negative = signed
+            .iter()
+            .fold(false, |sign, &(_, negated)| sign ^ negated);
+        let mut factors: Vec<NodeId> = signed.into_iter().map(|(factor, _)| factor).collect();
         if negative {
             // On the earliest factor, where the sign costs nothing on the way to the result.
             let earliest = (0..factors.len())
@@ -252,36 +273,23 @@ impl Graph {
     /// of [`Graph::product_for_latency`].
     fn sum_for_latency(
         &mut self,
-        mut terms: Vec<(NodeId, bool)>,
+        terms: Vec<(NodeId, bool)>,
         shared: &HashSet<NodeId>,
         ready: &mut ReadyTimes,
     ) -> NodeId {
-        loop {
-            let times: Vec<u32> = terms.iter().map(|&(t, _)| ready.of(self, t)).collect();
-            let latest = (0..terms.len())
-                .max_by_key(|&i| (times[i], terms[i].0))
-                .expect("a sum has terms");
-            let (term, minus) = terms[latest];
-            // A shared sum stays whole: opening it would add it up again for every user (the
-            // adjoint of R in each link's partial).
+        // A shared sum stays whole: opening it would add it up again for every user (the adjoint
+        // of R in each link's partial).
+        let terms = self.opened_while_sooner(terms, ready, |graph, term, minus| {
             if shared.contains(&term) {
-                break;
+                return None;
             }
-            let inner = match self.op(term) {
-                Op::Add(p, q) => vec![(p, minus), (q, minus)],
-                Op::Sub(p, q) => vec![(p, minus), (q, !minus)],
-                Op::Neg(p) => vec![(p, !minus)],
-                _ => break,
-            };
-            let mut opened = terms.clone();
-            opened.swap_remove(latest);
-            opened.extend(inner);
-            let opened_times = opened.iter().map(|&(t, _)| ready.of(self, t)).collect();
-            if combined_ready(opened_times) >= combined_ready(times) {
-                break;
+            match graph.op(term) {
+                Op::Add(p, q) => Some(vec![(p, minus), (q, minus)]),
+                Op::Sub(p, q) => Some(vec![(p, minus), (q, !minus)]),
+                Op::Neg(p) => Some(vec![(p, !minus)]),
+                _ => None,
             }
-            terms = opened;
-        }
+        });
         let mut pending: BinaryHeap<Reverse<(u32, NodeId, bool)>> = terms
             .into_iter()
             .map(|(t, minus)| Reverse((ready.of(self, t), t, minus)))
