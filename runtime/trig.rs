@@ -2,9 +2,9 @@
 //!
 //! `f64::sin_cos` is a call into the C library. It is accurate, but it is opaque to the optimiser:
 //! nothing in a kernel can be scheduled across it, and at small `n` the whole call waits on it. Here
-//! the argument is reduced to `r ∈ [−π/4, π/4]` by Cody–Waite with a four-part `π/2`, and `sin r`,
+//! the argument is reduced to `r ∈ [−π/4, π/4]` by Cody–Waite with a three-part `π/2`, and `sin r`,
 //! `cos r` are fdlibm's minimax polynomials (`k_sin.c`, `k_cos.c`, as in musl), so the result is
-//! within a few ulp of the correctly rounded one (a property test checks it against `f64::sin_cos`).
+//! within a few ulp of the correctly rounded one (property tests check it against `f64::sin_cos`).
 //! The quadrant is applied by a table of quarter turns, not branches. Arguments outside
 //! [`POLYNOMIAL_RANGE`] (and NaN, ±∞) go to `f64::sin_cos`, the one branch, and a predictable one.
 
@@ -17,20 +17,22 @@ use core::f64::consts::FRAC_2_PI;
 
 use lbcs_model::Scalar;
 
-/// `|x|` up to which the reduction is exact in its first two parts (`k·PIO2_1`, `k·PIO2_2` need
-/// `|k| < 2^20`); beyond it [`sin_cos`] calls `f64::sin_cos`.
-pub const POLYNOMIAL_RANGE: f64 = 524_288.0 * core::f64::consts::FRAC_PI_2; // 2^19·π/2
+/// `|x|` up to which [`sin_cos`] evaluates its polynomials; beyond it, `f64::sin_cos`.
+///
+/// The polynomials read `r` without the reduction's last part, `k·PIO2_2T ≤ 2^12·2.1e-21`, which
+/// moves `sin r − r` and `cos r` by less than 6e-18 here, under 0.05 ulp; only `sin`'s linear term,
+/// alone where `r` is small, takes it. (Beyond `|k| = 2^12` the error grows with `k`.)
+pub const POLYNOMIAL_RANGE: f64 = 4096.0 * core::f64::consts::FRAC_PI_2; // 2^12·π/2
 
 /// `1.5·2^52`: adding it rounds to an integer, which lands in the low mantissa bits.
 const TO_INTEGER: f64 = 6_755_399_441_055_744.0;
 
-/// `π/2 = PIO2_1 + PIO2_2 + PIO2_3 + PIO2_3T` to about 2^-160 (fdlibm `e_rem_pio2.c`). The first three
-/// have 33 significant bits, so `k·PIO2_j` is exact for `|k| < 2^20`; the tail matters next to
-/// the multiples of π/2, where `r` is small (without it `cos(π/2)` is 7 ulp off).
+/// `π/2 = PIO2_1 + PIO2_2 + PIO2_2T` to about 2^-119 (fdlibm `e_rem_pio2.c`). The first two have
+/// 33 significant bits, so `k·PIO2_1` and `k·PIO2_2` are exact for `|k| < 2^20`; the tail matters
+/// next to the multiples of π/2, where `r` is small (without it `cos(π/2)` is off by 1e-10).
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
 const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
-const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
-const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32;
+const PIO2_2T: f64 = 2.022_266_248_795_950_631_54e-21;
 
 /// `sin r ≈ r + r³·(S1 + r²·(S2 + … ))` on `[−π/4, π/4]` (fdlibm `k_sin.c`).
 const S1: f64 = -1.666_666_666_666_663_243_48e-01;
@@ -179,18 +181,23 @@ pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
     let c = S::constant;
     let shifted = x * c(FRAC_2_PI) + c(TO_INTEGER);
     let k = shifted - c(TO_INTEGER);
-    let r = (((x - k * c(PIO2_1)) - k * c(PIO2_2)) - k * c(PIO2_3)) - k * c(PIO2_3T);
+    // `r = head − tail`. The polynomials start from `head`, two subtractions after `k` rather
+    // than three; `tail` goes into `sin r`'s linear term only, where it is the leading error
+    // ([`POLYNOMIAL_RANGE`] bounds the rest).
+    let head = (x - k * c(PIO2_1)) - k * c(PIO2_2);
+    let tail = k * c(PIO2_2T);
 
     // Both polynomials in Estrin's form, in `z = r²` and `w = z²`: pairs `a + z·b` side by side,
     // each times its power of `z` (with the leading `r³` or `z²` folded in). The longest chain
     // from `r` is five products and three sums, against nine operations in fdlibm's split form.
+    let r = head;
     let z = r * r;
     let w = z * z;
     let r3 = z * r;
     let r3_w = r3 * w;
     let sin_tail =
         (r3 * (c(S1) + z * c(S2)) + r3_w * (c(S3) + z * c(S4))) + (r3_w * w) * (c(S5) + z * c(S6));
-    let sin_r = r + sin_tail;
+    let sin_r = (head - tail) + sin_tail;
     let w2 = w * w;
     let cos_tail =
         (w * (c(C1) + z * c(C2)) + w2 * (c(C3) + z * c(C4))) + (w2 * w) * (c(C5) + z * c(C6));
@@ -226,11 +233,10 @@ mod tests {
     /// The constants are fdlibm's, whose sources give each one's bits in hex as well.
     #[test]
     fn constants_have_fdlibms_bits() {
-        let expected: [(f64, u64); 16] = [
+        let expected: [(f64, u64); 15] = [
             (PIO2_1, 0x3FF9_21FB_5440_0000),
             (PIO2_2, 0x3DD0_B461_1A60_0000),
-            (PIO2_3, 0x3BA3_198A_2E00_0000),
-            (PIO2_3T, 0x397B_839A_2520_49C1),
+            (PIO2_2T, 0x3BA3_198A_2E03_7073),
             (S1, 0xBFC5_5555_5555_5549),
             (S2, 0x3F81_1111_1110_F8A6),
             (S3, 0xBF2A_01A0_19C1_61D5),

@@ -6,8 +6,9 @@ use lbcs::trig::{POLYNOMIAL_RANGE, sin_cos};
 use proptest::prelude::*;
 
 /// The bound on the distance from `f64::sin_cos`, in units in the last place of the std result.
-/// Measured: 1 ulp over a dense sweep of one turn, 2 ulp at some |x| ≈ 4e5 (the reduction drops
-/// the tail of `r`; std is itself up to about half an ulp from the correctly rounded result).
+/// Measured: 1 ulp over a dense sweep of one turn and next to every multiple of π/2, 2 ulp at
+/// some |x| ≈ 1.4e3 among 2·10^7 random arguments over the range (std is itself up to about half
+/// an ulp from the correctly rounded result).
 const MAX_ULPS: f64 = 2.0;
 
 /// `|ours − std|` in ulps of `std` (the spacing of doubles at `|std|`).
@@ -52,7 +53,7 @@ proptest! {
 
     /// Next to the multiples of π/2, where `sin` or `cos` is near zero and the reduction cancels.
     #[test]
-    fn matches_std_near_multiples_of_half_pi(k in -100_000i32..100_000, offset in -1e-6..1e-6f64) {
+    fn matches_std_near_multiples_of_half_pi(k in -4096i32..=4096, offset in -1e-6..1e-6f64) {
         assert_close(f64::from(k) * FRAC_PI_2 + offset)?;
     }
 
@@ -98,6 +99,28 @@ fn non_finite_arguments_give_nan() {
             "sin_cos({x}) = ({sin}, {cos})"
         );
     }
+}
+
+/// The doubles nearest every multiple of π/2 in the polynomial range, where `r` is smallest and
+/// the reduction's tail decides the digits of `sin` or `cos`.
+#[test]
+fn closest_to_the_multiples_of_half_pi() {
+    let last = (POLYNOMIAL_RANGE / FRAC_PI_2) as i32;
+    let mut worst = 0.0_f64;
+    for k in -last..=last {
+        let mut x = f64::from(k) * FRAC_PI_2;
+        for _ in 0..8 {
+            x = x.next_down();
+        }
+        for _ in 0..16 {
+            let (sin, cos) = sin_cos(x);
+            let (std_sin, std_cos) = x.sin_cos();
+            worst = worst.max(ulps(sin, std_sin).max(ulps(cos, std_cos)));
+            x = x.next_up();
+        }
+    }
+    assert!(worst <= MAX_ULPS, "worst error {worst} ulp");
+    eprintln!("worst error next to the multiples of π/2: {worst} ulp");
 }
 
 /// The worst case over a dense sweep of one turn, so that a regression shows as a number.
