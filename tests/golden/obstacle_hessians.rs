@@ -2,11 +2,11 @@
 // obstacle Hessian kernels
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // obstacle_hessian_prismatic:
-//   before CSE: add 252, sub 163, mul 578, div 28, neg 16, sin 0, cos 0, clamp 70, le_indicator 7, call 0 (total 1114)
-//   after CSE:  add 7, sub 6, mul 35, div 1, neg 3, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 55)
+//   before CSE: add 252, sub 163, mul 567, div 28, neg 0, sin 0, cos 0, clamp 70, le_indicator 7, call 0 (total 1087)
+//   after CSE:  add 7, sub 6, mul 39, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 56)
 // obstacle_hessian_whole_arm:
-//   before CSE: add 252, sub 163, mul 578, div 28, neg 16, sin 0, cos 0, clamp 70, le_indicator 7, call 0 (total 1114)
-//   after CSE:  add 7, sub 6, mul 35, div 1, neg 3, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 55)
+//   before CSE: add 252, sub 163, mul 567, div 28, neg 0, sin 0, cos 0, clamp 70, le_indicator 7, call 0 (total 1087)
+//   after CSE:  add 7, sub 6, mul 39, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 56)
 
 /// One obstacle's `β/W` with its first and second partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
 #[inline(always)]
@@ -32,27 +32,28 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     let t7 = ro * ro;
     let t8 = t6 - t7;
     let w = S::constant(0.5_f64) * t8;
-    let beta_bar = S::constant(1.0_f64) / w;
+    let inv_t8 = S::constant(1.0_f64) / t8;
+    let beta_bar = S::constant(2.0_f64) * inv_t8;
     let barrier = beta * beta_bar;
-    let t9 = beta_bar * beta_bar;
+    let t9 = inv_t8 * inv_t8;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_start = along.le_indicator(base);
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let t10 = across * t;
-    let t11 = -beta;
-    let t12 = gap * t11;
-    let t13 = at_end * t12;
-    let rho_bar = t9 * t13;
-    let t14 = t10 * t11;
-    let t15 = t9 * t14;
-    let t16 = t9 * t11;
-    let t17 = t * t16;
-    let t18 = across * t16;
-    let t19 = S::constant(2.0_f64) * t14;
-    let t20 = beta_bar * t19;
+    let t11 = S::constant(-4.0_f64) * beta;
+    let t12 = t9 * t11;
+    let t13 = gap * t11;
+    let t14 = at_end * t13;
+    let rho_bar = t9 * t14;
+    let t15 = t10 * t11;
+    let t16 = t9 * t15;
+    let t17 = t * t12;
+    let t18 = across * t12;
+    let t19 = S::constant(2.0_f64) * t15;
+    let t20 = inv_t8 * t19;
     let t21 = t9 * t20;
-    let t22 = -t21;
+    let t22 = S::constant(-2.0_f64) * t21;
     let t23 = across * t22;
     let t24 = t17 + t23;
     let t25 = gap * t22;
@@ -67,17 +68,17 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     let t34 = t32 - t33;
     let t35 = t9 * at_end;
     let t36 = t11 * t35;
-    let t37 = S::constant(2.0_f64) * t13;
-    let beta_bar_bar = beta_bar * t37;
-    let t38 = t9 * beta_bar_bar;
-    let w_bar = -t38;
-    let t39 = gap * w_bar;
-    let gap_bar = t36 + t39;
+    let t37 = S::constant(2.0_f64) * t14;
+    let t38 = inv_t8 * t37;
+    let t39 = t9 * t38;
+    let t40 = S::constant(-2.0_f64) * t39;
+    let t41 = gap * t40;
+    let gap_bar = t36 + t41;
     let rho_bar_2 = at_end * gap_bar;
     ObstacleHessianTerm {
         clearance: w,
         value: barrier,
-        d_theta: t15,
+        d_theta: t16,
         d_prismatic: rho_bar,
         d_theta_theta: t34,
         d_theta_prismatic: t27,
@@ -108,27 +109,28 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     let t7 = ro * ro;
     let t8 = t6 - t7;
     let w = S::constant(0.5_f64) * t8;
-    let beta_bar = S::constant(1.0_f64) / w;
+    let inv_t8 = S::constant(1.0_f64) / t8;
+    let beta_bar = S::constant(2.0_f64) * inv_t8;
     let barrier = beta * beta_bar;
-    let t9 = beta_bar * beta_bar;
+    let t9 = inv_t8 * inv_t8;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_start = along.le_indicator(S::constant(0.0_f64));
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let t10 = across * t;
-    let t11 = -beta;
-    let t12 = gap * t11;
-    let t13 = at_end * t12;
-    let rho_bar = t9 * t13;
-    let t14 = t10 * t11;
-    let t15 = t9 * t14;
-    let t16 = t9 * t11;
-    let t17 = t * t16;
-    let t18 = across * t16;
-    let t19 = S::constant(2.0_f64) * t14;
-    let t20 = beta_bar * t19;
+    let t11 = S::constant(-4.0_f64) * beta;
+    let t12 = t9 * t11;
+    let t13 = gap * t11;
+    let t14 = at_end * t13;
+    let rho_bar = t9 * t14;
+    let t15 = t10 * t11;
+    let t16 = t9 * t15;
+    let t17 = t * t12;
+    let t18 = across * t12;
+    let t19 = S::constant(2.0_f64) * t15;
+    let t20 = inv_t8 * t19;
     let t21 = t9 * t20;
-    let t22 = -t21;
+    let t22 = S::constant(-2.0_f64) * t21;
     let t23 = across * t22;
     let t24 = t17 + t23;
     let t25 = gap * t22;
@@ -143,17 +145,17 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     let t34 = t32 - t33;
     let t35 = t9 * at_end;
     let t36 = t11 * t35;
-    let t37 = S::constant(2.0_f64) * t13;
-    let beta_bar_bar = beta_bar * t37;
-    let t38 = t9 * beta_bar_bar;
-    let w_bar = -t38;
-    let t39 = gap * w_bar;
-    let gap_bar = t36 + t39;
+    let t37 = S::constant(2.0_f64) * t14;
+    let t38 = inv_t8 * t37;
+    let t39 = t9 * t38;
+    let t40 = S::constant(-2.0_f64) * t39;
+    let t41 = gap * t40;
+    let gap_bar = t36 + t41;
     let rho_bar_2 = at_end * gap_bar;
     ObstacleHessianTerm {
         clearance: w,
         value: barrier,
-        d_theta: t15,
+        d_theta: t16,
         d_prismatic: rho_bar,
         d_theta_theta: t34,
         d_theta_prismatic: t27,

@@ -2,17 +2,17 @@
 // obstacle kernels
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // obstacle_prismatic:
-//   before CSE: add 49, sub 32, mul 112, div 5, neg 2, sin 0, cos 0, clamp 14, le_indicator 1, call 0 (total 215)
-//   after CSE:  add 3, sub 3, mul 16, div 1, neg 1, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 26)
+//   before CSE: add 49, sub 32, mul 110, div 5, neg 0, sin 0, cos 0, clamp 14, le_indicator 1, call 0 (total 211)
+//   after CSE:  add 3, sub 3, mul 18, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 27)
 // obstacle_value_prismatic:
 //   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
-//   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 16)
+//   after CSE:  add 3, sub 3, mul 9, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 17)
 // obstacle_whole_arm:
-//   before CSE: add 49, sub 32, mul 112, div 5, neg 2, sin 0, cos 0, clamp 14, le_indicator 1, call 0 (total 215)
-//   after CSE:  add 3, sub 3, mul 16, div 1, neg 1, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 26)
+//   before CSE: add 49, sub 32, mul 110, div 5, neg 0, sin 0, cos 0, clamp 14, le_indicator 1, call 0 (total 211)
+//   after CSE:  add 3, sub 3, mul 18, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 27)
 // obstacle_value_whole_arm:
 //   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
-//   after CSE:  add 3, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 16)
+//   after CSE:  add 3, sub 3, mul 9, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 17)
 
 /// One obstacle's `β/W` with its partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
 #[inline(always)]
@@ -38,13 +38,14 @@ pub fn obstacle_prismatic<S: Real>(
     let t7 = ro * ro;
     let t8 = t6 - t7;
     let w = S::constant(0.5_f64) * t8;
-    let beta_bar = S::constant(1.0_f64) / w;
+    let inv_t8 = S::constant(1.0_f64) / t8;
+    let beta_bar = S::constant(2.0_f64) * inv_t8;
     let barrier = beta * beta_bar;
-    let t9 = beta_bar * beta_bar;
+    let t9 = inv_t8 * inv_t8;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let t10 = across * t;
-    let t11 = -beta;
+    let t11 = S::constant(-4.0_f64) * beta;
     let t12 = gap * t11;
     let t13 = at_end * t12;
     let rho_bar = t9 * t13;
@@ -81,7 +82,8 @@ pub fn obstacle_value_prismatic<S: Real>(
     let t7 = ro * ro;
     let t8 = t6 - t7;
     let w = S::constant(0.5_f64) * t8;
-    let barrier = beta / w;
+    let t9 = S::constant(2.0_f64) / t8;
+    let barrier = beta * t9;
     ObstacleValue {
         clearance: w,
         value: barrier,
@@ -111,13 +113,14 @@ pub fn obstacle_whole_arm<S: Real>(
     let t7 = ro * ro;
     let t8 = t6 - t7;
     let w = S::constant(0.5_f64) * t8;
-    let beta_bar = S::constant(1.0_f64) / w;
+    let inv_t8 = S::constant(1.0_f64) / t8;
+    let beta_bar = S::constant(2.0_f64) * inv_t8;
     let barrier = beta * beta_bar;
-    let t9 = beta_bar * beta_bar;
+    let t9 = inv_t8 * inv_t8;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
     let t10 = across * t;
-    let t11 = -beta;
+    let t11 = S::constant(-4.0_f64) * beta;
     let t12 = gap * t11;
     let t13 = at_end * t12;
     let rho_bar = t9 * t13;
@@ -154,7 +157,8 @@ pub fn obstacle_value_whole_arm<S: Real>(
     let t7 = ro * ro;
     let t8 = t6 - t7;
     let w = S::constant(0.5_f64) * t8;
-    let barrier = beta / w;
+    let t9 = S::constant(2.0_f64) / t8;
+    let barrier = beta * t9;
     ObstacleValue {
         clearance: w,
         value: barrier,

@@ -262,6 +262,13 @@ impl Graph {
         }
         match self.op(a) {
             Op::Recip(x) => x,
+            // 1/(c·x) = (1/c)·(1/x), exactly for a power of two `c`: the obstacle's
+            // `1/W = 2/(d² − ρ²)` divides without first waiting for `W = ½(d² − ρ²)`.
+            Op::Mul(c, x) if self.const_value(c).is_some_and(is_power_of_two) => {
+                let scale = self.constant(1.0 / self.const_value(c).unwrap_or(1.0));
+                let inverse = self.recip(x);
+                self.mul(scale, inverse)
+            }
             _ => self.intern(Op::Recip(a)),
         }
     }
@@ -331,4 +338,10 @@ impl Graph {
             }
         }
     }
+}
+
+/// `±2^k` with `2^-k` normal too, so that scaling by `x` or by `1/x` is exact (short of overflow).
+fn is_power_of_two(x: f64) -> bool {
+    const MANTISSA: u64 = (1 << 52) - 1;
+    x.is_normal() && x.to_bits() & MANTISSA == 0 && (1.0 / x).is_normal()
 }

@@ -119,6 +119,33 @@ fn reciprocal_of_reciprocal() {
     assert_eq!(g.op(quotient), Op::Mul(x, inverse_y), "a/b is a·(1/b)");
 }
 
+/// `1/(c·x) = (1/c)·(1/x)` for a power of two `c`, where it is exact; other literals stay inside.
+#[test]
+fn a_power_of_two_comes_out_of_a_reciprocal() {
+    let (mut g, x, _) = graph_xy();
+    let half = g.constant(0.5);
+    let half_x = g.mul(half, x);
+    let inverse = g.recip(half_x);
+    let (two, inverse_x) = (g.constant(2.0), g.recip(x));
+    assert_eq!(g.op(inverse), Op::Mul(two, inverse_x));
+    let third = g.constant(1.0 / 3.0);
+    let third_x = g.mul(third, x);
+    let inverse = g.recip(third_x);
+    assert_eq!(
+        g.op(inverse),
+        Op::Recip(third_x),
+        "1/(x/3) is not 3·(1/x) in floating point"
+    );
+    let tiny = g.constant(f64::MIN_POSITIVE / 4.0);
+    let tiny_x = g.mul(tiny, x);
+    let inverse = g.recip(tiny_x);
+    assert_eq!(
+        g.op(inverse),
+        Op::Recip(tiny_x),
+        "a subnormal power of two scales inexactly"
+    );
+}
+
 #[test]
 fn hash_consing_shares_commuted_operands() {
     let (mut g, x, y) = graph_xy();
