@@ -187,13 +187,13 @@ pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
     let head = (x - k * c(PIO2_1)) - k * c(PIO2_2);
     let tail = k * c(PIO2_2T);
 
-    // Both polynomials in Estrin's form, in `z = r²` and `w = z²`: pairs `a + z·b` side by side,
-    // each times its power of `z` (with the leading `r³` or `z²` folded in). The longest chain
-    // from `r` is five products and three sums, against nine operations in fdlibm's split form.
-    let r = head;
-    let z = r * r;
+    // Both polynomials in Estrin's form, in `z = head²` and `w = z²`: pairs `a + z·b` side by
+    // side, each times its power of `z` (with the leading `head³` or `z²` folded in). The longest
+    // chain from `head` is five products and three sums, against nine operations in fdlibm's
+    // split form.
+    let z = head * head;
     let w = z * z;
-    let r3 = z * r;
+    let r3 = z * head;
     let r3_w = r3 * w;
     let sin_tail =
         (r3 * (c(S1) + z * c(S2)) + r3_w * (c(S3) + z * c(S4))) + (r3_w * w) * (c(S5) + z * c(S6));

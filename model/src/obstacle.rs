@@ -80,7 +80,9 @@ pub fn closest_point<S: Scalar>(
 /// segment and the obstacle's disk, positive while they do not touch.
 ///
 /// In the arm's frame the closest point is `t·u` with `t = clamp(u·o, start, end)`, and
-/// `|t·u − o|² = (t − u·o)² + (u⊥·o)²`: one subtraction and two squares, no division.
+/// `|t·u − o|² = (t − u·o)² + (u⊥·o)²`: one subtraction and two squares, no division. The disk's
+/// `ro²` goes with the across term, which is ready first (the gap waits for the clamp), so that `W`
+/// is one addition after the gap's square.
 #[inline(always)]
 pub fn obstacle_clearance<S: Scalar>(
     pose: &Pose<S>,
@@ -91,7 +93,8 @@ pub fn obstacle_clearance<S: Scalar>(
     let (start, end) = covered_segment(pose, coverage);
     let t = along.clamp_between(start, end).named("t", None);
     let gap = (t - along).named("gap", None);
-    (S::constant(0.5) * (gap * gap + across * across - obstacle.ro * obstacle.ro)).named("w", None)
+    (S::constant(0.5) * (gap * gap + (across * across - obstacle.ro * obstacle.ro)))
+        .named("w", None)
 }
 
 /// `β_i/W_i`: the obstacle's barrier term.

@@ -28,9 +28,9 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     let gap = t - along;
     let t4 = gap * gap;
     let t5 = across * across;
-    let t6 = t4 + t5;
-    let t7 = ro * ro;
-    let t8 = t6 - t7;
+    let t6 = ro * ro;
+    let t7 = t5 - t6;
+    let t8 = t4 + t7;
     let w = S::constant(0.5_f64) * t8;
     let inv_t8 = S::constant(1.0_f64) / t8;
     let beta_bar = S::constant(2.0_f64) * inv_t8;
@@ -105,9 +105,9 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     let gap = t - along;
     let t4 = gap * gap;
     let t5 = across * across;
-    let t6 = t4 + t5;
-    let t7 = ro * ro;
-    let t8 = t6 - t7;
+    let t6 = ro * ro;
+    let t7 = t5 - t6;
+    let t8 = t4 + t7;
     let w = S::constant(0.5_f64) * t8;
     let inv_t8 = S::constant(1.0_f64) / t8;
     let beta_bar = S::constant(2.0_f64) * inv_t8;
