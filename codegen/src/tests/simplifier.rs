@@ -128,22 +128,18 @@ fn a_power_of_two_comes_out_of_a_reciprocal() {
     let inverse = g.recip(half_x);
     let (two, inverse_x) = (g.constant(2.0), g.recip(x));
     assert_eq!(g.op(inverse), Op::Mul(two, inverse_x));
-    let third = g.constant(1.0 / 3.0);
-    let third_x = g.mul(third, x);
-    let inverse = g.recip(third_x);
-    assert_eq!(
-        g.op(inverse),
-        Op::Recip(third_x),
-        "1/(x/3) is not 3·(1/x) in floating point"
-    );
-    let tiny = g.constant(f64::MIN_POSITIVE / 4.0);
-    let tiny_x = g.mul(tiny, x);
-    let inverse = g.recip(tiny_x);
-    assert_eq!(
-        g.op(inverse),
-        Op::Recip(tiny_x),
-        "a subnormal power of two scales inexactly"
-    );
+    for (literal, why) in [
+        (1.0 / 3.0, "1/(x/3) is not 3·(1/x) in floating point"),
+        (
+            f64::MIN_POSITIVE / 4.0,
+            "a subnormal power of two scales inexactly",
+        ),
+    ] {
+        let c = g.constant(literal);
+        let product = g.mul(c, x);
+        let inverse = g.recip(product);
+        assert_eq!(g.op(inverse), Op::Recip(product), "{why}");
+    }
 }
 
 #[test]
