@@ -29,7 +29,7 @@ const TO_INTEGER: f64 = 6_755_399_441_055_744.0;
 
 /// `π/2 = PIO2_1 + PIO2_2 + PIO2_2T` to about 2^-119 (fdlibm `e_rem_pio2.c`). The first two have
 /// 33 significant bits, so `k·PIO2_1` and `k·PIO2_2` are exact for `|k| < 2^20`; the tail matters
-/// next to the multiples of π/2, where `r` is small (without it `cos(π/2)` is off by 1e-10).
+/// next to the multiples of π/2, where `r` is small (without it `cos(π/2)` is 1e-10 off, relatively).
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
 const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
 const PIO2_2T: f64 = 2.022_266_248_795_950_631_54e-21;
@@ -182,7 +182,7 @@ pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
     let shifted = x * c(FRAC_2_PI) + c(TO_INTEGER);
     let k = shifted - c(TO_INTEGER);
     // `r = head − tail`. The polynomials start from `head`, two subtractions after `k` rather
-    // than three; `tail` goes into `sin r`'s linear term only, where it is the leading error
+    // than four; `tail` goes into `sin r`'s linear term only, where it is the leading error
     // ([`POLYNOMIAL_RANGE`] bounds the rest).
     let head = (x - k * c(PIO2_1)) - k * c(PIO2_2);
     let tail = k * c(PIO2_2T);

@@ -260,15 +260,17 @@ impl Graph {
         {
             return folded;
         }
+        // 1/(c·x) = (1/c)·(1/x), exactly for a power of two `c`: the obstacle's
+        // `1/W = 2/(d² − ρ²)` divides without first waiting for `W = ½(d² − ρ²)`.
+        if let Op::Mul(c, x) = self.op(a)
+            && let Some(c) = self.const_value(c).filter(|&c| is_power_of_two(c))
+        {
+            let scale = self.constant(1.0 / c);
+            let inverse = self.recip(x);
+            return self.mul(scale, inverse);
+        }
         match self.op(a) {
             Op::Recip(x) => x,
-            // 1/(c·x) = (1/c)·(1/x), exactly for a power of two `c`: the obstacle's
-            // `1/W = 2/(d² − ρ²)` divides without first waiting for `W = ½(d² − ρ²)`.
-            Op::Mul(c, x) if self.const_value(c).is_some_and(is_power_of_two) => {
-                let scale = self.constant(1.0 / self.const_value(c).unwrap_or(1.0));
-                let inverse = self.recip(x);
-                self.mul(scale, inverse)
-            }
             _ => self.intern(Op::Recip(a)),
         }
     }
