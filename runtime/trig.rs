@@ -29,7 +29,8 @@ const TO_INTEGER: f64 = 6_755_399_441_055_744.0;
 
 /// `π/2 = PIO2_1 + PIO2_2 + PIO2_2T` to about 2^-119 (fdlibm `e_rem_pio2.c`). The first two have
 /// 33 significant bits, so `k·PIO2_1` and `k·PIO2_2` are exact for `|k| < 2^20`; the tail matters
-/// next to the multiples of π/2, where `r` is small (without it `cos(π/2)` is 1e-10 off, relatively).
+/// next to the multiples of π/2, where `r` is small (without it `cos(π/2)` is a relative 1e-10
+/// off).
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
 const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
 const PIO2_2T: f64 = 2.022_266_248_795_950_631_54e-21;
