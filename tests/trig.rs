@@ -7,8 +7,8 @@ use proptest::prelude::*;
 
 /// The bound on the distance from `f64::sin_cos`, in units in the last place of the std result.
 /// Measured: 1 ulp over a dense sweep of one turn and next to every multiple of π/2, 2 ulp at
-/// some |x| ≈ 1.4e3 among 2·10^7 random arguments over the range (std is itself up to about half
-/// an ulp from the correctly rounded result).
+/// 2052 of 4·10^7 random arguments over the range (std is itself up to about half an ulp from
+/// the correctly rounded result).
 const MAX_ULPS: f64 = 2.0;
 
 /// `|ours − std|` in ulps of `std` (the spacing of doubles at `|std|`).
@@ -19,6 +19,13 @@ fn ulps(ours: f64, std: f64) -> f64 {
     let magnitude = std.abs();
     let spacing = f64::from_bits(magnitude.to_bits() + 1) - magnitude;
     (ours - std).abs() / spacing
+}
+
+/// The larger of `sin x`'s and `cos x`'s distance from std, in ulps.
+fn error(x: f64) -> f64 {
+    let (sin, cos) = sin_cos(x);
+    let (std_sin, std_cos) = x.sin_cos();
+    ulps(sin, std_sin).max(ulps(cos, std_cos))
 }
 
 fn assert_close(x: f64) -> Result<(), TestCaseError> {
@@ -113,9 +120,7 @@ fn closest_to_the_multiples_of_half_pi() {
             x = x.next_down();
         }
         for _ in 0..16 {
-            let (sin, cos) = sin_cos(x);
-            let (std_sin, std_cos) = x.sin_cos();
-            worst = worst.max(ulps(sin, std_sin).max(ulps(cos, std_cos)));
+            worst = worst.max(error(x));
             x = x.next_up();
         }
     }
@@ -129,11 +134,7 @@ fn worst_error_over_a_dense_sweep() {
     let steps = 1_000_000;
     let worst = (0..=steps)
         .map(|i| -PI + 2.0 * PI * f64::from(i) / f64::from(steps))
-        .map(|x| {
-            let (sin, cos) = sin_cos(x);
-            let (std_sin, std_cos) = x.sin_cos();
-            ulps(sin, std_sin).max(ulps(cos, std_cos))
-        })
+        .map(error)
         .fold(0.0, f64::max);
     assert!(worst <= MAX_ULPS, "worst error {worst} ulp");
     eprintln!("worst error over one turn: {worst} ulp");
