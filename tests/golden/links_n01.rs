@@ -2,8 +2,8 @@
 // n = 1
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // value_gradient_1:
-//   before CSE: add 50, sub 33, mul 56, div 14, neg 0, sin 15, cos 15, clamp 0, le_indicator 0, call 1 (total 184)
-//   after CSE:  add 9, sub 5, mul 29, div 1, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 47)
+//   before CSE: add 50, sub 33, mul 54, div 14, neg 0, sin 15, cos 15, clamp 0, le_indicator 0, call 1 (total 182)
+//   after CSE:  add 9, sub 5, mul 26, div 1, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 44)
 // value_1:
 //   before CSE: add 8, sub 5, mul 8, div 2, neg 0, sin 3, cos 3, clamp 0, le_indicator 0, call 1 (total 30)
 //   after CSE:  add 5, sub 3, mul 11, div 1, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 23)
@@ -52,30 +52,27 @@ pub fn value_gradient_1<S: Real, E>(
     let t5 = t3 + t4;
     let h = S::constant(0.5_f64) * t5;
     let lyapunov = bracket * h;
-    let t6 = upsilon_0 * h;
-    let t7 = inv_r_0 * inv_r_0;
-    let t8 = t6 * t7;
-    let t9 = gamma_0 * h;
-    let t10 = inv_q_0 * inv_q_0;
-    let t11 = t9 * t10;
-    let t12 = obstacle_sum.d_theta * h;
-    let t13 = obstacle_sum.d_prismatic * h;
-    let t14 = sin * dy;
-    let t15 = bracket * t14;
-    let t16 = rho * dx;
-    let t17 = cos * dx;
+    let upsilon_0_bar = inv_r_0 * h;
+    let t6 = t1 * upsilon_0_bar;
+    let gamma_0_bar = inv_q_0 * h;
+    let t7 = t0 * gamma_0_bar;
+    let t8 = obstacle_sum.d_theta * h;
+    let t9 = obstacle_sum.d_prismatic * h;
+    let t10 = sin * dy;
+    let t11 = bracket * t10;
+    let t12 = rho * dx;
+    let t13 = cos * dx;
+    let t14 = bracket * t13;
+    let rho_bar = t11 + t14;
+    let t15 = t7 - t6;
+    let t16 = t9 + t15;
+    let r_0_bar = rho_bar + t16;
+    let t17 = sin * t12;
     let t18 = bracket * t17;
-    let rho_bar = t15 + t18;
-    let t19 = t11 - t8;
-    let t20 = t13 + t19;
-    let r_0_bar = rho_bar + t20;
-    let t21 = sin * t16;
-    let t22 = bracket * t21;
-    let t23 = t12 - t22;
-    let t24 = rho * dy;
-    let t25 = cos * t24;
-    let t26 = bracket * t25;
-    let theta_bar = t23 + t26;
+    let t19 = t8 - t18;
+    let t20 = x * dy;
+    let t21 = bracket * t20;
+    let theta_bar = t19 + t21;
     Ok(ValueGradient {
         value: lyapunov,
         d_theta: theta_bar,

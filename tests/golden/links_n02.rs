@@ -2,8 +2,8 @@
 // n = 2
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // value_gradient_2:
-//   before CSE: add 113, sub 51, mul 72, div 36, neg 0, sin 19, cos 19, clamp 0, le_indicator 0, call 1 (total 311)
-//   after CSE:  add 13, sub 7, mul 38, div 2, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 63)
+//   before CSE: add 113, sub 51, mul 68, div 36, neg 0, sin 19, cos 19, clamp 0, le_indicator 0, call 1 (total 307)
+//   after CSE:  add 13, sub 7, mul 33, div 2, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 58)
 // value_2:
 //   before CSE: add 15, sub 6, mul 8, div 4, neg 0, sin 3, cos 3, clamp 0, le_indicator 0, call 1 (total 40)
 //   after CSE:  add 8, sub 4, mul 16, div 2, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 33)
@@ -57,36 +57,31 @@ pub fn value_gradient_2<S: Real, E>(
     let t9 = t7 + t8;
     let h = S::constant(0.5_f64) * t9;
     let lyapunov = bracket * h;
-    let t10 = inv_r_1 * inv_r_1;
-    let t11 = inv_q_1 * inv_q_1;
-    let t12 = gamma_1 * t11;
-    let t13 = upsilon_1 * t10;
-    let t14 = t12 - t13;
-    let t15 = h * t14;
-    let t16 = inv_r_0 * inv_r_0;
-    let t17 = inv_q_0 * inv_q_0;
-    let t18 = gamma_0 * t17;
-    let t19 = upsilon_0 * t16;
-    let t20 = t18 - t19;
-    let t21 = h * t20;
-    let t22 = obstacle_sum.d_theta * h;
-    let t23 = obstacle_sum.d_prismatic * h;
-    let t24 = rho * dy;
-    let t25 = sin * dy;
+    let t10 = inv_q_1 * t3;
+    let t11 = inv_r_1 * t4;
+    let t12 = t10 - t11;
+    let t13 = h * t12;
+    let t14 = inv_q_0 * t0;
+    let t15 = inv_r_0 * t1;
+    let t16 = t14 - t15;
+    let t17 = h * t16;
+    let t18 = obstacle_sum.d_theta * h;
+    let t19 = obstacle_sum.d_prismatic * h;
+    let t20 = sin * dy;
+    let t21 = bracket * t20;
+    let t22 = rho * dx;
+    let t23 = cos * dx;
+    let t24 = bracket * t23;
+    let rho_bar = t21 + t24;
+    let prismatic_bar = t19 + rho_bar;
+    let r_0_bar = t17 + prismatic_bar;
+    let r_1_bar = t13 + prismatic_bar;
+    let t25 = sin * t22;
     let t26 = bracket * t25;
-    let t27 = rho * dx;
-    let t28 = cos * dx;
+    let t27 = t18 - t26;
+    let t28 = x * dy;
     let t29 = bracket * t28;
-    let rho_bar = t26 + t29;
-    let prismatic_bar = t23 + rho_bar;
-    let r_0_bar = t21 + prismatic_bar;
-    let r_1_bar = t15 + prismatic_bar;
-    let t30 = sin * t27;
-    let t31 = bracket * t30;
-    let t32 = t22 - t31;
-    let t33 = cos * t24;
-    let t34 = bracket * t33;
-    let theta_bar = t32 + t34;
+    let theta_bar = t27 + t29;
     Ok(ValueGradient {
         value: lyapunov,
         d_theta: theta_bar,

@@ -2,8 +2,8 @@
 // n = 3
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // value_gradient_3:
-//   before CSE: add 209, sub 77, mul 96, div 66, neg 0, sin 25, cos 25, clamp 0, le_indicator 0, call 1 (total 499)
-//   after CSE:  add 17, sub 9, mul 48, div 3, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 80)
+//   before CSE: add 209, sub 77, mul 90, div 66, neg 0, sin 25, cos 25, clamp 0, le_indicator 0, call 1 (total 493)
+//   after CSE:  add 17, sub 9, mul 41, div 3, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 73)
 // value_3:
 //   before CSE: add 22, sub 7, mul 8, div 6, neg 0, sin 3, cos 3, clamp 0, le_indicator 0, call 1 (total 50)
 //   after CSE:  add 11, sub 5, mul 21, div 3, neg 0, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 43)
@@ -69,43 +69,36 @@ pub fn value_gradient_3<S: Real, E>(
     let t14 = t12 + t13;
     let h = S::constant(0.5_f64) * t14;
     let lyapunov = bracket * h;
-    let t15 = inv_r_2 * inv_r_2;
-    let t16 = inv_q_2 * inv_q_2;
-    let t17 = gamma_2 * t16;
-    let t18 = upsilon_2 * t15;
-    let t19 = t17 - t18;
-    let t20 = h * t19;
-    let t21 = inv_r_1 * inv_r_1;
-    let t22 = inv_q_1 * inv_q_1;
-    let t23 = gamma_1 * t22;
-    let t24 = upsilon_1 * t21;
+    let t15 = inv_q_2 * t7;
+    let t16 = inv_r_2 * t8;
+    let t17 = t15 - t16;
+    let t18 = h * t17;
+    let t19 = inv_q_1 * t4;
+    let t20 = inv_r_1 * t5;
+    let t21 = t19 - t20;
+    let t22 = h * t21;
+    let t23 = inv_q_0 * t1;
+    let t24 = inv_r_0 * t2;
     let t25 = t23 - t24;
     let t26 = h * t25;
-    let t27 = inv_r_0 * inv_r_0;
-    let t28 = inv_q_0 * inv_q_0;
-    let t29 = gamma_0 * t28;
-    let t30 = upsilon_0 * t27;
-    let t31 = t29 - t30;
-    let t32 = h * t31;
-    let t33 = obstacle_sum.d_theta * h;
-    let t34 = obstacle_sum.d_prismatic * h;
-    let t35 = rho * dy;
-    let t36 = sin * dy;
-    let t37 = bracket * t36;
-    let t38 = rho * dx;
-    let t39 = cos * dx;
-    let t40 = bracket * t39;
-    let rho_bar = t37 + t40;
-    let prismatic_bar = t34 + rho_bar;
-    let r_0_bar = t32 + prismatic_bar;
-    let r_1_bar = t26 + prismatic_bar;
-    let r_2_bar = t20 + prismatic_bar;
-    let t41 = sin * t38;
-    let t42 = bracket * t41;
-    let t43 = t33 - t42;
-    let t44 = cos * t35;
-    let t45 = bracket * t44;
-    let theta_bar = t43 + t45;
+    let t27 = obstacle_sum.d_theta * h;
+    let t28 = obstacle_sum.d_prismatic * h;
+    let t29 = sin * dy;
+    let t30 = bracket * t29;
+    let t31 = rho * dx;
+    let t32 = cos * dx;
+    let t33 = bracket * t32;
+    let rho_bar = t30 + t33;
+    let prismatic_bar = t28 + rho_bar;
+    let r_0_bar = t26 + prismatic_bar;
+    let r_1_bar = t22 + prismatic_bar;
+    let r_2_bar = t18 + prismatic_bar;
+    let t34 = sin * t31;
+    let t35 = bracket * t34;
+    let t36 = t27 - t35;
+    let t37 = x * dy;
+    let t38 = bracket * t37;
+    let theta_bar = t36 + t38;
     Ok(ValueGradient {
         value: lyapunov,
         d_theta: theta_bar,

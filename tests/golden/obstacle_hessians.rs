@@ -3,10 +3,10 @@
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // obstacle_hessian_prismatic:
 //   before CSE: add 252, sub 163, mul 567, div 28, neg 0, sin 0, cos 0, clamp 70, le_indicator 7, call 0 (total 1087)
-//   after CSE:  add 7, sub 6, mul 39, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 56)
+//   after CSE:  add 7, sub 6, mul 38, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 55)
 // obstacle_hessian_whole_arm:
 //   before CSE: add 252, sub 163, mul 567, div 28, neg 0, sin 0, cos 0, clamp 70, le_indicator 7, call 0 (total 1087)
-//   after CSE:  add 7, sub 6, mul 39, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 56)
+//   after CSE:  add 7, sub 6, mul 38, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 55)
 
 /// One obstacle's `β/W` with its first and second partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
 #[inline(always)]
@@ -40,24 +40,24 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     let at_start = along.le_indicator(base);
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t10 = across * t;
-    let t11 = S::constant(-4.0_f64) * beta;
-    let t12 = t9 * t11;
-    let t13 = gap * t11;
+    let t10 = S::constant(-4.0_f64) * beta;
+    let t11 = t9 * t10;
+    let t12 = across * t10;
+    let t13 = gap * t10;
     let t14 = at_end * t13;
     let rho_bar = t9 * t14;
-    let t15 = t10 * t11;
+    let t15 = t * t12;
     let t16 = t9 * t15;
-    let t17 = t * t12;
-    let t18 = across * t12;
+    let t17 = across * t11;
+    let t18 = t * t11;
     let t19 = S::constant(2.0_f64) * t15;
     let t20 = inv_t8 * t19;
     let t21 = t9 * t20;
     let t22 = S::constant(-2.0_f64) * t21;
     let t23 = across * t22;
-    let t24 = t17 + t23;
+    let t24 = t18 + t23;
     let t25 = gap * t22;
-    let t26 = t18 + t25;
+    let t26 = t17 + t25;
     let t27 = at_end * t26;
     let t28 = at_start + at_end;
     let t29 = S::constant(1.0_f64) - t28;
@@ -66,14 +66,13 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     let t32 = along * t24;
     let t33 = across * t31;
     let t34 = t32 - t33;
-    let t35 = t9 * at_end;
-    let t36 = t11 * t35;
-    let t37 = S::constant(2.0_f64) * t14;
-    let t38 = inv_t8 * t37;
-    let t39 = t9 * t38;
-    let t40 = S::constant(-2.0_f64) * t39;
-    let t41 = gap * t40;
-    let gap_bar = t36 + t41;
+    let t35 = at_end * t11;
+    let t36 = S::constant(2.0_f64) * t14;
+    let t37 = inv_t8 * t36;
+    let t38 = t9 * t37;
+    let t39 = S::constant(-2.0_f64) * t38;
+    let t40 = gap * t39;
+    let gap_bar = t35 + t40;
     let rho_bar_2 = at_end * gap_bar;
     ObstacleHessianTerm {
         clearance: w,
@@ -117,24 +116,24 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     let at_start = along.le_indicator(S::constant(0.0_f64));
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t10 = across * t;
-    let t11 = S::constant(-4.0_f64) * beta;
-    let t12 = t9 * t11;
-    let t13 = gap * t11;
+    let t10 = S::constant(-4.0_f64) * beta;
+    let t11 = t9 * t10;
+    let t12 = across * t10;
+    let t13 = gap * t10;
     let t14 = at_end * t13;
     let rho_bar = t9 * t14;
-    let t15 = t10 * t11;
+    let t15 = t * t12;
     let t16 = t9 * t15;
-    let t17 = t * t12;
-    let t18 = across * t12;
+    let t17 = across * t11;
+    let t18 = t * t11;
     let t19 = S::constant(2.0_f64) * t15;
     let t20 = inv_t8 * t19;
     let t21 = t9 * t20;
     let t22 = S::constant(-2.0_f64) * t21;
     let t23 = across * t22;
-    let t24 = t17 + t23;
+    let t24 = t18 + t23;
     let t25 = gap * t22;
-    let t26 = t18 + t25;
+    let t26 = t17 + t25;
     let t27 = at_end * t26;
     let t28 = at_start + at_end;
     let t29 = S::constant(1.0_f64) - t28;
@@ -143,14 +142,13 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     let t32 = along * t24;
     let t33 = across * t31;
     let t34 = t32 - t33;
-    let t35 = t9 * at_end;
-    let t36 = t11 * t35;
-    let t37 = S::constant(2.0_f64) * t14;
-    let t38 = inv_t8 * t37;
-    let t39 = t9 * t38;
-    let t40 = S::constant(-2.0_f64) * t39;
-    let t41 = gap * t40;
-    let gap_bar = t36 + t41;
+    let t35 = at_end * t11;
+    let t36 = S::constant(2.0_f64) * t14;
+    let t37 = inv_t8 * t36;
+    let t38 = t9 * t37;
+    let t39 = S::constant(-2.0_f64) * t38;
+    let t40 = gap * t39;
+    let gap_bar = t35 + t40;
     let rho_bar_2 = at_end * gap_bar;
     ObstacleHessianTerm {
         clearance: w,

@@ -44,12 +44,12 @@ pub fn obstacle_prismatic<S: Real>(
     let t9 = inv_t8 * inv_t8;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t10 = across * t;
-    let t11 = S::constant(-4.0_f64) * beta;
-    let t12 = gap * t11;
+    let t10 = S::constant(-4.0_f64) * beta;
+    let t11 = across * t10;
+    let t12 = gap * t10;
     let t13 = at_end * t12;
     let rho_bar = t9 * t13;
-    let t14 = t10 * t11;
+    let t14 = t * t11;
     let t15 = t9 * t14;
     ObstacleTerm {
         clearance: w,
@@ -119,12 +119,12 @@ pub fn obstacle_whole_arm<S: Real>(
     let t9 = inv_t8 * inv_t8;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t10 = across * t;
-    let t11 = S::constant(-4.0_f64) * beta;
-    let t12 = gap * t11;
+    let t10 = S::constant(-4.0_f64) * beta;
+    let t11 = across * t10;
+    let t12 = gap * t10;
     let t13 = at_end * t12;
     let rho_bar = t9 * t13;
-    let t14 = t10 * t11;
+    let t14 = t * t11;
     let t15 = t9 * t14;
     ObstacleTerm {
         clearance: w,

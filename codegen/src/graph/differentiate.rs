@@ -108,9 +108,19 @@ impl Graph {
             Op::Mul(a, b) => vec![(a, self.mul(bar, b)), (b, self.mul(bar, a))],
             Op::Neg(a) => vec![(a, self.neg(bar))],
             Op::Recip(a) => {
-                // d(1/a) = −(1/a)² da, reusing the reciprocal node itself.
-                let square = self.mul(id, id);
-                let scaled = self.mul(bar, square);
+                // d(1/a) = −(1/a)² da, reusing the reciprocal node itself: `(bar·(1/a))·(1/a)`
+                // where the graph has `bar·(1/a)` or can regroup it through a product it has
+                // (`γ·(1/Q)`, `(γ·H)·(1/Q)` as `(γ/Q)·H`), else `bar·(1/a)²`, which waits for
+                // `bar` one multiplication.
+                let (x, y) = self.canonical_order(bar, id);
+                let existing = self.lookup_op(Op::Mul(x, y));
+                let scaled = match existing.or_else(|| self.through_existing_product(bar, id)) {
+                    Some(once) => self.mul(once, id),
+                    None => {
+                        let square = self.mul(id, id);
+                        self.mul(bar, square)
+                    }
+                };
                 vec![(a, self.neg(scaled))]
             }
             Op::Sin(a) => {

@@ -149,7 +149,7 @@ impl Graph {
             Op::Sub(a, b) if critical => {
                 self.sum_for_latency(vec![(map(a), false), (map(b), true)], shared, ready)
             }
-            Op::Mul(a, b) if (map(a), map(b)) != (a, b) => self.mul(map(a), map(b)),
+            Op::Mul(a, b) if (map(a), map(b)) != (a, b) => self.mul_as_grouped(map(a), map(b)),
             Op::Add(a, b) if (map(a), map(b)) != (a, b) => self.add(map(a), map(b)),
             Op::Sub(a, b) if (map(a), map(b)) != (a, b) => self.sub(map(a), map(b)),
             Op::Neg(a) if map(a) != a => self.neg(map(a)),
@@ -254,6 +254,7 @@ impl Graph {
                 .expect("a product has factors");
             factors[earliest] = self.neg(factors[earliest]);
         }
+        self.merge_existing_products(&mut factors, ready);
         let mut pending: BinaryHeap<Reverse<(u32, NodeId)>> = factors
             .into_iter()
             .map(|f| Reverse((ready.of(self, f), f)))
@@ -263,8 +264,36 @@ impl Graph {
             let Some(Reverse((_, second))) = pending.pop() else {
                 return first;
             };
-            let product = self.mul(first, second);
+            let product = self.mul_as_grouped(first, second);
             pending.push(Reverse((ready.of(self, product), product)));
+        }
+    }
+
+    /// Replaces two of `factors` by their product wherever the graph already has it and the
+    /// whole product is no later for it: `(γ·H)·(1/Q)²` as `(γ/Q)·(1/Q)·H`, on the value's own
+    /// term `γ/Q`.
+    fn merge_existing_products(&self, factors: &mut Vec<NodeId>, ready: &mut ReadyTimes) {
+        let combined = |factors: &[NodeId], ready: &mut ReadyTimes| {
+            combined_ready(factors.iter().map(|&f| ready.of(self, f)).collect())
+        };
+        'merging: loop {
+            let before = combined(factors, ready);
+            for i in 0..factors.len() {
+                for j in i + 1..factors.len() {
+                    let (a, b) = self.canonical_order(factors[i], factors[j]);
+                    let Some(existing) = self.lookup_op(Op::Mul(a, b)) else {
+                        continue;
+                    };
+                    let mut merged = factors.clone();
+                    merged.swap_remove(j);
+                    merged[i] = existing;
+                    if combined(&merged, ready) <= before {
+                        *factors = merged;
+                        continue 'merging;
+                    }
+                }
+            }
+            return;
         }
     }
 

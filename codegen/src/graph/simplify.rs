@@ -16,7 +16,7 @@ impl Graph {
 
     /// The operand order of a commutative op, so that `a ∘ b` and `b ∘ a` share a node: literals
     /// first (they read as coefficients), then by id.
-    fn canonical_order(&self, a: NodeId, b: NodeId) -> (NodeId, NodeId) {
+    pub(super) fn canonical_order(&self, a: NodeId, b: NodeId) -> (NodeId, NodeId) {
         let key = |id: NodeId| (self.const_value(id).is_none(), id);
         if key(a) <= key(b) { (a, b) } else { (b, a) }
     }
@@ -91,8 +91,18 @@ impl Graph {
         self.intern(Op::Sub(a, b))
     }
 
-    /// `a * b`, simplified.
+    /// `a * b`, simplified, and regrouped through a product the graph already has: `a·(c·d)` as
+    /// `(a·c)·d` where it has `a·c`.
     pub fn mul(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        match self.through_existing_product(a, b) {
+            Some(regrouped) => regrouped,
+            None => self.mul_as_grouped(a, b),
+        }
+    }
+
+    /// `a * b`, simplified, with the grouping as given: for the products that
+    /// [`Graph::product_for_latency`] orders.
+    pub(crate) fn mul_as_grouped(&mut self, a: NodeId, b: NodeId) -> NodeId {
         if let (Some(x), Some(y)) = (self.const_value(a), self.const_value(b))
             && let Some(folded) = self.fold(x * y)
         {
@@ -149,6 +159,35 @@ impl Graph {
         }
         let (a, b) = self.canonical_order(a, b);
         self.intern(Op::Mul(a, b))
+    }
+
+    /// `a·(c·d)` as `(a·c)·d` where the graph already has `a·c` (and likewise for `d`, and with
+    /// the operands swapped), so that it needs no `c·d` of its own: in the link barrier's
+    /// partial, `(γ·H)·(1/Q)` is `(γ/Q)·H` on the value's own term `γ/Q`, and `cos·(ρ·dy)` is
+    /// `x·dy`. `None` where the graph has no such product.
+    pub(super) fn through_existing_product(&mut self, a: NodeId, b: NodeId) -> Option<NodeId> {
+        for (single, product) in [(a, b), (b, a)] {
+            let Op::Mul(c, d) = self.op(product) else {
+                continue;
+            };
+            // Literal factors are gathered instead (see `mul_as_grouped`).
+            if [single, c, d]
+                .iter()
+                .any(|&id| self.const_value(id).is_some())
+            {
+                continue;
+            }
+            for (inner, outer) in [(c, d), (d, c)] {
+                let (x, y) = self.canonical_order(single, inner);
+                if let Some(existing) = self.lookup_op(Op::Mul(x, y))
+                    && existing != product
+                {
+                    let (x, y) = self.canonical_order(existing, outer);
+                    return Some(self.intern(Op::Mul(x, y)));
+                }
+            }
+        }
+        None
     }
 
     /// `a·x − b·y`, with the factors common to both products taken out: `c·(a'·x' − b'·y')`.

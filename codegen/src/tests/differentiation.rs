@@ -93,4 +93,18 @@ fn a_common_factor_comes_out_of_an_adjoint() {
     let inputs = [0.3, 1.1, 0.02, 0.05, 0.7];
     let expected = 0.7 * (0.02 / (1.1_f64 - 0.3).powi(2) - 0.05 / 0.3_f64.powi(2));
     assert!(relative_error(g.eval(partial, &inputs), expected) < 1e-15);
+    // `γ/(m − r)² = (γ/(m − r))·(1/(m − r))`, on the value's own term: no square is built.
+    for (term, inverse) in [(first, inv_extension), (second, inv_r)] {
+        assert!(g.lookup_op(crate::Op::Mul(inverse, inverse)).is_none());
+        let (a, b) = if term < inverse {
+            (term, inverse)
+        } else {
+            (inverse, term)
+        };
+        assert!(
+            g.lookup_op(crate::Op::Mul(a, b)).is_some(),
+            "{:?}",
+            g.op(term)
+        );
+    }
 }

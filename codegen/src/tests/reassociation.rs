@@ -93,3 +93,25 @@ fn products_off_the_critical_path_are_kept() {
     let outputs = g.reassociated_for_latency(&[critical, off_path], first);
     assert_eq!(outputs, [critical, off_path]);
 }
+
+/// A pair of factors whose product the graph has is taken from it: `((late·x)·y)·z` with `x·y`
+/// computed before is `late·((x·y)·z)`, two new products rather than three.
+#[test]
+fn a_product_the_graph_has_is_reused() {
+    let mut g = Graph::new();
+    let [s, x, y, z] = ["s", "x", "y", "z"].map(|name| g.input(name));
+    let late = g.sin(s);
+    let xy = g.mul(x, y);
+    let first = g.next_id();
+    let p = g.mul_as_grouped(late, x);
+    let p = g.mul_as_grouped(p, y);
+    let product = g.mul_as_grouped(p, z);
+    let [rebuilt] = g.reassociated_for_latency(&[product], first)[..] else {
+        panic!("one output")
+    };
+    let nodes = g.len();
+    let inner = g.mul_as_grouped(xy, z);
+    let expected = g.mul_as_grouped(late, inner);
+    assert_eq!(g.len(), nodes, "built from x·y: {:?}", g.op(rebuilt));
+    assert_eq!(rebuilt, expected);
+}

@@ -142,6 +142,33 @@ fn a_power_of_two_comes_out_of_a_reciprocal() {
     }
 }
 
+/// `x·(y·z)` is `(x·y)·z` where the graph has `x·y`, so that only one product is new; without
+/// it, and with a literal among the factors (which gather on the outside), the grouping stays.
+#[test]
+fn a_product_regroups_through_one_the_graph_has() {
+    let (mut g, x, y) = graph_xy();
+    let z = g.input("z");
+    let yz = g.mul(y, z);
+    let kept = g.mul(x, yz);
+    assert_eq!(g.op(kept), Op::Mul(x, yz), "no x·y or x·z yet");
+    let xy = g.mul(x, y);
+    let x_yz = g.mul(x, yz);
+    assert!(
+        matches!(g.op(x_yz), Op::Mul(a, b) if [a, b] == [z, xy] || [a, b] == [xy, z]),
+        "{:?}",
+        g.op(x_yz)
+    );
+    assert_eq!(g.mul(yz, x), x_yz, "either operand order");
+    let three = g.constant(3.0);
+    let three_x = g.mul(three, x);
+    let kept = g.mul(y, three_x);
+    assert_eq!(
+        g.op(kept),
+        Op::Mul(y, three_x),
+        "not (x·y)·3: literals gather outside"
+    );
+}
+
 #[test]
 fn hash_consing_shares_commuted_operands() {
     let (mut g, x, y) = graph_xy();
