@@ -6,7 +6,8 @@
 //! order of floating-point products (another order rounds differently), so the generator picks
 //! it: the factors of each product are multiplied earliest first, by an estimate of when each is
 //! ready, and the latest waits for one multiplication, `bracket·(sin·(ρ·dx))`; the terms of a sum
-//! likewise. Only operations near the critical path are rebuilt (the others could not shorten
+//! likewise. Two factors whose product the graph already has are taken from it where that is no
+//! later. Only operations near the critical path are rebuilt (the others could not shorten
 //! it), and a shared sum stays whole. That changes the rounding, not the value; the property tests
 //! hold the kernels to num-dual, to finite differences and to the oracle.
 
