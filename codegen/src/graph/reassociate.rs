@@ -6,10 +6,11 @@
 //! order of floating-point products (another order rounds differently), so the generator picks
 //! it: the factors of each product are multiplied earliest first, by an estimate of when each is
 //! ready, and the latest waits for one multiplication, `bracket·(sin·(ρ·dx))`; the terms of a sum
-//! likewise. Two factors whose product the graph already has are taken from it where that is no
-//! later. Only operations near the critical path are rebuilt (the others could not shorten
-//! it), and a shared sum stays whole. That changes the rounding, not the value; the property tests
-//! hold the kernels to num-dual, to finite differences and to the oracle.
+//! likewise. The products are built as grouped (`Graph::mul_as_grouped`), which `Graph::mul`'s
+//! regrouping through existing products would undo. Only operations near the critical path are
+//! rebuilt (the others could not shorten it), and a shared sum stays whole. That changes the
+//! rounding, not the value; the property tests hold the kernels to num-dual, to finite
+//! differences and to the oracle.
 
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap, HashSet};
@@ -255,7 +256,6 @@ impl Graph {
                 .expect("a product has factors");
             factors[earliest] = self.neg(factors[earliest]);
         }
-        self.merge_existing_products(&mut factors, ready);
         let mut pending: BinaryHeap<Reverse<(u32, NodeId)>> = factors
             .into_iter()
             .map(|f| Reverse((ready.of(self, f), f)))
@@ -267,34 +267,6 @@ impl Graph {
             };
             let product = self.mul_as_grouped(first, second);
             pending.push(Reverse((ready.of(self, product), product)));
-        }
-    }
-
-    /// Replaces two of `factors` by their product wherever the graph already has it and the
-    /// whole product is no later for it: `(γ·H)·(1/Q)²` as `(γ/Q)·(1/Q)·H`, on the value's own
-    /// term `γ/Q`.
-    fn merge_existing_products(&self, factors: &mut Vec<NodeId>, ready: &mut ReadyTimes) {
-        let combined = |factors: &[NodeId], ready: &mut ReadyTimes| {
-            combined_ready(factors.iter().map(|&f| ready.of(self, f)).collect())
-        };
-        'merging: loop {
-            let before = combined(factors, ready);
-            for i in 0..factors.len() {
-                for j in i + 1..factors.len() {
-                    let (a, b) = self.canonical_order(factors[i], factors[j]);
-                    let Some(existing) = self.lookup_op(Op::Mul(a, b)) else {
-                        continue;
-                    };
-                    let mut merged = factors.clone();
-                    merged.swap_remove(j);
-                    merged[i] = existing;
-                    if combined(&merged, ready) <= before {
-                        *factors = merged;
-                        continue 'merging;
-                    }
-                }
-            }
-            return;
         }
     }
 

@@ -100,8 +100,8 @@ impl Graph {
         }
     }
 
-    /// `a * b`, simplified, with the grouping as given: for the products that
-    /// [`Graph::product_for_latency`] orders.
+    /// `a * b`, simplified, with the grouping as given: for the reassociation, whose groupings
+    /// are chosen for latency and which [`Graph::mul`]'s regrouping would undo.
     pub(crate) fn mul_as_grouped(&mut self, a: NodeId, b: NodeId) -> NodeId {
         if let (Some(x), Some(y)) = (self.const_value(a), self.const_value(b))
             && let Some(folded) = self.fold(x * y)

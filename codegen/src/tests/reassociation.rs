@@ -94,24 +94,21 @@ fn products_off_the_critical_path_are_kept() {
     assert_eq!(outputs, [critical, off_path]);
 }
 
-/// A pair of factors whose product the graph has is taken from it: `((late·x)·y)·z` with `x·y`
-/// computed before is `late·((x·y)·z)`, two new products rather than three.
+/// The chosen grouping stands although the graph has another product to regroup through:
+/// `((late·y)·x)` with the value's `late·x` is `late·(x·y)`, not `(late·x)·y`, where `late` would
+/// wait for two multiplications.
 #[test]
-fn a_product_the_graph_has_is_reused() {
+fn the_chosen_grouping_is_not_regrouped() {
     let mut g = Graph::new();
-    let [s, x, y, z] = ["s", "x", "y", "z"].map(|name| g.input(name));
+    let [s, x, y] = ["s", "x", "y"].map(|name| g.input(name));
     let late = g.sin(s);
-    let xy = g.mul(x, y);
+    let late_x = g.mul(late, x);
     let first = g.next_id();
-    let p = g.mul_as_grouped(late, x);
-    let p = g.mul_as_grouped(p, y);
-    let product = g.mul_as_grouped(p, z);
-    let [rebuilt] = g.reassociated_for_latency(&[product], first)[..] else {
-        panic!("one output")
+    let p = g.mul_as_grouped(late, y);
+    let product = g.mul_as_grouped(p, x);
+    let [rebuilt, _] = g.reassociated_for_latency(&[product, late_x], first)[..] else {
+        panic!("two outputs")
     };
-    let nodes = g.len();
-    let inner = g.mul_as_grouped(xy, z);
-    let expected = g.mul_as_grouped(late, inner);
-    assert_eq!(g.len(), nodes, "built from x·y: {:?}", g.op(rebuilt));
-    assert_eq!(rebuilt, expected);
+    let x_y = g.mul_as_grouped(x, y);
+    assert_eq!(rebuilt, g.mul_as_grouped(late, x_y), "{:?}", g.op(rebuilt));
 }
