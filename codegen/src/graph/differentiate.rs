@@ -112,8 +112,7 @@ impl Graph {
                 // where the graph has `bar·(1/a)` or can regroup it through a product it has
                 // (`γ·(1/Q)`, `(γ·H)·(1/Q)` as `(γ/Q)·H`), else `bar·(1/a)²`, which waits for
                 // `bar` one multiplication.
-                let (x, y) = self.canonical_order(bar, id);
-                let existing = self.lookup_op(Op::Mul(x, y));
+                let existing = self.existing_product(bar, id);
                 let scaled = match existing.or_else(|| self.through_existing_product(bar, id)) {
                     Some(once) => self.mul(once, id),
                     None => {

@@ -16,9 +16,15 @@ impl Graph {
 
     /// The operand order of a commutative op, so that `a ∘ b` and `b ∘ a` share a node: literals
     /// first (they read as coefficients), then by id.
-    pub(super) fn canonical_order(&self, a: NodeId, b: NodeId) -> (NodeId, NodeId) {
+    fn canonical_order(&self, a: NodeId, b: NodeId) -> (NodeId, NodeId) {
         let key = |id: NodeId| (self.const_value(id).is_none(), id);
         if key(a) <= key(b) { (a, b) } else { (b, a) }
+    }
+
+    /// The node of `a·b`, if the graph has one (in either operand order).
+    pub(crate) fn existing_product(&self, a: NodeId, b: NodeId) -> Option<NodeId> {
+        let (a, b) = self.canonical_order(a, b);
+        self.lookup_op(Op::Mul(a, b))
     }
 
     /// `a + b`, simplified.
@@ -178,8 +184,7 @@ impl Graph {
                 continue;
             }
             for (inner, outer) in [(c, d), (d, c)] {
-                let (x, y) = self.canonical_order(single, inner);
-                if let Some(existing) = self.lookup_op(Op::Mul(x, y))
+                if let Some(existing) = self.existing_product(single, inner)
                     && existing != product
                 {
                     let (x, y) = self.canonical_order(existing, outer);

@@ -95,14 +95,9 @@ fn a_common_factor_comes_out_of_an_adjoint() {
     assert!(relative_error(g.eval(partial, &inputs), expected) < 1e-15);
     // `γ/(m − r)² = (γ/(m − r))·(1/(m − r))`, on the value's own term: no square is built.
     for (term, inverse) in [(first, inv_extension), (second, inv_r)] {
-        assert!(g.lookup_op(crate::Op::Mul(inverse, inverse)).is_none());
-        let (a, b) = if term < inverse {
-            (term, inverse)
-        } else {
-            (inverse, term)
-        };
+        assert!(g.existing_product(inverse, inverse).is_none());
         assert!(
-            g.lookup_op(crate::Op::Mul(a, b)).is_some(),
+            g.existing_product(term, inverse).is_some(),
             "{:?}",
             g.op(term)
         );
