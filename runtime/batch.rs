@@ -265,8 +265,9 @@ struct NextChunk<'b, 'a, const N: usize>(&'b mut ControlBatch<'a, N>);
 
 impl<const N: usize> Work for NextChunk<'_, '_, N> {
     type Output = ();
+    type Argument = ();
     #[inline(always)]
-    fn run<T: Target, const W: usize>(self, _: T) {
+    fn run<T: Target, const W: usize>(self, (): (), _: T) {
         let batch = self.0;
         let controller = batch.controller;
         match &batch.wide {
@@ -286,7 +287,7 @@ impl<const N: usize> ControlBatch<'_, N> {
     /// (measured: inlining it instead cost 239 → 262 instructions per state at n = 1).
     #[inline(never)]
     fn evaluate_chunk(&mut self) {
-        self.controller.detected().run(NextChunk(self));
+        self.controller.detected().run(NextChunk(self), ());
     }
 
     /// [`Controller::control`] for a state that a chunk found outside the domain (rare), for its

@@ -360,11 +360,13 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     /// AVX2 instance ([`Isa::Avx2Fma`]) is one call, which cannot be inlined into baseline code.
     #[inline(always)]
     pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
-        self.isa.run(ControlAt {
-            controller: self,
+        self.isa.run(
+            ControlAt {
+                controller: self,
+                r,
+            },
             theta,
-            r,
-        })
+        )
     }
 
     /// [`control`](Self::control) as `target`'s instance.
@@ -399,18 +401,19 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     }
 }
 
-/// [`Controller::control`] at one state, as work for an instruction set ([`crate::isa`]).
+/// [`Controller::control`] at one state, as work for an instruction set ([`crate::isa`]); θ is
+/// the work's argument.
 struct ControlAt<'a, const N: usize, S: Precision, O> {
     controller: &'a Controller<N, S, O>,
-    theta: S,
     r: &'a [S; N],
 }
 
 impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Work for ControlAt<'_, N, S, O> {
     type Output = Result<Control<N, S>, DomainError>;
+    type Argument = S;
     #[inline(always)]
-    fn run<T: Target, const W: usize>(self, target: T) -> Self::Output {
-        self.controller.control_on(target, self.theta, self.r)
+    fn run<T: Target, const W: usize>(self, theta: S, target: T) -> Self::Output {
+        self.controller.control_on(target, theta, self.r)
     }
 }
 
@@ -438,11 +441,11 @@ pub struct DynControl {
     pub v: Vec<f64>,
 }
 
-/// [`DynController::control_into`] at one state, as work for an instruction set.
+/// [`DynController::control_into`] at one state, as work for an instruction set; θ is the
+/// work's argument.
 #[cfg(feature = "std")]
 struct ControlInto<'a> {
     parameters: &'a DynParameters,
-    theta: f64,
     r: &'a [f64],
     out: &'a mut DynControl,
 }
@@ -450,18 +453,12 @@ struct ControlInto<'a> {
 #[cfg(feature = "std")]
 impl Work for ControlInto<'_> {
     type Output = Result<(), DomainError>;
+    type Argument = f64;
     #[inline(always)]
-    fn run<T: Target, const W: usize>(self, target: T) -> Self::Output {
+    fn run<T: Target, const W: usize>(self, theta: f64, target: T) -> Self::Output {
         let (p, out) = (self.parameters, self.out);
         let model = p.model();
-        let gradient = value_gradient(
-            target,
-            &model,
-            model.links,
-            self.theta,
-            self.r,
-            &mut out.d_r,
-        )?;
+        let gradient = value_gradient(target, &model, model.links, theta, self.r, &mut out.d_r)?;
         out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;
         Ok(())
     }
@@ -578,12 +575,12 @@ impl DynController {
                 expected: n,
             });
         }
-        self.isa.run(ControlInto {
+        let work = ControlInto {
             parameters: &self.parameters,
-            theta,
             r,
             out,
-        })
+        };
+        self.isa.run(work, theta)
     }
 
     /// Evaluates the controller at `(θ, r)` into a new output (allocates; see

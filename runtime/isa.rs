@@ -133,10 +133,10 @@ mod avx2_fma {
         const WIDE_VECTORS: bool = true;
     }
 
-    /// `work` compiled with AVX2 and FMA.
+    /// `work` on `argument`, compiled with AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) fn run<K: Work>(work: K) -> K::Output {
-        work.run::<_, AVX2_LANES>(OnAvx2Fma)
+    pub(super) fn run<K: Work>(work: K, argument: K::Argument) -> K::Output {
+        work.run::<_, AVX2_LANES>(argument, OnAvx2Fma)
     }
 }
 
@@ -146,8 +146,16 @@ mod avx2_fma {
 pub(crate) trait Work {
     /// What the work returns.
     type Output;
+    /// A scalar handed to the instance beside the work, in a register: `self`, over two words,
+    /// is passed through memory, and a value read back from there waits on the store. The
+    /// evaluation of a state takes its angle θ this way, since its longest chain of operations
+    /// starts from θ (`sin_cos`, then the obstacle terms). Measured side by side (`control`,
+    /// functions aligned in both builds, two builds of each): 1:1 0.685 → 0.665 and
+    /// 0.696 → 0.657, 2:1 0.645 → 0.617, 2:4 0.609 → 0.577, 1:4 −0.02, 3:x and 4:x −0.01;
+    /// 6:1 +0.016.
+    type Argument: Copy;
     /// Does the work as `target`'s instance, with batches of `W` lanes.
-    fn run<T: Target, const W: usize>(self, target: T) -> Self::Output;
+    fn run<T: Target, const W: usize>(self, argument: Self::Argument, target: T) -> Self::Output;
 }
 
 /// An [`Isa`] that this CPU runs: the only way to [`run`](Detected::run) code for one.
@@ -174,9 +182,9 @@ impl Detected {
         self.0
     }
 
-    /// Runs `work` compiled for the instruction set.
+    /// Runs `work` on `argument`, compiled for the instruction set.
     #[inline(always)]
-    pub(crate) fn run<K: Work>(self, work: K) -> K::Output {
+    pub(crate) fn run<K: Work>(self, work: K, argument: K::Argument) -> K::Output {
         #[cfg(all(
             target_arch = "x86_64",
             not(all(target_feature = "avx2", target_feature = "fma"))
@@ -185,8 +193,8 @@ impl Detected {
             // SAFETY: a `Detected` holds `Isa::Avx2Fma` only if `Isa::is_available` found AVX2
             // and FMA on this CPU, or in the build's target features (`Detected::new`; `best`
             // takes `Isa::detect`'s answer, which is `available_or_baseline`'s).
-            return unsafe { avx2_fma::run(work) };
+            return unsafe { avx2_fma::run(work, argument) };
         }
-        work.run::<_, BASELINE_LANES>(OnBaseline)
+        work.run::<_, BASELINE_LANES>(argument, OnBaseline)
     }
 }
