@@ -89,22 +89,30 @@ pub fn obstacle_clearance<S: Scalar>(
     obstacle: &Obstacle<S>,
     coverage: Coverage,
 ) -> S {
+    (S::constant(0.5) * twice_clearance(pose, obstacle, coverage)).named("w", None)
+}
+
+/// `2W_i = (t − u·o)² + ((u⊥·o)² − ro_i²)`, [`obstacle_clearance`] before its halving.
+#[inline(always)]
+fn twice_clearance<S: Scalar>(pose: &Pose<S>, obstacle: &Obstacle<S>, coverage: Coverage) -> S {
     let (along, across) = obstacle_in_arm_frame(pose, obstacle);
     let (start, end) = covered_segment(pose, coverage);
     let t = along.clamp_between(start, end).named("t", None);
     let gap = (t - along).named("gap", None);
-    (S::constant(0.5) * (gap * gap + (across * across - obstacle.ro * obstacle.ro)))
-        .named("w", None)
+    (gap * gap + (across * across - obstacle.ro * obstacle.ro)).named("twice_w", None)
 }
 
-/// `β_i/W_i`: the obstacle's barrier term.
+/// `β_i/W_i`: the obstacle's barrier term, as `2β_i/(2W_i)` (the same number: doubling is
+/// exact). `β_i + β_i` is ready long before the division, so that `L` is one multiplication
+/// after it rather than two (`β_i·(2·(1/(2W_i)))`).
 #[inline(always)]
 pub fn obstacle_barrier<S: Scalar>(
     pose: &Pose<S>,
     obstacle: &Obstacle<S>,
     coverage: Coverage,
 ) -> S {
-    (obstacle.beta / obstacle_clearance(pose, obstacle, coverage)).named("barrier", None)
+    let twice_beta = (obstacle.beta + obstacle.beta).named("twice_beta", None);
+    (twice_beta / twice_clearance(pose, obstacle, coverage)).named("barrier", None)
 }
 
 /// `Σ_i β_i/W_i`, every obstacle's barrier term, added in order from zero.

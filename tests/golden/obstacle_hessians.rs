@@ -2,11 +2,11 @@
 // obstacle Hessian kernels
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // obstacle_hessian_prismatic:
-//   before CSE: add 252, sub 163, mul 567, div 28, neg 0, sin 0, cos 0, clamp 70, le_indicator 7, call 0 (total 1087)
-//   after CSE:  add 7, sub 6, mul 38, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 55)
+//   before CSE: add 322, sub 193, mul 667, div 33, neg 0, sin 0, cos 0, clamp 85, le_indicator 8, call 0 (total 1308)
+//   after CSE:  add 10, sub 6, mul 39, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 59)
 // obstacle_hessian_whole_arm:
-//   before CSE: add 252, sub 163, mul 567, div 28, neg 0, sin 0, cos 0, clamp 70, le_indicator 7, call 0 (total 1087)
-//   after CSE:  add 7, sub 6, mul 38, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 55)
+//   before CSE: add 322, sub 193, mul 667, div 33, neg 0, sin 0, cos 0, clamp 85, le_indicator 8, call 0 (total 1308)
+//   after CSE:  add 10, sub 6, mul 39, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 59)
 
 /// One obstacle's `β/W` with its first and second partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
 #[inline(always)]
@@ -30,57 +30,61 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     let t5 = across * across;
     let t6 = ro * ro;
     let t7 = t5 - t6;
-    let t8 = t4 + t7;
-    let w = S::constant(0.5_f64) * t8;
-    let inv_t8 = S::constant(1.0_f64) / t8;
-    let beta_bar = S::constant(2.0_f64) * inv_t8;
-    let barrier = beta * beta_bar;
-    let t9 = inv_t8 * inv_t8;
+    let twice_w = t4 + t7;
+    let w = S::constant(0.5_f64) * twice_w;
+    let twice_beta = beta + beta;
+    let twice_beta_bar = S::constant(1.0_f64) / twice_w;
+    let barrier = twice_beta * twice_beta_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_start = along.le_indicator(base);
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t10 = S::constant(-4.0_f64) * beta;
-    let t11 = t9 * t10;
-    let t12 = across * t10;
-    let t13 = gap * t10;
-    let t14 = at_end * t13;
-    let rho_bar = t9 * t14;
-    let t15 = t * t12;
-    let t16 = t9 * t15;
-    let t17 = across * t11;
-    let t18 = t * t11;
-    let t19 = S::constant(2.0_f64) * t15;
-    let t20 = inv_t8 * t19;
-    let t21 = t9 * t20;
-    let t22 = S::constant(-2.0_f64) * t21;
-    let t23 = across * t22;
-    let t24 = t18 + t23;
-    let t25 = gap * t22;
-    let t26 = t17 + t25;
-    let t27 = at_end * t26;
-    let t28 = at_start + at_end;
-    let t29 = S::constant(1.0_f64) - t28;
-    let t30 = t26 * t29;
-    let t31 = t30 - t25;
-    let t32 = along * t24;
-    let t33 = across * t31;
-    let t34 = t32 - t33;
-    let t35 = at_end * t11;
-    let t36 = S::constant(2.0_f64) * t14;
-    let t37 = inv_t8 * t36;
-    let t38 = t9 * t37;
+    let t8 = across * t;
+    let t9 = S::constant(-2.0_f64) * twice_beta_bar;
+    let t10 = barrier * t9;
+    let across_bar = across * t10;
+    let t11 = gap * at_end;
+    let rho_bar = t10 * t11;
+    let t12 = t8 * t10;
+    let t13 = t8 * t9;
+    let t14 = barrier * t8;
+    let t15 = S::constant(-2.0_f64) * t14;
+    let t16 = t * t10;
+    let t17 = twice_beta * t13;
+    let t18 = t15 + t17;
+    let t19 = twice_beta_bar * twice_beta_bar;
+    let t20 = t18 * t19;
+    let t21 = S::constant(-2.0_f64) * t20;
+    let t22 = across * t21;
+    let t23 = t16 + t22;
+    let t24 = gap * t21;
+    let t25 = across_bar + t24;
+    let t26 = at_end * t25;
+    let t27 = at_start + at_end;
+    let t28 = S::constant(1.0_f64) - t27;
+    let t29 = t25 * t28;
+    let t30 = t29 - t24;
+    let t31 = along * t23;
+    let t32 = across * t30;
+    let t33 = t31 - t32;
+    let t34 = at_end * t10;
+    let barrier_bar = t9 * t11;
+    let t35 = barrier * t11;
+    let t36 = S::constant(-2.0_f64) * t35;
+    let t37 = twice_beta * barrier_bar;
+    let twice_beta_bar_bar = t36 + t37;
+    let t38 = t19 * twice_beta_bar_bar;
     let t39 = S::constant(-2.0_f64) * t38;
     let t40 = gap * t39;
-    let gap_bar = t35 + t40;
+    let gap_bar = t34 + t40;
     let rho_bar_2 = at_end * gap_bar;
     ObstacleHessianTerm {
         clearance: w,
         value: barrier,
-        d_theta: t16,
+        d_theta: t12,
         d_prismatic: rho_bar,
-        d_theta_theta: t34,
-        d_theta_prismatic: t27,
+        d_theta_theta: t33,
+        d_theta_prismatic: t26,
         d_prismatic_prismatic: rho_bar_2,
     }
 }
@@ -106,57 +110,61 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     let t5 = across * across;
     let t6 = ro * ro;
     let t7 = t5 - t6;
-    let t8 = t4 + t7;
-    let w = S::constant(0.5_f64) * t8;
-    let inv_t8 = S::constant(1.0_f64) / t8;
-    let beta_bar = S::constant(2.0_f64) * inv_t8;
-    let barrier = beta * beta_bar;
-    let t9 = inv_t8 * inv_t8;
+    let twice_w = t4 + t7;
+    let w = S::constant(0.5_f64) * twice_w;
+    let twice_beta = beta + beta;
+    let twice_beta_bar = S::constant(1.0_f64) / twice_w;
+    let barrier = twice_beta * twice_beta_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_start = along.le_indicator(S::constant(0.0_f64));
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t10 = S::constant(-4.0_f64) * beta;
-    let t11 = t9 * t10;
-    let t12 = across * t10;
-    let t13 = gap * t10;
-    let t14 = at_end * t13;
-    let rho_bar = t9 * t14;
-    let t15 = t * t12;
-    let t16 = t9 * t15;
-    let t17 = across * t11;
-    let t18 = t * t11;
-    let t19 = S::constant(2.0_f64) * t15;
-    let t20 = inv_t8 * t19;
-    let t21 = t9 * t20;
-    let t22 = S::constant(-2.0_f64) * t21;
-    let t23 = across * t22;
-    let t24 = t18 + t23;
-    let t25 = gap * t22;
-    let t26 = t17 + t25;
-    let t27 = at_end * t26;
-    let t28 = at_start + at_end;
-    let t29 = S::constant(1.0_f64) - t28;
-    let t30 = t26 * t29;
-    let t31 = t30 - t25;
-    let t32 = along * t24;
-    let t33 = across * t31;
-    let t34 = t32 - t33;
-    let t35 = at_end * t11;
-    let t36 = S::constant(2.0_f64) * t14;
-    let t37 = inv_t8 * t36;
-    let t38 = t9 * t37;
+    let t8 = across * t;
+    let t9 = S::constant(-2.0_f64) * twice_beta_bar;
+    let t10 = barrier * t9;
+    let across_bar = across * t10;
+    let t11 = gap * at_end;
+    let rho_bar = t10 * t11;
+    let t12 = t8 * t10;
+    let t13 = t8 * t9;
+    let t14 = barrier * t8;
+    let t15 = S::constant(-2.0_f64) * t14;
+    let t16 = t * t10;
+    let t17 = twice_beta * t13;
+    let t18 = t15 + t17;
+    let t19 = twice_beta_bar * twice_beta_bar;
+    let t20 = t18 * t19;
+    let t21 = S::constant(-2.0_f64) * t20;
+    let t22 = across * t21;
+    let t23 = t16 + t22;
+    let t24 = gap * t21;
+    let t25 = across_bar + t24;
+    let t26 = at_end * t25;
+    let t27 = at_start + at_end;
+    let t28 = S::constant(1.0_f64) - t27;
+    let t29 = t25 * t28;
+    let t30 = t29 - t24;
+    let t31 = along * t23;
+    let t32 = across * t30;
+    let t33 = t31 - t32;
+    let t34 = at_end * t10;
+    let barrier_bar = t9 * t11;
+    let t35 = barrier * t11;
+    let t36 = S::constant(-2.0_f64) * t35;
+    let t37 = twice_beta * barrier_bar;
+    let twice_beta_bar_bar = t36 + t37;
+    let t38 = t19 * twice_beta_bar_bar;
     let t39 = S::constant(-2.0_f64) * t38;
     let t40 = gap * t39;
-    let gap_bar = t35 + t40;
+    let gap_bar = t34 + t40;
     let rho_bar_2 = at_end * gap_bar;
     ObstacleHessianTerm {
         clearance: w,
         value: barrier,
-        d_theta: t16,
+        d_theta: t12,
         d_prismatic: rho_bar,
-        d_theta_theta: t34,
-        d_theta_prismatic: t27,
+        d_theta_theta: t33,
+        d_theta_prismatic: t26,
         d_prismatic_prismatic: rho_bar_2,
     }
 }

@@ -2,17 +2,17 @@
 // obstacle kernels
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // obstacle_prismatic:
-//   before CSE: add 49, sub 32, mul 110, div 5, neg 0, sin 0, cos 0, clamp 14, le_indicator 1, call 0 (total 211)
-//   after CSE:  add 3, sub 3, mul 18, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 27)
+//   before CSE: add 52, sub 32, mul 107, div 5, neg 0, sin 0, cos 0, clamp 14, le_indicator 1, call 0 (total 211)
+//   after CSE:  add 4, sub 3, mul 15, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 25)
 // obstacle_value_prismatic:
-//   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
-//   after CSE:  add 3, sub 3, mul 9, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 17)
+//   before CSE: add 15, sub 10, mul 31, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
+//   after CSE:  add 4, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 17)
 // obstacle_whole_arm:
-//   before CSE: add 49, sub 32, mul 110, div 5, neg 0, sin 0, cos 0, clamp 14, le_indicator 1, call 0 (total 211)
-//   after CSE:  add 3, sub 3, mul 18, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 27)
+//   before CSE: add 52, sub 32, mul 107, div 5, neg 0, sin 0, cos 0, clamp 14, le_indicator 1, call 0 (total 211)
+//   after CSE:  add 4, sub 3, mul 15, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 1, call 0 (total 25)
 // obstacle_value_whole_arm:
-//   before CSE: add 14, sub 10, mul 32, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
-//   after CSE:  add 3, sub 3, mul 9, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 17)
+//   before CSE: add 15, sub 10, mul 31, div 1, neg 0, sin 0, cos 0, clamp 4, le_indicator 0, call 0 (total 61)
+//   after CSE:  add 4, sub 3, mul 8, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 0, call 0 (total 17)
 
 /// One obstacle's `β/W` with its partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
 #[inline(always)]
@@ -36,25 +36,23 @@ pub fn obstacle_prismatic<S: Real>(
     let t5 = across * across;
     let t6 = ro * ro;
     let t7 = t5 - t6;
-    let t8 = t4 + t7;
-    let w = S::constant(0.5_f64) * t8;
-    let inv_t8 = S::constant(1.0_f64) / t8;
-    let beta_bar = S::constant(2.0_f64) * inv_t8;
-    let barrier = beta * beta_bar;
-    let t9 = inv_t8 * inv_t8;
+    let twice_w = t4 + t7;
+    let w = S::constant(0.5_f64) * twice_w;
+    let twice_beta = beta + beta;
+    let twice_beta_bar = S::constant(1.0_f64) / twice_w;
+    let barrier = twice_beta * twice_beta_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t10 = S::constant(-4.0_f64) * beta;
-    let t11 = across * t10;
-    let t12 = gap * t10;
-    let t13 = at_end * t12;
-    let rho_bar = t9 * t13;
-    let t14 = t * t11;
-    let t15 = t9 * t14;
+    let t8 = across * t;
+    let t9 = S::constant(-2.0_f64) * twice_beta_bar;
+    let t10 = barrier * t9;
+    let t11 = gap * at_end;
+    let rho_bar = t10 * t11;
+    let t12 = t8 * t10;
     ObstacleTerm {
         clearance: w,
         value: barrier,
-        d_theta: t15,
+        d_theta: t12,
         d_prismatic: rho_bar,
     }
 }
@@ -80,10 +78,10 @@ pub fn obstacle_value_prismatic<S: Real>(
     let t5 = across * across;
     let t6 = ro * ro;
     let t7 = t5 - t6;
-    let t8 = t4 + t7;
-    let w = S::constant(0.5_f64) * t8;
-    let t9 = S::constant(2.0_f64) / t8;
-    let barrier = beta * t9;
+    let twice_w = t4 + t7;
+    let w = S::constant(0.5_f64) * twice_w;
+    let twice_beta = beta + beta;
+    let barrier = twice_beta / twice_w;
     ObstacleValue {
         clearance: w,
         value: barrier,
@@ -111,25 +109,23 @@ pub fn obstacle_whole_arm<S: Real>(
     let t5 = across * across;
     let t6 = ro * ro;
     let t7 = t5 - t6;
-    let t8 = t4 + t7;
-    let w = S::constant(0.5_f64) * t8;
-    let inv_t8 = S::constant(1.0_f64) / t8;
-    let beta_bar = S::constant(2.0_f64) * inv_t8;
-    let barrier = beta * beta_bar;
-    let t9 = inv_t8 * inv_t8;
+    let twice_w = t4 + t7;
+    let w = S::constant(0.5_f64) * twice_w;
+    let twice_beta = beta + beta;
+    let twice_beta_bar = S::constant(1.0_f64) / twice_w;
+    let barrier = twice_beta * twice_beta_bar;
     // envelope step: ∂W/∂t = 0 inside the segment, so only a clamped end passes its derivative on
     let at_end = rho.le_indicator(along);
-    let t10 = S::constant(-4.0_f64) * beta;
-    let t11 = across * t10;
-    let t12 = gap * t10;
-    let t13 = at_end * t12;
-    let rho_bar = t9 * t13;
-    let t14 = t * t11;
-    let t15 = t9 * t14;
+    let t8 = across * t;
+    let t9 = S::constant(-2.0_f64) * twice_beta_bar;
+    let t10 = barrier * t9;
+    let t11 = gap * at_end;
+    let rho_bar = t10 * t11;
+    let t12 = t8 * t10;
     ObstacleTerm {
         clearance: w,
         value: barrier,
-        d_theta: t15,
+        d_theta: t12,
         d_prismatic: rho_bar,
     }
 }
@@ -155,10 +151,10 @@ pub fn obstacle_value_whole_arm<S: Real>(
     let t5 = across * across;
     let t6 = ro * ro;
     let t7 = t5 - t6;
-    let t8 = t4 + t7;
-    let w = S::constant(0.5_f64) * t8;
-    let t9 = S::constant(2.0_f64) / t8;
-    let barrier = beta * t9;
+    let twice_w = t4 + t7;
+    let w = S::constant(0.5_f64) * twice_w;
+    let twice_beta = beta + beta;
+    let barrier = twice_beta / twice_w;
     ObstacleValue {
         clearance: w,
         value: barrier,

@@ -185,7 +185,7 @@ fn kernels_read_like_the_derivation() {
         "let w = S::constant(0.5_f64) * ",
         "// envelope step: ∂W/∂t = 0 inside the segment",
         "let at_end = rho.le_indicator(along);",
-        "let beta_bar = S::constant(2.0_f64) * ",
+        "let barrier = twice_beta * twice_beta_bar;",
         "let rho_bar = ",
     ] {
         assert!(obstacles.contains(line), "no `{line}` in\n{obstacles}");
