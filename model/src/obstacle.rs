@@ -102,9 +102,10 @@ fn twice_clearance<S: Scalar>(pose: &Pose<S>, obstacle: &Obstacle<S>, coverage: 
     (gap * gap + (across * across - obstacle.ro * obstacle.ro)).named("twice_w", None)
 }
 
-/// `β_i/W_i`: the obstacle's barrier term, as `2β_i/(2W_i)` (the same number: doubling is
-/// exact). `β_i + β_i` is ready long before the division, so that `L` is one multiplication
-/// after it rather than two (`β_i·(2·(1/(2W_i)))`).
+/// `β_i/W_i`: the obstacle's barrier term, as `2β_i/(2W_i)` (the same number in floating point:
+/// doubling is exact, short of overflow or a subnormal `W_i`). `β_i + β_i` is ready long before
+/// the division, so that the generated term is one multiplication after it rather than two
+/// (`β_i·(2·(1/(2W_i)))`).
 #[inline(always)]
 pub fn obstacle_barrier<S: Scalar>(
     pose: &Pose<S>,
