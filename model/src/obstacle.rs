@@ -77,12 +77,8 @@ pub fn closest_point<S: Scalar>(
 }
 
 /// `W_i = ½((X_i − ox_i)² + (Y_i − oy_i)² − ro_i²)`: half the squared clearance between the covered
-/// segment and the obstacle's disk, positive while they do not touch.
-///
-/// In the arm's frame the closest point is `t·u` with `t = clamp(u·o, start, end)`, and
-/// `|t·u − o|² = (t − u·o)² + (u⊥·o)²`: one subtraction and two squares, no division. The disk's
-/// `ro²` goes with the across term, which is ready first (the gap waits for the clamp), so that `W`
-/// is one addition after the gap's square.
+/// segment and the obstacle's disk, positive while they do not touch: half of
+/// `2W_i`, which [`obstacle_barrier`] divides by (`twice_clearance`).
 #[inline(always)]
 pub fn obstacle_clearance<S: Scalar>(
     pose: &Pose<S>,
@@ -93,6 +89,11 @@ pub fn obstacle_clearance<S: Scalar>(
 }
 
 /// `2W_i = (t − u·o)² + ((u⊥·o)² − ro_i²)`, [`obstacle_clearance`] before its halving.
+///
+/// In the arm's frame the closest point is `t·u` with `t = clamp(u·o, start, end)`, and
+/// `|t·u − o|² = (t − u·o)² + (u⊥·o)²`: one subtraction and two squares, no division. The disk's
+/// `ro²` goes with the across term, which is ready first (the gap waits for the clamp), so that
+/// `2W` is one addition after the gap's square.
 #[inline(always)]
 fn twice_clearance<S: Scalar>(pose: &Pose<S>, obstacle: &Obstacle<S>, coverage: Coverage) -> S {
     let (along, across) = obstacle_in_arm_frame(pose, obstacle);
