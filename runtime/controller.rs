@@ -42,10 +42,9 @@ pub struct Control<const N: usize, S = f64> {
 /// kernel for `n = r.len()`, or the generated kernels for any `n` above `N_MAX` (a loop over the
 /// links around one pose kernel; O(n + q), no allocation).
 ///
-/// `links` are `model.links` as the kernel is to read them (a copy from columns in a wide
-/// instance, `LinkColumns`); the link checks read `model.links`, so that the copy stays in
-/// registers: handed to the checks' out-of-line diagnosis, it had to be written to memory, which
-/// cost `control` at n = 4 on the native build 1.27× SymPy-C, against 0.90× without.
+/// `links` is where the kernel reads the links' parameters: `model.links`, or the same numbers by
+/// column in a wide instance (`LinkColumns`). The link checks and their out-of-line diagnosis
+/// read `model.links`, and the kernel reads `links` where it uses them, after the obstacle sum.
 ///
 /// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
 /// (`T` only keeps each instruction set's instance apart, closures included: [`crate::isa`].)
@@ -53,16 +52,23 @@ pub struct Control<const N: usize, S = f64> {
 fn value_gradient<S: Precision, T: Target>(
     _: T,
     model: &Model<'_, S>,
-    links: &[Link<S>],
+    links: impl kernels::LinkSlice<S>,
     theta: S,
     r: &[S],
     d_r: &mut [S],
 ) -> Result<(S, S), DomainError> {
     check_links(theta, r, model.links)?;
-    let globals = model.globals;
-    match kernels::dispatch_value_gradient(theta, r, links, globals, obstacle_input(model), d_r) {
+    let (globals, obstacles) = (model.globals, obstacle_input(model));
+    match kernels::dispatch_value_gradient_from(theta, r, links, globals, obstacles, d_r) {
         Some(result) => result,
-        None => kernels::value_gradient_any_n(theta, r, links, globals, obstacle_input(model), d_r),
+        None => kernels::value_gradient_any_n(
+            theta,
+            r,
+            model.links,
+            globals,
+            obstacle_input(model),
+            d_r,
+        ),
     }
 }
 
@@ -172,13 +178,18 @@ fn control_law<S: Precision>(
 }
 
 /// The links' parameters by column, each field contiguous. An instance with vectors of 256 bits
-/// or more ([`Target::WIDE_VECTORS`]) hands the kernel its links from them
-/// ([`LinkColumns::links`], a copy that LLVM keeps in registers), so that the loads of one field
-/// over the links are consecutive: from the links themselves (a field every three words) LLVM's
-/// SLP vectoriser gathered them with permutes and spilled the result. Measured side by side
-/// (`control`/SymPy-C, AVX2 instance): 16:1 1.05 → 0.72, 16:4 0.89 → 0.73, 4:1 1.03 → 0.94,
-/// 3:1 1.01 → 0.96, 8:1 0.88 → 0.85 (6:2 0.92 → 0.96); with AVX-512 enabled at compile time, a
-/// single 512-bit permute per state had slowed the whole evaluation by up to 1.5×.
+/// or more ([`Target::WIDE_VECTORS`]) hands the kernel its links from them, so that the loads of
+/// one field over the links are consecutive: from the links themselves (a field every three
+/// words) LLVM's SLP vectoriser gathered them with permutes and spilled the result. Measured side
+/// by side (`control`/SymPy-C, AVX2 instance): 16:1 1.05 → 0.72, 16:4 0.89 → 0.73, 4:1
+/// 1.03 → 0.94, 3:1 1.01 → 0.96, 8:1 0.88 → 0.85 (6:2 0.92 → 0.96); with AVX-512 enabled at
+/// compile time, a single 512-bit permute per state had slowed the whole evaluation by up to 1.5×.
+///
+/// The kernel reads the columns in place ([`ColumnLinks`]). A copy of them into an array of
+/// links, made before the kernel, was held across the obstacle sum, so written to the stack and
+/// read back: at n = 16, 12 stores and 12 loads of 256 bits per state. Without it, side by side
+/// on a Zen 1 EPYC (functions aligned, two runs): `control` 8:1 0.71 → 0.65, 8:4 0.61 → 0.57,
+/// 16:1 0.62 → 0.55, 16:4 0.55 → 0.50, 6:x −0.02, 3:x −0.01, 4:1 +0.03.
 #[derive(Clone, Debug, PartialEq)]
 struct LinkColumns<const N: usize, S> {
     r_max: [S; N],
@@ -194,14 +205,35 @@ impl<const N: usize, S: Copy> LinkColumns<N, S> {
             upsilon: links.map(|link| link.upsilon),
         }
     }
+}
 
-    /// The links again, from the columns.
+/// `K` links of a controller's [`LinkColumns`], read where the kernel uses them.
+#[derive(Clone, Copy)]
+struct ColumnLinks<'a, S, const K: usize> {
+    r_max: &'a [S; K],
+    gamma: &'a [S; K],
+    upsilon: &'a [S; K],
+}
+
+impl<S: Copy, const K: usize> kernels::LinkArray<S, K> for ColumnLinks<'_, S, K> {
     #[inline(always)]
-    fn links(&self) -> [Link<S>; N] {
+    fn links(self) -> [Link<S>; K] {
         core::array::from_fn(|k| Link {
             r_max: self.r_max[k],
             gamma: self.gamma[k],
             upsilon: self.upsilon[k],
+        })
+    }
+}
+
+impl<'a, S: Copy, const N: usize> kernels::LinkSlice<S> for &'a LinkColumns<N, S> {
+    type Array<const K: usize> = ColumnLinks<'a, S, K>;
+    #[inline(always)]
+    fn array<const K: usize>(self) -> Option<ColumnLinks<'a, S, K>> {
+        Some(ColumnLinks {
+            r_max: self.r_max.as_slice().try_into().ok()?,
+            gamma: self.gamma.as_slice().try_into().ok()?,
+            upsilon: self.upsilon.as_slice().try_into().ok()?,
         })
     }
 }
@@ -379,16 +411,13 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     ) -> Result<Control<N, S>, DomainError> {
         let p = &self.parameters;
         let mut d_r = [S::ZERO; N];
-        // Only with wide vectors (on the SSE2 baseline the copy costs a few instructions per
-        // state), and not above N_MAX, where the kernels for any n loop over the links.
-        let columns;
-        let links = if T::WIDE_VECTORS && N <= kernels::N_MAX {
-            columns = self.columns.links();
-            &columns
+        // Only with wide vectors, and not above N_MAX, where the kernels for any n loop over
+        // the links.
+        let gradient = if T::WIDE_VECTORS && N <= kernels::N_MAX {
+            value_gradient(target, &p.model(), &self.columns, theta, r, &mut d_r)
         } else {
-            &p.links
-        };
-        let gradient = value_gradient(target, &p.model(), links, theta, r, &mut d_r)?;
+            value_gradient(target, &p.model(), p.links.as_slice(), theta, r, &mut d_r)
+        }?;
         let mut v = [S::ZERO; N];
         let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
         Ok(Control { scalars, d_r, v })

@@ -9,7 +9,8 @@
 //!   [`obstacle_value_sum`] and [`obstacle_hessian_sum`] add their terms in order and check each
 //!   `W_i > 0`: the one obstacle loop of one state ([`crate::batch`] has its lane form).
 //! * `value_gradient_{n}(θ, r, links, globals, obstacles) -> ValueGradient<n>`: `L` and its `n + 1`
-//!   partials, unrolled over the links. The obstacle sum is supplied by the caller (a loop over the
+//!   partials, unrolled over the links, which it reads from any [`LinkArray`] (`&[Link; n]`, or a
+//!   controller's columns). The obstacle sum is supplied by the caller (a loop over the
 //!   obstacle kernel) because `q` is runtime data; the caller also checks the domain there.
 //! * `value_{n}`: `L` alone, from the same generator.
 //! * `dispatch_value_gradient` / `dispatch_value`: one `match` on `n`, `None` above `N_MAX`.
@@ -35,6 +36,38 @@ use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, Scalar};
 
 use crate::domain::check_clearance;
 use crate::{DomainError, Precision};
+
+/// The parameters of `N` links where a generated kernel reads them: [`links`](Self::links) gives
+/// them by value at the kernel's first use, after the obstacle sum, so that a source in memory
+/// (an array of links, or a controller's columns) is read there rather than copied before.
+pub trait LinkArray<S, const N: usize>: Copy {
+    /// The links, in order.
+    fn links(self) -> [Link<S>; N];
+}
+
+impl<S: Copy, const N: usize> LinkArray<S, N> for &[Link<S>; N] {
+    #[inline(always)]
+    fn links(self) -> [Link<S>; N] {
+        *self
+    }
+}
+
+/// Links of a length known at run time, which a dispatcher hands to the kernel of that length
+/// as a [`LinkArray`].
+pub(crate) trait LinkSlice<S>: Copy {
+    /// The links as an array of `K`.
+    type Array<const K: usize>: LinkArray<S, K>;
+    /// The links as an array of `K`, or `None` if there are not `K` of them.
+    fn array<const K: usize>(self) -> Option<Self::Array<K>>;
+}
+
+impl<'a, S: Copy> LinkSlice<S> for &'a [Link<S>] {
+    type Array<const K: usize> = &'a [Link<S>; K];
+    #[inline(always)]
+    fn array<const K: usize>(self) -> Option<Self::Array<K>> {
+        self.try_into().ok()
+    }
+}
 
 /// What the generated kernels compute with: `f64` for one state, or [`Lanes`](crate::batch::Lanes)
 /// for several states at once ([`crate::batch`]). The kernels are generic over it, so both run the

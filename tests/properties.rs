@@ -486,7 +486,7 @@ macro_rules! call_kernel {
     ($kernel:path, $case:expr, $obstacles:expr) => {{
         let case: &Case = $case;
         let r = case.r.as_slice().try_into().expect("n matches the kernel");
-        let links = case
+        let links: &[Link<f64>; _] = case
             .links
             .as_slice()
             .try_into()
@@ -1042,7 +1042,7 @@ macro_rules! generated {
             /// The value-only kernel for `N`, called directly.
             fn value_kernel(case: &Case) -> Result<f64, DomainError> {
                 let r = case.r.as_slice().try_into().expect("n = N");
-                let links = case.links.as_slice().try_into().expect("n = N");
+                let links: &[Link<f64>; _] = case.links.as_slice().try_into().expect("n = N");
                 kernels::$value(case.theta, r, links, &case.globals, |pose: &Pose<f64>| {
                     kernels::obstacle_value_sum(pose, &case.obstacles, case.coverage)
                 })
@@ -1343,7 +1343,7 @@ macro_rules! oracle_fixed_n {
                         let g = kernels::$value_gradient(
                             theta,
                             r.try_into().unwrap(),
-                            links.as_slice().try_into().unwrap(),
+                            <&[Link<f64>; _]>::try_from(links.as_slice()).unwrap(),
                             &globals,
                             sum,
                         )

@@ -352,7 +352,7 @@ pub(crate) fn destructure(
     Some(quote!(let #pattern = *#source;))
 }
 
-/// `let [Link { … }, …] = *links;` for the link fields that `reads` binds, or nothing.
+/// `let [Link { … }, …] = links.links();` for the link fields that `reads` binds, or nothing.
 fn destructure_links(graph: &Graph, body: &Body, n: usize, reads: Reads) -> Option<TokenStream> {
     let patterns: Vec<_> = (0..n)
         .map(|k| {
@@ -369,7 +369,7 @@ fn destructure_links(graph: &Graph, body: &Body, n: usize, reads: Reads) -> Opti
         return None;
     }
     let patterns = patterns.into_iter().map(|p| p.unwrap_or_else(|| quote!(_)));
-    Some(quote!(let [#(#patterns),*] = *links;))
+    Some(quote!(let [#(#patterns),*] = links.links();))
 }
 
 /// The fields of `Globals`, each bound to a name of its own.
@@ -442,7 +442,7 @@ pub(crate) fn link_function_to(
         pub fn #function_name<S: Real, E>(
             #theta: S,
             r: &[S; #n_literal],
-            links: &[Link<S>; #n_literal],
+            links: impl LinkArray<S, #n_literal>,
             globals: &Globals<S>,
             obstacles: impl FnOnce(&Pose<S>) -> Result<#sum_type, E>,
         ) -> Result<#result_type, E> {
@@ -605,7 +605,7 @@ pub fn dispatch_tokens(n_max: usize) -> TokenStream {
         quote! {
             #n_literal => {
                 let r = <&[S; #n_literal]>::try_from(r).ok()?;
-                let links = <&[Link<S>; #n_literal]>::try_from(links).ok()?;
+                let links = links.array::<#n_literal>()?;
                 let d_r = <&mut [S; #n_literal]>::try_from(d_r).ok()?;
                 Some(#kernel(theta, r, links, globals, obstacles).map(|gradient| {
                     for (out, partial) in d_r.iter_mut().zip(gradient.d_r) {
@@ -651,6 +651,20 @@ pub fn dispatch_tokens(n_max: usize) -> TokenStream {
             theta: S,
             r: &[S],
             links: &[Link<S>],
+            globals: &Globals<S>,
+            obstacles: impl FnOnce(&Pose<S>) -> Result<ObstacleSum<S>, E>,
+            d_r: &mut [S],
+        ) -> Option<Result<(S, S), E>> {
+            dispatch_value_gradient_from(theta, r, links, globals, obstacles, d_r)
+        }
+
+        /// [`dispatch_value_gradient`] for links stored in any [`LinkSlice`] (a controller's
+        /// columns, for one): each kernel reads them where it needs them.
+        #[inline(always)]
+        pub(crate) fn dispatch_value_gradient_from<S: Real, E>(
+            theta: S,
+            r: &[S],
+            links: impl LinkSlice<S>,
             globals: &Globals<S>,
             obstacles: impl FnOnce(&Pose<S>) -> Result<ObstacleSum<S>, E>,
             d_r: &mut [S],

@@ -11,7 +11,7 @@
 pub fn value_gradient_hessian_1<S: Real, E>(
     theta: S,
     r: &[S; 1],
-    links: &[Link<S>; 1],
+    links: impl LinkArray<S, 1>,
     globals: &Globals<S>,
     obstacles: impl FnOnce(&Pose<S>) -> Result<ObstacleHessianSum<S>, E>,
 ) -> Result<ValueGradientHessian<1, S>, E> {
@@ -26,7 +26,7 @@ pub fn value_gradient_hessian_1<S: Real, E>(
             prismatic: r_0,
         },
     )?;
-    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 }] = *links;
+    let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 }] = links.links();
     let Globals { alpha, a, b, .. } = *globals;
     let q_0 = r_max_0 - r_0;
     // 1/q_0 and 1/r_0 by one division: r_0/(q_0·r_0) and q_0/(q_0·r_0)

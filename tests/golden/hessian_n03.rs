@@ -11,7 +11,7 @@
 pub fn value_gradient_hessian_3<S: Real, E>(
     theta: S,
     r: &[S; 3],
-    links: &[Link<S>; 3],
+    links: impl LinkArray<S, 3>,
     globals: &Globals<S>,
     obstacles: impl FnOnce(&Pose<S>) -> Result<ObstacleHessianSum<S>, E>,
 ) -> Result<ValueGradientHessian<3, S>, E> {
@@ -23,7 +23,7 @@ pub fn value_gradient_hessian_3<S: Real, E>(
     let obstacle_sum = obstacles(&Pose { cos, sin, base, prismatic })?;
     let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
     Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 },
-    Link { r_max: r_max_2, gamma: gamma_2, upsilon: upsilon_2 }] = *links;
+    Link { r_max: r_max_2, gamma: gamma_2, upsilon: upsilon_2 }] = links.links();
     let Globals { alpha, a, b, .. } = *globals;
     let q_0 = r_max_0 - r_0;
     // 1/q_0 and 1/r_0 by one division: r_0/(q_0·r_0) and q_0/(q_0·r_0)

@@ -14,7 +14,7 @@
 pub fn value_gradient_2<S: Real, E>(
     theta: S,
     r: &[S; 2],
-    links: &[Link<S>; 2],
+    links: impl LinkArray<S, 2>,
     globals: &Globals<S>,
     obstacles: impl FnOnce(&Pose<S>) -> Result<ObstacleSum<S>, E>,
 ) -> Result<ValueGradient<2, S>, E> {
@@ -24,7 +24,7 @@ pub fn value_gradient_2<S: Real, E>(
     let prismatic = r_0 + r_1;
     let obstacle_sum = obstacles(&Pose { cos, sin, base, prismatic })?;
     let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
-    Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 }] = *links;
+    Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 }] = links.links();
     let Globals { alpha, a, b, .. } = *globals;
     let q_0 = r_max_0 - r_0;
     // 1/q_0 and 1/r_0 by one division: r_0/(q_0·r_0) and q_0/(q_0·r_0)
@@ -94,7 +94,7 @@ pub fn value_gradient_2<S: Real, E>(
 pub fn value_2<S: Real, E>(
     theta: S,
     r: &[S; 2],
-    links: &[Link<S>; 2],
+    links: impl LinkArray<S, 2>,
     globals: &Globals<S>,
     obstacles: impl FnOnce(&Pose<S>) -> Result<S, E>,
 ) -> Result<S, E> {
@@ -104,7 +104,7 @@ pub fn value_2<S: Real, E>(
     let prismatic = r_0 + r_1;
     let obstacle_sum = obstacles(&Pose { cos, sin, base, prismatic })?;
     let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
-    Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 }] = *links;
+    Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 }] = links.links();
     let Globals { alpha, a, b, .. } = *globals;
     let q_0 = r_max_0 - r_0;
     // 1/q_0 and 1/r_0 by one division: r_0/(q_0·r_0) and q_0/(q_0·r_0)
