@@ -632,3 +632,25 @@ impl DynController {
         value_only(&self.model(), theta, r)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::LinkColumns;
+    use crate::Link;
+    use crate::kernels::{LinkArray, LinkSlice};
+
+    /// A controller's columns give its links back in order, as an array of their own length
+    /// only (a dispatcher's arm for another `n` gets `None`).
+    #[test]
+    fn columns_give_back_the_links() {
+        let links: [Link<f64>; 3] = core::array::from_fn(|k| Link {
+            r_max: 1.0 + k as f64,
+            gamma: 0.1 * (k + 1) as f64,
+            upsilon: 2.0 + k as f64,
+        });
+        let columns = LinkColumns::new(&links);
+        assert_eq!((&columns).array::<3>().map(LinkArray::links), Some(links));
+        assert!((&columns).array::<2>().is_none());
+        assert!((&columns).array::<4>().is_none());
+    }
+}
