@@ -411,9 +411,8 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     ) -> Result<Control<N, S>, DomainError> {
         let p = &self.parameters;
         let mut d_r = [S::ZERO; N];
-        // Only with wide vectors, and not above N_MAX, where the kernels for any n loop over
-        // the links.
-        let gradient = if T::WIDE_VECTORS && N <= kernels::N_MAX {
+        // Only with wide vectors (above N_MAX the kernels for any n read `p.links` instead).
+        let gradient = if T::WIDE_VECTORS {
             value_gradient(target, &p.model(), &self.columns, theta, r, &mut d_r)
         } else {
             value_gradient(target, &p.model(), p.links.as_slice(), theta, r, &mut d_r)
