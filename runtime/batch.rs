@@ -329,7 +329,7 @@ impl<const N: usize> Chunks<'_, N> {
         // lanes the product form measured slower (3:1, 294 → 343 instructions per state).
         let mut inside = [true; W];
         for (&r, link) in r.iter().zip(links) {
-            let (retraction, extension) = lbcs_model::link_slack(r, link);
+            let (retraction, extension) = lbcs_model::link_slack(r, link.r_max);
             let (retracted, extended) = (retraction.positive(), extension.positive());
             for lane in 0..W {
                 inside[lane] &= retracted[lane] & extended[lane];

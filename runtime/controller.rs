@@ -7,7 +7,7 @@
 
 #[cfg(feature = "std")]
 use crate::ScenarioError;
-use crate::domain::{Model, check_links};
+use crate::domain::{Model, check_links, check_links_on};
 use crate::isa::{Detected, Isa, Target, Work};
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::parameters::{self, DefaultObstacles, ObstacleStorage, ParameterError, Precision};
@@ -43,8 +43,9 @@ pub struct Control<const N: usize, S = f64> {
 /// links around one pose kernel; O(n + q), no allocation).
 ///
 /// `links` is where the kernel reads the links' parameters: `model.links`, or the same numbers by
-/// column in a wide instance (`LinkColumns`). The link checks and their out-of-line diagnosis
-/// read `model.links`, and the kernel reads `links` where it uses them, after the obstacle sum.
+/// column in a wide instance (`LinkColumns`); the kernel reads them where it uses them, after the
+/// obstacle sum. The link checks read the `r_k,max` from `r_max` (see [`CHECKS_ON_COLUMNS`]), and
+/// their out-of-line diagnosis reads `model.links`.
 ///
 /// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
 /// (`T` only keeps each instruction set's instance apart, closures included: [`crate::isa`].)
@@ -53,11 +54,12 @@ fn value_gradient<S: Precision, T: Target>(
     _: T,
     model: &Model<'_, S>,
     links: impl kernels::LinkSlice<S>,
+    r_max: impl IntoIterator<Item = S>,
     theta: S,
     r: &[S],
     d_r: &mut [S],
 ) -> Result<(S, S), DomainError> {
-    check_links(theta, r, model.links)?;
+    check_links_on(theta, r, r_max, model.links)?;
     let (globals, obstacles) = (model.globals, obstacle_input(model));
     match kernels::dispatch_value_gradient_from(theta, r, links, globals, obstacles, d_r) {
         Some(result) => result,
@@ -206,6 +208,16 @@ impl<const N: usize, S: Copy> LinkColumns<N, S> {
         }
     }
 }
+
+/// The numbers of links for which a wide instance checks the links on its columns' `r_k,max`,
+/// where the kernel reads them, rather than on the links: LLVM then computes each `Q_k·S_k` once,
+/// for the check and for the kernel's reciprocals (as in the baseline instance, where both read
+/// the links), and holds it across the obstacle sum. From 12 links on, what it holds spills and
+/// costs more than it saves; at one link, so do the two values (a spill each). Measured on a
+/// Zen 1 EPYC, `control` at q = 1 against the check on the links, one binary, interleaved: n = 1
+/// +3 %, 2 −6 %, 3 −6 %, 4 −7 %, 6 −10 %, 8 −9 %, 10 −13 %, 11 −4 %, 12 +0.5 %, 13 +1 %, 14 +3 %,
+/// 16 +5 %; 3:4 −8 %.
+const CHECKS_ON_COLUMNS: core::ops::RangeInclusive<usize> = 2..=11;
 
 /// `K` links of a controller's [`LinkColumns`], read where the kernel uses them.
 #[derive(Clone, Copy)]
@@ -409,13 +421,15 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
         theta: S,
         r: &[S; N],
     ) -> Result<Control<N, S>, DomainError> {
-        let p = &self.parameters;
-        let mut d_r = [S::ZERO; N];
-        // Only with wide vectors (above N_MAX the kernels for any n read `p.links` instead).
-        let gradient = if T::WIDE_VECTORS {
-            value_gradient(target, &p.model(), &self.columns, theta, r, &mut d_r)
-        } else {
-            value_gradient(target, &p.model(), p.links.as_slice(), theta, r, &mut d_r)
+        let (p, columns) = (&self.parameters, &self.columns);
+        let (model, mut d_r) = (p.model(), [S::ZERO; N]);
+        let on_links = p.links.iter().map(|link| link.r_max);
+        let on_columns = columns.r_max.iter().copied();
+        // Columns only with wide vectors (above N_MAX the kernels for any n read `p.links`).
+        let gradient = match (T::WIDE_VECTORS, CHECKS_ON_COLUMNS.contains(&N)) {
+            (false, _) => value_gradient(target, &model, model.links, on_links, theta, r, &mut d_r),
+            (true, true) => value_gradient(target, &model, columns, on_columns, theta, r, &mut d_r),
+            (true, false) => value_gradient(target, &model, columns, on_links, theta, r, &mut d_r),
         }?;
         let mut v = [S::ZERO; N];
         let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
@@ -486,7 +500,9 @@ impl Work for ControlInto<'_> {
     fn run<T: Target, const W: usize>(self, theta: f64, target: T) -> Self::Output {
         let (p, out) = (self.parameters, self.out);
         let model = p.model();
-        let gradient = value_gradient(target, &model, model.links, theta, self.r, &mut out.d_r)?;
+        let r_max = model.links.iter().map(|link| link.r_max);
+        let (r, d_r) = (self.r, &mut out.d_r);
+        let gradient = value_gradient(target, &model, model.links, r_max, theta, r, d_r)?;
         out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;
         Ok(())
     }

@@ -1,8 +1,9 @@
 //! The domain of `L`: its parameters ([`Model`]) and the checks that a state lies inside
 //! `S_k > 0, Q_k > 0, W_i > 0`, which every evaluation runs before it computes anything.
 //!
-//! The controllers' hot path runs `check_links` before the generated kernel and
-//! `check_clearance` on each obstacle kernel's `W_i`; the reference
+//! The controllers' hot path runs `check_links` (or `check_links_on`, on the `r_k,max` where the
+//! kernel reads them) before the generated kernel and `check_clearance` on each obstacle
+//! kernel's `W_i`; the reference
 //! checks a whole state straight from the model ([`Model::check_domain`]). A state outside the
 //! domain is a [`DomainError`] that names the barrier it crosses, never a NaN.
 
@@ -38,14 +39,27 @@ pub(crate) fn check_links<S: Precision>(
     r: &[S],
     links: &[Link<S>],
 ) -> Result<(), DomainError> {
+    check_links_on(theta, r, links.iter().map(|link| link.r_max), links)
+}
+
+/// [`check_links`] with the `r_k,max` read from `r_max`: where the kernel reads them, so that
+/// LLVM computes each `Q_k·S_k` once for both (a controller's columns). `links` are read only to
+/// diagnose a failure.
+#[inline(always)]
+pub(crate) fn check_links_on<S: Precision>(
+    theta: S,
+    r: &[S],
+    r_max: impl IntoIterator<Item = S>,
+    links: &[Link<S>],
+) -> Result<(), DomainError> {
     // Two forms of one test (a unit test holds them equal): with AVX-512 enabled at compile time,
     // LLVM vectorised the `&` of the comparisons as wide as the links, into 512-bit compares, and
     // a single 512-bit instruction per state slowed the whole evaluation by up to 1.5× on the
     // machine of BENCHMARKS.md; reductions in `S` it keeps at most 256 bits wide.
     let inside = if cfg!(target_feature = "avx512f") {
-        links_inside_by_reduction(r, links)
+        links_inside_by_reduction(r, r_max)
     } else {
-        links_inside_by_products(r, links)
+        links_inside_by_products(r, r_max)
     };
     if theta.is_finite() & inside {
         Ok(())
@@ -56,9 +70,9 @@ pub(crate) fn check_links<S: Precision>(
 
 /// `S_k·Q_k > 0` for every link, as the `&` of the comparisons.
 #[inline(always)]
-fn links_inside_by_products<S: Precision>(r: &[S], links: &[Link<S>]) -> bool {
-    r.iter().zip(links).fold(true, |inside, (&r, link)| {
-        let (retraction, extension) = lbcs_model::link_slack(r, link);
+fn links_inside_by_products<S: Precision>(r: &[S], r_max: impl IntoIterator<Item = S>) -> bool {
+    r.iter().zip(r_max).fold(true, |inside, (&r, r_max)| {
+        let (retraction, extension) = lbcs_model::link_slack(r, r_max);
         inside & (extension * retraction > S::ZERO)
     })
 }
@@ -66,11 +80,11 @@ fn links_inside_by_products<S: Precision>(r: &[S], links: &[Link<S>]) -> bool {
 /// The same test as [`links_inside_by_products`], by reductions: the least of every link's nearer
 /// slack is positive, and their sum is not NaN (the minimum skips a NaN slack, the sum keeps it).
 #[inline(always)]
-fn links_inside_by_reduction<S: Precision>(r: &[S], links: &[Link<S>]) -> bool {
-    let (least, total) = r.iter().zip(links).fold(
+fn links_inside_by_reduction<S: Precision>(r: &[S], r_max: impl IntoIterator<Item = S>) -> bool {
+    let (least, total) = r.iter().zip(r_max).fold(
         (S::from_f64(f64::INFINITY), S::ZERO),
-        |(least, total), (&r, link)| {
-            let (retraction, extension) = lbcs_model::link_slack(r, link);
+        |(least, total), (&r, r_max)| {
+            let (retraction, extension) = lbcs_model::link_slack(r, r_max);
             let nearer = if retraction < extension {
                 retraction
             } else {
@@ -91,7 +105,7 @@ fn diagnose_links<S: Precision>(theta: S, r: &[S], links: &[Link<S>]) -> DomainE
         };
     }
     for (link, (&r, l)) in r.iter().zip(links).enumerate() {
-        let (retraction, extension) = lbcs_model::link_slack(r, l);
+        let (retraction, extension) = lbcs_model::link_slack(r, l.r_max);
         if !(retraction > S::ZERO) {
             return DomainError::Retraction { link, r: r.into() };
         }
@@ -205,11 +219,12 @@ mod tests {
                     let links = [link(r_max_other), link(r_max)];
                     for n in 0..=2 {
                         let (r, links) = (&r[2 - n..], &links[2 - n..]);
-                        let by_reduction = links_inside_by_reduction(r, links);
+                        let r_max = || links.iter().map(|link| link.r_max);
+                        let by_reduction = links_inside_by_reduction(r, r_max());
                         let expected = by_reduction && !underflows(r, links);
                         underflowed += usize::from(by_reduction != expected);
                         assert_eq!(
-                            links_inside_by_products(r, links),
+                            links_inside_by_products(r, r_max()),
                             expected,
                             "r = {r:?}, links = {links:?}"
                         );

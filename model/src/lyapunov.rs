@@ -52,21 +52,21 @@ pub fn attraction<S: Scalar>(pose: &Pose<S>, globals: &Globals<S>) -> S {
 /// `(S_k, Q_k) = (r_k, r_k,max − r_k)`: the link's distance to full retraction and to full
 /// extension. The domain is `S_k > 0` and `Q_k > 0`.
 #[inline(always)]
-pub fn link_slack<S: Scalar>(r: S, link: &Link<S>) -> (S, S) {
-    (r, link.r_max - r)
+pub fn link_slack<S: Scalar>(r: S, r_max: S) -> (S, S) {
+    (r, r_max - r)
 }
 
 /// `γ_k/Q_k + Υ_k/S_k`: the link's two barrier terms.
 #[inline(always)]
 pub fn link_barrier<S: Scalar>(r: S, link: &Link<S>) -> S {
-    let (retraction, extension) = link_slack(r, link);
+    let (retraction, extension) = link_slack(r, link.r_max);
     link.gamma / extension + link.upsilon / retraction
 }
 
 /// [`link_barrier`] of link `k`, with `Q_k` named.
 #[inline(always)]
 fn link_barrier_at<S: Scalar>(k: usize, r: S, link: &Link<S>) -> S {
-    let (retraction, extension) = link_slack(r, link);
+    let (retraction, extension) = link_slack(r, link.r_max);
     let extension = extension.named("q", Some(k));
     link.gamma / extension + link.upsilon / retraction
 }
