@@ -7,7 +7,7 @@
 
 #[cfg(feature = "std")]
 use crate::ScenarioError;
-use crate::domain::{Model, check_links, check_links_on};
+use crate::domain::{Model, check_links, check_links_on, r_max_of};
 use crate::isa::{Detected, Isa, Target, Work};
 use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::parameters::{self, DefaultObstacles, ObstacleStorage, ParameterError, Precision};
@@ -423,7 +423,7 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     ) -> Result<Control<N, S>, DomainError> {
         let (p, columns) = (&self.parameters, &self.columns);
         let (model, mut d_r) = (p.model(), [S::ZERO; N]);
-        let on_links = p.links.iter().map(|link| link.r_max);
+        let on_links = r_max_of(&p.links);
         let on_columns = columns.r_max.iter().copied();
         // Columns only with wide vectors (above N_MAX the kernels for any n read `p.links`).
         let gradient = match (T::WIDE_VECTORS, CHECKS_ON_COLUMNS.contains(&N)) {
@@ -500,7 +500,7 @@ impl Work for ControlInto<'_> {
     fn run<T: Target, const W: usize>(self, theta: f64, target: T) -> Self::Output {
         let (p, out) = (self.parameters, self.out);
         let model = p.model();
-        let r_max = model.links.iter().map(|link| link.r_max);
+        let r_max = r_max_of(model.links);
         let (r, d_r) = (self.r, &mut out.d_r);
         let gradient = value_gradient(target, &model, model.links, r_max, theta, r, d_r)?;
         out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;

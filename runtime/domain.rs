@@ -39,7 +39,14 @@ pub(crate) fn check_links<S: Precision>(
     r: &[S],
     links: &[Link<S>],
 ) -> Result<(), DomainError> {
-    check_links_on(theta, r, links.iter().map(|link| link.r_max), links)
+    check_links_on(theta, r, r_max_of(links), links)
+}
+
+/// Every link's `r_k,max`, in order: what [`check_links_on`] reads where the kernel reads the
+/// links by row.
+#[inline(always)]
+pub(crate) fn r_max_of<S: Copy>(links: &[Link<S>]) -> impl Iterator<Item = S> + '_ {
+    links.iter().map(|link| link.r_max)
 }
 
 /// [`check_links`] with the `r_k,max` read from `r_max`: where the kernel reads them, so that
@@ -179,7 +186,7 @@ impl Model<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::{links_inside_by_products, links_inside_by_reduction};
+    use super::{links_inside_by_products, links_inside_by_reduction, r_max_of};
     use crate::Link;
 
     /// Both forms of the link test agree, on every combination of special and ordinary values
@@ -219,7 +226,7 @@ mod tests {
                     let links = [link(r_max_other), link(r_max)];
                     for n in 0..=2 {
                         let (r, links) = (&r[2 - n..], &links[2 - n..]);
-                        let r_max = || links.iter().map(|link| link.r_max);
+                        let r_max = || r_max_of(links);
                         let by_reduction = links_inside_by_reduction(r, r_max());
                         let expected = by_reduction && !underflows(r, links);
                         underflowed += usize::from(by_reduction != expected);
