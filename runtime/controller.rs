@@ -219,6 +219,14 @@ impl<const N: usize, S: Copy> LinkColumns<N, S> {
 /// 16 +5 %; 3:4 −8 %.
 const CHECKS_ON_COLUMNS: core::ops::RangeInclusive<usize> = 2..=11;
 
+/// The most links for which a build targeting AVX2 and FMA itself (`-C target-cpu=native`) calls
+/// [`Controller::control`]'s instance out of line ([`Work::OUT_OF_LINE`]), as the default build
+/// calls its AVX2 instance. Inlined into the caller's loop, a small controller was slower; from
+/// 11 links on, the call costs more. Measured on a Zen 1 EPYC, `-C target-cpu=native`, `control`
+/// at q = 1 out of line against inlined, one binary, interleaved: n = 1 −2 %, 2 −0.4 %,
+/// 3 −5 %, 4 −3 %, 6 −5 %, 8 −3 %, 10 −4 %, 11 +6 %, 12 +19 %, 16 +18 %; 1:4 ±0, 3:4 −7 %.
+const OUT_OF_LINE_N_MAX: usize = 10;
+
 /// `K` links of a controller's [`LinkColumns`], read where the kernel uses them.
 #[derive(Clone, Copy)]
 struct ColumnLinks<'a, S, const K: usize> {
@@ -401,7 +409,8 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     /// Always inlined: in the caller's loop the baseline's result is built where the caller keeps
     /// it, without a call frame or a copy (measured: 307 → 274 instructions per call at n = 1,
     /// 819 → 685 at n = 16, and the batch, which falls back on it, 756 → 627 at n = 16). The
-    /// AVX2 instance ([`Isa::Avx2Fma`]) is one call, which cannot be inlined into baseline code.
+    /// AVX2 instance ([`Isa::Avx2Fma`]) is one call, which cannot be inlined into baseline code,
+    /// and so is the instance of a build targeting AVX2 itself, up to `OUT_OF_LINE_N_MAX` links.
     #[inline(always)]
     pub fn control(&self, theta: S, r: &[S; N]) -> Result<Control<N, S>, DomainError> {
         self.isa.run(
@@ -453,6 +462,7 @@ struct ControlAt<'a, const N: usize, S: Precision, O> {
 impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Work for ControlAt<'_, N, S, O> {
     type Output = Result<Control<N, S>, DomainError>;
     type Argument = S;
+    const OUT_OF_LINE: bool = N <= OUT_OF_LINE_N_MAX;
     #[inline(always)]
     fn run<T: Target, const W: usize>(self, theta: S, target: T) -> Self::Output {
         self.controller.control_on(target, theta, self.r)

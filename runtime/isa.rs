@@ -154,6 +154,10 @@ pub(crate) trait Work {
     /// 0.696 → 0.657, 2:1 0.645 → 0.617, 2:4 0.609 → 0.577, 1:4 −0.02, 3:x and 4:x −0.01;
     /// 6:1 +0.016.
     type Argument: Copy;
+    /// Whether a build whose own target has AVX2 and FMA (one instance, [`OnBaseline`]) calls
+    /// the work out of line, as the default build calls [`Isa::Avx2Fma`]'s instance, rather than
+    /// inlining it into its caller.
+    const OUT_OF_LINE: bool = false;
     /// Does the work as `target`'s instance, with batches of `W` lanes.
     fn run<T: Target, const W: usize>(self, argument: Self::Argument, target: T) -> Self::Output;
 }
@@ -195,6 +199,23 @@ impl Detected {
             // takes `Isa::detect`'s answer, which is `available_or_baseline`'s).
             return unsafe { avx2_fma::run(work, argument) };
         }
+        if ONE_WIDE_INSTANCE && K::OUT_OF_LINE {
+            return run_out_of_line(work, argument);
+        }
         work.run::<_, BASELINE_LANES>(argument, OnBaseline)
     }
+}
+
+/// Whether the build's own target has AVX2 and FMA, so that [`OnBaseline`] is the one instance.
+const ONE_WIDE_INSTANCE: bool = cfg!(all(
+    target_arch = "x86_64",
+    target_feature = "avx2",
+    target_feature = "fma"
+));
+
+/// `work` on `argument` as [`OnBaseline`]'s instance, in a function of its own
+/// ([`Work::OUT_OF_LINE`]).
+#[inline(never)]
+fn run_out_of_line<K: Work>(work: K, argument: K::Argument) -> K::Output {
+    work.run::<_, BASELINE_LANES>(argument, OnBaseline)
 }
