@@ -44,8 +44,8 @@ pub struct Control<const N: usize, S = f64> {
 ///
 /// `links` is where the kernel reads the links' parameters: `model.links`, or the same numbers by
 /// column in a wide instance (`LinkColumns`); the kernel reads them where it uses them, after the
-/// obstacle sum. The link checks read the `r_k,max` from `r_max` (see [`CHECKS_ON_COLUMNS`]), and
-/// their out-of-line diagnosis reads `model.links`.
+/// obstacle sum. The link checks read the `r_k,max` from `r_max` (see
+/// [`CHECKS_ON_KERNEL_COLUMN`]), and their out-of-line diagnosis reads `model.links`.
 ///
 /// The outputs may overflow a hair's breadth from a barrier; [`control_law`] checks them.
 /// (`T` only keeps each instruction set's instance apart, closures included: [`crate::isa`].)
@@ -197,6 +197,9 @@ struct LinkColumns<const N: usize, S> {
     r_max: [S; N],
     gamma: [S; N],
     upsilon: [S; N],
+    /// `r_max` again, for the link checks outside [`CHECKS_ON_KERNEL_COLUMN`]: read from a copy,
+    /// a check's `Q_k·S_k` is its own, neither held for the kernel nor gathered from the links.
+    r_max_for_checks: [S; N],
 }
 
 impl<const N: usize, S: Copy> LinkColumns<N, S> {
@@ -205,19 +208,34 @@ impl<const N: usize, S: Copy> LinkColumns<N, S> {
             r_max: links.map(|link| link.r_max),
             gamma: links.map(|link| link.gamma),
             upsilon: links.map(|link| link.upsilon),
+            r_max_for_checks: links.map(|link| link.r_max),
         }
+    }
+
+    /// The `r_k,max` that the link checks read: the kernel's column within
+    /// [`CHECKS_ON_KERNEL_COLUMN`], else its copy.
+    #[inline(always)]
+    fn r_max_to_check(&self) -> impl Iterator<Item = S> + '_ {
+        let column = if CHECKS_ON_KERNEL_COLUMN.contains(&N) {
+            &self.r_max
+        } else {
+            &self.r_max_for_checks
+        };
+        column.iter().copied()
     }
 }
 
-/// The numbers of links for which a wide instance checks the links on its columns' `r_k,max`,
-/// where the kernel reads them, rather than on the links: LLVM then computes each `Q_k·S_k` once,
-/// for the check and for the kernel's reciprocals (as in the baseline instance, where both read
-/// the links), and holds it across the obstacle sum. From 12 links on, what it holds spills and
-/// costs more than it saves; at one link, so do the two values (a spill each). Measured on a
-/// Zen 1 EPYC, `control` at q = 1 against the check on the links, one binary, interleaved: n = 1
-/// +3 %, 2 −6 %, 3 −6 %, 4 −7 %, 6 −10 %, 8 −9 %, 10 −13 %, 11 −4 %, 12 +0.5 %, 13 +1 %, 14 +3 %,
-/// 16 +5 %; 3:4 −8 %.
-const CHECKS_ON_COLUMNS: core::ops::RangeInclusive<usize> = 2..=11;
+/// The numbers of links for which a wide instance checks the links on the kernel's own `r_k,max`
+/// column: LLVM then computes each `Q_k·S_k` once, for the check and for the kernel's reciprocals
+/// (as in the baseline instance, where both read the links), and holds it across the obstacle
+/// sum. At one link and from 11 on, what it holds spills and costs more than it saves, and the
+/// check reads a copy of the column instead ([`LinkColumns::r_max_for_checks`]); from the links
+/// themselves (a field every three words) a 256-bit instance would gather the `r_k,max` with
+/// permutes. Measured on a Zen 1 EPYC, `control` at q = 1, one binary, interleaved: the copy
+/// against the kernel's column n = 2 +6 %, 3 +6 %, 4 +3 %, 6 +8 %, 8 +5 %, 10 +5 %, 11 −6 %,
+/// 3:4 +8 %; the copy against the links n = 1 ±0, 12 −12 %, 13 −9 %, 14 −9 %, 16 −12 %,
+/// 16:4 −10 %.
+const CHECKS_ON_KERNEL_COLUMN: core::ops::RangeInclusive<usize> = 2..=10;
 
 /// The most links for which a build targeting AVX2 and FMA itself (`-C target-cpu=native`) calls
 /// [`Controller::control`]'s instance out of line ([`Work::OUT_OF_LINE`]), as the default build
@@ -432,13 +450,12 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     ) -> Result<Control<N, S>, DomainError> {
         let (p, columns) = (&self.parameters, &self.columns);
         let (model, mut d_r) = (p.model(), [S::ZERO; N]);
-        let on_links = r_max_of(&p.links);
-        let on_columns = columns.r_max.iter().copied();
+        let (on_links, on_columns) = (r_max_of(&p.links), columns.r_max_to_check());
         // Columns only with wide vectors (above N_MAX the kernels for any n read `p.links`).
-        let gradient = match (T::WIDE_VECTORS, CHECKS_ON_COLUMNS.contains(&N)) {
-            (false, _) => value_gradient(target, &model, model.links, on_links, theta, r, &mut d_r),
-            (true, true) => value_gradient(target, &model, columns, on_columns, theta, r, &mut d_r),
-            (true, false) => value_gradient(target, &model, columns, on_links, theta, r, &mut d_r),
+        let gradient = if T::WIDE_VECTORS {
+            value_gradient(target, &model, columns, on_columns, theta, r, &mut d_r)
+        } else {
+            value_gradient(target, &model, model.links, on_links, theta, r, &mut d_r)
         }?;
         let mut v = [S::ZERO; N];
         let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
