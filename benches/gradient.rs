@@ -14,7 +14,7 @@
 //! * `reference_value`: `reference::value`, the f64 model (with its domain checks), no derivatives;
 //! * `num_dual`: `reference::value_gradient`, forward-mode num-dual over the model, `n + 1` passes.
 //!   It allocates its result and scratch (three small `Vec`s) on every call: acceptable for a
-//!   baseline, and the cost is noted in `BENCHMARKS.md`;
+//!   baseline, and `BENCHMARKS.md` says so beside its figures;
 //! * `central_diff`: central differences of `reference::value`, `2(n + 1)` evaluations;
 //! * `sin_cos`: `f64::sin_cos` over the same states' θ, the hardware yardstick;
 //! * `polynomial_sin_cos`: `lbcs::trig::sin_cos`, the kernels' own (the generator's default).
@@ -30,7 +30,7 @@
 //! `cargo bench --bench gradient -- any_n` runs it alone.
 //!
 //! Every result goes to `black_box` by reference, so that the optimiser neither drops it nor
-//! copies it. `benches/summarize.py` turns criterion's estimates into the table of `BENCHMARKS.md`.
+//! copies it. `benches/summarize.py` turns criterion's estimates into a markdown table.
 #![allow(
     clippy::neg_cmp_op_on_partial_ord,
     reason = "`!(x > 0.0)` is the domain test that also rejects NaN"

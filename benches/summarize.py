@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Builds the tables of BENCHMARKS.md from criterion's estimates (medians).
+"""Builds markdown tables of criterion's estimates (medians), for BENCHMARKS.md.
 
 Usage: python3 benches/summarize.py [CRITERION_DIR]
 

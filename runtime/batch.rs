@@ -223,9 +223,10 @@ struct Chunks<'a, const N: usize> {
 impl<const N: usize> Controller<N> {
     /// [`control`](Self::control) at each `(θ, r)` of `states`, a few at a time ([`LANES`] on the
     /// baseline, 4 with [`Isa::Avx2Fma`](crate::Isa::Avx2Fma) up to [`N_MAX`](crate::N_MAX)): the
-    /// same results, bit for bit, in less time per state (`BENCHMARKS.md`: 0.36–0.87× the time of
-    /// `control` up to n = 16 on AVX2). Does not allocate. A state outside the
-    /// domain costs a second, scalar evaluation, for its error.
+    /// same results, bit for bit, in less time per state up to 8 links (`BENCHMARKS.md`, a Zen 1
+    /// EPYC: 0.56–0.91× the time of `control`; at n = 16, where its 256-bit operations are split
+    /// in two, 1.05–1.17×). Does not allocate. A state outside the domain costs a second, scalar
+    /// evaluation, for its error.
     ///
     /// ```
     /// use lbcs::{builtin, Controller};

@@ -61,8 +61,8 @@ pub(crate) fn check_links_on<S: Precision>(
 ) -> Result<(), DomainError> {
     // Two forms of one test (a unit test holds them equal): with AVX-512 enabled at compile time,
     // LLVM vectorised the `&` of the comparisons as wide as the links, into 512-bit compares, and
-    // a single 512-bit instruction per state slowed the whole evaluation by up to 1.5× on the
-    // machine of BENCHMARKS.md; reductions in `S` it keeps at most 256 bits wide.
+    // a single 512-bit instruction per state slowed the whole evaluation by up to 1.5× on a
+    // Sapphire Rapids Xeon; reductions in `S` it keeps at most 256 bits wide.
     let inside = if cfg!(target_feature = "avx512f") {
         links_inside_by_reduction(r, r_max)
     } else {
