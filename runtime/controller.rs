@@ -2,8 +2,10 @@
 //!
 //! [`Controller<N>`] fixes `n` at compile time, for real-time loops: it returns its output by value,
 //! never allocates and dispatches statically to the kernel for `N`. [`DynController`] takes `n`
-//! from a scenario file and writes into a [`DynControl`] that the caller allocates once. Both run
-//! the same code on the same kernels, so they give the same numbers bit for bit.
+//! from a scenario file and writes into a [`DynControl`] that the caller allocates once; up to
+//! `N_MAX` links it runs the `Controller<N>` for its `n`, chosen once when it is built
+//! ([`kernels::with_links`]). Both run the same code on the same kernels, so they give the same
+//! numbers bit for bit.
 
 #[cfg(feature = "std")]
 use crate::ScenarioError;
@@ -13,6 +15,8 @@ use crate::kernels::{self, obstacle_sum, obstacle_value_sum};
 use crate::parameters::{self, DefaultObstacles, ObstacleStorage, ParameterError, Precision};
 use crate::{Coverage, DomainError, Globals, Link, Obstacle, Pose};
 use lbcs_model::Scalar;
+#[cfg(feature = "std")]
+use std::sync::Arc;
 
 /// The scalar outputs of one controller evaluation, in the controller's precision `S`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -63,15 +67,20 @@ fn value_gradient<S: Precision, T: Target>(
     let (globals, obstacles) = (model.globals, obstacle_input(model));
     match kernels::dispatch_value_gradient_from(theta, r, links, globals, obstacles, d_r) {
         Some(result) => result,
-        None => kernels::value_gradient_any_n(
-            theta,
-            r,
-            model.links,
-            globals,
-            obstacle_input(model),
-            d_r,
-        ),
+        None => value_gradient_any_n(model, theta, r, d_r),
     }
+}
+
+/// [`value_gradient`]'s kernels for any `n`, without the link checks.
+#[inline(always)]
+fn value_gradient_any_n<S: Precision>(
+    model: &Model<'_, S>,
+    theta: S,
+    r: &[S],
+    d_r: &mut [S],
+) -> Result<(S, S), DomainError> {
+    let obstacles = obstacle_input(model);
+    kernels::value_gradient_any_n(theta, r, model.links, model.globals, obstacles, d_r)
 }
 
 /// The kernels' `obstacles` input: `Σ β_i/W_i` at the pose, as a closure that is always inlined.
@@ -448,18 +457,48 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
         theta: S,
         r: &[S; N],
     ) -> Result<Control<N, S>, DomainError> {
-        let (p, columns) = (&self.parameters, &self.columns);
-        let (model, mut d_r) = (p.model(), [S::ZERO; N]);
-        let (on_links, on_columns) = (r_max_of(&p.links), columns.r_max_to_check());
-        // Columns only with wide vectors (above N_MAX the kernels for any n read `p.links`).
-        let gradient = if T::WIDE_VECTORS {
-            value_gradient(target, &model, columns, on_columns, theta, r, &mut d_r)
-        } else {
-            value_gradient(target, &model, model.links, on_links, theta, r, &mut d_r)
-        }?;
+        let p = &self.parameters;
+        let mut d_r = [S::ZERO; N];
+        let gradient = self.value_gradient_on(target, theta, r, &mut d_r)?;
         let mut v = [S::ZERO; N];
         let scalars = control_law(p.mu, &p.phi, gradient, &d_r, &mut v)?;
         Ok(Control { scalars, d_r, v })
+    }
+
+    /// [`control_on`](Self::control_on), writing `∂L/∂r_k` and `v_k` where the caller keeps them.
+    #[cfg(feature = "std")]
+    #[inline(always)]
+    fn control_into_on<T: Target>(
+        &self,
+        target: T,
+        theta: S,
+        r: &[S; N],
+        d_r: &mut [S; N],
+        v: &mut [S; N],
+    ) -> Result<ControlScalars<S>, DomainError> {
+        let p = &self.parameters;
+        let gradient = self.value_gradient_on(target, theta, r, d_r)?;
+        control_law(p.mu, &p.phi, gradient, d_r, v)
+    }
+
+    /// `L` and its gradient as `target`'s instance, writing `∂L/∂r_k` into `d_r`.
+    #[inline(always)]
+    fn value_gradient_on<T: Target>(
+        &self,
+        target: T,
+        theta: S,
+        r: &[S; N],
+        d_r: &mut [S; N],
+    ) -> Result<(S, S), DomainError> {
+        let (p, columns) = (&self.parameters, &self.columns);
+        let model = p.model();
+        let (on_links, on_columns) = (r_max_of(&p.links), columns.r_max_to_check());
+        // Columns only with wide vectors (above N_MAX the kernels for any n read `p.links`).
+        if T::WIDE_VECTORS {
+            value_gradient(target, &model, columns, on_columns, theta, r, d_r)
+        } else {
+            value_gradient(target, &model, model.links, on_links, theta, r, d_r)
+        }
     }
 
     /// `L` alone at `(θ, r)`, from the generated value kernel.
@@ -510,8 +549,8 @@ pub struct DynControl {
     pub v: Vec<f64>,
 }
 
-/// [`DynController::control_into`] at one state, as work for an instruction set; θ is the
-/// work's argument.
+/// [`DynController::control_into`] at one state above `N_MAX` links (up to it, the controller
+/// runs [`DynController::fixed`]), as work for an instruction set; θ is the work's argument.
 #[cfg(feature = "std")]
 struct ControlInto<'a> {
     parameters: &'a DynParameters,
@@ -524,12 +563,13 @@ impl Work for ControlInto<'_> {
     type Output = Result<(), DomainError>;
     type Argument = f64;
     #[inline(always)]
-    fn run<T: Target, const W: usize>(self, theta: f64, target: T) -> Self::Output {
+    fn run<T: Target, const W: usize>(self, theta: f64, _: T) -> Self::Output {
         let (p, out) = (self.parameters, self.out);
         let model = p.model();
         let r_max = r_max_of(model.links);
         let (r, d_r) = (self.r, &mut out.d_r);
-        let gradient = value_gradient(target, &model, model.links, r_max, theta, r, d_r)?;
+        check_links_on(theta, r, r_max, model.links)?;
+        let gradient = value_gradient_any_n(&model, theta, r, d_r)?;
         out.scalars = control_law(p.mu, &p.phi, gradient, &out.d_r, &mut out.v)?;
         Ok(())
     }
@@ -552,11 +592,93 @@ impl Work for ControlInto<'_> {
 /// assert_eq!(out.v, fixed.v);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct DynController {
     parameters: DynParameters,
     /// The instruction set that `control_into` runs with.
     isa: Detected,
+    /// The same controller as a [`Controller<N>`], up to `N_MAX` links: `control_into` runs it.
+    fixed: Option<Arc<dyn FixedLinks>>,
+}
+
+/// The controller is its parameters and instruction set; `fixed` is made from them.
+#[cfg(feature = "std")]
+impl PartialEq for DynController {
+    fn eq(&self, other: &Self) -> bool {
+        (&self.parameters, self.isa) == (&other.parameters, other.isa)
+    }
+}
+
+/// A [`Controller<N>`] seen through a run-time `n`: one dynamic call to the code specialised for
+/// `N`, instead of the run-time-length checks, kernel dispatch and control law of the slices
+/// (measured in [`DynController::control_into`]'s doc).
+#[cfg(feature = "std")]
+trait FixedLinks: core::fmt::Debug + Send + Sync {
+    /// [`DynController::control_into`], with `r` and `out` of `N` links.
+    fn control_into(&self, theta: f64, r: &[f64], out: &mut DynControl) -> Result<(), DomainError>;
+}
+
+#[cfg(feature = "std")]
+impl<const N: usize> FixedLinks for Controller<N> {
+    fn control_into(&self, theta: f64, r: &[f64], out: &mut DynControl) -> Result<(), DomainError> {
+        let link_count = || DomainError::LinkCount {
+            got: r.len(),
+            expected: N,
+        };
+        let work = ControlIntoArrays {
+            controller: self,
+            r: r.try_into().map_err(|_| link_count())?,
+            d_r: out
+                .d_r
+                .as_mut_slice()
+                .try_into()
+                .map_err(|_| link_count())?,
+            v: out.v.as_mut_slice().try_into().map_err(|_| link_count())?,
+        };
+        out.scalars = self.isa.run(work, theta)?;
+        Ok(())
+    }
+}
+
+/// [`Controller::control`] at one state into the caller's arrays, as work for an instruction
+/// set: a [`Control`] returned by value and then copied into a [`DynControl`] was read back
+/// before its stores had retired, a store-forwarding stall on every output.
+#[cfg(feature = "std")]
+struct ControlIntoArrays<'a, const N: usize> {
+    controller: &'a Controller<N>,
+    r: &'a [f64; N],
+    d_r: &'a mut [f64; N],
+    v: &'a mut [f64; N],
+}
+
+#[cfg(feature = "std")]
+impl<const N: usize> Work for ControlIntoArrays<'_, N> {
+    type Output = Result<ControlScalars, DomainError>;
+    type Argument = f64;
+    const OUT_OF_LINE: bool = N <= OUT_OF_LINE_N_MAX;
+    #[inline(always)]
+    fn run<T: Target, const W: usize>(self, theta: f64, target: T) -> Self::Output {
+        (self.controller).control_into_on(target, theta, self.r, self.d_r, self.v)
+    }
+}
+
+/// Builds the [`Controller<N>`] of [`DynController::fixed`] for the generated `with_links`.
+#[cfg(feature = "std")]
+struct FixLinks<'a> {
+    parameters: &'a DynParameters,
+    isa: Isa,
+}
+
+#[cfg(feature = "std")]
+impl kernels::ForLinks for FixLinks<'_> {
+    type Output = Option<Arc<dyn FixedLinks>>;
+    fn run<const N: usize>(self) -> Self::Output {
+        let p = self.parameters;
+        // The parameters are valid (checked by `from_model`); were they not, the slices' path
+        // would run, with the same results.
+        let controller = Controller::<N>::from_parameters(&p.model(), p.mu, &p.phi).ok()?;
+        Some(Arc::new(controller.with_isa(self.isa)))
+    }
 }
 
 #[cfg(feature = "std")]
@@ -565,28 +687,36 @@ impl DynController {
     /// need a whole scenario (reachability, the start pose). Every number is still checked.
     pub fn from_model(model: &Model<'_>, mu: f64, phi: &[f64]) -> Result<Self, ScenarioError> {
         check_model(model, mu, phi)?;
-        let links = model.links.to_vec();
-        Ok(DynController {
-            parameters: Parameters {
-                links,
-                phi: phi.to_vec(),
-                mu,
-                globals: *model.globals,
-                obstacles: model.obstacles.to_vec(),
-                coverage: model.coverage,
-            },
-            isa: Detected::best(),
-        })
+        let parameters = Parameters {
+            links: model.links.to_vec(),
+            phi: phi.to_vec(),
+            mu,
+            globals: *model.globals,
+            obstacles: model.obstacles.to_vec(),
+            coverage: model.coverage,
+        };
+        Ok(Self::with_parameters(parameters, Detected::best()))
+    }
+
+    /// The controller of valid `parameters`, running with `isa`.
+    fn with_parameters(parameters: DynParameters, isa: Detected) -> Self {
+        let work = FixLinks {
+            parameters: &parameters,
+            isa: isa.isa(),
+        };
+        let fixed = kernels::with_links(parameters.links.len(), work).flatten();
+        DynController {
+            parameters,
+            isa,
+            fixed,
+        }
     }
 
     /// The same controller, running with `isa` if this CPU has it, else with [`Isa::Baseline`]
     /// (as [`Controller::with_isa`]).
     #[must_use]
     pub fn with_isa(self, isa: Isa) -> Self {
-        DynController {
-            isa: Detected::new(isa),
-            ..self
-        }
+        Self::with_parameters(self.parameters, Detected::new(isa))
     }
 
     /// The instruction set that [`control_into`](Self::control_into) runs with.
@@ -632,6 +762,11 @@ impl DynController {
 
     /// Evaluates the controller at `(θ, r)` into `out`, or returns the barrier that the state
     /// crosses. Does not allocate.
+    ///
+    /// Up to `N_MAX` links it runs the [`Controller<N>`] for its `n` (one dynamic call), writing
+    /// into `out` in place. Measured in one binary, interleaved, against the run-time-length path
+    /// it replaced (Ice Lake Xeon, default build): n = 1..4 −10 to −19 %, 6..12 −22 to −30 %,
+    /// 16 −12 to −18 %; 1.1–1.2× `Controller::<N>::control`'s time, from 1.2–1.7×.
     #[inline]
     pub fn control_into(
         &self,
@@ -645,6 +780,9 @@ impl DynController {
                 got: r.len(),
                 expected: n,
             });
+        }
+        if let Some(fixed) = &self.fixed {
+            return fixed.control_into(theta, r, out);
         }
         let work = ControlInto {
             parameters: &self.parameters,

@@ -13,7 +13,8 @@
 //!   controller's columns). The obstacle sum is supplied by the caller (a loop over the
 //!   obstacle kernel) because `q` is runtime data; the caller also checks the domain there.
 //! * `value_{n}`: `L` alone, from the same generator.
-//! * `dispatch_value_gradient` / `dispatch_value`: one `match` on `n`, `None` above `N_MAX`.
+//! * `dispatch_value_gradient` / `dispatch_value`: one `match` on `n`, `None` above `N_MAX`;
+//!   [`with_links`] runs any [`ForLinks`] work with `n` as a compile-time constant.
 //! * For any `n` (the path above `N_MAX`): `link_barrier_term(r, link) -> LinkBarrierTerm` and
 //!   `pose_value_gradient(θ, R, Σ ℓ, globals, obstacles) -> PoseGradient`, since `L` reads the
 //!   extensions only through `R = Σ r_k` and `Σ ℓ_k`; [`value_gradient_any_n`] loops over the links
@@ -67,6 +68,37 @@ impl<'a, S: Copy> LinkSlice<S> for &'a [Link<S>] {
     fn array<const K: usize>(self) -> Option<Self::Array<K>> {
         self.try_into().ok()
     }
+}
+
+/// Work generic over a number of links fixed at compile time, which [`with_links`] runs for a
+/// run-time `n` up to [`N_MAX`]: one `match` on `n`, then code specialised for it, such as a
+/// [`Controller<N>`](crate::Controller) for an arm read from a file.
+///
+/// ```
+/// use lbcs::kernels::{ForLinks, with_links};
+/// use lbcs::{builtin, Controller, Scenario};
+///
+/// /// `L` at the scenario's start, by the controller for its `n`.
+/// struct StartValue<'a>(&'a Scenario);
+///
+/// impl ForLinks for StartValue<'_> {
+///     type Output = Option<f64>;
+///     fn run<const N: usize>(self) -> Option<f64> {
+///         let controller = Controller::<N>::new(self.0).ok()?;
+///         let r: &[f64; N] = self.0.initial.r.as_slice().try_into().ok()?;
+///         controller.value(self.0.initial.theta, r).ok()
+///     }
+/// }
+///
+/// let scenario = builtin("paper-rp3").unwrap();
+/// let value = with_links(scenario.links(), StartValue(&scenario)).flatten();
+/// assert!(value.is_some_and(|value| value > 0.0));
+/// ```
+pub trait ForLinks {
+    /// What the work gives.
+    type Output;
+    /// The work for `N` links.
+    fn run<const N: usize>(self) -> Self::Output;
 }
 
 /// What the generated kernels compute with: `f64` for one state, or [`Lanes`](crate::batch::Lanes)

@@ -8,7 +8,8 @@
 //! 1. the generated `L` equals the f64 reference `L`, to 1e-13 relative, and `L ≥ 0`;
 //! 2. the generated gradient equals the num-dual gradient of the reference, to 1e-12 relative to
 //!    the gradient's max-norm (for states drawn near an obstacle barrier, 1 and 2 add the rounding
-//!    noise of the cancellation in `W_i`, see [`Noise`]);
+//!    noise of the cancellation in `W_i`, see [`Noise`]); and `DynController::control` gives
+//!    `Controller::<N>::control`'s every output (`L`, the gradient, `ω`, `v`, `L̇`) bit for bit;
 //! 3. the generated gradient matches central differences of the reference `L`
 //!    (`h = ∛ε·max(1, |q_i|)`, Richardson-extrapolated with `h/2`), to 1e-6 relative to the
 //!    gradient's max-norm (plus a rounding floor);
@@ -475,6 +476,20 @@ fn dyn_kernel(case: &Case) -> Result<Eval, DomainError> {
         d_theta: out.scalars.d_theta,
         d_r: out.d_r,
     })
+}
+
+/// `Controller<N>` and `DynController` run the same code: every output of `control` is equal bit
+/// for bit (compared through `Debug`, which prints every float exactly), or both reject the case
+/// with the same error.
+fn check_controllers_agree<const N: usize>(case: &Case) -> Result<(), TestCaseError> {
+    let Ok(fixed) = Controller::<N>::from_model(&case.model(), case.mu, &case.phi) else {
+        return Ok(());
+    };
+    let r: [f64; N] = case.r.as_slice().try_into().expect("n = N");
+    let want = (fixed.control(case.theta, &r)).map(|c| (c.scalars, c.d_r.to_vec(), c.v.to_vec()));
+    let got = (case.dyn_controller().control(case.theta, &case.r)).map(|c| (c.scalars, c.d_r, c.v));
+    prop_assert_eq!(format!("{got:?}"), format!("{want:?}"));
+    Ok(())
 }
 
 /// Calls a per-`n` kernel (`value_gradient_{n}` or a mutant of it) on a case, with the obstacle
@@ -1053,15 +1068,6 @@ macro_rules! generated {
                 Controller::<N>::from_model(&case.model(), case.mu, &case.phi).ok()
             }
 
-            fn fixed_kernel(case: &Case) -> Result<Eval, DomainError> {
-                let Some(controller) = fixed(case) else {
-                    return kernel(case);
-                };
-                let r: [f64; N] = case.r.as_slice().try_into().expect("n = N");
-                let out = controller.control(case.theta, &r)?;
-                Ok(Eval { value: out.scalars.value, d_theta: out.scalars.d_theta, d_r: out.d_r.to_vec() })
-            }
-
             proptest! {
                 #![proptest_config(config())]
 
@@ -1084,8 +1090,7 @@ macro_rules! generated {
                     check_against_num_dual(&case, &kernel)?;
                     check_against_num_dual(&case, &dyn_kernel)?;
                     check_against_num_dual(&case, &any_n_kernel)?;
-                    // Controller<N> and DynController run the same code: bit for bit equal.
-                    prop_assert_eq!(fixed_kernel(&case)?, dyn_kernel(&case)?);
+                    check_controllers_agree::<N>(&case)?;
                 }
 
                 #[test]
@@ -1152,15 +1157,6 @@ macro_rules! above_n_max {
                 Controller::<N>::from_model(&case.model(), case.mu, &case.phi).ok()
             }
 
-            fn fixed_kernel(case: &Case) -> Result<Eval, DomainError> {
-                let Some(controller) = fixed(case) else {
-                    return any_n_kernel(case);
-                };
-                let r: [f64; N] = case.r.as_slice().try_into().expect("n = N");
-                let out = controller.control(case.theta, &r)?;
-                Ok(Eval { value: out.scalars.value, d_theta: out.scalars.d_theta, d_r: out.d_r.to_vec() })
-            }
-
             proptest! {
                 #![proptest_config(config())]
 
@@ -1181,8 +1177,7 @@ macro_rules! above_n_max {
                     case.check()?;
                     check_against_num_dual(&case, &any_n_kernel)?;
                     check_against_num_dual(&case, &dyn_kernel)?;
-                    // Controller<N> and DynController run the same code: bit for bit equal.
-                    prop_assert_eq!(fixed_kernel(&case)?, dyn_kernel(&case)?);
+                    check_controllers_agree::<N>(&case)?;
                 }
 
                 #[test]

@@ -596,7 +596,8 @@ pub fn obstacle_dispatch() -> TokenStream {
     }
 }
 
-/// `N_MAX`, `dispatch_value_gradient` and `dispatch_value` for kernels `1..=n_max`.
+/// `N_MAX`, `dispatch_value_gradient`, `dispatch_value` and `with_links` for kernels
+/// `1..=n_max`.
 pub fn dispatch_tokens(n_max: usize) -> TokenStream {
     let n_max_literal = proc_macro2::Literal::usize_unsuffixed(n_max);
     let gradient_arms = (1..=n_max).map(|n| {
@@ -627,15 +628,21 @@ pub fn dispatch_tokens(n_max: usize) -> TokenStream {
             }
         }
     });
-    let (gradient_body, value_body) = if n_max == 0 {
+    let links_arms = (1..=n_max).map(|n| {
+        let n_literal = proc_macro2::Literal::usize_unsuffixed(n);
+        quote!(#n_literal => Some(work.run::<#n_literal>()),)
+    });
+    let (gradient_body, value_body, links_body) = if n_max == 0 {
         (
             quote!(let _ = (theta, r, links, globals, obstacles, d_r); None),
             quote!(let _ = (theta, r, links, globals, obstacles); None),
+            quote!(let _ = (n, work); None),
         )
     } else {
         (
             quote!(match r.len() { #(#gradient_arms)* _ => None }),
             quote!(match r.len() { #(#value_arms)* _ => None }),
+            quote!(match n { #(#links_arms)* _ => None }),
         )
     };
     quote! {
@@ -683,6 +690,12 @@ pub fn dispatch_tokens(n_max: usize) -> TokenStream {
             obstacles: impl FnOnce(&Pose<S>) -> Result<S, E>,
         ) -> Option<Result<S, E>> {
             #value_body
+        }
+
+        /// Runs `work` for `n` links fixed at compile time, or returns `None` when no kernel
+        /// exists for that `n`: a run-time `n` dispatched once, to code specialised for it.
+        pub fn with_links<W: ForLinks>(n: usize, work: W) -> Option<W::Output> {
+            #links_body
         }
     }
 }
