@@ -86,21 +86,28 @@ fn links_inside_by_products<S: Precision>(r: &[S], r_max: impl IntoIterator<Item
 
 /// The same test as [`links_inside_by_products`], by reductions: the least of every link's nearer
 /// slack is positive, and their sum is not NaN (the minimum skips a NaN slack, the sum keeps it).
+///
+/// Link `k` goes into the minimum and sum `k mod REDUCTIONS`, side by side: neither reassociates,
+/// so one running minimum and sum were two chains of `n` dependent operations, at n = 16 longer
+/// than the kernel's own. Side by side, native build on an Ice Lake Xeon (against the products,
+/// 16:1 0.495, 16:4 0.469): one chain 0.627 and 0.607. Unused sums start at `+∞` and `−0`, which
+/// the compiler folds away.
 #[inline(always)]
 fn links_inside_by_reduction<S: Precision>(r: &[S], r_max: impl IntoIterator<Item = S>) -> bool {
-    let (least, total) = r.iter().zip(r_max).fold(
-        (S::from_f64(f64::INFINITY), S::ZERO),
-        |(least, total), (&r, r_max)| {
-            let (retraction, extension) = lbcs_model::link_slack(r, r_max);
-            let nearer = if retraction < extension {
-                retraction
-            } else {
-                extension
-            };
-            (if nearer < least { nearer } else { least }, total + nearer)
-        },
-    );
-    (least > S::ZERO) & (total >= S::ZERO)
+    const REDUCTIONS: usize = 4;
+    let lesser = |a: S, b: S| if a < b { a } else { b };
+    let mut least = [S::from_f64(f64::INFINITY); REDUCTIONS];
+    let mut total = [S::from_f64(-0.0); REDUCTIONS];
+    for (k, (&r, r_max)) in r.iter().zip(r_max).enumerate() {
+        let (retraction, extension) = lbcs_model::link_slack(r, r_max);
+        let nearer = lesser(retraction, extension);
+        let lane = k % REDUCTIONS;
+        least[lane] = lesser(nearer, least[lane]);
+        total[lane] = total[lane] + nearer;
+    }
+    let [a, b, c, d] = least;
+    let [e, f, g, h] = total;
+    (lesser(lesser(a, b), lesser(c, d)) > S::ZERO) & ((e + f) + (g + h) >= S::ZERO)
 }
 
 #[cold]
@@ -190,7 +197,8 @@ mod tests {
     use crate::Link;
 
     /// Both forms of the link test agree, on every combination of special and ordinary values
-    /// of `r_k` and `r_k,max > 0` (NaN, ±∞, ±0, the bounds, inside and outside), but where
+    /// of `r_k` and `r_k,max > 0` (NaN, ±∞, ±0, the bounds, inside and outside), at every place
+    /// among up to 6 links, but where
     /// `S_k·Q_k` underflows to 0, which the product form rejects (the barriers overflow there).
     #[test]
     fn link_tests_agree() {
@@ -220,12 +228,19 @@ mod tests {
         };
         let (mut checked, mut underflowed) = (0, 0);
         for &r_max in values.iter().filter(|&&r_max| r_max > 0.0) {
-            for &r in &values {
+            for &r_under_test in &values {
                 for &(r_other, r_max_other) in &[(0.5, 1.0), (f64::NAN, 1.0), (2.0, 1.0)] {
-                    let r = [r_other, r];
-                    let links = [link(r_max_other), link(r_max)];
-                    for n in 0..=2 {
-                        let (r, links) = (&r[2 - n..], &links[2 - n..]);
+                    // The link under test at every place of up to 6 links (every side-by-side
+                    // reduction, and a second round of them), or no links at all.
+                    let places = (1..=6).flat_map(|n| (0..n).map(move |at| Some((n, at))));
+                    for place in places.chain([None]) {
+                        let (n, at) = place.unwrap_or((0, 0));
+                        let mut r = vec![r_other; n];
+                        let mut links = vec![link(r_max_other); n];
+                        if place.is_some() {
+                            (r[at], links[at]) = (r_under_test, link(r_max));
+                        }
+                        let (r, links) = (r.as_slice(), links.as_slice());
                         let r_max = || r_max_of(links);
                         let by_reduction = links_inside_by_reduction(r, r_max());
                         let expected = by_reduction && !underflows(r, links);
@@ -241,7 +256,7 @@ mod tests {
             }
         }
         let positive = values.iter().filter(|&&r_max| r_max > 0.0).count();
-        assert_eq!(checked, positive * values.len() * 9);
+        assert_eq!(checked, positive * values.len() * 3 * 22);
         assert!(underflowed > 0, "the values reach an underflowing product");
     }
 }
