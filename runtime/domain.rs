@@ -89,9 +89,9 @@ fn links_inside_by_products<S: Precision>(r: &[S], r_max: impl IntoIterator<Item
 ///
 /// Link `k` goes into the minimum and sum `k mod REDUCTIONS`, side by side: neither reassociates,
 /// so one running minimum and sum were two chains of `n` dependent operations, at n = 16 longer
-/// than the kernel's own. Side by side, native build on an Ice Lake Xeon (against the products,
-/// 16:1 0.495, 16:4 0.469): one chain 0.627 and 0.607. Unused sums start at `+∞` and `−0`, which
-/// the compiler folds away.
+/// than the kernel's own. Side by side, native build on an Ice Lake Xeon, `control`/SymPy-C:
+/// 16:1 0.635 → 0.493, 16:4 0.666 → 0.495. Unused sums start at `+∞` and `−0`, which the
+/// compiler folds away.
 #[inline(always)]
 fn links_inside_by_reduction<S: Precision>(r: &[S], r_max: impl IntoIterator<Item = S>) -> bool {
     const REDUCTIONS: usize = 4;
