@@ -774,15 +774,16 @@ impl DynController {
         r: &[f64],
         out: &mut DynControl,
     ) -> Result<(), DomainError> {
+        // The fixed controller checks the lengths itself, as it takes its arrays.
+        if let Some(fixed) = &self.fixed {
+            return fixed.control_into(theta, r, out);
+        }
         let n = self.links();
         if r.len() != n || out.d_r.len() != n || out.v.len() != n {
             return Err(DomainError::LinkCount {
                 got: r.len(),
                 expected: n,
             });
-        }
-        if let Some(fixed) = &self.fixed {
-            return fixed.control_into(theta, r, out);
         }
         let work = ControlInto {
             parameters: &self.parameters,

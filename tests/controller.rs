@@ -85,6 +85,15 @@ fn every_barrier_crossing_is_an_error_not_a_nan() {
             expected: 3
         })
     );
+    // An output buffer of another length is refused too, and left as it was.
+    let mut out = dynamic.output();
+    out.d_r.pop();
+    let before = out.clone();
+    assert!(matches!(
+        dynamic.control_into(0.0, &[0.7, 0.6, 0.5], &mut out),
+        Err(DomainError::LinkCount { expected: 3, .. })
+    ));
+    assert_eq!(out, before);
 }
 
 #[test]
