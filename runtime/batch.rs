@@ -12,6 +12,7 @@ use core::ops::{Add, Div, Mul, Neg, Sub};
 
 use crate::Pose;
 use crate::controller::velocities;
+use crate::domain;
 use crate::isa::{AVX2_LANES, Isa, Target, Work};
 use crate::kernels::{self, ObstacleSum, Real};
 use crate::trig::{self, POLYNOMIAL_RANGE};
@@ -326,16 +327,15 @@ impl<const N: usize> Chunks<'_, N> {
         }
         let model = controller.model();
         let (links, globals) = (&splat.links, &splat.globals);
-        // The lane form of `domain::check_links`, by both slacks rather than their product: in
-        // lanes the product form measured slower (3:1, 294 → 343 instructions per state).
-        let mut inside = [true; W];
-        for (&r, link) in r.iter().zip(links) {
-            let (retraction, extension) = lbcs_model::link_slack(r, link.r_max);
-            let (retracted, extended) = (retraction.positive(), extension.positive());
-            for lane in 0..W {
-                inside[lane] &= retracted[lane] & extended[lane];
-            }
-        }
+        // Each state's links, as `control` checks them, against the controller's `r_k,max`
+        // column. (In lanes, against the splatted links, LLVM tuned for a recent Intel CPU
+        // vectorised the test across the links and gathered the `r_k,max`, one field in three, at
+        // about 22 cycles a gather on an Ice Lake Xeon: measured side by side, native build,
+        // batch/SymPy-C 16:1 0.692 → 0.482, 8:2 0.618 → 0.506; the default build's AVX2 instance
+        // 16:1 0.491 → 0.382.)
+        let r_max = controller.r_max_column().iter().copied();
+        let mut inside: [bool; W] =
+            core::array::from_fn(|lane| domain::links_inside(&state(lane).1, r_max.clone()));
 
         let mut d_r = [Lanes::<W>::default(); N];
         let obstacles = |pose: &Pose<Lanes<W>>| {

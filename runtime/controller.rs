@@ -412,6 +412,12 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
         self.isa
     }
 
+    /// Every `r_k,max`, side by side: what a batch checks each state's links against.
+    #[cfg(feature = "std")]
+    pub(crate) fn r_max_column(&self) -> &[S; N] {
+        &self.columns.r_max_for_checks
+    }
+
     /// The parameters of `L`, in `S`.
     #[must_use]
     pub fn model(&self) -> Model<'_, S> {

@@ -59,19 +59,25 @@ pub(crate) fn check_links_on<S: Precision>(
     r_max: impl IntoIterator<Item = S>,
     links: &[Link<S>],
 ) -> Result<(), DomainError> {
+    if theta.is_finite() & links_inside(r, r_max) {
+        Ok(())
+    } else {
+        Err(diagnose_links(theta, r, links))
+    }
+}
+
+/// Whether every link is inside `0 < r_k < r_k,max` (with `r_k,max > 0`): the test of
+/// [`check_links_on`] without its diagnosis.
+#[inline(always)]
+pub(crate) fn links_inside<S: Precision>(r: &[S], r_max: impl IntoIterator<Item = S>) -> bool {
     // Two forms of one test (a unit test holds them equal): with AVX-512 enabled at compile time,
     // LLVM vectorised the `&` of the comparisons as wide as the links, into 512-bit compares, and
     // a single 512-bit instruction per state slowed the whole evaluation by up to 1.5× on a
     // Sapphire Rapids Xeon; reductions in `S` it keeps at most 256 bits wide.
-    let inside = if cfg!(target_feature = "avx512f") {
+    if cfg!(target_feature = "avx512f") {
         links_inside_by_reduction(r, r_max)
     } else {
         links_inside_by_products(r, r_max)
-    };
-    if theta.is_finite() & inside {
-        Ok(())
-    } else {
-        Err(diagnose_links(theta, r, links))
     }
 }
 
