@@ -70,11 +70,16 @@ pub(crate) fn check_links_on<S: Precision>(
 /// [`check_links_on`] without its diagnosis.
 #[inline(always)]
 pub(crate) fn links_inside<S: Precision>(r: &[S], r_max: impl IntoIterator<Item = S>) -> bool {
-    // Two forms of one test (a unit test holds them equal): with AVX-512 enabled at compile time,
-    // LLVM vectorised the `&` of the comparisons as wide as the links, into 512-bit compares, and
-    // a single 512-bit instruction per state slowed the whole evaluation by up to 1.5× on a
-    // Sapphire Rapids Xeon; reductions in `S` it keeps at most 256 bits wide.
-    if cfg!(target_feature = "avx512f") {
+    // Two forms of one test (a unit test holds them equal). The products are the kernel's own
+    // (`pair_reciprocals`), which LLVM computes once for both. But with AVX-512 enabled at compile
+    // time and 8 links or more, LLVM vectorised the `&` of their comparisons as wide as the links,
+    // into 512-bit compares, and a single 512-bit instruction per state slowed the whole
+    // evaluation by up to 1.5× on a Sapphire Rapids Xeon; reductions in `S` it keeps at most 256
+    // bits wide. Below 8 links the products take no 512-bit instruction, and the reductions cost
+    // more: native build on an Ice Lake Xeon, `control`/SymPy-C, reductions → products: 4:1
+    // 0.796 → 0.756, 6:1 0.761 → 0.693, 6:2 0.746 → 0.670. (There, at 8 and 16 links, the
+    // products' 512-bit compares were faster too: 8:2 0.734 → 0.678, 16:2 0.600 → 0.540.)
+    if cfg!(target_feature = "avx512f") && r.len() >= 8 {
         links_inside_by_reduction(r, r_max)
     } else {
         links_inside_by_products(r, r_max)
@@ -90,8 +95,11 @@ fn links_inside_by_products<S: Precision>(r: &[S], r_max: impl IntoIterator<Item
     })
 }
 
-/// The same test as [`links_inside_by_products`], by reductions: the least of every link's nearer
-/// slack is positive, and their sum is not NaN (the minimum skips a NaN slack, the sum keeps it).
+/// The same test as [`links_inside_by_products`], by reductions: the least of the products is
+/// positive, and their sum is not NaN (the minimum skips a NaN product, the sum keeps it). The
+/// products are the kernel's own, as in [`links_inside_by_products`]: the least of each link's
+/// nearer slack, which this took before, cost a minimum per link more (native build on an Ice
+/// Lake Xeon, `control`/SymPy-C: 8:2 0.736 → 0.700, 16:1 0.558 → 0.537, 16:2 0.601 → 0.592).
 ///
 /// Link `k` goes into the minimum and sum `k mod REDUCTIONS`, side by side: neither reassociates,
 /// so one running minimum and sum were two chains of `n` dependent operations, at n = 16 longer
@@ -106,10 +114,10 @@ fn links_inside_by_reduction<S: Precision>(r: &[S], r_max: impl IntoIterator<Ite
     let mut total = [S::from_f64(-0.0); REDUCTIONS];
     for (k, (&r, r_max)) in r.iter().zip(r_max).enumerate() {
         let (retraction, extension) = lbcs_model::link_slack(r, r_max);
-        let nearer = lesser(retraction, extension);
+        let product = extension * retraction;
         let lane = k % REDUCTIONS;
-        least[lane] = lesser(nearer, least[lane]);
-        total[lane] = total[lane] + nearer;
+        least[lane] = lesser(product, least[lane]);
+        total[lane] = total[lane] + product;
     }
     let [a, b, c, d] = least;
     let [e, f, g, h] = total;
@@ -204,8 +212,8 @@ mod tests {
 
     /// Both forms of the link test agree, on every combination of special and ordinary values
     /// of `r_k` and `r_k,max > 0` (NaN, ±∞, ±0, the bounds, inside and outside), at every place
-    /// among up to 6 links, but where
-    /// `S_k·Q_k` underflows to 0, which the product form rejects (the barriers overflow there).
+    /// among up to 6 links, also where `S_k·Q_k` underflows to 0 (both reject it: the barriers
+    /// overflow there).
     #[test]
     fn link_tests_agree() {
         let values = [
@@ -248,14 +256,13 @@ mod tests {
                         }
                         let (r, links) = (r.as_slice(), links.as_slice());
                         let r_max = || r_max_of(links);
-                        let by_reduction = links_inside_by_reduction(r, r_max());
-                        let expected = by_reduction && !underflows(r, links);
-                        underflowed += usize::from(by_reduction != expected);
+                        let by_products = links_inside_by_products(r, r_max());
                         assert_eq!(
-                            links_inside_by_products(r, r_max()),
-                            expected,
+                            links_inside_by_reduction(r, r_max()),
+                            by_products,
                             "r = {r:?}, links = {links:?}"
                         );
+                        underflowed += usize::from(underflows(r, links));
                         checked += 1;
                     }
                 }
