@@ -206,8 +206,9 @@ struct LinkColumns<const N: usize, S> {
     r_max: [S; N],
     gamma: [S; N],
     upsilon: [S; N],
-    /// `r_max` again, for the link checks outside [`CHECKS_ON_KERNEL_COLUMN`]: read from a copy,
-    /// a check's `Q_k·S_k` is its own, neither held for the kernel nor gathered from the links.
+    /// `r_max` again, for the link checks outside [`CHECKS_ON_KERNEL_COLUMN`] and a batch's:
+    /// read from a copy, a check's `Q_k·S_k` is its own, neither held for the kernel nor gathered
+    /// from the links.
     r_max_for_checks: [S; N],
 }
 
