@@ -97,9 +97,10 @@ fn links_inside_by_products<S: Precision>(r: &[S], r_max: impl IntoIterator<Item
 
 /// The same test as [`links_inside_by_products`], by reductions: the least of the products is
 /// positive, and their sum is not NaN (the minimum skips a NaN product, the sum keeps it). The
-/// products are the kernel's own, as in [`links_inside_by_products`]: the least of each link's
-/// nearer slack, which this took before, cost a minimum per link more (native build on an Ice
-/// Lake Xeon, `control`/SymPy-C: 8:2 0.736 → 0.700, 16:1 0.558 → 0.537, 16:2 0.601 → 0.592).
+/// products are the kernel's own, as in [`links_inside_by_products`]; the least of each link's
+/// nearer slack instead costs a minimum per link more (native build on an Ice Lake Xeon,
+/// `control`/SymPy-C, nearer slacks → products: 8:2 0.736 → 0.700, 16:1 0.558 → 0.537, 16:2
+/// 0.601 → 0.592).
 ///
 /// Link `k` goes into the minimum and sum `k mod REDUCTIONS`, side by side: neither reassociates,
 /// so one running minimum and sum were two chains of `n` dependent operations, at n = 16 longer
