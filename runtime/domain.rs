@@ -67,62 +67,24 @@ pub(crate) fn check_links_on<S: Precision>(
 }
 
 /// Whether every link is inside `0 < r_k < r_k,max` (with `r_k,max > 0`): the test of
-/// [`check_links_on`] without its diagnosis.
+/// [`check_links_on`] without its diagnosis. `S_k·Q_k > 0` for every link, as the `&` of the
+/// comparisons; the products are the kernel's own (`pair_reciprocals`), which LLVM computes once
+/// for both.
+///
+/// With AVX-512 enabled at compile time and 8 links or more, LLVM vectorises the `&` into 512-bit
+/// compares. On a Sapphire Rapids Xeon that slowed the whole evaluation by up to 1.5× (at an
+/// earlier state of the code), and four running minima and sums of the products, which LLVM keeps
+/// at most 256 bits wide, took their place there. On an Ice Lake Xeon and on a Zen 5 EPYC the
+/// compares are the faster form: native build, `control`/SymPy-C, the reductions → the compares,
+/// 8:2 0.734 → 0.678 and 16:2 0.600 → 0.540 (Ice Lake); 8:1 0.611 → 0.533, 8:4 0.552 → 0.498,
+/// 16:1 0.470 → 0.399, 16:4 0.433 → 0.401 (Zen 5, where the reductions had made the native
+/// build slower than the default build's AVX2 instance).
 #[inline(always)]
 pub(crate) fn links_inside<S: Precision>(r: &[S], r_max: impl IntoIterator<Item = S>) -> bool {
-    // Two forms of one test (a unit test holds them equal). The products are the kernel's own
-    // (`pair_reciprocals`), which LLVM computes once for both. But with AVX-512 enabled at compile
-    // time and 8 links or more, LLVM vectorised the `&` of their comparisons as wide as the links,
-    // into 512-bit compares, and a single 512-bit instruction per state slowed the whole
-    // evaluation by up to 1.5× on a Sapphire Rapids Xeon; reductions in `S` it keeps at most 256
-    // bits wide. Below 8 links the products take no 512-bit instruction, and the reductions cost
-    // more: native build on an Ice Lake Xeon, `control`/SymPy-C, reductions → products: 4:1
-    // 0.796 → 0.756, 6:1 0.761 → 0.693, 6:2 0.746 → 0.670. (There, at 8 and 16 links, the
-    // products' 512-bit compares were faster too: 8:2 0.734 → 0.678, 16:2 0.600 → 0.540.)
-    if cfg!(target_feature = "avx512f") && r.len() >= 8 {
-        links_inside_by_reduction(r, r_max)
-    } else {
-        links_inside_by_products(r, r_max)
-    }
-}
-
-/// `S_k·Q_k > 0` for every link, as the `&` of the comparisons.
-#[inline(always)]
-fn links_inside_by_products<S: Precision>(r: &[S], r_max: impl IntoIterator<Item = S>) -> bool {
     r.iter().zip(r_max).fold(true, |inside, (&r, r_max)| {
         let (retraction, extension) = lbcs_model::link_slack(r, r_max);
         inside & (extension * retraction > S::ZERO)
     })
-}
-
-/// The same test as [`links_inside_by_products`], by reductions: the least of the products is
-/// positive, and their sum is not NaN (the minimum skips a NaN product, the sum keeps it). The
-/// products are the kernel's own, as in [`links_inside_by_products`]; the least of each link's
-/// nearer slack instead costs a minimum per link more (native build on an Ice Lake Xeon,
-/// `control`/SymPy-C, nearer slacks → products: 8:2 0.736 → 0.700, 16:1 0.558 → 0.537, 16:2
-/// 0.601 → 0.592).
-///
-/// Link `k` goes into the minimum and sum `k mod REDUCTIONS`, side by side: neither reassociates,
-/// so one running minimum and sum were two chains of `n` dependent operations, at n = 16 longer
-/// than the kernel's own. Side by side, native build on an Ice Lake Xeon, `control`/SymPy-C:
-/// 16:1 0.635 → 0.493, 16:4 0.666 → 0.495. Unused sums start at `+∞` and `−0`, which the
-/// compiler folds away.
-#[inline(always)]
-fn links_inside_by_reduction<S: Precision>(r: &[S], r_max: impl IntoIterator<Item = S>) -> bool {
-    const REDUCTIONS: usize = 4;
-    let lesser = |a: S, b: S| if a < b { a } else { b };
-    let mut least = [S::from_f64(f64::INFINITY); REDUCTIONS];
-    let mut total = [S::from_f64(-0.0); REDUCTIONS];
-    for (k, (&r, r_max)) in r.iter().zip(r_max).enumerate() {
-        let (retraction, extension) = lbcs_model::link_slack(r, r_max);
-        let product = extension * retraction;
-        let lane = k % REDUCTIONS;
-        least[lane] = lesser(product, least[lane]);
-        total[lane] = total[lane] + product;
-    }
-    let [a, b, c, d] = least;
-    let [e, f, g, h] = total;
-    (lesser(lesser(a, b), lesser(c, d)) > S::ZERO) & ((e + f) + (g + h) >= S::ZERO)
 }
 
 #[cold]
@@ -208,15 +170,15 @@ impl Model<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::{links_inside_by_products, links_inside_by_reduction, r_max_of};
+    use super::{links_inside, r_max_of};
     use crate::Link;
 
-    /// Both forms of the link test agree, on every combination of special and ordinary values
-    /// of `r_k` and `r_k,max > 0` (NaN, ±∞, ±0, the bounds, inside and outside), at every place
-    /// among up to 6 links, also where `S_k·Q_k` underflows to 0 (both reject it: the barriers
-    /// overflow there).
+    /// The one link test `S_k·Q_k > 0` is `0 < r_k < r_k,max`, on every combination of special
+    /// and ordinary values of `r_k` and `r_k,max > 0` (NaN, ±∞, ±0, the bounds, inside and
+    /// outside), at every place among up to 6 links, except where `S_k·Q_k` underflows to 0: it
+    /// rejects that state (the barriers overflow there).
     #[test]
-    fn link_tests_agree() {
+    fn link_test_is_the_domain() {
         let values = [
             f64::NAN,
             f64::INFINITY,
@@ -245,8 +207,7 @@ mod tests {
         for &r_max in values.iter().filter(|&&r_max| r_max > 0.0) {
             for &r_under_test in &values {
                 for &(r_other, r_max_other) in &[(0.5, 1.0), (f64::NAN, 1.0), (2.0, 1.0)] {
-                    // The link under test at every place of up to 6 links (every side-by-side
-                    // reduction, and a second round of them), or no links at all.
+                    // The link under test at every place of up to 6 links, or no links at all.
                     let places = (1..=6).flat_map(|n| (0..n).map(move |at| Some((n, at))));
                     for place in places.chain([None]) {
                         let (n, at) = place.unwrap_or((0, 0));
@@ -256,14 +217,14 @@ mod tests {
                             (r[at], links[at]) = (r_under_test, link(r_max));
                         }
                         let (r, links) = (r.as_slice(), links.as_slice());
-                        let r_max = || r_max_of(links);
-                        let by_products = links_inside_by_products(r, r_max());
+                        let inside = r.iter().zip(links).all(|(&r, l)| 0.0 < r && r < l.r_max);
+                        let underflow = underflows(r, links);
                         assert_eq!(
-                            links_inside_by_reduction(r, r_max()),
-                            by_products,
+                            links_inside(r, r_max_of(links)),
+                            inside && !underflow,
                             "r = {r:?}, links = {links:?}"
                         );
-                        underflowed += usize::from(underflows(r, links));
+                        underflowed += usize::from(inside && underflow);
                         checked += 1;
                     }
                 }
