@@ -1,7 +1,26 @@
 //! Errors: a state outside the model's domain, and a scenario that is not valid.
 
+use core::fmt;
+
 #[cfg(feature = "std")]
 use crate::ParameterError;
+
+/// A number as a message shows it: Rust's shortest form (`-1`, `0.25`), but in exponent form
+/// from `1e16` up and below `1e-5`, where that form runs to hundreds of digits (`1e-300`, not
+/// `0.000…1`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Number(pub(crate) f64);
+
+impl fmt::Display for Number {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let magnitude = self.0.abs();
+        if magnitude == 0.0 || !magnitude.is_finite() || (1e-5..1e16).contains(&magnitude) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
 
 /// A joint state at which `L` has no meaning: a barrier is crossed, or a number is not finite.
 ///
@@ -21,7 +40,7 @@ use crate::ParameterError;
 #[non_exhaustive]
 pub enum DomainError {
     /// `S_k = r_k ≤ 0`: link `k` is fully retracted (or `r_k` is NaN).
-    #[error("link {link}: r = {r} is not above 0 (retraction barrier S = r ≤ 0)")]
+    #[error("link {link}: r = {} is not above 0 (retraction barrier S = r ≤ 0)", Number(*.r))]
     Retraction {
         /// Index of the link, from 0.
         link: usize,
@@ -30,7 +49,9 @@ pub enum DomainError {
     },
     /// `Q_k = r_k,max − r_k ≤ 0`: link `k` is at or past full extension.
     #[error(
-        "link {link}: r = {r} is not below r_max = {r_max} (extension barrier Q = r_max − r ≤ 0)"
+        "link {link}: r = {} is not below r_max = {} (extension barrier Q = r_max − r ≤ 0)",
+        Number(*.r),
+        Number(*.r_max)
     )]
     Extension {
         /// Index of the link, from 0.
@@ -41,7 +62,10 @@ pub enum DomainError {
         r_max: f64,
     },
     /// `W_i ≤ 0`: the covered part of the arm touches or crosses obstacle `i`.
-    #[error("obstacle {obstacle}: the covered arm touches or crosses it (barrier W = {w} ≤ 0)")]
+    #[error(
+        "obstacle {obstacle}: the covered arm touches or crosses it (barrier W = {} ≤ 0)",
+        Number(*.w)
+    )]
     Obstacle {
         /// Index of the obstacle, from 0.
         obstacle: usize,
@@ -87,7 +111,7 @@ pub enum ScenarioError {
         value: f64,
     },
     /// A length, radius or gain is zero or negative.
-    #[error("{field} = {value} must be positive")]
+    #[error("{field} = {} must be positive", Number(*.value))]
     NotPositive {
         /// The field.
         field: String,
@@ -139,7 +163,11 @@ pub enum ScenarioError {
         expected: usize,
     },
     /// An initial extension is outside `(0, r_max)`: the start is outside the domain.
-    #[error("{field} = {value} is outside the link's travel (0, {r_max})")]
+    #[error(
+        "{field} = {} is outside the link's travel (0, {})",
+        Number(*.value),
+        Number(*.r_max)
+    )]
     LinkOutOfRange {
         /// The field.
         field: String,
@@ -150,7 +178,10 @@ pub enum ScenarioError {
     },
     /// The covered part of the arm touches or crosses an obstacle at the start: `W_i ≤ 0`, the
     /// start is outside the domain.
-    #[error("obstacles[{obstacle}]: the start pose touches or crosses it (barrier W = {w} ≤ 0)")]
+    #[error(
+        "obstacles[{obstacle}]: the start pose touches or crosses it (barrier W = {} ≤ 0)",
+        Number(*.w)
+    )]
     StartInsideObstacle {
         /// The obstacle.
         obstacle: usize,
@@ -168,7 +199,7 @@ pub enum ScenarioError {
         quantity: &'static str,
     },
     /// A setting that the integrator cannot meet in f64 arithmetic.
-    #[error("{field} = {value} cannot be met: {reason}")]
+    #[error("{field} = {} cannot be met: {reason}", Number(*.value))]
     Unattainable {
         /// The setting.
         field: String,
@@ -188,8 +219,9 @@ pub enum ScenarioError {
     },
     /// The recorded trajectory could exceed `simulation.memory_limit`.
     #[error(
-        "the run could record {samples:.3e} samples, about {} MiB, above simulation.memory_limit = {limit} bytes; raise simulation.record_every, lower simulation.t_final or simulation.max_steps, or raise simulation.memory_limit",
-        (estimate / 1048576.0).ceil()
+        "the run could record {} samples, about {} MiB, above simulation.memory_limit = {limit} bytes; raise simulation.record_every, lower simulation.t_final or simulation.max_steps, or raise simulation.memory_limit",
+        Number(*.samples),
+        Number((estimate / 1048576.0).ceil())
     )]
     MemoryLimit {
         /// The most samples the run could record.
@@ -242,5 +274,38 @@ impl From<ParameterError> for ScenarioError {
                 ScenarioError::ObstacleCount { got, storage }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{DomainError, Number};
+
+    /// Numbers in messages are Rust's shortest form, in exponent form only where that form runs
+    /// long.
+    #[test]
+    fn numbers_in_messages_stay_short() {
+        for (x, shown) in [
+            (-1.0, "-1"),
+            (0.0, "0"),
+            (0.25, "0.25"),
+            (1e-5, "0.00001"),
+            (9.9e-6, "9.9e-6"),
+            (123_456.0, "123456"),
+            (1e16, "1e16"),
+            (-2.5e-8, "-2.5e-8"),
+            (1e300, "1e300"),
+            (5e-324, "5e-324"),
+            (f64::NAN, "NaN"),
+            (f64::NEG_INFINITY, "-inf"),
+        ] {
+            assert_eq!(Number(x).to_string(), shown);
+        }
+        let error = DomainError::Retraction { link: 0, r: 1e-300 };
+        assert!(
+            error
+                .to_string()
+                .starts_with("link 0: r = 1e-300 is not above 0")
+        );
     }
 }

@@ -5,6 +5,7 @@
 
 use core::fmt;
 
+use crate::error::Number;
 use crate::kernels::Real;
 use crate::{Globals, Link, Model, Obstacle};
 
@@ -148,7 +149,7 @@ pub enum ParameterError {
         value: f64,
     },
     /// A length, radius or gain is zero or negative.
-    #[error("{field} = {value} must be positive")]
+    #[error("{field} = {} must be positive", Number(*.value))]
     NotPositive {
         /// The field.
         field: Field,

@@ -1,5 +1,6 @@
 //! A scenario: the arm, its gains, the target, the obstacles and the initial state, with validation.
 
+use crate::error::Number;
 use crate::validation::{model_errors, require_finite};
 use crate::{
     Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose,
@@ -121,7 +122,10 @@ pub enum ScenarioWarning {
     /// The target centre is outside the arm's reach `(l, l + Σ r_k,max)`: the arm can at best end
     /// at the edge of its reach.
     #[error(
-        "target: its centre is at distance {distance} from the base, outside the arm's reach ({min}, {max}): the arm cannot arrive"
+        "target: its centre is at distance {} from the base, outside the arm's reach ({}, {}): the arm cannot arrive",
+        Number(*.distance),
+        Number(*.min),
+        Number(*.max)
     )]
     TargetUnreachable {
         /// `|(a, b)|`.
@@ -132,7 +136,11 @@ pub enum ScenarioWarning {
         max: f64,
     },
     /// Part of the target disk lies outside the arm's reach; only the rest can be reached.
-    #[error("target: part of the disk lies outside the arm's reach ({min}, {max})")]
+    #[error(
+        "target: part of the disk lies outside the arm's reach ({}, {})",
+        Number(*.min),
+        Number(*.max)
+    )]
     TargetDiskPartlyUnreachable {
         /// `l`.
         min: f64,
@@ -166,7 +174,8 @@ pub enum ScenarioWarning {
     /// With the paper's coverage the revolute base link is not protected, and this obstacle
     /// reaches inside radius `l`, where the base link can sweep through it.
     #[error(
-        "obstacles[{obstacle}] reaches inside radius l = {base}: the paper's coverage does not protect the base link there, which can sweep through it (consider coverage = \"whole_arm\")"
+        "obstacles[{obstacle}] reaches inside radius l = {}: the paper's coverage does not protect the base link there, which can sweep through it (consider coverage = \"whole_arm\")",
+        Number(*.base)
     )]
     UnprotectedBaseLink {
         /// The obstacle.
@@ -177,7 +186,8 @@ pub enum ScenarioWarning {
     /// A waypoint's centre is outside the arm's reach: the arm cannot enter its disk, and stays
     /// on that leg.
     #[error(
-        "waypoints[{waypoint}]: its centre is at distance {distance} from the base, outside the arm's reach"
+        "waypoints[{waypoint}]: its centre is at distance {} from the base, outside the arm's reach",
+        Number(*.distance)
     )]
     WaypointUnreachable {
         /// The waypoint.

@@ -597,6 +597,31 @@ fn a_recording_that_could_exhaust_memory_is_refused_before_the_run() {
         error.to_string().contains("simulation.memory_limit"),
         "{error}"
     );
+    // The bound is the time the run can reach: `max_steps` steps of at most `max_step` end at
+    // t = 10⁴ here, however far `t_final` lies (the advice to lower max_steps holds).
+    let bounded = Settings {
+        recording: Recording::Every(1.0),
+        t_final: 1e300,
+        max_steps: 100,
+        ..Settings::default()
+    };
+    assert_eq!(bounded.max_samples(), 1e4 + 2.0);
+    assert!(bounded.check_memory(3, 1).is_ok());
+    let unbounded = Settings {
+        max_steps: u64::MAX,
+        ..bounded
+    };
+    assert_eq!(
+        unbounded.max_samples(),
+        (u64::MAX as f64 * 100.0).floor() + 2.0
+    );
+    let error = unbounded.check_memory(3, 1).unwrap_err();
+    assert!(
+        error
+            .to_string()
+            .contains("record 1.8446744073709552e21 samples, about 2.53"),
+        "{error}"
+    );
     // Raising the limit is the documented fix.
     let settings = Settings {
         recording: Recording::Every(1e-3),
@@ -806,8 +831,16 @@ fn the_trapped_arms_minimum_is_verified_long_before_the_stall_detector_fires() {
 fn escape_places_a_waypoint_past_the_blocking_obstacle_and_arrives() {
     use lbcs::simulation::{escape, escape_waypoint};
     let trapped = trapped();
-    let attempts = escape(&trapped, &Settings::default(), 3).unwrap();
+    let recording = Settings {
+        recording: Recording::Every(10.0),
+        ..Settings::default()
+    };
+    let attempts = escape(&trapped, &recording, 3).unwrap();
     assert!(attempts.len() >= 2, "{}", attempts.len());
+    // One trajectory in memory: the last attempt's.
+    let (last, earlier) = attempts.split_last().unwrap();
+    assert!(earlier.iter().all(|a| a.run.trajectory.is_empty()));
+    assert!(last.run.trajectory.len() > 2);
     let (first, last) = (&attempts[0], attempts.last().unwrap());
     assert_eq!(first.run.class(), OutcomeClass::LocalMinimum);
     assert!(first.waypoint.is_none());

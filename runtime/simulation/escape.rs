@@ -23,13 +23,15 @@ pub struct Attempt {
     pub waypoint: Option<Target>,
     /// When this attempt started, in the time of the whole escape.
     pub start_time: f64,
-    /// The attempt's run, from the previous attempt's end state.
+    /// The attempt's run, from the previous attempt's end state. Only the last attempt keeps its
+    /// [`trajectory`](Run::trajectory); the others' are empty, so that
+    /// [`Settings::memory_limit`] bounds the whole escape, not each attempt.
     pub run: Run,
 }
 
 /// Simulates `scenario`; while the run ends trapped (a verified local minimum, or a stall) and
 /// attempts remain, places a waypoint by the module's rule and continues from the trapped state.
-/// Every attempt is reported; the last one tells how it ended.
+/// Every attempt is reported; the last one tells how it ended, and keeps the one trajectory.
 ///
 /// ```
 /// use lbcs::simulation::{escape, OutcomeClass, Settings};
@@ -69,6 +71,9 @@ pub fn escape(
         };
         current.waypoints = vec![waypoint];
         let run = simulate(&current, settings)?;
+        if let Some(previous) = done.last_mut() {
+            previous.run.trajectory = Vec::new();
+        }
         done.push(Attempt {
             waypoint: Some(waypoint),
             start_time,

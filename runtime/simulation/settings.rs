@@ -1,6 +1,7 @@
 //! Everything that controls a run besides the scenario, and its validation.
 
 use crate::ScenarioError;
+use crate::error::Number;
 use crate::simulation::Sample;
 
 /// How to integrate the closed loop.
@@ -185,7 +186,7 @@ impl Settings {
                         value: step,
                         reason: format!(
                             "it is below the resolution of the time near t_final = {}",
-                            self.t_final
+                            Number(self.t_final)
                         ),
                     });
                 }
@@ -231,15 +232,25 @@ impl Settings {
         positive("value_rise_tolerance", self.value_rise_tolerance)
     }
 
-    /// The most samples a run can record: `t_final/Δt + 2` for [`Recording::Every`], one per
-    /// accepted step and the initial state for [`Recording::EveryStep`] (bounded by `max_steps`).
-    /// As `f64`, so that no input overflows it.
+    /// The most samples a run can record: `t/Δt + 2` for [`Recording::Every`], where `t` is the
+    /// latest time the run can reach, and one per accepted step and the initial state for
+    /// [`Recording::EveryStep`] (bounded by `max_steps`). As `f64`, so that no input overflows it.
     pub fn max_samples(&self) -> f64 {
         match self.recording {
             Recording::Nothing => 0.0,
-            Recording::Every(dt) => (self.t_final / dt).floor() + 2.0,
+            Recording::Every(dt) => (self.reachable_time() / dt).floor() + 2.0,
             Recording::EveryStep => self.max_steps as f64 + 2.0,
         }
+    }
+
+    /// The latest time a run can reach: `t_final`, or sooner the end of `max_steps` accepted
+    /// steps, none longer than RK4's step or Dormand–Prince's `max_step`.
+    fn reachable_time(&self) -> f64 {
+        let longest_step = match self.integrator {
+            Integrator::Rk4 { step } => step,
+            Integrator::DormandPrince { max_step, .. } => max_step,
+        };
+        self.t_final.min(self.max_steps as f64 * longest_step)
     }
 
     /// An upper bound on the bytes the recorded trajectory of an arm with `n` links and `q`
