@@ -284,7 +284,12 @@ fn snapshots(out: &mut String, panel: &Panel, loaded: &Loaded, run: &Run, contac
             grey(lightness)
         };
         draw_arm(out, &points, &colour, sample.t, colliding);
-        segments.extend(points.windows(2).map(|w| (w[0], w[1])));
+        // The whole arm lies on one ray from the base: one segment, so that a label across it
+        // counts one crossing however many links it spans, and the labels' placement costs
+        // O(1) per snapshot rather than O(n) (n = 200 000 links took 15 s).
+        if let (Some(&start), Some(&end)) = (points.first(), points.last()) {
+            segments.push((start, end));
+        }
         anchors.push(*points.last().unwrap_or(&(0.0, 0.0)));
         // Labels darker than their arms: light grey text does not read.
         colours.push(if colliding {
