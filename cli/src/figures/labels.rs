@@ -136,11 +136,35 @@ pub fn place(
         sorted(|a| a.0),
         sorted(|a| a.1),
     ];
+    // A candidate lies at most the outer ring and its box's diagonal from its anchor.
+    let diagonal = sizes.iter().map(|&(w, h)| w.hypot(h)).fold(0.0, f64::max);
+    let reach = RINGS[RINGS.len() - 1] * font + diagonal;
+    let area = obstructions.area;
+    let region = Bounds {
+        left: area.left - reach,
+        top: area.top - reach,
+        width: area.width + 2.0 * reach,
+        height: area.height + 2.0 * reach,
+    };
+    let disks = DiskGrid::new(&obstructions.disks, region);
+    let context = Context {
+        obstructions,
+        disks: &disks,
+        font,
+    };
     orders
         .iter()
-        .map(|order| layout(order, anchors, sizes, obstructions, font))
+        .map(|order| layout(order, anchors, sizes, &context))
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map_or_else(Vec::new, |(_, placed)| placed)
+}
+
+/// What every candidate of a figure is weighed against.
+struct Context<'a> {
+    obstructions: &'a Obstructions,
+    /// `obstructions.disks`, bucketed.
+    disks: &'a DiskGrid<'a>,
+    font: f64,
 }
 
 /// One layout in `order`, and its cost.
@@ -148,13 +172,12 @@ fn layout(
     order: &[usize],
     anchors: &[(f64, f64)],
     sizes: &[(f64, f64)],
-    obstructions: &Obstructions,
-    font: f64,
+    context: &Context,
 ) -> (f64, Vec<Placed>) {
     let mut placed: Vec<Option<Placed>> = vec![None; order.len()];
     for &i in order {
         let others: Vec<Placed> = placed.iter().flatten().copied().collect();
-        placed[i] = Some(best(i, anchors, sizes[i], &others, obstructions, font).1);
+        placed[i] = Some(best(i, anchors, sizes[i], &others, context).1);
     }
     let mut placed: Vec<Placed> = placed.into_iter().flatten().collect();
     let mut total = 0.0;
@@ -167,7 +190,7 @@ fn layout(
                 .filter(|&(j, _)| j != i)
                 .map(|(_, p)| *p)
                 .collect();
-            let (cost, label) = best(i, anchors, sizes[i], &others, obstructions, font);
+            let (cost, label) = best(i, anchors, sizes[i], &others, context);
             placed[i] = label;
             total += cost;
         }
@@ -181,8 +204,7 @@ fn best(
     anchors: &[(f64, f64)],
     (w, h): (f64, f64),
     placed: &[Placed],
-    obstructions: &Obstructions,
-    font: f64,
+    context: &Context,
 ) -> (f64, Placed) {
     let (ax, ay) = anchors[i];
     let others: Vec<(f64, f64)> = anchors
@@ -192,12 +214,12 @@ fn best(
         .map(|(_, &a)| a)
         .collect();
     let mut best: Option<(f64, Placed)> = None;
-    for (ring, radius) in RINGS.iter().map(|r| r * font).enumerate() {
+    for (ring, radius) in RINGS.iter().map(|r| r * context.font).enumerate() {
         let directions = if ring == 0 { 8 } else { 16 };
         for d in 0..directions {
             let angle = std::f64::consts::TAU * d as f64 / directions as f64;
             let bounds = candidate(ax, ay, w, h, radius, angle);
-            let cost = cost(&bounds, (ax, ay), &others, placed, obstructions)
+            let cost = cost(&bounds, (ax, ay), &others, placed, context)
                 + ring as f64 * 0.6
                 + d as f64 * 1e-3;
             if best.is_none_or(|(c, _)| cost < c) {
@@ -246,20 +268,28 @@ fn cost(
     anchor: (f64, f64),
     others: &[(f64, f64)],
     placed: &[Placed],
-    obstructions: &Obstructions,
+    context: &Context,
 ) -> f64 {
     let count = |n: usize, weight: f64| n as f64 * weight;
+    let obstructions = context.obstructions;
     let outside = !obstructions.area.contains(bounds);
     let (nx, ny) = bounds.nearest(anchor.0, anchor.1);
     let leader = (anchor, (nx, ny));
-    let disks = &obstructions.disks;
-    let covered = disks.iter().filter(|d| bounds.meets_disk(d)).count()
+    let box_reach = [bounds.left, bounds.top, bounds.right(), bounds.bottom()];
+    let leader_reach = [
+        anchor.0.min(nx),
+        anchor.1.min(ny),
+        anchor.0.max(nx),
+        anchor.1.max(ny),
+    ];
+    let covered = (context.disks.near(box_reach))
+        .filter(|d| bounds.meets_disk(d))
+        .count()
         + placed
             .iter()
             .filter(|p| p.bounds.overlaps(bounds, 2.0))
             .count();
-    let pierced = disks
-        .iter()
+    let pierced = (context.disks.near(leader_reach))
         .filter(|d| leader_meets_disk(anchor, leader.1, d))
         .count()
         + placed
@@ -290,6 +320,104 @@ fn cost(
         + count(crossings, 2.0)
 }
 
+/// The disks on a grid of square cells over a region, each in the cells its box grown by
+/// [`DISK_MARGIN`] touches, so that a candidate tests only the disks near it: testing every disk
+/// for every candidate took 45 s for one figure of 10⁵ obstacles. A disk spread over more than
+/// [`SPREAD_MAX`] cells is tested always; one outside the region never (a candidate there lies
+/// beyond every anchor's reach).
+struct DiskGrid<'a> {
+    disks: &'a [Disk],
+    region: Bounds,
+    columns: usize,
+    rows: usize,
+    /// Per cell, its disks: index, and the first column and row of the disk's cells.
+    cells: Vec<Vec<(u32, u16, u16)>>,
+    everywhere: Vec<u32>,
+}
+
+/// The side of a [`DiskGrid`] cell, in pixels.
+const CELL: f64 = 32.0;
+/// The most cells of a side in a [`DiskGrid`].
+const CELLS_MAX: usize = 256;
+/// The most cells a disk is bucketed in; a larger one is tested for every candidate.
+const SPREAD_MAX: usize = 64;
+/// How far from a disk's edge a box or a leader still counts as meeting it (`meets_disk`,
+/// `leader_meets_disk`), and a little more.
+const DISK_MARGIN: f64 = 3.5;
+
+impl<'a> DiskGrid<'a> {
+    fn new(disks: &'a [Disk], region: Bounds) -> Self {
+        let side = |length: f64| ((length / CELL).ceil() as usize).clamp(1, CELLS_MAX);
+        let (columns, rows) = (side(region.width), side(region.height));
+        let mut grid = DiskGrid {
+            disks,
+            region,
+            columns,
+            rows,
+            cells: vec![Vec::new(); columns * rows],
+            everywhere: Vec::new(),
+        };
+        for (index, d) in (0u32..).zip(disks) {
+            let grown = d.r + DISK_MARGIN;
+            let Some([c0, r0, c1, r1]) =
+                grid.span([d.cx - grown, d.cy - grown, d.cx + grown, d.cy + grown])
+            else {
+                continue;
+            };
+            if (c1 - c0 + 1) * (r1 - r0 + 1) > SPREAD_MAX {
+                grid.everywhere.push(index);
+                continue;
+            }
+            for row in r0..=r1 {
+                for column in c0..=c1 {
+                    grid.cells[row * columns + column].push((index, c0 as u16, r0 as u16));
+                }
+            }
+        }
+        grid
+    }
+
+    /// The cells that the box `[left, top, right, bottom]` touches, clipped to the region.
+    fn span(&self, [left, top, right, bottom]: [f64; 4]) -> Option<[usize; 4]> {
+        let region = &self.region;
+        if !(right >= region.left
+            && left <= region.right()
+            && bottom >= region.top
+            && top <= region.bottom())
+        {
+            return None;
+        }
+        let cell = |offset: f64, cells: usize| ((offset / CELL).max(0.0) as usize).min(cells - 1);
+        Some([
+            cell(left - region.left, self.columns),
+            cell(top - region.top, self.rows),
+            cell(right - region.left, self.columns),
+            cell(bottom - region.top, self.rows),
+        ])
+    }
+
+    /// Each disk bucketed where the box `[left, top, right, bottom]` lies, once: a disk is
+    /// taken in the first of its cells that the box touches.
+    fn near(&self, reach: [f64; 4]) -> impl Iterator<Item = &Disk> {
+        let span = self.span(reach);
+        let bucketed = span.into_iter().flat_map(move |[c0, r0, c1, r1]| {
+            (r0..=r1).flat_map(move |row| {
+                (c0..=c1).flat_map(move |column| {
+                    self.cells[row * self.columns + column]
+                        .iter()
+                        .filter(move |&&(_, first_column, first_row)| {
+                            column == c0.max(first_column.into()) && row == r0.max(first_row.into())
+                        })
+                        .map(|&(index, ..)| index)
+                })
+            })
+        });
+        (self.everywhere.iter().copied())
+            .chain(bucketed)
+            .map(|index| &self.disks[index as usize])
+    }
+}
+
 /// Whether the leader from `anchor` to `end` passes through `disk` (a leader from inside a disk,
 /// such as the end effector's in the target, may leave it).
 fn leader_meets_disk(anchor: (f64, f64), end: (f64, f64), disk: &Disk) -> bool {
@@ -318,6 +446,37 @@ fn crosses(p: (f64, f64), q: (f64, f64), a: (f64, f64), b: (f64, f64)) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The grid finds, once each, every disk whose box grown by the margin meets a box in
+        /// its region: the disks a brute-force scan finds, small and large (tested always),
+        /// inside and across the region's edges.
+        #[test]
+        fn the_disk_grid_finds_each_disk_near_a_box_once(
+            disks in prop::collection::vec((-100.0..500.0f64, -100.0..400.0f64, 0.0..120.0f64), 0..60),
+            (x, y, w, h) in (-50.0..450.0f64, -50.0..350.0f64, 0.0..200.0f64, 0.0..120.0f64),
+        ) {
+            let disks: Vec<Disk> = disks.into_iter().map(|(cx, cy, r)| Disk { cx, cy, r }).collect();
+            let grid = DiskGrid::new(&disks, area());
+            let reach = [x, y, x + w, y + h];
+            let mut found: Vec<usize> = grid
+                .near(reach)
+                .map(|d| disks.iter().position(|e| std::ptr::eq(d, e)).unwrap())
+                .collect();
+            found.sort_unstable();
+            let a = area();
+            for (index, d) in disks.iter().enumerate() {
+                let grown = d.r + DISK_MARGIN;
+                // The disk's grown box, the box and the region have a point in common.
+                let meets = (d.cx - grown).max(x).max(a.left) <= (d.cx + grown).min(x + w).min(a.right())
+                    && (d.cy - grown).max(y).max(a.top) <= (d.cy + grown).min(y + h).min(a.bottom());
+                let times = found.iter().filter(|&&i| i == index).count();
+                prop_assert!(times <= 1, "disk {} {:?} found {} times", index, d, times);
+                prop_assert!(!meets || times == 1, "disk {} {:?} missed", index, d);
+            }
+        }
+    }
 
     fn area() -> Bounds {
         Bounds {
