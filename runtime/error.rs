@@ -22,7 +22,8 @@ impl fmt::Display for Number {
     }
 }
 
-/// A joint state at which `L` has no meaning: a barrier is crossed, or a number is not finite.
+/// A joint state at which `L` has no meaning: a barrier is crossed, or a number is not finite
+/// (and, from the Hessian, an arm too long for its dense matrix).
 ///
 /// The controller returns this instead of a NaN or a meaningless number.
 ///
@@ -77,6 +78,18 @@ pub enum DomainError {
     Angle {
         /// The angle.
         theta: f64,
+    },
+    /// The arm has more links than [`DynController::hessian`](crate::DynController::hessian)
+    /// takes: its dense `(n + 1) × (n + 1)` Hessian, by hyper-dual numbers above the generated
+    /// kernels, costs O(n³) work (21 s at 600 links) and (n + 1)² numbers of memory.
+    #[error(
+        "the Hessian of an arm with {links} links is not computed: the analysis takes at most {max} (its dense (n + 1)² matrix costs O(n³) work)"
+    )]
+    HessianTooLarge {
+        /// Links of the arm.
+        links: usize,
+        /// The most links the Hessian is computed for.
+        max: usize,
     },
     /// The state's number of links differs from the arm's.
     #[error("the state has {got} link extensions, but the arm has {expected} links")]

@@ -149,11 +149,25 @@ impl<const N: usize> Controller<N> {
     }
 }
 
+/// The most links [`DynController::hessian`] (and so [`crate::analysis`], and a simulation's
+/// verification of a local minimum) takes. Above [`HESSIAN_N_MAX`](crate::kernels::HESSIAN_N_MAX)
+/// the Hessian takes `n(n + 1)/2` hyper-dual evaluations of `n` links each: `lbcs analyze` took
+/// 0.3 s at 100 links, 9 s at 300, 21 s at 600 and more than 90 s at 1000, and at 2·10⁵ links
+/// the matrix alone would be 320 GB.
+pub const DYN_HESSIAN_N_MAX: usize = 512;
+
 impl DynController {
     /// `L`, its gradient and its Hessian at `(θ, r)`, or the barrier that the state crosses
-    /// (allocates the result).
+    /// (allocates the result). An arm of more than [`DYN_HESSIAN_N_MAX`] links is
+    /// [`DomainError::HessianTooLarge`].
     pub fn hessian(&self, theta: f64, r: &[f64]) -> Result<DynSecondOrder, DomainError> {
         let n = self.links();
+        if n > DYN_HESSIAN_N_MAX {
+            return Err(DomainError::HessianTooLarge {
+                links: n,
+                max: DYN_HESSIAN_N_MAX,
+            });
+        }
         if r.len() != n {
             return Err(DomainError::LinkCount {
                 got: r.len(),

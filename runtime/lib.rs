@@ -106,7 +106,7 @@ pub use error::DomainError;
 #[cfg(feature = "std")]
 pub use error::ScenarioError;
 #[cfg(feature = "std")]
-pub use hessian::{DynSecondOrder, SecondOrder};
+pub use hessian::{DYN_HESSIAN_N_MAX, DynSecondOrder, SecondOrder};
 pub use isa::Isa;
 pub use kernels::N_MAX;
 pub use lbcs_model::{self, Coverage, Globals, Link, Obstacle, Pose};

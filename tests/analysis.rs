@@ -134,6 +134,32 @@ fn a_state_outside_the_domain_is_an_error() {
     assert!(analysis::refine(&controller, &[0.0, 0.7], &Tolerances::default()).is_err());
 }
 
+/// Above `DYN_HESSIAN_N_MAX` links the Hessian is an error, not an allocation of `(n + 1)²`
+/// numbers, and the analysis says so. (A simulation's verification of a minimum then finds none.)
+#[test]
+fn an_arm_too_long_for_the_dense_hessian_is_refused() {
+    let n = lbcs::DYN_HESSIAN_N_MAX + 1;
+    let mut scenario = builtin("paper-rp3").unwrap();
+    scenario.arm.r_max = vec![2.5; n];
+    scenario.initial.r = vec![0.7; n];
+    scenario.gains.gamma = vec![4e-4; n];
+    scenario.gains.upsilon = vec![4e-4; n];
+    scenario.gains.phi = vec![2e-4; n];
+    let controller = DynController::new(&scenario).unwrap();
+    let mut state = vec![scenario.initial.theta];
+    state.extend(&scenario.initial.r);
+    let expected = lbcs::DomainError::HessianTooLarge {
+        links: n,
+        max: lbcs::DYN_HESSIAN_N_MAX,
+    };
+    assert_eq!(controller.hessian(state[0], &state[1..]), Err(expected));
+    assert_eq!(
+        analysis::refine(&controller, &state, &Tolerances::default()).map(|_| ()),
+        Err(expected)
+    );
+    assert!(expected.to_string().contains("at most 512"), "{expected}");
+}
+
 #[test]
 fn newton_that_cannot_converge_is_not_critical() {
     let scenario = builtin("paper-rp3").unwrap();

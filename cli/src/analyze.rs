@@ -95,13 +95,8 @@ pub fn run(loaded: &Loaded, start: Start, json: bool) -> Result<ExitCode> {
     let controller = DynController::new(&loaded.scenario)
         .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
     let state = start_state(loaded, start)?;
-    let verdict = analysis::verdict(&controller, &state, &Tolerances::default()).map_err(|e| {
-        CliError::input(format!(
-            "the state θ = {}, r = {:?} is outside the domain: {e}",
-            state[0],
-            &state[1..]
-        ))
-    })?;
+    let verdict = analysis::verdict(&controller, &state, &Tolerances::default())
+        .map_err(|e| CliError::state(state[0], &state[1..], &e))?;
     let report = to_report(state, &verdict);
     if json {
         let text = serde_json::to_string_pretty(&report)

@@ -28,6 +28,24 @@ impl CliError {
         }
     }
 
+    /// A state that `error` refuses: outside the domain, or (the Hessian's size) too large to
+    /// analyse. Long states show their first links only.
+    pub fn state(theta: f64, r: &[f64], error: &lbcs::DomainError) -> Self {
+        const SHOWN: usize = 8;
+        if let lbcs::DomainError::HessianTooLarge { .. } = error {
+            return CliError::input(error.to_string());
+        }
+        let r = match r {
+            [head @ .., _] if r.len() > SHOWN => {
+                format!("{:?} … ({} values)", &head[..SHOWN], r.len())
+            }
+            _ => format!("{r:?}"),
+        };
+        CliError::input(format!(
+            "the state θ = {theta}, r = {r} is outside the domain: {error}"
+        ))
+    }
+
     /// A command-line problem that clap's parser does not catch.
     pub fn usage(message: impl Into<String>) -> Self {
         CliError {

@@ -78,11 +78,8 @@ pub fn run(
     let theta = theta.unwrap_or(loaded.scenario.initial.theta);
     let r = r.unwrap_or_else(|| loaded.scenario.initial.r.clone());
     let mut out = controller.output();
-    let evaluation = evaluate(&loaded.scenario, &controller, &mut out, theta, &r).map_err(|e| {
-        CliError::input(format!(
-            "the state θ = {theta}, r = {r:?} is outside the domain: {e}"
-        ))
-    })?;
+    let evaluation = evaluate(&loaded.scenario, &controller, &mut out, theta, &r)
+        .map_err(|e| CliError::state(theta, &r, &e))?;
     let text = serde_json::to_string_pretty(&evaluation)
         .map_err(|e| CliError::internal(format!("cannot write JSON: {e}")))?;
     println!("{text}");
@@ -172,6 +169,9 @@ fn domain_error_json(error: &DomainError) -> serde_json::Value {
         DomainError::Angle { theta } => json!({"kind": "angle", "theta": theta}),
         DomainError::LinkCount { got, expected } => {
             json!({"kind": "link_count", "got": got, "expected": expected})
+        }
+        DomainError::HessianTooLarge { links, max } => {
+            json!({"kind": "hessian_too_large", "links": links, "max": max})
         }
         _ => json!({"kind": "not_finite"}),
     };
