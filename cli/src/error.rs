@@ -35,11 +35,10 @@ impl CliError {
         if let lbcs::DomainError::HessianTooLarge { .. } = error {
             return CliError::input(error.to_string());
         }
-        let r = match r {
-            [head @ .., _] if r.len() > SHOWN => {
-                format!("{:?} … ({} values)", &head[..SHOWN], r.len())
-            }
-            _ => format!("{r:?}"),
+        let r = if r.len() > SHOWN {
+            format!("{:?} … ({} values)", &r[..SHOWN], r.len())
+        } else {
+            format!("{r:?}")
         };
         CliError::input(format!(
             "the state θ = {theta}, r = {r} is outside the domain: {error}"
