@@ -1,6 +1,7 @@
 //! The Hessian's cost: `Controller::hessian` (value, gradient and Hessian from the generated
-//! Hessian kernel) against `Controller::control` (value and gradient from the gradient kernel,
-//! plus the control law), for n ∈ {1, 3, 8, 16} links and one obstacle.
+//! Hessian kernel, or from the pose form above `HESSIAN_N_MAX`) against `Controller::control`
+//! (value and gradient from the gradient kernel, plus the control law), for
+//! n ∈ {1, 3, 8, 16, 17, 40} links and one obstacle.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -40,10 +41,16 @@ fn bench_n<const N: usize>(c: &mut Criterion) {
 
     let mut group = c.benchmark_group(format!("hessian/n{N}"));
     group.bench_function("value_gradient", |b| {
-        b.iter(|| black_box(controller.control(black_box(theta), black_box(&r))))
+        b.iter(|| {
+            let out = controller.control(black_box(theta), black_box(&r));
+            black_box(&out);
+        })
     });
     group.bench_function("value_gradient_hessian", |b| {
-        b.iter(|| black_box(controller.hessian(black_box(theta), black_box(&r))))
+        b.iter(|| {
+            let out = controller.hessian(black_box(theta), black_box(&r));
+            black_box(&out);
+        })
     });
     group.finish();
 }
@@ -53,6 +60,8 @@ fn hessian(c: &mut Criterion) {
     bench_n::<3>(c);
     bench_n::<8>(c);
     bench_n::<16>(c);
+    bench_n::<17>(c);
+    bench_n::<40>(c);
 }
 
 criterion_group! {

@@ -80,10 +80,10 @@ pub enum DomainError {
         theta: f64,
     },
     /// The arm has more links than [`DynController::hessian`](crate::DynController::hessian)
-    /// takes: its dense `(n + 1) × (n + 1)` Hessian, by hyper-dual numbers above the generated
-    /// kernels, costs O(n³) work (21 s at 600 links) and (n + 1)² numbers of memory.
+    /// takes: the Hessian is a dense `(n + 1) × (n + 1)` matrix, and each Newton step of the
+    /// analysis decomposes it, `O(n³)` work (4.3 s at 1000 links, 37 s at 2000).
     #[error(
-        "the Hessian of an arm with {links} links is not computed: the analysis takes at most {max} (its dense (n + 1)² matrix costs O(n³) work)"
+        "the Hessian of an arm with {links} links is not computed: the analysis takes at most {max} (each of its steps decomposes the dense (n + 1)² matrix, O(n³) work)"
     )]
     HessianTooLarge {
         /// Links of the arm.

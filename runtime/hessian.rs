@@ -1,5 +1,6 @@
 //! Second derivatives of `L`: the generated Hessian kernels for `n ≤`
-//! [`HESSIAN_N_MAX`](crate::kernels::HESSIAN_N_MAX), num-dual's hyper-dual numbers above.
+//! [`HESSIAN_N_MAX`](crate::kernels::HESSIAN_N_MAX); above, the generated gradient for any `n`
+//! and the Hessian from `L`'s pose form (`O(n² + q)`, [`value_gradient_hessian_any_n`]).
 //!
 //! The state is `z = (θ, r_1, …, r_n)`. For a compile-time `n`, [`Controller::hessian`] returns
 //! the Hessian in blocks by the revolute and the prismatic coordinates (`∂²L/∂θ²`, `∂²L/∂θ∂r`,
@@ -11,8 +12,7 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use num_dual::HyperDual64;
 
 use crate::domain::{Model, check_links};
-use crate::kernels::{self, obstacle_hessian_sum};
-use crate::reference;
+use crate::kernels::{self, obstacle_hessian_sum, obstacle_sum};
 use crate::{Controller, DomainError, DynController, Link, Pose};
 
 /// `L`, its gradient and its Hessian at one state of an arm of `N` links.
@@ -75,8 +75,8 @@ pub struct DynSecondOrder {
 }
 
 /// `(L, ∂L/∂θ, ∂²L/∂θ²)`, writing the rest into the slices (`d_r_r` is `n × n`): the generated
-/// kernel for `n = r.len()`, or `fallback` (num-dual, for a state in the domain) above
-/// `HESSIAN_N_MAX`. Every output is checked to be finite.
+/// kernel for `n = r.len()`, or [`value_gradient_hessian_any_n`] above `HESSIAN_N_MAX`. Every
+/// output is checked to be finite.
 ///
 /// Always inlined, like the gradient's dispatch: for a compile-time `n` the `match` on `n` then
 /// folds to the one kernel, so that `Controller<N>` compiles one kernel, not all of them.
@@ -86,7 +86,6 @@ fn value_gradient_hessian(
     theta: f64,
     r: &[f64],
     (d_r, d_theta_r, d_r_r): (&mut [f64], &mut [f64], &mut [f64]),
-    fallback: impl FnOnce(&mut [f64], &mut [f64], &mut [f64]) -> (f64, f64, f64),
 ) -> Result<(f64, f64, f64), DomainError> {
     check_links(theta, r, model.links)?;
     let obstacles = |pose: &Pose<f64>| obstacle_hessian_sum(pose, model.obstacles, model.coverage);
@@ -95,10 +94,7 @@ fn value_gradient_hessian(
         theta, r, links, globals, obstacles, d_r, d_theta_r, d_r_r,
     ) {
         Some(result) => result?,
-        None => {
-            model.check_domain(theta, r)?;
-            fallback(d_r, d_theta_r, d_r_r)
-        }
+        None => value_gradient_hessian_any_n(model, theta, r, d_r, d_theta_r, d_r_r)?,
     };
     let all_finite = [scalars.0, scalars.1, scalars.2]
         .iter()
@@ -113,10 +109,111 @@ fn value_gradient_hessian(
     }
 }
 
+/// [`value_gradient_hessian`] for any `n`, after the link checks, in `O(n² + q)`.
+///
+/// `L` reads the extensions only through `R = Σ r_k` and the link sum `Λ = Σ ℓ_k`: it is
+/// `P(θ, R, Λ)`, the pose form. So, with `ℓ_k'` and `ℓ_k''` the derivatives of link `k`'s barrier,
+///
+/// ```text
+/// ∂²L/∂θ∂r_k   = P_θR + P_θΛ ℓ_k'
+/// ∂²L/∂r_j∂r_k = P_RR + P_RΛ (ℓ_j' + ℓ_k') + P_ΛΛ ℓ_j' ℓ_k' + [j = k] P_Λ ℓ_k''
+/// ```
+///
+/// (exactly symmetric as written). `P`'s second partials take one hyper-dual pass of the
+/// model's pose form each ([`pose_second_partials`], `O(q)`), and each link one pass of its
+/// barrier; num-dual on `L` itself would take `(n + 1)(n + 2)/2` passes of `O(n + q)`. The value
+/// and the gradient are the generated kernels' for any `n`, as the controllers compute them.
+fn value_gradient_hessian_any_n(
+    model: &Model<'_>,
+    theta: f64,
+    r: &[f64],
+    d_r: &mut [f64],
+    d_theta_r: &mut [f64],
+    d_r_r: &mut [f64],
+) -> Result<(f64, f64, f64), DomainError> {
+    let obstacles = |pose: &Pose<f64>| obstacle_sum(pose, model.obstacles, model.coverage);
+    let (value, d_theta) =
+        kernels::value_gradient_any_n(theta, r, model.links, model.globals, obstacles, d_r)?;
+    let n = r.len();
+    // `ℓ_k'` waits in `d_theta_r[k]` and `ℓ_k''` on the diagonal of `d_r_r` until the entries
+    // that read them are written, so that no scratch is needed.
+    let mut link_sum = 0.0;
+    for (k, (&r, link)) in r.iter().zip(model.links).enumerate() {
+        let barrier = link_barrier_second_order(r, link);
+        link_sum += barrier.re;
+        (d_theta_r[k], d_r_r[k * n + k]) = (barrier.eps1, barrier.eps1eps2);
+    }
+    let p = pose_second_partials(model, theta, lbcs_model::sum(r), link_sum);
+    for (j, row) in d_r_r.chunks_exact_mut(n).enumerate() {
+        let slope_j = d_theta_r[j];
+        for (k, entry) in row.iter_mut().enumerate() {
+            let slope_k = d_theta_r[k];
+            let curvature = if j == k { p.link * *entry } else { 0.0 };
+            *entry = p.rr
+                + p.r_link * (slope_j + slope_k)
+                + p.link_link * (slope_j * slope_k)
+                + curvature;
+        }
+    }
+    for slope in d_theta_r.iter_mut() {
+        *slope = p.theta_r + p.theta_link * *slope;
+    }
+    Ok((value, d_theta, p.theta_theta))
+}
+
+/// Link `k`'s barrier `ℓ_k` at `r_k` with `ℓ_k'` (`eps1`) and `ℓ_k''` (`eps1eps2`): one
+/// hyper-dual pass of the model's [`lbcs_model::link_barrier`].
+fn link_barrier_second_order(r: f64, link: &Link<f64>) -> HyperDual64 {
+    let r = HyperDual64::new(r, 1.0, 1.0, 0.0);
+    lbcs_model::link_barrier(r, &link.map(HyperDual64::from_re))
+}
+
+/// The second partials of the pose form `P(θ, R, Λ)` of `L` (and `P_Λ = H`), which
+/// [`value_gradient_hessian_any_n`] spreads over the links.
+struct PoseSecondPartials {
+    theta_theta: f64,
+    theta_r: f64,
+    theta_link: f64,
+    rr: f64,
+    r_link: f64,
+    link_link: f64,
+    link: f64,
+}
+
+/// [`PoseSecondPartials`] at `(θ, R, Λ)`: one hyper-dual pass of the model's
+/// [`lbcs_model::lyapunov_with_sums`] per pair of coordinates, each `O(q)`.
+fn pose_second_partials(
+    model: &Model<'_>,
+    theta: f64,
+    prismatic: f64,
+    link_sum: f64,
+) -> PoseSecondPartials {
+    let globals = model.globals.map(HyperDual64::from_re);
+    let pass = |i: usize, j: usize| {
+        let mut z = [theta, prismatic, link_sum].map(HyperDual64::from_re);
+        z[i].eps1 = 1.0;
+        z[j].eps2 = 1.0;
+        let pose = Pose::new(z[0], globals.base, &z[1..2]);
+        let obstacles = model.obstacles.iter().map(|o| o.map(HyperDual64::from_re));
+        let obstacle_sum = lbcs_model::obstacle_barriers(&pose, obstacles, model.coverage);
+        lbcs_model::lyapunov_with_sums(&pose, &globals, z[2], obstacle_sum)
+    };
+    let (theta, r, link) = (0, 1, 2);
+    let link_link = pass(link, link);
+    PoseSecondPartials {
+        theta_theta: pass(theta, theta).eps1eps2,
+        theta_r: pass(theta, r).eps1eps2,
+        theta_link: pass(theta, link).eps1eps2,
+        rr: pass(r, r).eps1eps2,
+        r_link: pass(r, link).eps1eps2,
+        link_link: link_link.eps1eps2,
+        link: link_link.eps1,
+    }
+}
+
 impl<const N: usize> Controller<N> {
     /// `L`, its gradient and its Hessian at `(θ, r)`, or the barrier that the state crosses.
-    /// Does not allocate: the generated kernel for `N ≤ HESSIAN_N_MAX`, hyper-dual numbers on the
-    /// stack above.
+    /// Does not allocate. The result holds `N × N` numbers, on the stack: 8 MB at `N = 1000`.
     pub fn hessian(&self, theta: f64, r: &[f64; N]) -> Result<SecondOrder<N>, DomainError> {
         let model = self.model();
         let mut d_r = SVector::<f64, N>::zeros();
@@ -129,15 +226,7 @@ impl<const N: usize> Controller<N> {
         );
         // `r_r` is symmetric, so its column-major storage reads the same as the row-major
         // output.
-        let (value, d_theta, theta_theta) =
-            value_gradient_hessian(&model, theta, r, slices, |d_r, d_theta_r, d_r_r| {
-                let links: [Link<HyperDual64>; N] =
-                    core::array::from_fn(|k| model.links[k].map(HyperDual64::from_re));
-                let mut seeds = [HyperDual64::from_re(0.0); N];
-                reference::value_gradient_hessian_in_domain(
-                    &model, theta, r, &links, &mut seeds, d_r, d_theta_r, d_r_r,
-                )
-            })?;
+        let (value, d_theta, theta_theta) = value_gradient_hessian(&model, theta, r, slices)?;
         Ok(SecondOrder {
             value,
             d_theta,
@@ -150,11 +239,10 @@ impl<const N: usize> Controller<N> {
 }
 
 /// The most links [`DynController::hessian`] (and so [`crate::analysis`], and a simulation's
-/// verification of a local minimum) takes. Above [`HESSIAN_N_MAX`](crate::kernels::HESSIAN_N_MAX)
-/// the Hessian takes `n(n + 1)/2` hyper-dual evaluations of `n` links each: `lbcs analyze` took
-/// 0.3 s at 100 links, 9 s at 300, 21 s at 600 and more than 90 s at 1000, and at 2·10⁵ links
-/// the matrix alone would be 320 GB.
-pub const DYN_HESSIAN_N_MAX: usize = 512;
+/// verification of a local minimum) takes. The Hessian costs `O(n²)`, but each Newton step of the
+/// analysis decomposes it in `O(n³)`: `lbcs analyze` takes 0.6 s at 500 links, 4.3 s at 1000 and
+/// 37 s at 2000 (8 Newton steps), and at 2·10⁵ links the matrix alone would be 320 GB.
+pub const DYN_HESSIAN_N_MAX: usize = 1024;
 
 impl DynController {
     /// `L`, its gradient and its Hessian at `(θ, r)`, or the barrier that the state crosses
@@ -181,18 +269,7 @@ impl DynController {
             theta_r.as_mut_slice(),
             r_r.as_mut_slice(),
         );
-        let (value, d_theta, theta_theta) =
-            value_gradient_hessian(&model, theta, r, slices, |d_r, d_theta_r, d_r_r| {
-                let links: Vec<Link<HyperDual64>> = model
-                    .links
-                    .iter()
-                    .map(|l| l.map(HyperDual64::from_re))
-                    .collect();
-                let mut seeds = vec![HyperDual64::from_re(0.0); n];
-                reference::value_gradient_hessian_in_domain(
-                    &model, theta, r, &links, &mut seeds, d_r, d_theta_r, d_r_r,
-                )
-            })?;
+        let (value, d_theta, theta_theta) = value_gradient_hessian(&model, theta, r, slices)?;
         let hessian = DMatrix::from_fn(n + 1, n + 1, |i, j| match (i, j) {
             (0, 0) => theta_theta,
             (0, k) | (k, 0) => theta_r[k - 1],

@@ -46,7 +46,8 @@
 //! * Both detect AVX2 and FMA once, when the controller is built, and then run an instance of the
 //!   same code compiled for them ([`Isa`], [`Controller::with_isa`]): the same bits, faster.
 //! * [`Controller::hessian`] and [`DynController::hessian`] add the Hessian of `L` (generated
-//!   kernels, num-dual above [`kernels::HESSIAN_N_MAX`]), as nalgebra matrices; [`analysis`] finds
+//!   kernels, and their structure in `R = Σ r_k` above [`kernels::HESSIAN_N_MAX`]), as nalgebra
+//!   matrices; [`analysis`] finds
 //!   the critical points of `L` from them and tells minima from saddles.
 //! * [`Scenario`] holds a whole problem and validates it ([`ScenarioError`]);
 //!   [`simulation::simulate`] integrates the closed loop and audits the physical arm.

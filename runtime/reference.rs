@@ -5,7 +5,7 @@
 //! It is the oracle of the property tests, for every `n` (the generated kernels for `n ≤`
 //! [`N_MAX`](crate::N_MAX) and the kernels for any `n` above it).
 
-use num_dual::{Dual64, HyperDual64};
+use num_dual::Dual64;
 
 use crate::kernels::ValueGradient;
 use crate::{DomainError, Link, Model, Pose};
@@ -122,70 +122,4 @@ pub fn value_gradient(
     } else {
         Err(DomainError::NotFinite)
     }
-}
-
-/// `L`, `∂L/∂θ` and `∂²L/∂θ²` by num-dual's hyper-dual numbers, writing `∂L/∂r_k` into `d_r`,
-/// `∂²L/∂θ∂r_k` into `d_theta_r` and `∂²L/∂r_j∂r_k` into `d_r_r` (`n × n`, symmetric), for a
-/// state already known to be in the domain.
-///
-/// One pass per entry of the upper triangle, `(n + 1)(n + 2)/2` passes of `O(n + q)`: the first
-/// direction seeds coordinate `i`, the second `j`, and `ε₁ε₂` is `∂²L/∂z_i∂z_j`. `dual_links`
-/// and `seeds` (length `n`) come from the caller, so that this function does not allocate.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn value_gradient_hessian_in_domain(
-    model: &Model<'_>,
-    theta: f64,
-    r: &[f64],
-    dual_links: &[Link<HyperDual64>],
-    seeds: &mut [HyperDual64],
-    d_r: &mut [f64],
-    d_theta_r: &mut [f64],
-    d_r_r: &mut [f64],
-) -> (f64, f64, f64) {
-    let globals = model.globals.map(HyperDual64::from_re);
-    let (obstacles, coverage) = (model.obstacles, model.coverage);
-    let n = r.len();
-    let mut theta_part = (0.0, 0.0, 0.0);
-    for i in 0..=n {
-        for j in i..=n {
-            let mut angle = HyperDual64::from_re(theta);
-            for (seed, &r) in seeds.iter_mut().zip(r) {
-                *seed = HyperDual64::from_re(r);
-            }
-            for (z, first) in [(i, true), (j, false)] {
-                let slot = if z == 0 {
-                    &mut angle
-                } else {
-                    &mut seeds[z - 1]
-                };
-                if first {
-                    slot.eps1 = 1.0;
-                } else {
-                    slot.eps2 = 1.0;
-                }
-            }
-            let pose = Pose::new(angle, globals.base, seeds);
-            let dual_obstacles = obstacles.iter().map(|o| o.map(HyperDual64::from_re));
-            let obstacle_sum = lbcs_model::obstacle_barriers(&pose, dual_obstacles, coverage);
-            let l = lbcs_model::lyapunov_with_obstacles(
-                &pose,
-                seeds,
-                dual_links,
-                &globals,
-                obstacle_sum,
-            );
-            match (i, j) {
-                (0, 0) => theta_part = (l.re, l.eps1, l.eps1eps2),
-                (0, j) => d_theta_r[j - 1] = l.eps1eps2,
-                (i, j) => {
-                    d_r_r[(i - 1) * n + j - 1] = l.eps1eps2;
-                    d_r_r[(j - 1) * n + i - 1] = l.eps1eps2;
-                    if i == j {
-                        d_r[i - 1] = l.eps1;
-                    }
-                }
-            }
-        }
-    }
-    theta_part
 }

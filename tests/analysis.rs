@@ -157,7 +157,7 @@ fn an_arm_too_long_for_the_dense_hessian_is_refused() {
         analysis::refine(&controller, &state, &Tolerances::default()).map(|_| ()),
         Err(expected)
     );
-    assert!(expected.to_string().contains("at most 512"), "{expected}");
+    assert!(expected.to_string().contains("at most 1024"), "{expected}");
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! Property tests of the Hessian of `L`.
 //!
 //! For every generated `n` (1..=`HESSIAN_N_MAX`, through [`Controller<N>`] and [`DynController`])
-//! and for the hyper-dual fallback (`HESSIAN_N_MAX + 1`, `+ 2`), on random valid scenes with
+//! and for the path for any `n` above it (17, 18, 29, 40), on random valid scenes with
 //! 0..=5 obstacles in all three closest-point regimes, both coverage modes, states near the
 //! barriers included:
 //!
@@ -23,7 +23,7 @@
 
 use std::f64::consts::PI;
 
-use approx::{abs_diff_eq, relative_eq};
+use approx::abs_diff_eq;
 use lbcs::kernels::{self, HESSIAN_N_MAX, obstacle_hessian_sum};
 use lbcs::{
     Controller, Coverage, DomainError, DynController, Globals, Link, Model, Obstacle, Pose,
@@ -289,32 +289,14 @@ fn check(case: &Case, hessian: &DMatrix<f64>) -> Result<(), TestCaseError> {
     Ok(())
 }
 
-/// Property 1's second half and 1–3 through [`DynController`]. Above `HESSIAN_N_MAX` the
-/// value and gradient come from hyper-dual rather than dual numbers, which round differently.
+/// Property 1's second half and 1–3 through [`DynController`].
 fn check_dyn(case: &Case) -> Result<(), TestCaseError> {
     let controller = case.controller();
     let second = controller.hessian(case.theta, &case.r).unwrap();
     let control = controller.control(case.theta, &case.r).unwrap();
     let first = std::iter::once(control.scalars.d_theta).chain(control.d_r.iter().copied());
-    if case.r.len() <= HESSIAN_N_MAX {
-        prop_assert_eq!(second.value, control.scalars.value);
-        prop_assert!(second.gradient.iter().copied().eq(first));
-    } else {
-        // The Hessian is num-dual's there and `control` the generated kernels for any `n`, which
-        // round differently where `W_i` cancels (tests/properties.rs bounds that noise). So the
-        // Hessian's value and gradient are held to the num-dual reference's first-order pass.
-        let reference =
-            lbcs::reference::value_gradient(&controller.model(), case.theta, &case.r).unwrap();
-        prop_assert!(relative_eq!(
-            second.value,
-            reference.value,
-            max_relative = 1e-13
-        ));
-        let scale = second.gradient.amax();
-        for (got, want) in second.gradient.iter().zip(reference.gradient()) {
-            prop_assert!(abs_diff_eq!(*got, want, epsilon = 1e-12 * scale));
-        }
-    }
+    prop_assert_eq!(second.value, control.scalars.value);
+    prop_assert!(second.gradient.iter().copied().eq(first));
     check(case, &second.hessian)
 }
 
@@ -336,14 +318,10 @@ fn check_fixed<const N: usize>(case: &Case) -> Result<(), TestCaseError> {
     let controller = Controller::<N>::from_model(&case.model(), 1.0, &[1.0; N]).unwrap();
     let r: [f64; N] = case.r.as_slice().try_into().unwrap();
     let second = controller.hessian(case.theta, &r).unwrap();
-    if N <= HESSIAN_N_MAX {
-        let control = controller.control(case.theta, &r).unwrap();
-        prop_assert_eq!(second.value, control.scalars.value);
-    } else {
-        // num-dual's Hessian against num-dual's first-order pass (see `check_dyn`).
-        let reference = lbcs::reference::value(&case.model(), case.theta, &case.r).unwrap();
-        prop_assert!(relative_eq!(second.value, reference, max_relative = 1e-13));
-    }
+    let control = controller.control(case.theta, &r).unwrap();
+    prop_assert_eq!(second.value, control.scalars.value);
+    prop_assert_eq!(second.d_theta, control.scalars.d_theta);
+    prop_assert_eq!(&second.d_r.as_slice(), &control.d_r.as_slice());
     check(case, &second.hessian())
 }
 
@@ -379,10 +357,10 @@ macro_rules! hessian_props {
 hessian_props! {
     n01: 1, n02: 2, n03: 3, n04: 4, n05: 5, n06: 6, n07: 7, n08: 8,
     n09: 9, n10: 10, n11: 11, n12: 12, n13: 13, n14: 14, n15: 15, n16: 16,
-    n17: 17, n18: 18,
+    n17: 17, n18: 18, n29: 29, n40: 40,
 }
 
-// The macro above covers every generated n and at least one fallback n.
+// The macro above covers every generated n and the path for any n above it.
 const _: () = assert!(HESSIAN_N_MAX >= 1 && HESSIAN_N_MAX < 18);
 
 /// Property 4: the case's target moved to its end effector.
@@ -398,9 +376,15 @@ fn check_target_set(case: &Case) -> Result<(), TestCaseError> {
         ..case.clone()
     };
     let second = on_target.controller().hessian(case.theta, &case.r).unwrap();
-    prop_assert!(second.value.abs() <= 1e-20, "L = {:e}", second.value);
-    prop_assert!(second.gradient.amax() <= 1e-12, "∇L = {}", second.gradient);
     let scale = max_norm(&second.hessian);
+    prop_assert!(second.value.abs() <= 1e-20, "L = {:e}", second.value);
+    // The end effector misses the moved target by rounding, `|(dx, dy)| ≲ ε ρ`, so
+    // `|∇L| ≲ ε ρ²·(bracket) ≈ ε ‖∇²L‖`.
+    prop_assert!(
+        second.gradient.amax() <= 16.0 * f64::EPSILON * scale,
+        "∇L = {} (scale {scale:e})",
+        second.gradient
+    );
     let eigenvalues = SymmetricEigen::new(second.hessian).eigenvalues;
     let zero = eigenvalues
         .iter()
