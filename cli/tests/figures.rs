@@ -386,3 +386,27 @@ fn figures_of_a_stuck_run_are_paper_ready() {
         "the verified minimum's time is marked"
     );
 }
+
+#[test]
+fn a_crowd_of_obstacles_shows_the_names_that_fit() {
+    // paper-rp3 with a 6 × 5 block of small obstacles, 0.35 apart, beside its own obstacle.
+    let output = lbcs(&["scenarios", "--show", "paper-rp3"]);
+    let mut scenario = stdout(&output);
+    for i in 0..30 {
+        let (ox, oy) = (7.0 + 0.35 * (i % 6) as f64, -2.0 + 0.35 * (i / 6) as f64);
+        scenario += &format!("\n[[obstacles]]\nox = {ox}\noy = {oy}\nro = 0.12\nbeta = 0.01\n");
+    }
+    let out = simulate("crowd", &scenario);
+    let svg = std::fs::read_to_string(out.join("arm.svg")).unwrap();
+    let doc = Document::parse(&svg).unwrap();
+    assert_eq!(by_class(&doc, "obstacle").len(), 31, "every disk is drawn");
+    let names: Vec<String> = by_class(&doc, "obstacle-label")
+        .iter()
+        .map(|n| n.text().unwrap().to_string())
+        .collect();
+    assert!(names.contains(&"O1".to_string()), "{names:?}");
+    assert!(
+        (4..31).contains(&names.len()),
+        "a readable subset of the 31 names: {names:?}"
+    );
+}

@@ -138,12 +138,33 @@ fn caption(base: f64) -> String {
     )
 }
 
-/// The obstacles (with their numbers) and the target disk.
+/// The obstacles (with the numbers that fit: those of obstacles the arm touched first, then in
+/// order) and the target disk.
 fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact]) {
     let scale = panel.plot.width / (panel.x.hi - panel.x.lo);
-    for (i, o) in loaded.scenario.obstacles.iter().enumerate() {
-        let touched = contacts.iter().any(|c| c.obstacle == i);
-        let (class, stroke, width) = if touched {
+    let obstacles = &loaded.scenario.obstacles;
+    let touched: Vec<bool> = (0..obstacles.len())
+        .map(|i| contacts.iter().any(|c| c.obstacle == i))
+        .collect();
+    let names: Vec<String> = (1..=obstacles.len()).map(|i| format!("O{i}")).collect();
+    let boxes: Vec<Bounds> = obstacles
+        .iter()
+        .zip(&names)
+        .map(|(o, name)| {
+            let width = text_width(name, SMALL);
+            Bounds {
+                left: panel.px(o.ox) - 0.5 * width,
+                top: panel.py(o.oy) - 0.45 * SMALL,
+                width,
+                height: SMALL,
+            }
+        })
+        .collect();
+    let (first, rest) = (0..obstacles.len()).partition::<Vec<_>, _>(|&i| touched[i]);
+    // A gap of about a space between two names.
+    let named = labels::thin(&boxes, first.into_iter().chain(rest), 0.4 * SMALL);
+    for (i, o) in obstacles.iter().enumerate() {
+        let (class, stroke, width) = if touched[i] {
             ("obstacle colliding", CONTACT, 3.0)
         } else {
             ("obstacle", "#d62728", 1.5)
@@ -154,11 +175,14 @@ fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact])
             r##"<circle class="{class}" data-index="{i}" cx="{cx:.2}" cy="{cy:.2}" r="{:.2}" fill="#d62728" fill-opacity="0.3" stroke="{stroke}" stroke-width="{width}"/>"##,
             o.ro * scale
         );
+    }
+    for (i, o) in obstacles.iter().enumerate().filter(|&(i, _)| named[i]) {
         let _ = writeln!(
             out,
-            r##"<text class="obstacle-label" x="{cx:.2}" y="{:.2}" fill="#8b0000" text-anchor="middle">O{}</text>"##,
-            cy + 0.35 * SMALL,
-            i + 1
+            r##"<text class="obstacle-label" x="{:.2}" y="{:.2}" fill="#8b0000" text-anchor="middle">{}</text>"##,
+            panel.px(o.ox),
+            panel.py(o.oy) + 0.35 * SMALL,
+            names[i]
         );
     }
     for (i, w) in loaded.scenario.waypoints.iter().enumerate() {

@@ -4,6 +4,8 @@
 //! labels and the other anchors; among free candidates the nearest that crosses the fewest arm
 //! segments wins. A label away from its anchor gets a leader line.
 
+use std::collections::HashMap;
+
 /// An axis-aligned box in SVG pixels (y down).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bounds {
@@ -320,6 +322,42 @@ fn cost(
         + count(crossings, 2.0)
 }
 
+/// Which labels to draw where many crowd together: in `order`, a label is kept when its box stays
+/// `gap` clear of every box kept before it, so that a dense field of disks shows a readable
+/// subset of its names instead of a solid smear (10⁵ obstacle names drew a filled ring). Kept
+/// boxes are bucketed by their top-left corner on cells as large as the largest box and the gap,
+/// so a box that overlaps one lies in the nine cells around it: linear in the count.
+pub fn thin(boxes: &[Bounds], order: impl IntoIterator<Item = usize>, gap: f64) -> Vec<bool> {
+    let largest = boxes
+        .iter()
+        .map(|b| b.width.max(b.height))
+        .fold(0.0, f64::max);
+    let cell = largest + gap;
+    let key = |b: &Bounds| {
+        (
+            (b.left / cell).floor() as i64,
+            (b.top / cell).floor() as i64,
+        )
+    };
+    let mut kept = vec![false; boxes.len()];
+    let mut cells: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    for i in order {
+        let (column, row) = key(&boxes[i]);
+        let neighbours = (-1..=1).flat_map(|dc| {
+            (-1..=1).map(move |dr| (column.saturating_add(dc), row.saturating_add(dr)))
+        });
+        let clear = neighbours
+            .filter_map(|cell| cells.get(&cell))
+            .flatten()
+            .all(|&j| !boxes[i].overlaps(&boxes[j], gap));
+        if clear {
+            kept[i] = true;
+            cells.entry((column, row)).or_default().push(i);
+        }
+    }
+    kept
+}
+
 /// The disks on a grid of square cells over a region, each in the cells its box grown by
 /// [`DISK_MARGIN`] touches, so that a candidate tests only the disks near it: testing every disk
 /// for every candidate took 45 s for one figure of 10⁵ obstacles. A disk spread over more than
@@ -449,6 +487,36 @@ mod tests {
     use proptest::prelude::*;
 
     proptest! {
+        /// The kept labels keep the gap between each other, and every dropped one is too near a
+        /// kept one (as a brute-force scan in the same order decides), for boxes of mixed sizes
+        /// and a gap.
+        #[test]
+        fn thinning_keeps_the_labels_a_scan_keeps(
+            boxes in prop::collection::vec((-100.0..500.0f64, -100.0..400.0f64, 0.0..60.0f64, 0.0..20.0f64), 0..80),
+            gap in 0.0..10.0f64,
+            reversed: bool,
+        ) {
+            let boxes: Vec<Bounds> = boxes
+                .into_iter()
+                .map(|(left, top, width, height)| Bounds { left, top, width, height })
+                .collect();
+            let order: Vec<usize> = if reversed {
+                (0..boxes.len()).rev().collect()
+            } else {
+                (0..boxes.len()).collect()
+            };
+            let kept = thin(&boxes, order.iter().copied(), gap);
+            let mut scan: Vec<usize> = Vec::new();
+            for &i in &order {
+                if scan.iter().all(|&j| !boxes[i].overlaps(&boxes[j], gap)) {
+                    scan.push(i);
+                }
+            }
+            for (i, &k) in kept.iter().enumerate() {
+                prop_assert_eq!(k, scan.contains(&i), "box {} {:?}", i, boxes[i]);
+            }
+        }
+
         /// The grid finds, once each, every disk whose box grown by the margin meets a box in
         /// its region: the disks a brute-force scan finds, small and large (tested always),
         /// inside and across the region's edges.
