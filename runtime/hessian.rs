@@ -211,10 +211,31 @@ fn pose_second_partials(
     }
 }
 
+/// The most links [`Controller::hessian`] takes, checked when it is compiled: its result holds
+/// `N × N` numbers on the stack (128 KB at 128 links; a thread's stack is 2 MB by default, and
+/// 8 MB would be `N = 1000`). [`DynController::hessian`] takes up to [`DYN_HESSIAN_N_MAX`].
+pub const FIXED_HESSIAN_N_MAX: usize = 128;
+
 impl<const N: usize> Controller<N> {
     /// `L`, its gradient and its Hessian at `(θ, r)`, or the barrier that the state crosses.
-    /// Does not allocate. The result holds `N × N` numbers, on the stack: 8 MB at `N = 1000`.
+    /// Does not allocate. `N` above [`FIXED_HESSIAN_N_MAX`] does not compile:
+    ///
+    /// ```compile_fail
+    /// # let scenario = lbcs::builtin("paper-rp3").unwrap();
+    /// # let dynamic = lbcs::DynController::new(&scenario).unwrap();
+    /// # let model = dynamic.model();
+    /// # let links = [model.links[0]; 129];
+    /// # let model = lbcs::Model { links: &links, ..model };
+    /// let controller = lbcs::Controller::<129>::from_model(&model, 1e-3, &[2e-4; 129]).unwrap();
+    /// let second = controller.hessian(0.1, &[0.5; 129]);
+    /// ```
     pub fn hessian(&self, theta: f64, r: &[f64; N]) -> Result<SecondOrder<N>, DomainError> {
+        const {
+            assert!(
+                N <= FIXED_HESSIAN_N_MAX,
+                "Controller::hessian takes at most FIXED_HESSIAN_N_MAX links: use DynController::hessian"
+            )
+        };
         let model = self.model();
         let mut d_r = SVector::<f64, N>::zeros();
         let mut theta_r = SVector::<f64, N>::zeros();

@@ -107,7 +107,7 @@ pub use error::DomainError;
 #[cfg(feature = "std")]
 pub use error::ScenarioError;
 #[cfg(feature = "std")]
-pub use hessian::{DYN_HESSIAN_N_MAX, DynSecondOrder, SecondOrder};
+pub use hessian::{DYN_HESSIAN_N_MAX, DynSecondOrder, FIXED_HESSIAN_N_MAX, SecondOrder};
 pub use isa::Isa;
 pub use kernels::N_MAX;
 pub use lbcs_model::{self, Coverage, Globals, Link, Obstacle, Pose};
