@@ -138,33 +138,16 @@ fn caption(base: f64) -> String {
     )
 }
 
-/// The obstacles (with the numbers that fit: those of obstacles the arm touched first, then in
-/// order) and the target disk.
+/// The obstacles, the waypoints and the target disk, then the obstacles' and waypoints' names
+/// that fit ([`names`]): first of the obstacles the arm touched, then the waypoints', then the
+/// other obstacles' in order.
 fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact]) {
     let scale = panel.plot.width / (panel.x.hi - panel.x.lo);
-    let obstacles = &loaded.scenario.obstacles;
-    let touched: Vec<bool> = (0..obstacles.len())
-        .map(|i| contacts.iter().any(|c| c.obstacle == i))
-        .collect();
-    let names: Vec<String> = (1..=obstacles.len()).map(|i| format!("O{i}")).collect();
-    let boxes: Vec<Bounds> = obstacles
-        .iter()
-        .zip(&names)
-        .map(|(o, name)| {
-            let width = text_width(name, SMALL);
-            Bounds {
-                left: panel.px(o.ox) - 0.5 * width,
-                top: panel.py(o.oy) - 0.45 * SMALL,
-                width,
-                height: SMALL,
-            }
-        })
-        .collect();
-    let (first, rest) = (0..obstacles.len()).partition::<Vec<_>, _>(|&i| touched[i]);
-    // A gap of about a space between two names.
-    let named = labels::thin(&boxes, first.into_iter().chain(rest), 0.4 * SMALL);
+    let (obstacles, waypoints) = (&loaded.scenario.obstacles, &loaded.scenario.waypoints);
+    let touched = |i: usize| contacts.iter().any(|c| c.obstacle == i);
+    let (mut first, mut rest) = (Vec::new(), Vec::new());
     for (i, o) in obstacles.iter().enumerate() {
-        let (class, stroke, width) = if touched[i] {
+        let (class, stroke, width) = if touched(i) {
             ("obstacle colliding", CONTACT, 3.0)
         } else {
             ("obstacle", "#d62728", 1.5)
@@ -175,29 +158,32 @@ fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact])
             r##"<circle class="{class}" data-index="{i}" cx="{cx:.2}" cy="{cy:.2}" r="{:.2}" fill="#d62728" fill-opacity="0.3" stroke="{stroke}" stroke-width="{width}"/>"##,
             o.ro * scale
         );
+        let name = Name {
+            class: "obstacle-label",
+            colour: "#8b0000",
+            text: format!("O{}", i + 1),
+            x: cx,
+            baseline: cy + 0.35 * SMALL,
+        };
+        if touched(i) {
+            first.push(name)
+        } else {
+            rest.push(name)
+        }
     }
-    for (i, o) in obstacles.iter().enumerate().filter(|&(i, _)| named[i]) {
+    for (i, w) in waypoints.iter().enumerate() {
+        let (cx, cy, r) = (panel.px(w.a), panel.py(w.b), (w.radius * scale).max(2.0));
         let _ = writeln!(
             out,
-            r##"<text class="obstacle-label" x="{:.2}" y="{:.2}" fill="#8b0000" text-anchor="middle">{}</text>"##,
-            panel.px(o.ox),
-            panel.py(o.oy) + 0.35 * SMALL,
-            names[i]
+            r##"<circle class="waypoint" data-index="{i}" cx="{cx:.2}" cy="{cy:.2}" r="{r:.2}" fill="none" stroke="#2ca02c" stroke-width="1.5" stroke-dasharray="4 3"/>"##,
         );
-    }
-    for (i, w) in loaded.scenario.waypoints.iter().enumerate() {
-        let (cx, cy) = (panel.px(w.a), panel.py(w.b));
-        let _ = writeln!(
-            out,
-            r##"<circle class="waypoint" data-index="{i}" cx="{cx:.2}" cy="{cy:.2}" r="{:.2}" fill="none" stroke="#2ca02c" stroke-width="1.5" stroke-dasharray="4 3"/>"##,
-            (w.radius * scale).max(2.0)
-        );
-        let _ = writeln!(
-            out,
-            r##"<text class="waypoint-label" x="{cx:.2}" y="{:.2}" fill="#1b5e20" text-anchor="middle">W{}</text>"##,
-            cy - (w.radius * scale).max(2.0) - 0.3 * SMALL,
-            i + 1
-        );
+        first.push(Name {
+            class: "waypoint-label",
+            colour: "#1b5e20",
+            text: format!("W{}", i + 1),
+            x: cx,
+            baseline: cy - r - 0.3 * SMALL,
+        });
     }
     let target = loaded.scenario.target;
     let _ = writeln!(
@@ -207,6 +193,46 @@ fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact])
         panel.py(target.b),
         (target.radius * scale).max(2.0)
     );
+    first.append(&mut rest);
+    names(out, &first);
+}
+
+/// A disk's name, centred on `x`.
+struct Name {
+    class: &'static str,
+    colour: &'static str,
+    text: String,
+    x: f64,
+    baseline: f64,
+}
+
+/// The names, in order of priority, that keep about a space clear of the ones before them
+/// ([`labels::thin`]): a crowd of disks shows some of its names rather than a smear of all.
+fn names(out: &mut String, names: &[Name]) {
+    let boxes: Vec<Bounds> = names
+        .iter()
+        .map(|name| {
+            let width = text_width(&name.text, SMALL);
+            Bounds {
+                left: name.x - 0.5 * width,
+                top: name.baseline - 0.8 * SMALL,
+                width,
+                height: SMALL,
+            }
+        })
+        .collect();
+    let kept = labels::thin(&boxes, 0..names.len(), 0.4 * SMALL);
+    for name in names
+        .iter()
+        .zip(kept)
+        .filter_map(|(name, kept)| kept.then_some(name))
+    {
+        let _ = writeln!(
+            out,
+            r##"<text class="{}" x="{:.2}" y="{:.2}" fill="{}" text-anchor="middle">{}</text>"##,
+            name.class, name.x, name.baseline, name.colour, name.text
+        );
+    }
 }
 
 /// The end effector's path, dashed, one colour per leg of the route (waypoints, then the target).
@@ -345,7 +371,8 @@ fn snapshots(out: &mut String, panel: &Panel, loaded: &Loaded, run: &Run, contac
     time_labels(out, &anchors, &texts, &colours, &obstructions);
 }
 
-/// The target and obstacle disks in pixels, and the base.
+/// The disks the time labels keep clear of, in pixels: the target, the base, the obstacles and
+/// the waypoints with their names.
 fn disk_pixels(panel: &Panel, loaded: &Loaded) -> Vec<Disk> {
     let scale = panel.plot.width / (panel.x.hi - panel.x.lo);
     let target = loaded.scenario.target;
@@ -365,6 +392,12 @@ fn disk_pixels(panel: &Panel, loaded: &Loaded) -> Vec<Disk> {
         cx: panel.px(o.ox),
         cy: panel.py(o.oy),
         r: o.ro * scale,
+    }));
+    // A waypoint's disk grown to hold its name above it.
+    disks.extend(loaded.scenario.waypoints.iter().map(|w| Disk {
+        cx: panel.px(w.a),
+        cy: panel.py(w.b),
+        r: (w.radius * scale).max(2.0) + 1.2 * SMALL,
     }));
     disks
 }
