@@ -27,11 +27,14 @@
 //! ```
 //!
 //! Tolerances ([`Tolerances`]), scaled so that they do not depend on the scenario's units:
-//! * Newton has converged when a full (undamped) step is at most `step` times `max(1, ‖z‖∞)`:
-//!   Newton converges quadratically, so the error left is about the square of that step. A
-//!   gradient that is exactly zero has converged too, and so has one that no damped step can
-//!   decrease any more while it is at most `gradient · ‖∇²L‖max · max(1, ‖z‖∞)` (the rounding
-//!   floor of the gradient, whose terms are of the size of the Hessian times the state).
+//! * Newton has converged when a full (undamped) step is at most `step` times the state's scale
+//!   `s = min(max(1, ‖z‖∞), δ)`, with `δ` the distance to the nearest barrier (a link's `S_k` or
+//!   `Q_k`, an obstacle's `W_i` over its rate of change): Newton converges quadratically, so the
+//!   error left is about the square of that step, as long as `L` is near its quadratic model
+//!   over the step, and near a barrier that holds only on a scale of `δ`. A gradient that is
+//!   exactly zero has converged too, and so has one that no damped step can decrease any more
+//!   while it is at most `gradient · ‖∇²L‖max · s` (the rounding floor of the gradient, whose
+//!   terms are of the size of the Hessian times that scale).
 //! * An eigenvalue `λ` counts as zero when `|λ| ≤ eigenvalue · ‖∇²L‖₂` (the largest `|λ|`):
 //!   rounding in the Hessian is relative to its norm.
 //! * The critical point is on the target set when the end effector is within `target · ρ` of the
@@ -40,7 +43,9 @@
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
-use crate::{DomainError, DynController, DynSecondOrder, Pose};
+use num_dual::Dual64;
+
+use crate::{DomainError, DynController, DynSecondOrder, Obstacle, Pose};
 
 /// The tolerances of [`refine`] and [`classify`] (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -94,7 +99,9 @@ pub struct CriticalPoint {
 /// The kind of a critical point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Class {
-    /// On the target set: `H = 0`, so `L = 0`, the global minimum.
+    /// On the target set: `H = 0`, so `L = 0`, the global minimum. Every point of the set is
+    /// critical, so Newton's last point counts when it lies there, even if its steps along the
+    /// set (where the Hessian is singular) had not settled.
     Target,
     /// Away from the target, the Hessian is positive definite: a strict local minimum, where the
     /// controllers can be trapped.
@@ -107,7 +114,7 @@ pub enum Class {
     /// Away from the target, no eigenvalue is negative but one is zero within tolerance: second
     /// order cannot tell.
     Degenerate,
-    /// Newton did not converge: no critical point was found.
+    /// Newton did not converge away from the target set: no critical point was found.
     NotCritical,
 }
 
@@ -201,7 +208,10 @@ pub fn refine(
             }
             damping *= 0.5;
         }
-        let size = z.iter().fold(1.0_f64, |m, z| m.max(z.abs()));
+        let size = z
+            .iter()
+            .fold(1.0_f64, |m, z| m.max(z.abs()))
+            .min(barrier_distance(controller, &z));
         let Some((trial, next)) = accepted else {
             converged = second.gradient.norm() <= tolerances.gradient * norm * size;
             break;
@@ -221,6 +231,32 @@ pub fn refine(
         iterations,
         converged,
     })
+}
+
+/// How far `z` lies from the nearest barrier, in the state's ∞-norm and to first order: each
+/// link's `S_k` and `Q_k`, and each obstacle's `W_i / (|∂W_i/∂θ| + n·|∂W_i/∂R|)`. `L` has its
+/// poles on the barriers, so Newton's quadratic model holds only for steps small against this
+/// distance; a step of a few ulp beside a barrier (there the gradient is huge and the Hessian
+/// huger) is not a converged one.
+fn barrier_distance(controller: &DynController, z: &[f64]) -> f64 {
+    let model = controller.model();
+    let (theta, r) = (z[0], &z[1..]);
+    let links = r
+        .iter()
+        .zip(model.links)
+        .map(|(&r, link)| r.min(link.r_max - r));
+    let (base, prismatic) = (Dual64::from(model.globals.base), lbcs_model::sum(r));
+    let clearance = |theta: Dual64, prismatic: Dual64, obstacle: &Obstacle<f64>| {
+        let pose = Pose::new(theta, base, &[prismatic]);
+        lbcs_model::obstacle_clearance(&pose, &obstacle.map(Dual64::from), model.coverage)
+    };
+    let obstacles = model.obstacles.iter().map(|obstacle| {
+        let by_theta = clearance(Dual64::new(theta, 1.0), prismatic.into(), obstacle);
+        let by_prismatic = clearance(theta.into(), Dual64::new(prismatic, 1.0), obstacle);
+        let rate = by_theta.eps.abs() + r.len() as f64 * by_prismatic.eps.abs();
+        by_theta.re / rate
+    });
+    links.chain(obstacles).fold(f64::INFINITY, f64::min)
 }
 
 /// `|end effector − target centre| / ρ` at `z`.
@@ -245,11 +281,11 @@ fn relative_target_distance(controller: &DynController, z: &[f64]) -> f64 {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn classify(point: &CriticalPoint, tolerances: &Tolerances) -> Class {
-    if !point.converged {
-        return Class::NotCritical;
-    }
     if point.relative_target_distance <= tolerances.target {
         return Class::Target;
+    }
+    if !point.converged {
+        return Class::NotCritical;
     }
     let zero = tolerances.eigenvalue * point.eigenvalues.amax();
     let unstable_directions = point.eigenvalues.iter().filter(|l| **l < -zero).count();

@@ -258,4 +258,39 @@ fn classification_follows_the_scaled_eigenvalue_tolerance() {
         ..point_with(&[1.0, 2.0])
     };
     assert_eq!(analysis::classify(&unconverged, &t), Class::NotCritical);
+    let unconverged_on_target = analysis::CriticalPoint {
+        converged: false,
+        ..on_target
+    };
+    assert_eq!(
+        analysis::classify(&unconverged_on_target, &t),
+        Class::Target
+    );
+}
+
+/// A state a few ulp from a barrier: the gradient is huge, the Hessian huger, and the Newton
+/// step below `1e-12·‖z‖`, yet a step of half the distance to the barrier. It is no critical
+/// point (before Newton's steps were measured against that distance, it read as converged and
+/// degenerate).
+#[test]
+fn a_state_beside_a_barrier_is_not_a_converged_point() {
+    let scenario = builtin("paper-rp3").unwrap();
+    let controller = DynController::new(&scenario).unwrap();
+    let t = Tolerances::default();
+    let r_max = scenario.arm.r_max[0];
+    let beside_the_link_limit = [0.9, r_max * (1.0 - f64::EPSILON), 1.0, 1.0];
+    // The end effector 1e-14 from the obstacle's disk, past it along the arm.
+    let o = &scenario.obstacles[0];
+    let theta = o.oy.atan2(o.ox) + ((o.ro + 1e-14) / o.ox.hypot(o.oy)).asin();
+    let beside_the_obstacle = [theta, 0.7, 0.7, 0.6];
+    for start in [beside_the_link_limit, beside_the_obstacle] {
+        let point = analysis::refine(&controller, &start, &t).unwrap();
+        let class = analysis::classify(&point, &t);
+        let critical = point.gradient_norm <= 1e-6;
+        assert!(
+            critical || class == Class::NotCritical,
+            "{class:?} with |∇L| = {:e} from {start:?}",
+            point.gradient_norm
+        );
+    }
 }
