@@ -10,6 +10,7 @@ use serde::Serialize;
 use crate::error::{CliError, Result};
 use crate::simulate::SimulationOverrides;
 use crate::source::Loaded;
+use crate::stdout::outln;
 
 /// Where the refinement starts.
 #[derive(Debug)]
@@ -101,7 +102,7 @@ pub fn run(loaded: &Loaded, start: Start, json: bool) -> Result<ExitCode> {
     if json {
         let text = serde_json::to_string_pretty(&report)
             .map_err(|e| CliError::internal(format!("cannot write JSON: {e}")))?;
-        println!("{text}");
+        outln!("{text}");
     } else {
         print_text(&report);
     }
@@ -142,13 +143,15 @@ fn print_text(report: &Report) {
         ),
         None => report.class.to_string(),
     };
-    println!("critical point: {kind}");
-    println!("  θ = {:.12}, r = {:.12?}", report.theta, report.r);
-    println!(
+    outln!("critical point: {kind}");
+    let r: Vec<String> = report.r.iter().map(|&r| coordinate(r)).collect();
+    outln!("  θ = {}, r = [{}]", coordinate(report.theta), r.join(", "));
+    outln!(
         "  L = {:.6e}, |∇L| = {:.3e}",
-        report.value, report.gradient_norm
+        report.value,
+        report.gradient_norm
     );
-    println!(
+    outln!(
         "  Newton: {} iterations, {}",
         report.iterations,
         if report.converged {
@@ -157,14 +160,24 @@ fn print_text(report: &Report) {
             "did not converge"
         }
     );
-    println!("  eigenvalues of ∇²L: {}", scientific(&report.eigenvalues));
-    println!("  rates of K·∇²L:     {}", scientific(&report.rates));
+    outln!("  eigenvalues of ∇²L: {}", scientific(&report.eigenvalues));
+    outln!("  rates of K·∇²L:     {}", scientific(&report.rates));
     if let Some(time_constant) = report.time_constant {
-        println!("  time constant of the approach: {time_constant:.6e}");
-        println!(
+        outln!("  time constant of the approach: {time_constant:.6e}");
+        outln!(
             "  the start is {}in its basin",
             if report.start_in_basin { "" } else { "not " }
         );
+    }
+}
+
+/// A coordinate with 12 decimals, or 12 significant digits in scientific notation where that
+/// would take more digits (θ = 1e300) or show fewer (r = 5e-11).
+fn coordinate(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+        format!("{x:.12}")
+    } else {
+        format!("{x:.11e}")
     }
 }
 

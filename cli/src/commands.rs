@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use crate::error::{CliError, Result};
 use crate::source;
+use crate::stdout::{out, outln};
 
 /// The most links `lbcs codegen --n` generates: at 256 the kernels are about 280 kB of source and
 /// take a fraction of a second; generation time and output grow faster than linearly beyond.
@@ -45,11 +46,11 @@ pub fn codegen(n: Option<usize>, stats: bool, obstacles: bool, hessian: bool) ->
         (false, None, _) => return Err(CliError::usage("give --n N or --obstacles")),
     };
     let (source, kernel_stats) = (source.map_err(failed)?, kernel_stats.map_err(failed)?);
-    print!("{source}");
+    out!("{source}");
     if stats {
-        println!("\n// Op counts (lbcs codegen --stats):");
+        outln!("\n// Op counts (lbcs codegen --stats):");
         for kernel in &kernel_stats {
-            println!("// {kernel}");
+            outln!("// {kernel}");
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -65,18 +66,18 @@ pub fn scenarios(show: Option<&str>) -> Result<ExitCode> {
                 } else {
                     ""
                 };
-                println!("{name:<12} {description}{marker}");
+                outln!("{name:<12} {description}{marker}");
             }
         }
         Some(name) => {
             let file = source::builtin_file(name)?;
-            println!(
+            outln!(
                 "# The built-in scenario `{name}` as a scenario file: copy it, edit it, and run\n\
                  # `lbcs simulate FILE`. Its start angle, target and obstacles are a reconstruction\n\
                  # of the paper's lost figures; the arm, gains and initial links are the paper's.\n\
                  # See the README (section \"Scenario files\") for every field, including [simulation].\n"
             );
-            print!("{}", file.to_toml());
+            out!("{}", file.to_toml());
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -88,14 +89,14 @@ pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
     crate::simulate::settings(&loaded.simulation, &Default::default())?;
     let report = loaded.scenario.check();
     for error in &report.errors {
-        println!("error: {error}");
+        outln!("error: {error}");
     }
     for warning in &report.warnings {
-        println!("warning: {warning}");
+        outln!("warning: {warning}");
     }
     let n = loaded.scenario.links();
     if report.errors.is_empty() {
-        println!(
+        outln!(
             "{}: valid (n = {n} links, {} obstacles, {} warnings)",
             loaded.name,
             loaded.scenario.obstacles.len(),

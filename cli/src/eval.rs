@@ -1,6 +1,6 @@
 //! `lbcs eval`: the controller at one state, as JSON; or one state per line with `--stdin`.
 
-use std::io::{BufRead, Write};
+use std::io::BufRead;
 use std::process::ExitCode;
 
 use lbcs::geometry::{Regime, arm_clearance, distance_to_target};
@@ -10,6 +10,7 @@ use serde_json::json;
 
 use crate::error::{CliError, Result};
 use crate::source::Loaded;
+use crate::stdout::{self, outln};
 
 /// The longest input line `--stdin` accepts, so that no input can exhaust memory.
 const MAX_LINE: u64 = 1 << 20;
@@ -82,7 +83,7 @@ pub fn run(
         .map_err(|e| CliError::state(theta, &r, &e))?;
     let text = serde_json::to_string_pretty(&evaluation)
         .map_err(|e| CliError::internal(format!("cannot write JSON: {e}")))?;
-    println!("{text}");
+    outln!("{text}");
     Ok(ExitCode::SUCCESS)
 }
 
@@ -92,8 +93,6 @@ pub fn run(
 fn batch(scenario: &Scenario, controller: &DynController) -> Result<ExitCode> {
     let stdin = std::io::stdin();
     let mut input = stdin.lock();
-    let stdout = std::io::stdout();
-    let mut out = stdout.lock();
     let mut control = controller.output();
     let (mut line, mut line_number, mut failed) = (String::new(), 0usize, false);
     loop {
@@ -115,9 +114,11 @@ fn batch(scenario: &Scenario, controller: &DynController) -> Result<ExitCode> {
         }
         let (answer, ok) = answer(scenario, controller, &mut control, &line);
         failed |= !ok;
-        let write = writeln!(out, "{answer}").and_then(|()| out.flush());
-        // Flush per line so that a pipeline can interleave requests and answers.
-        write.map_err(|e| CliError::internal(format!("cannot write: {e}")))?;
+        // Standard output is line-buffered, so a pipeline can interleave requests and answers.
+        outln!("{answer}");
+        if stdout::stopped() {
+            break; // the reader has gone, or the answers cannot be written ([`stdout::finish`])
+        }
     }
     Ok(if failed {
         ExitCode::from(1)

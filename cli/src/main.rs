@@ -12,6 +12,7 @@ mod output;
 mod output_dir;
 mod simulate;
 mod source;
+mod stdout;
 mod sweep;
 
 use std::path::PathBuf;
@@ -231,7 +232,7 @@ fn main() -> ExitCode {
             commands::check(args.source.file.as_deref(), args.source.builtin.as_deref())
         }
     };
-    match result {
+    match result.and_then(|code| stdout::finish().map(|()| code)) {
         Ok(code) => code,
         Err(error) => {
             eprintln!("lbcs: error: {error}");

@@ -9,6 +9,7 @@ use crate::error::{CliError, Result};
 use crate::figures;
 use crate::output_dir::OutputDir;
 use crate::source::Loaded;
+use crate::stdout::outln;
 use lbcs::file::{IntegratorName, SimulationFile};
 use lbcs::simulation::{Attempt, Integrator, OutcomeClass, Run, Settings};
 
@@ -198,7 +199,7 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
 
     if !options.quiet {
         print_summary(loaded, &settings, &run, elapsed);
-        println!("wrote {written}");
+        outln!("wrote {written}");
     }
     Ok(exit_code(run.class()))
 }
@@ -286,7 +287,7 @@ fn print_attempts(attempts: &[Attempt]) {
             .map_or("the scenario as given".to_string(), |w| {
                 format!("waypoint ({:.3}, {:.3}), radius {}", w.a, w.b, w.radius)
             });
-        println!(
+        outln!(
             "attempt {k}:       from t = {:.2} with {waypoint}: {} (on the attempt's own clock)",
             attempt.start_time,
             attempt.run.headline()
@@ -347,13 +348,13 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
         ""
     };
     // What happened to the arm comes first.
-    println!("verdict:         {}", run.class());
-    println!("outcome:         {}", run.headline());
+    outln!("verdict:         {}", run.class());
+    outln!("outcome:         {}", run.headline());
     for collision in &s.collisions {
-        println!("collision:       {collision}");
+        outln!("collision:       {collision}");
     }
-    println!("scenario:        {}{geometry}", loaded.name);
-    println!(
+    outln!("scenario:        {}{geometry}", loaded.name);
+    outln!(
         "integrator:      {}",
         match settings.integrator {
             Integrator::Rk4 { step } => format!("RK4, step {step}"),
@@ -363,25 +364,28 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
         }
     );
     match s.arrival_time {
-        Some(t) => println!("arrival time:    {t:.2}"),
-        None => println!("arrival time:    — (did not arrive)"),
+        Some(t) => outln!("arrival time:    {t:.2}"),
+        None => outln!("arrival time:    — (did not arrive)"),
     }
-    println!(
+    outln!(
         "final distance:  {:.4e} to the target centre",
         s.final_distance
     );
-    println!("final L:         {:.4e}", s.final_value);
+    outln!("final L:         {:.4e}", s.final_value);
     for (i, closest) in s.min_clearance.iter().enumerate() {
-        println!(
+        outln!(
             "min clearance:   obstacle {i}: {:.4} ({} at t = {:.2}; the physical arm's closest approach to the edge)",
-            closest.clearance, closest.part, closest.time
+            closest.clearance,
+            closest.part,
+            closest.time
         );
     }
-    println!(
+    outln!(
         "min link slack:  retraction S = {:.4e}, extension Q = {:.4e}",
-        s.min_retraction, s.min_extension
+        s.min_retraction,
+        s.min_extension
     );
-    println!(
+    outln!(
         "work:            {} gradient evaluations, {} accepted and {} rejected steps, {:.2} s",
         run.stats.gradient_evaluations,
         run.stats.accepted_steps,
@@ -389,7 +393,7 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
         elapsed.as_secs_f64()
     );
     if run.stats.value_rises > 0 {
-        println!(
+        outln!(
             "note:            L rose across {} accepted steps (integration error)",
             run.stats.value_rises
         );

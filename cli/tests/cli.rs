@@ -763,3 +763,35 @@ fn no_subcommand_simulates_the_default_builtin_into_out() {
     assert!(stdout(&output).contains("reconstructed"));
     assert!(dir.join("out/arm.svg").is_file());
 }
+
+// ---- standard output ----
+
+/// A reader that goes away (`lbcs … | head`) ends the output quietly: no panic, the command's own
+/// exit code. The kernel source for 256 links (330 KB) outgrows the pipe's buffer, so the child
+/// writes into the closed pipe whatever the timing.
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    let mut child = command(&["codegen", "--n", "256"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let output = child.wait_with_output().unwrap();
+    assert_exit(&output, 0);
+    assert_eq!(stderr(&output), "");
+}
+
+/// Any other failure to write is an error with exit 1, not a panic and not silent.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_disk_behind_stdout_is_an_error() {
+    let full = std::fs::File::create("/dev/full").unwrap();
+    let output = command(&["scenarios", "--show", "paper-rp3"])
+        .stdout(full)
+        .output()
+        .unwrap();
+    assert_exit(&output, 1);
+    assert_clean_error(&output);
+    assert!(stderr(&output).contains("cannot write to standard output"));
+}

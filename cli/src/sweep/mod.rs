@@ -20,6 +20,7 @@ use crate::error::{CliError, Result};
 use crate::figures;
 use crate::output_dir::{MARKER, OutputDir};
 use crate::simulate::SimulationOverrides;
+use crate::stdout::outln;
 use definition::Resolved;
 use table::{Appender, Row};
 
@@ -131,7 +132,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let written = out.finish()?;
     if !args.quiet {
         report(sweep, &rows, ran, already, started.elapsed().as_secs_f64());
-        println!("wrote {} and {}", csv_path.display(), written);
+        outln!("wrote {} and {}", csv_path.display(), written);
     }
     if complete {
         Ok(ExitCode::SUCCESS)
@@ -309,13 +310,13 @@ fn report(sweep: &Sweep, rows: &[Row], ran: usize, already: usize, seconds: f64)
             .join(", "),
         Sampling::Random { count, seed } => format!("{count} random points, seed {seed}"),
     };
-    println!("sweep:    {} points ({shape})", sweep.len());
+    outln!("sweep:    {} points ({shape})", sweep.len());
     let rate = if seconds > 0.0 {
         ran as f64 / seconds
     } else {
         0.0
     };
-    println!(
+    outln!(
         "ran:      {ran} points in {seconds:.2} s ({rate:.1} points/s){}",
         if already > 0 {
             format!("; {already} were already done")
@@ -323,5 +324,5 @@ fn report(sweep: &Sweep, rows: &[Row], ran: usize, already: usize, seconds: f64)
             String::new()
         }
     );
-    println!("outcomes: {}", count_line(rows));
+    outln!("outcomes: {}", count_line(rows));
 }
