@@ -113,6 +113,10 @@ pub struct Scenario {
     pub initial: JointState,
 }
 
+/// The coarsest resolution of the initial angle, in radians, that passes without a
+/// [`ScenarioWarning::CoarseAngle`]: one ulp of θ is above it from `|θ| = 2²³` (8.4·10⁶ rad) on.
+const ANGLE_RESOLUTION: f64 = 1e-9;
+
 /// A problem of the task's feasibility or of the physical arm's safety: the model and the control
 /// law are defined, so a run or an evaluation goes ahead, and the outcome tells what happened.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -183,6 +187,20 @@ pub enum ScenarioWarning {
         /// `l`.
         base: f64,
     },
+    /// The initial angle is so far from `[−π, π]` that `f64` resolves it only coarsely (one ulp
+    /// above 1e-9 rad, from `|θ| = 2²³` on): the controller's small turns are lost to rounding,
+    /// and the run can stall where the physical arm, at the same angle modulo 2π, would turn.
+    #[error(
+        "initial.theta = {}: at this size an angle is resolved only to {} rad, and smaller turns are lost (reduce it modulo 2π)",
+        Number(*.theta),
+        Number(*.resolution)
+    )]
+    CoarseAngle {
+        /// The initial θ.
+        theta: f64,
+        /// Its ulp, the smallest turn it can take.
+        resolution: f64,
+    },
     /// A waypoint's centre is outside the arm's reach: the arm cannot enter its disk, and stays
     /// on that leg.
     #[error(
@@ -209,6 +227,7 @@ impl ScenarioWarning {
             | ScenarioWarning::UnprotectedBaseLink { obstacle, .. } => {
                 format!("obstacles[{obstacle}]")
             }
+            ScenarioWarning::CoarseAngle { .. } => "initial.theta".into(),
             ScenarioWarning::WaypointUnreachable { waypoint, .. } => {
                 format!("waypoints[{waypoint}]")
             }
@@ -450,6 +469,11 @@ impl Scenario {
             if lbcs_model::obstacle_clearance(&sight, obstacle, Coverage::WholeArm) <= 0.0 {
                 warnings.push(ScenarioWarning::LineOfSight { obstacle: i });
             }
+        }
+        let theta = self.initial.theta;
+        let resolution = theta.abs().next_up() - theta.abs();
+        if resolution > ANGLE_RESOLUTION {
+            warnings.push(ScenarioWarning::CoarseAngle { theta, resolution });
         }
         for (i, w) in self.waypoints.iter().enumerate() {
             let distance = w.a.hypot(w.b);

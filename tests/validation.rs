@@ -198,6 +198,29 @@ fn an_unreachable_target_is_a_warning() {
     assert!(warning.to_string().contains("outside the arm's reach"));
 }
 
+/// An initial angle whose ulp is above 1e-9 rad is a warning (a run from θ = 1e300 stalls: its
+/// turns are below one ulp), and the same angle reduced modulo 2π passes.
+#[test]
+fn an_angle_too_large_to_turn_is_a_warning() {
+    let mut s = rp3();
+    for (theta, coarse) in [
+        (8388607.0, false),
+        (8388609.0, true),
+        (-1e10, true),
+        (1e300, true),
+    ] {
+        s.initial.theta = theta;
+        let warnings = warnings_of(&s);
+        let found = warnings.iter().find(|w| w.field() == "initial.theta");
+        assert_eq!(found.is_some(), coarse, "θ = {theta}: {warnings:?}");
+        if let Some(ScenarioWarning::CoarseAngle { resolution, .. }) = found {
+            assert_eq!(*resolution, theta.abs().next_up() - theta.abs());
+        }
+        s.initial.theta = theta.rem_euclid(std::f64::consts::TAU);
+        assert!(warnings_of(&s).is_empty(), "θ mod 2π = {}", s.initial.theta);
+    }
+}
+
 #[test]
 fn a_target_inside_an_obstacle_is_a_warning() {
     let mut s = rp3();
