@@ -42,7 +42,6 @@
 //!   vanishes.
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
-
 use num_dual::Dual64;
 
 use crate::{DomainError, DynController, DynSecondOrder, Obstacle, Pose};

@@ -171,12 +171,19 @@ fn link_barrier_second_order(r: f64, link: &Link<f64>) -> HyperDual64 {
 /// The second partials of the pose form `P(θ, R, Λ)` of `L` (and `P_Λ = H`), which
 /// [`value_gradient_hessian_any_n`] spreads over the links.
 struct PoseSecondPartials {
+    /// `P_θθ`.
     theta_theta: f64,
+    /// `P_θR`.
     theta_r: f64,
+    /// `P_θΛ`.
     theta_link: f64,
+    /// `P_RR`.
     rr: f64,
+    /// `P_RΛ`.
     r_link: f64,
+    /// `P_ΛΛ`.
     link_link: f64,
+    /// `P_Λ = H`.
     link: f64,
 }
 
