@@ -6,11 +6,16 @@ use crate::{Coverage, Globals, Link, Obstacle, Pose, Scalar, obstacle_barriers};
 ///
 /// The sum is a balanced tree of additions rather than a left-to-right chain: in the generated
 /// kernels its depth, and so its latency, is `log₂ n` instead of `n` (and it rounds no worse).
+/// The halves split at `len/2`; up to four terms are written out as that split adds them, so that
+/// a long sum at run time (the kernels for any `n`) makes a quarter of the calls.
 #[inline(always)]
 pub fn sum<S: Scalar>(xs: &[S]) -> S {
-    match xs {
+    match *xs {
         [] => S::constant(0.0),
-        [x] => *x,
+        [a] => a,
+        [a, b] => a + b,
+        [a, b, c] => a + (b + c),
+        [a, b, c, d] => (a + b) + (c + d),
         _ => {
             let (left, right) = xs.split_at(xs.len() / 2);
             sum(left) + sum(right)

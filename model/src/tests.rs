@@ -123,3 +123,31 @@ fn a_name_leaves_a_number_unchanged() {
     assert_eq!(2.5_f32.named("rho", None), 2.5);
     assert!(f64::NAN.named("w", None).is_nan());
 }
+
+/// `sum` adds as the plain halving recursion does, bit for bit, at every length (its written-out
+/// short cases included): terms of mixed magnitudes, where another order rounds differently.
+#[test]
+fn sum_is_the_balanced_halving_tree() {
+    fn halving(xs: &[f64]) -> f64 {
+        match xs {
+            [] => 0.0,
+            [x] => *x,
+            _ => {
+                let (left, right) = xs.split_at(xs.len() / 2);
+                halving(left) + halving(right)
+            }
+        }
+    }
+    let terms: Vec<f64> = (0..70)
+        .map(|k| (1.0 + k as f64).powi(3).sin() * 10f64.powi(k % 17 - 8))
+        .collect();
+    for n in 0..=terms.len() {
+        let xs = &terms[..n];
+        assert_eq!(sum(xs).to_bits(), halving(xs).to_bits(), "n = {n}");
+    }
+    // The order matters for these terms: a left-to-right sum differs somewhere.
+    assert!((1..=terms.len()).any(|n| {
+        let xs = &terms[..n];
+        xs.iter().fold(0.0, |acc, x| acc + x).to_bits() != halving(xs).to_bits()
+    }));
+}
