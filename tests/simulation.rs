@@ -789,6 +789,27 @@ mod waypoint_properties {
     }
 }
 
+/// A quick approach settles within one stall window: the minimum is verified at the checkpoint
+/// where `L` stood still, rather than reported as a stall (the trapped arm with its gains 1000×:
+/// a time constant of 196 against a window of 2000; it read "stalled" at t = 4000).
+#[test]
+fn a_minimum_reached_within_one_window_is_verified_not_stalled() {
+    let mut scenario = trapped();
+    scenario.gains.mu *= 1000.0;
+    scenario.gains.phi.iter_mut().for_each(|phi| *phi *= 1000.0);
+    let run = simulate(&scenario, &Settings::default()).unwrap();
+    let Outcome::LocalMinimum {
+        time_constant,
+        value,
+        ..
+    } = run.outcome
+    else {
+        panic!("{}", run.outcome);
+    };
+    assert!(time_constant < Settings::default().stall_window / 5.0);
+    assert!(value > 1.0);
+}
+
 #[test]
 fn the_trapped_arms_minimum_is_verified_long_before_the_stall_detector_fires() {
     let scenario = trapped();

@@ -49,7 +49,8 @@ pub enum Outcome {
     /// from the current state converges to the same critical point, whose Hessian is positive
     /// definite (every eigenvalue above the tolerance), the Hessian is positive definite at the
     /// current state too, and `L − L*` is positive and shrinking. Reported long before the
-    /// gradient vanishes.
+    /// gradient vanishes. At one checkpoint when `L` stood still over the window before it: the
+    /// flow has stopped in the basin.
     LocalMinimum {
         /// When it was verified.
         time: f64,

@@ -18,7 +18,8 @@ impl Engine<'_> {
 
     /// Outside the disk, progress is judged at checkpoints one window apart: slow progress asks
     /// the Hessian for a verified local minimum (which ends the run at once), and `L` that hardly
-    /// moved over the window is a stall, reported within two windows of its start.
+    /// moved over the window is a stall, reported within two windows of its start, unless the
+    /// Hessian verifies a local minimum there.
     pub(super) fn stalled(&mut self) -> Option<Outcome> {
         if self.t - self.checkpoint.0 < self.settings.stall_window {
             return None;
@@ -26,13 +27,13 @@ impl Engine<'_> {
         let (_, before) = self.checkpoint;
         let outside = self.distance(&self.y0) > self.target().radius;
         let decrease = before - self.p0.value;
-        if outside
-            && decrease <= self.settings.verify_below * before
-            && let Some(minimum) = self.verified_minimum()
-        {
+        let still = outside && decrease <= self.settings.stall_tolerance * before;
+        let slow = outside && decrease <= self.settings.verify_below * before;
+        let verify = self.settings.verify_below > 0.0 && (slow || still);
+        if verify && let Some(minimum) = self.verified_minimum(still) {
             return Some(minimum);
         }
-        if outside && decrease <= self.settings.stall_tolerance * before {
+        if still {
             return Some(self.stationary(StallReason::NoProgress));
         }
         self.checkpoint = (self.t, self.p0.value);
@@ -41,8 +42,11 @@ impl Engine<'_> {
 
     /// [`Outcome::LocalMinimum`] once the Hessian has verified the same local minimum of the
     /// current leg's `L` at two checkpoints in a row, with the state in its basin at both and
-    /// `L − L*` positive and shrinking between them (the flow approaching it, not passing by).
-    pub(super) fn verified_minimum(&mut self) -> Option<Outcome> {
+    /// `L − L*` positive and shrinking between them (the flow approaching it, not passing by);
+    /// or at one, when `L` stood still over the window before it (`still`): the flow has
+    /// stopped in the basin. A quick approach (a time constant of 200 against a window of
+    /// 2000) settles within one window, and read as a stall before.
+    pub(super) fn verified_minimum(&mut self, still: bool) -> Option<Outcome> {
         let previous = self.candidate.take();
         let found = self.minimum_here()?;
         let Outcome::LocalMinimum { value, point, .. } = &found else {
@@ -57,7 +61,7 @@ impl Engine<'_> {
                 && (p.r.iter().zip(&point.r)).all(|(a, b)| (a - b).abs() <= 1e-6 * (1.0 + b.abs()));
             same && gap >= 0.0 && gap <= *gap_before
         });
-        if confirmed.is_some() {
+        if confirmed.is_some() || still {
             return Some(found);
         }
         (gap >= 0.0).then(|| self.candidate = Some((found, gap)));
