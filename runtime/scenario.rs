@@ -201,6 +201,15 @@ pub enum ScenarioWarning {
         /// Its ulp, the smallest turn it can take.
         resolution: f64,
     },
+    /// A waypoint's centre lies inside an obstacle: that leg's `L` cannot reach 0, and the arm
+    /// can at best reach the disk's part outside the obstacle, or stays on that leg.
+    #[error("waypoints[{waypoint}]: its centre lies inside obstacles[{obstacle}]")]
+    WaypointInsideObstacle {
+        /// The waypoint.
+        waypoint: usize,
+        /// The obstacle.
+        obstacle: usize,
+    },
     /// A waypoint's centre is outside the arm's reach: the arm cannot enter its disk, and stays
     /// on that leg.
     #[error(
@@ -228,7 +237,8 @@ impl ScenarioWarning {
                 format!("obstacles[{obstacle}]")
             }
             ScenarioWarning::CoarseAngle { .. } => "initial.theta".into(),
-            ScenarioWarning::WaypointUnreachable { waypoint, .. } => {
+            ScenarioWarning::WaypointUnreachable { waypoint, .. }
+            | ScenarioWarning::WaypointInsideObstacle { waypoint, .. } => {
                 format!("waypoints[{waypoint}]")
             }
         }
@@ -463,7 +473,7 @@ impl Scenario {
             } else if self.coverage == Coverage::Prismatic && centre_distance - obstacle.ro < base {
                 warnings.push(ScenarioWarning::UnprotectedBaseLink { obstacle: i, base });
             }
-            if (target.a - obstacle.ox).hypot(target.b - obstacle.oy) <= obstacle.ro {
+            if inside(target, obstacle) {
                 warnings.push(ScenarioWarning::TargetInsideObstacle { obstacle: i });
             }
             if lbcs_model::obstacle_clearance(&sight, obstacle, Coverage::WholeArm) <= 0.0 {
@@ -481,6 +491,12 @@ impl Scenario {
                 warnings.push(ScenarioWarning::WaypointUnreachable {
                     waypoint: i,
                     distance,
+                });
+            }
+            if let Some(obstacle) = self.obstacles.iter().position(|o| inside(w, o)) {
+                warnings.push(ScenarioWarning::WaypointInsideObstacle {
+                    waypoint: i,
+                    obstacle,
                 });
             }
         }
@@ -513,6 +529,11 @@ impl DynController {
         scenario.validate()?;
         scenario.controller()
     }
+}
+
+/// Whether the centre of `disk` (the target or a waypoint) lies inside `obstacle`.
+fn inside(disk: &Target, obstacle: &Obstacle<f64>) -> bool {
+    (disk.a - obstacle.ox).hypot(disk.b - obstacle.oy) <= obstacle.ro
 }
 
 /// Names the gain that makes `L`, its gradient or the control law overflow at the initial state

@@ -229,6 +229,27 @@ fn a_target_inside_an_obstacle_is_a_warning() {
     assert!(warnings_of(&s).contains(&ScenarioWarning::TargetInsideObstacle { obstacle: 0 }));
 }
 
+/// The same for a waypoint (a run through one inside paper-rp3's obstacle ends trapped).
+#[test]
+fn a_waypoint_inside_an_obstacle_is_a_warning() {
+    let mut s = rp3();
+    let o = s.obstacles[0];
+    s.waypoints.push(lbcs::Target {
+        a: o.ox + 0.4 * o.ro,
+        b: o.oy,
+        radius: 0.1,
+    });
+    let expected = ScenarioWarning::WaypointInsideObstacle {
+        waypoint: 0,
+        obstacle: 0,
+    };
+    let warnings = warnings_of(&s);
+    assert!(warnings.contains(&expected), "{warnings:?}");
+    assert_eq!(expected.field(), "waypoints[0]");
+    s.waypoints[0].a = o.ox + 1.1 * o.ro;
+    assert!(!warnings_of(&s).contains(&expected));
+}
+
 #[test]
 fn gains_that_overflow_l_or_the_control_law_are_errors_naming_the_gain() {
     type Spoil = fn(&mut Scenario);
