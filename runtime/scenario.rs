@@ -210,6 +210,17 @@ pub enum ScenarioWarning {
         /// The obstacle.
         obstacle: usize,
     },
+    /// The straight line from the base to a waypoint's centre crosses an obstacle: the arm
+    /// cannot point at it, so that leg converges only to the disk's edge, if at all.
+    #[error(
+        "obstacles[{obstacle}] blocks the line of sight from the base to waypoints[{waypoint}]"
+    )]
+    WaypointLineOfSight {
+        /// The waypoint.
+        waypoint: usize,
+        /// The obstacle.
+        obstacle: usize,
+    },
     /// A waypoint's centre is outside the arm's reach: the arm cannot enter its disk, and stays
     /// on that leg.
     #[error(
@@ -238,7 +249,8 @@ impl ScenarioWarning {
             }
             ScenarioWarning::CoarseAngle { .. } => "initial.theta".into(),
             ScenarioWarning::WaypointUnreachable { waypoint, .. }
-            | ScenarioWarning::WaypointInsideObstacle { waypoint, .. } => {
+            | ScenarioWarning::WaypointInsideObstacle { waypoint, .. }
+            | ScenarioWarning::WaypointLineOfSight { waypoint, .. } => {
                 format!("waypoints[{waypoint}]")
             }
         }
@@ -463,9 +475,6 @@ impl Scenario {
         } else if distance - target.radius <= base || distance + target.radius >= max {
             warnings.push(ScenarioWarning::TargetDiskPartlyUnreachable { min: base, max });
         }
-        // The line of sight from the base to the target is the covered segment of a whole arm
-        // pointed at the target and reaching it: the model's clearance says whether it cuts a disk.
-        let sight = Pose::new(target.b.atan2(target.a), distance, &[]);
         for (i, obstacle) in self.obstacles.iter().enumerate() {
             let centre_distance = obstacle.ox.hypot(obstacle.oy);
             if centre_distance <= obstacle.ro {
@@ -476,7 +485,7 @@ impl Scenario {
             if inside(target, obstacle) {
                 warnings.push(ScenarioWarning::TargetInsideObstacle { obstacle: i });
             }
-            if lbcs_model::obstacle_clearance(&sight, obstacle, Coverage::WholeArm) <= 0.0 {
+            if blocks_sight(target, obstacle) {
                 warnings.push(ScenarioWarning::LineOfSight { obstacle: i });
             }
         }
@@ -495,6 +504,11 @@ impl Scenario {
             }
             if let Some(obstacle) = self.obstacles.iter().position(|o| inside(w, o)) {
                 warnings.push(ScenarioWarning::WaypointInsideObstacle {
+                    waypoint: i,
+                    obstacle,
+                });
+            } else if let Some(obstacle) = self.obstacles.iter().position(|o| blocks_sight(w, o)) {
+                warnings.push(ScenarioWarning::WaypointLineOfSight {
                     waypoint: i,
                     obstacle,
                 });
@@ -529,6 +543,14 @@ impl DynController {
         scenario.validate()?;
         scenario.controller()
     }
+}
+
+/// Whether `obstacle` cuts the straight line from the base to the centre of `disk` (the target
+/// or a waypoint): the covered segment of a whole arm pointed at it and reaching it, whose
+/// clearance the model gives.
+fn blocks_sight(disk: &Target, obstacle: &Obstacle<f64>) -> bool {
+    let sight = Pose::new(disk.b.atan2(disk.a), disk.a.hypot(disk.b), &[]);
+    lbcs_model::obstacle_clearance(&sight, obstacle, Coverage::WholeArm) <= 0.0
 }
 
 /// Whether the centre of `disk` (the target or a waypoint) lies inside `obstacle`.

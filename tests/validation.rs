@@ -250,6 +250,33 @@ fn a_waypoint_inside_an_obstacle_is_a_warning() {
     assert!(!warnings_of(&s).contains(&expected));
 }
 
+/// A waypoint behind an obstacle, seen from the base, is a warning, as such a target is; one
+/// beside it (where `--escape` puts its waypoint for paper-rp3's trapped arm) is not.
+#[test]
+fn a_waypoint_behind_an_obstacle_is_a_warning() {
+    let mut s = rp3();
+    let o = s.obstacles[0];
+    let behind = lbcs::Target {
+        a: 1.6 * o.ox,
+        b: 1.6 * o.oy,
+        radius: 0.1,
+    };
+    let beside = lbcs::Target {
+        a: 3.93,
+        b: 2.19,
+        radius: 0.1,
+    };
+    s.waypoints = vec![beside, behind];
+    let blocked = |waypoint| ScenarioWarning::WaypointLineOfSight {
+        waypoint,
+        obstacle: 0,
+    };
+    let warnings = warnings_of(&s);
+    assert!(warnings.contains(&blocked(1)), "{warnings:?}");
+    assert!(!warnings.contains(&blocked(0)), "{warnings:?}");
+    assert_eq!(blocked(1).field(), "waypoints[1]");
+}
+
 #[test]
 fn gains_that_overflow_l_or_the_control_law_are_errors_naming_the_gain() {
     type Spoil = fn(&mut Scenario);
