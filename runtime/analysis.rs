@@ -240,10 +240,10 @@ pub fn refine(
 fn barrier_distance(controller: &DynController, z: &[f64]) -> f64 {
     let model = controller.model();
     let (theta, r) = (z[0], &z[1..]);
-    let links = r
-        .iter()
-        .zip(model.links)
-        .map(|(&r, link)| r.min(link.r_max - r));
+    let links = r.iter().zip(model.links).map(|(&r, link)| {
+        let (retraction, extension) = lbcs_model::link_slack(r, link.r_max);
+        retraction.min(extension)
+    });
     let (base, prismatic) = (Dual64::from(model.globals.base), lbcs_model::sum(r));
     let clearance = |theta: Dual64, prismatic: Dual64, obstacle: &Obstacle<f64>| {
         let pose = Pose::new(theta, base, &[prismatic]);

@@ -9,6 +9,7 @@
 
 use std::fmt::Write as _;
 
+use lbcs::Target;
 use lbcs::simulation::{Run, Sample};
 
 use super::axis::{Axis, Panel, Rect};
@@ -147,7 +148,8 @@ fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact])
     let touched = |i: usize| contacts.iter().any(|c| c.obstacle == i);
     let (mut first, mut rest) = (Vec::new(), Vec::new());
     for (i, o) in obstacles.iter().enumerate() {
-        let (class, stroke, width) = if touched(i) {
+        let touched = touched(i);
+        let (class, stroke, width) = if touched {
             ("obstacle colliding", CONTACT, 3.0)
         } else {
             ("obstacle", "#d62728", 1.5)
@@ -165,14 +167,14 @@ fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact])
             x: cx,
             baseline: cy + 0.35 * SMALL,
         };
-        if touched(i) {
+        if touched {
             first.push(name)
         } else {
             rest.push(name)
         }
     }
     for (i, w) in waypoints.iter().enumerate() {
-        let (cx, cy, r) = (panel.px(w.a), panel.py(w.b), (w.radius * scale).max(2.0));
+        let (cx, cy, r) = (panel.px(w.a), panel.py(w.b), drawn_radius(w, scale));
         let _ = writeln!(
             out,
             r##"<circle class="waypoint" data-index="{i}" cx="{cx:.2}" cy="{cy:.2}" r="{r:.2}" fill="none" stroke="#2ca02c" stroke-width="1.5" stroke-dasharray="4 3"/>"##,
@@ -191,10 +193,16 @@ fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact])
         r##"<circle class="target" cx="{:.2}" cy="{:.2}" r="{:.2}" fill="#2ca02c" fill-opacity="0.35" stroke="#2ca02c" stroke-width="1.5"/>"##,
         panel.px(target.a),
         panel.py(target.b),
-        (target.radius * scale).max(2.0)
+        drawn_radius(&target, scale)
     );
     first.append(&mut rest);
     names(out, &first);
+}
+
+/// The radius, in pixels, that the target's or a waypoint's disk is drawn with: at least 2, so
+/// that a tiny one still shows.
+fn drawn_radius(disk: &Target, scale: f64) -> f64 {
+    (disk.radius * scale).max(2.0)
 }
 
 /// A disk's name, centred on `x`.
@@ -221,7 +229,7 @@ fn names(out: &mut String, names: &[Name]) {
             }
         })
         .collect();
-    let kept = labels::thin(&boxes, 0..names.len(), 0.4 * SMALL);
+    let kept = labels::thin(&boxes, 0.4 * SMALL);
     for name in names
         .iter()
         .zip(kept)
@@ -380,7 +388,7 @@ fn disk_pixels(panel: &Panel, loaded: &Loaded) -> Vec<Disk> {
         Disk {
             cx: panel.px(target.a),
             cy: panel.py(target.b),
-            r: (target.radius * scale).max(2.0),
+            r: drawn_radius(&target, scale),
         },
         Disk {
             cx: panel.px(0.0),
@@ -397,7 +405,7 @@ fn disk_pixels(panel: &Panel, loaded: &Loaded) -> Vec<Disk> {
     disks.extend(loaded.scenario.waypoints.iter().map(|w| Disk {
         cx: panel.px(w.a),
         cy: panel.py(w.b),
-        r: (w.radius * scale).max(2.0) + 1.2 * SMALL,
+        r: drawn_radius(w, scale) + 1.2 * SMALL,
     }));
     disks
 }

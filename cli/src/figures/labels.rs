@@ -322,12 +322,12 @@ fn cost(
         + count(crossings, 2.0)
 }
 
-/// Which labels to draw where many crowd together: in `order`, a label is kept when its box stays
-/// `gap` clear of every box kept before it, so that a dense field of disks shows a readable
+/// Which labels to draw where many crowd together: in the order given (of priority), a label is
+/// kept when its box stays `gap` clear of every box kept before it, so that a dense field of disks shows a readable
 /// subset of its names instead of a solid smear (10⁵ obstacle names drew a filled ring). Kept
 /// boxes are bucketed by their top-left corner on cells as large as the largest box and the gap,
 /// so a box that overlaps one lies in the nine cells around it: linear in the count.
-pub fn thin(boxes: &[Bounds], order: impl IntoIterator<Item = usize>, gap: f64) -> Vec<bool> {
+pub fn thin(boxes: &[Bounds], gap: f64) -> Vec<bool> {
     let largest = boxes
         .iter()
         .map(|b| b.width.max(b.height))
@@ -341,7 +341,7 @@ pub fn thin(boxes: &[Bounds], order: impl IntoIterator<Item = usize>, gap: f64) 
     };
     let mut kept = vec![false; boxes.len()];
     let mut cells: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-    for i in order {
+    for i in 0..boxes.len() {
         let (column, row) = key(&boxes[i]);
         let neighbours = (-1..=1).flat_map(|dc| {
             (-1..=1).map(move |dr| (column.saturating_add(dc), row.saturating_add(dr)))
@@ -494,20 +494,14 @@ mod tests {
         fn thinning_keeps_the_labels_a_scan_keeps(
             boxes in prop::collection::vec((-100.0..500.0f64, -100.0..400.0f64, 0.0..60.0f64, 0.0..20.0f64), 0..80),
             gap in 0.0..10.0f64,
-            reversed: bool,
         ) {
             let boxes: Vec<Bounds> = boxes
                 .into_iter()
                 .map(|(left, top, width, height)| Bounds { left, top, width, height })
                 .collect();
-            let order: Vec<usize> = if reversed {
-                (0..boxes.len()).rev().collect()
-            } else {
-                (0..boxes.len()).collect()
-            };
-            let kept = thin(&boxes, order.iter().copied(), gap);
+            let kept = thin(&boxes, gap);
             let mut scan: Vec<usize> = Vec::new();
-            for &i in &order {
+            for i in 0..boxes.len() {
                 if scan.iter().all(|&j| !boxes[i].overlaps(&boxes[j], gap)) {
                     scan.push(i);
                 }
