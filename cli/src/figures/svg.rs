@@ -12,12 +12,23 @@ pub const LARGE: f64 = 20.0;
 /// The fonts asked for, DejaVu Sans first (it is what the PNG renderer is given).
 pub const FONTS: &str = "DejaVu Sans, Helvetica, Arial, sans-serif";
 
-/// Escapes text for XML.
+/// Escapes text for XML. A character that XML 1.0 forbids even as a reference (the C0 controls
+/// but tab, line feed and carriage return; U+FFFE, U+FFFF) becomes U+FFFD, so that a name with one
+/// still gives a well-formed figure.
 pub fn xml(text: &str) -> String {
-    text.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+    let mut escaped = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => escaped.push_str("&amp;"),
+            '<' => escaped.push_str("&lt;"),
+            '>' => escaped.push_str("&gt;"),
+            '"' => escaped.push_str("&quot;"),
+            '\t' | '\n' | '\r' => escaped.push(c),
+            '\0'..='\u{1f}' | '\u{fffe}' | '\u{ffff}' => escaped.push(char::REPLACEMENT_CHARACTER),
+            _ => escaped.push(c),
+        }
+    }
+    escaped
 }
 
 /// An upper bound of the advance width of `text` at font size `size`, from DejaVu Sans's widths
@@ -190,6 +201,15 @@ mod tests {
             assert!(text_width(line, LARGE) <= 400.0, "{line}");
         }
         assert_eq!(lines.join(" "), text);
+    }
+
+    #[test]
+    fn text_escapes_into_well_formed_xml() {
+        assert_eq!(xml("a<b> & \"c\""), "a&lt;b&gt; &amp; &quot;c&quot;");
+        assert_eq!(
+            xml("bell\u{7}\0tab\t\u{ffff}"),
+            "bell\u{fffd}\u{fffd}tab\t\u{fffd}"
+        );
     }
 
     #[test]
