@@ -554,6 +554,32 @@ fn a_large_step_cannot_jump_over_an_obstacle_unseen() {
 }
 
 #[test]
+fn a_tiny_obstacle_swept_inside_one_large_step_is_a_collision() {
+    // An obstacle 0.002 across, 2 from the base, which the base link sweeps inside one RK4 step
+    // of 200: the interpolant's speed bound is loose there, and the scan needs more states than
+    // a step that stays clear.
+    let mut scenario = paper("paper-rp3");
+    scenario.coverage = Coverage::Prismatic;
+    scenario.obstacles = vec![Obstacle {
+        ox: 1.84,
+        oy: 0.78,
+        ro: 0.001,
+        beta: 0.01,
+    }];
+    let r = run(
+        &scenario,
+        Integrator::Rk4 { step: 200.0 },
+        Recording::Nothing,
+    );
+    assert_eq!(r.class(), OutcomeClass::Collided, "{}", r.headline());
+    let collision = r.summary.collisions[0];
+    assert!(
+        collision.proven && collision.part == ArmPart::Base,
+        "{collision:?}"
+    );
+}
+
+#[test]
 fn the_papers_arrival_times_are_unchanged() {
     for (name, expected) in [("paper-rp3", 1509.23), ("paper-rp4", 9026.10)] {
         let r = simulate(&paper(name), &Settings::default()).unwrap();
@@ -885,6 +911,23 @@ fn escape_places_a_waypoint_past_the_blocking_obstacle_and_arrives() {
     assert!(w.b.atan2(w.a) > o.oy.atan2(o.ox));
     assert!(w.a.hypot(w.b) < o.ox.hypot(o.oy) - o.ro);
     assert_eq!(last.waypoint, Some(w));
+    // A run that collided is not continued, though it ended trapped: a later arrival would hide
+    // the collision.
+    let mut collides = trapped.clone();
+    collides.coverage = Coverage::Prismatic;
+    collides.obstacles.push(Obstacle {
+        ox: 1.96,
+        oy: 0.4,
+        ro: 0.05,
+        beta: 0.01,
+    });
+    let attempts = escape(&collides, &Settings::default(), 3).unwrap();
+    assert_eq!(attempts.len(), 1);
+    assert_eq!(attempts[0].run.class(), OutcomeClass::Collided);
+    assert!(matches!(
+        attempts[0].run.outcome,
+        Outcome::LocalMinimum { .. } | Outcome::Stalled { .. }
+    ));
     // An arriving run needs no attempt.
     assert_eq!(
         escape(&paper("paper-rp3"), &Settings::default(), 3)

@@ -353,6 +353,7 @@ fn point_classes_follow_the_runs_verdict() {
         ongoing: false,
         depth: 0.1,
         deepest_at: 0.6,
+        proven: true,
     };
     let arrived = Outcome::Arrived { time: 1.0 };
     let left = |error| Outcome::LeftDomain { time: 1.0, error };

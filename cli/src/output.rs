@@ -101,7 +101,7 @@ fn audit_json(run: &Run) -> serde_json::Value {
         "collisions": s.collisions.iter().map(|c| json!({
             "obstacle": c.obstacle, "part": c.part.to_string(), "start": number(c.start),
             "end": number(c.end), "ongoing": c.ongoing, "depth": number(c.depth),
-            "deepest_at": number(c.deepest_at),
+            "deepest_at": number(c.deepest_at), "proven": c.proven,
         })).collect::<Vec<_>>(),
         "collisions_dropped": s.collisions_dropped,
     })

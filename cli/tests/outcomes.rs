@@ -325,6 +325,33 @@ fn escape_turns_a_trapped_run_into_an_arrival() {
 }
 
 #[test]
+fn escape_never_continues_a_run_that_collided() {
+    // The trapped scenario with a small obstacle that the base link sweeps through on the way.
+    let (dir, path) = rp3_file("escape-collided", |f| {
+        f.replace("a = 3.5\nb = 3.5", "a = 4.667\nb = 4.667")
+            + "\n[[obstacles]]\nox = 1.96\noy = 0.4\nro = 0.05\nbeta = 0.01\n"
+    });
+    let path = path.to_str().unwrap();
+    let output = lbcs_in(&dir, &["simulate", "-q", path, "--escape", "3"], None);
+    assert_eq!(code(&output), 4, "{}", text(&output.stderr));
+    let json = summary(&dir.join("out"));
+    assert_eq!(json["verdict"], "collided");
+    assert_eq!(json["escape_attempts"].as_array().unwrap().len(), 1);
+    assert_eq!(json["audit"]["collisions"][0]["proven"], true);
+}
+
+#[test]
+fn a_target_disk_wider_than_half_of_f64_is_drawn_without_a_panic() {
+    let (dir, path) = rp3_file("huge-radius", |f| {
+        f.replacen("radius = 0.1", "radius = 9e307", 1)
+    });
+    let output = lbcs_in(&dir, &["simulate", "-q", path.to_str().unwrap()], None);
+    assert_eq!(code(&output), 0, "{}", text(&output.stderr));
+    let arm = std::fs::read_to_string(dir.join("out/arm.svg")).unwrap();
+    assert!(!arm.contains("NaN") && !arm.contains("inf"), "{arm}");
+}
+
+#[test]
 fn the_verdict_is_the_summarys_first_line() {
     let (dir, path) = rp3_file("first", base_link_in_the_way("coverage = \"prismatic\""));
     let output = lbcs_in(

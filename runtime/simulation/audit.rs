@@ -14,7 +14,9 @@
 //! while it leaves room for an approach more than 0.1 % closer than the closest seen; down to
 //! displacements of 1e-9, at most [`MAX_DEPTH`] levels, within a budget of states per pair and
 //! step. A large step therefore cannot jump over an obstacle unseen, and a step that stays clear
-//! costs one test per pair.
+//! costs one test per pair. Where the budget or the depth runs out before the bound clears an
+//! interval, the interval is recorded as a collision that is not [`proven`](Collision::proven),
+//! as deep as the bound allows: a contact the audit cannot rule out is never reported as clear.
 
 use crate::geometry::{ArmPart, part_span, span_clearance};
 use crate::simulation::interpolant::Interpolant;
@@ -34,8 +36,9 @@ const RESOLUTION: f64 = 1e-9;
 const RELATIVE_TOLERANCE: f64 = 1e-3;
 
 /// The most interpolated states the collision scan examines per (obstacle, part) pair and step:
-/// bounds the cost of a near-tangent contact, where the bound converges slowly.
-const BUDGET: u32 = 256;
+/// bounds the cost of a near-tangent contact, where the bound converges slowly. (256 left a
+/// 0.002-wide obstacle, swept by the base link inside one RK4 step of 200, unresolved.)
+const BUDGET: u32 = 4096;
 
 /// The most interpolated states the search for the closest approach examines per pair and step.
 const SEARCH_BUDGET: usize = 64;
@@ -90,7 +93,9 @@ pub(super) struct Audit<'a> {
     pub dropped: u64,
     /// Interpolated states examined.
     pub samples: u64,
-    /// What is left of the current pair's [`BUDGET`].
+    /// The states the scan may examine per pair and step ([`BUDGET`]).
+    pair_budget: u32,
+    /// What is left of the current pair's budget.
     budget: u32,
     /// The open intervals of the search for the closest approach (capacity `SEARCH_BUDGET + 2`).
     queue: Vec<(Node, Node)>,
@@ -132,6 +137,7 @@ impl<'a> Audit<'a> {
             collisions: Vec::new(),
             dropped: 0,
             samples: 0,
+            pair_budget: BUDGET,
             budget: BUDGET,
             queue: Vec::with_capacity(SEARCH_BUDGET + 2),
             scratch: vec![0.0; y.len()],
@@ -142,7 +148,7 @@ impl<'a> Audit<'a> {
             for p in 0..parts {
                 let c = span_clearance(&pose, audit.spans[p], obstacle);
                 audit.clearances[i * parts + p] = c;
-                audit.visit(i, p, 0.0, c);
+                audit.visit(i, p, 0.0, c, true);
             }
         }
         audit
@@ -198,14 +204,26 @@ impl<'a> Audit<'a> {
     fn scan(&mut self, pair: Pair, path: &Interpolant<'_>, t0: f64, a: Node, b: Node, depth: u32) {
         let (clear_a, clear_b) = (a.clearance > 0.0, b.clearance > 0.0);
         let split = clear_a != clear_b || (clear_a && clear_b && pair.lower_bound(&a, &b) <= 0.0);
-        if split && depth < MAX_DEPTH && self.budget > 0 && pair.moved(&a, &b) > RESOLUTION {
+        let resolved = pair.moved(&a, &b) <= RESOLUTION;
+        if split && depth < MAX_DEPTH && self.budget > 0 && !resolved {
             self.budget -= 1;
             let mid = self.node_at(pair, path, 0.5 * (a.s + b.s));
             self.scan(pair, path, t0, a, mid, depth + 1);
             self.scan(pair, path, t0, mid, b, depth + 1);
-        } else {
-            self.visit(pair.obstacle, pair.part, t0 + b.s * path.h, b.clearance);
+            return;
         }
+        if split && clear_a && clear_b && !resolved {
+            // Out of budget or depth with a contact not ruled out: one as deep as the bound.
+            let bound = pair.lower_bound(&a, &b);
+            self.visit(pair.obstacle, pair.part, t0 + a.s * path.h, bound, false);
+        }
+        self.visit(
+            pair.obstacle,
+            pair.part,
+            t0 + b.s * path.h,
+            b.clearance,
+            true,
+        );
     }
 
     /// Audits one pair over `a..b`: first the search for its closest approach, whose states
@@ -214,7 +232,7 @@ impl<'a> Audit<'a> {
         self.search(pair, path, a, b);
         let mut pieces = std::mem::take(&mut self.queue);
         pieces.sort_unstable_by(|x, y| x.0.s.total_cmp(&y.0.s));
-        self.budget = BUDGET;
+        self.budget = self.pair_budget;
         for &(a, b) in &pieces {
             self.scan(pair, path, t0, a, b, 0);
         }
@@ -262,10 +280,12 @@ impl<'a> Audit<'a> {
         }
     }
 
-    /// Folds one audited clearance into the closest approach and the collision intervals.
-    fn visit(&mut self, i: usize, p: usize, t: f64, clearance: f64) {
+    /// Folds one audited clearance into the closest approach and the collision intervals:
+    /// `exact` for the clearance of a state, not for a lower bound of an unresolved interval
+    /// (which opens or deepens a collision but does not prove it).
+    fn visit(&mut self, i: usize, p: usize, t: f64, clearance: f64, exact: bool) {
         let part = ArmPart::from_index(p);
-        if clearance < self.min[i].clearance {
+        if exact && clearance < self.min[i].clearance {
             self.min[i] = ClosestApproach {
                 clearance,
                 time: t,
@@ -284,20 +304,22 @@ impl<'a> Audit<'a> {
                     ongoing: false,
                     depth: -clearance,
                     deepest_at: t,
+                    proven: exact,
                 });
             }
             (Contact::Clear, false) => {
                 self.contact[slot] = Contact::Dropped;
                 self.dropped += 1;
             }
-            (Contact::Stored(index), inside) => {
+            (Contact::Stored(index), clear) => {
                 let collision = &mut self.collisions[index];
                 collision.end = t;
+                collision.proven |= exact && !clear;
                 if -clearance > collision.depth {
                     collision.depth = -clearance;
                     collision.deepest_at = t;
                 }
-                if inside {
+                if clear {
                     self.contact[slot] = Contact::Clear;
                 }
             }
@@ -319,5 +341,66 @@ impl<'a> Audit<'a> {
                 .total_cmp(&b.start)
                 .then(a.obstacle.cmp(&b.obstacle))
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Obstacle;
+
+    /// The base link (l = 4) sweeping θ from 0 to 0.8 in one step, at constant speed, past an
+    /// obstacle 0.002 across at bearing 0.4 and distance 2.
+    fn sweep_past_a_small_obstacle(pair_budget: u32) -> Vec<Collision> {
+        let mut scenario = crate::builtin("paper-rp3").unwrap();
+        let (bearing, distance) = (0.4_f64, 2.0);
+        scenario.obstacles = vec![Obstacle {
+            ox: distance * bearing.cos(),
+            oy: distance * bearing.sin(),
+            ro: 0.001,
+            beta: 0.01,
+        }];
+        let (y0, y1) = ([0.0, 0.7, 0.6, 0.5], [0.8, 0.7, 0.6, 0.5]);
+        let f = [0.8, 0.0, 0.0, 0.0];
+        let path = Interpolant {
+            y0: &y0,
+            y1: &y1,
+            f0: &f,
+            f1: &f,
+            dense: &[0.0; 4],
+            h: 1.0,
+        };
+        let mut audit = Audit::new(&scenario, &y0);
+        audit.pair_budget = pair_budget;
+        audit.step(&path, 0.0, 1.0, &y1);
+        audit.finish(1.0);
+        audit.collisions
+    }
+
+    #[test]
+    fn a_crossing_inside_one_step_is_found() {
+        let collisions = sweep_past_a_small_obstacle(BUDGET);
+        assert_eq!(collisions.len(), 1, "{collisions:?}");
+        let collision = collisions[0];
+        assert!(collision.proven && collision.part == ArmPart::Base);
+        assert!((collision.start - 0.5).abs() < 1e-3, "{collision:?}");
+        assert!((collision.depth - 0.001).abs() < 1e-4, "{collision:?}");
+    }
+
+    #[test]
+    fn an_interval_the_budget_cannot_clear_is_a_collision_not_proven() {
+        // Three states per pair: the search for the closest approach finds the crossing, but
+        // the scan cannot clear the interval after it.
+        let collisions = sweep_past_a_small_obstacle(3);
+        assert!(
+            collisions.iter().any(|c| c.start <= 0.5 && c.end >= 0.5),
+            "{collisions:?}"
+        );
+        let unresolved = collisions.iter().find(|c| !c.proven);
+        let unresolved = unresolved.expect("an interval the scan could not clear read as clear");
+        assert!(
+            unresolved.depth > 0.0 && unresolved.end > 0.5,
+            "{unresolved:?}"
+        );
     }
 }

@@ -31,7 +31,9 @@ pub struct Attempt {
 
 /// Simulates `scenario`; while the run ends trapped (a verified local minimum, or a stall) and
 /// attempts remain, places a waypoint by the module's rule and continues from the trapped state.
-/// Every attempt is reported; the last one tells how it ended, and keeps the one trajectory.
+/// A run in which the arm collided is not continued: the escape ends unsafe, whatever a later
+/// attempt could reach. Every attempt is reported; the last one tells how the whole escape ended
+/// (its [`Run::class`] is the verdict), and keeps the one trajectory.
 ///
 /// ```
 /// use lbcs::simulation::{escape, OutcomeClass, Settings};
@@ -60,7 +62,7 @@ pub fn escape(
             last.run.outcome,
             Outcome::LocalMinimum { .. } | Outcome::Stalled { .. }
         );
-        if !trapped {
+        if !trapped || !last.run.summary.collisions.is_empty() {
             break;
         }
         let start_time = last.start_time + last.run.summary.final_time;

@@ -226,7 +226,8 @@ pub enum OutcomeClass {
     Limit,
     /// The integrator could not continue (step-size underflow).
     IntegrationFailed,
-    /// A part of the physical arm touched or crossed an obstacle.
+    /// A part of the physical arm touched or crossed an obstacle, or the audit could not rule
+    /// that out ([`Collision::proven`]).
     Collided,
     /// A state left the model's domain.
     LeftDomain,
@@ -307,7 +308,8 @@ impl fmt::Display for Stats {
     }
 }
 
-/// An interval of time during which a part of the physical arm overlapped an obstacle.
+/// An interval of time during which a part of the physical arm overlapped an obstacle, or may
+/// have: see [`Collision::proven`].
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Collision {
@@ -325,6 +327,11 @@ pub struct Collision {
     pub depth: f64,
     /// When the deepest penetration was seen.
     pub deepest_at: f64,
+    /// Whether an audited state lay inside the obstacle. `false`: the audit could not clear the
+    /// interval within its budget of states (a large step, a part sweeping a tiny obstacle), so
+    /// a contact there is not ruled out, and `depth` is the most the clearance's bound allows. A
+    /// smaller step resolves it.
+    pub proven: bool,
 }
 
 impl fmt::Display for Collision {
@@ -334,6 +341,15 @@ impl fmt::Display for Collision {
         } else {
             ""
         };
+        if !self.proven {
+            return write!(
+                f,
+                "{} may have crossed obstacle {} between t = {:.2} and t = {:.2}{until}, up to \
+                 {:.4} deep: the audit could not rule out a contact there (a smaller step \
+                 resolves it)",
+                self.part, self.obstacle, self.start, self.end, self.depth
+            );
+        }
         write!(
             f,
             "{} crossed obstacle {} from t = {:.2} to t = {:.2}{until}, {:.4} deep at t = {:.2}",
@@ -459,9 +475,10 @@ impl Run {
     }
 
     /// One line that says what happened to the physical arm first: the collision if there was
-    /// one, then the controller's outcome.
+    /// one (the first proven one, else the first not ruled out), then the controller's outcome.
     pub fn headline(&self) -> String {
-        match self.summary.collisions.first() {
+        let collisions = &self.summary.collisions;
+        match collisions.iter().find(|c| c.proven).or(collisions.first()) {
             Some(first) => {
                 let more =
                     self.summary.collisions.len() as u64 - 1 + self.summary.collisions_dropped;
@@ -470,8 +487,13 @@ impl Run {
                 } else {
                     String::new()
                 };
+                let what = if first.proven {
+                    "COLLIDED"
+                } else {
+                    "COLLISION NOT RULED OUT"
+                };
                 format!(
-                    "COLLIDED: {first}{more}; the controller then {}",
+                    "{what}: {first}{more}; the controller then {}",
                     self.outcome
                 )
             }

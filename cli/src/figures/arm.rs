@@ -45,9 +45,13 @@ pub const LENGTH_UNIT: &str = "length units";
 fn extent(loaded: &Loaded, trajectory: &[Sample]) -> [f64; 4] {
     let scenario = &loaded.scenario;
     let (mut x0, mut x1, mut y0, mut y1) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    // Held within ±1e300, so that the spans, pads and scales below stay finite (a disk of radius
+    // 9e307 would otherwise span more than f64 holds).
+    let clip = |v: f64| v.clamp(-1e300, 1e300);
     let mut include = |x: f64, y: f64, r: f64| {
         if x.is_finite() && y.is_finite() && r.is_finite() {
-            (x0, x1, y0, y1) = (x0.min(x - r), x1.max(x + r), y0.min(y - r), y1.max(y + r));
+            let ([left, right], [low, high]) = ([x - r, x + r].map(clip), [y - r, y + r].map(clip));
+            (x0, x1, y0, y1) = (x0.min(left), x1.max(right), y0.min(low), y1.max(high));
         }
     };
     for target in scenario.route() {
@@ -94,8 +98,10 @@ pub fn title(loaded: &Loaded, run: &Run) -> String {
     };
     let (_, outcome) = super::charts::outcome_marker(&run.outcome);
     // A collision outranks the outcome, on the figure as everywhere.
-    let verdict = match run.summary.collisions.len() {
+    let collisions = &run.summary.collisions;
+    let verdict = match collisions.len() {
         0 => String::new(),
+        _ if collisions.iter().all(|c| !c.proven) => "COLLISION NOT RULED OUT; ".to_string(),
         1 => "COLLIDED with an obstacle; ".to_string(),
         n => format!("COLLIDED {n} times; "),
     };
