@@ -719,6 +719,14 @@ impl DynController {
         }
     }
 
+    /// The same controller driving to `target` (the next leg of a route): the same barriers,
+    /// gains and instruction set.
+    pub(crate) fn with_target(&self, target: &crate::Target) -> Self {
+        let mut parameters = self.parameters.clone();
+        (parameters.globals.a, parameters.globals.b) = (target.a, target.b);
+        Self::with_parameters(parameters, self.isa)
+    }
+
     /// The same controller, running with `isa` if this CPU has it, else with [`Isa::Baseline`]
     /// (as [`Controller::with_isa`]).
     #[must_use]

@@ -201,10 +201,11 @@ pub enum ScenarioError {
         /// `W_i` at the start.
         w: f64,
     },
-    /// A gain so large that `L`, its gradient or the control law overflows f64 at the start.
+    /// A gain so large, or a target (or waypoint) so far, that `L`, its gradient or the control
+    /// law overflows f64 at the start.
     #[error("{field} = {value:e} is too large: {quantity} overflows f64 at the initial state")]
     Overflow {
-        /// The gain.
+        /// The gain, or the target's coordinate.
         field: String,
         /// Its value.
         value: f64,

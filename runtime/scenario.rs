@@ -449,16 +449,33 @@ impl Scenario {
         }
     }
 
-    /// The controller at the start: `L`, its gradient and the control law must be finite.
+    /// The controller at the start: `L`, its gradient and the control law of the first leg (the
+    /// first waypoint, else the target) must be finite. Every later leg's `H` must be finite
+    /// there too: its barriers are the same, and a target too far for f64 would overflow at the
+    /// switch.
     fn check_evaluation(&self, errors: &mut Vec<ScenarioError>) {
-        let evaluated = self
-            .controller()
+        let mut route = self.route_fields();
+        let (field, first) = route.next().expect("the route ends at the target");
+        let evaluated = (self.leg(*first).controller())
             .map(|controller| controller.control(self.initial.theta, &self.initial.r));
         match evaluated {
             Err(error) => errors.push(error),
-            Ok(Err(DomainError::NotFinite)) => errors.push(diagnose_overflow(self)),
+            Ok(Err(DomainError::NotFinite)) => errors.push(diagnose_overflow(self, &field, first)),
             Ok(_) => {}
         }
+        let pose = Pose::new(self.initial.theta, self.arm.base, &self.initial.r);
+        for (field, target) in route {
+            if !distance_energy(&pose, target).is_finite() {
+                errors.push(target_overflow(&field, &pose, target, L_FORM));
+            }
+        }
+    }
+
+    /// The route's targets with their field paths: `waypoints[i]`, then `target`.
+    fn route_fields(&self) -> impl Iterator<Item = (String, &Target)> {
+        let waypoints = self.waypoints.iter().enumerate();
+        (waypoints.map(|(i, w)| (format!("waypoints[{i}]"), w)))
+            .chain([("target".to_string(), &self.target)])
     }
 
     fn check_feasibility(&self, warnings: &mut Vec<ScenarioWarning>) {
@@ -564,7 +581,7 @@ fn inside(disk: &Target, obstacle: &Obstacle<f64>) -> bool {
 /// `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)`: if `L` itself overflows, the culprit is the
 /// largest term of the bracket; if only the gradient or `μ (∂L/∂θ)²`, `φ_k (∂L/∂r_k)²` do, it is
 /// the larger of the bracket's largest gain and the largest velocity gain.
-fn diagnose_overflow(scenario: &Scenario) -> ScenarioError {
+fn diagnose_overflow(scenario: &Scenario, target_field: &str, target: &Target) -> ScenarioError {
     let (gains, initial) = (&scenario.gains, &scenario.initial);
     let pose = Pose::new(initial.theta, scenario.arm.base, &initial.r);
     let mut terms = vec![("gains.alpha".to_string(), gains.alpha, gains.alpha)];
@@ -582,21 +599,37 @@ fn diagnose_overflow(scenario: &Scenario) -> ScenarioError {
     }
     for (i, o) in scenario.obstacles.iter().enumerate() {
         let w = lbcs_model::obstacle_clearance(&pose, o, scenario.coverage);
+        if w.is_infinite() {
+            // So far that `W` (half a difference of squares) overflows, and its gradient with it.
+            let (axis, value) = if o.ox.abs() >= o.oy.abs() {
+                ("ox", o.ox)
+            } else {
+                ("oy", o.oy)
+            };
+            return ScenarioError::Overflow {
+                field: format!("obstacles[{i}].{axis}"),
+                value,
+                quantity: "the obstacle's barrier W",
+            };
+        }
         terms.push((format!("obstacles[{i}].beta"), o.beta, o.beta / w));
     }
     let bracket: f64 = terms.iter().map(|t| t.2).sum();
-    let (x, y) = pose.end_effector();
-    let h = 0.5 * ((x - scenario.target.a).powi(2) + (y - scenario.target.b).powi(2));
+    let h = distance_energy(&pose, target);
     let term = terms
         .iter()
         .max_by(|a, b| a.2.abs().total_cmp(&b.2.abs()))
         .cloned()
         .unwrap_or_default();
+    // `L = H·bracket`: the larger factor is the cause, a far target as much as a large gain.
     if !(h * bracket).is_finite() {
+        if !(h <= term.2.abs()) {
+            return target_overflow(target_field, &pose, target, L_FORM);
+        }
         return ScenarioError::Overflow {
             field: term.0,
             value: term.1,
-            quantity: "L = H·(α + Σ γ/Q + Σ Υ/S + Σ β/W)",
+            quantity: L_FORM,
         };
     }
     let velocity = std::iter::once(("gains.mu".to_string(), gains.mu))
@@ -609,6 +642,10 @@ fn diagnose_overflow(scenario: &Scenario) -> ScenarioError {
         )
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .unwrap_or_default();
+    let quantity = "the gradient of L or the control law (ω, v, L̇)";
+    if h > velocity.1.max(term.2) {
+        return target_overflow(target_field, &pose, target, quantity);
+    }
     let (field, value) = if velocity.1 >= term.2 {
         velocity
     } else {
@@ -617,6 +654,36 @@ fn diagnose_overflow(scenario: &Scenario) -> ScenarioError {
     ScenarioError::Overflow {
         field,
         value,
-        quantity: "the gradient of L or the control law (ω, v, L̇)",
+        quantity,
+    }
+}
+
+/// The form of `L` that an overflow names.
+const L_FORM: &str = "L = H·(α + Σ γ/Q + Σ Υ/S + Σ β/W)";
+
+/// `H = ½|p − target|²` at the end effector of `pose`.
+fn distance_energy(pose: &Pose<f64>, target: &Target) -> f64 {
+    let (x, y) = pose.end_effector();
+    0.5 * ((x - target.a).powi(2) + (y - target.b).powi(2))
+}
+
+/// `quantity` overflows because `target` (at `field`) is too far from the end effector: names
+/// the coordinate farther from it.
+fn target_overflow(
+    field: &str,
+    pose: &Pose<f64>,
+    target: &Target,
+    quantity: &'static str,
+) -> ScenarioError {
+    let (x, y) = pose.end_effector();
+    let (axis, value) = if (target.a - x).abs() >= (target.b - y).abs() {
+        ("a", target.a)
+    } else {
+        ("b", target.b)
+    };
+    ScenarioError::Overflow {
+        field: format!("{field}.{axis}"),
+        value,
+        quantity,
     }
 }

@@ -1,6 +1,6 @@
 //! Every kind of bad scenario is rejected with its own error, naming the field.
 
-use lbcs::{Coverage, Obstacle, Scenario, ScenarioError, ScenarioWarning, builtin};
+use lbcs::{Coverage, Obstacle, Scenario, ScenarioError, ScenarioWarning, Target, builtin};
 
 fn rp3() -> Scenario {
     builtin("paper-rp3").unwrap()
@@ -278,14 +278,31 @@ fn a_waypoint_behind_an_obstacle_is_a_warning() {
 }
 
 #[test]
-fn gains_that_overflow_l_or_the_control_law_are_errors_naming_the_gain() {
+fn gains_or_targets_that_overflow_l_or_the_control_law_are_errors_naming_them() {
     type Spoil = fn(&mut Scenario);
-    let cases: [(&str, Spoil); 5] = [
+    fn waypoint(a: f64, b: f64) -> Target {
+        Target { a, b, radius: 0.1 }
+    }
+    let cases: [(&str, Spoil); 11] = [
         ("gains.alpha", |s| s.gains.alpha = 1e308),
         ("gains.gamma[1]", |s| s.gains.gamma[1] = 1e308),
         ("obstacles[0].beta", |s| s.obstacles[0].beta = 1e308),
         ("gains.mu", |s| s.gains.mu = 1e308),
         ("gains.phi[2]", |s| s.gains.phi[2] = f64::MAX),
+        // A far target: H is the large factor, not a gain.
+        ("target.a", |s| s.target.a = 1e150),
+        ("target.b", |s| s.target.b = 1e308),
+        ("target.b", |s| s.target.b = -1e120),
+        // The first leg runs at the start; a later leg's H must be finite there too.
+        ("waypoints[0].a", |s| {
+            s.waypoints = vec![waypoint(1e200, 0.0)]
+        }),
+        ("obstacles[0].oy", |s| {
+            (s.obstacles[0].ox, s.obstacles[0].oy) = (-1e307, -1e308)
+        }),
+        ("waypoints[1].b", |s| {
+            s.waypoints = vec![waypoint(3.0, 3.0), waypoint(0.0, 1e200)];
+        }),
     ];
     for (field, spoil) in cases {
         let mut s = rp3();

@@ -51,7 +51,7 @@ pub use outcome::{
 };
 pub use settings::{Integrator, MIN_RTOL, Recording, Settings};
 
-use crate::{DynController, Scenario, ScenarioError};
+use crate::{Scenario, ScenarioError};
 
 /// Simulates the closed loop of `scenario`. Errors only for an invalid scenario or settings (and a
 /// recording that would exceed [`Settings::memory_limit`]); everything that happens during the
@@ -79,9 +79,12 @@ pub fn simulate_with(
     settings.validate()?;
     let warnings = scenario.validate()?;
     settings.check_memory(scenario.links(), scenario.obstacles.len())?;
-    // One controller per leg of the route: the same barriers, each with its own target.
-    let legs = (scenario.route())
-        .map(|target| scenario.leg(*target).controller())
-        .collect::<Result<Vec<DynController>, _>>()?;
-    Ok(engine::Engine::new(scenario, &legs, settings).run(warnings, progress))
+    // The first leg's controller; each switch makes the next from it (one at a time, so that
+    // memory stays O(n) however many waypoints).
+    let first = scenario
+        .route()
+        .next()
+        .expect("the route ends at the target");
+    let controller = scenario.leg(*first).controller()?;
+    Ok(engine::Engine::new(scenario, controller, settings).run(warnings, progress))
 }

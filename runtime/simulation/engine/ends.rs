@@ -71,7 +71,7 @@ impl Engine<'_> {
     /// The local minimum the Hessian verifies from the current state, if any.
     pub(super) fn minimum_here(&mut self) -> Option<Outcome> {
         let tolerances = crate::analysis::Tolerances::default();
-        let verdict = crate::analysis::verdict(self.controller, &self.y0, &tolerances).ok()?;
+        let verdict = crate::analysis::verdict(&self.controller, &self.y0, &tolerances).ok()?;
         self.stats.verifications += 1;
         let minimum = verdict.class == crate::analysis::Class::LocalMinimum && verdict.in_basin;
         let point = &verdict.critical.point;

@@ -76,11 +76,9 @@ enum Attempt {
 /// The integration state and every buffer, allocated once.
 pub(super) struct Engine<'a> {
     scenario: &'a Scenario,
-    /// One controller per leg of the route (the waypoints, then the target).
-    legs: &'a [DynController],
-    /// The current leg, and its controller.
+    /// The current leg of the route (the waypoints, then the target), and its controller.
     leg: usize,
-    controller: &'a DynController,
+    controller: DynController,
     settings: &'a Settings,
     out: DynControl,
     /// The accepted state and its point, at `t`.
@@ -122,8 +120,7 @@ pub(super) struct Engine<'a> {
 }
 
 impl<'a> Engine<'a> {
-    pub fn new(scenario: &'a Scenario, legs: &'a [DynController], settings: &'a Settings) -> Self {
-        let controller = &legs[0];
+    pub fn new(scenario: &'a Scenario, controller: DynController, settings: &'a Settings) -> Self {
         let m = scenario.links() + 1;
         let mut y0 = Vec::with_capacity(m);
         y0.push(scenario.initial.theta);
@@ -136,11 +133,10 @@ impl<'a> Engine<'a> {
         let reserve = settings.max_samples().min((1 << 20) as f64) as usize;
         Engine {
             scenario,
-            legs,
             leg: 0,
+            out: controller.output(),
             controller,
             settings,
-            out: controller.output(),
             y1: y0.clone(),
             p0: Point::default(),
             p1: Point::default(),
@@ -259,7 +255,7 @@ impl<'a> Engine<'a> {
     fn begin(&mut self) -> Option<Outcome> {
         let (k0, _) = self.k.split_first_mut().expect("seven stages");
         self.stats.gradient_evaluations += 1;
-        self.p0 = match derivative(self.controller, &self.y0, &mut self.out, k0) {
+        self.p0 = match derivative(&self.controller, &self.y0, &mut self.out, k0) {
             Ok(point) => point,
             Err(error) => return Some(Outcome::LeftDomain { time: 0.0, error }),
         };
@@ -349,10 +345,10 @@ impl<'a> Engine<'a> {
     fn switch(&mut self) -> Result<(), DomainError> {
         self.summary.waypoint_times.push(self.t);
         self.leg += 1;
-        self.controller = &self.legs[self.leg];
+        self.controller = self.controller.with_target(self.target());
         self.stats.gradient_evaluations += 1;
         let (k0, _) = self.k.split_first_mut().expect("seven stages");
-        self.p0 = derivative(self.controller, &self.y0, &mut self.out, k0)?;
+        self.p0 = derivative(&self.controller, &self.y0, &mut self.out, k0)?;
         self.checkpoint = (self.t, self.p0.value);
         self.candidate = None;
         // The step controller's memory belongs to the old vector field.
@@ -382,7 +378,7 @@ impl<'a> Engine<'a> {
         interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last).at(s, &mut self.end_y);
         self.stats.sample_evaluations += 1;
         derivative(
-            self.controller,
+            &self.controller,
             &self.end_y,
             &mut self.out,
             &mut self.end_dy,
@@ -402,7 +398,7 @@ impl<'a> Engine<'a> {
             interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last).at(s, &mut self.scratch);
             self.stats.sample_evaluations += 1;
             let evaluated = derivative(
-                self.controller,
+                &self.controller,
                 &self.scratch,
                 &mut self.out,
                 &mut self.sample_dy,

@@ -85,7 +85,7 @@ impl Engine<'_> {
                 *arg = self.y0[i] + h * row.iter().zip(&*done).map(|(a, k)| a * k[i]).sum::<f64>();
             }
             self.stats.gradient_evaluations += 1;
-            let point = derivative(self.controller, &self.scratch, &mut self.out, &mut rest[0])?;
+            let point = derivative(&self.controller, &self.scratch, &mut self.out, &mut rest[0])?;
             if s + 1 == tableau.len() {
                 self.p1 = point;
                 self.y1.copy_from_slice(&self.scratch);
