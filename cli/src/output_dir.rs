@@ -118,8 +118,9 @@ pub struct OutputDir {
     planned: Vec<String>,
     marker: Marker,
     notes: Vec<String>,
-    /// The folder did not exist before the plan (it is removed again if nothing was written).
-    created: bool,
+    /// The folders the plan created, the innermost first (removed again if nothing was
+    /// written).
+    created: Vec<PathBuf>,
     /// Temporary files of an interrupted run, removed before the first write.
     stale: Vec<PathBuf>,
     /// The marker has been written (as incomplete).
@@ -133,7 +134,7 @@ impl OutputDir {
     /// conflict. Nothing in an existing folder is changed.
     pub fn plan(path: &Path, names: &[String], force: bool) -> Result<OutputDir> {
         let created = open_folder(path)?;
-        let (previous, notes) = read_marker(path, force)?;
+        let (previous, interrupted, notes) = read_marker(path, force)?;
         let mut dir = OutputDir {
             path: path.to_path_buf(),
             force,
@@ -168,19 +169,23 @@ impl OutputDir {
                 Existing::Absent | Existing::Forced => {}
             }
         }
+        // The marker's own temporary can be left by a signal between its write and its rename
+        // whatever the marker says; the files' exist only while it says incomplete.
+        let marker = MARKER.to_string();
+        for name in known.into_iter().chain([&marker]) {
+            let temp = dir.temporary(name);
+            match leftover(&temp, interrupted || *name == marker, force) {
+                Ok(false) => {}
+                Ok(true) => dir.stale.push(temp),
+                Err(reason) => refusals.push(reason),
+            }
+        }
         if !refusals.is_empty() {
             return Err(CliError::input(format!(
                 "nothing was written: {}",
                 refusals.join("; ")
             )));
         }
-        let marker = MARKER.to_string();
-        dir.stale = known
-            .into_iter()
-            .chain([&marker])
-            .map(|name| dir.temporary(name))
-            .filter(|temp| fs::symlink_metadata(temp).is_ok_and(|m| m.is_file() || m.is_symlink()))
-            .collect();
         dir.probe()?;
         Ok(dir)
     }
@@ -291,21 +296,34 @@ impl OutputDir {
         ))
     }
 
-    /// Creates and removes a file, so that a read-only folder is reported before the run.
+    /// Creates and removes a file of a name no one else uses (this process's id, and a count
+    /// past names that exist), so that a read-only folder is reported before the run.
     fn probe(&self) -> Result<()> {
-        let path = self.path.join(format!(".lbcs-write-test{TEMP_SUFFIX}"));
-        let _ = fs::remove_file(&path);
-        fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&path)
-            .and_then(|_| fs::remove_file(&path))
-            .map_err(|e| {
-                CliError::input(format!(
-                    "cannot write into the output folder {}: {e}",
-                    self.path.display()
-                ))
-            })
+        let id = std::process::id();
+        let mut tried = 0;
+        loop {
+            let name = format!(".lbcs-write-test-{id}-{tried}{TEMP_SUFFIX}");
+            let path = self.path.join(name);
+            let created = fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path);
+            let error = match created {
+                Ok(_) => match fs::remove_file(&path) {
+                    Ok(()) => return Ok(()),
+                    Err(e) => e,
+                },
+                Err(e) if e.kind() == ErrorKind::AlreadyExists && tried < 16 => {
+                    tried += 1;
+                    continue;
+                }
+                Err(e) => e,
+            };
+            return Err(CliError::input(format!(
+                "cannot write into the output folder {}: {error}",
+                self.path.display()
+            )));
+        }
     }
 
     /// Removes the temporary files an interrupted run left (lbcs's own names, found by the plan).
@@ -340,27 +358,32 @@ impl OutputDir {
     fn write_atomically(&self, name: &str, contents: &[u8]) -> Result<PathBuf> {
         let temp = self.temporary(name);
         let path = self.path.join(name);
-        let result = fs::OpenOptions::new()
+        let failed = |e| CliError::input(format!("cannot write {}: {e}", path.display()));
+        // Only a temporary this run created is removed on failure.
+        let mut file = (fs::OpenOptions::new())
             .write(true)
             .create_new(true)
             .open(&temp)
-            .and_then(|mut file| {
-                file.write_all(contents)?;
-                file.sync_all()
-            })
+            .map_err(failed)?;
+        let result = (file.write_all(contents))
+            .and_then(|()| file.sync_all())
             .and_then(|()| fs::rename(&temp, &path));
         result.map(|()| path.clone()).map_err(|e| {
             let _ = fs::remove_file(&temp);
-            CliError::input(format!("cannot write {}: {e}", path.display()))
+            failed(e)
         })
     }
 }
 
 impl Drop for OutputDir {
-    /// A folder created by a plan that wrote nothing is removed again (only if still empty).
+    /// The folders created by a plan that wrote nothing are removed again (each only if empty).
     fn drop(&mut self) {
-        if self.created && !self.started {
-            let _ = fs::remove_dir(&self.path);
+        if !self.started {
+            for folder in &self.created {
+                if fs::remove_dir(folder).is_err() {
+                    break;
+                }
+            }
         }
     }
 }
@@ -375,9 +398,9 @@ fn unsafe_name(name: &str) -> Option<String> {
     (!plain).then(|| format!("`{name}` is not a plain file name lbcs may write"))
 }
 
-/// Makes sure `path` is a folder (a link to one is fine), creating it if missing; whether it
-/// was created.
-fn open_folder(path: &Path) -> Result<bool> {
+/// Makes sure `path` is a folder (a link to one is fine), creating it if missing; the folders
+/// it created, the innermost first.
+fn open_folder(path: &Path) -> Result<Vec<PathBuf>> {
     let fail = |what: &str, e: std::io::Error| {
         CliError::input(format!(
             "cannot {what} the output folder {}: {e}",
@@ -385,21 +408,54 @@ fn open_folder(path: &Path) -> Result<bool> {
         ))
     };
     match fs::metadata(path) {
-        Ok(metadata) if metadata.is_dir() => Ok(false),
+        Ok(metadata) if metadata.is_dir() => Ok(Vec::new()),
         Ok(_) => Err(CliError::input(format!(
             "the output path {} exists and is not a folder",
             path.display()
         ))),
         Err(e) if e.kind() == ErrorKind::NotFound && fs::symlink_metadata(path).is_err() => {
+            let missing = (path.ancestors())
+                .filter(|folder| !folder.as_os_str().is_empty())
+                .take_while(|folder| fs::symlink_metadata(folder).is_err())
+                .map(Path::to_path_buf)
+                .collect();
             fs::create_dir_all(path).map_err(|e| fail("create", e))?;
-            Ok(true)
+            Ok(missing)
         }
         Err(e) => Err(fail("open", e)),
     }
 }
 
-/// The folder's marker (an empty one if there is none) and the notes it calls for.
-fn read_marker(dir: &Path, force: bool) -> Result<(Marker, Vec<String>)> {
+/// Whether the temporary name `temp` holds a leftover of an interrupted run, to remove before
+/// the first write (`Ok(true)`), nothing (`Ok(false)`), or something lbcs may not remove (the
+/// reason). Only a regular file that an `interrupted` run may have left is lbcs's own;
+/// otherwise it is the user's, replaced only with `--force`, and a link never.
+fn leftover(temp: &Path, interrupted: bool, force: bool) -> std::result::Result<bool, String> {
+    let metadata = match fs::symlink_metadata(temp) {
+        Err(e) if e.kind() == ErrorKind::NotFound => return Ok(false),
+        Err(e) => return Err(format!("cannot inspect {}: {e}", temp.display())),
+        Ok(metadata) => metadata,
+    };
+    if !metadata.is_file() {
+        return Err(format!(
+            "{} is lbcs's temporary name but holds a link or a folder, which lbcs never replaces \
+             (remove it, or choose another --out)",
+            temp.display()
+        ));
+    }
+    if interrupted || force {
+        return Ok(true);
+    }
+    Err(format!(
+        "{} is lbcs's temporary name, but no interrupted run of lbcs is recorded here; use \
+         --force to replace it, or choose another --out",
+        temp.display()
+    ))
+}
+
+/// The folder's marker (an empty one if there is none), whether it records a run that did not
+/// finish, and the notes it calls for.
+fn read_marker(dir: &Path, force: bool) -> Result<(Marker, bool, Vec<String>)> {
     let path = dir.join(MARKER);
     let refuse = |why: String| {
         CliError::input(format!(
@@ -409,7 +465,7 @@ fn read_marker(dir: &Path, force: bool) -> Result<(Marker, Vec<String>)> {
         ))
     };
     let metadata = match fs::symlink_metadata(&path) {
-        Err(e) if e.kind() == ErrorKind::NotFound => return Ok((Marker::new(), Vec::new())),
+        Err(e) if e.kind() == ErrorKind::NotFound => return Ok((Marker::new(), false, Vec::new())),
         Err(e) => return Err(refuse(format!("cannot be inspected ({e})"))),
         Ok(metadata) => metadata,
     };
@@ -427,6 +483,7 @@ fn read_marker(dir: &Path, force: bool) -> Result<(Marker, Vec<String>)> {
         .and_then(|_| serde_json::from_str::<Marker>(&text).map_err(|e| e.to_string()));
     match parsed {
         Ok(marker) => {
+            let interrupted = marker.state == State::Incomplete;
             let notes = match marker.state {
                 State::Incomplete => vec![format!(
                     "the previous run in {} did not finish (its marker says incomplete); \
@@ -435,9 +492,9 @@ fn read_marker(dir: &Path, force: bool) -> Result<(Marker, Vec<String>)> {
                 )],
                 State::Complete => Vec::new(),
             };
-            Ok((marker, notes))
+            Ok((marker, interrupted, notes))
         }
-        Err(_) if force => Ok((Marker::new(), Vec::new())),
+        Err(_) if force => Ok((Marker::new(), false, Vec::new())),
         Err(e) => Err(refuse(format!(
             "is not a marker this lbcs can read (an older lbcs's, which records no files, or \
              an edited one: {e})"
@@ -558,5 +615,11 @@ mod tests {
         let dir = fresh("created");
         drop(OutputDir::plan(&dir, &names(&["a.txt"]), false).unwrap());
         assert!(!dir.exists());
+        // Every level it created, and only those.
+        fs::create_dir_all(&dir).unwrap();
+        let nested = dir.join("a/b/c");
+        drop(OutputDir::plan(&nested, &names(&["a.txt"]), false).unwrap());
+        assert!(dir.exists() && !dir.join("a").exists());
+        fs::remove_dir(&dir).unwrap();
     }
 }

@@ -390,6 +390,32 @@ fn an_interrupted_run_is_reported_and_its_temporary_files_removed() {
 }
 
 #[test]
+fn a_file_at_a_temporary_name_without_an_interrupted_run_is_the_users() {
+    let out = temp_dir("user-temporary");
+    let temp = out.join(".summary.json.lbcs-tmp");
+    std::fs::write(&temp, "precious\n").unwrap();
+    let before = snapshot(&out);
+    let output = simulate(&out, &["-q"]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains(".summary.json.lbcs-tmp"),
+        "{}",
+        stderr(&output)
+    );
+    assert_eq!(snapshot(&out), before, "a refused run changed the folder");
+    // A link there is never removed, not even with --force.
+    std::fs::remove_file(&temp).unwrap();
+    std::os::unix::fs::symlink(out.join("elsewhere"), &temp).unwrap();
+    assert_exit(&simulate(&out, &["-q", "--force"]), 1);
+    assert!(std::fs::symlink_metadata(&temp).unwrap().is_symlink());
+    // With --force, a regular file there is replaced.
+    std::fs::remove_file(&temp).unwrap();
+    std::fs::write(&temp, "mine\n").unwrap();
+    assert_exit(&simulate(&out, &["-q", "--force"]), 0);
+    assert!(!temp.exists());
+}
+
+#[test]
 fn a_marker_lbcs_cannot_read_is_refused_without_force() {
     let out = temp_dir("old-marker");
     let old = "This folder holds output of `lbcs simulate`, which may overwrite its files.\n";
