@@ -129,10 +129,21 @@ impl PerLink {
         }
     }
 
-    /// The compact form: one number when every link has the same value (bit for bit).
-    pub fn compact(values: &[f64]) -> PerLink {
+    /// The compact form for an arm of `n` links: one number when there is one value per link and
+    /// all are the same (bit for bit), so that [`expand`](Self::expand) gives `values` back. A
+    /// list of another length stays a list, and stays an error.
+    ///
+    /// ```
+    /// use lbcs::file::PerLink;
+    ///
+    /// assert_eq!(PerLink::compact(&[0.5; 3], 3), PerLink::All(0.5));
+    /// assert_eq!(PerLink::compact(&[0.5], 3), PerLink::Each(vec![0.5]));
+    /// ```
+    pub fn compact(values: &[f64], n: usize) -> PerLink {
         match values.split_first() {
-            Some((first, rest)) if rest.iter().all(|v| v.to_bits() == first.to_bits()) => {
+            Some((first, rest))
+                if values.len() == n && rest.iter().all(|v| v.to_bits() == first.to_bits()) =>
+            {
                 PerLink::All(*first)
             }
             _ => PerLink::Each(values.to_vec()),
@@ -452,6 +463,7 @@ impl From<ScenarioFile> for FileRepr {
             coverage,
             initial,
         } = file.scenario;
+        let n = arm.r_max.len();
         FileRepr {
             name: file.name,
             description: file.description,
@@ -463,9 +475,9 @@ impl From<ScenarioFile> for FileRepr {
             gains: GainsFile {
                 alpha: gains.alpha,
                 mu: gains.mu,
-                gamma: PerLink::compact(&gains.gamma),
-                upsilon: PerLink::compact(&gains.upsilon),
-                phi: PerLink::compact(&gains.phi),
+                gamma: PerLink::compact(&gains.gamma, n),
+                upsilon: PerLink::compact(&gains.upsilon, n),
+                phi: PerLink::compact(&gains.phi, n),
             },
             obstacles,
             simulation: file.simulation,

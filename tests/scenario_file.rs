@@ -51,6 +51,28 @@ fn one_number_is_every_link() {
     assert!(written.contains("phi = [0.05, 0.04]\n"), "{written}");
 }
 
+/// A list of the wrong length is written as a list, whatever its values: read back, it is the
+/// same scenario, with the same error (one number would have become valid for every link).
+#[test]
+fn a_list_of_the_wrong_length_is_written_back_as_a_list() {
+    let mut scenario = Scenario::from_toml_str(SMALL_TOML).unwrap();
+    for (gamma, phi) in [(vec![0.5], vec![0.05; 2]), (vec![0.001; 2], vec![0.05; 3])] {
+        (scenario.gains.gamma, scenario.gains.phi) = (gamma, phi);
+        let written = lbcs::file::to_toml(&scenario);
+        match Scenario::from_toml_str(&written) {
+            Ok(read) => {
+                assert_eq!(read, scenario, "{written}");
+                assert!(read.validate().is_err(), "{written}");
+            }
+            Err(error) => assert!(error.to_string().contains("gains."), "{error}"),
+        }
+        let json = serde_json::to_string(&scenario).unwrap();
+        if let Ok(read) = Scenario::from_json_str(&json) {
+            assert_eq!(read, scenario, "{json}");
+        }
+    }
+}
+
 /// Settings serialize with the file's `[simulation]` names and read back to the same settings;
 /// invalid ones are refused on reading, with the field's name.
 #[test]
