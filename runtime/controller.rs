@@ -789,12 +789,18 @@ impl DynController {
         r: &[f64],
         out: &mut DynControl,
     ) -> Result<(), DomainError> {
-        // The fixed controller checks the lengths itself, as it takes its arrays.
+        let n = self.links();
+        if out.d_r.len() != n || out.v.len() != n {
+            return Err(DomainError::OutputLength {
+                got: out.d_r.len().min(out.v.len()),
+                expected: n,
+            });
+        }
+        // The fixed controller checks the state's length itself, as it takes its arrays.
         if let Some(fixed) = &self.fixed {
             return fixed.control_into(theta, r, out);
         }
-        let n = self.links();
-        if r.len() != n || out.d_r.len() != n || out.v.len() != n {
+        if r.len() != n {
             return Err(DomainError::LinkCount {
                 got: r.len(),
                 expected: n,

@@ -99,10 +99,20 @@ pub enum DomainError {
         /// Links of the arm.
         expected: usize,
     },
-    /// `L`, its gradient or the control law overflowed f64: a hair's breadth from a barrier, or
-    /// with gains too large for f64 (validation names those at the initial state).
+    /// The output buffer has room for another number of links than the arm's (make it with
+    /// `DynController::output`).
+    #[error("the output has room for {got} links, but the arm has {expected} links")]
+    OutputLength {
+        /// Links the output holds.
+        got: usize,
+        /// Links of the arm.
+        expected: usize,
+    },
+    /// `L`, its gradient or the control law overflowed the controller's precision: a hair's
+    /// breadth from a barrier, or with gains too large for it (validation, and `new` from a
+    /// scenario, name those at the initial state).
     #[error(
-        "L, its gradient or the control law overflowed f64 (the state is a hair's breadth from a barrier, or the gains are too large)"
+        "L, its gradient or the control law overflowed the controller's precision (the state is a hair's breadth from a barrier, or the gains are too large)"
     )]
     NotFinite,
 }
@@ -202,8 +212,10 @@ pub enum ScenarioError {
         w: f64,
     },
     /// A gain so large, or a target (or waypoint) so far, that `L`, its gradient or the control
-    /// law overflows f64 at the start.
-    #[error("{field} = {value:e} is too large: {quantity} overflows f64 at the initial state")]
+    /// law overflows at the start, in f64 or in the precision of the controller being built.
+    #[error(
+        "{field} = {value:e} is too large: {quantity} overflows {precision} at the initial state"
+    )]
     Overflow {
         /// The gain, or the target's coordinate.
         field: String,
@@ -211,6 +223,8 @@ pub enum ScenarioError {
         value: f64,
         /// What overflows.
         quantity: &'static str,
+        /// `f64`, or `f32` for a single-precision controller.
+        precision: &'static str,
     },
     /// A setting that the integrator cannot meet in f64 arithmetic.
     #[error("{field} = {} cannot be met: {reason}", Number(*.value))]

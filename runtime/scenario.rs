@@ -545,12 +545,36 @@ impl Scenario {
 /// The controllers of a scenario. (Here rather than beside the controllers: a scenario builds
 /// on the controllers, which know nothing of scenarios.)
 impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
-    /// Validates the scenario and builds its controller; the scenario must have `N` links.
+    /// Validates the scenario and builds its controller; the scenario must have `N` links. As
+    /// validation does in f64, it evaluates the controller at the initial state, in `S`: gains
+    /// that overflow f32 there are an error naming the gain.
     pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
         scenario.validate()?;
         let (links, globals) = scenario.model_parts();
         let model = scenario.model(&links, &globals);
-        Controller::from_model(&model, scenario.gains.mu, &scenario.gains.phi)
+        let controller = Controller::from_model(&model, scenario.gains.mu, &scenario.gains.phi)?;
+        let initial = &scenario.initial;
+        let r = core::array::from_fn(|k| S::from_f64(initial.r[k]));
+        match controller.control(S::from_f64(initial.theta), &r) {
+            Err(DomainError::NotFinite) => {
+                let overflow = diagnose_overflow(scenario, "target", &scenario.target);
+                Err(match overflow {
+                    ScenarioError::Overflow {
+                        field,
+                        value,
+                        quantity,
+                        ..
+                    } => ScenarioError::Overflow {
+                        field,
+                        value,
+                        quantity,
+                        precision: S::NAME,
+                    },
+                    other => other,
+                })
+            }
+            _ => Ok(controller),
+        }
     }
 }
 
@@ -610,6 +634,7 @@ fn diagnose_overflow(scenario: &Scenario, target_field: &str, target: &Target) -
                 field: format!("obstacles[{i}].{axis}"),
                 value,
                 quantity: "the obstacle's barrier W",
+                precision: "f64",
             };
         }
         terms.push((format!("obstacles[{i}].beta"), o.beta, o.beta / w));
@@ -630,6 +655,7 @@ fn diagnose_overflow(scenario: &Scenario, target_field: &str, target: &Target) -
             field: term.0,
             value: term.1,
             quantity: L_FORM,
+            precision: "f64",
         };
     }
     let velocity = std::iter::once(("gains.mu".to_string(), gains.mu))
@@ -655,6 +681,7 @@ fn diagnose_overflow(scenario: &Scenario, target_field: &str, target: &Target) -
         field,
         value,
         quantity,
+        precision: "f64",
     }
 }
 
@@ -685,5 +712,6 @@ fn target_overflow(
         field: format!("{field}.{axis}"),
         value,
         quantity,
+        precision: "f64",
     }
 }

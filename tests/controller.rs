@@ -89,11 +89,30 @@ fn every_barrier_crossing_is_an_error_not_a_nan() {
     let mut out = dynamic.output();
     out.d_r.pop();
     let before = out.clone();
-    assert!(matches!(
+    assert_eq!(
         dynamic.control_into(0.0, &[0.7, 0.6, 0.5], &mut out),
-        Err(DomainError::LinkCount { expected: 3, .. })
-    ));
+        Err(DomainError::OutputLength {
+            got: 2,
+            expected: 3
+        })
+    );
     assert_eq!(out, before);
+    // The same above N_MAX, where no fixed controller runs.
+    let mut wide = lbcs::builtin("paper-rp3").unwrap();
+    wide.arm.r_max = vec![0.15; 40];
+    wide.initial.r = vec![0.05; 40];
+    (wide.gains.gamma, wide.gains.upsilon, wide.gains.phi) =
+        (vec![4e-4; 40], vec![4e-4; 40], vec![2e-4; 40]);
+    let wide = DynController::new(&wide).unwrap();
+    let mut out = wide.output();
+    out.v.pop();
+    assert_eq!(
+        wide.control_into(0.0, &[0.05; 40], &mut out),
+        Err(DomainError::OutputLength {
+            got: 39,
+            expected: 40
+        })
+    );
 }
 
 #[test]

@@ -504,3 +504,17 @@ fn the_rejection_test_sees_both_outcomes() {
         assert!(seen.get(kind).copied().unwrap_or(0) >= least, "{seen:?}");
     }
 }
+
+#[test]
+fn gains_that_overflow_f32_at_the_start_are_an_error_naming_the_gain() {
+    let mut scenario = lbcs::builtin("paper-rp3").unwrap();
+    scenario.gains.gamma = vec![1e30; 3];
+    // Valid in f64, where φ(∂L/∂r)² is about 1e59, and every number is an f32.
+    assert!(Controller::<3>::new(&scenario).is_ok());
+    match Controller::<3, f32>::new(&scenario) {
+        Err(lbcs::ScenarioError::Overflow {
+            field, precision, ..
+        }) => assert_eq!((field.as_str(), precision), ("gains.gamma[0]", "f32")),
+        other => panic!("expected an f32 overflow, got {other:?}"),
+    }
+}

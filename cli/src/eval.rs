@@ -171,6 +171,9 @@ fn domain_error_json(error: &DomainError) -> serde_json::Value {
         DomainError::LinkCount { got, expected } => {
             json!({"kind": "link_count", "got": got, "expected": expected})
         }
+        DomainError::OutputLength { got, expected } => {
+            json!({"kind": "output_length", "got": got, "expected": expected})
+        }
         DomainError::HessianTooLarge { links, max } => {
             json!({"kind": "hessian_too_large", "links": links, "max": max})
         }
