@@ -28,13 +28,18 @@
 //!
 //! Tolerances ([`Tolerances`]), scaled so that they do not depend on the scenario's units:
 //! * Newton has converged when a full (undamped) step is at most `step` times the state's scale
-//!   `s = min(max(1, ‖z‖∞), δ)`, with `δ` the distance to the nearest barrier (a link's `S_k` or
+//!   `s = min(max(1, ‖r‖∞), δ)`, with `δ` the distance to the nearest barrier (a link's `S_k` or
 //!   `Q_k`, an obstacle's `W_i` over its rate of change): Newton converges quadratically, so the
 //!   error left is about the square of that step, as long as `L` is near its quadratic model
-//!   over the step, and near a barrier that holds only on a scale of `δ`. A gradient that is
+//!   over the step, and near a barrier that holds only on a scale of `δ`. θ does not enter `s`:
+//!   it is an angle, `L` is 2π-periodic in it, and `θ + 2πk` is the same state. A coordinate's
+//!   step also passes when it is within a few ulp of that coordinate, the finest step it can
+//!   take (one ulp of θ = 2π·1000 is 9·10⁻¹³), as long as the whole step is at most `√step · δ`,
+//!   so that the error left, about `‖step‖²/δ`, is within `step · δ`. A gradient that is
 //!   exactly zero has converged too, and so has one that no damped step can decrease any more
-//!   while it is at most `gradient · ‖∇²L‖max · s` (the rounding floor of the gradient, whose
-//!   terms are of the size of the Hessian times that scale).
+//!   while it is at most `gradient · ‖∇²L‖max · s` (the rounding floor of the arithmetic, whose
+//!   terms are of the size of the Hessian times that scale) plus `‖ |∇²L| u ‖₂`, `u` the
+//!   coordinates' resolution (a few ulp each, again within `√step · δ`).
 //! * An eigenvalue `λ` counts as zero when `|λ| ≤ eigenvalue · ‖∇²L‖₂` (the largest `|λ|`):
 //!   rounding in the Hessian is relative to its norm.
 //! * The critical point is on the target set when the end effector is within `target · ρ` of the
@@ -49,10 +54,12 @@ use crate::{DomainError, DynController, DynSecondOrder, Obstacle, Pose};
 /// The tolerances of [`refine`] and [`classify`] (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tolerances {
-    /// A full Newton step below `step · max(1, ‖z‖∞)` ends the iteration.
+    /// A full Newton step below `step · min(max(1, ‖r‖∞), δ)`, or within a few ulp of each
+    /// coordinate, ends the iteration (see the module documentation).
     pub step: f64,
     /// When no step decreases `‖∇L‖` any more, a gradient below
-    /// `gradient · ‖∇²L‖max · max(1, ‖z‖∞)` (largest entry) has converged (to rounding).
+    /// `gradient · ‖∇²L‖max · min(max(1, ‖r‖∞), δ)` (largest entry), plus what the coordinates'
+    /// resolution leaves, has converged (to rounding).
     pub gradient: f64,
     /// Eigenvalues within `eigenvalue · ‖∇²L‖₂` of zero count as zero.
     pub eigenvalue: f64,
@@ -207,15 +214,12 @@ pub fn refine(
             }
             damping *= 0.5;
         }
-        let size = z
-            .iter()
-            .fold(1.0_f64, |m, z| m.max(z.abs()))
-            .min(barrier_distance(controller, &z));
+        let scale = Scale::at(controller, &z);
         let Some((trial, next)) = accepted else {
-            converged = second.gradient.norm() <= tolerances.gradient * norm * size;
+            converged = scale.stalled_is_converged(&z, &step, &second, tolerances);
             break;
         };
-        converged = (damping == 1.0 && step.amax() <= tolerances.step * size)
+        converged = (damping == 1.0 && scale.step_is_converged(&z, &step, tolerances.step))
             || next.gradient.norm() == 0.0;
         (z, second) = (trial, next);
     }
@@ -230,6 +234,82 @@ pub fn refine(
         iterations,
         converged,
     })
+}
+
+/// How many ulp of a coordinate a converged Newton step may still move it: below that, rounding
+/// in `∇L` (of the size of `∇²L` times an ulp of `z`) decides the step, not the distance left.
+const STEP_ULPS: f64 = 4.0;
+
+/// The scales against which [`refine`] measures a Newton step at `z`.
+#[derive(Clone, Copy, Debug)]
+struct Scale {
+    /// `δ`, the distance to the nearest barrier ([`barrier_distance`]).
+    barrier: f64,
+    /// `min(max(1, ‖r‖∞), δ)`. θ is an angle and `L` is 2π-periodic in it, so its scale is 1
+    /// whatever its value: `θ + 2πk` is the same state.
+    size: f64,
+}
+
+impl Scale {
+    fn at(controller: &DynController, z: &[f64]) -> Self {
+        let barrier = barrier_distance(controller, z);
+        let extent = z[1..].iter().fold(1.0_f64, |m, r| m.max(r.abs()));
+        Scale {
+            barrier,
+            size: extent.min(barrier),
+        }
+    }
+
+    /// Whether the full Newton `step` from `z` ends the iteration: each coordinate's step is at
+    /// most `tolerance · size`, or within the coordinate's resolution ([`resolution`]), the
+    /// finest step it can take (one ulp of θ is 9·10⁻¹³ at θ = 2π·1000, already above
+    /// `10⁻¹²·δ` beside an obstacle). The second holds only while the step is within the
+    /// quadratic model ([`Scale::within_model`]).
+    fn step_is_converged(&self, z: &[f64], step: &DVector<f64>, tolerance: f64) -> bool {
+        let within_model = self.within_model(step, tolerance);
+        z.iter().zip(step.iter()).all(|(&z, d)| {
+            d.abs() <= tolerance * self.size || (within_model && d.abs() <= resolution(z))
+        })
+    }
+
+    /// Whether a state from which no damped step decreases `‖∇L‖` has converged: its full step
+    /// has ([`Scale::step_is_converged`]), or `‖∇L‖` is at its rounding floor. That floor is
+    /// `gradient · ‖∇²L‖max · size` from the arithmetic, plus `‖ |∇²L| u ‖₂` with `u_j` the
+    /// resolution of `z_j`: moving the coordinates by their resolution changes `∇L` that much,
+    /// so no representable state has a smaller gradient (at θ = 2π·10⁴ its ulp alone leaves
+    /// `|∇L|` about 10⁻⁹). The resolution term counts only within the quadratic model.
+    fn stalled_is_converged(
+        &self,
+        z: &[f64],
+        step: &DVector<f64>,
+        second: &DynSecondOrder,
+        tolerances: &Tolerances,
+    ) -> bool {
+        if self.step_is_converged(z, step, tolerances.step) {
+            return true;
+        }
+        let arithmetic = tolerances.gradient * second.hessian.abs().max() * self.size;
+        let representation = if self.within_model(step, tolerances.step) {
+            let u = DVector::from_iterator(z.len(), z.iter().map(|&z| resolution(z)));
+            (second.hessian.abs() * u).norm()
+        } else {
+            0.0
+        };
+        second.gradient.norm() <= arithmetic + representation
+    }
+
+    /// Whether `step` is at most `√tolerance · δ`: Newton's error after it, about `‖step‖²/δ`
+    /// (the derivatives of `L` grow like powers of `1/δ` towards a barrier), is then within
+    /// `tolerance · δ`, the bound of a converged step. A state a few ulp from a barrier, where
+    /// `δ` is itself a few ulp, fails it: there a step of one ulp is not a converged one.
+    fn within_model(&self, step: &DVector<f64>, tolerance: f64) -> bool {
+        step.amax() <= tolerance.sqrt() * self.barrier
+    }
+}
+
+/// [`STEP_ULPS`] ulp of the coordinate `z`.
+fn resolution(z: f64) -> f64 {
+    STEP_ULPS * (z.abs().next_up() - z.abs())
 }
 
 /// How far `z` lies from the nearest barrier, in the state's ∞-norm and to first order: each

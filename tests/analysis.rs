@@ -294,3 +294,62 @@ fn a_state_beside_a_barrier_is_not_a_converged_point() {
         );
     }
 }
+
+/// `L` is 2π-periodic in θ, so the trapped arm's minimum found from `θ + 2πk` is the one found
+/// from θ, for any `k` short of the angles whose ulp is coarse (`CoarseAngle`, `|θ| ≥ 2²³`). From
+/// θ ≈ 10³ one ulp of θ is above `10⁻¹²·δ`, the step tolerance beside the obstacle: Newton's last
+/// step cannot be taken, and must count as converged rather than make the minimum read as no
+/// critical point.
+#[test]
+fn the_verdict_does_not_depend_on_whole_turns_of_the_base() {
+    let scenario = trapped();
+    let controller = DynController::new(&scenario).unwrap();
+    let t = Tolerances::default();
+    let start = [0.2523909682808095, 0.56, 0.56, 0.56];
+    let base = analysis::verdict(&controller, &start, &t).unwrap();
+    assert!(
+        base.class == Class::LocalMinimum && base.in_basin,
+        "{base:?}"
+    );
+    // The turns the testers reported, then every 97th up to `θ ≈ 2²³`.
+    let reported = [200, 300, 500, 1000, 10_000];
+    for k in reported.into_iter().chain((0..1_335_000).step_by(97)) {
+        let turned = 2.0 * std::f64::consts::PI * f64::from(k);
+        let mut from = start;
+        from[0] += turned;
+        let verdict = analysis::verdict(&controller, &from, &t).unwrap();
+        assert_eq!(
+            (verdict.class, verdict.in_basin, verdict.critical.converged),
+            (base.class, base.in_basin, true),
+            "k = {k}: {verdict:?}"
+        );
+        let (theta, r) = verdict.critical.point.split_first().unwrap();
+        // θ itself is resolved to its ulp (9·10⁻¹⁰ below 2²³).
+        let ulp = theta.next_up() - theta;
+        let epsilon = 1e-9 + 4.0 * ulp;
+        assert_abs_diff_eq!(theta - turned, base.critical.point[0], epsilon = epsilon);
+        for (got, want) in r.iter().zip(&base.critical.point[1..]) {
+            assert_abs_diff_eq!(*got, *want, epsilon = 1e-9);
+        }
+    }
+}
+
+/// The simulation verifies a minimum through [`analysis::verdict`]: started whole turns away,
+/// the trapped run still ends at the verified minimum, not at the stall detector's decision.
+#[test]
+fn the_trapped_run_started_turns_away_ends_at_the_same_minimum() {
+    let mut scenario = trapped();
+    let near = simulate(&scenario, &Settings::default()).unwrap();
+    scenario.initial.theta += 2.0 * std::f64::consts::PI * 1000.0;
+    let far = simulate(&scenario, &Settings::default()).unwrap();
+    assert!(
+        matches!(far.outcome, Outcome::LocalMinimum { .. }),
+        "{}",
+        far.outcome
+    );
+    assert_abs_diff_eq!(
+        far.outcome.time(),
+        near.outcome.time(),
+        epsilon = 0.01 * near.outcome.time()
+    );
+}
