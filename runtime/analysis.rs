@@ -379,28 +379,92 @@ pub fn classify(point: &CriticalPoint, tolerances: &Tolerances) -> Class {
     }
 }
 
+/// Why [`linear_rates`] has no rates for its `hessian` argument.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RatesError {
+    /// The matrix is not `(n + 1) × (n + 1)` for the controller's `n` links.
+    #[error(
+        "hessian: {rows}×{cols}, but the state (θ, r_1, …, r_n) of the arm's {links} links needs {}×{}",
+        links + 1,
+        links + 1
+    )]
+    Shape {
+        /// Rows of the matrix given.
+        rows: usize,
+        /// Columns of the matrix given.
+        cols: usize,
+        /// Links of the controller's arm.
+        links: usize,
+    },
+    /// An entry is NaN or infinite: the eigenvalues would be meaningless.
+    #[error("hessian[({row}, {col})] = {value} is not finite")]
+    NotFinite {
+        /// Its row, from 0.
+        row: usize,
+        /// Its column, from 0.
+        col: usize,
+        /// The entry.
+        value: f64,
+    },
+    /// The matrix is finite, but scaled by the gains, `K^½ ∇²L K^½` overflows f64.
+    #[error("hessian: K^½·hessian·K^½ overflows f64 (the entries or the gains are too large)")]
+    Overflow,
+}
+
 /// The rates of the closed loop linearised at a critical point, `ż = −K ∇²L (z − z*)` with
 /// `K = diag(μ, φ_1, …, φ_n)`: the eigenvalues of `K·∇²L`, ascending. They are real, those of
 /// the symmetric `K^½ ∇²L K^½`, and all positive exactly when the Hessian is positive definite.
+/// The Hessian is taken as symmetric (its lower triangle is read). A matrix of the wrong size or
+/// with a NaN or infinite entry is an error ([`RatesError`]), not a panic or NaN rates.
 ///
 /// ```
-/// use lbcs::analysis::linear_rates;
+/// use lbcs::analysis::{linear_rates, RatesError};
 /// use lbcs::{builtin, DynController};
+/// use nalgebra::DMatrix;
 ///
 /// let controller = DynController::new(&builtin("paper-rp3").unwrap())?;
 /// let hessian = controller.hessian(0.0, &[0.7, 0.6, 0.5])?.hessian;
-/// let rates = linear_rates(&controller, &hessian);
+/// let rates = linear_rates(&controller, &hessian)?;
 /// assert_eq!(rates.len(), 4);
 /// assert!(rates.as_slice().windows(2).all(|w| w[0] <= w[1])); // ascending
+/// let error = linear_rates(&controller, &DMatrix::identity(3, 3)).unwrap_err();
+/// assert_eq!(error, RatesError::Shape { rows: 3, cols: 3, links: 3 });
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-pub fn linear_rates(controller: &DynController, hessian: &DMatrix<f64>) -> DVector<f64> {
+pub fn linear_rates(
+    controller: &DynController,
+    hessian: &DMatrix<f64>,
+) -> Result<DVector<f64>, RatesError> {
+    check_hessian(controller, hessian)?;
     let gains: Vec<f64> = std::iter::once(controller.mu())
         .chain(controller.phi().iter().copied())
         .map(f64::sqrt)
         .collect();
     let root = DMatrix::from_diagonal(&DVector::from_vec(gains));
-    sorted_eigen(&root * hessian * &root).0
+    let scaled = &root * hessian * &root;
+    if scaled.iter().any(|x| !x.is_finite()) {
+        return Err(RatesError::Overflow);
+    }
+    Ok(sorted_eigen(scaled).0)
+}
+
+/// `hessian` is `(n + 1) × (n + 1)` for the controller's arm and finite.
+fn check_hessian(controller: &DynController, hessian: &DMatrix<f64>) -> Result<(), RatesError> {
+    let (rows, cols) = hessian.shape();
+    let links = controller.links();
+    if rows != links + 1 || cols != links + 1 {
+        return Err(RatesError::Shape { rows, cols, links });
+    }
+    // Column-major order: the first non-finite entry by column, then row.
+    match hessian.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(RatesError::NotFinite {
+            row: index % rows,
+            col: index / rows,
+            value: hessian[index],
+        }),
+        None => Ok(()),
+    }
 }
 
 /// The verdict on a state along a closed-loop trajectory (see [`verdict`]).
@@ -425,8 +489,9 @@ pub struct Verdict {
 /// state itself is positive definite, so that the state lies in the convex neighbourhood of the
 /// minimum rather than merely passing near it. A saddle never passes: the flow leaves it.
 ///
-/// Errors only when `state` is outside the domain (or has the wrong length); the module
-/// documentation has an example.
+/// Errors only when `state` is outside the domain (or has the wrong length), or when the Hessian
+/// at the critical point overflows f64 once scaled by the gains ([`DomainError::NotFinite`]); the
+/// module documentation has an example.
 pub fn verdict(
     controller: &DynController,
     state: &[f64],
@@ -435,7 +500,9 @@ pub fn verdict(
     let critical = refine(controller, state, tolerances)?;
     let class = classify(&critical, tolerances);
     let at_minimum = evaluate(controller, &critical.point)?;
-    let rates = linear_rates(controller, &at_minimum.hessian);
+    // The controller's Hessian has the state's size, so the only failure left is an overflow.
+    let rates =
+        linear_rates(controller, &at_minimum.hessian).map_err(|_| DomainError::NotFinite)?;
     let contracts = rates.iter().all(|rate| *rate > 0.0);
     let here = evaluate(controller, state)?;
     let (local, _) = sorted_eigen(here.hessian);

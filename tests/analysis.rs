@@ -2,7 +2,7 @@
 //! Newton solve.
 
 use approx::assert_abs_diff_eq;
-use lbcs::analysis::{self, Class, Tolerances};
+use lbcs::analysis::{self, Class, RatesError, Tolerances};
 use lbcs::simulation::{Outcome, Settings, simulate};
 use lbcs::{DynController, Scenario, Target, builtin};
 use nalgebra::{DMatrix, DVector};
@@ -352,4 +352,39 @@ fn the_trapped_run_started_turns_away_ends_at_the_same_minimum() {
         near.outcome.time(),
         epsilon = 0.01 * near.outcome.time()
     );
+}
+
+/// `linear_rates` takes any matrix: one of the wrong size, or with a NaN or infinite entry, is an
+/// error naming the argument and the reason (it used to panic in nalgebra, or return NaN rates).
+#[test]
+fn linear_rates_refuse_a_hessian_of_the_wrong_size_or_not_finite() {
+    let controller = DynController::new(&builtin("paper-rp3").unwrap()).unwrap();
+    let hessian = controller.hessian(0.0, &[0.7, 0.6, 0.5]).unwrap().hessian;
+    assert!(analysis::linear_rates(&controller, &hessian).is_ok());
+    for (rows, cols) in [(3, 3), (5, 5), (4, 3), (0, 0)] {
+        let error = analysis::linear_rates(&controller, &DMatrix::identity(rows, cols));
+        assert_eq!(
+            error,
+            Err(RatesError::Shape {
+                rows,
+                cols,
+                links: 3
+            })
+        );
+        let message = error.unwrap_err().to_string();
+        assert!(
+            message.contains("hessian") && message.contains("needs 4×4"),
+            "{message}"
+        );
+    }
+    for value in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let mut bad = hessian.clone();
+        bad[(2, 1)] = value;
+        let error = analysis::linear_rates(&controller, &bad).unwrap_err();
+        assert!(
+            matches!(error, RatesError::NotFinite { row: 2, col: 1, value: v } if v.to_bits() == value.to_bits()),
+            "{error:?}"
+        );
+        assert!(error.to_string().contains("hessian[(2, 1)]"), "{error}");
+    }
 }
