@@ -1,6 +1,6 @@
 //! `lbcs eval`: the controller at one state, as JSON; or one state per line with `--stdin`.
 
-use std::io::BufRead;
+use std::io::{BufRead, Read};
 use std::process::ExitCode;
 
 use lbcs::geometry::{Regime, arm_clearance, distance_to_target};
@@ -88,31 +88,28 @@ pub fn run(
 }
 
 /// One JSON line per input line, in order: the evaluation, or `{"error": {...}}` for a line that
-/// is not a state or a state outside the domain. Exit 1 if any line failed. Reads one bounded line
-/// at a time, so memory stays constant however long the input.
+/// is not a state (blank, not a JSON object, not UTF-8, longer than [`MAX_LINE`]) or a state
+/// outside the domain, so that output line `i` always answers input line `i`. Exit 1 if any line
+/// failed. Reads bytes, one bounded line at a time, so memory stays constant however long the
+/// input and a bad line ends only itself.
 fn batch(scenario: &Scenario, controller: &DynController) -> Result<ExitCode> {
     let stdin = std::io::stdin();
     let mut input = stdin.lock();
     let mut control = controller.output();
-    let (mut line, mut line_number, mut failed) = (String::new(), 0usize, false);
-    loop {
-        line.clear();
-        let read = std::io::Read::take(&mut input, MAX_LINE)
-            .read_line(&mut line)
-            .map_err(|e| CliError::input(format!("cannot read stdin: {e}")))?;
-        if read == 0 {
-            break;
-        }
+    let (mut bytes, mut line_number, mut failed) = (Vec::new(), 0usize, false);
+    while let Some(line) = next_line(&mut input, &mut bytes)? {
         line_number += 1;
-        if !line.ends_with('\n') && read as u64 == MAX_LINE {
-            return Err(CliError::input(format!(
-                "stdin line {line_number}: longer than {MAX_LINE} bytes"
-            )));
-        }
-        if line.trim().is_empty() {
-            continue;
-        }
-        let (answer, ok) = answer(scenario, controller, &mut control, &line);
+        let (answer, ok) = match line {
+            Line::Text(text) => answer(scenario, controller, &mut control, line_number, text),
+            Line::TooLong => not_a_state(
+                "too_long",
+                format!("stdin line {line_number}: longer than {MAX_LINE} bytes (skipped)"),
+            ),
+            Line::NotUtf8(e) => not_a_state(
+                "encoding",
+                format!("stdin line {line_number}: not valid UTF-8: {e}"),
+            ),
+        };
         failed |= !ok;
         // Standard output is line-buffered, so a pipeline can interleave requests and answers.
         outln!("{answer}");
@@ -127,34 +124,108 @@ fn batch(scenario: &Scenario, controller: &DynController) -> Result<ExitCode> {
     })
 }
 
+/// One input line, without its `\n`.
+enum Line<'a> {
+    /// The line, as text.
+    Text(&'a str),
+    /// Longer than [`MAX_LINE`] bytes: the rest of it has been read past, not kept.
+    TooLong,
+    /// Its bytes are not UTF-8.
+    NotUtf8(std::str::Utf8Error),
+}
+
+/// Reads the next line into `bytes`: at most [`MAX_LINE`] bytes of it and its newline (a last
+/// line may lack one). `None` at the end of the input; an error only when reading fails.
+fn next_line<'a>(input: &mut impl BufRead, bytes: &'a mut Vec<u8>) -> Result<Option<Line<'a>>> {
+    bytes.clear();
+    let read = input
+        .by_ref()
+        .take(MAX_LINE + 1)
+        .read_until(b'\n', bytes)
+        .map_err(read_error)?;
+    if read == 0 {
+        return Ok(None);
+    }
+    if bytes.last() == Some(&b'\n') {
+        bytes.pop();
+    } else if read as u64 > MAX_LINE {
+        skip_line(input)?;
+        return Ok(Some(Line::TooLong));
+    }
+    Ok(Some(match std::str::from_utf8(bytes) {
+        Ok(text) => Line::Text(text),
+        Err(e) => Line::NotUtf8(e),
+    }))
+}
+
+/// Reads past the rest of the current line and its newline, one buffer at a time.
+fn skip_line(input: &mut impl BufRead) -> Result<()> {
+    loop {
+        let buffer = input.fill_buf().map_err(read_error)?;
+        if buffer.is_empty() {
+            return Ok(());
+        }
+        let (used, done) = match buffer.iter().position(|&b| b == b'\n') {
+            Some(newline) => (newline + 1, true),
+            None => (buffer.len(), false),
+        };
+        input.consume(used);
+        if done {
+            return Ok(());
+        }
+    }
+}
+
+fn read_error(e: std::io::Error) -> CliError {
+    CliError::input(format!("cannot read stdin: {e}"))
+}
+
+/// `{"error": {"kind": kind, "message": message}}`, failed.
+fn not_a_state(kind: &str, message: String) -> (String, bool) {
+    let error = json!({"error": {"kind": kind, "message": message}});
+    (error.to_string(), false)
+}
+
 /// The JSON answer to one input line.
 fn answer(
     scenario: &Scenario,
     controller: &DynController,
     control: &mut DynControl,
+    line_number: usize,
     line: &str,
 ) -> (String, bool) {
-    let state: StateLine = match serde_json::from_str(line) {
+    let state = match parse_state(line) {
         Ok(state) => state,
-        Err(e) => {
-            let message = format!("not a state {{\"theta\": .., \"r\": [..]}}: {e}");
-            let error = json!({"error": {"kind": "parse", "message": message}});
-            return (error.to_string(), false);
+        Err(reason) => {
+            let message = format!(
+                "stdin line {line_number}: not a state {{\"theta\": .., \"r\": [..]}}: {reason}"
+            );
+            return not_a_state("parse", message);
         }
     };
     match evaluate(scenario, controller, control, state.theta, &state.r) {
         Ok(evaluation) => match serde_json::to_string(&evaluation) {
             Ok(text) => (text, true),
-            Err(e) => (
-                json!({"error": {"kind": "internal", "message": e.to_string()}}).to_string(),
-                false,
-            ),
+            Err(e) => not_a_state("internal", e.to_string()),
         },
         Err(error) => (
             json!({"error": domain_error_json(&error)}).to_string(),
             false,
         ),
     }
+}
+
+/// A line as a [`StateLine`]: a JSON object, and only that. (serde would also take the fields
+/// as an array, `[0.9, [1, 1, 1]]`, which the documented form `{"theta": …, "r": […]}` is not.)
+fn parse_state(line: &str) -> Result<StateLine, String> {
+    let json = line.trim_start();
+    if json.is_empty() {
+        return Err("the line is blank".into());
+    }
+    if !json.starts_with('{') {
+        return Err("not a JSON object".into());
+    }
+    serde_json::from_str(json).map_err(|e| e.to_string())
 }
 
 /// A domain error as JSON: its kind, the barrier's index and quantity, and the message.

@@ -527,7 +527,7 @@ fn eval_with_the_wrong_number_of_links_is_an_error() {
 
 #[test]
 fn eval_stdin_answers_one_line_per_state() {
-    let input = "{\"theta\": 0.0, \"r\": [0.5, 0.5]}\n\n{\"theta\": 1.0, \"r\": [0.4, 0.3]}\n";
+    let input = "{\"theta\": 0.0, \"r\": [0.5, 0.5]}\n{\"theta\": 1.0, \"r\": [0.4, 0.3]}\n";
     let output = with_stdin(command(&["eval", p(&data("small.toml")), "--stdin"]), input);
     assert_exit(&output, 0);
     let text = stdout(&output);
