@@ -91,10 +91,7 @@ fn start_state(loaded: &Loaded, start: Start) -> Result<Vec<f64>> {
 
 /// Runs `lbcs analyze`.
 pub fn run(loaded: &Loaded, start: Start, json: bool) -> Result<ExitCode> {
-    let report = loaded.validate()?;
-    loaded.warn(&report);
-    let controller = DynController::new(&loaded.scenario)
-        .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
+    let controller = controller(loaded, &start)?;
     let state = start_state(loaded, start)?;
     let verdict = analysis::verdict(&controller, &state, &Tolerances::default())
         .map_err(|e| CliError::state(state[0], &state[1..], &e))?;
@@ -107,6 +104,23 @@ pub fn run(loaded: &Loaded, start: Start, json: bool) -> Result<ExitCode> {
         print_text(&report);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The controller, once the scenario is fit for `start`. The initial state and a simulation from
+/// it need the whole scenario valid. A given state needs only the model defined, as for `eval`:
+/// the file's start pose may then touch an obstacle or pass a link limit, its problems are
+/// warnings, and the given state is checked by the analysis itself (a state outside the domain is
+/// an error that names the barrier).
+fn controller(loaded: &Loaded, start: &Start) -> Result<DynController> {
+    let undefined = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
+    if let Start::State { .. } = start {
+        let controller = loaded.scenario.controller().map_err(undefined)?;
+        loaded.warn(&loaded.scenario.check());
+        return Ok(controller);
+    }
+    let report = loaded.validate()?;
+    loaded.warn(&report);
+    DynController::new(&loaded.scenario).map_err(undefined)
 }
 
 fn to_report(start: Vec<f64>, verdict: &Verdict) -> Report {

@@ -185,3 +185,42 @@ fn codegen_prints_the_hessian_kernels_as_build_rs_writes_them() {
     assert!(obstacles.contains("pub fn obstacle_hessian_whole_arm<S: Real>"));
     assert!(obstacles.contains("// obstacle_hessian_prismatic: before CSE:"));
 }
+
+/// paper-rp3 as a file whose initial pose points the arm into the obstacle at (5.2, 2.1): the
+/// end effector, 5.8 from the origin, is inside its disk.
+fn start_in_the_obstacle_file() -> PathBuf {
+    let text = succeed(&["scenarios", "--show", "paper-rp3"]);
+    let into = (2.1f64).atan2(5.2);
+    let moved = text.replacen("theta = 0.0\n", &format!("theta = {into:?}\n"), 1);
+    assert_ne!(moved, text, "the initial theta line was found");
+    let path = temp_dir("start-in-obstacle").join("start.toml");
+    std::fs::write(&path, moved).unwrap();
+    path
+}
+
+/// With an explicit state, as for `eval`, only the model must be defined: the file's own start
+/// pose inside an obstacle does not stop the analysis of another state, but the given state is
+/// checked, and `--at-start` or a simulation still needs a valid file.
+#[test]
+fn a_given_state_is_analysed_whatever_the_files_start_pose() {
+    let file = start_in_the_obstacle_file();
+    let file = file.to_str().unwrap();
+    let away = (3.5f64).atan2(3.5) + std::f64::consts::PI;
+    let theta = format!("{away}");
+    let args = ["analyze", file, "--theta", &theta, "--r", "0.3,0.3,0.3"];
+    let output = lbcs(&args);
+    assert_exit(&output, 0);
+    assert!(stdout(&output).contains("saddle"), "{}", stdout(&output));
+    let inside = (2.1f64).atan2(5.2).to_string();
+    let output = lbcs(&["analyze", file, "--theta", &inside, "--r", "0.7,0.6,0.5"]);
+    assert_exit(&output, 1);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("obstacle 0") && stderr.contains("barrier W"),
+        "{stderr}"
+    );
+    let output = lbcs(&["analyze", file, "--at-start"]);
+    assert_exit(&output, 1);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("not a valid scenario"), "{stderr}");
+}
