@@ -185,14 +185,11 @@ fn print_text(report: &Report) {
     }
 }
 
-/// A coordinate with 12 decimals, or 12 significant digits in scientific notation where that
-/// would take more digits (θ = 1e300) or show fewer (r = 5e-11).
+/// A coordinate in the shortest form that reads back as the same f64 (Rust's `{:?}`: exponent
+/// form for 1e300 or 5e-11), so that a state a rounding step inside a barrier
+/// (r = 2.4999999999999996 at r_max = 2.5) does not print as one on it.
 fn coordinate(x: f64) -> String {
-    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
-        format!("{x:.12}")
-    } else {
-        format!("{x:.11e}")
-    }
+    format!("{x:?}")
 }
 
 /// `[a, b, …]` with each number in scientific notation.

@@ -224,3 +224,23 @@ fn a_given_state_is_analysed_whatever_the_files_start_pose() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("not a valid scenario"), "{stderr}");
 }
+
+/// Coordinates print in their shortest round-trip form: one ulp inside the extension barrier
+/// (r_max = 2.5) does not print as 2.5, a state on the barrier.
+#[test]
+fn coordinates_print_so_that_they_read_back_exactly() {
+    let args = [
+        "analyze",
+        "--builtin",
+        "paper-rp3",
+        "--theta",
+        "0.9",
+        "--r",
+        "2.4999999999999996,1,1",
+    ];
+    let text = succeed(&args);
+    assert!(
+        text.contains("θ = 0.9, r = [2.4999999999999996, 1.0, 1.0]"),
+        "{text}"
+    );
+}
