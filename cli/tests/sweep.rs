@@ -434,3 +434,113 @@ fn the_readme_sweep_file_is_valid() {
         stderr(&output)
     );
 }
+
+/// `sweep --base-file base.toml` over GRID into `out`, run in `cwd`.
+fn sweep_in(cwd: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["sweep", "--base-file", "base.toml", "--out", p(out)];
+    args.extend(GRID);
+    args.extend(extra);
+    command(&args).current_dir(cwd).output().unwrap()
+}
+
+fn write_base(dir: &Path, ro: &str) {
+    let text = stdout(&lbcs(&["scenarios", "--show", "paper-rp3"]));
+    assert!(text.contains("\nro = 0.5\n"), "{text}");
+    let text = text.replace("\nro = 0.5\n", &format!("\nro = {ro}\n"));
+    std::fs::write(dir.join("base.toml"), text).unwrap();
+}
+
+#[test]
+fn rows_of_another_base_scenario_are_not_resumed() {
+    let dir = temp_dir("edited");
+    let out = dir.join("out");
+    write_base(&dir, "0.5");
+    assert_exit(&sweep_in(&dir, &out, &[]), 0);
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let recorded = std::fs::read_to_string(out.join("summary.json")).unwrap();
+
+    // The same path, edited: the rows came from another scenario.
+    write_base(&dir, "0.9");
+    let output = sweep_in(&dir, &out, &[]);
+    assert_exit(&output, 1);
+    let error = stderr(&output);
+    assert!(
+        error.contains("holds another sweep")
+            && error.contains("base.obstacles[0].ro was 0.5, now 0.9")
+            && error.contains("--fresh"),
+        "{error}"
+    );
+    assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap(), csv);
+    assert_eq!(
+        std::fs::read_to_string(out.join("summary.json")).unwrap(),
+        recorded
+    );
+
+    // The same relative path from another folder names another file.
+    let elsewhere = temp_dir("elsewhere");
+    write_base(&elsewhere, "0.9");
+    let output = sweep_in(&elsewhere, &out, &[]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("ro was 0.5, now 0.9"),
+        "{}",
+        stderr(&output)
+    );
+
+    // The same contents under another name, or read from another folder, resume.
+    write_base(&dir, "0.5");
+    let output = sweep_in(&dir, &out, &[]);
+    assert_exit(&output, 0);
+    assert!(
+        stdout(&output).contains("ran:      0 points"),
+        "{}",
+        stdout(&output)
+    );
+    let output = sweep(&out, &[]);
+    assert_exit(&output, 0);
+    assert!(
+        stdout(&output).contains("ran:      0 points"),
+        "{}",
+        stdout(&output)
+    );
+
+    // --fresh starts over from the edited file.
+    let output = sweep_in(&elsewhere, &out, &["--fresh"]);
+    assert_exit(&output, 0);
+    assert!(
+        stdout(&output).contains("ran:      9 points"),
+        "{}",
+        stdout(&output)
+    );
+    assert_eq!(summary(&out)["base_scenario"]["obstacles"][0]["ro"], 0.9);
+}
+
+#[test]
+fn rows_without_the_record_of_their_sweep_are_not_resumed() {
+    let out = temp_dir("unrecorded");
+    assert_exit(&sweep(&out, &[]), 0);
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    std::fs::remove_file(out.join("summary.json")).unwrap();
+    let output = sweep(&out, &[]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("cannot tell whether they belong to this sweep")
+            && stderr(&output).contains("summary.json"),
+        "{}",
+        stderr(&output)
+    );
+    assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap(), csv);
+    assert!(!out.join("summary.json").exists());
+
+    // A journal with its header only holds nothing to reuse: the sweep starts.
+    let header = csv.lines().next().unwrap();
+    std::fs::write(out.join("sweep.csv"), format!("{header}\n")).unwrap();
+    let output = sweep(&out, &[]);
+    assert_exit(&output, 0);
+    assert!(
+        stdout(&output).contains("ran:      9 points"),
+        "{}",
+        stdout(&output)
+    );
+    assert_exit(&sweep(&out, &["--fresh"]), 0);
+}

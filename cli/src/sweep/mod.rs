@@ -3,6 +3,7 @@
 
 mod definition;
 mod map;
+mod record;
 mod table;
 
 use std::io::IsTerminal;
@@ -100,14 +101,11 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let mut rows = previous_rows(&args, &resolved, owned)?;
     let already = rows.len();
     let started = Instant::now();
+    // The record `record::check` compares a resumed sweep with: written before the first row.
     let context = |complete, ran| table::Context {
-        definition: serde_json::to_value(&resolved.file).unwrap_or_default(),
+        definition: record::definition(&resolved),
         base_name: &resolved.base.name,
-        base_scenario: serde_json::to_value(lbcs::file::ScenarioFile {
-            name: Some(resolved.base.name.clone()),
-            ..lbcs::file::ScenarioFile::new(sweep.base().clone())
-        })
-        .unwrap_or_default(),
+        base_scenario: record::base_scenario(&resolved),
         complete,
         ran,
         wall_time: started.elapsed().as_secs_f64(),
@@ -216,9 +214,11 @@ fn previous_rows(args: &SweepArgs, resolved: &Resolved, owned: bool) -> Result<V
         write(&table::header_line(sweep)?)?;
         return Ok(Vec::new());
     }
-    check_definition(&args.out, resolved)?;
     let text = std::fs::read_to_string(&csv_path)
         .map_err(|e| CliError::input(format!("cannot read {}: {e}", csv_path.display())))?;
+    if has_rows(&text) {
+        record::check(&args.out, resolved)?;
+    }
     let (rows, whole) = table::read(&text, sweep, &csv_path.display().to_string())?;
     if text.is_empty() {
         write(&table::header_line(sweep)?)?;
@@ -235,27 +235,11 @@ fn csv_path(args: &SweepArgs) -> PathBuf {
     args.out.join("sweep.csv")
 }
 
-/// A resumed sweep must be the one that `summary.json` describes.
-fn check_definition(dir: &Path, resolved: &Resolved) -> Result<()> {
-    let path = dir.join("summary.json");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        return Ok(());
-    };
-    let previous: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
-        CliError::input(format!(
-            "{}: {e}; use --fresh to start over",
-            path.display()
-        ))
-    })?;
-    let current = serde_json::to_value(&resolved.file).unwrap_or_default();
-    if previous.get("definition") != Some(&current) {
-        return Err(CliError::input(format!(
-            "{} holds another sweep (its definition differs from this one); use --fresh to start \
-             over, or another --out",
-            dir.display()
-        )));
-    }
-    Ok(())
+/// Whether `text` (a `sweep.csv`) holds anything past its header line: rows, which may be
+/// reused only by the sweep that produced them.
+fn has_rows(text: &str) -> bool {
+    text.split_once('\n')
+        .is_some_and(|(_, rest)| !rest.trim().is_empty())
 }
 
 /// Ctrl-C sets `cancel` (the runs in progress finish, and their rows are kept); a second Ctrl-C

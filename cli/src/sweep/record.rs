@@ -1,0 +1,174 @@
+//! The record of what a sweep's rows were produced from, and the check that a resumed sweep is
+//! that same sweep.
+//!
+//! A row of `sweep.csv` is a function of its point's axis values, the base scenario and the
+//! settings; `summary.json` records all of them (`definition` and `base_scenario`) before the
+//! first row of a run is appended. Resuming compares the resolved sweep with that record: the
+//! base scenario's contents rather than the path it was read from (the same path may name another
+//! file from another folder, or after an edit), the folded `[simulation]` table, the axes and the
+//! sampling. Labels that do not change a run (the base's name, `base` or `base_file`) are left
+//! out, so the same scenario read from a copy still resumes.
+
+use std::path::Path;
+
+use serde_json::Value;
+
+use super::definition::Resolved;
+use crate::error::{CliError, Result};
+
+/// The file that holds the record.
+pub const SUMMARY: &str = "summary.json";
+
+/// How many differences an error lists before it says how many more there are.
+const SHOWN: usize = 4;
+
+/// The definition as `summary.json` records it (`definition`).
+pub fn definition(resolved: &Resolved) -> Value {
+    serde_json::to_value(&resolved.file).unwrap_or_default()
+}
+
+/// The base scenario as `summary.json` records it (`base_scenario`), named.
+pub fn base_scenario(resolved: &Resolved) -> Value {
+    serde_json::to_value(lbcs::file::ScenarioFile {
+        name: Some(resolved.base.name.clone()),
+        ..lbcs::file::ScenarioFile::new(resolved.sweep.base().clone())
+    })
+    .unwrap_or_default()
+}
+
+/// What the rows depend on, from a definition and a base scenario: the labels removed.
+fn provenance(definition: Option<&Value>, base_scenario: Option<&Value>) -> Value {
+    let without = |value: Option<&Value>, labels: &[&str]| match value {
+        Some(Value::Object(map)) => {
+            let mut map = map.clone();
+            for label in labels {
+                map.remove(*label);
+            }
+            Value::Object(map)
+        }
+        Some(other) => other.clone(),
+        None => Value::Null,
+    };
+    let mut record = match without(definition, &["base", "base_file"]) {
+        Value::Object(map) => map,
+        _ => serde_json::Map::new(),
+    };
+    record.insert(
+        "base".into(),
+        without(base_scenario, &["name", "description"]),
+    );
+    Value::Object(record)
+}
+
+/// Refuses to resume into `dir` unless its `summary.json` records the sweep `resolved` is: the
+/// rows of `sweep.csv` are reused only if they were produced from the same base scenario,
+/// settings, axes and sampling. A missing record is refused too: nothing then shows where the
+/// rows came from.
+pub fn check(dir: &Path, resolved: &Resolved) -> Result<()> {
+    let path = dir.join(SUMMARY);
+    let start_over = "use --fresh to start over, or another --out";
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        CliError::input(format!(
+            "{} has rows, but {} (the record of the sweep they came from) cannot be read ({e}): \
+             lbcs cannot tell whether they belong to this sweep; {start_over}",
+            dir.join("sweep.csv").display(),
+            path.display()
+        ))
+    })?;
+    let previous: Value = serde_json::from_str(&text)
+        .map_err(|e| CliError::input(format!("{}: {e}; {start_over}", path.display())))?;
+    let before = provenance(previous.get("definition"), previous.get("base_scenario"));
+    let now = provenance(Some(&definition(resolved)), Some(&base_scenario(resolved)));
+    let mut found = Vec::new();
+    differences("", &before, &now, &mut found);
+    if found.is_empty() {
+        return Ok(());
+    }
+    let more = match found.len().saturating_sub(SHOWN) {
+        0 => String::new(),
+        n => format!(", and {n} more"),
+    };
+    found.truncate(SHOWN);
+    Err(CliError::input(format!(
+        "{} holds another sweep: its rows were produced from a different definition ({}{more}, \
+         as recorded in {}); {start_over}",
+        dir.display(),
+        found.join("; "),
+        path.display()
+    )))
+}
+
+/// Appends to `found` every leaf at which `before` and `now` differ, as `path was X, now Y`.
+fn differences(path: &str, before: &Value, now: &Value, found: &mut Vec<String>) {
+    let child = |key: &str| match path {
+        "" => key.to_string(),
+        _ => format!("{path}.{key}"),
+    };
+    match (before, now) {
+        (Value::Object(a), Value::Object(b)) => {
+            let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            for key in keys {
+                let (x, y) = (a.get(key), b.get(key));
+                differences(
+                    &child(key),
+                    x.unwrap_or(&Value::Null),
+                    y.unwrap_or(&Value::Null),
+                    found,
+                );
+            }
+        }
+        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => {
+            for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                differences(&format!("{path}[{i}]"), x, y, found);
+            }
+        }
+        _ if before == now => {}
+        _ => found.push(format!("{path} was {}, now {}", shown(before), shown(now))),
+    }
+}
+
+fn shown(value: &Value) -> String {
+    match value {
+        Value::Null => "unset".to_string(),
+        other => other.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn differences_name_each_changed_leaf() {
+        let before = json!({"base": {"obstacles": [{"ro": 0.5, "ox": 5.2}]}, "axis": [1, 2]});
+        let now = json!({"base": {"obstacles": [{"ro": 0.9, "ox": 5.2}]}, "axis": [1, 2, 3],
+                         "seed": 3});
+        let mut found = Vec::new();
+        differences("", &before, &now, &mut found);
+        assert_eq!(
+            found,
+            [
+                "axis was [1,2], now [1,2,3]",
+                "base.obstacles[0].ro was 0.5, now 0.9",
+                "seed was unset, now 3"
+            ]
+        );
+    }
+
+    #[test]
+    fn labels_do_not_count() {
+        let scenario = |name: &str| json!({"name": name, "target": {"a": 1.0}});
+        let by_name = provenance(
+            Some(&json!({"base": "paper-rp3", "axis": []})),
+            Some(&scenario("paper-rp3")),
+        );
+        let by_file = provenance(
+            Some(&json!({"base_file": "copy.toml", "axis": []})),
+            Some(&scenario("copy")),
+        );
+        assert_eq!(by_name, by_file);
+    }
+}
