@@ -8,6 +8,12 @@
 //! a folder that says so. The marker records the size and SHA-256 of every file lbcs wrote; a file
 //! that is not recorded, or whose contents changed since, is never replaced without `--force`.
 //! Symbolic links in the folder are never followed or replaced.
+//!
+//! A *journal* (`sweep.csv`) is the exception to writing whole files: it grows by appending, so
+//! the marker records the size and SHA-256 of its beginning as lbcs last left it, and a journal
+//! that still starts with those bytes is lbcs's (rows appended since included). It is created
+//! like any file (a temporary name, renamed), and opened again only after checking that the
+//! handle is the regular file at its name, never a link's target.
 
 use std::collections::BTreeMap;
 use std::fs;
@@ -41,8 +47,17 @@ impl Fingerprint {
     }
 
     /// The fingerprint of the file at `path`, read in pieces (it may be large).
+    #[cfg(test)]
     fn of_file(path: &Path) -> std::io::Result<Fingerprint> {
-        let mut file = fs::File::open(path)?;
+        Fingerprint::of_reader(fs::File::open(path)?)
+    }
+
+    /// The fingerprint of the first `size` bytes of the file at `path` (fewer if it is shorter).
+    fn of_prefix(path: &Path, size: u64) -> std::io::Result<Fingerprint> {
+        Fingerprint::of_reader(fs::File::open(path)?.take(size))
+    }
+
+    fn of_reader(mut file: impl Read) -> std::io::Result<Fingerprint> {
         let mut hasher = Sha256::new();
         let mut buffer = vec![0; 1 << 16];
         let mut size = 0;
@@ -83,6 +98,10 @@ struct Marker {
     /// Every file lbcs wrote here, with the versions it may hold: one, or two while it is being
     /// replaced (the old until the rename, the new after it).
     files: BTreeMap<String, Vec<Fingerprint>>,
+    /// Every journal lbcs wrote here, with the versions of its beginning it may start with (two
+    /// while it is being replaced or cut back).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    journals: BTreeMap<String, Vec<Fingerprint>>,
 }
 
 impl Marker {
@@ -94,6 +113,7 @@ impl Marker {
             generator: format!("lbcs {}", env!("CARGO_PKG_VERSION")),
             state: State::Incomplete,
             files: BTreeMap::new(),
+            journals: BTreeMap::new(),
         }
     }
 }
@@ -110,12 +130,22 @@ enum Existing {
     Forced,
 }
 
+/// How lbcs writes a name: whole, or by appending (a journal).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    File,
+    Journal,
+}
+
 /// An output folder whose files have been planned; see the module documentation.
 #[derive(Debug)]
 pub struct OutputDir {
     path: PathBuf,
     force: bool,
     planned: Vec<String>,
+    /// The journals planned, and of those the ones that hold lbcs's data (which may be resumed).
+    journals: Vec<String>,
+    resumable: Vec<String>,
     marker: Marker,
     notes: Vec<String>,
     /// The folders the plan created, the innermost first (removed again if nothing was
@@ -133,12 +163,26 @@ impl OutputDir {
     /// folder if missing) and that the folder is writable, or says why not, naming every
     /// conflict. Nothing in an existing folder is changed.
     pub fn plan(path: &Path, names: &[String], force: bool) -> Result<OutputDir> {
+        OutputDir::plan_with_journals(path, names, &[], force)
+    }
+
+    /// [`plan`](OutputDir::plan), and also `journals`: files lbcs appends to. A journal that
+    /// holds lbcs's data may be [resumed](OutputDir::resume_journal); one lbcs did not write, or
+    /// whose recorded beginning changed, is refused unless `force`; a link is always refused.
+    pub fn plan_with_journals(
+        path: &Path,
+        names: &[String],
+        journals: &[String],
+        force: bool,
+    ) -> Result<OutputDir> {
         let created = open_folder(path)?;
         let (previous, interrupted, notes) = read_marker(path, force)?;
         let mut dir = OutputDir {
             path: path.to_path_buf(),
             force,
             planned: names.to_vec(),
+            journals: journals.to_vec(),
+            resumable: Vec::new(),
             marker: Marker::new(),
             notes,
             created,
@@ -146,35 +190,37 @@ impl OutputDir {
             started: false,
             written: Vec::new(),
         };
-        let mut refusals = Vec::new();
-        for name in names {
-            if let Some(reason) = unsafe_name(name) {
-                refusals.push(reason);
-            }
-        }
-        let recorded = previous.files.keys().filter(|name| !names.contains(name));
-        let known: Vec<&String> = names
-            .iter()
-            .chain(recorded)
-            .filter(|name| unsafe_name(name).is_none())
-            .collect();
-        for name in &known {
-            match dir.examine(name, previous.files.get(*name)) {
+        let planned: Vec<&String> = names.iter().chain(journals).collect();
+        let mut refusals: Vec<String> = planned.iter().filter_map(|n| unsafe_name(n)).collect();
+        let known = known_names(&previous, names, journals);
+        for &(name, kind) in &known {
+            let recorded = match kind {
+                Kind::File => previous.files.get(name),
+                Kind::Journal => previous.journals.get(name),
+            };
+            let existing = dir.examine(name, kind, recorded);
+            let kept = match kind {
+                Kind::File => &mut dir.marker.files,
+                Kind::Journal => &mut dir.marker.journals,
+            };
+            match existing {
                 Existing::Ours(print) => {
-                    dir.marker.files.insert(name.to_string(), vec![print]);
+                    kept.insert(name.to_string(), vec![print]);
+                    if kind == Kind::Journal && journals.iter().any(|j| j == name) {
+                        dir.resumable.push(name.to_string());
+                    }
                 }
                 // Not ours (any more), but this run does not write it: lbcs forgets it.
-                Existing::Refused(_) if !names.contains(name) => {}
+                Existing::Refused(_) if !planned.iter().any(|p| *p == name) => {}
                 Existing::Refused(reason) => refusals.push(reason),
                 Existing::Absent | Existing::Forced => {}
             }
         }
         // The marker's own temporary can be left by a signal between its write and its rename
         // whatever the marker says; the files' exist only while it says incomplete.
-        let marker = MARKER.to_string();
-        for name in known.into_iter().chain([&marker]) {
+        for name in known.iter().map(|&(name, _)| name).chain([MARKER]) {
             let temp = dir.temporary(name);
-            match leftover(&temp, interrupted || *name == marker, force) {
+            match leftover(&temp, interrupted || name == MARKER, force) {
                 Ok(false) => {}
                 Ok(true) => dir.stale.push(temp),
                 Err(reason) => refusals.push(reason),
@@ -205,7 +251,9 @@ impl OutputDir {
             )));
         }
         // The folder may have changed while the simulation ran.
-        if let Existing::Refused(reason) = self.examine(name, self.marker.files.get(name)) {
+        if let Existing::Refused(reason) =
+            self.examine(name, Kind::File, self.marker.files.get(name))
+        {
             let state = if self.started {
                 "; the folder is marked incomplete"
             } else {
@@ -213,11 +261,7 @@ impl OutputDir {
             };
             return Err(CliError::input(format!("{reason}{state}")));
         }
-        if !self.started {
-            self.remove_stale_temporaries()?;
-            self.save_marker()?;
-            self.started = true;
-        }
+        self.begin()?;
         let print = Fingerprint::of(contents);
         let versions = self.marker.files.entry(name.to_string()).or_default();
         if !versions.contains(&print) {
@@ -247,35 +291,38 @@ impl OutputDir {
         ))
     }
 
-    /// What `name` holds now, judged against the versions the marker recorded for it.
-    fn examine(&self, name: &str, recorded: Option<&Vec<Fingerprint>>) -> Existing {
+    /// The first write: removes an interrupted run's temporary files and marks the folder
+    /// incomplete.
+    fn begin(&mut self) -> Result<()> {
+        if !self.started {
+            self.remove_stale_temporaries()?;
+            self.save_marker()?;
+            self.started = true;
+        }
+        Ok(())
+    }
+
+    /// What `name` holds now, judged against the versions the marker recorded for it: the whole
+    /// file for a [`Kind::File`], its beginning for a [`Kind::Journal`].
+    fn examine(&self, name: &str, kind: Kind, recorded: Option<&Vec<Fingerprint>>) -> Existing {
         let path = self.path.join(name);
-        let metadata = match fs::symlink_metadata(&path) {
-            Err(e) if e.kind() == ErrorKind::NotFound => return Existing::Absent,
-            Err(e) => return Existing::Refused(format!("cannot inspect {}: {e}", path.display())),
-            Ok(metadata) => metadata,
+        let metadata = match regular_file(&path) {
+            Ok(Some(metadata)) => metadata,
+            Ok(None) => return Existing::Absent,
+            Err(reason) => return Existing::Refused(reason),
         };
-        if metadata.file_type().is_symlink() {
-            return Existing::Refused(format!(
-                "{} is a symbolic link, which lbcs never follows or replaces \
-                 (remove it, or choose another --out)",
-                path.display()
-            ));
-        }
-        if !metadata.is_file() {
-            return Existing::Refused(format!(
-                "{} exists and is not a regular file (remove it, or choose another --out)",
-                path.display()
-            ));
-        }
         let versions = recorded.map_or(&[][..], Vec::as_slice);
-        if versions.iter().any(|v| v.size == metadata.len()) {
-            match Fingerprint::of_file(&path) {
-                Ok(print) => {
-                    if versions.contains(&print) {
-                        return Existing::Ours(print);
-                    }
-                }
+        for version in versions {
+            let fits = match kind {
+                Kind::File => version.size == metadata.len(),
+                Kind::Journal => version.size <= metadata.len(),
+            };
+            if !fits {
+                continue;
+            }
+            match Fingerprint::of_prefix(&path, version.size) {
+                Ok(print) if print == *version => return Existing::Ours(print),
+                Ok(_) => {}
                 Err(e) => {
                     return Existing::Refused(format!("cannot read {}: {e}", path.display()));
                 }
@@ -284,16 +331,104 @@ impl OutputDir {
         if self.force {
             return Existing::Forced;
         }
-        let why = if versions.is_empty() {
-            "already exists and was not written by lbcs"
-        } else {
-            "was written by lbcs but has changed since (its size or SHA-256 differs from the \
-             record in .lbcs-output)"
+        let why = match (versions.is_empty(), kind) {
+            (true, _) => "already exists and was not written by lbcs",
+            (false, Kind::File) => {
+                "was written by lbcs but has changed since (its size or SHA-256 differs from the \
+                 record in .lbcs-output)"
+            }
+            (false, Kind::Journal) => {
+                "was written by lbcs but has changed since (it no longer starts with the bytes \
+                 recorded in .lbcs-output: a row was edited or removed)"
+            }
         };
         Existing::Refused(format!(
             "{} {why}; use --force to overwrite it, or choose another --out",
             path.display()
         ))
+    }
+
+    /// The text of the planned journal `name` if it holds lbcs's data (see
+    /// [`plan_with_journals`](OutputDir::plan_with_journals)); `None` if it is absent, or not
+    /// lbcs's and replaced because of `--force`. Nothing is written.
+    pub fn read_journal(&self, name: &str) -> Result<Option<String>> {
+        if !self.resumable.iter().any(|r| r == name) {
+            return Ok(None);
+        }
+        let path = self.path.join(name);
+        let mut file = open_regular(&path, fs::OpenOptions::new().read(true))?;
+        let mut text = String::new();
+        file.read_to_string(&mut text)
+            .map_err(|e| CliError::input(format!("cannot read {}: {e}", path.display())))?;
+        Ok(Some(text))
+    }
+
+    /// Creates the planned journal `name` holding `header` (replacing what is there, as
+    /// [`write`](OutputDir::write) replaces a file), open for appending.
+    pub fn start_journal(&mut self, name: &str, header: &[u8]) -> Result<Journal> {
+        self.check_journal(name)?;
+        self.begin()?;
+        let print = Fingerprint::of(header);
+        self.record_version(name, print.clone())?;
+        let file = self.create_atomically(name, header)?;
+        self.marker.journals.insert(name.to_string(), vec![print]);
+        Ok(Journal::new(self.path.join(name), file, header))
+    }
+
+    /// Opens the planned journal `name`, which must hold lbcs's data, to append to it, cut back
+    /// to its first `kept.len()` bytes, which must be `kept` (what
+    /// [`read_journal`](OutputDir::read_journal) gave, less an unfinished last line).
+    pub fn resume_journal(&mut self, name: &str, kept: &[u8]) -> Result<Journal> {
+        self.check_journal(name)?;
+        if !self.resumable.iter().any(|r| r == name) {
+            return Err(CliError::internal(format!(
+                "{name} in {} holds no data of lbcs to resume",
+                self.path.display()
+            )));
+        }
+        self.begin()?;
+        let path = self.path.join(name);
+        let file = open_regular(&path, fs::OpenOptions::new().read(true).append(true))?;
+        let size = file
+            .metadata()
+            .map_err(|e| CliError::input(format!("cannot inspect {}: {e}", path.display())))?
+            .len();
+        if (kept.len() as u64) < size {
+            self.record_version(name, Fingerprint::of(kept))?;
+            file.set_len(kept.len() as u64)
+                .map_err(|e| CliError::input(format!("cannot cut {}: {e}", path.display())))?;
+        }
+        Ok(Journal::new(path, file, kept))
+    }
+
+    /// Records what `journal` holds now in the marker: the beginning a later run must find.
+    pub fn record(&mut self, name: &str, journal: &Journal) -> Result<()> {
+        self.check_journal(name)?;
+        self.marker
+            .journals
+            .insert(name.to_string(), vec![journal.fingerprint()]);
+        self.save_marker()
+    }
+
+    fn check_journal(&self, name: &str) -> Result<()> {
+        if self.journals.iter().any(|j| j == name) {
+            return Ok(());
+        }
+        Err(CliError::internal(format!(
+            "{name} was not planned as a journal for {}",
+            self.path.display()
+        )))
+    }
+
+    /// Adds `print` to the versions the marker accepts for the journal `name`, before the file
+    /// changes to it.
+    fn record_version(&mut self, name: &str, print: Fingerprint) -> Result<()> {
+        let versions = self.marker.journals.entry(name.to_string()).or_default();
+        if !versions.contains(&print) {
+            versions.push(print);
+            self.save_marker()?;
+        }
+        Ok(())
     }
 
     /// Creates and removes a file of a name no one else uses (this process's id, and a count
@@ -356,23 +491,144 @@ impl OutputDir {
     /// Writes `contents` to a new temporary file beside `name`, syncs it and renames it to `name`
     /// (a rename replaces a name, never what a link points to).
     fn write_atomically(&self, name: &str, contents: &[u8]) -> Result<PathBuf> {
+        self.create_atomically(name, contents)
+            .map(|_| self.path.join(name))
+    }
+
+    /// [`write_atomically`](OutputDir::write_atomically), keeping the file open for appending:
+    /// the handle is the file renamed into place, whatever happens to the name afterwards.
+    fn create_atomically(&self, name: &str, contents: &[u8]) -> Result<fs::File> {
         let temp = self.temporary(name);
         let path = self.path.join(name);
         let failed = |e| CliError::input(format!("cannot write {}: {e}", path.display()));
         // Only a temporary this run created is removed on failure.
         let mut file = (fs::OpenOptions::new())
-            .write(true)
+            .append(true)
             .create_new(true)
             .open(&temp)
             .map_err(failed)?;
         let result = (file.write_all(contents))
             .and_then(|()| file.sync_all())
             .and_then(|()| fs::rename(&temp, &path));
-        result.map(|()| path.clone()).map_err(|e| {
+        result.map(|()| file).map_err(|e| {
             let _ = fs::remove_file(&temp);
             failed(e)
         })
     }
+}
+
+/// A journal lbcs appends to, open (see the module documentation); it keeps the SHA-256 of
+/// everything the file holds, so that [`OutputDir::record`] needs no second read.
+pub struct Journal {
+    path: PathBuf,
+    file: fs::File,
+    hasher: Sha256,
+    size: u64,
+}
+
+impl Journal {
+    fn new(path: PathBuf, file: fs::File, contents: &[u8]) -> Journal {
+        let mut hasher = Sha256::new();
+        hasher.update(contents);
+        Journal {
+            path,
+            file,
+            hasher,
+            size: contents.len() as u64,
+        }
+    }
+
+    /// Appends `bytes` (one write, not buffered: on disk once it returns).
+    pub fn append(&mut self, bytes: &[u8]) -> Result<()> {
+        self.file
+            .write_all(bytes)
+            .map_err(|e| CliError::input(format!("cannot write {}: {e}", self.path.display())))?;
+        self.hasher.update(bytes);
+        self.size += bytes.len() as u64;
+        Ok(())
+    }
+
+    fn fingerprint(&self) -> Fingerprint {
+        Fingerprint::from_digest(self.size, self.hasher.clone().finalize().as_slice())
+    }
+}
+
+/// The metadata of the regular file at `path`, `None` if nothing is there, or why lbcs may not
+/// touch it: a link (never followed or replaced) or anything else that is not a regular file.
+fn regular_file(path: &Path) -> std::result::Result<Option<fs::Metadata>, String> {
+    let metadata = match fs::symlink_metadata(path) {
+        Err(e) if e.kind() == ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(format!("cannot inspect {}: {e}", path.display())),
+        Ok(metadata) => metadata,
+    };
+    if metadata.file_type().is_symlink() {
+        return Err(format!(
+            "{} is a symbolic link, which lbcs never follows or replaces \
+             (remove it, or choose another --out)",
+            path.display()
+        ));
+    }
+    if !metadata.is_file() {
+        return Err(format!(
+            "{} exists and is not a regular file (remove it, or choose another --out)",
+            path.display()
+        ));
+    }
+    Ok(Some(metadata))
+}
+
+/// Opens the regular file at `path` with `options` (which neither create nor truncate), then
+/// checks that the handle is the file at that name and not a link's target: opening follows a
+/// link, so the name is examined again after the open and must be the same regular file.
+fn open_regular(path: &Path, options: &fs::OpenOptions) -> Result<fs::File> {
+    let file = options
+        .open(path)
+        .map_err(|e| CliError::input(format!("cannot open {}: {e}", path.display())))?;
+    let opened = file
+        .metadata()
+        .map_err(|e| CliError::input(format!("cannot inspect {}: {e}", path.display())))?;
+    let named = regular_file(path).map_err(CliError::input)?;
+    if named.is_some_and(|named| same_file(&named, &opened)) {
+        Ok(file)
+    } else {
+        Err(CliError::input(format!(
+            "{} changed while lbcs opened it (it is no longer the regular file lbcs checked); \
+             nothing was written to it",
+            path.display()
+        )))
+    }
+}
+
+#[cfg(unix)]
+fn same_file(a: &fs::Metadata, b: &fs::Metadata) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    (a.dev(), a.ino()) == (b.dev(), b.ino())
+}
+
+#[cfg(not(unix))]
+fn same_file(a: &fs::Metadata, b: &fs::Metadata) -> bool {
+    a.is_file() && b.is_file() && a.len() == b.len()
+}
+
+/// Every name the plan examines: the planned files and journals, then those the previous marker
+/// recorded that this run does not write (kept if still lbcs's).
+fn known_names<'a>(
+    previous: &'a Marker,
+    names: &'a [String],
+    journals: &'a [String],
+) -> Vec<(&'a str, Kind)> {
+    let planned = |name: &String| names.contains(name) || journals.contains(name);
+    let files = names
+        .iter()
+        .chain(previous.files.keys().filter(|n| !planned(n)));
+    let appended = journals
+        .iter()
+        .chain(previous.journals.keys().filter(|n| !planned(n)));
+    files
+        .map(|n| (n.as_str(), Kind::File))
+        .chain(appended.map(|n| (n.as_str(), Kind::Journal)))
+        .filter(|(n, _)| unsafe_name(n).is_none())
+        .collect()
 }
 
 impl Drop for OutputDir {
@@ -621,5 +877,38 @@ mod tests {
         drop(OutputDir::plan(&nested, &names(&["a.txt"]), false).unwrap());
         assert!(dir.exists() && !dir.join("a").exists());
         fs::remove_dir(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_journal_is_lbcss_while_it_starts_with_what_was_recorded() {
+        let dir = fresh("journal");
+        let journals = names(&["rows.csv"]);
+        let mut out = OutputDir::plan_with_journals(&dir, &[], &journals, false).unwrap();
+        assert_eq!(out.read_journal("rows.csv").unwrap(), None);
+        let mut journal = out.start_journal("rows.csv", b"head\n").unwrap();
+        journal.append(b"row 1\n").unwrap();
+        out.record("rows.csv", &journal).unwrap();
+        out.finish().unwrap();
+
+        // Rows appended after the record (a crash before the next) are still lbcs's, and a
+        // run that does not plan the journal keeps its record.
+        fs::write(dir.join("rows.csv"), "head\nrow 1\nrow 2\n").unwrap();
+        OutputDir::plan(&dir, &[], false).unwrap().finish().unwrap();
+        let mut out = OutputDir::plan_with_journals(&dir, &[], &journals, false).unwrap();
+        let text = out.read_journal("rows.csv").unwrap().unwrap();
+        assert_eq!(text, "head\nrow 1\nrow 2\n");
+        let mut journal = out.resume_journal("rows.csv", b"head\nrow 1\n").unwrap();
+        journal.append(b"row 3\n").unwrap();
+        out.record("rows.csv", &journal).unwrap();
+        out.finish().unwrap();
+        let text = fs::read_to_string(dir.join("rows.csv")).unwrap();
+        assert_eq!(text, "head\nrow 1\nrow 3\n");
+
+        // An edit of what was recorded is a change: refused, or with force not resumed.
+        fs::write(dir.join("rows.csv"), "head\nrow 1\nrow X\n").unwrap();
+        let error = OutputDir::plan_with_journals(&dir, &[], &journals, false).unwrap_err();
+        assert!(error.to_string().contains("has changed since"), "{error}");
+        let out = OutputDir::plan_with_journals(&dir, &[], &journals, true).unwrap();
+        assert_eq!(out.read_journal("rows.csv").unwrap(), None);
     }
 }

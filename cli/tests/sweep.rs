@@ -1,5 +1,6 @@
 //! `lbcs sweep`: every output file exists and parses, the sweep file and its errors, the point
-//! cap, and resumption after deleted rows, a cut-off row and Ctrl-C.
+//! cap, resumption after a crash, a cut-off row and Ctrl-C, and the refusals that keep rows of
+//! another sweep, or files lbcs did not write, from being reused or replaced.
 
 use std::collections::BTreeSet;
 mod common;
@@ -263,24 +264,57 @@ fn random_samples_over_three_axes_have_no_map() {
     assert_eq!(values(&out), values(&again));
 }
 
+/// Starts the sweep `args` and kills it (SIGKILL: no chance to record anything) once more than
+/// `rows` rows are on disk.
+fn killed(args: &[&str], out: &Path, rows: usize) {
+    let mut child = command(args).spawn().unwrap();
+    let started = Instant::now();
+    while std::fs::read_to_string(out.join("sweep.csv")).map_or(0, |t| t.lines().count()) <= rows {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no rows appeared"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+}
+
+/// 400 points, most of them trapped behind the obstacle (milliseconds each): still running
+/// when a test stops it.
+fn slow_grid(out: &Path) -> Vec<&str> {
+    vec![
+        "sweep",
+        "--out",
+        p(out),
+        "--jobs",
+        "1",
+        "--axis",
+        "target.a=5:8:20",
+        "--axis",
+        "target.b=4:8:20",
+    ]
+}
+
 #[test]
-fn a_rerun_runs_only_the_missing_points() {
+fn a_rerun_after_a_crash_runs_only_the_missing_points() {
     let out = temp_dir("resume");
-    assert_exit(&sweep(&out, &[]), 0);
+    let args = slow_grid(&out);
+    killed(&args, &out, 6);
+    // The marker recorded the journal's header only: the rows after it are the crashed run's.
+    // Drop one of them and cut the last kept one short, as an interrupted write would.
     let csv = out.join("sweep.csv");
     let text = std::fs::read_to_string(&csv).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    // Keep the header and rows 1, 2, 4, 5; drop three rows, and cut the last kept one short, as
-    // an interrupted write would.
-    let kept = [lines[0], lines[1], lines[2], lines[4], lines[5]];
-    let cut = &lines[6][..lines[6].len() / 2];
+    let kept = [lines[0], lines[1], lines[2], lines[4]];
+    let cut = &lines[5][..lines[5].len() / 2];
     std::fs::write(&csv, format!("{}\n{cut}", kept.join("\n"))).unwrap();
 
-    let output = sweep(&out, &[]);
+    let output = lbcs(&args);
     assert_exit(&output, 0);
     assert!(
-        stdout(&output).contains("ran:      5 points")
-            && stdout(&output).contains("4 were already done"),
+        stdout(&output).contains("ran:      397 points")
+            && stdout(&output).contains("3 were already done"),
         "{}",
         stdout(&output)
     );
@@ -291,9 +325,14 @@ fn a_rerun_runs_only_the_missing_points() {
     );
     let mut indices = points(&rows(&out));
     indices.sort();
-    assert_eq!(indices, (0..9).collect::<Vec<_>>(), "every point once");
+    assert_eq!(indices, (0..400).collect::<Vec<_>>(), "every point once");
     assert_eq!(summary(&out)["complete"], true);
+}
 
+#[test]
+fn a_finished_sweep_runs_nothing_again_and_fresh_starts_over() {
+    let out = temp_dir("rerun");
+    assert_exit(&sweep(&out, &[]), 0);
     // Nothing is left: a third run runs nothing, and --fresh runs everything again.
     let output = sweep(&out, &[]);
     assert!(
@@ -532,15 +571,86 @@ fn rows_without_the_record_of_their_sweep_are_not_resumed() {
     assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap(), csv);
     assert!(!out.join("summary.json").exists());
 
-    // A journal with its header only holds nothing to reuse: the sweep starts.
-    let header = csv.lines().next().unwrap();
-    std::fs::write(out.join("sweep.csv"), format!("{header}\n")).unwrap();
-    let output = sweep(&out, &[]);
+    assert_exit(&sweep(&out, &["--fresh"]), 0);
+}
+
+#[test]
+fn a_link_at_sweep_csv_is_never_followed_even_with_force() {
+    let dir = temp_dir("link");
+    let victim = dir.join("victim.txt");
+    std::fs::write(&victim, "precious\n").unwrap();
+    let out = dir.join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::os::unix::fs::symlink(&victim, out.join("sweep.csv")).unwrap();
+    for extra in [&[][..], &["--force"], &["--fresh", "--force"]] {
+        let output = sweep(&out, extra);
+        assert_exit(&output, 1);
+        assert!(
+            stderr(&output).contains("sweep.csv is a symbolic link")
+                && stderr(&output).contains("nothing was written"),
+            "{}",
+            stderr(&output)
+        );
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious\n");
+        assert!(out.join("sweep.csv").is_symlink());
+        assert!(!out.join("summary.json").exists() && !out.join(".lbcs-output").exists());
+    }
+
+    // A dangling link: no file appears where it points.
+    let dangling = dir.join("dangling");
+    std::fs::create_dir(&dangling).unwrap();
+    let target = dir.join("created-outside.csv");
+    std::os::unix::fs::symlink(&target, dangling.join("sweep.csv")).unwrap();
+    let output = sweep(&dangling, &[]);
+    assert_exit(&output, 1);
+    assert!(!target.exists());
+}
+
+#[test]
+fn a_sweep_csv_lbcs_did_not_write_or_that_was_edited_is_not_replaced_without_force() {
+    let out = temp_dir("edited-row");
+    std::fs::write(out.join("sweep.csv"), "mine\n").unwrap();
+    let output = sweep(&out, &["--fresh"]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("not written by lbcs"),
+        "{}",
+        stderr(&output)
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("sweep.csv")).unwrap(),
+        "mine\n"
+    );
+
+    // A finished sweep's rows are recorded: an edited row is a change, not a result.
+    assert_exit(&sweep(&out, &["--force"]), 0);
+    let csv = out.join("sweep.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let edited = text.replacen("arrived", "collided", 1);
+    assert_ne!(edited, text);
+    std::fs::write(&csv, &edited).unwrap();
+    for extra in [&[][..], &["--fresh"]] {
+        let output = sweep(&out, extra);
+        assert_exit(&output, 1);
+        assert!(
+            stderr(&output).contains("has changed since"),
+            "{}",
+            stderr(&output)
+        );
+        assert_eq!(std::fs::read_to_string(&csv).unwrap(), edited);
+    }
+    let output = sweep(&out, &["--force"]);
     assert_exit(&output, 0);
     assert!(
         stdout(&output).contains("ran:      9 points"),
         "{}",
         stdout(&output)
     );
-    assert_exit(&sweep(&out, &["--fresh"]), 0);
+    // Rows appended by a resumed run are recorded too.
+    let output = sweep(&out, &[]);
+    assert!(
+        stdout(&output).contains("ran:      0 points"),
+        "{}",
+        stdout(&output)
+    );
 }

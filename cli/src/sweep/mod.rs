@@ -8,7 +8,7 @@ mod table;
 
 use std::io::IsTerminal;
 use std::num::NonZeroUsize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -19,11 +19,14 @@ use lbcs::sweep::{MAX_POINTS, RunOptions, Sampling, Sweep};
 
 use crate::error::{CliError, Result};
 use crate::figures;
-use crate::output_dir::{MARKER, OutputDir};
+use crate::output_dir::{Journal, OutputDir};
 use crate::simulate::SimulationOverrides;
 use crate::stdout::outln;
 use definition::Resolved;
-use table::{Appender, Row};
+use table::Row;
+
+/// The sweep's journal of results, in the output folder.
+const CSV: &str = "sweep.csv";
 
 /// The exit code of a sweep stopped by Ctrl-C (128 + SIGINT, as shells report it).
 const INTERRUPTED: u8 = 130;
@@ -84,21 +87,29 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
         None
     };
     let sweep = &resolved.sweep;
-    let csv_path = args.out.join("sweep.csv");
-    let owned = args.out.join(MARKER).is_file();
-    // sweep.csv is the sweep's own journal, appended as points finish (see `previous_rows`); the
-    // summary and the map go through the output folder's rules.
+    let csv_path = args.out.join(CSV);
+    // sweep.csv is the sweep's own journal, appended as points finish (see `previous_rows`); it,
+    // the summary and the map all go through the output folder's rules.
     let map = sweep.axes().len() <= 2;
     let names: Vec<String> = ["summary.json", "map.svg", "map.png"]
         .iter()
         .filter(|n| (map || !n.starts_with("map")) && (fonts.is_some() || !n.ends_with("png")))
         .map(|n| n.to_string())
         .collect();
-    let mut out = OutputDir::plan(&args.out, &names, args.force)?;
+    let mut out = OutputDir::plan_with_journals(&args.out, &names, &[CSV.to_string()], args.force)?;
     for note in out.notes() {
         eprintln!("lbcs: note: {note}");
     }
-    let mut rows = previous_rows(&args, &resolved, owned)?;
+    let previous = previous_rows(&args, &resolved, &out)?;
+    // The journal before the record: a run stopped between the two leaves either the old rows
+    // beside their own record, or a journal with no rows.
+    let (mut journal, mut rows) = match previous {
+        Some(Previous { rows, kept }) => (out.resume_journal(CSV, kept.as_bytes())?, rows),
+        None => {
+            let header = table::header_line(sweep)?;
+            (out.start_journal(CSV, header.as_bytes())?, Vec::new())
+        }
+    };
     let already = rows.len();
     let started = Instant::now();
     // The record `record::check` compares a resumed sweep with: written before the first row.
@@ -113,7 +124,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let summary = table::summary(sweep, &rows, &context(false, 0))?;
     out.write("summary.json", summary.as_bytes())?;
 
-    evaluate(&args, sweep, &csv_path, &mut rows, started)?;
+    evaluate(&args, sweep, &mut journal, &mut rows, started)?;
     let ran = rows.len() - already;
     let complete = rows.len() == sweep.len();
     rows.sort_by_key(|r| r.index);
@@ -127,6 +138,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
             out.write("map.png", &figures::svg_to_png(&svg, fonts)?)?;
         }
     }
+    out.record(CSV, &journal)?;
     let written = out.finish()?;
     if !args.quiet {
         report(sweep, &rows, ran, already, started.elapsed().as_secs_f64());
@@ -144,12 +156,12 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     }
 }
 
-/// Runs the points missing from `rows` and appends each to `csv_path` (and to `rows`) as it
+/// Runs the points missing from `rows` and appends each to `journal` (and to `rows`) as it
 /// finishes, with a progress bar; Ctrl-C ends it early.
 fn evaluate(
     args: &SweepArgs,
     sweep: &Sweep,
-    csv_path: &Path,
+    journal: &mut Journal,
     rows: &mut Vec<Row>,
     started: Instant,
 ) -> Result<()> {
@@ -166,13 +178,12 @@ fn evaluate(
         cancel,
     };
     let bar = progress_bar(sweep.len(), already, args.quiet);
-    let mut appender = Appender::open(csv_path)?;
     let results = sweep
         .run_points(todo, options)
         .map_err(|e| CliError::internal(e.to_string()))?;
     for result in results {
         let row = Row::of(&result);
-        appender.append(&row)?;
+        table::append(journal, &row)?;
         rows.push(row);
         if let Some(bar) = &bar {
             // indicatif's own rate and ETA would count the resumed rows as instant progress.
@@ -192,47 +203,37 @@ fn evaluate(
     Ok(())
 }
 
-/// The rows already in `DIR/sweep.csv` when resuming (none with `--fresh` or without one); a
-/// fresh start writes the header.
-fn previous_rows(args: &SweepArgs, resolved: &Resolved, owned: bool) -> Result<Vec<Row>> {
-    let write = |text: &str| {
-        std::fs::write(csv_path(args), text)
-            .map_err(|e| CliError::input(format!("cannot write {}: {e}", csv_path(args).display())))
-    };
-    let sweep = &resolved.sweep;
-    let csv_path = args.out.join("sweep.csv");
-    let exists = csv_path.is_file();
-    if exists && !owned && !args.force {
-        return Err(CliError::input(format!(
-            "{} already exists and was not written by lbcs (no {MARKER} in {}); use --force to \
-             overwrite it, or choose another --out",
-            csv_path.display(),
-            args.out.display()
-        )));
-    }
-    if args.fresh || !exists || !owned {
-        write(&table::header_line(sweep)?)?;
-        return Ok(Vec::new());
-    }
-    let text = std::fs::read_to_string(&csv_path)
-        .map_err(|e| CliError::input(format!("cannot read {}: {e}", csv_path.display())))?;
-    if has_rows(&text) {
-        record::check(&args.out, resolved)?;
-    }
-    let (rows, whole) = table::read(&text, sweep, &csv_path.display().to_string())?;
-    if text.is_empty() {
-        write(&table::header_line(sweep)?)?;
-    } else if !whole {
-        // Drop the row cut off by the interruption: it will be run again.
-        let end = text.rfind('\n').map_or(0, |i| i + 1);
-        write(&text[..end])?;
-    }
-    Ok(rows)
+/// The rows a resumed sweep reuses, and the journal's text to keep.
+struct Previous {
+    rows: Vec<Row>,
+    /// `sweep.csv` as it was, less a last line cut off by an interruption (it is run again).
+    kept: String,
 }
 
-/// The sweep's journal of results.
-fn csv_path(args: &SweepArgs) -> PathBuf {
-    args.out.join("sweep.csv")
+/// The rows already in `DIR/sweep.csv` when resuming: none with `--fresh`, without a journal of
+/// lbcs's, or with one that holds no row. Rows are reused only from the same sweep
+/// ([`record::check`]) and only if each is its point's ([`table::read`]). Nothing is written.
+fn previous_rows(
+    args: &SweepArgs,
+    resolved: &Resolved,
+    out: &OutputDir,
+) -> Result<Option<Previous>> {
+    if args.fresh {
+        return Ok(None);
+    }
+    let Some(mut text) = out.read_journal(CSV)? else {
+        return Ok(None);
+    };
+    if !has_rows(&text) {
+        return Ok(None);
+    }
+    record::check(&args.out, resolved)?;
+    let origin = args.out.join(CSV).display().to_string();
+    let (rows, whole) = table::read(&text, &resolved.sweep, &origin)?;
+    if !whole {
+        text.truncate(text.rfind('\n').map_or(0, |i| i + 1));
+    }
+    Ok(Some(Previous { rows, kept: text }))
 }
 
 /// Whether `text` (a `sweep.csv`) holds anything past its header line: rows, which may be

@@ -2,13 +2,12 @@
 //! resume) and `summary.json`.
 
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::path::Path;
 
 use lbcs::sweep::{PointClass, PointResult, Sweep};
 use serde_json::json;
 
 use crate::error::{CliError, Result};
+use crate::output_dir::Journal;
 
 /// The columns after `point` and the axis values.
 const COLUMNS: [&str; 8] = [
@@ -108,29 +107,15 @@ fn csv_error(e: impl std::fmt::Display) -> CliError {
     CliError::input(format!("cannot write sweep.csv: {e}"))
 }
 
-/// Appends rows to `sweep.csv`, each flushed at once so that the file is complete at any moment.
-pub struct Appender {
-    writer: csv::Writer<File>,
-}
-
-impl Appender {
-    /// Opens `path` (which has its header) for appending.
-    pub fn open(path: &Path) -> Result<Appender> {
-        let file = std::fs::OpenOptions::new()
-            .append(true)
-            .open(path)
-            .map_err(|e| CliError::input(format!("cannot open {}: {e}", path.display())))?;
-        let writer = csv::WriterBuilder::new()
-            .has_headers(false)
-            .from_writer(file);
-        Ok(Appender { writer })
-    }
-
-    /// Writes and flushes one row.
-    pub fn append(&mut self, row: &Row) -> Result<()> {
-        self.writer.write_record(row.record()).map_err(csv_error)?;
-        self.writer.flush().map_err(csv_error)
-    }
+/// Appends `row` to the journal `sweep.csv`, in one write, so that the file is complete at any
+/// moment but for a last line cut off by a crash (which [`read`] drops).
+pub fn append(journal: &mut Journal, row: &Row) -> Result<()> {
+    let mut writer = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    writer.write_record(row.record()).map_err(csv_error)?;
+    let bytes = writer.into_inner().map_err(|e| csv_error(e.into_error()))?;
+    journal.append(&bytes)
 }
 
 /// The rows of an existing `sweep.csv` (`text`), checked against `sweep`: the same columns, each
