@@ -654,3 +654,45 @@ fn a_sweep_csv_lbcs_did_not_write_or_that_was_edited_is_not_replaced_without_for
         stdout(&output)
     );
 }
+
+#[test]
+fn a_sweep_too_large_for_memory_is_an_error_not_an_abort() {
+    let dir = temp_dir("huge");
+    let out = dir.join("out");
+    // 2⁶¹ points: the list of points to run alone would be 2⁶⁴ bytes.
+    let output = lbcs(&[
+        "sweep",
+        "--out",
+        p(&out),
+        "--axis",
+        "target.a=1:2:2305843009213693952",
+        "--max-points",
+        "4611686018427387904",
+    ]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("--max-points 4611686018427387904")
+            && stderr(&output).contains("18446744073709551616 bytes"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(!out.exists(), "a refused run writes nothing");
+
+    // 10⁹ points under a 4 GB address-space limit: 8 GB of indices do not fit.
+    let script = format!(
+        "ulimit -v 4000000 && exec \"$0\" sweep --out {} --axis target.a=1:2:1000000000 \
+         --max-points 2000000000",
+        p(&out)
+    );
+    let output = std::process::Command::new("sh")
+        .args(["-c", &script, env!("CARGO_BIN_EXE_lbcs")])
+        .output()
+        .unwrap();
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("8000000000 bytes"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(!out.exists(), "a refused run writes nothing");
+}

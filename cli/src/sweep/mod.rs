@@ -103,12 +103,14 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let previous = previous_rows(&args, &resolved, &out)?;
     // The journal before the record: a run stopped between the two leaves either the old rows
     // beside their own record, or a journal with no rows.
-    let (mut journal, mut rows) = match previous {
-        Some(Previous { rows, kept }) => (out.resume_journal(CSV, kept.as_bytes())?, rows),
-        None => {
-            let header = table::header_line(sweep)?;
-            (out.start_journal(CSV, header.as_bytes())?, Vec::new())
-        }
+    let (kept, mut rows) = match previous {
+        Some(Previous { rows, kept }) => (Some(kept), rows),
+        None => (None, Vec::new()),
+    };
+    let todo = missing_points(sweep.len(), &mut rows, args.max_points)?;
+    let mut journal = match kept {
+        Some(kept) => out.resume_journal(CSV, kept.as_bytes())?,
+        None => out.start_journal(CSV, table::header_line(sweep)?.as_bytes())?,
     };
     let already = rows.len();
     let started = Instant::now();
@@ -124,7 +126,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let summary = table::summary(sweep, &rows, &context(false, 0))?;
     out.write("summary.json", summary.as_bytes())?;
 
-    evaluate(&args, sweep, &mut journal, &mut rows, started)?;
+    evaluate(&args, sweep, todo, &mut journal, &mut rows, started)?;
     let ran = rows.len() - already;
     let complete = rows.len() == sweep.len();
     rows.sort_by_key(|r| r.index);
@@ -156,20 +158,40 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     }
 }
 
-/// Runs the points missing from `rows` and appends each to `journal` (and to `rows`) as it
-/// finishes, with a progress bar; Ctrl-C ends it early.
+/// The points of a sweep of `len` points that `rows` (sorted here by point) lacks, in order.
+/// This list is the only allocation sized by the sweep rather than by the work done, so it is
+/// reserved fallibly: a sweep whose list does not fit in memory is an error naming `--max-points`
+/// (the cap that let it through), not an abort.
+fn missing_points(len: usize, rows: &mut [Row], max_points: usize) -> Result<Vec<usize>> {
+    rows.sort_by_key(|r| r.index);
+    let count = len.saturating_sub(rows.len());
+    let mut todo = Vec::new();
+    todo.try_reserve_exact(count).map_err(|_| {
+        CliError::input(format!(
+            "--max-points {max_points}: the {count} points still to run need a list of {} bytes, \
+             more than can be allocated; make the sweep smaller (fewer steps or samples)",
+            u128::from(count as u64) * std::mem::size_of::<usize>() as u128
+        ))
+    })?;
+    let mut done = rows.iter().map(|r| r.index).peekable();
+    for i in 0..len {
+        if done.next_if_eq(&i).is_none() {
+            todo.push(i);
+        }
+    }
+    Ok(todo)
+}
+
+/// Runs the points `todo` and appends each to `journal` (and to `rows`) as it finishes, with a
+/// progress bar; Ctrl-C ends it early.
 fn evaluate(
     args: &SweepArgs,
     sweep: &Sweep,
+    todo: Vec<usize>,
     journal: &mut Journal,
     rows: &mut Vec<Row>,
     started: Instant,
 ) -> Result<()> {
-    let mut done = vec![false; sweep.len()];
-    for row in rows.iter() {
-        done[row.index] = true;
-    }
-    let todo: Vec<usize> = (0..sweep.len()).filter(|&i| !done[i]).collect();
     let already = rows.len();
     let cancel = Arc::new(AtomicBool::new(false));
     watch_ctrl_c(&cancel, args.quiet);

@@ -142,14 +142,15 @@ pub fn read(text: &str, sweep: &Sweep, origin: &str) -> Result<(Vec<Row>, bool)>
     if found != header(sweep) && !(found.is_empty() && text.is_empty()) {
         return Err(mismatch(format!("its columns are {}", found.join(","))));
     }
-    let mut seen = vec![false; sweep.len()];
+    // Sized by the rows read, not by the sweep (whose points may not fit in memory as a table).
+    let mut seen = std::collections::HashSet::new();
     let mut rows = Vec::new();
     for (i, record) in reader.records().enumerate() {
         let line = i + 2;
         let record = record.map_err(|e| mismatch(format!("line {line}: {e}")))?;
         let row =
             parse_row(&record, sweep).map_err(|why| mismatch(format!("line {line}: {why}")))?;
-        if std::mem::replace(&mut seen[row.index], true) {
+        if !seen.insert(row.index) {
             return Err(mismatch(format!("line {line}: point {} again", row.index)));
         }
         rows.push(row);
