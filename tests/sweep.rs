@@ -1,5 +1,6 @@
-//! `lbcs::sweep`: grid order and size, ranges, random samples, invalid points, path errors, the
-//! point cap, cancellation, and parallel results equal to sequential ones.
+//! `lbcs::sweep`: grid order and size, ranges (finite and exact at their ends for any finite
+//! bounds), random samples, invalid points, path errors, the point cap, cancellation, and
+//! parallel results equal to sequential ones.
 
 use std::num::NonZeroUsize;
 use std::sync::atomic::Ordering;
@@ -11,6 +12,7 @@ use lbcs::sweep::{
     SweepError, Values,
 };
 use lbcs::{Scenario, ScenarioError};
+use proptest::prelude::*;
 
 fn rp3() -> Scenario {
     builtin("paper-rp3").expect("a built-in scenario")
@@ -391,4 +393,80 @@ fn point_classes_follow_the_runs_verdict() {
         assert_eq!(class.name().parse::<PointClass>(), Ok(class));
     }
     assert!("trapped".parse::<PointClass>().is_err());
+}
+
+/// Any finite f64, the extremes weighted up: ranges near `f64::MAX` once overflowed.
+fn finite() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        3 => prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
+        1 => prop::sample::select(vec![f64::MAX, -f64::MAX, f64::MAX / 2.0, -f64::MIN_POSITIVE]),
+    ]
+}
+
+/// A positive finite f64, for log ranges.
+fn positive() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        3 => prop::num::f64::POSITIVE | prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL,
+        1 => prop::sample::select(vec![f64::MAX, f64::MIN_POSITIVE, 5e-324]),
+    ]
+}
+
+/// Every value is finite and between the ends; the first and last are the ends exactly.
+fn check_range(
+    start: f64,
+    stop: f64,
+    steps: usize,
+    log: bool,
+    seed: u64,
+) -> Result<(), TestCaseError> {
+    let axis = range("target.a", start, stop, steps, log);
+    prop_assert_eq!(axis.value(0).to_bits(), start.to_bits());
+    prop_assert_eq!(axis.value(steps - 1).to_bits(), stop.to_bits());
+    let (low, high) = (start.min(stop), start.max(stop));
+    let inside = |x: f64| x.is_finite() && (low..=high).contains(&x);
+    let some = [1, steps / 3, steps / 2, steps - 2, (seed as usize) % steps];
+    for i in some {
+        let x = axis.value(i);
+        prop_assert!(
+            inside(x),
+            "value({}) = {} of {}..{} in {} steps",
+            i,
+            x,
+            start,
+            stop,
+            steps
+        );
+    }
+    let sampling = Sampling::Random { count: 20, seed };
+    let sweep = Sweep::new(rp3(), Settings::default(), vec![axis], sampling, MAX_POINTS).unwrap();
+    for i in 0..sweep.len() {
+        let x = sweep.point(i).unwrap()[0];
+        prop_assert!(inside(x), "sample {} = {} of {}..{}", i, x, start, stop);
+    }
+    Ok(())
+}
+
+proptest! {
+    #[test]
+    fn a_finite_range_has_finite_values_within_its_ends(
+        start in finite(), stop in finite(), steps in prop_oneof![2usize..50, 2usize..1 << 40],
+        seed in any::<u64>(),
+    ) {
+        check_range(start, stop, steps, false, seed)?;
+    }
+
+    #[test]
+    fn a_finite_log_range_has_finite_values_within_its_ends(
+        start in positive(), stop in positive(), steps in prop_oneof![2usize..50, 2usize..1 << 40],
+        seed in any::<u64>(),
+    ) {
+        check_range(start, stop, steps, true, seed)?;
+    }
+}
+
+#[test]
+fn ranges_at_the_f64_limit_stay_finite() {
+    let axis = range("target.a", 1e308, -1e308, 5, false);
+    let values: Vec<f64> = (0..5).map(|i| axis.value(i)).collect();
+    assert_eq!(values, [1e308, 5e307, 0.0, -5e307, -1e308]);
 }

@@ -161,17 +161,27 @@ impl Axis {
             } => {
                 let m = (steps - 1) as f64;
                 let i = i.min(steps - 1) as f64;
-                if log {
-                    // exp∘ln is not the identity in floating point: keep both ends exact.
-                    match i {
-                        0.0 => start,
-                        _ if i == m => stop,
-                        _ => (start.ln() * ((m - i) / m) + stop.ln() * (i / m)).exp(),
-                    }
-                } else {
-                    // Both ends exact, and round values such as 2.1 correctly rounded.
-                    (start * (m - i) + stop * i) / m
+                // Both ends exact: neither exp∘ln nor x·m/m is the identity in floating point.
+                if i == 0.0 {
+                    return start;
                 }
+                if i == m {
+                    return stop;
+                }
+                let x = if log {
+                    (start.ln() * ((m - i) / m) + stop.ln() * (i / m)).exp()
+                } else {
+                    // Round values such as 2.1 correctly rounded: one rounding of an exact-ish
+                    // numerator. Near the f64 limit the products overflow; then the weights
+                    // come first, each term bounded by its endpoint.
+                    let exact = (start * (m - i) + stop * i) / m;
+                    if exact.is_finite() {
+                        exact
+                    } else {
+                        start * ((m - i) / m) + stop * (i / m)
+                    }
+                };
+                within(x, start, stop)
             }
         }
     }
@@ -184,14 +194,25 @@ impl Axis {
                 start, stop, log, ..
             } => {
                 let u: f64 = rng.random();
-                if log {
+                let x = if log {
                     (start.ln() + u * (stop.ln() - start.ln())).exp()
-                } else {
+                } else if (stop - start).is_finite() {
                     start + u * (stop - start)
-                }
+                } else {
+                    // stop − start overflows when the ends are far apart near the f64 limit.
+                    start * (1.0 - u) + stop * u
+                };
+                within(x, start, stop)
             }
         }
     }
+}
+
+/// `x` clamped to the range between `start` and `stop`: each of the interpolations above is
+/// exact in real arithmetic, but its roundings may step one ulp past an end (and past `f64::MAX`,
+/// to infinity, when an end is near it). For finite ends the result is finite and in the range.
+fn within(x: f64, start: f64, stop: f64) -> f64 {
+    x.clamp(start.min(stop), start.max(stop))
 }
 
 /// Which points of the axes a sweep evaluates.
