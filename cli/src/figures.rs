@@ -15,7 +15,7 @@ pub(crate) mod svg;
 
 pub use arm::arm_svg;
 pub use charts::{joints_svg, lyapunov_svg};
-pub use report::report_html;
+pub use report::{frames_max, report_html};
 
 use crate::error::{CliError, Result};
 

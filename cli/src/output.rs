@@ -1,7 +1,6 @@
 //! The data files `trajectory.csv` and `summary.json` (the folder they go into is
 //! [`crate::output_dir`]'s).
 
-use std::fmt::Write as _;
 use std::time::Duration;
 
 use lbcs::Scenario;
@@ -13,30 +12,34 @@ use lbcs::simulation::{Integrator, Outcome, Recording, Run, Settings};
 
 /// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, clearance_1..m, step, leg`
 /// (clearance: the signed distance from the physical arm to obstacle i's edge, negative inside).
-pub fn trajectory_csv(scenario: &Scenario, run: &Run) -> String {
+pub fn write_trajectory_csv(
+    out: &mut dyn std::io::Write,
+    scenario: &Scenario,
+    run: &Run,
+) -> std::io::Result<()> {
     let n = scenario.links();
     let m = scenario.obstacles.len();
-    let mut text = String::from("t,theta");
+    write!(out, "t,theta")?;
     for k in 1..=n {
-        let _ = write!(text, ",r_{k}");
+        write!(out, ",r_{k}")?;
     }
-    text.push_str(",x,y,L,L_dot");
+    write!(out, ",x,y,L,L_dot")?;
     for i in 1..=m {
-        let _ = write!(text, ",clearance_{i}");
+        write!(out, ",clearance_{i}")?;
     }
-    text.push_str(",step,leg\n");
+    writeln!(out, ",step,leg")?;
     for s in &run.trajectory {
-        let _ = write!(text, "{},{}", s.t, s.theta);
+        write!(out, "{},{}", s.t, s.theta)?;
         for r in &s.r {
-            let _ = write!(text, ",{r}");
+            write!(out, ",{r}")?;
         }
-        let _ = write!(text, ",{},{},{},{}", s.x, s.y, s.value, s.l_dot);
+        write!(out, ",{},{},{},{}", s.x, s.y, s.value, s.l_dot)?;
         for w in &s.clearance {
-            let _ = write!(text, ",{w}");
+            write!(out, ",{w}")?;
         }
-        let _ = writeln!(text, ",{},{}", s.step, s.leg);
+        writeln!(out, ",{},{}", s.step, s.leg)?;
     }
-    text
+    Ok(())
 }
 
 /// Replaces non-finite numbers, which JSON cannot hold, by `null`.

@@ -81,6 +81,48 @@ impl Fingerprint {
     }
 }
 
+/// A writer that takes the fingerprint of what passes through it.
+struct Hashing<W> {
+    inner: W,
+    hasher: Sha256,
+    size: u64,
+}
+
+impl<W: Write> Hashing<W> {
+    fn new(inner: W) -> Self {
+        Hashing {
+            inner,
+            hasher: Sha256::new(),
+            size: 0,
+        }
+    }
+}
+
+impl Hashing<std::io::BufWriter<fs::File>> {
+    /// Flushes and syncs the file; the fingerprint of everything written.
+    fn finish(self) -> std::io::Result<Fingerprint> {
+        let file = self.inner.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        Ok(Fingerprint::from_digest(
+            self.size,
+            self.hasher.finalize().as_slice(),
+        ))
+    }
+}
+
+impl<W: Write> Write for Hashing<W> {
+    fn write(&mut self, bytes: &[u8]) -> std::io::Result<usize> {
+        let written = self.inner.write(bytes)?;
+        self.hasher.update(&bytes[..written]);
+        self.size += written as u64;
+        Ok(written)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
 /// Whether the run that last wrote into the folder finished.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -244,6 +286,17 @@ impl OutputDir {
     /// Writes `name`, which must have been planned: to a temporary name, then renamed into place.
     /// The first write marks the folder incomplete.
     pub fn write(&mut self, name: &str, contents: &[u8]) -> Result<PathBuf> {
+        self.write_with(name, |out| out.write_all(contents))
+    }
+
+    /// [`write`](OutputDir::write), with the contents made by `produce` straight into the
+    /// temporary file (a long trajectory's CSV is never whole in memory). Its fingerprint,
+    /// taken on the way, is recorded in the marker before the rename puts it in place.
+    pub fn write_with(
+        &mut self,
+        name: &str,
+        produce: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+    ) -> Result<PathBuf> {
         if !self.planned.iter().any(|p| p == name) {
             return Err(CliError::internal(format!(
                 "{name} was not planned for {}",
@@ -262,13 +315,30 @@ impl OutputDir {
             return Err(CliError::input(format!("{reason}{state}")));
         }
         self.begin()?;
-        let print = Fingerprint::of(contents);
+        let (temp, path) = (self.temporary(name), self.path.join(name));
+        let failed = |e| CliError::input(format!("cannot write {}: {e}", path.display()));
+        // Only a temporary this run created is removed on failure.
+        let file = (fs::OpenOptions::new())
+            .write(true)
+            .create_new(true)
+            .open(&temp)
+            .map_err(failed)?;
+        let removing = |e| {
+            let _ = fs::remove_file(&temp);
+            failed(e)
+        };
+        let mut out = Hashing::new(std::io::BufWriter::new(file));
+        produce(&mut out).map_err(removing)?;
+        let print = out.finish().map_err(removing)?;
         let versions = self.marker.files.entry(name.to_string()).or_default();
         if !versions.contains(&print) {
             versions.push(print.clone());
-            self.save_marker()?;
+            if let Err(e) = self.save_marker() {
+                let _ = fs::remove_file(&temp);
+                return Err(e);
+            }
         }
-        let path = self.write_atomically(name, contents)?;
+        fs::rename(&temp, &path).map_err(removing)?;
         self.marker.files.insert(name.to_string(), vec![print]);
         self.written.push(name.to_string());
         Ok(path)

@@ -150,6 +150,7 @@ pub const EXIT_UNSAFE: u8 = 4;
 pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     let report = loaded.validate()?;
     let settings = settings(&loaded.simulation, &options.overrides)?;
+    check_output_memory(loaded, &settings)?;
     // Warnings are printed whatever --quiet says, as a compiler prints them.
     loaded.warn(&report);
     // Fail before the run, not after it.
@@ -192,6 +193,9 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
 
     let attempts: &[Attempt] = escaped.as_ref().map_or(&[], |(_, attempts)| attempts);
     let files = output_files(loaded, &settings, &run, attempts, elapsed, fonts.as_ref())?;
+    out.write_with(TRAJECTORY, |csv| {
+        crate::output::write_trajectory_csv(csv, &loaded.scenario, &run)
+    })?;
     for (name, contents) in files {
         out.write(&name, &contents)?;
     }
@@ -204,8 +208,39 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     Ok(exit_code(run.class()))
 }
 
-/// The data files `simulate` writes, before its figures.
-const DATA_FILES: [&str; 2] = ["trajectory.csv", "summary.json"];
+/// Bytes per number of the report's frames while they are built (a JSON value, then its text).
+const FRAME_BYTES_PER_NUMBER: f64 = 100.0;
+
+/// Refuses, before the run, a run whose recording and report could take more than
+/// `simulation.memory_limit` in memory (the library checks the recording alone). The CSV is
+/// written straight from the samples, the figures draw a few points per pixel column, and the
+/// report holds a number of frames that shrinks with `n`: their memory is bounded.
+fn check_output_memory(loaded: &Loaded, settings: &Settings) -> Result<()> {
+    let scenario = &loaded.scenario;
+    let (n, q) = (scenario.links(), scenario.obstacles.len());
+    let samples = settings.max_samples();
+    let frames = samples.min(figures::frames_max(n) as f64);
+    let page = frames * (n + 4) as f64 * FRAME_BYTES_PER_NUMBER;
+    let estimate = settings.recording_bytes(n, q) + page;
+    if estimate <= settings.memory_limit as f64 {
+        return Ok(());
+    }
+    Err(CliError::input(format!(
+        "{}: the run could record {samples:.0} samples, which with the report take about {} \
+         MiB in memory, above simulation.memory_limit = {} bytes; raise \
+         simulation.record_every, lower simulation.t_final or simulation.max_steps, or raise \
+         simulation.memory_limit",
+        loaded.name,
+        (estimate / 1048576.0).ceil(),
+        settings.memory_limit
+    )))
+}
+
+/// The trajectory, written first, straight from the samples ([`OutputDir::write_with`]).
+const TRAJECTORY: &str = "trajectory.csv";
+
+/// The data file `simulate` writes after the trajectory, before its figures.
+const SUMMARY: &str = "summary.json";
 
 /// The figures, each also written as PNG with `--png`.
 const FIGURES: [&str; 3] = ["arm.svg", "lyapunov.svg", "joints.svg"];
@@ -219,11 +254,15 @@ fn output_names(png: bool) -> Vec<String> {
         .iter()
         .filter(|_| png)
         .map(|f| f.replace(".svg", ".png"));
-    let names = DATA_FILES.iter().chain(&FIGURES).chain([&REPORT]);
+    let names = [TRAJECTORY, SUMMARY]
+        .iter()
+        .chain(&FIGURES)
+        .chain([&REPORT]);
     names.map(|n| n.to_string()).chain(pngs).collect()
 }
 
-/// The contents of every file in [`output_names`], all made before the first is written.
+/// The contents of every file in [`output_names`] but the trajectory, all made before the
+/// first is written.
 fn output_files(
     loaded: &Loaded,
     settings: &Settings,
@@ -240,10 +279,7 @@ fn output_files(
     ];
     let warnings: Vec<String> = run.warnings.iter().map(ToString::to_string).collect();
     let page = figures::report_html(loaded, run, &contacts, &run.headline(), &warnings)?;
-    let data = [
-        crate::output::trajectory_csv(&loaded.scenario, run),
-        crate::output::summary_json(loaded, settings, run, attempts, elapsed)?,
-    ];
+    let summary = crate::output::summary_json(loaded, settings, run, attempts, elapsed)?;
     let mut pngs = Vec::new();
     if let Some(fonts) = fonts {
         for (name, svg) in FIGURES.iter().zip(&figures) {
@@ -253,9 +289,8 @@ fn output_files(
             ));
         }
     }
-    let texts = DATA_FILES
-        .iter()
-        .zip(data)
+    let texts = [(&SUMMARY, summary)]
+        .into_iter()
         .chain(FIGURES.iter().zip(figures))
         .chain([(&REPORT, page)]);
     let files = texts.map(|(name, text)| (name.to_string(), text.into_bytes()));

@@ -258,7 +258,7 @@ fn end_effector_path(out: &mut String, panel: &Panel, trajectory: &[Sample]) {
             out,
             r##"<polyline class="end-effector-path" data-leg="{}" points="{}" fill="none" stroke="{colour}" stroke-width="1.5" stroke-dasharray="5 4"/>"##,
             leg[0].leg,
-            svg::points(leg.iter().map(|s| (panel.px(s.x), panel.py(s.y))))
+            svg::curve_points(leg.iter().map(|s| (panel.px(s.x), panel.py(s.y))))
         );
     }
 }

@@ -424,7 +424,7 @@ impl Panel {
             svg,
             r#"<polyline class="{class}" clip-path="url(#clip-{})" points="{}" fill="none" {style}/>"#,
             self.name,
-            super::svg::points(pixels)
+            super::svg::curve_points(pixels)
         );
     }
 

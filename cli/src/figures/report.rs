@@ -16,6 +16,15 @@ use crate::source::Loaded;
 /// which keeps a long run's page small.
 const FRAMES: usize = 2000;
 
+/// The most numbers the frames hold together (`n + 4` per frame): an arm of many links gets
+/// fewer frames, so that the page (and the JSON built for it) stays within a few tens of MB.
+const FRAME_NUMBERS: usize = 1 << 20;
+
+/// How many frames of an arm of `n` links the page holds at most.
+pub fn frames_max(n: usize) -> usize {
+    (FRAME_NUMBERS / (n + 4)).clamp(2, FRAMES)
+}
+
 const SCRIPT: &str = include_str!("report.js");
 const STYLE: &str = include_str!("report.css");
 
@@ -28,7 +37,10 @@ fn inline(svg: &str) -> &str {
 /// `[from, to, obstacle]`.
 fn frames_json(loaded: &Loaded, run: &Run, contacts: &[Contact]) -> String {
     let samples = &run.trajectory;
-    let stride = samples.len().div_ceil(FRAMES).max(1);
+    let stride = samples
+        .len()
+        .div_ceil(frames_max(loaded.scenario.links()))
+        .max(1);
     let mut picked: Vec<_> = samples.iter().step_by(stride).collect();
     if let Some(last) = samples.last()
         && picked.last().is_none_or(|s| !std::ptr::eq(*s, last))

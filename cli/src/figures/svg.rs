@@ -188,6 +188,59 @@ pub fn points(points: impl Iterator<Item = (f64, f64)>) -> String {
     text
 }
 
+/// The columns per pixel in which [`curve_points`] thins a curve.
+const COLUMNS_PER_PIXEL: f64 = 4.0;
+
+/// A sampled curve's points (in pixels) as [`points`] writes them, thinned to what can be seen:
+/// of each run of consecutive points inside one column a quarter of a pixel wide, only the first,
+/// the lowest, the highest and the last, in their order. The line drawn through them covers the
+/// same extent in every column, so the figure is the same to a quarter of a pixel, and a curve over
+/// a time axis has at most four points per column however many samples the run recorded.
+pub fn curve_points(points: impl Iterator<Item = (f64, f64)>) -> String {
+    let mut kept: Vec<(f64, f64)> = Vec::new();
+    let mut column: Option<(f64, ColumnRun)> = None;
+    let finite = points.filter(|(x, y)| x.is_finite() && y.is_finite());
+    for (i, p) in finite.enumerate() {
+        let at = (p.0 * COLUMNS_PER_PIXEL).floor();
+        match &mut column {
+            Some((current, [_, low, high, last])) if *current == at => {
+                if p.1 < low.1.1 {
+                    *low = (i, p);
+                }
+                if p.1 > high.1.1 {
+                    *high = (i, p);
+                }
+                *last = (i, p);
+            }
+            _ => {
+                if let Some((_, run)) = column.take() {
+                    keep_run(run, &mut kept);
+                }
+                column = Some((at, [(i, p); 4]));
+            }
+        }
+    }
+    if let Some((_, run)) = column {
+        keep_run(run, &mut kept);
+    }
+    self::points(kept.into_iter())
+}
+
+/// One column's run of a curve: its first, lowest, highest and last points, each with its index.
+type ColumnRun = [(usize, (f64, f64)); 4];
+
+/// The distinct points of one column's run, in the order they came.
+fn keep_run(mut run: ColumnRun, kept: &mut Vec<(f64, f64)>) {
+    run.sort_by_key(|&(i, _)| i);
+    let mut previous = None;
+    for (i, p) in run {
+        if previous != Some(i) {
+            kept.push(p);
+            previous = Some(i);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -227,6 +280,32 @@ mod tests {
         assert_eq!(power_of_ten(0.01), "10⁻²");
         assert_eq!(subscript(12), "₁₂");
         assert_eq!(power_of_ten(-1.0), "−10⁰");
+    }
+
+    #[test]
+    fn a_curve_keeps_each_columns_extent_in_order() {
+        // Four points in one quarter-pixel column, then one in the next.
+        let curve = [(1.0, 5.0), (1.05, 9.0), (1.1, 1.0), (1.2, 4.0), (1.3, 7.0)];
+        assert_eq!(
+            curve_points(curve.into_iter()),
+            "1.00,5.00 1.05,9.00 1.10,1.00 1.20,4.00 1.30,7.00"
+        );
+        let curve = [
+            (1.0, 5.0),
+            (1.01, 6.0),
+            (1.02, 9.0),
+            (1.03, 2.0),
+            (1.04, 3.0),
+            (1.3, 7.0),
+        ];
+        assert_eq!(
+            curve_points(curve.into_iter()),
+            "1.00,5.00 1.02,9.00 1.03,2.00 1.04,3.00 1.30,7.00"
+        );
+        // A million samples over 400 pixels: at most four points per column.
+        let dense = (0..1_000_000).map(|i| (i as f64 * 4e-4, (i as f64).sin() * 100.0));
+        let kept = curve_points(dense).split(' ').count();
+        assert!(kept <= 4 * 1600, "{kept}");
     }
 
     #[test]
