@@ -440,7 +440,11 @@ impl Scenario {
         let pose = Pose::new(self.initial.theta, self.arm.base, &self.initial.r);
         for (i, obstacle) in self.obstacles.iter().enumerate() {
             let clearance = lbcs_model::obstacle_clearance(&pose, obstacle, self.coverage);
-            if !(clearance > 0.0) {
+            if clearance.is_nan() {
+                // `W`, half a difference of squares, is ∞ − ∞: not a contact but a disk too
+                // far or too large for f64.
+                errors.push(obstacle_overflow(i, obstacle));
+            } else if !(clearance > 0.0) {
                 errors.push(ScenarioError::StartInsideObstacle {
                     obstacle: i,
                     w: clearance,
@@ -449,24 +453,25 @@ impl Scenario {
         }
     }
 
-    /// The controller at the start: `L`, its gradient and the control law of the first leg (the
-    /// first waypoint, else the target) must be finite. Every later leg's `H` must be finite
-    /// there too: its barriers are the same, and a target too far for f64 would overflow at the
-    /// switch.
+    /// The controller at the start: `L`, its gradient and the control law of every leg (each
+    /// waypoint, then the target) must be finite there. The first leg runs from the start; a
+    /// later one has the same barriers, and a target too far for f64 would overflow at its
+    /// switch. One controller at a time, retargeted: O(n + q) memory for any route.
     fn check_evaluation(&self, errors: &mut Vec<ScenarioError>) {
         let mut route = self.route_fields();
         let (field, first) = route.next().expect("the route ends at the target");
-        let evaluated = (self.leg(*first).controller())
-            .map(|controller| controller.control(self.initial.theta, &self.initial.r));
-        match evaluated {
-            Err(error) => errors.push(error),
-            Ok(Err(DomainError::NotFinite)) => errors.push(diagnose_overflow(self, &field, first)),
-            Ok(_) => {}
+        let mut controller = match self.leg(*first).controller() {
+            Ok(controller) => controller,
+            Err(error) => return errors.push(error),
+        };
+        let (theta, r) = (self.initial.theta, &self.initial.r);
+        if let Err(DomainError::NotFinite) = controller.control(theta, r) {
+            return errors.push(diagnose_overflow(self, &field, first));
         }
-        let pose = Pose::new(self.initial.theta, self.arm.base, &self.initial.r);
         for (field, target) in route {
-            if !distance_energy(&pose, target).is_finite() {
-                errors.push(target_overflow(&field, &pose, target, L_FORM));
+            controller = controller.with_target(target);
+            if let Err(DomainError::NotFinite) = controller.control(theta, r) {
+                return errors.push(diagnose_overflow(self, &field, target));
             }
         }
     }
@@ -625,17 +630,7 @@ fn diagnose_overflow(scenario: &Scenario, target_field: &str, target: &Target) -
         let w = lbcs_model::obstacle_clearance(&pose, o, scenario.coverage);
         if w.is_infinite() {
             // So far that `W` (half a difference of squares) overflows, and its gradient with it.
-            let (axis, value) = if o.ox.abs() >= o.oy.abs() {
-                ("ox", o.ox)
-            } else {
-                ("oy", o.oy)
-            };
-            return ScenarioError::Overflow {
-                field: format!("obstacles[{i}].{axis}"),
-                value,
-                quantity: "the obstacle's barrier W",
-                precision: "f64",
-            };
+            return obstacle_overflow(i, o);
         }
         terms.push((format!("obstacles[{i}].beta"), o.beta, o.beta / w));
     }
@@ -681,6 +676,22 @@ fn diagnose_overflow(scenario: &Scenario, target_field: &str, target: &Target) -
         field,
         value,
         quantity,
+        precision: "f64",
+    }
+}
+
+/// Obstacle `i` is too far or too large for its barrier `W` in f64: names the largest of its
+/// coordinates and radius.
+fn obstacle_overflow(i: usize, o: &Obstacle<f64>) -> ScenarioError {
+    let parts = [("oy", o.oy), ("ro", o.ro)];
+    let larger = |a: (&'static str, f64), b: (&'static str, f64)| {
+        if b.1.abs() > a.1.abs() { b } else { a }
+    };
+    let (axis, value) = parts.into_iter().fold(("ox", o.ox), larger);
+    ScenarioError::Overflow {
+        field: format!("obstacles[{i}].{axis}"),
+        value,
+        quantity: "the obstacle's barrier W",
         precision: "f64",
     }
 }

@@ -283,7 +283,7 @@ fn gains_or_targets_that_overflow_l_or_the_control_law_are_errors_naming_them() 
     fn waypoint(a: f64, b: f64) -> Target {
         Target { a, b, radius: 0.1 }
     }
-    let cases: [(&str, Spoil); 11] = [
+    let cases: [(&str, Spoil); 12] = [
         ("gains.alpha", |s| s.gains.alpha = 1e308),
         ("gains.gamma[1]", |s| s.gains.gamma[1] = 1e308),
         ("obstacles[0].beta", |s| s.obstacles[0].beta = 1e308),
@@ -302,6 +302,10 @@ fn gains_or_targets_that_overflow_l_or_the_control_law_are_errors_naming_them() 
         }),
         ("waypoints[1].b", |s| {
             s.waypoints = vec![waypoint(3.0, 3.0), waypoint(0.0, 1e200)];
+        }),
+        // H finite there, its gradient and the control law not.
+        ("waypoints[1].a", |s| {
+            s.waypoints = vec![waypoint(3.0, 3.0), waypoint(1e150, 1e150)];
         }),
     ];
     for (field, spoil) in cases {
