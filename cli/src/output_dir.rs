@@ -193,6 +193,8 @@ pub struct OutputDir {
     /// The folders the plan created, the innermost first (removed again if nothing was
     /// written).
     created: Vec<PathBuf>,
+    /// The folder, open and locked for this run (see [`lock_folder`]); unlocked when dropped.
+    _lock: Option<fs::File>,
     /// Temporary files of an interrupted run, removed before the first write.
     stale: Vec<PathBuf>,
     /// The marker has been written (as incomplete).
@@ -218,6 +220,7 @@ impl OutputDir {
         force: bool,
     ) -> Result<OutputDir> {
         let created = open_folder(path)?;
+        let lock = lock_folder(path)?;
         let (previous, interrupted, notes) = read_marker(path, force)?;
         let mut dir = OutputDir {
             path: path.to_path_buf(),
@@ -228,6 +231,7 @@ impl OutputDir {
             marker: Marker::new(),
             notes,
             created,
+            _lock: lock,
             stale: Vec::new(),
             started: false,
             written: Vec::new(),
@@ -749,6 +753,25 @@ fn open_folder(path: &Path) -> Result<Vec<PathBuf>> {
             Ok(missing)
         }
         Err(e) => Err(fail("open", e)),
+    }
+}
+
+/// Locks the folder against a second lbcs writing into it at the same time (two sweeps would
+/// append the same rows, or one replace the other's files under it): an advisory lock on the
+/// folder itself, so that nothing is written to take it. Where a folder cannot be opened or
+/// locked as a file (not on Linux), the run goes on without one.
+fn lock_folder(path: &Path) -> Result<Option<fs::File>> {
+    let Ok(folder) = fs::File::open(path) else {
+        return Ok(None);
+    };
+    match folder.try_lock() {
+        Ok(()) => Ok(Some(folder)),
+        Err(fs::TryLockError::WouldBlock) => Err(CliError::input(format!(
+            "nothing was written: another lbcs is writing into {} now; wait for it to finish, \
+             or choose another --out",
+            path.display()
+        ))),
+        Err(fs::TryLockError::Error(_)) => Ok(None),
     }
 }
 

@@ -443,3 +443,48 @@ fn an_output_path_that_is_a_file_is_refused() {
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "data\n");
 }
+
+#[test]
+fn a_second_lbcs_writing_into_the_same_folder_is_refused() {
+    let out = temp_dir("locked");
+    // A sweep of 6561 points, one at a time: running for several seconds.
+    let sweep = |out: &Path| {
+        let args = [
+            "sweep",
+            "-q",
+            "-j1",
+            "--out",
+            p(out),
+            "--axis",
+            "target.a=2:8:81",
+        ];
+        command(&[&args[..], &["--axis", "target.b=2:8:81"]].concat())
+    };
+    let mut first = sweep(&out).spawn().unwrap();
+    let started = Instant::now();
+    while !out.join("sweep.csv").exists() && first.try_wait().unwrap().is_none() {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "the sweep did not start"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let second = sweep(&out).output().unwrap();
+    let third = simulate(&out, &["-q", "--force"]);
+    let still_running = first.try_wait().unwrap().is_none();
+    interrupt(first);
+    assert!(
+        still_running,
+        "the first sweep ended before the others tried"
+    );
+    for output in [second, third] {
+        assert_exit(&output, 1);
+        assert!(
+            stderr(&output).contains("another lbcs is writing"),
+            "{}",
+            stderr(&output)
+        );
+    }
+    // Once the first has stopped, the folder is free.
+    assert_exit(&sweep(&out).output().unwrap(), 0);
+}
