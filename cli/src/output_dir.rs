@@ -222,6 +222,9 @@ impl OutputDir {
         let created = open_folder(path)?;
         let lock = lock_folder(path)?;
         let (previous, interrupted, notes) = read_marker(path, force)?;
+        if !force {
+            check_same_command(path, &previous, journals)?;
+        }
         let mut dir = OutputDir {
             path: path.to_path_buf(),
             force,
@@ -754,6 +757,25 @@ fn open_folder(path: &Path) -> Result<Vec<PathBuf>> {
         }
         Err(e) => Err(fail("open", e)),
     }
+}
+
+/// Refuses a folder that holds another command's output: `simulate` and `sweep` both write a
+/// `summary.json`, and one would replace the other's. A sweep's marker records its journal
+/// (`sweep.csv`); a run that plans none is another command, and the other way round.
+fn check_same_command(path: &Path, previous: &Marker, journals: &[String]) -> Result<()> {
+    let sweep_folder = !previous.journals.is_empty();
+    let other = match (journals.is_empty(), sweep_folder) {
+        (true, true) => "the output of `lbcs sweep` (its marker records sweep.csv)",
+        (false, false) if !previous.files.is_empty() => {
+            "the output of another lbcs command (its marker records no sweep.csv)"
+        }
+        _ => return Ok(()),
+    };
+    Err(CliError::input(format!(
+        "nothing was written: {} holds {other}, whose summary.json this run would replace; \
+         choose another --out, or use --force",
+        path.display()
+    )))
 }
 
 /// Locks the folder against a second lbcs writing into it at the same time (two sweeps would

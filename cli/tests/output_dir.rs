@@ -488,3 +488,29 @@ fn a_second_lbcs_writing_into_the_same_folder_is_refused() {
     // Once the first has stopped, the folder is free.
     assert_exit(&sweep(&out).output().unwrap(), 0);
 }
+
+#[test]
+fn a_folder_of_one_command_is_refused_to_the_other() {
+    let sweep = |out: &Path, extra: &[&str]| {
+        let args = ["sweep", "-q", "--out", p(out), "--axis", "target.a=3,4"];
+        lbcs(&[&args[..], extra].concat())
+    };
+    let swept = temp_dir("swept");
+    assert_exit(&sweep(&swept, &[]), 0);
+    let before = snapshot(&swept);
+    let output = simulate(&swept, &["-q"]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("lbcs sweep"),
+        "{}",
+        stderr(&output)
+    );
+    assert_eq!(snapshot(&swept), before);
+
+    let simulated = temp_dir("simulated");
+    assert_exit(&simulate(&simulated, &["-q"]), 0);
+    let before = snapshot(&simulated);
+    assert_exit(&sweep(&simulated, &[]), 1);
+    assert_eq!(snapshot(&simulated), before);
+    assert_exit(&sweep(&simulated, &["--force"]), 0);
+}
