@@ -470,3 +470,17 @@ fn ranges_at_the_f64_limit_stay_finite() {
     let values: Vec<f64> = (0..5).map(|i| axis.value(i)).collect();
     assert_eq!(values, [1e308, 5e307, 0.0, -5e307, -1e308]);
 }
+
+#[test]
+fn a_sweep_of_more_points_than_memory_runs_without_listing_them() {
+    // 2^40 points: a list of their indices would take 8 TiB.
+    let axes = vec![
+        range("target.a", 3.0, 5.0, 1 << 20, false),
+        range("target.b", 3.0, 5.0, 1 << 20, false),
+    ];
+    let sweep = Sweep::new(rp3(), Settings::default(), axes, Sampling::Grid, usize::MAX).unwrap();
+    assert_eq!(sweep.len(), 1 << 40);
+    let mut results = sweep.run(one_job()).unwrap();
+    assert!(results.next().is_some_and(|point| point.index < 1 << 40));
+    // Dropping the results stops the workers.
+}

@@ -203,9 +203,10 @@ impl Sweep {
         })
     }
 
-    /// Runs every point in parallel; the results arrive as the points finish.
+    /// Runs every point in parallel; the results arrive as the points finish. (The indices are
+    /// a range, never a list: no allocation grows with the number of points.)
     pub fn run(&self, options: RunOptions) -> Result<Results, SweepError> {
-        self.run_points((0..self.len).collect(), options)
+        self.run_indices(0..self.len, self.len, options)
     }
 
     /// Runs the points `indices` (for example those missing from an interrupted sweep).
@@ -220,6 +221,17 @@ impl Sweep {
                 len: self.len,
             });
         }
+        let total = indices.len();
+        self.run_indices(indices, total, options)
+    }
+
+    /// Runs the `total` points of `indices` on a pool of `options.jobs` threads.
+    fn run_indices(
+        &self,
+        indices: impl IntoParallelIterator<Item = usize, Iter: Send> + Send + 'static,
+        total: usize,
+        options: RunOptions,
+    ) -> Result<Results, SweepError> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(options.jobs.map_or(0, NonZeroUsize::get))
             .build()
@@ -227,7 +239,6 @@ impl Sweep {
         // A bounded queue: workers wait for a slow consumer instead of piling up results.
         let (sender, receiver) = mpsc::sync_channel(pool.current_num_threads());
         let stop = Arc::new(AtomicBool::new(false));
-        let total = indices.len();
         let worker = {
             let sweep = self.clone();
             let stop = stop.clone();
@@ -236,16 +247,21 @@ impl Sweep {
                 .name("lbcs-sweep".into())
                 .spawn(move || {
                     pool.install(|| {
-                        indices.into_par_iter().for_each_with(sender, |sender, i| {
-                            if cancel.load(Ordering::Relaxed) || stop.load(Ordering::Relaxed) {
-                                return;
-                            }
-                            if let Some(result) = sweep.evaluate(i) {
-                                // The receiver is gone only once `Results` is dropped, which
-                                // also sets `stop`.
-                                let _ = sender.send(result);
-                            }
-                        });
+                        // An `Err` ends the iteration: the points not started are skipped
+                        // without being visited (there may be 2^40 of them).
+                        let _ = indices
+                            .into_par_iter()
+                            .try_for_each_with(sender, |sender, i| {
+                                if cancel.load(Ordering::Relaxed) || stop.load(Ordering::Relaxed) {
+                                    return Err(());
+                                }
+                                if let Some(result) = sweep.evaluate(i) {
+                                    // The receiver is gone only once `Results` is dropped, which
+                                    // also sets `stop`.
+                                    sender.send(result).map_err(|_| ())?;
+                                }
+                                Ok(())
+                            });
                     });
                 })
                 .map_err(|e| SweepError::Threads(e.to_string()))?
