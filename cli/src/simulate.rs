@@ -88,13 +88,24 @@ impl From<IntegratorArg> for IntegratorName {
     }
 }
 
-/// The library's settings from the file's `[simulation]` table and the command line (which wins;
-/// `--step` alone implies RK4). Unset fields keep the library's defaults, except that a run
-/// records a sample every [`DEFAULT_RECORD_EVERY`]; the library checks which fields belong to
-/// which integrator and every number, and names the field (`simulation.rtol`).
+/// The library's settings from the file's `[simulation]` table and the command line
+/// ([`overridden`]). Unset fields keep the library's defaults, except that a run records a sample
+/// every [`DEFAULT_RECORD_EVERY`].
 pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Result<Settings> {
+    let mut table = overridden(file, overrides);
+    // The figures and the CSV need samples (the library's default records none), and at one per
+    // time unit the fast start and the path around obstacles are smooth.
+    table.record_every = table.record_every.or(Some(DEFAULT_RECORD_EVERY));
+    checked(&table)
+}
+
+/// The file's `[simulation]` table with the command line's values on top, field by field;
+/// `--step` implies RK4 only where neither the command line nor the file names an integrator.
+/// Numbers pass through as given (infinities and NaN too): [`checked`] judges them. `lbcs sweep`
+/// layers its tables through this as well, so that a sweep runs what `simulate` would.
+pub fn overridden(file: &SimulationFile, overrides: &SimulationOverrides) -> SimulationFile {
     let implied = overrides.step.map(|_| IntegratorName::Rk4);
-    let table = SimulationFile {
+    SimulationFile {
         integrator: overrides
             .integrator
             .map(IntegratorName::from)
@@ -107,19 +118,19 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
         t_final: overrides.t_final.or(file.t_final),
         max_steps: overrides.max_steps.or(file.max_steps),
         memory_limit: overrides.memory_limit.or(file.memory_limit),
-        // The figures and the CSV need samples (the library's default records none), and at one
-        // per time unit the fast start and the path around obstacles are smooth.
-        record_every: overrides
-            .record_every
-            .or(file.record_every)
-            .or(Some(DEFAULT_RECORD_EVERY)),
+        record_every: overrides.record_every.or(file.record_every),
         continue_after_arrival: if overrides.continue_after_arrival {
             Some(true)
         } else {
             file.continue_after_arrival
         },
         ..file.clone()
-    };
+    }
+}
+
+/// The settings of a whole `[simulation]` table: the library checks which fields belong to which
+/// integrator and every number, and names the field (`simulation.rtol`).
+pub fn checked(table: &SimulationFile) -> Result<Settings> {
     let settings = table
         .settings()
         .map_err(|e| CliError::input(e.to_string()))?;

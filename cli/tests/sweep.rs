@@ -1,4 +1,5 @@
-//! `lbcs sweep`: every output file exists and parses, the sweep file and its errors, the point
+//! `lbcs sweep`: every output file exists and parses, the sweep file and its errors, settings as
+//! `simulate` takes them (infinities kept, NaN refused, and recorded faithfully), the point
 //! cap, resumption after a crash, a cut-off row and Ctrl-C, and the refusals that keep rows of
 //! another sweep, or files lbcs did not write, from being reused or replaced.
 
@@ -695,4 +696,194 @@ fn a_sweep_too_large_for_memory_is_an_error_not_an_abort() {
         stderr(&output)
     );
     assert!(!out.exists(), "a refused run writes nothing");
+}
+
+/// paper-rp3 with its target at (7, 5), a local minimum that stall detection finds within the
+/// default window, with `simulation` appended as its `[simulation]` table.
+fn trapped_base(dir: &Path, simulation: &str) -> std::path::PathBuf {
+    let text = stdout(&lbcs(&["scenarios", "--show", "paper-rp3"]));
+    assert!(text.contains("\na = 3.5\nb = 3.5\n"), "{text}");
+    let text = text.replace("\na = 3.5\nb = 3.5\n", "\na = 7.0\nb = 5.0\n");
+    let path = dir.join("trapped.toml");
+    std::fs::write(&path, format!("{text}\n[simulation]\n{simulation}")).unwrap();
+    path
+}
+
+/// A sweep file over the single point (7, 5) of paper-rp3, with `simulation` as its table.
+fn trapped_sweep(dir: &Path, name: &str, simulation: &str) -> std::path::PathBuf {
+    let path = dir.join(name);
+    let text = format!(
+        "base = \"paper-rp3\"\n[[axis]]\npath = \"target.a\"\nvalues = [7.0]\n\
+         [[axis]]\npath = \"target.b\"\nvalues = [5.0]\n[simulation]\n{simulation}"
+    );
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn an_infinite_stall_window_is_kept_and_a_point_runs_as_simulate_runs_it() {
+    let dir = temp_dir("inf-window");
+    let table = "t_final = 30000\nstall_window = inf\n";
+    let base = trapped_base(&dir, table);
+    let single = dir.join("single");
+    assert_exit(&lbcs(&["simulate", p(&base), "--out", p(&single), "-q"]), 3);
+    let simulated = summary(&single);
+    assert_eq!(
+        simulated["headline"],
+        "reached t_final = 30000.00 without arriving"
+    );
+
+    // The table in the sweep file, and in the base file.
+    let in_sweep = trapped_sweep(&dir, "sweep.toml", table);
+    let from_base = dir.join("from_base.toml");
+    std::fs::write(
+        &from_base,
+        "base_file = \"trapped.toml\"\n[[axis]]\npath = \"target.a\"\nvalues = [7.0]\n",
+    )
+    .unwrap();
+    for (file, out) in [(&in_sweep, "in_sweep"), (&from_base, "from_base")] {
+        let out = dir.join(out);
+        assert_exit(&lbcs(&["sweep", p(file), "--out", p(&out), "-q"]), 0);
+        let row = &rows(&out)[0];
+        let field = |name: &str| {
+            let header = csv::Reader::from_path(out.join("sweep.csv"))
+                .unwrap()
+                .headers()
+                .unwrap()
+                .clone();
+            row[header.iter().position(|h| h == name).unwrap()].to_string()
+        };
+        assert_eq!(field("outcome"), "time_limit", "{row:?}");
+        assert_eq!(
+            field("final_distance").parse::<f64>().unwrap(),
+            simulated["final_distance"].as_f64().unwrap()
+        );
+        assert_eq!(
+            summary(&out)["definition"]["simulation"],
+            serde_json::json!({"t_final": 30000.0, "stall_window": "inf"})
+        );
+    }
+}
+
+#[test]
+fn a_non_finite_command_line_setting_is_an_error_naming_the_field() {
+    let dir = temp_dir("non-finite");
+    for (flag, value, field) in [
+        ("--t-final", "nan", "simulation.t_final"),
+        ("--rtol", "nan", "simulation.rtol"),
+        ("--atol", "inf", "simulation.atol"),
+        ("--max-step", "inf", "simulation.max_step"),
+        ("--step", "inf", "simulation.step"),
+        ("--step", "nan", "simulation.step"),
+    ] {
+        let out = dir.join("out");
+        let swept = lbcs(&[
+            "sweep",
+            "--axis",
+            "target.a=3",
+            flag,
+            value,
+            "--out",
+            p(&out),
+        ]);
+        assert_exit(&swept, 1);
+        let error = stderr(&swept);
+        assert!(
+            error.contains(&format!("{field} = ")) && error.contains("is not a finite number"),
+            "{flag} {value}: {error}"
+        );
+        assert!(!out.exists(), "{flag} {value}: the sweep ran");
+        let sim_out = dir.join("sim");
+        let simulated = lbcs(&[
+            "simulate",
+            "--builtin",
+            "paper-rp3",
+            flag,
+            value,
+            "--out",
+            p(&sim_out),
+            "-q",
+        ]);
+        assert_exit(&simulated, 1);
+        assert_eq!(error, stderr(&simulated), "{flag} {value}");
+    }
+}
+
+#[test]
+fn definitions_differing_only_by_an_infinite_stall_window_do_not_resume_each_other() {
+    let dir = temp_dir("inf-resume");
+    let finite = trapped_sweep(&dir, "finite.toml", "t_final = 30000\n");
+    let infinite = trapped_sweep(
+        &dir,
+        "infinite.toml",
+        "t_final = 30000\nstall_window = inf\n",
+    );
+    for (first, second, difference) in [
+        (
+            &finite,
+            &infinite,
+            "simulation.stall_window was unset, now \"inf\"",
+        ),
+        (
+            &infinite,
+            &finite,
+            "simulation.stall_window was \"inf\", now unset",
+        ),
+    ] {
+        let out = dir.join("out");
+        assert_exit(
+            &lbcs(&["sweep", p(first), "--out", p(&out), "--fresh", "-q"]),
+            0,
+        );
+        let output = lbcs(&["sweep", p(second), "--out", p(&out), "-q"]);
+        assert_exit(&output, 1);
+        assert!(
+            stderr(&output).contains("holds another sweep") && stderr(&output).contains(difference),
+            "{}",
+            stderr(&output)
+        );
+        // The same definition resumes.
+        let output = lbcs(&["sweep", p(first), "--out", p(&out)]);
+        assert_exit(&output, 0);
+        assert!(
+            stdout(&output).contains("ran:      0 points"),
+            "{}",
+            stdout(&output)
+        );
+    }
+}
+
+#[test]
+fn the_command_line_overrides_a_base_file_as_in_simulate() {
+    let dir = temp_dir("as-simulate");
+    let base = trapped_base(&dir, "integrator = \"dormand_prince\"\n");
+    let (swept, simulated) = (dir.join("swept"), dir.join("simulated"));
+    // `--step` implies RK4 only where nothing names an integrator: here it conflicts.
+    let sweep = lbcs(&[
+        "sweep",
+        "--base-file",
+        p(&base),
+        "--axis",
+        "target.a=7",
+        "--step",
+        "0.5",
+        "--out",
+        p(&swept),
+    ]);
+    assert_exit(&sweep, 1);
+    let simulate = lbcs(&[
+        "simulate",
+        p(&base),
+        "--step",
+        "0.5",
+        "--out",
+        p(&simulated),
+    ]);
+    assert_exit(&simulate, 1);
+    assert_eq!(stderr(&sweep), stderr(&simulate));
+    assert!(
+        stderr(&sweep).contains("simulation.step"),
+        "{}",
+        stderr(&sweep)
+    );
 }

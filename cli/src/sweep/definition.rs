@@ -3,14 +3,13 @@
 
 use std::path::{Path, PathBuf};
 
-use lbcs::file::{IntegratorName, SimulationFile};
-use lbcs::simulation::{Recording, Settings};
+use lbcs::file::SimulationFile;
 use lbcs::sweep::{Axis, DEFAULT_SEED, Sampling, Sweep, Values};
 use serde::{Deserialize, Serialize};
 
 use super::SweepArgs;
 use crate::error::{CliError, Result};
-use crate::simulate::SimulationOverrides;
+use crate::simulate::{checked, overridden};
 use crate::source::{self, Loaded};
 
 /// A sweep file. The command-line form is turned into one too, so that `summary.json` records
@@ -107,14 +106,12 @@ pub fn resolve(args: &SweepArgs) -> Result<Resolved> {
             "simulation.record_every has no meaning in a sweep: it records no trajectories",
         ));
     }
-    // The base file's table, under the sweep file's, under the command line's.
+    // The base file's table, under the sweep file's, under the command line's (as `simulate`
+    // puts it over a scenario file's). No layer records anything, so the runs record nothing.
     let mut under = base.simulation.clone();
     under.record_every = None;
-    file.simulation = layer(
-        &layer(&overrides_table(&args.overrides), &file.simulation)?,
-        &under,
-    )?;
-    let settings = settings(&file.simulation)?;
+    file.simulation = overridden(&layer(&file.simulation, &under), &args.overrides);
+    let settings = checked(&file.simulation)?;
     let axes = file
         .axes
         .iter()
@@ -252,39 +249,48 @@ fn axis_of(i: usize, axis: &AxisFile) -> Result<Axis> {
     Axis::new(&axis.path, values).map_err(|e| CliError::input(format!("axis[{i}]: {e}")))
 }
 
-/// The command line's simulation overrides as a `[simulation]` table (`--step` implies RK4).
-fn overrides_table(o: &SimulationOverrides) -> SimulationFile {
+/// `over`'s fields where set, `under`'s elsewhere. Every field is named, so that a field added to
+/// [`SimulationFile`] cannot be left out of the merge unnoticed (this does not compile until it is
+/// added here), and numbers are copied as they are: a `stall_window = inf` stays infinite.
+fn layer(over: &SimulationFile, under: &SimulationFile) -> SimulationFile {
+    let SimulationFile {
+        integrator,
+        rtol,
+        atol,
+        initial_step,
+        max_step,
+        step,
+        t_final,
+        max_steps,
+        record_every,
+        continue_after_arrival,
+        converged_value,
+        converged_gradient,
+        stall_window,
+        stall_tolerance,
+        value_rise_tolerance,
+        verify_below,
+        memory_limit,
+    } = over.clone();
     SimulationFile {
-        integrator: (o.integrator.map(IntegratorName::from))
-            .or(o.step.map(|_| IntegratorName::Rk4)),
-        step: o.step,
-        rtol: o.rtol,
-        atol: o.atol,
-        max_step: o.max_step,
-        t_final: o.t_final,
-        max_steps: o.max_steps,
-        continue_after_arrival: o.continue_after_arrival.then_some(true),
-        ..SimulationFile::default()
+        integrator: integrator.or(under.integrator),
+        rtol: rtol.or(under.rtol),
+        atol: atol.or(under.atol),
+        initial_step: initial_step.or(under.initial_step),
+        max_step: max_step.or(under.max_step),
+        step: step.or(under.step),
+        t_final: t_final.or(under.t_final),
+        max_steps: max_steps.or(under.max_steps),
+        record_every: record_every.or(under.record_every),
+        continue_after_arrival: continue_after_arrival.or(under.continue_after_arrival),
+        converged_value: converged_value.or(under.converged_value),
+        converged_gradient: converged_gradient.or(under.converged_gradient),
+        stall_window: stall_window.or(under.stall_window),
+        stall_tolerance: stall_tolerance.or(under.stall_tolerance),
+        value_rise_tolerance: value_rise_tolerance.or(under.value_rise_tolerance),
+        verify_below: verify_below.or(under.verify_below),
+        memory_limit: memory_limit.or(under.memory_limit),
     }
-}
-
-/// `over`'s fields where set, `under`'s elsewhere.
-fn layer(over: &SimulationFile, under: &SimulationFile) -> Result<SimulationFile> {
-    let table = |t: &SimulationFile| match serde_json::to_value(t) {
-        Ok(serde_json::Value::Object(map)) => Ok(map),
-        _ => Err(CliError::internal("cannot merge [simulation] tables")),
-    };
-    let mut merged = table(under)?;
-    merged.extend(table(over)?);
-    serde_json::from_value(serde_json::Value::Object(merged))
-        .map_err(|e| CliError::internal(format!("cannot merge [simulation] tables: {e}")))
-}
-
-/// The settings of every run: the table's, recording nothing.
-fn settings(table: &SimulationFile) -> Result<Settings> {
-    let mut settings = crate::simulate::settings(table, &SimulationOverrides::default())?;
-    settings.recording = Recording::Nothing;
-    Ok(settings)
 }
 
 #[cfg(test)]
@@ -335,7 +341,24 @@ mod tests {
             t_final: Some(20.0),
             ..SimulationFile::default()
         };
-        let merged = layer(&over, &under).unwrap();
+        let merged = layer(&over, &under);
         assert_eq!((merged.t_final, merged.rtol), (Some(20.0), Some(1e-6)));
+    }
+
+    #[test]
+    fn layers_keep_numbers_that_json_cannot_hold() {
+        let under = SimulationFile {
+            stall_window: Some(f64::INFINITY),
+            verify_below: Some(f64::NAN),
+            ..SimulationFile::default()
+        };
+        let merged = layer(&SimulationFile::default(), &under);
+        assert_eq!(merged.stall_window, Some(f64::INFINITY));
+        assert!(merged.verify_below.is_some_and(f64::is_nan));
+        let over = SimulationFile {
+            t_final: Some(f64::NEG_INFINITY),
+            ..SimulationFile::default()
+        };
+        assert_eq!(layer(&over, &under).t_final, Some(f64::NEG_INFINITY));
     }
 }
