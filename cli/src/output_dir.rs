@@ -247,7 +247,7 @@ impl OutputDir {
                 Kind::File => previous.files.get(name),
                 Kind::Journal => previous.journals.get(name),
             };
-            let existing = dir.examine(name, kind, recorded);
+            let existing = dir.examine(name, kind, recorded, unrecorded(&previous, name, kind));
             let kept = match kind {
                 Kind::File => &mut dir.marker.files,
                 Kind::Journal => &mut dir.marker.journals,
@@ -312,7 +312,7 @@ impl OutputDir {
         }
         // The folder may have changed while the simulation ran.
         if let Existing::Refused(reason) =
-            self.examine(name, Kind::File, self.marker.files.get(name))
+            self.examine(name, Kind::File, self.marker.files.get(name), NOT_OURS)
         {
             let state = if self.started {
                 "; the folder is marked incomplete"
@@ -380,8 +380,15 @@ impl OutputDir {
     }
 
     /// What `name` holds now, judged against the versions the marker recorded for it: the whole
-    /// file for a [`Kind::File`], its beginning for a [`Kind::Journal`].
-    fn examine(&self, name: &str, kind: Kind, recorded: Option<&Vec<Fingerprint>>) -> Existing {
+    /// file for a [`Kind::File`], its beginning for a [`Kind::Journal`]. `unrecorded` is the
+    /// reason a file with no recorded version is refused ([`unrecorded`]).
+    fn examine(
+        &self,
+        name: &str,
+        kind: Kind,
+        recorded: Option<&Vec<Fingerprint>>,
+        unrecorded: &str,
+    ) -> Existing {
         let path = self.path.join(name);
         let metadata = match regular_file(&path) {
             Ok(Some(metadata)) => metadata,
@@ -409,7 +416,7 @@ impl OutputDir {
             return Existing::Forced;
         }
         let why = match (versions.is_empty(), kind) {
-            (true, _) => "already exists and was not written by lbcs",
+            (true, _) => unrecorded,
             (false, Kind::File) => {
                 "was written by lbcs but has changed since (its size or SHA-256 differs from the \
                  record in .lbcs-output)"
@@ -685,6 +692,21 @@ fn same_file(a: &fs::Metadata, b: &fs::Metadata) -> bool {
 #[cfg(not(unix))]
 fn same_file(a: &fs::Metadata, b: &fs::Metadata) -> bool {
     a.is_file() && b.is_file() && a.len() == b.len()
+}
+
+/// Why a file the marker records no version of is refused: by default, lbcs did not write it.
+const NOT_OURS: &str = "already exists and was not written by lbcs";
+
+/// Why `name`, planned as `kind`, is refused if the previous marker records no version of it as
+/// that kind: a journal it records as a whole file was written by an older lbcs, which wrote
+/// `sweep.csv` whole; such a file is not one this lbcs can append to, yet it is lbcs's.
+fn unrecorded(previous: &Marker, name: &str, kind: Kind) -> &'static str {
+    if kind == Kind::Journal && previous.files.contains_key(name) {
+        "was written by an older lbcs, whose .lbcs-output records it as a whole file, not as a \
+         journal this lbcs can resume"
+    } else {
+        NOT_OURS
+    }
 }
 
 /// Every name the plan examines: the planned files and journals, then those the previous marker
@@ -1023,6 +1045,23 @@ mod tests {
         fs::write(dir.join("rows.csv"), "head\nrow 1\nrow X\n").unwrap();
         let error = OutputDir::plan_with_journals(&dir, &[], &journals, false).unwrap_err();
         assert!(error.to_string().contains("has changed since"), "{error}");
+        let out = OutputDir::plan_with_journals(&dir, &[], &journals, true).unwrap();
+        assert_eq!(out.read_journal("rows.csv").unwrap(), None);
+    }
+
+    #[test]
+    fn a_journal_an_older_lbcs_wrote_whole_is_refused_as_such() {
+        let dir = fresh("older-journal");
+        let mut out = OutputDir::plan(&dir, &names(&["rows.csv"]), false).unwrap();
+        out.write("rows.csv", b"head\nrow 1\n").unwrap();
+        out.finish().unwrap();
+        let journals = names(&["rows.csv"]);
+        let error = OutputDir::plan_with_journals(&dir, &[], &journals, false).unwrap_err();
+        let error = error.to_string();
+        assert!(
+            error.contains("rows.csv was written by an older lbcs") && error.contains("--force"),
+            "{error}"
+        );
         let out = OutputDir::plan_with_journals(&dir, &[], &journals, true).unwrap();
         assert_eq!(out.read_journal("rows.csv").unwrap(), None);
     }

@@ -20,6 +20,9 @@ use crate::error::{CliError, Result};
 /// The file that holds the record.
 pub const SUMMARY: &str = "summary.json";
 
+/// What every refusal to resume offers instead.
+const START_OVER: &str = "use --fresh to start over, or another --out";
+
 /// How many differences an error lists before it says how many more there are.
 const SHOWN: usize = 4;
 
@@ -133,21 +136,40 @@ fn provenance(definition: Option<&Value>, base_scenario: Option<&Value>) -> Valu
 /// rows came from.
 pub fn check(dir: &Path, resolved: &Resolved) -> Result<()> {
     let path = dir.join(SUMMARY);
-    let start_over = "use --fresh to start over, or another --out";
     let text = std::fs::read_to_string(&path).map_err(|e| {
         CliError::input(format!(
             "{} has rows, but {} (the record of the sweep they came from) cannot be read ({e}): \
-             lbcs cannot tell whether they belong to this sweep; {start_over}",
+             lbcs cannot tell whether they belong to this sweep; {START_OVER}",
             dir.join("sweep.csv").display(),
             path.display()
         ))
     })?;
     let previous: Value = serde_json::from_str(&text)
-        .map_err(|e| CliError::input(format!("{}: {e}; {start_over}", path.display())))?;
-    let before = provenance(previous.get("definition"), previous.get("base_scenario"));
+        .map_err(|e| CliError::input(format!("{}: {e}; {START_OVER}", path.display())))?;
     let now = provenance(Some(&definition(resolved)), Some(&base_scenario(resolved)));
+    compare(dir, &previous, &now)
+}
+
+/// [`check`]'s verdict on the record `previous` (the whole `summary.json`), against `now`, the
+/// [`provenance`] of the sweep as resolved. A record without `definition` or `base_scenario`
+/// (an older lbcs wrote none) is no record of the sweep, rather than a record of another one.
+fn compare(dir: &Path, previous: &Value, now: &Value) -> Result<()> {
+    let path = dir.join(SUMMARY);
+    if let Some(key) = ["definition", "base_scenario"]
+        .into_iter()
+        .find(|key| previous.get(key).is_none())
+    {
+        return Err(CliError::input(format!(
+            "{} has rows, but {} has no record of the sweep they came from (no `{key}`: an \
+             older lbcs wrote it): lbcs cannot tell whether they belong to this sweep; \
+             {START_OVER}",
+            dir.join("sweep.csv").display(),
+            path.display()
+        )));
+    }
+    let before = provenance(previous.get("definition"), previous.get("base_scenario"));
     let mut found = Vec::new();
-    differences("", &before, &now, &mut found);
+    differences("", &before, now, &mut found);
     if found.is_empty() {
         return Ok(());
     }
@@ -158,7 +180,7 @@ pub fn check(dir: &Path, resolved: &Resolved) -> Result<()> {
     found.truncate(SHOWN);
     Err(CliError::input(format!(
         "{} holds another sweep: its rows were produced from a different definition ({}{more}, \
-         as recorded in {}); {start_over}",
+         as recorded in {}); {START_OVER}",
         dir.display(),
         found.join("; "),
         path.display()
@@ -281,6 +303,26 @@ mod tests {
             provenance(Some(&infinite), None)
         );
         assert_eq!(infinite["simulation"], json!({"stall_window": "inf"}));
+    }
+
+    #[test]
+    fn a_summary_without_a_definition_is_no_record_of_the_sweep() {
+        let now = provenance(Some(&json!({"axis": []})), Some(&json!({"target": {}})));
+        let whole = json!({"definition": {"axis": []}, "base_scenario": {"target": {}}});
+        assert!(compare(Path::new("out"), &whole, &now).is_ok());
+        for missing in ["definition", "base_scenario"] {
+            let mut older = whole.clone();
+            older.as_object_mut().unwrap().remove(missing);
+            let error = compare(Path::new("out"), &older, &now)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                error.contains("has no record of the sweep")
+                    && error.contains(&format!("no `{missing}`"))
+                    && error.contains("--fresh"),
+                "{error}"
+            );
+        }
     }
 
     #[test]
