@@ -18,13 +18,18 @@ fn small() -> String {
 
 /// Simulates `scenario` (TOML text) into a fresh folder.
 fn simulate(tag: &str, scenario: &str) -> PathBuf {
+    simulate_with(tag, scenario, &[])
+}
+
+/// Simulates `scenario` (TOML text) into a fresh folder, with `extra` options.
+fn simulate_with(tag: &str, scenario: &str, extra: &[&str]) -> PathBuf {
     let dir = temp_dir(tag);
     let file = dir.join("scenario.toml");
     std::fs::write(&file, scenario).unwrap();
     let out = dir.join("out");
-    let output = command(&["simulate", "-q", p(&file), "--out", p(&out)])
-        .output()
-        .unwrap();
+    let mut args = vec!["simulate", "-q", p(&file), "--out", p(&out)];
+    args.extend_from_slice(extra);
+    let output = command(&args).output().unwrap();
     // Arrived (0) or ended short of the target (3): either way a finished run with figures.
     assert!(
         matches!(output.status.code(), Some(0 | 3)),
@@ -409,4 +414,65 @@ fn a_crowd_of_obstacles_shows_the_names_that_fit() {
         (4..31).contains(&names.len()),
         "a readable subset of the 31 names: {names:?}"
     );
+}
+
+/// A figure that any viewer can show: well-formed XML, a positive finite size and view box, no
+/// number that is not one, no negative radius, and tick labels a few characters long.
+fn check_drawable(name: &str, svg: &str) {
+    let doc = Document::parse(svg).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let root = doc.root_element();
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    assert!(positive(number(&root, "width")), "{name}: width");
+    assert!(positive(number(&root, "height")), "{name}: height");
+    let view: Vec<f64> = root
+        .attribute("viewBox")
+        .unwrap()
+        .split(' ')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(
+        view.len() == 4 && positive(view[2]) && positive(view[3]),
+        "{name}: viewBox {view:?}"
+    );
+    for bad in ["NaN", "inf"] {
+        assert!(!svg.contains(bad), "{name} contains {bad}");
+    }
+    for circle in doc.descendants().filter(|n| n.has_tag_name("circle")) {
+        let r = circle.attribute("r").unwrap();
+        assert!(!r.starts_with('-'), "{name}: a circle of radius {r}");
+    }
+    for tick in by_class(&doc, "tick-label") {
+        let label = tick.text().unwrap_or("");
+        assert!(label.chars().count() <= 12, "{name}: tick label {label}");
+    }
+}
+
+#[test]
+fn figures_of_huge_coordinates_have_a_positive_size() {
+    let rp3 = stdout(&lbcs(&["scenarios", "--show", "paper-rp3"]));
+    let obstacle = "ox = 5.2\noy = 2.1\nro = 0.5";
+    // With fonts, the PNG copies too: usvg refuses a figure of negative size.
+    let png: &[&str] = if fonts().is_some() { &["--png"] } else { &[] };
+    for (tag, from, to) in [
+        ("radius-1e40", "radius = 0.1", "radius = 1e40"),
+        ("radius-1e300", "radius = 0.1", "radius = 1e300"),
+        (
+            "far-obstacle",
+            obstacle,
+            "ox = 1e300\noy = -1e300\nro = 1.0",
+        ),
+    ] {
+        assert!(rp3.contains(from), "{tag}: paper-rp3 has no `{from}`");
+        let out = simulate_with(tag, &rp3.replace(from, to), png);
+        for figure in ["arm", "joints", "lyapunov"] {
+            let svg = std::fs::read_to_string(out.join(format!("{figure}.svg"))).unwrap();
+            check_drawable(&format!("{tag}: {figure}.svg"), &svg);
+            if !png.is_empty() {
+                assert!(
+                    out.join(format!("{figure}.png")).is_file(),
+                    "{tag}: {figure}.png"
+                );
+            }
+        }
+    }
 }

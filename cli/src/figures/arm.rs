@@ -85,8 +85,18 @@ fn layout(extent: [f64; 4], top: f64) -> Panel {
     };
     let trial = Panel::new("arm", axis(x0, x1, "x"), axis(y0, y1, "y"), outer(400.0));
     let scale = trial.plot.width / (x1 - x0);
-    let height = 400.0 - trial.plot.height + (y1 - y0) * scale;
+    let height = 400.0 - trial.plot.height + plot_height((y1 - y0) * scale, trial.plot.height);
     Panel::new("arm", axis(x0, x1, "x"), axis(y0, y1, "y"), outer(height))
+}
+
+/// The plot's height at equal scales, `equal`, if it is a positive number; else `fallback` (the
+/// trial panel's), so that the figure's height is positive and finite whatever the extent.
+fn plot_height(equal: f64, fallback: f64) -> f64 {
+    if equal.is_finite() && equal > 0.0 {
+        equal
+    } else {
+        fallback
+    }
 }
 
 /// The figure's title: the scenario and the outcome.

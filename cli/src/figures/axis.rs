@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use super::svg::{SMALL, power_of_ten, scientific, text_width, trim, xml};
+use super::svg::{SMALL, text_width, tick_labels, xml};
 
 /// How values map onto an axis.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -136,11 +136,8 @@ impl Axis {
         let inside =
             |v: &f64| *v >= self.lo - 1e-12 * self.lo.abs() && *v <= self.hi * (1.0 + 1e-12);
         match self.scale {
-            Scale::Linear => linear_ticks(self.lo, self.hi)
-                .into_iter()
-                .map(|v| (v, trim(v)))
-                .collect(),
-            Scale::Log => powers(log_ticks(self.lo, self.hi)),
+            Scale::Linear => labelled(linear_ticks(self.lo, self.hi)),
+            Scale::Log => labelled(log_ticks(self.lo, self.hi)),
             Scale::SymLog { c } => {
                 // ±c sits a third of a decade from 0, too close to label: decades start at 10c.
                 let magnitudes = |bound: f64| {
@@ -158,31 +155,16 @@ impl Axis {
                 }
                 ticks.retain(inside);
                 ticks.sort_by(f64::total_cmp);
-                powers(thin(ticks, 7))
+                labelled(thin(ticks, 7))
             }
         }
     }
 }
 
-/// Log-axis labels: plain numbers when every tick reads plainly, else powers of ten for all, so
-/// that one axis does not mix `0.01` and `10⁻⁴`.
-fn powers(ticks: Vec<f64>) -> Vec<(f64, String)> {
-    let plain = ticks
-        .iter()
-        .all(|v| *v == 0.0 || (1e-3..1e4).contains(&v.abs()));
-    ticks
-        .into_iter()
-        .map(|v| {
-            (
-                v,
-                if plain {
-                    scientific(v)
-                } else {
-                    power_of_ten(v)
-                },
-            )
-        })
-        .collect()
+/// Ticks with their labels, in the one format of [`tick_labels`].
+fn labelled(ticks: Vec<f64>) -> Vec<(f64, String)> {
+    let labels = tick_labels(&ticks);
+    ticks.into_iter().zip(labels).collect()
 }
 
 /// 1, 2 or 5 times a power of ten, at or above `raw`.
@@ -303,6 +285,23 @@ pub struct Rect {
     pub height: f64,
 }
 
+/// The share of a panel's width (or height) that its two margins may take together: however wide
+/// the tick labels, the plot keeps the rest, so that its size (and the scale of a figure sized from
+/// it) stays positive.
+const MARGINS_SHARE: f64 = 0.6;
+
+/// The margins `(a, b)` on either side of a plot in a panel `extent` across, scaled down together
+/// to at most [`MARGINS_SHARE`] of it (and to zero for an extent that is not a positive number).
+fn margins(a: f64, b: f64, extent: f64) -> (f64, f64) {
+    let room = if extent > 0.0 {
+        MARGINS_SHARE * extent
+    } else {
+        0.0
+    };
+    let shrink = if a + b > room { room / (a + b) } else { 1.0 };
+    (a * shrink, b * shrink)
+}
+
 /// A chart panel: two axes and the plotting rectangle between their labels.
 #[derive(Clone, Debug)]
 pub struct Panel {
@@ -327,17 +326,20 @@ impl Panel {
             .map(|(_, l)| text_width(l, SMALL))
             .fold(0.0, f64::max);
         let last_x = x.ticks().last().map_or(0.0, |(_, l)| text_width(l, SMALL));
-        let left = 1.4 * SMALL + y_labels + 8.0;
-        let bottom = 2.9 * SMALL + 8.0;
-        let right = (0.5 * last_x).max(8.0) + 4.0;
+        let (left, right) = margins(
+            1.4 * SMALL + y_labels + 8.0,
+            (0.5 * last_x).max(8.0) + 4.0,
+            outer.width,
+        );
+        let (top, bottom) = margins(0.4 * SMALL, 2.9 * SMALL + 8.0, outer.height);
         Panel {
             x,
             y,
             plot: Rect {
                 left: outer.left + left,
-                top: outer.top + 0.4 * SMALL,
+                top: outer.top + top,
                 width: outer.width - left - right,
-                height: outer.height - bottom - 0.4 * SMALL,
+                height: outer.height - top - bottom,
             },
             outer,
             name: name.to_string(),
@@ -492,6 +494,31 @@ mod tests {
                 "{lo}..{hi}: {ticks:?}"
             );
         }
+    }
+
+    #[test]
+    fn the_plot_keeps_a_share_of_the_panel_however_wide_the_margins() {
+        assert_eq!(margins(40.0, 20.0, 520.0), (40.0, 20.0));
+        let (left, right) = margins(1000.0, 250.0, 520.0);
+        assert!((left + right - MARGINS_SHARE * 520.0).abs() < 1e-9);
+        assert!((left / right - 4.0).abs() < 1e-9, "scaled together");
+        assert_eq!(margins(40.0, 20.0, f64::NAN), (0.0, 0.0));
+        // Huge coordinates: compact labels, and a plot of positive width.
+        let panel = Panel::new(
+            "huge",
+            Axis::range(-1.18e300, 1.18e300, "x"),
+            Axis::range(-1.18e300, 1.18e300, "y"),
+            Rect {
+                left: 0.0,
+                top: 0.0,
+                width: 520.0,
+                height: 400.0,
+            },
+        );
+        assert!(
+            panel.plot.width > 200.0 && panel.plot.height > 0.0,
+            "{panel:?}"
+        );
     }
 
     #[test]

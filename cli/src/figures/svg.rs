@@ -132,27 +132,61 @@ pub fn scientific(v: f64) -> String {
     power_of_ten(v)
 }
 
-/// `v` as a multiple of a power of ten: `10⁻³`, `−2·10⁴`, `10⁰`.
+/// `v` as a multiple of a power of ten: `10⁻³`, `−2·10⁴`, `10⁰`, its mantissa to two decimals.
 pub fn power_of_ten(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
+    power_of_ten_to(v, 2)
+}
+
+/// `v` as a multiple of a power of ten, its mantissa rounded to `decimals` decimals.
+fn power_of_ten_to(v: f64, decimals: i32) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return trim(v);
     }
     let sign = if v < 0.0 { "−" } else { "" };
     let a = v.abs();
     let exponent = a.log10().floor();
-    let mantissa = a / 10f64.powf(exponent);
-    // Mantissas such as 1.9999999 round to the next power.
-    let (mantissa, exponent) = if (mantissa - 10.0).abs() < 1e-6 {
-        (1.0, exponent + 1.0)
+    // In two steps: 10^±324 alone is out of range at the ends of f64 (subnormals, f64::MAX).
+    let half = (exponent / 2.0).trunc();
+    let mantissa = a / 10f64.powf(half) / 10f64.powf(exponent - half);
+    let unit = 10f64.powi(decimals);
+    let mantissa = (mantissa * unit).round() / unit;
+    // Mantissas such as 9.9999999 round to the next power.
+    let (mantissa, exponent) = if mantissa >= 10.0 {
+        (mantissa / 10.0, exponent + 1.0)
     } else {
         (mantissa, exponent)
     };
     let power = format!("10{}", superscript(exponent as i32));
-    if (mantissa - 1.0).abs() < 1e-6 {
+    if mantissa == 1.0 {
         format!("{sign}{power}")
     } else {
-        format!("{sign}{}·{power}", trim((mantissa * 100.0).round() / 100.0))
+        format!("{sign}{}·{power}", trim(mantissa))
     }
+}
+
+/// The labels of an axis's ticks, in one format for the whole axis and for every axis: plain
+/// numbers when every tick reads plainly (as [`scientific`] writes them), else multiples of powers
+/// of ten for all, so that one axis does not mix `0.01` and `10⁻⁴` and a label stays a few
+/// characters long at any magnitude (a plain `1e40` has 41 digits, and the panel's margin is sized
+/// from its labels). Mantissas get the fewest decimals, from two up to six, that keep
+/// neighbouring ticks apart.
+pub fn tick_labels(ticks: &[f64]) -> Vec<String> {
+    let plain = ticks
+        .iter()
+        .all(|v| *v == 0.0 || (1e-3..1e4).contains(&v.abs()));
+    if plain {
+        return ticks.iter().map(|&v| scientific(v)).collect();
+    }
+    let labels = |decimals| -> Vec<String> {
+        ticks
+            .iter()
+            .map(|&v| power_of_ten_to(v, decimals))
+            .collect()
+    };
+    (2..6)
+        .map(labels)
+        .find(|l| l.windows(2).all(|w| w[0] != w[1]))
+        .unwrap_or_else(|| labels(6))
 }
 
 /// `n` in subscript digits, for link names: `r₁`, `r₁₂`.
@@ -280,6 +314,26 @@ mod tests {
         assert_eq!(power_of_ten(0.01), "10⁻²");
         assert_eq!(subscript(12), "₁₂");
         assert_eq!(power_of_ten(-1.0), "−10⁰");
+        assert_eq!(power_of_ten(f64::MAX), "1.8·10³⁰⁸");
+        assert_eq!(power_of_ten(5e-324), "4.94·10⁻³²⁴");
+    }
+
+    #[test]
+    fn tick_labels_are_compact_at_any_magnitude() {
+        assert_eq!(tick_labels(&[0.0, 0.5, 1000.0]), ["0", "0.5", "1000"]);
+        assert_eq!(tick_labels(&[0.0, 5e-4, 1e-3]), ["0", "5·10⁻⁴", "10⁻³"]);
+        assert_eq!(
+            tick_labels(&[-1e40, 0.0, 1.5e40]),
+            ["−10⁴⁰", "0", "1.5·10⁴⁰"]
+        );
+        // Close ticks far from zero keep the decimals that tell them apart.
+        assert_eq!(
+            tick_labels(&[1.2345e20, 1.2346e20]),
+            ["1.2345·10²⁰", "1.2346·10²⁰"]
+        );
+        for label in tick_labels(&[-1e300, 0.0, 1e300, f64::MAX]) {
+            assert!(label.chars().count() <= 12, "{label}");
+        }
     }
 
     #[test]

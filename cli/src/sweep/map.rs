@@ -8,7 +8,7 @@ use lbcs::sweep::{PointClass, Sampling, Sweep, Values};
 
 use super::table::{Row, counts};
 use crate::figures::axis::nice_step;
-use crate::figures::svg::{trim, xml};
+use crate::figures::svg::{tick_labels, trim, xml};
 
 /// The colour of a class (arrivals are shaded by [`arrival_colour`] instead).
 fn colour(class: PointClass) -> &'static str {
@@ -334,17 +334,17 @@ fn ticks(s: &Scale) -> Vec<(f64, String)> {
         nice_step(step)
     };
     let mut t = (s.lo / step).ceil() * step;
-    let mut ticks = Vec::new();
-    while t <= s.hi && ticks.len() < 20 {
-        let label = if s.log {
-            format!("1e{}", trim(t))
-        } else {
-            trim(t)
-        };
-        ticks.push((t, label));
+    let mut values = Vec::new();
+    while t <= s.hi && values.len() < 20 {
+        values.push(t);
         t += step;
     }
-    ticks
+    let labels = if s.log {
+        values.iter().map(|t| format!("1e{}", trim(*t))).collect()
+    } else {
+        tick_labels(&values)
+    };
+    values.into_iter().zip(labels).collect()
 }
 
 fn axes_svg(
