@@ -461,6 +461,12 @@ fn figures_of_huge_coordinates_have_a_positive_size() {
             obstacle,
             "ox = 1e300\noy = -1e300\nro = 1.0",
         ),
+        // joints.svg's r axis, padded past f64::MAX, ends finite (no data-y-hi="inf").
+        (
+            "r-max-1.7e308",
+            "r_max = [2.5, 2.5, 2.5]",
+            "r_max = [1.7e308, 2.5, 2.5]",
+        ),
     ] {
         assert!(rp3.contains(from), "{tag}: paper-rp3 has no `{from}`");
         let out = simulate_with(tag, &rp3.replace(from, to), png);

@@ -44,6 +44,13 @@ fn extent(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     (lo <= hi).then_some((lo, hi))
 }
 
+/// `v` held within ±`f64::MAX`: a range padded past the largest float (an `r_max` of 1.7e308
+/// times 1.08) would otherwise end at infinity, which the ticks, the pixel mapping and the
+/// report's script (through `data-y-hi`) cannot use.
+fn within_f64(v: f64) -> f64 {
+    v.clamp(-f64::MAX, f64::MAX)
+}
+
 impl Axis {
     /// A linear axis over `values`, padded by `pad` of the span (a constant gets a unit span).
     pub fn linear(values: impl Iterator<Item = f64>, pad: f64, label: &str) -> Axis {
@@ -57,11 +64,11 @@ impl Axis {
         Axis::range(lo, hi, label)
     }
 
-    /// A linear axis over exactly `[lo, hi]`.
+    /// A linear axis over exactly `[lo, hi]`, each end held within ±`f64::MAX`.
     pub fn range(lo: f64, hi: f64, label: &str) -> Axis {
         Axis {
-            lo,
-            hi,
+            lo: within_f64(lo),
+            hi: within_f64(hi),
             scale: Scale::Linear,
             label: label.to_string(),
         }
@@ -73,7 +80,7 @@ impl Axis {
         match extent(values.clone()) {
             Some((lo, hi)) if lo > 0.0 && hi / lo >= 10.0 => Axis {
                 lo: lo / 1.5,
-                hi: hi * 1.5,
+                hi: within_f64(hi * 1.5),
                 scale: Scale::Log,
                 label: label.to_string(),
             },
@@ -103,8 +110,8 @@ impl Axis {
         // Pad by 4 % of the transformed span, then map back.
         let (f0, f1) = (axis.forward(lo), axis.forward(hi));
         let pad = 0.04 * (f1 - f0);
-        axis.lo = axis.backward(f0 - pad);
-        axis.hi = axis.backward(f1 + pad);
+        axis.lo = within_f64(axis.backward(f0 - pad));
+        axis.hi = within_f64(axis.backward(f1 + pad));
         axis
     }
 
@@ -186,6 +193,14 @@ pub fn nice_step(raw: f64) -> f64 {
 /// Multiples of a nice step inside `[lo, hi]`, three to about seven of them.
 pub fn linear_ticks(lo: f64, hi: f64) -> Vec<f64> {
     let span = hi - lo;
+    if span == f64::INFINITY && lo.is_finite() && hi.is_finite() {
+        // Ends more than f64::MAX apart: the ticks of the half range, doubled (still multiples of
+        // a nice step).
+        return linear_ticks(0.5 * lo, 0.5 * hi)
+            .into_iter()
+            .map(|v| 2.0 * v)
+            .collect();
+    }
     if !(span.is_finite() && span > 0.0) {
         return vec![lo];
     }
@@ -519,6 +534,21 @@ mod tests {
             panel.plot.width > 200.0 && panel.plot.height > 0.0,
             "{panel:?}"
         );
+    }
+
+    #[test]
+    fn ranges_padded_past_the_largest_float_stay_finite() {
+        let axes = [
+            Axis::range(0.0, 1.7e308 * 1.08, "r"),
+            Axis::linear([-1.7e308, 1.7e308].into_iter(), 0.06, "x"),
+            Axis::positive([1.0, 1.7e308].into_iter(), "L"),
+            Axis::signed([-1.7e308, -1.0, 1.7e308].into_iter(), "dL/dt"),
+        ];
+        for axis in axes {
+            assert!(axis.lo.is_finite() && axis.hi.is_finite(), "{axis:?}");
+            assert!(axis.lo < axis.hi, "{axis:?}");
+            assert!(axis.ticks().len() >= 3, "{axis:?}: {:?}", axis.ticks());
+        }
     }
 
     #[test]
