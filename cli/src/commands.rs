@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use crate::error::{CliError, Result};
 use crate::source;
-use crate::stdout::{out, outln};
+use crate::stdout::{errln, out, outln};
 
 /// The most links `lbcs codegen --n` generates: at 256 the kernels are about 280 kB of source and
 /// take a fraction of a second; generation time and output grow faster than linearly beyond.
@@ -104,7 +104,7 @@ pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
         );
         Ok(ExitCode::SUCCESS)
     } else {
-        eprintln!(
+        errln!(
             "lbcs: error: {} is not a valid scenario ({} errors)",
             loaded.name,
             report.errors.len()

@@ -21,6 +21,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 
 use crate::simulate::SimulationOverrides;
+use crate::stdout::errln;
 
 /// Lyapunov-based control of an RPⁿ robot arm: simulate, evaluate, validate, generate.
 #[derive(Debug, Parser)]
@@ -235,7 +236,7 @@ fn main() -> ExitCode {
     match result.and_then(|code| stdout::finish().map(|()| code)) {
         Ok(code) => code,
         Err(error) => {
-            eprintln!("lbcs: error: {error}");
+            errln!("lbcs: error: {error}");
             ExitCode::from(error.exit_code())
         }
     }

@@ -9,7 +9,7 @@ use crate::error::{CliError, Result};
 use crate::figures;
 use crate::output_dir::OutputDir;
 use crate::source::Loaded;
-use crate::stdout::outln;
+use crate::stdout::{errln, outln};
 use lbcs::file::{IntegratorName, SimulationFile};
 use lbcs::simulation::{Attempt, Integrator, OutcomeClass, Run, Settings};
 
@@ -174,7 +174,7 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     let mut out = OutputDir::plan(&options.out, &output_names(options.png), options.force)?;
     // Like warnings, printed whatever --quiet says.
     for note in out.notes() {
-        eprintln!("lbcs: note: {note}");
+        errln!("lbcs: note: {note}");
     }
 
     let started = Instant::now();

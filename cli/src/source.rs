@@ -5,6 +5,7 @@ use std::path::Path;
 use lbcs::{Report, Scenario};
 
 use crate::error::{CliError, Result};
+use crate::stdout::errln;
 use lbcs::file::{ScenarioFile, SimulationFile};
 
 /// A scenario ready to use, and where it came from.
@@ -93,7 +94,7 @@ impl Loaded {
     /// Prints the scenario's warnings to stderr.
     pub fn warn(&self, report: &Report) {
         for warning in &report.warnings {
-            eprintln!("lbcs: warning: {}: {warning}", self.name);
+            errln!("lbcs: warning: {}: {warning}", self.name);
         }
     }
 }

@@ -1,7 +1,8 @@
 //! Standard output without `println!`'s panics: a reader that has gone away (`lbcs … | head`) ends
 //! the output quietly, and the command's outcome still sets its exit code; any other failure to
 //! write (a full disk behind a redirection) is reported when the command ends ([`finish`]), so
-//! that no output is lost silently.
+//! that no output is lost silently. Both it and standard error ([`errln!`]) show control
+//! characters escaped ([`printable`]).
 
 use std::fmt;
 use std::io::{ErrorKind, Write};
@@ -27,7 +28,8 @@ pub fn write(args: fmt::Arguments<'_>, newline: bool) {
         return;
     }
     let mut out = std::io::stdout().lock();
-    let written = out.write_fmt(args).and_then(|()| {
+    let text = args.to_string();
+    let written = out.write_all(printable(&text).as_bytes()).and_then(|()| {
         if newline {
             out.write_all(b"\n")
         } else {
@@ -41,6 +43,37 @@ pub fn write(args: fmt::Arguments<'_>, newline: bool) {
             Stop::Failed(error.to_string())
         });
     }
+}
+
+/// `text` safe to show on a terminal: every control character but line feed and tab (escape,
+/// bell, carriage return, backspace, DEL, the C1 controls such as CSI) written out as `\u{1b}`.
+/// Names, paths and messages quote scenario files, and a file must not be able to send the
+/// terminal escape sequences (colours, a new title, a cleared screen) through them. Only what is
+/// shown is changed: the files lbcs writes keep the text as it was.
+pub fn printable(text: &str) -> std::borrow::Cow<'_, str> {
+    let unsafe_char = |c: char| c.is_control() && c != '\n' && c != '\t';
+    if !text.chars().any(unsafe_char) {
+        return text.into();
+    }
+    let mut shown = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if unsafe_char(c) {
+            shown.extend(c.escape_unicode());
+        } else {
+            shown.push(c);
+        }
+    }
+    shown.into()
+}
+
+/// Writes `args` and a newline to standard error, through [`printable`] (see [`errln!`]). A
+/// failure to write there has nowhere to be reported, and is ignored.
+pub fn write_err(args: fmt::Arguments<'_>) {
+    let text = args.to_string();
+    let mut err = std::io::stderr().lock();
+    let _ = err
+        .write_all(printable(&text).as_bytes())
+        .and_then(|()| err.write_all(b"\n"));
 }
 
 /// Whether standard output has stopped taking writes (a line-by-line command stops reading).
@@ -77,4 +110,23 @@ macro_rules! outln {
     ($($arg:tt)*) => { $crate::stdout::write(format_args!($($arg)*), true) };
 }
 
-pub(crate) use {out, outln};
+/// `eprintln!` through [`write_err`], so that what a file says reaches the terminal as text.
+macro_rules! errln {
+    ($($arg:tt)*) => { $crate::stdout::write_err(format_args!($($arg)*)) };
+}
+
+pub(crate) use {errln, out, outln};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn control_characters_are_shown_escaped() {
+        assert_eq!(printable("plain\tline\n"), "plain\tline\n");
+        assert_eq!(
+            printable("a\u{1b}[31m\u{7}\r\u{7f}\u{9b}é"),
+            r"a\u{1b}[31m\u{7}\u{d}\u{7f}\u{9b}é"
+        );
+    }
+}

@@ -795,3 +795,39 @@ fn a_full_disk_behind_stdout_is_an_error() {
     assert_clean_error(&output);
     assert!(stderr(&output).contains("cannot write to standard output"));
 }
+
+/// A scenario name with an escape sequence, a bell and a C1 CSI reaches the terminal escaped (in
+/// the summary, `check`'s verdict and an error), and summary.json keeps it as written.
+#[test]
+fn control_characters_from_a_file_are_escaped_on_the_terminal() {
+    let raw = "evil\u{1b}]0;owned\u{7}\u{9b}31m";
+    let named = SMALL.replace(
+        "name = \"small\"",
+        r#"name = "evil\u001b]0;owned\u0007\u009b31m""#,
+    );
+    assert!(named.contains("evil"));
+    let invalid = named.replace("base = 1.0", "base = -1.0");
+    let file = scenario_file("evil.toml", &named);
+    let bad = scenario_file("evil-bad.toml", &invalid);
+    let out = temp_dir("evil-out").join("out");
+    let outputs = [
+        lbcs(&["check", p(&file)]),
+        lbcs(&["check", p(&bad)]),
+        command(&["simulate", p(&file), "--out", p(&out)])
+            .output()
+            .unwrap(),
+    ];
+    for output in &outputs {
+        let text = stdout(output) + &stderr(output);
+        assert!(text.contains(r"evil\u{1b}]0;owned\u{7}\u{9b}31m"), "{text}");
+        assert!(
+            !text
+                .chars()
+                .any(|c| c.is_control() && c != '\n' && c != '\t'),
+            "{text:?}"
+        );
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["scenario_name"], raw);
+}

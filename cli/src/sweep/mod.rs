@@ -21,7 +21,7 @@ use crate::error::{CliError, Result};
 use crate::figures;
 use crate::output_dir::{Journal, OutputDir};
 use crate::simulate::SimulationOverrides;
-use crate::stdout::outln;
+use crate::stdout::{errln, outln};
 use definition::Resolved;
 use table::Row;
 
@@ -98,7 +98,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
         .collect();
     let mut out = OutputDir::plan_with_journals(&args.out, &names, &[CSV.to_string()], args.force)?;
     for note in out.notes() {
-        eprintln!("lbcs: note: {note}");
+        errln!("lbcs: note: {note}");
     }
     let previous = previous_rows(&args, &resolved, &out)?;
     // The journal before the record: a run stopped between the two leaves either the old rows
@@ -149,7 +149,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     if complete {
         Ok(ExitCode::SUCCESS)
     } else {
-        eprintln!(
+        errln!(
             "lbcs: interrupted: {} of {} points done; run the same command again to resume",
             rows.len(),
             sweep.len()
@@ -274,11 +274,11 @@ fn watch_ctrl_c(cancel: &Arc<AtomicBool>, quiet: bool) {
             std::process::exit(i32::from(INTERRUPTED));
         }
         if !quiet {
-            eprintln!("\nlbcs: stopping after the runs in progress (Ctrl-C again to quit now)");
+            errln!("\nlbcs: stopping after the runs in progress (Ctrl-C again to quit now)");
         }
     };
     if let Err(e) = ctrlc::set_handler(handler) {
-        eprintln!("lbcs: warning: Ctrl-C will not stop the sweep cleanly: {e}");
+        errln!("lbcs: warning: Ctrl-C will not stop the sweep cleanly: {e}");
     }
 }
 
