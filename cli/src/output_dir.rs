@@ -223,7 +223,7 @@ impl OutputDir {
         let lock = lock_folder(path)?;
         let (previous, interrupted, notes) = read_marker(path, force)?;
         if !force {
-            check_same_command(path, &previous, journals)?;
+            check_same_command(path, &previous, names, journals)?;
         }
         let mut dir = OutputDir {
             path: path.to_path_buf(),
@@ -781,21 +781,30 @@ fn open_folder(path: &Path) -> Result<Vec<PathBuf>> {
     }
 }
 
-/// Refuses a folder that holds another command's output: `simulate` and `sweep` both write a
-/// `summary.json`, and one would replace the other's. A sweep's marker records its journal
-/// (`sweep.csv`); a run that plans none is another command, and the other way round.
-fn check_same_command(path: &Path, previous: &Marker, journals: &[String]) -> Result<()> {
+/// Refuses a folder that holds another command's output where this run would replace one of
+/// its files: `simulate` and `sweep` both write a `summary.json`. A sweep's marker records its
+/// journal (`sweep.csv`), a simulation's none.
+fn check_same_command(
+    path: &Path,
+    previous: &Marker,
+    names: &[String],
+    journals: &[String],
+) -> Result<()> {
     let sweep_folder = !previous.journals.is_empty();
-    let other = match (journals.is_empty(), sweep_folder) {
-        (true, true) => "the output of `lbcs sweep` (its marker records sweep.csv)",
-        (false, false) if !previous.files.is_empty() => {
-            "the output of another lbcs command (its marker records no sweep.csv)"
-        }
-        _ => return Ok(()),
+    if sweep_folder != journals.is_empty() {
+        return Ok(());
+    }
+    let Some(shared) = names.iter().find(|n| previous.files.contains_key(*n)) else {
+        return Ok(());
+    };
+    let other = if sweep_folder {
+        "the output of `lbcs sweep` (its marker records sweep.csv)"
+    } else {
+        "the output of another lbcs command (its marker records no sweep.csv)"
     };
     Err(CliError::input(format!(
-        "nothing was written: {} holds {other}, whose summary.json this run would replace; \
-         choose another --out, or use --force",
+        "nothing was written: {} holds {other}, whose {shared} this run would replace; choose \
+         another --out, or use --force",
         path.display()
     )))
 }
