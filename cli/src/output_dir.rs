@@ -243,27 +243,8 @@ impl OutputDir {
         let mut refusals: Vec<String> = planned.iter().filter_map(|n| unsafe_name(n)).collect();
         let known = known_names(&previous, names, journals);
         for &(name, kind) in &known {
-            let recorded = match kind {
-                Kind::File => previous.files.get(name),
-                Kind::Journal => previous.journals.get(name),
-            };
-            let existing = dir.examine(name, kind, recorded, unrecorded(&previous, name, kind));
-            let kept = match kind {
-                Kind::File => &mut dir.marker.files,
-                Kind::Journal => &mut dir.marker.journals,
-            };
-            match existing {
-                Existing::Ours(print) => {
-                    kept.insert(name.to_string(), vec![print]);
-                    if kind == Kind::Journal && journals.iter().any(|j| j == name) {
-                        dir.resumable.push(name.to_string());
-                    }
-                }
-                // Not ours (any more), but this run does not write it: lbcs forgets it.
-                Existing::Refused(_) if !planned.iter().any(|p| *p == name) => {}
-                Existing::Refused(reason) => refusals.push(reason),
-                Existing::Absent | Existing::Forced => {}
-            }
+            let planned = planned.iter().any(|p| *p == name);
+            dir.adopt(name, kind, &previous, planned, &mut refusals);
         }
         // The marker's own temporary can be left by a signal between its write and its rename
         // whatever the marker says; the files' exist only while it says incomplete.
@@ -283,6 +264,39 @@ impl OutputDir {
         }
         dir.probe()?;
         Ok(dir)
+    }
+
+    /// Takes over the previous marker's record of `name` if the folder still holds that file
+    /// (a journal this run plans becomes resumable); a file that is not lbcs's and that this run
+    /// would write (it is `planned`) is a refusal, with the reason.
+    fn adopt(
+        &mut self,
+        name: &str,
+        kind: Kind,
+        previous: &Marker,
+        planned: bool,
+        refusals: &mut Vec<String>,
+    ) {
+        let recorded = match kind {
+            Kind::File => previous.files.get(name),
+            Kind::Journal => previous.journals.get(name),
+        };
+        match self.examine(name, kind, recorded, unrecorded(previous, name, kind)) {
+            Existing::Ours(print) => {
+                let kept = match kind {
+                    Kind::File => &mut self.marker.files,
+                    Kind::Journal => &mut self.marker.journals,
+                };
+                kept.insert(name.to_string(), vec![print]);
+                if kind == Kind::Journal && self.journals.iter().any(|j| j == name) {
+                    self.resumable.push(name.to_string());
+                }
+            }
+            // Not ours (any more), but this run does not write it: lbcs forgets it.
+            Existing::Refused(_) if !planned => {}
+            Existing::Refused(reason) => refusals.push(reason),
+            Existing::Absent | Existing::Forced => {}
+        }
     }
 
     /// What the user should know about the folder (a previous run that did not finish).
