@@ -132,16 +132,9 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     rows.sort_by_key(|r| r.index);
 
     let summary = table::summary(sweep, &rows, &context(complete, ran))?;
-    out.write("summary.json", summary.as_bytes())?;
     let title = format!("{}: outcome of {} points", resolved.base.name, sweep.len());
-    if let Some(svg) = map::map_svg(sweep, &rows, &title) {
-        out.write("map.svg", svg.as_bytes())?;
-        if let Some(fonts) = &fonts {
-            out.write("map.png", &figures::svg_to_png(&svg, fonts)?)?;
-        }
-    }
-    out.record(CSV, &journal)?;
-    let written = out.finish()?;
+    let map = map::map_svg(sweep, &rows, &title);
+    let written = finish(out, &journal, &summary, map, fonts.as_ref())?;
     if !args.quiet {
         report(sweep, &rows, ran, already, started.elapsed().as_secs_f64());
         outln!("wrote {} and {}", csv_path.display(), written);
@@ -156,6 +149,26 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
         );
         Ok(ExitCode::from(INTERRUPTED))
     }
+}
+
+/// Writes the final summary and the map (and its PNG), records the journal as it stands, and
+/// marks the folder complete: returns what was written.
+fn finish(
+    mut out: OutputDir,
+    journal: &Journal,
+    summary: &str,
+    map: Option<String>,
+    fonts: Option<&Arc<resvg::usvg::fontdb::Database>>,
+) -> Result<String> {
+    out.write("summary.json", summary.as_bytes())?;
+    if let Some(svg) = map {
+        out.write("map.svg", svg.as_bytes())?;
+        if let Some(fonts) = fonts {
+            out.write("map.png", &figures::svg_to_png(&svg, fonts)?)?;
+        }
+    }
+    out.record(CSV, journal)?;
+    out.finish()
 }
 
 /// The points of a sweep of `len` points that `rows` (sorted here by point) lacks, in order.
