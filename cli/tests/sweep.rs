@@ -887,3 +887,28 @@ fn the_command_line_overrides_a_base_file_as_in_simulate() {
         stderr(&sweep)
     );
 }
+
+#[cfg(unix)]
+#[test]
+fn a_base_file_whose_path_is_not_utf8_is_swept_and_resumed() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = temp_dir("non-utf8-base");
+    let shown = lbcs(&["scenarios", "--show", "paper-rp3"]);
+    let base = dir.join(std::ffi::OsStr::from_bytes(b"base\xff.toml"));
+    std::fs::write(&base, &shown.stdout).unwrap();
+    let out = dir.join("out");
+    let args = ["sweep", "-q", "--out", p(&out), "--axis", "target.a=3,4"];
+    let run = || {
+        let mut command = command(&args);
+        command.arg("--base-file").arg(&base);
+        command.output().unwrap()
+    };
+    assert_exit(&run(), 0);
+    assert!(
+        summary(&out)["definition"]["axis"].is_array(),
+        "{}",
+        summary(&out)
+    );
+    assert_exit(&run(), 0);
+    assert_eq!(rows(&out).len(), 2);
+}

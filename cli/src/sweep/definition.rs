@@ -136,6 +136,9 @@ pub fn resolve(args: &SweepArgs) -> Result<Resolved> {
         args.max_points,
     )
     .map_err(|e| CliError::input(format!("{}: {e}", base.name)))?;
+    // The path is a label in the record (the base scenario's contents are what a resumed sweep
+    // is compared on), and JSON holds only UTF-8: a path that is not is recorded lossily.
+    file.base_file = (file.base_file.take()).map(|p| PathBuf::from(p.to_string_lossy().as_ref()));
     Ok(Resolved { file, base, sweep })
 }
 

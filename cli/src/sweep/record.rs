@@ -36,6 +36,8 @@ pub fn definition(resolved: &Resolved) -> Value {
 
 /// [`definition`]'s record of `file`.
 fn recorded(file: &SweepFile) -> Value {
+    // It serializes: its one path is UTF-8 (`definition::resolve`), and the numbers JSON cannot
+    // hold become `null` here and their names below.
     let mut record = serde_json::to_value(file).unwrap_or_default();
     if let Some(Value::Object(table)) = record.get_mut("simulation") {
         for (field, value) in floats(&file.simulation) {
