@@ -936,3 +936,40 @@ fn escape_places_a_waypoint_past_the_blocking_obstacle_and_arrives() {
         1
     );
 }
+
+#[test]
+fn escape_keeps_the_scenarios_waypoints_ahead_in_order() {
+    use lbcs::simulation::escape;
+    let mut scenario = paper("paper-rp3");
+    // Trapped on the way to this waypoint, behind the obstacle.
+    scenario.waypoints = vec![Target {
+        a: 4.667,
+        b: 4.667,
+        radius: 0.1,
+    }];
+    let attempts = escape(&scenario, &Settings::default(), 3).unwrap();
+    assert_eq!(attempts[0].run.class(), OutcomeClass::LocalMinimum);
+    let last = attempts.last().unwrap();
+    assert_eq!(
+        last.run.class(),
+        OutcomeClass::Arrived,
+        "{}",
+        last.run.outcome
+    );
+    // The escape waypoint, then the scenario's, each reached in turn.
+    assert_eq!(last.waypoints.len(), 2);
+    assert_eq!(Some(last.waypoints[0]), last.waypoint);
+    assert_eq!(last.waypoints[1], scenario.waypoints[0]);
+    assert_eq!(last.run.summary.waypoint_times.len(), 2);
+}
+
+#[test]
+fn escape_stops_when_an_attempt_would_repeat_the_last() {
+    use lbcs::simulation::escape;
+    // A target inside radius l, which no waypoint makes reachable.
+    let mut scenario = paper("paper-rp3");
+    (scenario.target.a, scenario.target.b) = (1.0, 1.0);
+    let attempts = escape(&scenario, &Settings::default(), usize::MAX).unwrap();
+    assert!(attempts.len() < 64, "{} attempts", attempts.len());
+    assert_ne!(attempts.last().unwrap().run.class(), OutcomeClass::Arrived);
+}

@@ -319,7 +319,7 @@ fn escape(loaded: &Loaded, settings: &Settings, attempts: usize) -> Result<(Run,
     let mut scenario = loaded.scenario.clone();
     if let [.., previous, last] = &all[..] {
         scenario.initial = previous.run.summary.final_state.clone();
-        scenario.waypoints = last.waypoint.into_iter().collect();
+        scenario.waypoints = last.waypoints.clone();
     }
     let run = all.last().expect("one attempt at least").run.clone();
     Ok((run, Some((scenario, all))))

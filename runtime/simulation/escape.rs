@@ -21,6 +21,9 @@ pub const ESCAPE_MARGIN: f64 = 0.1;
 pub struct Attempt {
     /// The intermediate target placed before this attempt.
     pub waypoint: Option<Target>,
+    /// The waypoints this attempt drove through: the escape waypoint, then the scenario's own
+    /// that the arm had not reached yet (for the first attempt, the scenario's).
+    pub waypoints: Vec<Target>,
     /// When this attempt started, in the time of the whole escape.
     pub start_time: f64,
     /// The attempt's run, from the previous attempt's end state. Only the last attempt keeps its
@@ -31,8 +34,11 @@ pub struct Attempt {
 
 /// Simulates `scenario`; while the run ends trapped (a verified local minimum, or a stall) and
 /// attempts remain, places a waypoint by the module's rule and continues from the trapped state.
-/// A run in which the arm collided is not continued: the escape ends unsafe, whatever a later
-/// attempt could reach. Every attempt is reported; the last one tells how the whole escape ended
+/// The escape waypoint goes before the scenario's own waypoints not reached yet, aimed at the
+/// next of them (or the target): the route is still visited in order. A run in which the arm
+/// collided is not continued: the escape ends unsafe, whatever a later attempt could reach. Nor is
+/// an attempt repeated that would start where the last one did, with the same waypoint: it would
+/// end the same way. Every attempt is reported; the last one tells how the whole escape ended
 /// (its [`Run::class`] is the verdict), and keeps the one trajectory.
 ///
 /// ```
@@ -52,6 +58,7 @@ pub fn escape(
 ) -> Result<Vec<Attempt>, ScenarioError> {
     let mut done = vec![Attempt {
         waypoint: None,
+        waypoints: scenario.waypoints.clone(),
         start_time: 0.0,
         run: simulate(scenario, settings)?,
     }];
@@ -65,19 +72,36 @@ pub fn escape(
         if !trapped || !last.run.summary.collisions.is_empty() {
             break;
         }
-        let start_time = last.start_time + last.run.summary.final_time;
-        current.initial = last.run.summary.final_state.clone();
+        // The scenario's waypoints still ahead: those the last attempt's route did not reach,
+        // less its own escape waypoint.
+        let reached = last.run.summary.waypoint_times.len();
+        let ahead = last.waypoints.get(reached..).unwrap_or_default();
+        let ahead = match (reached, last.waypoint) {
+            (0, Some(_)) => ahead.get(1..).unwrap_or_default(),
+            _ => ahead,
+        };
+        let start = last.run.summary.final_state.clone();
+        let mut aimed = scenario.leg(ahead.first().copied().unwrap_or(scenario.target));
+        aimed.initial = start.clone();
         let margin = ESCAPE_MARGIN * f64::from(1u32 << attempt.min(16));
-        let Some(waypoint) = escape_waypoint(&current, margin) else {
+        let Some(waypoint) = escape_waypoint(&aimed, margin) else {
             break;
         };
-        current.waypoints = vec![waypoint];
+        if last.waypoint == Some(waypoint) && current.initial == start {
+            break;
+        }
+        let start_time = last.start_time + last.run.summary.final_time;
+        let waypoints: Vec<Target> = std::iter::once(waypoint)
+            .chain(ahead.iter().copied())
+            .collect();
+        (current.initial, current.waypoints) = (start, waypoints.clone());
         let run = simulate(&current, settings)?;
         if let Some(previous) = done.last_mut() {
             previous.run.trajectory = Vec::new();
         }
         done.push(Attempt {
             waypoint: Some(waypoint),
+            waypoints,
             start_time,
             run,
         });
