@@ -973,3 +973,49 @@ fn escape_stops_when_an_attempt_would_repeat_the_last() {
     assert!(attempts.len() < 64, "{} attempts", attempts.len());
     assert_ne!(attempts.last().unwrap().run.class(), OutcomeClass::Arrived);
 }
+
+#[test]
+fn a_loose_step_whose_path_swings_out_and_back_is_audited_clear() {
+    // Dormand–Prince at rtol = 0.03: one step of 9.4 time units takes θ from 2.60 up to 3.47 and
+    // down to −0.13, clear of the obstacle. A speed bound 34 times the largest speed left the
+    // audit's budget spent and the step not cleared.
+    let scenario = Scenario {
+        arm: lbcs::Arm {
+            base: 1.0,
+            r_max: vec![0.8960596797403484],
+        },
+        gains: lbcs::Gains {
+            alpha: 0.7455415760821931,
+            mu: 0.08597900283999911,
+            gamma: vec![0.000648666507755285],
+            upsilon: vec![0.000648666507755285],
+            phi: vec![0.006038883346790096],
+        },
+        target: Target {
+            a: 0.48000353234080995,
+            b: -1.3594194850563595,
+            radius: 0.05,
+        },
+        waypoints: Vec::new(),
+        obstacles: vec![Obstacle {
+            ox: -0.7735733333671795,
+            oy: -0.7749415858905917,
+            ro: 0.3813720110630188,
+            beta: 0.02128521417895025,
+        }],
+        coverage: Coverage::WholeArm,
+        initial: lbcs::JointState {
+            theta: 2.497923882987984,
+            r: vec![0.7995581644296844],
+        },
+    };
+    let integrator = Integrator::DormandPrince {
+        rtol: 0.029611044232533964,
+        atol: 0.029611044232533964,
+        initial_step: 1.0,
+        max_step: 1e3,
+    };
+    let r = run(&scenario, integrator, Recording::Nothing);
+    assert_eq!(r.class(), OutcomeClass::Arrived, "{}", r.headline());
+    assert!(r.stats.audit_samples < 1000, "{}", r.stats.audit_samples);
+}

@@ -26,18 +26,97 @@ impl Interpolant<'_> {
 
     /// For each coordinate, a bound on `|dy/ds|` over the whole step, `s ∈ [0, 1]`.
     ///
-    /// In powers of `s` the interpolant is `y0 + (Δ + c₃)s + (c₄ − c₃ + d)s² − (c₄ + 2d)s³ + d s⁴`,
-    /// so `|y'(s)| ≤ |Δ + c₃| + 2|c₄ − c₃ + d| + 3|c₄ + 2d| + 4|d|` on `[0, 1]`.
+    /// In powers of `s` the interpolant is `y0 + p₁s + p₂s² + p₃s³ + p₄s⁴` with `p₁ = Δ + c₃`,
+    /// `p₂ = c₄ − c₃ + d`, `p₃ = −(c₄ + 2d)`, `p₄ = d`. The speed `y'` is a cubic, largest in
+    /// magnitude at an end or where `y'' = 0`: its maximum is found exactly, and kept a relative
+    /// 10⁻⁶ above against rounding. (The sum `|p₁| + 2|p₂| + 3|p₃| + 4|p₄|`, also a bound, can be
+    /// far above it where the terms cancel: 291 against 8.7 on a loose Dormand–Prince step whose
+    /// θ swings out and back; the audit then spent its whole budget.) Never above that sum.
     pub fn speed_bounds(&self, out: &mut [f64]) {
         for (i, out) in out.iter_mut().enumerate() {
             let diff = self.y1[i] - self.y0[i];
             let c3 = self.h * self.f0[i] - diff;
             let c4 = diff - self.h * self.f1[i] - c3;
             let d = self.dense[i];
-            *out = (diff + c3).abs()
-                + 2.0 * (c4 - c3 + d).abs()
-                + 3.0 * (c4 + 2.0 * d).abs()
-                + 4.0 * d.abs();
+            let p = [diff + c3, c4 - c3 + d, -(c4 + 2.0 * d), d];
+            let sum = p[0].abs() + 2.0 * p[1].abs() + 3.0 * p[2].abs() + 4.0 * p[3].abs();
+            *out = (largest_speed(p) * (1.0 + 1e-6)).min(sum);
         }
+    }
+}
+
+/// `max |y'(s)|` over `s ∈ [0, 1]` for `y = y0 + p₁s + p₂s² + p₃s³ + p₄s⁴`: at the ends, or at
+/// a root of `y'' = 2p₂ + 6p₃s + 12p₄s²` inside.
+fn largest_speed([p1, p2, p3, p4]: [f64; 4]) -> f64 {
+    let speed = |s: f64| (p1 + s * (2.0 * p2 + s * (3.0 * p3 + s * 4.0 * p4))).abs();
+    let (a, b, c) = (12.0 * p4, 6.0 * p3, 2.0 * p2);
+    let mut roots = [f64::NAN; 2];
+    if a == 0.0 {
+        roots[0] = -c / b;
+    } else {
+        let discriminant = b * b - 4.0 * a * c;
+        if discriminant >= 0.0 {
+            // The root of larger magnitude first, then the other from their product (no
+            // cancellation).
+            let q = -0.5 * (b + b.signum() * discriminant.sqrt());
+            roots = [q / a, c / q];
+        }
+    }
+    let inside = roots.into_iter().filter(|s| (0.0..=1.0).contains(s));
+    inside.fold(speed(0.0).max(speed(1.0)), |m, s| m.max(speed(s)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The step of a loose Dormand–Prince run (θ over a step of 9.4 time units), whose speed the
+    /// coefficient sum overstated 34-fold.
+    #[test]
+    fn the_speed_bound_is_the_largest_speed_and_above_every_sampled_one() {
+        let (y0, y1, f0, f1, dense) = (
+            [2.5951571305975194],
+            [-0.12602726806142428],
+            [0.10169106988337415],
+            [-0.14227495241988633],
+            [26.886627251761677],
+        );
+        let path = Interpolant {
+            y0: &y0,
+            y1: &y1,
+            f0: &f0,
+            f1: &f1,
+            dense: &dense,
+            h: 9.426126137317558,
+        };
+        let mut bound = [0.0];
+        path.speed_bounds(&mut bound);
+        let (mut sampled, mut at, mut previous) = (0.0_f64, [0.0], y0[0]);
+        let steps = 100_000;
+        for k in 1..=steps {
+            path.at(k as f64 / steps as f64, &mut at);
+            sampled = sampled.max((at[0] - previous).abs() * steps as f64);
+            previous = at[0];
+        }
+        assert!(
+            bound[0] >= sampled,
+            "{} below a sampled speed {sampled}",
+            bound[0]
+        );
+        assert!(
+            bound[0] <= 1.001 * sampled,
+            "{} far above the largest speed {sampled}",
+            bound[0]
+        );
+    }
+
+    #[test]
+    fn the_largest_speed_of_simple_paths() {
+        // y = s: speed 1; y = s² − s: speed 1 at both ends; y = s⁴: 4 at s = 1.
+        assert_eq!(largest_speed([1.0, 0.0, 0.0, 0.0]), 1.0);
+        assert_eq!(largest_speed([-1.0, 1.0, 0.0, 0.0]), 1.0);
+        assert_eq!(largest_speed([0.0, 0.0, 0.0, 1.0]), 4.0);
+        // y' = 1 − 12s + 12s² (y = s − 6s² + 4s³): its minimum −2 at s = 1/2.
+        assert!((largest_speed([1.0, -6.0, 4.0, 0.0]) - 2.0).abs() < 1e-15);
     }
 }
