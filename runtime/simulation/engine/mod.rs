@@ -295,7 +295,7 @@ impl<'a> Engine<'a> {
         let path = interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last);
         let y_end = if end.is_some() { &self.end_y } else { &self.y1 };
         self.audit.step(&path, t0, s_end, y_end);
-        self.record_samples(h, last, t0 + s_end * h);
+        self.record_samples(h, last, t0 + s_end * h, end.map(|(_, point)| point));
         if let Some((_, point)) = end {
             self.y1.copy_from_slice(&self.end_y);
             self.k[last].copy_from_slice(&self.end_dy);
@@ -387,8 +387,9 @@ impl<'a> Engine<'a> {
         .map(|point| (s, point))
     }
 
-    /// Records the samples due in the step from `t` up to `t_end`, from the interpolant.
-    fn record_samples(&mut self, h: f64, last: usize, t_end: f64) {
+    /// Records the samples due in the step from `t` up to `t_end`, from the interpolant; `cut`
+    /// is the point of `end_y` when the step ends there (at an arrival) rather than at `y1`.
+    fn record_samples(&mut self, h: f64, last: usize, t_end: f64, cut: Option<Point>) {
         let Recording::Every(dt) = self.settings.recording else {
             return;
         };
@@ -406,9 +407,12 @@ impl<'a> Engine<'a> {
             let (t, y, point) = match evaluated {
                 Ok(point) => (self.next_sample, &self.scratch, point),
                 // Interpolation never reports a state outside the domain: fall back to the
-                // nearer accepted state.
+                // nearer end of the step as taken (which ends at `t_end`).
                 Err(_) if s < 0.5 => (t0, &self.y0, self.p0),
-                Err(_) => (t0 + h, &self.y1, self.p1),
+                Err(_) => match cut {
+                    Some(point) => (t_end, &self.end_y, point),
+                    None => (t0 + h, &self.y1, self.p1),
+                },
             };
             let sample = self.sample(t, y, point, h);
             self.trajectory.push(sample);
