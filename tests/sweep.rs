@@ -484,3 +484,38 @@ fn a_sweep_of_more_points_than_memory_runs_without_listing_them() {
     assert!(results.next().is_some_and(|point| point.index < 1 << 40));
     // Dropping the results stops the workers.
 }
+
+#[test]
+fn a_waypoint_is_an_axis_like_an_obstacle() {
+    let mut base = rp3();
+    base.waypoints = vec![lbcs::Target {
+        a: 3.0,
+        b: 3.0,
+        radius: 0.2,
+    }];
+    let axes = vec![
+        list("waypoints[0].a", &[2.5, 3.5]),
+        list("waypoints[0].radius", &[0.3]),
+    ];
+    let sweep = Sweep::new(base, Settings::default(), axes, Sampling::Grid, MAX_POINTS).unwrap();
+    let scenario = sweep.scenario(&sweep.point(1).unwrap()).unwrap();
+    assert_eq!(
+        scenario.waypoints[0],
+        lbcs::Target {
+            a: 3.5,
+            b: 3.0,
+            radius: 0.3
+        }
+    );
+    // Out of range against a base without waypoints, and a field a waypoint lacks.
+    let error = grid(vec![list("waypoints[0].a", &[1.0])]).unwrap_err();
+    assert!(
+        error.to_string().contains("waypoints has 0 entries"),
+        "{error}"
+    );
+    let error = Axis::new("waypoints[0].ro", Values::List(vec![1.0])).unwrap_err();
+    assert!(
+        error.to_string().contains("a waypoint has a, b and radius"),
+        "{error}"
+    );
+}

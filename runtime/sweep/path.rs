@@ -34,7 +34,8 @@ pub enum PathError {
 /// The paths that [`FieldPath::parse`] accepts, for error messages and documentation.
 pub const KNOWN_PATHS: &str = "arm.base, arm.r_max[k], target.a, target.b, target.radius, \
      gains.alpha, gains.mu, gains.gamma[k], gains.upsilon[k], gains.phi[k], obstacles[i].ox, \
-     obstacles[i].oy, obstacles[i].ro, obstacles[i].beta, initial.theta, initial.r[k] \
+     obstacles[i].oy, obstacles[i].ro, obstacles[i].beta, waypoints[i].a, waypoints[i].b, \
+     waypoints[i].radius, initial.theta, initial.r[k] \
      (a per-link list without [k] sets every link)";
 
 /// A number of the scenario, or a per-link list (every entry, or one).
@@ -49,6 +50,7 @@ enum Place {
     Theta,
     List(List, Option<usize>),
     Obstacle(usize, ObstacleField),
+    Waypoint(usize, WaypointField),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,6 +60,13 @@ enum List {
     Upsilon,
     Phi,
     InitialR,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum WaypointField {
+    A,
+    B,
+    Radius,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -151,6 +160,20 @@ impl FieldPath {
                     "give the obstacle's index: obstacles[i].field".into(),
                 ));
             }
+            ("waypoints", Some(i), _) => {
+                let field = match field {
+                    "a" => WaypointField::A,
+                    "b" => WaypointField::B,
+                    "radius" => WaypointField::Radius,
+                    _ => return Err(unknown("a waypoint has a, b and radius".into())),
+                };
+                scalar(Place::Waypoint(i, field))?
+            }
+            ("waypoints", None, _) => {
+                return Err(unknown(
+                    "give the waypoint's index: waypoints[i].field".into(),
+                ));
+            }
             (_, Some(_), _) => return Err(unknown(format!("`{section}` is not a list"))),
             ("arm", None, "base") => scalar(Place::Base)?,
             ("arm", None, "r_max") => Place::List(List::RMax, index),
@@ -217,6 +240,18 @@ impl FieldPath {
                     ObstacleField::Oy => &mut obstacle.oy,
                     ObstacleField::Ro => &mut obstacle.ro,
                     ObstacleField::Beta => &mut obstacle.beta,
+                }
+            }
+            Place::Waypoint(i, field) => {
+                let len = scenario.waypoints.len();
+                let waypoint = scenario
+                    .waypoints
+                    .get_mut(i)
+                    .ok_or_else(|| out_of_range(i, "waypoints", len))?;
+                match field {
+                    WaypointField::A => &mut waypoint.a,
+                    WaypointField::B => &mut waypoint.b,
+                    WaypointField::Radius => &mut waypoint.radius,
                 }
             }
         };
