@@ -791,10 +791,13 @@ impl DynController {
     ) -> Result<(), DomainError> {
         let n = self.links();
         if out.d_r.len() != n || out.v.len() != n {
-            return Err(DomainError::OutputLength {
-                got: out.d_r.len().min(out.v.len()),
-                expected: n,
-            });
+            // The buffer that is off.
+            let got = if out.d_r.len() != n {
+                out.d_r.len()
+            } else {
+                out.v.len()
+            };
+            return Err(DomainError::OutputLength { got, expected: n });
         }
         // The fixed controller checks the state's length itself, as it takes its arrays.
         if let Some(fixed) = &self.fixed {

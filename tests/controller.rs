@@ -97,6 +97,15 @@ fn every_barrier_crossing_is_an_error_not_a_nan() {
         })
     );
     assert_eq!(out, before);
+    let mut out = dynamic.output();
+    out.v.push(0.0);
+    assert_eq!(
+        dynamic.control_into(0.0, &[0.7, 0.6, 0.5], &mut out),
+        Err(DomainError::OutputLength {
+            got: 4,
+            expected: 3
+        })
+    );
     // The same above N_MAX, where no fixed controller runs.
     let mut wide = lbcs::builtin("paper-rp3").unwrap();
     wide.arm.r_max = vec![0.15; 40];

@@ -23,7 +23,8 @@ pub fn codegen(n: Option<usize>, stats: bool, obstacles: bool, hessian: bool) ->
         return Err(CliError::input(format!(
             "--n {n} is above the limit of {MAX_CODEGEN_LINKS} links for `lbcs codegen`; \
              give --n {MAX_CODEGEN_LINKS} or fewer (the library evaluates larger arms with \
-             its num-dual reference, which needs no generated kernel)"
+             its kernels for any n, one per link and one per pose, which `lbcs codegen` does \
+             not print)"
         )));
     }
     let (source, kernel_stats) = match (obstacles, n, hessian) {

@@ -33,7 +33,9 @@ pub fn png_support() -> Result<std::sync::Arc<resvg::usvg::fontdb::Database>> {
     fonts.load_system_fonts();
     if fonts.is_empty() {
         return Err(CliError::input(
-            "--png needs a TrueType or OpenType font for the figures' text, and none was found in              the system font folders (such as /usr/share/fonts); install one (for example the              fonts-dejavu-core package) or convert the SVG files with another tool",
+            "--png needs a TrueType or OpenType font for the figures' text, and none was found in \
+             the system font folders (such as /usr/share/fonts); install one (for example the \
+             fonts-dejavu-core package) or convert the SVG files with another tool",
         ));
     }
     // The figures fall back to the generic "sans-serif", which fontdb maps to Arial: map it to a
