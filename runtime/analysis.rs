@@ -49,7 +49,7 @@
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use num_dual::Dual64;
 
-use crate::{DomainError, DynController, DynSecondOrder, Obstacle, Pose};
+use crate::{DomainError, DynController, DynSecondOrder, Obstacle, Pose, ToleranceField};
 
 /// The tolerances of [`refine`] and [`classify`] (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,6 +67,23 @@ pub struct Tolerances {
     pub target: f64,
     /// Newton gives up after this many iterations.
     pub max_iterations: usize,
+}
+
+impl Tolerances {
+    /// Each relative tolerance is a number in `[0, 1)`; any other (∞ would accept any Newton
+    /// step as converged, and so verify a "minimum" anywhere) is an error naming it.
+    fn check(&self) -> Result<(), DomainError> {
+        let fields = [
+            (ToleranceField::Step, self.step),
+            (ToleranceField::Gradient, self.gradient),
+            (ToleranceField::Eigenvalue, self.eigenvalue),
+            (ToleranceField::Target, self.target),
+        ];
+        match fields.into_iter().find(|(_, v)| !(0.0..1.0).contains(v)) {
+            Some((field, value)) => Err(DomainError::Tolerance { field, value }),
+            None => Ok(()),
+        }
+    }
 }
 
 impl Default for Tolerances {
@@ -187,6 +204,7 @@ pub fn refine(
     state: &[f64],
     tolerances: &Tolerances,
 ) -> Result<CriticalPoint, DomainError> {
+    tolerances.check()?;
     let mut z = state.to_vec();
     let mut second = evaluate(controller, &z)?;
     let mut converged = second.gradient.norm() == 0.0;

@@ -388,3 +388,51 @@ fn linear_rates_refuse_a_hessian_of_the_wrong_size_or_not_finite() {
         assert!(error.to_string().contains("hessian[(2, 1)]"), "{error}");
     }
 }
+
+#[test]
+fn a_tolerance_outside_zero_to_one_is_an_error_naming_it() {
+    use lbcs::ToleranceField;
+    let controller = lbcs::DynController::new(&lbcs::builtin("paper-rp3").unwrap()).unwrap();
+    let start = [0.0, 0.7, 0.6, 0.5];
+    let cases = [
+        (
+            ToleranceField::Step,
+            Tolerances {
+                step: f64::INFINITY,
+                ..Tolerances::default()
+            },
+        ),
+        (
+            ToleranceField::Gradient,
+            Tolerances {
+                gradient: f64::NAN,
+                ..Tolerances::default()
+            },
+        ),
+        (
+            ToleranceField::Eigenvalue,
+            Tolerances {
+                eigenvalue: -1e-9,
+                ..Tolerances::default()
+            },
+        ),
+        (
+            ToleranceField::Target,
+            Tolerances {
+                target: 1.0,
+                ..Tolerances::default()
+            },
+        ),
+    ];
+    for (field, tolerances) in cases {
+        for result in [
+            lbcs::analysis::refine(&controller, &start, &tolerances).map(|_| ()),
+            lbcs::analysis::verdict(&controller, &start, &tolerances).map(|_| ()),
+        ] {
+            match result {
+                Err(lbcs::DomainError::Tolerance { field: got, .. }) => assert_eq!(got, field),
+                other => panic!("{field}: expected a tolerance error, got {other:?}"),
+            }
+        }
+    }
+}
