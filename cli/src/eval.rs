@@ -138,18 +138,24 @@ enum Line<'a> {
 /// line may lack one). `None` at the end of the input; an error only when reading fails.
 fn next_line<'a>(input: &mut impl BufRead, bytes: &'a mut Vec<u8>) -> Result<Option<Line<'a>>> {
     bytes.clear();
+    // The limit, and a `\r\n` after it: the line's own bytes are what it bounds.
     let read = input
         .by_ref()
-        .take(MAX_LINE + 1)
+        .take(MAX_LINE + 2)
         .read_until(b'\n', bytes)
         .map_err(read_error)?;
     if read == 0 {
         return Ok(None);
     }
-    if bytes.last() == Some(&b'\n') {
+    let ended = bytes.last() == Some(&b'\n');
+    if ended {
         bytes.pop();
-    } else if read as u64 > MAX_LINE {
-        skip_line(input)?;
+    }
+    let carriage_return = ended && bytes.last() == Some(&b'\r');
+    if (bytes.len() - usize::from(carriage_return)) as u64 > MAX_LINE {
+        if !ended {
+            skip_line(input)?;
+        }
         return Ok(Some(Line::TooLong));
     }
     Ok(Some(match std::str::from_utf8(bytes) {

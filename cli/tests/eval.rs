@@ -102,12 +102,23 @@ fn a_line_over_the_limit_is_answered_skipped_and_the_stream_goes_on() {
 
 #[test]
 fn a_line_of_exactly_the_limit_is_a_state_with_or_without_its_newline() {
-    let input = format!("{}\n{}", padded(MAX_LINE), padded(MAX_LINE));
+    // The limit bounds the line, not its `\r\n` or `\n`.
+    let input = format!(
+        "{}\r\n{}\n{}",
+        padded(MAX_LINE),
+        padded(MAX_LINE),
+        padded(MAX_LINE)
+    );
     let output = eval_stdin(input.as_bytes());
     assert_exit(&output, 0);
     let answers = answers(&output);
-    assert_eq!(answers.len(), 2, "{answers:?}");
+    assert_eq!(answers.len(), 3, "{answers:?}");
     answers.iter().for_each(assert_evaluated);
+    // One byte more, with either ending, is too long.
+    let input = format!("{}\r\n{}\n", padded(MAX_LINE + 1), padded(MAX_LINE + 1));
+    let over = self::answers(&eval_stdin(input.as_bytes()));
+    assert_error(&over[0], "too_long", 1);
+    assert_error(&over[1], "too_long", 2);
 }
 
 #[test]
