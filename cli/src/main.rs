@@ -2,6 +2,9 @@
 //! a state, validate scenario files and print the build-time generated kernels.
 #![forbid(unsafe_code)]
 #![warn(clippy::too_many_lines)]
+// Output goes through `stdout::{outln, errln}`: a closed pipe ends it quietly, and control
+// characters from a file are shown escaped.
+#![warn(clippy::print_stdout, clippy::print_stderr)]
 
 mod analyze;
 mod commands;
