@@ -1019,3 +1019,41 @@ fn a_loose_step_whose_path_swings_out_and_back_is_audited_clear() {
     assert_eq!(r.class(), OutcomeClass::Arrived, "{}", r.headline());
     assert!(r.stats.audit_samples < 1000, "{}", r.stats.audit_samples);
 }
+
+#[test]
+fn a_small_l_outside_the_target_disk_is_no_arrival() {
+    // paper-rp3 shrunk 10⁸ times (lengths, and the gains with them): L ≈ 4e-16 at the start,
+    // below converged_value, with the end effector 42 target radii away.
+    let mut scenario = paper("paper-rp3");
+    let scale = 1e-8;
+    scenario.arm.base *= scale;
+    scenario.arm.r_max.iter_mut().for_each(|r| *r *= scale);
+    scenario.initial.r.iter_mut().for_each(|r| *r *= scale);
+    let target = &mut scenario.target;
+    (target.a, target.b, target.radius) = (target.a * scale, target.b * scale, 1e-9);
+    for o in &mut scenario.obstacles {
+        (o.ox, o.oy, o.ro, o.beta) = (o.ox * scale, o.oy * scale, o.ro * scale, 1e-18);
+    }
+    let gains = &mut scenario.gains;
+    gains.gamma.iter_mut().for_each(|g| *g = 4e-12);
+    gains.upsilon.iter_mut().for_each(|g| *g = 4e-12);
+    gains.phi.iter_mut().for_each(|p| *p = 2e12);
+    let settings = Settings {
+        t_final: 100.0,
+        ..Settings::default()
+    };
+    let r = simulate(&scenario, &settings).unwrap();
+    if r.class() == OutcomeClass::Arrived {
+        assert!(
+            r.summary.final_distance <= 1e-9,
+            "{}: {:?}",
+            r.outcome,
+            r.summary
+        );
+    }
+    assert!(
+        !matches!(r.outcome, Outcome::Converged { time } if time == 0.0),
+        "{}",
+        r.outcome
+    );
+}

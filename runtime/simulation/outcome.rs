@@ -39,7 +39,7 @@ pub enum Outcome {
         /// The first entry into the disk.
         time: f64,
     },
-    /// `L` or (inside the target disk) `|∇L|` fell below its tolerance.
+    /// Inside the target disk, `L` or `|∇L|` fell below its tolerance.
     Converged {
         /// When.
         time: f64,

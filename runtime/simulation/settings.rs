@@ -113,7 +113,8 @@ pub struct Settings {
     pub recording: Recording,
     /// Keep going after arrival, to `t_final` (or convergence) instead of stopping.
     pub continue_after_arrival: bool,
-    /// `L` at or below this counts as converged.
+    /// `L` at or below this counts as converged inside the target disk (outside it, `L` this
+    /// small is a matter of the scenario's scale, not of arrival).
     pub converged_value: f64,
     /// `|∇L|` at or below this counts as converged inside the target disk, and as a stall
     /// (the gradient vanished) outside it.

@@ -6,10 +6,13 @@ use crate::JointState;
 use crate::simulation::{Outcome, StallReason};
 
 impl Engine<'_> {
-    /// `Converged` when `L` is small, or `|∇L|` is small inside the disk; `Stalled` when `|∇L|`
-    /// is small outside it.
+    /// `Converged` when `L` or `|∇L|` is small inside the target's disk; `Stalled` when `|∇L|`
+    /// is small outside it. A small `L` outside the disk ends nothing: `L` scales as a length
+    /// squared, and on an arm a few 10⁻⁸ long it is below `converged_value` anywhere.
     pub(super) fn converged(&self) -> Option<Outcome> {
-        if self.p0.value <= self.settings.converged_value {
+        let at_target =
+            !self.on_waypoint() && self.distance(&self.y0) <= self.scenario.target.radius;
+        if at_target && self.p0.value <= self.settings.converged_value {
             return Some(Outcome::Converged { time: self.t });
         }
         (self.p0.gradient_norm <= self.settings.converged_gradient)
