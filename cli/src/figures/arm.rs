@@ -151,7 +151,7 @@ fn caption(base: f64) -> String {
     format!(
         "Thick: base link to the revolute joint ○ at l = {}; thin: prismatic links, joints □, end \
          effector •; light to dark: early to late; dashed: end-effector path.",
-        svg::trim(base)
+        svg::scientific(base)
     )
 }
 
