@@ -49,7 +49,50 @@
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use num_dual::Dual64;
 
-use crate::{DomainError, DynController, DynSecondOrder, Obstacle, Pose, ToleranceField};
+use crate::{DomainError, DynController, DynSecondOrder, Obstacle, Pose};
+
+/// A relative tolerance of [`Tolerances`], as [`AnalysisError::Tolerance`] names it.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ToleranceField {
+    /// `step`.
+    Step,
+    /// `gradient`.
+    Gradient,
+    /// `eigenvalue`.
+    Eigenvalue,
+    /// `target`.
+    Target,
+}
+
+impl core::fmt::Display for ToleranceField {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            ToleranceField::Step => "step",
+            ToleranceField::Gradient => "gradient",
+            ToleranceField::Eigenvalue => "eigenvalue",
+            ToleranceField::Target => "target",
+        })
+    }
+}
+
+/// Why [`refine`] or [`verdict`] cannot analyse a state.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum AnalysisError {
+    /// The state, or a Newton iterate, is outside the domain, or `L` overflowed there.
+    #[error(transparent)]
+    Domain(#[from] DomainError),
+    /// A tolerance outside `[0, 1)` (∞ would accept any Newton step as converged).
+    #[error("the analysis tolerance {field} = {value} is not a number in [0, 1)")]
+    Tolerance {
+        /// The field of [`Tolerances`].
+        field: ToleranceField,
+        /// Its value.
+        value: f64,
+    },
+}
 
 /// The tolerances of [`refine`] and [`classify`] (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -72,7 +115,7 @@ pub struct Tolerances {
 impl Tolerances {
     /// Each relative tolerance is a number in `[0, 1)`; any other (∞ would accept any Newton
     /// step as converged, and so verify a "minimum" anywhere) is an error naming it.
-    fn check(&self) -> Result<(), DomainError> {
+    fn check(&self) -> Result<(), AnalysisError> {
         let fields = [
             (ToleranceField::Step, self.step),
             (ToleranceField::Gradient, self.gradient),
@@ -80,7 +123,7 @@ impl Tolerances {
             (ToleranceField::Target, self.target),
         ];
         match fields.into_iter().find(|(_, v)| !(0.0..1.0).contains(v)) {
-            Some((field, value)) => Err(DomainError::Tolerance { field, value }),
+            Some((field, value)) => Err(AnalysisError::Tolerance { field, value }),
             None => Ok(()),
         }
     }
@@ -184,16 +227,16 @@ fn newton_step(second: &DynSecondOrder, floor: f64) -> DVector<f64> {
 
 /// Solves `∇L = 0` from `state` by damped Newton (step halved until `‖∇L‖` decreases and the
 /// state stays in the domain), then takes the Hessian's eigen-decomposition there. Errors only
-/// when `state` itself is outside the domain.
+/// when `state` itself is outside the domain, or a tolerance is not in `[0, 1)`.
 ///
 /// ```
-/// use lbcs::analysis::{refine, Tolerances};
+/// use lbcs::analysis::{refine, AnalysisError, Tolerances};
 /// use lbcs::{builtin, DomainError, DynController};
 ///
 /// let controller = DynController::new(&builtin("paper-rp3").unwrap())?;
 /// // Link 2 past its limit: no critical point to look for.
 /// let error = refine(&controller, &[0.0, 0.7, 0.6, 2.6], &Tolerances::default()).unwrap_err();
-/// assert!(matches!(error, DomainError::Extension { link: 2, .. }));
+/// assert!(matches!(error, AnalysisError::Domain(DomainError::Extension { link: 2, .. })));
 /// // One Newton iteration is not enough to converge from the start.
 /// let few = Tolerances { max_iterations: 1, ..Tolerances::default() };
 /// assert!(!refine(&controller, &[0.0, 0.7, 0.6, 0.5], &few)?.converged);
@@ -203,7 +246,7 @@ pub fn refine(
     controller: &DynController,
     state: &[f64],
     tolerances: &Tolerances,
-) -> Result<CriticalPoint, DomainError> {
+) -> Result<CriticalPoint, AnalysisError> {
     tolerances.check()?;
     let mut z = state.to_vec();
     let mut second = evaluate(controller, &z)?;
@@ -514,7 +557,7 @@ pub fn verdict(
     controller: &DynController,
     state: &[f64],
     tolerances: &Tolerances,
-) -> Result<Verdict, DomainError> {
+) -> Result<Verdict, AnalysisError> {
     let critical = refine(controller, state, tolerances)?;
     let class = classify(&critical, tolerances);
     let at_minimum = evaluate(controller, &critical.point)?;

@@ -99,14 +99,6 @@ pub enum DomainError {
         /// Links of the arm.
         expected: usize,
     },
-    /// A tolerance of the analysis (`lbcs::analysis::Tolerances`) outside `[0, 1)`.
-    #[error("the analysis tolerance {field} = {value} is not a number in [0, 1)")]
-    Tolerance {
-        /// The field of `Tolerances`.
-        field: ToleranceField,
-        /// Its value.
-        value: f64,
-    },
     /// The output buffer has room for another number of links than the arm's (make it with
     /// `DynController::output`).
     #[error("the output has room for {got} links, but the arm has {expected} links")]
@@ -123,32 +115,6 @@ pub enum DomainError {
         "L, its gradient or the control law overflowed the controller's precision (the state is a hair's breadth from a barrier, or the gains are too large)"
     )]
     NotFinite,
-}
-
-/// A relative tolerance of `lbcs::analysis::Tolerances`, as [`DomainError::Tolerance`] names it.
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ToleranceField {
-    /// `step`.
-    Step,
-    /// `gradient`.
-    Gradient,
-    /// `eigenvalue`.
-    Eigenvalue,
-    /// `target`.
-    Target,
-}
-
-impl core::fmt::Display for ToleranceField {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(match self {
-            ToleranceField::Step => "step",
-            ToleranceField::Gradient => "gradient",
-            ToleranceField::Eigenvalue => "eigenvalue",
-            ToleranceField::Target => "target",
-        })
-    }
 }
 
 /// Why a scenario or its settings are not valid: the model or the control law would be undefined

@@ -103,9 +103,9 @@ pub use controller::{Control, ControlScalars, Controller};
 #[cfg(feature = "std")]
 pub use controller::{DynControl, DynController};
 pub use domain::Model;
+pub use error::DomainError;
 #[cfg(feature = "std")]
 pub use error::ScenarioError;
-pub use error::{DomainError, ToleranceField};
 #[cfg(feature = "std")]
 pub use hessian::{DYN_HESSIAN_N_MAX, DynSecondOrder, FIXED_HESSIAN_N_MAX, SecondOrder};
 pub use isa::Isa;

@@ -129,7 +129,9 @@ fn a_state_outside_the_domain_is_an_error() {
     let error = analysis::refine(&controller, &[0.0, 0.7, 0.6, 2.6], &Tolerances::default());
     assert!(matches!(
         error,
-        Err(lbcs::DomainError::Extension { link: 2, .. })
+        Err(analysis::AnalysisError::Domain(
+            lbcs::DomainError::Extension { link: 2, .. }
+        ))
     ));
     assert!(analysis::refine(&controller, &[0.0, 0.7], &Tolerances::default()).is_err());
 }
@@ -155,7 +157,7 @@ fn an_arm_too_long_for_the_dense_hessian_is_refused() {
     assert_eq!(controller.hessian(state[0], &state[1..]), Err(expected));
     assert_eq!(
         analysis::refine(&controller, &state, &Tolerances::default()).map(|_| ()),
-        Err(expected)
+        Err(expected.into())
     );
     assert!(expected.to_string().contains("at most 1024"), "{expected}");
 }
@@ -391,7 +393,7 @@ fn linear_rates_refuse_a_hessian_of_the_wrong_size_or_not_finite() {
 
 #[test]
 fn a_tolerance_outside_zero_to_one_is_an_error_naming_it() {
-    use lbcs::ToleranceField;
+    use lbcs::analysis::{AnalysisError, ToleranceField};
     let controller = lbcs::DynController::new(&lbcs::builtin("paper-rp3").unwrap()).unwrap();
     let start = [0.0, 0.7, 0.6, 0.5];
     let cases = [
@@ -430,7 +432,7 @@ fn a_tolerance_outside_zero_to_one_is_an_error_naming_it() {
             lbcs::analysis::verdict(&controller, &start, &tolerances).map(|_| ()),
         ] {
             match result {
-                Err(lbcs::DomainError::Tolerance { field: got, .. }) => assert_eq!(got, field),
+                Err(AnalysisError::Tolerance { field: got, .. }) => assert_eq!(got, field),
                 other => panic!("{field}: expected a tolerance error, got {other:?}"),
             }
         }

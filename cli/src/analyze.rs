@@ -93,8 +93,11 @@ fn start_state(loaded: &Loaded, start: Start) -> Result<Vec<f64>> {
 pub fn run(loaded: &Loaded, start: Start, json: bool) -> Result<ExitCode> {
     let controller = controller(loaded, &start)?;
     let state = start_state(loaded, start)?;
-    let verdict = analysis::verdict(&controller, &state, &Tolerances::default())
-        .map_err(|e| CliError::state(state[0], &state[1..], &e))?;
+    let verdict =
+        analysis::verdict(&controller, &state, &Tolerances::default()).map_err(|e| match e {
+            analysis::AnalysisError::Domain(e) => CliError::state(state[0], &state[1..], &e),
+            other => CliError::internal(other.to_string()),
+        })?;
     let report = to_report(state, &verdict);
     if json {
         let text = serde_json::to_string_pretty(&report)
