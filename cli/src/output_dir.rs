@@ -99,15 +99,42 @@ impl<W: Write> Hashing<W> {
 }
 
 impl Hashing<std::io::BufWriter<fs::File>> {
-    /// Flushes and syncs the file; the fingerprint of everything written.
-    fn finish(self) -> std::io::Result<Fingerprint> {
+    /// Flushes and syncs the file; the file and the fingerprint of everything written.
+    fn finish(self) -> std::io::Result<(fs::File, Fingerprint)> {
         let file = self.inner.into_inner().map_err(|e| e.into_error())?;
         file.sync_all()?;
-        Ok(Fingerprint::from_digest(
-            self.size,
-            self.hasher.finalize().as_slice(),
-        ))
+        let print = Fingerprint::from_digest(self.size, self.hasher.finalize().as_slice());
+        Ok((file, print))
     }
+}
+
+/// A file written and synced at a temporary name beside its final one, not yet in place.
+struct Staged {
+    temp: PathBuf,
+    path: PathBuf,
+    file: fs::File,
+    print: Fingerprint,
+}
+
+impl Staged {
+    /// Renames the file into place (a rename replaces a name, never what a link points to); the
+    /// handle, open for appending, is the file now at the name.
+    fn commit(self) -> Result<fs::File> {
+        match fs::rename(&self.temp, &self.path) {
+            Ok(()) => Ok(self.file),
+            Err(e) => Err(self.discard(cannot_write(&self.path, e))),
+        }
+    }
+
+    /// Removes the temporary file; `error` is why.
+    fn discard(&self, error: CliError) -> CliError {
+        let _ = fs::remove_file(&self.temp);
+        error
+    }
+}
+
+fn cannot_write(path: &Path, e: std::io::Error) -> CliError {
+    CliError::input(format!("cannot write {}: {e}", path.display()))
 }
 
 impl<W: Write> Write for Hashing<W> {
@@ -336,30 +363,14 @@ impl OutputDir {
             return Err(CliError::input(format!("{reason}{state}")));
         }
         self.begin()?;
-        let (temp, path) = (self.temporary(name), self.path.join(name));
-        let failed = |e| CliError::input(format!("cannot write {}: {e}", path.display()));
-        // Only a temporary this run created is removed on failure.
-        let file = (fs::OpenOptions::new())
-            .write(true)
-            .create_new(true)
-            .open(&temp)
-            .map_err(failed)?;
-        let removing = |e| {
-            let _ = fs::remove_file(&temp);
-            failed(e)
-        };
-        let mut out = Hashing::new(std::io::BufWriter::new(file));
-        produce(&mut out).map_err(removing)?;
-        let print = out.finish().map_err(removing)?;
+        let staged = self.stage(name, produce)?;
         let versions = self.marker.files.entry(name.to_string()).or_default();
-        if !versions.contains(&print) {
-            versions.push(print.clone());
-            if let Err(e) = self.save_marker() {
-                let _ = fs::remove_file(&temp);
-                return Err(e);
-            }
+        if !versions.contains(&staged.print) {
+            versions.push(staged.print.clone());
+            self.save_marker().map_err(|e| staged.discard(e))?;
         }
-        fs::rename(&temp, &path).map_err(removing)?;
+        let (path, print) = (staged.path.clone(), staged.print.clone());
+        staged.commit()?;
         self.marker.files.insert(name.to_string(), vec![print]);
         self.written.push(name.to_string());
         Ok(path)
@@ -468,7 +479,7 @@ impl OutputDir {
         self.begin()?;
         let print = Fingerprint::of(header);
         self.record_version(name, print.clone())?;
-        let file = self.create_atomically(name, header)?;
+        let file = self.stage(name, |out| out.write_all(header))?.commit()?;
         self.marker.journals.insert(name.to_string(), vec![print]);
         Ok(Journal::new(self.path.join(name), file, header))
     }
@@ -583,35 +594,39 @@ impl OutputDir {
         let mut text = serde_json::to_string_pretty(&self.marker)
             .map_err(|e| CliError::internal(format!("cannot write the marker: {e}")))?;
         text.push('\n');
-        self.write_atomically(MARKER, text.as_bytes()).map(|_| ())
+        self.stage(MARKER, |out| out.write_all(text.as_bytes()))?
+            .commit()
+            .map(|_| ())
     }
 
-    /// Writes `contents` to a new temporary file beside `name`, syncs it and renames it to `name`
-    /// (a rename replaces a name, never what a link points to).
-    fn write_atomically(&self, name: &str, contents: &[u8]) -> Result<PathBuf> {
-        self.create_atomically(name, contents)
-            .map(|_| self.path.join(name))
-    }
-
-    /// [`write_atomically`](OutputDir::write_atomically), keeping the file open for appending:
-    /// the handle is the file renamed into place, whatever happens to the name afterwards.
-    fn create_atomically(&self, name: &str, contents: &[u8]) -> Result<fs::File> {
-        let temp = self.temporary(name);
-        let path = self.path.join(name);
-        let failed = |e| CliError::input(format!("cannot write {}: {e}", path.display()));
-        // Only a temporary this run created is removed on failure.
-        let mut file = (fs::OpenOptions::new())
+    /// Writes what `produce` makes to a new temporary file beside `name` and syncs it. The file is
+    /// created here (never opened if it exists), so a temporary removed on failure is always this
+    /// run's own.
+    fn stage(
+        &self,
+        name: &str,
+        produce: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+    ) -> Result<Staged> {
+        let (temp, path) = (self.temporary(name), self.path.join(name));
+        let file = (fs::OpenOptions::new())
             .append(true)
             .create_new(true)
             .open(&temp)
-            .map_err(failed)?;
-        let result = (file.write_all(contents))
-            .and_then(|()| file.sync_all())
-            .and_then(|()| fs::rename(&temp, &path));
-        result.map(|()| file).map_err(|e| {
-            let _ = fs::remove_file(&temp);
-            failed(e)
-        })
+            .map_err(|e| cannot_write(&path, e))?;
+        let mut out = Hashing::new(std::io::BufWriter::new(file));
+        let written = produce(&mut out).and_then(|()| out.finish());
+        match written {
+            Ok((file, print)) => Ok(Staged {
+                temp,
+                path,
+                file,
+                print,
+            }),
+            Err(e) => {
+                let _ = fs::remove_file(&temp);
+                Err(cannot_write(&path, e))
+            }
+        }
     }
 }
 
@@ -640,7 +655,7 @@ impl Journal {
     pub fn append(&mut self, bytes: &[u8]) -> Result<()> {
         self.file
             .write_all(bytes)
-            .map_err(|e| CliError::input(format!("cannot write {}: {e}", self.path.display())))?;
+            .map_err(|e| cannot_write(&self.path, e))?;
         self.hasher.update(bytes);
         self.size += bytes.len() as u64;
         Ok(())
