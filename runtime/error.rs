@@ -254,7 +254,7 @@ pub enum ScenarioError {
     MemoryLimit {
         /// The most samples the run could record.
         samples: f64,
-        /// Their size, in bytes.
+        /// Their size, with what the caller keeps beside them, in bytes.
         estimate: f64,
         /// The limit, in bytes.
         limit: u64,

@@ -87,7 +87,7 @@ pub fn scenarios(show: Option<&str>) -> Result<ExitCode> {
 /// `lbcs check`: every error and warning, exit 1 on an error.
 pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
     let loaded = source::load(file, builtin, false)?;
-    crate::simulate::settings(&loaded.simulation, &Default::default())?;
+    let settings = crate::simulate::settings(&loaded.simulation, &Default::default())?;
     let report = loaded.scenario.check();
     for error in &report.errors {
         outln!("error: {error}");
@@ -97,6 +97,8 @@ pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
     }
     let n = loaded.scenario.links();
     if report.errors.is_empty() {
+        // What `simulate` refuses before the run, `check` refuses too.
+        crate::simulate::check_output_memory(&loaded, &settings)?;
         outln!(
             "{}: valid (n = {n} links, {} obstacles, {} warnings)",
             loaded.name,

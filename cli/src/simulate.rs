@@ -226,25 +226,14 @@ const FRAME_BYTES_PER_NUMBER: f64 = 100.0;
 /// `simulation.memory_limit` in memory (the library checks the recording alone). The CSV is
 /// written straight from the samples, the figures draw a few points per pixel column, and the
 /// report holds a number of frames that shrinks with `n`: their memory is bounded.
-fn check_output_memory(loaded: &Loaded, settings: &Settings) -> Result<()> {
+pub fn check_output_memory(loaded: &Loaded, settings: &Settings) -> Result<()> {
     let scenario = &loaded.scenario;
-    let (n, q) = (scenario.links(), scenario.obstacles.len());
-    let samples = settings.max_samples();
-    let frames = samples.min(figures::frames_max(n) as f64);
+    let n = scenario.links();
+    let frames = settings.max_samples().min(figures::frames_max(n) as f64);
     let page = frames * (n + 4) as f64 * FRAME_BYTES_PER_NUMBER;
-    let estimate = settings.recording_bytes(n, q) + page;
-    if estimate <= settings.memory_limit as f64 {
-        return Ok(());
-    }
-    Err(CliError::input(format!(
-        "{}: the run could record {samples:.0} samples, which with the report take about {} \
-         MiB in memory, above simulation.memory_limit = {} bytes; raise \
-         simulation.record_every, lower simulation.t_final or simulation.max_steps, or raise \
-         simulation.memory_limit",
-        loaded.name,
-        (estimate / 1048576.0).ceil(),
-        settings.memory_limit
-    )))
+    settings
+        .check_memory_beside(n, scenario.obstacles.len(), page)
+        .map_err(|e| CliError::input(format!("{}: with its report, {e}", loaded.name)))
 }
 
 /// The trajectory, written first, straight from the samples ([`OutputDir::write_with`]).

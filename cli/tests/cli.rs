@@ -251,6 +251,29 @@ fn simulate_rejects_bad_integrator_settings_by_name() {
     );
 }
 
+#[test]
+fn check_refuses_what_simulate_refuses_before_the_run() {
+    let path = scenario_file(
+        "memory.toml",
+        &SMALL.replace(
+            "record_every = 1.0",
+            "record_every = 0.001\nmemory_limit = 100000",
+        ),
+    );
+    for output in [
+        lbcs(&["check", p(&path)]),
+        lbcs(&["simulate", p(&path), "--out", p(&temp_dir("memory"))]),
+    ] {
+        assert_exit(&output, 1);
+        assert_clean_error(&output);
+        assert!(
+            stderr(&output).contains("simulation.memory_limit = 100000 bytes"),
+            "{}",
+            stderr(&output)
+        );
+    }
+}
+
 // ---- scenario files ----
 
 #[test]

@@ -263,7 +263,18 @@ impl Settings {
 
     /// Refuses a run whose recording could exceed [`memory_limit`](Self::memory_limit).
     pub fn check_memory(&self, n: usize, q: usize) -> Result<(), ScenarioError> {
-        let estimate = self.recording_bytes(n, q);
+        self.check_memory_beside(n, q, 0.0)
+    }
+
+    /// [`check_memory`](Self::check_memory) with `beside` more bytes that the caller keeps per
+    /// run, such as a report built from the samples.
+    pub fn check_memory_beside(
+        &self,
+        n: usize,
+        q: usize,
+        beside: f64,
+    ) -> Result<(), ScenarioError> {
+        let estimate = self.recording_bytes(n, q) + beside;
         if estimate <= self.memory_limit as f64 {
             return Ok(());
         }
