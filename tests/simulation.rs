@@ -769,6 +769,32 @@ fn waypoints_are_visited_in_order_and_a_start_inside_one_switches_at_once() {
     assert!(times[0] < times[1] && times[1] < arrival(&r));
 }
 
+/// A start outside a waypoint's disk but within the target's radius of the waypoint is no
+/// arrival: the arm is in neither disk (it read `Arrived` at t = 0 with 0 steps).
+#[test]
+fn a_start_near_a_waypoint_is_not_an_arrival() {
+    let mut scenario = paper("paper-rp3");
+    let (theta, reach) = (0.9f64, 4.0 + 1.8);
+    scenario.initial.theta = theta;
+    scenario.initial.r = vec![0.6; 3];
+    scenario.target = Target {
+        a: 0.0,
+        b: 5.5,
+        radius: 0.4,
+    };
+    scenario.waypoints = vec![Target {
+        a: reach * theta.cos() + 0.3,
+        b: reach * theta.sin(),
+        radius: 0.2,
+    }];
+    let r = simulate(&scenario, &Settings::default()).unwrap();
+    assert!(r.stats.accepted_steps > 0, "{}", r.outcome);
+    assert_eq!(r.summary.waypoint_times.len(), 1, "{}", r.outcome);
+    if let Some(time) = r.summary.arrival_time {
+        assert!(time > r.summary.waypoint_times[0], "{}", r.outcome);
+    }
+}
+
 /// Random waypoint lists: the switched controller never leaves the domain, visits the waypoints
 /// in order (never more than it has), and its samples' legs never decrease.
 mod waypoint_properties {

@@ -10,8 +10,7 @@ impl Engine<'_> {
     /// is small outside it. A small `L` outside the disk ends nothing: `L` scales as a length
     /// squared, and on an arm a few 10⁻⁸ long it is below `converged_value` anywhere.
     pub(super) fn converged(&self) -> Option<Outcome> {
-        let at_target =
-            !self.on_waypoint() && self.distance(&self.y0) <= self.scenario.target.radius;
+        let at_target = self.at_target(&self.y0);
         if at_target && self.p0.value <= self.settings.converged_value {
             return Some(Outcome::Converged { time: self.t });
         }
@@ -28,7 +27,7 @@ impl Engine<'_> {
             return None;
         }
         let (_, before) = self.checkpoint;
-        let outside = self.distance(&self.y0) > self.target().radius;
+        let outside = !self.inside_leg(&self.y0);
         let decrease = before - self.p0.value;
         let still = outside && decrease <= self.settings.stall_tolerance * before;
         let slow = outside && decrease <= self.settings.verify_below * before;
@@ -112,7 +111,7 @@ impl Engine<'_> {
 
     /// The outcome for a state where `L` no longer decreases.
     pub(super) fn stationary(&self, reason: StallReason) -> Outcome {
-        if !self.on_waypoint() && self.distance(&self.y0) <= self.scenario.target.radius {
+        if self.at_target(&self.y0) {
             return Outcome::Converged { time: self.t };
         }
         Outcome::Stalled {

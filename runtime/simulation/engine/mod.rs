@@ -265,12 +265,12 @@ impl<'a> Engine<'a> {
             self.trajectory.push(sample);
         }
         // A start inside waypoints' disks switches past them at once.
-        while self.on_waypoint() && self.distance(&self.y0) <= self.target().radius {
+        while self.on_waypoint() && self.inside_leg(&self.y0) {
             if let Err(error) = self.switch() {
                 return Some(Outcome::LeftDomain { time: 0.0, error });
             }
         }
-        if self.distance(&self.y0) <= self.scenario.target.radius {
+        if self.at_target(&self.y0) {
             self.summary.arrival_time = Some(0.0);
             if !self.settings.continue_after_arrival {
                 return Some(Outcome::Arrived { time: 0.0 });
@@ -332,6 +332,17 @@ impl<'a> Engine<'a> {
         self.leg < self.scenario.waypoints.len()
     }
 
+    /// Whether the end effector at `y` is inside the current leg's disk (a waypoint's while one
+    /// is ahead, else the target's).
+    fn inside_leg(&self, y: &[f64]) -> bool {
+        self.distance(y) <= self.target().radius
+    }
+
+    /// Whether the end effector at `y` is in the target's disk, every waypoint reached.
+    fn at_target(&self, y: &[f64]) -> bool {
+        !self.on_waypoint() && self.inside_leg(y)
+    }
+
     /// The current leg's target.
     fn target(&self) -> &Target {
         self.scenario
@@ -360,7 +371,7 @@ impl<'a> Engine<'a> {
     /// disk, if it does in this step; for the final target, only the first time (recorded as the
     /// arrival time).
     fn entry_in_step(&mut self, h: f64, last: usize) -> Option<f64> {
-        let inside = self.distance(&self.y1) <= self.target().radius;
+        let inside = self.inside_leg(&self.y1);
         let arrived = !self.on_waypoint() && self.summary.arrival_time.is_some();
         if arrived || !inside {
             return None;
