@@ -54,6 +54,7 @@ use serde::{Deserialize, Serialize};
 use crate::simulation::{Integrator, Recording, Settings};
 use crate::{Arm, Coverage, Gains, JointState, Obstacle, Scenario, ScenarioError, Target};
 
+mod number;
 mod parse;
 
 pub use parse::{FileError, Format, MAX_FILE_BYTES};
@@ -170,50 +171,50 @@ pub struct SimulationFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub integrator: Option<IntegratorName>,
     /// Dormand–Prince: relative tolerance.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub rtol: Option<f64>,
     /// Dormand–Prince: absolute tolerance.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub atol: Option<f64>,
     /// Dormand–Prince: the first step tried.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub initial_step: Option<f64>,
     /// Dormand–Prince: the largest step allowed.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub max_step: Option<f64>,
     /// RK4: the fixed step.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub step: Option<f64>,
     /// The model time at which the run stops.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub t_final: Option<f64>,
     /// The most integrator steps (accepted and rejected) before the run gives up.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_steps: Option<u64>,
     /// Model time between recorded samples; `0` records every step; unset records nothing.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub record_every: Option<f64>,
     /// Keep integrating after the end effector enters the target disk.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub continue_after_arrival: Option<bool>,
     /// `L` at or below this counts as converged.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub converged_value: Option<f64>,
     /// `|∇L|` at or below this counts as converged (inside the disk) or stuck (outside it).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub converged_gradient: Option<f64>,
     /// The model-time window over which progress is judged (`inf` turns stall detection off).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub stall_window: Option<f64>,
     /// A relative decrease of `L` below this over the window, outside the disk, is a stall.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub stall_tolerance: Option<f64>,
     /// The relative rise of `L` on one step that counts as a rise (DP rejects, RK4 counts).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub value_rise_tolerance: Option<f64>,
     /// A relative decrease of `L` over the stall window below which the Hessian verifies a
     /// suspected local minimum (`0`: off).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub verify_below: Option<f64>,
     /// The most bytes the recorded trajectory may take (estimated before the run).
     #[serde(default, skip_serializing_if = "Option::is_none")]

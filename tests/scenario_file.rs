@@ -95,6 +95,62 @@ fn settings_round_trip_with_the_file_names() {
     assert_eq!(error, "simulation.step = -1 must be positive");
 }
 
+/// A number JSON cannot hold (`stall_window = inf` turns stall detection off) survives a round
+/// trip through JSON as through TOML, in every `[simulation]` field; it read back as unset.
+#[test]
+fn numbers_json_cannot_hold_round_trip_in_both_formats() {
+    use lbcs::file::SimulationFile;
+    let stall_off = Settings {
+        stall_window: f64::INFINITY,
+        ..Settings::default()
+    };
+    let json = serde_json::to_string(&stall_off).unwrap();
+    assert!(json.contains(r#""stall_window":"inf""#), "{json}");
+    assert_eq!(serde_json::from_str::<Settings>(&json).unwrap(), stall_off);
+    for x in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+        let mut table = SimulationFile::default();
+        let fields = [
+            &mut table.rtol,
+            &mut table.atol,
+            &mut table.initial_step,
+            &mut table.max_step,
+            &mut table.step,
+            &mut table.t_final,
+            &mut table.record_every,
+            &mut table.converged_value,
+            &mut table.converged_gradient,
+            &mut table.stall_window,
+            &mut table.stall_tolerance,
+            &mut table.value_rise_tolerance,
+            &mut table.verify_below,
+        ];
+        let count = fields.len();
+        for field in fields {
+            *field = Some(x);
+        }
+        let json = serde_json::to_string(&table).unwrap();
+        let toml = toml::to_string(&table).unwrap();
+        for back in [
+            serde_json::from_str::<SimulationFile>(&json).unwrap(),
+            toml::from_str::<SimulationFile>(&toml).unwrap(),
+        ] {
+            let bits = |t: &SimulationFile| format!("{:?}", serde_json::to_value(t).unwrap());
+            assert_eq!(bits(&back), bits(&table), "{json} / {toml}");
+            assert_eq!(back.stall_window.map(f64::to_bits), Some(x.to_bits()));
+        }
+        assert_eq!(json.matches(['"']).count(), 4 * count, "{json}");
+    }
+    // TOML's own spelling reads as well, and a word that is no number is an error.
+    let native: SimulationFile = toml::from_str("stall_window = inf\nt_final = -inf").unwrap();
+    assert_eq!(native.stall_window, Some(f64::INFINITY));
+    assert_eq!(native.t_final, Some(f64::NEG_INFINITY));
+    let error = serde_json::from_str::<SimulationFile>(r#"{"t_final": "forever"}"#).unwrap_err();
+    assert!(
+        error.to_string().contains(r#"a number (or "inf""#),
+        "{error}"
+    );
+}
+
 /// Errors from strings and files lead with the origin and position, and name the field.
 #[test]
 fn errors_are_located() {

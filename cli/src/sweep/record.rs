@@ -11,10 +11,9 @@
 
 use std::path::Path;
 
-use lbcs::file::SimulationFile;
 use serde_json::Value;
 
-use super::definition::{Resolved, SweepFile};
+use super::definition::Resolved;
 use crate::error::{CliError, Result};
 
 /// The file that holds the record.
@@ -26,77 +25,13 @@ const START_OVER: &str = "use --fresh to start over, or another --out";
 /// How many differences an error lists before it says how many more there are.
 const SHOWN: usize = 4;
 
-/// The definition as `summary.json` records it (`definition`). JSON has no infinity or NaN
-/// (`serde_json` writes them as `null`, which reads back as unset), so each such number of the
-/// `[simulation]` table is recorded as its TOML spelling, a string (`"inf"`, `"-inf"`, `"nan"`):
-/// a sweep with `stall_window = inf` and one without must not look alike to [`check`].
+/// The definition as `summary.json` records it (`definition`). A number of the `[simulation]`
+/// table that JSON cannot hold is recorded as its TOML spelling, a string (`"inf"`, `"-inf"`,
+/// `"nan"`; `lbcs::file::SimulationFile`'s serde): a sweep with `stall_window = inf` and one
+/// without must not look alike to [`check`].
 pub fn definition(resolved: &Resolved) -> Value {
-    recorded(&resolved.file)
-}
-
-/// [`definition`]'s record of `file`.
-fn recorded(file: &SweepFile) -> Value {
-    // It serializes: its one path is UTF-8 (`definition::resolve`), and the numbers JSON cannot
-    // hold become `null` here and their names below.
-    let mut record = serde_json::to_value(file).unwrap_or_default();
-    if let Some(Value::Object(table)) = record.get_mut("simulation") {
-        for (field, value) in floats(&file.simulation) {
-            if let Some(x) = value.filter(|x| !x.is_finite()) {
-                table.insert(field.to_string(), Value::String(non_finite(x).to_string()));
-            }
-        }
-    }
-    record
-}
-
-/// Every number field of `table` (the others serialize faithfully), by its name in the file.
-/// Every field is named, so that a field added to [`SimulationFile`] is not missed unnoticed.
-fn floats(table: &SimulationFile) -> [(&'static str, Option<f64>); 13] {
-    let SimulationFile {
-        integrator: _,
-        rtol,
-        atol,
-        initial_step,
-        max_step,
-        step,
-        t_final,
-        max_steps: _,
-        record_every,
-        continue_after_arrival: _,
-        converged_value,
-        converged_gradient,
-        stall_window,
-        stall_tolerance,
-        value_rise_tolerance,
-        verify_below,
-        memory_limit: _,
-    } = *table;
-    [
-        ("rtol", rtol),
-        ("atol", atol),
-        ("initial_step", initial_step),
-        ("max_step", max_step),
-        ("step", step),
-        ("t_final", t_final),
-        ("record_every", record_every),
-        ("converged_value", converged_value),
-        ("converged_gradient", converged_gradient),
-        ("stall_window", stall_window),
-        ("stall_tolerance", stall_tolerance),
-        ("value_rise_tolerance", value_rise_tolerance),
-        ("verify_below", verify_below),
-    ]
-}
-
-/// TOML's spelling of a number that is not finite.
-fn non_finite(x: f64) -> &'static str {
-    if x.is_nan() {
-        "nan"
-    } else if x > 0.0 {
-        "inf"
-    } else {
-        "-inf"
-    }
+    // It serializes: its one path is UTF-8 (`definition::resolve`).
+    serde_json::to_value(&resolved.file).unwrap_or_default()
 }
 
 /// The base scenario as `summary.json` records it (`base_scenario`), named.
@@ -229,7 +164,9 @@ fn shown(value: &Value) -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::super::definition::SweepFile;
     use super::*;
+    use lbcs::file::SimulationFile;
     use serde_json::json;
 
     #[test]
@@ -262,44 +199,13 @@ mod tests {
     }
 
     #[test]
-    fn numbers_json_cannot_hold_are_recorded_by_name() {
-        let every = |x: f64| {
-            let mut table = SimulationFile::default();
-            for field in [
-                &mut table.rtol,
-                &mut table.atol,
-                &mut table.initial_step,
-                &mut table.max_step,
-                &mut table.step,
-                &mut table.t_final,
-                &mut table.record_every,
-                &mut table.converged_value,
-                &mut table.converged_gradient,
-                &mut table.stall_window,
-                &mut table.stall_tolerance,
-                &mut table.value_rise_tolerance,
-                &mut table.verify_below,
-            ] {
-                *field = Some(x);
-            }
-            recorded(&file_with(table))["simulation"].clone()
-        };
-        for (x, spelling) in [
-            (f64::INFINITY, "inf"),
-            (f64::NEG_INFINITY, "-inf"),
-            (f64::NAN, "nan"),
-        ] {
-            let Value::Object(table) = every(x) else {
-                panic!("no simulation table")
-            };
-            assert_eq!(table.len(), 13, "{table:?}");
-            assert!(table.values().all(|v| v == spelling), "{table:?}");
-        }
-        let unset = recorded(&file_with(SimulationFile::default()));
-        let infinite = recorded(&file_with(SimulationFile {
+    fn an_infinite_stall_window_is_recorded_by_name() {
+        let recorded = |file| serde_json::to_value(file_with(file)).unwrap();
+        let unset = recorded(SimulationFile::default());
+        let infinite = recorded(SimulationFile {
             stall_window: Some(f64::INFINITY),
             ..SimulationFile::default()
-        }));
+        });
         assert_ne!(
             provenance(Some(&unset), None),
             provenance(Some(&infinite), None)

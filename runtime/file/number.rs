@@ -1,0 +1,80 @@
+//! The numbers of `[simulation]` in serde, for JSON as well as TOML: JSON has no infinity or NaN
+//! (`serde_json` writes them as `null`, which reads back as unset), so a number that is not finite
+//! is written as TOML spells it, a string (`"inf"`, `"-inf"`, `"nan"`), and read back from either
+//! form. `stall_window = inf` (stall detection off) then survives a round trip through JSON.
+
+use core::fmt;
+
+use serde::de::{self, Deserializer, Visitor};
+use serde::ser::Serializer;
+
+/// TOML's spelling of `x`, when `x` is not finite.
+pub(crate) fn non_finite_spelling(x: f64) -> Option<&'static str> {
+    match x {
+        _ if x.is_nan() => Some("nan"),
+        f64::INFINITY => Some("inf"),
+        f64::NEG_INFINITY => Some("-inf"),
+        _ => None,
+    }
+}
+
+pub(crate) fn serialize<S: Serializer>(
+    value: &Option<f64>,
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    match value.map(|x| (x, non_finite_spelling(x))) {
+        None => serializer.serialize_none(),
+        Some((_, Some(spelling))) => serializer.serialize_some(spelling),
+        Some((x, None)) => serializer.serialize_some(&x),
+    }
+}
+
+pub(crate) fn deserialize<'de, D: Deserializer<'de>>(
+    deserializer: D,
+) -> Result<Option<f64>, D::Error> {
+    deserializer.deserialize_option(Number)
+}
+
+/// A number, or the spelling of one that is not finite.
+struct Number;
+
+impl<'de> Visitor<'de> for Number {
+    type Value = Option<f64>;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(r#"a number (or "inf", "-inf", "nan")"#)
+    }
+
+    fn visit_none<E: de::Error>(self) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+
+    fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+
+    fn visit_some<D: Deserializer<'de>>(self, deserializer: D) -> Result<Self::Value, D::Error> {
+        deserializer.deserialize_any(self)
+    }
+
+    fn visit_f64<E: de::Error>(self, x: f64) -> Result<Self::Value, E> {
+        Ok(Some(x))
+    }
+
+    fn visit_i64<E: de::Error>(self, x: i64) -> Result<Self::Value, E> {
+        Ok(Some(x as f64))
+    }
+
+    fn visit_u64<E: de::Error>(self, x: u64) -> Result<Self::Value, E> {
+        Ok(Some(x as f64))
+    }
+
+    fn visit_str<E: de::Error>(self, text: &str) -> Result<Self::Value, E> {
+        match text {
+            "inf" | "+inf" => Ok(Some(f64::INFINITY)),
+            "-inf" => Ok(Some(f64::NEG_INFINITY)),
+            "nan" | "+nan" | "-nan" => Ok(Some(f64::NAN)),
+            _ => Err(E::invalid_value(de::Unexpected::Str(text), &self)),
+        }
+    }
+}
