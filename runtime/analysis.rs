@@ -84,8 +84,11 @@ pub enum AnalysisError {
     /// The state, or a Newton iterate, is outside the domain, or `L` overflowed there.
     #[error(transparent)]
     Domain(#[from] DomainError),
-    /// A tolerance outside `[0, 1)` (∞ would accept any Newton step as converged).
-    #[error("the analysis tolerance {field} = {value} is not a number in [0, 1)")]
+    /// A tolerance outside `[0, MAX_TOLERANCE]` (a loose one accepts a Newton step that is no
+    /// rounding as converged).
+    #[error(
+        "the analysis tolerance {field} = {value} is not a number in [0, {MAX_TOLERANCE:e}]: a looser one accepts points that are not critical"
+    )]
     Tolerance {
         /// The field of [`Tolerances`].
         field: ToleranceField,
@@ -112,9 +115,15 @@ pub struct Tolerances {
     pub max_iterations: usize,
 }
 
+/// The loosest relative tolerance [`refine`] and [`verdict`] take. The tolerances stand for
+/// rounding (the defaults are 1e-12 to 1e-6): with `step = 0.9` Newton stopped 4 iterations
+/// in, a thousandth of the arm's reach from the target centre, and that point, not critical,
+/// was verified a local minimum.
+pub const MAX_TOLERANCE: f64 = 1e-3;
+
 impl Tolerances {
-    /// Each relative tolerance is a number in `[0, 1)`; any other (∞ would accept any Newton
-    /// step as converged, and so verify a "minimum" anywhere) is an error naming it.
+    /// Each relative tolerance is a number in `[0, MAX_TOLERANCE]`; any other is an error naming
+    /// it.
     fn check(&self) -> Result<(), AnalysisError> {
         let fields = [
             (ToleranceField::Step, self.step),
@@ -122,7 +131,7 @@ impl Tolerances {
             (ToleranceField::Eigenvalue, self.eigenvalue),
             (ToleranceField::Target, self.target),
         ];
-        match fields.into_iter().find(|(_, v)| !(0.0..1.0).contains(v)) {
+        match (fields.into_iter()).find(|(_, v)| !(0.0..=MAX_TOLERANCE).contains(v)) {
             Some((field, value)) => Err(AnalysisError::Tolerance { field, value }),
             None => Ok(()),
         }
@@ -227,7 +236,7 @@ fn newton_step(second: &DynSecondOrder, floor: f64) -> DVector<f64> {
 
 /// Solves `∇L = 0` from `state` by damped Newton (step halved until `‖∇L‖` decreases and the
 /// state stays in the domain), then takes the Hessian's eigen-decomposition there. Errors only
-/// when `state` itself is outside the domain, or a tolerance is not in `[0, 1)`.
+/// when `state` itself is outside the domain, or a tolerance is not in `[0, MAX_TOLERANCE]`.
 ///
 /// ```
 /// use lbcs::analysis::{refine, AnalysisError, Tolerances};

@@ -226,6 +226,16 @@ pub enum ScenarioError {
         /// `f64`, or `f32` for a single-precision controller.
         precision: &'static str,
     },
+    /// A setting outside the range where it means what its name says.
+    #[error("{field} = {} {reason}", Number(*.value))]
+    OutOfRange {
+        /// The setting.
+        field: String,
+        /// Its value.
+        value: f64,
+        /// The range, and why.
+        reason: &'static str,
+    },
     /// A setting that the integrator cannot meet in f64 arithmetic.
     #[error("{field} = {} cannot be met: {reason}", Number(*.value))]
     Unattainable {

@@ -252,7 +252,8 @@ impl SimulationFile {
             max_steps: self.max_steps.unwrap_or(defaults.max_steps),
             recording: match self.record_every {
                 None => Recording::Nothing,
-                Some(0.0) => Recording::EveryStep,
+                // Not −0, which is as negative a spacing as −1 (an error).
+                Some(dt) if dt == 0.0 && dt.is_sign_positive() => Recording::EveryStep,
                 Some(dt) => Recording::Every(dt),
             },
             continue_after_arrival: self

@@ -57,13 +57,15 @@ impl fmt::Display for ArmPart {
     }
 }
 
-/// The distances `[start, end]` from the base, along the arm, that `part` spans at extensions `r`.
-pub fn part_span(base: f64, r: &[f64], part: ArmPart) -> (f64, f64) {
+/// The distances `[start, end]` from the base, along the arm, that `part` spans at extensions `r`;
+/// `None` for a link that an arm of `r.len()` links does not have.
+pub fn part_span(base: f64, r: &[f64], part: ArmPart) -> Option<(f64, f64)> {
     match part {
-        ArmPart::Base => (0.0, base),
+        ArmPart::Base => Some((0.0, base)),
         ArmPart::Link(k) => {
-            let start = base + r[..k].iter().sum::<f64>();
-            (start, start + r[k])
+            let (inner, link) = (r.get(..k)?, r.get(k)?);
+            let start = base + inner.iter().sum::<f64>();
+            Some((start, start + link))
         }
     }
 }

@@ -392,7 +392,7 @@ fn linear_rates_refuse_a_hessian_of_the_wrong_size_or_not_finite() {
 }
 
 #[test]
-fn a_tolerance_outside_zero_to_one_is_an_error_naming_it() {
+fn a_tolerance_outside_its_range_is_an_error_naming_it() {
     use lbcs::analysis::{AnalysisError, ToleranceField};
     let controller = lbcs::DynController::new(&lbcs::builtin("paper-rp3").unwrap()).unwrap();
     let start = [0.0, 0.7, 0.6, 0.5];
@@ -422,6 +422,22 @@ fn a_tolerance_outside_zero_to_one_is_an_error_naming_it() {
             ToleranceField::Target,
             Tolerances {
                 target: 1.0,
+                ..Tolerances::default()
+            },
+        ),
+        // It stopped Newton 4 iterations in, at a point that is not critical, which `verdict`
+        // then read as a local minimum.
+        (
+            ToleranceField::Step,
+            Tolerances {
+                step: 0.9,
+                ..Tolerances::default()
+            },
+        ),
+        (
+            ToleranceField::Eigenvalue,
+            Tolerances {
+                eigenvalue: 2.0 * lbcs::analysis::MAX_TOLERANCE,
                 ..Tolerances::default()
             },
         ),

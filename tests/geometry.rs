@@ -70,7 +70,7 @@ proptest! {
         for part in ArmPart::all(r.len()) {
             let k = part.index();
             let expected = segment_point_distance(points[k], points[k + 1], centre) - obstacle.ro;
-            let got = span_clearance(&pose, part_span(base, &r, part), &obstacle);
+            let got = span_clearance(&pose, part_span(base, &r, part).unwrap(), &obstacle);
             assert_relative_eq!(got, expected, epsilon = 1e-12, max_relative = 1e-12);
             independent_min = independent_min.min(expected);
         }
@@ -89,5 +89,11 @@ fn parts_are_named_from_the_base_outwards() {
     assert_eq!(parts, [ArmPart::Base, ArmPart::Link(0), ArmPart::Link(1)]);
     assert_eq!(ArmPart::Link(1).to_string(), "link 1");
     assert_eq!(ArmPart::Base.to_string(), "the base link");
-    assert_eq!(part_span(4.0, &[1.0, 2.0], ArmPart::Link(1)), (5.0, 7.0));
+    assert_eq!(
+        part_span(4.0, &[1.0, 2.0], ArmPart::Link(1)),
+        Some((5.0, 7.0))
+    );
+    // A link the arm does not have has no span (it panicked).
+    assert_eq!(part_span(4.0, &[1.0, 2.0], ArmPart::Link(2)), None);
+    assert_eq!(part_span(4.0, &[1.0, 2.0], ArmPart::Link(usize::MAX)), None);
 }

@@ -151,6 +151,24 @@ fn numbers_json_cannot_hold_round_trip_in_both_formats() {
     );
 }
 
+/// `record_every = 0` records every step; `-0` is as negative a spacing as `-1`.
+#[test]
+fn a_negative_zero_spacing_is_no_spacing_of_zero() {
+    use lbcs::file::SimulationFile;
+    use lbcs::simulation::Recording;
+    let every = |dt: f64| {
+        SimulationFile {
+            record_every: Some(dt),
+            ..SimulationFile::default()
+        }
+        .settings()
+        .unwrap()
+    };
+    assert_eq!(every(0.0).recording, Recording::EveryStep);
+    let error = every(-0.0).validate().unwrap_err().to_string();
+    assert_eq!(error, "simulation.record_every = -0 must be positive");
+}
+
 /// Errors from strings and files lead with the origin and position, and name the field.
 #[test]
 fn errors_are_located() {

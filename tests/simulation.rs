@@ -436,6 +436,54 @@ fn invalid_settings_and_scenarios_are_errors_naming_the_field() {
     assert!(Settings::default().validate().is_ok());
 }
 
+/// Settings outside the range where they mean what they say are errors naming them: before,
+/// each was accepted and meant something else (a stall in every window, the verification off,
+/// any step accepted).
+#[test]
+fn settings_that_mean_nothing_are_errors_naming_the_field() {
+    let dp = |rtol: f64| Integrator::DormandPrince {
+        rtol,
+        atol: 1e-10,
+        initial_step: 0.1,
+        max_step: 100.0,
+    };
+    let cases = [
+        (
+            Settings {
+                stall_tolerance: 10.0,
+                ..Settings::default()
+            },
+            "simulation.stall_tolerance",
+        ),
+        (
+            Settings {
+                verify_below: -1.0,
+                ..Settings::default()
+            },
+            "simulation.verify_below",
+        ),
+        (
+            Settings {
+                integrator: dp(1.0),
+                ..Settings::default()
+            },
+            "simulation.rtol",
+        ),
+    ];
+    for (settings, field) in cases {
+        let error = settings.validate().unwrap_err();
+        assert!(error.to_string().starts_with(field), "{field}: {error}");
+    }
+    assert!(
+        Settings {
+            verify_below: 0.0,
+            ..Settings::default()
+        }
+        .validate()
+        .is_ok()
+    );
+}
+
 #[test]
 fn loose_tolerances_are_caught_by_the_guards() {
     // Error control alone would let these steps cross a barrier or raise L; the guards do not.

@@ -271,7 +271,8 @@ impl<'a> Audit<'a> {
         path.at(s, &mut self.scratch);
         let base = self.scenario.arm.base;
         let (theta, r) = (self.scratch[0], &self.scratch[1..]);
-        let span = part_span(base, r, ArmPart::from_index(pair.part));
+        let span = part_span(base, r, ArmPart::from_index(pair.part))
+            .expect("the audit's pairs are of the arm's parts");
         let pose = Pose::new(theta, base, r);
         let obstacle = &self.scenario.obstacles[pair.obstacle];
         Node {

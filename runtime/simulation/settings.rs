@@ -175,44 +175,7 @@ impl Settings {
     /// assert_eq!(error.to_string(), "simulation.step = -1 must be positive");
     /// ```
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        let positive = |field: &str, value: f64| {
-            crate::validation::require_positive(|| format!("simulation.{field}"), value)
-        };
-        match self.integrator {
-            Integrator::Rk4 { step } => {
-                positive("step", step)?;
-                if step < self.t_final * f64::EPSILON {
-                    return Err(ScenarioError::Unattainable {
-                        field: "simulation.step".into(),
-                        value: step,
-                        reason: format!(
-                            "it is below the resolution of the time near t_final = {}",
-                            Number(self.t_final)
-                        ),
-                    });
-                }
-            }
-            Integrator::DormandPrince {
-                rtol,
-                atol,
-                initial_step,
-                max_step,
-            } => {
-                positive("rtol", rtol)?;
-                if rtol < MIN_RTOL {
-                    return Err(ScenarioError::Unattainable {
-                        field: "simulation.rtol".into(),
-                        value: rtol,
-                        reason: format!(
-                            "f64 arithmetic cannot meet a relative tolerance below {MIN_RTOL:e}"
-                        ),
-                    });
-                }
-                positive("atol", atol)?;
-                positive("initial_step", initial_step)?;
-                positive("max_step", max_step)?;
-            }
-        }
+        self.validate_integrator()?;
         positive("t_final", self.t_final)?;
         if self.max_steps == 0 {
             return Err(ScenarioError::NotPositive {
@@ -229,8 +192,65 @@ impl Settings {
             positive("stall_window", self.stall_window)?;
         }
         positive("stall_tolerance", self.stall_tolerance)?;
+        if self.stall_tolerance >= 1.0 {
+            let reason =
+                "must be below 1: L cannot decrease by 100 % or more, so every window would stall";
+            return Err(out_of_range(
+                "stall_tolerance",
+                self.stall_tolerance,
+                reason,
+            ));
+        }
         crate::validation::require_finite(|| "simulation.verify_below".into(), self.verify_below)?;
+        if self.verify_below < 0.0 {
+            let reason = "must be at least 0 (0 turns the verification off)";
+            return Err(out_of_range("verify_below", self.verify_below, reason));
+        }
         positive("value_rise_tolerance", self.value_rise_tolerance)
+    }
+
+    /// [`validate`](Self::validate)'s part for the integrator's own settings.
+    fn validate_integrator(&self) -> Result<(), ScenarioError> {
+        let unattainable = |field: &str, value: f64, reason: String| {
+            Err(ScenarioError::Unattainable {
+                field: format!("simulation.{field}"),
+                value,
+                reason,
+            })
+        };
+        match self.integrator {
+            Integrator::Rk4 { step } => {
+                positive("step", step)?;
+                if step < self.t_final * f64::EPSILON {
+                    let near = Number(self.t_final);
+                    let reason =
+                        format!("it is below the resolution of the time near t_final = {near}");
+                    return unattainable("step", step, reason);
+                }
+                Ok(())
+            }
+            Integrator::DormandPrince {
+                rtol,
+                atol,
+                initial_step,
+                max_step,
+            } => {
+                positive("rtol", rtol)?;
+                if rtol < MIN_RTOL {
+                    let reason = format!(
+                        "f64 arithmetic cannot meet a relative tolerance below {MIN_RTOL:e}"
+                    );
+                    return unattainable("rtol", rtol, reason);
+                }
+                if rtol >= 1.0 {
+                    let reason = "must be below 1: a relative error of 100 % accepts any step";
+                    return Err(out_of_range("rtol", rtol, reason));
+                }
+                positive("atol", atol)?;
+                positive("initial_step", initial_step)?;
+                positive("max_step", max_step)
+            }
+        }
     }
 
     /// The most samples a run can record: `t/Δt + 2` for [`Recording::Every`], where `t` is the
@@ -283,5 +303,19 @@ impl Settings {
             estimate,
             limit: self.memory_limit,
         })
+    }
+}
+
+/// `simulation.{field}` must be finite and positive.
+fn positive(field: &str, value: f64) -> Result<(), ScenarioError> {
+    crate::validation::require_positive(|| format!("simulation.{field}"), value)
+}
+
+/// `simulation.{field} = value` is outside its range: `reason`.
+fn out_of_range(field: &str, value: f64, reason: &'static str) -> ScenarioError {
+    ScenarioError::OutOfRange {
+        field: format!("simulation.{field}"),
+        value,
+        reason,
     }
 }
