@@ -22,6 +22,13 @@ pub struct Arm {
     pub r_max: Vec<f64>,
 }
 
+impl Arm {
+    /// `l + Σ r_k,max`: the arm fully extended, its farthest reach and its scale.
+    pub fn length(&self) -> f64 {
+        self.base + self.r_max.iter().sum::<f64>()
+    }
+}
+
 /// Every gain of the controller. Per-link gains are per-link numbers.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(
@@ -485,7 +492,7 @@ impl Scenario {
 
     fn check_feasibility(&self, warnings: &mut Vec<ScenarioWarning>) {
         let base = self.arm.base;
-        let max = base + self.arm.r_max.iter().sum::<f64>();
+        let max = self.arm.length();
         let target = &self.target;
         let distance = target.a.hypot(target.b);
         if !(distance > base && distance < max) {

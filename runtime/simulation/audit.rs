@@ -12,11 +12,12 @@
 //! An interval is bisected while that bound leaves room for a collision not yet seen or holds a
 //! contact's start or end to locate (in time order, for the collision intervals), and, best first,
 //! while it leaves room for an approach more than 0.1 % closer than the closest seen; down to
-//! displacements of 1e-9, at most [`MAX_DEPTH`] levels, within a budget of states per pair and
-//! step. A large step therefore cannot jump over an obstacle unseen, and a step that stays clear
-//! costs one test per pair. Where the budget or the depth runs out before the bound clears an
-//! interval, the interval is recorded as a collision that is not [`proven`](Collision::proven),
-//! as deep as the bound allows: a contact the audit cannot rule out is never reported as clear.
+//! displacements of [`RELATIVE_RESOLUTION`] of the arm's length, at most [`MAX_DEPTH`] levels,
+//! within a budget of states per pair and step. A large step therefore cannot jump over an
+//! obstacle unseen, and a step that stays clear costs one test per pair. Where the resolution,
+//! the budget or the depth runs out before the bound clears an interval, the interval is recorded
+//! as a collision that is not [`proven`](Collision::proven), as deep as the bound allows: a
+//! contact the audit cannot rule out is never reported as clear.
 
 use crate::geometry::{ArmPart, part_span, span_clearance};
 use crate::simulation::interpolant::Interpolant;
@@ -29,8 +30,11 @@ pub const MAX_COLLISIONS: usize = 1024;
 /// How many times an interval of a step may be halved: locates a contact to 2⁻³⁰ of its step.
 const MAX_DEPTH: u32 = 30;
 
-/// Displacements below this (in length units) are not resolved further.
-const RESOLUTION: f64 = 1e-9;
+/// Displacements below this fraction of the arm's length `l + Σ r_k,max` are not resolved further:
+/// a few hundred ulp of the arm's coordinates. (An absolute 1e-9 left an obstacle of radius
+/// 1e-10, which the base link swept through, reported clear, and on an arm 10⁻⁶ long, one of
+/// 10⁻⁴ of its length.)
+pub(crate) const RELATIVE_RESOLUTION: f64 = 1e-13;
 
 /// The closest approach is resolved to this fraction of its clearance.
 const RELATIVE_TOLERANCE: f64 = 1e-3;
@@ -78,6 +82,19 @@ enum Contact {
     Dropped,
 }
 
+/// What an audited clearance is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Seen {
+    /// A state's clearance.
+    Exact,
+    /// The lower bound of an interval that the budget left uncleared.
+    Bound,
+    /// The lower bound of an interval at the finest resolution (in length or in depth), between
+    /// two clear states: a contact's edge, where one closed or opens next, or else a graze that
+    /// cannot be ruled out.
+    Edge,
+}
+
 /// The audit's running record.
 pub(super) struct Audit<'a> {
     scenario: &'a Scenario,
@@ -88,6 +105,11 @@ pub(super) struct Audit<'a> {
     /// Per (obstacle, part), the clearance at the last audited state.
     clearances: Vec<f64>,
     contact: Vec<Contact>,
+    /// Per (obstacle, part), the collision that closed last, until an interval is audited clear,
+    /// and whether it holds only [`Seen::Edge`]s: an edge beside a collision is part of it.
+    closed: Vec<Option<(usize, bool)>>,
+    /// Per collision, whether it holds nothing but edges.
+    edge_only: Vec<bool>,
     pub min: Vec<ClosestApproach>,
     pub collisions: Vec<Collision>,
     pub dropped: u64,
@@ -101,6 +123,8 @@ pub(super) struct Audit<'a> {
     queue: Vec<(Node, Node)>,
     /// Per part, the Lipschitz constant of its clearance over the current step.
     lipschitz: Vec<f64>,
+    /// Displacements not resolved further ([`RELATIVE_RESOLUTION`] of the arm's length).
+    resolution: f64,
     scratch: Vec<f64>,
 }
 
@@ -126,6 +150,8 @@ impl<'a> Audit<'a> {
             lipschitz: vec![0.0; parts],
             clearances: vec![f64::INFINITY; pairs],
             contact: vec![Contact::Clear; pairs],
+            closed: vec![None; pairs],
+            edge_only: Vec::new(),
             min: vec![
                 ClosestApproach {
                     clearance: f64::INFINITY,
@@ -140,6 +166,7 @@ impl<'a> Audit<'a> {
             pair_budget: BUDGET,
             budget: BUDGET,
             queue: Vec::with_capacity(SEARCH_BUDGET + 2),
+            resolution: RELATIVE_RESOLUTION * scenario.arm.length(),
             scratch: vec![0.0; y.len()],
         };
         spans_into(scenario.arm.base, &y[1..], &mut audit.spans);
@@ -148,7 +175,7 @@ impl<'a> Audit<'a> {
             for p in 0..parts {
                 let c = span_clearance(&pose, audit.spans[p], obstacle);
                 audit.clearances[i * parts + p] = c;
-                audit.visit(i, p, 0.0, c, true);
+                audit.visit(i, p, 0.0, c, Seen::Exact);
             }
         }
         audit
@@ -204,7 +231,7 @@ impl<'a> Audit<'a> {
     fn scan(&mut self, pair: Pair, path: &Interpolant<'_>, t0: f64, a: Node, b: Node, depth: u32) {
         let (clear_a, clear_b) = (a.clearance > 0.0, b.clearance > 0.0);
         let split = clear_a != clear_b || (clear_a && clear_b && pair.lower_bound(&a, &b) <= 0.0);
-        let resolved = pair.moved(&a, &b) <= RESOLUTION;
+        let resolved = pair.moved(&a, &b) <= self.resolution;
         if split && depth < MAX_DEPTH && self.budget > 0 && !resolved {
             self.budget -= 1;
             let mid = self.node_at(pair, path, 0.5 * (a.s + b.s));
@@ -212,18 +239,21 @@ impl<'a> Audit<'a> {
             self.scan(pair, path, t0, mid, b, depth + 1);
             return;
         }
-        if split && clear_a && clear_b && !resolved {
-            // Out of budget or depth with a contact not ruled out: one as deep as the bound.
+        if split && clear_a && clear_b {
+            // Out of resolution, budget or depth with a contact not ruled out: one as deep as
+            // the bound.
             let bound = pair.lower_bound(&a, &b);
-            self.visit(pair.obstacle, pair.part, t0 + a.s * path.h, bound, false);
+            let finest = resolved || depth >= MAX_DEPTH;
+            let seen = if finest { Seen::Edge } else { Seen::Bound };
+            self.visit(pair.obstacle, pair.part, t0 + a.s * path.h, bound, seen);
         }
-        self.visit(
-            pair.obstacle,
-            pair.part,
-            t0 + b.s * path.h,
-            b.clearance,
-            true,
-        );
+        let t = t0 + b.s * path.h;
+        self.visit(pair.obstacle, pair.part, t, b.clearance, Seen::Exact);
+        if !split {
+            // Clear throughout (or in contact throughout): what comes next is no edge of a
+            // collision before.
+            self.closed[pair.obstacle * self.spans.len() + pair.part] = None;
+        }
     }
 
     /// Audits one pair over `a..b`: first the search for its closest approach, whose states
@@ -250,10 +280,10 @@ impl<'a> Audit<'a> {
             .min(b.clearance);
         for _ in 0..SEARCH_BUDGET {
             let lowest = (self.queue.iter().enumerate())
-                .filter(|(_, (a, b))| pair.moved(a, b) > RESOLUTION)
+                .filter(|(_, (a, b))| pair.moved(a, b) > self.resolution)
                 .map(|(k, (a, b))| (k, pair.lower_bound(a, b)))
                 .min_by(|x, y| x.1.total_cmp(&y.1));
-            let tolerance = RESOLUTION + RELATIVE_TOLERANCE * closest.abs();
+            let tolerance = self.resolution + RELATIVE_TOLERANCE * closest.abs();
             let Some((k, _)) = lowest.filter(|&(_, bound)| bound < closest - tolerance) else {
                 return;
             };
@@ -281,11 +311,11 @@ impl<'a> Audit<'a> {
         }
     }
 
-    /// Folds one audited clearance into the closest approach and the collision intervals:
-    /// `exact` for the clearance of a state, not for a lower bound of an unresolved interval
-    /// (which opens or deepens a collision but does not prove it).
-    fn visit(&mut self, i: usize, p: usize, t: f64, clearance: f64, exact: bool) {
+    /// Folds one audited clearance into the closest approach and the collision intervals. Only
+    /// an [`Seen::Exact`] one proves a collision; an edge right beside a collision extends it.
+    fn visit(&mut self, i: usize, p: usize, t: f64, clearance: f64, seen: Seen) {
         let part = ArmPart::from_index(p);
+        let exact = seen == Seen::Exact;
         if exact && clearance < self.min[i].clearance {
             self.min[i] = ClosestApproach {
                 clearance,
@@ -295,37 +325,57 @@ impl<'a> Audit<'a> {
         }
         let slot = i * self.spans.len() + p;
         match (self.contact[slot], clearance > 0.0) {
-            (Contact::Clear, false) if self.collisions.len() < MAX_COLLISIONS => {
-                self.contact[slot] = Contact::Stored(self.collisions.len());
-                self.collisions.push(Collision {
-                    obstacle: i,
-                    part,
-                    start: t,
-                    end: t,
-                    ongoing: false,
-                    depth: -clearance,
-                    deepest_at: t,
-                    proven: exact,
-                });
-            }
-            (Contact::Clear, false) => {
-                self.contact[slot] = Contact::Dropped;
-                self.dropped += 1;
-            }
-            (Contact::Stored(index), clear) => {
-                let collision = &mut self.collisions[index];
-                collision.end = t;
-                collision.proven |= exact && !clear;
-                if -clearance > collision.depth {
-                    collision.depth = -clearance;
-                    collision.deepest_at = t;
+            (Contact::Clear, false) => match self.closed[slot].take() {
+                Some((index, was_edge)) if was_edge || seen == Seen::Edge => {
+                    self.contact[slot] = Contact::Stored(index);
+                    if seen != Seen::Edge {
+                        self.extend(index, t, clearance, exact);
+                    }
                 }
+                _ => self.open(slot, i, part, t, clearance, seen),
+            },
+            (Contact::Stored(index), clear) => {
+                self.extend(index, t, clearance, exact);
                 if clear {
                     self.contact[slot] = Contact::Clear;
+                    self.closed[slot] = Some((index, self.edge_only[index]));
                 }
             }
             (Contact::Dropped, true) => self.contact[slot] = Contact::Clear,
             _ => {}
+        }
+    }
+
+    /// A new collision of the pair at `slot`, if there is room for it.
+    fn open(&mut self, slot: usize, i: usize, part: ArmPart, t: f64, clearance: f64, seen: Seen) {
+        if self.collisions.len() >= MAX_COLLISIONS {
+            self.contact[slot] = Contact::Dropped;
+            self.dropped += 1;
+            return;
+        }
+        self.contact[slot] = Contact::Stored(self.collisions.len());
+        self.edge_only.push(seen == Seen::Edge);
+        self.collisions.push(Collision {
+            obstacle: i,
+            part,
+            start: t,
+            end: t,
+            ongoing: false,
+            depth: -clearance,
+            deepest_at: t,
+            proven: seen == Seen::Exact,
+        });
+    }
+
+    /// Extends collision `index` to the audited `clearance` at `t`.
+    fn extend(&mut self, index: usize, t: f64, clearance: f64, exact: bool) {
+        let collision = &mut self.collisions[index];
+        collision.end = t;
+        collision.proven |= exact && clearance <= 0.0;
+        self.edge_only[index] &= clearance > 0.0;
+        if -clearance > collision.depth {
+            collision.depth = -clearance;
+            collision.deepest_at = t;
         }
     }
 
@@ -353,15 +403,24 @@ mod tests {
     /// The base link (l = 4) sweeping θ from 0 to 0.8 in one step, at constant speed, past an
     /// obstacle 0.002 across at bearing 0.4 and distance 2.
     fn sweep_past_a_small_obstacle(pair_budget: u32) -> Vec<Collision> {
+        sweep_past(0.001, 0.5, 1.0, pair_budget)
+    }
+
+    /// [`sweep_past_a_small_obstacle`] with an obstacle of radius `ro` met at fraction `met` of
+    /// the step, every length × `scale`.
+    fn sweep_past(ro: f64, met: f64, scale: f64, pair_budget: u32) -> Vec<Collision> {
         let mut scenario = crate::builtin("paper-rp3").unwrap();
-        let (bearing, distance) = (0.4_f64, 2.0);
+        scenario.arm.base *= scale;
+        scenario.arm.r_max.iter_mut().for_each(|r| *r *= scale);
+        let (bearing, distance) = (0.8 * met, 2.0 * scale);
         scenario.obstacles = vec![Obstacle {
             ox: distance * bearing.cos(),
             oy: distance * bearing.sin(),
-            ro: 0.001,
+            ro: ro * scale,
             beta: 0.01,
         }];
-        let (y0, y1) = ([0.0, 0.7, 0.6, 0.5], [0.8, 0.7, 0.6, 0.5]);
+        let r = [0.7 * scale, 0.6 * scale, 0.5 * scale];
+        let (y0, y1) = ([0.0, r[0], r[1], r[2]], [0.8, r[0], r[1], r[2]]);
         let f = [0.8, 0.0, 0.0, 0.0];
         let path = Interpolant {
             y0: &y0,
@@ -376,6 +435,26 @@ mod tests {
         audit.step(&path, 0.0, 1.0, &y1);
         audit.finish(1.0);
         audit.collisions
+    }
+
+    /// The resolution is relative to the arm: an absolute 1e-9 read a crossing of an obstacle of
+    /// radius 1e-10 as clear, and on an arm 10⁻⁶ as long, one of 10⁻⁴ of the arm. Each crossing is
+    /// one proven collision, its edges (located to the finest resolution) part of it.
+    #[test]
+    fn a_crossing_of_a_tiny_obstacle_is_found_at_any_scale() {
+        let met = core::f64::consts::FRAC_1_PI; // no dyadic fraction: no bisection lands on it
+        for (ro, scale) in [(1e-10, 1.0), (1e-10, 1e-6), (1e-4, 1e-6), (1e-3, 1e6)] {
+            let collisions = sweep_past(ro, met, scale, BUDGET);
+            assert_eq!(collisions.len(), 1, "{ro}, {scale}: {collisions:?}");
+            let collision = collisions[0];
+            assert!(collision.proven, "{collision:?}");
+            assert!((collision.start - met).abs() < 1e-3, "{collision:?}");
+            let deepest = ro * scale;
+            assert!(
+                collision.depth > 0.0 && collision.depth <= deepest,
+                "{collision:?}"
+            );
+        }
     }
 
     #[test]

@@ -125,10 +125,7 @@ impl<'a> Engine<'a> {
         let mut y0 = Vec::with_capacity(m);
         y0.push(scenario.initial.theta);
         y0.extend_from_slice(&scenario.initial.r);
-        let scale = scenario.arm.base
-            + scenario.arm.r_max.iter().sum::<f64>()
-            + scenario.target.a.abs()
-            + scenario.target.b.abs();
+        let scale = scenario.arm.length() + scenario.target.a.abs() + scenario.target.b.abs();
         // `Settings::check_memory` bounded the samples; reserve at most a million up front.
         let reserve = settings.max_samples().min((1 << 20) as f64) as usize;
         Engine {
