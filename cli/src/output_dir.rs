@@ -7,6 +7,9 @@
 //! `incomplete` and marked `complete` by [`finish`](OutputDir::finish), so an interrupted run leaves
 //! a folder that says so. The marker records the size and SHA-256 of every file lbcs wrote; a file
 //! that is not recorded, or whose contents changed since, is never replaced without `--force`.
+//! A folder holds the outputs of its last run alone: a recorded file, unchanged, that the run
+//! does not write (`arm.png` after a run without `--png`) is removed by `finish`. A journal is
+//! not: its rows are a sweep's results, kept for that sweep to resume.
 //! Symbolic links in the folder are never followed or replaced.
 //!
 //! A *journal* (`sweep.csv`) is the exception to writing whole files: it grows by appending, so
@@ -133,6 +136,15 @@ impl Staged {
     }
 }
 
+/// A removal that found nothing to remove has done its work.
+fn absent_is_removed(e: std::io::Error) -> std::io::Result<()> {
+    if e.kind() == ErrorKind::NotFound {
+        Ok(())
+    } else {
+        Err(e)
+    }
+}
+
 fn cannot_write(path: &Path, e: std::io::Error) -> CliError {
     CliError::input(format!("cannot write {}: {e}", path.display()))
 }
@@ -176,8 +188,8 @@ struct Marker {
 impl Marker {
     fn new() -> Marker {
         Marker {
-            about: "lbcs writes into this folder; it replaces only the files listed here, and \
-                    only while their size and SHA-256 match."
+            about: "lbcs writes into this folder; it replaces or removes only the files listed \
+                    here, and only while their size and SHA-256 match."
                 .to_string(),
             generator: format!("lbcs {}", env!("CARGO_PKG_VERSION")),
             state: State::Incomplete,
@@ -224,6 +236,9 @@ pub struct OutputDir {
     _lock: Option<fs::File>,
     /// Temporary files of an interrupted run, removed before the first write.
     stale: Vec<PathBuf>,
+    /// Files an earlier run wrote, still lbcs's, that this run does not write: kept in the
+    /// marker until [`finish`](OutputDir::finish) removes them.
+    superseded: Vec<String>,
     /// The marker has been written (as incomplete).
     started: bool,
     written: Vec<String>,
@@ -263,6 +278,7 @@ impl OutputDir {
             created,
             _lock: lock,
             stale: Vec::new(),
+            superseded: Vec::new(),
             started: false,
             written: Vec::new(),
         };
@@ -294,8 +310,9 @@ impl OutputDir {
     }
 
     /// Takes over the previous marker's record of `name` if the folder still holds that file
-    /// (a journal this run plans becomes resumable); a file that is not lbcs's and that this run
-    /// would write (it is `planned`) is a refusal, with the reason.
+    /// (a journal this run plans becomes resumable, a file it does not plan is superseded: removed
+    /// by [`finish`](OutputDir::finish)); a file that is not lbcs's and that this run would write
+    /// (it is `planned`) is a refusal, with the reason.
     fn adopt(
         &mut self,
         name: &str,
@@ -315,6 +332,9 @@ impl OutputDir {
                     Kind::Journal => &mut self.marker.journals,
                 };
                 kept.insert(name.to_string(), vec![print]);
+                if kind == Kind::File && !planned {
+                    self.superseded.push(name.to_string());
+                }
                 if kind == Kind::Journal && self.journals.iter().any(|j| j == name) {
                     self.resumable.push(name.to_string());
                 }
@@ -376,7 +396,9 @@ impl OutputDir {
         Ok(path)
     }
 
-    /// Marks the folder complete, once every planned file is written; returns `dir/{a, b, c}`.
+    /// Marks the folder complete, once every planned file is written, after removing the
+    /// superseded files (so that a folder marked complete holds one run's outputs); returns
+    /// `dir/{a, b, c}`.
     pub fn finish(mut self) -> Result<String> {
         if let Some(missing) = self.planned.iter().find(|n| !self.written.contains(n)) {
             return Err(CliError::internal(format!(
@@ -384,6 +406,8 @@ impl OutputDir {
                 self.path.display()
             )));
         }
+        self.begin()?;
+        self.remove_superseded()?;
         self.marker.state = State::Complete;
         self.save_marker()?;
         Ok(format!(
@@ -400,6 +424,25 @@ impl OutputDir {
             self.remove_stale_temporaries()?;
             self.save_marker()?;
             self.started = true;
+        }
+        Ok(())
+    }
+
+    /// Removes each superseded file that is still lbcs's (unchanged since the plan: the marker,
+    /// incomplete until now, still records it, so a run stopped here leaves it to the next), and
+    /// drops it from the marker. One that changed during the run is the user's: kept, forgotten.
+    fn remove_superseded(&mut self) -> Result<()> {
+        for name in std::mem::take(&mut self.superseded) {
+            let recorded = self.marker.files.remove(&name);
+            if let Existing::Ours(_) = self.examine(&name, Kind::File, recorded.as_ref(), NOT_OURS)
+            {
+                let path = self.path.join(&name);
+                fs::remove_file(&path)
+                    .or_else(absent_is_removed)
+                    .map_err(|e| {
+                        CliError::input(format!("cannot remove {}: {e}", path.display()))
+                    })?;
+            }
         }
         Ok(())
     }
@@ -574,13 +617,7 @@ impl OutputDir {
     fn remove_stale_temporaries(&self) -> Result<()> {
         for temp in &self.stale {
             fs::remove_file(temp)
-                .or_else(|e| {
-                    if e.kind() == ErrorKind::NotFound {
-                        Ok(())
-                    } else {
-                        Err(e)
-                    }
-                })
+                .or_else(absent_is_removed)
                 .map_err(|e| CliError::input(format!("cannot remove {}: {e}", temp.display())))?;
         }
         Ok(())
@@ -1018,6 +1055,50 @@ mod tests {
         let out = OutputDir::plan(&dir, &list, false).unwrap();
         assert_eq!(out.notes().len(), 1);
         assert!(out.notes()[0].contains("did not finish"));
+    }
+
+    #[test]
+    fn a_file_of_lbcs_this_run_does_not_write_is_removed_when_it_completes() {
+        let dir = fresh("superseded");
+        let mut out = OutputDir::plan(&dir, &names(&["a.txt", "b.txt", "c.txt"]), false).unwrap();
+        for name in ["a.txt", "b.txt", "c.txt"] {
+            out.write(name, name.as_bytes()).unwrap();
+        }
+        out.finish().unwrap();
+        fs::write(dir.join("c.txt"), "edited").unwrap();
+
+        // Stopped before finish: b.txt stays, still recorded, so the next run can remove it.
+        let only_a = names(&["a.txt"]);
+        let mut out = OutputDir::plan(&dir, &only_a, false).unwrap();
+        out.write("a.txt", b"second a").unwrap();
+        drop(out);
+        assert!(dir.join("b.txt").exists());
+        assert!(state(&dir).1.contains_key("b.txt"));
+
+        let mut out = OutputDir::plan(&dir, &only_a, false).unwrap();
+        out.write("a.txt", b"third a").unwrap();
+        out.finish().unwrap();
+        let (done, files) = state(&dir);
+        assert_eq!(done, State::Complete);
+        assert_eq!(files.keys().collect::<Vec<_>>(), ["a.txt"]);
+        assert!(!dir.join("b.txt").exists());
+        // Edited, it is the user's: kept, and not recorded.
+        assert_eq!(fs::read_to_string(dir.join("c.txt")).unwrap(), "edited");
+    }
+
+    #[test]
+    fn a_superseded_file_edited_during_the_run_is_kept() {
+        let dir = fresh("superseded-edited");
+        let mut out = OutputDir::plan(&dir, &names(&["a.txt", "b.txt"]), false).unwrap();
+        out.write("a.txt", b"a").unwrap();
+        out.write("b.txt", b"b").unwrap();
+        out.finish().unwrap();
+        let mut out = OutputDir::plan(&dir, &names(&["a.txt"]), false).unwrap();
+        out.write("a.txt", b"a again").unwrap();
+        fs::write(dir.join("b.txt"), "mine now").unwrap();
+        out.finish().unwrap();
+        assert_eq!(fs::read_to_string(dir.join("b.txt")).unwrap(), "mine now");
+        assert!(!state(&dir).1.contains_key("b.txt"));
     }
 
     #[test]

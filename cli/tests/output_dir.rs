@@ -514,3 +514,26 @@ fn a_folder_of_one_command_is_refused_to_the_other() {
     assert_eq!(snapshot(&simulated), before);
     assert_exit(&sweep(&simulated, &["--force"]), 0);
 }
+
+#[test]
+fn a_folder_holds_only_the_outputs_of_its_last_run() {
+    let out = temp_dir("last-run");
+    let sweep = |axes: &[&str], extra: &[&str]| {
+        let mut args = vec!["sweep", "-q", "--out", p(&out), "--t-final", "1000"];
+        for axis in axes {
+            args.extend(["--axis", axis]);
+        }
+        lbcs(&[&args[..], extra].concat())
+    };
+    assert_exit(&sweep(&["target.a=3,4", "target.b=3.5,4.5"], &[]), 0);
+    assert!(out.join("map.svg").exists());
+    let three = ["target.a=3,4", "target.b=3.5,4.5", "gains.mu=1e-3,2e-3"];
+    assert_exit(&sweep(&three, &["--fresh"]), 0);
+    assert!(
+        !out.join("map.svg").exists(),
+        "the first sweep's map stayed"
+    );
+    assert!(marker(&out)["files"].get("map.svg").is_none());
+    assert_eq!(marker(&out)["state"], "complete");
+    assert!(out.join("sweep.csv").exists() && out.join("summary.json").exists());
+}
