@@ -289,16 +289,7 @@ impl OutputDir {
             let planned = planned.iter().any(|p| *p == name);
             dir.adopt(name, kind, &previous, planned, &mut refusals);
         }
-        // The marker's own temporary can be left by a signal between its write and its rename
-        // whatever the marker says; the files' exist only while it says incomplete.
-        for name in known.iter().map(|&(name, _)| name).chain([MARKER]) {
-            let temp = dir.temporary(name);
-            match leftover(&temp, interrupted || name == MARKER, force) {
-                Ok(false) => {}
-                Ok(true) => dir.stale.push(temp),
-                Err(reason) => refusals.push(reason),
-            }
-        }
+        dir.find_leftovers(&known, interrupted, &mut refusals);
         if !refusals.is_empty() {
             return Err(CliError::input(format!(
                 "nothing was written: {}",
@@ -343,6 +334,32 @@ impl OutputDir {
             Existing::Refused(_) if !planned => {}
             Existing::Refused(reason) => refusals.push(reason),
             Existing::Absent | Existing::Forced => {}
+        }
+    }
+
+    /// Collects the temporary files a run left (of the `known` names, and the marker's), or the
+    /// reasons they are not lbcs's. The files' temporaries exist only while the marker says
+    /// `interrupted`; the marker's own is judged by [`marker_leftover`].
+    fn find_leftovers(
+        &mut self,
+        known: &[(&str, Kind)],
+        interrupted: bool,
+        refusals: &mut Vec<String>,
+    ) {
+        let marker_temp = self.temporary(MARKER);
+        let marker_judged = marker_leftover(&self.path, &marker_temp, interrupted, self.force);
+        let files = known.iter().map(|&(name, _)| {
+            let temp = self.temporary(name);
+            let judged = leftover(&temp, interrupted, self.force);
+            (temp, judged)
+        });
+        let judged: Vec<_> = files.chain([(marker_temp, marker_judged)]).collect();
+        for (temp, judged) in judged {
+            match judged {
+                Ok(false) => {}
+                Ok(true) => self.stale.push(temp),
+                Err(reason) => refusals.push(reason),
+            }
         }
     }
 
@@ -921,6 +938,35 @@ fn leftover(temp: &Path, interrupted: bool, force: bool) -> std::result::Result<
     ))
 }
 
+/// [`leftover`] for the marker's temporary `temp` in `dir`, left by a signal between a marker's
+/// write and its rename. It is lbcs's if the marker records an `interrupted` run, or, with no
+/// marker at all (the folder's first marker write died), if it reads as a marker; anything else
+/// under that name is the user's.
+fn marker_leftover(
+    dir: &Path,
+    temp: &Path,
+    interrupted: bool,
+    force: bool,
+) -> std::result::Result<bool, String> {
+    let first_write_died = || {
+        let no_marker = matches!(
+            fs::symlink_metadata(dir.join(MARKER)),
+            Err(e) if e.kind() == ErrorKind::NotFound
+        );
+        no_marker && matches!(regular_file(temp), Ok(Some(_))) && parse_marker(temp).is_ok()
+    };
+    leftover(temp, interrupted || first_write_died(), force)
+}
+
+/// The marker at `path` (at most [`MARKER_LIMIT`] bytes of it), or why it is not one.
+fn parse_marker(path: &Path) -> std::result::Result<Marker, String> {
+    let mut text = String::new();
+    fs::File::open(path)
+        .and_then(|f| f.take(MARKER_LIMIT).read_to_string(&mut text))
+        .map_err(|e| e.to_string())?;
+    serde_json::from_str::<Marker>(&text).map_err(|e| e.to_string())
+}
+
 /// The folder's marker (an empty one if there is none), whether it records a run that did not
 /// finish, and the notes it calls for.
 fn read_marker(dir: &Path, force: bool) -> Result<(Marker, bool, Vec<String>)> {
@@ -944,12 +990,7 @@ fn read_marker(dir: &Path, force: bool) -> Result<(Marker, bool, Vec<String>)> {
             path.display()
         )));
     }
-    let mut text = String::new();
-    let read = fs::File::open(&path).and_then(|f| f.take(MARKER_LIMIT).read_to_string(&mut text));
-    let parsed = read
-        .map_err(|e| e.to_string())
-        .and_then(|_| serde_json::from_str::<Marker>(&text).map_err(|e| e.to_string()));
-    match parsed {
+    match parse_marker(&path) {
         Ok(marker) => {
             let interrupted = marker.state == State::Incomplete;
             let notes = match marker.state {
@@ -1099,6 +1140,40 @@ mod tests {
         out.finish().unwrap();
         assert_eq!(fs::read_to_string(dir.join("b.txt")).unwrap(), "mine now");
         assert!(!state(&dir).1.contains_key("b.txt"));
+    }
+
+    #[test]
+    fn the_markers_temporary_is_lbcss_only_after_an_interrupted_run_or_if_it_is_a_marker() {
+        let dir = fresh("marker-temp");
+        fs::create_dir_all(&dir).unwrap();
+        let temp = dir.join(format!(".{MARKER}{TEMP_SUFFIX}"));
+        let list = names(&["a.txt"]);
+        // No marker: a file that is no marker is the user's.
+        fs::write(&temp, "precious\n").unwrap();
+        let error = OutputDir::plan(&dir, &list, false).unwrap_err().to_string();
+        assert!(
+            error.contains("no interrupted run") && error.contains("--force"),
+            "{error}"
+        );
+        assert_eq!(fs::read_to_string(&temp).unwrap(), "precious\n");
+        // No marker, and a marker at the temporary name: the first marker write died.
+        fs::write(&temp, serde_json::to_string(&Marker::new()).unwrap()).unwrap();
+        let mut out = OutputDir::plan(&dir, &list, false).unwrap();
+        out.write("a.txt", b"a").unwrap();
+        assert!(!temp.exists());
+        // A marker that records an interrupted run: whatever the temporary holds is lbcs's.
+        drop(out);
+        fs::write(&temp, "half a mark").unwrap();
+        let mut out = OutputDir::plan(&dir, &list, false).unwrap();
+        out.write("a.txt", b"a").unwrap();
+        out.finish().unwrap();
+        assert!(!temp.exists());
+        // A complete marker: the user's again, replaced with --force.
+        fs::write(&temp, "precious\n").unwrap();
+        assert!(OutputDir::plan(&dir, &list, false).is_err());
+        let mut out = OutputDir::plan(&dir, &list, true).unwrap();
+        out.write("a.txt", b"a").unwrap();
+        assert!(!temp.exists());
     }
 
     #[test]

@@ -416,6 +416,21 @@ fn a_file_at_a_temporary_name_without_an_interrupted_run_is_the_users() {
 }
 
 #[test]
+fn a_file_at_the_markers_temporary_name_in_a_folder_without_a_marker_is_the_users() {
+    let out = temp_dir("marker-temporary");
+    let temp = out.join(format!(".{MARKER}.lbcs-tmp"));
+    std::fs::write(&temp, "precious\n").unwrap();
+    let before = snapshot(&out);
+    let output = simulate(&out, &["-q"]);
+    assert_exit(&output, 1);
+    let err = stderr(&output);
+    assert!(err.contains(p(&temp)) && err.contains("--force"), "{err}");
+    assert_eq!(snapshot(&out), before, "a refused run changed the folder");
+    assert_exit(&simulate(&out, &["-q", "--force"]), 0);
+    assert!(!temp.exists());
+}
+
+#[test]
 fn a_marker_lbcs_cannot_read_is_refused_without_force() {
     let out = temp_dir("old-marker");
     let old = "This folder holds output of `lbcs simulate`, which may overwrite its files.\n";
