@@ -363,6 +363,11 @@ impl OutputDir {
         }
     }
 
+    /// The folders the plan created, the innermost first.
+    pub fn created(&self) -> &[PathBuf] {
+        &self.created
+    }
+
     /// What the user should know about the folder (a previous run that did not finish).
     pub fn notes(&self) -> &[String] {
         &self.notes
@@ -817,11 +822,17 @@ impl Drop for OutputDir {
     /// The folders created by a plan that wrote nothing are removed again (each only if empty).
     fn drop(&mut self) {
         if !self.started {
-            for folder in &self.created {
-                if fs::remove_dir(folder).is_err() {
-                    break;
-                }
-            }
+            remove_empty_folders(&self.created);
+        }
+    }
+}
+
+/// Removes `folders` (the innermost first, as [`OutputDir::created`] lists them) while they are
+/// empty: a folder that holds anything, the marker included, stays, and so do those around it.
+pub fn remove_empty_folders(folders: &[PathBuf]) {
+    for folder in folders {
+        if fs::remove_dir(folder).is_err() {
+            break;
         }
     }
 }

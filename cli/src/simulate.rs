@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use crate::error::{CliError, Result};
 use crate::figures;
-use crate::output_dir::OutputDir;
+use crate::output_dir::{self, OutputDir};
 use crate::source::Loaded;
 use crate::stdout::{errln, outln};
 use lbcs::file::{IntegratorName, SimulationFile};
@@ -176,6 +176,7 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     for note in out.notes() {
         errln!("lbcs: note: {note}");
     }
+    watch_ctrl_c(&out);
 
     let started = Instant::now();
     let (run, escaped) = if options.escape > 0 {
@@ -217,6 +218,18 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
         outln!("wrote {written}");
     }
     Ok(exit_code(run.class()))
+}
+
+/// Ctrl-C ends the run at once, as without a handler, with the exit code a shell reports for it,
+/// but first removes the folders the plan created while they are still empty: the marker comes
+/// with the first write, so a run stopped while it simulates leaves nothing, as a refused one.
+fn watch_ctrl_c(out: &OutputDir) {
+    let created = out.created().to_vec();
+    // Without a handler Ctrl-C still ends the run, leaving the folders.
+    let _ = ctrlc::set_handler(move || {
+        output_dir::remove_empty_folders(&created);
+        std::process::exit(i32::from(crate::sweep::INTERRUPTED));
+    });
 }
 
 /// Bytes per number of the report's frames while they are built (a JSON value, then its text).

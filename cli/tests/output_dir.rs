@@ -190,6 +190,51 @@ fn wait_at_most(mut child: Child, limit: Duration) -> Output {
     child.wait_with_output().unwrap()
 }
 
+/// The arguments of a run of many minutes into `out`.
+fn endless(out: &Path) -> Vec<String> {
+    let file = data("small.toml");
+    let args = [
+        "simulate",
+        p(&file),
+        "--out",
+        p(out),
+        "-q",
+        "--step",
+        "1e-4",
+    ];
+    let more = ["--t-final", "1e9", "--max-steps", "100000000000"];
+    let rest = ["--record-every", "1e6", "--continue-after-arrival"];
+    [&args[..], &more, &rest]
+        .concat()
+        .into_iter()
+        .map(String::from)
+        .collect()
+}
+
+#[test]
+fn ctrl_c_while_simulating_removes_the_folders_the_run_created() {
+    let parent = temp_dir("ctrl-c");
+    let out = parent.join("new/nested");
+    let args = endless(&out);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let mut child = command(&args).spawn().unwrap();
+    let started = Instant::now();
+    while !out.exists() && child.try_wait().unwrap().is_none() {
+        assert!(started.elapsed() < Duration::from_secs(60), "no folder");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // The plan, and the handler after it, take far less than this.
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run ended by itself"
+    );
+    let output = interrupt(child);
+    assert_exit(&output, 130);
+    assert!(!parent.join("new").exists(), "the created folders stayed");
+    assert!(parent.exists());
+}
+
 #[test]
 fn a_read_only_folder_is_reported_before_the_run() {
     use std::os::unix::fs::PermissionsExt;
@@ -206,25 +251,9 @@ fn a_read_only_folder_is_reported_before_the_run() {
         return;
     }
     // A run of many minutes: only a check before it can answer within the limit.
-    let file = data("small.toml");
-    let child = command(&[
-        "simulate",
-        p(&file),
-        "--out",
-        p(&out),
-        "-q",
-        "--step",
-        "1e-4",
-        "--t-final",
-        "1e9",
-        "--max-steps",
-        "100000000000",
-        "--record-every",
-        "1e6",
-        "--continue-after-arrival",
-    ])
-    .spawn()
-    .unwrap();
+    let args = endless(&out);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let child = command(&args).spawn().unwrap();
     let output = wait_at_most(child, Duration::from_secs(30));
     assert_exit(&output, 1);
     let err = stderr(&output);

@@ -29,7 +29,7 @@ use table::Row;
 const CSV: &str = "sweep.csv";
 
 /// The exit code of a sweep stopped by Ctrl-C (128 + SIGINT, as shells report it).
-const INTERRUPTED: u8 = 130;
+pub const INTERRUPTED: u8 = 130;
 
 /// `lbcs sweep`'s arguments.
 #[derive(Debug, Args)]
