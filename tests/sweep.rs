@@ -1,6 +1,6 @@
 //! `lbcs::sweep`: grid order and size, ranges (finite and exact at their ends for any finite
-//! bounds), random samples, invalid points, path errors, the point cap, cancellation, and
-//! parallel results equal to sequential ones.
+//! bounds), random samples, invalid points, path errors, the point cap, the thread cap,
+//! cancellation, and parallel results equal to sequential ones.
 
 use std::num::NonZeroUsize;
 use std::sync::atomic::Ordering;
@@ -8,8 +8,8 @@ use std::sync::atomic::Ordering;
 use lbcs::builtin;
 use lbcs::simulation::Settings;
 use lbcs::sweep::{
-    Axis, DEFAULT_SEED, MAX_POINTS, PathError, PointClass, PointError, RunOptions, Sampling, Sweep,
-    SweepError, Values,
+    Axis, DEFAULT_SEED, MAX_JOBS, MAX_POINTS, PathError, PointClass, PointError, RunOptions,
+    Sampling, Sweep, SweepError, Values,
 };
 use lbcs::{Scenario, ScenarioError};
 use proptest::prelude::*;
@@ -171,6 +171,38 @@ fn invalid_points_are_results_with_their_error() {
     assert!(measured.final_distance <= 0.1);
     assert!(measured.min_clearance.unwrap() > 0.0);
     assert!(measured.gradient_evaluations > 0);
+}
+
+#[test]
+fn a_run_has_no_more_threads_than_points_and_refuses_more_than_max_jobs() {
+    // Two invalid points (a target radius of 0 or below): each is a result at once.
+    let sweep = grid(vec![list("target.radius", &[0.0, -1.0])]).unwrap();
+    let jobs = |jobs| RunOptions {
+        jobs: NonZeroUsize::new(jobs),
+        ..RunOptions::default()
+    };
+    let results = sweep.run(jobs(64)).unwrap();
+    assert_eq!(results.threads(), 2);
+    assert_eq!(results.count(), 2);
+    assert_eq!(sweep.run_points(vec![], jobs(64)).unwrap().threads(), 1);
+    assert_eq!(jobs(MAX_JOBS).threads(usize::MAX), Ok(MAX_JOBS));
+    assert!(RunOptions::default().threads(usize::MAX).unwrap() <= MAX_JOBS);
+    for asked in [MAX_JOBS + 1, usize::MAX] {
+        let error = sweep.run(jobs(asked)).unwrap_err();
+        assert_eq!(
+            error,
+            SweepError::TooManyJobs {
+                field: "RunOptions::jobs",
+                jobs: asked,
+                max: MAX_JOBS
+            }
+        );
+        let message = error.to_string();
+        assert!(
+            message.starts_with(&format!("RunOptions::jobs = {asked}: more than the 1024")),
+            "{message}"
+        );
+    }
 }
 
 #[test]

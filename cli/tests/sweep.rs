@@ -1,6 +1,6 @@
 //! `lbcs sweep`: every output file exists and parses, the sweep file and its errors, settings as
 //! `simulate` takes them (infinities kept, NaN refused, and recorded faithfully), the point
-//! cap, resumption after a crash, a cut-off row and Ctrl-C, and the refusals that keep rows of
+//! and thread caps, resumption after a crash, a cut-off row and Ctrl-C, and the refusals that keep rows of
 //! another sweep, or files lbcs did not write, from being reused or replaced.
 
 use std::collections::BTreeSet;
@@ -210,6 +210,34 @@ fn bad_command_lines_are_rejected_before_running() {
     );
     let output = sweep(&out, &["--record-every", "1"]);
     assert_exit(&output, 2);
+}
+
+#[test]
+fn too_many_threads_are_refused_before_anything_is_written() {
+    let dir = temp_dir("jobs");
+    let out = dir.join("out");
+    let args = ["sweep", "--out", p(&out), "--axis", "target.a=2:8:5", "-q"];
+    for jobs in ["1025", "18446744073709551615"] {
+        let output = lbcs(&[&args[..], &["--jobs", jobs]].concat());
+        assert_exit(&output, 2);
+        assert!(
+            stderr(&output).contains(&format!("--jobs {jobs}: more than the 1024 worker threads")),
+            "{}",
+            stderr(&output)
+        );
+        assert!(!out.exists(), "a refused run writes nothing");
+    }
+    let output = command(&args)
+        .env("RAYON_NUM_THREADS", "100000")
+        .output()
+        .unwrap();
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("RAYON_NUM_THREADS = 100000: more than the 1024"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(!out.exists(), "a refused run writes nothing");
 }
 
 #[test]

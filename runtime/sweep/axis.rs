@@ -78,6 +78,20 @@ pub enum SweepError {
         /// The number of points.
         len: usize,
     },
+    /// More worker threads asked for than [`MAX_JOBS`](super::MAX_JOBS).
+    #[error(
+        "{field} = {jobs}: more than the {max} worker threads a sweep may run (MAX_JOBS); a \
+         point is CPU-bound, so threads beyond the cores only cost memory: ask for at most {max}, \
+         or leave it unset for one per core"
+    )]
+    TooManyJobs {
+        /// Where the number came from: `RunOptions::jobs` or `RAYON_NUM_THREADS`.
+        field: &'static str,
+        /// The threads asked for.
+        jobs: usize,
+        /// The most allowed.
+        max: usize,
+    },
     /// The worker threads could not be started.
     #[error("cannot start the sweep's worker threads: {0}")]
     Threads(String),

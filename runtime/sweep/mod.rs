@@ -1,8 +1,8 @@
 //! Parameter sweeps: one base [`Scenario`], one or more [axes](Axis) over fields of its schema,
 //! every point simulated in parallel and reported as a [`PointResult`] with its [`PointClass`].
 //!
-//! Points are evaluated on a rayon pool of [`RunOptions::jobs`] threads and streamed back as they
-//! finish (in completion order; each result carries its point index). A point that is not a valid
+//! Points are evaluated on a rayon pool of [`RunOptions::jobs`] threads (at most [`MAX_JOBS`],
+//! and never more than the points) and streamed back as they finish (in completion order; each result carries its point index). A point that is not a valid
 //! scenario is a result with its error, never a failure of the sweep. Setting
 //! [`RunOptions::cancel`] stops the sweep after the runs in progress; what finished is kept.
 //!
@@ -51,6 +51,12 @@ pub use path::{FieldPath, KNOWN_PATHS, PathError, set};
 /// The most points a sweep may have unless the caller raises the cap: a million runs are hours
 /// of work even at the paper's quick scenarios, and the index space stays far from overflow.
 pub const MAX_POINTS: usize = 1_000_000;
+
+/// The most worker threads a sweep may run, whether asked for in [`RunOptions::jobs`] or by
+/// `RAYON_NUM_THREADS`. A point is a CPU-bound simulation, so threads beyond the cores only add
+/// stacks and scheduling; 1024 is above the core count of any machine a sweep is likely to meet,
+/// and far below the tens of thousands of threads that exhaust memory before a point runs.
+pub const MAX_JOBS: usize = 1024;
 
 /// A base scenario, its settings, and the axes to sweep.
 #[derive(Clone, Debug)]
@@ -101,12 +107,48 @@ impl PointResult {
 /// How to run a sweep.
 #[derive(Clone, Debug, Default)]
 pub struct RunOptions {
-    /// Worker threads; `None` for rayon's default (every core, or `RAYON_NUM_THREADS`).
+    /// Worker threads, at most [`MAX_JOBS`]; `None` for `RAYON_NUM_THREADS` if it is set to a
+    /// positive number, else one per core. A run uses no more threads than it has points
+    /// ([`RunOptions::threads`]).
     pub jobs: Option<NonZeroUsize>,
     /// Set it to stop: no point starts after it is set, and the runs in progress finish. At most
-    /// `2 × jobs` results arrive after it is set: those queued (the queue holds `jobs`) and those
-    /// in progress.
+    /// `2 × threads` results arrive after it is set: those queued (the queue holds one per
+    /// thread) and those in progress.
     pub cancel: Arc<AtomicBool>,
+}
+
+impl RunOptions {
+    /// The threads a run of `points` points gets: those asked for, capped by the points (a thread
+    /// beyond them would only wait) and at least one. More than [`MAX_JOBS`] asked for is an
+    /// error naming where the number came from, checked before any thread starts.
+    pub fn threads(&self, points: usize) -> Result<usize, SweepError> {
+        let asked = match self.jobs {
+            Some(jobs) => Some(("RunOptions::jobs", jobs.get())),
+            None => environment_threads().map(|jobs| ("RAYON_NUM_THREADS", jobs)),
+        };
+        let threads = match asked {
+            Some((field, jobs)) if jobs > MAX_JOBS => {
+                return Err(SweepError::TooManyJobs {
+                    field,
+                    jobs,
+                    max: MAX_JOBS,
+                });
+            }
+            Some((_, jobs)) => jobs,
+            // One per core; a machine of more cores than `MAX_JOBS` runs `MAX_JOBS`.
+            None => std::thread::available_parallelism()
+                .map_or(1, NonZeroUsize::get)
+                .min(MAX_JOBS),
+        };
+        Ok(threads.min(points).max(1))
+    }
+}
+
+/// `RAYON_NUM_THREADS` as rayon reads it: a positive number, or `None` (unset, 0 or not a
+/// number: rayon's default of one per core).
+fn environment_threads() -> Option<usize> {
+    let text = std::env::var("RAYON_NUM_THREADS").ok()?;
+    text.parse().ok().filter(|&n| n > 0)
 }
 
 impl Sweep {
@@ -225,15 +267,18 @@ impl Sweep {
         self.run_indices(indices, total, options)
     }
 
-    /// Runs the `total` points of `indices` on a pool of `options.jobs` threads.
+    /// Runs the `total` points of `indices` on a pool of [`RunOptions::threads`] threads, which
+    /// are given to rayon explicitly, so that neither `jobs` nor the environment can make it
+    /// start more.
     fn run_indices(
         &self,
         indices: impl IntoParallelIterator<Item = usize, Iter: Send> + Send + 'static,
         total: usize,
         options: RunOptions,
     ) -> Result<Results, SweepError> {
+        let threads = options.threads(total)?;
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(options.jobs.map_or(0, NonZeroUsize::get))
+            .num_threads(threads)
             .build()
             .map_err(|e| SweepError::Threads(e.to_string()))?;
         // A bounded queue: workers wait for a slow consumer instead of piling up results.
@@ -271,6 +316,7 @@ impl Sweep {
             worker: Some(worker),
             stop,
             total,
+            threads,
         })
     }
 }
@@ -285,12 +331,18 @@ pub struct Results {
     worker: Option<JoinHandle<()>>,
     stop: Arc<AtomicBool>,
     total: usize,
+    threads: usize,
 }
 
 impl Results {
     /// The number of points this run was asked to evaluate.
     pub fn total(&self) -> usize {
         self.total
+    }
+
+    /// The worker threads of this run ([`RunOptions::threads`]).
+    pub fn threads(&self) -> usize {
+        self.threads
     }
 }
 

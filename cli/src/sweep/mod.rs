@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use clap::Args;
-use lbcs::sweep::{MAX_POINTS, RunOptions, Sampling, Sweep};
+use lbcs::sweep::{MAX_POINTS, RunOptions, Sampling, Sweep, SweepError};
 
 use crate::error::{CliError, Result};
 use crate::figures;
@@ -56,7 +56,7 @@ pub struct SweepArgs {
     /// The output folder (created if missing).
     #[arg(long, short, value_name = "DIR", default_value = "out/sweep")]
     pub out: PathBuf,
-    /// Worker threads (default: every core).
+    /// Worker threads, at most 1024 (default: every core; never more than the points).
     #[arg(long, short)]
     pub jobs: Option<NonZeroUsize>,
     /// Overwrite files in DIR even if lbcs did not write them.
@@ -81,6 +81,10 @@ pub struct SweepArgs {
 /// Runs `lbcs sweep`.
 pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let resolved = definition::resolve(&args)?;
+    // Before anything is written: a refused run leaves the folder as it was.
+    run_options(&args, Arc::default())
+        .threads(resolved.sweep.len())
+        .map_err(|e| sweep_error(&args, e))?;
     let fonts = if args.png {
         Some(figures::png_support()?)
     } else {
@@ -208,14 +212,10 @@ fn evaluate(
     let already = rows.len();
     let cancel = Arc::new(AtomicBool::new(false));
     watch_ctrl_c(&cancel, args.quiet);
-    let options = RunOptions {
-        jobs: args.jobs,
-        cancel,
-    };
     let bar = progress_bar(sweep.len(), already, args.quiet);
     let results = sweep
-        .run_points(todo, options)
-        .map_err(|e| CliError::internal(e.to_string()))?;
+        .run_points(todo, run_options(args, cancel))
+        .map_err(|e| sweep_error(args, e))?;
     for result in results {
         let row = Row::of(&result);
         table::append(journal, &row)?;
@@ -236,6 +236,30 @@ fn evaluate(
         bar.finish_and_clear();
     }
     Ok(())
+}
+
+fn run_options(args: &SweepArgs, cancel: Arc<AtomicBool>) -> RunOptions {
+    RunOptions {
+        jobs: args.jobs,
+        cancel,
+    }
+}
+
+/// A refused run: too many threads asked for by `--jobs` is a usage error naming the flag (the
+/// library names its own field), and from `RAYON_NUM_THREADS` an input error naming that. Any
+/// other error of a sweep that [`definition::resolve`] accepted is a bug.
+fn sweep_error(args: &SweepArgs, error: SweepError) -> CliError {
+    match error {
+        SweepError::TooManyJobs { jobs, max, .. } if args.jobs.is_some() => {
+            CliError::usage(format!(
+                "--jobs {jobs}: more than the {max} worker threads a sweep may run; a point is \
+                 CPU-bound, so threads beyond the cores only cost memory: give at most {max}, or \
+                 leave --jobs out for one per core"
+            ))
+        }
+        SweepError::TooManyJobs { .. } => CliError::input(error.to_string()),
+        _ => CliError::internal(error.to_string()),
+    }
 }
 
 /// The rows a resumed sweep reuses, and the journal's text to keep.
