@@ -5,10 +5,10 @@ use std::process::ExitCode;
 
 use lbcs::DynController;
 use lbcs::analysis::{self, Class, Tolerances, Verdict};
+use lbcs::file::SimulationFile;
 use serde::Serialize;
 
 use crate::error::{CliError, Result};
-use crate::simulate::SimulationOverrides;
 use crate::source::Loaded;
 use crate::stdout::outln;
 
@@ -24,7 +24,8 @@ pub enum Start {
     },
     /// The scenario's initial state.
     Initial,
-    /// The end state of a simulation with the scenario's `[simulation]` settings.
+    /// The end state of a simulation with the scenario's `[simulation]` settings, recording
+    /// nothing.
     EndOfRun,
 }
 
@@ -78,8 +79,13 @@ fn start_state(loaded: &Loaded, start: Start) -> Result<Vec<f64>> {
         ),
         Start::Initial => (initial.theta, initial.r.clone()),
         Start::EndOfRun => {
-            let settings =
-                crate::simulate::settings(&loaded.simulation, &SimulationOverrides::default())?;
+            // Only the end state is used: the run records nothing, so the file's recording (and
+            // its memory estimate against `memory_limit`) neither costs nor refuses anything.
+            let table = SimulationFile {
+                record_every: None,
+                ..loaded.simulation.clone()
+            };
+            let settings = crate::simulate::checked(&table)?;
             let run = lbcs::simulation::simulate(&loaded.scenario, &settings)
                 .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
             let end = run.summary.final_state;

@@ -1,12 +1,12 @@
 //! `lbcs analyze`: a saddle, a local minimum checked against an independent Newton solve, a
-//! target, and the errors.
+//! target, a run that records nothing, and the errors.
 
 mod common;
 
 use std::path::PathBuf;
 
 use approx::assert_abs_diff_eq;
-use common::{assert_exit, lbcs, stdout, temp_dir};
+use common::{assert_exit, lbcs, p, stderr, stdout, temp_dir};
 use lbcs::{DynController, Model};
 use nalgebra::{DMatrix, DVector};
 use serde_json::Value;
@@ -223,6 +223,29 @@ fn a_given_state_is_analysed_whatever_the_files_start_pose() {
     assert_exit(&output, 1);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("not a valid scenario"), "{stderr}");
+}
+
+/// The run to the end state records nothing: a file whose recording would exceed its
+/// `memory_limit` (10¹¹ samples of `record_every = 1e-6` over `t_final = 10⁵`) is analysed, as
+/// `simulate` refuses it.
+#[test]
+fn the_run_to_the_end_state_records_nothing() {
+    let text = succeed(&["scenarios", "--show", "paper-rp3"]);
+    assert!(!text.contains("\n[simulation]\n"), "{text}");
+    let path = temp_dir("recording").join("recording.toml");
+    let simulation =
+        "\n[simulation]\nrecord_every = 1e-6\nt_final = 100000\nmemory_limit = 1000000\n";
+    std::fs::write(&path, text + simulation).unwrap();
+    let file = path.to_str().unwrap();
+    let output = lbcs(&["simulate", file, "--out", p(&path.with_extension("out"))]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("record_every"),
+        "{}",
+        stderr(&output)
+    );
+    let report = json(&["analyze", file, "--json"]);
+    assert_eq!(report["class"], "target", "{report}");
 }
 
 /// Coordinates print in their shortest round-trip form: one ulp inside the extension barrier
