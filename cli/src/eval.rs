@@ -102,13 +102,13 @@ fn batch(scenario: &Scenario, controller: &DynController) -> Result<ExitCode> {
         let (answer, ok) = match line {
             Line::Text(text) => answer(scenario, controller, &mut control, line_number, text),
             Line::TooLong => not_a_state(
+                line_number,
                 "too_long",
-                format!("stdin line {line_number}: longer than {MAX_LINE} bytes (skipped)"),
+                format!("longer than {MAX_LINE} bytes (skipped)"),
             ),
-            Line::NotUtf8(e) => not_a_state(
-                "encoding",
-                format!("stdin line {line_number}: not valid UTF-8: {e}"),
-            ),
+            Line::NotUtf8(e) => {
+                not_a_state(line_number, "encoding", format!("not valid UTF-8: {e}"))
+            }
         };
         failed |= !ok;
         // Standard output is line-buffered, so a pipeline can interleave requests and answers.
@@ -186,10 +186,16 @@ fn read_error(e: std::io::Error) -> CliError {
     CliError::input(format!("cannot read stdin: {e}"))
 }
 
-/// `{"error": {"kind": kind, "message": message}}`, failed.
-fn not_a_state(kind: &str, message: String) -> (String, bool) {
-    let error = json!({"error": {"kind": kind, "message": message}});
+/// `{"error": {"kind": kind, "message": "stdin line N: reason"}}`, failed.
+fn not_a_state(line_number: usize, kind: &str, reason: String) -> (String, bool) {
+    let error = json!({"error": {"kind": kind, "message": line_message(line_number, &reason)}});
     (error.to_string(), false)
+}
+
+/// The message of an error on input line `line_number`: every one starts `stdin line N: `, so
+/// that an error read apart from the stream still says which line it answers.
+fn line_message(line_number: usize, reason: &impl std::fmt::Display) -> String {
+    format!("stdin line {line_number}: {reason}")
 }
 
 /// The JSON answer to one input line.
@@ -203,19 +209,17 @@ fn answer(
     let state = match parse_state(line) {
         Ok(state) => state,
         Err(reason) => {
-            let message = format!(
-                "stdin line {line_number}: not a state {{\"theta\": .., \"r\": [..]}}: {reason}"
-            );
-            return not_a_state("parse", message);
+            let reason = format!("not a state {{\"theta\": .., \"r\": [..]}}: {reason}");
+            return not_a_state(line_number, "parse", reason);
         }
     };
     match evaluate(scenario, controller, control, state.theta, &state.r) {
         Ok(evaluation) => match serde_json::to_string(&evaluation) {
             Ok(text) => (text, true),
-            Err(e) => not_a_state("internal", e.to_string()),
+            Err(e) => not_a_state(line_number, "internal", format!("cannot write JSON: {e}")),
         },
         Err(error) => (
-            json!({"error": domain_error_json(&error)}).to_string(),
+            json!({"error": domain_error_json(&error, line_number)}).to_string(),
             false,
         ),
     }
@@ -234,8 +238,9 @@ fn parse_state(line: &str) -> Result<StateLine, String> {
     serde_json::from_str(json).map_err(|e| e.to_string())
 }
 
-/// A domain error as JSON: its kind, the barrier's index and quantity, and the message.
-fn domain_error_json(error: &DomainError) -> serde_json::Value {
+/// A domain error on input line `line_number` as JSON: its kind, the barrier's index and
+/// quantity, and the message.
+fn domain_error_json(error: &DomainError, line_number: usize) -> serde_json::Value {
     let mut value = match *error {
         DomainError::Retraction { link, r } => json!({"kind": "retraction", "index": link, "r": r}),
         DomainError::Extension { link, r, r_max } => {
@@ -257,7 +262,7 @@ fn domain_error_json(error: &DomainError) -> serde_json::Value {
         _ => json!({"kind": "not_finite"}),
     };
     if let Some(object) = value.as_object_mut() {
-        object.insert("message".into(), json!(error.to_string()));
+        object.insert("message".into(), json!(line_message(line_number, error)));
     }
     value
 }

@@ -1,5 +1,5 @@
 //! `lbcs eval --stdin`: every input line gets one output line, whatever its bytes, and a bad line
-//! ends only itself.
+//! ends only itself, with an error that names it.
 
 mod common;
 
@@ -153,4 +153,22 @@ fn a_state_must_be_a_json_object() {
         assert!(message.contains("not a JSON object"), "{message}");
     }
     assert_evaluated(&answers[2]);
+}
+
+#[test]
+fn every_error_names_its_input_line() {
+    // The wrong number of links, a link past its extension barrier (r_max = 2.5), and a parse
+    // error: each message starts with its line, as the errors of lines that are not states do.
+    let input = format!(
+        "{STATE}\n{}\n{}\n{{\"theta\":0.9}}\n",
+        r#"{"theta":0.9,"r":[1,1]}"#, r#"{"theta":0.9,"r":[1,1,2.6]}"#
+    );
+    let output = eval_stdin(input.as_bytes());
+    assert_exit(&output, 1);
+    let answers = answers(&output);
+    assert_eq!(answers.len(), 4, "{answers:?}");
+    assert_evaluated(&answers[0]);
+    assert_error(&answers[1], "link_count", 2);
+    assert_error(&answers[2], "extension", 3);
+    assert_error(&answers[3], "parse", 4);
 }
