@@ -293,6 +293,12 @@ fn the_point_cap_rejects_large_sweeps_without_allocating() {
             cap: MAX_POINTS
         }
     );
+    let message = error.to_string();
+    assert!(
+        message.contains("1002001 points, more than max_points = 1000000")
+            && message.contains("raise max_points"),
+        "{message}"
+    );
     let raised = Sweep::new(
         rp3(),
         Settings::default(),

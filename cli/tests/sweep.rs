@@ -204,7 +204,8 @@ fn bad_command_lines_are_rejected_before_running() {
     let output = sweep(&out, &["--max-points", "4"]);
     assert_exit(&output, 1);
     assert!(
-        stderr(&output).contains("9 points, more than the cap of 4"),
+        stderr(&output).contains("--max-points 4: the sweep has 9 points")
+            && stderr(&output).contains("raise --max-points"),
         "{}",
         stderr(&output)
     );
@@ -497,7 +498,7 @@ fn the_readme_sweep_file_is_valid() {
     ]);
     assert_exit(&output, 1);
     assert!(
-        stderr(&output).contains("183 points, more than the cap of 1"),
+        stderr(&output).contains("--max-points 1: the sweep has 183 points"),
         "{}",
         stderr(&output)
     );

@@ -56,8 +56,12 @@ pub enum SweepError {
         /// The path.
         path: String,
     },
-    /// More points than the cap ([`MAX_POINTS`](super::MAX_POINTS) unless raised).
-    #[error("the sweep has {points} points, more than the cap of {cap}; raise the cap to run it")]
+    /// More points than the cap, the `max_points` of [`Sweep::new`](super::Sweep::new) (usually
+    /// [`MAX_POINTS`](super::MAX_POINTS)).
+    #[error(
+        "the sweep has {points} points, more than max_points = {cap} (the cap of Sweep::new); \
+         raise max_points to run it"
+    )]
     TooManyPoints {
         /// The points asked for (a grid's product of axis lengths).
         points: u128,

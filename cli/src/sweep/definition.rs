@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use lbcs::file::SimulationFile;
-use lbcs::sweep::{Axis, DEFAULT_SEED, Sampling, Sweep, Values};
+use lbcs::sweep::{Axis, DEFAULT_SEED, Sampling, Sweep, SweepError, Values};
 use serde::{Deserialize, Serialize};
 
 use super::SweepArgs;
@@ -135,11 +135,23 @@ pub fn resolve(args: &SweepArgs) -> Result<Resolved> {
         sampling,
         args.max_points,
     )
-    .map_err(|e| CliError::input(format!("{}: {e}", base.name)))?;
+    .map_err(|e| CliError::input(format!("{}: {}", base.name, sweep_error(e))))?;
     // The path is a label in the record (the base scenario's contents are what a resumed sweep
     // is compared on), and JSON holds only UTF-8: a path that is not is recorded lossily.
     file.base_file = (file.base_file.take()).map(|p| PathBuf::from(p.to_string_lossy().as_ref()));
     Ok(Resolved { file, base, sweep })
+}
+
+/// The library's reason for refusing a sweep, with its `max_points` named as the flag that sets
+/// it here (a sweep file has no such field); the other errors name the file's own fields.
+fn sweep_error(error: SweepError) -> String {
+    match error {
+        SweepError::TooManyPoints { points, cap } => format!(
+            "--max-points {cap}: the sweep has {points} points, more than --max-points allows; \
+             raise --max-points to run it"
+        ),
+        other => other.to_string(),
+    }
 }
 
 fn read(path: &Path) -> Result<SweepFile> {
