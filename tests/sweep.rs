@@ -92,7 +92,7 @@ fn ranges_include_both_ends_and_round_values_exactly() {
 
 #[test]
 fn malformed_axes_name_the_path_and_the_reason() {
-    let cases: [(&str, Values, &str); 4] = [
+    let cases: [(&str, Values, &str); 6] = [
         ("gains.mu", Values::List(vec![]), "no values"),
         ("gains.mu", Values::List(vec![1.0, f64::NAN]), "finite"),
         (
@@ -114,6 +114,26 @@ fn malformed_axes_name_the_path_and_the_reason() {
                 log: true,
             },
             "above 0",
+        ),
+        (
+            "target.a",
+            Values::Range {
+                start: 2.0,
+                stop: 2.0,
+                steps: 5,
+                log: false,
+            },
+            "start = stop = 2: all 5 steps would be the same point",
+        ),
+        (
+            "gains.mu",
+            Values::Range {
+                start: 0.0,
+                stop: -0.0,
+                steps: 2,
+                log: false,
+            },
+            "would be the same point",
         ),
     ];
     for (path, values, reason) in cases {
@@ -449,7 +469,8 @@ fn positive() -> impl Strategy<Value = f64> {
     ]
 }
 
-/// Every value is finite and between the ends; the first and last are the ends exactly.
+/// Every value is finite and between the ends; the first and last are the ends exactly. Equal
+/// ends are refused.
 fn check_range(
     start: f64,
     stop: f64,
@@ -457,6 +478,17 @@ fn check_range(
     log: bool,
     seed: u64,
 ) -> Result<(), TestCaseError> {
+    if start == stop {
+        // Refused: every value would be the same.
+        let values = Values::Range {
+            start,
+            stop,
+            steps,
+            log,
+        };
+        prop_assert!(Axis::new("target.a", values).is_err());
+        return Ok(());
+    }
     let axis = range("target.a", start, stop, steps, log);
     prop_assert_eq!(axis.value(0).to_bits(), start.to_bits());
     prop_assert_eq!(axis.value(steps - 1).to_bits(), stop.to_bits());

@@ -211,6 +211,13 @@ fn bad_command_lines_are_rejected_before_running() {
     );
     let output = sweep(&out, &["--record-every", "1"]);
     assert_exit(&output, 2);
+    let output = lbcs(&["sweep", "--axis", "target.a=2:2:5", "--out", p(&out)]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("axis `target.a`: range start = stop = 2: all 5 steps"),
+        "{}",
+        stderr(&output)
+    );
 }
 
 #[test]

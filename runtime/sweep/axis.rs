@@ -10,8 +10,9 @@ use super::path::{FieldPath, PathError};
 pub enum Values {
     /// These values, in this order.
     List(Vec<f64>),
-    /// `steps` values from `start` to `stop`, both included: evenly spaced, or with `log` evenly
-    /// spaced in `log x` (a geometric progression; `start` and `stop` must then be positive).
+    /// `steps` values from `start` to `stop`, both included and distinct: evenly spaced, or with
+    /// `log` evenly spaced in `log x` (a geometric progression; `start` and `stop` must then be
+    /// positive).
     /// Random samples are uniform (log-uniform) over `[start, stop]`.
     Range {
         /// The first value.
@@ -103,7 +104,7 @@ pub enum SweepError {
 
 impl Axis {
     /// An axis over the field at `path`. Its values must be finite; a range needs `steps ≥ 2`,
-    /// and `start, stop > 0` when `log`.
+    /// `start ≠ stop` (else every step is the same point) and `start, stop > 0` when `log`.
     pub fn new(path: &str, values: Values) -> Result<Axis, SweepError> {
         let path = FieldPath::parse(path)?;
         let invalid = |reason: String| SweepError::Values {
@@ -132,6 +133,13 @@ impl Axis {
                     return Err(invalid(format!(
                         "range steps = {steps}: a range needs at least 2 steps (for one value \
                          give a list of one)"
+                    )));
+                }
+                // Every value of such a range is `start`: `steps` runs of one point.
+                if start == stop {
+                    return Err(invalid(format!(
+                        "range start = stop = {start}: all {steps} steps would be the same \
+                         point (for one value give a list of one)"
                     )));
                 }
                 if log && !(start > 0.0 && stop > 0.0) {
