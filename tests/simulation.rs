@@ -889,6 +889,43 @@ mod waypoint_properties {
     }
 }
 
+/// A too-large RK4 step can stand still where the flow does not: a fixed point of the step's map,
+/// L 18 times above the minimum whose basin it is in, |∇L| = 3.25. That is a stall, not a
+/// verified local minimum (it read "trapped in a verified local minimum, L = 4.875e-3").
+#[test]
+fn a_fixed_point_of_a_large_step_is_a_stall_not_a_minimum() {
+    let mut scenario = paper("paper-rp3");
+    scenario.obstacles.clear();
+    scenario.initial.theta = 1.4;
+    scenario.target = Target {
+        a: 0.0,
+        b: 11.6,
+        radius: 0.1,
+    };
+    scenario.gains.phi = vec![0.002; 3];
+    let settings = Settings {
+        integrator: Integrator::Rk4 { step: 40.0 },
+        t_final: 5000.0,
+        ..Settings::default()
+    };
+    let r = simulate(&scenario, &settings).unwrap();
+    match r.outcome {
+        Outcome::Stalled { gradient_norm, .. } => assert!(gradient_norm > 1.0),
+        other => panic!("{other}"),
+    }
+    // With a step that resolves the flow, the same arm is trapped in that minimum.
+    let fine = Settings {
+        integrator: Integrator::Rk4 { step: 2.0 },
+        ..settings
+    };
+    let r = simulate(&scenario, &fine).unwrap();
+    assert!(
+        matches!(r.outcome, Outcome::LocalMinimum { .. }),
+        "{}",
+        r.outcome
+    );
+}
+
 /// A quick approach settles within one stall window: the minimum is verified at the checkpoint
 /// where `L` stood still, rather than reported as a stall (the trapped arm with its gains 1000×:
 /// a time constant of 196 against a window of 2000; it read "stalled" at t = 4000).

@@ -9,7 +9,7 @@ impl Engine<'_> {
     /// `Converged` when `L` or `|∇L|` is small inside the target's disk; `Stalled` when `|∇L|`
     /// is small outside it. A small `L` outside the disk ends nothing: `L` scales as a length
     /// squared, and on an arm a few 10⁻⁸ long it is below `converged_value` anywhere.
-    pub(super) fn converged(&self) -> Option<Outcome> {
+    pub(super) fn converged(&mut self) -> Option<Outcome> {
         let at_target = self.at_target(&self.y0);
         if at_target && self.p0.value <= self.settings.converged_value {
             return Some(Outcome::Converged { time: self.t });
@@ -51,9 +51,18 @@ impl Engine<'_> {
     pub(super) fn verified_minimum(&mut self, still: bool) -> Option<Outcome> {
         let previous = self.candidate.take();
         let found = self.minimum_here()?;
-        let Outcome::LocalMinimum { value, point, .. } = &found else {
+        let Outcome::LocalMinimum {
+            value,
+            point,
+            time_constant,
+            ..
+        } = &found
+        else {
             return None;
         };
+        if !self.approaches(*value, *time_constant) {
+            return None;
+        }
         let gap = self.p0.value - value;
         let confirmed = previous.filter(|(before, gap_before)| {
             let Outcome::LocalMinimum { point: p, .. } = before else {
@@ -68,6 +77,22 @@ impl Engine<'_> {
         }
         (gap >= 0.0).then(|| self.candidate = Some((found, gap)));
         None
+    }
+
+    /// Whether `L` approached the minimum `value` over the last window as the flow does: the
+    /// linearised flow closes at least `1 − e^{−2W/τ}` of the gap `L − L*` in a window `W`, so the
+    /// run must have closed half of that, or be within the stall tolerance of `L*`. (A fixed
+    /// point of a too-large RK4 step stands still 18 times above a minimum it never reaches,
+    /// with the flow's time constant 22 against a window of 2000.)
+    fn approaches(&self, value: f64, time_constant: f64) -> bool {
+        let (start, before) = self.checkpoint;
+        let closes = 1.0 - (-2.0 * (self.t - start) / time_constant).exp();
+        self.settled_at(value) || before - self.p0.value >= 0.5 * closes * (before - value)
+    }
+
+    /// Whether `L` is within the stall tolerance of a minimum's `value`.
+    fn settled_at(&self, value: f64) -> bool {
+        self.p0.value - value <= self.settings.stall_tolerance * value.abs()
     }
 
     /// The local minimum the Hessian verifies from the current state, if any.
@@ -109,10 +134,20 @@ impl Engine<'_> {
         None
     }
 
-    /// The outcome for a state where `L` no longer decreases.
-    pub(super) fn stationary(&self, reason: StallReason) -> Outcome {
+    /// The outcome for a state where `L` no longer decreases: a stall, unless the state is at the
+    /// target, or at a local minimum that the Hessian verifies (where the gradient vanished, or
+    /// no step lowers `L`; after no progress, [`stalled`](Self::stalled) has asked already).
+    pub(super) fn stationary(&mut self, reason: StallReason) -> Outcome {
         if self.at_target(&self.y0) {
             return Outcome::Converged { time: self.t };
+        }
+        if reason != StallReason::NoProgress && self.settings.verify_below > 0.0 {
+            let minimum = self.minimum_here();
+            if let Some(found @ Outcome::LocalMinimum { value, .. }) = minimum
+                && self.settled_at(value)
+            {
+                return found;
+            }
         }
         Outcome::Stalled {
             time: self.t,
