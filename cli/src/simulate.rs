@@ -140,8 +140,8 @@ pub fn checked(table: &SimulationFile) -> Result<Settings> {
     Ok(settings)
 }
 
-/// The exit code of a finished run: 0 arrived, 3 ended without arriving, 4 collided or left the
-/// domain (1 and 2 are input and usage errors).
+/// The exit code of a finished run: 0 arrived, 3 ended without arriving, 4 collided (1 and 2 are
+/// input and usage errors).
 pub fn exit_code(class: OutcomeClass) -> ExitCode {
     ExitCode::from(if class.is_success() {
         0
@@ -154,7 +154,7 @@ pub fn exit_code(class: OutcomeClass) -> ExitCode {
 
 /// The run ended without arriving: stalled, a time or step limit, or the integrator gave up.
 pub const EXIT_SHORT: u8 = 3;
-/// A part of the arm collided with an obstacle, or a state left the model's domain.
+/// A part of the arm collided with an obstacle, or the audit could not rule a contact out.
 pub const EXIT_UNSAFE: u8 = 4;
 
 /// Runs `lbcs simulate`.

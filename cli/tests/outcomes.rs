@@ -127,12 +127,18 @@ fn every_exit_code_is_produced() {
     assert_eq!(run(&["simulate", "--no-such-flag"]), 2, "usage error");
     let short = ["simulate", "-q", "--out", "b", "--t-final", "100"];
     assert_eq!(run(&short), 3, "ended without arriving");
-    // Left the domain: a fixed step far too large for the barriers.
-    let unsafe_step = ["simulate", "-q", "--out", "c", "--step", "400"];
-    assert_eq!(run(&unsafe_step), 4, "left the domain");
+    // A fixed step far too large for the barriers steps out of the domain: the integration
+    // failed, and the arm, which never left the domain, is not unsafe (a collision's exit 4 is
+    // tested with the base link in the way).
+    let huge_step = ["simulate", "-q", "--out", "c", "--step", "400"];
+    assert_eq!(run(&huge_step), 3, "a step left the domain");
     assert_eq!(summary(&dir.join("c"))["verdict"], "left_domain");
     let help = text(&lbcs_in(&dir, &["simulate", "--help"], None).stdout);
-    for line in ["0  arrived", "3  ended without arriving", "4  unsafe"] {
+    for line in [
+        "0  arrived",
+        "3  ended without arriving",
+        "4  unsafe: a part",
+    ] {
         assert!(help.contains(line), "--help lacks {line}");
     }
 }

@@ -229,7 +229,9 @@ pub enum OutcomeClass {
     /// A part of the physical arm touched or crossed an obstacle, or the audit could not rule
     /// that out ([`Collision::proven`]).
     Collided,
-    /// A state left the model's domain.
+    /// The integrator stepped out of the model's domain: a stage of a fixed step, or every step
+    /// however small, crossed a barrier. The integration failed there; the physical arm did not
+    /// (every accepted state is inside the domain, and audited).
     LeftDomain,
 }
 
@@ -253,10 +255,10 @@ impl OutcomeClass {
         self == OutcomeClass::Arrived
     }
 
-    /// Whether the physical arm or the model's domain was violated (as opposed to merely ending
-    /// short of the target).
+    /// Whether the physical arm touched an obstacle, or the audit could not rule it out (as
+    /// opposed to ending short of the target, or an integration that failed).
     pub fn is_unsafe(self) -> bool {
-        matches!(self, OutcomeClass::Collided | OutcomeClass::LeftDomain)
+        self == OutcomeClass::Collided
     }
 }
 
