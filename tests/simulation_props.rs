@@ -128,27 +128,28 @@ proptest! {
         for s in &run.trajectory {
             for (&r, &r_max) in s.r.iter().zip(&scenario.arm.r_max) {
                 prop_assert!(r > 0.0 && r < r_max, "link outside its travel: {:?}", s);
+                // The summary's minima hold for every sample (they were taken over the
+                // accepted states alone, and interpolated samples went 3 % lower).
+                prop_assert!(run.summary.min_retraction <= r, "{:?}", s);
+                prop_assert!(run.summary.min_extension <= r_max - r, "{:?}", s);
             }
             // The barrier keeps the whole physical arm clear when it covers the whole arm.
             let whole = scenario.coverage == Coverage::WholeArm;
             prop_assert!(!whole || s.clearance.iter().all(|&c| c > 0.0), "touches an obstacle: {:?}", s);
-            // The audit's closest approach bounds every accepted state's clearance exactly, and
-            // an interpolated sample's to its tolerance (0.1 %), both up to rounding.
-            let slack = if every_step { 0.0 } else { 1e-3 };
+            // The closest approach bounds every sample's clearance exactly.
             for (&c, closest) in s.clearance.iter().zip(&run.summary.min_clearance) {
-                prop_assert!(
-                    closest.clearance <= c + slack * c.abs() + 1e-12 * (1.0 + c.abs()),
-                    "{:?} above the sample's {}", closest, c
-                );
+                prop_assert!(closest.clearance <= c, "{:?} above the sample's {}", closest, c);
             }
             prop_assert!(s.value.is_finite() && s.value >= 0.0 && s.l_dot <= 0.0, "{:?}", s);
         }
         let summary = &run.summary;
-        // A collision is recorded exactly when the closest approach is a penetration, and it is
-        // the verdict.
+        // A proven collision is recorded exactly when the closest approach is a penetration; any
+        // collision, proven or not ruled out, is the verdict.
         let touched = summary.min_clearance.iter().any(|c| c.clearance <= 0.0);
-        prop_assert_eq!(touched, !summary.collisions.is_empty(), "{:?}", summary);
-        prop_assert_eq!(touched, run.class() == OutcomeClass::Collided);
+        let proven = summary.collisions.iter().any(|c| c.proven);
+        prop_assert_eq!(touched, proven, "{:?}", summary);
+        let collided = !summary.collisions.is_empty();
+        prop_assert_eq!(collided, run.class() == OutcomeClass::Collided);
         // With whole-arm coverage and the default tolerances the arm never touches. A fixed RK4
         // step, or DP with loose tolerances, may jump across a thin obstacle between two clear
         // states, stage by stage inside the domain: the audit sees that on the interpolant.

@@ -379,6 +379,23 @@ impl<'a> Audit<'a> {
         }
     }
 
+    /// Folds a recorded sample's state `(θ, r)` at `t` into the closest approaches: the audit
+    /// resolves them to [`RELATIVE_TOLERANCE`] (and part by part), and a sample, exact at its
+    /// state (for the whole arm), may lie a little closer.
+    pub fn observe(&mut self, t: f64, theta: f64, r: &[f64]) {
+        let pose = Pose::new(theta, self.scenario.arm.base, r);
+        for (closest, obstacle) in self.min.iter_mut().zip(&self.scenario.obstacles) {
+            let (clearance, part) = crate::geometry::arm_clearance(&pose, obstacle, r);
+            if clearance < closest.clearance {
+                *closest = ClosestApproach {
+                    clearance,
+                    time: t,
+                    part,
+                };
+            }
+        }
+    }
+
     /// Closes the intervals still open at the end of the run, at time `t`, and orders them.
     pub fn finish(&mut self, t: f64) {
         for contact in &self.contact {

@@ -393,7 +393,8 @@ pub struct Summary {
     pub final_value: f64,
     /// The end effector's distance to the target centre there.
     pub final_distance: f64,
-    /// Per obstacle, the physical arm's closest approach.
+    /// Per obstacle, the physical arm's closest approach: the audit's, resolved to 0.1 %, or a
+    /// recorded sample's where that is closer (so no sample of the trajectory is closer).
     pub min_clearance: Vec<ClosestApproach>,
     /// Every interval in which a part of the arm overlapped an obstacle, by start time (at most
     /// [`MAX_COLLISIONS`](crate::simulation::MAX_COLLISIONS); more are counted in
@@ -401,9 +402,9 @@ pub struct Summary {
     pub collisions: Vec<Collision>,
     /// Collisions beyond the stored ones.
     pub collisions_dropped: u64,
-    /// The minimum `S_k = r_k` over links and accepted states.
+    /// The minimum `S_k = r_k` over links, accepted states and recorded samples.
     pub min_retraction: f64,
-    /// The minimum `Q_k = r_k,max − r_k` over links and accepted states.
+    /// The minimum `Q_k = r_k,max − r_k` over links, accepted states and recorded samples.
     pub min_extension: f64,
 }
 

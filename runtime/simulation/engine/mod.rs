@@ -180,6 +180,13 @@ impl<'a> Engine<'a> {
         let outcome = self.integrate(&mut progress);
         let (theta, r) = (self.y0[0], self.y0[1..].to_vec());
         self.audit.finish(self.t);
+        // The final state is always recorded, unless it was the last sample.
+        if self.settings.recording != Recording::Nothing
+            && self.trajectory.last().is_none_or(|s| s.t < self.t)
+        {
+            let sample = self.sample(self.t, &self.y0, self.p0, self.last_step);
+            self.record(sample);
+        }
         let summary = &mut self.summary;
         summary.final_time = self.t;
         summary.final_value = self.p0.value;
@@ -189,13 +196,6 @@ impl<'a> Engine<'a> {
         summary.collisions = std::mem::take(&mut self.audit.collisions);
         summary.collisions_dropped = self.audit.dropped;
         self.stats.audit_samples = self.audit.samples;
-        // The final state is always recorded, unless it was the last sample.
-        if self.settings.recording != Recording::Nothing
-            && self.trajectory.last().is_none_or(|s| s.t < self.t)
-        {
-            let sample = self.sample(self.t, &self.y0, self.p0, self.last_step);
-            self.trajectory.push(sample);
-        }
         Run {
             outcome,
             stats: self.stats,
@@ -259,7 +259,7 @@ impl<'a> Engine<'a> {
         self.observe_state();
         if self.settings.recording == Recording::EveryStep {
             let sample = self.sample(0.0, &self.y0, self.p0, 0.0);
-            self.trajectory.push(sample);
+            self.record(sample);
         }
         // A start inside waypoints' disks switches past them at once.
         while self.on_waypoint() && self.inside_leg(&self.y0) {
@@ -308,7 +308,7 @@ impl<'a> Engine<'a> {
         self.observe_state();
         if self.settings.recording == Recording::EveryStep {
             let sample = self.sample(self.t, &self.y0, self.p0, h);
-            self.trajectory.push(sample);
+            self.record(sample);
         }
         if waypoint && entry.is_some() {
             if let Err(error) = self.switch() {
@@ -423,7 +423,7 @@ impl<'a> Engine<'a> {
                 },
             };
             let sample = self.sample(t, y, point, h);
-            self.trajectory.push(sample);
+            self.record(sample);
             self.next_sample = dt * ((self.next_sample / dt).round() + 1.0);
         }
     }
@@ -469,13 +469,17 @@ impl<'a> Engine<'a> {
         b
     }
 
+    /// Keeps `sample` in the trajectory, and folds it into the summary's minima, which so hold
+    /// for every sample the trajectory shows.
+    fn record(&mut self, sample: Sample) {
+        fold_link_slack(&mut self.summary, &sample.r, &self.scenario.arm.r_max);
+        self.audit.observe(sample.t, sample.theta, &sample.r);
+        self.trajectory.push(sample);
+    }
+
     /// Folds the accepted state `y0` into the summary's link minima.
     fn observe_state(&mut self) {
-        let r = &self.y0[1..];
-        for (&r, &r_max) in r.iter().zip(&self.scenario.arm.r_max) {
-            self.summary.min_retraction = self.summary.min_retraction.min(r);
-            self.summary.min_extension = self.summary.min_extension.min(r_max - r);
-        }
+        fold_link_slack(&mut self.summary, &self.y0[1..], &self.scenario.arm.r_max);
     }
 
     /// The end effector's distance to the current target's centre at `y = (θ, r)`.
@@ -502,5 +506,13 @@ impl<'a> Engine<'a> {
             step,
             leg: self.leg,
         }
+    }
+}
+
+/// Folds extensions `r` into the summary's link minima.
+fn fold_link_slack(summary: &mut Summary, r: &[f64], r_max: &[f64]) {
+    for (&r, &r_max) in r.iter().zip(r_max) {
+        summary.min_retraction = summary.min_retraction.min(r);
+        summary.min_extension = summary.min_extension.min(r_max - r);
     }
 }
