@@ -226,6 +226,23 @@ pub enum ScenarioError {
         /// `f64`, or `f32` for a single-precision controller.
         precision: &'static str,
     },
+    /// An initial extension so close to its limit that a link barrier, `γ/Q` or `Υ/S`, makes
+    /// `L`, its gradient or the control law overflow f64 at the start.
+    #[error(
+        "{field} = {} is too close to its limit {}: {quantity} overflows f64 at the initial state",
+        Number(*.value),
+        Number(*.limit)
+    )]
+    OverflowAtLimit {
+        /// The extension.
+        field: String,
+        /// Its value.
+        value: f64,
+        /// The limit: 0 or `r_max`.
+        limit: f64,
+        /// What overflows.
+        quantity: &'static str,
+    },
     /// A setting outside the range where it means what its name says.
     #[error("{field} = {} {reason}", Number(*.value))]
     OutOfRange {

@@ -450,7 +450,7 @@ impl Scenario {
             if clearance.is_nan() {
                 // `W`, half a difference of squares, is ∞ − ∞: not a contact but a disk too
                 // far or too large for f64.
-                errors.push(obstacle_overflow(i, obstacle));
+                errors.push(obstacle_overflow(self, i));
             } else if !(clearance > 0.0) {
                 errors.push(ScenarioError::StartInsideObstacle {
                     obstacle: i,
@@ -618,89 +618,160 @@ fn inside(disk: &Target, obstacle: &Obstacle<f64>) -> bool {
 /// largest term of the bracket; if only the gradient or `μ (∂L/∂θ)²`, `φ_k (∂L/∂r_k)²` do, it is
 /// the larger of the bracket's largest gain and the largest velocity gain.
 fn diagnose_overflow(scenario: &Scenario, target_field: &str, target: &Target) -> ScenarioError {
-    let (gains, initial) = (&scenario.gains, &scenario.initial);
-    let pose = Pose::new(initial.theta, scenario.arm.base, &initial.r);
-    let mut terms = vec![("gains.alpha".to_string(), gains.alpha, gains.alpha)];
-    for (k, (&r, &r_max)) in initial.r.iter().zip(&scenario.arm.r_max).enumerate() {
-        terms.push((
-            format!("gains.gamma[{k}]"),
-            gains.gamma[k],
-            gains.gamma[k] / (r_max - r),
-        ));
-        terms.push((
-            format!("gains.upsilon[{k}]"),
-            gains.upsilon[k],
-            gains.upsilon[k] / r,
-        ));
-    }
+    let gains = &scenario.gains;
+    let pose = Pose::new(
+        scenario.initial.theta,
+        scenario.arm.base,
+        &scenario.initial.r,
+    );
+    let mut terms = vec![Term::gain("gains.alpha".into(), gains.alpha, gains.alpha)];
+    terms.extend(link_terms(scenario));
     for (i, o) in scenario.obstacles.iter().enumerate() {
         let w = lbcs_model::obstacle_clearance(&pose, o, scenario.coverage);
         if w.is_infinite() {
             // So far that `W` (half a difference of squares) overflows, and its gradient with it.
-            return obstacle_overflow(i, o);
+            return obstacle_overflow(scenario, i);
         }
-        terms.push((format!("obstacles[{i}].beta"), o.beta, o.beta / w));
+        terms.push(Term::gain(
+            format!("obstacles[{i}].beta"),
+            o.beta,
+            o.beta / w,
+        ));
     }
-    let bracket: f64 = terms.iter().map(|t| t.2).sum();
+    let bracket: f64 = terms.iter().map(|t| t.size).sum();
     let h = distance_energy(&pose, target);
-    let term = terms
-        .iter()
-        .max_by(|a, b| a.2.abs().total_cmp(&b.2.abs()))
-        .cloned()
-        .unwrap_or_default();
+    let term = (terms.into_iter())
+        .max_by(|a, b| a.size.abs().total_cmp(&b.size.abs()))
+        .unwrap_or_else(|| Term::gain(String::new(), 0.0, 0.0));
     // `L = H·bracket`: the larger factor is the cause, a far target as much as a large gain.
     if !(h * bracket).is_finite() {
-        if !(h <= term.2.abs()) {
-            return target_overflow(target_field, &pose, target, L_FORM);
+        if !(h <= term.size.abs()) {
+            return target_overflow(scenario, target_field, &pose, target, L_FORM);
         }
-        return ScenarioError::Overflow {
-            field: term.0,
-            value: term.1,
-            quantity: L_FORM,
-            precision: "f64",
-        };
+        return term.overflows(L_FORM);
     }
     let velocity = std::iter::once(("gains.mu".to_string(), gains.mu))
-        .chain(
-            gains
-                .phi
-                .iter()
-                .enumerate()
-                .map(|(k, &p)| (format!("gains.phi[{k}]"), p)),
-        )
+        .chain((gains.phi.iter().enumerate()).map(|(k, &p)| (format!("gains.phi[{k}]"), p)))
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .unwrap_or_default();
     let quantity = "the gradient of L or the control law (ω, v, L̇)";
-    if h > velocity.1.max(term.2) {
-        return target_overflow(target_field, &pose, target, quantity);
+    if h > velocity.1.max(term.size) {
+        return target_overflow(scenario, target_field, &pose, target, quantity);
     }
-    let (field, value) = if velocity.1 >= term.2 {
-        velocity
-    } else {
-        (term.0, term.1)
-    };
+    if velocity.1 >= term.size {
+        return Term::gain(velocity.0, velocity.1, velocity.1).overflows(quantity);
+    }
+    term.overflows(quantity)
+}
+
+/// One term of `L`'s bracket at the start, with the field an overflow of it names.
+struct Term {
+    field: String,
+    value: f64,
+    /// The term itself.
+    size: f64,
+    /// For an initial extension named as the cause, the limit it is next to.
+    limit: Option<f64>,
+}
+
+impl Term {
+    /// A term whose cause is its gain (or an obstacle's barrier gain) `field = value`.
+    fn gain(field: String, value: f64, size: f64) -> Term {
+        Term {
+            field,
+            value,
+            size,
+            limit: None,
+        }
+    }
+
+    /// The error of `quantity` overflowing through this term.
+    fn overflows(self, quantity: &'static str) -> ScenarioError {
+        match self.limit {
+            None => ScenarioError::Overflow {
+                field: self.field,
+                value: self.value,
+                quantity,
+                precision: "f64",
+            },
+            Some(limit) => ScenarioError::OverflowAtLimit {
+                field: self.field,
+                value: self.value,
+                limit,
+                quantity,
+            },
+        }
+    }
+}
+
+/// The links' barrier terms `γ_k/Q_k` and `Υ_k/S_k` at the start. Each names its gain, or the
+/// extension when the start is the nearer to its limit, in orders of magnitude, than the gain is
+/// large (`r = 1e-300` blamed `Υ = 4e-4`).
+fn link_terms(scenario: &Scenario) -> impl Iterator<Item = Term> + '_ {
+    let (gains, r_max) = (&scenario.gains, &scenario.arm.r_max);
+    let links = scenario.initial.r.iter().zip(r_max).enumerate();
+    links.flat_map(move |(k, (&r, &r_max))| {
+        let named = move |gain_field: String, gain: f64, slack: f64, limit: f64| {
+            let (largeness, nearness) = (gain.log10().max(0.0), -(slack / r_max).log10());
+            let size = gain / slack;
+            if nearness > largeness {
+                let field = format!("initial.r[{k}]");
+                Term {
+                    field,
+                    value: r,
+                    size,
+                    limit: Some(limit),
+                }
+            } else {
+                Term::gain(gain_field, gain, size)
+            }
+        };
+        [
+            named(
+                format!("gains.gamma[{k}]"),
+                gains.gamma[k],
+                r_max - r,
+                r_max,
+            ),
+            named(format!("gains.upsilon[{k}]"), gains.upsilon[k], r, 0.0),
+        ]
+    })
+}
+
+/// Obstacle `i`'s barrier `W`, half a difference of squares of lengths, overflows f64: names the
+/// largest of those lengths, the obstacle's coordinates and radius or the arm's (a base link of
+/// 1e300 blamed an obstacle at x = 5.2).
+fn obstacle_overflow(scenario: &Scenario, i: usize) -> ScenarioError {
+    let o = &scenario.obstacles[i];
+    let own = [("ox", o.ox), ("oy", o.oy), ("ro", o.ro)];
+    let own = own.map(|(axis, value)| (format!("obstacles[{i}].{axis}"), value));
+    let arm = largest_of_arm(scenario);
+    let (field, value) = own.into_iter().chain([arm]).fold(no_field(), larger);
     ScenarioError::Overflow {
         field,
         value,
-        quantity,
+        quantity: "an obstacle's barrier W",
         precision: "f64",
     }
 }
 
-/// Obstacle `i` is too far or too large for its barrier `W` in f64: names the largest of its
-/// coordinates and radius.
-fn obstacle_overflow(i: usize, o: &Obstacle<f64>) -> ScenarioError {
-    let parts = [("oy", o.oy), ("ro", o.ro)];
-    let larger = |a: (&'static str, f64), b: (&'static str, f64)| {
-        if b.1.abs() > a.1.abs() { b } else { a }
-    };
-    let (axis, value) = parts.into_iter().fold(("ox", o.ox), larger);
-    ScenarioError::Overflow {
-        field: format!("obstacles[{i}].{axis}"),
-        value,
-        quantity: "the obstacle's barrier W",
-        precision: "f64",
-    }
+/// The arm's largest length at the start: `arm.base` or one of `initial.r`.
+fn largest_of_arm(scenario: &Scenario) -> (String, f64) {
+    let links = scenario.initial.r.iter().enumerate();
+    let links = links.map(|(k, &r)| (format!("initial.r[{k}]"), r));
+    std::iter::once(("arm.base".to_string(), scenario.arm.base))
+        .chain(links)
+        .fold(no_field(), larger)
+}
+
+/// No field yet, for [`larger`] to fold from.
+fn no_field() -> (String, f64) {
+    (String::new(), 0.0)
+}
+
+/// The field of larger magnitude.
+fn larger(a: (String, f64), b: (String, f64)) -> (String, f64) {
+    if b.1.abs() > a.1.abs() { b } else { a }
 }
 
 /// The form of `L` that an overflow names.
@@ -712,22 +783,26 @@ fn distance_energy(pose: &Pose<f64>, target: &Target) -> f64 {
     0.5 * ((x - target.a).powi(2) + (y - target.b).powi(2))
 }
 
-/// `quantity` overflows because `target` (at `field`) is too far from the end effector: names
-/// the coordinate farther from it.
+/// `quantity` overflows because `target` (at `field`) and the end effector are too far apart:
+/// names the target's coordinate farther from the end effector, or the arm's largest length when
+/// the end effector is the farther from the base.
 fn target_overflow(
+    scenario: &Scenario,
     field: &str,
     pose: &Pose<f64>,
     target: &Target,
     quantity: &'static str,
 ) -> ScenarioError {
     let (x, y) = pose.end_effector();
-    let (axis, value) = if (target.a - x).abs() >= (target.b - y).abs() {
-        ("a", target.a)
+    let (field, value) = if x.hypot(y) > target.a.hypot(target.b) {
+        largest_of_arm(scenario)
+    } else if (target.a - x).abs() >= (target.b - y).abs() {
+        (format!("{field}.a"), target.a)
     } else {
-        ("b", target.b)
+        (format!("{field}.b"), target.b)
     };
     ScenarioError::Overflow {
-        field: format!("{field}.{axis}"),
+        field,
         value,
         quantity,
         precision: "f64",

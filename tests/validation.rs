@@ -283,7 +283,7 @@ fn gains_or_targets_that_overflow_l_or_the_control_law_are_errors_naming_them() 
     fn waypoint(a: f64, b: f64) -> Target {
         Target { a, b, radius: 0.1 }
     }
-    let cases: [(&str, Spoil); 12] = [
+    let cases: [(&str, Spoil); 14] = [
         ("gains.alpha", |s| s.gains.alpha = 1e308),
         ("gains.gamma[1]", |s| s.gains.gamma[1] = 1e308),
         ("obstacles[0].beta", |s| s.obstacles[0].beta = 1e308),
@@ -307,6 +307,12 @@ fn gains_or_targets_that_overflow_l_or_the_control_law_are_errors_naming_them() 
         ("waypoints[1].a", |s| {
             s.waypoints = vec![waypoint(3.0, 3.0), waypoint(1e150, 1e150)];
         }),
+        // The arm, not the obstacle at x = 5.2 nor the target, is too long.
+        ("arm.base", |s| s.arm.base = 1e300),
+        ("arm.base", |s| {
+            s.arm.base = 1e300;
+            s.obstacles.clear();
+        }),
     ];
     for (field, spoil) in cases {
         let mut s = rp3();
@@ -315,6 +321,15 @@ fn gains_or_targets_that_overflow_l_or_the_control_law_are_errors_naming_them() 
             ScenarioError::Overflow { field: got, .. } => assert_eq!(got, field),
             other => panic!("{field}: expected Overflow, got {other:?}"),
         }
+    }
+    // A start at a link's limit, rather than its gain, is the cause (it named Υ = 4e-4).
+    let mut s = rp3();
+    s.initial.r[2] = 1e-300;
+    match error_of(&s) {
+        ScenarioError::OverflowAtLimit { field, limit, .. } => {
+            assert_eq!((field.as_str(), limit), ("initial.r[2]", 0.0))
+        }
+        other => panic!("expected OverflowAtLimit, got {other:?}"),
     }
     // Large but harmless.
     let mut s = rp3();
