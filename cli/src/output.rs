@@ -8,7 +8,7 @@ use serde_json::json;
 
 use crate::error::{CliError, Result};
 use crate::source::Loaded;
-use lbcs::simulation::{Integrator, Outcome, Recording, Run, Settings};
+use lbcs::simulation::{Outcome, Run, Settings};
 
 /// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, clearance_1..m, step, leg`
 /// (clearance: the signed distance from the physical arm to obstacle i's edge, negative inside).
@@ -110,39 +110,10 @@ fn audit_json(run: &Run) -> serde_json::Value {
     })
 }
 
-/// The settings as JSON, with the file's field names.
+/// The settings as JSON: a `[simulation]` table with every field set, as the library writes it
+/// (a number JSON cannot hold as its TOML spelling, `"inf"`), so that it reads back as one.
 fn settings_json(settings: &Settings) -> serde_json::Value {
-    let integrator = match settings.integrator {
-        Integrator::Rk4 { step } => json!({"method": "rk4", "step": step}),
-        Integrator::DormandPrince {
-            rtol,
-            atol,
-            initial_step,
-            max_step,
-        } => json!({
-            "method": "dormand_prince", "rtol": rtol, "atol": atol,
-            "initial_step": number(initial_step), "max_step": number(max_step),
-        }),
-        _ => json!({"method": settings.integrator.name()}),
-    };
-    let recording = match settings.recording {
-        Recording::Nothing => json!("nothing"),
-        Recording::EveryStep => json!("every_step"),
-        Recording::Every(dt) => json!({"every": dt}),
-    };
-    json!({
-        "integrator": integrator,
-        "t_final": settings.t_final,
-        "max_steps": settings.max_steps,
-        "recording": recording,
-        "continue_after_arrival": settings.continue_after_arrival,
-        "converged_value": settings.converged_value,
-        "converged_gradient": settings.converged_gradient,
-        "stall_window": number(settings.stall_window),
-        "stall_tolerance": settings.stall_tolerance,
-        "value_rise_tolerance": settings.value_rise_tolerance,
-        "memory_limit": settings.memory_limit,
-    })
+    serde_json::to_value(settings).unwrap_or_default()
 }
 
 /// The run's verdict, outcome, physical audit, warnings, statistics and summary, with the scenario

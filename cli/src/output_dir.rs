@@ -31,6 +31,10 @@ use crate::error::{CliError, Result};
 /// The marker: says lbcs writes into this folder, whether its last run finished, and what it wrote.
 pub const MARKER: &str = ".lbcs-output";
 
+/// The journal of `lbcs sweep`: a marker that records it (as a journal, or as a whole file, as an
+/// older lbcs wrote it) belongs to a sweep's folder, and it is never removed as superseded.
+const SWEEP_JOURNAL: &str = "sweep.csv";
+
 /// Appended (with a leading dot) to a file's name while it is being written.
 const TEMP_SUFFIX: &str = ".lbcs-tmp";
 
@@ -323,7 +327,7 @@ impl OutputDir {
                     Kind::Journal => &mut self.marker.journals,
                 };
                 kept.insert(name.to_string(), vec![print]);
-                if kind == Kind::File && !planned {
+                if kind == Kind::File && !planned && name != SWEEP_JOURNAL {
                     self.superseded.push(name.to_string());
                 }
                 if kind == Kind::Journal && self.journals.iter().any(|j| j == name) {
@@ -347,7 +351,7 @@ impl OutputDir {
         refusals: &mut Vec<String>,
     ) {
         let marker_temp = self.temporary(MARKER);
-        let marker_judged = marker_leftover(&self.path, &marker_temp, interrupted, self.force);
+        let marker_judged = marker_leftover(&marker_temp, interrupted, self.force);
         let files = known.iter().map(|&(name, _)| {
             let temp = self.temporary(name);
             let judged = leftover(&temp, interrupted, self.force);
@@ -884,7 +888,7 @@ fn check_same_command(
     names: &[String],
     journals: &[String],
 ) -> Result<()> {
-    let sweep_folder = !previous.journals.is_empty();
+    let sweep_folder = !previous.journals.is_empty() || previous.files.contains_key(SWEEP_JOURNAL);
     if sweep_folder != journals.is_empty() {
         return Ok(());
     }
@@ -949,24 +953,17 @@ fn leftover(temp: &Path, interrupted: bool, force: bool) -> std::result::Result<
     ))
 }
 
-/// [`leftover`] for the marker's temporary `temp` in `dir`, left by a signal between a marker's
-/// write and its rename. It is lbcs's if the marker records an `interrupted` run, or, with no
-/// marker at all (the folder's first marker write died), if it reads as a marker; anything else
+/// [`leftover`] for the marker's temporary `temp`, left by a signal between a marker's write and
+/// its rename. It is lbcs's if the marker records an `interrupted` run, or if it reads as a
+/// marker (a run died writing its first marker, over none or over a complete one); anything else
 /// under that name is the user's.
 fn marker_leftover(
-    dir: &Path,
     temp: &Path,
     interrupted: bool,
     force: bool,
 ) -> std::result::Result<bool, String> {
-    let first_write_died = || {
-        let no_marker = matches!(
-            fs::symlink_metadata(dir.join(MARKER)),
-            Err(e) if e.kind() == ErrorKind::NotFound
-        );
-        no_marker && matches!(regular_file(temp), Ok(Some(_))) && parse_marker(temp).is_ok()
-    };
-    leftover(temp, interrupted || first_write_died(), force)
+    let a_marker = || matches!(regular_file(temp), Ok(Some(_))) && parse_marker(temp).is_ok();
+    leftover(temp, interrupted || a_marker(), force)
 }
 
 /// The marker at `path` (at most [`MARKER_LIMIT`] bytes of it), or why it is not one.
@@ -1185,6 +1182,36 @@ mod tests {
         let mut out = OutputDir::plan(&dir, &list, true).unwrap();
         out.write("a.txt", b"a").unwrap();
         assert!(!temp.exists());
+        // A complete marker and a marker at the temporary name: a run died writing its first
+        // marker (it was refused with "no interrupted run").
+        out.finish().unwrap();
+        fs::write(&temp, serde_json::to_string(&Marker::new()).unwrap()).unwrap();
+        let mut out = OutputDir::plan(&dir, &list, false).unwrap();
+        out.write("a.txt", b"a").unwrap();
+        assert!(!temp.exists());
+    }
+
+    /// A folder whose marker records `sweep.csv` as a whole file, as an older lbcs wrote it, is a
+    /// sweep's: another command is refused, and `sweep.csv` is never superseded (both a
+    /// `simulate` deleted it, with the map, and replaced the sweep's summary).
+    #[test]
+    fn an_older_sweeps_journal_is_neither_replaced_nor_removed() {
+        let dir = fresh("older-sweep");
+        let sweep = names(&[SWEEP_JOURNAL, "summary.json"]);
+        let mut out = OutputDir::plan(&dir, &sweep, false).unwrap();
+        out.write(SWEEP_JOURNAL, b"rows\n").unwrap();
+        out.write("summary.json", b"{}").unwrap();
+        out.finish().unwrap();
+        let simulate = names(&["summary.json", "arm.svg"]);
+        let error = OutputDir::plan(&dir, &simulate, false)
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("lbcs sweep"), "{error}");
+        let mut out = OutputDir::plan(&dir, &simulate, true).unwrap();
+        out.write("summary.json", b"{}").unwrap();
+        out.write("arm.svg", b"<svg/>").unwrap();
+        out.finish().unwrap();
+        assert_eq!(fs::read(dir.join(SWEEP_JOURNAL)).unwrap(), b"rows\n");
     }
 
     #[test]

@@ -134,8 +134,14 @@ fn simulate_command_line_overrides_the_file() {
     assert_exit(&output, 3);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["settings"]["integrator"]["step"], 0.5);
+    assert_eq!(summary["settings"]["integrator"], "rk4");
+    assert_eq!(summary["settings"]["step"], 0.5);
     assert_eq!(summary["settings"]["t_final"], 3.0);
+    // Every setting, as a `[simulation]` table that reads back to the same settings.
+    let settings: lbcs::simulation::Settings =
+        serde_json::from_value(summary["settings"].clone()).unwrap();
+    assert_eq!(settings.t_final, 3.0);
+    assert_eq!(summary["settings"]["verify_below"], 0.01);
 }
 
 #[test]
