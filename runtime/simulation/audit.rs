@@ -82,19 +82,6 @@ enum Contact {
     Dropped,
 }
 
-/// What an audited clearance is.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Seen {
-    /// A state's clearance.
-    Exact,
-    /// The lower bound of an interval that the budget left uncleared.
-    Bound,
-    /// The lower bound of an interval at the finest resolution (in length or in depth), between
-    /// two clear states: a contact's edge, where one closed or opens next, or else a graze that
-    /// cannot be ruled out.
-    Edge,
-}
-
 /// The audit's running record.
 pub(super) struct Audit<'a> {
     scenario: &'a Scenario,
@@ -105,11 +92,10 @@ pub(super) struct Audit<'a> {
     /// Per (obstacle, part), the clearance at the last audited state.
     clearances: Vec<f64>,
     contact: Vec<Contact>,
-    /// Per (obstacle, part), the collision that closed last, until an interval is audited clear,
-    /// and whether it holds only [`Seen::Edge`]s: an edge beside a collision is part of it.
+    /// Per (obstacle, part), the collision that closed last in this step, and whether it is
+    /// `adjacent` (no interval audited clear since): a contact not ruled out beside it is its
+    /// edge, and one of several not ruled out in a step is one near pass.
     closed: Vec<Option<(usize, bool)>>,
-    /// Per collision, whether it holds nothing but edges.
-    edge_only: Vec<bool>,
     pub min: Vec<ClosestApproach>,
     pub collisions: Vec<Collision>,
     pub dropped: u64,
@@ -151,7 +137,6 @@ impl<'a> Audit<'a> {
             clearances: vec![f64::INFINITY; pairs],
             contact: vec![Contact::Clear; pairs],
             closed: vec![None; pairs],
-            edge_only: Vec::new(),
             min: vec![
                 ClosestApproach {
                     clearance: f64::INFINITY,
@@ -175,7 +160,7 @@ impl<'a> Audit<'a> {
             for p in 0..parts {
                 let c = span_clearance(&pose, audit.spans[p], obstacle);
                 audit.clearances[i * parts + p] = c;
-                audit.visit(i, p, 0.0, c, Seen::Exact);
+                audit.visit(i, p, 0.0, c, true);
             }
         }
         audit
@@ -243,16 +228,16 @@ impl<'a> Audit<'a> {
             // Out of resolution, budget or depth with a contact not ruled out: one as deep as
             // the bound.
             let bound = pair.lower_bound(&a, &b);
-            let finest = resolved || depth >= MAX_DEPTH;
-            let seen = if finest { Seen::Edge } else { Seen::Bound };
-            self.visit(pair.obstacle, pair.part, t0 + a.s * path.h, bound, seen);
+            self.visit(pair.obstacle, pair.part, t0 + a.s * path.h, bound, false);
         }
         let t = t0 + b.s * path.h;
-        self.visit(pair.obstacle, pair.part, t, b.clearance, Seen::Exact);
+        self.visit(pair.obstacle, pair.part, t, b.clearance, true);
         if !split {
-            // Clear throughout (or in contact throughout): what comes next is no edge of a
-            // collision before.
-            self.closed[pair.obstacle * self.spans.len() + pair.part] = None;
+            // Clear throughout (or in contact throughout): what comes next is no edge of it.
+            let slot = pair.obstacle * self.spans.len() + pair.part;
+            if let Some((_, adjacent)) = &mut self.closed[slot] {
+                *adjacent = false;
+            }
         }
     }
 
@@ -263,6 +248,7 @@ impl<'a> Audit<'a> {
         let mut pieces = std::mem::take(&mut self.queue);
         pieces.sort_unstable_by(|x, y| x.0.s.total_cmp(&y.0.s));
         self.budget = self.pair_budget;
+        self.closed[pair.obstacle * self.spans.len() + pair.part] = None;
         for &(a, b) in &pieces {
             self.scan(pair, path, t0, a, b, 0);
         }
@@ -311,11 +297,11 @@ impl<'a> Audit<'a> {
         }
     }
 
-    /// Folds one audited clearance into the closest approach and the collision intervals. Only
-    /// an [`Seen::Exact`] one proves a collision; an edge right beside a collision extends it.
-    fn visit(&mut self, i: usize, p: usize, t: f64, clearance: f64, seen: Seen) {
+    /// Folds one audited clearance into the closest approach and the collision intervals:
+    /// `exact` for a state's clearance, not for the lower bound of an interval the audit could
+    /// not clear (which opens or extends a collision but proves none; see [`joins`](Self::joins)).
+    fn visit(&mut self, i: usize, p: usize, t: f64, clearance: f64, exact: bool) {
         let part = ArmPart::from_index(p);
-        let exact = seen == Seen::Exact;
         if exact && clearance < self.min[i].clearance {
             self.min[i] = ClosestApproach {
                 clearance,
@@ -326,19 +312,17 @@ impl<'a> Audit<'a> {
         let slot = i * self.spans.len() + p;
         match (self.contact[slot], clearance > 0.0) {
             (Contact::Clear, false) => match self.closed[slot].take() {
-                Some((index, was_edge)) if was_edge || seen == Seen::Edge => {
+                Some((index, adjacent)) if self.joins(index, adjacent, exact) => {
                     self.contact[slot] = Contact::Stored(index);
-                    if seen != Seen::Edge {
-                        self.extend(index, t, clearance, exact);
-                    }
+                    self.extend(index, t, clearance, exact);
                 }
-                _ => self.open(slot, i, part, t, clearance, seen),
+                _ => self.open(slot, i, part, t, clearance, exact),
             },
             (Contact::Stored(index), clear) => {
                 self.extend(index, t, clearance, exact);
                 if clear {
                     self.contact[slot] = Contact::Clear;
-                    self.closed[slot] = Some((index, self.edge_only[index]));
+                    self.closed[slot] = Some((index, true));
                 }
             }
             (Contact::Dropped, true) => self.contact[slot] = Contact::Clear,
@@ -346,15 +330,22 @@ impl<'a> Audit<'a> {
         }
     }
 
+    /// Whether a contact (`exact` or a bound) joins collision `index`, which closed before it in
+    /// this step: as its edge when `adjacent` (unless both are proven: two crossings), or as more
+    /// of one near pass when neither is proven.
+    fn joins(&self, index: usize, adjacent: bool, exact: bool) -> bool {
+        let proven = self.collisions[index].proven;
+        (adjacent && !(exact && proven)) || (!exact && !proven)
+    }
+
     /// A new collision of the pair at `slot`, if there is room for it.
-    fn open(&mut self, slot: usize, i: usize, part: ArmPart, t: f64, clearance: f64, seen: Seen) {
+    fn open(&mut self, slot: usize, i: usize, part: ArmPart, t: f64, clearance: f64, exact: bool) {
         if self.collisions.len() >= MAX_COLLISIONS {
             self.contact[slot] = Contact::Dropped;
             self.dropped += 1;
             return;
         }
         self.contact[slot] = Contact::Stored(self.collisions.len());
-        self.edge_only.push(seen == Seen::Edge);
         self.collisions.push(Collision {
             obstacle: i,
             part,
@@ -363,20 +354,22 @@ impl<'a> Audit<'a> {
             ongoing: false,
             depth: -clearance,
             deepest_at: t,
-            proven: seen == Seen::Exact,
+            proven: exact,
         });
     }
 
-    /// Extends collision `index` to the audited `clearance` at `t`.
+    /// Extends collision `index` to the audited `clearance` at `t`. Its depth is the deepest
+    /// state inside once one is (a proof), else the deepest bound.
     fn extend(&mut self, index: usize, t: f64, clearance: f64, exact: bool) {
         let collision = &mut self.collisions[index];
         collision.end = t;
-        collision.proven |= exact && clearance <= 0.0;
-        self.edge_only[index] &= clearance > 0.0;
-        if -clearance > collision.depth {
+        let proof = exact && clearance <= 0.0;
+        let deeper = -clearance > collision.depth;
+        if (proof && !collision.proven) || (deeper && (exact || !collision.proven)) {
             collision.depth = -clearance;
             collision.deepest_at = t;
         }
+        collision.proven |= proof;
     }
 
     /// Folds a recorded sample's state `(θ, r)` at `t` into the closest approaches: the audit
@@ -426,10 +419,15 @@ mod tests {
     /// [`sweep_past_a_small_obstacle`] with an obstacle of radius `ro` met at fraction `met` of
     /// the step, every length × `scale`.
     fn sweep_past(ro: f64, met: f64, scale: f64, pair_budget: u32) -> Vec<Collision> {
+        sweep_at(2.0, ro, met, scale, pair_budget)
+    }
+
+    /// [`sweep_past`] with the obstacle's centre at `distance` from the base.
+    fn sweep_at(distance: f64, ro: f64, met: f64, scale: f64, budget: u32) -> Vec<Collision> {
         let mut scenario = crate::builtin("paper-rp3").unwrap();
         scenario.arm.base *= scale;
         scenario.arm.r_max.iter_mut().for_each(|r| *r *= scale);
-        let (bearing, distance) = (0.8 * met, 2.0 * scale);
+        let (bearing, distance) = (0.8 * met, distance * scale);
         scenario.obstacles = vec![Obstacle {
             ox: distance * bearing.cos(),
             oy: distance * bearing.sin(),
@@ -448,7 +446,7 @@ mod tests {
             h: 1.0,
         };
         let mut audit = Audit::new(&scenario, &y0);
-        audit.pair_budget = pair_budget;
+        audit.pair_budget = budget;
         audit.step(&path, 0.0, 1.0, &y1);
         audit.finish(1.0);
         audit.collisions
@@ -485,19 +483,32 @@ mod tests {
     }
 
     #[test]
-    fn an_interval_the_budget_cannot_clear_is_a_collision_not_proven() {
-        // Three states per pair: the search for the closest approach finds the crossing, but
-        // the scan cannot clear the interval after it.
-        let collisions = sweep_past_a_small_obstacle(3);
+    fn an_interval_the_budget_cannot_clear_is_one_collision_not_proven() {
+        // Three states per pair: the base link (l = 4) grazing an obstacle 1e-9 beyond its end,
+        // which the scan cannot clear, is one collision, not proven, around the graze.
+        let (met, ro) = (core::f64::consts::FRAC_1_PI, 0.01);
+        let collisions = sweep_at(4.0 + ro + 1e-9, ro, met, 1.0, 3);
+        let base = collisions.iter().filter(|c| c.part == ArmPart::Base);
+        let [unresolved] = base.collect::<Vec<_>>()[..] else {
+            panic!("an interval the scan could not clear read as clear: {collisions:?}")
+        };
         assert!(
-            collisions.iter().any(|c| c.start <= 0.5 && c.end >= 0.5),
-            "{collisions:?}"
-        );
-        let unresolved = collisions.iter().find(|c| !c.proven);
-        let unresolved = unresolved.expect("an interval the scan could not clear read as clear");
-        assert!(
-            unresolved.depth > 0.0 && unresolved.end > 0.5,
+            !unresolved.proven && unresolved.depth > 0.0,
             "{unresolved:?}"
         );
+        assert!(
+            unresolved.start <= met && met <= unresolved.end,
+            "{unresolved:?}"
+        );
+        // Beside a proven crossing, what the scan could not clear is that crossing's, not
+        // another collision (a graze read as 27): the interval ends past the crossing's end,
+        // s = 0.5 + 0.001/1.6.
+        let collisions = sweep_past_a_small_obstacle(3);
+        let [crossing] = collisions[..] else {
+            panic!("one crossing: {collisions:?}")
+        };
+        assert!(crossing.proven && crossing.start <= 0.5, "{crossing:?}");
+        assert!(crossing.end > 0.5 + 0.001 / 1.6, "{crossing:?}");
+        assert!((crossing.depth - 0.001).abs() < 1e-4, "{crossing:?}");
     }
 }

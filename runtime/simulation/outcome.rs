@@ -343,19 +343,29 @@ impl fmt::Display for Collision {
         } else {
             ""
         };
+        // Enough decimals to tell the interval's ends apart (a graze lasts 1e-9 of a step).
+        let span = (self.end - self.start).abs();
+        let digits = if span > 0.0 {
+            -span.log10().floor() as i32 + 1
+        } else {
+            2
+        };
+        let p = digits.clamp(2, 12) as usize;
+        let (start, end, depth) = (self.start, self.end, self.depth);
         if !self.proven {
             return write!(
                 f,
-                "{} may have crossed obstacle {} between t = {:.2} and t = {:.2}{until}, up to \
-                 {:.4} deep: the audit could not rule out a contact there (a smaller step \
-                 resolves it)",
-                self.part, self.obstacle, self.start, self.end, self.depth
+                "{} may have crossed obstacle {} between t = {start:.p$} and t = {end:.p$}{until}, \
+                 up to {depth:.3e} deep: the audit could not rule out a contact there (a smaller \
+                 step resolves it)",
+                self.part, self.obstacle
             );
         }
         write!(
             f,
-            "{} crossed obstacle {} from t = {:.2} to t = {:.2}{until}, {:.4} deep at t = {:.2}",
-            self.part, self.obstacle, self.start, self.end, self.depth, self.deepest_at
+            "{} crossed obstacle {} from t = {start:.p$} to t = {end:.p$}{until}, {depth:.3e} \
+             deep at t = {:.p$}",
+            self.part, self.obstacle, self.deepest_at
         )
     }
 }
