@@ -149,21 +149,7 @@ impl Axis {
                 }
             }
         }
-        let axis = Axis { path, values };
-        // The values are monotone, so their spacing is finest at one end: equal neighbours
-        // there mean the step is below f64's resolution (2:2.0000000000000004:3 ran 2 twice).
-        let n = axis.len();
-        let range = matches!(axis.values, Values::Range { .. });
-        if range && (axis.value(0) == axis.value(1) || axis.value(n - 2) == axis.value(n - 1)) {
-            return Err(SweepError::Values {
-                path: axis.path.to_string(),
-                reason: format!(
-                    "the range's {n} steps repeat values: its step is below the resolution of \
-                     f64 there (give fewer steps, or a list)"
-                ),
-            });
-        }
-        Ok(axis)
+        Ok(Axis { path, values })
     }
 
     /// The field this axis sets.
