@@ -601,6 +601,33 @@ fn a_large_step_cannot_jump_over_an_obstacle_unseen() {
     );
 }
 
+/// An RK4 step of 200 in which θ overshoots and comes back: the base link goes into a small
+/// obstacle, out (clear by up to 6e-6 from t ≈ 250.65 to 251.38) and in again. Two crossings,
+/// two proven collisions: a piece inside at both ends was never split, and read as one.
+#[test]
+fn two_crossings_inside_one_step_are_two_collisions() {
+    let mut scenario = paper("paper-rp3");
+    scenario.coverage = Coverage::Prismatic;
+    scenario.obstacles = vec![Obstacle {
+        ox: 1.6461688124615832,
+        oy: 1.1358381226560503,
+        ro: 0.01,
+        beta: 1e-300,
+    }];
+    let settings = Settings {
+        integrator: Integrator::Rk4 { step: 200.0 },
+        t_final: 400.0,
+        ..Settings::default()
+    };
+    let r = simulate(&scenario, &settings).unwrap();
+    let proven: Vec<_> = r.summary.collisions.iter().filter(|c| c.proven).collect();
+    assert_eq!(proven.len(), 2, "{:?}", r.summary.collisions);
+    assert!(
+        proven[0].end < 251.0 && proven[1].start > 251.0,
+        "{proven:?}"
+    );
+}
+
 #[test]
 fn a_tiny_obstacle_swept_inside_one_large_step_is_a_collision() {
     // An obstacle 0.002 across, 2 from the base, which the base link sweeps inside one RK4 step

@@ -72,6 +72,11 @@ impl Pair {
     fn lower_bound(&self, a: &Node, b: &Node) -> f64 {
         0.5 * (a.clearance + b.clearance - self.moved(a, b))
     }
+
+    /// The highest clearance the part can have between `a` and `b`.
+    fn upper_bound(&self, a: &Node, b: &Node) -> f64 {
+        0.5 * (a.clearance + b.clearance + self.moved(a, b))
+    }
 }
 
 /// Whether a pair is in contact now, and where its collision is recorded.
@@ -212,10 +217,13 @@ impl<'a> Audit<'a> {
     }
 
     /// Visits the states strictly after `a` up to `b`, in time order, bisecting where a collision
-    /// may hide or a contact's start or end is to be located.
+    /// may hide, where a part inside at both ends may have left in between (two crossings, not
+    /// one), or where a contact's start or end is to be located.
     fn scan(&mut self, pair: Pair, path: &Interpolant<'_>, t0: f64, a: Node, b: Node, depth: u32) {
         let (clear_a, clear_b) = (a.clearance > 0.0, b.clearance > 0.0);
-        let split = clear_a != clear_b || (clear_a && clear_b && pair.lower_bound(&a, &b) <= 0.0);
+        let split = clear_a != clear_b
+            || (clear_a && clear_b && pair.lower_bound(&a, &b) <= 0.0)
+            || (!clear_a && !clear_b && pair.upper_bound(&a, &b) > 0.0);
         let resolved = pair.moved(&a, &b) <= self.resolution;
         if split && depth < MAX_DEPTH && self.budget > 0 && !resolved {
             self.budget -= 1;
@@ -242,15 +250,20 @@ impl<'a> Audit<'a> {
     }
 
     /// Audits one pair over `a..b`: first the search for its closest approach, whose states
-    /// partition the interval, then the scan of the pieces in time order.
+    /// partition the interval, then the scan of the pieces in time order. Each piece may spend a
+    /// fair share of what is left of the budget, so that a near-tangent graze early in the step
+    /// cannot leave the later pieces none (they then read as contacts not ruled out).
     fn audit_pair(&mut self, pair: Pair, path: &Interpolant<'_>, t0: f64, a: Node, b: Node) {
         self.search(pair, path, a, b);
         let mut pieces = std::mem::take(&mut self.queue);
         pieces.sort_unstable_by(|x, y| x.0.s.total_cmp(&y.0.s));
-        self.budget = self.pair_budget;
         self.closed[pair.obstacle * self.spans.len() + pair.part] = None;
-        for &(a, b) in &pieces {
+        let mut left = self.pair_budget;
+        for (k, &(a, b)) in pieces.iter().enumerate() {
+            let share = left.div_ceil((pieces.len() - k) as u32);
+            self.budget = share;
             self.scan(pair, path, t0, a, b, 0);
+            left -= share - self.budget;
         }
         self.queue = pieces;
     }
