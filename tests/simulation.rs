@@ -622,9 +622,15 @@ fn two_crossings_inside_one_step_are_two_collisions() {
     let r = simulate(&scenario, &settings).unwrap();
     let proven: Vec<_> = r.summary.collisions.iter().filter(|c| c.proven).collect();
     assert_eq!(proven.len(), 2, "{:?}", r.summary.collisions);
+    // Each brackets its crossing (inside over [231.6, 250.65] and [251.38, 273.2]).
+    let (first, second) = (proven[0], proven[1]);
     assert!(
-        proven[0].end < 251.0 && proven[1].start > 251.0,
-        "{proven:?}"
+        first.start <= 231.6 && (250.65..=251.38).contains(&first.end),
+        "{first:?}"
+    );
+    assert!(
+        (first.end..=251.38).contains(&second.start) && second.end >= 273.2,
+        "{second:?}"
     );
 }
 

@@ -44,6 +44,11 @@ const RELATIVE_TOLERANCE: f64 = 1e-3;
 /// 0.002-wide obstacle, swept by the base link inside one RK4 step of 200, unresolved.)
 const BUDGET: u32 = 4096;
 
+/// The states of a pair's budget kept for each later piece of the search's partition while an
+/// earlier one is scanned: a near-tangent graze may spend the rest, and the later pieces, whose
+/// loose bounds need a few splits to clear, still get them.
+const PIECE_RESERVE: u32 = 16;
+
 /// The most interpolated states the search for the closest approach examines per pair and step.
 const SEARCH_BUDGET: usize = 64;
 
@@ -116,6 +121,9 @@ pub(super) struct Audit<'a> {
     lipschitz: Vec<f64>,
     /// Displacements not resolved further ([`RELATIVE_RESOLUTION`] of the arm's length).
     resolution: f64,
+    /// The longest collision not proven that a crossing beside it takes as its entry's edge:
+    /// 16 of the finest intervals of the current step (`2⁻³⁰` of it each).
+    edge: f64,
     scratch: Vec<f64>,
 }
 
@@ -157,6 +165,7 @@ impl<'a> Audit<'a> {
             budget: BUDGET,
             queue: Vec::with_capacity(SEARCH_BUDGET + 2),
             resolution: RELATIVE_RESOLUTION * scenario.arm.length(),
+            edge: 0.0,
             scratch: vec![0.0; y.len()],
         };
         spans_into(scenario.arm.base, &y[1..], &mut audit.spans);
@@ -165,7 +174,7 @@ impl<'a> Audit<'a> {
             for p in 0..parts {
                 let c = span_clearance(&pose, audit.spans[p], obstacle);
                 audit.clearances[i * parts + p] = c;
-                audit.visit(i, p, 0.0, c, true);
+                audit.visit(i, p, 0.0, 0.0, c, true);
             }
         }
         audit
@@ -176,6 +185,7 @@ impl<'a> Audit<'a> {
     pub fn step(&mut self, path: &Interpolant<'_>, t0: f64, s_end: f64, y_end: &[f64]) {
         let scenario = self.scenario;
         let parts = self.spans.len();
+        self.edge = path.h * (16.0 / f64::from(1u32 << MAX_DEPTH));
         self.bound_speeds(path);
         spans_into(scenario.arm.base, &y_end[1..], &mut self.spans);
         let pose = Pose::new(y_end[0], scenario.arm.base, &y_end[1..]);
@@ -236,10 +246,14 @@ impl<'a> Audit<'a> {
             // Out of resolution, budget or depth with a contact not ruled out: one as deep as
             // the bound.
             let bound = pair.lower_bound(&a, &b);
-            self.visit(pair.obstacle, pair.part, t0 + a.s * path.h, bound, false);
+            let (since, t) = (t0 + a.s * path.h, t0 + b.s * path.h);
+            self.visit(pair.obstacle, pair.part, since, t, bound, false);
         }
+        // An entry not located further opens its collision at `a`, the last state seen clear.
+        let entry_s = if clear_a && !clear_b { a.s } else { b.s };
+        let since = t0 + entry_s * path.h;
         let t = t0 + b.s * path.h;
-        self.visit(pair.obstacle, pair.part, t, b.clearance, true);
+        self.visit(pair.obstacle, pair.part, since, t, b.clearance, true);
         if !split {
             // Clear throughout (or in contact throughout): what comes next is no edge of it.
             let slot = pair.obstacle * self.spans.len() + pair.part;
@@ -250,9 +264,10 @@ impl<'a> Audit<'a> {
     }
 
     /// Audits one pair over `a..b`: first the search for its closest approach, whose states
-    /// partition the interval, then the scan of the pieces in time order. Each piece may spend a
-    /// fair share of what is left of the budget, so that a near-tangent graze early in the step
-    /// cannot leave the later pieces none (they then read as contacts not ruled out).
+    /// partition the interval, then the scan of the pieces in time order. Each piece may spend
+    /// what is left of the budget but [`PIECE_RESERVE`] for each later one, so that a
+    /// near-tangent graze early in the step cannot leave the later pieces none (they then read as
+    /// contacts not ruled out).
     fn audit_pair(&mut self, pair: Pair, path: &Interpolant<'_>, t0: f64, a: Node, b: Node) {
         self.search(pair, path, a, b);
         let mut pieces = std::mem::take(&mut self.queue);
@@ -260,7 +275,8 @@ impl<'a> Audit<'a> {
         self.closed[pair.obstacle * self.spans.len() + pair.part] = None;
         let mut left = self.pair_budget;
         for (k, &(a, b)) in pieces.iter().enumerate() {
-            let share = left.div_ceil((pieces.len() - k) as u32);
+            let later = (pieces.len() - k - 1) as u32;
+            let share = (left.saturating_sub(later * PIECE_RESERVE)).max(left.div_ceil(later + 1));
             self.budget = share;
             self.scan(pair, path, t0, a, b, 0);
             left -= share - self.budget;
@@ -313,7 +329,8 @@ impl<'a> Audit<'a> {
     /// Folds one audited clearance into the closest approach and the collision intervals:
     /// `exact` for a state's clearance, not for the lower bound of an interval the audit could
     /// not clear (which opens or extends a collision but proves none; see [`joins`](Self::joins)).
-    fn visit(&mut self, i: usize, p: usize, t: f64, clearance: f64, exact: bool) {
+    /// A collision it opens starts at `since` (at most `t`; a bound covers `since..t`).
+    fn visit(&mut self, i: usize, p: usize, since: f64, t: f64, clearance: f64, exact: bool) {
         let part = ArmPart::from_index(p);
         if exact && clearance < self.min[i].clearance {
             self.min[i] = ClosestApproach {
@@ -325,11 +342,11 @@ impl<'a> Audit<'a> {
         let slot = i * self.spans.len() + p;
         match (self.contact[slot], clearance > 0.0) {
             (Contact::Clear, false) => match self.closed[slot].take() {
-                Some((index, adjacent)) if self.joins(index, adjacent, exact) => {
+                Some((index, adjacent)) if self.joins(index, adjacent, exact, t - since) => {
                     self.contact[slot] = Contact::Stored(index);
                     self.extend(index, t, clearance, exact);
                 }
-                _ => self.open(slot, i, part, t, clearance, exact),
+                _ => self.open(slot, (i, part), (since, t), clearance, exact),
             },
             (Contact::Stored(index), clear) => {
                 self.extend(index, t, clearance, exact);
@@ -343,16 +360,31 @@ impl<'a> Audit<'a> {
         }
     }
 
-    /// Whether a contact (`exact` or a bound) joins collision `index`, which closed before it in
-    /// this step: as its edge when `adjacent` (unless both are proven: two crossings), or as more
-    /// of one near pass when neither is proven.
-    fn joins(&self, index: usize, adjacent: bool, exact: bool) -> bool {
-        let proven = self.collisions[index].proven;
-        (adjacent && !(exact && proven)) || (!exact && !proven)
+    /// Whether a contact over `extent` of time joins collision `index`, which closed before it in
+    /// this step (`adjacent`: no interval audited clear between). A bound joins one not proven
+    /// as more of one near pass. A proven collision and a contact beside it, one proven and one
+    /// not, join only when the one not proven is an edge, no longer than [`edge`](Self::edge):
+    /// a crossing claims no uncleared time around it, and two crossings stay two.
+    fn joins(&self, index: usize, adjacent: bool, exact: bool, extent: f64) -> bool {
+        let before = &self.collisions[index];
+        match (before.proven, exact) {
+            (false, false) => true,
+            (true, true) => false,
+            (true, false) => adjacent && extent <= self.edge,
+            (false, true) => adjacent && before.end - before.start <= self.edge,
+        }
     }
 
-    /// A new collision of the pair at `slot`, if there is room for it.
-    fn open(&mut self, slot: usize, i: usize, part: ArmPart, t: f64, clearance: f64, exact: bool) {
+    /// A new collision of the pair at `slot`, obstacle `i` and `part`, from `since`, deepest at
+    /// `t`, if there is room for it.
+    fn open(
+        &mut self,
+        slot: usize,
+        (i, part): (usize, ArmPart),
+        (since, t): (f64, f64),
+        clearance: f64,
+        exact: bool,
+    ) {
         if self.collisions.len() >= MAX_COLLISIONS {
             self.contact[slot] = Contact::Dropped;
             self.dropped += 1;
@@ -362,7 +394,7 @@ impl<'a> Audit<'a> {
         self.collisions.push(Collision {
             obstacle: i,
             part,
-            start: t,
+            start: since,
             end: t,
             ongoing: false,
             depth: -clearance,
@@ -513,15 +545,21 @@ mod tests {
             unresolved.start <= met && met <= unresolved.end,
             "{unresolved:?}"
         );
-        // Beside a proven crossing, what the scan could not clear is that crossing's, not
-        // another collision (a graze read as 27): the interval ends past the crossing's end,
-        // s = 0.5 + 0.001/1.6.
+        // Beside a proven crossing, the time the scan could not clear before its entry and after
+        // its exit is not claimed by it: each a collision not proven of its own. The crossing
+        // brackets s = 0.5 ± 0.001/1.6.
         let collisions = sweep_past_a_small_obstacle(3);
-        let [crossing] = collisions[..] else {
-            panic!("one crossing: {collisions:?}")
+        let [before, crossing, after] = collisions[..] else {
+            panic!("uncleared, the crossing, uncleared: {collisions:?}")
         };
-        assert!(crossing.proven && crossing.start <= 0.5, "{crossing:?}");
-        assert!(crossing.end > 0.5 + 0.001 / 1.6, "{crossing:?}");
+        assert!(!before.proven && before.end <= crossing.start, "{before:?}");
+        assert!(!after.proven && crossing.end <= after.start, "{after:?}");
+        let half = 0.001 / 1.6;
+        assert!(
+            crossing.proven && crossing.start <= 0.5 - half,
+            "{crossing:?}"
+        );
+        assert!(crossing.end >= 0.5 + half, "{crossing:?}");
         assert!((crossing.depth - 0.001).abs() < 1e-4, "{crossing:?}");
     }
 }
