@@ -601,19 +601,25 @@ fn a_large_step_cannot_jump_over_an_obstacle_unseen() {
     );
 }
 
+/// paper-rp3's arm under the paper's coverage (the base link unprotected), with `obstacle` alone.
+fn prismatic_with(obstacle: Obstacle<f64>) -> Scenario {
+    let mut scenario = paper("paper-rp3");
+    scenario.coverage = Coverage::Prismatic;
+    scenario.obstacles = vec![obstacle];
+    scenario
+}
+
 /// An RK4 step of 200 in which θ overshoots and comes back: the base link goes into a small
 /// obstacle, out (clear by up to 6e-6 from t ≈ 250.65 to 251.38) and in again. Two crossings,
 /// two proven collisions: a piece inside at both ends was never split, and read as one.
 #[test]
 fn two_crossings_inside_one_step_are_two_collisions() {
-    let mut scenario = paper("paper-rp3");
-    scenario.coverage = Coverage::Prismatic;
-    scenario.obstacles = vec![Obstacle {
+    let scenario = prismatic_with(Obstacle {
         ox: 1.6461688124615832,
         oy: 1.1358381226560503,
         ro: 0.01,
         beta: 1e-300,
-    }];
+    });
     let settings = Settings {
         integrator: Integrator::Rk4 { step: 200.0 },
         t_final: 400.0,
@@ -639,14 +645,12 @@ fn a_tiny_obstacle_swept_inside_one_large_step_is_a_collision() {
     // An obstacle 0.002 across, 2 from the base, which the base link sweeps inside one RK4 step
     // of 200: the interpolant's speed bound is loose there, and the scan needs more states than
     // a step that stays clear.
-    let mut scenario = paper("paper-rp3");
-    scenario.coverage = Coverage::Prismatic;
-    scenario.obstacles = vec![Obstacle {
+    let scenario = prismatic_with(Obstacle {
         ox: 1.84,
         oy: 0.78,
         ro: 0.001,
         beta: 0.01,
-    }];
+    });
     let r = run(
         &scenario,
         Integrator::Rk4 { step: 200.0 },
