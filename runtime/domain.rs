@@ -124,17 +124,21 @@ pub(crate) fn check_obstacles(
     Ok(())
 }
 
-/// Checks `W_i > 0` for obstacle `obstacle` (NaN fails): the one obstacle test, on the model's
-/// `W_i` ([`check_obstacles`]) or on a generated obstacle kernel's (the kernels' obstacle sums).
+/// Checks `W_i > 0` for obstacle `obstacle`: the one obstacle test, on the model's `W_i`
+/// ([`check_obstacles`]) or on a generated obstacle kernel's (the kernels' obstacle sums). A NaN
+/// `W_i` is a difference of two squares that overflowed (an obstacle too far for the precision),
+/// not a contact: [`DomainError::NotFinite`].
 #[inline(always)]
 pub(crate) fn check_clearance<S: Precision>(obstacle: usize, w: S) -> Result<(), DomainError> {
     if w > S::ZERO {
         Ok(())
-    } else {
+    } else if w <= S::ZERO {
         Err(DomainError::Obstacle {
             obstacle,
             w: w.into(),
         })
+    } else {
+        Err(DomainError::NotFinite)
     }
 }
 

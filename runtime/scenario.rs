@@ -450,7 +450,7 @@ impl Scenario {
             if clearance.is_nan() {
                 // `W`, half a difference of squares, is ∞ − ∞: not a contact but a disk too
                 // far or too large for f64.
-                errors.push(obstacle_overflow(self, i));
+                errors.push(obstacle_overflow(self, i, f64::NAME));
             } else if !(clearance > 0.0) {
                 errors.push(ScenarioError::StartInsideObstacle {
                     obstacle: i,
@@ -473,12 +473,12 @@ impl Scenario {
         };
         let (theta, r) = (self.initial.theta, &self.initial.r);
         if let Err(DomainError::NotFinite) = controller.control(theta, r) {
-            return errors.push(diagnose_overflow(self, &field, first));
+            return errors.push(diagnose_overflow::<f64>(self, &field, first));
         }
         for (field, target) in route {
             controller = controller.with_target(target);
             if let Err(DomainError::NotFinite) = controller.control(theta, r) {
-                return errors.push(diagnose_overflow(self, &field, target));
+                return errors.push(diagnose_overflow::<f64>(self, &field, target));
             }
         }
     }
@@ -569,7 +569,7 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
         let r = core::array::from_fn(|k| S::from_f64(initial.r[k]));
         match controller.control(S::from_f64(initial.theta), &r) {
             Err(DomainError::NotFinite) => {
-                let overflow = diagnose_overflow(scenario, "target", &scenario.target);
+                let overflow = diagnose_overflow::<S>(scenario, "target", &scenario.target);
                 Err(match overflow {
                     ScenarioError::Overflow {
                         field,
@@ -617,7 +617,11 @@ fn inside(disk: &Target, obstacle: &Obstacle<f64>) -> bool {
 /// `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)`: if `L` itself overflows, the culprit is the
 /// largest term of the bracket; if only the gradient or `μ (∂L/∂θ)²`, `φ_k (∂L/∂r_k)²` do, it is
 /// the larger of the bracket's largest gain and the largest velocity gain.
-fn diagnose_overflow(scenario: &Scenario, target_field: &str, target: &Target) -> ScenarioError {
+fn diagnose_overflow<S: Precision>(
+    scenario: &Scenario,
+    target_field: &str,
+    target: &Target,
+) -> ScenarioError {
     let gains = &scenario.gains;
     let pose = Pose::new(
         scenario.initial.theta,
@@ -628,9 +632,9 @@ fn diagnose_overflow(scenario: &Scenario, target_field: &str, target: &Target) -
     terms.extend(link_terms(scenario));
     for (i, o) in scenario.obstacles.iter().enumerate() {
         let w = lbcs_model::obstacle_clearance(&pose, o, scenario.coverage);
-        if w.is_infinite() {
+        if !clearance_in::<S>(scenario, i).is_finite() {
             // So far that `W` (half a difference of squares) overflows, and its gradient with it.
-            return obstacle_overflow(scenario, i);
+            return obstacle_overflow(scenario, i, S::NAME);
         }
         terms.push(Term::gain(
             format!("obstacles[{i}].beta"),
@@ -741,7 +745,7 @@ fn link_terms(scenario: &Scenario) -> impl Iterator<Item = Term> + '_ {
 /// Obstacle `i`'s barrier `W`, half a difference of squares of lengths, overflows f64: names the
 /// largest of those lengths, the obstacle's coordinates and radius or the arm's (a base link of
 /// 1e300 blamed an obstacle at x = 5.2).
-fn obstacle_overflow(scenario: &Scenario, i: usize) -> ScenarioError {
+fn obstacle_overflow(scenario: &Scenario, i: usize, precision: &'static str) -> ScenarioError {
     let o = &scenario.obstacles[i];
     let own = [("ox", o.ox), ("oy", o.oy), ("ro", o.ro)];
     let own = own.map(|(axis, value)| (format!("obstacles[{i}].{axis}"), value));
@@ -751,8 +755,19 @@ fn obstacle_overflow(scenario: &Scenario, i: usize) -> ScenarioError {
         field,
         value,
         quantity: "an obstacle's barrier W",
-        precision: "f64",
+        precision,
     }
+}
+
+/// Obstacle `i`'s `W` at the start, computed in `S`.
+fn clearance_in<S: Precision>(scenario: &Scenario, i: usize) -> S {
+    let r: Vec<S> = scenario.initial.r.iter().map(|&r| S::from_f64(r)).collect();
+    let (theta, base) = (
+        S::from_f64(scenario.initial.theta),
+        S::from_f64(scenario.arm.base),
+    );
+    let obstacle = scenario.obstacles[i].map(S::from_f64);
+    lbcs_model::obstacle_clearance(&Pose::new(theta, base, &r), &obstacle, scenario.coverage)
 }
 
 /// The arm's largest length at the start: `arm.base` or one of `initial.r`.

@@ -518,3 +518,36 @@ fn gains_that_overflow_f32_at_the_start_are_an_error_naming_the_gain() {
         other => panic!("expected an f32 overflow, got {other:?}"),
     }
 }
+
+/// An obstacle so far that its `W` (a difference of squares) overflows f32 is an overflow naming
+/// the obstacle, not a controller whose every state "touches" it: `inf − inf` is NaN, no contact.
+#[test]
+fn an_obstacle_whose_barrier_overflows_f32_is_an_error_naming_it() {
+    let mut scenario = lbcs::builtin("paper-rp3").unwrap();
+    scenario.obstacles.push(lbcs::Obstacle {
+        ox: 3e19,
+        oy: 0.0,
+        ro: 2e19,
+        beta: 0.01,
+    });
+    assert!(Controller::<3>::new(&scenario).is_ok());
+    match Controller::<3, f32>::new(&scenario) {
+        Err(lbcs::ScenarioError::Overflow {
+            field, precision, ..
+        }) => assert_eq!((field.as_str(), precision), ("obstacles[1].ox", "f32")),
+        other => panic!("expected an f32 overflow, got {other:?}"),
+    }
+    // In f64 the same happens at 1e200: a controller built without the start's check (from the
+    // model) refuses the state as an overflow.
+    scenario.obstacles[1] = lbcs::Obstacle {
+        ox: 1e201,
+        oy: 0.0,
+        ro: 1e200,
+        beta: 0.01,
+    };
+    let controller = scenario.controller().unwrap();
+    let state = controller.control(0.0, &[0.7, 0.6, 0.5]);
+    assert_eq!(state.err(), Some(DomainError::NotFinite));
+    let domain = controller.model().check_domain(0.0, &[0.7, 0.6, 0.5]);
+    assert_eq!(domain.err(), Some(DomainError::NotFinite));
+}
