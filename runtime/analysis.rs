@@ -6,7 +6,13 @@
 //! a state along a trajectory, whether the trajectory is settling into a verified local minimum
 //! and how fast.
 //!
-//! States are `z = (θ, r_1, …, r_n)`, as slices.
+//! States are `z = (θ, r_1, …, r_n)`, as slices. Newton and the Hessian's eigenvalues work in
+//! the analysis coordinates `ζ = (θ, r_1/ℓ, …, r_n/ℓ)`, `ℓ` the power of two nearest the arm's
+//! length `l + Σ r_k,max` ([`CriticalPoint::length`]): there every partial of `L` is in the
+//! units of `L`, so that the same arm drawn in millimetres or in kilometres has the same
+//! critical points, of the same class, reached in the same iterations. (In `z`, `∂²L/∂θ²`
+//! scales as a length squared and `∂²L/∂r_j∂r_k` does not, and an eigenvalue "zero against the
+//! largest" depended on the unit.) A power of two makes the change of coordinates exact.
 //!
 //! ```
 //! use lbcs::analysis::{self, Class, Tolerances};
@@ -28,8 +34,8 @@
 //!
 //! Tolerances ([`Tolerances`]), scaled so that they do not depend on the scenario's units:
 //! * Newton has converged when a full (undamped) step is at most `step` times the state's scale
-//!   `s = min(max(1, ‖r‖∞), δ)`, with `δ` the distance to the nearest barrier (a link's `S_k` or
-//!   `Q_k`, an obstacle's `W_i` over its rate of change): Newton converges quadratically, so the
+//!   `s = min(max(1, ‖r/ℓ‖∞), δ)`, with `δ` the distance to the nearest barrier in `ζ` (a link's
+//!   `S_k/ℓ` or `Q_k/ℓ`, an obstacle's `W_i` over its rate of change): Newton converges quadratically, so the
 //!   error left is about the square of that step, as long as `L` is near its quadratic model
 //!   over the step, and near a barrier that holds only on a scale of `δ`. θ does not enter `s`:
 //!   it is an angle, `L` is 2π-periodic in it, and `θ + 2πk` is the same state. A coordinate's
@@ -157,12 +163,15 @@ pub struct CriticalPoint {
     pub point: Vec<f64>,
     /// `L` there.
     pub value: f64,
-    /// `‖∇L‖₂` there.
+    /// `‖∇L‖₂` there, by the analysis coordinates `ζ` (see the module documentation).
     pub gradient_norm: f64,
-    /// The Hessian's eigenvalues there, ascending.
+    /// The eigenvalues of the Hessian by `ζ` there, ascending: in the units of `L`.
     pub eigenvalues: DVector<f64>,
-    /// The matching unit eigenvectors, as columns.
+    /// The matching unit eigenvectors, as columns, in `ζ`.
     pub eigenvectors: DMatrix<f64>,
+    /// `ℓ`, the power of two nearest the arm's length that divides the `r_k` in `ζ`: the Hessian
+    /// by `z` is `D⁻¹ V Λ Vᵀ D⁻¹`, `D = diag(1, ℓ, …, ℓ)`.
+    pub length: f64,
     /// The Newton iterations taken.
     pub iterations: usize,
     /// Whether Newton converged (see [`Tolerances::step`]).
@@ -201,6 +210,56 @@ fn evaluate(controller: &DynController, z: &[f64]) -> Result<DynSecondOrder, Dom
             got: 0,
             expected: controller.links(),
         }),
+    }
+}
+
+/// The analysis coordinates `ζ = (θ, r_1/ℓ, …, r_n/ℓ)` (see the module documentation), `ℓ` the
+/// power of two nearest the arm's length, so that the change of coordinates is exact.
+#[derive(Clone, Copy, Debug)]
+struct Coordinates {
+    length: f64,
+}
+
+impl Coordinates {
+    fn of(controller: &DynController) -> Self {
+        let length = controller.model().length();
+        Coordinates {
+            length: 2.0_f64.powi(length.log2().round() as i32),
+        }
+    }
+
+    /// `ζ` of the state `z`.
+    fn of_state(&self, z: &[f64]) -> Vec<f64> {
+        self.map(z, 1.0 / self.length)
+    }
+
+    /// The state `z` at `ζ`.
+    fn state(&self, zeta: &[f64]) -> Vec<f64> {
+        self.map(zeta, self.length)
+    }
+
+    /// θ as it is, every `r_k` times `factor`.
+    fn map(&self, z: &[f64], factor: f64) -> Vec<f64> {
+        let scale = |(i, x): (usize, &f64)| if i == 0 { *x } else { x * factor };
+        z.iter().enumerate().map(scale).collect()
+    }
+
+    /// `L`, its gradient and its Hessian by `ζ`: `D ∇L` and `D ∇²L D`, `D = diag(1, ℓ, …, ℓ)`.
+    fn evaluate(
+        &self,
+        controller: &DynController,
+        zeta: &[f64],
+    ) -> Result<DynSecondOrder, DomainError> {
+        let mut second = evaluate(controller, &self.state(zeta))?;
+        second.gradient.rows_range_mut(1..).scale_mut(self.length);
+        second.hessian.rows_range_mut(1..).scale_mut(self.length);
+        second.hessian.columns_range_mut(1..).scale_mut(self.length);
+        let finite = second
+            .hessian
+            .iter()
+            .chain(&second.gradient)
+            .all(|x| x.is_finite());
+        finite.then_some(second).ok_or(DomainError::NotFinite)
     }
 }
 
@@ -257,8 +316,9 @@ pub fn refine(
     tolerances: &Tolerances,
 ) -> Result<CriticalPoint, AnalysisError> {
     tolerances.check()?;
-    let mut z = state.to_vec();
-    let mut second = evaluate(controller, &z)?;
+    let coordinates = Coordinates::of(controller);
+    let mut z = coordinates.of_state(state);
+    let mut second = coordinates.evaluate(controller, &z)?;
     let mut converged = second.gradient.norm() == 0.0;
     let mut iterations = 0;
     while !converged && iterations < tolerances.max_iterations {
@@ -276,7 +336,7 @@ pub fn refine(
                 .zip(step.iter())
                 .map(|(z, d)| z + damping * d)
                 .collect();
-            if let Ok(next) = evaluate(controller, &trial)
+            if let Ok(next) = coordinates.evaluate(controller, &trial)
                 && next.gradient.norm() < second.gradient.norm()
             {
                 accepted = Some((trial, next));
@@ -284,7 +344,7 @@ pub fn refine(
             }
             damping *= 0.5;
         }
-        let scale = Scale::at(controller, &z);
+        let scale = Scale::at(controller, coordinates, &z);
         let Some((trial, next)) = accepted else {
             converged = scale.stalled_is_converged(&z, &step, &second, tolerances);
             break;
@@ -294,13 +354,15 @@ pub fn refine(
         (z, second) = (trial, next);
     }
     let (eigenvalues, eigenvectors) = sorted_eigen(second.hessian.clone());
+    let point = coordinates.state(&z);
     Ok(CriticalPoint {
-        relative_target_distance: relative_target_distance(controller, &z),
+        relative_target_distance: relative_target_distance(controller, &point),
         value: second.value,
         gradient_norm: second.gradient.norm(),
-        point: z,
+        point,
         eigenvalues,
         eigenvectors,
+        length: coordinates.length,
         iterations,
         converged,
     })
@@ -310,20 +372,20 @@ pub fn refine(
 /// in `∇L` (of the size of `∇²L` times an ulp of `z`) decides the step, not the distance left.
 const STEP_ULPS: f64 = 4.0;
 
-/// The scales against which [`refine`] measures a Newton step at `z`.
+/// The scales against which [`refine`] measures a Newton step at `ζ`.
 #[derive(Clone, Copy, Debug)]
 struct Scale {
     /// `δ`, the distance to the nearest barrier ([`barrier_distance`]).
     barrier: f64,
-    /// `min(max(1, ‖r‖∞), δ)`. θ is an angle and `L` is 2π-periodic in it, so its scale is 1
+    /// `min(max(1, ‖r/ℓ‖∞), δ)`. θ is an angle and `L` is 2π-periodic in it, so its scale is 1
     /// whatever its value: `θ + 2πk` is the same state.
     size: f64,
 }
 
 impl Scale {
-    fn at(controller: &DynController, z: &[f64]) -> Self {
-        let barrier = barrier_distance(controller, z);
-        let extent = z[1..].iter().fold(1.0_f64, |m, r| m.max(r.abs()));
+    fn at(controller: &DynController, coordinates: Coordinates, zeta: &[f64]) -> Self {
+        let barrier = barrier_distance(controller, coordinates, zeta);
+        let extent = zeta[1..].iter().fold(1.0_f64, |m, r| m.max(r.abs()));
         Scale {
             barrier,
             size: extent.min(barrier),
@@ -382,17 +444,18 @@ fn resolution(z: f64) -> f64 {
     STEP_ULPS * (z.abs().next_up() - z.abs())
 }
 
-/// How far `z` lies from the nearest barrier, in the state's ∞-norm and to first order: each
-/// link's `S_k` and `Q_k`, and each obstacle's `W_i / (|∂W_i/∂θ| + n·|∂W_i/∂R|)`. `L` has its
-/// poles on the barriers, so Newton's quadratic model holds only for steps small against this
+/// How far `ζ` lies from the nearest barrier, in the ∞-norm of `ζ` and to first order: each
+/// link's `S_k/ℓ` and `Q_k/ℓ`, and each obstacle's `W_i / (|∂W_i/∂θ| + n·ℓ·|∂W_i/∂R|)`. `L` has
+/// its poles on the barriers, so Newton's quadratic model holds only for steps small against this
 /// distance; a step of a few ulp beside a barrier (there the gradient is huge and the Hessian
 /// huger) is not a converged one.
-fn barrier_distance(controller: &DynController, z: &[f64]) -> f64 {
-    let model = controller.model();
+fn barrier_distance(controller: &DynController, coordinates: Coordinates, zeta: &[f64]) -> f64 {
+    let (model, length) = (controller.model(), coordinates.length);
+    let z = coordinates.state(zeta);
     let (theta, r) = (z[0], &z[1..]);
     let links = r.iter().zip(model.links).map(|(&r, link)| {
         let (retraction, extension) = lbcs_model::link_slack(r, link.r_max);
-        retraction.min(extension)
+        retraction.min(extension) / length
     });
     let (base, prismatic) = (Dual64::from(model.globals.base), lbcs_model::sum(r));
     let clearance = |theta: Dual64, prismatic: Dual64, obstacle: &Obstacle<f64>| {
@@ -402,7 +465,7 @@ fn barrier_distance(controller: &DynController, z: &[f64]) -> f64 {
     let obstacles = model.obstacles.iter().map(|obstacle| {
         let by_theta = clearance(Dual64::new(theta, 1.0), prismatic.into(), obstacle);
         let by_prismatic = clearance(theta.into(), Dual64::new(prismatic, 1.0), obstacle);
-        let rate = by_theta.eps.abs() + r.len() as f64 * by_prismatic.eps.abs();
+        let rate = by_theta.eps.abs() + r.len() as f64 * length * by_prismatic.eps.abs();
         by_theta.re / rate
     });
     links.chain(obstacles).fold(f64::INFINITY, f64::min)
@@ -573,13 +636,17 @@ pub fn verdict(
     // The controller's Hessian has the state's size, so the only failure left is an overflow.
     let rates =
         linear_rates(controller, &at_minimum.hessian).map_err(|_| DomainError::NotFinite)?;
-    let contracts = rates.iter().all(|rate| *rate > 0.0);
-    let here = evaluate(controller, state)?;
+    // Rates ascending: the flow contracts when the slowest is positive, and not so slow that its
+    // time constant overflows (gains of 5e-324 give rates of 1e-321, which no run can see).
+    let slowest = rates[0];
+    let contracts = slowest > 0.0 && (1.0 / slowest).is_finite();
+    let coordinates = Coordinates::of(controller);
+    let here = coordinates.evaluate(controller, &coordinates.of_state(state))?;
     let (local, _) = sorted_eigen(here.hessian);
     let zero = tolerances.eigenvalue * local.amax();
     let convex_here = local.iter().all(|l| *l > zero);
     let in_basin = class == Class::LocalMinimum && contracts && convex_here;
-    let time_constant = (class == Class::LocalMinimum && contracts).then(|| 1.0 / rates[0]);
+    let time_constant = (class == Class::LocalMinimum && contracts).then(|| 1.0 / slowest);
     Ok(Verdict {
         critical,
         class,

@@ -144,6 +144,11 @@ pub(crate) fn check_clearance<S: Precision>(obstacle: usize, w: S) -> Result<(),
 
 #[cfg(feature = "std")]
 impl Model<'_> {
+    /// `l + Σ r_k,max`, the arm fully extended ([`Arm::length`](crate::Arm::length)): its scale.
+    pub fn length(&self) -> f64 {
+        self.globals.base + self.links.iter().map(|link| link.r_max).sum::<f64>()
+    }
+
     /// Checks that `(θ, r)` is in the domain of `L`, straight from the model: one `r_k` per link,
     /// θ finite, `0 < r_k < r_k,max` and `W_i > 0`.
     pub fn check_domain(&self, theta: f64, r: &[f64]) -> Result<(), DomainError> {

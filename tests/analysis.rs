@@ -8,6 +8,8 @@ use lbcs::{DynController, Scenario, Target, builtin};
 use nalgebra::{DMatrix, DVector};
 use num_dual::HyperDual64;
 
+mod common;
+
 /// paper-rp3 with the target at bearing 45°, distance 6.6 from the base: the obstacle at
 /// (5.2, 2.1) blocks the sweep, and the arm stops in front of it.
 fn trapped() -> Scenario {
@@ -52,6 +54,64 @@ fn independent_newton(scenario: &Scenario, start: &[f64]) -> Vec<f64> {
         }
     }
     z.as_slice().to_vec()
+}
+
+/// The trapped arm in micrometres and in megametres has the same critical point, of the same
+/// class, as in the paper's units: Newton works by `(θ, r/ℓ)`, where `L`'s partials are all in
+/// the units of `L`. (By `(θ, r)` the Hessian's `θθ` entry scales as a length squared and the
+/// others do not: the micrometre arm's minimum read degenerate, and its run "stalled".)
+#[test]
+fn the_same_arm_in_other_units_has_the_same_critical_point() {
+    let scenario = trapped();
+    let start = [0.2, 0.5, 0.6, 0.55];
+    let reference = analysis::verdict(
+        &DynController::new(&scenario).unwrap(),
+        &start,
+        &Tolerances::default(),
+    )
+    .unwrap();
+    assert_eq!(reference.class, Class::LocalMinimum);
+    for s in [1e-9, 1e-6, 1e-3, 1e3, 1e6, 1e9] {
+        let scaled = common::in_units(&scenario, s);
+        let controller = DynController::new(&scaled).unwrap();
+        let state: Vec<f64> = (start.iter().enumerate())
+            .map(|(i, z)| if i == 0 { *z } else { s * z })
+            .collect();
+        let verdict = analysis::verdict(&controller, &state, &Tolerances::default()).unwrap();
+        assert_eq!(
+            verdict.class,
+            Class::LocalMinimum,
+            "at scale {s}: {verdict:?}"
+        );
+        assert_eq!(verdict.in_basin, reference.in_basin, "at scale {s}");
+        let (got, want) = (&verdict.critical.point, &reference.critical.point);
+        assert_abs_diff_eq!(got[0], want[0], epsilon = 1e-9);
+        for (got, want) in got[1..].iter().zip(&want[1..]) {
+            assert_abs_diff_eq!(got / s, *want, epsilon = 1e-9);
+        }
+        let (tau, want) = (
+            verdict.time_constant.unwrap(),
+            reference.time_constant.unwrap(),
+        );
+        assert_abs_diff_eq!(tau / want, 1.0, epsilon = 1e-6);
+    }
+}
+
+/// Gains so small that the slowest rate's reciprocal overflows: no run sees that approach, so
+/// the flow does not contract there, and no time constant is infinite.
+#[test]
+fn rates_whose_time_constant_overflows_do_not_contract() {
+    let mut scenario = trapped();
+    // The slowest rate is about 5e-3 times the gains: 1e-310, subnormal, 1/1e-310 overflows.
+    scenario.gains.mu = 2e-308;
+    scenario.gains.phi = vec![2e-308; 3];
+    let controller = DynController::new(&scenario).unwrap();
+    let verdict =
+        analysis::verdict(&controller, &[0.2, 0.5, 0.6, 0.55], &Tolerances::default()).unwrap();
+    assert_eq!(verdict.class, Class::LocalMinimum);
+    assert!(verdict.rates[0] > 0.0, "{:?}", verdict.rates);
+    assert_eq!(verdict.time_constant, None);
+    assert!(!verdict.in_basin);
 }
 
 #[test]
@@ -221,6 +281,7 @@ fn point_with(eigenvalues: &[f64]) -> analysis::CriticalPoint {
         gradient_norm: 0.0,
         eigenvalues: DVector::from_column_slice(eigenvalues),
         eigenvectors: DMatrix::identity(m, m),
+        length: 1.0,
         iterations: 3,
         converged: true,
         relative_target_distance: 0.5,

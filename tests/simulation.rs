@@ -6,6 +6,8 @@ use lbcs::simulation::{
 };
 use lbcs::{Coverage, DynController, Obstacle, Scenario, ScenarioError, Target, builtin};
 
+mod common;
+
 fn paper(name: &str) -> Scenario {
     builtin(name).expect("a built-in scenario")
 }
@@ -381,7 +383,8 @@ fn after_arrival_the_run_continues_on_request() {
         "{}",
         on.outcome
     );
-    assert!(on.summary.final_value <= settings.converged_value);
+    let length = scenario.arm.length();
+    assert!(on.summary.final_value <= settings.converged_value * length * length);
     assert_eq!(on.summary.arrival_time, stop.summary.arrival_time);
 }
 
@@ -790,6 +793,32 @@ fn trapped() -> Scenario {
     scenario.target.a = 4.667;
     scenario.target.b = 4.667;
     scenario
+}
+
+/// The same closed loop in other units of length (lengths and gains scaled to match) has the
+/// same outcome at the same time: the paper's arrival, and the trapped arm's verified minimum.
+/// (With an absolute `converged_gradient`, an arm 10⁻¹³ as long "stalled" at t = 0 while it
+/// turned at 0.01 rad per unit time; with the Hessian's eigenvalues by `(θ, r)`, the trapped arm
+/// in micrometres or in kilometres "stalled" at t = 54105 instead of its minimum at t = 6010.)
+#[test]
+fn the_same_run_in_other_units_has_the_same_outcome() {
+    for scenario in [paper("paper-rp3"), trapped()] {
+        let reference = simulate(&scenario, &Settings::default()).unwrap();
+        for s in [1e-13, 1e-6, 1e3, 1e9] {
+            let run = simulate(&common::in_units(&scenario, s), &Settings::default()).unwrap();
+            assert_eq!(
+                run.class(),
+                reference.class(),
+                "at scale {s}: {}",
+                run.outcome
+            );
+            let (time, want) = (run.outcome.time(), reference.outcome.time());
+            assert!(
+                (time - want).abs() <= 1e-6 * want,
+                "at scale {s}: {time} against {want}"
+            );
+        }
+    }
 }
 
 #[test]

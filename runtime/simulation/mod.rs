@@ -32,8 +32,8 @@
 //! times are in [`Summary::waypoint_times`], the leg of every sample in [`Sample::leg`].
 //!
 //! After each accepted step the run ends, in this order, on: arrival (unless
-//! `continue_after_arrival`); `L ≤ converged_value`, or `|∇L| ≤ converged_gradient` (converged
-//! inside the disk, stalled outside it); a stall (outside the disk, `L` fell by less than
+//! `continue_after_arrival`); `L ≤ converged_value·ℓ²`, or `|∇L| ≤ converged_gradient·L` by
+//! `(θ, r/ℓ)`, `ℓ` the arm's length (converged inside the disk, stalled outside it); a stall (outside the disk, `L` fell by less than
 //! `stall_tolerance`, relatively, over a window); `t_final`; `max_steps`.
 
 mod audit;

@@ -58,7 +58,9 @@ pub enum Outcome {
         point: JointState,
         /// `L` there (positive: away from the target).
         value: f64,
-        /// The Hessian's eigenvalues there, ascending, all positive.
+        /// The eigenvalues of the Hessian there by the analysis coordinates `(θ, r_k/ℓ)`, in the
+        /// units of `L` ([`CriticalPoint`](crate::analysis::CriticalPoint)), ascending, all
+        /// positive.
         eigenvalues: Vec<f64>,
         /// `1/λ_min(K·∇²L)`: the time constant of the remaining approach.
         time_constant: f64,

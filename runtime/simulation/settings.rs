@@ -113,11 +113,13 @@ pub struct Settings {
     pub recording: Recording,
     /// Keep going after arrival, to `t_final` (or convergence) instead of stopping.
     pub continue_after_arrival: bool,
-    /// `L` at or below this counts as converged inside the target disk (outside it, `L` this
-    /// small is a matter of the scenario's scale, not of arrival).
+    /// `L` at or below this times `ℓ²`, `ℓ` the arm's length ([`Arm::length`](crate::Arm::length);
+    /// `L` scales as a length squared), counts as converged inside the target disk. Outside it,
+    /// a small `L` ends nothing.
     pub converged_value: f64,
-    /// `|∇L|` at or below this counts as converged inside the target disk, and as a stall
-    /// (the gradient vanished) outside it.
+    /// The gradient by `(θ, r_1/ℓ, …, r_n/ℓ)` at or below this times `L`, so in the same units
+    /// whatever the unit of length or the size of the gains, counts as converged inside the
+    /// target disk, and as a stall (the gradient vanished) outside it.
     pub converged_gradient: f64,
     /// The window (time) over which progress is judged; `f64::INFINITY` disables stall detection.
     pub stall_window: f64,

@@ -1,4 +1,5 @@
-//! Test support shared by the integration tests: the oracle cases of `tests/data/vectors.json`.
+//! Test support shared by the integration tests: the oracle cases of `tests/data/vectors.json`,
+//! and a scenario's copy in another unit of length.
 #![allow(dead_code)]
 
 use lbcs::{Coverage, DynController, Globals, Link, Model, Obstacle};
@@ -157,4 +158,26 @@ impl Case {
         DynController::from_model(&model, self.params.mu, &self.params.phi)
             .unwrap_or_else(|e| panic!("{}: {e}", self.id))
     }
+}
+
+/// `scenario` with every length times `s` and the gains scaled to match: `γ_k`, `Υ_k` by `s` and
+/// `β_i` by `s²`, so that the bracket of `L` is unchanged and `L` scales by `s²`; `μ` by `s⁻²`,
+/// so that `θ` moves as before, and the `r_k` move `s` times as fast with `φ_k` unchanged. The
+/// closed loop is the same, in other units.
+pub fn in_units(scenario: &lbcs::Scenario, s: f64) -> lbcs::Scenario {
+    let mut scaled = scenario.clone();
+    let lengths = |v: &mut Vec<f64>, s: f64| v.iter_mut().for_each(|x| *x *= s);
+    scaled.arm.base *= s;
+    lengths(&mut scaled.arm.r_max, s);
+    lengths(&mut scaled.initial.r, s);
+    lengths(&mut scaled.gains.gamma, s);
+    lengths(&mut scaled.gains.upsilon, s);
+    scaled.gains.mu /= s * s;
+    for target in scaled.waypoints.iter_mut().chain([&mut scaled.target]) {
+        (target.a, target.b, target.radius) = (s * target.a, s * target.b, s * target.radius);
+    }
+    for o in &mut scaled.obstacles {
+        (o.ox, o.oy, o.ro, o.beta) = (s * o.ox, s * o.oy, s * o.ro, s * s * o.beta);
+    }
+    scaled
 }

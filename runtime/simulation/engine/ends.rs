@@ -7,14 +7,16 @@ use crate::simulation::{Outcome, StallReason};
 
 impl Engine<'_> {
     /// `Converged` when `L` or `|∇L|` is small inside the target's disk; `Stalled` when `|∇L|`
-    /// is small outside it. A small `L` outside the disk ends nothing: `L` scales as a length
-    /// squared, and on an arm a few 10⁻⁸ long it is below `converged_value` anywhere.
+    /// is small outside it, both measured in the scenario's own scale (see
+    /// [`Settings::converged_value`](crate::simulation::Settings::converged_value)). A small `L`
+    /// outside the disk ends nothing.
     pub(super) fn converged(&mut self) -> Option<Outcome> {
+        let length = self.scenario.arm.length();
         let at_target = self.at_target(&self.y0);
-        if at_target && self.p0.value <= self.settings.converged_value {
+        if at_target && self.p0.value <= self.settings.converged_value * length * length {
             return Some(Outcome::Converged { time: self.t });
         }
-        (self.p0.gradient_norm <= self.settings.converged_gradient)
+        (self.p0.relative_gradient(length) <= self.settings.converged_gradient)
             .then(|| self.stationary(StallReason::GradientVanished))
     }
 
@@ -156,7 +158,7 @@ impl Engine<'_> {
                 r: self.y0[1..].to_vec(),
             },
             value: self.p0.value,
-            gradient_norm: self.p0.gradient_norm,
+            gradient_norm: self.p0.gradient_norm(),
             reason,
         }
     }

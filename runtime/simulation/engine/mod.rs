@@ -20,7 +20,23 @@ const PROGRESS_INTERVAL: u64 = 1000;
 struct Point {
     value: f64,
     l_dot: f64,
-    gradient_norm: f64,
+    /// `(∂L/∂θ)²` and `Σ (∂L/∂r_k)²`, apart: they scale differently with the unit of length.
+    theta_partial_squared: f64,
+    link_partials_squared: f64,
+}
+
+impl Point {
+    /// `|∇L|`, by `(θ, r)`.
+    fn gradient_norm(&self) -> f64 {
+        (self.theta_partial_squared + self.link_partials_squared).sqrt()
+    }
+
+    /// `|∇L|` by `(θ, r/ℓ)` over `L`: both partials in the units of `L`, so that it is the same
+    /// number for an arm and its copy in another unit of length, or with every gain doubled.
+    fn relative_gradient(&self, length: f64) -> f64 {
+        let squares = self.theta_partial_squared + length * length * self.link_partials_squared;
+        squares.sqrt() / self.value
+    }
 }
 
 /// Evaluates the closed loop at `y = (θ, r)` into `dy = (ω, v)`.
@@ -33,14 +49,11 @@ fn derivative(
     controller.control_into(y[0], &y[1..], out)?;
     dy[0] = out.scalars.omega;
     dy[1..].copy_from_slice(&out.v);
-    let squares = out
-        .d_r
-        .iter()
-        .fold(out.scalars.d_theta.powi(2), |s, g| s + g * g);
     Ok(Point {
         value: out.scalars.value,
         l_dot: out.scalars.l_dot,
-        gradient_norm: squares.sqrt(),
+        theta_partial_squared: out.scalars.d_theta.powi(2),
+        link_partials_squared: out.d_r.iter().map(|g| g * g).sum(),
     })
 }
 
