@@ -3,7 +3,6 @@
 
 use std::process::ExitCode;
 
-use lbcs::DynController;
 use lbcs::analysis::{self, Class, Tolerances, Verdict};
 use lbcs::file::SimulationFile;
 use serde::Serialize;
@@ -34,6 +33,9 @@ pub enum Start {
 struct Report {
     /// Where Newton started: `(θ, r_1, …)`.
     start: Vec<f64>,
+    /// With waypoints, the leg of the route whose `L` is analysed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    leg: Option<Leg>,
     /// `"target"`, `"local-minimum"`, `"saddle"`, `"degenerate"` or `"not-critical"`.
     class: &'static str,
     /// For a saddle, the number of negative eigenvalues.
@@ -43,9 +45,11 @@ struct Report {
     #[serde(rename = "L")]
     value: f64,
     gradient_norm: f64,
-    /// The Hessian's eigenvalues, ascending.
+    /// `ℓ` of the analysis coordinates `(θ, r_1/ℓ, …)`: a power of two near the arm's length.
+    length: f64,
+    /// The eigenvalues of the Hessian by the analysis coordinates, ascending.
     eigenvalues: Vec<f64>,
-    /// The eigenvectors, one per eigenvalue, in the coordinates `(θ, r_1, …)`.
+    /// The eigenvectors, one per eigenvalue, in the analysis coordinates.
     eigenvectors: Vec<Vec<f64>>,
     /// The eigenvalues of `K·∇²L`, `K = diag(μ, φ_k)`: the rates of the linearised closed loop.
     rates: Vec<f64>,
@@ -55,6 +59,32 @@ struct Report {
     start_in_basin: bool,
     iterations: usize,
     converged: bool,
+}
+
+/// A leg of a route with waypoints: its index and where it drives to.
+#[derive(Debug, Serialize)]
+struct Leg {
+    /// The index of the waypoint, or the number of waypoints for the target.
+    index: usize,
+    /// `"waypoints[i]"` or `"target"`.
+    to: String,
+    a: f64,
+    b: f64,
+}
+
+impl Leg {
+    /// Leg `index` of the scenario's route, if it has waypoints.
+    fn of(loaded: &Loaded, index: usize) -> Option<Leg> {
+        let scenario = &loaded.scenario;
+        let target = scenario.route().nth(index)?;
+        let to = if index < scenario.waypoints.len() {
+            format!("waypoints[{index}]")
+        } else {
+            "target".to_string()
+        };
+        let (a, b) = (target.a, target.b);
+        (!scenario.waypoints.is_empty()).then_some(Leg { index, to, a, b })
+    }
 }
 
 fn class_name(class: Class) -> (&'static str, Option<usize>) {
@@ -69,15 +99,18 @@ fn class_name(class: Class) -> (&'static str, Option<usize>) {
     }
 }
 
-/// The state to start from.
-fn start_state(loaded: &Loaded, start: Start) -> Result<Vec<f64>> {
+/// The state to start from, and the leg of the route whose `L` is analysed there: the leg a run
+/// ended on (a run trapped on its way to a waypoint is trapped in that leg's `L`), else the
+/// first, on which the closed loop starts.
+fn start_state(loaded: &Loaded, start: Start) -> Result<(Vec<f64>, usize)> {
     let initial = &loaded.scenario.initial;
-    let (theta, r) = match start {
+    let (theta, r, leg) = match start {
         Start::State { theta, r } => (
             theta.unwrap_or(initial.theta),
             r.unwrap_or_else(|| initial.r.clone()),
+            0,
         ),
-        Start::Initial => (initial.theta, initial.r.clone()),
+        Start::Initial => (initial.theta, initial.r.clone(), 0),
         Start::EndOfRun => {
             // Only the end state is used: the run records nothing, so the file's recording (and
             // its memory estimate against `memory_limit`) neither costs nor refuses anything.
@@ -88,23 +121,27 @@ fn start_state(loaded: &Loaded, start: Start) -> Result<Vec<f64>> {
             let settings = crate::simulate::checked(&table)?;
             let run = lbcs::simulation::simulate(&loaded.scenario, &settings)
                 .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
+            let leg = run.summary.waypoint_times.len();
             let end = run.summary.final_state;
-            (end.theta, end.r)
+            (end.theta, end.r, leg)
         }
     };
-    Ok(std::iter::once(theta).chain(r).collect())
+    Ok((std::iter::once(theta).chain(r).collect(), leg))
 }
 
 /// Runs `lbcs analyze`.
 pub fn run(loaded: &Loaded, start: Start, json: bool) -> Result<ExitCode> {
-    let controller = controller(loaded, &start)?;
-    let state = start_state(loaded, start)?;
+    check(loaded, &start)?;
+    let (state, leg) = start_state(loaded, start)?;
+    let target = *(loaded.scenario.route().nth(leg)).expect("a run ends on a leg of its route");
+    let controller = (loaded.scenario.leg(target).controller())
+        .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
     let verdict =
         analysis::verdict(&controller, &state, &Tolerances::default()).map_err(|e| match e {
             analysis::AnalysisError::Domain(e) => CliError::state(state[0], &state[1..], &e),
             other => CliError::internal(other.to_string()),
         })?;
-    let report = to_report(state, &verdict);
+    let report = to_report(state, Leg::of(loaded, leg), &verdict);
     if json {
         let text = serde_json::to_string_pretty(&report)
             .map_err(|e| CliError::internal(format!("cannot write JSON: {e}")))?;
@@ -115,34 +152,36 @@ pub fn run(loaded: &Loaded, start: Start, json: bool) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The controller, once the scenario is fit for `start`. The initial state and a simulation from
-/// it need the whole scenario valid. A given state needs only the model defined, as for `eval`:
-/// the file's start pose may then touch an obstacle or pass a link limit, its problems are
-/// warnings, and the given state is checked by the analysis itself (a state outside the domain is
-/// an error that names the barrier).
-fn controller(loaded: &Loaded, start: &Start) -> Result<DynController> {
-    let undefined = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
+/// Checks that the scenario is fit for `start`. The initial state and a simulation from it need
+/// the whole scenario valid. A given state needs only the model defined, as for `eval`: the
+/// file's start pose may then touch an obstacle or pass a link limit, its problems are warnings,
+/// and the given state is checked by the analysis itself (a state outside the domain is an error
+/// that names the barrier).
+fn check(loaded: &Loaded, start: &Start) -> Result<()> {
     if let Start::State { .. } = start {
-        let controller = loaded.scenario.controller().map_err(undefined)?;
+        let undefined = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
+        loaded.scenario.controller().map_err(undefined)?;
         loaded.warn(&loaded.scenario.check());
-        return Ok(controller);
+        return Ok(());
     }
     let report = loaded.validate()?;
     loaded.warn(&report);
-    DynController::new(&loaded.scenario).map_err(undefined)
+    Ok(())
 }
 
-fn to_report(start: Vec<f64>, verdict: &Verdict) -> Report {
+fn to_report(start: Vec<f64>, leg: Option<Leg>, verdict: &Verdict) -> Report {
     let critical = &verdict.critical;
     let (class, unstable_directions) = class_name(verdict.class);
     Report {
         start,
+        leg,
         class,
         unstable_directions,
         theta: critical.point[0],
         r: critical.point[1..].to_vec(),
         value: critical.value,
         gradient_norm: critical.gradient_norm,
+        length: critical.length,
         eigenvalues: critical.eigenvalues.iter().copied().collect(),
         eigenvectors: critical
             .eigenvectors
@@ -166,6 +205,15 @@ fn print_text(report: &Report) {
         ),
         None => report.class.to_string(),
     };
+    if let Some(leg) = &report.leg {
+        outln!(
+            "L of leg {} (to {} at ({}, {}))",
+            leg.index,
+            leg.to,
+            leg.a,
+            leg.b
+        );
+    }
     outln!("critical point: {kind}");
     let r: Vec<String> = report.r.iter().map(|&r| coordinate(r)).collect();
     outln!("  θ = {}, r = [{}]", coordinate(report.theta), r.join(", "));
@@ -183,7 +231,11 @@ fn print_text(report: &Report) {
             "did not converge"
         }
     );
-    outln!("  eigenvalues of ∇²L: {}", scientific(&report.eigenvalues));
+    outln!(
+        "  eigenvalues of ∇²L by (θ, r/ℓ), ℓ = {}: {}",
+        report.length,
+        scientific(&report.eigenvalues)
+    );
     outln!("  rates of K·∇²L:     {}", scientific(&report.rates));
     if let Some(time_constant) = report.time_constant {
         outln!("  time constant of the approach: {time_constant:.6e}");

@@ -145,6 +145,29 @@ fn the_trapped_scenario_ends_at_a_verified_local_minimum() {
     assert!(text.contains("time constant of the approach"), "{text}");
 }
 
+/// A run trapped on its way to a waypoint is trapped in that leg's `L`: the analysis of its end
+/// state is of that leg (it was of the target's `L`, where the state is not critical).
+#[test]
+fn the_end_of_a_run_trapped_before_a_waypoint_is_analysed_on_its_leg() {
+    let text = succeed(&["scenarios", "--show", "paper-rp3"]);
+    let along = 6.6 * std::f64::consts::FRAC_PI_4.cos();
+    let waypoint = format!("\n[[waypoints]]\na = {along:?}\nb = {along:?}\nradius = 0.1\n");
+    let path = temp_dir("trapped-waypoint").join("waypoint.toml");
+    std::fs::write(&path, text + &waypoint).unwrap();
+    let report = json(&["analyze", path.to_str().unwrap(), "--json"]);
+    assert_eq!(report["class"], "local-minimum", "{report}");
+    assert_eq!(report["leg"]["index"], 0, "{report}");
+    assert_eq!(report["leg"]["to"], "waypoints[0]", "{report}");
+    let trapped = json(&["analyze", trapped_file().to_str().unwrap(), "--json"]);
+    assert!(
+        trapped.get("leg").is_none(),
+        "no waypoints, no leg: {trapped}"
+    );
+    for (got, want) in numbers(&report["r"]).iter().zip(numbers(&trapped["r"])) {
+        assert_abs_diff_eq!(*got, want, epsilon = 1e-9);
+    }
+}
+
 #[test]
 fn paper_rp3_reaches_the_target_set_and_starts_away_from_any_critical_point() {
     let report = json(&["analyze", "--builtin", "paper-rp3", "--json"]);
