@@ -102,6 +102,8 @@ impl Format {
 }
 
 /// The largest scenario file read (a scenario with 10⁴ links is well under 1 MiB): 16 MiB.
+/// Parsing holds the document's tree, about 50 times the text (a 16 MiB TOML file of 1.7·10⁶
+/// links peaked at 875 MB), so the cap also bounds what a file can make the parser allocate.
 pub const MAX_FILE_BYTES: u64 = 16 << 20;
 
 impl ScenarioFile {
