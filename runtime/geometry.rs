@@ -78,6 +78,34 @@ pub fn span_clearance(pose: &Pose<f64>, (start, end): (f64, f64), obstacle: &Obs
     (nearest - along).hypot(across) - obstacle.ro
 }
 
+/// The rate of change of [`span_clearance`] while the arm turns at `theta_rate` and the span's ends
+/// move at `span_rate`: which way the clearance goes, without a second state. `None` where the
+/// obstacle's centre is on the span, the kink at which the clearance is lowest.
+pub(crate) fn span_clearance_rate(
+    pose: &Pose<f64>,
+    (start, end): (f64, f64),
+    (start_rate, end_rate): (f64, f64),
+    theta_rate: f64,
+    obstacle: &Obstacle<f64>,
+) -> Option<f64> {
+    let (along, across) = lbcs_model::obstacle_in_arm_frame(pose, obstacle);
+    let (along_rate, across_rate) = (-across * theta_rate, along * theta_rate);
+    let ((low, low_rate), (high, high_rate)) = if start <= end {
+        ((start, start_rate), (end, end_rate))
+    } else {
+        ((end, end_rate), (start, start_rate))
+    };
+    let (nearest, nearest_rate) = if along < low {
+        (low, low_rate)
+    } else if along > high {
+        (high, high_rate)
+    } else {
+        (along, along_rate)
+    };
+    let (gap, distance) = (nearest - along, (nearest - along).hypot(across));
+    (distance > 0.0).then(|| (gap * (nearest_rate - along_rate) + across * across_rate) / distance)
+}
+
 /// The clearance of the whole arm from an obstacle, and the part that comes closest.
 pub fn arm_clearance(pose: &Pose<f64>, obstacle: &Obstacle<f64>, r: &[f64]) -> (f64, ArmPart) {
     // The arm is the segment [0, ρ]; the part that holds the closest point is the one whose span
@@ -138,6 +166,39 @@ impl Regime {
             Regime::Interior => "interior",
             Regime::EndEffector => "clamp0",
             Regime::SegmentStart => "clamp1",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rate against a central difference, with the nearest point inside the span, clamped to
+    /// either end, and on a reversed span.
+    #[test]
+    fn the_clearance_rate_is_its_derivative() {
+        let obstacle = Obstacle {
+            ox: 3.0,
+            oy: 1.2,
+            ro: 0.4,
+            beta: 0.01,
+        };
+        let clearance = |s: f64, (start, end): (f64, f64), rates: (f64, f64)| {
+            let pose = Pose::new(0.2 + 0.3 * s, 1.0, &[0.5]);
+            let span = (start + rates.0 * s, end + rates.1 * s);
+            span_clearance(&pose, span, &obstacle)
+        };
+        for span in [(1.0, 5.0), (3.5, 5.0), (0.0, 2.0), (5.0, 1.0)] {
+            let rates = (0.7, -0.4);
+            let pose = Pose::new(0.2, 1.0, &[0.5]);
+            let rate = span_clearance_rate(&pose, span, rates, 0.3, &obstacle).unwrap();
+            let h = 1e-6;
+            let difference = (clearance(h, span, rates) - clearance(-h, span, rates)) / (2.0 * h);
+            assert!(
+                (rate - difference).abs() < 1e-8,
+                "{span:?}: {rate} {difference}"
+            );
         }
     }
 }

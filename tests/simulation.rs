@@ -549,8 +549,8 @@ fn a_base_link_collision_is_the_verdict_under_the_papers_coverage_and_none_under
         panic!("one collision expected: {:?}", r.summary.collisions);
     };
     assert_eq!((collision.obstacle, collision.part), (0, ArmPart::Base));
-    // The base link sweeps through the obstacle's centre: penetration ro = 0.5 (to 0.1 %).
-    assert!((collision.depth - 0.5).abs() < 1e-3, "{collision:?}");
+    // The base link sweeps through the obstacle's centre: penetration ro = 0.5.
+    assert!((collision.depth - 0.5).abs() < 1e-9, "{collision:?}");
     assert!(!collision.ongoing && collision.start < collision.deepest_at);
     assert!(collision.deepest_at < collision.end);
     let closest = r.summary.min_clearance[0];
@@ -641,6 +641,64 @@ fn two_crossings_inside_one_step_are_two_collisions() {
         (first.end..=251.38).contains(&second.start) && second.end >= 273.2,
         "{second:?}"
     );
+}
+
+/// paper-rp3 under the paper's coverage with its obstacle moved to `(ox, oy)`.
+fn rp3_obstacle_at(ox: f64, oy: f64) -> Scenario {
+    let obstacle = paper("paper-rp3").obstacles[0];
+    prismatic_with(Obstacle { ox, oy, ..obstacle })
+}
+
+/// The same run recorded three ways; the recording changes what is kept, not the trajectory.
+fn recorded_three_ways(scenario: &Scenario) -> [Run; 3] {
+    [
+        Recording::Nothing,
+        Recording::EveryStep,
+        Recording::Every(0.01),
+    ]
+    .map(|recording| run(scenario, Integrator::default(), recording))
+}
+
+/// The closest approach is the minimum along the interpolant, not the best state the audit
+/// happened to examine: it was 0.1020361331 unrecorded and 0.1020361176 recorded every 0.01.
+#[test]
+fn the_closest_approach_does_not_depend_on_the_recording() {
+    let runs = recorded_three_ways(&rp3_obstacle_at(3.25, 1.95));
+    let closest = runs.each_ref().map(|r| r.summary.min_clearance[0]);
+    let reference = closest[0].clearance;
+    assert!(reference > 0.1 && reference < 0.11, "{closest:?}");
+    for c in &closest {
+        assert!(
+            (c.clearance - reference).abs() <= 1e-9 * reference,
+            "{closest:?}"
+        );
+    }
+    // No sample of the finest recording, on the same interpolant, lies closer.
+    let samples = &runs[2].trajectory;
+    let nearest = samples
+        .iter()
+        .map(|s| s.clearance[0])
+        .fold(f64::INFINITY, f64::min);
+    assert!(nearest >= reference - 1e-12, "{nearest} below {reference}");
+}
+
+/// The base link sweeps through the obstacle's centre: the collision is ro = 0.5 deep exactly,
+/// recorded or not (the audit's best state was 0.4997432, a sample every 0.01 reached 0.4999032).
+#[test]
+fn a_collisions_depth_is_the_geometrys_and_does_not_depend_on_the_recording() {
+    let runs = recorded_three_ways(&rp3_obstacle_at(3.25, 0.3));
+    for r in &runs {
+        let [collision] = r.summary.collisions[..] else {
+            panic!("one collision: {:?}", r.summary.collisions);
+        };
+        assert!(collision.proven && collision.part == ArmPart::Base);
+        assert!((collision.depth - 0.5).abs() <= 1e-9 * 0.5, "{collision:?}");
+        assert!(
+            (collision.deepest_at - 9.9928).abs() < 1e-3,
+            "{collision:?}"
+        );
+        assert_eq!(r.summary.min_clearance[0].clearance, -collision.depth);
+    }
 }
 
 #[test]

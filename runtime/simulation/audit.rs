@@ -11,16 +11,27 @@
 //!
 //! An interval is bisected while that bound leaves room for a collision not yet seen or holds a
 //! contact's start or end to locate (in time order, for the collision intervals), and, best first,
-//! while it leaves room for an approach more than 0.1 % closer than the closest seen; down to
-//! displacements of [`RELATIVE_RESOLUTION`] of the arm's length, at most [`MAX_DEPTH`] levels,
-//! within a budget of states per pair and step. A large step therefore cannot jump over an
-//! obstacle unseen, and a step that stays clear costs one test per pair. Where the resolution,
-//! the budget or the depth runs out before the bound clears an interval, the interval is recorded
-//! as a collision that is not [`proven`](Collision::proven), as deep as the bound allows: a
-//! contact the audit cannot rule out is never reported as clear.
+//! while it leaves room for an approach more than [`RELATIVE_TOLERANCE`] (0.1 %) closer than the
+//! closest seen; down to displacements of [`RELATIVE_RESOLUTION`] of the arm's length, at most
+//! [`MAX_DEPTH`] levels, within a budget of states per pair and step. A large step therefore
+//! cannot jump over an obstacle unseen, and a step that stays clear costs one test per pair. Where
+//! the resolution, the budget or the depth runs out before the bound clears an interval, the
+//! interval is recorded as a collision that is not [`proven`](Collision::proven), as deep as the
+//! bound allows: a contact the audit cannot rule out is never reported as clear.
+//!
+//! The bound converges slowly near a minimum, so the branch and bound only brackets it: the
+//! lowest state it found is then polished, by Brent's method over the intervals beside it, to the
+//! local minimum of the clearance on the interpolant, to [`POLISH_TOLERANCE`] of its clearance
+//! (or the resolution). So the closest approach and the depth of a proven collision are those of
+//! the interpolated path to near rounding, whatever the recording. A lowest state at an end of the
+//! step is polished only where the clearance's rate there says it falls into the step, which an
+//! approach still under way does not. Polished states are exact geometry at interpolated states;
+//! they change no interval's verdict. (Two local minima in one step within 0.1 % of each other:
+//! the polished one is the one beside the lowest state found.)
 
-use crate::geometry::{ArmPart, part_span, span_clearance};
+use crate::geometry::{ArmPart, part_span, span_clearance, span_clearance_rate};
 use crate::simulation::interpolant::Interpolant;
+use crate::simulation::polish::minimize;
 use crate::simulation::{ClosestApproach, Collision};
 use crate::{Pose, Scenario};
 
@@ -51,6 +62,14 @@ const PIECE_RESERVE: u32 = 16;
 
 /// The most interpolated states the search for the closest approach examines per pair and step.
 const SEARCH_BUDGET: usize = 64;
+
+/// The closest approach and a collision's depth are polished to this fraction of their clearance
+/// (or to the resolution, if larger): near rounding, so that no recorded sample lies closer.
+const POLISH_TOLERANCE: f64 = 1e-10;
+
+/// The most interpolated states one polish examines: Brent's method needs a dozen at a smooth
+/// minimum, and golden sections at a kink (a part through an obstacle's centre) about 60.
+const POLISH_BUDGET: u32 = 100;
 
 /// One audited state of one (obstacle, part) pair: its fraction of the step and its clearance.
 #[derive(Clone, Copy, Debug)]
@@ -125,6 +144,13 @@ pub(super) struct Audit<'a> {
     /// 16 of the finest intervals of the current step (`2⁻³⁰` of it each).
     edge: f64,
     scratch: Vec<f64>,
+    /// The arm's pose at the start and at the end of the current step (for the clearance's
+    /// rate there).
+    poses: [Pose<f64>; 2],
+    /// Per part, its span at the start of the current step.
+    start_spans: Vec<(f64, f64)>,
+    /// The interpolant's rate `dy/ds` at an end of the step.
+    rates: Vec<f64>,
 }
 
 /// Each part's span along the arm at extensions `r`, from the base outwards.
@@ -167,9 +193,12 @@ impl<'a> Audit<'a> {
             resolution: RELATIVE_RESOLUTION * scenario.arm.length(),
             edge: 0.0,
             scratch: vec![0.0; y.len()],
+            poses: [Pose::new(y[0], scenario.arm.base, &y[1..]); 2],
+            start_spans: vec![(0.0, 0.0); parts],
+            rates: vec![0.0; y.len()],
         };
         spans_into(scenario.arm.base, &y[1..], &mut audit.spans);
-        let pose = Pose::new(y[0], scenario.arm.base, &y[1..]);
+        let pose = audit.poses[1];
         for (i, obstacle) in scenario.obstacles.iter().enumerate() {
             for p in 0..parts {
                 let c = span_clearance(&pose, audit.spans[p], obstacle);
@@ -187,8 +216,10 @@ impl<'a> Audit<'a> {
         let parts = self.spans.len();
         self.edge = path.h * (16.0 / f64::from(1u32 << MAX_DEPTH));
         self.bound_speeds(path);
+        self.start_spans.copy_from_slice(&self.spans);
         spans_into(scenario.arm.base, &y_end[1..], &mut self.spans);
         let pose = Pose::new(y_end[0], scenario.arm.base, &y_end[1..]);
+        self.poses = [self.poses[1], pose];
         for (i, obstacle) in scenario.obstacles.iter().enumerate() {
             for p in 0..parts {
                 let slot = i * parts + p;
@@ -272,7 +303,9 @@ impl<'a> Audit<'a> {
         self.search(pair, path, a, b);
         let mut pieces = std::mem::take(&mut self.queue);
         pieces.sort_unstable_by(|x, y| x.0.s.total_cmp(&y.0.s));
-        self.closed[pair.obstacle * self.spans.len() + pair.part] = None;
+        let slot = pair.obstacle * self.spans.len() + pair.part;
+        let before = self.contact[slot];
+        self.closed[slot] = None;
         let mut left = self.pair_budget;
         for (k, &(a, b)) in pieces.iter().enumerate() {
             let later = (pieces.len() - k - 1) as u32;
@@ -282,6 +315,7 @@ impl<'a> Audit<'a> {
             left -= share - self.budget;
         }
         self.queue = pieces;
+        self.polish(pair, path, t0, before);
     }
 
     /// Best-first branch and bound for a closer approach inside `a..b`: bisects the interval with
@@ -307,6 +341,147 @@ impl<'a> Audit<'a> {
             closest = closest.min(mid.clearance);
             self.queue.push((a, mid));
             self.queue.push((mid, b));
+        }
+    }
+
+    /// Polishes the lowest state of the search's partition (`queue`, in order) to the local
+    /// minimum of the clearance over the pieces beside it, where that may lie below what it would
+    /// improve: the deepest state of the collision it is inside (the pair was in contact
+    /// `before` the step, or the scan found it), else the obstacle's closest approach. The
+    /// branch and bound alone leaves both up to [`RELATIVE_TOLERANCE`] short.
+    fn polish(&mut self, pair: Pair, path: &Interpolant<'_>, t0: f64, before: Contact) {
+        let Some((lo, best, hi)) = self.lowest_with_neighbours() else {
+            return;
+        };
+        let slot = pair.obstacle * self.spans.len() + pair.part;
+        let t_best = t0 + best.s * path.h;
+        let inside = (best.clearance <= 0.0)
+            .then(|| self.collision_at(slot, t_best, before))
+            .flatten();
+        let reference = match inside {
+            Some(index) => -self.collisions[index].depth,
+            None => self.min[pair.obstacle].clearance,
+        };
+        let tolerance = self.resolution.max(POLISH_TOLERANCE * reference.abs());
+        let lowest = pair
+            .lower_bound(&lo, &best)
+            .min(pair.lower_bound(&best, &hi));
+        let s_tolerance = tolerance / pair.lipschitz;
+        if lowest >= reference - tolerance || s_tolerance.is_nan() || s_tolerance >= hi.s - lo.s {
+            return;
+        }
+        let polished = self.descend(pair, path, (lo, best, hi), s_tolerance);
+        self.fold_polished(pair, t0 + polished.s * path.h, polished.clearance, inside);
+    }
+
+    /// The lowest node of the partition in `queue` and the nodes beside it (itself at an end).
+    fn lowest_with_neighbours(&self) -> Option<(Node, Node, Node)> {
+        let first = self.queue.first()?.0;
+        let nodes = |k: usize| match k {
+            0 => first,
+            k => self.queue[k - 1].1,
+        };
+        let last = self.queue.len();
+        let lowest = (0..=last).min_by(|&j, &k| nodes(j).clearance.total_cmp(&nodes(k).clearance));
+        let k = lowest?;
+        Some((
+            nodes(k.saturating_sub(1)),
+            nodes(k),
+            nodes((k + 1).min(last)),
+        ))
+    }
+
+    /// The local minimum of the clearance in `lo..hi` from `best`, to `tolerance` in `s`, by
+    /// Brent's method. From an end of the step it starts `tolerance` inside, and only where the
+    /// clearance falls inwards: while an approach goes on, each step ends at its closest state,
+    /// and costs none.
+    fn descend(
+        &mut self,
+        pair: Pair,
+        path: &Interpolant<'_>,
+        (lo, best, hi): (Node, Node, Node),
+        tolerance: f64,
+    ) -> Node {
+        let mut start = best;
+        let at_start = best.s == lo.s;
+        if at_start || best.s == hi.s {
+            if !self.falls_inwards(pair, path, best, at_start) {
+                return best;
+            }
+            let inwards = if at_start { tolerance } else { -tolerance };
+            let probe = self.node_at(pair, path, best.s + inwards);
+            if probe.clearance >= best.clearance {
+                return best;
+            }
+            start = probe;
+        }
+        let clearance_at = |s| self.node_at(pair, path, s).clearance;
+        let bracket = (lo.s, hi.s);
+        let (s, clearance) = minimize(
+            clearance_at,
+            bracket,
+            (start.s, start.clearance),
+            tolerance,
+            POLISH_BUDGET,
+        );
+        Node { s, clearance }
+    }
+
+    /// Whether the clearance falls from `node`, the step's start (`at_start`) or its end, into the
+    /// step, by its rate there: else that end is the lowest state beside it, found without
+    /// examining another. (A clearance that falls into the step's end is taken up by the next.)
+    fn falls_inwards(
+        &mut self,
+        pair: Pair,
+        path: &Interpolant<'_>,
+        node: Node,
+        at_start: bool,
+    ) -> bool {
+        path.rate_at(node.s, &mut self.rates);
+        let end = usize::from(!at_start);
+        let span = [&self.start_spans, &self.spans][end][pair.part];
+        let part = ArmPart::from_index(pair.part);
+        let span_rate = part_span(0.0, &self.rates[1..], part).unwrap_or_default();
+        let obstacle = &self.scenario.obstacles[pair.obstacle];
+        let rate = span_clearance_rate(&self.poses[end], span, span_rate, self.rates[0], obstacle);
+        rate.is_some_and(|rate| if at_start { rate < 0.0 } else { rate > 0.0 })
+    }
+
+    /// The proven collision of the pair at `slot` whose interval holds `t`, among those it was in
+    /// `before` the step, closed last in it, or is in now.
+    fn collision_at(&self, slot: usize, t: f64, before: Contact) -> Option<usize> {
+        let stored = |contact| match contact {
+            Contact::Stored(index) => Some(index),
+            _ => None,
+        };
+        let closed = self.closed[slot].map(|(index, _)| index);
+        [stored(before), closed, stored(self.contact[slot])]
+            .into_iter()
+            .flatten()
+            .find(|&index| {
+                let collision = &self.collisions[index];
+                collision.proven && collision.start <= t && t <= collision.end
+            })
+    }
+
+    /// Folds a polished state at `t` into the obstacle's closest approach and, inside collision
+    /// `inside` still, into its depth.
+    fn fold_polished(&mut self, pair: Pair, t: f64, clearance: f64, inside: Option<usize>) {
+        let closest = &mut self.min[pair.obstacle];
+        if clearance < closest.clearance {
+            *closest = ClosestApproach {
+                clearance,
+                time: t,
+                part: ArmPart::from_index(pair.part),
+            };
+        }
+        let Some(collision) = inside.map(|index| &mut self.collisions[index]) else {
+            return;
+        };
+        let within = collision.start <= t && t <= collision.end;
+        if within && -clearance > collision.depth {
+            collision.depth = -clearance;
+            collision.deepest_at = t;
         }
     }
 
@@ -417,9 +592,9 @@ impl<'a> Audit<'a> {
         collision.proven |= proof;
     }
 
-    /// Folds a recorded sample's state `(θ, r)` at `t` into the closest approaches: the audit
-    /// resolves them to [`RELATIVE_TOLERANCE`] (and part by part), and a sample, exact at its
-    /// state (for the whole arm), may lie a little closer.
+    /// Folds a recorded sample's state `(θ, r)` at `t` into the closest approaches, so that no
+    /// recorded sample is closer: the audit polishes them to [`POLISH_TOLERANCE`], and a sample,
+    /// exact at its state (for the whole arm), may lie closer by rounding.
     pub fn observe(&mut self, t: f64, theta: f64, r: &[f64]) {
         let pose = Pose::new(theta, self.scenario.arm.base, r);
         for (closest, obstacle) in self.min.iter_mut().zip(&self.scenario.obstacles) {
@@ -469,6 +644,17 @@ mod tests {
 
     /// [`sweep_past`] with the obstacle's centre at `distance` from the base.
     fn sweep_at(distance: f64, ro: f64, met: f64, scale: f64, budget: u32) -> Vec<Collision> {
+        audit_sweep(distance, ro, met, scale, budget).0
+    }
+
+    /// The collisions and the closest approach of [`sweep_at`], and the states it examined.
+    fn audit_sweep(
+        distance: f64,
+        ro: f64,
+        met: f64,
+        scale: f64,
+        budget: u32,
+    ) -> (Vec<Collision>, ClosestApproach, u64) {
         let mut scenario = crate::builtin("paper-rp3").unwrap();
         scenario.arm.base *= scale;
         scenario.arm.r_max.iter_mut().for_each(|r| *r *= scale);
@@ -494,7 +680,43 @@ mod tests {
         audit.pair_budget = budget;
         audit.step(&path, 0.0, 1.0, &y1);
         audit.finish(1.0);
-        audit.collisions
+        (audit.collisions, audit.min[0], audit.samples)
+    }
+
+    /// The arm's tip passes 0.05 from an obstacle beyond its reach (5.8) at s = 1/π, no dyadic
+    /// fraction: the closest approach is 0.05, which the branch and bound alone found only to
+    /// 0.1 %. Polished, it is exact to 1e-10, for a few more states.
+    #[test]
+    fn the_closest_approach_inside_a_step_is_polished_to_the_geometry() {
+        let (met, ro) = (core::f64::consts::FRAC_1_PI, 0.3);
+        let (collisions, closest, samples) = audit_sweep(5.8 + ro + 0.05, ro, met, 1.0, BUDGET);
+        assert!(collisions.is_empty(), "{collisions:?}");
+        assert_eq!(closest.part, ArmPart::Link(2));
+        assert!(
+            (closest.clearance - 0.05).abs() <= 1e-10 * 0.05,
+            "{closest:?}"
+        );
+        assert!((closest.time - met).abs() < 1e-4, "{closest:?}");
+        // The search's states for the four parts, and a dozen for the polish.
+        assert!(samples <= 4 * SEARCH_BUDGET as u64 + 32, "{samples} states");
+    }
+
+    /// The base link sweeps through the centre of an obstacle of radius 0.001 inside one step:
+    /// the collision's depth is the radius, to the resolution (1e-13 of the arm's length), and
+    /// so is the closest approach.
+    #[test]
+    fn a_collisions_depth_is_polished_to_the_geometry() {
+        let collisions = sweep_past(0.001, core::f64::consts::FRAC_1_PI, 1.0, BUDGET);
+        let [collision] = collisions[..] else {
+            panic!("one crossing: {collisions:?}");
+        };
+        let resolution = RELATIVE_RESOLUTION * (4.0 + 7.5);
+        assert!(
+            (collision.depth - 0.001).abs() <= 2.0 * resolution,
+            "{collision:?}"
+        );
+        let (_, closest, _) = audit_sweep(2.0, 0.001, core::f64::consts::FRAC_1_PI, 1.0, BUDGET);
+        assert_eq!(closest.clearance, -collision.depth);
     }
 
     /// The resolution is relative to the arm: an absolute 1e-9 read a crossing of an obstacle of

@@ -34,14 +34,27 @@ impl Interpolant<'_> {
     /// θ swings out and back; the audit then spent its whole budget.) Never above that sum.
     pub fn speed_bounds(&self, out: &mut [f64]) {
         for (i, out) in out.iter_mut().enumerate() {
-            let diff = self.y1[i] - self.y0[i];
-            let c3 = self.h * self.f0[i] - diff;
-            let c4 = diff - self.h * self.f1[i] - c3;
-            let d = self.dense[i];
-            let p = [diff + c3, c4 - c3 + d, -(c4 + 2.0 * d), d];
+            let p = self.powers(i);
             let sum = p[0].abs() + 2.0 * p[1].abs() + 3.0 * p[2].abs() + 4.0 * p[3].abs();
             *out = (largest_speed(p) * (1.0 + 1e-6)).min(sum);
         }
+    }
+
+    /// The rate `dy/ds` at fraction `s` of the step, into `out`: which way each coordinate moves.
+    pub fn rate_at(&self, s: f64, out: &mut [f64]) {
+        for (i, out) in out.iter_mut().enumerate() {
+            let [p1, p2, p3, p4] = self.powers(i);
+            *out = p1 + s * (2.0 * p2 + s * (3.0 * p3 + s * 4.0 * p4));
+        }
+    }
+
+    /// Coordinate `i` in powers of `s`: `p₁ … p₄` of [`speed_bounds`](Self::speed_bounds).
+    fn powers(&self, i: usize) -> [f64; 4] {
+        let diff = self.y1[i] - self.y0[i];
+        let c3 = self.h * self.f0[i] - diff;
+        let c4 = diff - self.h * self.f1[i] - c3;
+        let d = self.dense[i];
+        [diff + c3, c4 - c3 + d, -(c4 + 2.0 * d), d]
     }
 }
 
@@ -108,6 +121,33 @@ mod tests {
             "{} far above the largest speed {sampled}",
             bound[0]
         );
+    }
+
+    #[test]
+    fn the_rate_is_the_derivative_of_the_state() {
+        let (y0, y1, f0, f1, dense) = ([0.3], [-0.2], [0.7], [-1.1], [0.9]);
+        let path = Interpolant {
+            y0: &y0,
+            y1: &y1,
+            f0: &f0,
+            f1: &f1,
+            dense: &dense,
+            h: 2.0,
+        };
+        let (mut rate, mut below, mut above) = ([0.0], [0.0], [0.0]);
+        for s in [0.0, 0.37, 1.0] {
+            path.rate_at(s, &mut rate);
+            path.at(s - 1e-6, &mut below);
+            path.at(s + 1e-6, &mut above);
+            let difference = (above[0] - below[0]) / 2e-6;
+            assert!(
+                (rate[0] - difference).abs() < 1e-8,
+                "{s}: {rate:?} {difference}"
+            );
+        }
+        // At the ends, the step times the derivatives there.
+        path.rate_at(1.0, &mut rate);
+        assert!((rate[0] - 2.0 * f1[0]).abs() < 1e-14, "{rate:?}");
     }
 
     #[test]

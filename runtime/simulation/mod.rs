@@ -41,6 +41,7 @@ mod engine;
 mod escape;
 mod interpolant;
 mod outcome;
+mod polish;
 mod settings;
 mod tableau;
 

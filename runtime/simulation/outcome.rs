@@ -327,7 +327,8 @@ pub struct Collision {
     pub end: f64,
     /// Whether the run ended with the part still inside the obstacle.
     pub ongoing: bool,
-    /// The deepest penetration: minus the most negative clearance seen.
+    /// The deepest penetration: minus the most negative clearance seen; for a proven collision,
+    /// the local minimum of the clearance on the interpolant, to a relative 1e-10.
     pub depth: f64,
     /// When the deepest penetration was seen.
     pub deepest_at: f64,
@@ -405,8 +406,9 @@ pub struct Summary {
     pub final_value: f64,
     /// The end effector's distance to the target centre there.
     pub final_distance: f64,
-    /// Per obstacle, the physical arm's closest approach: the audit's, resolved to 0.1 %, or a
-    /// recorded sample's where that is closer (so no sample of the trajectory is closer).
+    /// Per obstacle, the physical arm's closest approach: the audit's, the minimum of the
+    /// clearance on the integrator's interpolant to a relative 1e-10 (or 1e-13 of the arm's
+    /// length), or a recorded sample's where that is closer (so no sample of the trajectory is).
     pub min_clearance: Vec<ClosestApproach>,
     /// Every interval in which a part of the arm overlapped an obstacle, by start time (at most
     /// [`MAX_COLLISIONS`](crate::simulation::MAX_COLLISIONS); more are counted in
