@@ -194,6 +194,21 @@ pub enum ScenarioWarning {
         /// `l`.
         base: f64,
     },
+    /// The physical arm starts in contact with an obstacle through a part the coverage does not
+    /// protect (the model's barrier is positive, so the run can start): the run is unsafe from
+    /// `t = 0`, and its audit reports that collision.
+    #[error(
+        "obstacles[{obstacle}]: the physical arm starts in contact with it ({part} {} inside, a part the coverage does not protect): the run collides at t = 0",
+        Number(-*.clearance)
+    )]
+    StartInCollision {
+        /// The obstacle.
+        obstacle: usize,
+        /// The part that comes closest.
+        part: crate::geometry::ArmPart,
+        /// The physical arm's clearance at the start, at most 0.
+        clearance: f64,
+    },
     /// The initial angle is so far from `[−π, π]` that `f64` resolves it only coarsely (one ulp
     /// above 1e-9 rad, from `|θ| = 2²³` on): the controller's small turns are lost to rounding,
     /// and the run can stall where the physical arm, at the same angle modulo 2π, would turn.
@@ -251,7 +266,8 @@ impl ScenarioWarning {
             | ScenarioWarning::TargetInsideObstacle { .. } => "target".into(),
             ScenarioWarning::LineOfSight { obstacle }
             | ScenarioWarning::ObstacleOverBase { obstacle }
-            | ScenarioWarning::UnprotectedBaseLink { obstacle, .. } => {
+            | ScenarioWarning::UnprotectedBaseLink { obstacle, .. }
+            | ScenarioWarning::StartInCollision { obstacle, .. } => {
                 format!("obstacles[{obstacle}]")
             }
             ScenarioWarning::CoarseAngle { .. } => "initial.theta".into(),
@@ -483,6 +499,22 @@ impl Scenario {
         }
     }
 
+    /// Warns if the physical arm starts in contact with obstacle `i` where the model does not see
+    /// it (its `W` at the start is positive: the base link, which the paper's coverage leaves out).
+    fn check_start_contact(&self, i: usize, warnings: &mut Vec<ScenarioWarning>) {
+        let (obstacle, initial) = (&self.obstacles[i], &self.initial);
+        let pose = Pose::new(initial.theta, self.arm.base, &initial.r);
+        let modelled = lbcs_model::obstacle_clearance(&pose, obstacle, self.coverage);
+        let (clearance, part) = crate::geometry::arm_clearance(&pose, obstacle, &initial.r);
+        if modelled > 0.0 && clearance <= 0.0 {
+            warnings.push(ScenarioWarning::StartInCollision {
+                obstacle: i,
+                part,
+                clearance,
+            });
+        }
+    }
+
     /// The route's targets with their field paths: `waypoints[i]`, then `target`.
     fn route_fields(&self) -> impl Iterator<Item = (String, &Target)> {
         let waypoints = self.waypoints.iter().enumerate();
@@ -510,6 +542,7 @@ impl Scenario {
                 warnings.push(ScenarioWarning::ObstacleOverBase { obstacle: i });
             } else if self.coverage == Coverage::Prismatic && centre_distance - obstacle.ro < base {
                 warnings.push(ScenarioWarning::UnprotectedBaseLink { obstacle: i, base });
+                self.check_start_contact(i, warnings);
             }
             if inside(target, obstacle) {
                 warnings.push(ScenarioWarning::TargetInsideObstacle { obstacle: i });

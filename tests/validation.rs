@@ -386,6 +386,40 @@ fn geometric_problems_that_are_not_fatal_are_warnings() {
     );
 }
 
+/// A start whose base link lies in an obstacle is in the model's domain under the paper's
+/// coverage (which leaves that link out), so the run starts, and collides at t = 0: `check`
+/// says so, as `simulate`'s audit does.
+#[test]
+fn a_start_in_contact_through_an_unprotected_part_is_a_warning() {
+    let mut s = rp3();
+    s.obstacles[0] = Obstacle {
+        ox: 2.0,
+        oy: 0.1,
+        ro: 0.3,
+        beta: 0.01,
+    };
+    let warnings = s.validate().unwrap();
+    let contact = warnings.iter().find_map(|w| match w {
+        ScenarioWarning::StartInCollision {
+            obstacle: 0,
+            part,
+            clearance,
+        } => Some((*part, *clearance)),
+        _ => None,
+    });
+    let (part, clearance) = contact.expect("the start's contact is a warning");
+    assert_eq!(part, lbcs::geometry::ArmPart::Base);
+    assert!((clearance - (0.1 - 0.3)).abs() < 1e-12, "{clearance}");
+    let run = lbcs::simulation::simulate(&s, &lbcs::simulation::Settings::default()).unwrap();
+    assert_eq!(run.summary.collisions.first().map(|c| c.start), Some(0.0));
+    // Clear of it, no warning.
+    s.obstacles[0].oy = 0.4;
+    let warnings = s.validate().unwrap();
+    let starts_in_contact =
+        |w: &ScenarioWarning| matches!(w, ScenarioWarning::StartInCollision { .. });
+    assert!(!warnings.iter().any(starts_in_contact));
+}
+
 #[test]
 fn errors_name_the_field_and_the_reason() {
     let mut s = rp3();
