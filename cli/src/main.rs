@@ -44,7 +44,7 @@ enum Command {
     /// Simulate a scenario and write trajectory.csv, summary.json and figures.
     #[command(allow_negative_numbers = true)]
     #[command(
-        after_help = "Examples:\n  lbcs simulate                              # paper-rp3 into out/\n  lbcs simulate --builtin paper-rp4 --out /tmp/rp4 --force\n  lbcs simulate my.toml --integrator rk4 --step 0.5 --t-final 2000\n\nExit codes:\n  0  arrived: the end effector reached the target disk, and no part of the arm touched an obstacle\n  1  an input error: the scenario, its settings or the output folder\n  2  a usage error on the command line\n  3  ended without arriving: stalled, a time or step limit, or the integration failed (the step size underflowed, or a step left the domain)\n  4  unsafe: a part of the physical arm collided with an obstacle, or a contact could not be ruled out"
+        after_help = "Examples:\n  lbcs simulate                              # paper-rp3 into out/\n  lbcs simulate --builtin paper-rp4 --out /tmp/rp4 --force\n  lbcs simulate my.toml --integrator rk4 --step 0.5 --t-final 2000\n\nExit codes:\n  0  arrived: the end effector reached the target disk, and no part of the arm touched an obstacle\n  1  an input error: the scenario, its settings or the output folder\n  2  a usage error on the command line\n  3  ended without arriving: trapped in a verified local minimum, stalled, a time or step limit, or the integration failed (the step size underflowed, or a step left the domain)\n  4  unsafe: a part of the physical arm collided with an obstacle, or a contact could not be ruled out"
     )]
     Simulate(SimulateArgs),
     /// Evaluate L, its gradient and the controller at one state (JSON out).

@@ -152,7 +152,8 @@ pub fn exit_code(class: OutcomeClass) -> ExitCode {
     })
 }
 
-/// The run ended without arriving: stalled, a time or step limit, or the integrator gave up.
+/// The run ended without arriving: trapped in a verified local minimum, stalled, a time or step
+/// limit, or the integrator gave up.
 pub const EXIT_SHORT: u8 = 3;
 /// A part of the arm collided with an obstacle, or the audit could not rule a contact out.
 pub const EXIT_UNSAFE: u8 = 4;
@@ -335,9 +336,11 @@ fn print_attempts(attempts: &[Attempt]) {
             .map_or("the scenario as given".to_string(), |w| {
                 format!("waypoint ({:.3}, {:.3}), radius {}", w.a, w.b, w.radius)
             });
+        let (start, end) = (attempt.start_time, attempt.run.summary.final_time);
         outln!(
-            "attempt {k}:       from t = {:.2} with {waypoint}: {} (on the attempt's own clock)",
-            attempt.start_time,
+            "attempt {k}:       t = {start:.2} to {:.2} with {waypoint}: {} (on the attempt's own \
+             clock)",
+            start + end,
             attempt.run.headline()
         );
     }
@@ -422,7 +425,7 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
     outln!("final L:         {:.4e}", s.final_value);
     for (i, closest) in s.min_clearance.iter().enumerate() {
         outln!(
-            "min clearance:   obstacle {i}: {:.4} ({} at t = {:.2}; the physical arm's closest approach to the edge)",
+            "min clearance:   obstacle {i}: {:.4e} ({} at t = {:.2}; the physical arm's closest approach to the edge)",
             closest.clearance,
             closest.part,
             closest.time

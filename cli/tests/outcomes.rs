@@ -322,7 +322,19 @@ fn escape_turns_a_trapped_run_into_an_arrival() {
     assert_eq!(attempts[0]["verdict"], "local_minimum");
     assert!(attempts[0]["waypoint"].is_null() && attempts[1]["waypoint"]["a"].is_number());
     assert_eq!(attempts[1]["verdict"], "arrived");
-    assert_eq!(attempts[1]["start_time"], attempts[0]["final_time"]);
+    assert_eq!(attempts[1]["start_time"], attempts[0]["end_time"]);
+    // The files show the last attempt on its own clock; its record, on the escape's.
+    let time = |value: &serde_json::Value| value.as_f64().unwrap();
+    let start = time(&attempts[1]["start_time"]);
+    assert!(start > 0.0);
+    assert_eq!(
+        time(&attempts[1]["arrival_time"]),
+        start + time(&json["arrival_time"])
+    );
+    assert_eq!(
+        time(&attempts[1]["end_time"]),
+        start + time(&json["final_time"])
+    );
     assert!(
         std::fs::read_to_string(dir.join("b/arm.svg"))
             .unwrap()
