@@ -80,14 +80,14 @@ fn ranges_include_both_ends_and_round_values_exactly() {
     assert_eq!(linear.value(1), 2.1);
     assert_eq!(linear.value(13), 3.3);
     assert_eq!(linear.value(60), 8.0);
-    let log = range("gains.mu", 1e-4, 1e-2, 3, true);
-    assert_eq!(log.value(0), 1e-4);
-    assert!(
-        (log.value(1) / 1e-3 - 1.0).abs() < 1e-12,
-        "{}",
-        log.value(1)
-    );
-    assert!((log.value(2) / 1e-2 - 1.0).abs() < 1e-12);
+    // A log range through whole decades passes through them exactly.
+    let log = range("gains.mu", 1e-4, 1e-2, 9, true);
+    let decades: Vec<f64> = [0, 4, 8].iter().map(|&i| log.value(i)).collect();
+    assert_eq!(decades, [1e-4, 1e-3, 1e-2]);
+    assert!((log.value(2) / 10f64.powf(-3.5) - 1.0).abs() < 1e-15);
+    let log = range("gains.mu", 1.0, 1e6, 7, true);
+    let all: Vec<f64> = (0..7).map(|i| log.value(i)).collect();
+    assert_eq!(all, [1.0, 10.0, 100.0, 1e3, 1e4, 1e5, 1e6]);
 }
 
 #[test]

@@ -195,7 +195,15 @@ impl Axis {
                     return stop;
                 }
                 let x = if log {
-                    (start.ln() * ((m - i) / m) + stop.ln() * (i / m)).exp()
+                    // In decades, with one rounding of the exponent's numerator: 1e-4 to 1e-2
+                    // passes 1e-3 itself (by `ln` and `exp`, 0.0010000000000000002).
+                    let (from, to) = (start.log10(), stop.log10());
+                    let exponent = (from * (m - i) + to * i) / m;
+                    10f64.powf(if exponent.is_finite() {
+                        exponent
+                    } else {
+                        from * ((m - i) / m) + to * (i / m)
+                    })
                 } else {
                     // Round values such as 2.1 correctly rounded: one rounding of an exact-ish
                     // numerator. Near the f64 limit the products overflow; then the weights
