@@ -858,12 +858,12 @@ fn definitions_differing_only_by_an_infinite_stall_window_do_not_resume_each_oth
         (
             &finite,
             &infinite,
-            "simulation.stall_window was unset, now \"inf\"",
+            "simulation.stall_window was 2000.0, now \"inf\"",
         ),
         (
             &infinite,
             &finite,
-            "simulation.stall_window was \"inf\", now unset",
+            "simulation.stall_window was \"inf\", now 2000.0",
         ),
     ] {
         let out = dir.join("out");

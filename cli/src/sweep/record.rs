@@ -5,12 +5,13 @@
 //! settings; `summary.json` records all of them (`definition` and `base_scenario`) before the
 //! first row of a run is appended. Resuming compares the resolved sweep with that record: the
 //! base scenario's contents rather than the path it was read from (the same path may name another
-//! file from another folder, or after an edit), the folded `[simulation]` table, the axes and the
-//! sampling. Labels that do not change a run (the base's name, `base` or `base_file`) are left
+//! file from another folder, or after an edit), the folded `[simulation]` table with its defaults
+//! filled in, the axes and the sampling. Labels that do not change a run (the base's name, `base` or `base_file`) are left
 //! out, so the same scenario read from a copy still resumes.
 
 use std::path::Path;
 
+use lbcs::file::SimulationFile;
 use serde_json::Value;
 
 use super::definition::Resolved;
@@ -60,11 +61,25 @@ fn provenance(definition: Option<&Value>, base_scenario: Option<&Value>) -> Valu
         Value::Object(map) => map,
         _ => serde_json::Map::new(),
     };
+    let table = (record.remove("simulation")).unwrap_or_else(|| Value::Object(Default::default()));
+    record.insert("simulation".into(), with_defaults(&table));
     record.insert(
         "base".into(),
         without(base_scenario, &["name", "description"]),
     );
     Value::Object(record)
+}
+
+/// The folded `[simulation]` table with every unset field at its default, as the runs see it:
+/// `rtol = 1e-8` given is the sweep that left it unset. (A table that does not read as settings
+/// is compared as written.)
+fn with_defaults(table: &Value) -> Value {
+    let settings = serde_json::from_value::<SimulationFile>(table.clone())
+        .ok()
+        .and_then(|file| file.settings().ok());
+    settings
+        .and_then(|settings| serde_json::to_value(SimulationFile::from(settings)).ok())
+        .unwrap_or_else(|| table.clone())
 }
 
 /// Refuses to resume into `dir` unless its `summary.json` records the sweep `resolved` is: the
@@ -166,7 +181,6 @@ fn shown(value: &Value) -> String {
 mod tests {
     use super::super::definition::SweepFile;
     use super::*;
-    use lbcs::file::SimulationFile;
     use serde_json::json;
 
     #[test]
@@ -196,6 +210,28 @@ mod tests {
             axes: Vec::new(),
             simulation,
         }
+    }
+
+    #[test]
+    fn a_setting_given_at_its_default_is_the_sweep_that_left_it_unset() {
+        let recorded = |file| serde_json::to_value(file_with(file)).unwrap();
+        let unset = recorded(SimulationFile::default());
+        let given = recorded(SimulationFile {
+            rtol: Some(1e-8), // `Integrator::DORMAND_PRINCE`'s
+            ..SimulationFile::default()
+        });
+        let other = recorded(SimulationFile {
+            rtol: Some(1e-9),
+            ..SimulationFile::default()
+        });
+        assert_eq!(
+            provenance(Some(&unset), None),
+            provenance(Some(&given), None)
+        );
+        assert_ne!(
+            provenance(Some(&unset), None),
+            provenance(Some(&other), None)
+        );
     }
 
     #[test]
