@@ -100,18 +100,24 @@ pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
         // What `simulate` refuses before the run, `check` refuses too.
         crate::simulate::check_output_memory(&loaded, &settings)?;
         outln!(
-            "{}: valid (n = {n} links, {} obstacles, {} warnings)",
+            "{}: valid (n = {}, {}, {})",
             loaded.name,
-            loaded.scenario.obstacles.len(),
-            report.warnings.len()
+            counted(n, "link"),
+            counted(loaded.scenario.obstacles.len(), "obstacle"),
+            counted(report.warnings.len(), "warning")
         );
         Ok(ExitCode::SUCCESS)
     } else {
         errln!(
-            "lbcs: error: {} is not a valid scenario ({} errors)",
+            "lbcs: error: {} is not a valid scenario ({})",
             loaded.name,
-            report.errors.len()
+            counted(report.errors.len(), "error")
         );
         Ok(ExitCode::from(1))
     }
+}
+
+/// `count` and `noun`, plural unless one: "1 error", "2 errors".
+fn counted(count: usize, noun: &str) -> String {
+    format!("{count} {noun}{}", if count == 1 { "" } else { "s" })
 }

@@ -28,16 +28,18 @@ pub fn write_trajectory_csv(
         write!(out, ",clearance_{i}")?;
     }
     writeln!(out, ",step,leg")?;
+    // `{:?}`: the shortest digits that read back exactly, in exponent form when very large or
+    // small (an arm 1e-9 long writes `6.283385547201449e-22`, not 43 characters of zeros).
     for s in &run.trajectory {
-        write!(out, "{},{}", s.t, s.theta)?;
+        write!(out, "{:?},{:?}", s.t, s.theta)?;
         for r in &s.r {
-            write!(out, ",{r}")?;
+            write!(out, ",{r:?}")?;
         }
-        write!(out, ",{},{},{},{}", s.x, s.y, s.value, s.l_dot)?;
+        write!(out, ",{:?},{:?},{:?},{:?}", s.x, s.y, s.value, s.l_dot)?;
         for w in &s.clearance {
-            write!(out, ",{w}")?;
+            write!(out, ",{w:?}")?;
         }
-        writeln!(out, ",{},{}", s.step, s.leg)?;
+        writeln!(out, ",{:?},{}", s.step, s.leg)?;
     }
     Ok(())
 }

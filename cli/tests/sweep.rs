@@ -138,6 +138,33 @@ fn sweep_writes_a_table_a_summary_and_a_map() {
     assert!(short >= 3, "the unreachable targets are not arrivals");
 }
 
+/// Numbers are written with the shortest digits that read back exactly, with an exponent when
+/// very small or large: `1e-7`, not `0.0000001`; `1e300`, not 301 digits.
+#[test]
+fn numbers_are_written_short_and_exact() {
+    let out = temp_dir("short-numbers");
+    let output = lbcs(&[
+        "sweep",
+        "--base",
+        "paper-rp3",
+        "--out",
+        p(&out),
+        "--t-final",
+        "10",
+        "--axis",
+        "gains.alpha=1e-7,1e300,0.5",
+    ]);
+    assert_exit(&output, 0);
+    let rows = rows(&out);
+    let alphas: Vec<&str> = rows.iter().map(|row| &row[1]).collect();
+    assert_eq!(alphas, ["1e-7", "1e300", "0.5"]);
+    for row in &rows {
+        for field in row.iter().skip(1).take(7).filter(|f| !f.is_empty()) {
+            assert!(field.len() <= 24, "{field}");
+        }
+    }
+}
+
 #[test]
 fn a_sweep_file_gives_the_same_sweep_and_errors_are_located() {
     let dir = temp_dir("file");

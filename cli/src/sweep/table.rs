@@ -69,9 +69,11 @@ impl Row {
     }
 
     fn record(&self) -> Vec<String> {
-        let number = |x: Option<f64>| x.map_or(String::new(), |x| x.to_string());
+        // `{:?}`: the shortest digits that read back exactly, with an exponent when very large
+        // or small (1e308 is `1e308`, not 309 digits).
+        let number = |x: Option<f64>| x.map_or(String::new(), |x| format!("{x:?}"));
         let mut record = vec![self.index.to_string()];
-        record.extend(self.values.iter().map(f64::to_string));
+        record.extend(self.values.iter().map(|x| format!("{x:?}")));
         record.extend([
             self.class.name().to_string(),
             number(self.arrival_time),
@@ -80,7 +82,7 @@ impl Row {
             number(self.final_value),
             self.gradient_evaluations
                 .map_or(String::new(), |n| n.to_string()),
-            self.wall_time.to_string(),
+            format!("{:?}", self.wall_time),
             self.error.clone(),
         ]);
         record
