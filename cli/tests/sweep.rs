@@ -121,10 +121,8 @@ fn sweep_writes_a_table_a_summary_and_a_map() {
             .count()
     };
     assert_eq!(class("cell"), 9);
-    // The axes are the target's coordinates: drawn to scale with the scene.
-    assert_eq!(class("obstacle"), 1);
-    assert_eq!(class("reach"), 2);
-    assert_eq!(class("arm"), 1);
+    // target.a is a value list: equal cells, not to scale, so no scene (see the map tests below).
+    assert_eq!(class("obstacle"), 0);
     let invalid = doc
         .descendants()
         .filter(|n| n.attribute("data-outcome") == Some("invalid"))
@@ -974,4 +972,111 @@ fn a_base_file_whose_path_is_not_utf8_is_swept_and_resumed() {
     );
     assert_exit(&run(), 0);
     assert_eq!(rows(&out).len(), 2);
+}
+
+/// The map's cells (`x`, `y`, `width`, `height`, by point) and its tick labels (text, x, y).
+fn map_of(out: &Path) -> (Vec<[f64; 4]>, Vec<(String, f64, f64)>, String) {
+    let svg = std::fs::read_to_string(out.join("map.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let number = |n: &roxmltree::Node, a: &str| n.attribute(a).unwrap().parse::<f64>().unwrap();
+    let mut cells: Vec<(usize, [f64; 4])> = doc
+        .descendants()
+        .filter(|n| n.attribute("class") == Some("cell"))
+        .map(|n| {
+            let point = n.attribute("data-point").unwrap().parse().unwrap();
+            let b = ["x", "y", "width", "height"].map(|a| number(&n, a));
+            (point, b)
+        })
+        .collect();
+    cells.sort_by_key(|c| c.0);
+    let axes = doc
+        .descendants()
+        .find(|n| n.attribute("class") == Some("axes"))
+        .unwrap();
+    let ticks = axes
+        .descendants()
+        .filter(|n| n.has_tag_name("text") && n.attribute("fill") == Some("#333"))
+        .map(|n| {
+            (
+                n.text().unwrap().to_string(),
+                number(&n, "x"),
+                number(&n, "y"),
+            )
+        })
+        .collect();
+    (cells.into_iter().map(|c| c.1).collect(), ticks, svg)
+}
+
+#[test]
+fn value_list_axes_get_equal_cells_labelled_by_their_values() {
+    let out = temp_dir("lists");
+    let args = [
+        "sweep",
+        "--base",
+        "paper-rp3",
+        "--out",
+        p(&out),
+        "--jobs",
+        "2",
+        "--axis",
+        "gains.mu=1e-4,1e-3,1e-2",
+        "--axis",
+        "target.a=3,5,8,2",
+        "--t-final",
+        "50",
+    ];
+    assert_exit(&lbcs(&args), 0);
+    let (cells, ticks, svg) = map_of(&out);
+    assert_eq!(cells.len(), 12);
+    for c in &cells {
+        assert!((c[2] - cells[0][2]).abs() < 0.01, "widths {cells:?}");
+        assert!((c[3] - cells[0][3]).abs() < 0.01, "heights {cells:?}");
+    }
+    let texts: Vec<&str> = ticks.iter().map(|t| t.0.as_str()).collect();
+    assert_eq!(texts, ["1e-4", "1e-3", "1e-2", "2", "3", "5", "8"]);
+    // Each tick at its cell's centre: point 4·i + j is (mu_i, a_j), a = 3, 5, 8, 2 as listed.
+    for (i, tick) in ticks[..3].iter().enumerate() {
+        let cell = cells[4 * i];
+        assert!((tick.1 - (cell[0] + 0.5 * cell[2])).abs() < 0.1, "{tick:?}");
+    }
+    // Sorted by value on the y axis, in the order given in the CSV: a = 2 (point 3) at the
+    // bottom, a = 8 (point 2) at the top.
+    let bottom = cells.iter().map(|c| c[1]).fold(0.0, f64::max);
+    let top = cells.iter().map(|c| c[1]).fold(f64::INFINITY, f64::min);
+    assert_eq!((cells[3][1], cells[2][1]), (bottom, top));
+    let rows = rows(&out);
+    let a: Vec<&str> = rows.iter().take(4).map(|r| &r[2]).collect();
+    assert_eq!(a, ["3", "5", "8", "2"], "the CSV keeps the order given");
+    assert!(
+        !svg.contains("class=\"obstacle\""),
+        "a list is not drawn to scale"
+    );
+}
+
+#[test]
+fn target_ranges_are_drawn_to_scale_with_the_scene() {
+    let out = temp_dir("to-scale");
+    let args = [
+        "sweep",
+        "--base",
+        "paper-rp3",
+        "--out",
+        p(&out),
+        "--jobs",
+        "2",
+        "--axis",
+        "target.a=3:4:2",
+        "--axis",
+        "target.b=2.5:4.5:3",
+        "--t-final",
+        "50",
+    ];
+    assert_exit(&lbcs(&args), 0);
+    let (cells, _, svg) = map_of(&out);
+    assert_eq!(cells.len(), 6);
+    // Equal scales: a cell spans 1 in a and 1 in b, so it is square.
+    assert!((cells[0][2] - cells[0][3]).abs() < 0.01, "{cells:?}");
+    for class in ["obstacle", "reach", "arm"] {
+        assert!(svg.contains(&format!("class=\"{class}\"")), "no {class}");
+    }
 }

@@ -40,10 +40,14 @@ fn arrival_colour(f: f64) -> String {
     )
 }
 
-/// One axis of the map: the data range in plot coordinates (`log10 x` on a log axis) and the
-/// cell edges of each grid value.
+/// One axis of the map: the data range in plot coordinates (`log10 x` on a log axis, the rank
+/// among the sorted values on a value list) and the cell edges of each grid value.
 struct Scale {
     log: bool,
+    /// A value list's distinct values, sorted: one equal cell each, labelled with its value. The
+    /// gaps between listed values say nothing about the values between them (`1e-4,1e-3,1e-2`
+    /// drawn linearly gives cells 39, 213 and 388 px wide, and colours unmeasured values).
+    categories: Option<Vec<f64>>,
     lo: f64,
     hi: f64,
     px0: f64,
@@ -53,26 +57,38 @@ struct Scale {
 }
 
 impl Scale {
-    fn of(sweep: &Sweep, axis: usize) -> Scale {
+    /// The scale of `axis`: categorical for a value list unless the map is `to_scale`.
+    fn of(sweep: &Sweep, axis: usize, to_scale: bool) -> Scale {
         let a = &sweep.axes()[axis];
         let log = matches!(a.values(), Values::Range { log: true, .. });
-        let (lo, hi) = edges(sweep, axis, log)
+        let categories = match a.values() {
+            Values::List(list) if !to_scale => Some(sorted_distinct(list)),
+            _ => None,
+        };
+        let mut scale = Scale {
+            log,
+            categories,
+            lo: 0.0,
+            hi: 1.0,
+            px0: 0.0,
+            px_per_unit: 1.0,
+            flip: false,
+        };
+        (scale.lo, scale.hi) = edges(sweep, axis, &scale)
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(l, h)| {
                 (lo.min(l), hi.max(h))
             });
-        Scale {
-            log,
-            lo,
-            hi,
-            px0: 0.0,
-            px_per_unit: 1.0,
-            flip: false,
-        }
+        scale
     }
 
+    /// The plot coordinate of value `x`: its log, its category's centre, or itself.
     fn t(&self, x: f64) -> f64 {
-        if self.log { x.log10() } else { x }
+        match &self.categories {
+            Some(values) => values.partition_point(|&v| v < x) as f64 + 0.5,
+            None if self.log => x.log10(),
+            None => x,
+        }
     }
 
     /// Pixel of plot coordinate `t`.
@@ -89,19 +105,28 @@ impl Scale {
     }
 }
 
-/// Per grid value of `axis` (in index order), its cell's extent in plot coordinates: halfway to
-/// its neighbours in value order.
-fn edges(sweep: &Sweep, axis: usize, log: bool) -> Vec<(f64, f64)> {
+/// The distinct values of a list, in increasing order.
+fn sorted_distinct(list: &[f64]) -> Vec<f64> {
+    let mut sorted = list.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted.dedup();
+    sorted
+}
+
+/// Per grid value of `axis` (in index order), its cell's extent in plot coordinates: on a value
+/// list its category's unit cell, else halfway to its neighbours in value order.
+fn edges(sweep: &Sweep, axis: usize, scale: &Scale) -> Vec<(f64, f64)> {
     let a = &sweep.axes()[axis];
-    let t = |x: f64| if log { x.log10() } else { x };
+    let t = |x: f64| scale.t(x);
     let ts: Vec<f64> = match (sweep.sampling(), a.values()) {
         (Sampling::Grid, _) => (0..a.len()).map(|i| t(a.value(i))).collect(),
         (Sampling::Random { .. }, Values::Range { start, stop, .. }) => vec![t(*start), t(*stop)],
         (Sampling::Random { .. }, Values::List(list)) => list.iter().map(|&x| t(x)).collect(),
     };
-    let mut sorted = ts.clone();
-    sorted.sort_by(f64::total_cmp);
-    sorted.dedup();
+    if scale.categories.is_some() {
+        return ts.iter().map(|&c| (c - 0.5, c + 0.5)).collect();
+    }
+    let sorted = sorted_distinct(&ts);
     let gap = |j: usize| match sorted.len() {
         1 => sorted[0].abs().max(1.0) * 0.1,
         _ if j + 1 < sorted.len() => sorted[j + 1] - sorted[j],
@@ -121,13 +146,15 @@ fn edges(sweep: &Sweep, axis: usize, log: bool) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Whether the axes are `target.a` and `target.b`: then `(x axis, y axis)` in that order.
+/// Whether the axes are `target.a` and `target.b`, both linear ranges: then `(x axis, y axis)`
+/// in that order, and the map is drawn to scale. A value list is not drawn to scale: its cells
+/// would span the gaps between its values, colouring targets that were never run.
 fn target_axes(sweep: &Sweep) -> Option<(usize, usize)> {
     let coordinate = |i: usize| sweep.axes().get(i)?.path().target_coordinate();
     let linear = sweep
         .axes()
         .iter()
-        .all(|a| !matches!(a.values(), Values::Range { log: true, .. }));
+        .all(|a| matches!(a.values(), Values::Range { log: false, .. }));
     match (coordinate(0), coordinate(1)) {
         (Some(true), Some(false)) if linear => Some((0, 1)),
         (Some(false), Some(true)) if linear => Some((1, 0)),
@@ -148,8 +175,8 @@ pub fn map_svg(sweep: &Sweep, rows: &[Row], title: &str) -> Option<String> {
     }
     let to_scale = target_axes(sweep);
     let (xi, yi) = to_scale.unwrap_or((0, 1));
-    let mut x = Scale::of(sweep, xi);
-    let mut y = (axes == 2).then(|| Scale::of(sweep, yi));
+    let mut x = Scale::of(sweep, xi, to_scale.is_some());
+    let mut y = (axes == 2).then(|| Scale::of(sweep, yi, to_scale.is_some()));
     if let (Some(_), Some(y)) = (to_scale, y.as_mut()) {
         // Take in the base and the start pose, so that the map shows where the arm comes from.
         let s = sweep.base();
@@ -207,7 +234,9 @@ pub fn map_svg(sweep: &Sweep, rows: &[Row], title: &str) -> Option<String> {
         y.as_ref().map(|y| (yi, y)),
         plot_height,
     );
-    legend(&mut svg, rows, LEFT + x.length() + 30.0, to_scale.is_some());
+    let listed = x.categories.is_some() || y.as_ref().is_some_and(|y| y.categories.is_some());
+    let left = LEFT + x.length() + 30.0;
+    legend(&mut svg, rows, left, to_scale.is_some(), listed);
     svg.push_str("</svg>\n");
     Some(svg)
 }
@@ -224,8 +253,8 @@ fn cells(
     let (t_min, t_max) = arrivals.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
         (lo.min(t), hi.max(t))
     });
-    let x_edges = edges(sweep, x.0, x.1.log);
-    let y_edges = y.map(|(yi, ys)| edges(sweep, yi, ys.log));
+    let x_edges = edges(sweep, x.0, x.1);
+    let y_edges = y.map(|(yi, ys)| edges(sweep, yi, ys));
     let grid = sweep.sampling() == Sampling::Grid;
     let _ = writeln!(svg, r#"<g class="cells" shape-rendering="crispEdges">"#);
     for row in rows {
@@ -321,8 +350,13 @@ fn scene(svg: &mut String, sweep: &Sweep, x: &Scale, y: &Scale) {
     let _ = writeln!(svg, "</g>");
 }
 
-/// Ticks at round values (powers of ten on a log axis), and each axis's path as its label.
+/// Ticks at round values (powers of ten on a log axis); on a value list, one at each cell's
+/// centre labelled with its value.
 fn ticks(s: &Scale) -> Vec<(f64, String)> {
+    if let Some(values) = &s.categories {
+        let centres = (0..values.len()).map(|k| k as f64 + 0.5);
+        return centres.zip(listed(values)).collect();
+    }
     let step = if s.log {
         (s.hi - s.lo).ceil().max(1.0) / 8.0
     } else {
@@ -347,6 +381,18 @@ fn ticks(s: &Scale) -> Vec<(f64, String)> {
     values.into_iter().zip(labels).collect()
 }
 
+/// Listed values as a user would have typed them, in one form for the axis: exponent form
+/// (`1e-4`, `1e-3`) when it saves some value two characters, else plain (`0.02`, `3`).
+fn listed(values: &[f64]) -> Vec<String> {
+    let plain: Vec<String> = values.iter().map(|v| format!("{v}")).collect();
+    let exponent: Vec<String> = values.iter().map(|v| format!("{v:e}")).collect();
+    let shorter = plain
+        .iter()
+        .zip(&exponent)
+        .any(|(p, e)| e.len() + 2 <= p.len());
+    if shorter { exponent } else { plain }
+}
+
 fn axes_svg(
     svg: &mut String,
     sweep: &Sweep,
@@ -361,8 +407,15 @@ fn axes_svg(
         r#"<rect x="{LEFT}" y="{TOP}" width="{:.1}" height="{plot_height:.1}" fill="none"/>"#,
         x.1.length()
     );
+    let mut free_from = f64::NEG_INFINITY;
     for (t, label) in ticks(x.1) {
         let px = x.1.px(t);
+        // Many listed values: a label that would run into the previous one is left out.
+        let half = 4.0 * label.chars().count() as f64;
+        if px - half < free_from {
+            continue;
+        }
+        free_from = px + half + 4.0;
         let _ = writeln!(
             svg,
             r##"<line x1="{px:.1}" y1="{bottom:.1}" x2="{px:.1}" y2="{:.1}"/><text x="{px:.1}" y="{:.1}" stroke="none" fill="#333" text-anchor="middle">{label}</text>"##,
@@ -400,7 +453,7 @@ fn axes_svg(
 }
 
 /// The classes with their counts, the shade of arrival time, and (to scale) what the lines are.
-fn legend(svg: &mut String, rows: &[Row], left: f64, to_scale: bool) {
+fn legend(svg: &mut String, rows: &[Row], left: f64, to_scale: bool, listed: bool) {
     let counts = counts(rows);
     let _ = writeln!(svg, r#"<g class="legend">"#);
     let mut y = TOP + 8.0;
@@ -449,6 +502,12 @@ fn legend(svg: &mut String, rows: &[Row], left: f64, to_scale: bool) {
     }
     y += 50.0;
     let mut notes = vec!["blank: not run yet"];
+    if listed {
+        notes.extend([
+            "value lists: one equal cell",
+            "per value, in increasing order",
+        ]);
+    }
     if to_scale {
         notes.extend([
             "to scale; black circles: obstacles",
