@@ -482,3 +482,62 @@ fn figures_of_huge_coordinates_have_a_positive_size() {
         }
     }
 }
+
+/// paper-rp3 with `extra` TOML appended (waypoints) and the target moved by `replace`.
+fn rp3_with(extra: &str, replace: (&str, &str)) -> String {
+    let rp3 = stdout(&lbcs(&["scenarios", "--show", "paper-rp3"]));
+    assert!(rp3.contains(replace.0), "paper-rp3 has no `{}`", replace.0);
+    rp3.replace(replace.0, replace.1) + extra
+}
+
+/// The marker labels of `lyapunov.svg`: inside their plot, and no two overlapping.
+fn check_marker_labels(name: &str, svg: &str) {
+    let doc = Document::parse(svg).unwrap();
+    check_text_inside(name, svg, &doc);
+    for frame in by_class(&doc, "frame") {
+        let left = number(&frame, "data-left");
+        let right = left + number(&frame, "data-width");
+        let (top, bottom) = (number(&frame, "data-top"), 0.0);
+        let bottom = bottom + top + number(&frame, "data-height");
+        let texts: Vec<[f64; 4]> = doc
+            .descendants()
+            .filter(|n| has_class(n, "switch-time") || has_class(n, "outcome-time"))
+            .filter_map(|g| g.children().find(|n| n.has_tag_name("text")))
+            .filter(|t| (top..bottom).contains(&number(t, "y")))
+            .map(|t| {
+                let (x, y) = (number(&t, "x"), number(&t, "y"));
+                [x, y - 0.8 * 18.0, number(&t, "data-width"), 18.0]
+            })
+            .collect();
+        assert!(texts.len() >= 2, "{name}: {texts:?}");
+        for (i, a) in texts.iter().enumerate() {
+            assert!(
+                a[0] >= left && a[0] + a[2] <= right,
+                "{name}: {a:?} leaves the plot"
+            );
+            for b in &texts[i + 1..] {
+                let apart = a[0] + a[2] <= b[0]
+                    || b[0] + b[2] <= a[0]
+                    || a[1] + a[3] <= b[1]
+                    || b[1] + b[3] <= a[1];
+                assert!(apart, "{name}: marker labels overlap: {a:?} {b:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn waypoint_labels_stay_inside_and_apart() {
+    let waypoints = "\n[[waypoints]]\na = 6\nb = 0.5\nradius = 0.2\n\n[[waypoints]]\na = 4\nb = 4.5\nradius = 0.2\n";
+    let out = simulate("waypoints", &rp3_with(waypoints, ("a = 3.5", "a = 3.5")));
+    let svg = std::fs::read_to_string(out.join("lyapunov.svg")).unwrap();
+    assert_eq!(
+        by_class(&Document::parse(&svg).unwrap(), "switch-time").len(),
+        4
+    );
+    check_marker_labels("waypoints", &svg);
+    let trapped = rp3_with("", ("a = 3.5\nb = 3.5", "a = 4.667\nb = 4.667"));
+    let out = simulate_with("escaped", &trapped, &["--escape", "3"]);
+    let svg = std::fs::read_to_string(out.join("lyapunov.svg")).unwrap();
+    check_marker_labels("escaped", &svg);
+}

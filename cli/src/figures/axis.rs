@@ -447,33 +447,122 @@ impl Panel {
 
     /// A vertical marker at `x` with a label along `edge` (inside the plot, on the side with room).
     pub fn marker(&self, svg: &mut String, class: &str, x: f64, label: &str, edge: Edge) {
-        let colour = "#2a7d2a";
-        let px = self.px(x);
-        if !(px.is_finite()
-            && px >= self.plot.left - 0.5
-            && px <= self.plot.left + self.plot.width + 0.5)
-        {
-            return;
-        }
-        let right_side = px - self.plot.left > text_width(label, SMALL) + 6.0;
-        let (tx, anchor) = if right_side {
-            (px - 4.0, "end")
-        } else {
-            (px + 4.0, "start")
+        self.markers(
+            svg,
+            class,
+            &[(x, label.to_string(), label.to_string())],
+            edge,
+        );
+    }
+
+    /// Vertical markers at `(x, long, short)` with labels along `edge` that stay inside the plot
+    /// and clear of each other: each label left of its line, else right of it, else slid inside;
+    /// one that meets an earlier one goes a row further in. When the long labels need more than
+    /// [`MARKER_ROWS`] rows the short ones are used, and a label with no free row is left out
+    /// (its line stays), so labels never overlap nor run past the figure (the PNG cuts them).
+    pub fn markers(
+        &self,
+        svg: &mut String,
+        class: &str,
+        marks: &[(f64, String, String)],
+        edge: Edge,
+    ) {
+        let inside = |px: f64| {
+            px.is_finite()
+                && px >= self.plot.left - 0.5
+                && px <= self.plot.left + self.plot.width + 0.5
         };
+        let marks: Vec<(f64, &str, &str)> = (marks.iter())
+            .map(|(x, long, short)| (self.px(*x), long.as_str(), short.as_str()))
+            .filter(|m| inside(m.0))
+            .collect();
+        let rows = |short: bool, slide: bool| {
+            let texts = marks
+                .iter()
+                .map(move |m| (m.0, if short { m.2 } else { m.1 }));
+            self.marker_rows(texts.clone(), slide)
+                .into_iter()
+                .zip(texts.map(|m| m.1))
+        };
+        let all = |short, slide| rows(short, slide).all(|(spot, _)| spot.is_some());
+        // Long labels beside their lines, else short ones, else short ones slid where needed.
+        let (short, slide) = [(false, false), (true, false)]
+            .into_iter()
+            .find(|&(short, slide)| all(short, slide))
+            .unwrap_or((true, true));
+        let layout: Vec<_> = rows(short, slide).collect();
+        for (&(px, ..), (spot, label)) in marks.iter().zip(layout) {
+            self.marker_at(svg, class, px, spot.map(|s| (s, label)), edge);
+        }
+    }
+
+    /// Per label `(pixel column, text)`, in order, its left edge and row, or None without room.
+    /// A label that fits on neither side of its line is slid inside the plot if `slide`, else has
+    /// no room.
+    fn marker_rows<'a>(
+        &self,
+        marks: impl Iterator<Item = (f64, &'a str)>,
+        slide: bool,
+    ) -> Vec<Option<(f64, usize)>> {
+        let (left, right) = (self.plot.left + 2.0, self.plot.left + self.plot.width - 2.0);
+        let mut taken: Vec<(f64, f64, usize)> = Vec::new();
+        let mut spots = Vec::new();
+        for (px, label) in marks {
+            let w = text_width(label, SMALL);
+            let x = if px - 4.0 - w >= left {
+                px - 4.0 - w
+            } else if px + 4.0 + w <= right {
+                px + 4.0
+            } else {
+                (px - 0.5 * w).clamp(left, (right - w).max(left))
+            };
+            let beside = px - 4.0 - w >= left || px + 4.0 + w <= right;
+            let fits = w <= right - left && (slide || beside);
+            let free = |row: usize| {
+                (taken.iter()).all(|&(l, r, k)| k != row || x + w + 6.0 <= l || r + 6.0 <= x)
+            };
+            let spot = (0..MARKER_ROWS).find(|&row| fits && free(row));
+            if let Some(row) = spot {
+                taken.push((x, x + w, row));
+            }
+            spots.push(spot.map(|row| (x, row)));
+        }
+        spots
+    }
+
+    /// One marker line at pixel column `px`, with its label at `(left edge, row)` if any.
+    fn marker_at(
+        &self,
+        svg: &mut String,
+        class: &str,
+        px: f64,
+        label: Option<((f64, usize), &str)>,
+        edge: Edge,
+    ) {
+        let colour = "#2a7d2a";
+        let text = label.map_or_else(String::new, |((x, row), text)| {
+            let step = 1.2 * SMALL * row as f64;
+            let y = match edge {
+                Edge::Top => self.plot.top + 1.1 * SMALL + step,
+                Edge::Bottom => self.plot.top + self.plot.height - 0.5 * SMALL - step,
+            };
+            format!(
+                r#"<text x="{x:.2}" y="{y:.2}" fill="{colour}" stroke="white" stroke-width="5" stroke-linejoin="round" paint-order="stroke" data-width="{:.2}">{}</text>"#,
+                text_width(text, SMALL),
+                xml(text)
+            )
+        });
         let _ = writeln!(
             svg,
-            r#"<g class="{class}"><line x1="{px:.2}" y1="{:.2}" x2="{px:.2}" y2="{:.2}" stroke="{colour}" stroke-width="1.5" stroke-dasharray="6 4"/><text x="{tx:.2}" y="{:.2}" fill="{colour}" stroke="white" stroke-width="5" stroke-linejoin="round" paint-order="stroke" text-anchor="{anchor}">{}</text></g>"#,
+            r#"<g class="{class}"><line x1="{px:.2}" y1="{:.2}" x2="{px:.2}" y2="{:.2}" stroke="{colour}" stroke-width="1.5" stroke-dasharray="6 4"/>{text}</g>"#,
             self.plot.top,
             self.plot.top + self.plot.height,
-            match edge {
-                Edge::Top => self.plot.top + 1.1 * SMALL,
-                Edge::Bottom => self.plot.top + self.plot.height - 0.5 * SMALL,
-            },
-            xml(label)
         );
     }
 }
+
+/// The most rows of marker labels along one edge of a plot.
+const MARKER_ROWS: usize = 3;
 
 #[cfg(test)]
 mod tests {

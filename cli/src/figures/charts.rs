@@ -111,10 +111,14 @@ pub fn lyapunov_svg(run: &Run) -> String {
         } else {
             Edge::Top
         };
-        for (i, &t) in run.summary.waypoint_times.iter().enumerate() {
-            let label = format!("W{} reached (L jumps), {}", i + 1, svg::at_time(t));
-            panel.marker(&mut out, "switch-time", t, &label, switch_edge);
-        }
+        let switches: Vec<(f64, String, String)> = (run.summary.waypoint_times.iter())
+            .enumerate()
+            .map(|(i, &t)| {
+                let long = format!("W{} reached (L jumps), {}", i + 1, svg::at_time(t));
+                (t, long, format!("W{}, {}", i + 1, svg::at_time(t)))
+            })
+            .collect();
+        panel.markers(&mut out, "switch-time", &switches, switch_edge);
     }
     out.push_str("</svg>\n");
     out
