@@ -409,7 +409,18 @@ fn a_crowd_of_obstacles_shows_the_names_that_fit() {
         .iter()
         .map(|n| n.text().unwrap().to_string())
         .collect();
-    assert!(names.contains(&"O1".to_string()), "{names:?}");
+    // Numbered as the file and every message number them: O0 is obstacles[0], paper-rp3's own.
+    assert!(names.contains(&"O0".to_string()), "{names:?}");
+    assert!(!names.contains(&"O31".to_string()), "{names:?}");
+    let first = by_class(&doc, "obstacle-label")
+        .into_iter()
+        .find(|n| n.text() == Some("O0"))
+        .unwrap();
+    let disk = by_class(&doc, "obstacle")
+        .into_iter()
+        .find(|n| n.attribute("data-index") == Some("0"))
+        .unwrap();
+    assert!((number(&first, "x") - number(&disk, "cx")).abs() < 0.01);
     assert!(
         (4..31).contains(&names.len()),
         "a readable subset of the 31 names: {names:?}"

@@ -974,8 +974,11 @@ fn a_base_file_whose_path_is_not_utf8_is_swept_and_resumed() {
     assert_eq!(rows(&out).len(), 2);
 }
 
-/// The map's cells (`x`, `y`, `width`, `height`, by point) and its tick labels (text, x, y).
-fn map_of(out: &Path) -> (Vec<[f64; 4]>, Vec<(String, f64, f64)>, String) {
+/// A tick label of the map: its text, x and y.
+type Tick = (String, f64, f64);
+
+/// The map's cells (`x`, `y`, `width`, `height`, by point), its tick labels, and its text.
+fn map_of(out: &Path) -> (Vec<[f64; 4]>, Vec<Tick>, String) {
     let svg = std::fs::read_to_string(out.join("map.svg")).unwrap();
     let doc = roxmltree::Document::parse(&svg).unwrap();
     let number = |n: &roxmltree::Node, a: &str| n.attribute(a).unwrap().parse::<f64>().unwrap();
@@ -1079,4 +1082,6 @@ fn target_ranges_are_drawn_to_scale_with_the_scene() {
     for class in ["obstacle", "reach", "arm"] {
         assert!(svg.contains(&format!("class=\"{class}\"")), "no {class}");
     }
+    // Obstacles numbered as the file numbers them: obstacles[0] is O0.
+    assert!(svg.contains(">O0</text>") && !svg.contains(">O1</text>"));
 }

@@ -150,7 +150,7 @@ pub fn arm_svg(loaded: &Loaded, run: &Run, contacts: &[Contact]) -> String {
 fn caption(base: f64) -> String {
     format!(
         "Thick: base link to the revolute joint ○ at l = {}; thin: prismatic links, joints □, end \
-         effector •; light to dark: early to late; dashed: end-effector path.",
+         effector •; light to dark: early to late; dashed: end-effector path; Oi: obstacles[i].",
         svg::scientific(base)
     )
 }
@@ -179,7 +179,7 @@ fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact])
         let name = Name {
             class: "obstacle-label",
             colour: "#8b0000",
-            text: format!("O{}", i + 1),
+            text: format!("O{i}"),
             x: cx,
             baseline: cy + 0.35 * SMALL,
         };

@@ -320,13 +320,12 @@ fn scene(svg: &mut String, sweep: &Sweep, x: &Scale, y: &Scale) {
     for (i, o) in s.obstacles.iter().enumerate() {
         let _ = writeln!(
             svg,
-            r##"<circle class="obstacle" data-index="{i}" cx="{:.2}" cy="{:.2}" r="{:.2}" stroke="black" stroke-width="2.5"/><text x="{:.1}" y="{:.1}" fill="black" stroke="none" text-anchor="middle">O{}</text>"##,
+            r##"<circle class="obstacle" data-index="{i}" cx="{:.2}" cy="{:.2}" r="{:.2}" stroke="black" stroke-width="2.5"/><text x="{:.1}" y="{:.1}" fill="black" stroke="none" text-anchor="middle">O{i}</text>"##,
             x.px(o.ox),
             y.px(o.oy),
             o.ro * unit,
             x.px(o.ox),
             y.px(o.oy) + 4.0,
-            i + 1
         );
     }
     let t = s.target;
@@ -511,6 +510,7 @@ fn legend(svg: &mut String, rows: &[Row], left: f64, to_scale: bool, listed: boo
     if to_scale {
         notes.extend([
             "to scale; black circles: obstacles",
+            "(O0 is obstacles[0] of the file)",
             "dashed: reach l and l + Σ r_max",
             "black ring: the base's target",
             "black line: the arm at the start",
