@@ -552,3 +552,20 @@ fn waypoint_labels_stay_inside_and_apart() {
     let svg = std::fs::read_to_string(out.join("lyapunov.svg")).unwrap();
     check_marker_labels("escaped", &svg);
 }
+
+#[test]
+fn a_run_that_ends_at_the_start_shows_its_one_sample() {
+    // paper-rp3 with the target at the start pose's end effector (4 + 0.7 + 0.6 + 0.5, 0).
+    let scenario = rp3_with("", ("a = 3.5\nb = 3.5", "a = 5.8\nb = 0.0"));
+    let out = simulate("at-start", &scenario);
+    for (name, curves) in [("lyapunov.svg", 2), ("joints.svg", 4)] {
+        let svg = std::fs::read_to_string(out.join(name)).unwrap();
+        let doc = Document::parse(&svg).unwrap();
+        assert_eq!(by_class(&doc, "single-sample").len(), curves, "{name}");
+        check_axes(name, &doc);
+    }
+    let svg = std::fs::read_to_string(out.join("lyapunov.svg")).unwrap();
+    let doc = Document::parse(&svg).unwrap();
+    let value = by_class(&doc, "lyapunov-L")[0];
+    assert!(number(&value, "data-y-lo") >= 0.0, "L's axis goes below 0");
+}

@@ -84,6 +84,12 @@ impl Axis {
                 scale: Scale::Log,
                 label: label.to_string(),
             },
+            // A quantity that is never negative keeps its axis at or above zero (an L of 0
+            // otherwise got an axis from −0.5).
+            Some((lo, _)) if lo >= 0.0 => {
+                let axis = Axis::linear(values, 0.06, label);
+                Axis::range(axis.lo.max(0.0), axis.hi, label)
+            }
             _ => Axis::linear(values, 0.06, label),
         }
     }
@@ -436,13 +442,23 @@ impl Panel {
         points: impl Iterator<Item = (f64, f64)>,
         style: &str,
     ) {
-        let pixels = points.map(|(x, y)| (self.px(x), self.py(y)));
+        let pixels: Vec<(f64, f64)> = points
+            .map(|(x, y)| (self.px(x), self.py(y)))
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .collect();
         let _ = writeln!(
             svg,
             r#"<polyline class="{class}" clip-path="url(#clip-{})" points="{}" fill="none" {style}/>"#,
             self.name,
-            super::svg::curve_points(pixels)
+            super::svg::curve_points(pixels.iter().copied())
         );
+        // A polyline through one point draws nothing (a run that ends at t = 0): a ring shows it.
+        if let [(x, y)] = pixels[..] {
+            let _ = writeln!(
+                svg,
+                r#"<circle class="{class} single-sample" cx="{x:.2}" cy="{y:.2}" r="4" fill="none" {style}/>"#
+            );
+        }
     }
 
     /// A vertical marker at `x` with a label along `edge` (inside the plot, on the side with room).
@@ -647,6 +663,10 @@ mod tests {
         let axis = Axis::positive([3.0, 5.0, 8.0].into_iter(), "L");
         assert_eq!(axis.scale, Scale::Linear);
         assert!(axis.ticks().len() >= 3);
+        // Never negative: L = 0 (a run that starts on the target) gets [0, 1], not [−0.5, 0.5].
+        let zero = Axis::positive([0.0].into_iter(), "L");
+        assert_eq!((zero.lo, zero.hi), (0.0, 1.0));
+        assert!(Axis::positive([0.0, 0.5].into_iter(), "L").lo >= 0.0);
     }
 
     #[test]
