@@ -569,3 +569,33 @@ fn a_run_that_ends_at_the_start_shows_its_one_sample() {
     let value = by_class(&doc, "lyapunov-L")[0];
     assert!(number(&value, "data-y-lo") >= 0.0, "L's axis goes below 0");
 }
+
+#[test]
+fn snapshot_labels_leave_the_joints_visible() {
+    // The default run: "t = 1282.0" sat on another snapshot's joints.
+    let out = temp_dir("default").join("out");
+    let output = command(&["simulate", "-q", "--out", p(&out)])
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", stderr(&output));
+    let svg = std::fs::read_to_string(out.join("arm.svg")).unwrap();
+    let doc = Document::parse(&svg).unwrap();
+    let mut joints: Vec<(f64, f64)> = doc
+        .descendants()
+        .filter(|n| has_class(n, "revolute") || has_class(n, "end-effector"))
+        .map(|n| (number(&n, "cx"), number(&n, "cy")))
+        .collect();
+    joints.extend(
+        by_class(&doc, "prismatic")
+            .iter()
+            .map(|n| (number(n, "x") + 3.0, number(n, "y") + 3.0)),
+    );
+    for label in by_class(&doc, "snapshot-label") {
+        // The box grown by the text's white halo (half its 5 px stroke).
+        let [x, y, w, h] = data_box(&label);
+        let covered = joints.iter().filter(|&&(jx, jy)| {
+            jx > x - 2.5 && jx < x + w + 2.5 && jy > y - 2.5 && jy < y + h + 2.5
+        });
+        assert_eq!(covered.count(), 0, "{:?} covers a joint", label.text());
+    }
+}

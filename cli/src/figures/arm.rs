@@ -289,6 +289,9 @@ pub fn joints(panel: &Panel, base: f64, sample: &Sample) -> Vec<(f64, f64)> {
     points
 }
 
+/// Up to this many links per arm, every joint is kept clear of the time labels.
+const JOINTS_MAX: usize = 16;
+
 /// How many arms `arm.svg` draws at most (besides the contacts').
 const SNAPSHOTS: usize = 6;
 
@@ -343,6 +346,7 @@ fn snapshots(out: &mut String, panel: &Panel, loaded: &Loaded, run: &Run, contac
     let mut anchors = Vec::new();
     let mut segments = Vec::new();
     let mut colours = Vec::new();
+    let mut corners = Vec::new();
     for (j, &index) in indices.iter().enumerate() {
         let sample = &run.trajectory[index];
         let points = joints(panel, loaded.scenario.arm.base, sample);
@@ -363,6 +367,13 @@ fn snapshots(out: &mut String, panel: &Panel, loaded: &Loaded, run: &Run, contac
         // O(1) per snapshot rather than O(n) (n = 200 000 links took 15 s).
         if let (Some(&start), Some(&end)) = (points.first(), points.last()) {
             segments.push((start, end));
+        }
+        // The joints a label should leave visible: all of them up to JOINTS_MAX links, else the
+        // revolute joint and the end effector (the cost scans every point for every candidate).
+        match points.get(1..) {
+            Some(joints) if joints.len() <= JOINTS_MAX + 1 => corners.extend_from_slice(joints),
+            Some(joints) => corners.extend([joints[0], joints[joints.len() - 1]]),
+            None => {}
         }
         anchors.push(*points.last().unwrap_or(&(0.0, 0.0)));
         // Labels darker than their arms: light grey text does not read.
@@ -391,6 +402,7 @@ fn snapshots(out: &mut String, panel: &Panel, loaded: &Loaded, run: &Run, contac
         },
         disks: disk_pixels(panel, loaded),
         segments,
+        points: corners,
     };
     time_labels(out, &anchors, &texts, &colours, &obstructions);
 }

@@ -99,7 +99,13 @@ pub struct Obstructions {
     pub disks: Vec<Disk>,
     /// Segments a label should not cross (counted, not forbidden).
     pub segments: Vec<((f64, f64), (f64, f64))>,
+    /// Points a label should not cover, such as the arms' joints (counted like an anchor).
+    pub points: Vec<(f64, f64)>,
 }
+
+/// How far around a label's box a point still counts as covered: the white halo of its text
+/// (half its 5 px stroke) and a little more.
+const HALO: f64 = 4.5;
 
 /// A placed label: its box and, when it sits away from its anchor, a leader line's end on the box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -263,7 +269,7 @@ fn candidate(ax: f64, ay: f64, w: f64, h: f64, radius: f64, angle: f64) -> Bound
 
 /// A box's cost, in tiers: 10⁶ outside the drawing area (the text is lost); 10⁴ per disk or
 /// label it covers (the text or the disk is hidden); 1000 per disk or label its leader line
-/// passes through; 100 per other anchor it covers or leader it crosses; 3 per arm segment it or
+/// passes through; 100 per other anchor or joint it covers or leader it crosses; 3 per arm segment it or
 /// its leader crosses (worth moving three rings out for).
 fn cost(
     bounds: &Bounds,
@@ -310,6 +316,11 @@ fn cost(
                     .is_some_and(|end| crosses(anchor, leader.1, p.anchor, end))
             })
             .count();
+    let covers = |&&(x, y): &&(f64, f64)| {
+        let (px, py) = bounds.nearest(x, y);
+        (px - x).hypot(py - y) < HALO && (x - anchor.0).hypot(y - anchor.1) > 1.0
+    };
+    let tangled = tangled + obstructions.points.iter().filter(covers).count();
     let crossings = obstructions
         .segments
         .iter()
@@ -566,6 +577,7 @@ mod tests {
             area: area(),
             disks: vec![disk],
             segments: vec![((0.0, 300.0), (200.0, 150.0))],
+            points: Vec::new(),
         };
         let placed = place(&anchors, &sizes, &obstructions, 18.0);
         assert_eq!(placed.len(), 7);
@@ -585,6 +597,7 @@ mod tests {
             area: area(),
             disks: Vec::new(),
             segments: Vec::new(),
+            points: Vec::new(),
         };
         let placed = place(&[(100.0, 100.0)], &[(60.0, 18.0)], &obstructions, 18.0);
         assert_eq!(placed[0].leader, None);
