@@ -1047,9 +1047,15 @@ fn value_list_axes_get_equal_cells_labelled_by_their_values() {
     let bottom = cells.iter().map(|c| c[1]).fold(0.0, f64::max);
     let top = cells.iter().map(|c| c[1]).fold(f64::INFINITY, f64::min);
     assert_eq!((cells[3][1], cells[2][1]), (bottom, top));
+    // Rows come in the order they finish: point 0 to 3 are the listed a's, in the order given.
     let rows = rows(&out);
-    let a: Vec<&str> = rows.iter().take(4).map(|r| &r[2]).collect();
-    assert_eq!(a, ["3", "5", "8", "2"], "the CSV keeps the order given");
+    let a = |point: &str| &rows.iter().find(|r| &r[0] == point).unwrap()[2];
+    let listed: Vec<&str> = ["0", "1", "2", "3"].into_iter().map(a).collect();
+    assert_eq!(
+        listed,
+        ["3", "5", "8", "2"],
+        "the CSV keeps the order given"
+    );
     assert!(
         !svg.contains("class=\"obstacle\""),
         "a list is not drawn to scale"

@@ -86,6 +86,7 @@ impl Axis {
             },
             // A quantity that is never negative keeps its axis at or above zero (an L of 0
             // otherwise got an axis from −0.5).
+            Some((0.0, 0.0)) => Axis::range(0.0, 1.0, label),
             Some((lo, _)) if lo >= 0.0 => {
                 let axis = Axis::linear(values, 0.06, label);
                 Axis::range(axis.lo.max(0.0), axis.hi, label)
