@@ -9,8 +9,12 @@
 //!   2 ulp, one product); `Δx` then has `≤ (n + 6)u·(|x| + |a|)/|Δx|`, and `H` has
 //!   `≤ 2(n + 7)u·κ_H` with `κ_H = ((|x| + |a|)|Δx| + (|y| + |b|)|Δy|)/(Δx² + Δy²)`;
 //! * `γ_k/Q_k` has `≤ u(r_max + r)/Q_k + 2u = u·κ_Qk + 2u`; `β_i/W_i` has `≤ (n + 10)u·κ_W` with
-//!   `κ_W = (d² + ρ²)/(d² − ρ²)` (d the distance from the covered arm to the centre); a sum of
-//!   positive terms adds `≤ (2n + q)u` to the worst of them;
+//!   `κ_W = (d²(1 + 2κ_d) + ρ²)/(d² − ρ²)` (d the distance from the covered arm to the centre,
+//!   whose components in the arm's frame, `across = o_y cos θ − o_x sin θ` and the gap along
+//!   the arm, are differences: `κ_d = (|gap|·T_gap + |across|·T_across)/d²`, `T` the sums of
+//!   their terms' sizes, so that an arm passing close to a centre far from the base, where
+//!   `across` cancels, has `κ_d ≫ 1`); a sum of positive terms adds `≤ (2n + q)u` to the worst
+//!   of them;
 //! * so `|L₃₂ − L₆₄| ≤ u·|L|·(2(n + 7)κ_H + max κ_Qk + (n + 10)κ_W + 3n + 8)`, doubled for the
 //!   second-order terms and the f64 reference's own error ([`value_bound`]).
 //!
@@ -131,11 +135,17 @@ fn conditioning(case: &Case) -> Option<(f64, f64, f64, f64)> {
         margin = margin.min(q).min(*r);
     }
     let o = &case.obstacle;
-    // Distance from the centre to the segment from the base to the end effector.
-    let along = ((o.ox * cos + o.oy * sin).clamp(0.0, reach), 0.0);
-    let d = (o.ox - along.0 * cos).hypot(o.oy - along.0 * sin);
+    // Distance from the centre to the segment from the base to the end effector, by its
+    // components in the arm's frame, and the cancellation in each.
+    let (along, across) = (o.ox * cos + o.oy * sin, o.oy * cos - o.ox * sin);
+    let nearest = along.clamp(0.0, reach);
+    let gap = along - nearest;
+    let d = gap.hypot(across);
+    let across_terms = (o.ox * sin).abs() + (o.oy * cos).abs();
+    let gap_terms = (o.ox * cos).abs() + (o.oy * sin).abs() + nearest;
+    let kappa_d = ((gap.abs() * gap_terms + across.abs() * across_terms) / (d * d)).max(1.0);
     let w = 0.5 * (d * d - o.ro * o.ro);
-    let kappa_w = (d * d + o.ro * o.ro) / (d * d - o.ro * o.ro);
+    let kappa_w = (d * d * (1.0 + 2.0 * kappa_d) + o.ro * o.ro) / (d * d - o.ro * o.ro);
     margin = margin.min(w / d);
     (margin > 1e-3 && w > 1e-3).then_some((kappa_h, kappa_q, kappa_w, margin / (1.0 + reach)))
 }
@@ -257,6 +267,45 @@ fn the_bound_is_tight_enough_to_mean_something() {
     assert!(bound < 1e-4 * value, "bound {bound:e} for L = {value}");
     let narrow = evaluate(&case, |x| x as f32).unwrap();
     assert!((f64::from(narrow.0) - value).abs() < bound / 4.0);
+}
+
+/// An arm passing 0.09 from the centre of an obstacle 2.5 from the base: `across` is the
+/// difference of two terms near 1.2, so f32 loses about 5 bits there. The bound without that
+/// cancellation (`κ_W = (d² + ρ²)/(d² − ρ²)`) was 1.13e-3 against an error of 1.25e-3.
+#[test]
+fn an_arm_passing_close_to_a_far_centre_is_within_the_bound() {
+    let link = |r_max| Link {
+        r_max,
+        gamma: 1e-4,
+        upsilon: 1e-4,
+    };
+    let case = Case {
+        theta: 2.5348345001783796,
+        r: [1.6195152078149475, 1.332643761162412, 0.3718049177728506],
+        links: [
+            link(1.8322090060099647),
+            link(1.4213108175180196),
+            link(0.5),
+        ],
+        globals: Globals {
+            base: 0.2,
+            alpha: 0.1,
+            a: 0.0,
+            b: 0.0,
+        },
+        obstacle: Obstacle {
+            ox: -2.0128510018346724,
+            oy: 1.5116789673427877,
+            ro: 0.05,
+            beta: 0.05267957285707907,
+        },
+    };
+    let conditioning = conditioning(&case).unwrap();
+    let (value, ..) = evaluate(&case, |x| x).unwrap();
+    let narrow = evaluate(&case, |x| x as f32).unwrap();
+    let error = (f64::from(narrow.0) - value).abs();
+    assert!(error > 1e-3, "the case still cancels: {error:e}");
+    assert!(error <= value_bound(value, conditioning));
 }
 
 /// Most generated cases are checked, not skipped as ill-conditioned or outside the domain.
