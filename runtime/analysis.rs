@@ -222,9 +222,15 @@ struct Coordinates {
 
 impl Coordinates {
     fn of(controller: &DynController) -> Self {
-        let length = controller.model().length();
+        // Within the normal range: 2^1024 overflows, and a subnormal scale loses digits.
+        let exponent = controller
+            .model()
+            .length()
+            .log2()
+            .round()
+            .clamp(-1022.0, 1023.0);
         Coordinates {
-            length: 2.0_f64.powi(length.log2().round() as i32),
+            length: 2.0_f64.powi(exponent as i32),
         }
     }
 

@@ -150,7 +150,8 @@ pub fn arm_svg(loaded: &Loaded, run: &Run, contacts: &[Contact]) -> String {
 fn caption(base: f64) -> String {
     format!(
         "Thick: base link to the revolute joint ○ at l = {}; thin: prismatic links, joints □, end \
-         effector •; light to dark: early to late; dashed: end-effector path; Oi: obstacles[i].",
+         effector •; light to dark: early to late; dashed: end-effector path; Oi, Wi: \
+         obstacles[i], waypoints[i].",
         svg::scientific(base)
     )
 }
@@ -198,7 +199,7 @@ fn disks(out: &mut String, panel: &Panel, loaded: &Loaded, contacts: &[Contact])
         first.push(Name {
             class: "waypoint-label",
             colour: "#1b5e20",
-            text: format!("W{}", i + 1),
+            text: format!("W{i}"),
             x: cx,
             baseline: cy - r - 0.3 * SMALL,
         });

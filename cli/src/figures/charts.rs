@@ -114,8 +114,8 @@ pub fn lyapunov_svg(run: &Run) -> String {
         let switches: Vec<(f64, String, String)> = (run.summary.waypoint_times.iter())
             .enumerate()
             .map(|(i, &t)| {
-                let long = format!("W{} reached (L jumps), {}", i + 1, svg::at_time(t));
-                (t, long, format!("W{}, {}", i + 1, svg::at_time(t)))
+                let long = format!("W{i} reached (L jumps), {}", svg::at_time(t));
+                (t, long, format!("W{i}, {}", svg::at_time(t)))
             })
             .collect();
         panel.markers(&mut out, "switch-time", &switches, switch_edge);
