@@ -28,20 +28,43 @@ pub fn write_trajectory_csv(
         write!(out, ",clearance_{i}")?;
     }
     writeln!(out, ",step,leg")?;
-    // `{:?}`: the shortest digits that read back exactly, in exponent form when very large or
-    // small (an arm 1e-9 long writes `6.283385547201449e-22`, not 43 characters of zeros).
+    let number = |x: f64| CsvNumber(x);
     for s in &run.trajectory {
-        write!(out, "{:?},{:?}", s.t, s.theta)?;
-        for r in &s.r {
-            write!(out, ",{r:?}")?;
+        write!(out, "{},{}", number(s.t), number(s.theta))?;
+        for &r in &s.r {
+            write!(out, ",{}", number(r))?;
         }
-        write!(out, ",{:?},{:?},{:?},{:?}", s.x, s.y, s.value, s.l_dot)?;
-        for w in &s.clearance {
-            write!(out, ",{w:?}")?;
+        let (x, y, value, l_dot) = (s.x, s.y, s.value, s.l_dot);
+        write!(
+            out,
+            ",{},{},{},{}",
+            number(x),
+            number(y),
+            number(value),
+            number(l_dot)
+        )?;
+        for &w in &s.clearance {
+            write!(out, ",{}", number(w))?;
         }
-        writeln!(out, ",{:?},{}", s.step, s.leg)?;
+        writeln!(out, ",{},{}", number(s.step), s.leg)?;
     }
     Ok(())
+}
+
+/// A number as the CSV files write it: the shortest digits that read back exactly, with an
+/// exponent when very small or large (an arm 1e-9 long writes `6.283385547201449e-22`, not 43
+/// characters of zeros; 1e308 is `1e308`, not 309 digits), else positional (`2.1`, `3`).
+pub struct CsvNumber(pub f64);
+
+impl std::fmt::Display for CsvNumber {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let x = self.0;
+        if x != 0.0 && x.is_finite() && !(1e-5..1e16).contains(&x.abs()) {
+            write!(f, "{x:e}")
+        } else {
+            write!(f, "{x}")
+        }
+    }
 }
 
 /// Replaces non-finite numbers, which JSON cannot hold, by `null`.

@@ -7,6 +7,7 @@ use lbcs::sweep::{PointClass, PointResult, Sweep};
 use serde_json::json;
 
 use crate::error::{CliError, Result};
+use crate::output::CsvNumber;
 use crate::output_dir::Journal;
 
 /// The columns after `point` and the axis values.
@@ -69,11 +70,9 @@ impl Row {
     }
 
     fn record(&self) -> Vec<String> {
-        // `{:?}`: the shortest digits that read back exactly, with an exponent when very large
-        // or small (1e308 is `1e308`, not 309 digits).
-        let number = |x: Option<f64>| x.map_or(String::new(), |x| format!("{x:?}"));
+        let number = |x: Option<f64>| x.map_or(String::new(), |x| CsvNumber(x).to_string());
         let mut record = vec![self.index.to_string()];
-        record.extend(self.values.iter().map(|x| format!("{x:?}")));
+        record.extend(self.values.iter().map(|&x| CsvNumber(x).to_string()));
         record.extend([
             self.class.name().to_string(),
             number(self.arrival_time),
@@ -82,7 +81,7 @@ impl Row {
             number(self.final_value),
             self.gradient_evaluations
                 .map_or(String::new(), |n| n.to_string()),
-            format!("{:?}", self.wall_time),
+            CsvNumber(self.wall_time).to_string(),
             self.error.clone(),
         ]);
         record
