@@ -269,6 +269,17 @@ impl Coordinates {
     }
 }
 
+/// `‖v‖₂`, free of overflow and underflow in the squares: with gains of 1e-165 every partial's
+/// square underflowed to 0 (a start read as critical, a run as stalled), with gains of 1e160
+/// overflowed to inf (no Newton step could lower it).
+pub(crate) fn stable_norm(v: &[f64]) -> f64 {
+    let largest = v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    if largest == 0.0 || !largest.is_finite() {
+        return largest;
+    }
+    largest * v.iter().map(|x| (x / largest).powi(2)).sum::<f64>().sqrt()
+}
+
 /// The eigen-decomposition of a symmetric matrix, eigenvalues ascending.
 fn sorted_eigen(matrix: DMatrix<f64>) -> (DVector<f64>, DMatrix<f64>) {
     let eigen = SymmetricEigen::new(matrix);
@@ -322,10 +333,13 @@ pub fn refine(
     tolerances: &Tolerances,
 ) -> Result<CriticalPoint, AnalysisError> {
     tolerances.check()?;
+    // The start itself first, so that a state outside the domain is named as given (a
+    // subnormal `r_k` would underflow in `ζ`).
+    evaluate(controller, state)?;
     let coordinates = Coordinates::of(controller);
     let mut z = coordinates.of_state(state);
     let mut second = coordinates.evaluate(controller, &z)?;
-    let mut converged = second.gradient.norm() == 0.0;
+    let mut converged = stable_norm(second.gradient.as_slice()) == 0.0;
     let mut iterations = 0;
     while !converged && iterations < tolerances.max_iterations {
         iterations += 1;
@@ -343,7 +357,7 @@ pub fn refine(
                 .map(|(z, d)| z + damping * d)
                 .collect();
             if let Ok(next) = coordinates.evaluate(controller, &trial)
-                && next.gradient.norm() < second.gradient.norm()
+                && stable_norm(next.gradient.as_slice()) < stable_norm(second.gradient.as_slice())
             {
                 accepted = Some((trial, next));
                 break;
@@ -356,7 +370,7 @@ pub fn refine(
             break;
         };
         converged = (damping == 1.0 && scale.step_is_converged(&z, &step, tolerances.step))
-            || next.gradient.norm() == 0.0;
+            || stable_norm(next.gradient.as_slice()) == 0.0;
         (z, second) = (trial, next);
     }
     let (eigenvalues, eigenvectors) = sorted_eigen(second.hessian.clone());
@@ -364,7 +378,7 @@ pub fn refine(
     Ok(CriticalPoint {
         relative_target_distance: relative_target_distance(controller, &point),
         value: second.value,
-        gradient_norm: second.gradient.norm(),
+        gradient_norm: stable_norm(second.gradient.as_slice()),
         point,
         eigenvalues,
         eigenvectors,
@@ -429,11 +443,11 @@ impl Scale {
         let arithmetic = tolerances.gradient * second.hessian.abs().max() * self.size;
         let representation = if self.within_model(step, tolerances.step) {
             let u = DVector::from_iterator(z.len(), z.iter().map(|&z| resolution(z)));
-            (second.hessian.abs() * u).norm()
+            stable_norm((second.hessian.abs() * u).as_slice())
         } else {
             0.0
         };
-        second.gradient.norm() <= arithmetic + representation
+        stable_norm(second.gradient.as_slice()) <= arithmetic + representation
     }
 
     /// Whether `step` is at most `√tolerance · δ`: Newton's error after it, about `‖step‖²/δ`

@@ -2,7 +2,8 @@
 
 use lbcs::geometry::ArmPart;
 use lbcs::simulation::{
-    Integrator, Outcome, OutcomeClass, Recording, Run, Sample, Settings, simulate, simulate_with,
+    Integrator, Outcome, OutcomeClass, Recording, Run, Sample, Settings, StallReason, simulate,
+    simulate_with,
 };
 use lbcs::{Coverage, DynController, Obstacle, Scenario, ScenarioError, Target, builtin};
 
@@ -877,6 +878,114 @@ fn the_same_run_in_other_units_has_the_same_outcome() {
             );
         }
     }
+}
+
+/// `L` times `c` with the gains `μ`, `φ_k` over `c` is the same closed loop: the same outcome
+/// at the same time, down to gains whose partials' squares underflow (`c = 1e-165`: read as a
+/// vanished gradient, a verified minimum at t = 0) or overflow (`c = 1e160`: `|∇L| = inf`).
+#[test]
+fn the_same_run_with_l_scaled_has_the_same_outcome() {
+    let scenario = trapped();
+    let reference = simulate(&scenario, &Settings::default()).unwrap();
+    for c in [1e-165, 1e-100, 1e100, 1e160] {
+        let mut scaled = scenario.clone();
+        let gains = &mut scaled.gains;
+        gains.alpha *= c;
+        gains.mu /= c;
+        for g in gains.gamma.iter_mut().chain(&mut gains.upsilon) {
+            *g *= c;
+        }
+        gains.phi.iter_mut().for_each(|phi| *phi /= c);
+        scaled.obstacles.iter_mut().for_each(|o| o.beta *= c);
+        let run = simulate(&scaled, &Settings::default()).unwrap();
+        assert_eq!(run.class(), reference.class(), "c = {c:e}: {}", run.outcome);
+        let (time, want) = (run.outcome.time(), reference.outcome.time());
+        assert!(
+            (time - want).abs() <= 1e-6 * want,
+            "c = {c:e}: {time} against {want}"
+        );
+    }
+}
+
+/// An RK4 step past the stability limit of the minimum's fastest rate (0.478 here: h·λ = 2.87
+/// and 3.49 against 2.785) cycles around the minimum, `L` 1–10 % above it, and never settles:
+/// not a verified minimum. Within the limit it is one.
+#[test]
+fn an_rk4_step_that_cannot_settle_into_a_minimum_does_not_verify_it() {
+    let trapped = trapped();
+    let with_step = |step| Settings {
+        integrator: Integrator::Rk4 { step },
+        ..Settings::default()
+    };
+    let settled = simulate(&trapped, &with_step(5.5)).unwrap();
+    let Outcome::LocalMinimum { value, .. } = settled.outcome else {
+        panic!("{}", settled.outcome);
+    };
+    for step in [6.0, 7.3] {
+        let cycling = simulate(&trapped, &with_step(step)).unwrap();
+        assert_ne!(
+            cycling.class(),
+            OutcomeClass::LocalMinimum,
+            "step {step}: {}",
+            cycling.outcome
+        );
+        let above = cycling.summary.final_value / value - 1.0;
+        assert!(above > 1e-3, "step {step}: L {above:e} above the minimum's");
+    }
+}
+
+/// A stall beside a saddle says so: the flow leaves it, with a time constant (18300) longer than
+/// the stall window (2000); this run, continued, arrives at t = 176122.
+#[test]
+fn a_stall_beside_a_slow_saddle_names_the_saddle() {
+    let scenario = Scenario {
+        arm: lbcs::Arm {
+            base: 3.8998,
+            r_max: vec![2.772, 1.961, 0.915],
+        },
+        gains: lbcs::Gains {
+            alpha: 1.516,
+            mu: 8.820667773715078e-07,
+            gamma: vec![0.000214599430152156; 3],
+            upsilon: vec![0.0031328829242934443; 3],
+            phi: vec![0.024023076236316578; 3],
+        },
+        target: Target {
+            a: -8.8096,
+            b: 2.4106,
+            radius: 0.30298,
+        },
+        waypoints: Vec::new(),
+        obstacles: vec![Obstacle {
+            ox: 2.1634,
+            oy: 10.6568,
+            ro: 0.2133,
+            beta: 0.0031802281328522516,
+        }],
+        coverage: Coverage::WholeArm,
+        initial: lbcs::JointState {
+            theta: -0.2686,
+            r: vec![0.3006, 0.7159, 0.1881],
+        },
+    };
+    let run = simulate(&scenario, &Settings::default()).unwrap();
+    let Outcome::Stalled { reason, .. } = run.outcome else {
+        panic!("{}", run.outcome);
+    };
+    let StallReason::BesideSaddle {
+        unstable_directions,
+        escape_time,
+    } = reason
+    else {
+        panic!("{reason:?}");
+    };
+    assert_eq!(unstable_directions, 1);
+    assert!((1.5e4..2.2e4).contains(&escape_time), "{escape_time}");
+    assert!(
+        run.outcome.to_string().contains("beside a saddle"),
+        "{}",
+        run.outcome
+    );
 }
 
 #[test]

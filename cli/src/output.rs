@@ -8,7 +8,7 @@ use serde_json::json;
 
 use crate::error::{CliError, Result};
 use crate::source::Loaded;
-use lbcs::simulation::{Outcome, Run, Settings};
+use lbcs::simulation::{Outcome, Run, Settings, StallReason};
 
 /// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, clearance_1..m, step, leg`
 /// (clearance: the signed distance from the physical arm to obstacle i's edge, negative inside).
@@ -90,7 +90,13 @@ fn outcome_json(outcome: &Outcome) -> serde_json::Value {
             "theta": number(state.theta),
             "r": state.r.iter().map(|&x| number(x)).collect::<Vec<_>>(),
             "value": number(*value), "gradient_norm": number(*gradient_norm),
-            "reason": format!("{reason:?}"),
+            "reason": reason.name(),
+            "saddle": match reason {
+                StallReason::BesideSaddle { unstable_directions, escape_time } => json!({
+                    "unstable_directions": unstable_directions, "escape_time": number(*escape_time),
+                }),
+                _ => serde_json::Value::Null,
+            },
         }),
         Outcome::LocalMinimum {
             point,

@@ -114,7 +114,7 @@ pub enum Outcome {
 
 /// Why a run counts as stalled.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum StallReason {
     /// `|∇L| ≤ converged_gradient` outside the target disk.
@@ -123,6 +123,27 @@ pub enum StallReason {
     NoProgress,
     /// No step, however small, lowers `L` measurably.
     Stationary,
+    /// No progress over `stall_window`, beside a saddle of `L` that the Hessian found: the flow
+    /// leaves it along its unstable directions, but at the rate `1/escape_time`, slower than the
+    /// window shows (a run stalled so at t = 4000 arrived at t = 176122).
+    BesideSaddle {
+        /// The saddle's unstable directions.
+        unstable_directions: usize,
+        /// `1/|λ|` of the fastest unstable rate of `K·∇²L` there.
+        escape_time: f64,
+    },
+}
+
+impl StallReason {
+    /// A short name: `GradientVanished`, `NoProgress`, `Stationary`, `BesideSaddle`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            StallReason::GradientVanished => "GradientVanished",
+            StallReason::NoProgress => "NoProgress",
+            StallReason::Stationary => "Stationary",
+            StallReason::BesideSaddle { .. } => "BesideSaddle",
+        }
+    }
 }
 
 impl Outcome {
@@ -181,9 +202,18 @@ impl fmt::Display for Outcome {
                 ..
             } => {
                 let why = match reason {
-                    StallReason::GradientVanished => "the gradient vanished",
-                    StallReason::NoProgress => "L stopped decreasing",
-                    StallReason::Stationary => "no step lowers L",
+                    StallReason::GradientVanished => "the gradient vanished".to_string(),
+                    StallReason::NoProgress => "L stopped decreasing".to_string(),
+                    StallReason::Stationary => "no step lowers L".to_string(),
+                    StallReason::BesideSaddle {
+                        unstable_directions: k,
+                        escape_time,
+                    } => format!(
+                        "L stopped decreasing beside a saddle of L with {k} unstable \
+                         direction{}, which the flow leaves with the time constant \
+                         {escape_time:.3e}, longer than the stall window",
+                        if *k == 1 { "" } else { "s" }
+                    ),
                 };
                 write!(
                     f,

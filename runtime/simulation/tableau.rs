@@ -12,6 +12,11 @@ pub(super) const RK4: &[&[f64]] = &[
     &[1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0],
 ];
 
+/// Where classical RK4 stops being stable on the negative real axis: `|R(z)| ≤ 1` for
+/// `z ∈ [−2.785, 0]` (`R(z) = 1 + z + z²/2 + z³/6 + z⁴/24`, whose boundary crossing is at
+/// −2.78529). A linear mode of rate `λ` decays under steps `h` only while `h·λ` is within it.
+pub(super) const RK4_STABILITY: f64 = 2.785;
+
 /// Dormand–Prince 5(4).
 pub(super) const DP: &[&[f64]] = &[
     &[1.0 / 5.0],

@@ -3,7 +3,8 @@
 
 use super::Engine;
 use crate::JointState;
-use crate::simulation::{Outcome, StallReason};
+use crate::simulation::tableau::RK4_STABILITY;
+use crate::simulation::{Integrator, Outcome, StallReason};
 
 impl Engine<'_> {
     /// `Converged` when `L` or `|∇L|` is small inside the target's disk; `Stalled` when `|∇L|`
@@ -38,7 +39,8 @@ impl Engine<'_> {
             return Some(minimum);
         }
         if still {
-            return Some(self.stationary(StallReason::NoProgress));
+            let reason = self.saddle.unwrap_or(StallReason::NoProgress);
+            return Some(self.stationary(reason));
         }
         self.checkpoint = (self.t, self.p0.value);
         None
@@ -97,12 +99,33 @@ impl Engine<'_> {
         self.p0.value - value <= self.settings.stall_tolerance * value.abs()
     }
 
-    /// The local minimum the Hessian verifies from the current state, if any.
+    /// The local minimum the Hessian verifies from the current state, if any, and that the
+    /// integrator can approach: an RK4 step past the stability limit of the minimum's fastest
+    /// rate cycles around it instead (period two, `L` rising every other step, 6–10 % above the
+    /// minimum's, with steps of 7.3 on the trapped paper-rp3 whose fastest rate is 0.478).
     pub(super) fn minimum_here(&mut self) -> Option<Outcome> {
         let tolerances = crate::analysis::Tolerances::default();
+        self.saddle = None;
         let verdict = crate::analysis::verdict(&self.controller, &self.y0, &tolerances).ok()?;
         self.stats.verifications += 1;
-        let minimum = verdict.class == crate::analysis::Class::LocalMinimum && verdict.in_basin;
+        if let crate::analysis::Class::Saddle {
+            unstable_directions,
+        } = verdict.class
+        {
+            let escape_time = 1.0 / -verdict.rates[0];
+            let slow = escape_time.is_finite() && escape_time > self.settings.stall_window;
+            self.saddle = slow.then_some(StallReason::BesideSaddle {
+                unstable_directions,
+                escape_time,
+            });
+        }
+        let fastest = verdict.rates.iter().copied().fold(0.0, f64::max);
+        let resolved = match self.settings.integrator {
+            Integrator::Rk4 { step } => step * fastest <= RK4_STABILITY,
+            Integrator::DormandPrince { .. } => true,
+        };
+        let minimum =
+            verdict.class == crate::analysis::Class::LocalMinimum && verdict.in_basin && resolved;
         let point = &verdict.critical.point;
         let mut eigenvalues: Vec<f64> = verdict.critical.eigenvalues.iter().copied().collect();
         eigenvalues.sort_by(f64::total_cmp);
@@ -143,7 +166,11 @@ impl Engine<'_> {
         if self.at_target(&self.y0) {
             return Outcome::Converged { time: self.t };
         }
-        if reason != StallReason::NoProgress && self.settings.verify_below > 0.0 {
+        let asked = matches!(
+            reason,
+            StallReason::NoProgress | StallReason::BesideSaddle { .. }
+        );
+        if !asked && self.settings.verify_below > 0.0 {
             let minimum = self.minimum_here();
             if let Some(found @ Outcome::LocalMinimum { value, .. }) = minimum
                 && self.settled_at(value)

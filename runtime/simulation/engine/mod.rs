@@ -7,7 +7,9 @@ mod steps;
 
 use crate::simulation::audit::Audit;
 use crate::simulation::interpolant::Interpolant;
-use crate::simulation::{Integrator, Outcome, Recording, Run, Sample, Settings, Stats, Summary};
+use crate::simulation::{
+    Integrator, Outcome, Recording, Run, Sample, Settings, StallReason, Stats, Summary,
+};
 use crate::{
     DomainError, DynControl, DynController, JointState, Pose, Scenario, ScenarioWarning, Target,
 };
@@ -20,22 +22,21 @@ const PROGRESS_INTERVAL: u64 = 1000;
 struct Point {
     value: f64,
     l_dot: f64,
-    /// `(∂L/∂θ)²` and `Σ (∂L/∂r_k)²`, apart: they scale differently with the unit of length.
-    theta_partial_squared: f64,
-    link_partials_squared: f64,
+    /// `|∂L/∂θ|` and `|(∂L/∂r_k)_k|`, apart: they scale differently with the unit of length.
+    theta_partial: f64,
+    link_partials: f64,
 }
 
 impl Point {
     /// `|∇L|`, by `(θ, r)`.
     fn gradient_norm(&self) -> f64 {
-        (self.theta_partial_squared + self.link_partials_squared).sqrt()
+        self.theta_partial.hypot(self.link_partials)
     }
 
     /// `|∇L|` by `(θ, r/ℓ)` over `L`: both partials in the units of `L`, so that it is the same
-    /// number for an arm and its copy in another unit of length, or with every gain doubled.
+    /// number for an arm and its copy in another unit of length, or with every gain scaled.
     fn relative_gradient(&self, length: f64) -> f64 {
-        let squares = self.theta_partial_squared + length * length * self.link_partials_squared;
-        squares.sqrt() / self.value
+        self.theta_partial.hypot(length * self.link_partials) / self.value
     }
 }
 
@@ -52,8 +53,8 @@ fn derivative(
     Ok(Point {
         value: out.scalars.value,
         l_dot: out.scalars.l_dot,
-        theta_partial_squared: out.scalars.d_theta.powi(2),
-        link_partials_squared: out.d_r.iter().map(|g| g * g).sum(),
+        theta_partial: out.scalars.d_theta.abs(),
+        link_partials: crate::analysis::stable_norm(&out.d_r),
     })
 }
 
@@ -127,6 +128,9 @@ pub(super) struct Engine<'a> {
     rejected_last: bool,
     /// The time and `L` at the last stall checkpoint.
     checkpoint: (f64, f64),
+    /// A slow saddle the Hessian found at the last verification, as the reason a stall there
+    /// would give.
+    saddle: Option<StallReason>,
     /// A local minimum the Hessian verified at the last checkpoint, awaiting confirmation at the
     /// next: the outcome it would be, and `L − L*` then.
     candidate: Option<(Outcome, f64)>,
@@ -179,6 +183,7 @@ impl<'a> Engine<'a> {
             previous_error: 1e-4,
             rejected_last: false,
             checkpoint: (0.0, f64::NAN),
+            saddle: None,
             candidate: None,
             y0,
         }
