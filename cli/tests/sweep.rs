@@ -296,6 +296,11 @@ fn random_samples_over_three_axes_have_no_map() {
     assert_exit(&output, 0);
     assert_eq!(rows(&out).len(), 5);
     assert!(!out.join("map.svg").exists());
+    assert!(
+        stderr(&output).contains("no map.svg for 3 axes"),
+        "{}",
+        stderr(&output)
+    );
     let again = temp_dir("samples");
     let output = lbcs(&[
         "sweep",

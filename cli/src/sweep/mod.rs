@@ -95,6 +95,10 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     // sweep.csv is the sweep's own journal, appended as points finish (see `previous_rows`); it,
     // the summary and the map all go through the output folder's rules.
     let map = sweep.axes().len() <= 2;
+    if !map {
+        let axes = sweep.axes().len();
+        errln!("lbcs: note: no map.svg for {axes} axes (a map shows one or two); see sweep.csv");
+    }
     let names: Vec<String> = ["summary.json", "map.svg", "map.png"]
         .iter()
         .filter(|n| (map || !n.starts_with("map")) && (fonts.is_some() || !n.ends_with("png")))
