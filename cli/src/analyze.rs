@@ -225,10 +225,14 @@ fn print_text(report: &Report) {
     outln!(
         "  Newton: {} iterations, {}",
         report.iterations,
-        if report.converged {
-            "converged"
-        } else {
-            "did not converge"
+        match (report.converged, report.class) {
+            (true, _) => "converged",
+            // Every point of the target set is critical; its Hessian is singular along it.
+            (false, "target") => {
+                "did not converge along the target set (on the set, so critical; the values \
+                 here are of its last iterate)"
+            }
+            (false, _) => "did not converge",
         }
     );
     outln!(
