@@ -43,8 +43,7 @@ impl Interpolant<'_> {
     /// The rate `dy/ds` at fraction `s` of the step, into `out`: which way each coordinate moves.
     pub fn rate_at(&self, s: f64, out: &mut [f64]) {
         for (i, out) in out.iter_mut().enumerate() {
-            let [p1, p2, p3, p4] = self.powers(i);
-            *out = p1 + s * (2.0 * p2 + s * (3.0 * p3 + s * 4.0 * p4));
+            *out = rate(self.powers(i), s);
         }
     }
 
@@ -58,10 +57,16 @@ impl Interpolant<'_> {
     }
 }
 
+/// `y'(s) = p₁ + 2p₂s + 3p₃s² + 4p₄s³` for `y = y0 + p₁s + p₂s² + p₃s³ + p₄s⁴`.
+fn rate([p1, p2, p3, p4]: [f64; 4], s: f64) -> f64 {
+    p1 + s * (2.0 * p2 + s * (3.0 * p3 + s * 4.0 * p4))
+}
+
 /// `max |y'(s)|` over `s ∈ [0, 1]` for `y = y0 + p₁s + p₂s² + p₃s³ + p₄s⁴`: at the ends, or at
 /// a root of `y'' = 2p₂ + 6p₃s + 12p₄s²` inside.
-fn largest_speed([p1, p2, p3, p4]: [f64; 4]) -> f64 {
-    let speed = |s: f64| (p1 + s * (2.0 * p2 + s * (3.0 * p3 + s * 4.0 * p4))).abs();
+fn largest_speed(p: [f64; 4]) -> f64 {
+    let speed = |s: f64| rate(p, s).abs();
+    let [_, p2, p3, p4] = p;
     let (a, b, c) = (12.0 * p4, 6.0 * p3, 2.0 * p2);
     let mut roots = [f64::NAN; 2];
     if a == 0.0 {
