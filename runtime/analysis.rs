@@ -250,13 +250,18 @@ impl Coordinates {
         z.iter().enumerate().map(scale).collect()
     }
 
-    /// `L`, its gradient and its Hessian by `ζ`: `D ∇L` and `D ∇²L D`, `D = diag(1, ℓ, …, ℓ)`.
+    /// `L`, its gradient and its Hessian by `ζ`, at `ζ`.
     fn evaluate(
         &self,
         controller: &DynController,
         zeta: &[f64],
     ) -> Result<DynSecondOrder, DomainError> {
-        let mut second = evaluate(controller, &self.state(zeta))?;
+        self.scaled(evaluate(controller, &self.state(zeta))?)
+    }
+
+    /// The derivatives by `z` as derivatives by `ζ`: `D ∇L` and `D ∇²L D`,
+    /// `D = diag(1, ℓ, …, ℓ)`.
+    fn scaled(&self, mut second: DynSecondOrder) -> Result<DynSecondOrder, DomainError> {
         second.gradient.rows_range_mut(1..).scale_mut(self.length);
         second.hessian.rows_range_mut(1..).scale_mut(self.length);
         second.hessian.columns_range_mut(1..).scale_mut(self.length);
@@ -333,12 +338,11 @@ pub fn refine(
     tolerances: &Tolerances,
 ) -> Result<CriticalPoint, AnalysisError> {
     tolerances.check()?;
-    // The start itself first, so that a state outside the domain is named as given (a
-    // subnormal `r_k` would underflow in `ζ`).
-    evaluate(controller, state)?;
+    // The start as given, so that a state outside the domain is named as it is (a subnormal
+    // `r_k` would underflow in `ζ`).
     let coordinates = Coordinates::of(controller);
     let mut z = coordinates.of_state(state);
-    let mut second = coordinates.evaluate(controller, &z)?;
+    let mut second = coordinates.scaled(evaluate(controller, state)?)?;
     let mut converged = stable_norm(second.gradient.as_slice()) == 0.0;
     let mut iterations = 0;
     while !converged && iterations < tolerances.max_iterations {
@@ -657,11 +661,11 @@ pub fn verdict(
     let rates =
         linear_rates(controller, &at_minimum.hessian).map_err(|_| DomainError::NotFinite)?;
     // Rates ascending: the flow contracts when the slowest is positive, and not so slow that its
-    // time constant overflows (gains of 5e-324 give rates of 1e-321, which no run can see).
+    // time constant overflows (gains of 2e-308 give a rate of 1e-310, which no run can see).
     let slowest = rates[0];
     let contracts = slowest > 0.0 && (1.0 / slowest).is_finite();
     let coordinates = Coordinates::of(controller);
-    let here = coordinates.evaluate(controller, &coordinates.of_state(state))?;
+    let here = coordinates.scaled(evaluate(controller, state)?)?;
     let (local, _) = sorted_eigen(here.hessian);
     let zero = tolerances.eigenvalue * local.amax();
     let convex_here = local.iter().all(|l| *l > zero);
