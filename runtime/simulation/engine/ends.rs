@@ -12,7 +12,7 @@ impl Engine<'_> {
     /// [`Settings::converged_value`](crate::simulation::Settings::converged_value)). A small `L`
     /// outside the disk ends nothing.
     pub(super) fn converged(&mut self) -> Option<Outcome> {
-        let length = self.scenario.arm.length();
+        let length = self.length;
         let at_target = self.at_target(&self.y0);
         if at_target && self.p0.value <= self.settings.converged_value * length * length {
             return Some(Outcome::Converged { time: self.t });

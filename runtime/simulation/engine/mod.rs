@@ -122,6 +122,8 @@ pub(super) struct Engine<'a> {
     last_step: f64,
     /// A bound on rounding in `L` per unit `√L`, from the size of the workspace.
     rounding: f64,
+    /// The arm's length `l + Σ r_k,max`, the scale of the convergence tests.
+    length: f64,
     /// DP's PI controller memory (Hairer): the previous accepted error, and whether the last try
     /// was rejected (then the step may not grow).
     previous_error: f64,
@@ -142,7 +144,8 @@ impl<'a> Engine<'a> {
         let mut y0 = Vec::with_capacity(m);
         y0.push(scenario.initial.theta);
         y0.extend_from_slice(&scenario.initial.r);
-        let scale = scenario.arm.length() + scenario.target.a.abs() + scenario.target.b.abs();
+        let length = scenario.arm.length();
+        let scale = length + scenario.target.a.abs() + scenario.target.b.abs();
         // `Settings::check_memory` bounded the samples; reserve at most a million up front.
         let reserve = settings.max_samples().min((1 << 20) as f64) as usize;
         Engine {
@@ -180,6 +183,7 @@ impl<'a> Engine<'a> {
             next_sample: 0.0,
             last_step: 0.0,
             rounding: 64.0 * f64::EPSILON * scale,
+            length,
             previous_error: 1e-4,
             rejected_last: false,
             checkpoint: (0.0, f64::NAN),
