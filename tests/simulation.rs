@@ -865,19 +865,20 @@ fn the_same_run_in_other_units_has_the_same_outcome() {
         let reference = simulate(&scenario, &Settings::default()).unwrap();
         for s in [1e-13, 1e-6, 1e3, 1e9] {
             let run = simulate(&common::in_units(&scenario, s), &Settings::default()).unwrap();
-            assert_eq!(
-                run.class(),
-                reference.class(),
-                "at scale {s}: {}",
-                run.outcome
-            );
-            let (time, want) = (run.outcome.time(), reference.outcome.time());
-            assert!(
-                (time - want).abs() <= 1e-6 * want,
-                "at scale {s}: {time} against {want}"
-            );
+            assert_same_outcome(&run, &reference, &format!("at scale {s:e}"));
         }
     }
+}
+
+/// `run` ended as `reference` did, at the same time to 1e-6.
+#[track_caller]
+fn assert_same_outcome(run: &Run, reference: &Run, case: &str) {
+    assert_eq!(run.class(), reference.class(), "{case}: {}", run.outcome);
+    let (time, want) = (run.outcome.time(), reference.outcome.time());
+    assert!(
+        (time - want).abs() <= 1e-6 * want,
+        "{case}: {time} against {want}"
+    );
 }
 
 /// `L` times `c` with the gains `μ`, `φ_k` over `c` is the same closed loop: the same outcome
@@ -898,12 +899,7 @@ fn the_same_run_with_l_scaled_has_the_same_outcome() {
         gains.phi.iter_mut().for_each(|phi| *phi /= c);
         scaled.obstacles.iter_mut().for_each(|o| o.beta *= c);
         let run = simulate(&scaled, &Settings::default()).unwrap();
-        assert_eq!(run.class(), reference.class(), "c = {c:e}: {}", run.outcome);
-        let (time, want) = (run.outcome.time(), reference.outcome.time());
-        assert!(
-            (time - want).abs() <= 1e-6 * want,
-            "c = {c:e}: {time} against {want}"
-        );
+        assert_same_outcome(&run, &reference, &format!("c = {c:e}"));
     }
 }
 

@@ -38,6 +38,24 @@ fn sweep(out: &Path, extra: &[&str]) -> Output {
     lbcs(&args)
 }
 
+/// A sweep of paper-rp3 over `axes` (each `PATH=SPEC`), to `t_final`.
+fn sweep_over(out: &Path, axes: &[&str], t_final: &str) -> Output {
+    let mut args = vec![
+        "sweep",
+        "--base",
+        "paper-rp3",
+        "--out",
+        p(out),
+        "--jobs",
+        "2",
+    ];
+    for axis in axes {
+        args.extend(["--axis", axis]);
+    }
+    args.extend(["--t-final", t_final]);
+    lbcs(&args)
+}
+
 /// The data rows of sweep.csv, each as its fields.
 fn rows(out: &Path) -> Vec<csv::StringRecord> {
     let mut reader = csv::Reader::from_path(out.join("sweep.csv")).unwrap();
@@ -141,17 +159,7 @@ fn sweep_writes_a_table_a_summary_and_a_map() {
 #[test]
 fn numbers_are_written_short_and_exact() {
     let out = temp_dir("short-numbers");
-    let output = lbcs(&[
-        "sweep",
-        "--base",
-        "paper-rp3",
-        "--out",
-        p(&out),
-        "--t-final",
-        "10",
-        "--axis",
-        "gains.alpha=1e-7,1e300,0.5",
-    ]);
+    let output = sweep_over(&out, &["gains.alpha=1e-7,1e300,0.5"], "10");
     assert_exit(&output, 0);
     let rows = rows(&out);
     let alphas: Vec<&str> = rows.iter().map(|row| &row[1]).collect();
@@ -1018,22 +1026,8 @@ fn map_of(out: &Path) -> (Vec<[f64; 4]>, Vec<Tick>, String) {
 #[test]
 fn value_list_axes_get_equal_cells_labelled_by_their_values() {
     let out = temp_dir("lists");
-    let args = [
-        "sweep",
-        "--base",
-        "paper-rp3",
-        "--out",
-        p(&out),
-        "--jobs",
-        "2",
-        "--axis",
-        "gains.mu=1e-4,1e-3,1e-2",
-        "--axis",
-        "target.a=3,5,8,2",
-        "--t-final",
-        "50",
-    ];
-    assert_exit(&lbcs(&args), 0);
+    let axes = ["gains.mu=1e-4,1e-3,1e-2", "target.a=3,5,8,2"];
+    assert_exit(&sweep_over(&out, &axes, "50"), 0);
     let (cells, ticks, svg) = map_of(&out);
     assert_eq!(cells.len(), 12);
     for c in &cells {
@@ -1070,22 +1064,8 @@ fn value_list_axes_get_equal_cells_labelled_by_their_values() {
 #[test]
 fn target_ranges_are_drawn_to_scale_with_the_scene() {
     let out = temp_dir("to-scale");
-    let args = [
-        "sweep",
-        "--base",
-        "paper-rp3",
-        "--out",
-        p(&out),
-        "--jobs",
-        "2",
-        "--axis",
-        "target.a=3:4:2",
-        "--axis",
-        "target.b=2.5:4.5:3",
-        "--t-final",
-        "50",
-    ];
-    assert_exit(&lbcs(&args), 0);
+    let axes = ["target.a=3:4:2", "target.b=2.5:4.5:3"];
+    assert_exit(&sweep_over(&out, &axes, "50"), 0);
     let (cells, _, svg) = map_of(&out);
     assert_eq!(cells.len(), 6);
     // Equal scales: a cell spans 1 in a and 1 in b, so it is square.
