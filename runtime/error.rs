@@ -243,6 +243,18 @@ pub enum ScenarioError {
         /// What overflows.
         quantity: &'static str,
     },
+    /// A start inside the domain in f64 that leaves it in the precision of the controller being
+    /// built: rounded to `f32`, an extension reaches 0 or its limit, θ overflows, or the arm
+    /// touches an obstacle.
+    #[error("{field}: the start is outside the domain in {precision}: {error}")]
+    StartOutsideInPrecision {
+        /// The initial field (`initial.theta`, `initial.r[k]`) or the obstacle (`obstacles[i]`).
+        field: String,
+        /// The controller's precision.
+        precision: &'static str,
+        /// What the controller found at the rounded start.
+        error: DomainError,
+    },
     /// A setting outside the range where it means what its name says.
     #[error("{field} = {} {reason}", Number(*.value))]
     OutOfRange {

@@ -592,7 +592,8 @@ impl Scenario {
 impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     /// Validates the scenario and builds its controller; the scenario must have `N` links. As
     /// validation does in f64, it evaluates the controller at the initial state, in `S`: gains
-    /// that overflow f32 there are an error naming the gain.
+    /// that overflow f32 there are an error naming the gain, and a start that rounding to `S`
+    /// puts outside the domain one naming the initial field.
     pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
         scenario.validate()?;
         let (links, globals) = scenario.model_parts();
@@ -618,8 +619,25 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
                     other => other,
                 })
             }
-            _ => Ok(controller),
+            Err(error) => Err(ScenarioError::StartOutsideInPrecision {
+                field: start_field(&error),
+                precision: S::NAME,
+                error,
+            }),
+            Ok(_) => Ok(controller),
         }
+    }
+}
+
+/// The scenario field that a domain error at the initial state points at.
+fn start_field(error: &DomainError) -> String {
+    match error {
+        DomainError::Angle { .. } => "initial.theta".to_owned(),
+        DomainError::Retraction { link, .. } | DomainError::Extension { link, .. } => {
+            format!("initial.r[{link}]")
+        }
+        DomainError::Obstacle { obstacle, .. } => format!("obstacles[{obstacle}]"),
+        _ => "initial".to_owned(),
     }
 }
 

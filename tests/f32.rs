@@ -568,6 +568,37 @@ fn gains_that_overflow_f32_at_the_start_are_an_error_naming_the_gain() {
     }
 }
 
+/// A start inside the domain in f64 that rounding to f32 puts outside it (an extension onto its
+/// limit or onto 0, an angle beyond f32's range) is an error naming the initial field, not a
+/// controller that refuses its first state.
+#[test]
+fn a_start_that_rounds_out_of_the_domain_in_f32_is_an_error_naming_the_field() {
+    let cases: [(fn(&mut lbcs::Scenario), &str, &str); 3] = [
+        (
+            |s| s.initial.r[0] = 2.499_999_99,
+            "initial.r[0]",
+            "not below r_max",
+        ),
+        (|s| s.initial.r[1] = 1e-46, "initial.r[1]", "not above 0"),
+        (|s| s.initial.theta = 1e39, "initial.theta", "not finite"),
+    ];
+    for (change, field, reason) in cases {
+        let mut scenario = lbcs::builtin("paper-rp3").unwrap();
+        change(&mut scenario);
+        assert!(
+            Controller::<3>::new(&scenario).is_ok(),
+            "{field}: valid in f64"
+        );
+        let error = Controller::<3, f32>::new(&scenario).err();
+        let message = error.as_ref().map(ToString::to_string).unwrap_or_default();
+        assert!(
+            matches!(&error, Some(lbcs::ScenarioError::StartOutsideInPrecision { field: f, precision: "f32", .. }) if f == field)
+                && message.contains(reason),
+            "{field}: {error:?}"
+        );
+    }
+}
+
 /// An obstacle so far that its `W` (a difference of squares) overflows f32 is an overflow naming
 /// the obstacle, not a controller whose every state "touches" it: `inf − inf` is NaN, no contact.
 #[test]

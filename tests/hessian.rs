@@ -469,3 +469,46 @@ fn the_strategy_covers_every_regime() {
         "regimes {seen:?}, near {near}"
     );
 }
+
+/// At a clamp kink (θ = 0, an obstacle centre at `ox = l`: the foot of the perpendicular on the
+/// base end of the segment) the Hessian is the clamped side's, for the generated kernels and for
+/// any `n` alike: the same side of the kink, which lies between the two.
+#[test]
+fn at_a_clamp_kink_every_n_takes_the_clamped_side() {
+    let globals = Globals {
+        base: 1.0,
+        alpha: 0.5,
+        a: 1.3,
+        b: 1.1,
+    };
+    let obstacles = [Obstacle {
+        ox: 1.0,
+        oy: 0.8,
+        ro: 0.3,
+        beta: 0.05,
+    }];
+    for n in [2, 16, 17, 20] {
+        let links = vec![
+            Link {
+                r_max: 1.0,
+                gamma: 0.01,
+                upsilon: 0.02,
+            };
+            n
+        ];
+        let model = Model {
+            links: &links,
+            globals: &globals,
+            obstacles: &obstacles,
+            coverage: Coverage::Prismatic,
+        };
+        let controller = DynController::from_model(&model, 0.3, &vec![0.2; n]).unwrap();
+        let r = vec![0.5 / n as f64; n];
+        let h = |theta: f64| controller.hessian(theta, &r).unwrap().hessian[(0, 0)];
+        let (clamped, at, interior) = (h(-1e-9), h(0.0), h(1e-9));
+        assert!(
+            (at - clamped).abs() < 1e-6 * at.abs() && (at - interior).abs() > 1e-3 * at.abs(),
+            "n = {n}: {clamped} | {at} | {interior}"
+        );
+    }
+}

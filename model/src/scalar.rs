@@ -63,16 +63,17 @@ fn compare_and_select<T: PartialOrd + Copy>(x: T, lower: T, upper: T) -> T {
 }
 
 /// The clamp of a dual number: the branch taken, with its derivatives (the clamp is piecewise
-/// linear, so a branch has no curvature of its own).
+/// linear, so a branch has no curvature of its own). The branch is [`compare_and_select`]'s, so
+/// that at a tie (`x` equal to a bound) the second derivatives are those of the clamped side, as
+/// in the generated kernels (`le_indicator`).
 #[cfg(feature = "num-dual")]
 #[inline(always)]
 fn branch_taken<D: num_dual::DualStruct<Real = f64>>(x: D, lower: D, upper: D) -> D {
-    if x.re() < lower.re() {
-        lower
-    } else if x.re() > upper.re() {
-        upper
+    let at_least_lower = if x.re() > lower.re() { x } else { lower };
+    if at_least_lower.re() < upper.re() {
+        at_least_lower
     } else {
-        x
+        upper
     }
 }
 
