@@ -573,7 +573,8 @@ fn gains_that_overflow_f32_at_the_start_are_an_error_naming_the_gain() {
 /// controller that refuses its first state.
 #[test]
 fn a_start_that_rounds_out_of_the_domain_in_f32_is_an_error_naming_the_field() {
-    let cases: [(fn(&mut lbcs::Scenario), &str, &str); 3] = [
+    type Change = fn(&mut lbcs::Scenario);
+    let cases: [(Change, &str, &str); 3] = [
         (
             |s| s.initial.r[0] = 2.499_999_99,
             "initial.r[0]",
