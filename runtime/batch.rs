@@ -17,7 +17,7 @@ use crate::isa::{AVX2_LANES, Isa, Target, Work};
 use crate::kernels::{self, ObstacleSum, Real};
 use crate::trig::{self, POLYNOMIAL_RANGE};
 use crate::{Control, ControlScalars, Controller, Coverage, DomainError, Globals, Link, Obstacle};
-use lbcs_model::Scalar;
+use lbcs_model::{QuarterTurn, Scalar};
 
 /// States per [`Lanes`]: as many `f64` as one vector register holds, 4 with AVX, else 2 (SSE2, the
 /// x86-64 baseline). Wider lanes than registers spill: measured 4 lanes on SSE2 at n = 16 made
@@ -146,31 +146,33 @@ impl<const W: usize> Real for Lanes<W> {
     fn le_indicator(self, other: Self) -> Self {
         self.zip(other, f64::le_indicator)
     }
-    /// [`trig::sin_cos`] in each lane; when every lane is in the polynomial range (always, in
-    /// practice) it is branch-free and vectorises.
+    /// [`trig::quarter_turn`] in each lane; when every lane is in the polynomial range (always, in
+    /// practice) it is branch-free and vectorises. Otherwise each lane's [`trig::sin_cos`], with no
+    /// quarter turn: the obstacle terms have the same bits in either frame.
     #[inline(always)]
-    fn polynomial_sin_cos(self) -> (Self, Self) {
+    fn polynomial_quarter_turn(self) -> QuarterTurn<Self> {
         let mut in_range = true;
         for x in self.0 {
             in_range &= x.abs() <= POLYNOMIAL_RANGE;
         }
         if in_range {
-            trig::polynomial_sin_cos(self)
+            trig::polynomial_quarter_turn(self)
         } else {
-            self.map_pair(trig::sin_cos)
+            let (sin, cos) = self.map_pair(trig::sin_cos);
+            QuarterTurn::none(cos, sin)
         }
     }
 }
 
 impl<const W: usize> trig::Quadrant for Lanes<W> {
     #[inline(always)]
-    fn in_quadrant(shifted: Self, sin_r: Self, cos_r: Self) -> (Self, Self) {
-        let (mut sin, mut cos) = ([0.0; W], [0.0; W]);
+    fn quarter(shifted: Self) -> trig::Quarter<Self> {
+        let (mut cos_k, mut sin_k) = ([0.0; W], [0.0; W]);
         for lane in 0..W {
-            (sin[lane], cos[lane]) =
-                f64::in_quadrant(shifted.0[lane], sin_r.0[lane], cos_r.0[lane]);
+            let trig::Quarter(cos, sin) = f64::quarter(shifted.0[lane]);
+            (cos_k[lane], sin_k[lane]) = (cos, sin);
         }
-        (Lanes(sin), Lanes(cos))
+        trig::Quarter(Lanes(cos_k), Lanes(sin_k))
     }
 }
 
@@ -439,8 +441,10 @@ fn obstacle_sum<T: Target, const W: usize>(
     inside: &mut [bool; W],
 ) -> ObstacleSum<Lanes<W>> {
     let mut sum = ObstacleSum::<Lanes<W>>::default();
+    let frame = pose.in_quarter_frame();
     for obstacle in obstacles {
-        let term = kernels::obstacle_term(coverage, pose, &obstacle.map(Lanes::splat));
+        let obstacle = kernels::in_quarter_frame(pose, &obstacle.map(Lanes::splat));
+        let term = kernels::obstacle_term(coverage, &frame, &obstacle);
         for (inside, clear) in inside.iter_mut().zip(term.clearance.positive()) {
             *inside &= clear;
         }

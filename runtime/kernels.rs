@@ -33,7 +33,7 @@
     reason = "the generated kernels and dispatchers are unrolled, straight-line code"
 )]
 
-use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, Scalar};
+use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, QuarterTurn, Scalar};
 
 use crate::domain::check_clearance;
 use crate::{DomainError, Precision};
@@ -107,8 +107,9 @@ pub trait ForLinks {
 pub trait Real: Scalar {
     /// `1` where `self ≤ other`, else `0`: which side of a clamp is active, for its derivative.
     fn le_indicator(self, other: Self) -> Self;
-    /// `(sin x, cos x)` by [`crate::trig::sin_cos`], the generator's `Trig::Polynomial` option.
-    fn polynomial_sin_cos(self) -> (Self, Self);
+    /// `x` as a quarter turn and a residual by [`crate::trig::quarter_turn`], whose `sin_cos` is
+    /// [`crate::trig::sin_cos`]: the generator's `Trig::Polynomial` option.
+    fn polynomial_quarter_turn(self) -> QuarterTurn<Self>;
 }
 
 impl Real for f64 {
@@ -117,8 +118,8 @@ impl Real for f64 {
         if self <= other { 1.0 } else { 0.0 }
     }
     #[inline(always)]
-    fn polynomial_sin_cos(self) -> (Self, Self) {
-        crate::trig::sin_cos(self)
+    fn polynomial_quarter_turn(self) -> QuarterTurn<Self> {
+        crate::trig::quarter_turn(self)
     }
 }
 
@@ -139,8 +140,8 @@ impl Real for f32 {
         if self <= other { 1.0 } else { 0.0 }
     }
     #[inline(always)]
-    fn polynomial_sin_cos(self) -> (Self, Self) {
-        crate::trig::sin_cos_f32(self)
+    fn polynomial_quarter_turn(self) -> QuarterTurn<Self> {
+        crate::trig::quarter_turn_f32(self)
     }
 }
 
@@ -358,9 +359,10 @@ pub fn obstacle_hessian_sum(
     coverage: Coverage,
 ) -> Result<ObstacleHessianSum, DomainError> {
     let mut sum = ObstacleHessianSum::default();
+    let frame = pose.in_quarter_frame();
     sum_while_clear(
         obstacles,
-        |o| obstacle_hessian(coverage, pose, o),
+        |o| obstacle_hessian(coverage, &frame, &in_quarter_frame(pose, o)),
         |term| term.clearance,
         |term| sum = sum.plus(&term),
     )?;
@@ -377,9 +379,10 @@ pub fn obstacle_sum<S: Precision>(
 ) -> Result<ObstacleSum<S>, DomainError> {
     with_coverage(coverage, |coverage| {
         let mut sum = ObstacleSum::default();
+        let frame = pose.in_quarter_frame();
         sum_while_clear(
             obstacles,
-            |o| obstacle_term(coverage, pose, o),
+            |o| obstacle_term(coverage, &frame, &in_quarter_frame(pose, o)),
             |term| term.clearance,
             |term| sum = sum.plus(&term),
         )?;
@@ -397,14 +400,28 @@ pub fn obstacle_value_sum<S: Precision>(
 ) -> Result<S, DomainError> {
     with_coverage(coverage, |coverage| {
         let mut sum = S::ZERO;
+        let frame = pose.in_quarter_frame();
         sum_while_clear(
             obstacles,
-            |o| obstacle_value(coverage, pose, o),
+            |o| obstacle_value(coverage, &frame, &in_quarter_frame(pose, o)),
             |term| term.clearance,
             |term| sum = sum + term.value,
         )?;
         Ok(sum)
     })
+}
+
+/// `obstacle` as seen from the frame of `pose`'s quarter turn ([`Pose::in_quarter_frame`]): its
+/// centre turned back by the quarter turn, exactly. An obstacle sum evaluates each term there, so
+/// that the terms wait on the residual's `cos r` and `sin r` alone, with the same bits.
+#[inline(always)]
+pub fn in_quarter_frame<S: Scalar>(pose: &Pose<S>, obstacle: &Obstacle<S>) -> Obstacle<S> {
+    let (ox, oy) = pose.quarter.turn_back((obstacle.ox, obstacle.oy));
+    Obstacle {
+        ox,
+        oy,
+        ..*obstacle
+    }
 }
 
 /// `f(coverage)`, with `coverage` a constant in each of two copies of `f`: the generated

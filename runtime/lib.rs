@@ -110,7 +110,7 @@ pub use error::ScenarioError;
 pub use hessian::{DYN_HESSIAN_N_MAX, DynSecondOrder, FIXED_HESSIAN_N_MAX, SecondOrder};
 pub use isa::Isa;
 pub use kernels::N_MAX;
-pub use lbcs_model::{self, Coverage, Globals, Link, Obstacle, Pose};
+pub use lbcs_model::{self, Coverage, Globals, Link, Obstacle, Pose, QuarterTurn};
 pub use parameters::{DefaultObstacles, Field, ObstacleStorage, ParameterError, Precision};
 #[cfg(feature = "std")]
 pub use scenario::{Arm, Gains, JointState, Report, Scenario, ScenarioWarning, Target};

@@ -5,8 +5,11 @@
 //! the argument is reduced to `r ∈ [−π/4, π/4]` by Cody–Waite with a three-part `π/2`, and `sin r`,
 //! `cos r` are fdlibm's minimax polynomials (`k_sin.c`, `k_cos.c`, as in musl), so the result is
 //! within a few ulp of the correctly rounded one (property tests check it against `f64::sin_cos`).
-//! The quadrant is applied by a table of quarter turns, not branches. Arguments outside
-//! [`POLYNOMIAL_RANGE`] (and NaN, ±∞) go to `f64::sin_cos`, the one branch, and a predictable one.
+//! The quarter turn `k` is read from a table, not by branches, and returned beside `cos r` and
+//! `sin r` ([`quarter_turn`], a [`QuarterTurn`]): the kernels apply it for `cos θ`, `sin θ`, and
+//! evaluate the obstacle terms in its frame, where they start from `cos r`, `sin r`. Arguments
+//! outside [`POLYNOMIAL_RANGE`] (and NaN, ±∞) go to `f64::sin_cos`, the one branch, and a
+//! predictable one.
 
 #![allow(
     clippy::excessive_precision,
@@ -15,7 +18,7 @@
 
 use core::f64::consts::FRAC_2_PI;
 
-use lbcs_model::Scalar;
+use lbcs_model::{QuarterTurn, Scalar};
 
 /// `|x|` up to which [`sin_cos`] evaluates its polynomials; beyond it, `f64::sin_cos`.
 ///
@@ -55,10 +58,20 @@ const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 #[inline(always)]
 #[must_use]
 pub fn sin_cos(x: f64) -> (f64, f64) {
+    quarter_turn(x).sin_cos()
+}
+
+/// `x` as a quarter turn and a residual, whose [`QuarterTurn::sin_cos`] is [`sin_cos`]`(x)`: the
+/// kernels evaluate obstacle terms in the quarter turn's frame, from `cos r` and `sin r` before the
+/// turn is applied (see [`QuarterTurn`]). Beyond [`POLYNOMIAL_RANGE`], no quarter turn and the
+/// library's `sin_cos` as the residual's.
+#[inline(always)]
+#[must_use]
+pub fn quarter_turn(x: f64) -> QuarterTurn<f64> {
     if x.abs() <= POLYNOMIAL_RANGE {
-        polynomial_sin_cos(x)
+        polynomial_quarter_turn(x)
     } else {
-        library_sin_cos(x)
+        library_quarter_turn(x)
     }
 }
 
@@ -72,20 +85,28 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 #[inline(always)]
 #[must_use]
 pub fn sin_cos_f32(x: f32) -> (f32, f32) {
+    quarter_turn_f32(x).sin_cos()
+}
+
+/// [`quarter_turn`] in single precision: its [`QuarterTurn::sin_cos`] is [`sin_cos_f32`]`(x)`.
+#[inline(always)]
+#[must_use]
+pub fn quarter_turn_f32(x: f32) -> QuarterTurn<f32> {
     if x.abs() <= POLYNOMIAL_RANGE_F32 {
-        polynomial_sin_cos_f32(x)
+        polynomial_quarter_turn_f32(x)
     } else {
-        wide_sin_cos_f32(x)
+        wide_quarter_turn_f32(x)
     }
 }
 
-/// [`sin_cos_f32`] beyond [`POLYNOMIAL_RANGE_F32`] (and NaN, ±∞): [`sin_cos`] in f64, rounded
-/// once. Out of line, so that the f64 arithmetic stays out of the single-precision kernels.
+/// [`quarter_turn_f32`] beyond [`POLYNOMIAL_RANGE_F32`] (and NaN, ±∞): [`sin_cos`] in f64,
+/// rounded once, with no quarter turn. Out of line, so that the f64 arithmetic stays out of the
+/// single-precision kernels.
 #[cold]
 #[inline(never)]
-fn wide_sin_cos_f32(x: f32) -> (f32, f32) {
+fn wide_quarter_turn_f32(x: f32) -> QuarterTurn<f32> {
     let (sin, cos) = sin_cos(f64::from(x));
-    (sin as f32, cos as f32)
+    QuarterTurn::none(cos as f32, sin as f32)
 }
 
 /// `|x|` up to which [`sin_cos_f32`] reduces in single precision: `k·PIO2_1F` and `k·PIO2_2F`
@@ -112,73 +133,77 @@ const C3F: f32 = 2.443_315_7e-5;
 
 /// The reduction and the polynomials in f32, for `|x| ≤ POLYNOMIAL_RANGE_F32`. No branch.
 #[inline(always)]
-fn polynomial_sin_cos_f32(x: f32) -> (f32, f32) {
+fn polynomial_quarter_turn_f32(x: f32) -> QuarterTurn<f32> {
     let shifted = x * core::f32::consts::FRAC_2_PI + TO_INTEGER_F32;
     let k = shifted - TO_INTEGER_F32;
     let r = ((x - k * PIO2_1F) - k * PIO2_2F) - k * PIO2_3F;
     let z = r * r;
     let sin_r = r + r * z * (S1F + z * (S2F + z * S3F));
     let cos_r = (1.0 - 0.5 * z) + z * z * (C1F + z * (C2F + z * C3F));
-    f32::in_quadrant(shifted, sin_r, cos_r)
+    f32::quarter(shifted).with_residual(cos_r, sin_r)
 }
 
 #[cold]
 #[inline(never)]
-fn library_sin_cos(x: f64) -> (f64, f64) {
-    x.sin_cos()
+fn library_quarter_turn(x: f64) -> QuarterTurn<f64> {
+    let (sin, cos) = x.sin_cos();
+    QuarterTurn::none(cos, sin)
 }
 
-/// The lane-by-lane part of [`polynomial_sin_cos`] (and of the f32 form): the quadrant read from
-/// the bits, which the shared arithmetic cannot express, applied by [`QUARTER_TURNS`].
+/// The lane-by-lane part of [`polynomial_quarter_turn`] (and of the f32 form): the quarter turn
+/// read from the bits, which the shared arithmetic cannot express, from [`QUARTER_TURNS`].
 pub(crate) trait Quadrant: Scalar {
-    /// `(sin, cos)` of `x` from those of the reduced `r`, for the quadrant `k mod 4` held in the low
-    /// bits of `shifted = x·2/π + 1.5·2^52` (`1.5·2^23` in f32): `(s, c)`, `(c, −s)`, `(−s, −c)` or
-    /// `(−c, s)`.
-    fn in_quadrant(shifted: Self, sin_r: Self, cos_r: Self) -> (Self, Self);
+    /// `(cos kπ/2, sin kπ/2)` for the `k mod 4` held in the low bits of
+    /// `shifted = x·2/π + 1.5·2^52` (`1.5·2^23` in f32).
+    fn quarter(shifted: Self) -> Quarter<Self>;
+}
+
+/// A quarter turn's `(cos kπ/2, sin kπ/2)`, before its residual is known.
+pub(crate) struct Quarter<S>(pub(crate) S, pub(crate) S);
+
+impl<S: Scalar> Quarter<S> {
+    /// The quarter turn with the residual's cosine and sine.
+    #[inline(always)]
+    fn with_residual(self, cos_r: S, sin_r: S) -> QuarterTurn<S> {
+        let Quarter(cos_k, sin_k) = self;
+        QuarterTurn {
+            cos_k,
+            sin_k,
+            cos_r,
+            sin_r,
+        }
+    }
 }
 
 impl Quadrant for f64 {
     #[inline(always)]
-    fn in_quadrant(shifted: f64, sin_r: f64, cos_r: f64) -> (f64, f64) {
-        let [a, b, c, d] = QUARTER_TURNS[(shifted.to_bits() & 3) as usize];
-        (a * sin_r + b * cos_r, c * sin_r + d * cos_r)
+    fn quarter(shifted: f64) -> Quarter<f64> {
+        let [cos_k, sin_k] = QUARTER_TURNS[(shifted.to_bits() & 3) as usize];
+        Quarter(cos_k, sin_k)
     }
 }
 
 impl Quadrant for f32 {
     #[inline(always)]
-    fn in_quadrant(shifted: f32, sin_r: f32, cos_r: f32) -> (f32, f32) {
-        let [a, b, c, d] = QUARTER_TURNS_F32[(shifted.to_bits() & 3) as usize];
-        (a * sin_r + b * cos_r, c * sin_r + d * cos_r)
+    fn quarter(shifted: f32) -> Quarter<f32> {
+        let [cos_k, sin_k] = QUARTER_TURNS_F32[(shifted.to_bits() & 3) as usize];
+        Quarter(cos_k, sin_k)
     }
 }
 
 /// [`QUARTER_TURNS`] in single precision.
-const QUARTER_TURNS_F32: [[f32; 4]; 4] = {
-    let mut narrow = [[0.0; 4]; 4];
-    let mut k = 0;
-    while k < 16 {
-        narrow[k / 4][k % 4] = QUARTER_TURNS[k / 4][k % 4] as f32;
-        k += 1;
-    }
-    narrow
-};
+const QUARTER_TURNS_F32: [[f32; 2]; 4] = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]];
 
-/// The rotations by `k·π/2`, `k mod 4`: `(sin x, cos x) = (a·sin r + b·cos r, c·sin r + d·cos r)`
-/// for `x = r + k·π/2`. The products by `±1` and `0` and the sums with `±0` are exact, so the
-/// result is `±sin r` or `±cos r` to the bit, from one table load and no branch.
-const QUARTER_TURNS: [[f64; 4]; 4] = [
-    [1.0, 0.0, 0.0, 1.0],
-    [0.0, 1.0, -1.0, 0.0],
-    [-1.0, 0.0, 0.0, -1.0],
-    [0.0, -1.0, 1.0, 0.0],
-];
+/// `(cos kπ/2, sin kπ/2)` for `k mod 4`: with them, [`QuarterTurn::sin_cos`] gives `(s, c)`,
+/// `(c, −s)`, `(−s, −c)` or `(−c, s)` from the residual's `(s, c)`, to the bit (a product by `±1`
+/// or `0` and a sum with `±0` are exact), from one table load and no branch.
+const QUARTER_TURNS: [[f64; 2]; 4] = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]];
 
 /// The reduction and the polynomials, for `|x| ≤ POLYNOMIAL_RANGE` (the caller checks). One
 /// definition for one state (`f64`) and for lanes of states ([`crate::batch::Lanes`], where the
 /// arithmetic vectorises), so both give the same bits. No branch.
 #[inline(always)]
-pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
+pub(crate) fn polynomial_quarter_turn<S: Quadrant>(x: S) -> QuarterTurn<S> {
     let c = S::constant;
     let shifted = x * c(FRAC_2_PI) + c(TO_INTEGER);
     let k = shifted - c(TO_INTEGER);
@@ -205,7 +230,7 @@ pub(crate) fn polynomial_sin_cos<S: Quadrant>(x: S) -> (S, S) {
     let half_z = c(0.5) * z;
     let one_minus = c(1.0) - half_z;
     let cos_r = one_minus + (((c(1.0) - one_minus) - half_z) + cos_tail);
-    S::in_quadrant(shifted, sin_r, cos_r)
+    S::quarter(shifted).with_residual(cos_r, sin_r)
 }
 
 #[cfg(test)]

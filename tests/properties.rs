@@ -1618,3 +1618,32 @@ fn properties_2_and_3_catch_the_generator_mutants() {
         })
         .unwrap();
 }
+
+proptest! {
+    #![proptest_config(config())]
+
+    /// An obstacle term in the frame of θ's quarter turn (the arm at the residual angle, the
+    /// obstacle turned back) has the bits of the same term in the plane's frame, in every quadrant
+    /// and for both coverage modes, its partials included: the obstacle sums rely on it.
+    #[test]
+    fn obstacle_terms_in_the_quarter_frame_have_the_same_bits(
+        theta in -20.0..20.0_f64,
+        (base, prismatic) in (0.1..5.0_f64, 0.1..5.0_f64),
+        (ox, oy, ro) in (-10.0..10.0_f64, -10.0..10.0_f64, 0.01..1.0_f64),
+    ) {
+        let quarter = lbcs::trig::quarter_turn(theta);
+        let (sin, cos) = quarter.sin_cos();
+        let pose = Pose { cos, sin, base, prismatic, quarter };
+        let plain = Pose { quarter: lbcs::QuarterTurn::none(cos, sin), ..pose };
+        let obstacle = Obstacle { ox, oy, ro, beta: 0.3 };
+        let turned = kernels::in_quarter_frame(&pose, &obstacle);
+        for coverage in Coverage::ALL {
+            let want = kernels::obstacle_term(coverage, &plain, &obstacle);
+            let got = kernels::obstacle_term(coverage, &pose.in_quarter_frame(), &turned);
+            let bits = |t: &ObstacleTerm| {
+                [t.clearance, t.value, t.d_theta, t.d_prismatic].map(f64::to_bits)
+            };
+            prop_assert_eq!(bits(&got), bits(&want), "{:?} at θ = {}", coverage, theta);
+        }
+    }
+}

@@ -637,7 +637,9 @@ fn codegen_follows_lbcs_trig_like_build_rs() {
     assert_exit(&library, 0);
     assert!(String::from_utf8_lossy(&library.stdout).contains("= theta.sin_cos();"));
     let polynomial = run("polynomial");
-    assert!(String::from_utf8_lossy(&polynomial.stdout).contains("= theta.polynomial_sin_cos();"));
+    assert!(
+        String::from_utf8_lossy(&polynomial.stdout).contains("= theta.polynomial_quarter_turn();")
+    );
     let unknown = run("fast");
     assert_exit(&unknown, 1);
     assert_clean_error(&unknown);

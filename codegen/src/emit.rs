@@ -155,6 +155,9 @@ struct Emitter<'g> {
     emitted_calls: Vec<bool>,
     used_inputs: Vec<bool>,
     before_call: Option<(usize, Vec<bool>)>,
+    /// For an angle whose `sin_cos` pair is emitted: its quarter turn, as a call passes it on
+    /// (`ExternalCall::quarter_of`).
+    quarter_turns: Vec<Option<TokenStream>>,
 }
 
 impl<'g> Emitter<'g> {
@@ -180,6 +183,7 @@ impl<'g> Emitter<'g> {
             emitted_calls: vec![false; graph.calls().len()],
             used_inputs: vec![false; graph.input_names().len()],
             before_call: None,
+            quarter_turns: vec![None; len],
         }
     }
 
@@ -391,12 +395,22 @@ impl<'g> Emitter<'g> {
             Some(partner) => {
                 let (sin_id, cos_id) = if is_sin { (id, partner) } else { (partner, id) };
                 let (sin, cos) = (self.name_of(sin_id), self.name_of(cos_id));
-                self.statements.push(match self.trig {
-                    Trig::Library => quote!(let (#sin, #cos) = #receiver.sin_cos();),
-                    Trig::Polynomial => {
-                        quote!(let (#sin, #cos) = #receiver.polynomial_sin_cos();)
+                let quarter = match self.trig {
+                    Trig::Library => {
+                        self.statements
+                            .push(quote!(let (#sin, #cos) = #receiver.sin_cos();));
+                        quote!(QuarterTurn::none(#cos, #sin))
                     }
-                });
+                    Trig::Polynomial => {
+                        let quarter = self.fresh(Some("quarter".to_owned()));
+                        self.statements.extend([
+                            quote!(let #quarter = #receiver.polynomial_quarter_turn();),
+                            quote!(let (#sin, #cos) = #quarter.sin_cos();),
+                        ]);
+                        quote!(#quarter)
+                    }
+                };
+                self.quarter_turns[a.index()] = Some(quarter);
                 self.refs[sin_id.index()] = Ref::Atom(quote!(#sin));
                 self.refs[cos_id.index()] = Ref::Atom(quote!(#cos));
                 self.emitted.sin += 1;
@@ -431,6 +445,19 @@ impl<'g> Emitter<'g> {
             } else {
                 fields.push(quote!(#field_ident: #value));
             }
+        }
+        if let Some(angle) = external.quarter_of {
+            let quarter = self.quarter_turns[angle.index()].clone().ok_or_else(|| {
+                Error::Internal(format!(
+                    "the quarter turn of node {} is not emitted",
+                    angle.0
+                ))
+            })?;
+            fields.push(if quarter.to_string() == "quarter" {
+                quarter
+            } else {
+                quote!(quarter: #quarter)
+            });
         }
         let callee = ident(&external.callee);
         let binding = ident(&external.binding);

@@ -1,6 +1,6 @@
 //! The kernels: what is traced through the model for each, and the Rust function around the body.
 
-use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose};
+use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, QuarterTurn};
 use proc_macro2::TokenStream;
 use quote::quote;
 
@@ -171,6 +171,7 @@ pub(crate) fn obstacle_sum_call(
         binding: "obstacle_sum".to_owned(),
         argument_type: "Pose".to_owned(),
         arguments,
+        quarter_of: Some(theta),
         outputs,
         partials,
     };
@@ -199,6 +200,7 @@ pub(crate) fn trace_obstacle_to(coverage: Coverage, order: Order, options: &Opti
             sin,
             base,
             prismatic,
+            quarter: QuarterTurn::none(cos, sin),
         };
         let obstacle = Obstacle { ox, oy, ro, beta };
         let clearance = lbcs_model::obstacle_clearance(&pose, &obstacle, coverage);
@@ -502,7 +504,13 @@ pub(crate) fn obstacle_function_to(
     let traced = trace_obstacle_to(coverage, order, options);
     let graph = &traced.graph;
     let body = emit_body(graph, &traced.outputs, options)?;
-    let pose_fields = POSE_FIELDS.map(|f| (f, f));
+    // And the quarter turn, which an obstacle kernel never reads (its caller has turned the
+    // frame): the pattern ends in `..`.
+    let pose_fields: Vec<_> = POSE_FIELDS
+        .iter()
+        .chain(&["quarter"])
+        .map(|f| (*f, *f))
+        .collect();
     let obstacle_fields = OBSTACLE_FIELDS.map(|f| (f, f));
     let pose = destructure(graph, &body, "Pose", &pose_fields, quote!(pose), Reads::All);
     let obstacle = destructure(

@@ -65,9 +65,10 @@ impl ClampRule {
 pub enum Trig {
     /// `theta.sin_cos()`: the C library, a call the optimiser cannot see into.
     Library,
-    /// `theta.polynomial_sin_cos()`: the runtime's inlined fdlibm polynomials,
-    /// `lbcs::trig::sin_cos` (within 2 ulp of the library, property-tested against it), which
-    /// vectorise across the lanes of a batch.
+    /// `theta.polynomial_quarter_turn()`: the runtime's inlined fdlibm polynomials,
+    /// `lbcs::trig::quarter_turn` (its `sin_cos` within 2 ulp of the library, property-tested
+    /// against it), which vectorise across the lanes of a batch. The obstacle sums evaluate in
+    /// the quarter turn's frame (`lbcs_model::QuarterTurn`).
     #[default]
     Polynomial,
 }

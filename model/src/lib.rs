@@ -77,5 +77,5 @@ pub use obstacle::{
     obstacle_in_arm_frame,
 };
 pub use params::{Coverage, Globals, Link, Obstacle};
-pub use pose::Pose;
+pub use pose::{Pose, QuarterTurn};
 pub use scalar::Scalar;

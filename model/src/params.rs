@@ -1,6 +1,6 @@
 //! The parameters of the model: links, globals, obstacles and the coverage mode.
 
-use crate::Pose;
+use crate::{Pose, QuarterTurn};
 
 /// The parameters of link `k`: its travel limit and its two barrier gains.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -90,5 +90,19 @@ impl_map! {
     Link { r_max, gamma, upsilon }
     Globals { base, alpha, a, b }
     Obstacle { ox, oy, ro, beta }
-    Pose { cos, sin, base, prismatic }
+    QuarterTurn { cos_k, sin_k, cos_r, sin_r }
+}
+
+impl<S: Copy> Pose<S> {
+    /// The same pose in another scalar type (for autodiff or tracing).
+    #[inline(always)]
+    pub fn map<T>(&self, mut f: impl FnMut(S) -> T) -> Pose<T> {
+        Pose {
+            cos: f(self.cos),
+            sin: f(self.sin),
+            base: f(self.base),
+            prismatic: f(self.prismatic),
+            quarter: self.quarter.map(f),
+        }
+    }
 }

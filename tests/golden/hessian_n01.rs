@@ -17,13 +17,15 @@ pub fn value_gradient_hessian_1<S: Real, E>(
 ) -> Result<ValueGradientHessian<1, S>, E> {
     let [r_0] = *r;
     let Globals { base, .. } = *globals;
-    let (sin, cos) = theta.polynomial_sin_cos();
+    let quarter = theta.polynomial_quarter_turn();
+    let (sin, cos) = quarter.sin_cos();
     let obstacle_sum = obstacles(
         &Pose {
             cos,
             sin,
             base,
             prismatic: r_0,
+            quarter,
         },
     )?;
     let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 }] = links.links();

@@ -20,9 +20,18 @@ pub fn value_gradient_2<S: Real, E>(
 ) -> Result<ValueGradient<2, S>, E> {
     let [r_0, r_1] = *r;
     let Globals { base, .. } = *globals;
-    let (sin, cos) = theta.polynomial_sin_cos();
+    let quarter = theta.polynomial_quarter_turn();
+    let (sin, cos) = quarter.sin_cos();
     let prismatic = r_0 + r_1;
-    let obstacle_sum = obstacles(&Pose { cos, sin, base, prismatic })?;
+    let obstacle_sum = obstacles(
+        &Pose {
+            cos,
+            sin,
+            base,
+            prismatic,
+            quarter,
+        },
+    )?;
     let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
     Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 }] = links.links();
     let Globals { alpha, a, b, .. } = *globals;
@@ -100,9 +109,18 @@ pub fn value_2<S: Real, E>(
 ) -> Result<S, E> {
     let [r_0, r_1] = *r;
     let Globals { base, .. } = *globals;
-    let (sin, cos) = theta.polynomial_sin_cos();
+    let quarter = theta.polynomial_quarter_turn();
+    let (sin, cos) = quarter.sin_cos();
     let prismatic = r_0 + r_1;
-    let obstacle_sum = obstacles(&Pose { cos, sin, base, prismatic })?;
+    let obstacle_sum = obstacles(
+        &Pose {
+            cos,
+            sin,
+            base,
+            prismatic,
+            quarter,
+        },
+    )?;
     let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
     Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 }] = links.links();
     let Globals { alpha, a, b, .. } = *globals;

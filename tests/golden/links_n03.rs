@@ -20,10 +20,19 @@ pub fn value_gradient_3<S: Real, E>(
 ) -> Result<ValueGradient<3, S>, E> {
     let [r_0, r_1, r_2] = *r;
     let Globals { base, .. } = *globals;
-    let (sin, cos) = theta.polynomial_sin_cos();
+    let quarter = theta.polynomial_quarter_turn();
+    let (sin, cos) = quarter.sin_cos();
     let t0 = r_1 + r_2;
     let prismatic = r_0 + t0;
-    let obstacle_sum = obstacles(&Pose { cos, sin, base, prismatic })?;
+    let obstacle_sum = obstacles(
+        &Pose {
+            cos,
+            sin,
+            base,
+            prismatic,
+            quarter,
+        },
+    )?;
     let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
     Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 },
     Link { r_max: r_max_2, gamma: gamma_2, upsilon: upsilon_2 }] = links.links();
@@ -117,10 +126,19 @@ pub fn value_3<S: Real, E>(
 ) -> Result<S, E> {
     let [r_0, r_1, r_2] = *r;
     let Globals { base, .. } = *globals;
-    let (sin, cos) = theta.polynomial_sin_cos();
+    let quarter = theta.polynomial_quarter_turn();
+    let (sin, cos) = quarter.sin_cos();
     let t0 = r_1 + r_2;
     let prismatic = r_0 + t0;
-    let obstacle_sum = obstacles(&Pose { cos, sin, base, prismatic })?;
+    let obstacle_sum = obstacles(
+        &Pose {
+            cos,
+            sin,
+            base,
+            prismatic,
+            quarter,
+        },
+    )?;
     let [Link { r_max: r_max_0, gamma: gamma_0, upsilon: upsilon_0 },
     Link { r_max: r_max_1, gamma: gamma_1, upsilon: upsilon_1 },
     Link { r_max: r_max_2, gamma: gamma_2, upsilon: upsilon_2 }] = links.links();

@@ -15,7 +15,7 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     pose: &Pose<S>,
     obstacle: &Obstacle<S>,
 ) -> ObstacleHessianTerm<S> {
-    let Pose { cos, sin, base, prismatic } = *pose;
+    let Pose { cos, sin, base, prismatic, .. } = *pose;
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;
@@ -95,7 +95,7 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     pose: &Pose<S>,
     obstacle: &Obstacle<S>,
 ) -> ObstacleHessianTerm<S> {
-    let Pose { cos, sin, base, prismatic } = *pose;
+    let Pose { cos, sin, base, prismatic, .. } = *pose;
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;

@@ -21,7 +21,7 @@ pub fn obstacle_prismatic<S: Real>(
     pose: &Pose<S>,
     obstacle: &Obstacle<S>,
 ) -> ObstacleTerm<S> {
-    let Pose { cos, sin, base, prismatic } = *pose;
+    let Pose { cos, sin, base, prismatic, .. } = *pose;
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;
@@ -63,7 +63,7 @@ pub fn obstacle_value_prismatic<S: Real>(
     pose: &Pose<S>,
     obstacle: &Obstacle<S>,
 ) -> ObstacleValue<S> {
-    let Pose { cos, sin, base, prismatic } = *pose;
+    let Pose { cos, sin, base, prismatic, .. } = *pose;
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;
@@ -94,7 +94,7 @@ pub fn obstacle_whole_arm<S: Real>(
     pose: &Pose<S>,
     obstacle: &Obstacle<S>,
 ) -> ObstacleTerm<S> {
-    let Pose { cos, sin, base, prismatic } = *pose;
+    let Pose { cos, sin, base, prismatic, .. } = *pose;
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;
@@ -136,7 +136,7 @@ pub fn obstacle_value_whole_arm<S: Real>(
     pose: &Pose<S>,
     obstacle: &Obstacle<S>,
 ) -> ObstacleValue<S> {
-    let Pose { cos, sin, base, prismatic } = *pose;
+    let Pose { cos, sin, base, prismatic, .. } = *pose;
     let Obstacle { ox, oy, ro, beta } = *obstacle;
     let t0 = cos * ox;
     let t1 = sin * oy;

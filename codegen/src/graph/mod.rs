@@ -71,6 +71,10 @@ pub struct ExternalCall {
     pub argument_type: String,
     /// `(field, value)` of the argument struct.
     pub arguments: Vec<(String, NodeId)>,
+    /// An angle whose quarter turn the argument struct also takes, as its field `quarter` (a
+    /// `Pose`'s, by `Real::polynomial_quarter_turn`), beside the angle's cosine and sine among
+    /// `arguments`.
+    pub quarter_of: Option<NodeId>,
     /// The field of the result that each output reads, or `None` for the result itself.
     pub outputs: Vec<Option<String>>,
     /// The reverse-mode rules: `(j, node, k)` means `∂(output j)/∂node = output k`. Rules for

@@ -158,9 +158,10 @@ fn kernels_read_like_the_derivation() {
     let options = Options::default();
     let links = crate::link_kernels(2, &options).unwrap();
     for line in [
-        "let (sin, cos) = theta.polynomial_sin_cos();",
+        "let quarter = theta.polynomial_quarter_turn();",
+        "let (sin, cos) = quarter.sin_cos();",
         "let prismatic = r_0 + r_1;",
-        "let obstacle_sum = obstacles(&Pose { cos, sin, base, prismatic })?;",
+        "let obstacle_sum = obstacles(\n        &Pose {\n            cos,\n            sin,\n            base,\n            prismatic,\n            quarter,\n        },\n    )?;",
         "let q_0 = r_max_0 - r_0;",
         "let q_1 = r_max_1 - r_1;",
         "// 1/q_0 and 1/r_0 by one division: r_0/(q_0·r_0) and q_0/(q_0·r_0)",

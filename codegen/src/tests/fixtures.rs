@@ -1,6 +1,6 @@
 //! Random arms and obstacles in each regime of the clamp, for the kernel tests.
 
-use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose};
+use lbcs_model::{Coverage, Globals, Link, Obstacle, Pose, QuarterTurn};
 
 use crate::graph::{Graph, NodeId};
 
@@ -204,6 +204,7 @@ impl Scene {
             sin: pose[1],
             base: pose[2],
             prismatic: pose[3],
+            quarter: QuarterTurn::none(pose[0], pose[1]),
         };
         self.obstacles.iter().fold(vec![0.0; 3], |sum, obstacle| {
             let term = obstacle_outputs(kernel, &pose, obstacle);

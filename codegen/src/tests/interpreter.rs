@@ -72,11 +72,14 @@ impl Interpreter<'_> {
                 .collect(),
             Expr::Array(array) => array.elems.iter().flat_map(|e| self.expr(e)).collect(),
             Expr::Call(call) => {
-                // `Ok(result)` or `S::constant(literal)`
-                assert_eq!(call.args.len(), 1);
+                // `Ok(result)`, `S::constant(literal)` or `QuarterTurn::none(cos, sin)`
                 let callee = &call.func;
                 match quote!(#callee).to_string().replace(' ', "").as_str() {
-                    "Ok" | "S::constant" => self.expr(&call.args[0]),
+                    "Ok" | "S::constant" if call.args.len() == 1 => self.expr(&call.args[0]),
+                    "QuarterTurn::none" if call.args.len() == 2 => {
+                        let (cos, sin) = (self.scalar(&call.args[0]), self.scalar(&call.args[1]));
+                        vec![1.0, 0.0, cos, sin]
+                    }
                     other => panic!("unexpected call {other}"),
                 }
             }
@@ -110,7 +113,9 @@ impl Interpreter<'_> {
         let receiver = self.scalar(&call.receiver);
         let args: Vec<f64> = call.args.iter().map(|a| self.scalar(a)).collect();
         match call.method.to_string().as_str() {
-            "sin_cos" | "polynomial_sin_cos" => vec![receiver.sin(), receiver.cos()],
+            "sin_cos" => vec![receiver.sin(), receiver.cos()],
+            // The quarter turn stands for its angle here: its `sin_cos` follows.
+            "polynomial_quarter_turn" => vec![receiver],
             "sin" => vec![receiver.sin()],
             "cos" => vec![receiver.cos()],
             "clamp_between" => vec![receiver.max(args[0]).min(args[1])],

@@ -215,7 +215,7 @@ fn sin_and_cos_of_one_argument_print_one_sin_cos() {
 fn trig_option_picks_the_sin_cos_printed() {
     let polynomial = crate::link_kernels(1, &Options::default()).unwrap();
     assert!(
-        polynomial.contains("= theta.polynomial_sin_cos();"),
+        polynomial.contains("= theta.polynomial_quarter_turn();"),
         "{polynomial}"
     );
     assert!(polynomial.contains("trig = polynomial"), "{polynomial}");
