@@ -213,6 +213,10 @@ pub fn linear_ticks(lo: f64, hi: f64) -> Vec<f64> {
     }
     for parts in [5.0, 8.0, 12.0, 20.0] {
         let step = nice_step(span / parts);
+        if !step.is_normal() {
+            // A span of a few subnormals: its parts underflow, and a step of 0 has no multiples.
+            break;
+        }
         let first = (lo / step).ceil() as i64;
         let last = (hi / step).floor() as i64;
         if last - first >= 2 {
@@ -224,7 +228,9 @@ pub fn linear_ticks(lo: f64, hi: f64) -> Vec<f64> {
                 .collect();
         }
     }
-    vec![lo, 0.5 * (lo + hi), hi]
+    let mut ends = vec![lo, 0.5 * (lo + hi), hi];
+    ends.dedup();
+    ends
 }
 
 /// Decades inside `[lo, hi]` (thinned to at most seven); with fewer than three, the 2 and 5 of
@@ -614,6 +620,25 @@ mod tests {
                 ticks.len() >= 3 && ticks.len() <= 9,
                 "{lo}..{hi}: {ticks:?}"
             );
+        }
+    }
+
+    /// A span of a few subnormals (a run of 5e-324 units of time) divides into parts of 0: the
+    /// ticks are its ends, not the multiples of a zero step.
+    #[test]
+    fn a_subnormal_span_has_its_ends_as_ticks() {
+        for (lo, hi) in [
+            (0.0, 5e-324),
+            (0.0, 2e-323),
+            (1e-320, 1.5e-320),
+            (-1e-310, 1e-310),
+        ] {
+            let ticks = linear_ticks(lo, hi);
+            assert!(
+                (2..=12).contains(&ticks.len()) && ticks.windows(2).all(|w| w[0] < w[1]),
+                "{lo}..{hi}: {ticks:?}"
+            );
+            assert!(ticks.iter().all(|t| *t >= lo && *t <= hi));
         }
     }
 
