@@ -618,17 +618,18 @@ fn an_obstacle_whose_barrier_overflows_f32_is_an_error_naming_it() {
         }) => assert_eq!((field.as_str(), precision), ("obstacles[1].ox", "f32")),
         other => panic!("expected an f32 overflow, got {other:?}"),
     }
-    // In f64 the same happens at 1e200: a controller built without the start's check (from the
-    // model) refuses the state as an overflow.
+    // In f64 the same would happen at 1e200, somewhere in the arm's reach if not at the start:
+    // the model's own check refuses an obstacle that far, naming it.
     scenario.obstacles[1] = lbcs::Obstacle {
         ox: 1e201,
         oy: 0.0,
         ro: 1e200,
         beta: 0.01,
     };
-    let controller = scenario.controller().unwrap();
-    let state = controller.control(0.0, &[0.7, 0.6, 0.5]);
-    assert_eq!(state.err(), Some(DomainError::NotFinite));
-    let domain = controller.model().check_domain(0.0, &[0.7, 0.6, 0.5]);
-    assert_eq!(domain.err(), Some(DomainError::NotFinite));
+    match scenario.controller() {
+        Err(lbcs::ScenarioError::OutOfRange { field, .. }) => {
+            assert_eq!(field, "obstacles[1].ox");
+        }
+        other => panic!("expected the obstacle refused, got {other:?}"),
+    }
 }

@@ -283,7 +283,7 @@ fn gains_or_targets_that_overflow_l_or_the_control_law_are_errors_naming_them() 
     fn waypoint(a: f64, b: f64) -> Target {
         Target { a, b, radius: 0.1 }
     }
-    let cases: [(&str, Spoil); 14] = [
+    let cases: [(&str, Spoil); 13] = [
         ("gains.alpha", |s| s.gains.alpha = 1e308),
         ("gains.gamma[1]", |s| s.gains.gamma[1] = 1e308),
         ("obstacles[0].beta", |s| s.obstacles[0].beta = 1e308),
@@ -297,9 +297,6 @@ fn gains_or_targets_that_overflow_l_or_the_control_law_are_errors_naming_them() 
         ("waypoints[0].a", |s| {
             s.waypoints = vec![waypoint(1e200, 0.0)]
         }),
-        ("obstacles[0].oy", |s| {
-            (s.obstacles[0].ox, s.obstacles[0].oy) = (-1e307, -1e308)
-        }),
         ("waypoints[1].b", |s| {
             s.waypoints = vec![waypoint(3.0, 3.0), waypoint(0.0, 1e200)];
         }),
@@ -308,7 +305,7 @@ fn gains_or_targets_that_overflow_l_or_the_control_law_are_errors_naming_them() 
             s.waypoints = vec![waypoint(3.0, 3.0), waypoint(1e150, 1e150)];
         }),
         // The arm, not the obstacle at x = 5.2 nor the target, is too long.
-        ("arm.base", |s| s.arm.base = 1e300),
+        ("arm.base", |s| s.arm.base = 1e150),
         ("arm.base", |s| {
             s.arm.base = 1e300;
             s.obstacles.clear();
@@ -451,4 +448,58 @@ fn the_controller_of_a_model_needs_only_its_numbers() {
         s.controller().unwrap_err().to_string(),
         "gains.upsilon[1] = -1 must be positive"
     );
+}
+
+/// An obstacle so far that `W = ½(d² − ro²)` overflows f64 somewhere within the arm's reach is an
+/// error naming its largest number (or the arm's reach, where that is what is too long); just
+/// inside the limit, the scenario is valid and the controller finite everywhere in reach.
+#[test]
+fn an_obstacle_whose_barrier_overflows_within_reach_is_rejected() {
+    let far = 2f64.powi(510);
+    for (ox, oy, ro, field) in [
+        (f64::MAX, 0.0, 0.5, "obstacles[0].ox"),
+        (3.0, -far, 0.5, "obstacles[0].oy"),
+        (0.0, 1e153, far, "obstacles[0].ro"),
+    ] {
+        let mut scenario = rp3();
+        scenario.obstacles[0] = Obstacle {
+            ox,
+            oy,
+            ro,
+            beta: 0.1,
+        };
+        match error_of(&scenario) {
+            ScenarioError::OutOfRange { field: f, .. } => assert_eq!(f, field),
+            other => panic!("{field}: {other}"),
+        }
+    }
+    for (field, spoil) in [
+        (
+            "arm.r_max",
+            (|s| s.arm.r_max = vec![2f64.powi(510); 3]) as fn(&mut Scenario),
+        ),
+        ("arm.base", |s| s.arm.base = 1e300),
+    ] {
+        let mut scenario = rp3();
+        spoil(&mut scenario);
+        match error_of(&scenario) {
+            ScenarioError::OutOfRange { field: f, .. } => assert_eq!(f, field),
+            other => panic!("{field}: {other}"),
+        }
+    }
+    let mut scenario = rp3();
+    scenario.obstacles[0] = Obstacle {
+        ox: 0.0,
+        oy: -far / 4.0,
+        ro: 0.5,
+        beta: 0.1,
+    };
+    scenario.validate().expect("inside the limit");
+    let controller = scenario.controller().unwrap();
+    for theta in [0.0, -1.5, -1.57, 3.0] {
+        assert!(
+            controller.control(theta, &[2.4, 2.4, 2.4]).is_ok(),
+            "θ = {theta}"
+        );
+    }
 }

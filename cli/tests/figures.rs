@@ -464,23 +464,34 @@ fn figures_of_huge_coordinates_have_a_positive_size() {
     let obstacle = "ox = 5.2\noy = 2.1\nro = 0.5";
     // With fonts, the PNG copies too: usvg refuses a figure of negative size.
     let png: &[&str] = if fonts().is_some() { &["--png"] } else { &[] };
-    for (tag, from, to) in [
-        ("radius-1e40", "radius = 0.1", "radius = 1e40"),
-        ("radius-1e300", "radius = 0.1", "radius = 1e300"),
+    let no_obstacle = (
+        "[[obstacles]]\nox = 5.2\noy = 2.1\nro = 0.5\nbeta = 0.01",
+        "",
+    );
+    for (tag, changes) in [
+        ("radius-1e40", &[("radius = 0.1", "radius = 1e40")][..]),
+        ("radius-1e300", &[("radius = 0.1", "radius = 1e300")]),
+        // As far as validation lets an obstacle be (W finite within reach: below 2^510).
         (
             "far-obstacle",
-            obstacle,
-            "ox = 1e300\noy = -1e300\nro = 1.0",
+            &[(obstacle, "ox = 1e153\noy = -1e153\nro = 1.0")],
         ),
-        // joints.svg's r axis, padded past f64::MAX, ends finite (no data-y-hi="inf").
+        // joints.svg's r axis, padded past f64::MAX, ends finite (no data-y-hi="inf"); an arm
+        // that long has no obstacle (its W would overflow within reach).
         (
             "r-max-1.7e308",
-            "r_max = [2.5, 2.5, 2.5]",
-            "r_max = [1.7e308, 2.5, 2.5]",
+            &[
+                ("r_max = [2.5, 2.5, 2.5]", "r_max = [1.7e308, 2.5, 2.5]"),
+                no_obstacle,
+            ],
         ),
     ] {
-        assert!(rp3.contains(from), "{tag}: paper-rp3 has no `{from}`");
-        let out = simulate_with(tag, &rp3.replace(from, to), png);
+        let mut scenario = rp3.clone();
+        for (from, to) in changes {
+            assert!(scenario.contains(from), "{tag}: paper-rp3 has no `{from}`");
+            scenario = scenario.replace(from, to);
+        }
+        let out = simulate_with(tag, &scenario, png);
         for figure in ["arm", "joints", "lyapunov"] {
             let svg = std::fs::read_to_string(out.join(format!("{figure}.svg"))).unwrap();
             check_drawable(&format!("{tag}: {figure}.svg"), &svg);
