@@ -1216,13 +1216,13 @@ fn the_trapped_arms_minimum_is_verified_long_before_the_stall_detector_fires() {
 
 #[test]
 fn escape_places_a_waypoint_past_the_blocking_obstacle_and_arrives() {
-    use lbcs::simulation::{escape, escape_waypoint};
+    use lbcs::simulation::{EscapeEnd, escape, escape_waypoint};
     let trapped = trapped();
     let recording = Settings {
         recording: Recording::Every(10.0),
         ..Settings::default()
     };
-    let attempts = escape(&trapped, &recording, 3).unwrap();
+    let attempts = escape(&trapped, &recording, 3).unwrap().attempts;
     assert!(attempts.len() >= 2, "{}", attempts.len());
     // One trajectory in memory: the last attempt's.
     let (last, earlier) = attempts.split_last().unwrap();
@@ -1261,7 +1261,9 @@ fn escape_places_a_waypoint_past_the_blocking_obstacle_and_arrives() {
         ro: 0.05,
         beta: 0.01,
     });
-    let attempts = escape(&collides, &Settings::default(), 3).unwrap();
+    let escaped = escape(&collides, &Settings::default(), 3).unwrap();
+    assert_eq!(escaped.end, EscapeEnd::Collided);
+    let attempts = escaped.attempts;
     assert_eq!(attempts.len(), 1);
     assert_eq!(attempts[0].run.class(), OutcomeClass::Collided);
     assert!(matches!(
@@ -1269,11 +1271,10 @@ fn escape_places_a_waypoint_past_the_blocking_obstacle_and_arrives() {
         Outcome::LocalMinimum { .. } | Outcome::Stalled { .. }
     ));
     // An arriving run needs no attempt.
+    let arrives = escape(&paper("paper-rp3"), &Settings::default(), 3).unwrap();
     assert_eq!(
-        escape(&paper("paper-rp3"), &Settings::default(), 3)
-            .unwrap()
-            .len(),
-        1
+        (arrives.attempts.len(), arrives.end),
+        (1, EscapeEnd::NotTrapped)
     );
 }
 
@@ -1287,7 +1288,7 @@ fn escape_keeps_the_scenarios_waypoints_ahead_in_order() {
         b: 4.667,
         radius: 0.1,
     }];
-    let attempts = escape(&scenario, &Settings::default(), 3).unwrap();
+    let attempts = escape(&scenario, &Settings::default(), 3).unwrap().attempts;
     assert_eq!(attempts[0].run.class(), OutcomeClass::LocalMinimum);
     let last = attempts.last().unwrap();
     assert_eq!(
@@ -1304,14 +1305,58 @@ fn escape_keeps_the_scenarios_waypoints_ahead_in_order() {
 }
 
 #[test]
-fn escape_stops_when_an_attempt_would_repeat_the_last() {
-    use lbcs::simulation::escape;
+fn escape_makes_one_attempt_per_margin_at_most() {
+    use lbcs::simulation::{EscapeEnd, MAX_ESCAPE_ATTEMPTS, escape};
     // A target inside radius l, which no waypoint makes reachable.
     let mut scenario = paper("paper-rp3");
     (scenario.target.a, scenario.target.b) = (1.0, 1.0);
-    let attempts = escape(&scenario, &Settings::default(), usize::MAX).unwrap();
-    assert!(attempts.len() < 64, "{} attempts", attempts.len());
+    let escaped = escape(&scenario, &Settings::default(), usize::MAX).unwrap();
+    let attempts = &escaped.attempts;
+    assert!(
+        attempts.len() <= 1 + MAX_ESCAPE_ATTEMPTS,
+        "{}",
+        attempts.len()
+    );
+    assert!(
+        matches!(escaped.end, EscapeEnd::Margins { .. }),
+        "{}",
+        escaped.end
+    );
     assert_ne!(attempts.last().unwrap().run.class(), OutcomeClass::Arrived);
+}
+
+/// The probe's trap: paper-rp3 aimed at (7, 3), behind its obstacle, falls back into one verified
+/// minimum whatever the waypoint. The margin, and so the waypoint's radius, doubles each attempt;
+/// from 25.6 on the disk holds the end effector at the start (the reach is 11.5): such an attempt
+/// passed its waypoint at t = 0 and fell back. Before, `usize::MAX` made 466331 attempts, and
+/// `lbcs simulate --escape 10000` took 6.4 s for a summary of 4.2 MB.
+#[test]
+fn escape_ends_once_the_waypoints_disk_holds_the_start() {
+    use lbcs::simulation::{EscapeEnd, escape};
+    let mut scenario = paper("paper-rp3");
+    (scenario.target.a, scenario.target.b) = (7.0, 3.0);
+    let escaped = escape(&scenario, &Settings::default(), usize::MAX).unwrap();
+    let attempts = &escaped.attempts;
+    // Margins 0.1 to 12.8 tried, the 9 from 25.6 to 6553.6 not.
+    assert_eq!(attempts.len(), 9, "{}", attempts.len());
+    assert_eq!(escaped.end, EscapeEnd::Margins { passed: 9 });
+    for attempt in &attempts[1..] {
+        assert_ne!(attempt.run.summary.waypoint_times.first(), Some(&0.0));
+    }
+    // The verdict is the last attempt's: still the verified minimum.
+    let last = attempts.last().unwrap();
+    assert_eq!(
+        last.run.class(),
+        OutcomeClass::LocalMinimum,
+        "{}",
+        last.run.outcome
+    );
+    // Asked for fewer, it makes those.
+    let three = escape(&scenario, &Settings::default(), 3).unwrap();
+    assert_eq!((three.attempts.len(), three.end), (4, EscapeEnd::Attempts));
+    for (a, b) in three.attempts.iter().zip(attempts) {
+        assert_eq!((a.waypoint, &a.run.outcome), (b.waypoint, &b.run.outcome));
+    }
 }
 
 #[test]

@@ -107,7 +107,8 @@ struct SimulateArgs {
     #[arg(long, short)]
     quiet: bool,
     /// When the run ends trapped, place a waypoint past the blocking obstacle and continue, up to
-    /// K times (`lbcs::simulation::escape`); the outputs show the last attempt.
+    /// K times, at most 17: each attempt doubles the waypoint's margin, up to its cap
+    /// (`lbcs::simulation::escape`). The outputs show the last attempt.
     #[arg(long, value_name = "K", default_value_t = 0)]
     escape: usize,
     #[command(flatten)]

@@ -153,9 +153,10 @@ pub fn summary_json(
     loaded: &Loaded,
     settings: &Settings,
     run: &Run,
-    attempts: &[lbcs::simulation::Attempt],
+    escaped: Option<&lbcs::simulation::Escape>,
     elapsed: Duration,
 ) -> Result<String> {
+    let attempts = escaped.map_or(&[][..], |e| &e.attempts);
     let s = &run.summary;
     let scenario_file = lbcs::file::ScenarioFile {
         name: Some(loaded.name.clone()),
@@ -172,6 +173,8 @@ pub fn summary_json(
             "verdict": a.run.class().name(),
             "headline": a.run.headline(),
         })).collect::<Vec<_>>(),
+        // Why the escape made no further attempt (null without one).
+        "escape_end": escaped.map(|e| json!({"name": e.end.name(), "message": e.end.to_string()})),
         "scenario_name": loaded.name,
         "builtin": loaded.builtin,
         "geometry": if loaded.builtin { "reconstructed" } else { "user" },

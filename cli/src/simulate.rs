@@ -11,7 +11,7 @@ use crate::output_dir::{self, OutputDir};
 use crate::source::Loaded;
 use crate::stdout::{errln, outln};
 use lbcs::file::{IntegratorName, SimulationFile};
-use lbcs::simulation::{Attempt, Integrator, OutcomeClass, Run, Settings};
+use lbcs::simulation::{Escape, Integrator, OutcomeClass, Run, Settings};
 
 /// Model time between recorded samples unless the file or the command line says otherwise.
 pub const DEFAULT_RECORD_EVERY: f64 = 1.0;
@@ -189,14 +189,18 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     // After an escape the outputs show the last attempt: its start, its waypoint.
     let shown;
     let loaded = match &escaped {
-        Some((scenario, attempts)) => {
+        Some((scenario, escaped)) => {
             if !options.quiet {
-                print_attempts(attempts);
+                print_attempts(escaped);
             }
             shown = Loaded {
                 scenario: scenario.clone(),
                 simulation: loaded.simulation.clone(),
-                name: format!("{} (escape attempt {})", loaded.name, attempts.len() - 1),
+                name: format!(
+                    "{} (escape attempt {})",
+                    loaded.name,
+                    escaped.attempts.len() - 1
+                ),
                 builtin: loaded.builtin,
             };
             &shown
@@ -204,8 +208,8 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
         None => loaded,
     };
 
-    let attempts: &[Attempt] = escaped.as_ref().map_or(&[], |(_, attempts)| attempts);
-    let files = output_files(loaded, &settings, &run, attempts, elapsed, fonts.as_ref())?;
+    let escaped = escaped.as_ref().map(|(_, escaped)| escaped);
+    let files = output_files(loaded, &settings, &run, escaped, elapsed, fonts.as_ref())?;
     out.write_with(TRAJECTORY, |csv| {
         crate::output::write_trajectory_csv(csv, &loaded.scenario, &run)
     })?;
@@ -281,7 +285,7 @@ fn output_files(
     loaded: &Loaded,
     settings: &Settings,
     run: &Run,
-    attempts: &[Attempt],
+    escaped: Option<&Escape>,
     elapsed: Duration,
     fonts: Option<&std::sync::Arc<resvg::usvg::fontdb::Database>>,
 ) -> Result<Vec<(String, Vec<u8>)>> {
@@ -293,7 +297,7 @@ fn output_files(
     ];
     let warnings: Vec<String> = run.warnings.iter().map(ToString::to_string).collect();
     let page = figures::report_html(loaded, run, &contacts, &run.headline(), &warnings)?;
-    let summary = crate::output::summary_json(loaded, settings, run, attempts, elapsed)?;
+    let summary = crate::output::summary_json(loaded, settings, run, escaped, elapsed)?;
     let mut pngs = Vec::new();
     if let Some(fonts) = fonts {
         for (name, svg) in FIGURES.iter().zip(&figures) {
@@ -312,25 +316,26 @@ fn output_files(
 }
 
 /// What an escape adds to its last run: the scenario that run ran (its start and waypoint), and
-/// every attempt.
-type Escaped = (lbcs::Scenario, Vec<Attempt>);
+/// every attempt, with why it made no more.
+type Escaped = (lbcs::Scenario, Escape);
 
 /// The escape attempts: the last run, with what the escape adds.
 fn escape(loaded: &Loaded, settings: &Settings, attempts: usize) -> Result<(Run, Option<Escaped>)> {
     let invalid = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
-    let all = lbcs::simulation::escape(&loaded.scenario, settings, attempts).map_err(invalid)?;
+    let escaped =
+        lbcs::simulation::escape(&loaded.scenario, settings, attempts).map_err(invalid)?;
     let mut scenario = loaded.scenario.clone();
-    if let [.., previous, last] = &all[..] {
+    if let [.., previous, last] = &escaped.attempts[..] {
         scenario.initial = previous.run.summary.final_state.clone();
         scenario.waypoints = last.waypoints.clone();
     }
-    let run = all.last().expect("one attempt at least").run.clone();
-    Ok((run, Some((scenario, all))))
+    let run = (escaped.attempts.last().expect("one attempt at least").run).clone();
+    Ok((run, Some((scenario, escaped))))
 }
 
-/// One line per escape attempt.
-fn print_attempts(attempts: &[Attempt]) {
-    for (k, attempt) in attempts.iter().enumerate() {
+/// One line per escape attempt, and why there was no other.
+fn print_attempts(escaped: &Escape) {
+    for (k, attempt) in escaped.attempts.iter().enumerate() {
         let waypoint = attempt
             .waypoint
             .map_or("the scenario as given".to_string(), |w| {
@@ -344,6 +349,7 @@ fn print_attempts(attempts: &[Attempt]) {
             attempt.run.headline()
         );
     }
+    outln!("escape ended:    {}", escaped.end);
 }
 
 /// The audit's collisions, as the stretches of time the figures mark.

@@ -302,6 +302,7 @@ fn escape_turns_a_trapped_run_into_an_arrival() {
     let trapped = lbcs_in(&dir, &["simulate", "-q", path, "--out", "a"], None);
     assert_eq!(code(&trapped), 3);
     assert_eq!(summary(&dir.join("a"))["verdict"], "local_minimum");
+    assert!(summary(&dir.join("a"))["escape_end"].is_null());
     let escaped = lbcs_in(
         &dir,
         &["simulate", path, "--out", "b", "--escape", "3"],
@@ -315,6 +316,7 @@ fn escape_turns_a_trapped_run_into_an_arrival() {
     );
     let json = summary(&dir.join("b"));
     assert_eq!(json["verdict"], "arrived");
+    assert_eq!(json["escape_end"]["name"], "not_trapped");
     assert_eq!(json["scenario"]["waypoints"].as_array().unwrap().len(), 1);
     // Every attempt is reported, each on the one clock of the escape.
     let attempts = json["escape_attempts"].as_array().unwrap();
@@ -355,7 +357,33 @@ fn escape_never_continues_a_run_that_collided() {
     let json = summary(&dir.join("out"));
     assert_eq!(json["verdict"], "collided");
     assert_eq!(json["escape_attempts"].as_array().unwrap().len(), 1);
+    assert_eq!(json["escape_end"]["name"], "collided");
     assert_eq!(json["audit"]["collisions"][0]["proven"], true);
+}
+
+/// Trapped behind the obstacle whatever the waypoint: from the 10th attempt on, the waypoint's
+/// disk held the whole reach, and every attempt passed it at t = 0 and fell back into the same
+/// minimum. `--escape 10000` made them all (6.4 s, a 4.2 MB summary); the largest K never ended.
+#[test]
+fn escape_ends_when_no_margin_is_left_however_large_k() {
+    let (dir, path) = rp3_file("escape-margins", |f| {
+        f.replace("a = 3.5\nb = 3.5", "a = 7\nb = 3")
+    });
+    let path = path.to_str().unwrap();
+    let k = u64::MAX.to_string();
+    let output = lbcs_in(&dir, &["simulate", path, "--escape", &k], None);
+    assert_eq!(code(&output), 3, "{}", text(&output.stderr));
+    let stdout = text(&output.stdout);
+    assert!(
+        stdout.contains("escape ended:    the margin reached its cap"),
+        "{stdout}"
+    );
+    let json = summary(&dir.join("out"));
+    assert_eq!(json["verdict"], "local_minimum");
+    assert_eq!(json["escape_attempts"].as_array().unwrap().len(), 9);
+    assert_eq!(json["escape_end"]["name"], "margins");
+    let message = json["escape_end"]["message"].as_str().unwrap();
+    assert!(message.contains("9 waypoints not tried"), "{message}");
 }
 
 #[test]

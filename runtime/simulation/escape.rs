@@ -6,13 +6,90 @@
 //! waypoint lies just past that span on the target's side, at bearing `φ_o ± (δ + m/|o|)`, and at
 //! a radius that lets the arm pass the obstacle: half-way between `l` and the obstacle's near
 //! edge `|o| − ro − m` when there is room under it (the arm retracts beneath it), else at the
-//! target's radius. Each further attempt doubles the margin.
+//! target's radius. Each further attempt doubles the margin, up to its cap
+//! ([`MARGIN_DOUBLINGS`]), so an escape makes at most [`MAX_ESCAPE_ATTEMPTS`].
+
+use core::fmt;
 
 use crate::simulation::{Outcome, Run, Settings, simulate};
 use crate::{Obstacle, Scenario, ScenarioError, Target};
 
 /// The margin of the first attempt, in length units.
 pub const ESCAPE_MARGIN: f64 = 0.1;
+
+/// How many times the margin doubles: from [`ESCAPE_MARGIN`] up to its cap
+/// `ESCAPE_MARGIN · 2^16 = 6553.6` length units.
+pub const MARGIN_DOUBLINGS: u32 = 16;
+
+/// The most attempts [`escape`] makes, whatever it is asked: one per margin, each twice the one
+/// before up to the cap. A further attempt would have no margin of its own (on one trap, 9984
+/// of 10000 attempts placed the same waypoint of radius 6553.6 and fell back into one minimum).
+pub const MAX_ESCAPE_ATTEMPTS: usize = MARGIN_DOUBLINGS as usize + 1;
+
+/// What [`escape`] did: every attempt, and why it made no more.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct Escape {
+    /// The first run, then one per waypoint placed; the last tells how the whole escape ended
+    /// (its [`Run::class`] is the verdict).
+    pub attempts: Vec<Attempt>,
+    /// Why no further attempt was made.
+    pub end: EscapeEnd,
+}
+
+/// Why [`escape`] made no further attempt.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum EscapeEnd {
+    /// The last attempt did not end trapped (it arrived, or hit a limit): its verdict is the
+    /// escape's.
+    NotTrapped,
+    /// The arm collided in the last attempt: a later arrival would hide the collision.
+    Collided,
+    /// The attempts asked for were made, and the last still ended trapped.
+    Attempts,
+    /// The scenario has no obstacle to place a waypoint past.
+    NoObstacle,
+    /// Every margin up to the cap was placed. `passed` waypoints (over the whole escape) were not
+    /// tried: their disk held the end effector where the attempt would start, so it would have
+    /// passed the waypoint at t = 0 and driven on as without it.
+    Margins {
+        /// The waypoints not tried.
+        passed: usize,
+    },
+}
+
+impl EscapeEnd {
+    /// A short name: `not_trapped`, `collided`, `attempts`, `no_obstacle`, `margins`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            EscapeEnd::NotTrapped => "not_trapped",
+            EscapeEnd::Collided => "collided",
+            EscapeEnd::Attempts => "attempts",
+            EscapeEnd::NoObstacle => "no_obstacle",
+            EscapeEnd::Margins { .. } => "margins",
+        }
+    }
+}
+
+impl fmt::Display for EscapeEnd {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EscapeEnd::NotTrapped => f.write_str("the last attempt did not end trapped"),
+            EscapeEnd::Collided => {
+                f.write_str("the arm collided in the last attempt, which is not continued")
+            }
+            EscapeEnd::Attempts => f.write_str("the attempts asked for were made"),
+            EscapeEnd::NoObstacle => f.write_str("no obstacle to place a waypoint past"),
+            EscapeEnd::Margins { passed } => write!(
+                f,
+                "the margin reached its cap of {} ({passed} waypoints not tried: their disk \
+                 held the end effector at the start, so the attempt would pass them at t = 0)",
+                ESCAPE_MARGIN * f64::from(1u32 << MARGIN_DOUBLINGS)
+            ),
+        }
+    }
+}
 
 /// One attempt of [`escape`]: the waypoint it added (none for the first run) and its run, whose
 /// times start at `start_time` of the whole escape.
@@ -36,26 +113,29 @@ pub struct Attempt {
 /// attempts remain, places a waypoint by the module's rule and continues from the trapped state.
 /// The escape waypoint goes before the scenario's own waypoints not reached yet, aimed at the
 /// next of them (or the target): the route is still visited in order. A run in which the arm
-/// collided is not continued: the escape ends unsafe, whatever a later attempt could reach. Nor is
-/// an attempt repeated that would start where the last one did, with the same waypoint: it would
-/// end the same way. Every attempt is reported; the last one tells how the whole escape ended
-/// (its [`Run::class`] is the verdict), and keeps the one trajectory.
+/// collided is not continued: the escape ends unsafe, whatever a later attempt could reach.
+///
+/// Each attempt doubles the margin, so at most [`MAX_ESCAPE_ATTEMPTS`] are made, however many
+/// are asked. A waypoint whose disk holds the end effector at the trapped state is not tried (the
+/// arm would pass it at t = 0 and drive on as without it); the next margin's is. Every attempt
+/// made is reported, and [`Escape::end`] says why there was no other.
 ///
 /// ```
-/// use lbcs::simulation::{escape, OutcomeClass, Settings};
+/// use lbcs::simulation::{escape, EscapeEnd, OutcomeClass, Settings};
 ///
 /// let mut trapped = lbcs::builtin("paper-rp3").unwrap();
 /// (trapped.target.a, trapped.target.b) = (4.667, 4.667);
-/// let attempts = escape(&trapped, &Settings::default(), 3)?;
-/// assert!(attempts.len() >= 2);
-/// assert_eq!(attempts.last().unwrap().run.class(), OutcomeClass::Arrived);
+/// let escaped = escape(&trapped, &Settings::default(), 3)?;
+/// assert!(escaped.attempts.len() >= 2);
+/// assert_eq!(escaped.attempts.last().unwrap().run.class(), OutcomeClass::Arrived);
+/// assert_eq!(escaped.end, EscapeEnd::NotTrapped);
 /// # Ok::<(), lbcs::ScenarioError>(())
 /// ```
 pub fn escape(
     scenario: &Scenario,
     settings: &Settings,
     attempts: usize,
-) -> Result<Vec<Attempt>, ScenarioError> {
+) -> Result<Escape, ScenarioError> {
     let mut done = vec![Attempt {
         waypoint: None,
         waypoints: scenario.waypoints.clone(),
@@ -63,14 +143,22 @@ pub fn escape(
         run: simulate(scenario, settings)?,
     }];
     let mut current = scenario.clone();
-    for attempt in 0..attempts {
+    // The next margin's power of two, and the waypoints not tried so far.
+    let (mut doubling, mut passed) = (0, 0);
+    let end = loop {
         let last = done.last().expect("one attempt at least");
         let trapped = matches!(
             last.run.outcome,
             Outcome::LocalMinimum { .. } | Outcome::Stalled { .. }
         );
-        if !trapped || !last.run.summary.collisions.is_empty() {
-            break;
+        if !last.run.summary.collisions.is_empty() {
+            break EscapeEnd::Collided;
+        }
+        if !trapped {
+            break EscapeEnd::NotTrapped;
+        }
+        if done.len() > attempts {
+            break EscapeEnd::Attempts;
         }
         // The scenario's waypoints still ahead: those the last attempt's route did not reach,
         // less its own escape waypoint.
@@ -80,21 +168,17 @@ pub fn escape(
             (0, Some(_)) => ahead.get(1..).unwrap_or_default(),
             _ => ahead,
         };
-        let start = last.run.summary.final_state.clone();
         let mut aimed = scenario.leg(ahead.first().copied().unwrap_or(scenario.target));
-        aimed.initial = start.clone();
-        let margin = ESCAPE_MARGIN * f64::from(1u32 << attempt.min(16));
-        let Some(waypoint) = escape_waypoint(&aimed, margin) else {
-            break;
+        aimed.initial = last.run.summary.final_state.clone();
+        let waypoint = match place(&aimed, &mut doubling, &mut passed) {
+            Ok(waypoint) => waypoint,
+            Err(end) => break end,
         };
-        if last.waypoint == Some(waypoint) && current.initial == start {
-            break;
-        }
         let start_time = last.start_time + last.run.summary.final_time;
         let waypoints: Vec<Target> = std::iter::once(waypoint)
             .chain(ahead.iter().copied())
             .collect();
-        (current.initial, current.waypoints) = (start, waypoints.clone());
+        (current.initial, current.waypoints) = (aimed.initial, waypoints.clone());
         let run = simulate(&current, settings)?;
         if let Some(previous) = done.last_mut() {
             previous.run.trajectory = Vec::new();
@@ -105,8 +189,30 @@ pub fn escape(
             start_time,
             run,
         });
+    };
+    Ok(Escape {
+        attempts: done,
+        end,
+    })
+}
+
+/// The waypoint of the next margin not used yet (advancing `doubling`) whose disk leaves out the
+/// end effector at `aimed`'s start; those whose disk holds it are counted in `passed`, since the
+/// run would switch past them at t = 0, by the engine's own test (distance ≤ radius).
+fn place(aimed: &Scenario, doubling: &mut u32, passed: &mut usize) -> Result<Target, EscapeEnd> {
+    let start = &aimed.initial;
+    while *doubling <= MARGIN_DOUBLINGS {
+        let margin = ESCAPE_MARGIN * f64::from(1u32 << *doubling);
+        *doubling += 1;
+        let waypoint = escape_waypoint(aimed, margin).ok_or(EscapeEnd::NoObstacle)?;
+        let distance =
+            crate::geometry::distance_to(&waypoint, aimed.arm.base, start.theta, &start.r);
+        if distance > waypoint.radius {
+            return Ok(waypoint);
+        }
+        *passed += 1;
     }
-    Ok(done)
+    Err(EscapeEnd::Margins { passed: *passed })
 }
 
 /// The module's rule: a waypoint past the blocking obstacle's angular span, at a radius that lets

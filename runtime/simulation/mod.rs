@@ -46,7 +46,10 @@ mod settings;
 mod tableau;
 
 pub use audit::MAX_COLLISIONS;
-pub use escape::{Attempt, ESCAPE_MARGIN, escape, escape_waypoint};
+pub use escape::{
+    Attempt, ESCAPE_MARGIN, Escape, EscapeEnd, MARGIN_DOUBLINGS, MAX_ESCAPE_ATTEMPTS, escape,
+    escape_waypoint,
+};
 pub use outcome::{
     ClosestApproach, Collision, Outcome, OutcomeClass, Run, Sample, StallReason, Stats, Summary,
 };
