@@ -792,7 +792,7 @@ fn a_recording_that_could_exhaust_memory_is_refused_before_the_run() {
     assert!(
         error
             .to_string()
-            .contains("record 1.8446744073709552e21 samples, about 2.53"),
+            .contains("record 1.8446744073709552e21 samples, about 3.377"),
         "{error}"
     );
     // Raising the limit is the documented fix.

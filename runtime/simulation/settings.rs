@@ -158,6 +158,25 @@ impl Default for Settings {
     }
 }
 
+/// An upper bound on the bytes the allocator adds to a block of `bytes` bytes of `f64`s: glibc
+/// rounds a block and its 8-byte header up to 16 bytes and makes none under 32 (24 more at most),
+/// and may map one of 128 KiB or more as whole pages (4 KiB more at most).
+fn block_overhead(bytes: f64) -> f64 {
+    if bytes < 131072.0 { 24.0 } else { 4112.0 }
+}
+
+/// The vectors of `n + 1` numbers a run holds, rounded up: the integrator's 7 stages and 7 other
+/// states, the controller's 6, the audit's 9 and the final state (30, measured).
+const WORKING_VECTORS: f64 = 32.0;
+
+/// The numbers per link and obstacle that the audit holds (5 measured: a clearance, a contact and
+/// the time it closed), rounded up.
+const AUDIT_PAIR_NUMBERS: f64 = 6.0;
+
+/// The `(n + 1)²` matrices a local minimum's verification holds at once (6 measured at 1024 links:
+/// the Hessians at the state and the critical point, an eigen-decomposition's), rounded up.
+const HESSIANS: f64 = 8.0;
+
 /// The smallest relative tolerance that f64 arithmetic can meet: below it the step controller
 /// shrinks the step until it underflows the time's resolution.
 pub const MIN_RTOL: f64 = 1e-14;
@@ -277,10 +296,30 @@ impl Settings {
     }
 
     /// An upper bound on the bytes the recorded trajectory of an arm with `n` links and `q`
-    /// obstacles can take.
+    /// obstacles can take: per sample, the [`Sample`] and its two vectors, each with the
+    /// allocator's overhead.
     pub fn recording_bytes(&self, n: usize, q: usize) -> f64 {
-        let per_sample = std::mem::size_of::<Sample>() as f64 + 8.0 * (n + q) as f64;
-        self.max_samples() * per_sample
+        let (r, clearance) = (8.0 * n as f64, 8.0 * q as f64);
+        let blocks = r + block_overhead(r) + clearance + block_overhead(clearance);
+        self.max_samples() * (std::mem::size_of::<Sample>() as f64 + blocks)
+    }
+
+    /// An upper bound on the bytes a run of an arm with `n` links and `q` obstacles holds
+    /// besides its recording and its scenario: 32 vectors of `n + 1` numbers (the integrator's,
+    /// the controller's and the audit's), 6 numbers per link and obstacle (the audit's), and, with
+    /// [`verify_below`](Self::verify_below) above 0 and `n` up to
+    /// [`DYN_HESSIAN_N_MAX`](crate::DYN_HESSIAN_N_MAX), 8 matrices of `(n + 1)²` numbers (a
+    /// local minimum's verification).
+    pub fn working_bytes(&self, n: usize, q: usize) -> f64 {
+        let m = (n + 1) as f64;
+        let vectors = 8.0 * m * (WORKING_VECTORS + AUDIT_PAIR_NUMBERS * q as f64);
+        let verifies = self.verify_below > 0.0 && n <= crate::DYN_HESSIAN_N_MAX;
+        let hessians = if verifies {
+            HESSIANS * 8.0 * m * m
+        } else {
+            0.0
+        };
+        vectors + hessians
     }
 
     /// Refuses a run whose recording could exceed [`memory_limit`](Self::memory_limit).
@@ -289,7 +328,8 @@ impl Settings {
     }
 
     /// [`check_memory`](Self::check_memory) with `beside` more bytes that the caller keeps per
-    /// run, such as a report built from the samples.
+    /// run, such as the run's [`working_bytes`](Self::working_bytes) and a report built from the
+    /// samples.
     pub fn check_memory_beside(
         &self,
         n: usize,
