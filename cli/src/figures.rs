@@ -15,7 +15,7 @@ pub(crate) mod svg;
 
 pub use arm::arm_svg;
 pub use charts::{joints_svg, lyapunov_svg};
-pub use report::{frames_max, report_html};
+pub use report::{frames_max, write_report};
 
 use crate::error::{CliError, Result};
 

@@ -209,13 +209,20 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     };
 
     let escaped = escaped.as_ref().map(|(_, escaped)| escaped);
-    let files = output_files(loaded, &settings, &run, escaped, elapsed, fonts.as_ref())?;
+    let contacts = contacts(&run);
+    let made = output_files(
+        loaded,
+        &settings,
+        &run,
+        escaped,
+        elapsed,
+        &contacts,
+        fonts.as_ref(),
+    )?;
     out.write_with(TRAJECTORY, |csv| {
         crate::output::write_trajectory_csv(csv, &loaded.scenario, &run)
     })?;
-    for (name, contents) in files {
-        out.write(&name, &contents)?;
-    }
+    made.write(&mut out, loaded, &run, &contacts)?;
     let written = out.finish()?;
 
     if !options.quiet {
@@ -279,25 +286,67 @@ fn output_names(png: bool) -> Vec<String> {
     names.map(|n| n.to_string()).chain(pngs).collect()
 }
 
-/// The contents of every file in [`output_names`] but the trajectory, all made before the
-/// first is written.
+/// The files `simulate` makes before it writes the first; the trajectory and the report are
+/// written straight from the samples and from these figures.
+struct Made {
+    summary: String,
+    /// [`FIGURES`]'s contents.
+    figures: [String; 3],
+    /// Their PNG copies, with `--png`.
+    pngs: Vec<(String, Vec<u8>)>,
+}
+
+impl Made {
+    /// Writes them after the trajectory, in [`output_names`]' order, with the report between the
+    /// figures and the PNGs.
+    fn write(
+        &self,
+        out: &mut OutputDir,
+        loaded: &Loaded,
+        run: &Run,
+        contacts: &[figures::arm::Contact],
+    ) -> Result<()> {
+        out.write(SUMMARY, self.summary.as_bytes())?;
+        for (name, svg) in FIGURES.iter().zip(&self.figures) {
+            out.write(name, svg.as_bytes())?;
+        }
+        let warnings: Vec<String> = run.warnings.iter().map(ToString::to_string).collect();
+        let headline = run.headline();
+        out.write_with(REPORT, |page| {
+            figures::write_report(
+                page,
+                loaded,
+                run,
+                contacts,
+                &headline,
+                &warnings,
+                &self.figures,
+            )
+        })?;
+        for (name, png) in &self.pngs {
+            out.write(name, png)?;
+        }
+        Ok(())
+    }
+}
+
+/// Every file in [`output_names`] but the trajectory and the report, all made before the first
+/// is written.
 fn output_files(
     loaded: &Loaded,
     settings: &Settings,
     run: &Run,
     escaped: Option<&Escape>,
     elapsed: Duration,
+    contacts: &[figures::arm::Contact],
     fonts: Option<&std::sync::Arc<resvg::usvg::fontdb::Database>>,
-) -> Result<Vec<(String, Vec<u8>)>> {
-    let contacts = contacts(run);
+) -> Result<Made> {
+    let summary = crate::output::summary_json(loaded, settings, run, escaped, elapsed)?;
     let figures = [
-        figures::arm_svg(loaded, run, &contacts),
+        figures::arm_svg(loaded, run, contacts),
         figures::lyapunov_svg(run),
         figures::joints_svg(&loaded.scenario, run),
     ];
-    let warnings: Vec<String> = run.warnings.iter().map(ToString::to_string).collect();
-    let page = figures::report_html(loaded, run, &contacts, &run.headline(), &warnings)?;
-    let summary = crate::output::summary_json(loaded, settings, run, escaped, elapsed)?;
     let mut pngs = Vec::new();
     if let Some(fonts) = fonts {
         for (name, svg) in FIGURES.iter().zip(&figures) {
@@ -307,12 +356,11 @@ fn output_files(
             ));
         }
     }
-    let texts = [(&SUMMARY, summary)]
-        .into_iter()
-        .chain(FIGURES.iter().zip(figures))
-        .chain([(&REPORT, page)]);
-    let files = texts.map(|(name, text)| (name.to_string(), text.into_bytes()));
-    Ok(files.chain(pngs).collect())
+    Ok(Made {
+        summary,
+        figures,
+        pngs,
+    })
 }
 
 /// What an escape adds to its last run: the scenario that run ran (its start and waypoint), and
@@ -322,14 +370,24 @@ type Escaped = (lbcs::Scenario, Escape);
 /// The escape attempts: the last run, with what the escape adds.
 fn escape(loaded: &Loaded, settings: &Settings, attempts: usize) -> Result<(Run, Option<Escaped>)> {
     let invalid = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
-    let escaped =
+    let mut escaped =
         lbcs::simulation::escape(&loaded.scenario, settings, attempts).map_err(invalid)?;
     let mut scenario = loaded.scenario.clone();
     if let [.., previous, last] = &escaped.attempts[..] {
         scenario.initial = previous.run.summary.final_state.clone();
         scenario.waypoints = last.waypoints.clone();
     }
-    let run = (escaped.attempts.last().expect("one attempt at least").run).clone();
+    // The attempts keep their summaries; the one trajectory moves to the run shown, not copied.
+    let last = &mut escaped
+        .attempts
+        .last_mut()
+        .expect("one attempt at least")
+        .run;
+    let trajectory = std::mem::take(&mut last.trajectory);
+    let run = Run {
+        trajectory,
+        ..last.clone()
+    };
     Ok((run, Some((scenario, escaped))))
 }
 

@@ -3,13 +3,13 @@
 //! the L, L̇ and joint charts, and shows the outcome, the warnings and the scenario.
 
 use std::fmt::Write as _;
+use std::io::Write;
 
 use lbcs::simulation::Run;
 use serde_json::json;
 
 use super::arm::Contact;
 use super::svg::xml;
-use crate::error::Result;
 use crate::source::Loaded;
 
 /// The most animation frames: samples are thinned evenly (the last one is kept) to stay below it,
@@ -71,23 +71,26 @@ fn finite(x: f64) -> serde_json::Value {
     }
 }
 
-/// The page for `run`. `outcome` and `warnings` are shown as given; `contacts` are drawn on the
-/// arm figure as in `arm.svg`.
-pub fn report_html(
+/// `report.html` for `run`, written to `out` piece by piece. `figures` are `arm.svg`,
+/// `lyapunov.svg` and `joints.svg` as made for their own files (the arm's with `contacts`),
+/// inlined rather than drawn again, so that the page is never whole in memory. `outcome` and
+/// `warnings` are shown as given.
+pub fn write_report(
+    out: &mut dyn Write,
     loaded: &Loaded,
     run: &Run,
     contacts: &[Contact],
     outcome: &str,
     warnings: &[String],
-) -> Result<String> {
+    figures: &[String; 3],
+) -> std::io::Result<()> {
     let scenario = lbcs::file::ScenarioFile {
         name: Some(loaded.name.clone()),
         ..lbcs::file::ScenarioFile::new(loaded.scenario.clone())
     }
     .to_toml();
-    let mut page = String::new();
-    let _ = write!(
-        page,
+    write!(
+        out,
         r#"<!DOCTYPE html>
 <html lang="en">
 <head>
@@ -104,10 +107,11 @@ pub fn report_html(
         version = env!("CARGO_PKG_VERSION"),
         name = xml(&loaded.name),
         outcome = xml(outcome),
-    );
-    warnings_section(&mut page, warnings);
-    let _ = write!(
-        page,
+    )?;
+    out.write_all(warnings_section(warnings).as_bytes())?;
+    let [arm, lyapunov, joints] = figures.each_ref().map(|svg| inline(svg));
+    write!(
+        out,
         r#"<div class="controls"><button id="play" type="button">Play</button><input id="scrubber" type="range" min="0" max="0" step="1" value="0" aria-label="time"><span id="readout"></span></div>
 <section class="player">
 <div id="arm-view">
@@ -124,31 +128,48 @@ pub fn report_html(
 </body>
 </html>
 "#,
-        arm = inline(&super::arm_svg(loaded, run, contacts)),
-        lyapunov = inline(&super::lyapunov_svg(run)),
-        joints = inline(&super::joints_svg(&loaded.scenario, run)),
         scenario = xml(&scenario),
         data = frames_json(loaded, run, contacts),
-    );
-    Ok(page)
+    )
 }
 
-fn warnings_section(page: &mut String, warnings: &[String]) {
+fn warnings_section(warnings: &[String]) -> String {
     if warnings.is_empty() {
-        page.push_str("<p class=\"warnings\" id=\"warnings\">Warnings: none.</p>\n");
-        return;
+        return "<p class=\"warnings\" id=\"warnings\">Warnings: none.</p>\n".to_string();
     }
-    page.push_str("<h2>Warnings</h2>\n<ul class=\"warnings\" id=\"warnings\">\n");
+    let mut section = "<h2>Warnings</h2>\n<ul class=\"warnings\" id=\"warnings\">\n".to_string();
     for warning in warnings {
-        let _ = writeln!(page, "<li>{}</li>", xml(warning));
+        let _ = writeln!(section, "<li>{}</li>", xml(warning));
     }
-    page.push_str("</ul>\n");
+    section.push_str("</ul>\n");
+    section
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use lbcs::simulation::{Recording, Settings, simulate};
+
+    /// The page, with its figures drawn as `simulate` draws them.
+    fn report_html(
+        loaded: &Loaded,
+        run: &Run,
+        contacts: &[Contact],
+        outcome: &str,
+        warnings: &[String],
+    ) -> String {
+        let figures = [
+            super::super::arm_svg(loaded, run, contacts),
+            super::super::lyapunov_svg(run),
+            super::super::joints_svg(&loaded.scenario, run),
+        ];
+        let mut page = Vec::new();
+        write_report(
+            &mut page, loaded, run, contacts, outcome, warnings, &figures,
+        )
+        .unwrap();
+        String::from_utf8(page).unwrap()
+    }
 
     fn trajectory(page: &str) -> serde_json::Value {
         let start = page.find(r#"id="trajectory">"#).unwrap() + r#"id="trajectory">"#.len();
@@ -171,7 +192,7 @@ mod tests {
             obstacle: 0,
         }];
         let warnings = ["obstacles[0] is <close>".to_string(), "second".to_string()];
-        let page = report_html(&loaded, &run, &contacts, "collided & stopped", &warnings).unwrap();
+        let page = report_html(&loaded, &run, &contacts, "collided & stopped", &warnings);
         assert!(page.contains("Outcome: collided &amp; stopped"));
         assert!(page.contains("<li>obstacles[0] is &lt;close&gt;</li>"));
         assert!(page.contains("<li>second</li>"));
@@ -192,7 +213,7 @@ mod tests {
                 .all(|r| r.as_array().unwrap().len() == 2)
         );
         assert_eq!(data["contacts"][0][2], 0);
-        let none = report_html(&loaded, &run, &[], "arrived", &[]).unwrap();
+        let none = report_html(&loaded, &run, &[], "arrived", &[]);
         assert!(none.contains("Warnings: none."));
     }
 
