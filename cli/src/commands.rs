@@ -97,8 +97,8 @@ pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
     }
     let n = loaded.scenario.links();
     if report.errors.is_empty() {
-        // What `simulate` refuses before the run, `check` refuses too.
-        crate::simulate::check_output_memory(&loaded, &settings)?;
+        // What `simulate` refuses before the run (without --png or --escape), `check` refuses too.
+        crate::simulate::check_memory(&loaded, &settings, false, 0)?;
         outln!(
             "{}: valid (n = {}, {}, {})",
             loaded.name,

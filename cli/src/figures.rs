@@ -15,12 +15,55 @@ pub(crate) mod svg;
 
 pub use arm::arm_svg;
 pub use charts::{joints_svg, lyapunov_svg};
-pub use report::{frames_max, write_report};
+pub use report::{page_bytes_max, write_report};
 
 use crate::error::{CliError, Result};
+use crate::source::Loaded;
 
 /// PNG pixels per SVG pixel: a 520 px figure becomes 1560 px, 466 dpi at 85 mm.
 const PNG_SCALE: f32 = 3.0;
+
+/// An upper bound of the bytes of `arm.svg`, `lyapunov.svg` and `joints.svg` for `loaded` and at
+/// most `samples` samples, which `simulate` holds until it has written them and the report, and
+/// of what making one of them holds beside them: a curve's pixels and points before they are
+/// written (32 bytes a sample), an arm's joints and their text (32 bytes a link).
+pub fn bytes_max(loaded: &Loaded, samples: f64) -> f64 {
+    let [arm, lyapunov, joints] = each_bytes_max(loaded, samples);
+    let making = 32.0 * (samples + loaded.scenario.links() as f64) + svg::FIXED_BYTES;
+    arm + lyapunov + joints + making
+}
+
+/// [`arm::bytes_max`], [`charts::lyapunov_bytes_max`] and [`charts::joints_bytes_max`].
+pub(crate) fn each_bytes_max(loaded: &Loaded, samples: f64) -> [f64; 3] {
+    [
+        arm::bytes_max(loaded, samples),
+        charts::lyapunov_bytes_max(&loaded.scenario, samples),
+        charts::joints_bytes_max(&loaded.scenario, samples),
+    ]
+}
+
+/// Bytes of the tree [`svg_to_png`] renders, with the XML document it is parsed from, per byte of
+/// SVG (6.3 measured on `joints.svg` of 10⁵ links, 6 on `arm.svg` of 10⁴).
+const TREE_BYTES_PER_SVG_BYTE: f64 = 10.0;
+
+/// An upper bound of the bytes of the system fonts' faces that [`png_support`] loads.
+const FONTS_BYTES: f64 = (64 << 20) as f64;
+
+/// An upper bound of the bytes rendering the PNG copies holds beside the figures: the fonts, the
+/// largest figure's tree, and five images (the one drawn, its copy while it is encoded, and the
+/// three PNGs made, none larger than an image). The tallest figure is the arm's: its title
+/// (wrapped from the name, and at most 16 lines more), its panel at most 1.2 times as tall as
+/// wide, and its caption, below 1200 px.
+pub fn png_bytes_max(loaded: &Loaded, samples: f64) -> f64 {
+    let tree = each_bytes_max(loaded, samples)
+        .into_iter()
+        .fold(0.0, f64::max);
+    let lines = svg::title_lines(&loaded.name, svg::WIDTH - 16.0) + 16;
+    let height = 1200.0 + lines as f64 * svg::LARGE * 1.25;
+    let scale = f64::from(PNG_SCALE);
+    let image = 4.0 * (scale * svg::WIDTH) * (scale * height);
+    FONTS_BYTES + TREE_BYTES_PER_SVG_BYTE * tree + 5.0 * image
+}
 
 fn plot_error<E: std::fmt::Display>(e: E) -> CliError {
     CliError::internal(format!("cannot draw a figure: {e}"))

@@ -147,6 +147,65 @@ fn settings_json(settings: &Settings) -> serde_json::Value {
     serde_json::to_value(settings).unwrap_or_default()
 }
 
+/// An upper bound of the bytes a number takes in a JSON or TOML document while it is built and
+/// printed: its value in the document's tree and its text (measured per number of a scenario: 75
+/// bytes for summary.json, 40 for TOML, and up to 26 of text), with a copy of the text.
+pub const BYTES_PER_NUMBER: f64 = 128.0;
+
+/// An upper bound of the bytes of one line of text in a document, escaped: a warning, a
+/// collision's part, an escape attempt's headline.
+const LINE_BYTES: f64 = 1024.0;
+
+/// The numbers a scenario writes as a file: per link `r_max` and `r`, a per-link gain's one
+/// number or one per link (as [`PerLink::compact`](lbcs::file::PerLink::compact) writes it), per
+/// obstacle four, per waypoint three, and a few more.
+pub fn scenario_numbers(scenario: &Scenario) -> f64 {
+    let gains = &scenario.gains;
+    let written = |values: &[f64]| match values.split_first() {
+        Some((first, rest)) if rest.iter().all(|v| v.to_bits() == first.to_bits()) => 1,
+        _ => values.len(),
+    };
+    let per_link = [&gains.gamma, &gains.upsilon, &gains.phi].map(|g| written(g));
+    let (q, w) = (scenario.obstacles.len(), scenario.waypoints.len());
+    let lists =
+        scenario.arm.r_max.len() + scenario.initial.r.len() + per_link.iter().sum::<usize>();
+    (lists + 4 * q + 3 * w + 16) as f64
+}
+
+/// An upper bound of the bytes of the texts a document of the run holds: the name, escaped (six
+/// bytes for one at most) and a few times over, the warnings (at most two, four per obstacle and
+/// two per waypoint) and the collisions (at most [`MAX_COLLISIONS`](lbcs::simulation::MAX_COLLISIONS)).
+pub fn text_bytes_max(loaded: &Loaded) -> f64 {
+    let (q, w) = (
+        loaded.scenario.obstacles.len(),
+        loaded.scenario.waypoints.len(),
+    );
+    let collisions = if q > 0 {
+        lbcs::simulation::MAX_COLLISIONS
+    } else {
+        0
+    };
+    let lines = 2 + 4 * q + 2 * w + collisions;
+    32.0 * loaded.name.len() as f64 + lines as f64 * LINE_BYTES
+}
+
+/// An upper bound of the bytes [`summary_json`] holds for `loaded` after `attempts` escape
+/// attempts: the scenario, the final state, the outcome's state and eigenvalues (`n + 1` each),
+/// per obstacle its closest approach, per collision eight numbers, a few more per attempt, and the
+/// texts.
+pub fn summary_bytes_max(loaded: &Loaded, attempts: usize) -> f64 {
+    let scenario = &loaded.scenario;
+    let (n, q) = (scenario.links(), scenario.obstacles.len());
+    let collisions = if q > 0 {
+        lbcs::simulation::MAX_COLLISIONS
+    } else {
+        0
+    };
+    let numbers = scenario_numbers(scenario) + (3 * (n + 1) + 2 * q + 8 * collisions + 64) as f64;
+    let attempts = attempts as f64 * (8.0 * BYTES_PER_NUMBER + LINE_BYTES);
+    numbers * BYTES_PER_NUMBER + attempts + text_bytes_max(loaded)
+}
+
 /// The run's verdict, outcome, physical audit, warnings, statistics and summary, with the scenario
 /// and settings that produced it.
 pub fn summary_json(

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use crate::error::{CliError, Result};
 use crate::figures;
+use crate::output;
 use crate::output_dir::{self, OutputDir};
 use crate::source::Loaded;
 use crate::stdout::{errln, outln};
@@ -63,7 +64,8 @@ pub struct SimulationOverrides {
     /// Keep integrating after arrival, up to t_final.
     #[arg(long)]
     pub continue_after_arrival: bool,
-    /// The most bytes the recorded trajectory may take (default 2 GiB; estimated before the run).
+    /// The most bytes the run may hold: its recording, working memory and outputs (default 2 GiB;
+    /// estimated before the run).
     #[arg(long, value_name = "BYTES")]
     pub memory_limit: Option<u64>,
 }
@@ -162,7 +164,7 @@ pub const EXIT_UNSAFE: u8 = 4;
 pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     let report = loaded.validate()?;
     let settings = settings(&loaded.simulation, &options.overrides)?;
-    check_output_memory(loaded, &settings)?;
+    check_memory(loaded, &settings, options.png, options.escape)?;
     // Warnings are printed whatever --quiet says, as a compiler prints them.
     loaded.warn(&report);
     // Fail before the run, not after it.
@@ -244,21 +246,68 @@ fn watch_ctrl_c(out: &OutputDir) {
     });
 }
 
-/// Bytes per number of the report's frames while they are built (a JSON value, then its text).
-const FRAME_BYTES_PER_NUMBER: f64 = 100.0;
-
-/// Refuses, before the run, a run whose recording and report could take more than
-/// `simulation.memory_limit` in memory (the library checks the recording alone). The CSV is
-/// written straight from the samples, the figures draw a few points per pixel column, and the
-/// report holds a number of frames that shrinks with `n`: their memory is bounded.
-pub fn check_output_memory(loaded: &Loaded, settings: &Settings) -> Result<()> {
+/// Refuses, before the run, a run whose peak memory could exceed `simulation.memory_limit`: its
+/// recording (which the library checks alone) and [`memory_beside_recording`]. `png` and
+/// `attempts` are `--png` and `--escape`.
+pub fn check_memory(
+    loaded: &Loaded,
+    settings: &Settings,
+    png: bool,
+    attempts: usize,
+) -> Result<()> {
     let scenario = &loaded.scenario;
-    let n = scenario.links();
-    let frames = settings.max_samples().min(figures::frames_max(n) as f64);
-    let page = frames * (n + 4) as f64 * FRAME_BYTES_PER_NUMBER;
+    let beside = memory_beside_recording(loaded, settings, png, attempts);
+    let pngs = if png { " and PNG copies" } else { "" };
     settings
-        .check_memory_beside(n, scenario.obstacles.len(), page)
-        .map_err(|e| CliError::input(format!("{}: with its report, {e}", loaded.name)))
+        .check_memory_beside(scenario.links(), scenario.obstacles.len(), beside)
+        .map_err(|e| {
+            let name = &loaded.name;
+            CliError::input(format!(
+                "{name}: with the run's working memory, its figures and report{pngs}, {e}"
+            ))
+        })
+}
+
+/// An upper bound of the bytes of the program itself: its code and libraries, its stacks, the
+/// command line's parser (6 MB peak RSS measured for a run of 3 links).
+const PROGRAM_BYTES: f64 = (16 << 20) as f64;
+
+/// An upper bound of the bytes `simulate` holds at once beside the recording: the program, the
+/// scenario (and with `--escape attempts` three copies more, and per attempt its states), the
+/// run's working memory, and the outputs, all made before the first is written: summary.json,
+/// the figures, their PNG copies, and the report's own parts (the page is written from the
+/// figures, never whole in memory, as the CSV is from the samples). A sum, although the run's
+/// working memory is freed before the outputs are made, so that it holds whatever the allocator
+/// reuses.
+fn memory_beside_recording(
+    loaded: &Loaded,
+    settings: &Settings,
+    png: bool,
+    attempts: usize,
+) -> f64 {
+    let scenario = &loaded.scenario;
+    let (n, q) = (scenario.links(), scenario.obstacles.len());
+    let w = scenario.waypoints.len();
+    // The first run and the attempts the escape makes, whatever it is asked.
+    let attempts = match attempts {
+        0 => 0,
+        asked => 1 + asked.min(lbcs::simulation::MAX_ESCAPE_ATTEMPTS),
+    };
+    // Five lists of n numbers: r_max, r and the per-link gains.
+    let copies = if attempts > 0 { 4 } else { 1 };
+    let states = attempts * (3 * (n + 1) + 3 * (w + 1));
+    let held = 8.0 * (copies * (5 * n + 4 * q + 3 * w + 16) + states) as f64;
+    let samples = settings.max_samples();
+    let pngs = if png {
+        figures::png_bytes_max(loaded, samples)
+    } else {
+        0.0
+    };
+    let outputs = output::summary_bytes_max(loaded, attempts)
+        + figures::bytes_max(loaded, samples)
+        + figures::page_bytes_max(loaded, samples)
+        + pngs;
+    PROGRAM_BYTES + held + settings.working_bytes(n, q) + outputs
 }
 
 /// The trajectory, written first, straight from the samples ([`OutputDir::write_with`]).
@@ -512,5 +561,99 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
             "note:            L rose across {} accepted steps (integration error)",
             run.stats.value_rises
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lbcs::simulation::Recording;
+
+    /// paper-rp3's arm as `n` links of the same travel, with distinct gains per link (so that
+    /// the files write every one), its obstacle (or none), a waypoint, and a name to escape.
+    fn arm_of(n: usize, obstacles: bool) -> Loaded {
+        let mut scenario = lbcs::builtin("paper-rp3").unwrap();
+        let travel = |k: usize, total: f64| total / n as f64 * (1.0 + 1e-3 * k as f64);
+        scenario.arm.r_max = (0..n).map(|k| travel(k, 7.5)).collect();
+        scenario.initial.r = (0..n).map(|k| travel(k, 1.8)).collect();
+        let gains = &mut scenario.gains;
+        for gain in [&mut gains.gamma, &mut gains.upsilon, &mut gains.phi] {
+            *gain = (0..n).map(|k| gain[0] * (1.0 + 1e-3 * k as f64)).collect();
+        }
+        scenario.waypoints = vec![lbcs::Target {
+            a: 5.0,
+            b: 4.0,
+            radius: 0.3,
+        }];
+        if !obstacles {
+            scenario.obstacles.clear();
+        }
+        Loaded {
+            scenario,
+            simulation: SimulationFile::default(),
+            name: "<a & \"b\"> ".repeat(20),
+            builtin: false,
+        }
+    }
+
+    /// The estimates are upper bounds of what the outputs actually hold, for an arm of many links
+    /// (whose figures grow with the links) recorded at every step (whose curves grow with the
+    /// samples, up to their thinning), with and without contacts drawn.
+    #[test]
+    fn the_outputs_stay_within_their_estimates() {
+        for (n, obstacles) in [(200, false), (200, true), (3, true)] {
+            let loaded = arm_of(n, obstacles);
+            let settings = Settings {
+                recording: Recording::EveryStep,
+                t_final: 3000.0,
+                max_steps: 20_000,
+                ..Settings::default()
+            };
+            let run = lbcs::simulation::simulate(&loaded.scenario, &settings).unwrap();
+            // Contacts starting at the first 40 samples: a snapshot arm each.
+            let contacts: Vec<_> = (run.trajectory.iter().take(if obstacles { 40 } else { 0 }))
+                .map(|s| figures::arm::Contact {
+                    from: s.t,
+                    to: s.t,
+                    obstacle: 0,
+                })
+                .collect();
+            let samples = run.trajectory.len() as f64;
+            let made = output_files(
+                &loaded,
+                &settings,
+                &run,
+                None,
+                Duration::ZERO,
+                &contacts,
+                None,
+            )
+            .unwrap();
+            let bounds = figures::each_bytes_max(&loaded, samples);
+            for ((name, svg), bound) in FIGURES.iter().zip(&made.figures).zip(bounds) {
+                let size = svg.len() as f64;
+                assert!(size <= bound, "n = {n}, {name}: {size} > {bound}");
+            }
+            let mut page = Vec::new();
+            let headline = run.headline();
+            figures::write_report(
+                &mut page,
+                &loaded,
+                &run,
+                &contacts,
+                &headline,
+                &[],
+                &made.figures,
+            )
+            .unwrap();
+            let own = (page.len() - made.figures.iter().map(String::len).sum::<usize>()) as f64;
+            let bound = figures::page_bytes_max(&loaded, samples);
+            assert!(own <= bound, "n = {n}, page: {own} > {bound}");
+            let (summary, bound) = (
+                made.summary.len() as f64,
+                output::summary_bytes_max(&loaded, 0),
+            );
+            assert!(summary <= bound, "n = {n}, summary: {summary} > {bound}");
+        }
     }
 }

@@ -280,6 +280,38 @@ fn check_refuses_what_simulate_refuses_before_the_run() {
     }
 }
 
+/// The figures of a long arm grow with its links: an arm of 2·10⁴ links over 302 samples could
+/// hold about 300 MiB of figures and report, which the recording's estimate (48 MB) left out.
+#[test]
+fn an_arm_whose_figures_could_exceed_memory_limit_is_refused_before_the_run() {
+    let n = 20_000;
+    let list = |x: &str| format!("[{}]", vec![x; n].join(", "));
+    let obstacle = SMALL.find("[[obstacles]]").unwrap()..SMALL.find("[simulation]").unwrap();
+    let mut contents = SMALL.replace(&SMALL[obstacle], "");
+    for (from, to) in [
+        ("r_max = [1.0, 1.0]", format!("r_max = {}", list("1.0"))),
+        ("r = [0.5, 0.5]", format!("r = {}", list("0.5"))),
+        ("upsilon = [0.001, 0.001]", "upsilon = 0.001".into()),
+        ("phi = [0.05, 0.04]", "phi = 0.05".into()),
+    ] {
+        contents = contents.replace(from, &to);
+    }
+    let path = scenario_file("long.toml", &(contents + "memory_limit = 200000000\n"));
+    for output in [
+        lbcs(&["check", p(&path)]),
+        lbcs(&["simulate", p(&path), "--out", p(&temp_dir("long"))]),
+    ] {
+        assert_exit(&output, 1);
+        assert_clean_error(&output);
+        let err = stderr(&output);
+        assert!(err.contains("its figures and report"), "{err}");
+        assert!(
+            err.contains("simulation.memory_limit = 200000000 bytes"),
+            "{err}"
+        );
+    }
+}
+
 // ---- scenario files ----
 
 #[test]

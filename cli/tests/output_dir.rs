@@ -334,6 +334,9 @@ fn a_run_killed_at_any_moment_leaves_whole_files_and_an_honest_marker() {
     let args = |record: &'static str| {
         let mut args = vec!["simulate", "--builtin", "paper-rp3", "--out", p(&out)];
         args.extend(["-q", "--record-every", record]);
+        // Room for up to 10⁷ samples over t_final = 10⁵ (the run arrives long before), which the
+        // default limit refuses.
+        args.extend(["--memory-limit", "4000000000"]);
         args
     };
     let started = Instant::now();

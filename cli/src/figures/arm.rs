@@ -118,6 +118,36 @@ pub fn title(loaded: &Loaded, run: &Run) -> String {
     format!("{}{geometry}: {verdict}{outcome}", loaded.name)
 }
 
+/// An upper bound of the bytes of the geometry note, the verdict and the outcome in [`title`].
+const TITLE_EXTRA_BYTES: usize = 256;
+
+/// An upper bound of the bytes of a link of a snapshot arm: its joint's square (107 bytes) and its
+/// point on the links' polyline.
+const LINK_BYTES: f64 = 128.0;
+
+/// An upper bound of the bytes of [`arm_svg`] for `loaded` and at most `samples` samples: the
+/// title, the disks with their names, the end effector's path (a point per sample: the path may
+/// turn back in x, so that no column thins it), and the snapshot arms, each of a few elements
+/// and a link per link. The snapshots are [`snapshot_indices`]' (at most [`SNAPSHOTS`] and the
+/// last sample) and the first sample of each contact, of which there are at most
+/// [`MAX_COLLISIONS`](lbcs::simulation::MAX_COLLISIONS) when there are obstacles.
+pub fn bytes_max(loaded: &Loaded, samples: f64) -> f64 {
+    let scenario = &loaded.scenario;
+    let (q, w) = (scenario.obstacles.len(), scenario.waypoints.len());
+    let contacts = if q > 0 {
+        lbcs::simulation::MAX_COLLISIONS
+    } else {
+        0
+    };
+    let snapshots = samples.min((SNAPSHOTS + 1 + contacts) as f64);
+    let snapshot =
+        8.0 * svg::ELEMENT_BYTES + 2.0 * svg::TIME_BYTES + scenario.links() as f64 * LINK_BYTES;
+    let disks = (2 * (q + w) + 1) as f64 * svg::ELEMENT_BYTES;
+    let path = (w + 1) as f64 * svg::ELEMENT_BYTES + samples * svg::POINT_BYTES;
+    let title = svg::title_bytes_max(loaded.name.len() + TITLE_EXTRA_BYTES);
+    svg::FIXED_BYTES + title + disks + path + snapshots * snapshot
+}
+
 /// `arm.svg`, with the snapshots and obstacles of `contacts` in the contact colour.
 pub fn arm_svg(loaded: &Loaded, run: &Run, contacts: &[Contact]) -> String {
     let title = title(loaded, run);

@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use super::svg::{SMALL, text_width, tick_labels, xml};
+use super::svg::{self, SMALL, text_width, tick_labels, xml};
 
 /// How values map onto an axis.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -439,6 +439,13 @@ impl Panel {
             r#"<text class="axis-label" x="{lx:.2}" y="{ly:.2}" text-anchor="middle" transform="rotate(-90 {lx:.2} {ly:.2})">{}</text></g></g>"#,
             xml(&self.y.label)
         );
+    }
+
+    /// An upper bound of the bytes [`curve`](Self::curve) writes for `samples` points whose x
+    /// never decreases (a time series): the polyline, or a single point and its ring.
+    pub fn curve_bytes_max(samples: f64) -> f64 {
+        let points = svg::curve_points_max(samples) * svg::POINT_BYTES;
+        svg::ELEMENT_BYTES + points.max(svg::POINT_BYTES + svg::ELEMENT_BYTES)
     }
 
     /// A curve through `points` (data coordinates), clipped to the plotting area.

@@ -62,6 +62,15 @@ pub fn lyapunov_panels(run: &Run, top: f64) -> [Panel; 2] {
 
 const LYAPUNOV_TITLE: &str = "Lyapunov function L(t) and its rate L̇(t) ≤ 0 along the closed loop";
 
+/// An upper bound of the bytes of [`lyapunov_svg`] for `scenario` and at most `samples` samples:
+/// the two curves, and on each panel the outcome's marker and one per waypoint, each a line and
+/// its label in two lengths with a time.
+pub fn lyapunov_bytes_max(scenario: &Scenario, samples: f64) -> f64 {
+    let markers = 2.0 * (scenario.waypoints.len() + 1) as f64;
+    let marker = 3.0 * svg::ELEMENT_BYTES + 2.0 * svg::TIME_BYTES;
+    svg::FIXED_BYTES + 2.0 * Panel::curve_bytes_max(samples) + markers * marker
+}
+
 /// `lyapunov.svg`: L on a log axis (linear when it spans under a decade), and L̇ on a
 /// symmetric-log axis through zero, so that its sign shows; the outcome's time marked on both.
 pub fn lyapunov_svg(run: &Run) -> String {
@@ -153,6 +162,14 @@ const COLOUR_BAR: f64 = 80.0;
 
 const JOINTS_TITLE: &str =
     "Base angle θ(t) and link extensions rₖ(t), with their limits rₖ,max (dashed)";
+
+/// An upper bound of the bytes of [`joints_svg`] for `scenario` and at most `samples` samples:
+/// θ's curve, and per link its limit (a line of two points) and its curve.
+pub fn joints_bytes_max(scenario: &Scenario, samples: f64) -> f64 {
+    let limit = svg::ELEMENT_BYTES + 2.0 * svg::POINT_BYTES;
+    let link = limit + Panel::curve_bytes_max(samples);
+    svg::FIXED_BYTES + Panel::curve_bytes_max(samples) + scenario.links() as f64 * link
+}
 
 /// `joints.svg`: θ against t, then each r_k against t with its limit, in the link colour ramp,
 /// with a legend (n ≤ 6) or a colour bar (more links).

@@ -10,6 +10,7 @@ use serde_json::json;
 
 use super::arm::Contact;
 use super::svg::xml;
+use crate::output;
 use crate::source::Loaded;
 
 /// The most animation frames: samples are thinned evenly (the last one is kept) to stay below it,
@@ -131,6 +132,23 @@ pub fn write_report(
         scenario = xml(&scenario),
         data = frames_json(loaded, run, contacts),
     )
+}
+
+/// An upper bound of the bytes [`write_report`] holds beside the figures for `loaded` and at most
+/// `samples` samples: the scenario as TOML (and escaped), the frames as JSON (at most
+/// [`frames_max`] and the last sample, of `n + 4` numbers each), the contacts, the warnings.
+pub fn page_bytes_max(loaded: &Loaded, samples: f64) -> f64 {
+    let scenario = &loaded.scenario;
+    let frames = samples.min((frames_max(scenario.links()) + 1) as f64);
+    let contacts = if scenario.obstacles.is_empty() {
+        0.0
+    } else {
+        lbcs::simulation::MAX_COLLISIONS as f64
+    };
+    let numbers = output::scenario_numbers(scenario)
+        + frames * (scenario.links() + 4) as f64
+        + 3.0 * contacts;
+    numbers * output::BYTES_PER_NUMBER + output::text_bytes_max(loaded)
 }
 
 fn warnings_section(warnings: &[String]) -> String {

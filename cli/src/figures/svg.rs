@@ -225,6 +225,35 @@ pub fn points(points: impl Iterator<Item = (f64, f64)>) -> String {
 /// The columns per pixel in which [`curve_points`] thins a curve.
 const COLUMNS_PER_PIXEL: f64 = 4.0;
 
+/// An upper bound of the bytes of a point as [`points`] writes it, `x,y `: pixel coordinates lie
+/// within the figure, under 10⁴ either way, so each number takes at most seven characters.
+pub const POINT_BYTES: f64 = 16.0;
+
+/// An upper bound of the bytes of one element of a figure besides its points and times: a
+/// `<polyline>`'s attributes, a `<line>`, `<circle>` or `<rect>`, half of a label's `<text>`.
+pub const ELEMENT_BYTES: f64 = 192.0;
+
+/// An upper bound of the bytes of a time as [`time`] writes it (one decimal of an `f64`: up to
+/// 309 digits), or as `data-t` holds it.
+pub const TIME_BYTES: f64 = 320.0;
+
+/// An upper bound of the bytes of what a figure holds that grows with neither the scenario nor the
+/// run: its head, its panels' frames, ticks and axis labels, markers, a legend or a colour bar.
+pub const FIXED_BYTES: f64 = 65536.0;
+
+/// The most points [`curve_points`] keeps of `samples` whose x (in pixels) never decreases and
+/// stays within the figure: four per column.
+pub fn curve_points_max(samples: f64) -> f64 {
+    samples.min(4.0 * (COLUMNS_PER_PIXEL * WIDTH + 1.0))
+}
+
+/// An upper bound of the bytes of a title of `bytes` bytes as [`open`] and [`title`] write it:
+/// escaped (at most six bytes for one) in `<title>` and in its lines, and a line's markup for
+/// every two bytes at most (a line holds a word and a space at least).
+pub fn title_bytes_max(bytes: usize) -> f64 {
+    (12.0 + 0.5 * ELEMENT_BYTES) * bytes as f64 + ELEMENT_BYTES
+}
+
 /// A sampled curve's points (in pixels) as [`points`] writes them, thinned to what can be seen:
 /// of each run of consecutive points inside one column a quarter of a pixel wide, only the first,
 /// the lowest, the highest and the last, in their order. The line drawn through them covers the
