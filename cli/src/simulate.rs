@@ -64,7 +64,7 @@ pub struct SimulationOverrides {
     /// Keep integrating after arrival, up to t_final.
     #[arg(long)]
     pub continue_after_arrival: bool,
-    /// The most bytes the run may hold: its recording, working memory and outputs (default 2 GiB;
+    /// The most bytes the run may hold: its recording, working memory and outputs (default 4 GiB;
     /// estimated before the run).
     #[arg(long, value_name = "BYTES")]
     pub memory_limit: Option<u64>,

@@ -99,12 +99,12 @@ pub fn finish() -> Result<()> {
     }
 }
 
-/// `print!` through [`write`].
+/// `print!` through [`write`](fn@write).
 macro_rules! out {
     ($($arg:tt)*) => { $crate::stdout::write(format_args!($($arg)*), false) };
 }
 
-/// `println!` through [`write`].
+/// `println!` through [`write`](fn@write).
 macro_rules! outln {
     () => { $crate::stdout::write(format_args!(""), true) };
     ($($arg:tt)*) => { $crate::stdout::write(format_args!($($arg)*), true) };

@@ -182,8 +182,9 @@ const HESSIANS: f64 = 8.0;
 pub const MIN_RTOL: f64 = 1e-14;
 
 impl Settings {
-    /// The default [`memory_limit`](Self::memory_limit): 2 GiB.
-    pub const DEFAULT_MEMORY_LIMIT: u64 = 2 << 30;
+    /// The default [`memory_limit`](Self::memory_limit): 4 GiB, above the bound of a run recorded
+    /// every 0.01 for the default `t_final` (10⁷ samples of a small arm).
+    pub const DEFAULT_MEMORY_LIMIT: u64 = 4 << 30;
 
     /// Checks every number. Errors name the field as in a scenario file's `[simulation]` table
     /// (`simulation.rtol`, `simulation.record_every`, …).
