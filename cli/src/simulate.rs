@@ -234,9 +234,10 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     Ok(exit_code(run.class()))
 }
 
-/// Ctrl-C ends the run at once, as without a handler, with the exit code a shell reports for it,
-/// but first removes the folders the plan created while they are still empty: the marker comes
-/// with the first write, so a run stopped while it simulates leaves nothing, as a refused one.
+/// Ctrl-C (or SIGTERM, SIGHUP) ends the run at once, as without a handler, with the exit code a
+/// shell reports for Ctrl-C, but first removes the folders the plan created while they are still
+/// empty: the marker comes with the first write, so a run stopped while it simulates leaves
+/// nothing, as a refused one.
 fn watch_ctrl_c(out: &OutputDir) {
     let created = out.created().to_vec();
     // Without a handler Ctrl-C still ends the run, leaving the folders.

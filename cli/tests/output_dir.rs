@@ -211,28 +211,34 @@ fn endless(out: &Path) -> Vec<String> {
         .collect()
 }
 
+/// Ctrl-C, or SIGTERM (a scheduler's or `timeout`'s stop), while the run simulates.
 #[test]
 fn ctrl_c_while_simulating_removes_the_folders_the_run_created() {
-    let parent = temp_dir("ctrl-c");
-    let out = parent.join("new/nested");
-    let args = endless(&out);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let mut child = command(&args).spawn().unwrap();
-    let started = Instant::now();
-    while !out.exists() && child.try_wait().unwrap().is_none() {
-        assert!(started.elapsed() < Duration::from_secs(60), "no folder");
-        std::thread::sleep(Duration::from_millis(5));
+    for (tag, sent) in [("ctrl-c", "-INT"), ("sigterm", "-TERM")] {
+        let parent = temp_dir(tag);
+        let out = parent.join("new/nested");
+        let args = endless(&out);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let mut child = command(&args).spawn().unwrap();
+        let started = Instant::now();
+        while !out.exists() && child.try_wait().unwrap().is_none() {
+            assert!(started.elapsed() < Duration::from_secs(60), "no folder");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        // The plan, and the handler after it, take far less than this.
+        std::thread::sleep(Duration::from_millis(500));
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "{tag}: the run ended by itself"
+        );
+        let output = signal(child, sent);
+        assert_exit(&output, 130);
+        assert!(
+            !parent.join("new").exists(),
+            "{tag}: the created folders stayed"
+        );
+        assert!(parent.exists());
     }
-    // The plan, and the handler after it, take far less than this.
-    std::thread::sleep(Duration::from_millis(500));
-    assert!(
-        child.try_wait().unwrap().is_none(),
-        "the run ended by itself"
-    );
-    let output = interrupt(child);
-    assert_exit(&output, 130);
-    assert!(!parent.join("new").exists(), "the created folders stayed");
-    assert!(parent.exists());
 }
 
 #[test]
@@ -308,9 +314,14 @@ fn assert_consistent(out: &Path, when: &str) {
 
 /// Sends SIGINT to `child` (with the `kill` command: no unsafe code) and waits for it.
 fn interrupt(child: Child) -> Output {
+    signal(child, "-INT")
+}
+
+/// Sends `signal` (`-INT`, `-TERM`) to `child` and waits for it.
+fn signal(child: Child, signal: &str) -> Output {
     let id = child.id().to_string();
     let _ = std::process::Command::new("kill")
-        .args(["-INT", &id])
+        .args([signal, &id])
         .status()
         .unwrap();
     wait_at_most(child, Duration::from_secs(120))
@@ -334,9 +345,6 @@ fn a_run_killed_at_any_moment_leaves_whole_files_and_an_honest_marker() {
     let args = |record: &'static str| {
         let mut args = vec!["simulate", "--builtin", "paper-rp3", "--out", p(&out)];
         args.extend(["-q", "--record-every", record]);
-        // Room for up to 10⁷ samples over t_final = 10⁵ (the run arrives long before), which the
-        // default limit refuses.
-        args.extend(["--memory-limit", "4000000000"]);
         args
     };
     let started = Instant::now();

@@ -456,9 +456,20 @@ fn another_sweep_or_a_foreign_file_in_the_folder_is_refused() {
 
 #[test]
 fn ctrl_c_keeps_the_finished_rows_and_a_rerun_completes_the_sweep() {
+    interrupted_sweep_resumes("-INT");
+}
+
+/// SIGTERM, a scheduler's or `timeout`'s stop, as Ctrl-C.
+#[test]
+fn sigterm_keeps_the_finished_rows_and_a_rerun_completes_the_sweep() {
+    interrupted_sweep_resumes("-TERM");
+}
+
+/// Stops a sweep with `signal` once rows appear, then reruns it to completion.
+fn interrupted_sweep_resumes(signal: &str) {
     // 400 points, most of them trapped behind the obstacle (milliseconds each): the sweep is
     // still running when the signal comes.
-    let out = temp_dir("interrupt");
+    let out = temp_dir(&format!("interrupt{signal}"));
     let args = [
         "sweep",
         "--out",
@@ -481,7 +492,7 @@ fn ctrl_c_keeps_the_finished_rows_and_a_rerun_completes_the_sweep() {
         std::thread::sleep(Duration::from_millis(5));
     }
     let status = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status()
         .unwrap();
     assert!(status.success());

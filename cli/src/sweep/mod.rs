@@ -306,8 +306,8 @@ fn has_rows(text: &str) -> bool {
         .is_some_and(|(_, rest)| !rest.trim().is_empty())
 }
 
-/// Ctrl-C sets `cancel` (the runs in progress finish, and their rows are kept); a second Ctrl-C
-/// quits at once (every finished row is already on disk).
+/// Ctrl-C (or SIGTERM, SIGHUP: a scheduler's stop) sets `cancel` (the runs in progress finish,
+/// and their rows are kept); a second one quits at once (every finished row is already on disk).
 fn watch_ctrl_c(cancel: &Arc<AtomicBool>, quiet: bool) {
     let flag = cancel.clone();
     let handler = move || {
