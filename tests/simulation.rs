@@ -870,6 +870,26 @@ fn the_same_run_in_other_units_has_the_same_outcome() {
     }
 }
 
+/// An escape in other units places the same waypoints (its margins are fractions of the arm)
+/// and ends the same way, at the same time on its one clock.
+#[test]
+fn the_same_escape_in_other_units_has_the_same_attempts() {
+    use lbcs::simulation::escape;
+    let reference = escape(&trapped(), &Settings::default(), 3).unwrap();
+    assert!(reference.attempts.len() >= 2, "{:?}", reference.end);
+    let end = |a: &lbcs::simulation::Attempt| a.start_time + a.run.summary.final_time;
+    for s in [1e-3, 1e3] {
+        let scaled = escape(&common::in_units(&trapped(), s), &Settings::default(), 3).unwrap();
+        let case = format!("at scale {s:e}");
+        assert_eq!(scaled.end, reference.end, "{case}");
+        assert_eq!(scaled.attempts.len(), reference.attempts.len(), "{case}");
+        for (got, want) in scaled.attempts.iter().zip(&reference.attempts) {
+            assert_same_outcome(&got.run, &want.run, &case);
+            assert!((end(got) - end(want)).abs() <= 1e-6 * end(want), "{case}");
+        }
+    }
+}
+
 /// `run` ended as `reference` did, at the same time to 1e-6.
 #[track_caller]
 fn assert_same_outcome(run: &Run, reference: &Run, case: &str) {
@@ -1246,7 +1266,9 @@ fn escape_places_a_waypoint_past_the_blocking_obstacle_and_arrives() {
     // The rule: past the obstacle's bearing on the target's side, under its near edge.
     let mut at_minimum = trapped.clone();
     at_minimum.initial = first.run.summary.final_state.clone();
-    let w = escape_waypoint(&at_minimum, lbcs::simulation::ESCAPE_MARGIN).unwrap();
+    let margin = trapped.arm.length() / lbcs::simulation::LENGTHS_PER_MARGIN;
+    assert_eq!(margin, 0.1, "paper-rp3's first margin");
+    let w = escape_waypoint(&at_minimum, margin).unwrap();
     let o = &trapped.obstacles[0];
     assert!(w.b.atan2(w.a) > o.oy.atan2(o.ox));
     assert!(w.a.hypot(w.b) < o.ox.hypot(o.oy) - o.ro);

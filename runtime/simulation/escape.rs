@@ -14,11 +14,13 @@ use core::fmt;
 use crate::simulation::{Outcome, Run, Settings, simulate};
 use crate::{Obstacle, Scenario, ScenarioError, Target};
 
-/// The margin of the first attempt, in length units.
-pub const ESCAPE_MARGIN: f64 = 0.1;
+/// The first attempt's margin is the arm's length `l + Σ r_k,max` over this: 0.1 on paper-rp3's
+/// arm of 11.5. A fraction of the arm rather than a length, so that the same arm in other units
+/// escapes the same way.
+pub const LENGTHS_PER_MARGIN: f64 = 115.0;
 
-/// How many times the margin doubles: from [`ESCAPE_MARGIN`] up to its cap
-/// `ESCAPE_MARGIN · 2^16 = 6553.6` length units.
+/// How many times the margin doubles: from the first ([`LENGTHS_PER_MARGIN`]) up to its cap,
+/// `2^16` times the first (6553.6 on paper-rp3, 570 times the arm's length).
 pub const MARGIN_DOUBLINGS: u32 = 16;
 
 /// The most attempts [`escape`] makes, whatever it is asked: one per margin, each twice the one
@@ -83,9 +85,9 @@ impl fmt::Display for EscapeEnd {
             EscapeEnd::NoObstacle => f.write_str("no obstacle to place a waypoint past"),
             EscapeEnd::Margins { passed } => write!(
                 f,
-                "the margin reached its cap of {} ({passed} waypoints not tried: their disk \
-                 held the end effector at the start, so the attempt would pass them at t = 0)",
-                ESCAPE_MARGIN * f64::from(1u32 << MARGIN_DOUBLINGS)
+                "the margin reached its cap, 2^{MARGIN_DOUBLINGS} times the first ({passed} \
+                 waypoints not tried: their disk held the end effector at the start, so the \
+                 attempt would pass them at t = 0)"
             ),
         }
     }
@@ -202,7 +204,7 @@ pub fn escape(
 fn place(aimed: &Scenario, doubling: &mut u32, passed: &mut usize) -> Result<Target, EscapeEnd> {
     let start = &aimed.initial;
     while *doubling <= MARGIN_DOUBLINGS {
-        let margin = ESCAPE_MARGIN * f64::from(1u32 << *doubling);
+        let margin = aimed.arm.length() / LENGTHS_PER_MARGIN * f64::from(1u32 << *doubling);
         *doubling += 1;
         let waypoint = escape_waypoint(aimed, margin).ok_or(EscapeEnd::NoObstacle)?;
         let distance =

@@ -47,7 +47,7 @@ mod tableau;
 
 pub use audit::MAX_COLLISIONS;
 pub use escape::{
-    Attempt, ESCAPE_MARGIN, Escape, EscapeEnd, MARGIN_DOUBLINGS, MAX_ESCAPE_ATTEMPTS, escape,
+    Attempt, Escape, EscapeEnd, LENGTHS_PER_MARGIN, MARGIN_DOUBLINGS, MAX_ESCAPE_ATTEMPTS, escape,
     escape_waypoint,
 };
 pub use outcome::{
