@@ -169,8 +169,7 @@ impl<const W: usize> trig::Quadrant for Lanes<W> {
     fn quarter(shifted: Self) -> trig::Quarter<Self> {
         let (mut cos_k, mut sin_k) = ([0.0; W], [0.0; W]);
         for lane in 0..W {
-            let trig::Quarter(cos, sin) = f64::quarter(shifted.0[lane]);
-            (cos_k[lane], sin_k[lane]) = (cos, sin);
+            trig::Quarter(cos_k[lane], sin_k[lane]) = f64::quarter(shifted.0[lane]);
         }
         trig::Quarter(Lanes(cos_k), Lanes(sin_k))
     }

@@ -359,10 +359,10 @@ pub fn obstacle_hessian_sum(
     coverage: Coverage,
 ) -> Result<ObstacleHessianSum, DomainError> {
     let mut sum = ObstacleHessianSum::default();
-    let frame = pose.in_quarter_frame();
     sum_while_clear(
+        pose,
         obstacles,
-        |o| obstacle_hessian(coverage, &frame, &in_quarter_frame(pose, o)),
+        |frame, o| obstacle_hessian(coverage, frame, o),
         |term| term.clearance,
         |term| sum = sum.plus(&term),
     )?;
@@ -379,10 +379,10 @@ pub fn obstacle_sum<S: Precision>(
 ) -> Result<ObstacleSum<S>, DomainError> {
     with_coverage(coverage, |coverage| {
         let mut sum = ObstacleSum::default();
-        let frame = pose.in_quarter_frame();
         sum_while_clear(
+            pose,
             obstacles,
-            |o| obstacle_term(coverage, &frame, &in_quarter_frame(pose, o)),
+            |frame, o| obstacle_term(coverage, frame, o),
             |term| term.clearance,
             |term| sum = sum.plus(&term),
         )?;
@@ -400,10 +400,10 @@ pub fn obstacle_value_sum<S: Precision>(
 ) -> Result<S, DomainError> {
     with_coverage(coverage, |coverage| {
         let mut sum = S::ZERO;
-        let frame = pose.in_quarter_frame();
         sum_while_clear(
+            pose,
             obstacles,
-            |o| obstacle_value(coverage, &frame, &in_quarter_frame(pose, o)),
+            |frame, o| obstacle_value(coverage, frame, o),
             |term| term.clearance,
             |term| sum = sum + term.value,
         )?;
@@ -437,16 +437,19 @@ pub(crate) fn with_coverage<R>(coverage: Coverage, f: impl FnOnce(Coverage) -> R
 
 /// Adds up one term per obstacle, or stops at the first obstacle that the arm touches
 /// (`W_i ≤ 0`, or NaN): the one loop behind [`obstacle_sum`], [`obstacle_value_sum`] and
-/// [`obstacle_hessian_sum`].
+/// [`obstacle_hessian_sum`]. Each term is evaluated in the frame of `pose`'s quarter turn
+/// ([`in_quarter_frame`]), with the same bits.
 #[inline(always)]
 fn sum_while_clear<S: Precision, T>(
+    pose: &Pose<S>,
     obstacles: &[Obstacle<S>],
-    mut term: impl FnMut(&Obstacle<S>) -> T,
+    mut term: impl FnMut(&Pose<S>, &Obstacle<S>) -> T,
     clearance: impl Fn(&T) -> S,
     mut add: impl FnMut(T),
 ) -> Result<(), DomainError> {
+    let frame = pose.in_quarter_frame();
     for (obstacle, o) in obstacles.iter().enumerate() {
-        let term = term(o);
+        let term = term(&frame, &in_quarter_frame(pose, o));
         check_clearance(obstacle, clearance(&term))?;
         add(term);
     }

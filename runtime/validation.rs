@@ -86,19 +86,16 @@ const FAR_LIMIT: f64 = f64::from_bits((1023 + 510) << 52);
 /// overflow no physical arm saw. The error names the obstacle's largest number, or the arm's
 /// `base` or `r_max` (their sum `Σ r_max`) where the arm's own reach is what is too long.
 fn far_obstacle_errors<'a>(model: &'a Model<'_>) -> impl Iterator<Item = ScenarioError> + 'a {
-    let reach = model
-        .links
-        .iter()
-        .fold(model.globals.base, |sum, link| sum + link.r_max);
+    let reach = model.length();
     model.obstacles.iter().enumerate().filter_map(move |(i, o)| {
         let extent = o.ox.hypot(o.oy) + o.ro + reach;
         if extent < FAR_LIMIT {
             return None;
         }
-        let parts = [("ox", o.ox.abs(), o.ox), ("oy", o.oy.abs(), o.oy), ("ro", o.ro, o.ro)];
-        let (name, size, value) = parts
+        let (ox, oy, ro) = (("ox", o.ox.abs(), o.ox), ("oy", o.oy.abs(), o.oy), ("ro", o.ro, o.ro));
+        let (name, size, value) = [oy, ro]
             .into_iter()
-            .fold(("ox", f64::NEG_INFINITY, o.ox), |a, b| if b.1 > a.1 { b } else { a });
+            .fold(ox, |a, b| if b.1 > a.1 { b } else { a });
         Some(if reach > size {
             let base = model.globals.base;
             let (field, value) = if base >= reach - base {

@@ -172,6 +172,16 @@ pub fn scenario_numbers(scenario: &Scenario) -> f64 {
     (lists + 4 * q + 3 * w + 16) as f64
 }
 
+/// The most collisions a run of `scenario` records: none without obstacles, else at most
+/// [`MAX_COLLISIONS`](lbcs::simulation::MAX_COLLISIONS). The outputs' memory bounds count them.
+pub fn collisions_max(scenario: &Scenario) -> usize {
+    if scenario.obstacles.is_empty() {
+        0
+    } else {
+        lbcs::simulation::MAX_COLLISIONS
+    }
+}
+
 /// An upper bound of the bytes of the texts a document of the run holds: the name, escaped (six
 /// bytes for one at most) and a few times over, the warnings (at most two, four per obstacle and
 /// two per waypoint) and the collisions (at most [`MAX_COLLISIONS`](lbcs::simulation::MAX_COLLISIONS)).
@@ -180,11 +190,7 @@ pub fn text_bytes_max(loaded: &Loaded) -> f64 {
         loaded.scenario.obstacles.len(),
         loaded.scenario.waypoints.len(),
     );
-    let collisions = if q > 0 {
-        lbcs::simulation::MAX_COLLISIONS
-    } else {
-        0
-    };
+    let collisions = collisions_max(&loaded.scenario);
     let lines = 2 + 4 * q + 2 * w + collisions;
     32.0 * loaded.name.len() as f64 + lines as f64 * LINE_BYTES
 }
@@ -196,11 +202,7 @@ pub fn text_bytes_max(loaded: &Loaded) -> f64 {
 pub fn summary_bytes_max(loaded: &Loaded, attempts: usize) -> f64 {
     let scenario = &loaded.scenario;
     let (n, q) = (scenario.links(), scenario.obstacles.len());
-    let collisions = if q > 0 {
-        lbcs::simulation::MAX_COLLISIONS
-    } else {
-        0
-    };
+    let collisions = collisions_max(scenario);
     let numbers = scenario_numbers(scenario) + (3 * (n + 1) + 2 * q + 8 * collisions + 64) as f64;
     let attempts = attempts as f64 * (8.0 * BYTES_PER_NUMBER + LINE_BYTES);
     numbers * BYTES_PER_NUMBER + attempts + text_bytes_max(loaded)

@@ -23,8 +23,9 @@ const GRID: [&str; 6] = [
     "3000",
 ];
 
-fn sweep(out: &Path, extra: &[&str]) -> Output {
-    let mut args = vec![
+/// `lbcs sweep` of paper-rp3 into `out` on two jobs, before its axes.
+fn sweep_of_rp3(out: &Path) -> Vec<&str> {
+    vec![
         "sweep",
         "--base",
         "paper-rp3",
@@ -32,7 +33,11 @@ fn sweep(out: &Path, extra: &[&str]) -> Output {
         p(out),
         "--jobs",
         "2",
-    ];
+    ]
+}
+
+fn sweep(out: &Path, extra: &[&str]) -> Output {
+    let mut args = sweep_of_rp3(out);
     args.extend(GRID);
     args.extend(extra);
     lbcs(&args)
@@ -40,15 +45,7 @@ fn sweep(out: &Path, extra: &[&str]) -> Output {
 
 /// A sweep of paper-rp3 over `axes` (each `PATH=SPEC`), to `t_final`.
 fn sweep_over(out: &Path, axes: &[&str], t_final: &str) -> Output {
-    let mut args = vec![
-        "sweep",
-        "--base",
-        "paper-rp3",
-        "--out",
-        p(out),
-        "--jobs",
-        "2",
-    ];
+    let mut args = sweep_of_rp3(out);
     for axis in axes {
         args.extend(["--axis", axis]);
     }

@@ -134,11 +134,7 @@ const LINK_BYTES: f64 = 128.0;
 pub fn bytes_max(loaded: &Loaded, samples: f64) -> f64 {
     let scenario = &loaded.scenario;
     let (q, w) = (scenario.obstacles.len(), scenario.waypoints.len());
-    let contacts = if q > 0 {
-        lbcs::simulation::MAX_COLLISIONS
-    } else {
-        0
-    };
+    let contacts = crate::output::collisions_max(scenario);
     let snapshots = samples.min((SNAPSHOTS + 1 + contacts) as f64);
     let snapshot =
         8.0 * svg::ELEMENT_BYTES + 2.0 * svg::TIME_BYTES + scenario.links() as f64 * LINK_BYTES;

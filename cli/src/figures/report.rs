@@ -140,11 +140,7 @@ pub fn write_report(
 pub fn page_bytes_max(loaded: &Loaded, samples: f64) -> f64 {
     let scenario = &loaded.scenario;
     let frames = samples.min((frames_max(scenario.links()) + 1) as f64);
-    let contacts = if scenario.obstacles.is_empty() {
-        0.0
-    } else {
-        lbcs::simulation::MAX_COLLISIONS as f64
-    };
+    let contacts = output::collisions_max(scenario) as f64;
     let numbers = output::scenario_numbers(scenario)
         + frames * (scenario.links() + 4) as f64
         + 3.0 * contacts;
