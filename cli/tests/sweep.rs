@@ -158,7 +158,10 @@ fn numbers_are_written_short_and_exact() {
     let out = temp_dir("short-numbers");
     let output = sweep_over(&out, &["gains.alpha=1e-7,1e300,0.5"], "10");
     assert_exit(&output, 0);
-    let rows = rows(&out);
+    // Rows come in the order the two jobs finish them: read them by point.
+    let mut rows = rows(&out);
+    rows.sort_by_key(|row| row[0].parse::<usize>().unwrap());
+    assert_eq!(points(&rows), [0, 1, 2]);
     let alphas: Vec<&str> = rows.iter().map(|row| &row[1]).collect();
     assert_eq!(alphas, ["1e-7", "1e300", "0.5"]);
     for row in &rows {
