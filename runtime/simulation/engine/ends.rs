@@ -72,9 +72,7 @@ impl Engine<'_> {
             let Outcome::LocalMinimum { point: p, .. } = before else {
                 return false;
             };
-            let same = (p.theta - point.theta).abs() <= 1e-6 * (1.0 + point.theta.abs())
-                && (p.r.iter().zip(&point.r)).all(|(a, b)| (a - b).abs() <= 1e-6 * (1.0 + b.abs()));
-            same && gap >= 0.0 && gap <= *gap_before
+            same_point(p, point, self.length) && gap >= 0.0 && gap <= *gap_before
         });
         if confirmed.is_some() || still {
             return Some(found);
@@ -187,6 +185,36 @@ impl Engine<'_> {
             value: self.p0.value,
             gradient_norm: self.p0.gradient_norm(),
             reason,
+        }
+    }
+}
+
+/// Whether two minima found at consecutive checkpoints are one: `θ` within a relative `1e-6`,
+/// and each `r_k` within `1e-6` of the arm's `length`, the scale its links are measured in.
+fn same_point(a: &JointState, b: &JointState, length: f64) -> bool {
+    const SAME: f64 = 1e-6;
+    (a.theta - b.theta).abs() <= SAME * (1.0 + b.theta.abs())
+        && (a.r.iter().zip(&b.r)).all(|(x, y)| (x - y).abs() <= SAME * length)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The same pair of points, in metres and in kilometres (an arm 1e-3 long), is one point or
+    /// two alike: the tolerance on `r` follows the arm's length, not an absolute `1e-6`.
+    #[test]
+    fn same_point_is_judged_in_the_arms_scale() {
+        let point = |r: f64| JointState {
+            theta: 0.5,
+            r: vec![r],
+        };
+        for scale in [1e-3, 1.0, 1e3] {
+            let length = 6.5 * scale;
+            let (near, far) = (1.0 + 1e-7, 1.0 + 1e-4);
+            let at = |r: f64| point(r * scale);
+            assert!(same_point(&at(near), &at(1.0), length), "scale {scale}");
+            assert!(!same_point(&at(far), &at(1.0), length), "scale {scale}");
         }
     }
 }
