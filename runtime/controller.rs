@@ -508,7 +508,10 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
         }
     }
 
-    /// `L` alone at `(θ, r)`, from the generated value kernel.
+    /// `L` alone at `(θ, r)`, from the generated value kernel: about half of
+    /// [`control`](Self::control)'s work. Its operations are not the gradient kernel's, so it may
+    /// differ from `control`'s `scalars.value` by rounding: a few ulp, more next to an obstacle,
+    /// where `W_i` is a small difference of large squares.
     #[inline]
     pub fn value(&self, theta: S, r: &[S; N]) -> Result<S, DomainError> {
         value_only(&self.model(), theta, r)
@@ -825,7 +828,8 @@ impl DynController {
         Ok(out)
     }
 
-    /// `L` alone at `(θ, r)`.
+    /// `L` alone at `(θ, r)`, as [`Controller::value`] computes it (equal to `control`'s value
+    /// up to rounding).
     #[inline]
     pub fn value(&self, theta: f64, r: &[f64]) -> Result<f64, DomainError> {
         if r.len() != self.links() {
