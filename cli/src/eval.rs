@@ -235,7 +235,18 @@ fn parse_state(line: &str) -> Result<StateLine, String> {
     if !json.starts_with('{') {
         return Err("not a JSON object".into());
     }
-    serde_json::from_str(json).map_err(|e| e.to_string())
+    let mut reader = serde_json::Deserializer::from_str(json);
+    let state = serde_path_to_error::deserialize(&mut reader).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        if path == "." {
+            inner.to_string()
+        } else {
+            format!("{path}: {inner}")
+        }
+    })?;
+    reader.end().map_err(|e| e.to_string())?;
+    Ok(state)
 }
 
 /// A domain error on input line `line_number` as JSON: its kind, the barrier's index and

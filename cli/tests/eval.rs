@@ -172,3 +172,24 @@ fn every_error_names_its_input_line() {
     assert_error(&answers[2], "extension", 3);
     assert_error(&answers[3], "parse", 4);
 }
+
+#[test]
+fn a_field_that_cannot_be_read_is_named() {
+    let input = concat!(
+        r#"{"theta":"x","r":[1,1,1]}"#,
+        "\n",
+        r#"{"theta":0.9,"r":[1,1e999,1]}"#,
+        "\n",
+        r#"{"theta":0.9,"r":[1,1,1],"extra":1}"#,
+        "\n",
+    );
+    let output = eval_stdin(input.as_bytes());
+    assert_exit(&output, 1);
+    let answers = answers(&output);
+    assert_eq!(answers.len(), 3, "{answers:?}");
+    for (line, (answer, field)) in answers.iter().zip(["theta", "r[1]", "extra"]).enumerate() {
+        assert_error(answer, "parse", line + 1);
+        let message = answer["error"]["message"].as_str().unwrap();
+        assert!(message.contains(&format!(": {field}: ")), "{message}");
+    }
+}
