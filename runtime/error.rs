@@ -22,6 +22,20 @@ impl fmt::Display for Number {
     }
 }
 
+/// A size in bytes, written in MiB: whole ones up to a million, then three digits (`2.29e301`).
+struct Mebibytes(f64);
+
+impl fmt::Display for Mebibytes {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mebibytes = (self.0 / 1_048_576.0).ceil();
+        if mebibytes < 1e6 {
+            write!(f, "{mebibytes}")
+        } else {
+            write!(f, "{mebibytes:.2e}")
+        }
+    }
+}
+
 /// A joint state at which `L` has no meaning: a barrier is crossed, or a number is not finite
 /// (and, from the Hessian, an arm too long for its dense matrix).
 ///
@@ -288,7 +302,7 @@ pub enum ScenarioError {
     #[error(
         "the run could record {} samples, about {} MiB, above simulation.memory_limit = {limit} bytes; raise simulation.record_every, lower simulation.t_final or simulation.max_steps, or raise simulation.memory_limit",
         Number(*.samples),
-        Number((estimate / 1048576.0).ceil())
+        Mebibytes(*.estimate)
     )]
     MemoryLimit {
         /// The most samples the run could record.
@@ -346,7 +360,7 @@ impl From<ParameterError> for ScenarioError {
 
 #[cfg(test)]
 mod tests {
-    use super::{DomainError, Number};
+    use super::{DomainError, Mebibytes, Number};
 
     /// Numbers in messages are Rust's shortest form, in exponent form only where that form runs
     /// long.
@@ -374,5 +388,17 @@ mod tests {
                 .to_string()
                 .starts_with("link 0: r = 1e-300 is not above 0")
         );
+    }
+
+    #[test]
+    fn sizes_are_written_in_whole_mebibytes_then_three_digits() {
+        for (bytes, shown) in [
+            (1.0, "1"),
+            (3.5 * 1_048_576.0, "4"),
+            (999_999.0 * 1_048_576.0, "999999"),
+            (2.4e307, "2.29e301"),
+        ] {
+            assert_eq!(Mebibytes(bytes).to_string(), shown);
+        }
     }
 }
