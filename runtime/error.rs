@@ -241,9 +241,10 @@ pub enum ScenarioError {
         precision: &'static str,
     },
     /// An initial extension so close to its limit that a link barrier, `γ/Q` or `Υ/S`, makes
-    /// `L`, its gradient or the control law overflow f64 at the start.
+    /// `L`, its gradient or the control law overflow at the start, in f64 or in the precision of
+    /// the controller being built.
     #[error(
-        "{field} = {} is too close to its limit {}: {quantity} overflows f64 at the initial state",
+        "{field} = {} is too close to its limit {}: {quantity} overflows {precision} at the initial state",
         Number(*.value),
         Number(*.limit)
     )]
@@ -256,6 +257,24 @@ pub enum ScenarioError {
         limit: f64,
         /// What overflows.
         quantity: &'static str,
+        /// `f64`, or `f32` for a single-precision controller.
+        precision: &'static str,
+    },
+    /// A start so close to an obstacle (its `W_i` so small) that its barrier `β_i/W_i` makes `L`,
+    /// its gradient or the control law overflow at the start.
+    #[error(
+        "obstacles[{obstacle}]: the start pose is too close to it (barrier W = {}): {quantity} overflows {precision} at the initial state",
+        Number(*.w)
+    )]
+    OverflowNearObstacle {
+        /// The obstacle.
+        obstacle: usize,
+        /// `W_i` at the start.
+        w: f64,
+        /// What overflows.
+        quantity: &'static str,
+        /// `f64`, or `f32` for a single-precision controller.
+        precision: &'static str,
     },
     /// A start inside the domain in f64 that leaves it in the precision of the controller being
     /// built: rounded to `f32`, an extension reaches 0 or its limit, θ overflows, or the arm

@@ -603,21 +603,7 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
         let r = core::array::from_fn(|k| S::from_f64(initial.r[k]));
         match controller.control(S::from_f64(initial.theta), &r) {
             Err(DomainError::NotFinite) => {
-                let overflow = diagnose_overflow::<S>(scenario, "target", &scenario.target);
-                Err(match overflow {
-                    ScenarioError::Overflow {
-                        field,
-                        value,
-                        quantity,
-                        ..
-                    } => ScenarioError::Overflow {
-                        field,
-                        value,
-                        quantity,
-                        precision: S::NAME,
-                    },
-                    other => other,
-                })
+                Err(diagnose_overflow::<S>(scenario, "target", &scenario.target))
             }
             Err(error) => Err(ScenarioError::StartOutsideInPrecision {
                 field: start_field(&error),
@@ -662,8 +648,9 @@ fn inside(disk: &Target, obstacle: &Obstacle<f64>) -> bool {
     (disk.a - obstacle.ox).hypot(disk.b - obstacle.oy) <= obstacle.ro
 }
 
-/// Names the gain that makes `L`, its gradient or the control law overflow at the initial state
-/// of `scenario` (whose numbers are valid and whose start is inside the domain).
+/// Names the gain (or the start next to a barrier) that makes `L`, its gradient or the control
+/// law overflow `S` at the initial state of `scenario` (whose numbers are valid and whose start is
+/// inside the domain).
 ///
 /// `L = H·(α + Σ γ_k/Q_k + Σ Υ_k/S_k + Σ β_i/W_i)`: if `L` itself overflows, the culprit is the
 /// largest term of the bracket; if only the gradient or `μ (∂L/∂θ)²`, `φ_k (∂L/∂r_k)²` do, it is
@@ -687,11 +674,7 @@ fn diagnose_overflow<S: Precision>(
             // So far that `W` (half a difference of squares) overflows, and its gradient with it.
             return obstacle_overflow(scenario, i, S::NAME);
         }
-        terms.push(Term::gain(
-            format!("obstacles[{i}].beta"),
-            o.beta,
-            o.beta / w,
-        ));
+        terms.push(obstacle_term(scenario, i, w));
     }
     let bracket: f64 = terms.iter().map(|t| t.size).sum();
     let h = distance_energy(&pose, target);
@@ -701,9 +684,9 @@ fn diagnose_overflow<S: Precision>(
     // `L = H·bracket`: the larger factor is the cause, a far target as much as a large gain.
     if !(h * bracket).is_finite() {
         if !(h <= term.size.abs()) {
-            return target_overflow(scenario, target_field, &pose, target, L_FORM);
+            return target_overflow(scenario, target_field, &pose, target, L_FORM, S::NAME);
         }
-        return term.overflows(L_FORM);
+        return term.overflows(L_FORM, S::NAME);
     }
     let velocity = std::iter::once(("gains.mu".to_string(), gains.mu))
         .chain((gains.phi.iter().enumerate()).map(|(k, &p)| (format!("gains.phi[{k}]"), p)))
@@ -711,12 +694,12 @@ fn diagnose_overflow<S: Precision>(
         .unwrap_or_default();
     let quantity = "the gradient of L or the control law (ω, v, L̇)";
     if h > velocity.1.max(term.size) {
-        return target_overflow(scenario, target_field, &pose, target, quantity);
+        return target_overflow(scenario, target_field, &pose, target, quantity, S::NAME);
     }
     if velocity.1 >= term.size {
-        return Term::gain(velocity.0, velocity.1, velocity.1).overflows(quantity);
+        return Term::gain(velocity.0, velocity.1, velocity.1).overflows(quantity, S::NAME);
     }
-    term.overflows(quantity)
+    term.overflows(quantity, S::NAME)
 }
 
 /// One term of `L`'s bracket at the start, with the field an overflow of it names.
@@ -725,8 +708,20 @@ struct Term {
     value: f64,
     /// The term itself.
     size: f64,
-    /// For an initial extension named as the cause, the limit it is next to.
-    limit: Option<f64>,
+    /// What an overflow through the term blames.
+    cause: Cause,
+}
+
+/// What an overflow through a [`Term`] blames: its gain, or the start next to its barrier.
+enum Cause {
+    Gain,
+    /// An initial extension next to its limit, 0 or `r_max`.
+    Limit(f64),
+    /// The start next to an obstacle, at clearance `W`.
+    Obstacle {
+        obstacle: usize,
+        w: f64,
+    },
 }
 
 impl Term {
@@ -736,24 +731,31 @@ impl Term {
             field,
             value,
             size,
-            limit: None,
+            cause: Cause::Gain,
         }
     }
 
-    /// The error of `quantity` overflowing through this term.
-    fn overflows(self, quantity: &'static str) -> ScenarioError {
-        match self.limit {
-            None => ScenarioError::Overflow {
+    /// The error of `quantity` overflowing `precision` through this term.
+    fn overflows(self, quantity: &'static str, precision: &'static str) -> ScenarioError {
+        match self.cause {
+            Cause::Gain => ScenarioError::Overflow {
                 field: self.field,
                 value: self.value,
                 quantity,
-                precision: "f64",
+                precision,
             },
-            Some(limit) => ScenarioError::OverflowAtLimit {
+            Cause::Limit(limit) => ScenarioError::OverflowAtLimit {
                 field: self.field,
                 value: self.value,
                 limit,
                 quantity,
+                precision,
+            },
+            Cause::Obstacle { obstacle, w } => ScenarioError::OverflowNearObstacle {
+                obstacle,
+                w,
+                quantity,
+                precision,
             },
         }
     }
@@ -775,7 +777,7 @@ fn link_terms(scenario: &Scenario) -> impl Iterator<Item = Term> + '_ {
                     field,
                     value: r,
                     size,
-                    limit: Some(limit),
+                    cause: Cause::Limit(limit),
                 }
             } else {
                 Term::gain(gain_field, gain, size)
@@ -791,6 +793,20 @@ fn link_terms(scenario: &Scenario) -> impl Iterator<Item = Term> + '_ {
             named(format!("gains.upsilon[{k}]"), gains.upsilon[k], r, 0.0),
         ]
     })
+}
+
+/// Obstacle `i`'s barrier term `β_i/W_i` at the start, `W_i = w`: it names `β_i`, or the start
+/// next to the obstacle when `W_i` is the smaller against the arm's length squared, in orders of
+/// magnitude, than `β_i` is large (a start 1e-150 from an obstacle blamed `β = 0.01`).
+fn obstacle_term(scenario: &Scenario, i: usize, w: f64) -> Term {
+    let beta = scenario.obstacles[i].beta;
+    let area = scenario.arm.length().powi(2);
+    let (largeness, nearness) = ((beta / area).log10().max(0.0), -(w / area).log10());
+    let mut term = Term::gain(format!("obstacles[{i}].beta"), beta, beta / w);
+    if nearness > largeness {
+        term.cause = Cause::Obstacle { obstacle: i, w };
+    }
+    term
 }
 
 /// Obstacle `i`'s barrier `W`, half a difference of squares of lengths, overflows f64: names the
@@ -858,6 +874,7 @@ fn target_overflow(
     pose: &Pose<f64>,
     target: &Target,
     quantity: &'static str,
+    precision: &'static str,
 ) -> ScenarioError {
     let (x, y) = pose.end_effector();
     let (field, value) = if x.hypot(y) > target.a.hypot(target.b) {
@@ -871,6 +888,6 @@ fn target_overflow(
         field,
         value,
         quantity,
-        precision: "f64",
+        precision,
     }
 }

@@ -568,6 +568,23 @@ fn gains_that_overflow_f32_at_the_start_are_an_error_naming_the_gain() {
     }
 }
 
+/// A start so close to a link's limit that its barrier overflows f32 (but not f64) is blamed on
+/// the extension, in f32: the message said f64.
+#[test]
+fn a_start_whose_link_barrier_overflows_f32_is_an_error_naming_f32() {
+    let mut scenario = lbcs::builtin("paper-rp3").unwrap();
+    scenario.initial.r[1] = 1e-40;
+    assert!(Controller::<3>::new(&scenario).is_ok());
+    match Controller::<3, f32>::new(&scenario) {
+        Err(error @ lbcs::ScenarioError::OverflowAtLimit { .. }) => {
+            let message = error.to_string();
+            assert!(message.starts_with("initial.r[1] = "), "{message}");
+            assert!(message.contains("overflows f32"), "{message}");
+        }
+        other => panic!("expected an f32 overflow at the limit, got {other:?}"),
+    }
+}
+
 /// A start inside the domain in f64 that rounding to f32 puts outside it (an extension onto its
 /// limit or onto 0, an angle beyond f32's range) is an error naming the initial field, not a
 /// controller that refuses its first state.

@@ -328,6 +328,21 @@ fn gains_or_targets_that_overflow_l_or_the_control_law_are_errors_naming_them() 
         }
         other => panic!("expected OverflowAtLimit, got {other:?}"),
     }
+    // A start next to an obstacle, rather than its β = 0.01, is the cause.
+    let mut s = rp3();
+    s.initial.theta = 0.0;
+    s.obstacles[0] = Obstacle {
+        ox: s.arm.base + s.initial.r.iter().sum::<f64>(),
+        oy: 1e-150,
+        ro: 1e-300,
+        beta: 0.01,
+    };
+    match error_of(&s) {
+        ScenarioError::OverflowNearObstacle { obstacle, w, .. } => {
+            assert!(obstacle == 0 && w > 0.0 && w < 1e-290, "W = {w:e}")
+        }
+        other => panic!("expected OverflowNearObstacle, got {other:?}"),
+    }
     // Large but harmless.
     let mut s = rp3();
     s.gains.alpha = 1e100;
