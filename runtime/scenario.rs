@@ -552,7 +552,14 @@ impl Scenario {
             }
         }
         let theta = self.initial.theta;
-        let resolution = theta.abs().next_up() - theta.abs();
+        // The spacing of f64 above |θ|; at f64::MAX, above which is ∞, the spacing below.
+        let magnitude = theta.abs();
+        let above = magnitude.next_up() - magnitude;
+        let resolution = if above.is_finite() {
+            above
+        } else {
+            magnitude - magnitude.next_down()
+        };
         if resolution > ANGLE_RESOLUTION {
             warnings.push(ScenarioWarning::CoarseAngle { theta, resolution });
         }

@@ -208,13 +208,20 @@ fn an_angle_too_large_to_turn_is_a_warning() {
         (8388609.0, true),
         (-1e10, true),
         (1e300, true),
+        (f64::MAX, true),
     ] {
         s.initial.theta = theta;
         let warnings = warnings_of(&s);
         let found = warnings.iter().find(|w| w.field() == "initial.theta");
         assert_eq!(found.is_some(), coarse, "θ = {theta}: {warnings:?}");
         if let Some(ScenarioWarning::CoarseAngle { resolution, .. }) = found {
-            assert_eq!(*resolution, theta.abs().next_up() - theta.abs());
+            let spacing = theta.abs().next_up() - theta.abs();
+            let spacing = if theta == f64::MAX {
+                2f64.powi(971)
+            } else {
+                spacing
+            };
+            assert_eq!(*resolution, spacing, "θ = {theta}");
         }
         s.initial.theta = theta.rem_euclid(std::f64::consts::TAU);
         assert!(warnings_of(&s).is_empty(), "θ mod 2π = {}", s.initial.theta);
