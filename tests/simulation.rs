@@ -33,12 +33,19 @@ const RK4_HALF: Integrator = Integrator::Rk4 { step: 0.5 };
 
 /// Every recorded sample is in the controller's domain and finite; with whole-arm coverage the
 /// physical arm is clear of every obstacle too.
+/// `L` at a sample inside the domain.
+fn value(sample: &Sample) -> f64 {
+    sample.value.expect("a sample inside the domain has L")
+}
+
 fn assert_in_domain(scenario: &Scenario, samples: &[Sample]) {
     let controller = DynController::new(scenario).unwrap();
     assert!(!samples.is_empty());
     for s in samples {
         assert!(
-            s.t.is_finite() && s.value.is_finite() && s.l_dot.is_finite(),
+            s.t.is_finite()
+                && s.value.is_some_and(f64::is_finite)
+                && s.l_dot.is_some_and(f64::is_finite),
             "{s:?}"
         );
         assert!(
@@ -120,8 +127,11 @@ fn clearance_stays_positive_and_adaptive_steps_never_raise_l() {
             "the guards were never exercised"
         );
         for pair in r.trajectory.windows(2) {
-            assert!(pair[1].value <= pair[0].value * (1.0 + 1e-10), "{pair:?}");
-            assert!(pair[1].l_dot <= 0.0);
+            assert!(
+                value(&pair[1]) <= value(&pair[0]) * (1.0 + 1e-10),
+                "{pair:?}"
+            );
+            assert!(pair[1].l_dot.unwrap() <= 0.0);
         }
     }
 }
@@ -509,7 +519,10 @@ fn loose_tolerances_are_caught_by_the_guards() {
         assert_eq!(r.stats.value_rises, 0);
         assert_in_domain(&scenario, &r.trajectory);
         for pair in r.trajectory.windows(2) {
-            assert!(pair[1].value <= pair[0].value * (1.0 + 1e-10), "{pair:?}");
+            assert!(
+                value(&pair[1]) <= value(&pair[0]) * (1.0 + 1e-10),
+                "{pair:?}"
+            );
         }
         // The loose path differs from the accurate one: paper-rp4's ends in the basin of a
         // local minimum (verified; from its end state the accurate integrator stays trapped
@@ -792,7 +805,7 @@ fn a_recording_that_could_exhaust_memory_is_refused_before_the_run() {
     assert!(
         error
             .to_string()
-            .contains("record 1.8446744073709552e21 samples, about 3.377"),
+            .contains("record 1.8446744073709552e21 samples, about 3.66e17 MiB"),
         "{error}"
     );
     // Raising the limit is the documented fix.
@@ -1037,7 +1050,7 @@ fn a_waypoint_below_the_obstacle_leads_the_trapped_arm_to_the_target() {
         assert_eq!(s.leg, usize::from(s.t > switch), "{s:?}");
     }
     let at_switch = r.trajectory.iter().find(|s| s.t > switch).unwrap();
-    assert!(at_switch.value > 0.0);
+    assert!(value(at_switch) > 0.0);
     assert_in_domain(&routed, &r.trajectory);
 }
 
@@ -1462,5 +1475,40 @@ fn a_small_l_outside_the_target_disk_is_no_arrival() {
         !matches!(r.outcome, Outcome::Converged { time } if time == 0.0),
         "{}",
         r.outcome
+    );
+}
+
+/// A loose tolerance lets the interpolant carry the path through an obstacle between accepted
+/// states that keep clear of it. The samples due there keep their own times and the states the
+/// path passes through, so the trajectory shows the collision the audit reports, and `L`, which
+/// has no value inside the obstacle, is `None` there. (They used to be written at the step's
+/// nearer end, so that time ran backwards and the collision was hidden.)
+#[test]
+fn samples_inside_a_step_that_crosses_a_barrier_keep_their_time_and_state() {
+    let loose = Integrator::DormandPrince {
+        rtol: 0.1,
+        atol: 0.1,
+        initial_step: 100.0,
+        max_step: 1000.0,
+    };
+    let r = run(&paper("paper-rp3"), loose, Recording::Every(1.0));
+    assert_eq!(r.class(), OutcomeClass::Collided, "{}", r.outcome);
+    let times: Vec<f64> = r.trajectory.iter().map(|s| s.t).collect();
+    assert!(times.windows(2).all(|t| t[1] > t[0]), "time runs backwards");
+    let inside: Vec<&Sample> = (r.trajectory.iter())
+        .filter(|s| s.clearance.iter().any(|&c| c < 0.0))
+        .collect();
+    assert!(!inside.is_empty(), "no sample shows the collision");
+    assert!(
+        inside
+            .iter()
+            .all(|s| s.value.is_none() && s.l_dot.is_none())
+    );
+    let collision = &r.summary.collisions[0];
+    assert!(
+        inside
+            .iter()
+            .all(|s| (collision.start..=collision.end).contains(&s.t)),
+        "{collision:?}"
     );
 }

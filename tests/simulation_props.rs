@@ -125,22 +125,39 @@ proptest! {
             prop_assert!(!left || run.stats.domain_rejections > 0, "{}", run.outcome);
         }
         prop_assert!(!run.trajectory.is_empty());
+        let times: Vec<f64> = run.trajectory.iter().map(|s| s.t).collect();
+        prop_assert!(times.windows(2).all(|t| t[1] > t[0]), "time runs backwards: {:?}", times);
+        let whole = scenario.coverage == Coverage::WholeArm;
         for s in &run.trajectory {
+            let in_travel = (s.r.iter().zip(&scenario.arm.r_max)).all(|(&r, &r_max)| r > 0.0 && r < r_max);
             for (&r, &r_max) in s.r.iter().zip(&scenario.arm.r_max) {
-                prop_assert!(r > 0.0 && r < r_max, "link outside its travel: {:?}", s);
                 // The summary's minima hold for every sample (they were taken over the
                 // accepted states alone, and interpolated samples went 3 % lower).
                 prop_assert!(run.summary.min_retraction <= r, "{:?}", s);
                 prop_assert!(run.summary.min_extension <= r_max - r, "{:?}", s);
             }
-            // The barrier keeps the whole physical arm clear when it covers the whole arm.
-            let whole = scenario.coverage == Coverage::WholeArm;
-            prop_assert!(!whole || s.clearance.iter().all(|&c| c > 0.0), "touches an obstacle: {:?}", s);
+            // The barrier keeps the whole physical arm clear when it covers the whole arm; a
+            // sample between accepted states that a loose tolerance carries into an obstacle
+            // is one the audit reports.
+            let clear = s.clearance.iter().all(|&c| c > 0.0);
+            prop_assert!(!whole || clear || run.class() == OutcomeClass::Collided, "touches an obstacle unreported: {:?}", s);
             // The closest approach bounds every sample's clearance exactly.
             for (&c, closest) in s.clearance.iter().zip(&run.summary.min_clearance) {
                 prop_assert!(closest.clearance <= c, "{:?} above the sample's {}", closest, c);
             }
-            prop_assert!(s.value.is_finite() && s.value >= 0.0 && s.l_dot <= 0.0, "{:?}", s);
+            match (s.value, s.l_dot) {
+                (Some(l), Some(l_dot)) => prop_assert!(l.is_finite() && l >= 0.0 && l_dot <= 0.0, "{:?}", s),
+                // No `L` only outside the model's domain: a link beyond its travel, or the
+                // covered part of the arm inside an obstacle (the model's W ≤ 0).
+                (None, None) => {
+                    let pose = lbcs::Pose::new(s.theta, scenario.arm.base, &s.r);
+                    let touches = (scenario.obstacles.iter())
+                        .map(|o| lbcs_model::obstacle_clearance(&pose, o, scenario.coverage))
+                        .any(|w| w.is_nan() || w <= 0.0);
+                    prop_assert!(!in_travel || touches, "no L inside the domain: {:?}", s);
+                }
+                _ => prop_assert!(false, "L without L̇ or the reverse: {:?}", s),
+            }
         }
         let summary = &run.summary;
         // A proven collision is recorded exactly when the closest approach is a penetration; any
@@ -156,7 +173,9 @@ proptest! {
         if scenario.coverage == Coverage::WholeArm && integrator == Integrator::default() {
             prop_assert!(!touched, "{:?}", summary);
         }
-        prop_assert!(summary.min_retraction > 0.0 && summary.min_extension > 0.0);
+        // The accepted states stay inside the travel; an interpolated sample may not.
+        let outside = run.trajectory.iter().any(|s| s.value.is_none());
+        prop_assert!(outside || (summary.min_retraction > 0.0 && summary.min_extension > 0.0));
         prop_assert!(summary.final_value.is_finite());
         let last = run.trajectory.last().expect("the final sample");
         prop_assert_eq!(last.t, summary.final_time);

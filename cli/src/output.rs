@@ -11,7 +11,8 @@ use crate::source::Loaded;
 use lbcs::simulation::{Outcome, Run, Settings, StallReason};
 
 /// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, clearance_1..m, step, leg`
-/// (clearance: the signed distance from the physical arm to obstacle i's edge, negative inside).
+/// (clearance: the signed distance from the physical arm to obstacle i's edge, negative inside;
+/// `L` and `L_dot` empty where the state is outside the model's domain, [`lbcs::simulation::Sample`]).
 pub fn write_trajectory_csv(
     out: &mut dyn std::io::Write,
     scenario: &Scenario,
@@ -34,14 +35,14 @@ pub fn write_trajectory_csv(
         for &r in &s.r {
             write!(out, ",{}", number(r))?;
         }
-        let (x, y, value, l_dot) = (s.x, s.y, s.value, s.l_dot);
+        let optional = |x: Option<f64>| x.map(|x| number(x).to_string()).unwrap_or_default();
         write!(
             out,
             ",{},{},{},{}",
-            number(x),
-            number(y),
-            number(value),
-            number(l_dot)
+            number(s.x),
+            number(s.y),
+            optional(s.value),
+            optional(s.l_dot)
         )?;
         for &w in &s.clearance {
             write!(out, ",{}", number(w))?;

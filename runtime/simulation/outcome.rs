@@ -466,10 +466,14 @@ pub struct Sample {
     pub x: f64,
     /// End-effector y.
     pub y: f64,
-    /// `L`.
-    pub value: f64,
-    /// `L̇`.
-    pub l_dot: f64,
+    /// `L`; `None` where the state is outside the model's domain. A state recorded between
+    /// accepted steps is read from the integrator's interpolant, which a loose tolerance or a
+    /// long step can carry through a barrier the accepted states keep clear of; the sample keeps
+    /// that state, at its own time, for the audit to judge ([`Summary::collisions`], the link
+    /// minima), while `L` has no value there.
+    pub value: Option<f64>,
+    /// `L̇`; `None` where `value` is.
+    pub l_dot: Option<f64>,
     /// Per obstacle, the physical arm's clearance (signed distance to its edge).
     pub clearance: Vec<f64>,
     /// The accepted step that contains (or ends at) this sample.

@@ -45,8 +45,15 @@ pub fn outcome_marker(outcome: &Outcome) -> (f64, String) {
 /// The panels of `lyapunov.svg` from `top` down: L, then L̇, their time axes aligned.
 pub fn lyapunov_panels(run: &Run, top: f64) -> [Panel; 2] {
     let samples = &run.trajectory;
-    let value = Axis::positive(samples.iter().map(|s| s.value), "L [length²]");
-    let rate = Axis::signed(samples.iter().map(|s| s.l_dot), "L̇ [length²/time]");
+    // A sample without `L` (its state outside the model's domain) is left out, as NaN.
+    let value = Axis::positive(
+        samples.iter().map(|s| s.value.unwrap_or(f64::NAN)),
+        "L [length²]",
+    );
+    let rate = Axis::signed(
+        samples.iter().map(|s| s.l_dot.unwrap_or(f64::NAN)),
+        "L̇ [length²/time]",
+    );
     let mut panels = [
         Panel::new("lyapunov-L", time_axis(run), value, outer(top, 300.0, 0.0)),
         Panel::new(
@@ -103,7 +110,8 @@ pub fn lyapunov_svg(run: &Run) -> String {
         }
         let points = samples
             .iter()
-            .map(|s| (s.t, if class == "value" { s.value } else { s.l_dot }));
+            .map(|s| (s.t, if class == "value" { s.value } else { s.l_dot }))
+            .map(|(t, y)| (t, y.unwrap_or(f64::NAN)));
         let style = format!(r#"stroke="{colour}" stroke-width="2" stroke-linejoin="round""#);
         panel.curve(&mut out, class, points, &style);
         // L ends low at the marker and L̇ ends near 0, at the top: the label goes opposite.

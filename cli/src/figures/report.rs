@@ -56,8 +56,8 @@ fn frames_json(loaded: &Loaded, run: &Run, contacts: &[Contact]) -> String {
         "t": column(|s| s.t),
         "theta": column(|s| s.theta),
         "r": picked.iter().map(|s| s.r.iter().map(|&r| finite(r)).collect::<Vec<_>>()).collect::<Vec<_>>(),
-        "L": column(|s| s.value),
-        "Ldot": column(|s| s.l_dot),
+        "L": column(|s| s.value.unwrap_or(f64::NAN)),
+        "Ldot": column(|s| s.l_dot.unwrap_or(f64::NAN)),
         "contacts": contacts.iter().map(|c| json!([finite(c.from), finite(c.to), c.obstacle])).collect::<Vec<_>>(),
     });
     // `</` cannot close the script element once escaped.

@@ -206,7 +206,7 @@ impl<'a> Engine<'a> {
         if self.settings.recording != Recording::Nothing
             && self.trajectory.last().is_none_or(|s| s.t < self.t)
         {
-            let sample = self.sample(self.t, &self.y0, self.p0, self.last_step);
+            let sample = self.sample(self.t, &self.y0, Some(self.p0), self.last_step);
             self.record(sample);
         }
         let summary = &mut self.summary;
@@ -280,7 +280,7 @@ impl<'a> Engine<'a> {
         };
         self.observe_state();
         if self.settings.recording == Recording::EveryStep {
-            let sample = self.sample(0.0, &self.y0, self.p0, 0.0);
+            let sample = self.sample(0.0, &self.y0, Some(self.p0), 0.0);
             self.record(sample);
         }
         // A start inside waypoints' disks switches past them at once.
@@ -314,7 +314,7 @@ impl<'a> Engine<'a> {
         let path = interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last);
         let y_end = if end.is_some() { &self.end_y } else { &self.y1 };
         self.audit.step(&path, t0, s_end, y_end);
-        self.record_samples(h, last, t0 + s_end * h, end.map(|(_, point)| point));
+        self.record_samples(h, last, t0 + s_end * h);
         if let Some((_, point)) = end {
             self.y1.copy_from_slice(&self.end_y);
             self.k[last].copy_from_slice(&self.end_dy);
@@ -329,7 +329,7 @@ impl<'a> Engine<'a> {
         self.stats.accepted_steps += 1;
         self.observe_state();
         if self.settings.recording == Recording::EveryStep {
-            let sample = self.sample(self.t, &self.y0, self.p0, h);
+            let sample = self.sample(self.t, &self.y0, Some(self.p0), h);
             self.record(sample);
         }
         if waypoint && entry.is_some() {
@@ -417,9 +417,10 @@ impl<'a> Engine<'a> {
         .map(|point| (s, point))
     }
 
-    /// Records the samples due in the step from `t` up to `t_end`, from the interpolant; `cut`
-    /// is the point of `end_y` when the step ends there (at an arrival) rather than at `y1`.
-    fn record_samples(&mut self, h: f64, last: usize, t_end: f64, cut: Option<Point>) {
+    /// Records the samples due in the step from `t` up to `t_end`, from the interpolant: each
+    /// at its own time, the state the interpolant gives, with `L` where that state is inside the
+    /// model's domain.
+    fn record_samples(&mut self, h: f64, last: usize, t_end: f64) {
         let Recording::Every(dt) = self.settings.recording else {
             return;
         };
@@ -428,23 +429,13 @@ impl<'a> Engine<'a> {
             let s = ((self.next_sample - t0) / h).clamp(0.0, 1.0);
             interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last).at(s, &mut self.scratch);
             self.stats.sample_evaluations += 1;
-            let evaluated = derivative(
+            let point = derivative(
                 &self.controller,
                 &self.scratch,
                 &mut self.out,
                 &mut self.sample_dy,
             );
-            let (t, y, point) = match evaluated {
-                Ok(point) => (self.next_sample, &self.scratch, point),
-                // Interpolation never reports a state outside the domain: fall back to the
-                // nearer end of the step as taken (which ends at `t_end`).
-                Err(_) if s < 0.5 => (t0, &self.y0, self.p0),
-                Err(_) => match cut {
-                    Some(point) => (t_end, &self.end_y, point),
-                    None => (t0 + h, &self.y1, self.p1),
-                },
-            };
-            let sample = self.sample(t, y, point, h);
+            let sample = self.sample(self.next_sample, &self.scratch, point.ok(), h);
             self.record(sample);
             self.next_sample = dt * ((self.next_sample / dt).round() + 1.0);
         }
@@ -509,7 +500,9 @@ impl<'a> Engine<'a> {
         crate::geometry::distance_to(self.target(), self.scenario.arm.base, y[0], &y[1..])
     }
 
-    fn sample(&self, t: f64, y: &[f64], point: Point, step: f64) -> Sample {
+    /// The sample of state `y` at time `t`, with `point`'s `L` and `L̇` if `y` is inside the
+    /// model's domain.
+    fn sample(&self, t: f64, y: &[f64], point: Option<Point>, step: f64) -> Sample {
         let scenario = self.scenario;
         let (theta, r) = (y[0], &y[1..]);
         let pose = Pose::new(theta, scenario.arm.base, r);
@@ -520,8 +513,8 @@ impl<'a> Engine<'a> {
             r: r.to_vec(),
             x,
             y: y_end,
-            value: point.value,
-            l_dot: point.l_dot,
+            value: point.map(|p| p.value),
+            l_dot: point.map(|p| p.l_dot),
             clearance: (scenario.obstacles.iter())
                 .map(|o| crate::geometry::arm_clearance(&pose, o, r).0)
                 .collect(),
