@@ -130,10 +130,10 @@ const ANGLE_RESOLUTION: f64 = 1e-9;
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ScenarioWarning {
-    /// The target centre is outside the arm's reach `(l, l + Σ r_k,max)`: the arm can at best end
-    /// at the edge of its reach.
+    /// The whole target disk is outside the arm's reach `(l, l + Σ r_k,max)`: the arm can at best
+    /// end at the edge of its reach, outside the disk.
     #[error(
-        "target: its centre is at distance {} from the base, outside the arm's reach ({}, {}): the arm cannot arrive",
+        "target: its disk lies outside the arm's reach ({1}, {2}), its centre at distance {0} from the base: the arm cannot arrive",
         Number(*.distance),
         Number(*.min),
         Number(*.max)
@@ -146,7 +146,9 @@ pub enum ScenarioWarning {
         /// `l + Σ r_k,max`.
         max: f64,
     },
-    /// Part of the target disk lies outside the arm's reach; only the rest can be reached.
+    /// Part of the target disk lies outside the arm's reach; only the rest can be reached. (With
+    /// the centre outside, `L` cannot reach 0: the arm ends near the edge of its reach, where the
+    /// link barriers balance the attraction, inside the disk only if enough of it is in reach.)
     #[error(
         "target: part of the disk lies outside the arm's reach ({}, {})",
         Number(*.min),
@@ -243,10 +245,10 @@ pub enum ScenarioWarning {
         /// The obstacle.
         obstacle: usize,
     },
-    /// A waypoint's centre is outside the arm's reach: the arm cannot enter its disk, and stays
-    /// on that leg.
+    /// A waypoint's whole disk is outside the arm's reach: the arm cannot enter it, and stays on
+    /// that leg.
     #[error(
-        "waypoints[{waypoint}]: its centre is at distance {} from the base, outside the arm's reach",
+        "waypoints[{waypoint}]: its disk lies outside the arm's reach, its centre at distance {} from the base",
         Number(*.distance)
     )]
     WaypointUnreachable {
@@ -527,7 +529,7 @@ impl Scenario {
         let max = self.arm.length();
         let target = &self.target;
         let distance = target.a.hypot(target.b);
-        if !(distance > base && distance < max) {
+        if !overlaps_reach(target, base, max) {
             warnings.push(ScenarioWarning::TargetUnreachable {
                 distance,
                 min: base,
@@ -565,7 +567,7 @@ impl Scenario {
         }
         for (i, w) in self.waypoints.iter().enumerate() {
             let distance = w.a.hypot(w.b);
-            if !(distance > base && distance < max) {
+            if !overlaps_reach(w, base, max) {
                 warnings.push(ScenarioWarning::WaypointUnreachable {
                     waypoint: i,
                     distance,
@@ -648,6 +650,13 @@ impl DynController {
 fn blocks_sight(disk: &Target, obstacle: &Obstacle<f64>) -> bool {
     let sight = Pose::new(disk.b.atan2(disk.a), disk.a.hypot(disk.b), &[]);
     lbcs_model::obstacle_clearance(&sight, obstacle, Coverage::WholeArm) <= 0.0
+}
+
+/// Whether `disk` (the target or a waypoint) overlaps the arm's reach, the open annulus
+/// `min < |p| < max` around the base: the end effector can enter it.
+fn overlaps_reach(disk: &Target, min: f64, max: f64) -> bool {
+    let distance = disk.a.hypot(disk.b);
+    distance + disk.radius > min && distance - disk.radius < max
 }
 
 /// Whether the centre of `disk` (the target or a waypoint) lies inside `obstacle`.

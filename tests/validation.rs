@@ -196,6 +196,24 @@ fn an_unreachable_target_is_a_warning() {
     );
     assert_eq!(warning.field(), "target");
     assert!(warning.to_string().contains("outside the arm's reach"));
+    // A disk whose centre is out of reach but which overlaps the reach (the arm arrives there)
+    // is only partly unreachable, at either edge; a waypoint's likewise.
+    for centre in [11.5, 11.5 + 0.5 * rp3().target.radius, 4.0] {
+        let mut s = rp3();
+        (s.target.a, s.target.b) = (centre, 0.0);
+        s.obstacles.clear();
+        let warnings = warnings_of(&s);
+        assert!(
+            matches!(
+                warnings[..],
+                [ScenarioWarning::TargetDiskPartlyUnreachable { .. }]
+            ),
+            "centre at {centre}: {warnings:?}"
+        );
+        s.waypoints = vec![s.target.clone()];
+        s.target = rp3().target;
+        assert!(warnings_of(&s).is_empty(), "waypoint at {centre}");
+    }
 }
 
 /// An initial angle whose ulp is above 1e-9 rad is a warning (a run from θ = 1e300 stalls: its
