@@ -210,7 +210,7 @@ fn an_unreachable_target_is_a_warning() {
             ),
             "centre at {centre}: {warnings:?}"
         );
-        s.waypoints = vec![s.target.clone()];
+        s.waypoints = vec![s.target];
         s.target = rp3().target;
         assert!(warnings_of(&s).is_empty(), "waypoint at {centre}");
     }
