@@ -822,7 +822,7 @@ fn a_recording_that_could_exhaust_memory_is_refused_before_the_run() {
 }
 
 #[test]
-fn unattainable_tolerances_are_errors_and_a_stiff_start_underflows_with_its_own_outcome() {
+fn unattainable_tolerances_are_errors_and_a_stiff_start_is_integrated_at_the_edge_of_f64() {
     let tight = Settings {
         integrator: Integrator::DormandPrince {
             rtol: 1e-300,
@@ -849,14 +849,16 @@ fn unattainable_tolerances_are_errors_and_a_stiff_start_underflows_with_its_own_
         },
         ..Settings::default()
     };
-    let r = simulate(&stiff, &settings).unwrap();
+    // Its first steps are far below 1e-15: the time at 0 resolves them (an absolute floor of
+    // 3.5e-15 once made this a step-size underflow at t = 0). It arrives as the default
+    // tolerances do.
+    let tight = simulate(&stiff, &settings).unwrap();
+    let default = run(&stiff, Integrator::default(), Recording::EveryStep);
+    let (time, expected) = (arrival(&tight), arrival(&default));
     assert!(
-        matches!(r.outcome, Outcome::StepSizeUnderflow { .. }),
-        "{}",
-        r.outcome
+        (time - expected).abs() <= 1e-6 * expected,
+        "{time} against {expected}"
     );
-    assert_eq!(r.class(), OutcomeClass::IntegrationFailed);
-    assert!(r.summary.final_value.is_finite());
 }
 
 /// paper-rp3 with its target at bearing 45°, distance 6.6: the obstacle traps the arm.
@@ -1511,4 +1513,20 @@ fn samples_inside_a_step_that_crosses_a_barrier_keep_their_time_and_state() {
             .all(|s| (collision.start..=collision.end).contains(&s.t)),
         "{collision:?}"
     );
+}
+
+/// A start 1e-9 from a link's barrier is well posed: the link moves off it fast (at first about
+/// 1e12 per unit of time), and the run arrives. The first steps are near 1e-22, shorter than an
+/// absolute floor of the time's resolution at t = 0 (once 3.5e-15) allowed: the run reported a
+/// step-size underflow at t = 0.
+#[test]
+fn a_start_next_to_a_barrier_steps_away_from_it_and_arrives() {
+    let mut scenario = paper("paper-rp3");
+    scenario.initial.r[0] = 1e-9;
+    scenario.obstacles.clear();
+    let r = run(&scenario, Integrator::default(), Recording::EveryStep);
+    let time = arrival(&r);
+    // An independent integration (scipy's DOP853, rtol 1e-11) arrives at 1892.10.
+    assert!((time - 1892.10).abs() < 0.01, "{time}");
+    assert!(r.summary.min_retraction >= 1e-9 * (1.0 - 1e-12));
 }
