@@ -156,13 +156,21 @@ fn changed_pixels(a: &Pixmap, b: &Pixmap, [x, y, w, h]: [u32; 4]) -> usize {
     changed
 }
 
-#[test]
-fn report_animates_the_arm_in_chromium() {
-    let Some(chromium) = chromium() else {
+/// Chromium, or `None` where it is missing and the test may skip (not with `CI=true`).
+fn chromium_or_skip() -> Option<PathBuf> {
+    let found = chromium();
+    if found.is_none() {
         if std::env::var("CI").as_deref() == Ok("true") {
             panic!("CI=true but Chromium is missing (install the `chromium` package)");
         }
         eprintln!("skipped: Chromium is not installed (/usr/bin/chromium); CI runs this test");
+    }
+    found
+}
+
+#[test]
+fn report_animates_the_arm_in_chromium() {
+    let Some(chromium) = chromium_or_skip() else {
         return;
     };
     let dir = temp_dir("report");
@@ -236,5 +244,54 @@ fn report_animates_the_arm_in_chromium() {
     eprintln!(
         "screenshots in {}: {moved} pixels of the arm figure changed",
         dir.display()
+    );
+}
+
+/// A frame whose state lies outside the model's domain has no `L` (`null` in the page's data):
+/// RK4 steps of 150 carry paper-rp3's path through its obstacle between t = 46 and 132, and
+/// the page shows such a frame, saying so, without a script error.
+#[test]
+fn report_shows_a_frame_without_l() {
+    let Some(chromium) = chromium_or_skip() else {
+        return;
+    };
+    let dir = temp_dir("report-no-l");
+    let out = dir.join("out");
+    let args = [
+        "simulate",
+        "-q",
+        "--builtin",
+        "paper-rp3",
+        "--integrator",
+        "rk4",
+    ];
+    assert_exit(
+        &lbcs(&[&args[..], &["--step", "150", "--out", p(&out)]].concat()),
+        4,
+    );
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let row = csv
+        .lines()
+        .find(|l| l.starts_with("60,"))
+        .expect("a row at t = 60");
+    assert!(row.contains(",,"), "L is empty at t = 60: {row}");
+    let url = format!("file://{}#frame=60", out.join("report.html").display());
+    let dom = run_chromium(
+        &chromium,
+        &dir.join("profile"),
+        &url,
+        &["--dump-dom".into()],
+    );
+    assert_eq!(
+        console_lines(&dom),
+        Vec::<String>::new(),
+        "console messages"
+    );
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    let state = page_state(&dom);
+    assert_eq!((state.status.as_str(), state.frame), ("ok", 60));
+    assert!(
+        dom.contains("outside the domain"),
+        "the readout does not say why L is missing"
     );
 }

@@ -25,6 +25,11 @@
     };
   }
 
+  // A number of the readout: null where L has no value (a state outside the model's domain).
+  function shown(x) {
+    return x === null ? "undefined (outside the domain)" : x.toExponential(3);
+  }
+
   function element(parent, name, attributes) {
     var node = document.createElementNS(SVG, name);
     Object.keys(attributes).forEach(function (key) { node.setAttribute(key, attributes[key]); });
@@ -92,8 +97,8 @@
         cursor.line.setAttribute("x1", x); cursor.line.setAttribute("x2", x);
       });
       scrubber.value = i;
-      readout.textContent = "t = " + data.t[i].toFixed(1) + "   L = " + data.L[i].toExponential(3) +
-        "   L\u0307 = " + data.Ldot[i].toExponential(3);
+      readout.textContent = "t = " + data.t[i].toFixed(1) + "   L = " + shown(data.L[i]) +
+        "   L\u0307 = " + shown(data.Ldot[i]);
       document.body.setAttribute("data-frame", i);
     }
 
