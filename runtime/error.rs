@@ -23,8 +23,10 @@ impl fmt::Display for Number {
 }
 
 /// A size in bytes, written in MiB: whole ones up to a million, then three digits (`2.29e301`).
+#[cfg(feature = "std")]
 struct Mebibytes(f64);
 
+#[cfg(feature = "std")]
 impl fmt::Display for Mebibytes {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let mebibytes = (self.0 / 1_048_576.0).ceil();

@@ -257,6 +257,19 @@ pub enum ScenarioWarning {
         /// `|(a, b)|`.
         distance: f64,
     },
+    /// A waypoint's centre is outside the arm's reach, but part of its disk is inside: the leg's
+    /// `L` cannot reach 0, and the arm enters the disk only if enough of it is in reach (else it
+    /// stays on that leg).
+    #[error(
+        "waypoints[{waypoint}]: its centre is at distance {} from the base, outside the arm's reach; only part of its disk is in reach",
+        Number(*.distance)
+    )]
+    WaypointPartlyUnreachable {
+        /// The waypoint.
+        waypoint: usize,
+        /// `|(a, b)|`.
+        distance: f64,
+    },
 }
 
 impl ScenarioWarning {
@@ -274,6 +287,7 @@ impl ScenarioWarning {
             }
             ScenarioWarning::CoarseAngle { .. } => "initial.theta".into(),
             ScenarioWarning::WaypointUnreachable { waypoint, .. }
+            | ScenarioWarning::WaypointPartlyUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointInsideObstacle { waypoint, .. }
             | ScenarioWarning::WaypointLineOfSight { waypoint, .. } => {
                 format!("waypoints[{waypoint}]")
@@ -572,6 +586,11 @@ impl Scenario {
                     waypoint: i,
                     distance,
                 });
+            } else if !(distance > base && distance < max) {
+                warnings.push(ScenarioWarning::WaypointPartlyUnreachable {
+                    waypoint: i,
+                    distance,
+                });
             }
             if let Some(obstacle) = self.obstacles.iter().position(|o| inside(w, o)) {
                 warnings.push(ScenarioWarning::WaypointInsideObstacle {
@@ -698,7 +717,7 @@ fn diagnose_overflow<S: Precision>(
         .max_by(|a, b| a.size.abs().total_cmp(&b.size.abs()))
         .unwrap_or_else(|| Term::gain(String::new(), 0.0, 0.0));
     // `L = H·bracket`: the larger factor is the cause, a far target as much as a large gain.
-    if !(h * bracket).is_finite() {
+    if !S::from_f64(h * bracket).is_finite() {
         if !(h <= term.size.abs()) {
             return target_overflow(scenario, target_field, &pose, target, L_FORM, S::NAME);
         }
@@ -785,9 +804,8 @@ fn link_terms(scenario: &Scenario) -> impl Iterator<Item = Term> + '_ {
     let links = scenario.initial.r.iter().zip(r_max).enumerate();
     links.flat_map(move |(k, (&r, &r_max))| {
         let named = move |gain_field: String, gain: f64, slack: f64, limit: f64| {
-            let (largeness, nearness) = (gain.log10().max(0.0), -(slack / r_max).log10());
             let size = gain / slack;
-            if nearness > largeness {
+            if start_is_to_blame(gain, slack, r_max.log10()) {
                 let field = format!("initial.r[{k}]");
                 Term {
                     field,
@@ -812,17 +830,25 @@ fn link_terms(scenario: &Scenario) -> impl Iterator<Item = Term> + '_ {
 }
 
 /// Obstacle `i`'s barrier term `β_i/W_i` at the start, `W_i = w`: it names `β_i`, or the start
-/// next to the obstacle when `W_i` is the smaller against the arm's length squared, in orders of
-/// magnitude, than `β_i` is large (a start 1e-150 from an obstacle blamed `β = 0.01`).
+/// next to the obstacle (a start 1e-150 from an obstacle blamed `β = 0.01`). Both `β_i` and `W_i`
+/// are areas: the scale is the arm's length squared.
 fn obstacle_term(scenario: &Scenario, i: usize, w: f64) -> Term {
     let beta = scenario.obstacles[i].beta;
-    let area = scenario.arm.length().powi(2);
-    let (largeness, nearness) = ((beta / area).log10().max(0.0), -(w / area).log10());
     let mut term = Term::gain(format!("obstacles[{i}].beta"), beta, beta / w);
-    if nearness > largeness {
+    if start_is_to_blame(beta, w, 2.0 * scenario.arm.length().log10()) {
         term.cause = Cause::Obstacle { obstacle: i, w };
     }
     term
+}
+
+/// Whether a barrier term `gain/slack` that overflows is the start's doing rather than its
+/// gain's: the slack is the smaller against the scale the two are measured in (`10^scale`), in
+/// orders of magnitude, than the gain is large against it. In logarithms, so that a scale
+/// beyond f64 (an arm of 1e200, squared) still compares.
+fn start_is_to_blame(gain: f64, slack: f64, scale: f64) -> bool {
+    let largeness = (gain.log10() - scale).max(0.0);
+    let nearness = scale - slack.log10();
+    nearness > largeness
 }
 
 /// Obstacle `i`'s barrier `W`, half a difference of squares of lengths, overflows f64: names the

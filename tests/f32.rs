@@ -583,6 +583,16 @@ fn a_start_whose_link_barrier_overflows_f32_is_an_error_naming_f32() {
         }
         other => panic!("expected an f32 overflow at the limit, got {other:?}"),
     }
+    // Closer still, L itself overflows f32 (Υ/S = 4e38), and the error says so.
+    scenario.initial.r[1] = 1e-42;
+    let message = Controller::<3, f32>::new(&scenario)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        message.contains("L = H·(α + Σ γ/Q + Σ Υ/S + Σ β/W) overflows f32"),
+        "{message}"
+    );
 }
 
 /// A start inside the domain in f64 that rounding to f32 puts outside it (an extension onto its

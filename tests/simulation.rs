@@ -31,13 +31,13 @@ fn arrival(run: &Run) -> f64 {
 
 const RK4_HALF: Integrator = Integrator::Rk4 { step: 0.5 };
 
-/// Every recorded sample is in the controller's domain and finite; with whole-arm coverage the
-/// physical arm is clear of every obstacle too.
 /// `L` at a sample inside the domain.
 fn value(sample: &Sample) -> f64 {
     sample.value.expect("a sample inside the domain has L")
 }
 
+/// Every recorded sample is in the controller's domain and finite; with whole-arm coverage the
+/// physical arm is clear of every obstacle too.
 fn assert_in_domain(scenario: &Scenario, samples: &[Sample]) {
     let controller = DynController::new(scenario).unwrap();
     assert!(!samples.is_empty());
@@ -852,9 +852,9 @@ fn unattainable_tolerances_are_errors_and_a_stiff_start_is_integrated_at_the_edg
     // Its first steps are far below 1e-15: the time at 0 resolves them (an absolute floor of
     // 3.5e-15 once made this a step-size underflow at t = 0). It arrives as the default
     // tolerances do.
-    let tight = simulate(&stiff, &settings).unwrap();
+    let at_the_edge = simulate(&stiff, &settings).unwrap();
     let default = run(&stiff, Integrator::default(), Recording::EveryStep);
-    let (time, expected) = (arrival(&tight), arrival(&default));
+    let (time, expected) = (arrival(&at_the_edge), arrival(&default));
     assert!(
         (time - expected).abs() <= 1e-6 * expected,
         "{time} against {expected}"

@@ -197,7 +197,8 @@ fn an_unreachable_target_is_a_warning() {
     assert_eq!(warning.field(), "target");
     assert!(warning.to_string().contains("outside the arm's reach"));
     // A disk whose centre is out of reach but which overlaps the reach (the arm arrives there)
-    // is only partly unreachable, at either edge; a waypoint's likewise.
+    // is only partly unreachable, at either edge; a waypoint's likewise, and a waypoint whose
+    // centre is just inside is no warning.
     for centre in [11.5, 11.5 + 0.5 * rp3().target.radius, 4.0] {
         let mut s = rp3();
         (s.target.a, s.target.b) = (centre, 0.0);
@@ -212,7 +213,18 @@ fn an_unreachable_target_is_a_warning() {
         );
         s.waypoints = vec![s.target];
         s.target = rp3().target;
-        assert!(warnings_of(&s).is_empty(), "waypoint at {centre}");
+        let warnings = warnings_of(&s);
+        let partly = matches!(
+            warnings[..],
+            [ScenarioWarning::WaypointPartlyUnreachable { waypoint: 0, .. }]
+        );
+        assert!(partly, "waypoint at {centre}: {warnings:?}");
+        s.waypoints[0].a = if centre > 5.0 {
+            11.5 - 1e-9
+        } else {
+            4.0 + 1e-9
+        };
+        assert!(warnings_of(&s).is_empty(), "waypoint just inside the reach");
     }
 }
 

@@ -94,8 +94,9 @@ pub enum Outcome {
         time: f64,
     },
     /// The adaptive step size fell below the resolution of the time without meeting the error
-    /// tolerances: the dynamics are too stiff here for these tolerances (typically a link started
-    /// a hair's breadth from its barrier, or rtol/atol are extreme). The state is in the domain.
+    /// tolerances: the dynamics are too stiff here for these tolerances (rtol/atol at the edge
+    /// of f64, late in a run, where the time resolves steps no shorter than `16·ε·t`). The state
+    /// is in the domain.
     StepSizeUnderflow {
         /// The time reached.
         time: f64,
@@ -446,9 +447,12 @@ pub struct Summary {
     pub collisions: Vec<Collision>,
     /// Collisions beyond the stored ones.
     pub collisions_dropped: u64,
-    /// The minimum `S_k = r_k` over links, accepted states and recorded samples.
+    /// The minimum `S_k = r_k` over links, accepted states and recorded samples: `≤ 0` only where
+    /// a sample between accepted states, read from the interpolant, passed a link's limit (see
+    /// [`Sample::value`]).
     pub min_retraction: f64,
-    /// The minimum `Q_k = r_k,max − r_k` over links, accepted states and recorded samples.
+    /// The minimum `Q_k = r_k,max − r_k` over links, accepted states and recorded samples (`≤ 0`
+    /// likewise).
     pub min_extension: f64,
 }
 
@@ -466,7 +470,8 @@ pub struct Sample {
     pub x: f64,
     /// End-effector y.
     pub y: f64,
-    /// `L`; `None` where the state is outside the model's domain. A state recorded between
+    /// `L`; `None` where it has no value: the state is outside the model's domain (or `L`
+    /// overflows there). A state recorded between
     /// accepted steps is read from the integrator's interpolant, which a loose tolerance or a
     /// long step can carry through a barrier the accepted states keep clear of; the sample keeps
     /// that state, at its own time, for the audit to judge ([`Summary::collisions`], the link

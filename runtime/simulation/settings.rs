@@ -69,8 +69,9 @@ pub enum Recording {
     /// A sample at every multiple of `Δt`, plus the final state. The state is interpolated inside
     /// the accepted step (DP's dense output, or cubic Hermite for RK4) and the controller is
     /// evaluated there for `L` and `L̇` (counted in
-    /// [`Stats::sample_evaluations`](crate::simulation::Stats::sample_evaluations)); should the
-    /// interpolant ever leave the domain, the nearer accepted state is recorded instead.
+    /// [`Stats::sample_evaluations`](crate::simulation::Stats::sample_evaluations)). Where the
+    /// interpolant leaves the domain (a loose tolerance, a long RK4 step), the sample keeps the
+    /// interpolated state, without `L` ([`Sample::value`](crate::simulation::Sample::value)).
     Every(f64),
     /// Every accepted state, including the initial one.
     EveryStep,

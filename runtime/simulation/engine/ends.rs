@@ -201,8 +201,8 @@ fn same_point(a: &JointState, b: &JointState, length: f64) -> bool {
 mod tests {
     use super::*;
 
-    /// The same pair of points, in metres and in kilometres (an arm 1e-3 long), is one point or
-    /// two alike: the tolerance on `r` follows the arm's length, not an absolute `1e-6`.
+    /// The same pair of points, at lengths scaled by 1e-3, 1 and 1e3, is one point or two alike:
+    /// the tolerance on `r` follows the arm's length, not an absolute `1e-6`.
     #[test]
     fn same_point_is_judged_in_the_arms_scale() {
         let point = |r: f64| JointState {

@@ -23,8 +23,8 @@ impl Engine<'_> {
     /// One DP attempt with its three guards: the domain, the error norm and the decrease of `L`.
     pub(super) fn dp_step(&mut self, h: f64, rtol: f64, atol: f64) -> Attempt {
         // The resolution of the time, in the scenario's own unit: at t = 0 a step may be as
-        // short as the dynamics ask (a start 1e-9 from a barrier needs steps near 1e-22), and a
-        // floor of the smallest normal keeps it from reaching 0.
+        // short as the dynamics ask (a start 1e-9 from a barrier needs steps near 1e-22); |t| is
+        // taken as at least the smallest normal, so that the step never reaches 0.
         let h_min = 16.0 * f64::EPSILON * self.t.abs().max(f64::MIN_POSITIVE);
         if let Err(error) = self.try_step(DP, h) {
             self.reject();
