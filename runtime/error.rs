@@ -22,18 +22,18 @@ impl fmt::Display for Number {
     }
 }
 
-/// A size in bytes, written in MiB: whole ones up to a million, then three digits (`2.29e301`).
+/// A whole number of an estimate: all its digits up to a million, then three (`2.29e301`).
 #[cfg(feature = "std")]
-struct Mebibytes(f64);
+struct Estimate(f64);
 
 #[cfg(feature = "std")]
-impl fmt::Display for Mebibytes {
+impl fmt::Display for Estimate {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let mebibytes = (self.0 / 1_048_576.0).ceil();
-        if mebibytes < 1e6 {
-            write!(f, "{mebibytes}")
+        let whole = self.0.ceil();
+        if whole < 1e6 {
+            write!(f, "{whole}")
         } else {
-            write!(f, "{mebibytes:.2e}")
+            write!(f, "{whole:.2e}")
         }
     }
 }
@@ -322,8 +322,8 @@ pub enum ScenarioError {
     /// The recorded trajectory could exceed `simulation.memory_limit`.
     #[error(
         "the run could record {} samples, about {} MiB, above simulation.memory_limit = {limit} bytes; raise simulation.record_every, lower simulation.t_final or simulation.max_steps, or raise simulation.memory_limit",
-        Number(*.samples),
-        Mebibytes(*.estimate)
+        Estimate(*.samples),
+        Estimate(*.estimate / 1_048_576.0)
     )]
     MemoryLimit {
         /// The most samples the run could record.
@@ -381,7 +381,7 @@ impl From<ParameterError> for ScenarioError {
 
 #[cfg(test)]
 mod tests {
-    use super::{DomainError, Mebibytes, Number};
+    use super::{DomainError, Estimate, Number};
 
     /// Numbers in messages are Rust's shortest form, in exponent form only where that form runs
     /// long.
@@ -412,14 +412,15 @@ mod tests {
     }
 
     #[test]
-    fn sizes_are_written_in_whole_mebibytes_then_three_digits() {
-        for (bytes, shown) in [
+    fn estimates_are_written_whole_then_in_three_digits() {
+        for (estimate, shown) in [
             (1.0, "1"),
-            (3.5 * 1_048_576.0, "4"),
-            (999_999.0 * 1_048_576.0, "999999"),
-            (2.4e307, "2.29e301"),
+            (3.5, "4"),
+            (999_999.0, "999999"),
+            (2.4e307 / 1_048_576.0, "2.29e301"),
+            (1.844_674_407_370_955_2e21, "1.84e21"),
         ] {
-            assert_eq!(Mebibytes(bytes).to_string(), shown);
+            assert_eq!(Estimate(estimate).to_string(), shown);
         }
     }
 }

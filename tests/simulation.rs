@@ -805,7 +805,7 @@ fn a_recording_that_could_exhaust_memory_is_refused_before_the_run() {
     assert!(
         error
             .to_string()
-            .contains("record 1.8446744073709552e21 samples, about 3.66e17 MiB"),
+            .contains("record 1.84e21 samples, about 3.66e17 MiB"),
         "{error}"
     );
     // Raising the limit is the documented fix.
