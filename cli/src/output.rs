@@ -35,14 +35,13 @@ pub fn write_trajectory_csv(
         for &r in &s.r {
             write!(out, ",{}", number(r))?;
         }
-        let optional = |x: Option<f64>| x.map(|x| number(x).to_string()).unwrap_or_default();
         write!(
             out,
             ",{},{},{},{}",
             number(s.x),
             number(s.y),
-            optional(s.value),
-            optional(s.l_dot)
+            OptionalCsvNumber(s.value),
+            OptionalCsvNumber(s.l_dot)
         )?;
         for &w in &s.clearance {
             write!(out, ",{}", number(w))?;
@@ -65,6 +64,15 @@ impl std::fmt::Display for CsvNumber {
         } else {
             write!(f, "{x}")
         }
+    }
+}
+
+/// A [`CsvNumber`], or an empty field for `None`.
+struct OptionalCsvNumber(Option<f64>);
+
+impl std::fmt::Display for OptionalCsvNumber {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.map_or(Ok(()), |x| CsvNumber(x).fmt(f))
     }
 }
 
