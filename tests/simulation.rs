@@ -1530,3 +1530,46 @@ fn a_start_next_to_a_barrier_steps_away_from_it_and_arrives() {
     assert!((time - 1892.10).abs() < 0.01, "{time}");
     assert!(r.summary.min_retraction >= 1e-9 * (1.0 - 1e-12));
 }
+
+/// The links' minima are the integrator's path's, not only the recorded states': with RK4 steps
+/// of 5 on `paper-rp4`, the interpolant between accepted states retracts a link 0.4 % further
+/// than any of them (near t = 1405), and a recording a hundred times denser approaches that
+/// minimum from above.
+#[test]
+fn the_link_minima_are_taken_over_the_path_between_accepted_states() {
+    let scenario = paper("paper-rp4");
+    let step = 5.0;
+    let settings = |recording, t_final| Settings {
+        integrator: Integrator::Rk4 { step },
+        recording,
+        t_final,
+        ..Settings::default()
+    };
+    let states = simulate(&scenario, &settings(Recording::EveryStep, 2000.0)).expect("valid");
+    let dense = simulate(&scenario, &settings(Recording::Every(step / 100.0), 2000.0));
+    let dense = dense.expect("valid");
+    let least = |r: &Run, slack: &dyn Fn(usize, f64) -> f64| {
+        let samples = r.trajectory.iter();
+        let slacks = samples.flat_map(|s| s.r.iter().enumerate().map(|(k, &r)| slack(k, r)));
+        slacks.fold(f64::INFINITY, f64::min)
+    };
+    let r_max = &scenario.arm.r_max;
+    let retraction = |_: usize, r: f64| r;
+    let extension = |k: usize, r: f64| r_max[k] - r;
+    for (path, slack) in [
+        (
+            states.summary.min_retraction,
+            &retraction as &dyn Fn(usize, f64) -> f64,
+        ),
+        (states.summary.min_extension, &extension),
+    ] {
+        let (recorded, denser) = (least(&states, slack), least(&dense, slack));
+        assert!(
+            path <= denser && denser <= recorded,
+            "{path} {denser} {recorded}"
+        );
+        assert!(denser - path <= 1e-6 * denser, "{path} {denser}");
+    }
+    let (path, recorded) = (states.summary.min_retraction, least(&states, &retraction));
+    assert!(path < recorded * (1.0 - 1e-3), "{path} {recorded}");
+}

@@ -173,9 +173,11 @@ proptest! {
         if scenario.coverage == Coverage::WholeArm && integrator == Integrator::default() {
             prop_assert!(!touched, "{:?}", summary);
         }
-        // The accepted states stay inside the travel; an interpolated sample may not.
-        let outside = run.trajectory.iter().any(|s| s.value.is_none());
-        prop_assert!(outside || (summary.min_retraction > 0.0 && summary.min_extension > 0.0));
+        // The accepted states stay inside the travel; the path between them may not (the
+        // minima are the path's), except with the default tolerances. A sample outside it, or
+        // inside an obstacle, has no `L` (above).
+        let inside = summary.min_retraction > 0.0 && summary.min_extension > 0.0;
+        prop_assert!(inside || integrator != Integrator::default(), "{:?}", summary);
         prop_assert!(summary.final_value.is_finite());
         let last = run.trajectory.last().expect("the final sample");
         prop_assert_eq!(last.t, summary.final_time);

@@ -552,7 +552,7 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
     );
     if !(s.min_retraction > 0.0 && s.min_extension > 0.0) {
         outln!(
-            "                 (a recorded sample between accepted steps lies beyond a link's travel: the interpolated path crossed the limit; tighter tolerances or a shorter step resolve it)"
+            "                 (the interpolated path between accepted steps passed beyond a link's travel; tighter tolerances or a shorter step resolve it)"
         );
     }
     outln!(

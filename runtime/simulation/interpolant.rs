@@ -16,12 +16,44 @@ impl Interpolant<'_> {
     /// The state at fraction `s ∈ [0, 1]` of the step, into `out`.
     pub fn at(&self, s: f64, out: &mut [f64]) {
         for (i, out) in out.iter_mut().enumerate() {
-            let (y0, y1) = (self.y0[i], self.y1[i]);
-            let diff = y1 - y0;
-            let c3 = self.h * self.f0[i] - diff;
-            let c4 = diff - self.h * self.f1[i] - c3;
-            *out = y0 + s * (diff + (1.0 - s) * (c3 + s * (c4 + (1.0 - s) * self.dense[i])));
+            *out = self.coordinate_at(i, s);
         }
+    }
+
+    /// Coordinate `i` at fraction `s` of the step.
+    fn coordinate_at(&self, i: usize, s: f64) -> f64 {
+        let (y0, y1) = (self.y0[i], self.y1[i]);
+        let diff = y1 - y0;
+        let c3 = self.h * self.f0[i] - diff;
+        let c4 = diff - self.h * self.f1[i] - c3;
+        y0 + s * (diff + (1.0 - s) * (c3 + s * (c4 + (1.0 - s) * self.dense[i])))
+    }
+
+    /// The least and the greatest value of coordinate `i` over `s ∈ [0, s_end]`: at an end, or
+    /// at a root of `y'` inside. Between the roots of `y''` the rate `y'` is monotone, so each
+    /// piece holds at most one root, located by bisection to 2⁻⁶⁴ of the piece (`y` is flat
+    /// there: its error is of the order of that width squared).
+    pub fn range(&self, i: usize, s_end: f64) -> (f64, f64) {
+        let p = self.powers(i);
+        let [first, second] = inflections(p);
+        let mut cuts = [0.0, first, second, s_end];
+        cuts[1..3].sort_by(f64::total_cmp);
+        let inside = cuts.into_iter().filter(|s| (0.0..=s_end).contains(s));
+        let (mut low, mut high) = (self.y0[i], self.y0[i]);
+        let mut fold = |s: f64| {
+            let y = self.coordinate_at(i, s);
+            (low, high) = (low.min(y), high.max(y));
+        };
+        fold(s_end);
+        let mut a = 0.0;
+        for b in inside.skip(1) {
+            if let Some(s) = monotone_root(|s| rate(p, s), a, b) {
+                fold(s);
+            }
+            fold(b);
+            a = b;
+        }
+        (low, high)
     }
 
     /// For each coordinate, a bound on `|dy/ds|` over the whole step, `s ∈ [0, 1]`.
@@ -62,26 +94,51 @@ fn rate([p1, p2, p3, p4]: [f64; 4], s: f64) -> f64 {
     p1 + s * (2.0 * p2 + s * (3.0 * p3 + s * 4.0 * p4))
 }
 
+/// The real roots of `y'' = 2p₂ + 6p₃s + 12p₄s²` for `y = y0 + p₁s + p₂s² + p₃s³ + p₄s⁴`, NaN
+/// (or infinite) where there are fewer than two.
+fn inflections([_, p2, p3, p4]: [f64; 4]) -> [f64; 2] {
+    let (a, b, c) = (12.0 * p4, 6.0 * p3, 2.0 * p2);
+    if a == 0.0 {
+        return [-c / b, f64::NAN];
+    }
+    let discriminant = b * b - 4.0 * a * c;
+    if discriminant < 0.0 {
+        return [f64::NAN; 2];
+    }
+    // The root of larger magnitude first, then the other from their product (no cancellation).
+    let q = -0.5 * (b + b.signum() * discriminant.sqrt());
+    [q / a, c / q]
+}
+
 /// `max |y'(s)|` over `s ∈ [0, 1]` for `y = y0 + p₁s + p₂s² + p₃s³ + p₄s⁴`: at the ends, or at
-/// a root of `y'' = 2p₂ + 6p₃s + 12p₄s²` inside.
+/// a root of `y''` inside.
 fn largest_speed(p: [f64; 4]) -> f64 {
     let speed = |s: f64| rate(p, s).abs();
-    let [_, p2, p3, p4] = p;
-    let (a, b, c) = (12.0 * p4, 6.0 * p3, 2.0 * p2);
-    let mut roots = [f64::NAN; 2];
-    if a == 0.0 {
-        roots[0] = -c / b;
-    } else {
-        let discriminant = b * b - 4.0 * a * c;
-        if discriminant >= 0.0 {
-            // The root of larger magnitude first, then the other from their product (no
-            // cancellation).
-            let q = -0.5 * (b + b.signum() * discriminant.sqrt());
-            roots = [q / a, c / q];
+    let inside = inflections(p)
+        .into_iter()
+        .filter(|s| (0.0..=1.0).contains(s));
+    inside.fold(speed(0.0).max(speed(1.0)), |m, s| m.max(speed(s)))
+}
+
+/// The root of `f` in `[a, b]` if its signs at the ends differ, for `f` monotone there: by 64
+/// bisections, or fewer where the midpoint is no longer between the ends.
+fn monotone_root(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> Option<f64> {
+    let rising = f(a) < 0.0;
+    if rising == (f(b) < 0.0) {
+        return None;
+    }
+    for _ in 0..64 {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        if (f(m) < 0.0) == rising {
+            a = m;
+        } else {
+            b = m;
         }
     }
-    let inside = roots.into_iter().filter(|s| (0.0..=1.0).contains(s));
-    inside.fold(speed(0.0).max(speed(1.0)), |m, s| m.max(speed(s)))
+    Some(0.5 * (a + b))
 }
 
 #[cfg(test)]
@@ -153,6 +210,42 @@ mod tests {
         // At the ends, the step times the derivatives there.
         path.rate_at(1.0, &mut rate);
         assert!((rate[0] - 2.0 * f1[0]).abs() < 1e-14, "{rate:?}");
+    }
+
+    proptest::proptest! {
+        /// The range holds every sampled value of the step's first `s_end`, and its ends are
+        /// attained: no sample comes within reach of them only by rounding's margin.
+        #[test]
+        fn the_range_holds_the_path_and_is_attained(
+            ends in proptest::array::uniform2(-2.0..2.0_f64),
+            rates in proptest::array::uniform2(-3.0..3.0_f64),
+            dense in -30.0..30.0_f64,
+            rk4 in proptest::bool::ANY,
+            s_end in 0.01..=1.0_f64,
+        ) {
+            let dense = [if rk4 { 0.0 } else { dense }];
+            let path = Interpolant {
+                y0: &ends[..1],
+                y1: &ends[1..],
+                f0: &rates[..1],
+                f1: &rates[1..],
+                dense: &dense,
+                h: 1.5,
+            };
+            let (low, high) = path.range(0, s_end);
+            let (mut sampled_low, mut sampled_high) = (f64::INFINITY, f64::NEG_INFINITY);
+            let samples = 20_000;
+            for k in 0..=samples {
+                let y = path.coordinate_at(0, s_end * k as f64 / samples as f64);
+                (sampled_low, sampled_high) = (sampled_low.min(y), sampled_high.max(y));
+            }
+            let slack = 1e-12 * (1.0 + low.abs().max(high.abs()));
+            proptest::prop_assert!(low <= sampled_low + slack && sampled_high <= high + slack);
+            // Sampled every 5e-5 of the step near a smooth extremum: within ~(5e-5)²·|y''|.
+            let flat = 1e-7 * (1.0 + dense[0].abs());
+            proptest::prop_assert!(sampled_low - low <= flat, "{} {}", low, sampled_low);
+            proptest::prop_assert!(high - sampled_high <= flat, "{} {}", high, sampled_high);
+        }
     }
 
     #[test]

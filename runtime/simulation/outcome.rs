@@ -418,8 +418,8 @@ pub struct ClosestApproach {
     pub part: ArmPart,
 }
 
-/// Figures of the whole run, taken over every accepted state and, for the obstacles, the
-/// interpolant between them.
+/// Figures of the whole run, taken over every accepted state and, for the obstacles and the
+/// links' travel, the interpolant between them.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
@@ -447,12 +447,12 @@ pub struct Summary {
     pub collisions: Vec<Collision>,
     /// Collisions beyond the stored ones.
     pub collisions_dropped: u64,
-    /// The minimum `S_k = r_k` over links, accepted states and recorded samples: `≤ 0` only where
-    /// a sample between accepted states, read from the interpolant, passed a link's limit (see
-    /// [`Sample::value`]).
+    /// The minimum `S_k = r_k` over links and the integrator's path: the accepted states, the
+    /// interpolant between them (its exact minimum, to rounding) and the recorded samples. The
+    /// accepted states are inside the travel; `≤ 0` where the path between two of them passed a
+    /// link's limit (a sample there has no `L`: see [`Sample::value`]).
     pub min_retraction: f64,
-    /// The minimum `Q_k = r_k,max − r_k` over links, accepted states and recorded samples (`≤ 0`
-    /// likewise).
+    /// The minimum `Q_k = r_k,max − r_k` over links and the path likewise (`≤ 0` likewise).
     pub min_extension: f64,
 }
 

@@ -314,6 +314,8 @@ impl<'a> Engine<'a> {
         let path = interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last);
         let y_end = if end.is_some() { &self.end_y } else { &self.y1 };
         self.audit.step(&path, t0, s_end, y_end);
+        let links = (1..self.y0.len()).map(|i| path.range(i, s_end));
+        fold_link_ranges(&mut self.summary, links, &self.scenario.arm.r_max);
         self.record_samples(h, last, t0 + s_end * h);
         if let Some((_, point)) = end {
             self.y1.copy_from_slice(&self.end_y);
@@ -526,8 +528,17 @@ impl<'a> Engine<'a> {
 
 /// Folds extensions `r` into the summary's link minima.
 fn fold_link_slack(summary: &mut Summary, r: &[f64], r_max: &[f64]) {
-    for (&r, &r_max) in r.iter().zip(r_max) {
-        summary.min_retraction = summary.min_retraction.min(r);
-        summary.min_extension = summary.min_extension.min(r_max - r);
+    fold_link_ranges(summary, r.iter().map(|&r| (r, r)), r_max);
+}
+
+/// Folds each link's least and greatest extension, in link order, into the summary's minima.
+fn fold_link_ranges(
+    summary: &mut Summary,
+    ranges: impl Iterator<Item = (f64, f64)>,
+    r_max: &[f64],
+) {
+    for ((low, high), &r_max) in ranges.zip(r_max) {
+        summary.min_retraction = summary.min_retraction.min(low);
+        summary.min_extension = summary.min_extension.min(r_max - high);
     }
 }
