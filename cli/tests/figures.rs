@@ -8,7 +8,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use common::{command, data, lbcs, p, stderr, stdout, temp_dir};
+use common::{assert_exit, command, data, lbcs, p, stderr, stdout, temp_dir};
 use resvg::usvg;
 use roxmltree::{Document, Node};
 
@@ -579,6 +579,49 @@ fn a_run_that_ends_at_the_start_shows_its_one_sample() {
     let doc = Document::parse(&svg).unwrap();
     let value = by_class(&doc, "lyapunov-L")[0];
     assert!(number(&value, "data-y-lo") >= 0.0, "L's axis goes below 0");
+}
+
+/// Where the path leaves the model's domain, `L` has no value: RK4 steps of 150 carry paper-rp3
+/// through its obstacle between t = 46 and 132. The curves of `L` and `L̇` break there, rather
+/// than draw a line across values `L` never had.
+#[test]
+fn the_lyapunov_curves_break_where_l_is_undefined() {
+    let out = temp_dir("no-l").join("out");
+    let args = [
+        "simulate",
+        "-q",
+        "--builtin",
+        "paper-rp3",
+        "--integrator",
+        "rk4",
+    ];
+    assert_exit(
+        &lbcs(&[&args[..], &["--step", "150", "--out", p(&out)]].concat()),
+        4,
+    );
+    let svg = std::fs::read_to_string(out.join("lyapunov.svg")).unwrap();
+    let doc = Document::parse(&svg).unwrap();
+    for class in ["value", "rate"] {
+        let pieces: Vec<(f64, f64)> = (by_class(&doc, class).iter())
+            .filter(|n| n.has_tag_name("polyline"))
+            .map(|n| {
+                let xs = n.attribute("points").unwrap().split(' ');
+                let xs: Vec<f64> = xs
+                    .map(|p| p.split(',').next().unwrap().parse().unwrap())
+                    .collect();
+                (xs[0], xs[xs.len() - 1])
+            })
+            .collect();
+        assert!(
+            pieces.len() >= 2,
+            "{class}: one line across the gap: {pieces:?}"
+        );
+        // In time order, and apart: about 86 of the run's 1500 or so time units, over 1000 px.
+        for pair in pieces.windows(2) {
+            assert!(pair[1].0 - pair[0].1 > 20.0, "{class}: {pieces:?}");
+        }
+    }
+    check_axes("lyapunov.svg", &doc);
 }
 
 #[test]

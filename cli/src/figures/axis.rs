@@ -442,13 +442,17 @@ impl Panel {
     }
 
     /// An upper bound of the bytes [`curve`](Self::curve) writes for `samples` points whose x
-    /// never decreases (a time series): the polyline, or a single point and its ring.
+    /// never decreases (a time series): the polylines, and a ring for each narrow piece.
     pub fn curve_bytes_max(samples: f64) -> f64 {
         let points = svg::curve_points_max(samples) * svg::POINT_BYTES;
-        svg::ELEMENT_BYTES + points.max(svg::POINT_BYTES + svg::ELEMENT_BYTES)
+        let pieces = svg::curve_pieces_max(samples) * (2.0 * svg::ELEMENT_BYTES + svg::POINT_BYTES);
+        svg::ELEMENT_BYTES + pieces + points
     }
 
-    /// A curve through `points` (data coordinates), clipped to the plotting area.
+    /// A curve through `points` (data coordinates), clipped to the plotting area, in pieces
+    /// between missing values ([`svg::curve_pieces`]). A polyline less than a pixel wide shows
+    /// little or nothing (a run that ends at t = 0, a value defined at one sample between
+    /// gaps): a ring marks it.
     pub fn curve(
         &self,
         svg: &mut String,
@@ -456,22 +460,22 @@ impl Panel {
         points: impl Iterator<Item = (f64, f64)>,
         style: &str,
     ) {
-        let pixels: Vec<(f64, f64)> = points
-            .map(|(x, y)| (self.px(x), self.py(y)))
-            .filter(|(x, y)| x.is_finite() && y.is_finite())
-            .collect();
-        let _ = writeln!(
-            svg,
-            r#"<polyline class="{class}" clip-path="url(#clip-{})" points="{}" fill="none" {style}/>"#,
-            self.name,
-            super::svg::curve_points(pixels.iter().copied())
-        );
-        // A polyline through one point draws nothing (a run that ends at t = 0): a ring shows it.
-        if let [(x, y)] = pixels[..] {
+        let pixels = points.map(|(x, y)| (self.px(x), self.py(y)));
+        for piece in svg::curve_pieces(pixels) {
             let _ = writeln!(
                 svg,
-                r#"<circle class="{class} single-sample" cx="{x:.2}" cy="{y:.2}" r="4" fill="none" {style}/>"#
+                r#"<polyline class="{class}" clip-path="url(#clip-{})" points="{}" fill="none" {style}/>"#,
+                self.name,
+                svg::points(piece.iter().copied())
             );
+            let (first, last) = (piece[0], piece[piece.len() - 1]);
+            if last.0 - first.0 < 1.0 {
+                let (x, y) = first;
+                let _ = writeln!(
+                    svg,
+                    r#"<circle class="{class} single-sample" cx="{x:.2}" cy="{y:.2}" r="4" fill="none" {style}/>"#
+                );
+            }
         }
     }
 

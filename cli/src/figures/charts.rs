@@ -46,7 +46,7 @@ pub fn outcome_marker(outcome: &Outcome) -> (f64, String) {
 pub fn lyapunov_panels(run: &Run, top: f64) -> [Panel; 2] {
     let samples = &run.trajectory;
     // A sample without `L` (its state outside the model's domain) is left out, as NaN: the
-    // curve joins its neighbours across it.
+    // curve breaks there.
     let value = Axis::positive(
         samples.iter().map(|s| s.value.unwrap_or(f64::NAN)),
         "L [length²]",

@@ -241,10 +241,16 @@ pub const TIME_BYTES: f64 = 320.0;
 /// run: its head, its panels' frames, ticks and axis labels, markers, a legend or a colour bar.
 pub const FIXED_BYTES: f64 = 65536.0;
 
-/// The most points [`curve_points`] keeps of `samples` whose x (in pixels) never decreases and
+/// The most points [`curve_pieces`] keeps of `samples` whose x (in pixels) never decreases and
 /// stays within the figure: four per column.
 pub fn curve_points_max(samples: f64) -> f64 {
     samples.min(4.0 * (COLUMNS_PER_PIXEL * WIDTH + 1.0))
+}
+
+/// The most pieces [`curve_pieces`] splits `samples` into under the same conditions: a piece
+/// starts only in a new column.
+pub fn curve_pieces_max(samples: f64) -> f64 {
+    samples.min(COLUMNS_PER_PIXEL * WIDTH + 1.0)
 }
 
 /// An upper bound of the bytes of a title of `bytes` bytes as [`open`] and [`title`] write it:
@@ -254,16 +260,28 @@ pub fn title_bytes_max(bytes: usize) -> f64 {
     (12.0 + 0.5 * ELEMENT_BYTES) * bytes as f64 + ELEMENT_BYTES
 }
 
-/// A sampled curve's points (in pixels) as [`points`] writes them, thinned to what can be seen:
-/// of each run of consecutive points inside one column a quarter of a pixel wide, only the first,
-/// the lowest, the highest and the last, in their order. The line drawn through them covers the
-/// same extent in every column, so the figure is the same to a quarter of a pixel, and a curve over
-/// a time axis has at most four points per column however many samples the run recorded.
+/// A sampled curve's points (in pixels) as [`points`] writes them, thinned as [`curve_pieces`]
+/// does and joined (for a curve whose points are all finite: an end effector's path).
 pub fn curve_points(points: impl Iterator<Item = (f64, f64)>) -> String {
-    let mut kept: Vec<(f64, f64)> = Vec::new();
+    self::points(curve_pieces(points).into_iter().flatten())
+}
+
+/// A sampled curve (in pixels) in pieces thinned to what can be seen: of each run of consecutive
+/// points inside one column a quarter of a pixel wide, only the first, the lowest, the highest and
+/// the last, in their order. The line drawn through them covers the same extent in every column,
+/// so the figure is the same to a quarter of a pixel, and a curve over a time axis has at most
+/// four points per column however many samples the run recorded. A piece ends where non-finite
+/// points (samples without a value) lie between two columns, so that no line is drawn across
+/// values the curve does not have; a gap inside one column is narrower than the thinning.
+pub fn curve_pieces(points: impl Iterator<Item = (f64, f64)>) -> Vec<Vec<(f64, f64)>> {
+    let mut pieces = vec![Vec::new()];
     let mut column: Option<(f64, ColumnRun)> = None;
-    let finite = points.filter(|(x, y)| x.is_finite() && y.is_finite());
-    for (i, p) in finite.enumerate() {
+    let mut gap = false;
+    for (i, p) in points.enumerate() {
+        if !(p.0.is_finite() && p.1.is_finite()) {
+            gap = true;
+            continue;
+        }
         let at = (p.0 * COLUMNS_PER_PIXEL).floor();
         match &mut column {
             Some((current, [_, low, high, last])) if *current == at => {
@@ -277,16 +295,21 @@ pub fn curve_points(points: impl Iterator<Item = (f64, f64)>) -> String {
             }
             _ => {
                 if let Some((_, run)) = column.take() {
-                    keep_run(run, &mut kept);
+                    keep_run(run, pieces.last_mut().expect("one piece at least"));
+                }
+                if gap && pieces.last().is_some_and(|piece| !piece.is_empty()) {
+                    pieces.push(Vec::new());
                 }
                 column = Some((at, [(i, p); 4]));
             }
         }
+        gap = false;
     }
     if let Some((_, run)) = column {
-        keep_run(run, &mut kept);
+        keep_run(run, pieces.last_mut().expect("one piece at least"));
     }
-    self::points(kept.into_iter())
+    pieces.retain(|piece| !piece.is_empty());
+    pieces
 }
 
 /// One column's run of a curve: its first, lowest, highest and last points, each with its index.
@@ -389,6 +412,37 @@ mod tests {
         let dense = (0..1_000_000).map(|i| (i as f64 * 4e-4, (i as f64).sin() * 100.0));
         let kept = curve_points(dense).split(' ').count();
         assert!(kept <= 4 * 1600, "{kept}");
+    }
+
+    #[test]
+    fn a_curve_breaks_where_values_are_missing_between_columns() {
+        let nan = f64::NAN;
+        let curve = [
+            (1.0, 5.0),
+            (2.0, nan),
+            (3.0, nan),
+            (4.0, 7.0),
+            (5.0, 8.0),
+            (6.0, nan),
+        ];
+        let pieces = curve_pieces(curve.into_iter());
+        assert_eq!(pieces, [vec![(1.0, 5.0)], vec![(4.0, 7.0), (5.0, 8.0)]]);
+        // Inside one quarter-pixel column a gap is below the thinning: one piece.
+        let curve = [(1.0, 5.0), (1.1, nan), (1.2, 6.0), (1.3, 7.0)];
+        assert_eq!(curve_pieces(curve.into_iter()).len(), 1);
+        // Every other sample missing, a million over 400 pixels: within the bounds.
+        let x = |i: usize| i as f64 * 4e-4;
+        let dense = (0..1_000_000).map(|i| (x(i), if i % 2 == 0 { 1.0 } else { nan }));
+        let pieces = curve_pieces(dense);
+        let points: usize = pieces.iter().map(Vec::len).sum();
+        assert!(
+            pieces.len() as f64 <= curve_pieces_max(1e6),
+            "{}",
+            pieces.len()
+        );
+        assert!(points as f64 <= curve_points_max(1e6), "{points}");
+        // With no value at all, no piece.
+        assert!(curve_pieces([(1.0, nan), (2.0, nan)].into_iter()).is_empty());
     }
 
     #[test]
