@@ -338,6 +338,8 @@ fn check_folder(out: &Path, links: usize, base: f64) {
         check_fonts(name, &doc);
         check_float_coordinates(name, &doc);
         check_text_inside(name, &svg, &doc);
+        // A run that did not collide (exit 0 or 3) shades nothing.
+        assert!(by_class(&doc, "collision").is_empty(), "{name}");
         let times = check_time_format(name, &doc);
         match name {
             "arm.svg" => {
@@ -621,7 +623,17 @@ fn the_lyapunov_curves_break_where_l_is_undefined() {
             assert!(pair[1].0 - pair[0].1 > 20.0, "{class}: {pieces:?}");
         }
     }
-    check_axes("lyapunov.svg", &doc);
+    // The two collisions, link 2's (t = 45.06 to 132.80) and link 1's, shaded on every panel,
+    // and named in the title.
+    for (name, panels) in [("lyapunov.svg", 2), ("joints.svg", 2)] {
+        let svg = std::fs::read_to_string(out.join(name)).unwrap();
+        let doc = Document::parse(&svg).unwrap();
+        assert_eq!(by_class(&doc, "collision").len(), 2 * panels, "{name}");
+        let title = doc.descendants().find(|n| n.has_tag_name("title")).unwrap();
+        assert!(title.text().unwrap().contains("COLLIDED 2 times"), "{name}");
+        check_axes(name, &doc);
+        check_text_inside(name, &svg, &doc);
+    }
 }
 
 #[test]

@@ -107,14 +107,7 @@ pub fn title(loaded: &Loaded, run: &Run) -> String {
         ""
     };
     let (_, outcome) = super::charts::outcome_marker(&run.outcome);
-    // A collision outranks the outcome, on the figure as everywhere.
-    let collisions = &run.summary.collisions;
-    let verdict = match collisions.len() {
-        0 => String::new(),
-        _ if collisions.iter().all(|c| !c.proven) => "COLLISION NOT RULED OUT; ".to_string(),
-        1 => "COLLIDED with an obstacle; ".to_string(),
-        n => format!("COLLIDED {n} times; "),
-    };
+    let verdict = super::charts::collision_verdict(run).map_or(String::new(), |v| v + "; ");
     format!("{}{geometry}: {verdict}{outcome}", loaded.name)
 }
 

@@ -479,6 +479,32 @@ impl Panel {
         }
     }
 
+    /// Shaded spans of x, `(from, to, tooltip)`, over the plot's height and clipped to it; a
+    /// pixel wide at least, so that a brief one shows.
+    pub fn spans(
+        &self,
+        svg: &mut String,
+        class: &str,
+        spans: impl Iterator<Item = (f64, f64, String)>,
+        style: &str,
+    ) {
+        for (from, to, tooltip) in spans {
+            let (x0, x1) = (self.px(from), self.px(to));
+            if !(x0.is_finite() && x1.is_finite()) {
+                continue;
+            }
+            let _ = writeln!(
+                svg,
+                r#"<rect class="{class}" clip-path="url(#clip-{})" x="{x0:.2}" y="{:.2}" width="{:.2}" height="{:.2}" {style}><title>{}</title></rect>"#,
+                self.name,
+                self.plot.top,
+                (x1 - x0).max(1.0),
+                self.plot.height,
+                xml(&tooltip)
+            );
+        }
+    }
+
     /// A vertical marker at `x` with a label along `edge` (inside the plot, on the side with room).
     pub fn marker(&self, svg: &mut String, class: &str, x: f64, label: &str, edge: Edge) {
         self.markers(

@@ -42,6 +42,65 @@ pub fn outcome_marker(outcome: &Outcome) -> (f64, String) {
     (time, format!("{what}, {}", svg::at_time(time)))
 }
 
+/// What the run's collisions say on a figure, if there are any: a collision outranks the
+/// outcome, on the figures as everywhere.
+pub fn collision_verdict(run: &Run) -> Option<String> {
+    let collisions = &run.summary.collisions;
+    match collisions.len() {
+        0 => None,
+        _ if collisions.iter().all(|c| !c.proven) => Some("COLLISION NOT RULED OUT".into()),
+        1 => Some("COLLIDED with an obstacle".into()),
+        n => Some(format!("COLLIDED {n} times")),
+    }
+}
+
+/// A time series' title: `base`, and where the run collided, the verdict and how
+/// [`collision_spans`] draws it.
+fn chart_title(base: &str, run: &Run) -> String {
+    let Some(verdict) = collision_verdict(run) else {
+        return base.to_string();
+    };
+    let collisions = &run.summary.collisions;
+    let key = match (
+        collisions.iter().any(|c| c.proven),
+        collisions.iter().any(|c| !c.proven),
+    ) {
+        (true, true) => "shaded: an arm part inside an obstacle; paler: a contact not ruled out",
+        (false, _) => "shaded: a contact not ruled out",
+        (true, false) => "shaded: an arm part inside an obstacle",
+    };
+    format!("{base}; {verdict} ({key})")
+}
+
+/// An upper bound of the bytes of a chart's title: `base`, the verdict and its note.
+fn chart_title_bytes_max(base: &str) -> f64 {
+    svg::title_bytes_max(base.len() + 128)
+}
+
+/// An upper bound of the bytes of [`collision_spans`] on one panel: per collision a `<rect>`
+/// and its tooltip, the collision's one line with three times.
+fn collision_spans_bytes_max(scenario: &Scenario) -> f64 {
+    let span = 2.0 * svg::ELEMENT_BYTES + 3.0 * svg::TIME_BYTES;
+    crate::output::collisions_max(scenario) as f64 * span
+}
+
+/// Shades on `panel` the time of each collision the run stored, fainter where contact is only
+/// not ruled out; each says what it is in a tooltip.
+fn collision_spans(panel: &Panel, out: &mut String, run: &Run) {
+    for proven in [true, false] {
+        let (class, opacity) = if proven {
+            ("collision", 0.16)
+        } else {
+            ("collision not-ruled-out", 0.07)
+        };
+        let spans = (run.summary.collisions.iter())
+            .filter(|c| c.proven == proven)
+            .map(|c| (c.start, c.end, c.to_string()));
+        let style = format!(r##"fill="#d62728" fill-opacity="{opacity}" stroke="none""##);
+        panel.spans(out, class, spans, &style);
+    }
+}
+
 /// The panels of `lyapunov.svg` from `top` down: L, then L̇, their time axes aligned.
 pub fn lyapunov_panels(run: &Run, top: f64) -> [Panel; 2] {
     let samples = &run.trajectory;
@@ -76,23 +135,20 @@ const LYAPUNOV_TITLE: &str = "Lyapunov function L(t) and its rate L̇(t) ≤ 0 a
 pub fn lyapunov_bytes_max(scenario: &Scenario, samples: f64) -> f64 {
     let markers = 2.0 * (scenario.waypoints.len() + 1) as f64;
     let marker = 3.0 * svg::ELEMENT_BYTES + 2.0 * svg::TIME_BYTES;
-    svg::FIXED_BYTES + 2.0 * Panel::curve_bytes_max(samples) + markers * marker
+    let collisions = 2.0 * collision_spans_bytes_max(scenario);
+    let title = chart_title_bytes_max(LYAPUNOV_TITLE);
+    svg::FIXED_BYTES + title + 2.0 * Panel::curve_bytes_max(samples) + markers * marker + collisions
 }
 
 /// `lyapunov.svg`: L on a log axis (linear when it spans under a decade), and L̇ on a
 /// symmetric-log axis through zero, so that its sign shows; the outcome's time marked on both.
 pub fn lyapunov_svg(run: &Run) -> String {
-    let top = svg::title_lines(LYAPUNOV_TITLE, WIDTH - 16.0) as f64 * LARGE * 1.25 + 4.0;
+    let title = chart_title(LYAPUNOV_TITLE, run);
+    let top = svg::title_lines(&title, WIDTH - 16.0) as f64 * LARGE * 1.25 + 4.0;
     let panels = lyapunov_panels(run, top);
     let mut out = String::new();
-    svg::open(
-        &mut out,
-        "lyapunov-figure",
-        WIDTH,
-        top + 600.0,
-        LYAPUNOV_TITLE,
-    );
-    svg::title(&mut out, LYAPUNOV_TITLE, 8.0, LARGE + 4.0, WIDTH - 16.0);
+    svg::open(&mut out, "lyapunov-figure", WIDTH, top + 600.0, &title);
+    svg::title(&mut out, &title, 8.0, LARGE + 4.0, WIDTH - 16.0);
     let (time, label) = outcome_marker(&run.outcome);
     let samples = &run.trajectory;
     for (panel, (class, colour)) in panels
@@ -100,6 +156,7 @@ pub fn lyapunov_svg(run: &Run) -> String {
         .zip([("value", "#1f5fb4"), ("rate", "#c0392b")])
     {
         panel.frame(&mut out);
+        collision_spans(panel, &mut out, run);
         if class == "rate" && panel.py(0.0).is_finite() {
             let y = panel.py(0.0);
             let _ = writeln!(
@@ -177,14 +234,21 @@ const JOINTS_TITLE: &str =
 pub fn joints_bytes_max(scenario: &Scenario, samples: f64) -> f64 {
     let limit = svg::ELEMENT_BYTES + 2.0 * svg::POINT_BYTES;
     let link = limit + Panel::curve_bytes_max(samples);
-    svg::FIXED_BYTES + Panel::curve_bytes_max(samples) + scenario.links() as f64 * link
+    let collisions = 2.0 * collision_spans_bytes_max(scenario);
+    let title = chart_title_bytes_max(JOINTS_TITLE);
+    svg::FIXED_BYTES
+        + title
+        + Panel::curve_bytes_max(samples)
+        + scenario.links() as f64 * link
+        + collisions
 }
 
 /// `joints.svg`: θ against t, then each r_k against t with its limit, in the link colour ramp,
 /// with a legend (n ≤ 6) or a colour bar (more links).
 pub fn joints_svg(scenario: &Scenario, run: &Run) -> String {
     let n = scenario.links();
-    let top = svg::title_lines(JOINTS_TITLE, WIDTH - 16.0) as f64 * LARGE * 1.25 + 4.0;
+    let title = chart_title(JOINTS_TITLE, run);
+    let top = svg::title_lines(&title, WIDTH - 16.0) as f64 * LARGE * 1.25 + 4.0;
     let legend = if n <= LEGEND_LINKS { SMALL * 1.6 } else { 0.0 };
     let bar = if n > LEGEND_LINKS { COLOUR_BAR } else { 0.0 };
     let samples = &run.trajectory;
@@ -216,9 +280,10 @@ pub fn joints_svg(scenario: &Scenario, run: &Run) -> String {
     let height = top + 560.0 + legend;
 
     let mut out = String::new();
-    svg::open(&mut out, "joints-figure", WIDTH, height, JOINTS_TITLE);
-    svg::title(&mut out, JOINTS_TITLE, 8.0, LARGE + 4.0, WIDTH - 16.0);
+    svg::open(&mut out, "joints-figure", WIDTH, height, &title);
+    svg::title(&mut out, &title, 8.0, LARGE + 4.0, WIDTH - 16.0);
     theta.frame(&mut out);
+    collision_spans(&theta, &mut out, run);
     let style = r#"stroke="black" stroke-width="2" stroke-linejoin="round""#;
     theta.curve(
         &mut out,
@@ -227,6 +292,7 @@ pub fn joints_svg(scenario: &Scenario, run: &Run) -> String {
         style,
     );
     links.frame(&mut out);
+    collision_spans(&links, &mut out, run);
     for (k, &r_max) in scenario.arm.r_max.iter().enumerate() {
         let colour = link_colour(k, n);
         let limit = format!(r#"stroke="{colour}" stroke-width="1.2" stroke-dasharray="7 4""#);
