@@ -101,19 +101,17 @@ fn collision_spans(panel: &Panel, out: &mut String, run: &Run) {
     }
 }
 
+/// A sample's `L` or `L̇` as the figures plot it: NaN where its state is outside the model's
+/// domain, which axes skip and curves break at.
+pub(super) fn plotted(value: Option<f64>) -> f64 {
+    value.unwrap_or(f64::NAN)
+}
+
 /// The panels of `lyapunov.svg` from `top` down: L, then L̇, their time axes aligned.
 pub fn lyapunov_panels(run: &Run, top: f64) -> [Panel; 2] {
     let samples = &run.trajectory;
-    // A sample without `L` (its state outside the model's domain) is left out, as NaN: the
-    // curve breaks there.
-    let value = Axis::positive(
-        samples.iter().map(|s| s.value.unwrap_or(f64::NAN)),
-        "L [length²]",
-    );
-    let rate = Axis::signed(
-        samples.iter().map(|s| s.l_dot.unwrap_or(f64::NAN)),
-        "L̇ [length²/time]",
-    );
+    let value = Axis::positive(samples.iter().map(|s| plotted(s.value)), "L [length²]");
+    let rate = Axis::signed(samples.iter().map(|s| plotted(s.l_dot)), "L̇ [length²/time]");
     let mut panels = [
         Panel::new("lyapunov-L", time_axis(run), value, outer(top, 300.0, 0.0)),
         Panel::new(
@@ -166,10 +164,12 @@ pub fn lyapunov_svg(run: &Run) -> String {
                 panel.plot.left + panel.plot.width
             );
         }
-        let points = samples
-            .iter()
-            .map(|s| (s.t, if class == "value" { s.value } else { s.l_dot }))
-            .map(|(t, y)| (t, y.unwrap_or(f64::NAN)));
+        let points = samples.iter().map(|s| {
+            (
+                s.t,
+                plotted(if class == "value" { s.value } else { s.l_dot }),
+            )
+        });
         let style = format!(r#"stroke="{colour}" stroke-width="2" stroke-linejoin="round""#);
         panel.curve(&mut out, class, points, &style);
         // L ends low at the marker and L̇ ends near 0, at the top: the label goes opposite.

@@ -9,6 +9,7 @@ use lbcs::simulation::Run;
 use serde_json::json;
 
 use super::arm::Contact;
+use super::charts::plotted;
 use super::svg::xml;
 use crate::output;
 use crate::source::Loaded;
@@ -56,8 +57,8 @@ fn frames_json(loaded: &Loaded, run: &Run, contacts: &[Contact]) -> String {
         "t": column(|s| s.t),
         "theta": column(|s| s.theta),
         "r": picked.iter().map(|s| s.r.iter().map(|&r| finite(r)).collect::<Vec<_>>()).collect::<Vec<_>>(),
-        "L": column(|s| s.value.unwrap_or(f64::NAN)),
-        "Ldot": column(|s| s.l_dot.unwrap_or(f64::NAN)),
+        "L": column(|s| plotted(s.value)),
+        "Ldot": column(|s| plotted(s.l_dot)),
         "contacts": contacts.iter().map(|c| json!([finite(c.from), finite(c.to), c.obstacle])).collect::<Vec<_>>(),
     });
     // `</` cannot close the script element once escaped.
