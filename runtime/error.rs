@@ -62,6 +62,7 @@ pub enum DomainError {
         /// Index of the link, from 0.
         link: usize,
         /// Its extension.
+        #[cfg_attr(feature = "serde", serde(with = "crate::file::number::plain"))]
         r: f64,
     },
     /// `Q_k = r_k,max − r_k ≤ 0`: link `k` is at or past full extension.
@@ -74,8 +75,10 @@ pub enum DomainError {
         /// Index of the link, from 0.
         link: usize,
         /// Its extension.
+        #[cfg_attr(feature = "serde", serde(with = "crate::file::number::plain"))]
         r: f64,
         /// Its limit.
+        #[cfg_attr(feature = "serde", serde(with = "crate::file::number::plain"))]
         r_max: f64,
     },
     /// `W_i ≤ 0`: the covered part of the arm touches or crosses obstacle `i`.
@@ -87,12 +90,14 @@ pub enum DomainError {
         /// Index of the obstacle, from 0.
         obstacle: usize,
         /// `W_i`, half the squared clearance of the covered segment.
+        #[cfg_attr(feature = "serde", serde(with = "crate::file::number::plain"))]
         w: f64,
     },
     /// θ is NaN or infinite.
     #[error("θ = {theta} is not finite")]
     Angle {
         /// The angle.
+        #[cfg_attr(feature = "serde", serde(with = "crate::file::number::plain"))]
         theta: f64,
     },
     /// The arm has more links than [`DynController::hessian`](crate::DynController::hessian)

@@ -54,7 +54,7 @@ use serde::{Deserialize, Serialize};
 use crate::simulation::{Integrator, Recording, Settings};
 use crate::{Arm, Coverage, Gains, JointState, Obstacle, Scenario, ScenarioError, Target};
 
-mod number;
+pub(crate) mod number;
 mod parse;
 
 pub use parse::{FileError, Format, MAX_FILE_BYTES};

@@ -423,3 +423,34 @@ fn waypoints_round_trip() {
     let error = Scenario::from_toml_str(&listed).unwrap_err().to_string();
     assert!(error.contains("a table of named fields"), "{error}");
 }
+
+/// A domain error that reports a number that is not finite (a NaN angle, an infinite `W`) reads
+/// back from JSON as it was (a run's outcome holds one): JSON has no such numbers, and
+/// `serde_json` wrote `null`, which did not read back at all.
+#[test]
+fn domain_errors_with_numbers_that_are_not_finite_round_trip_through_json() {
+    use lbcs::DomainError;
+    for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -0.0, 1.5e300] {
+        let errors = [
+            DomainError::Angle { theta: x },
+            DomainError::Obstacle { obstacle: 2, w: x },
+            DomainError::Extension {
+                link: 1,
+                r: x,
+                r_max: 2.0,
+            },
+        ];
+        for error in errors {
+            let json = serde_json::to_string(&error).unwrap();
+            let read: DomainError = serde_json::from_str(&json).unwrap();
+            // NaN is not equal to itself: compare the messages, which print every field.
+            assert_eq!(read.to_string(), error.to_string(), "{json}");
+            if x.is_nan() {
+                assert!(json.contains(r#""nan""#), "{json}");
+            }
+        }
+    }
+    // What serde_json wrote before: `null` reads as NaN.
+    let read: DomainError = serde_json::from_str(r#"{"Angle":{"theta":null}}"#).unwrap();
+    assert!(matches!(read, DomainError::Angle { theta } if theta.is_nan()));
+}

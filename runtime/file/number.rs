@@ -1,7 +1,8 @@
-//! The numbers of `[simulation]` in serde, for JSON as well as TOML: JSON has no infinity or NaN
-//! (`serde_json` writes them as `null`, which reads back as unset), so a number that is not finite
-//! is written as TOML spells it, a string (`"inf"`, `"-inf"`, `"nan"`), and read back from either
-//! form. `stall_window = inf` (stall detection off) then survives a round trip through JSON.
+//! Numbers that may not be finite, in serde, for JSON as well as TOML: the optional numbers of
+//! `[simulation]`, and the values the errors report ([`plain`]). JSON has no infinity or NaN
+//! (`serde_json` writes them as `null`), so a number that is not finite is written as TOML spells
+//! it, a string (`"inf"`, `"-inf"`, `"nan"`), and read back from either form. `stall_window = inf`
+//! (stall detection off), or an error's `θ = NaN`, then survives a round trip through JSON.
 
 use core::fmt;
 
@@ -15,6 +16,30 @@ pub(crate) fn non_finite_spelling(x: f64) -> Option<&'static str> {
         f64::INFINITY => Some("inf"),
         f64::NEG_INFINITY => Some("-inf"),
         _ => None,
+    }
+}
+
+/// A number that may not be finite, through serde as the module says: an error's value (NaN
+/// where the state was NaN). `null`, which JSON once held for such a number, reads as NaN.
+pub(crate) mod plain {
+    use serde::de::Deserializer;
+    use serde::ser::Serializer;
+
+    pub(crate) fn serialize<S: Serializer>(value: &f64, serializer: S) -> Result<S::Ok, S::Error> {
+        match super::non_finite_spelling(*value) {
+            Some(spelling) if serializer.is_human_readable() => serializer.serialize_str(spelling),
+            _ => serializer.serialize_f64(*value),
+        }
+    }
+
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+        if deserializer.is_human_readable() {
+            Ok(deserializer
+                .deserialize_any(super::Number)?
+                .unwrap_or(f64::NAN))
+        } else {
+            serde::Deserialize::deserialize(deserializer)
+        }
     }
 }
 
