@@ -213,8 +213,8 @@ mod tests {
     }
 
     proptest::proptest! {
-        /// The range holds every sampled value of the step's first `s_end`, and its ends are
-        /// attained: no sample comes within reach of them only by rounding's margin.
+        /// The range holds every sampled value over the step's first `s_end`, and is attained:
+        /// the sampled extremes come within the sampling's resolution of its ends.
         #[test]
         fn the_range_holds_the_path_and_is_attained(
             ends in proptest::array::uniform2(-2.0..2.0_f64),
