@@ -480,7 +480,8 @@ impl Panel {
     }
 
     /// Shaded spans of x, `(from, to, tooltip)`, over the plot's height and clipped to it; a
-    /// pixel wide at least, so that a brief one shows.
+    /// pixel wide at least, so that a brief one shows, and moved inside the plot if it would
+    /// start in its last pixel.
     pub fn spans(
         &self,
         svg: &mut String,
@@ -493,12 +494,13 @@ impl Panel {
             if !(x0.is_finite() && x1.is_finite()) {
                 continue;
             }
+            let width = (x1 - x0).max(1.0);
+            let x = x0.min(self.plot.left + self.plot.width - width);
             let _ = writeln!(
                 svg,
-                r#"<rect class="{class}" clip-path="url(#clip-{})" x="{x0:.2}" y="{:.2}" width="{:.2}" height="{:.2}" {style}><title>{}</title></rect>"#,
+                r#"<rect class="{class}" clip-path="url(#clip-{})" x="{x:.2}" y="{:.2}" width="{width:.2}" height="{:.2}" {style}><title>{}</title></rect>"#,
                 self.name,
                 self.plot.top,
-                (x1 - x0).max(1.0),
                 self.plot.height,
                 xml(&tooltip)
             );
@@ -702,6 +704,39 @@ mod tests {
             panel.plot.width > 200.0 && panel.plot.height > 0.0,
             "{panel:?}"
         );
+    }
+
+    /// A span narrower than a pixel is drawn a pixel wide, inside the plot even at its right
+    /// end (a graze in the run's last instant: clipped, it showed a hundredth of a pixel).
+    #[test]
+    fn a_brief_span_is_a_pixel_wide_inside_the_plot() {
+        let outer = Rect {
+            left: 0.0,
+            top: 0.0,
+            width: 520.0,
+            height: 300.0,
+        };
+        let panel = Panel::new(
+            "p",
+            Axis::range(0.0, 100.0, "t"),
+            Axis::range(0.0, 1.0, "y"),
+            outer,
+        );
+        let right = panel.plot.left + panel.plot.width;
+        for (from, to) in [(99.9999, 100.0), (100.0, 100.0), (0.0, 1e-9), (40.0, 40.0)] {
+            let mut svg = String::new();
+            panel.spans(&mut svg, "c", [(from, to, "t".to_string())].into_iter(), "");
+            let attribute = |name: &str| -> f64 {
+                let at = svg.find(&format!(" {name}=\"")).unwrap() + name.len() + 3;
+                svg[at..].split('"').next().unwrap().parse().unwrap()
+            };
+            let (x, width) = (attribute("x"), attribute("width"));
+            assert!(width >= 1.0, "{svg}");
+            assert!(
+                x >= panel.plot.left - 0.01 && x + width <= right + 0.01,
+                "{svg}"
+            );
+        }
     }
 
     #[test]

@@ -43,14 +43,27 @@ pub fn outcome_marker(outcome: &Outcome) -> (f64, String) {
 }
 
 /// What the run's collisions say on a figure, if there are any: a collision outranks the
-/// outcome, on the figures as everywhere.
+/// outcome, on the figures as everywhere. Counted as the headline counts them, the stored ones
+/// and those beyond [`MAX_COLLISIONS`](lbcs::simulation::MAX_COLLISIONS); the contacts only not
+/// ruled out apart.
 pub fn collision_verdict(run: &Run) -> Option<String> {
-    let collisions = &run.summary.collisions;
-    match collisions.len() {
-        0 => None,
-        _ if collisions.iter().all(|c| !c.proven) => Some("COLLISION NOT RULED OUT".into()),
-        1 => Some("COLLIDED with an obstacle".into()),
-        n => Some(format!("COLLIDED {n} times")),
+    let summary = &run.summary;
+    let total = summary.collisions.len() as u64 + summary.collisions_dropped;
+    let open = summary.collisions.iter().filter(|c| !c.proven).count() as u64;
+    let proven = total - open;
+    let times = |n: u64| match n {
+        1 => "with an obstacle".to_string(),
+        n => format!("{n} times"),
+    };
+    match (proven, open) {
+        (0, 0) => None,
+        (0, 1) => Some("COLLISION NOT RULED OUT".into()),
+        (0, n) => Some(format!("COLLISION NOT RULED OUT at {n} contacts")),
+        (p, 0) => Some(format!("COLLIDED {}", times(p))),
+        (p, n) => Some(format!(
+            "COLLIDED {}, and {n} more contacts not ruled out",
+            times(p)
+        )),
     }
 }
 
@@ -74,7 +87,7 @@ fn chart_title(base: &str, run: &Run) -> String {
 
 /// An upper bound of the bytes of a chart's title: `base`, the verdict and its note.
 fn chart_title_bytes_max(base: &str) -> f64 {
-    svg::title_bytes_max(base.len() + 128)
+    svg::title_bytes_max(base.len() + 256)
 }
 
 /// An upper bound of the bytes of [`collision_spans`] on one panel: per collision a `<rect>`
@@ -387,4 +400,50 @@ fn colour_bar(out: &mut String, n: usize, panel: &Panel) {
         );
     }
     let _ = writeln!(out, "</g>");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lbcs::geometry::ArmPart;
+    use lbcs::simulation::{Collision, Settings, simulate};
+
+    fn collision(proven: bool) -> Collision {
+        Collision {
+            obstacle: 0,
+            part: ArmPart::Base,
+            start: 1.0,
+            end: 2.0,
+            ongoing: false,
+            depth: 0.1,
+            deepest_at: 1.5,
+            proven,
+        }
+    }
+
+    /// The figures count collisions as the headline does: the stored ones and those beyond the
+    /// store, with the contacts only not ruled out apart.
+    #[test]
+    fn the_verdict_counts_every_collision_and_tells_the_unproven_apart() {
+        let scenario = lbcs::builtin("paper-rp3").unwrap();
+        let mut run = simulate(&scenario, &Settings::default()).unwrap();
+        assert_eq!(collision_verdict(&run), None);
+        let cases: [(&[bool], u64, &str); 6] = [
+            (&[true], 0, "COLLIDED with an obstacle"),
+            (&[false], 0, "COLLISION NOT RULED OUT"),
+            (&[false, false], 0, "COLLISION NOT RULED OUT at 2 contacts"),
+            (&[true, true], 0, "COLLIDED 2 times"),
+            (
+                &[false, true, false],
+                0,
+                "COLLIDED with an obstacle, and 2 more contacts not ruled out",
+            ),
+            (&[true; 3], 1010, "COLLIDED 1013 times"),
+        ];
+        for (proven, dropped, verdict) in cases {
+            run.summary.collisions = proven.iter().map(|&p| collision(p)).collect();
+            run.summary.collisions_dropped = dropped;
+            assert_eq!(collision_verdict(&run).as_deref(), Some(verdict));
+        }
+    }
 }
