@@ -1573,3 +1573,48 @@ fn the_link_minima_are_taken_over_the_path_between_accepted_states() {
     let (path, recorded) = (states.summary.min_retraction, least(&states, &retraction));
     assert!(path < recorded * (1.0 - 1e-3), "{path} {recorded}");
 }
+
+/// A path that takes a link beyond its travel between two accepted states is not the arm's: the
+/// run left the model's domain, whatever the controller did next. `paper-rp3` with the target
+/// beside the base and loose tolerances: the interpolant retracts link 2 below 0 near t = 817,
+/// then the run arrives (it was `arrived`, exit 0, with the link minimum −3.7e-4).
+#[test]
+fn a_path_beyond_a_links_travel_is_a_run_that_left_the_domain() {
+    let mut scenario = paper("paper-rp3");
+    scenario.target = Target {
+        a: 4.05,
+        b: 0.0,
+        radius: 0.01,
+    };
+    scenario.gains.phi = vec![0.005; 3];
+    let loose = Integrator::DormandPrince {
+        rtol: 0.3,
+        atol: 0.3,
+        initial_step: 0.1,
+        max_step: 100.0,
+    };
+    let settings = Settings {
+        integrator: loose,
+        t_final: 5000.0,
+        ..Settings::default()
+    };
+    let r = simulate(&scenario, &settings).expect("valid");
+    assert!(r.summary.arrival_time.is_some(), "{}", r.outcome);
+    let beyond = r.summary.beyond_travel.expect("the path passes a limit");
+    assert_eq!(beyond.link, 2);
+    assert!(
+        beyond.r <= 0.0 && beyond.r == r.summary.min_retraction,
+        "{beyond:?}"
+    );
+    assert!(beyond.time > 0.0 && beyond.time < r.summary.arrival_time.unwrap());
+    assert_eq!(r.class(), OutcomeClass::LeftDomain);
+    assert!(
+        r.headline().starts_with("LEFT THE DOMAIN: "),
+        "{}",
+        r.headline()
+    );
+    // With the default tolerances the same scenario stays inside and arrives.
+    let tight = simulate(&scenario, &Settings::default()).expect("valid");
+    assert_eq!(tight.class(), OutcomeClass::Arrived, "{}", tight.headline());
+    assert_eq!(tight.summary.beyond_travel, None);
+}

@@ -178,6 +178,11 @@ proptest! {
         // inside an obstacle, has no `L` (above).
         let inside = summary.min_retraction > 0.0 && summary.min_extension > 0.0;
         prop_assert!(inside || integrator != Integrator::default(), "{:?}", summary);
+        // A path beyond the travel is recorded, and makes the run one that left the domain.
+        prop_assert_eq!(summary.beyond_travel.is_none(), inside, "{:?}", summary);
+        if !inside && !collided {
+            prop_assert_eq!(run.class(), OutcomeClass::LeftDomain);
+        }
         prop_assert!(summary.final_value.is_finite());
         let last = run.trajectory.last().expect("the final sample");
         prop_assert_eq!(last.t, summary.final_time);

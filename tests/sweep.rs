@@ -394,6 +394,7 @@ fn point_classes_follow_the_runs_verdict() {
             collisions_dropped: 0,
             min_retraction: 1.0,
             min_extension: 1.0,
+            beyond_travel: None,
         },
         warnings: vec![],
         trajectory: vec![],

@@ -263,6 +263,11 @@ pub fn summary_json(
         "final_time": number(s.final_time),
         "min_retraction": number(s.min_retraction),
         "min_extension": number(s.min_extension),
+        // Where the path between accepted steps first took a link beyond its travel (null if
+        // it never did).
+        "beyond_travel": s.beyond_travel.map(|b| json!({
+            "link": b.link, "time": number(b.time), "r": number(b.r), "r_max": number(b.r_max),
+        })),
         "stats": {
             "gradient_evaluations": run.stats.gradient_evaluations,
             "accepted_steps": run.stats.accepted_steps,

@@ -550,11 +550,6 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
         s.min_retraction,
         s.min_extension
     );
-    if !(s.min_retraction > 0.0 && s.min_extension > 0.0) {
-        outln!(
-            "                 (the interpolated path between accepted steps passed beyond a link's travel; tighter tolerances or a shorter step resolve it)"
-        );
-    }
     outln!(
         "work:            {} gradient evaluations, {} accepted and {} rejected steps, {:.2} s",
         run.stats.gradient_evaluations,

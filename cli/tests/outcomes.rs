@@ -97,6 +97,47 @@ fn a_base_link_collision_is_reported_first_everywhere_and_exits_4() {
     assert!(svg.contains("COLLIDED"));
 }
 
+/// A path beyond a link's travel between accepted steps (loose tolerances) is a run that left
+/// the domain, exit 3, even though the controller then arrived: the verdict, the headline,
+/// `summary.json` and the figures' titles say so.
+#[test]
+fn a_path_beyond_a_links_travel_exits_3_and_says_so_everywhere() {
+    let (dir, path) = rp3_file("beyond-travel", |file| {
+        file.replace(
+            "a = 3.5\nb = 3.5\nradius = 0.1",
+            "a = 4.05\nb = 0.0\nradius = 0.01",
+        )
+        .replace("phi = 0.0002", "phi = 0.005")
+    });
+    let args = ["--rtol", "0.3", "--atol", "0.3", "--t-final", "5000"];
+    let run = [
+        &["simulate", path.to_str().unwrap(), "--out", "out"],
+        &args[..],
+    ]
+    .concat();
+    let output = lbcs_in(&dir, &run, None);
+    assert_eq!(code(&output), 3, "{}", text(&output.stderr));
+    let stdout = text(&output.stdout);
+    assert!(
+        stdout.starts_with("verdict:         left_domain\n"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("LEFT THE DOMAIN: the path between accepted steps took link 2"));
+    assert!(stdout.contains("then arrived"), "{stdout}");
+    let json = summary(&dir.join("out"));
+    assert_eq!(json["verdict"], "left_domain");
+    assert_eq!(json["outcome"]["kind"], "arrived");
+    assert_eq!(json["beyond_travel"]["link"], 2);
+    assert!(json["beyond_travel"]["r"].as_f64().unwrap() <= 0.0);
+    for figure in ["arm.svg", "lyapunov.svg", "joints.svg"] {
+        let svg = std::fs::read_to_string(dir.join("out").join(figure)).unwrap();
+        assert!(
+            svg.contains("LEFT THE DOMAIN: link 2 beyond its travel"),
+            "{figure}"
+        );
+    }
+}
+
 #[test]
 fn the_same_obstacle_under_the_default_coverage_is_never_hit() {
     // Without a `coverage` line the file means whole_arm.

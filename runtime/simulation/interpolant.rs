@@ -29,20 +29,25 @@ impl Interpolant<'_> {
         y0 + s * (diff + (1.0 - s) * (c3 + s * (c4 + (1.0 - s) * self.dense[i])))
     }
 
-    /// The least and the greatest value of coordinate `i` over `s ∈ [0, s_end]`: at an end, or
-    /// at a root of `y'` inside. Between the roots of `y''` the rate `y'` is monotone, so each
-    /// piece holds at most one root, located by bisection to 2⁻⁶⁴ of the piece (`y` is flat
-    /// there: its error is of the order of that width squared).
-    pub fn range(&self, i: usize, s_end: f64) -> (f64, f64) {
+    /// The least and the greatest value of coordinate `i` over `s ∈ [0, s_end]`, each as
+    /// `(s, y)`: at an end, or at a root of `y'` inside. Between the roots of `y''` the rate `y'`
+    /// is monotone, so each piece holds at most one root, located by bisection to 2⁻⁶⁴ of the
+    /// piece (`y` is flat there: its error is of the order of that width squared).
+    pub fn range(&self, i: usize, s_end: f64) -> [(f64, f64); 2] {
         let p = self.powers(i);
         let [first, second] = inflections(p);
         let mut cuts = [0.0, first, second, s_end];
         cuts[1..3].sort_by(f64::total_cmp);
         let inside = cuts.into_iter().filter(|s| (0.0..=s_end).contains(s));
-        let (mut low, mut high) = (self.y0[i], self.y0[i]);
+        let (mut low, mut high) = ((0.0, self.y0[i]), (0.0, self.y0[i]));
         let mut fold = |s: f64| {
             let y = self.coordinate_at(i, s);
-            (low, high) = (low.min(y), high.max(y));
+            if y < low.1 {
+                low = (s, y);
+            }
+            if y > high.1 {
+                high = (s, y);
+            }
         };
         fold(s_end);
         let mut a = 0.0;
@@ -53,7 +58,7 @@ impl Interpolant<'_> {
             fold(b);
             a = b;
         }
-        (low, high)
+        [low, high]
     }
 
     /// For each coordinate, a bound on `|dy/ds|` over the whole step, `s ∈ [0, 1]`.
@@ -232,7 +237,9 @@ mod tests {
                 dense: &dense,
                 h: 1.5,
             };
-            let (low, high) = path.range(0, s_end);
+            let [(s_low, low), (s_high, high)] = path.range(0, s_end);
+            proptest::prop_assert_eq!(path.coordinate_at(0, s_low), low);
+            proptest::prop_assert_eq!(path.coordinate_at(0, s_high), high);
             let (mut sampled_low, mut sampled_high) = (f64::INFINITY, f64::NEG_INFINITY);
             let samples = 20_000;
             for k in 0..=samples {

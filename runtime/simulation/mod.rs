@@ -51,7 +51,8 @@ pub use escape::{
     escape_waypoint,
 };
 pub use outcome::{
-    ClosestApproach, Collision, Outcome, OutcomeClass, Run, Sample, StallReason, Stats, Summary,
+    BeyondTravel, ClosestApproach, Collision, Outcome, OutcomeClass, Run, Sample, StallReason,
+    Stats, Summary,
 };
 pub use settings::{Integrator, MIN_RTOL, Recording, Settings};
 

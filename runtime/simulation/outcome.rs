@@ -263,8 +263,10 @@ pub enum OutcomeClass {
     /// that out ([`Collision::proven`]).
     Collided,
     /// The integrator stepped out of the model's domain: a stage of a fixed step, or every step
-    /// however small, crossed a barrier. The integration failed there; the physical arm did not
-    /// (every accepted state is inside the domain, and audited).
+    /// however small, crossed a barrier, or the interpolated path between two accepted states
+    /// took a link beyond its travel ([`Summary::beyond_travel`]). The integration failed there:
+    /// its result is not the physical arm's (every accepted state is inside the domain, and the
+    /// path is audited against the obstacles).
     LeftDomain,
 }
 
@@ -454,6 +456,42 @@ pub struct Summary {
     pub min_retraction: f64,
     /// The minimum `Q_k = r_k,max − r_k` over links and the path likewise (`≤ 0` likewise).
     pub min_extension: f64,
+    /// The first step whose interpolated path took a link to or past its limit, if one did: the
+    /// run then left the model's domain between accepted states ([`OutcomeClass::LeftDomain`]).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub beyond_travel: Option<BeyondTravel>,
+}
+
+/// Where the integrator's path between two accepted states took a link to or past a limit of its
+/// travel, `0 < r_k < r_k,max`: the furthest point of that step. The physical arm cannot follow
+/// such a path (its link would meet its stop), so the run's result is not the arm's.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BeyondTravel {
+    /// The link, from 0.
+    pub link: usize,
+    /// When the path was furthest beyond the limit in that step.
+    pub time: f64,
+    /// The link's extension there: `≤ 0`, or `≥ r_max`.
+    pub r: f64,
+    /// The link's `r_max`.
+    pub r_max: f64,
+}
+
+impl fmt::Display for BeyondTravel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (link, time, r) = (self.link, self.time, self.r);
+        let limit = if r <= 0.0 {
+            "0".to_string()
+        } else {
+            format!("r_max = {}", self.r_max)
+        };
+        write!(
+            f,
+            "the path between accepted steps took link {link} to r = {r:.6e}, beyond its limit \
+             {limit}, at t = {time:.2} (tighter tolerances or a shorter step resolve it)"
+        )
+    }
 }
 
 /// One recorded state.
@@ -506,7 +544,8 @@ pub struct Run {
 }
 
 impl Run {
-    /// The verdict: a collision outranks everything, then the outcome decides.
+    /// The verdict: a collision outranks everything, then a path beyond a link's travel (the
+    /// run left the domain), then the outcome decides.
     ///
     /// ```
     /// use lbcs::simulation::{simulate, OutcomeClass, Settings};
@@ -520,6 +559,9 @@ impl Run {
         if !self.summary.collisions.is_empty() {
             return OutcomeClass::Collided;
         }
+        if self.summary.beyond_travel.is_some() {
+            return OutcomeClass::LeftDomain;
+        }
         match self.outcome {
             Outcome::Arrived { .. } | Outcome::Converged { .. } => OutcomeClass::Arrived,
             Outcome::LocalMinimum { .. } => OutcomeClass::LocalMinimum,
@@ -531,7 +573,8 @@ impl Run {
     }
 
     /// One line that says what happened to the physical arm first: the collision if there was
-    /// one (the first proven one, else the first not ruled out), then the controller's outcome.
+    /// one (the first proven one, else the first not ruled out), else a path beyond a link's
+    /// travel, then the controller's outcome.
     pub fn headline(&self) -> String {
         let collisions = &self.summary.collisions;
         match collisions.iter().find(|c| c.proven).or(collisions.first()) {
@@ -553,7 +596,13 @@ impl Run {
                     self.outcome
                 )
             }
-            None => self.outcome.to_string(),
+            None => match self.summary.beyond_travel {
+                Some(beyond) => format!(
+                    "LEFT THE DOMAIN: {beyond}; the controller then {}",
+                    self.outcome
+                ),
+                None => self.outcome.to_string(),
+            },
         }
     }
 }

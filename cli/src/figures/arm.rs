@@ -107,12 +107,13 @@ pub fn title(loaded: &Loaded, run: &Run) -> String {
         ""
     };
     let (_, outcome) = super::charts::outcome_marker(&run.outcome);
-    let verdict = super::charts::collision_verdict(run).map_or(String::new(), |v| v + "; ");
+    let verdict = super::charts::verdict_note(run).map_or(String::new(), |v| v + "; ");
     format!("{}{geometry}: {verdict}{outcome}", loaded.name)
 }
 
-/// An upper bound of the bytes of the geometry note, the verdict and the outcome in [`title`].
-const TITLE_EXTRA_BYTES: usize = 256;
+/// An upper bound of the bytes of the geometry note, the verdict and the outcome in [`title`]: the
+/// verdict note and the outcome's marker, each with a time.
+const TITLE_EXTRA_BYTES: usize = 128 + super::charts::VERDICT_NOTE_BYTES + svg::TIME_BYTES as usize;
 
 /// An upper bound of the bytes of a link of a snapshot arm: its joint's square (107 bytes) and its
 /// point on the links' polyline.

@@ -42,11 +42,27 @@ pub fn outcome_marker(outcome: &Outcome) -> (f64, String) {
     (time, format!("{what}, {}", svg::at_time(time)))
 }
 
-/// What the run's collisions say on a figure, if there are any: a collision outranks the
-/// outcome, on the figures as everywhere. Counted as the headline counts them, the stored ones
-/// and those beyond [`MAX_COLLISIONS`](lbcs::simulation::MAX_COLLISIONS); the contacts only not
-/// ruled out apart.
-pub fn collision_verdict(run: &Run) -> Option<String> {
+/// An upper bound of the bytes of a [`verdict_note`] and the key [`chart_title`] adds to it: a
+/// few words, two counts and a time.
+pub const VERDICT_NOTE_BYTES: usize = 256 + svg::TIME_BYTES as usize;
+
+/// What outranks the outcome on a figure, as everywhere, if anything does: the run's collisions,
+/// else a path beyond a link's travel ([`Run::class`]).
+pub fn verdict_note(run: &Run) -> Option<String> {
+    collision_verdict(run).or_else(|| {
+        let beyond = run.summary.beyond_travel?;
+        let at = svg::at_time(beyond.time);
+        Some(format!(
+            "LEFT THE DOMAIN: link {} beyond its travel, {at}",
+            beyond.link
+        ))
+    })
+}
+
+/// What the run's collisions say on a figure, if there are any. Counted as the headline counts
+/// them, the stored ones and those beyond [`MAX_COLLISIONS`](lbcs::simulation::MAX_COLLISIONS);
+/// the contacts only not ruled out apart.
+fn collision_verdict(run: &Run) -> Option<String> {
     let summary = &run.summary;
     let total = summary.collisions.len() as u64 + summary.collisions_dropped;
     let open = summary.collisions.iter().filter(|c| !c.proven).count() as u64;
@@ -67,11 +83,14 @@ pub fn collision_verdict(run: &Run) -> Option<String> {
     }
 }
 
-/// A time series' title: `base`, and where the run collided, the verdict and how
-/// [`collision_spans`] draws it.
+/// A time series' title: `base`, and the [`verdict_note`], with how [`collision_spans`] draws
+/// collisions.
 fn chart_title(base: &str, run: &Run) -> String {
     let Some(verdict) = collision_verdict(run) else {
-        return base.to_string();
+        return match verdict_note(run) {
+            Some(note) => format!("{base}; {note}"),
+            None => base.to_string(),
+        };
     };
     let collisions = &run.summary.collisions;
     let key = match (
@@ -87,7 +106,7 @@ fn chart_title(base: &str, run: &Run) -> String {
 
 /// An upper bound of the bytes of a chart's title: `base`, the verdict and its note.
 fn chart_title_bytes_max(base: &str) -> f64 {
-    svg::title_bytes_max(base.len() + 256)
+    svg::title_bytes_max(base.len() + VERDICT_NOTE_BYTES)
 }
 
 /// An upper bound of the bytes of [`collision_spans`] on one panel: per collision a `<rect>`

@@ -8,7 +8,8 @@ mod steps;
 use crate::simulation::audit::Audit;
 use crate::simulation::interpolant::Interpolant;
 use crate::simulation::{
-    Integrator, Outcome, Recording, Run, Sample, Settings, StallReason, Stats, Summary,
+    BeyondTravel, Integrator, Outcome, Recording, Run, Sample, Settings, StallReason, Stats,
+    Summary,
 };
 use crate::{
     DomainError, DynControl, DynController, JointState, Pose, Scenario, ScenarioWarning, Target,
@@ -177,6 +178,7 @@ impl<'a> Engine<'a> {
                 collisions_dropped: 0,
                 min_retraction: f64::INFINITY,
                 min_extension: f64::INFINITY,
+                beyond_travel: None,
             },
             audit: Audit::new(scenario, &y0),
             trajectory: Vec::with_capacity(reserve),
@@ -314,8 +316,8 @@ impl<'a> Engine<'a> {
         let path = interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last);
         let y_end = if end.is_some() { &self.end_y } else { &self.y1 };
         self.audit.step(&path, t0, s_end, y_end);
-        let links = (1..self.y0.len()).map(|i| path.range(i, s_end));
-        fold_link_ranges(&mut self.summary, links, &self.scenario.arm.r_max);
+        let ranges = (1..self.y0.len()).map(|i| path.range(i, s_end));
+        fold_link_ranges(&mut self.summary, ranges, &self.scenario.arm.r_max, (t0, h));
         self.record_samples(h, last, t0 + s_end * h);
         if let Some((_, point)) = end {
             self.y1.copy_from_slice(&self.end_y);
@@ -528,17 +530,41 @@ impl<'a> Engine<'a> {
 
 /// Folds extensions `r` into the summary's link minima.
 fn fold_link_slack(summary: &mut Summary, r: &[f64], r_max: &[f64]) {
-    fold_link_ranges(summary, r.iter().map(|&r| (r, r)), r_max);
+    for (&r, &r_max) in r.iter().zip(r_max) {
+        summary.min_retraction = summary.min_retraction.min(r);
+        summary.min_extension = summary.min_extension.min(r_max - r);
+    }
 }
 
-/// Folds each link's least and greatest extension, in link order, into the summary's minima.
+/// Folds each link's least and greatest extension over a step from `t0` of size `h`, in link
+/// order, as [`Interpolant::range`] gives them, into the summary's minima; and records the
+/// step's furthest point beyond a limit if it is the first such step.
 fn fold_link_ranges(
     summary: &mut Summary,
-    ranges: impl Iterator<Item = (f64, f64)>,
+    ranges: impl Iterator<Item = [(f64, f64); 2]>,
     r_max: &[f64],
+    (t0, h): (f64, f64),
 ) {
-    for ((low, high), &r_max) in ranges.zip(r_max) {
+    let mut beyond: Option<(f64, BeyondTravel)> = None;
+    for (link, ([(s_low, low), (s_high, high)], &r_max)) in ranges.zip(r_max).enumerate() {
         summary.min_retraction = summary.min_retraction.min(low);
         summary.min_extension = summary.min_extension.min(r_max - high);
+        for (past, s, r) in [(-low, s_low, low), (high - r_max, s_high, high)] {
+            if past >= 0.0 && beyond.is_none_or(|(furthest, _)| past > furthest) {
+                let time = t0 + s * h;
+                beyond = Some((
+                    past,
+                    BeyondTravel {
+                        link,
+                        time,
+                        r,
+                        r_max,
+                    },
+                ));
+            }
+        }
+    }
+    if summary.beyond_travel.is_none() {
+        summary.beyond_travel = beyond.map(|(_, b)| b);
     }
 }
