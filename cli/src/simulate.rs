@@ -12,7 +12,7 @@ use crate::output_dir::{self, OutputDir};
 use crate::source::Loaded;
 use crate::stdout::{errln, outln};
 use lbcs::file::{IntegratorName, SimulationFile};
-use lbcs::simulation::{Escape, Integrator, OutcomeClass, Run, Settings};
+use lbcs::simulation::{Escape, Integrator, OutcomeClass, Run, Settings, Time};
 
 /// Model time between recorded samples unless the file or the command line says otherwise.
 pub const DEFAULT_RECORD_EVERY: f64 = 1.0;
@@ -451,9 +451,9 @@ fn print_attempts(escaped: &Escape) {
             });
         let (start, end) = (attempt.start_time, attempt.run.summary.final_time);
         outln!(
-            "attempt {k}:       t = {start:.2} to {:.2} with {waypoint}: {} (on the attempt's own \
-             clock)",
-            start + end,
+            "attempt {k}:       t = {} to {} with {waypoint}: {} (on the attempt's own clock)",
+            Time(start),
+            Time(start + end),
             attempt.run.headline()
         );
     }
@@ -529,7 +529,7 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
         }
     );
     match s.arrival_time {
-        Some(t) => outln!("arrival time:    {t:.2}"),
+        Some(t) => outln!("arrival time:    {}", Time(t)),
         None => outln!("arrival time:    — (did not arrive)"),
     }
     outln!(
@@ -539,10 +539,10 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
     outln!("final L:         {:.4e}", s.final_value);
     for (i, closest) in s.min_clearance.iter().enumerate() {
         outln!(
-            "min clearance:   obstacle {i}: {:.4e} ({} at t = {:.2}; the physical arm's closest approach to the edge)",
+            "min clearance:   obstacle {i}: {:.4e} ({} at t = {}; the physical arm's closest approach to the edge)",
             closest.clearance,
             closest.part,
-            closest.time
+            Time(closest.time)
         );
     }
     outln!(

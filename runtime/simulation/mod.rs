@@ -52,7 +52,7 @@ pub use escape::{
 };
 pub use outcome::{
     BeyondTravel, ClosestApproach, Collision, Outcome, OutcomeClass, Run, Sample, StallReason,
-    Stats, Summary,
+    Stats, Summary, Time,
 };
 pub use settings::{Integrator, MIN_RTOL, Recording, Settings};
 

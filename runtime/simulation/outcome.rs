@@ -5,6 +5,31 @@ use std::fmt;
 use crate::geometry::ArmPart;
 use crate::{DomainError, JointState, ScenarioWarning};
 
+/// A time as the outcomes print it: two decimals from 0.01 to 10⁹ (and at 0), as `{:.2}`;
+/// outside, four significant digits in scientific notation, so that an arrival at 4.3·10⁻⁴ does
+/// not read "0.00", nor one at 10³⁰⁰ as 301 digits.
+///
+/// ```
+/// use lbcs::simulation::Time;
+///
+/// assert_eq!(Time(1509.234).to_string(), "1509.23");
+/// assert_eq!(Time(4.3e-4).to_string(), "4.300e-4");
+/// assert_eq!(Time(0.0).to_string(), "0.00");
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Time(pub f64);
+
+impl fmt::Display for Time {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let t = self.0;
+        if t == 0.0 || (1e-2..1e9).contains(&t.abs()) || !t.is_finite() {
+            write!(f, "{t:.2}")
+        } else {
+            write!(f, "{t:.3e}")
+        }
+    }
+}
+
 /// How the integration ended. Every run ends with one of these, never with a hang or a panic.
 ///
 /// This is what the *controller's* closed loop did; whether the physical arm hit an obstacle on
@@ -180,23 +205,22 @@ impl Outcome {
 
 impl fmt::Display for Outcome {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let at = Time(self.time());
         match self {
-            Outcome::Arrived { time } => write!(f, "arrived in the target disk at t = {time:.2}"),
-            Outcome::Converged { time } => write!(f, "converged at the target at t = {time:.2}"),
+            Outcome::Arrived { .. } => write!(f, "arrived in the target disk at t = {at}"),
+            Outcome::Converged { .. } => write!(f, "converged at the target at t = {at}"),
             Outcome::LocalMinimum {
-                time,
                 value,
                 eigenvalues,
                 time_constant,
                 ..
             } => write!(
                 f,
-                "trapped in a verified local minimum of L at t = {time:.2} (L = {value:.3e}, \
+                "trapped in a verified local minimum of L at t = {at} (L = {value:.3e}, \
                  smallest Hessian eigenvalue {:.3e}, time constant {time_constant:.3e})",
                 eigenvalues.first().copied().unwrap_or(f64::NAN)
             ),
             Outcome::Stalled {
-                time,
                 value,
                 gradient_norm,
                 reason,
@@ -218,26 +242,23 @@ impl fmt::Display for Outcome {
                 };
                 write!(
                     f,
-                    "stalled outside the target at t = {time:.2} ({why}: L = {value:.3e}, \
+                    "stalled outside the target at t = {at} ({why}: L = {value:.3e}, \
                      |∇L| = {gradient_norm:.2e})"
                 )
             }
-            Outcome::StepLimit { steps, time } => {
-                write!(
-                    f,
-                    "stopped at the step limit ({steps} steps) at t = {time:.2}"
-                )
+            Outcome::StepLimit { steps, .. } => {
+                write!(f, "stopped at the step limit ({steps} steps) at t = {at}")
             }
-            Outcome::TimeLimit { time } => {
-                write!(f, "reached t_final = {time:.2} without arriving")
+            Outcome::TimeLimit { .. } => {
+                write!(f, "reached t_final = {at} without arriving")
             }
-            Outcome::StepSizeUnderflow { time, step } => write!(
+            Outcome::StepSizeUnderflow { step, .. } => write!(
                 f,
-                "the step size underflowed at t = {time:.2} (h = {step:.2e}): the dynamics are \
+                "the step size underflowed at t = {at} (h = {step:.2e}): the dynamics are \
                  too stiff for these tolerances"
             ),
-            Outcome::LeftDomain { time, error } => {
-                write!(f, "left the domain at t = {time:.2}: {error}")
+            Outcome::LeftDomain { error, .. } => {
+                write!(f, "left the domain at t = {at}: {error}")
             }
         }
     }
@@ -379,31 +400,47 @@ impl fmt::Display for Collision {
         } else {
             ""
         };
-        // Enough decimals to tell the interval's ends apart (a graze lasts 1e-9 of a step).
-        let span = (self.end - self.start).abs();
-        let digits = if span > 0.0 {
-            -span.log10().floor() as i32 + 1
-        } else {
-            2
-        };
-        let p = digits.clamp(2, 12) as usize;
-        let (start, end, depth) = (self.start, self.end, self.depth);
+        let times = [self.start, self.end, self.deepest_at];
+        let [start, end, deepest] = interval_times(times, (self.end - self.start).abs());
+        let depth = self.depth;
         if !self.proven {
             return write!(
                 f,
-                "{} may have crossed obstacle {} between t = {start:.p$} and t = {end:.p$}{until}, \
+                "{} may have crossed obstacle {} between t = {start} and t = {end}{until}, \
                  up to {depth:.3e} deep: the audit could not rule out a contact there (a smaller \
-                 step resolves it)",
+                 step may resolve it)",
                 self.part, self.obstacle
             );
         }
         write!(
             f,
-            "{} crossed obstacle {} from t = {start:.p$} to t = {end:.p$}{until}, {depth:.3e} \
-             deep at t = {:.p$}",
-            self.part, self.obstacle, self.deepest_at
+            "{} crossed obstacle {} from t = {start} to t = {end}{until}, {depth:.3e} \
+             deep at t = {deepest}",
+            self.part, self.obstacle
         )
     }
+}
+
+/// Times of an interval `span` long, with enough digits to tell its ends apart (a graze lasts
+/// 1e-9 of a step): decimals where [`Time`] writes decimals, else significant digits.
+fn interval_times<const K: usize>(times: [f64; K], span: f64) -> [String; K] {
+    let scale = times.iter().fold(0.0_f64, |m, t| m.max(t.abs()));
+    if scale == 0.0 || (1e-2..1e9).contains(&scale) || !scale.is_finite() {
+        let digits = if span > 0.0 {
+            1 - span.log10().floor() as i32
+        } else {
+            2
+        };
+        let p = digits.clamp(2, 12) as usize;
+        return times.map(|t| format!("{t:.p$}"));
+    }
+    let digits = if span > 0.0 {
+        (scale / span).log10().ceil() as i32 + 1
+    } else {
+        3
+    };
+    let p = digits.clamp(3, 15) as usize;
+    times.map(|t| format!("{t:.p$e}"))
 }
 
 /// The physical arm's closest approach to one obstacle over the whole run.
@@ -480,7 +517,7 @@ pub struct BeyondTravel {
 
 impl fmt::Display for BeyondTravel {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let (link, time, r) = (self.link, self.time, self.r);
+        let (link, time, r) = (self.link, Time(self.time), self.r);
         let limit = if r <= 0.0 {
             "0".to_string()
         } else {
@@ -489,7 +526,7 @@ impl fmt::Display for BeyondTravel {
         write!(
             f,
             "the path between accepted steps took link {link} to r = {r:.6e}, beyond its limit \
-             {limit}, at t = {time:.2} (tighter tolerances or a shorter step resolve it)"
+             {limit}, at t = {time} (tighter tolerances or a shorter step may resolve it)"
         )
     }
 }
