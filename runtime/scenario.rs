@@ -160,6 +160,22 @@ pub enum ScenarioWarning {
         /// `l + Σ r_k,max`.
         max: f64,
     },
+    /// A target's or waypoint's disk is smaller than a few units in the last place of the end
+    /// effector's coordinates there: the arm's position is not resolved finely enough to enter
+    /// it but by rounding, and a run is likely to end at a limit just outside.
+    #[error(
+        "{field}: its radius {} is below the resolution of the end effector's position there (about {}): the arm enters it only by rounding",
+        Number(*.radius),
+        Number(*.resolution)
+    )]
+    DiskBelowResolution {
+        /// `target` or `waypoints[i]`.
+        field: String,
+        /// The disk's radius.
+        radius: f64,
+        /// Four units in the last place of the larger of the disk's distance and the reach.
+        resolution: f64,
+    },
     /// The target centre lies inside an obstacle: `L` cannot reach 0 there, and the arm can at
     /// best reach the disk's part outside the obstacle.
     #[error("target: its centre lies inside obstacles[{obstacle}]")]
@@ -286,6 +302,7 @@ impl ScenarioWarning {
                 format!("obstacles[{obstacle}]")
             }
             ScenarioWarning::CoarseAngle { .. } => "initial.theta".into(),
+            ScenarioWarning::DiskBelowResolution { field, .. } => field.clone(),
             ScenarioWarning::WaypointUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointPartlyUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointInsideObstacle { waypoint, .. }
@@ -565,6 +582,18 @@ impl Scenario {
             }
             if blocks_sight(target, obstacle) {
                 warnings.push(ScenarioWarning::LineOfSight { obstacle: i });
+            }
+        }
+        for (field, disk) in self.route_fields() {
+            let scale = disk.a.hypot(disk.b).max(max);
+            let resolution = 4.0 * (scale.next_up() - scale);
+            if disk.radius < resolution {
+                let radius = disk.radius;
+                warnings.push(ScenarioWarning::DiskBelowResolution {
+                    field,
+                    radius,
+                    resolution,
+                });
             }
         }
         let theta = self.initial.theta;

@@ -228,6 +228,30 @@ fn an_unreachable_target_is_a_warning() {
     }
 }
 
+/// A disk smaller than the resolution of the end effector's coordinates there can be entered
+/// only by rounding (a target of radius 1e-300 ran to t_final without a word): a warning for the
+/// target and for each waypoint, naming its field; a radius a few ulp above it is none.
+#[test]
+fn a_disk_below_the_resolution_of_the_position_is_a_warning() {
+    let below = |s: &lbcs::Scenario| -> Vec<String> {
+        (warnings_of(s).iter())
+            .filter(|w| matches!(w, ScenarioWarning::DiskBelowResolution { .. }))
+            .map(ScenarioWarning::field)
+            .collect()
+    };
+    let mut s = rp3();
+    assert!(below(&s).is_empty());
+    s.target.radius = 1e-300;
+    s.waypoints = vec![s.target, rp3().target];
+    assert_eq!(below(&s), ["waypoints[0]", "target"]);
+    // l + Σ r_max = 11.5: four ulp are 7.1e-15.
+    s.target.radius = 1e-14;
+    s.waypoints.clear();
+    assert!(below(&s).is_empty(), "{:?}", warnings_of(&s));
+    s.target.radius = 7e-15;
+    assert_eq!(below(&s), ["target"]);
+}
+
 /// An initial angle whose ulp is above 1e-9 rad is a warning (a run from θ = 1e300 stalls: its
 /// turns are below one ulp), and the same angle reduced modulo 2π passes.
 #[test]
