@@ -159,8 +159,30 @@ fn a_path_error_names_the_path() {
     assert_eq!(
         error,
         SweepError::DuplicateAxis {
-            path: "target.a".into()
+            path: "target.a".into(),
+            earlier: "target.a".into(),
         }
+    );
+    // A list and one of its entries overlap (the later axis silently won for link 0), however
+    // spaced; two entries of one list do not.
+    for (earlier, later) in [
+        ("gains.gamma", "gains.gamma[0]"),
+        ("gains.gamma[2]", "gains.gamma"),
+        ("gains.gamma[1]", "gains. gamma[1]"),
+    ] {
+        let error = grid(vec![list(earlier, &[1e-3]), list(later, &[2e-3])]).unwrap_err();
+        let expected = SweepError::DuplicateAxis {
+            path: later.into(),
+            earlier: earlier.into(),
+        };
+        assert_eq!(error, expected, "{error}");
+    }
+    assert!(
+        grid(vec![
+            list("gains.gamma[0]", &[1e-3]),
+            list("gains.gamma[1]", &[2e-3])
+        ])
+        .is_ok()
     );
     assert_eq!(grid(vec![]).unwrap_err(), SweepError::NoAxes);
 }

@@ -51,11 +51,13 @@ pub enum SweepError {
     /// The sweep has no axis.
     #[error("a sweep needs at least one axis")]
     NoAxes,
-    /// Two axes set the same field.
-    #[error("axis `{path}` is given twice")]
+    /// Two axes set the same number: the same field, or a list and one of its entries.
+    #[error("axis `{path}` sets what axis `{earlier}` sets: give each number one axis")]
     DuplicateAxis {
         /// The path.
         path: String,
+        /// The earlier axis's path.
+        earlier: String,
     },
     /// More points than the cap, the `max_points` of [`Sweep::new`](super::Sweep::new) (usually
     /// [`MAX_POINTS`](super::MAX_POINTS)).

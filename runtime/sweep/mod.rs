@@ -152,8 +152,8 @@ fn environment_threads() -> Option<usize> {
 }
 
 impl Sweep {
-    /// A sweep of `base` over `axes`. Every axis must set a field of `base` (an index in range)
-    /// and a field at most once; a grid may have at most `max_points` points (usually
+    /// A sweep of `base` over `axes`. Every axis must set a field of `base` (an index in range),
+    /// and no two axes the same number (a list and one of its entries overlap); a grid may have at most `max_points` points (usually
     /// [`MAX_POINTS`]), and so may a random sampling.
     pub fn new(
         base: Scenario,
@@ -167,9 +167,10 @@ impl Sweep {
         }
         settings.validate().map_err(SweepError::Settings)?;
         for (i, axis) in axes.iter().enumerate() {
-            if axes[..i].iter().any(|a| a.path() == axis.path()) {
+            if let Some(earlier) = axes[..i].iter().find(|a| a.path().overlaps(axis.path())) {
                 return Err(SweepError::DuplicateAxis {
                     path: axis.path().to_string(),
+                    earlier: earlier.path().to_string(),
                 });
             }
             axis.path().set(&mut base.clone(), axis.value(0))?;

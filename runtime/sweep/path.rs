@@ -200,6 +200,17 @@ impl FieldPath {
         &self.text
     }
 
+    /// Whether the two paths set a number in common: the same field, or a whole list and one of
+    /// its entries (`gains.gamma` and `gains.gamma[0]`), however the text is spaced.
+    pub fn overlaps(&self, other: &FieldPath) -> bool {
+        match (&self.place, &other.place) {
+            (Place::List(a, i), Place::List(b, j)) => {
+                a == b && (i.is_none() || j.is_none() || i == j)
+            }
+            (a, b) => a == b,
+        }
+    }
+
     /// Sets the field to `value` in `scenario`; an error if an index is past the end of its list.
     /// The value is not checked here: [`Scenario::validate`] does that, naming the field.
     pub fn set(&self, scenario: &mut Scenario, value: f64) -> Result<(), PathError> {
