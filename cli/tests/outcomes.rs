@@ -132,7 +132,7 @@ fn a_path_beyond_a_links_travel_exits_3_and_says_so_everywhere() {
     for figure in ["arm.svg", "lyapunov.svg", "joints.svg"] {
         let svg = std::fs::read_to_string(dir.join("out").join(figure)).unwrap();
         assert!(
-            svg.contains("LEFT THE DOMAIN: link 2 beyond its travel"),
+            svg.contains("LEFT THE DOMAIN: r₃ beyond its travel"),
             "{figure}"
         );
     }

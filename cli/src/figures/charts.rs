@@ -52,10 +52,9 @@ pub fn verdict_note(run: &Run) -> Option<String> {
     collision_verdict(run).or_else(|| {
         let beyond = run.summary.beyond_travel?;
         let at = svg::at_time(beyond.time);
-        Some(format!(
-            "LEFT THE DOMAIN: link {} beyond its travel, {at}",
-            beyond.link
-        ))
+        // Named as the joints' legend names it: link k is r_(k+1).
+        let link = format!("r{}", svg::subscript(beyond.link + 1));
+        Some(format!("LEFT THE DOMAIN: {link} beyond its travel, {at}"))
     })
 }
 
