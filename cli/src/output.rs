@@ -192,15 +192,16 @@ pub fn collisions_max(scenario: &Scenario) -> usize {
 }
 
 /// An upper bound of the bytes of the texts a document of the run holds: the name, escaped (six
-/// bytes for one at most) and a few times over, the warnings (at most two, four per obstacle and
-/// two per waypoint) and the collisions (at most [`MAX_COLLISIONS`](lbcs::simulation::MAX_COLLISIONS)).
+/// bytes for one at most) and a few times over, the warnings (at most three, four per obstacle
+/// and three per waypoint) and the collisions (at most
+/// [`MAX_COLLISIONS`](lbcs::simulation::MAX_COLLISIONS)).
 pub fn text_bytes_max(loaded: &Loaded) -> f64 {
     let (q, w) = (
         loaded.scenario.obstacles.len(),
         loaded.scenario.waypoints.len(),
     );
     let collisions = collisions_max(&loaded.scenario);
-    let lines = 2 + 4 * q + 2 * w + collisions;
+    let lines = 3 + 4 * q + 3 * w + collisions;
     32.0 * loaded.name.len() as f64 + lines as f64 * LINE_BYTES
 }
 

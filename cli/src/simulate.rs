@@ -142,8 +142,8 @@ pub fn checked(table: &SimulationFile) -> Result<Settings> {
     Ok(settings)
 }
 
-/// The exit code of a finished run: 0 arrived, 3 ended without arriving, 4 collided (1 and 2 are
-/// input and usage errors).
+/// The exit code of a finished run: 0 arrived, 3 ended without arriving or left the domain, 4
+/// collided (1 and 2 are input and usage errors).
 pub fn exit_code(class: OutcomeClass) -> ExitCode {
     ExitCode::from(if class.is_success() {
         0
@@ -154,8 +154,9 @@ pub fn exit_code(class: OutcomeClass) -> ExitCode {
     })
 }
 
-/// The run ended without arriving: trapped in a verified local minimum, stalled, a time or step
-/// limit, or the integrator gave up.
+/// The run ended without arriving, or left the domain: trapped in a verified local minimum,
+/// stalled, a time or step limit, or the integration failed (including a path beyond a link's
+/// travel between accepted steps, whatever the controller did next).
 pub const EXIT_SHORT: u8 = 3;
 /// A part of the arm collided with an obstacle, or the audit could not rule a contact out.
 pub const EXIT_UNSAFE: u8 = 4;
@@ -517,6 +518,10 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
     outln!("outcome:         {}", run.headline());
     for collision in &s.collisions {
         outln!("collision:       {collision}");
+    }
+    // The headline leads with it unless a collision does.
+    if let (Some(beyond), false) = (s.beyond_travel, s.collisions.is_empty()) {
+        outln!("beyond travel:   {beyond}");
     }
     outln!("scenario:        {}{geometry}", loaded.name);
     outln!(

@@ -48,6 +48,11 @@ pub enum EscapeEnd {
     NotTrapped,
     /// The arm collided in the last attempt: a later arrival would hide the collision.
     Collided,
+    /// The last attempt's path took a link beyond its travel ([`Summary::beyond_travel`]): a
+    /// later arrival would hide that the run left the domain.
+    ///
+    /// [`Summary::beyond_travel`]: crate::simulation::Summary::beyond_travel
+    LeftDomain,
     /// The attempts asked for were made, and the last still ended trapped.
     Attempts,
     /// The scenario has no obstacle to place a waypoint past.
@@ -62,11 +67,13 @@ pub enum EscapeEnd {
 }
 
 impl EscapeEnd {
-    /// A short name: `not_trapped`, `collided`, `attempts`, `no_obstacle`, `margins`.
+    /// A short name: `not_trapped`, `collided`, `left_domain`, `attempts`, `no_obstacle`,
+    /// `margins`.
     pub fn name(&self) -> &'static str {
         match self {
             EscapeEnd::NotTrapped => "not_trapped",
             EscapeEnd::Collided => "collided",
+            EscapeEnd::LeftDomain => "left_domain",
             EscapeEnd::Attempts => "attempts",
             EscapeEnd::NoObstacle => "no_obstacle",
             EscapeEnd::Margins { .. } => "margins",
@@ -81,6 +88,9 @@ impl fmt::Display for EscapeEnd {
             EscapeEnd::Collided => {
                 f.write_str("the arm collided in the last attempt, which is not continued")
             }
+            EscapeEnd::LeftDomain => f.write_str(
+                "the last attempt's path took a link beyond its travel, and is not continued",
+            ),
             EscapeEnd::Attempts => f.write_str("the attempts asked for were made"),
             EscapeEnd::NoObstacle => f.write_str("no obstacle to place a waypoint past"),
             EscapeEnd::Margins { passed } => write!(
@@ -155,6 +165,9 @@ pub fn escape(
         );
         if !last.run.summary.collisions.is_empty() {
             break EscapeEnd::Collided;
+        }
+        if last.run.summary.beyond_travel.is_some() {
+            break EscapeEnd::LeftDomain;
         }
         if !trapped {
             break EscapeEnd::NotTrapped;

@@ -22,8 +22,9 @@
 //! **The physical audit** checks every part of the real arm (the base link and each prismatic
 //! link) against every obstacle at every accepted state and, by a displacement bound on the
 //! interpolant, between them, whatever the [`Coverage`](crate::Coverage) of the controller: see
-//! [`Summary::min_clearance`] and [`Summary::collisions`]. A collision outranks every outcome in
-//! [`Run::class`].
+//! [`Summary::min_clearance`] and [`Summary::collisions`]; the links' travel on the same path,
+//! [`Summary::beyond_travel`]. A collision outranks every outcome in [`Run::class`], and a path
+//! beyond a link's travel every outcome but a collision.
 //!
 //! **Waypoints** ([`Scenario::waypoints`](crate::Scenario::waypoints)) make the controller
 //! *switched*: it drives to each waypoint in turn with the same `L` but that waypoint's `H`, and

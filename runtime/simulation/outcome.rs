@@ -19,10 +19,17 @@ use crate::{DomainError, JointState, ScenarioWarning};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Time(pub f64);
 
+impl Time {
+    /// Whether times of this magnitude print in decimals (else in scientific notation).
+    fn in_decimals(magnitude: f64) -> bool {
+        magnitude == 0.0 || (1e-2..1e9).contains(&magnitude) || !magnitude.is_finite()
+    }
+}
+
 impl fmt::Display for Time {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let t = self.0;
-        if t == 0.0 || (1e-2..1e9).contains(&t.abs()) || !t.is_finite() {
+        if Time::in_decimals(t.abs()) {
             write!(f, "{t:.2}")
         } else {
             write!(f, "{t:.3e}")
@@ -265,7 +272,8 @@ impl fmt::Display for Outcome {
 }
 
 /// The verdict on a run: the controller's [`Outcome`] and the physical audit together. A
-/// collision outranks every outcome, so a run that arrived *through* an obstacle is `Collided`.
+/// collision outranks every outcome, so a run that arrived *through* an obstacle is `Collided`;
+/// a path beyond a link's travel outranks every outcome but a collision (`LeftDomain`).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[non_exhaustive]
@@ -425,7 +433,7 @@ impl fmt::Display for Collision {
 /// 1e-9 of a step): decimals where [`Time`] writes decimals, else significant digits.
 fn interval_times<const K: usize>(times: [f64; K], span: f64) -> [String; K] {
     let scale = times.iter().fold(0.0_f64, |m, t| m.max(t.abs()));
-    if scale == 0.0 || (1e-2..1e9).contains(&scale) || !scale.is_finite() {
+    if Time::in_decimals(scale) {
         let digits = if span > 0.0 {
             1 - span.log10().floor() as i32
         } else {
@@ -525,8 +533,8 @@ impl fmt::Display for BeyondTravel {
         };
         write!(
             f,
-            "the path between accepted steps took link {link} to r = {r:.6e}, beyond its limit \
-             {limit}, at t = {time} (tighter tolerances or a shorter step may resolve it)"
+            "the path between accepted steps took link {link} to r = {r:.6e}, at or beyond its \
+             limit {limit}, at t = {time} (tighter tolerances or a shorter step may resolve it)"
         )
     }
 }

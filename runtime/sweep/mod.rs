@@ -153,8 +153,8 @@ fn environment_threads() -> Option<usize> {
 
 impl Sweep {
     /// A sweep of `base` over `axes`. Every axis must set a field of `base` (an index in range),
-    /// and no two axes the same number (a list and one of its entries overlap); a grid may have at most `max_points` points (usually
-    /// [`MAX_POINTS`]), and so may a random sampling.
+    /// and no two axes the same number (a list and one of its entries overlap); a grid may have
+    /// at most `max_points` points (usually [`MAX_POINTS`]), and so may a random sampling.
     pub fn new(
         base: Scenario,
         settings: Settings,

@@ -63,35 +63,36 @@ pub fn verdict_note(run: &Run) -> Option<String> {
 /// the contacts only not ruled out apart.
 fn collision_verdict(run: &Run) -> Option<String> {
     let summary = &run.summary;
-    let total = summary.collisions.len() as u64 + summary.collisions_dropped;
-    let open = summary.collisions.iter().filter(|c| !c.proven).count() as u64;
-    let proven = total - open;
-    let times = |n: u64| match n {
+    let open = summary.collisions.iter().filter(|c| !c.proven).count();
+    let proven = summary.collisions.len() - open;
+    let times = |n: usize| match n {
         1 => "with an obstacle".to_string(),
         n => format!("{n} times"),
     };
-    match (proven, open) {
-        (0, 0) => None,
-        (0, 1) => Some("COLLISION NOT RULED OUT".into()),
-        (0, n) => Some(format!("COLLISION NOT RULED OUT at {n} contacts")),
-        (p, 0) => Some(format!("COLLIDED {}", times(p))),
-        (p, n) => Some(format!(
-            "COLLIDED {}, and {n} more contacts not ruled out",
-            times(p)
-        )),
+    let mut verdict = match (proven, open) {
+        (0, 0) => return None,
+        (0, 1) => "COLLISION NOT RULED OUT".to_string(),
+        (0, n) => format!("COLLISION NOT RULED OUT at {n} contacts"),
+        (p, 0) => format!("COLLIDED {}", times(p)),
+        (p, n) => format!("COLLIDED {}, and {n} more contacts not ruled out", times(p)),
+    };
+    // Past the store, neither kind is known.
+    if summary.collisions_dropped > 0 {
+        verdict += &format!(", and {} more not stored", summary.collisions_dropped);
     }
+    Some(verdict)
 }
 
 /// A time series' title: `base`, and the [`verdict_note`], with how [`collision_spans`] draws
 /// collisions.
 fn chart_title(base: &str, run: &Run) -> String {
-    let Some(verdict) = collision_verdict(run) else {
-        return match verdict_note(run) {
-            Some(note) => format!("{base}; {note}"),
-            None => base.to_string(),
-        };
+    let Some(verdict) = verdict_note(run) else {
+        return base.to_string();
     };
     let collisions = &run.summary.collisions;
+    if collisions.is_empty() {
+        return format!("{base}; {verdict}");
+    }
     let key = match (
         collisions.iter().any(|c| c.proven),
         collisions.iter().any(|c| !c.proven),
@@ -456,7 +457,11 @@ mod tests {
                 0,
                 "COLLIDED with an obstacle, and 2 more contacts not ruled out",
             ),
-            (&[true; 3], 1010, "COLLIDED 1013 times"),
+            (
+                &[true; 3],
+                1010,
+                "COLLIDED 3 times, and 1010 more not stored",
+            ),
         ];
         for (proven, dropped, verdict) in cases {
             run.summary.collisions = proven.iter().map(|&p| collision(p)).collect();

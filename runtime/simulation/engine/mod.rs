@@ -316,8 +316,13 @@ impl<'a> Engine<'a> {
         let path = interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last);
         let y_end = if end.is_some() { &self.end_y } else { &self.y1 };
         self.audit.step(&path, t0, s_end, y_end);
-        let ranges = (1..self.y0.len()).map(|i| path.range(i, s_end));
-        fold_link_ranges(&mut self.summary, ranges, &self.scenario.arm.r_max, (t0, h));
+        fold_link_ranges(
+            &mut self.summary,
+            &path,
+            s_end,
+            &self.scenario.arm.r_max,
+            (t0, h),
+        );
         self.record_samples(h, last, t0 + s_end * h);
         if let Some((_, point)) = end {
             self.y1.copy_from_slice(&self.end_y);
@@ -490,6 +495,19 @@ impl<'a> Engine<'a> {
     /// for every sample the trajectory shows.
     fn record(&mut self, sample: Sample) {
         fold_link_slack(&mut self.summary, &sample.r, &self.scenario.arm.r_max);
+        // On the path, so inside the step's range but for rounding: a sample at a limit the
+        // range missed by an ulp is the path beyond the travel all the same.
+        if self.summary.beyond_travel.is_none() {
+            let r_max = self.scenario.arm.r_max.iter();
+            let beyond = (sample.r.iter().zip(r_max).enumerate())
+                .find(|(_, (r, r_max))| !(**r > 0.0 && *r < *r_max));
+            self.summary.beyond_travel = beyond.map(|(link, (&r, &r_max))| BeyondTravel {
+                link,
+                time: sample.t,
+                r,
+                r_max,
+            });
+        }
         self.audit.observe(sample.t, sample.theta, &sample.r);
         self.trajectory.push(sample);
     }
@@ -536,17 +554,25 @@ fn fold_link_slack(summary: &mut Summary, r: &[f64], r_max: &[f64]) {
     }
 }
 
-/// Folds each link's least and greatest extension over a step from `t0` of size `h`, in link
-/// order, as [`Interpolant::range`] gives them, into the summary's minima; and records the
-/// step's furthest point beyond a limit if it is the first such step.
+/// Folds each link's least and greatest extension over the step `path` from `t0` of size `h`, up
+/// to `s_end`, into the summary's minima; and records the step's furthest point beyond a limit
+/// if it is the first such step. A link whose [`Interpolant::loose_range`] can change neither is
+/// passed over.
 fn fold_link_ranges(
     summary: &mut Summary,
-    ranges: impl Iterator<Item = [(f64, f64); 2]>,
+    path: &Interpolant<'_>,
+    s_end: f64,
     r_max: &[f64],
     (t0, h): (f64, f64),
 ) {
     let mut beyond: Option<(f64, BeyondTravel)> = None;
-    for (link, ([(s_low, low), (s_high, high)], &r_max)) in ranges.zip(r_max).enumerate() {
+    for (link, &r_max) in r_max.iter().enumerate() {
+        // The state is (θ, r_0, r_1, …).
+        let (within_low, within_high) = path.loose_range(link + 1);
+        if within_low > summary.min_retraction && r_max - within_high > summary.min_extension {
+            continue;
+        }
+        let [(s_low, low), (s_high, high)] = path.range(link + 1, s_end);
         summary.min_retraction = summary.min_retraction.min(low);
         summary.min_extension = summary.min_extension.min(r_max - high);
         for (past, s, r) in [(-low, s_low, low), (high - r_max, s_high, high)] {
