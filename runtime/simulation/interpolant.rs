@@ -69,6 +69,13 @@ impl Interpolant<'_> {
         (self.y0[i] - reach, self.y0[i] + reach)
     }
 
+    /// Whether coordinate `i` is monotone over the whole step, by a sufficient test: `y'(0) = p₁`
+    /// outweighs the rest of `y'` anywhere in `[0, 1]`. Its extremes are then the step's ends.
+    pub fn monotone(&self, i: usize) -> bool {
+        let [p1, p2, p3, p4] = self.powers(i);
+        p1.abs() > 2.0 * p2.abs() + 3.0 * p3.abs() + 4.0 * p4.abs()
+    }
+
     /// For each coordinate, a bound on `|dy/ds|` over the whole step, `s ∈ [0, 1]`.
     ///
     /// In powers of `s` the interpolant is `y0 + p₁s + p₂s² + p₃s³ + p₄s⁴` with `p₁ = Δ + c₃`,
@@ -93,6 +100,9 @@ impl Interpolant<'_> {
     }
 
     /// Coordinate `i` in powers of `s`: `p₁ … p₄` of [`speed_bounds`](Self::speed_bounds).
+    /// (Inlined: called per coordinate and step from several places, it was left a call, which
+    /// cost the audit's speed bounds 5 % of a run's instructions.)
+    #[inline(always)]
     fn powers(&self, i: usize) -> [f64; 4] {
         let diff = self.y1[i] - self.y0[i];
         let c3 = self.h * self.f0[i] - diff;
@@ -249,6 +259,10 @@ mod tests {
             proptest::prop_assert!((0.0..=s_end).contains(&s_low) && (0.0..=s_end).contains(&s_high));
             let (within_low, within_high) = path.loose_range(0);
             proptest::prop_assert!(within_low <= low && high <= within_high);
+            if path.monotone(0) {
+                let ends = [path.coordinate_at(0, 0.0), path.coordinate_at(0, s_end)];
+                proptest::prop_assert!(ends.contains(&low) && ends.contains(&high));
+            }
             let (mut sampled_low, mut sampled_high) = (f64::INFINITY, f64::NEG_INFINITY);
             let samples = 20_000;
             for k in 0..=samples {

@@ -556,8 +556,9 @@ fn fold_link_slack(summary: &mut Summary, r: &[f64], r_max: &[f64]) {
 
 /// Folds each link's least and greatest extension over the step `path` from `t0` of size `h`, up
 /// to `s_end`, into the summary's minima; and records the step's furthest point beyond a limit
-/// if it is the first such step. A link whose [`Interpolant::loose_range`] can change neither is
-/// passed over.
+/// if it is the first such step. A link that is monotone over the step (its extremes are the
+/// accepted states at its ends, folded as they are accepted), or whose
+/// [`Interpolant::loose_range`] can change neither minimum, is passed over.
 fn fold_link_ranges(
     summary: &mut Summary,
     path: &Interpolant<'_>,
@@ -569,7 +570,9 @@ fn fold_link_ranges(
     for (link, &r_max) in r_max.iter().enumerate() {
         // The state is (θ, r_0, r_1, …).
         let (within_low, within_high) = path.loose_range(link + 1);
-        if within_low > summary.min_retraction && r_max - within_high > summary.min_extension {
+        let unchanged =
+            within_low > summary.min_retraction && r_max - within_high > summary.min_extension;
+        if unchanged || path.monotone(link + 1) {
             continue;
         }
         let [(s_low, low), (s_high, high)] = path.range(link + 1, s_end);
