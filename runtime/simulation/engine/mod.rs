@@ -494,27 +494,24 @@ impl<'a> Engine<'a> {
     /// Keeps `sample` in the trajectory, and folds it into the summary's minima, which so hold
     /// for every sample the trajectory shows.
     fn record(&mut self, sample: Sample) {
-        fold_link_slack(&mut self.summary, &sample.r, &self.scenario.arm.r_max);
-        // On the path, so inside the step's range but for rounding: a sample at a limit the
-        // range missed by an ulp is the path beyond the travel all the same.
-        if self.summary.beyond_travel.is_none() {
-            let r_max = self.scenario.arm.r_max.iter();
-            let beyond = (sample.r.iter().zip(r_max).enumerate())
-                .find(|(_, (r, r_max))| !(**r > 0.0 && *r < *r_max));
-            self.summary.beyond_travel = beyond.map(|(link, (&r, &r_max))| BeyondTravel {
-                link,
-                time: sample.t,
-                r,
-                r_max,
-            });
-        }
+        fold_link_slack(
+            &mut self.summary,
+            &sample.r,
+            &self.scenario.arm.r_max,
+            sample.t,
+        );
         self.audit.observe(sample.t, sample.theta, &sample.r);
         self.trajectory.push(sample);
     }
 
     /// Folds the accepted state `y0` into the summary's link minima.
     fn observe_state(&mut self) {
-        fold_link_slack(&mut self.summary, &self.y0[1..], &self.scenario.arm.r_max);
+        fold_link_slack(
+            &mut self.summary,
+            &self.y0[1..],
+            &self.scenario.arm.r_max,
+            self.t,
+        );
     }
 
     /// The end effector's distance to the current target's centre at `y = (θ, r)`.
@@ -546,12 +543,15 @@ impl<'a> Engine<'a> {
     }
 }
 
-/// Folds extensions `r` into the summary's link minima.
-fn fold_link_slack(summary: &mut Summary, r: &[f64], r_max: &[f64]) {
-    for (&r, &r_max) in r.iter().zip(r_max) {
-        summary.min_retraction = summary.min_retraction.min(r);
-        summary.min_extension = summary.min_extension.min(r_max - r);
+/// Folds extensions `r` at time `t` (an accepted state, or a sample on the path) into the
+/// summary's link minima. A sample at or past a limit that its step's range missed by rounding
+/// is the path beyond the travel all the same.
+fn fold_link_slack(summary: &mut Summary, r: &[f64], r_max: &[f64], t: f64) {
+    let mut beyond = None;
+    for (link, (&r, &r_max)) in r.iter().zip(r_max).enumerate() {
+        fold_extension(summary, &mut beyond, link, (t, r), r_max);
     }
+    summary.beyond_travel = summary.beyond_travel.or(beyond.map(|(_, b)| b));
 }
 
 /// Folds each link's least and greatest extension over the step `path` from `t0` of size `h`, up
@@ -566,7 +566,7 @@ fn fold_link_ranges(
     r_max: &[f64],
     (t0, h): (f64, f64),
 ) {
-    let mut beyond: Option<(f64, BeyondTravel)> = None;
+    let mut beyond = None;
     for (link, &r_max) in r_max.iter().enumerate() {
         // The state is (θ, r_0, r_1, …).
         let (within_low, within_high) = path.loose_range(link + 1);
@@ -575,25 +575,35 @@ fn fold_link_ranges(
         if unchanged || path.monotone(link + 1) {
             continue;
         }
-        let [(s_low, low), (s_high, high)] = path.range(link + 1, s_end);
-        summary.min_retraction = summary.min_retraction.min(low);
-        summary.min_extension = summary.min_extension.min(r_max - high);
-        for (past, s, r) in [(-low, s_low, low), (high - r_max, s_high, high)] {
-            if past >= 0.0 && beyond.is_none_or(|(furthest, _)| past > furthest) {
-                let time = t0 + s * h;
-                beyond = Some((
-                    past,
-                    BeyondTravel {
-                        link,
-                        time,
-                        r,
-                        r_max,
-                    },
-                ));
-            }
+        for (s, r) in path.range(link + 1, s_end) {
+            fold_extension(summary, &mut beyond, link, (t0 + s * h, r), r_max);
         }
     }
-    if summary.beyond_travel.is_none() {
-        summary.beyond_travel = beyond.map(|(_, b)| b);
+    summary.beyond_travel = summary.beyond_travel.or(beyond.map(|(_, b)| b));
+}
+
+/// Folds link `link`'s extension `r` at `time` into the summary's minima, and into `beyond`, with
+/// how far past, if it is at or past a limit and further than `beyond` holds.
+fn fold_extension(
+    summary: &mut Summary,
+    beyond: &mut Option<(f64, BeyondTravel)>,
+    link: usize,
+    (time, r): (f64, f64),
+    r_max: f64,
+) {
+    summary.min_retraction = summary.min_retraction.min(r);
+    summary.min_extension = summary.min_extension.min(r_max - r);
+    let past = (-r).max(r - r_max);
+    let inside = r > 0.0 && r < r_max;
+    if !inside && beyond.is_none_or(|(furthest, _)| past > furthest) {
+        *beyond = Some((
+            past,
+            BeyondTravel {
+                link,
+                time,
+                r,
+                r_max,
+            },
+        ));
     }
 }
