@@ -8,7 +8,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use common::{assert_exit, command, data, lbcs, p, stderr, stdout, temp_dir};
+use common::{command, data, lbcs, p, simulate_rk4_through_the_obstacle, stderr, stdout, temp_dir};
 use resvg::usvg;
 use roxmltree::{Document, Node};
 
@@ -589,18 +589,7 @@ fn a_run_that_ends_at_the_start_shows_its_one_sample() {
 #[test]
 fn the_lyapunov_curves_break_where_l_is_undefined() {
     let out = temp_dir("no-l").join("out");
-    let args = [
-        "simulate",
-        "-q",
-        "--builtin",
-        "paper-rp3",
-        "--integrator",
-        "rk4",
-    ];
-    assert_exit(
-        &lbcs(&[&args[..], &["--step", "150", "--out", p(&out)]].concat()),
-        4,
-    );
+    simulate_rk4_through_the_obstacle(&out);
     let svg = std::fs::read_to_string(out.join("lyapunov.svg")).unwrap();
     let doc = Document::parse(&svg).unwrap();
     for class in ["value", "rate"] {

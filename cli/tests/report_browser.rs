@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{assert_exit, data, lbcs, p, temp_dir};
+use common::{assert_exit, data, lbcs, p, simulate_rk4_through_the_obstacle, temp_dir};
 
 use resvg::tiny_skia::Pixmap;
 
@@ -257,18 +257,7 @@ fn report_shows_a_frame_without_l() {
     };
     let dir = temp_dir("report-no-l");
     let out = dir.join("out");
-    let args = [
-        "simulate",
-        "-q",
-        "--builtin",
-        "paper-rp3",
-        "--integrator",
-        "rk4",
-    ];
-    assert_exit(
-        &lbcs(&[&args[..], &["--step", "150", "--out", p(&out)]].concat()),
-        4,
-    );
+    simulate_rk4_through_the_obstacle(&out);
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     let row = csv
         .lines()

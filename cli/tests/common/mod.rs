@@ -82,3 +82,21 @@ pub fn assert_exit(output: &Output, code: i32) {
 pub fn p(path: &Path) -> &str {
     path.to_str().unwrap()
 }
+
+/// Simulates paper-rp3 with RK4 steps of 150 into `out`: the path crosses its obstacle between
+/// t = 45 and 133, where the states lie outside the model's domain and have no `L` (exit 4).
+pub fn simulate_rk4_through_the_obstacle(out: &Path) {
+    let args = [
+        "simulate",
+        "-q",
+        "--builtin",
+        "paper-rp3",
+        "--integrator",
+        "rk4",
+        "--step",
+        "150",
+        "--out",
+        p(out),
+    ];
+    assert_exit(&lbcs(&args), 4);
+}
