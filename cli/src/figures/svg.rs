@@ -108,9 +108,19 @@ pub fn trim(x: f64) -> String {
     }
 }
 
-/// Every time written in a figure: one decimal, always (`0.0`, `15.3`, `9026.1`).
+/// Every time written in a figure: one decimal from 0.1 to 10⁹ (`0.0`, `15.3`, `9026.1`), and
+/// two significant digits outside (`0.050`, `0.00043`, `4.3·10⁻⁷`, `1.5·10¹²`), so that an early
+/// event does not read `t = 0.0` and a late one stays a few characters long.
 pub fn time(t: f64) -> String {
-    format!("{t:.1}")
+    let magnitude = t.abs();
+    if magnitude == 0.0 || !magnitude.is_finite() || (0.1..1e9).contains(&magnitude) {
+        format!("{t:.1}")
+    } else if (1e-4..0.1).contains(&magnitude) {
+        let decimals = (1.0 - magnitude.log10().floor()) as usize;
+        format!("{t:.decimals$}")
+    } else {
+        power_of_ten_to(t, 1)
+    }
 }
 
 /// `t = …` with no-break spaces, so that a wrapped title keeps it on one line.
@@ -358,6 +368,11 @@ mod tests {
         assert_eq!(trim(0.30000000000000004), "0.3");
         assert_eq!(time(9026.104), "9026.1");
         assert_eq!(time(0.0), "0.0");
+        assert_eq!(time(0.1), "0.1");
+        assert_eq!(time(0.05), "0.050");
+        assert_eq!(time(4.3e-4), "0.00043");
+        assert_eq!(time(4.3e-7), "4.3·10⁻⁷");
+        assert_eq!(time(1.5e12), "1.5·10¹²");
         assert_eq!(scientific(1e-5), "10⁻⁵");
         assert_eq!(scientific(-2e6), "−2·10⁶");
         assert_eq!(scientific(0.5), "0.5");
