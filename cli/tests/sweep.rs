@@ -1087,3 +1087,25 @@ fn target_ranges_are_drawn_to_scale_with_the_scene() {
     // Obstacles numbered as the file numbers them: obstacles[0] is O0.
     assert!(svg.contains(">O0</text>") && !svg.contains(">O1</text>"));
 }
+
+/// A sweep maps its points' outcomes: one whose every point collided still ran to the end, so it
+/// exits 0, and the outcomes are in its table and counts.
+#[test]
+fn a_sweep_whose_points_all_collide_succeeds_and_reports_them() {
+    let out = temp_dir("all-collide");
+    let mut args = sweep_of_rp3(&out);
+    args.extend([
+        "-q",
+        "--integrator",
+        "rk4",
+        "--step",
+        "150",
+        "--axis",
+        "obstacles[0].ro=0.5,0.6",
+    ]);
+    assert_exit(&lbcs(&args), 0);
+    let rows = rows(&out);
+    assert_eq!(rows.len(), 2);
+    assert!(rows.iter().all(|row| &row[2] == "collided"), "{rows:?}");
+    assert_eq!(summary(&out)["counts"]["collided"], 2, "{}", summary(&out));
+}
