@@ -261,6 +261,26 @@ pub enum ScenarioWarning {
         /// The obstacle.
         obstacle: usize,
     },
+    /// Every run stops at the step limit before `t_final`: `max_steps` accepted steps, none
+    /// longer than RK4's `step` or Dormand–Prince's `max_step`, end by `reachable`.
+    #[error(
+        "{field} = {}: at most {max_steps} steps of at most this length end by t = {}, before t_final = {}: a run that does not end sooner stops at the step limit",
+        Number(*.step),
+        Number(*.reachable),
+        Number(*.t_final)
+    )]
+    StepLimitBeforeTFinal {
+        /// `simulation.step` or `simulation.max_step`.
+        field: String,
+        /// The longest step.
+        step: f64,
+        /// `simulation.max_steps`.
+        max_steps: u64,
+        /// `max_steps·step`, the latest time a run reaches.
+        reachable: f64,
+        /// `simulation.t_final`.
+        t_final: f64,
+    },
     /// A waypoint's whole disk is outside the arm's reach: the arm cannot enter it, and stays on
     /// that leg.
     #[error(
@@ -302,7 +322,8 @@ impl ScenarioWarning {
                 format!("obstacles[{obstacle}]")
             }
             ScenarioWarning::CoarseAngle { .. } => "initial.theta".into(),
-            ScenarioWarning::DiskBelowResolution { field, .. } => field.clone(),
+            ScenarioWarning::DiskBelowResolution { field, .. }
+            | ScenarioWarning::StepLimitBeforeTFinal { field, .. } => field.clone(),
             ScenarioWarning::WaypointUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointPartlyUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointInsideObstacle { waypoint, .. }

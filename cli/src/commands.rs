@@ -88,7 +88,8 @@ pub fn scenarios(show: Option<&str>) -> Result<ExitCode> {
 pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
     let loaded = source::load(file, builtin, false)?;
     let settings = crate::simulate::settings(&loaded.simulation, &Default::default())?;
-    let report = loaded.scenario.check();
+    let mut report = loaded.scenario.check();
+    report.warnings.extend(settings.warnings());
     for error in &report.errors {
         outln!("error: {error}");
     }

@@ -163,8 +163,9 @@ pub const EXIT_UNSAFE: u8 = 4;
 
 /// Runs `lbcs simulate`.
 pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
-    let report = loaded.validate()?;
+    let mut report = loaded.validate()?;
     let settings = settings(&loaded.simulation, &options.overrides)?;
+    report.warnings.extend(settings.warnings());
     check_memory(loaded, &settings, options.png, options.escape)?;
     // Warnings are printed whatever --quiet says, as a compiler prints them.
     loaded.warn(&report);

@@ -229,6 +229,38 @@ fn simulate_with_an_unreachable_target_warns_and_ends_short() {
     );
 }
 
+/// A step limit that ends the run before `t_final` is a warning, from `check` and `simulate`
+/// alike, and in summary.json; the run stops at the limit, as warned.
+#[test]
+fn a_step_limit_before_t_final_is_warned_and_the_run_stops_there() {
+    let limited = "step = 0.5\nt_final = 1000.0\nmax_steps = 40";
+    let path = scenario_file(
+        "limited.toml",
+        &SMALL.replace("step = 0.25\nt_final = 300.0", limited),
+    );
+    let warning = "simulation.step = 0.5: at most 40 steps of at most this length end by t = 20, \
+                   before t_final = 1000: a run that does not end sooner stops at the step limit";
+    let check = lbcs(&["check", p(&path)]);
+    assert_exit(&check, 0);
+    assert!(
+        stdout(&check).contains(&format!("warning: {warning}")),
+        "{}",
+        stdout(&check)
+    );
+
+    let out = temp_dir("limited");
+    let output = lbcs(&["simulate", "-q", p(&path), "--out", p(&out)]);
+    assert_exit(&output, 3);
+    assert!(stderr(&output).contains(warning), "{}", stderr(&output));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["outcome"]["kind"], "step_limit", "{summary}");
+    assert_eq!(
+        summary["warnings"][0]["field"], "simulation.step",
+        "{summary}"
+    );
+}
+
 #[test]
 fn simulate_rejects_a_start_inside_an_obstacle() {
     let path = scenario_file("inside.toml", &SMALL.replace("oy = 0.7", "oy = 0.0"));

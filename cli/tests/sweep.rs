@@ -1089,7 +1089,8 @@ fn target_ranges_are_drawn_to_scale_with_the_scene() {
 }
 
 /// A sweep maps its points' outcomes: one whose every point collided still ran to the end, so it
-/// exits 0, and the outcomes are in its table and counts.
+/// exits 0, and the outcomes are in its table and counts. (`t_final` beyond the step limit's
+/// reach: the settings' warning is printed once, not once per point.)
 #[test]
 fn a_sweep_whose_points_all_collide_succeeds_and_reports_them() {
     let out = temp_dir("all-collide");
@@ -1103,7 +1104,17 @@ fn a_sweep_whose_points_all_collide_succeeds_and_reports_them() {
         "--axis",
         "obstacles[0].ro=0.5,0.6",
     ]);
-    assert_exit(&lbcs(&args), 0);
+    args.extend(["--t-final", "2e9"]);
+    let output = lbcs(&args);
+    assert_exit(&output, 0);
+    // The settings' warning, once for the sweep.
+    let warning = "lbcs: warning: paper-rp3: simulation.step = 150: at most 10000000 steps";
+    assert_eq!(
+        stderr(&output).matches(warning).count(),
+        1,
+        "{}",
+        stderr(&output)
+    );
     let rows = rows(&out);
     assert_eq!(rows.len(), 2);
     assert!(rows.iter().all(|row| &row[2] == "collided"), "{rows:?}");

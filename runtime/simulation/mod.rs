@@ -83,7 +83,8 @@ pub fn simulate_with(
     progress: impl FnMut(f64),
 ) -> Result<Run, ScenarioError> {
     settings.validate()?;
-    let warnings = scenario.validate()?;
+    let mut warnings = scenario.validate()?;
+    warnings.extend(settings.warnings());
     settings.check_memory(scenario.links(), scenario.obstacles.len())?;
     // The first leg's controller; each switch makes the next from it (one at a time, so that
     // memory stays O(n) however many waypoints).

@@ -1,8 +1,8 @@
 //! Everything that controls a run besides the scenario, and its validation.
 
-use crate::ScenarioError;
 use crate::error::Number;
 use crate::simulation::Sample;
+use crate::{ScenarioError, ScenarioWarning};
 
 /// How to integrate the closed loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -232,6 +232,39 @@ impl Settings {
         positive("value_rise_tolerance", self.value_rise_tolerance)
     }
 
+    /// The settings' feasibility problems, which travel with a run's result: a step limit that a
+    /// run reaches before `t_final` unless it ends sooner
+    /// ([`ScenarioWarning::StepLimitBeforeTFinal`]).
+    ///
+    /// ```
+    /// use lbcs::simulation::{Integrator, Settings};
+    ///
+    /// let settings = Settings { integrator: Integrator::Rk4 { step: 1e-4 }, ..Settings::default() };
+    /// let warnings = settings.warnings();
+    /// assert_eq!(
+    ///     warnings[0].to_string(),
+    ///     "simulation.step = 0.0001: at most 10000000 steps of at most this length end by \
+    ///      t = 1000, before t_final = 100000: a run that does not end sooner stops at the step limit"
+    /// );
+    /// assert!(Settings::default().warnings().is_empty());
+    /// ```
+    #[must_use]
+    pub fn warnings(&self) -> Vec<ScenarioWarning> {
+        let (field, step) = self.longest_step();
+        let reachable = self.reachable_time();
+        if reachable < self.t_final {
+            vec![ScenarioWarning::StepLimitBeforeTFinal {
+                field: format!("simulation.{field}"),
+                step,
+                max_steps: self.max_steps,
+                reachable,
+                t_final: self.t_final,
+            }]
+        } else {
+            Vec::new()
+        }
+    }
+
     /// [`validate`](Self::validate)'s part for the integrator's own settings.
     fn validate_integrator(&self) -> Result<(), ScenarioError> {
         let unattainable = |field: &str, value: f64, reason: String| {
@@ -290,11 +323,16 @@ impl Settings {
     /// The latest time a run can reach: `t_final`, or sooner the end of `max_steps` accepted
     /// steps, none longer than RK4's step or Dormand–Prince's `max_step`.
     fn reachable_time(&self) -> f64 {
-        let longest_step = match self.integrator {
-            Integrator::Rk4 { step } => step,
-            Integrator::DormandPrince { max_step, .. } => max_step,
-        };
-        self.t_final.min(self.max_steps as f64 * longest_step)
+        self.t_final
+            .min(self.max_steps as f64 * self.longest_step().1)
+    }
+
+    /// The field that bounds a step, and its value: RK4's `step` or Dormand–Prince's `max_step`.
+    fn longest_step(&self) -> (&'static str, f64) {
+        match self.integrator {
+            Integrator::Rk4 { step } => ("step", step),
+            Integrator::DormandPrince { max_step, .. } => ("max_step", max_step),
+        }
     }
 
     /// An upper bound on the bytes the recorded trajectory of an arm with `n` links and `q`

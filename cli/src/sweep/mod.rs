@@ -91,6 +91,10 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
         None
     };
     let sweep = &resolved.sweep;
+    // The settings are the same at every point: their warnings, once, as `simulate` prints them.
+    for warning in sweep.settings().warnings() {
+        errln!("lbcs: warning: {}: {warning}", resolved.base.name);
+    }
     let csv_path = args.out.join(CSV);
     // sweep.csv is the sweep's own journal, appended as points finish (see `previous_rows`); it,
     // the summary and the map all go through the output folder's rules.
