@@ -40,16 +40,16 @@ pub struct SimulationOverrides {
     /// The integrator.
     #[arg(long, value_enum)]
     pub integrator: Option<IntegratorArg>,
-    /// RK4's fixed step (implies --integrator rk4 unless given).
-    #[arg(long)]
+    /// RK4's fixed step (picks rk4 unless --integrator is given).
+    #[arg(long, conflicts_with_all = ["rtol", "atol", "max_step"])]
     pub step: Option<f64>,
-    /// Dormand–Prince relative tolerance.
+    /// Dormand–Prince relative tolerance (picks dormand_prince unless --integrator is given).
     #[arg(long)]
     pub rtol: Option<f64>,
-    /// Dormand–Prince absolute tolerance.
+    /// Dormand–Prince absolute tolerance (picks dormand_prince unless --integrator is given).
     #[arg(long)]
     pub atol: Option<f64>,
-    /// Dormand–Prince largest step.
+    /// Dormand–Prince largest step (picks dormand_prince unless --integrator is given).
     #[arg(long)]
     pub max_step: Option<f64>,
     /// The model time at which the run stops.
@@ -101,22 +101,28 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
     checked(&table)
 }
 
-/// The file's `[simulation]` table with the command line's values on top, field by field;
-/// `--step` implies RK4 only where neither the command line nor the file names an integrator.
-/// Numbers pass through as given (infinities and NaN too): [`checked`] judges them. `lbcs sweep`
-/// layers its tables through this as well, so that a sweep runs what `simulate` would.
+/// The file's `[simulation]` table with the command line's values on top, field by field. The
+/// integrator the command line picks ([`chosen_integrator`]) replaces the file's with its
+/// settings: the file's fields of the other integrator are set aside ([`set_aside`]). Numbers
+/// pass through as given (infinities and NaN too): [`checked`] judges them. `lbcs sweep` layers
+/// its tables through this as well, so that a sweep runs what `simulate` would.
 pub fn overridden(file: &SimulationFile, overrides: &SimulationOverrides) -> SimulationFile {
-    let implied = overrides.step.map(|_| IntegratorName::Rk4);
+    let mut under = file.clone();
+    for field in set_aside(file, overrides) {
+        match field {
+            "rtol" => under.rtol = None,
+            "atol" => under.atol = None,
+            "initial_step" => under.initial_step = None,
+            "max_step" => under.max_step = None,
+            _ => under.step = None,
+        }
+    }
     SimulationFile {
-        integrator: overrides
-            .integrator
-            .map(IntegratorName::from)
-            .or(file.integrator)
-            .or(implied),
-        step: overrides.step.or(file.step),
-        rtol: overrides.rtol.or(file.rtol),
-        atol: overrides.atol.or(file.atol),
-        max_step: overrides.max_step.or(file.max_step),
+        integrator: chosen_integrator(overrides).or(file.integrator),
+        step: overrides.step.or(under.step),
+        rtol: overrides.rtol.or(under.rtol),
+        atol: overrides.atol.or(under.atol),
+        max_step: overrides.max_step.or(under.max_step),
         t_final: overrides.t_final.or(file.t_final),
         max_steps: overrides.max_steps.or(file.max_steps),
         memory_limit: overrides.memory_limit.or(file.memory_limit),
@@ -126,8 +132,60 @@ pub fn overridden(file: &SimulationFile, overrides: &SimulationOverrides) -> Sim
         } else {
             file.continue_after_arrival
         },
-        ..file.clone()
+        ..under
     }
+}
+
+/// The integrator the command line picks: `--integrator`, else the one its settings belong to
+/// (`--step`: RK4; `--rtol`, `--atol`, `--max-step`: Dormand–Prince), else none, and the file's
+/// stands.
+fn chosen_integrator(overrides: &SimulationOverrides) -> Option<IntegratorName> {
+    let rk4 = overrides.step.is_some();
+    let dormand_prince =
+        overrides.rtol.is_some() || overrides.atol.is_some() || overrides.max_step.is_some();
+    match (overrides.integrator, rk4, dormand_prince) {
+        (Some(integrator), _, _) => Some(integrator.into()),
+        (None, true, false) => Some(IntegratorName::Rk4),
+        (None, false, true) => Some(IntegratorName::DormandPrince),
+        (None, _, _) => None,
+    }
+}
+
+/// The file's `[simulation]` fields that belong to another integrator than the one the command
+/// line picks, which [`overridden`] leaves out (`simulate` and `sweep` say so in a note): with
+/// `--step 1` over a file's `rtol = 1e-6`, the run is RK4's, and the tolerance does not apply.
+pub fn set_aside(file: &SimulationFile, overrides: &SimulationOverrides) -> Vec<&'static str> {
+    let chosen = chosen_integrator(overrides);
+    if chosen.is_none_or(|chosen| chosen == file.integrator.unwrap_or_default()) {
+        return Vec::new();
+    }
+    let fields = [
+        ("rtol", file.rtol, IntegratorName::DormandPrince),
+        ("atol", file.atol, IntegratorName::DormandPrince),
+        (
+            "initial_step",
+            file.initial_step,
+            IntegratorName::DormandPrince,
+        ),
+        ("max_step", file.max_step, IntegratorName::DormandPrince),
+        ("step", file.step, IntegratorName::Rk4),
+    ];
+    fields
+        .into_iter()
+        .filter(|(_, value, owner)| value.is_some() && chosen != Some(*owner))
+        .map(|(field, ..)| field)
+        .collect()
+}
+
+/// The note that the command line's integrator sets `fields` of the file aside.
+pub fn set_aside_note(fields: &[&str]) -> Option<String> {
+    let names: Vec<String> = fields.iter().map(|f| format!("simulation.{f}")).collect();
+    (!names.is_empty()).then(|| {
+        format!(
+            "the command line picks another integrator than the file's: its {} does not apply",
+            names.join(", ")
+        )
+    })
 }
 
 /// The settings of a whole `[simulation]` table: the library checks which fields belong to which
@@ -165,6 +223,9 @@ pub const EXIT_UNSAFE: u8 = 4;
 pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     let mut report = loaded.validate()?;
     let settings = settings(&loaded.simulation, &options.overrides)?;
+    if let Some(note) = set_aside_note(&set_aside(&loaded.simulation, &options.overrides)) {
+        errln!("lbcs: note: {note}");
+    }
     report.warnings.extend(settings.warnings());
     check_memory(loaded, &settings, options.png, options.escape)?;
     // Warnings are printed whatever --quiet says, as a compiler prints them.

@@ -682,7 +682,7 @@ fn command_cases() -> Vec<(Vec<&'static str>, i32, &'static [&'static str])> {
             &["--max-steps"],
         ),
         (
-            vec!["simulate", small, "--rtol", "1e-8"],
+            vec!["simulate", small, "--integrator", "rk4", "--rtol", "1e-8"],
             1,
             &["simulation.rtol"],
         ),

@@ -144,6 +144,58 @@ fn simulate_command_line_overrides_the_file() {
     assert_eq!(summary["settings"]["verify_below"], 0.01);
 }
 
+/// The integrator the command line picks replaces the file's, with its settings: the file's
+/// fields of the other integrator are set aside, in a note, rather than refused.
+#[test]
+fn the_command_line_integrator_sets_the_files_other_settings_aside() {
+    let run = |contents: &str, flags: &[&str]| {
+        let path = scenario_file("integrator.toml", contents);
+        let out = temp_dir("integrator");
+        let mut args = vec![
+            "simulate",
+            "-q",
+            p(&path),
+            "--out",
+            p(&out),
+            "--t-final",
+            "3",
+        ];
+        args.extend(flags);
+        let output = lbcs(&args);
+        let summary = std::fs::read_to_string(out.join("summary.json")).unwrap_or_default();
+        (
+            output,
+            serde_json::from_str::<serde_json::Value>(&summary).ok(),
+        )
+    };
+    let tolerances = SMALL.replace("integrator = \"rk4\"\nstep = 0.25\n", "rtol = 1e-6\n");
+    assert!(tolerances.contains("rtol = 1e-6\nt_final"), "{tolerances}");
+    let (output, summary) = run(&tolerances, &["--step", "0.5"]);
+    assert_exit(&output, 3);
+    let note = "lbcs: note: the command line picks another integrator than the file's: its \
+                simulation.rtol does not apply";
+    assert!(stderr(&output).contains(note), "{}", stderr(&output));
+    let summary = summary.unwrap();
+    assert_eq!(summary["settings"]["integrator"], "rk4");
+    assert_eq!(summary["settings"]["step"], 0.5);
+
+    // And the other way: a tolerance on the command line picks Dormand–Prince over the file's RK4.
+    let (output, summary) = run(SMALL, &["--rtol", "1e-7"]);
+    assert_exit(&output, 3);
+    assert!(
+        stderr(&output).contains("its simulation.step does not apply"),
+        "{}",
+        stderr(&output)
+    );
+    let summary = summary.unwrap();
+    assert_eq!(summary["settings"]["integrator"], "dormand_prince");
+    assert_eq!(summary["settings"]["rtol"], 1e-7);
+
+    // Settings of both integrators on one command line are a usage error.
+    let (output, _) = run(SMALL, &["--step", "0.5", "--atol", "1e-9"]);
+    assert_exit(&output, 2);
+}
+
 #[test]
 fn simulate_protects_files_it_did_not_write() {
     let out = temp_dir("foreign");

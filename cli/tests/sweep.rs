@@ -941,11 +941,12 @@ fn definitions_differing_only_by_an_infinite_stall_window_do_not_resume_each_oth
 #[test]
 fn the_command_line_overrides_a_base_file_as_in_simulate() {
     let dir = temp_dir("as-simulate");
-    let base = trapped_base(&dir, "integrator = \"dormand_prince\"\n");
+    let base = trapped_base(&dir, "integrator = \"dormand_prince\"\nrtol = 1e-6\n");
     let (swept, simulated) = (dir.join("swept"), dir.join("simulated"));
-    // `--step` implies RK4 only where nothing names an integrator: here it conflicts.
+    // `--step` picks RK4 over the file's Dormand–Prince, whose `rtol` is set aside, in both.
     let sweep = lbcs(&[
         "sweep",
+        "-q",
         "--base-file",
         p(&base),
         "--axis",
@@ -955,25 +956,30 @@ fn the_command_line_overrides_a_base_file_as_in_simulate() {
         "--out",
         p(&swept),
     ]);
-    assert_exit(&sweep, 1);
+    assert_exit(&sweep, 0);
     let simulate = lbcs(&[
         "simulate",
+        "-q",
         p(&base),
         "--step",
         "0.5",
         "--out",
         p(&simulated),
     ]);
-    assert_exit(&simulate, 1);
+    assert_exit(&simulate, 3);
     assert_eq!(stderr(&sweep), stderr(&simulate));
     assert!(
-        stderr(&sweep).contains("simulation.step"),
+        stderr(&sweep).contains("its simulation.rtol does not apply"),
         "{}",
         stderr(&sweep)
     );
+    assert_eq!(
+        summary(&swept)["definition"]["simulation"],
+        serde_json::json!({"integrator": "rk4", "step": 0.5})
+    );
+    assert_eq!(summary(&simulated)["settings"]["integrator"], "rk4");
 }
 
-#[cfg(unix)]
 #[test]
 fn a_base_file_whose_path_is_not_utf8_is_swept_and_resumed() {
     use std::os::unix::ffi::OsStrExt;

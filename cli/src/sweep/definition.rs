@@ -9,8 +9,9 @@ use serde::{Deserialize, Serialize};
 
 use super::SweepArgs;
 use crate::error::{CliError, Result};
-use crate::simulate::{checked, overridden};
+use crate::simulate::{checked, overridden, set_aside, set_aside_note};
 use crate::source::{self, Loaded};
+use crate::stdout::errln;
 
 /// A sweep file. The command-line form is turned into one too, so that `summary.json` records
 /// every sweep in the same shape (and a resumed sweep is compared with it).
@@ -110,7 +111,11 @@ pub fn resolve(args: &SweepArgs) -> Result<Resolved> {
     // puts it over a scenario file's). No layer records anything, so the runs record nothing.
     let mut under = base.simulation.clone();
     under.record_every = None;
-    file.simulation = overridden(&layer(&file.simulation, &under), &args.overrides);
+    let layered = layer(&file.simulation, &under);
+    if let Some(note) = set_aside_note(&set_aside(&layered, &args.overrides)) {
+        errln!("lbcs: note: {note}");
+    }
+    file.simulation = overridden(&layered, &args.overrides);
     let settings = checked(&file.simulation)?;
     let axes = file
         .axes
