@@ -2,8 +2,8 @@
 
 use lbcs::geometry::ArmPart;
 use lbcs::simulation::{
-    Integrator, Outcome, OutcomeClass, Recording, Run, Sample, Settings, StallReason, simulate,
-    simulate_with,
+    EscapeEnd, Integrator, Outcome, OutcomeClass, Recording, Run, Sample, Settings, StallReason,
+    escape, simulate, simulate_with,
 };
 use lbcs::{Coverage, DynController, Obstacle, Scenario, ScenarioError, Target, builtin};
 
@@ -1613,6 +1613,11 @@ fn a_path_beyond_a_links_travel_is_a_run_that_left_the_domain() {
         "{}",
         r.headline()
     );
+    // An escape stops at such a run, as at a collision, however many attempts it may make.
+    let escaped = escape(&scenario, &settings, 3).expect("valid");
+    assert_eq!(escaped.end, EscapeEnd::LeftDomain);
+    assert_eq!(escaped.attempts.len(), 1);
+    assert_eq!(escaped.attempts[0].run.summary.beyond_travel, Some(beyond));
     // With the default tolerances the same scenario stays inside and arrives.
     let tight = simulate(&scenario, &Settings::default()).expect("valid");
     assert_eq!(tight.class(), OutcomeClass::Arrived, "{}", tight.headline());
