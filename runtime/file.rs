@@ -188,7 +188,7 @@ pub struct SimulationFile {
     /// The model time at which the run stops.
     #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub t_final: Option<f64>,
-    /// The most integrator steps (accepted and rejected) before the run gives up.
+    /// The most accepted integrator steps before the run gives up (rejected attempts do not count).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_steps: Option<u64>,
     /// Model time between recorded samples; `0` records every step; unset records nothing.

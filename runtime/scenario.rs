@@ -502,7 +502,8 @@ impl Scenario {
             let field = format!("initial.r[{k}]");
             if !r.is_finite() {
                 errors.push(ScenarioError::NotFinite { field, value: r });
-            } else if !(r > 0.0 && r < r_max) {
+            } else if !(r > 0.0 && r < r_max) && r_max > 0.0 && r_max.is_finite() {
+                // (A travel whose own limit is wrong is `arm.r_max[k]`'s error, not this one's.)
                 errors.push(ScenarioError::LinkOutOfRange {
                     field,
                     value: r,

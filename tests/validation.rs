@@ -89,6 +89,20 @@ fn initial_extension_outside_the_travel_is_rejected() {
     }
 }
 
+/// A wrong `r_max` is one error, its own: not also an initial extension "outside the travel
+/// (0, −1)", a consequence with a meaningless interval.
+#[test]
+fn a_wrong_travel_limit_is_one_error_not_a_cascade() {
+    for r_max in [-1.0, 0.0, f64::INFINITY, f64::NAN] {
+        let mut s = rp3();
+        s.arm.r_max[2] = r_max;
+        let errors = s.check().errors;
+        assert_eq!(errors.len(), 1, "{r_max}: {errors:?}");
+        let message = errors[0].to_string();
+        assert!(message.starts_with("arm.r_max[2] "), "{message}");
+    }
+}
+
 #[test]
 fn list_lengths_must_match_n_and_n_must_be_positive() {
     let mut s = rp3();

@@ -258,7 +258,42 @@ fn coordinate(x: f64) -> String {
 }
 
 /// `[a, b, …]` with each number in scientific notation.
+/// Eigenvalues in scientific notation; those within the decomposition's rounding of zero
+/// (`(n + 1)·ε·max|λ|`, its absolute accuracy) as `0 ± bound`, since their digits are noise.
 fn scientific(values: &[f64]) -> String {
-    let items: Vec<String> = values.iter().map(|v| format!("{v:.6e}")).collect();
+    let bound = eigenvalue_resolution(values);
+    let items: Vec<String> = values
+        .iter()
+        .map(|v| {
+            if v.abs() < bound {
+                format!("0 ± {bound:.1e}")
+            } else {
+                format!("{v:.6e}")
+            }
+        })
+        .collect();
     format!("[{}]", items.join(", "))
+}
+
+/// The absolute accuracy of a symmetric eigen-decomposition's eigenvalues, `(n + 1)·ε·max|λ|`:
+/// an eigenvalue smaller than this is not resolved beside the largest.
+fn eigenvalue_resolution(values: &[f64]) -> f64 {
+    let largest = values.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    values.len() as f64 * f64::EPSILON * largest
+}
+
+#[cfg(test)]
+mod tests {
+    use super::scientific;
+
+    #[test]
+    fn eigenvalues_within_rounding_of_zero_print_as_unresolved() {
+        // The θ eigenvalue 1e14 beside three of 8.9e46: below 4·ε·8.9e46 ≈ 7.9e31, so noise.
+        assert_eq!(
+            scientific(&[1.087619e14, 8.9e46, 8.9e46, 8.9e46]),
+            "[0 ± 7.9e31, 8.900000e46, 8.900000e46, 8.900000e46]"
+        );
+        assert_eq!(scientific(&[-2.5, 1.0]), "[-2.500000e0, 1.000000e0]");
+        assert_eq!(scientific(&[0.0, 0.0]), "[0.000000e0, 0.000000e0]");
+    }
 }

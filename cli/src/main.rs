@@ -123,7 +123,12 @@ struct EvalArgs {
     #[arg(long, allow_hyphen_values = true, conflicts_with = "stdin")]
     theta: Option<f64>,
     /// r_k of the state, comma-separated (default: the scenario's initial r).
-    #[arg(long, value_delimiter = ',', num_args = 1.., allow_hyphen_values = true, conflicts_with = "stdin")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        conflicts_with = "stdin"
+    )]
     r: Option<Vec<f64>>,
     /// Read one JSON state per line ({"theta": .., "r": [..]}) and write one JSON result per line.
     #[arg(long)]

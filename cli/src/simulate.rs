@@ -55,7 +55,7 @@ pub struct SimulationOverrides {
     /// The model time at which the run stops.
     #[arg(long)]
     pub t_final: Option<f64>,
-    /// The most integrator steps.
+    /// The most accepted integrator steps.
     #[arg(long)]
     pub max_steps: Option<u64>,
     /// Model time between recorded samples (0: every step).
@@ -94,7 +94,7 @@ impl From<IntegratorArg> for IntegratorName {
 /// ([`overridden`]). Unset fields keep the library's defaults, except that a run records a sample
 /// every [`DEFAULT_RECORD_EVERY`].
 pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Result<Settings> {
-    let mut table = overridden(file, overrides);
+    let mut table = overridden(file, overrides)?;
     // The figures and the CSV need samples (the library's default records none), and at one per
     // time unit the fast start and the path around obstacles are smooth.
     table.record_every = table.record_every.or(Some(DEFAULT_RECORD_EVERY));
@@ -106,7 +106,11 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
 /// settings: the file's fields of the other integrator are set aside ([`set_aside`]). Numbers
 /// pass through as given (infinities and NaN too): [`checked`] judges them. `lbcs sweep` layers
 /// its tables through this as well, so that a sweep runs what `simulate` would.
-pub fn overridden(file: &SimulationFile, overrides: &SimulationOverrides) -> SimulationFile {
+pub fn overridden(
+    file: &SimulationFile,
+    overrides: &SimulationOverrides,
+) -> Result<SimulationFile> {
+    check_integrator_flags(overrides)?;
     let mut under = file.clone();
     for field in set_aside(file, overrides) {
         match field {
@@ -117,7 +121,7 @@ pub fn overridden(file: &SimulationFile, overrides: &SimulationOverrides) -> Sim
             _ => under.step = None,
         }
     }
-    SimulationFile {
+    Ok(SimulationFile {
         integrator: chosen_integrator(overrides).or(file.integrator),
         step: overrides.step.or(under.step),
         rtol: overrides.rtol.or(under.rtol),
@@ -133,6 +137,31 @@ pub fn overridden(file: &SimulationFile, overrides: &SimulationOverrides) -> Sim
             file.continue_after_arrival
         },
         ..under
+    })
+}
+
+/// A usage error where `--integrator` names one integrator and the command line sets another's
+/// step or tolerance (settings of both without `--integrator` are clap's conflict).
+fn check_integrator_flags(overrides: &SimulationOverrides) -> Result<()> {
+    let flags = match overrides.integrator {
+        Some(IntegratorArg::Rk4) => [
+            ("--rtol", overrides.rtol.is_some()),
+            ("--atol", overrides.atol.is_some()),
+            ("--max-step", overrides.max_step.is_some()),
+        ]
+        .to_vec(),
+        Some(IntegratorArg::DormandPrince) => vec![("--step", overrides.step.is_some())],
+        None => Vec::new(),
+    };
+    match flags.iter().find(|(_, given)| *given) {
+        Some((flag, _)) => Err(CliError::usage(format!(
+            "{flag} does not apply to --integrator {}",
+            match overrides.integrator {
+                Some(IntegratorArg::Rk4) => "rk4 (it takes --step)",
+                _ => "dormand_prince (it takes --rtol, --atol and --max-step)",
+            }
+        ))),
+        None => Ok(()),
     }
 }
 
@@ -182,8 +211,9 @@ pub fn set_aside_note(fields: &[&str]) -> Option<String> {
     let names: Vec<String> = fields.iter().map(|f| format!("simulation.{f}")).collect();
     (!names.is_empty()).then(|| {
         format!(
-            "the command line picks another integrator than the file's: its {} does not apply",
-            names.join(", ")
+            "the command line picks another integrator than the file's: its {} {} not apply",
+            names.join(", "),
+            if names.len() == 1 { "does" } else { "do" }
         )
     })
 }

@@ -683,8 +683,26 @@ fn command_cases() -> Vec<(Vec<&'static str>, i32, &'static [&'static str])> {
         ),
         (
             vec!["simulate", small, "--integrator", "rk4", "--rtol", "1e-8"],
-            1,
-            &["simulation.rtol"],
+            2,
+            &["--rtol does not apply to --integrator rk4"],
+        ),
+        (
+            vec!["simulate", small, "--integrator", "dp", "--step", "0.5"],
+            2,
+            &["--step does not apply to --integrator dormand_prince"],
+        ),
+        (
+            vec![
+                "sweep",
+                "--axis",
+                "target.a=3,4",
+                "--integrator",
+                "dp",
+                "--step",
+                "0.5",
+            ],
+            2,
+            &["--step does not apply to --integrator dormand_prince"],
         ),
         (
             vec!["simulate", "--builtin", "paper-rp9"],

@@ -599,14 +599,16 @@ fn eval_at_a_given_state_reports_each_lambda_regime() {
     assert_eq!(v["obstacles"][0]["regime"], "clamp1");
     // Arm short and pointing at the obstacle, far from it → the end effector is closest: clamp0.
     let theta = (0.7f64).atan2(1.9).to_string();
+    // (Options in any order: `--r` takes one comma-separated value, not the arguments after it.)
     let v = eval_json(&[
         "eval",
-        p(&data("small.toml")),
-        "--theta",
-        &theta,
         "--r",
         "0.1,0.1",
+        "--theta",
+        &theta,
+        p(&data("small.toml")),
     ]);
+    assert_eq!(v["r"], serde_json::json!([0.1, 0.1]));
     assert_eq!(v["obstacles"][0]["regime"], "clamp0");
 }
 

@@ -112,10 +112,10 @@ pub fn resolve(args: &SweepArgs) -> Result<Resolved> {
     let mut under = base.simulation.clone();
     under.record_every = None;
     let layered = layer(&file.simulation, &under);
+    file.simulation = overridden(&layered, &args.overrides)?;
     if let Some(note) = set_aside_note(&set_aside(&layered, &args.overrides)) {
         errln!("lbcs: note: {note}");
     }
-    file.simulation = overridden(&layered, &args.overrides);
     let settings = checked(&file.simulation)?;
     let axes = file
         .axes
