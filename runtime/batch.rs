@@ -225,9 +225,9 @@ struct Chunks<'a, const N: usize> {
 impl<const N: usize> Controller<N> {
     /// [`control`](Self::control) at each `(θ, r)` of `states`, a few at a time ([`LANES`] on the
     /// baseline, 4 with [`Isa::Avx2Fma`](crate::Isa::Avx2Fma) up to [`N_MAX`](crate::N_MAX)): the
-    /// same results, bit for bit, in less time per state (`BENCHMARKS.md`, an Ice Lake Xeon:
-    /// 0.38–0.74× the time of `control` up to 16 links; on a Zen 1 EPYC, whose 256-bit operations
-    /// are split in two, 0.56–0.91× up to 8 links and 1.05–1.17× at 16). Does not allocate. A
+    /// same results, bit for bit, in less time per state (`BENCHMARKS.md`, a Zen 5 EPYC: 0.4–0.8×
+    /// the time of `control` up to 16 links; measured earlier on a Zen 1 EPYC, whose 256-bit
+    /// operations are split in two, 1.05–1.17× at 16 links). Does not allocate. A
     /// state outside the domain costs a second, scalar evaluation, for its error.
     ///
     /// ```
