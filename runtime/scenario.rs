@@ -261,17 +261,18 @@ pub enum ScenarioWarning {
         /// The obstacle.
         obstacle: usize,
     },
-    /// Every run stops at the step limit before `t_final`: `max_steps` accepted steps, none
-    /// longer than RK4's `step` or Dormand–Prince's `max_step`, end by `reachable`.
+    /// Every run that does not end sooner stops at the step limit before `t_final`:
+    /// `max_steps` accepted steps, none longer than RK4's `step` or Dormand–Prince's
+    /// `max_step`, end by `reachable`.
     #[error(
-        "{field} = {}: at most {max_steps} steps of at most this length end by t = {}, before t_final = {}: a run that does not end sooner stops at the step limit",
+        "simulation.max_steps = {max_steps}: that many steps of at most {step_field} = {} end by t = {}, before t_final = {}: a run that does not end sooner stops at the step limit",
         Number(*.step),
         Number(*.reachable),
         Number(*.t_final)
     )]
     StepLimitBeforeTFinal {
-        /// `simulation.step` or `simulation.max_step`.
-        field: String,
+        /// The field that bounds a step: `step` (RK4) or `max_step` (Dormand–Prince).
+        step_field: String,
         /// The longest step.
         step: f64,
         /// `simulation.max_steps`.
@@ -322,8 +323,8 @@ impl ScenarioWarning {
                 format!("obstacles[{obstacle}]")
             }
             ScenarioWarning::CoarseAngle { .. } => "initial.theta".into(),
-            ScenarioWarning::DiskBelowResolution { field, .. }
-            | ScenarioWarning::StepLimitBeforeTFinal { field, .. } => field.clone(),
+            ScenarioWarning::DiskBelowResolution { field, .. } => field.clone(),
+            ScenarioWarning::StepLimitBeforeTFinal { .. } => "simulation.max_steps".into(),
             ScenarioWarning::WaypointUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointPartlyUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointInsideObstacle { waypoint, .. }
@@ -500,10 +501,14 @@ impl Scenario {
         errors.extend(require_finite(|| "initial.theta".into(), self.initial.theta).err());
         for (k, (&r, &r_max)) in self.initial.r.iter().zip(&self.arm.r_max).enumerate() {
             let field = format!("initial.r[{k}]");
+            // A travel whose own limit is wrong is `arm.r_max[k]`'s error: then only the sign of
+            // the extension is checked.
+            let travel = r_max > 0.0 && r_max.is_finite();
             if !r.is_finite() {
                 errors.push(ScenarioError::NotFinite { field, value: r });
-            } else if !(r > 0.0 && r < r_max) && r_max > 0.0 && r_max.is_finite() {
-                // (A travel whose own limit is wrong is `arm.r_max[k]`'s error, not this one's.)
+            } else if !travel && r <= 0.0 {
+                errors.push(ScenarioError::NotPositive { field, value: r });
+            } else if travel && !(r > 0.0 && r < r_max) {
                 errors.push(ScenarioError::LinkOutOfRange {
                     field,
                     value: r,

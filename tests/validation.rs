@@ -100,6 +100,11 @@ fn a_wrong_travel_limit_is_one_error_not_a_cascade() {
         assert_eq!(errors.len(), 1, "{r_max}: {errors:?}");
         let message = errors[0].to_string();
         assert!(message.starts_with("arm.r_max[2] "), "{message}");
+        // An extension below 0 is wrong whatever the limit: that error stays.
+        s.initial.r[2] = -1.0;
+        let errors = s.check().errors;
+        assert_eq!(errors.len(), 2, "{r_max}: {errors:?}");
+        assert_eq!(errors[1].to_string(), "initial.r[2] = -1 must be positive");
     }
 }
 

@@ -119,6 +119,8 @@ fn start_state(loaded: &Loaded, start: Start) -> Result<(Vec<f64>, usize)> {
                 ..loaded.simulation.clone()
             };
             let settings = crate::simulate::checked(&table)?;
+            // The run's end is the start: a step limit that stops it early is worth a warning.
+            loaded.warn(&settings.warnings());
             let run = lbcs::simulation::simulate(&loaded.scenario, &settings)
                 .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
             let leg = run.summary.waypoint_times.len();
@@ -161,11 +163,11 @@ fn check(loaded: &Loaded, start: &Start) -> Result<()> {
     if let Start::State { .. } = start {
         let undefined = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
         loaded.scenario.controller().map_err(undefined)?;
-        loaded.warn(&loaded.scenario.check());
+        loaded.warn(&loaded.scenario.check().warnings);
         return Ok(());
     }
     let report = loaded.validate()?;
-    loaded.warn(&report);
+    loaded.warn(&report.warnings);
     Ok(())
 }
 
@@ -238,11 +240,18 @@ fn print_text(report: &Report) {
     outln!(
         "  eigenvalues of ∇²L by (θ, r/ℓ), ℓ = {}: {}",
         report.length,
-        scientific(&report.eigenvalues)
+        eigenvalue_list(&report.eigenvalues)
     );
-    outln!("  rates of K·∇²L:     {}", scientific(&report.rates));
+    outln!("  rates of K·∇²L:     {}", eigenvalue_list(&report.rates));
     if let Some(time_constant) = report.time_constant {
-        outln!("  time constant of the approach: {time_constant:.6e}");
+        let slowest = report.rates.first().copied().unwrap_or(0.0);
+        if slowest.abs() < eigenvalue_resolution(&report.rates) {
+            outln!(
+                "  time constant of the approach: unresolved (the slowest rate is 0 ± rounding)"
+            );
+        } else {
+            outln!("  time constant of the approach: {time_constant:.6e}");
+        }
         outln!(
             "  the start is {}in its basin",
             if report.start_in_basin { "" } else { "not " }
@@ -257,10 +266,10 @@ fn coordinate(x: f64) -> String {
     format!("{x:?}")
 }
 
-/// `[a, b, …]` with each number in scientific notation.
-/// Eigenvalues in scientific notation; those within the decomposition's rounding of zero
-/// (`(n + 1)·ε·max|λ|`, its absolute accuracy) as `0 ± bound`, since their digits are noise.
-fn scientific(values: &[f64]) -> String {
+/// Eigenvalues as `[a, b, …]` in scientific notation; those within the decomposition's rounding
+/// of zero (`(n + 1)·ε·max|λ|`, its absolute accuracy) as `0 ± bound`, since their digits are
+/// noise.
+fn eigenvalue_list(values: &[f64]) -> String {
     let bound = eigenvalue_resolution(values);
     let items: Vec<String> = values
         .iter()
@@ -284,16 +293,16 @@ fn eigenvalue_resolution(values: &[f64]) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::scientific;
+    use super::eigenvalue_list;
 
     #[test]
     fn eigenvalues_within_rounding_of_zero_print_as_unresolved() {
         // The θ eigenvalue 1e14 beside three of 8.9e46: below 4·ε·8.9e46 ≈ 7.9e31, so noise.
         assert_eq!(
-            scientific(&[1.087619e14, 8.9e46, 8.9e46, 8.9e46]),
+            eigenvalue_list(&[1.087619e14, 8.9e46, 8.9e46, 8.9e46]),
             "[0 ± 7.9e31, 8.900000e46, 8.900000e46, 8.900000e46]"
         );
-        assert_eq!(scientific(&[-2.5, 1.0]), "[-2.500000e0, 1.000000e0]");
-        assert_eq!(scientific(&[0.0, 0.0]), "[0.000000e0, 0.000000e0]");
+        assert_eq!(eigenvalue_list(&[-2.5, 1.0]), "[-2.500000e0, 1.000000e0]");
+        assert_eq!(eigenvalue_list(&[0.0, 0.0]), "[0.000000e0, 0.000000e0]");
     }
 }

@@ -72,7 +72,7 @@ pub fn run(
         .scenario
         .controller()
         .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
-    loaded.warn(&loaded.scenario.check());
+    loaded.warn(&loaded.scenario.check().warnings);
     if stdin {
         return batch(&loaded.scenario, &controller);
     }

@@ -40,16 +40,16 @@ pub struct SimulationOverrides {
     /// The integrator.
     #[arg(long, value_enum)]
     pub integrator: Option<IntegratorArg>,
-    /// RK4's fixed step (picks rk4 unless --integrator is given).
+    /// RK4's fixed step (picks rk4; an error with --integrator dormand_prince).
     #[arg(long, conflicts_with_all = ["rtol", "atol", "max_step"])]
     pub step: Option<f64>,
-    /// Dormand–Prince relative tolerance (picks dormand_prince unless --integrator is given).
+    /// Dormand–Prince relative tolerance (picks dormand_prince; an error with --integrator rk4).
     #[arg(long)]
     pub rtol: Option<f64>,
-    /// Dormand–Prince absolute tolerance (picks dormand_prince unless --integrator is given).
+    /// Dormand–Prince absolute tolerance (picks dormand_prince; an error with --integrator rk4).
     #[arg(long)]
     pub atol: Option<f64>,
-    /// Dormand–Prince largest step (picks dormand_prince unless --integrator is given).
+    /// Dormand–Prince largest step (picks dormand_prince; an error with --integrator rk4).
     #[arg(long)]
     pub max_step: Option<f64>,
     /// The model time at which the run stops.
@@ -101,121 +101,172 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
     checked(&table)
 }
 
-/// The file's `[simulation]` table with the command line's values on top, field by field. The
-/// integrator the command line picks ([`chosen_integrator`]) replaces the file's with its
-/// settings: the file's fields of the other integrator are set aside ([`set_aside`]). Numbers
-/// pass through as given (infinities and NaN too): [`checked`] judges them. `lbcs sweep` layers
-/// its tables through this as well, so that a sweep runs what `simulate` would.
+/// The file's `[simulation]` table with the command line's on top ([`layer`]), noting what the
+/// command line's integrator sets aside. A command line that contradicts itself (`--integrator
+/// rk4 --rtol 1e-6`, or `--integrator rk4` with no step in either) is a usage error. `lbcs
+/// sweep` layers its tables through this as well, so that a sweep runs what `simulate` would.
 pub fn overridden(
     file: &SimulationFile,
     overrides: &SimulationOverrides,
 ) -> Result<SimulationFile> {
-    check_integrator_flags(overrides)?;
-    let mut under = file.clone();
-    for field in set_aside(file, overrides) {
-        match field {
-            "rtol" => under.rtol = None,
-            "atol" => under.atol = None,
-            "initial_step" => under.initial_step = None,
-            "max_step" => under.max_step = None,
-            _ => under.step = None,
+    let over = overrides.table()?;
+    let layered = layer((&over, "the command line"), (file, "the file"));
+    if overrides.integrator == Some(IntegratorArg::Rk4) && layered.step.is_none() {
+        return Err(CliError::usage(
+            "--integrator rk4 needs --step (the file sets no step)",
+        ));
+    }
+    Ok(layered)
+}
+
+impl SimulationOverrides {
+    /// The command line's settings as a `[simulation]` table, or a usage error where
+    /// `--integrator` names one integrator and other flags set the other's step or tolerances
+    /// (both kinds without `--integrator` are clap's conflict).
+    fn table(&self) -> Result<SimulationFile> {
+        let (others, hint) = match self.integrator {
+            Some(IntegratorArg::Rk4) => (
+                vec![
+                    ("--rtol", self.rtol.is_some()),
+                    ("--atol", self.atol.is_some()),
+                    ("--max-step", self.max_step.is_some()),
+                ],
+                "rk4 (it takes --step)",
+            ),
+            Some(IntegratorArg::DormandPrince) => (
+                vec![("--step", self.step.is_some())],
+                "dormand_prince (it takes --rtol, --atol and --max-step)",
+            ),
+            None => (Vec::new(), ""),
+        };
+        let given: Vec<&str> = others
+            .iter()
+            .filter(|(_, on)| *on)
+            .map(|(f, _)| *f)
+            .collect();
+        if !given.is_empty() {
+            let verb = if given.len() == 1 { "does" } else { "do" };
+            return Err(CliError::usage(format!(
+                "{} {verb} not apply to --integrator {hint}",
+                given.join(", ")
+            )));
+        }
+        Ok(SimulationFile {
+            integrator: self.integrator.map(IntegratorName::from),
+            step: self.step,
+            rtol: self.rtol,
+            atol: self.atol,
+            max_step: self.max_step,
+            t_final: self.t_final,
+            max_steps: self.max_steps,
+            memory_limit: self.memory_limit,
+            record_every: self.record_every,
+            continue_after_arrival: self.continue_after_arrival.then_some(true),
+            ..SimulationFile::default()
+        })
+    }
+}
+
+/// `over`'s fields where set, `under`'s elsewhere, except that the integrator `over` picks (its
+/// `integrator`, else the one its step or tolerances belong to) replaces `under`'s with its
+/// settings: `under`'s fields of the other integrator are set aside, with a note that names both
+/// tables (with `--step 1` over a file's `rtol = 1e-6` the run is RK4's, and the tolerance does
+/// not apply). Every field is named, so that a field added to [`SimulationFile`] cannot be left
+/// out of the merge unnoticed (this does not compile until it is added here), and numbers are
+/// copied as they are: a `stall_window = inf` stays infinite.
+pub fn layer(over: (&SimulationFile, &str), under: (&SimulationFile, &str)) -> SimulationFile {
+    let ((over, over_name), (under, under_name)) = (over, under);
+    let mut under = under.clone();
+    let picked = picked_integrator(over);
+    if let Some(picked) = picked.filter(|p| *p != under.integrator.unwrap_or_default()) {
+        let set_aside = set_aside(&mut under, picked);
+        if !set_aside.is_empty() {
+            let verb = if set_aside.len() == 1 { "does" } else { "do" };
+            errln!(
+                "lbcs: note: {over_name} picks {}: {under_name}'s {} {verb} not apply",
+                integrator_name(picked),
+                set_aside.join(", ")
+            );
         }
     }
-    Ok(SimulationFile {
-        integrator: chosen_integrator(overrides).or(file.integrator),
-        step: overrides.step.or(under.step),
-        rtol: overrides.rtol.or(under.rtol),
-        atol: overrides.atol.or(under.atol),
-        max_step: overrides.max_step.or(under.max_step),
-        t_final: overrides.t_final.or(file.t_final),
-        max_steps: overrides.max_steps.or(file.max_steps),
-        memory_limit: overrides.memory_limit.or(file.memory_limit),
-        record_every: overrides.record_every.or(file.record_every),
-        continue_after_arrival: if overrides.continue_after_arrival {
-            Some(true)
-        } else {
-            file.continue_after_arrival
-        },
-        ..under
-    })
-}
-
-/// A usage error where `--integrator` names one integrator and the command line sets another's
-/// step or tolerance (settings of both without `--integrator` are clap's conflict).
-fn check_integrator_flags(overrides: &SimulationOverrides) -> Result<()> {
-    let flags = match overrides.integrator {
-        Some(IntegratorArg::Rk4) => [
-            ("--rtol", overrides.rtol.is_some()),
-            ("--atol", overrides.atol.is_some()),
-            ("--max-step", overrides.max_step.is_some()),
-        ]
-        .to_vec(),
-        Some(IntegratorArg::DormandPrince) => vec![("--step", overrides.step.is_some())],
-        None => Vec::new(),
-    };
-    match flags.iter().find(|(_, given)| *given) {
-        Some((flag, _)) => Err(CliError::usage(format!(
-            "{flag} does not apply to --integrator {}",
-            match overrides.integrator {
-                Some(IntegratorArg::Rk4) => "rk4 (it takes --step)",
-                _ => "dormand_prince (it takes --rtol, --atol and --max-step)",
-            }
-        ))),
-        None => Ok(()),
+    let SimulationFile {
+        integrator,
+        rtol,
+        atol,
+        initial_step,
+        max_step,
+        step,
+        t_final,
+        max_steps,
+        record_every,
+        continue_after_arrival,
+        converged_value,
+        converged_gradient,
+        stall_window,
+        stall_tolerance,
+        value_rise_tolerance,
+        verify_below,
+        memory_limit,
+    } = over.clone();
+    SimulationFile {
+        integrator: integrator.or(picked).or(under.integrator),
+        rtol: rtol.or(under.rtol),
+        atol: atol.or(under.atol),
+        initial_step: initial_step.or(under.initial_step),
+        max_step: max_step.or(under.max_step),
+        step: step.or(under.step),
+        t_final: t_final.or(under.t_final),
+        max_steps: max_steps.or(under.max_steps),
+        record_every: record_every.or(under.record_every),
+        continue_after_arrival: continue_after_arrival.or(under.continue_after_arrival),
+        converged_value: converged_value.or(under.converged_value),
+        converged_gradient: converged_gradient.or(under.converged_gradient),
+        stall_window: stall_window.or(under.stall_window),
+        stall_tolerance: stall_tolerance.or(under.stall_tolerance),
+        value_rise_tolerance: value_rise_tolerance.or(under.value_rise_tolerance),
+        verify_below: verify_below.or(under.verify_below),
+        memory_limit: memory_limit.or(under.memory_limit),
     }
 }
 
-/// The integrator the command line picks: `--integrator`, else the one its settings belong to
-/// (`--step`: RK4; `--rtol`, `--atol`, `--max-step`: Dormand–Prince), else none, and the file's
-/// stands.
-fn chosen_integrator(overrides: &SimulationOverrides) -> Option<IntegratorName> {
-    let rk4 = overrides.step.is_some();
-    let dormand_prince =
-        overrides.rtol.is_some() || overrides.atol.is_some() || overrides.max_step.is_some();
-    match (overrides.integrator, rk4, dormand_prince) {
-        (Some(integrator), _, _) => Some(integrator.into()),
+/// The integrator a table picks: its `integrator`, else the one its settings belong to (`step`:
+/// RK4; `rtol`, `atol`, `initial_step`, `max_step`: Dormand–Prince), else none.
+fn picked_integrator(table: &SimulationFile) -> Option<IntegratorName> {
+    let rk4 = table.step.is_some();
+    let dormand_prince = table.rtol.is_some()
+        || table.atol.is_some()
+        || table.initial_step.is_some()
+        || table.max_step.is_some();
+    match (table.integrator, rk4, dormand_prince) {
+        (Some(integrator), _, _) => Some(integrator),
         (None, true, false) => Some(IntegratorName::Rk4),
         (None, false, true) => Some(IntegratorName::DormandPrince),
         (None, _, _) => None,
     }
 }
 
-/// The file's `[simulation]` fields that belong to another integrator than the one the command
-/// line picks, which [`overridden`] leaves out (`simulate` and `sweep` say so in a note): with
-/// `--step 1` over a file's `rtol = 1e-6`, the run is RK4's, and the tolerance does not apply.
-pub fn set_aside(file: &SimulationFile, overrides: &SimulationOverrides) -> Vec<&'static str> {
-    let chosen = chosen_integrator(overrides);
-    if chosen.is_none_or(|chosen| chosen == file.integrator.unwrap_or_default()) {
-        return Vec::new();
-    }
-    let fields = [
-        ("rtol", file.rtol, IntegratorName::DormandPrince),
-        ("atol", file.atol, IntegratorName::DormandPrince),
-        (
-            "initial_step",
-            file.initial_step,
-            IntegratorName::DormandPrince,
-        ),
-        ("max_step", file.max_step, IntegratorName::DormandPrince),
-        ("step", file.step, IntegratorName::Rk4),
-    ];
-    fields
-        .into_iter()
-        .filter(|(_, value, owner)| value.is_some() && chosen != Some(*owner))
-        .map(|(field, ..)| field)
+/// Clears `table`'s settings that belong to another integrator than `picked`, and names them.
+fn set_aside(table: &mut SimulationFile, picked: IntegratorName) -> Vec<&'static str> {
+    let fields = match picked {
+        IntegratorName::Rk4 => vec![
+            ("simulation.rtol", table.rtol.take()),
+            ("simulation.atol", table.atol.take()),
+            ("simulation.initial_step", table.initial_step.take()),
+            ("simulation.max_step", table.max_step.take()),
+        ],
+        IntegratorName::DormandPrince => vec![("simulation.step", table.step.take())],
+    };
+    (fields.into_iter())
+        .filter_map(|(name, value)| value.map(|_| name))
         .collect()
 }
 
-/// The note that the command line's integrator sets `fields` of the file aside.
-pub fn set_aside_note(fields: &[&str]) -> Option<String> {
-    let names: Vec<String> = fields.iter().map(|f| format!("simulation.{f}")).collect();
-    (!names.is_empty()).then(|| {
-        format!(
-            "the command line picks another integrator than the file's: its {} {} not apply",
-            names.join(", "),
-            if names.len() == 1 { "does" } else { "do" }
-        )
-    })
+/// How a table spells an integrator.
+fn integrator_name(integrator: IntegratorName) -> &'static str {
+    match integrator {
+        IntegratorName::Rk4 => "rk4",
+        IntegratorName::DormandPrince => "dormand_prince",
+    }
 }
 
 /// The settings of a whole `[simulation]` table: the library checks which fields belong to which
@@ -253,13 +304,10 @@ pub const EXIT_UNSAFE: u8 = 4;
 pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     let mut report = loaded.validate()?;
     let settings = settings(&loaded.simulation, &options.overrides)?;
-    if let Some(note) = set_aside_note(&set_aside(&loaded.simulation, &options.overrides)) {
-        errln!("lbcs: note: {note}");
-    }
     report.warnings.extend(settings.warnings());
     check_memory(loaded, &settings, options.png, options.escape)?;
     // Warnings are printed whatever --quiet says, as a compiler prints them.
-    loaded.warn(&report);
+    loaded.warn(&report.warnings);
     // Fail before the run, not after it.
     let fonts = if options.png {
         Some(figures::png_support()?)

@@ -91,9 +91,9 @@ impl Loaded {
         }
     }
 
-    /// Prints the scenario's warnings to stderr.
-    pub fn warn(&self, report: &Report) {
-        for warning in &report.warnings {
+    /// Prints warnings about the scenario (and its settings) to stderr.
+    pub fn warn(&self, warnings: &[lbcs::ScenarioWarning]) {
+        for warning in warnings {
             errln!("lbcs: warning: {}: {warning}", self.name);
         }
     }

@@ -687,6 +687,25 @@ fn command_cases() -> Vec<(Vec<&'static str>, i32, &'static [&'static str])> {
             &["--rtol does not apply to --integrator rk4"],
         ),
         (
+            vec![
+                "simulate",
+                small,
+                "--integrator",
+                "rk4",
+                "--rtol",
+                "1e-8",
+                "--atol",
+                "1e-9",
+            ],
+            2,
+            &["--rtol, --atol do not apply to --integrator rk4"],
+        ),
+        (
+            vec!["simulate", "--builtin", "paper-rp3", "--integrator", "rk4"],
+            2,
+            &["--integrator rk4 needs --step"],
+        ),
+        (
             vec!["simulate", small, "--integrator", "dp", "--step", "0.5"],
             2,
             &["--step does not apply to --integrator dormand_prince"],

@@ -172,8 +172,7 @@ fn the_command_line_integrator_sets_the_files_other_settings_aside() {
     assert!(tolerances.contains("rtol = 1e-6\nt_final"), "{tolerances}");
     let (output, summary) = run(&tolerances, &["--step", "0.5"]);
     assert_exit(&output, 3);
-    let note = "lbcs: note: the command line picks another integrator than the file's: its \
-                simulation.rtol does not apply";
+    let note = "lbcs: note: the command line picks rk4: the file's simulation.rtol does not apply";
     assert!(stderr(&output).contains(note), "{}", stderr(&output));
     let summary = summary.unwrap();
     assert_eq!(summary["settings"]["integrator"], "rk4");
@@ -183,7 +182,7 @@ fn the_command_line_integrator_sets_the_files_other_settings_aside() {
     let (output, summary) = run(SMALL, &["--rtol", "1e-7"]);
     assert_exit(&output, 3);
     assert!(
-        stderr(&output).contains("its simulation.step does not apply"),
+        stderr(&output).contains("the file's simulation.step does not apply"),
         "{}",
         stderr(&output)
     );
@@ -290,8 +289,8 @@ fn a_step_limit_before_t_final_is_warned_and_the_run_stops_there() {
         "limited.toml",
         &SMALL.replace("step = 0.25\nt_final = 300.0", limited),
     );
-    let warning = "simulation.step = 0.5: at most 40 steps of at most this length end by t = 20, \
-                   before t_final = 1000: a run that does not end sooner stops at the step limit";
+    let warning = "simulation.max_steps = 40: that many steps of at most step = 0.5 end by \
+                   t = 20, before t_final = 1000: a run that does not end sooner stops at the step limit";
     let check = lbcs(&["check", p(&path)]);
     assert_exit(&check, 0);
     assert!(
@@ -307,8 +306,23 @@ fn a_step_limit_before_t_final_is_warned_and_the_run_stops_there() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["outcome"]["kind"], "step_limit", "{summary}");
+    // analyze starts from the end of such a run: it warns too.
+    let analyze = lbcs(&["analyze", p(&path)]);
+    assert!(stderr(&analyze).contains(warning), "{}", stderr(&analyze));
+    // At the boundary, 40 steps of 0.5 reach t_final = 20 (and 6 of 0.3 reach 1.8, though the
+    // product rounds below it): no warning.
+    for (step, t_final, steps) in [("0.5", "20", "40"), ("0.3", "1.8", "6")] {
+        let flags = ["--step", step, "--t-final", t_final, "--max-steps", steps];
+        let out = temp_dir("boundary");
+        let output = lbcs(&[&["simulate", "-q", p(&path), "--out", p(&out)], &flags[..]].concat());
+        assert!(
+            !stderr(&output).contains("step limit"),
+            "{}",
+            stderr(&output)
+        );
+    }
     assert_eq!(
-        summary["warnings"][0]["field"], "simulation.step",
+        summary["warnings"][0]["field"], "simulation.max_steps",
         "{summary}"
     );
 }

@@ -969,7 +969,7 @@ fn the_command_line_overrides_a_base_file_as_in_simulate() {
     assert_exit(&simulate, 3);
     assert_eq!(stderr(&sweep), stderr(&simulate));
     assert!(
-        stderr(&sweep).contains("its simulation.rtol does not apply"),
+        stderr(&sweep).contains("the file's simulation.rtol does not apply"),
         "{}",
         stderr(&sweep)
     );
@@ -980,6 +980,31 @@ fn the_command_line_overrides_a_base_file_as_in_simulate() {
     assert_eq!(summary(&simulated)["settings"]["integrator"], "rk4");
 }
 
+/// The sweep file's `[simulation]` over the base file's follows the same rule as the command line
+/// over a file: its integrator replaces the base's, with its settings.
+#[test]
+fn the_sweep_files_integrator_replaces_the_base_files() {
+    let dir = temp_dir("sweep-over-base");
+    let base = trapped_base(&dir, "integrator = \"rk4\"\nstep = 0.5\n");
+    let sweep_file = dir.join("sweep.toml");
+    let text = format!(
+        "base_file = {:?}\n[[axis]]\npath = \"target.a\"\nvalues = [7.0]\n[simulation]\nrtol = 1e-6\n",
+        base.to_str().unwrap()
+    );
+    std::fs::write(&sweep_file, text).unwrap();
+    let out = dir.join("out");
+    let output = lbcs(&["sweep", "-q", p(&sweep_file), "--out", p(&out)]);
+    assert_exit(&output, 0);
+    let note = "lbcs: note: the sweep file picks dormand_prince: the base scenario's \
+                simulation.step does not apply";
+    assert!(stderr(&output).contains(note), "{}", stderr(&output));
+    assert_eq!(
+        summary(&out)["definition"]["simulation"],
+        serde_json::json!({"integrator": "dormand_prince", "rtol": 1e-6})
+    );
+}
+
+#[cfg(unix)]
 #[test]
 fn a_base_file_whose_path_is_not_utf8_is_swept_and_resumed() {
     use std::os::unix::ffi::OsStrExt;
@@ -1114,7 +1139,8 @@ fn a_sweep_whose_points_all_collide_succeeds_and_reports_them() {
     let output = lbcs(&args);
     assert_exit(&output, 0);
     // The settings' warning, once for the sweep.
-    let warning = "lbcs: warning: paper-rp3: simulation.step = 150: at most 10000000 steps";
+    let warning = "lbcs: warning: paper-rp3: simulation.max_steps = 10000000: that many steps of \
+                   at most step = 150";
     assert_eq!(
         stderr(&output).matches(warning).count(),
         1,

@@ -61,7 +61,7 @@ use crate::{Scenario, ScenarioError};
 
 /// Simulates the closed loop of `scenario`. Errors only for an invalid scenario or settings (and a
 /// recording that would exceed [`Settings::memory_limit`]); everything that happens during the
-/// run is in the [`Run`], with the scenario's warnings.
+/// run is in the [`Run`], with the scenario's and the settings' warnings.
 ///
 /// ```
 /// use lbcs::builtin;

@@ -581,8 +581,9 @@ pub struct Run {
     pub stats: Stats,
     /// Its figures, with the physical audit.
     pub summary: Summary,
-    /// The scenario's warnings ([`Scenario::check`](crate::Scenario::check)): they travel with
-    /// the result.
+    /// The scenario's warnings ([`Scenario::check`](crate::Scenario::check)) and the settings'
+    /// ([`Settings::warnings`](crate::simulation::Settings::warnings)): they travel with the
+    /// result.
     pub warnings: Vec<ScenarioWarning>,
     /// The recorded samples; empty with [`Recording::Nothing`](crate::simulation::Recording).
     pub trajectory: Vec<Sample>,

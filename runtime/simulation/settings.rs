@@ -232,9 +232,12 @@ impl Settings {
         positive("value_rise_tolerance", self.value_rise_tolerance)
     }
 
-    /// The settings' feasibility problems, which travel with a run's result: a step limit that a
-    /// run reaches before `t_final` unless it ends sooner
-    /// ([`ScenarioWarning::StepLimitBeforeTFinal`]).
+    /// The feasibility problems of valid settings, which travel with a run's result: a step
+    /// limit that a run reaches before `t_final` unless it ends sooner
+    /// ([`ScenarioWarning::StepLimitBeforeTFinal`]). Only where that is certain: `max_steps`
+    /// steps of the longest step fall short of `t_final` by more than the rounding that the
+    /// run's clock can gather over them (`2·max_steps·ε` relative), so that a limit set to
+    /// `t_final/step` exactly is not warned about.
     ///
     /// ```
     /// use lbcs::simulation::{Integrator, Settings};
@@ -243,18 +246,22 @@ impl Settings {
     /// let warnings = settings.warnings();
     /// assert_eq!(
     ///     warnings[0].to_string(),
-    ///     "simulation.step = 0.0001: at most 10000000 steps of at most this length end by \
+    ///     "simulation.max_steps = 10000000: that many steps of at most step = 0.0001 end by \
     ///      t = 1000, before t_final = 100000: a run that does not end sooner stops at the step limit"
     /// );
     /// assert!(Settings::default().warnings().is_empty());
+    /// // 6 steps of 0.3 reach 1.8 (the product rounds to 1.7999999999999998).
+    /// let six = Settings { integrator: Integrator::Rk4 { step: 0.3 }, t_final: 1.8, max_steps: 6, ..settings };
+    /// assert!(six.warnings().is_empty());
     /// ```
     #[must_use]
     pub fn warnings(&self) -> Vec<ScenarioWarning> {
-        let (field, step) = self.longest_step();
+        let (step_field, step) = self.longest_step();
         let reachable = self.reachable_time();
-        if reachable < self.t_final {
+        let clock_rounding = 2.0 * self.max_steps as f64 * f64::EPSILON;
+        if reachable * (1.0 + clock_rounding) < self.t_final {
             vec![ScenarioWarning::StepLimitBeforeTFinal {
-                field: format!("simulation.{field}"),
+                step_field: step_field.into(),
                 step,
                 max_steps: self.max_steps,
                 reachable,

@@ -110,17 +110,26 @@ pub fn trim(x: f64) -> String {
 
 /// Every time written in a figure: one decimal from 0.1 to 10⁹ (`0.0`, `15.3`, `9026.1`), and
 /// two significant digits outside (`0.050`, `0.00043`, `4.3·10⁻⁷`, `1.5·10¹²`), so that an early
-/// event does not read `t = 0.0` and a late one stays a few characters long.
+/// event does not read `t = 0.0` and a late one stays a few characters long. The form is chosen
+/// by the value as it prints (0.0999 reads `0.1`, as 0.1 does), and a sign is a minus sign.
 pub fn time(t: f64) -> String {
     let magnitude = t.abs();
-    if magnitude == 0.0 || !magnitude.is_finite() || (0.1..1e9).contains(&magnitude) {
-        format!("{t:.1}")
-    } else if (1e-4..0.1).contains(&magnitude) {
-        let decimals = (1.0 - magnitude.log10().floor()) as usize;
-        format!("{t:.decimals$}")
+    let text = if magnitude == 0.0 || !magnitude.is_finite() {
+        format!("{:.1}", if t == 0.0 { 0.0 } else { t })
     } else {
-        power_of_ten_to(t, 1)
-    }
+        let exponent = magnitude.log10().floor();
+        let unit = 10f64.powf(1.0 - exponent);
+        let two_digits = (magnitude * unit).round() / unit;
+        if (1e-4..0.1).contains(&two_digits) {
+            let decimals = (1.0 - two_digits.log10().floor()) as usize;
+            format!("{t:.decimals$}")
+        } else if two_digits >= 0.1 && (magnitude * 10.0).round() / 10.0 < 1e9 {
+            format!("{t:.1}")
+        } else {
+            power_of_ten_to(t, 1)
+        }
+    };
+    text.replacen('-', "−", 1)
 }
 
 /// `t = …` with no-break spaces, so that a wrapped title keeps it on one line.
@@ -373,6 +382,16 @@ mod tests {
         assert_eq!(time(4.3e-4), "0.00043");
         assert_eq!(time(4.3e-7), "4.3·10⁻⁷");
         assert_eq!(time(1.5e12), "1.5·10¹²");
+        // At the boundaries, the form of the value as it prints.
+        assert_eq!(time(0.0999), "0.1");
+        assert_eq!(time(0.0949), "0.095");
+        assert_eq!(time(0.00999), "0.010");
+        assert_eq!(time(9.99e-5), "0.00010");
+        assert_eq!(time(1e-4), "0.00010");
+        assert_eq!(time(999_999_999.96), "10⁹");
+        assert_eq!(time(-0.0), "0.0");
+        assert_eq!(time(-0.05), "−0.050");
+        assert_eq!(time(-4.3e-7), "−4.3·10⁻⁷");
         assert_eq!(scientific(1e-5), "10⁻⁵");
         assert_eq!(scientific(-2e6), "−2·10⁶");
         assert_eq!(scientific(0.5), "0.5");

@@ -9,9 +9,8 @@ use serde::{Deserialize, Serialize};
 
 use super::SweepArgs;
 use crate::error::{CliError, Result};
-use crate::simulate::{checked, overridden, set_aside, set_aside_note};
+use crate::simulate::{checked, layer, overridden};
 use crate::source::{self, Loaded};
-use crate::stdout::errln;
 
 /// A sweep file. The command-line form is turned into one too, so that `summary.json` records
 /// every sweep in the same shape (and a resumed sweep is compared with it).
@@ -111,11 +110,11 @@ pub fn resolve(args: &SweepArgs) -> Result<Resolved> {
     // puts it over a scenario file's). No layer records anything, so the runs record nothing.
     let mut under = base.simulation.clone();
     under.record_every = None;
-    let layered = layer(&file.simulation, &under);
+    let layered = layer(
+        (&file.simulation, "the sweep file"),
+        (&under, "the base scenario"),
+    );
     file.simulation = overridden(&layered, &args.overrides)?;
-    if let Some(note) = set_aside_note(&set_aside(&layered, &args.overrides)) {
-        errln!("lbcs: note: {note}");
-    }
     let settings = checked(&file.simulation)?;
     let axes = file
         .axes
@@ -269,50 +268,6 @@ fn axis_of(i: usize, axis: &AxisFile) -> Result<Axis> {
     Axis::new(&axis.path, values).map_err(|e| CliError::input(format!("axis[{i}]: {e}")))
 }
 
-/// `over`'s fields where set, `under`'s elsewhere. Every field is named, so that a field added to
-/// [`SimulationFile`] cannot be left out of the merge unnoticed (this does not compile until it is
-/// added here), and numbers are copied as they are: a `stall_window = inf` stays infinite.
-fn layer(over: &SimulationFile, under: &SimulationFile) -> SimulationFile {
-    let SimulationFile {
-        integrator,
-        rtol,
-        atol,
-        initial_step,
-        max_step,
-        step,
-        t_final,
-        max_steps,
-        record_every,
-        continue_after_arrival,
-        converged_value,
-        converged_gradient,
-        stall_window,
-        stall_tolerance,
-        value_rise_tolerance,
-        verify_below,
-        memory_limit,
-    } = over.clone();
-    SimulationFile {
-        integrator: integrator.or(under.integrator),
-        rtol: rtol.or(under.rtol),
-        atol: atol.or(under.atol),
-        initial_step: initial_step.or(under.initial_step),
-        max_step: max_step.or(under.max_step),
-        step: step.or(under.step),
-        t_final: t_final.or(under.t_final),
-        max_steps: max_steps.or(under.max_steps),
-        record_every: record_every.or(under.record_every),
-        continue_after_arrival: continue_after_arrival.or(under.continue_after_arrival),
-        converged_value: converged_value.or(under.converged_value),
-        converged_gradient: converged_gradient.or(under.converged_gradient),
-        stall_window: stall_window.or(under.stall_window),
-        stall_tolerance: stall_tolerance.or(under.stall_tolerance),
-        value_rise_tolerance: value_rise_tolerance.or(under.value_rise_tolerance),
-        verify_below: verify_below.or(under.verify_below),
-        memory_limit: memory_limit.or(under.memory_limit),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -361,7 +316,7 @@ mod tests {
             t_final: Some(20.0),
             ..SimulationFile::default()
         };
-        let merged = layer(&over, &under);
+        let merged = layer((&over, "over"), (&under, "under"));
         assert_eq!((merged.t_final, merged.rtol), (Some(20.0), Some(1e-6)));
     }
 
@@ -372,13 +327,16 @@ mod tests {
             verify_below: Some(f64::NAN),
             ..SimulationFile::default()
         };
-        let merged = layer(&SimulationFile::default(), &under);
+        let merged = layer((&SimulationFile::default(), "over"), (&under, "under"));
         assert_eq!(merged.stall_window, Some(f64::INFINITY));
         assert!(merged.verify_below.is_some_and(f64::is_nan));
         let over = SimulationFile {
             t_final: Some(f64::NEG_INFINITY),
             ..SimulationFile::default()
         };
-        assert_eq!(layer(&over, &under).t_final, Some(f64::NEG_INFINITY));
+        assert_eq!(
+            layer((&over, "over"), (&under, "under")).t_final,
+            Some(f64::NEG_INFINITY)
+        );
     }
 }
