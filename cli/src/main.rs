@@ -70,6 +70,7 @@ enum Command {
     Scenarios(ScenariosArgs),
     /// Run a scenario over a grid or a random sample of its parameters, in parallel: sweep.csv,
     /// summary.json and map.svg (the outcome of every point). Resumes an interrupted sweep.
+    #[command(allow_negative_numbers = true)]
     #[command(
         after_help = "Examples:\n  lbcs sweep --base paper-rp3 --axis target.a=2:8:61 --axis target.b=2:8:61 --out /tmp/sweep\n  lbcs sweep --axis gains.mu=1e-4:1e-2:9:log --axis gains.phi=1e-4,2e-4,4e-4 --jobs 2\n  lbcs sweep my-sweep.toml --out runs/mu --fresh\n\nA sweep file:\n  base = \"paper-rp3\"            # or base_file = \"my.toml\"\n  [[axis]]\n  path = \"target.a\"\n  range = { start = 2, stop = 8, steps = 61 }   # log = true for a geometric range\n  [[axis]]\n  path = \"obstacles[0].beta\"\n  values = [0.005, 0.01, 0.02]\n  [simulation]\n  t_final = 20000\n\nExit codes:\n  0  every point ran, whatever its outcome: the outcomes are the map (sweep.csv, summary.json's counts)\n  1  an input error: the sweep, its base scenario or the output folder\n  2  a usage error on the command line\n  130  stopped by Ctrl-C, SIGTERM or SIGHUP; the finished rows are kept, and the same command resumes"
     )]

@@ -724,6 +724,11 @@ fn command_cases() -> Vec<(Vec<&'static str>, i32, &'static [&'static str])> {
             &["--step does not apply to --integrator dormand_prince"],
         ),
         (
+            vec!["sweep", "--axis", "target.a=3,4", "--step", "-1"],
+            1,
+            &["simulation.step = -1 must be positive"],
+        ),
+        (
             vec!["simulate", "--builtin", "paper-rp9"],
             2,
             &["paper-rp9", "paper-rp3"],
