@@ -422,6 +422,40 @@ fn limits_end_the_run() {
     assert_eq!(r.stats.accepted_steps, 7);
 }
 
+/// `max_steps` steps of `t_final/max_steps` reach `t_final`, though their running sum rounds
+/// short of it (1000 steps of 0.1 sum to 99.9999999999986): the last step takes the remainder,
+/// and the settings give no step-limit warning, as the run needs none.
+#[test]
+fn max_steps_of_t_final_over_max_steps_reach_t_final() {
+    for (step, t_final, max_steps) in [(0.1, 100.0, 1000), (0.3, 1.8, 6), (0.5, 20.0, 40)] {
+        let settings = Settings {
+            integrator: Integrator::Rk4 { step },
+            t_final,
+            max_steps,
+            ..Settings::default()
+        };
+        assert!(settings.warnings().is_empty(), "{step} {t_final}");
+        let r = simulate(&paper("paper-rp3"), &settings).unwrap();
+        assert_eq!(r.outcome, Outcome::TimeLimit { time: t_final }, "{step}");
+        assert_eq!(r.stats.accepted_steps, max_steps);
+        assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+    }
+    // One step fewer is short of t_final by a whole step: warned, and the run stops there.
+    let short = Settings {
+        integrator: Integrator::Rk4 { step: 0.1 },
+        t_final: 100.0,
+        max_steps: 999,
+        ..Settings::default()
+    };
+    assert_eq!(short.warnings().len(), 1);
+    let r = simulate(&paper("paper-rp3"), &short).unwrap();
+    assert!(
+        matches!(r.outcome, Outcome::StepLimit { steps: 999, .. }),
+        "{}",
+        r.outcome
+    );
+}
+
 #[test]
 fn invalid_settings_and_scenarios_are_errors_naming_the_field() {
     let scenario = paper("paper-rp3");

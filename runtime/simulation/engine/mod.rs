@@ -244,7 +244,7 @@ impl<'a> Engine<'a> {
         };
         self.checkpoint = (self.t, self.p0.value);
         loop {
-            let h_try = h.min(settings.t_final - self.t).min(max_step);
+            let h_try = self.step_towards_final(h.min(max_step));
             let attempt = match settings.integrator {
                 Integrator::Rk4 { .. } => self.rk4_step(h_try),
                 Integrator::DormandPrince { rtol, atol, .. } => self.dp_step(h_try, rtol, atol),
@@ -273,6 +273,23 @@ impl<'a> Engine<'a> {
     }
 
     /// Evaluates the initial state; the outcome if the run ends there.
+    /// The next step, of at most `h`, up to `t_final`. A remainder beyond `h` by no more than
+    /// the rounding the clock has gathered (`2·steps·ε` relative: a sum of `k` steps of 0.1
+    /// falls short of `k/10`) is taken in this step, not left for a sliver that the step limit
+    /// may not allow: `max_steps = t_final/step` reaches `t_final`, as
+    /// [`Settings::warnings`](crate::simulation::Settings::warnings) counts. The step grows by
+    /// at most `h/64`, so that a huge `t_final` cannot turn this into a long step.
+    fn step_towards_final(&self, h: f64) -> f64 {
+        let remaining = self.settings.t_final - self.t;
+        let steps = (self.stats.accepted_steps + 1) as f64;
+        let rounding = 2.0 * steps * f64::EPSILON * self.settings.t_final;
+        if remaining - h <= rounding.min(h / 64.0) {
+            remaining
+        } else {
+            h
+        }
+    }
+
     fn begin(&mut self) -> Option<Outcome> {
         let (k0, _) = self.k.split_first_mut().expect("seven stages");
         self.stats.gradient_evaluations += 1;
