@@ -636,7 +636,9 @@ pub struct Verdict {
     pub rates: DVector<f64>,
     /// Whether the state is in the basin of a verified local minimum: see [`verdict`].
     pub in_basin: bool,
-    /// For a local minimum, `1/(smallest rate)`: the time constant of the final approach.
+    /// For a local minimum, `1/(smallest rate)`: the time constant of the final approach. None
+    /// where the smallest rate is not resolved beside the largest (within the eigen-decomposition's
+    /// rounding of zero), as its sign is then noise.
     pub time_constant: Option<f64>,
 }
 
@@ -660,10 +662,13 @@ pub fn verdict(
     // The controller's Hessian has the state's size, so the only failure left is an overflow.
     let rates =
         linear_rates(controller, &at_minimum.hessian).map_err(|_| DomainError::NotFinite)?;
-    // Rates ascending: the flow contracts when the slowest is positive, and not so slow that its
-    // time constant overflows (gains of 2e-308 give a rate of 1e-310, which no run can see).
+    // Rates ascending: the flow contracts when the slowest is positive beyond the rounding of
+    // the eigen-decomposition (`(n + 1)·ε·max|rate|`, its absolute accuracy: below it the sign
+    // is noise), and not so slow that its time constant overflows (gains of 2e-308 give a rate
+    // of 1e-310, which no run can see).
     let slowest = rates[0];
-    let contracts = slowest > 0.0 && (1.0 / slowest).is_finite();
+    let resolution = rates.len() as f64 * f64::EPSILON * rates.amax();
+    let contracts = slowest > resolution && (1.0 / slowest).is_finite();
     let coordinates = Coordinates::of(controller);
     let here = coordinates.scaled(evaluate(controller, state)?)?;
     let (local, _) = sorted_eigen(here.hessian);

@@ -114,6 +114,27 @@ fn rates_whose_time_constant_overflows_do_not_contract() {
     assert!(!verdict.in_basin);
 }
 
+/// A rate within the eigen-decomposition's rounding of zero beside the others (μ = 1e-300
+/// against φ = 2e-4) has a sign that is noise: it is no evidence of contraction, and gives no
+/// time constant (it gave 1/rate, about 1e302).
+#[test]
+fn a_rate_within_rounding_of_zero_does_not_contract() {
+    let mut scenario = trapped();
+    scenario.gains.mu = 1e-300;
+    let controller = DynController::new(&scenario).unwrap();
+    let verdict =
+        analysis::verdict(&controller, &[0.2, 0.5, 0.6, 0.55], &Tolerances::default()).unwrap();
+    assert_eq!(verdict.class, Class::LocalMinimum);
+    let largest = verdict.rates.amax();
+    assert!(
+        verdict.rates[0].abs() < 4.0 * f64::EPSILON * largest,
+        "{:?}",
+        verdict.rates
+    );
+    assert_eq!(verdict.time_constant, None);
+    assert!(!verdict.in_basin);
+}
+
 #[test]
 fn the_trapped_run_ends_at_a_verified_local_minimum() {
     let scenario = trapped();

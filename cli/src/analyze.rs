@@ -244,14 +244,7 @@ fn print_text(report: &Report) {
     );
     outln!("  rates of K·∇²L:     {}", eigenvalue_list(&report.rates));
     if let Some(time_constant) = report.time_constant {
-        let slowest = report.rates.first().copied().unwrap_or(0.0);
-        if slowest.abs() < eigenvalue_resolution(&report.rates) {
-            outln!(
-                "  time constant of the approach: unresolved (the slowest rate is 0 ± rounding)"
-            );
-        } else {
-            outln!("  time constant of the approach: {time_constant:.6e}");
-        }
+        outln!("  time constant of the approach: {time_constant:.6e}");
         outln!(
             "  the start is {}in its basin",
             if report.start_in_basin { "" } else { "not " }

@@ -41,25 +41,25 @@ pub struct SimulationOverrides {
     #[arg(long, value_enum)]
     pub integrator: Option<IntegratorArg>,
     /// RK4's fixed step (picks rk4; an error with --integrator dormand_prince).
-    #[arg(long, conflicts_with_all = ["rtol", "atol", "max_step"])]
+    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["rtol", "atol", "max_step"])]
     pub step: Option<f64>,
     /// Dormand–Prince relative tolerance (picks dormand_prince; an error with --integrator rk4).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub rtol: Option<f64>,
     /// Dormand–Prince absolute tolerance (picks dormand_prince; an error with --integrator rk4).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub atol: Option<f64>,
     /// Dormand–Prince largest step (picks dormand_prince; an error with --integrator rk4).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub max_step: Option<f64>,
     /// The model time at which the run stops.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub t_final: Option<f64>,
     /// The most accepted integrator steps.
     #[arg(long)]
     pub max_steps: Option<u64>,
     /// Model time between recorded samples (0: every step).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub record_every: Option<f64>,
     /// Keep integrating after arrival, up to t_final.
     #[arg(long)]
@@ -94,7 +94,7 @@ impl From<IntegratorArg> for IntegratorName {
 /// ([`overridden`]). Unset fields keep the library's defaults, except that a run records a sample
 /// every [`DEFAULT_RECORD_EVERY`].
 pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Result<Settings> {
-    let mut table = overridden(file, overrides)?;
+    let mut table = overridden(file, overrides, "the file")?;
     // The figures and the CSV need samples (the library's default records none), and at one per
     // time unit the fast start and the path around obstacles are smooth.
     table.record_every = table.record_every.or(Some(DEFAULT_RECORD_EVERY));
@@ -102,21 +102,57 @@ pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Resul
 }
 
 /// The file's `[simulation]` table with the command line's on top ([`layer`]), noting what the
-/// command line's integrator sets aside. A command line that contradicts itself (`--integrator
-/// rk4 --rtol 1e-6`, or `--integrator rk4` with no step in either) is a usage error. `lbcs
-/// sweep` layers its tables through this as well, so that a sweep runs what `simulate` would.
+/// command line's integrator sets aside. A file that contradicts itself (settings of the
+/// integrator it does not pick) is an input error whatever the command line says; a command
+/// line that contradicts itself (`--integrator rk4 --rtol 1e-6`, or `--integrator rk4` with no
+/// step in either) is a usage error. `lbcs sweep` layers its tables through this as well
+/// (`under` names what the file is there), so that a sweep runs what `simulate` would.
 pub fn overridden(
     file: &SimulationFile,
     overrides: &SimulationOverrides,
+    under: &str,
 ) -> Result<SimulationFile> {
+    own_integrator(file, Some(file.integrator.unwrap_or_default()))?;
     let over = overrides.table()?;
-    let layered = layer((&over, "the command line"), (file, "the file"));
-    if overrides.integrator == Some(IntegratorArg::Rk4) && layered.step.is_none() {
+    let layered = layer((&over, "the command line"), (file, under));
+    if overrides.integrator == Some(IntegratorArg::Rk4) && layered.table.step.is_none() {
         return Err(CliError::usage(
             "--integrator rk4 needs --step (the file sets no step)",
         ));
     }
-    Ok(layered)
+    if let Some(note) = layered.note {
+        errln!("lbcs: note: {note}");
+    }
+    Ok(layered.table)
+}
+
+/// A table's own contradiction, an input error worded as the library words it: settings of
+/// another integrator than `picked` (a scenario file's table picks its `integrator` or
+/// Dormand–Prince, as the library reads it; a table layered over another picks as
+/// [`picked_integrator`] says), or, with `picked` none, settings of both.
+pub fn own_integrator(table: &SimulationFile, picked: Option<IntegratorName>) -> Result<()> {
+    let mut rest = table.clone();
+    let error = match picked {
+        Some(IntegratorName::Rk4) => set_aside(&mut rest, IntegratorName::Rk4)
+            .first()
+            .map(|field| {
+                format!("{field} applies to the dormand_prince integrator, not rk4 (rk4 takes `step`)")
+            }),
+        Some(IntegratorName::DormandPrince) => {
+            set_aside(&mut rest, IntegratorName::DormandPrince).first().map(|field| {
+                format!(
+                    "{field} applies to the rk4 integrator; dormand_prince takes initial_step and max_step"
+                )
+            })
+        }
+        None if table.step.is_some() && picked_integrator(table).is_none() => Some(
+            "simulation.step and the tolerances belong to different integrators: name one with \
+             `integrator`"
+                .to_owned(),
+        ),
+        None => None,
+    };
+    error.map_or(Ok(()), |error| Err(CliError::input(error)))
 }
 
 impl SimulationOverrides {
@@ -167,26 +203,35 @@ impl SimulationOverrides {
     }
 }
 
+/// A table layered over another, and the note on what it set aside.
+pub struct Layered {
+    /// The merged table.
+    pub table: SimulationFile,
+    /// "`over` picks rk4: `under`'s simulation.rtol does not apply", where it set fields aside.
+    pub note: Option<String>,
+}
+
 /// `over`'s fields where set, `under`'s elsewhere, except that the integrator `over` picks (its
 /// `integrator`, else the one its step or tolerances belong to) replaces `under`'s with its
-/// settings: `under`'s fields of the other integrator are set aside, with a note that names both
+/// settings: `under`'s fields of the other integrator are set aside, in a note that names both
 /// tables (with `--step 1` over a file's `rtol = 1e-6` the run is RK4's, and the tolerance does
 /// not apply). Every field is named, so that a field added to [`SimulationFile`] cannot be left
 /// out of the merge unnoticed (this does not compile until it is added here), and numbers are
 /// copied as they are: a `stall_window = inf` stays infinite.
-pub fn layer(over: (&SimulationFile, &str), under: (&SimulationFile, &str)) -> SimulationFile {
+pub fn layer(over: (&SimulationFile, &str), under: (&SimulationFile, &str)) -> Layered {
     let ((over, over_name), (under, under_name)) = (over, under);
     let mut under = under.clone();
     let picked = picked_integrator(over);
+    let mut note = None;
     if let Some(picked) = picked.filter(|p| *p != under.integrator.unwrap_or_default()) {
         let set_aside = set_aside(&mut under, picked);
         if !set_aside.is_empty() {
             let verb = if set_aside.len() == 1 { "does" } else { "do" };
-            errln!(
-                "lbcs: note: {over_name} picks {}: {under_name}'s {} {verb} not apply",
+            note = Some(format!(
+                "{over_name} picks {}: {under_name}'s {} {verb} not apply",
                 integrator_name(picked),
                 set_aside.join(", ")
-            );
+            ));
         }
     }
     let SimulationFile {
@@ -208,7 +253,7 @@ pub fn layer(over: (&SimulationFile, &str), under: (&SimulationFile, &str)) -> S
         verify_below,
         memory_limit,
     } = over.clone();
-    SimulationFile {
+    let table = SimulationFile {
         integrator: integrator.or(picked).or(under.integrator),
         rtol: rtol.or(under.rtol),
         atol: atol.or(under.atol),
@@ -226,12 +271,13 @@ pub fn layer(over: (&SimulationFile, &str), under: (&SimulationFile, &str)) -> S
         value_rise_tolerance: value_rise_tolerance.or(under.value_rise_tolerance),
         verify_below: verify_below.or(under.verify_below),
         memory_limit: memory_limit.or(under.memory_limit),
-    }
+    };
+    Layered { table, note }
 }
 
 /// The integrator a table picks: its `integrator`, else the one its settings belong to (`step`:
 /// RK4; `rtol`, `atol`, `initial_step`, `max_step`: Dormand–Prince), else none.
-fn picked_integrator(table: &SimulationFile) -> Option<IntegratorName> {
+pub fn picked_integrator(table: &SimulationFile) -> Option<IntegratorName> {
     let rk4 = table.step.is_some();
     let dormand_prince = table.rtol.is_some()
         || table.atol.is_some()
@@ -256,7 +302,8 @@ fn set_aside(table: &mut SimulationFile, picked: IntegratorName) -> Vec<&'static
         ],
         IntegratorName::DormandPrince => vec![("simulation.step", table.step.take())],
     };
-    (fields.into_iter())
+    fields
+        .into_iter()
         .filter_map(|(name, value)| value.map(|_| name))
         .collect()
 }

@@ -724,6 +724,11 @@ fn command_cases() -> Vec<(Vec<&'static str>, i32, &'static [&'static str])> {
             &["--step does not apply to --integrator dormand_prince"],
         ),
         (
+            vec!["simulate", small, "--step", "-1e-3"],
+            1,
+            &["simulation.step = -0.001 must be positive"],
+        ),
+        (
             vec!["sweep", "--axis", "target.a=3,4", "--step", "-1"],
             1,
             &["simulation.step = -1 must be positive"],

@@ -193,6 +193,24 @@ fn the_command_line_integrator_sets_the_files_other_settings_aside() {
     // Settings of both integrators on one command line are a usage error.
     let (output, _) = run(SMALL, &["--step", "0.5", "--atol", "1e-9"]);
     assert_exit(&output, 2);
+
+    // A file that contradicts itself is an input error whatever the command line picks, as
+    // `check` says without one.
+    let contradicting = SMALL.replace("step = 0.25\n", "step = 0.25\nrtol = 1e-6\n");
+    for flags in [
+        &[][..],
+        &["--rtol", "1e-7"],
+        &["--integrator", "dp"],
+        &["--step", "0.5"],
+    ] {
+        let (output, _) = run(&contradicting, flags);
+        assert_exit(&output, 1);
+        assert!(
+            stderr(&output).contains("simulation.rtol applies to"),
+            "{}",
+            stderr(&output)
+        );
+    }
 }
 
 #[test]

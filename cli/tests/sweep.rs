@@ -967,12 +967,11 @@ fn the_command_line_overrides_a_base_file_as_in_simulate() {
         p(&simulated),
     ]);
     assert_exit(&simulate, 3);
-    assert_eq!(stderr(&sweep), stderr(&simulate));
-    assert!(
-        stderr(&sweep).contains("the file's simulation.rtol does not apply"),
-        "{}",
-        stderr(&sweep)
-    );
+    let note = "lbcs: note: the command line picks rk4: the file's simulation.rtol does not apply";
+    assert!(stderr(&simulate).contains(note), "{}", stderr(&simulate));
+    let note = "lbcs: note: the command line picks rk4: the sweep file and base scenario's \
+                simulation.rtol does not apply";
+    assert!(stderr(&sweep).contains(note), "{}", stderr(&sweep));
     assert_eq!(
         summary(&swept)["definition"]["simulation"],
         serde_json::json!({"integrator": "rk4", "step": 0.5})

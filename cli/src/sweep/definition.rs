@@ -9,8 +9,9 @@ use serde::{Deserialize, Serialize};
 
 use super::SweepArgs;
 use crate::error::{CliError, Result};
-use crate::simulate::{checked, layer, overridden};
+use crate::simulate::{checked, layer, overridden, own_integrator, picked_integrator};
 use crate::source::{self, Loaded};
+use crate::stdout::errln;
 
 /// A sweep file. The command-line form is turned into one too, so that `summary.json` records
 /// every sweep in the same shape (and a resumed sweep is compared with it).
@@ -110,11 +111,17 @@ pub fn resolve(args: &SweepArgs) -> Result<Resolved> {
     // puts it over a scenario file's). No layer records anything, so the runs record nothing.
     let mut under = base.simulation.clone();
     under.record_every = None;
+    own_integrator(&under, Some(under.integrator.unwrap_or_default()))?;
+    own_integrator(&file.simulation, picked_integrator(&file.simulation))?;
     let layered = layer(
         (&file.simulation, "the sweep file"),
         (&under, "the base scenario"),
     );
-    file.simulation = overridden(&layered, &args.overrides)?;
+    let name = "the sweep file and base scenario";
+    file.simulation = overridden(&layered.table, &args.overrides, name)?;
+    if let Some(note) = layered.note {
+        errln!("lbcs: note: {note}");
+    }
     let settings = checked(&file.simulation)?;
     let axes = file
         .axes
@@ -316,7 +323,7 @@ mod tests {
             t_final: Some(20.0),
             ..SimulationFile::default()
         };
-        let merged = layer((&over, "over"), (&under, "under"));
+        let merged = layer((&over, "over"), (&under, "under")).table;
         assert_eq!((merged.t_final, merged.rtol), (Some(20.0), Some(1e-6)));
     }
 
@@ -327,7 +334,7 @@ mod tests {
             verify_below: Some(f64::NAN),
             ..SimulationFile::default()
         };
-        let merged = layer((&SimulationFile::default(), "over"), (&under, "under"));
+        let merged = layer((&SimulationFile::default(), "over"), (&under, "under")).table;
         assert_eq!(merged.stall_window, Some(f64::INFINITY));
         assert!(merged.verify_below.is_some_and(f64::is_nan));
         let over = SimulationFile {
@@ -335,7 +342,7 @@ mod tests {
             ..SimulationFile::default()
         };
         assert_eq!(
-            layer((&over, "over"), (&under, "under")).t_final,
+            layer((&over, "over"), (&under, "under")).table.t_final,
             Some(f64::NEG_INFINITY)
         );
     }
