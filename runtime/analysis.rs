@@ -642,6 +642,20 @@ pub struct Verdict {
     pub time_constant: Option<f64>,
 }
 
+/// The absolute accuracy of a symmetric eigen-decomposition's eigenvalues, `(n + 1)·ε·max|λ|`
+/// for `n + 1` of them: an eigenvalue smaller than this is not resolved beside the largest, and
+/// its sign is noise.
+///
+/// ```
+/// // Beside 1e14, a rate of 1e-3 is noise: the bound is 3·ε·1e14 ≈ 0.067; a rate of 2 is not.
+/// let bound = lbcs::analysis::eigenvalue_resolution(&[1e-3, 2.0, 1e14]);
+/// assert!(1e-3 < bound && bound < 2.0);
+/// ```
+pub fn eigenvalue_resolution(values: &[f64]) -> f64 {
+    let largest = values.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    values.len() as f64 * f64::EPSILON * largest
+}
+
 /// Refines and classifies from `state`, and tests whether the state is in the basin of a
 /// verified local minimum: Newton converges from the state to a [`Class::LocalMinimum`], the
 /// linearised flow contracts there (every eigenvalue of `K·∇²L` positive), and the Hessian at the
@@ -667,8 +681,8 @@ pub fn verdict(
     // is noise), and not so slow that its time constant overflows (gains of 2e-308 give a rate
     // of 1e-310, which no run can see).
     let slowest = rates[0];
-    let resolution = rates.len() as f64 * f64::EPSILON * rates.amax();
-    let contracts = slowest > resolution && (1.0 / slowest).is_finite();
+    let contracts =
+        slowest > eigenvalue_resolution(rates.as_slice()) && (1.0 / slowest).is_finite();
     let coordinates = Coordinates::of(controller);
     let here = coordinates.scaled(evaluate(controller, state)?)?;
     let (local, _) = sorted_eigen(here.hessian);

@@ -273,37 +273,67 @@ impl SimulationFile {
         })
     }
 
-    fn integrator(&self) -> Result<Integrator, ScenarioError> {
-        let conflict = |field: &str, reason: &str| ScenarioError::Conflict {
-            field: format!("simulation.{field}"),
-            reason: reason.into(),
+    /// This table with only the fields that `integrator` reads, and the names of those it
+    /// dropped (`simulation.rtol`, …) in table order: which settings belong to which integrator,
+    /// defined once.
+    ///
+    /// ```
+    /// use lbcs::file::{IntegratorName, SimulationFile};
+    ///
+    /// let table = SimulationFile { step: Some(0.5), rtol: Some(1e-6), ..Default::default() };
+    /// let (rk4, dropped) = table.restricted_to(IntegratorName::Rk4);
+    /// assert_eq!((rk4.step, rk4.rtol, dropped), (Some(0.5), None, vec!["simulation.rtol"]));
+    /// ```
+    pub fn restricted_to(&self, integrator: IntegratorName) -> (SimulationFile, Vec<&'static str>) {
+        let mut table = self.clone();
+        let fields = match integrator {
+            IntegratorName::Rk4 => vec![
+                ("simulation.rtol", table.rtol.take()),
+                ("simulation.atol", table.atol.take()),
+                ("simulation.initial_step", table.initial_step.take()),
+                ("simulation.max_step", table.max_step.take()),
+            ],
+            IntegratorName::DormandPrince => vec![("simulation.step", table.step.take())],
         };
-        match self.integrator.unwrap_or_default() {
+        let dropped = fields
+            .into_iter()
+            .filter_map(|(name, value)| value.map(|_| name))
+            .collect();
+        (table, dropped)
+    }
+
+    /// The first field of this table that `integrator` does not read, as a
+    /// [`ScenarioError::Conflict`].
+    pub fn check_fields_of(&self, integrator: IntegratorName) -> Result<(), ScenarioError> {
+        let (_, dropped) = self.restricted_to(integrator);
+        let Some(field) = dropped.first() else {
+            return Ok(());
+        };
+        let reason = match integrator {
             IntegratorName::Rk4 => {
-                let dp_only = [
-                    ("rtol", self.rtol),
-                    ("atol", self.atol),
-                    ("initial_step", self.initial_step),
-                    ("max_step", self.max_step),
-                ];
-                if let Some((field, _)) = dp_only.iter().find(|(_, v)| v.is_some()) {
-                    return Err(conflict(
-                        field,
-                        "applies to the dormand_prince integrator, not rk4 (rk4 takes `step`)",
-                    ));
-                }
-                let step = self
-                    .step
-                    .ok_or_else(|| conflict("step", "is required with integrator = \"rk4\""))?;
-                Ok(Integrator::Rk4 { step })
+                "applies to the dormand_prince integrator, not rk4 (rk4 takes `step`)"
             }
             IntegratorName::DormandPrince => {
-                if self.step.is_some() {
-                    return Err(conflict(
-                        "step",
-                        "applies to the rk4 integrator; dormand_prince takes initial_step and max_step",
-                    ));
-                }
+                "applies to the rk4 integrator; dormand_prince takes initial_step and max_step"
+            }
+        };
+        Err(ScenarioError::Conflict {
+            field: (*field).to_owned(),
+            reason: reason.into(),
+        })
+    }
+
+    fn integrator(&self) -> Result<Integrator, ScenarioError> {
+        let name = self.integrator.unwrap_or_default();
+        self.check_fields_of(name)?;
+        Ok(match name {
+            IntegratorName::Rk4 => Integrator::Rk4 {
+                step: self.step.ok_or_else(|| ScenarioError::Conflict {
+                    field: "simulation.step".into(),
+                    reason: "is required with integrator = \"rk4\"".into(),
+                })?,
+            },
+            IntegratorName::DormandPrince => {
                 let Integrator::DormandPrince {
                     rtol,
                     atol,
@@ -313,14 +343,14 @@ impl SimulationFile {
                 else {
                     unreachable!("DORMAND_PRINCE is a Dormand–Prince integrator")
                 };
-                Ok(Integrator::DormandPrince {
+                Integrator::DormandPrince {
                     rtol: self.rtol.unwrap_or(rtol),
                     atol: self.atol.unwrap_or(atol),
                     initial_step: self.initial_step.unwrap_or(initial_step),
                     max_step: self.max_step.unwrap_or(max_step),
-                })
+                }
             }
-        }
+        })
     }
 }
 

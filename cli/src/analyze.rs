@@ -263,7 +263,7 @@ fn coordinate(x: f64) -> String {
 /// of zero (`(n + 1)·ε·max|λ|`, its absolute accuracy) as `0 ± bound`, since their digits are
 /// noise.
 fn eigenvalue_list(values: &[f64]) -> String {
-    let bound = eigenvalue_resolution(values);
+    let bound = lbcs::analysis::eigenvalue_resolution(values);
     let items: Vec<String> = values
         .iter()
         .map(|v| {
@@ -275,13 +275,6 @@ fn eigenvalue_list(values: &[f64]) -> String {
         })
         .collect();
     format!("[{}]", items.join(", "))
-}
-
-/// The absolute accuracy of a symmetric eigen-decomposition's eigenvalues, `(n + 1)·ε·max|λ|`:
-/// an eigenvalue smaller than this is not resolved beside the largest.
-fn eigenvalue_resolution(values: &[f64]) -> f64 {
-    let largest = values.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    values.len() as f64 * f64::EPSILON * largest
 }
 
 #[cfg(test)]

@@ -131,28 +131,16 @@ pub fn overridden(
 /// Dormand–Prince, as the library reads it; a table layered over another picks as
 /// [`picked_integrator`] says), or, with `picked` none, settings of both.
 pub fn own_integrator(table: &SimulationFile, picked: Option<IntegratorName>) -> Result<()> {
-    let mut rest = table.clone();
-    let error = match picked {
-        Some(IntegratorName::Rk4) => set_aside(&mut rest, IntegratorName::Rk4)
-            .first()
-            .map(|field| {
-                format!("{field} applies to the dormand_prince integrator, not rk4 (rk4 takes `step`)")
-            }),
-        Some(IntegratorName::DormandPrince) => {
-            set_aside(&mut rest, IntegratorName::DormandPrince).first().map(|field| {
-                format!(
-                    "{field} applies to the rk4 integrator; dormand_prince takes initial_step and max_step"
-                )
-            })
-        }
-        None if table.step.is_some() && picked_integrator(table).is_none() => Some(
+    match picked {
+        Some(picked) => table
+            .check_fields_of(picked)
+            .map_err(|e| CliError::input(e.to_string())),
+        None if table.step.is_some() && picked_integrator(table).is_none() => Err(CliError::input(
             "simulation.step and the tolerances belong to different integrators: name one with \
-             `integrator`"
-                .to_owned(),
-        ),
-        None => None,
-    };
-    error.map_or(Ok(()), |error| Err(CliError::input(error)))
+             `integrator`",
+        )),
+        None => Ok(()),
+    }
 }
 
 impl SimulationOverrides {
@@ -181,10 +169,9 @@ impl SimulationOverrides {
             .map(|(f, _)| *f)
             .collect();
         if !given.is_empty() {
-            let verb = if given.len() == 1 { "does" } else { "do" };
             return Err(CliError::usage(format!(
-                "{} {verb} not apply to --integrator {hint}",
-                given.join(", ")
+                "{} not apply to --integrator {hint}",
+                do_or_does(&given)
             )));
         }
         Ok(SimulationFile {
@@ -224,13 +211,13 @@ pub fn layer(over: (&SimulationFile, &str), under: (&SimulationFile, &str)) -> L
     let picked = picked_integrator(over);
     let mut note = None;
     if let Some(picked) = picked.filter(|p| *p != under.integrator.unwrap_or_default()) {
-        let set_aside = set_aside(&mut under, picked);
+        let set_aside;
+        (under, set_aside) = under.restricted_to(picked);
         if !set_aside.is_empty() {
-            let verb = if set_aside.len() == 1 { "does" } else { "do" };
             note = Some(format!(
-                "{over_name} picks {}: {under_name}'s {} {verb} not apply",
+                "{over_name} picks {}: {under_name}'s {} not apply",
                 integrator_name(picked),
-                set_aside.join(", ")
+                do_or_does(&set_aside)
             ));
         }
     }
@@ -291,21 +278,10 @@ pub fn picked_integrator(table: &SimulationFile) -> Option<IntegratorName> {
     }
 }
 
-/// Clears `table`'s settings that belong to another integrator than `picked`, and names them.
-fn set_aside(table: &mut SimulationFile, picked: IntegratorName) -> Vec<&'static str> {
-    let fields = match picked {
-        IntegratorName::Rk4 => vec![
-            ("simulation.rtol", table.rtol.take()),
-            ("simulation.atol", table.atol.take()),
-            ("simulation.initial_step", table.initial_step.take()),
-            ("simulation.max_step", table.max_step.take()),
-        ],
-        IntegratorName::DormandPrince => vec![("simulation.step", table.step.take())],
-    };
-    fields
-        .into_iter()
-        .filter_map(|(name, value)| value.map(|_| name))
-        .collect()
+/// `a does` or `a, b do`: the names listed with the verb that agrees with them.
+fn do_or_does(names: &[&str]) -> String {
+    let verb = if names.len() == 1 { "does" } else { "do" };
+    format!("{} {verb}", names.join(", "))
 }
 
 /// How a table spells an integrator.
