@@ -127,6 +127,7 @@ struct EvalArgs {
     #[arg(
         long,
         value_delimiter = ',',
+        action = clap::ArgAction::Set,
         allow_hyphen_values = true,
         conflicts_with = "stdin"
     )]
@@ -147,6 +148,7 @@ struct AnalyzeArgs {
     #[arg(
         long,
         value_delimiter = ',',
+        action = clap::ArgAction::Set,
         allow_hyphen_values = true,
         conflicts_with = "at_start"
     )]

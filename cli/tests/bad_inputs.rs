@@ -751,6 +751,17 @@ fn command_cases() -> Vec<(Vec<&'static str>, i32, &'static [&'static str])> {
         (vec!["check"], 2, &["--builtin"]),
         (vec!["eval", small, "--r", "1,2,3"], 1, &["3 link"]),
         (vec!["eval", small, "--r", "a,b"], 2, &["--r"]),
+        // Given twice, the lists do not join into one state.
+        (
+            vec!["eval", small, "--r", "1", "--r", "2"],
+            2,
+            &["--r", "cannot be used multiple times"],
+        ),
+        (
+            vec!["analyze", small, "--r", "1", "--r", "2"],
+            2,
+            &["--r", "cannot be used multiple times"],
+        ),
         (vec!["eval", small, "--theta", "x"], 2, &["--theta"]),
         (
             vec!["codegen", "--n", "257"],
