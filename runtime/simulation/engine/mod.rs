@@ -272,7 +272,6 @@ impl<'a> Engine<'a> {
         }
     }
 
-    /// Evaluates the initial state; the outcome if the run ends there.
     /// The next step, of at most `h`, up to `t_final`. A remainder beyond `h` by no more than
     /// the rounding the clock has gathered (`2·steps·ε` relative: a sum of `k` steps of 0.1
     /// falls short of `k/10`) is taken in this step, not left for a sliver that the step limit
@@ -290,6 +289,7 @@ impl<'a> Engine<'a> {
         }
     }
 
+    /// Evaluates the initial state; the outcome if the run ends there.
     fn begin(&mut self) -> Option<Outcome> {
         let (k0, _) = self.k.split_first_mut().expect("seven stages");
         self.stats.gradient_evaluations += 1;
@@ -622,5 +622,50 @@ fn fold_extension(
                 r_max,
             },
         ));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tolerance that no step the clock resolves can meet ends the run as an underflow, at
+    /// the time and step it reached, instead of retrying ever shorter steps. Far along the
+    /// clock (t = 1e300, where the shortest step is 16·ε·t ≈ 3.6e285), a unit step at a
+    /// tolerance of 1e-14 fails, and the shorter step it asks for is below that.
+    #[test]
+    fn a_failed_step_below_the_clocks_resolution_is_an_underflow() {
+        let scenario = crate::builtin("paper-rp3").expect("a built-in");
+        let (rtol, atol) = (1e-14, 1e-300);
+        let settings = Settings {
+            integrator: Integrator::DormandPrince {
+                rtol,
+                atol,
+                initial_step: 1.0,
+                max_step: 1.0,
+            },
+            ..Settings::default()
+        };
+        let controller = scenario.controller().expect("a valid scenario");
+        let mut engine = Engine::new(&scenario, controller, &settings);
+        assert!(engine.begin().is_none(), "the run goes on from its start");
+        engine.t = 1e300;
+        let attempt = engine.dp_step(1.0, rtol, atol);
+        assert!(
+            matches!(
+                attempt,
+                Attempt::Stop(Outcome::StepSizeUnderflow {
+                    time: 1e300,
+                    step: 1.0
+                })
+            ),
+            "{:?}",
+            match attempt {
+                Attempt::Stop(outcome) => format!("{outcome:?}"),
+                Attempt::Accepted(h) => format!("accepted, next {h}"),
+                Attempt::Retry(h) => format!("retry with {h}"),
+            }
+        );
+        assert_eq!(engine.stats.rejected_steps, 1);
     }
 }
