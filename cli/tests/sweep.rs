@@ -980,27 +980,42 @@ fn the_command_line_overrides_a_base_file_as_in_simulate() {
 }
 
 /// The sweep file's `[simulation]` over the base file's follows the same rule as the command line
-/// over a file: its integrator replaces the base's, with its settings.
+/// over a file: its integrator replaces the base's, with its settings. A sweep file's table is an
+/// overlay, so it picks the integrator its settings belong to (`rtol`: Dormand–Prince, `step`:
+/// RK4), as the command line's flags do.
 #[test]
 fn the_sweep_files_integrator_replaces_the_base_files() {
-    let dir = temp_dir("sweep-over-base");
-    let base = trapped_base(&dir, "integrator = \"rk4\"\nstep = 0.5\n");
-    let sweep_file = dir.join("sweep.toml");
-    let text = format!(
-        "base_file = {:?}\n[[axis]]\npath = \"target.a\"\nvalues = [7.0]\n[simulation]\nrtol = 1e-6\n",
-        base.to_str().unwrap()
-    );
-    std::fs::write(&sweep_file, text).unwrap();
-    let out = dir.join("out");
-    let output = lbcs(&["sweep", "-q", p(&sweep_file), "--out", p(&out)]);
-    assert_exit(&output, 0);
-    let note = "lbcs: note: the sweep file picks dormand_prince: the base scenario's \
-                simulation.step does not apply";
-    assert!(stderr(&output).contains(note), "{}", stderr(&output));
-    assert_eq!(
-        summary(&out)["definition"]["simulation"],
-        serde_json::json!({"integrator": "dormand_prince", "rtol": 1e-6})
-    );
+    let cases = [
+        (
+            "integrator = \"rk4\"\nstep = 0.5\n",
+            "rtol = 1e-6\n",
+            "the sweep file picks dormand_prince: the base scenario's simulation.step does not apply",
+            serde_json::json!({"integrator": "dormand_prince", "rtol": 1e-6}),
+        ),
+        (
+            "rtol = 1e-6\natol = 1e-9\n",
+            "step = 0.5\n",
+            "the sweep file picks rk4: the base scenario's simulation.rtol, simulation.atol do not \
+             apply",
+            serde_json::json!({"integrator": "rk4", "step": 0.5}),
+        ),
+    ];
+    for (i, (base_table, sweep_table, note, layered)) in cases.into_iter().enumerate() {
+        let dir = temp_dir(&format!("sweep-over-base-{i}"));
+        let base = trapped_base(&dir, base_table);
+        let sweep_file = dir.join("sweep.toml");
+        let text = format!(
+            "base_file = {:?}\n[[axis]]\npath = \"target.a\"\nvalues = [7.0]\n[simulation]\n{sweep_table}",
+            base.to_str().unwrap()
+        );
+        std::fs::write(&sweep_file, text).unwrap();
+        let out = dir.join("out");
+        let output = lbcs(&["sweep", "-q", p(&sweep_file), "--out", p(&out)]);
+        assert_exit(&output, 0);
+        let note = format!("lbcs: note: {note}");
+        assert!(stderr(&output).contains(&note), "{}", stderr(&output));
+        assert_eq!(summary(&out)["definition"]["simulation"], layered);
+    }
 }
 
 #[cfg(unix)]
