@@ -10,8 +10,9 @@ use crate::error::{CliError, Result};
 use crate::source::Loaded;
 use lbcs::simulation::{Outcome, Run, Settings, StallReason};
 
-/// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, clearance_1..m, step, leg`
-/// (clearance: the signed distance from the physical arm to obstacle i's edge, negative inside;
+/// One row per recorded sample: `t, theta, r_1..r_n, x, y, L, L_dot, clearance_0..q-1, step, leg`
+/// (`clearance_i`: the signed distance from the physical arm to the edge of `obstacles[i]`, as
+/// the figures' `Oi`, negative inside; `r_k` keeps the paper's subscripts;
 /// `L` and `L_dot` empty where the state is outside the model's domain, [`lbcs::simulation::Sample`]).
 pub fn write_trajectory_csv(
     out: &mut dyn std::io::Write,
@@ -25,7 +26,7 @@ pub fn write_trajectory_csv(
         write!(out, ",r_{k}")?;
     }
     write!(out, ",x,y,L,L_dot")?;
-    for i in 1..=m {
+    for i in 0..m {
         write!(out, ",clearance_{i}")?;
     }
     writeln!(out, ",step,leg")?;

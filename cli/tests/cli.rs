@@ -52,7 +52,7 @@ fn simulate_small_file_writes_data_and_figures() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next(),
-        Some("t,theta,r_1,r_2,x,y,L,L_dot,clearance_1,step,leg")
+        Some("t,theta,r_1,r_2,x,y,L,L_dot,clearance_0,step,leg")
     );
     assert!(lines.count() > 10);
 
