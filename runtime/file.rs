@@ -108,9 +108,9 @@ impl ScenarioFile {
 #[serde(untagged)]
 pub enum PerLink {
     /// The same value for every link.
-    All(f64),
+    All(#[serde(with = "number::required")] f64),
     /// One value per link.
-    Each(Vec<f64>),
+    Each(#[serde(with = "number::list")] Vec<f64>),
 }
 
 impl PerLink {
@@ -412,11 +412,40 @@ impl TryFrom<SimulationFile> for Settings {
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 struct GainsFile {
+    #[serde(with = "number::required")]
     alpha: f64,
+    #[serde(with = "number::required")]
     mu: f64,
     gamma: PerLink,
     upsilon: PerLink,
     phi: PerLink,
+}
+
+/// `[[obstacles]]` as written: [`Obstacle`] with its numbers as [`number`] spells them, so that
+/// one that is not finite survives JSON (the model crate's own serde writes it as `null`).
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+struct ObstacleFile {
+    #[serde(with = "number::required")]
+    ox: f64,
+    #[serde(with = "number::required")]
+    oy: f64,
+    #[serde(with = "number::required")]
+    ro: f64,
+    #[serde(with = "number::required")]
+    beta: f64,
+}
+
+impl From<ObstacleFile> for Obstacle<f64> {
+    fn from(ObstacleFile { ox, oy, ro, beta }: ObstacleFile) -> Self {
+        Obstacle { ox, oy, ro, beta }
+    }
+}
+
+impl From<Obstacle<f64>> for ObstacleFile {
+    fn from(Obstacle { ox, oy, ro, beta }: Obstacle<f64>) -> Self {
+        ObstacleFile { ox, oy, ro, beta }
+    }
 }
 
 /// The file's layout, which both [`ScenarioFile`] and [`Scenario`] serialize through (a
@@ -446,7 +475,7 @@ pub struct FileRepr {
     #[serde(deserialize_with = "table::one")]
     gains: GainsFile,
     #[serde(default, deserialize_with = "table::many")]
-    obstacles: Vec<Obstacle<f64>>,
+    obstacles: Vec<ObstacleFile>,
     #[serde(
         default,
         deserialize_with = "table::one",
@@ -470,7 +499,7 @@ impl From<FileRepr> for ScenarioFile {
             arm: file.arm,
             target: file.target,
             waypoints: file.waypoints,
-            obstacles: file.obstacles,
+            obstacles: file.obstacles.into_iter().map(Obstacle::from).collect(),
             coverage: file.coverage,
             initial: file.initial,
         };
@@ -511,7 +540,7 @@ impl From<ScenarioFile> for FileRepr {
                 upsilon: PerLink::compact(&gains.upsilon, n),
                 phi: PerLink::compact(&gains.phi, n),
             },
-            obstacles,
+            obstacles: obstacles.into_iter().map(ObstacleFile::from).collect(),
             simulation: file.simulation,
         }
     }
@@ -538,7 +567,7 @@ mod table {
     use serde::Deserialize;
     use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 
-    use super::PerLink;
+    use super::{PerLink, number};
 
     /// A table of named fields: serde's derive would accept `target = [1.2, 1.2, 0.05]` as the
     /// fields in order, which hides a mistake.
@@ -592,9 +621,14 @@ mod table {
                 fn visit_u64<E: de::Error>(self, v: u64) -> Result<PerLink, E> {
                     Ok(PerLink::All(v as f64))
                 }
+                fn visit_str<E: de::Error>(self, text: &str) -> Result<PerLink, E> {
+                    number::spelled(text)
+                        .map(PerLink::All)
+                        .ok_or_else(|| E::invalid_value(de::Unexpected::Str(text), &self))
+                }
                 fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PerLink, A::Error> {
                     let mut values = Vec::new();
-                    while let Some(value) = seq.next_element::<f64>()? {
+                    while let Some(number::Required(value)) = seq.next_element()? {
                         values.push(value);
                     }
                     Ok(PerLink::Each(values))

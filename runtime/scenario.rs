@@ -17,8 +17,10 @@ use crate::{ObstacleStorage, Precision};
 )]
 pub struct Arm {
     /// `l`, the revolute base link.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::required"))]
     pub base: f64,
     /// `r_k,max` for each prismatic link.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::list"))]
     pub r_max: Vec<f64>,
 }
 
@@ -38,14 +40,19 @@ impl Arm {
 )]
 pub struct Gains {
     /// `α`, the constant of the bracket.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::required"))]
     pub alpha: f64,
     /// `μ`, the angular gain: `ω = −μ ∂L/∂θ`.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::required"))]
     pub mu: f64,
     /// `γ_k`, the extension-barrier gains.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::list"))]
     pub gamma: Vec<f64>,
     /// `Υ_k`, the retraction-barrier gains.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::list"))]
     pub upsilon: Vec<f64>,
     /// `φ_k`, the link gains: `v_k = −φ_k ∂L/∂r_k`.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::list"))]
     pub phi: Vec<f64>,
 }
 
@@ -58,10 +65,13 @@ pub struct Gains {
 )]
 pub struct Target {
     /// x of the centre.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::required"))]
     pub a: f64,
     /// y of the centre.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::required"))]
     pub b: f64,
     /// `r_τ`: the end effector has arrived once it is inside this disk.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::required"))]
     pub radius: f64,
 }
 
@@ -74,8 +84,10 @@ pub struct Target {
 )]
 pub struct JointState {
     /// θ, the base angle.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::required"))]
     pub theta: f64,
     /// `r_k`, the extensions of the prismatic links.
+    #[cfg_attr(feature = "serde", serde(with = "crate::file::number::list"))]
     pub r: Vec<f64>,
 }
 

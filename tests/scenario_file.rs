@@ -151,6 +151,59 @@ fn numbers_json_cannot_hold_round_trip_in_both_formats() {
     );
 }
 
+/// The scenario's numbers too: one that is not finite (which validation then refuses by name)
+/// survives a round trip through JSON, as a string, and through TOML, in every kind of field:
+/// the arm, a gain for every link and one per link, the target, a waypoint, an obstacle, the
+/// start. A JSON file that spells one reads as the TOML file does.
+#[test]
+fn a_scenarios_numbers_that_are_not_finite_round_trip_in_both_formats() {
+    for x in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+        let mut scenario = lbcs::builtin("paper-rp4").unwrap();
+        scenario.waypoints.push(scenario.target);
+        let fields = [
+            &mut scenario.arm.base,
+            &mut scenario.arm.r_max[1],
+            &mut scenario.gains.mu,
+            &mut scenario.target.a,
+            &mut scenario.waypoints[0].b,
+            &mut scenario.obstacles[1].ro,
+            &mut scenario.initial.theta,
+            &mut scenario.initial.r[2],
+        ];
+        for field in fields {
+            *field = x;
+        }
+        scenario.gains.gamma = vec![x; 4];
+        scenario.gains.upsilon[3] = x;
+        let json = serde_json::to_string(&scenario).unwrap();
+        assert!(!json.contains("null"), "{json}");
+        let toml = lbcs::file::to_toml(&scenario);
+        for back in [
+            serde_json::from_str::<Scenario>(&json).unwrap(),
+            parse(&toml, Format::Toml, "x.toml").unwrap().scenario,
+            parse(&json, Format::Json, "x.json").unwrap().scenario,
+        ] {
+            assert_eq!(
+                format!("{back:?}"),
+                format!("{scenario:?}"),
+                "{json}\n{toml}"
+            );
+        }
+    }
+    let toml = lbcs::file::to_toml(&lbcs::builtin("paper-rp3").unwrap());
+    let json = serde_json::to_string(&lbcs::builtin("paper-rp3").unwrap()).unwrap();
+    let (toml, json) = (
+        toml.replacen("mu = 0.001", "mu = inf", 1),
+        json.replacen(r#""mu":0.001"#, r#""mu":"inf""#, 1),
+    );
+    assert!(toml.contains("mu = inf") && json.contains(r#""mu":"inf""#));
+    for (text, format) in [(toml, Format::Toml), (json, Format::Json)] {
+        let file = parse(&text, format, "x").unwrap();
+        let error = file.scenario.validate().unwrap_err().to_string();
+        assert!(error.contains("gains.mu"), "{error}");
+    }
+}
+
 /// `record_every = 0` records every step; `-0` is as negative a spacing as `-1`.
 #[test]
 fn a_negative_zero_spacing_is_no_spacing_of_zero() {
