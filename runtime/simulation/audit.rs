@@ -29,8 +29,8 @@
 //! they change no interval's verdict. (Two local minima in one step within 0.1 % of each other:
 //! the polished one is the one beside the lowest state found.)
 
-use crate::geometry::{ArmPart, part_span, span_clearance, span_clearance_rate};
-use crate::simulation::interpolant::Interpolant;
+use crate::geometry::{ArmPart, span_clearance, span_clearance_rate};
+use crate::simulation::interpolant::{Interpolant, Track};
 use crate::simulation::polish::minimize;
 use crate::simulation::{ClosestApproach, Collision};
 use crate::{Pose, Scenario};
@@ -143,14 +143,15 @@ pub(super) struct Audit<'a> {
     /// The longest collision not proven that a crossing beside it takes as its entry's edge:
     /// 16 of the finest intervals of the current step (`2⁻³⁰` of it each).
     edge: f64,
-    scratch: Vec<f64>,
     /// The arm's pose at the start and at the end of the current step (for the clearance's
     /// rate there).
     poses: [Pose<f64>; 2],
     /// Per part, its span at the start of the current step.
     start_spans: Vec<(f64, f64)>,
-    /// The interpolant's rate `dy/ds` at an end of the step.
-    rates: Vec<f64>,
+    /// Over the current step, θ, and the ends of the links along the arm, `l + Σ_{j<k} r_j` for
+    /// `k = 0..=n`, as tracks of the interpolant: a part's span at any state in O(1).
+    theta: Track,
+    ends: Vec<Track>,
 }
 
 /// Each part's span along the arm at extensions `r`, from the base outwards.
@@ -192,10 +193,10 @@ impl<'a> Audit<'a> {
             queue: Vec::with_capacity(SEARCH_BUDGET + 2),
             resolution: RELATIVE_RESOLUTION * scenario.arm.length(),
             edge: 0.0,
-            scratch: vec![0.0; y.len()],
             poses: [Pose::new(y[0], scenario.arm.base, &y[1..]); 2],
             start_spans: vec![(0.0, 0.0); parts],
-            rates: vec![0.0; y.len()],
+            theta: Track::default(),
+            ends: vec![Track::default(); parts],
         };
         spans_into(scenario.arm.base, &y[1..], &mut audit.spans);
         let pose = audit.poses[1];
@@ -216,6 +217,7 @@ impl<'a> Audit<'a> {
         let parts = self.spans.len();
         self.edge = path.h * (16.0 / f64::from(1u32 << MAX_DEPTH));
         self.bound_speeds(path);
+        self.track_ends(path);
         self.start_spans.copy_from_slice(&self.spans);
         spans_into(scenario.arm.base, &y_end[1..], &mut self.spans);
         let pose = Pose::new(y_end[0], scenario.arm.base, &y_end[1..]);
@@ -257,6 +259,29 @@ impl<'a> Audit<'a> {
         }
     }
 
+    /// θ and the links' ends over the step of `path`, as prefix sums of its tracks.
+    fn track_ends(&mut self, path: &Interpolant<'_>) {
+        self.theta = path.track(0);
+        let mut end = Track::constant(self.scenario.arm.base);
+        for (k, slot) in self.ends.iter_mut().enumerate() {
+            *slot = end;
+            if k + 1 < path.y0.len() {
+                end = end + path.track(k + 1);
+            }
+        }
+    }
+
+    /// The span of part `part` at fraction `s` of the step, and the rates of its ends.
+    fn span_at(&self, part: usize, s: f64) -> ((f64, f64), (f64, f64)) {
+        match ArmPart::from_index(part) {
+            ArmPart::Base => ((0.0, self.scenario.arm.base), (0.0, 0.0)),
+            ArmPart::Link(k) => {
+                let (start, end) = (self.ends[k], self.ends[k + 1]);
+                ((start.at(s), end.at(s)), (start.rate(s), end.rate(s)))
+            }
+        }
+    }
+
     /// Visits the states strictly after `a` up to `b`, in time order, bisecting where a collision
     /// may hide, where a part inside at both ends may have left in between (two crossings, not
     /// one), or where a contact's start or end is to be located.
@@ -268,7 +293,7 @@ impl<'a> Audit<'a> {
         let resolved = pair.moved(&a, &b) <= self.resolution;
         if split && depth < MAX_DEPTH && self.budget > 0 && !resolved {
             self.budget -= 1;
-            let mid = self.node_at(pair, path, 0.5 * (a.s + b.s));
+            let mid = self.node_at(pair, 0.5 * (a.s + b.s));
             self.scan(pair, path, t0, a, mid, depth + 1);
             self.scan(pair, path, t0, mid, b, depth + 1);
             return;
@@ -300,7 +325,7 @@ impl<'a> Audit<'a> {
     /// near-tangent graze early in the step cannot leave the later pieces none (they then read as
     /// contacts not ruled out).
     fn audit_pair(&mut self, pair: Pair, path: &Interpolant<'_>, t0: f64, a: Node, b: Node) {
-        self.search(pair, path, a, b);
+        self.search(pair, a, b);
         let mut pieces = std::mem::take(&mut self.queue);
         pieces.sort_unstable_by(|x, y| x.0.s.total_cmp(&y.0.s));
         let slot = pair.obstacle * self.spans.len() + pair.part;
@@ -321,7 +346,7 @@ impl<'a> Audit<'a> {
     /// Best-first branch and bound for a closer approach inside `a..b`: bisects the interval with
     /// the lowest bound while that bound is more than the tolerance below the closest seen. Leaves
     /// the pieces in `queue`; what they show is recorded by the scan.
-    fn search(&mut self, pair: Pair, path: &Interpolant<'_>, a: Node, b: Node) {
+    fn search(&mut self, pair: Pair, a: Node, b: Node) {
         self.queue.clear();
         self.queue.push((a, b));
         let mut closest = (self.min[pair.obstacle].clearance)
@@ -337,7 +362,7 @@ impl<'a> Audit<'a> {
                 return;
             };
             let (a, b) = self.queue.swap_remove(k);
-            let mid = self.node_at(pair, path, 0.5 * (a.s + b.s));
+            let mid = self.node_at(pair, 0.5 * (a.s + b.s));
             closest = closest.min(mid.clearance);
             self.queue.push((a, mid));
             self.queue.push((mid, b));
@@ -370,7 +395,7 @@ impl<'a> Audit<'a> {
         if lowest >= reference - tolerance || s_tolerance.is_nan() || s_tolerance >= hi.s - lo.s {
             return;
         }
-        let polished = self.descend(pair, path, (lo, best, hi), s_tolerance);
+        let polished = self.descend(pair, (lo, best, hi), s_tolerance);
         self.fold_polished(pair, t0 + polished.s * path.h, polished.clearance, inside);
     }
 
@@ -395,27 +420,21 @@ impl<'a> Audit<'a> {
     /// Brent's method. From an end of the step it starts `tolerance` inside, and only where the
     /// clearance falls inwards: while an approach goes on, each step ends at its closest state,
     /// and costs none.
-    fn descend(
-        &mut self,
-        pair: Pair,
-        path: &Interpolant<'_>,
-        (lo, best, hi): (Node, Node, Node),
-        tolerance: f64,
-    ) -> Node {
+    fn descend(&mut self, pair: Pair, (lo, best, hi): (Node, Node, Node), tolerance: f64) -> Node {
         let mut start = best;
         let at_start = best.s == lo.s;
         if at_start || best.s == hi.s {
-            if !self.falls_inwards(pair, path, best, at_start) {
+            if !self.falls_inwards(pair, best, at_start) {
                 return best;
             }
             let inwards = if at_start { tolerance } else { -tolerance };
-            let probe = self.node_at(pair, path, best.s + inwards);
+            let probe = self.node_at(pair, best.s + inwards);
             if probe.clearance >= best.clearance {
                 return best;
             }
             start = probe;
         }
-        let clearance_at = |s| self.node_at(pair, path, s).clearance;
+        let clearance_at = |s| self.node_at(pair, s).clearance;
         let bracket = (lo.s, hi.s);
         let (s, clearance) = minimize(
             clearance_at,
@@ -430,20 +449,13 @@ impl<'a> Audit<'a> {
     /// Whether the clearance falls from `node`, the step's start (`at_start`) or its end, into the
     /// step, by its rate there: else that end is the lowest state beside it, found without
     /// examining another. (A clearance that falls into the step's end is taken up by the next.)
-    fn falls_inwards(
-        &mut self,
-        pair: Pair,
-        path: &Interpolant<'_>,
-        node: Node,
-        at_start: bool,
-    ) -> bool {
-        path.rate_at(node.s, &mut self.rates);
+    fn falls_inwards(&self, pair: Pair, node: Node, at_start: bool) -> bool {
         let end = usize::from(!at_start);
         let span = [&self.start_spans, &self.spans][end][pair.part];
-        let part = ArmPart::from_index(pair.part);
-        let span_rate = part_span(0.0, &self.rates[1..], part).unwrap_or_default();
+        let (_, span_rate) = self.span_at(pair.part, node.s);
+        let theta_rate = self.theta.rate(node.s);
         let obstacle = &self.scenario.obstacles[pair.obstacle];
-        let rate = span_clearance_rate(&self.poses[end], span, span_rate, self.rates[0], obstacle);
+        let rate = span_clearance_rate(&self.poses[end], span, span_rate, theta_rate, obstacle);
         rate.is_some_and(|rate| if at_start { rate < 0.0 } else { rate > 0.0 })
     }
 
@@ -485,15 +497,12 @@ impl<'a> Audit<'a> {
         }
     }
 
-    /// The pair's node at fraction `s` of the step.
-    fn node_at(&mut self, pair: Pair, path: &Interpolant<'_>, s: f64) -> Node {
+    /// The pair's node at fraction `s` of the step: O(1), whatever the number of links.
+    fn node_at(&mut self, pair: Pair, s: f64) -> Node {
         self.samples += 1;
-        path.at(s, &mut self.scratch);
-        let base = self.scenario.arm.base;
-        let (theta, r) = (self.scratch[0], &self.scratch[1..]);
-        let span = part_span(base, r, ArmPart::from_index(pair.part))
-            .expect("the audit's pairs are of the arm's parts");
-        let pose = Pose::new(theta, base, r);
+        let (span, _) = self.span_at(pair.part, s);
+        // The span is given, so the pose needs only the angle (its prismatic length is unused).
+        let pose = Pose::new(self.theta.at(s), self.scenario.arm.base, &[]);
         let obstacle = &self.scenario.obstacles[pair.obstacle];
         Node {
             s,

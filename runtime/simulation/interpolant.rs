@@ -22,11 +22,23 @@ impl Interpolant<'_> {
 
     /// Coordinate `i` at fraction `s` of the step.
     fn coordinate_at(&self, i: usize, s: f64) -> f64 {
+        self.track(i).at(s)
+    }
+
+    /// Coordinate `i` over the step, on its own.
+    #[inline(always)]
+    pub fn track(&self, i: usize) -> Track {
         let (y0, y1) = (self.y0[i], self.y1[i]);
         let diff = y1 - y0;
         let c3 = self.h * self.f0[i] - diff;
         let c4 = diff - self.h * self.f1[i] - c3;
-        y0 + s * (diff + (1.0 - s) * (c3 + s * (c4 + (1.0 - s) * self.dense[i])))
+        Track {
+            y0,
+            diff,
+            c3,
+            c4,
+            dense: self.dense[i],
+        }
     }
 
     /// The least and the greatest value of coordinate `i` over `s ∈ [0, s_end]`, each as
@@ -92,23 +104,80 @@ impl Interpolant<'_> {
         }
     }
 
-    /// The rate `dy/ds` at fraction `s` of the step, into `out`: which way each coordinate moves.
-    pub fn rate_at(&self, s: f64, out: &mut [f64]) {
-        for (i, out) in out.iter_mut().enumerate() {
-            *out = rate(self.powers(i), s);
-        }
-    }
-
     /// Coordinate `i` in powers of `s`: `p₁ … p₄` of [`speed_bounds`](Self::speed_bounds).
     /// (Inlined: called per coordinate and step from several places, it was left a call, which
     /// cost the audit's speed bounds 5 % of a run's instructions.)
     #[inline(always)]
     fn powers(&self, i: usize) -> [f64; 4] {
-        let diff = self.y1[i] - self.y0[i];
-        let c3 = self.h * self.f0[i] - diff;
-        let c4 = diff - self.h * self.f1[i] - c3;
-        let d = self.dense[i];
+        self.track(i).powers()
+    }
+}
+
+/// One coordinate of an interpolant, `y(s) = y0 + s(Δ + (1 − s)(c₃ + s(c₄ + (1 − s)d)))`, or a
+/// sum of coordinates: the interpolant is linear in its data, so the sum of tracks is the track of
+/// the sum. The audit follows each link's ends, `l + Σ_{j<k} r_j`, as such prefix sums, in O(1)
+/// per state instead of O(n).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct Track {
+    y0: f64,
+    diff: f64,
+    c3: f64,
+    c4: f64,
+    dense: f64,
+}
+
+impl Track {
+    /// A coordinate that stays at `y` throughout.
+    pub fn constant(y: f64) -> Track {
+        Track {
+            y0: y,
+            ..Track::default()
+        }
+    }
+
+    /// The coordinate at fraction `s` of the step.
+    #[inline(always)]
+    pub fn at(&self, s: f64) -> f64 {
+        let Track {
+            y0,
+            diff,
+            c3,
+            c4,
+            dense,
+        } = *self;
+        y0 + s * (diff + (1.0 - s) * (c3 + s * (c4 + (1.0 - s) * dense)))
+    }
+
+    /// Its rate `dy/ds` at fraction `s`.
+    pub fn rate(&self, s: f64) -> f64 {
+        rate(self.powers(), s)
+    }
+
+    /// In powers of `s`: `p₁ … p₄` of [`Interpolant::speed_bounds`].
+    #[inline(always)]
+    fn powers(&self) -> [f64; 4] {
+        let Track {
+            diff,
+            c3,
+            c4,
+            dense: d,
+            ..
+        } = *self;
         [diff + c3, c4 - c3 + d, -(c4 + 2.0 * d), d]
+    }
+}
+
+impl core::ops::Add for Track {
+    type Output = Track;
+
+    fn add(self, other: Track) -> Track {
+        Track {
+            y0: self.y0 + other.y0,
+            diff: self.diff + other.diff,
+            c3: self.c3 + other.c3,
+            c4: self.c4 + other.c4,
+            dense: self.dense + other.dense,
+        }
     }
 }
 
@@ -219,20 +288,46 @@ mod tests {
             dense: &dense,
             h: 2.0,
         };
-        let (mut rate, mut below, mut above) = ([0.0], [0.0], [0.0]);
+        let (mut below, mut above) = ([0.0], [0.0]);
         for s in [0.0, 0.37, 1.0] {
-            path.rate_at(s, &mut rate);
+            let rate = path.track(0).rate(s);
             path.at(s - 1e-6, &mut below);
             path.at(s + 1e-6, &mut above);
             let difference = (above[0] - below[0]) / 2e-6;
-            assert!(
-                (rate[0] - difference).abs() < 1e-8,
-                "{s}: {rate:?} {difference}"
-            );
+            assert!((rate - difference).abs() < 1e-8, "{s}: {rate} {difference}");
         }
         // At the ends, the step times the derivatives there.
-        path.rate_at(1.0, &mut rate);
-        assert!((rate[0] - 2.0 * f1[0]).abs() < 1e-14, "{rate:?}");
+        let rate = path.track(0).rate(1.0);
+        assert!((rate - 2.0 * f1[0]).abs() < 1e-14, "{rate}");
+    }
+
+    /// The track of a sum of coordinates is the sum of their tracks, at every fraction of the
+    /// step and in its rate: the audit's link ends, followed as prefix sums.
+    #[test]
+    fn the_track_of_a_sum_is_the_sum_of_the_tracks() {
+        let (y0, y1, f0, f1, dense) = (
+            [0.3, 1.7],
+            [-0.2, 2.5],
+            [0.7, 0.1],
+            [-1.1, 3.0],
+            [0.9, -4.0],
+        );
+        let path = Interpolant {
+            y0: &y0,
+            y1: &y1,
+            f0: &f0,
+            f1: &f1,
+            dense: &dense,
+            h: 2.0,
+        };
+        let sum = Track::constant(0.5) + path.track(0) + path.track(1);
+        let mut y = [0.0; 2];
+        for s in [0.0, 0.25, 0.61, 1.0] {
+            path.at(s, &mut y);
+            let rates = path.track(0).rate(s) + path.track(1).rate(s);
+            assert!((sum.at(s) - (0.5 + y[0] + y[1])).abs() < 1e-14, "{s}");
+            assert!((sum.rate(s) - rates).abs() < 1e-13, "{s}");
+        }
     }
 
     proptest::proptest! {
