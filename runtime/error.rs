@@ -22,9 +22,28 @@ impl fmt::Display for Number {
     }
 }
 
+/// A size in bytes as people read it: `2528 bytes`, `5.2 MiB`, `1.0 GiB`.
+#[cfg(feature = "std")]
+pub(crate) struct Bytes(pub(crate) f64);
+
+#[cfg(feature = "std")]
+impl fmt::Display for Bytes {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let units = [
+            ("KiB", 1024.0),
+            ("MiB", 1024.0 * 1024.0),
+            ("GiB", 1024.0 * 1024.0 * 1024.0),
+        ];
+        match units.iter().rev().find(|(_, size)| self.0 >= *size) {
+            Some((unit, size)) => write!(f, "{:.1} {unit}", self.0 / size),
+            None => write!(f, "{} bytes", self.0.ceil()),
+        }
+    }
+}
+
 /// A whole number of an estimate: all its digits up to a million, then three (`2.29e301`).
 #[cfg(feature = "std")]
-struct Estimate(f64);
+pub(crate) struct Estimate(pub(crate) f64);
 
 #[cfg(feature = "std")]
 impl fmt::Display for Estimate {

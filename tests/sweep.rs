@@ -354,6 +354,63 @@ fn the_point_cap_rejects_large_sweeps_without_allocating() {
     assert!(matches!(error, SweepError::TooManyPoints { .. }), "{error}");
 }
 
+/// The points that run at once fit within `simulation.memory_limit`: jobs asked for that do not
+/// fit are an error that names the limit and the most that fit, the default of one per core is
+/// lowered to what fits, and a point that does not fit alone is an error.
+#[test]
+fn the_points_run_at_once_fit_within_the_memory_limit() {
+    let axes = || vec![list("target.a", &[3.0, 3.5, 4.0, 4.5])];
+    let point_bytes = grid(axes()).unwrap().point_bytes();
+    assert!(point_bytes > 8.0 * 32.0 * 4.0, "{point_bytes}");
+    let limited = |points: f64| {
+        let settings = Settings {
+            memory_limit: (points * point_bytes) as u64,
+            ..Settings::default()
+        };
+        Sweep::new(rp3(), settings, axes(), Sampling::Grid, MAX_POINTS).unwrap()
+    };
+    let jobs = |jobs| RunOptions {
+        jobs: NonZeroUsize::new(jobs),
+        ..RunOptions::default()
+    };
+    let two = limited(2.5);
+    let error = two.run(jobs(4)).unwrap_err();
+    assert!(
+        matches!(
+            error,
+            SweepError::MemoryLimit {
+                threads: 4,
+                fit: 2,
+                ..
+            }
+        ),
+        "{error:?}"
+    );
+    let message = error.to_string();
+    assert!(message.contains("simulation.memory_limit"), "{message}");
+    assert!(message.contains("at most 2 at a time"), "{message}");
+    assert_eq!(two.run(jobs(2)).unwrap().threads(), 2);
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        assert!(two.run(RunOptions::default()).unwrap().threads() <= 2);
+    }
+    let error = limited(0.5).run(jobs(1)).unwrap_err();
+    assert!(
+        matches!(
+            error,
+            SweepError::MemoryLimit {
+                threads: 1,
+                fit: 0,
+                ..
+            }
+        ),
+        "{error:?}"
+    );
+    assert!(
+        error.to_string().contains("one point alone does not fit"),
+        "{error}"
+    );
+}
+
 #[test]
 fn invalid_settings_fail_the_whole_sweep() {
     let settings = Settings {

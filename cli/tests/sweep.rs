@@ -281,6 +281,47 @@ fn too_many_threads_are_refused_before_anything_is_written() {
     assert!(!out.exists(), "a refused run writes nothing");
 }
 
+/// `--memory-limit` bounds the points run at once: jobs asked for beyond it, or a point alone
+/// beyond it, are refused before anything is written; the default of one per core is lowered
+/// to what fits, with a note.
+#[test]
+fn the_memory_limit_bounds_the_points_run_at_once() {
+    let dir = temp_dir("memory");
+    let out = dir.join("out");
+    let args = ["sweep", "--out", p(&out), "--axis", "target.a=2:8:5", "-q"];
+    for (extra, wanted) in [
+        (&["--memory-limit", "1"][..], "one point alone does not fit"),
+        (
+            &["--memory-limit", "3000", "--jobs", "2"][..],
+            "run at most 1 at a time",
+        ),
+    ] {
+        let output = lbcs(&[&args[..], extra].concat());
+        assert_exit(&output, 1);
+        let text = stderr(&output);
+        assert!(
+            text.contains("simulation.memory_limit") && text.contains(wanted),
+            "{text}"
+        );
+        assert!(!out.exists(), "a refused run writes nothing");
+    }
+    // About 2.5 kB per point of paper-rp3 (lbcs::sweep::Sweep::point_bytes): one at a time.
+    let output = command(&[&args[..], &["--memory-limit", "3000"]].concat())
+        .env_remove("RAYON_NUM_THREADS")
+        .output()
+        .unwrap();
+    assert_exit(&output, 0);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if cores > 1 {
+        assert!(
+            stderr(&output).contains("1 at a time"),
+            "{}",
+            stderr(&output)
+        );
+    }
+    assert_eq!(rows(&out).len(), 5);
+}
+
 #[test]
 fn random_samples_over_three_axes_have_no_map() {
     let out = temp_dir("samples");

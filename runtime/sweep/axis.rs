@@ -4,6 +4,7 @@ use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
 use super::path::{FieldPath, PathError};
+use crate::error::Bytes;
 
 /// The values an axis takes.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,9 +100,35 @@ pub enum SweepError {
         /// The most allowed.
         max: usize,
     },
+    /// The points that would run at once could hold more than `simulation.memory_limit`.
+    #[error(
+        "{threads} points at once could hold about {} ({} each: a run's scenario, working memory \
+         and recording), above simulation.memory_limit = {limit} bytes; {}",
+        Bytes(*.threads as f64 * *.point_bytes),
+        Bytes(*.point_bytes),
+        memory_advice(*.fit)
+    )]
+    MemoryLimit {
+        /// The points that would run at once: the worker threads.
+        threads: usize,
+        /// An upper bound on the bytes one point holds while it runs.
+        point_bytes: f64,
+        /// The limit, in bytes.
+        limit: u64,
+        /// The most points that fit at once (0: not even one).
+        fit: usize,
+    },
     /// The worker threads could not be started.
     #[error("cannot start the sweep's worker threads: {0}")]
     Threads(String),
+}
+
+/// What a [`SweepError::MemoryLimit`] offers: fewer jobs, where some fit.
+fn memory_advice(fit: usize) -> String {
+    match fit {
+        0 => "one point alone does not fit: raise simulation.memory_limit".to_owned(),
+        fit => format!("run at most {fit} at a time (jobs), or raise simulation.memory_limit"),
+    }
 }
 
 impl Axis {

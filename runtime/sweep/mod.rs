@@ -122,11 +122,7 @@ impl RunOptions {
     /// beyond them would only wait) and at least one. More than [`MAX_JOBS`] asked for is an
     /// error naming where the number came from, checked before any thread starts.
     pub fn threads(&self, points: usize) -> Result<usize, SweepError> {
-        let asked = match self.jobs {
-            Some(jobs) => Some(("RunOptions::jobs", jobs.get())),
-            None => environment_threads().map(|jobs| ("RAYON_NUM_THREADS", jobs)),
-        };
-        let threads = match asked {
+        let threads = match self.asked() {
             Some((field, jobs)) if jobs > MAX_JOBS => {
                 return Err(SweepError::TooManyJobs {
                     field,
@@ -141,6 +137,15 @@ impl RunOptions {
                 .min(MAX_JOBS),
         };
         Ok(threads.min(points).max(1))
+    }
+
+    /// The threads asked for, and where: `jobs`, else `RAYON_NUM_THREADS`; `None` for the
+    /// default of one per core.
+    fn asked(&self) -> Option<(&'static str, usize)> {
+        match self.jobs {
+            Some(jobs) => Some(("RunOptions::jobs", jobs.get())),
+            None => environment_threads().map(|jobs| ("RAYON_NUM_THREADS", jobs)),
+        }
     }
 }
 
@@ -268,6 +273,35 @@ impl Sweep {
         self.run_indices(indices, total, options)
     }
 
+    /// An upper bound on the bytes one point holds while it runs: its scenario (the base's lists,
+    /// copied), the run's working memory and its recording ([`Settings::working_bytes`],
+    /// [`Settings::recording_bytes`]).
+    pub fn point_bytes(&self) -> f64 {
+        let base = &self.base;
+        let (n, q, w) = (base.links(), base.obstacles.len(), base.waypoints.len());
+        let scenario = 8.0 * (5 * n + 4 * q + 3 * w + 16 + self.axes.len()) as f64;
+        scenario + self.settings.working_bytes(n, q) + self.settings.recording_bytes(n, q)
+    }
+
+    /// The threads a run of `points` of this sweep's points gets: [`RunOptions::threads`], as
+    /// many points at once as fit within `simulation.memory_limit` ([`Sweep::point_bytes`]
+    /// each). The default of one per core is lowered to the points that fit; jobs asked for
+    /// that do not fit, or a point that does not fit alone, are an error.
+    pub fn threads(&self, points: usize, options: &RunOptions) -> Result<usize, SweepError> {
+        let threads = options.threads(points)?;
+        let (point_bytes, limit) = (self.point_bytes(), self.settings.memory_limit);
+        let fit = (limit as f64 / point_bytes).floor().min(threads as f64) as usize;
+        if fit == threads || (fit > 0 && options.asked().is_none()) {
+            return Ok(fit);
+        }
+        Err(SweepError::MemoryLimit {
+            threads,
+            point_bytes,
+            limit,
+            fit,
+        })
+    }
+
     /// Runs the `total` points of `indices` on a pool of [`RunOptions::threads`] threads, which
     /// are given to rayon explicitly, so that neither `jobs` nor the environment can make it
     /// start more.
@@ -277,7 +311,7 @@ impl Sweep {
         total: usize,
         options: RunOptions,
     ) -> Result<Results, SweepError> {
-        let threads = options.threads(total)?;
+        let threads = self.threads(total, &options)?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()

@@ -82,9 +82,17 @@ pub struct SweepArgs {
 pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let resolved = definition::resolve(&args)?;
     // Before anything is written: a refused run leaves the folder as it was.
-    run_options(&args, Arc::default())
-        .threads(resolved.sweep.len())
-        .map_err(|e| sweep_error(&args, e))?;
+    let (options, points) = (run_options(&args, Arc::default()), resolved.sweep.len());
+    let threads = (resolved.sweep.threads(points, &options)).map_err(|e| sweep_error(&args, e))?;
+    let per_core = options.threads(points).unwrap_or(threads);
+    if threads < per_core {
+        errln!(
+            "lbcs: note: {threads} at a time, not one point per core ({per_core}): \
+             simulation.memory_limit = {} bytes holds {threads} runs of about {:.0} bytes",
+            resolved.sweep.settings().memory_limit,
+            resolved.sweep.point_bytes().ceil()
+        );
+    }
     let fonts = if args.png {
         Some(figures::png_support()?)
     } else {
@@ -254,8 +262,9 @@ fn run_options(args: &SweepArgs, cancel: Arc<AtomicBool>) -> RunOptions {
 }
 
 /// A refused run: too many threads asked for by `--jobs` is a usage error naming the flag (the
-/// library names its own field), and from `RAYON_NUM_THREADS` an input error naming that. Any
-/// other error of a sweep that [`definition::resolve`] accepted is a bug.
+/// library names its own field), and from `RAYON_NUM_THREADS` an input error naming that; more
+/// points at once than `simulation.memory_limit` holds is an input error. Any other error of a
+/// sweep that [`definition::resolve`] accepted is a bug.
 fn sweep_error(args: &SweepArgs, error: SweepError) -> CliError {
     match error {
         SweepError::TooManyJobs { jobs, max, .. } if args.jobs.is_some() => {
@@ -265,7 +274,9 @@ fn sweep_error(args: &SweepArgs, error: SweepError) -> CliError {
                  leave --jobs out for one per core"
             ))
         }
-        SweepError::TooManyJobs { .. } => CliError::input(error.to_string()),
+        SweepError::TooManyJobs { .. } | SweepError::MemoryLimit { .. } => {
+            CliError::input(error.to_string())
+        }
         _ => CliError::internal(error.to_string()),
     }
 }
