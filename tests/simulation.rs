@@ -399,6 +399,47 @@ fn after_arrival_the_run_continues_on_request() {
     assert_eq!(on.summary.arrival_time, stop.summary.arrival_time);
 }
 
+/// A run that goes on after arriving and then collides says so in the order it happened: the
+/// collision leads the headline, and the arrival came "before that", not "then".
+#[test]
+fn a_collision_after_arrival_is_told_after_the_arrival() {
+    let mut scenario = paper("paper-rp3");
+    scenario.target = Target {
+        a: 0.0,
+        b: 6.0,
+        radius: 3.0,
+    };
+    scenario.obstacles[0] = Obstacle {
+        ox: 0.535,
+        oy: 1.93,
+        ro: 0.1,
+        beta: scenario.obstacles[0].beta,
+    };
+    let settings = Settings {
+        continue_after_arrival: true,
+        t_final: 20000.0,
+        ..Settings::default()
+    };
+    let run = simulate(&scenario, &settings).unwrap();
+    let collision = run
+        .summary
+        .collisions
+        .first()
+        .expect("the base link sweeps through");
+    let arrival = run.summary.arrival_time.expect("the controller arrives");
+    assert!(arrival < collision.start, "{arrival} {}", collision.start);
+    assert_eq!(run.class(), OutcomeClass::Collided);
+    let headline = run.headline();
+    assert!(
+        headline.starts_with("COLLIDED: the base link"),
+        "{headline}"
+    );
+    assert!(
+        headline.contains("; before that, the controller arrived"),
+        "{headline}"
+    );
+}
+
 #[test]
 fn limits_end_the_run() {
     let scenario = paper("paper-rp4");

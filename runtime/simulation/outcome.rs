@@ -637,18 +637,27 @@ impl Run {
                 } else {
                     "COLLISION NOT RULED OUT"
                 };
-                format!(
-                    "{what}: {first}{more}; the controller then {}",
-                    self.outcome
-                )
+                let controller = self.controller_after(first.start);
+                format!("{what}: {first}{more}; {controller}")
             }
             None => match self.summary.beyond_travel {
-                Some(beyond) => format!(
-                    "LEFT THE DOMAIN: {beyond}; the controller then {}",
-                    self.outcome
-                ),
+                Some(beyond) => {
+                    let controller = self.controller_after(beyond.time);
+                    format!("LEFT THE DOMAIN: {beyond}; {controller}")
+                }
                 None => self.outcome.to_string(),
             },
+        }
+    }
+
+    /// The controller's outcome told after an event of the arm at time `event`, in the order
+    /// they happened: an arrival before a collision (a run that goes on after arriving) came
+    /// "before that".
+    fn controller_after(&self, event: f64) -> String {
+        if self.outcome.time() < event {
+            format!("before that, the controller {}", self.outcome)
+        } else {
+            format!("the controller then {}", self.outcome)
         }
     }
 }
