@@ -465,6 +465,59 @@ fn a_finished_sweep_runs_nothing_again_and_fresh_starts_over() {
     assert_eq!(rows(&out).len(), 9);
 }
 
+/// Random points with the seed unset are the default seed's: spelled out or left unset, the
+/// same sweep resumes; another seed is another sweep.
+#[test]
+fn the_default_seed_given_or_not_is_one_sweep() {
+    let out = temp_dir("seed");
+    let seed = lbcs::sweep::DEFAULT_SEED.to_string();
+    assert_exit(&sweep(&out, &["--samples", "4"]), 0);
+    for extra in [
+        &["--samples", "4", "--seed", &seed][..],
+        &["--samples", "4"],
+    ] {
+        let output = sweep(&out, extra);
+        assert_exit(&output, 0);
+        assert!(
+            stdout(&output).contains("ran:      0 points"),
+            "{}",
+            stderr(&output)
+        );
+    }
+    let output = sweep(&out, &["--samples", "4", "--seed", "5"]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("seed was 24301, now 5"),
+        "{}",
+        stderr(&output)
+    );
+}
+
+/// A folder whose summary.json `lbcs simulate` replaced keeps its sweep.csv, but not the record
+/// of the sweep it holds: resuming is refused, and the message says what the summary is.
+#[test]
+fn a_summary_that_simulate_wrote_is_no_record_of_a_sweep() {
+    let out = temp_dir("simulated-over");
+    assert_exit(&sweep(&out, &[]), 0);
+    let args = [
+        "simulate",
+        "-q",
+        "--builtin",
+        "paper-rp3",
+        "--out",
+        p(&out),
+        "--force",
+    ];
+    assert_exit(&lbcs(&args), 0);
+    let output = sweep(&out, &[]);
+    assert_exit(&output, 1);
+    let text = stderr(&output);
+    assert!(
+        text.contains("no sweep's summary") && text.contains("lbcs simulate"),
+        "{text}"
+    );
+}
+
 #[test]
 fn another_sweep_or_a_foreign_file_in_the_folder_is_refused() {
     let out = temp_dir("refuse");

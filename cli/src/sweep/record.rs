@@ -12,6 +12,7 @@
 use std::path::Path;
 
 use lbcs::file::SimulationFile;
+use lbcs::sweep::DEFAULT_SEED;
 use serde_json::Value;
 
 use super::definition::Resolved;
@@ -44,7 +45,8 @@ pub fn base_scenario(resolved: &Resolved) -> Value {
     .unwrap_or_default()
 }
 
-/// What the rows depend on, from a definition and a base scenario: the labels removed.
+/// What the rows depend on, from a definition and a base scenario: the labels removed, and the
+/// default seed filled in for random points.
 fn provenance(definition: Option<&Value>, base_scenario: Option<&Value>) -> Value {
     let without = |value: Option<&Value>, labels: &[&str]| match value {
         Some(Value::Object(map)) => {
@@ -61,6 +63,12 @@ fn provenance(definition: Option<&Value>, base_scenario: Option<&Value>) -> Valu
         Value::Object(map) => map,
         _ => serde_json::Map::new(),
     };
+    // Random points with the seed left unset are those of the default seed.
+    if record.get("samples").is_some_and(|s| !s.is_null())
+        && record.get("seed").is_none_or(Value::is_null)
+    {
+        record.insert("seed".into(), DEFAULT_SEED.into());
+    }
     let table = (record.remove("simulation")).unwrap_or_else(|| Value::Object(Default::default()));
     record.insert("simulation".into(), with_defaults(&table));
     record.insert(
@@ -112,9 +120,9 @@ fn compare(dir: &Path, previous: &Value, now: &Value) -> Result<()> {
         .find(|key| previous.get(key).is_none())
     {
         return Err(CliError::input(format!(
-            "{} has rows, but {} has no record of the sweep they came from (no `{key}`: an \
-             older lbcs wrote it): lbcs cannot tell whether they belong to this sweep; \
-             {START_OVER}",
+            "{} has rows, but {} has no record of the sweep they came from (no `{key}`: it is \
+             no sweep's summary, such as one that `lbcs simulate` or an older lbcs wrote): lbcs \
+             cannot tell whether they belong to this sweep; {START_OVER}",
             dir.join("sweep.csv").display(),
             path.display()
         )));
