@@ -229,7 +229,8 @@ pub enum ScenarioWarning {
     /// `t = 0`, and its audit reports that collision.
     #[error(
         "obstacles[{obstacle}]: the physical arm starts in contact with it ({part} {} inside, a part the coverage does not protect): the run collides at t = 0",
-        Number(-*.clearance)
+        // 0 − c, not −c: a part that touches the edge is 0 inside, not −0.
+        Number(0.0 - *.clearance)
     )]
     StartInCollision {
         /// The obstacle.

@@ -352,6 +352,11 @@ fn the_point_cap_rejects_large_sweeps_without_allocating() {
     // A product beyond usize is an error, not an overflow.
     let error = grid(axes(usize::MAX)).unwrap_err();
     assert!(matches!(error, SweepError::TooManyPoints { .. }), "{error}");
+    // Beyond u128, it says "more than", not the largest u128.
+    let mut three = axes(usize::MAX);
+    three.push(range("gains.mu", 1.0, 2.0, usize::MAX, false));
+    let message = grid(three).unwrap_err().to_string();
+    assert!(message.contains("has more than 3.4e38 points"), "{message}");
 }
 
 /// The points that run at once fit within `simulation.memory_limit`: jobs asked for that do not

@@ -504,6 +504,17 @@ fn a_start_in_contact_through_an_unprotected_part_is_a_warning() {
     assert!((clearance - (0.1 - 0.3)).abs() < 1e-12, "{clearance}");
     let run = lbcs::simulation::simulate(&s, &lbcs::simulation::Settings::default()).unwrap();
     assert_eq!(run.summary.collisions.first().map(|c| c.start), Some(0.0));
+    // Touching it (θ = 0, the edge on the base link): 0 inside, not −0.
+    let mut touching = s.clone();
+    touching.initial.theta = 0.0;
+    touching.obstacles[0].oy = 0.3;
+    let warnings = touching.validate().unwrap();
+    let message = warnings
+        .iter()
+        .find(|w| matches!(w, ScenarioWarning::StartInCollision { .. }))
+        .map(ToString::to_string)
+        .expect("a touch is a contact");
+    assert!(message.contains("(the base link 0 inside"), "{message}");
     // Clear of it, no warning.
     s.obstacles[0].oy = 0.4;
     let warnings = s.validate().unwrap();

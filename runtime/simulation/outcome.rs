@@ -410,7 +410,8 @@ impl fmt::Display for Collision {
         };
         let times = [self.start, self.end, self.deepest_at];
         let [start, end, deepest] = interval_times(times, (self.end - self.start).abs());
-        let depth = self.depth;
+        // A touch is +0 deep, not −0.
+        let depth = self.depth + 0.0;
         if !self.proven {
             return write!(
                 f,

@@ -63,11 +63,13 @@ pub enum SweepError {
     /// More points than the cap, the `max_points` of [`Sweep::new`](super::Sweep::new) (usually
     /// [`MAX_POINTS`](super::MAX_POINTS)).
     #[error(
-        "the sweep has {points} points, more than max_points = {cap} (the cap of Sweep::new); \
-         raise max_points to run it"
+        "the sweep has {} points, more than max_points = {cap} (the cap of Sweep::new); \
+         raise max_points to run it",
+        PointCount(*.points)
     )]
     TooManyPoints {
-        /// The points asked for (a grid's product of axis lengths).
+        /// The points asked for (a grid's product of axis lengths, `u128::MAX` where that
+        /// overflows).
         points: u128,
         /// The cap.
         cap: usize,
@@ -121,6 +123,20 @@ pub enum SweepError {
     /// The worker threads could not be started.
     #[error("cannot start the sweep's worker threads: {0}")]
     Threads(String),
+}
+
+/// A number of points as [`SweepError::TooManyPoints`] says it: a grid's product that
+/// overflowed (`u128::MAX`) is "more than 3.4e38", not that number.
+#[derive(Clone, Copy, Debug)]
+pub struct PointCount(pub u128);
+
+impl core::fmt::Display for PointCount {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self.0 {
+            u128::MAX => write!(f, "more than {:.1e}", u128::MAX as f64),
+            points => write!(f, "{points}"),
+        }
+    }
 }
 
 /// What a [`SweepError::MemoryLimit`] offers: fewer jobs, where some fit.

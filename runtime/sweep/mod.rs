@@ -44,7 +44,7 @@ use rayon::prelude::*;
 use crate::simulation::{Settings, simulate};
 use crate::{Scenario, ScenarioError};
 
-pub use axis::{Axis, DEFAULT_SEED, Sampling, SweepError, Values};
+pub use axis::{Axis, DEFAULT_SEED, PointCount, Sampling, SweepError, Values};
 pub use outcome::{Measured, PointClass, UnknownClass};
 pub use path::{FieldPath, KNOWN_PATHS, PathError, set};
 

@@ -158,8 +158,9 @@ pub fn resolve(args: &SweepArgs) -> Result<Resolved> {
 fn sweep_error(error: SweepError) -> String {
     match error {
         SweepError::TooManyPoints { points, cap } => format!(
-            "--max-points {cap}: the sweep has {points} points, more than --max-points allows; \
-             raise --max-points to run it"
+            "--max-points {cap}: the sweep has {} points, more than --max-points allows; \
+             raise --max-points to run it",
+            lbcs::sweep::PointCount(points)
         ),
         other => other.to_string(),
     }
