@@ -167,8 +167,9 @@ fn block_overhead(bytes: f64) -> f64 {
 }
 
 /// The vectors of `n + 1` numbers a run holds, rounded up: the integrator's 7 stages and 7 other
-/// states, the controller's 6, the audit's 9 and the final state (30, measured).
-const WORKING_VECTORS: f64 = 32.0;
+/// states, the controller's 6, the audit's 12 (its link ends, followed over a step, are 5 numbers
+/// each) and the final state (33).
+const WORKING_VECTORS: f64 = 36.0;
 
 /// The numbers per link and obstacle that the audit holds (5 measured: a clearance, a contact and
 /// the time it closed), rounded up.
@@ -352,7 +353,7 @@ impl Settings {
     }
 
     /// An upper bound on the bytes a run of an arm with `n` links and `q` obstacles holds
-    /// besides its recording and its scenario: 32 vectors of `n + 1` numbers (the integrator's,
+    /// besides its recording and its scenario: 36 vectors of `n + 1` numbers (the integrator's,
     /// the controller's and the audit's), 6 numbers per link and obstacle (the audit's), and, with
     /// [`verify_below`](Self::verify_below) above 0 and `n` up to
     /// [`DYN_HESSIAN_N_MAX`](crate::DYN_HESSIAN_N_MAX), 8 matrices of `(n + 1)²` numbers (a
