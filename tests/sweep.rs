@@ -414,6 +414,11 @@ fn the_points_run_at_once_fit_within_the_memory_limit() {
         error.to_string().contains("one point alone does not fit"),
         "{error}"
     );
+    // No points to run need no memory: a resume with nothing left starts.
+    assert_eq!(
+        limited(0.5).run_points(vec![], jobs(1)).unwrap().threads(),
+        1
+    );
 }
 
 #[test]

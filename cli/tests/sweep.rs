@@ -320,6 +320,25 @@ fn the_memory_limit_bounds_the_points_run_at_once() {
         );
     }
     assert_eq!(rows(&out).len(), 5);
+    // RAYON_NUM_THREADS is lowered as the default is; --jobs beyond the limit names the flag.
+    let fresh = [&args[..], &["--memory-limit", "3000", "--fresh"]].concat();
+    let output = command(&fresh)
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap();
+    assert_exit(&output, 0);
+    assert!(
+        stderr(&output).contains("1 at a time, not 2"),
+        "{}",
+        stderr(&output)
+    );
+    let output = lbcs(&[&fresh[..], &["--jobs", "2"]].concat());
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).starts_with("lbcs: error: --jobs 2: "),
+        "{}",
+        stderr(&output)
+    );
 }
 
 #[test]

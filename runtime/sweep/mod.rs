@@ -285,13 +285,17 @@ impl Sweep {
 
     /// The threads a run of `points` of this sweep's points gets: [`RunOptions::threads`], as
     /// many points at once as fit within `simulation.memory_limit` ([`Sweep::point_bytes`]
-    /// each). The default of one per core is lowered to the points that fit; jobs asked for
-    /// that do not fit, or a point that does not fit alone, are an error.
+    /// each). A number of threads not asked for in [`RunOptions::jobs`] (one per core, or
+    /// `RAYON_NUM_THREADS`) is lowered to the points that fit; jobs asked for that do not fit,
+    /// or a point that does not fit alone, are an error. No points need no memory.
     pub fn threads(&self, points: usize, options: &RunOptions) -> Result<usize, SweepError> {
         let threads = options.threads(points)?;
+        if points == 0 {
+            return Ok(threads);
+        }
         let (point_bytes, limit) = (self.point_bytes(), self.settings.memory_limit);
         let fit = (limit as f64 / point_bytes).floor().min(threads as f64) as usize;
-        if fit == threads || (fit > 0 && options.asked().is_none()) {
+        if fit == threads || (fit > 0 && options.jobs.is_none()) {
             return Ok(fit);
         }
         Err(SweepError::MemoryLimit {

@@ -84,10 +84,10 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     // Before anything is written: a refused run leaves the folder as it was.
     let (options, points) = (run_options(&args, Arc::default()), resolved.sweep.len());
     let threads = (resolved.sweep.threads(points, &options)).map_err(|e| sweep_error(&args, e))?;
-    let per_core = options.threads(points).unwrap_or(threads);
-    if threads < per_core {
+    let default = options.threads(points).unwrap_or(threads);
+    if threads < default {
         errln!(
-            "lbcs: note: {threads} at a time, not one point per core ({per_core}): \
+            "lbcs: note: {threads} at a time, not {default} (one point per thread): \
              simulation.memory_limit = {} bytes holds {threads} runs of about {:.0} bytes",
             resolved.sweep.settings().memory_limit,
             resolved.sweep.point_bytes().ceil()
@@ -274,6 +274,10 @@ fn sweep_error(args: &SweepArgs, error: SweepError) -> CliError {
                  leave --jobs out for one per core"
             ))
         }
+        SweepError::MemoryLimit { fit, .. } if fit > 0 => match args.jobs {
+            Some(jobs) => CliError::input(format!("--jobs {jobs}: {error}")),
+            None => CliError::input(error.to_string()),
+        },
         SweepError::TooManyJobs { .. } | SweepError::MemoryLimit { .. } => {
             CliError::input(error.to_string())
         }
