@@ -366,6 +366,14 @@ impl Scenario {
         self.arm.r_max.len()
     }
 
+    /// An upper bound on the bytes a copy of this scenario holds: five lists of `n` numbers
+    /// (`r_max`, `r` and the per-link gains), four per obstacle, three per waypoint, and the rest.
+    #[must_use]
+    pub fn size_bytes(&self) -> f64 {
+        let (n, q, w) = (self.links(), self.obstacles.len(), self.waypoints.len());
+        8.0 * (5 * n + 4 * q + 3 * w + 16) as f64
+    }
+
     /// Checks the scenario and returns its warnings, or the first error.
     pub fn validate(&self) -> Result<Vec<ScenarioWarning>, ScenarioError> {
         let report = self.check();

@@ -207,20 +207,19 @@ pub struct Layered {
 /// copied as they are: a `stall_window = inf` stays infinite.
 pub fn layer(over: (&SimulationFile, &str), under: (&SimulationFile, &str)) -> Layered {
     let ((over, over_name), (under, under_name)) = (over, under);
-    let mut under = under.clone();
     let picked = picked_integrator(over);
-    let mut note = None;
-    if let Some(picked) = picked.filter(|p| *p != under.integrator.unwrap_or_default()) {
-        let set_aside;
-        (under, set_aside) = under.restricted_to(picked);
-        if !set_aside.is_empty() {
-            note = Some(format!(
-                "{over_name} picks {}: {under_name}'s {} not apply",
-                integrator_name(picked),
-                do_or_does(&set_aside)
-            ));
-        }
-    }
+    let replaced = picked.filter(|p| *p != under.integrator.unwrap_or_default());
+    let (under, set_aside) = match replaced {
+        Some(replaced) => under.restricted_to(replaced),
+        None => (under.clone(), Vec::new()),
+    };
+    let note = replaced.filter(|_| !set_aside.is_empty()).map(|replaced| {
+        format!(
+            "{over_name} picks {}: {under_name}'s {} not apply",
+            integrator_name(replaced),
+            do_or_does(&set_aside)
+        )
+    });
     let SimulationFile {
         integrator,
         rtol,
@@ -458,10 +457,9 @@ fn memory_beside_recording(
         0 => 0,
         asked => 1 + asked.min(lbcs::simulation::MAX_ESCAPE_ATTEMPTS),
     };
-    // Five lists of n numbers: r_max, r and the per-link gains.
-    let copies = if attempts > 0 { 4 } else { 1 };
+    let copies = if attempts > 0 { 4.0 } else { 1.0 };
     let states = attempts * (3 * (n + 1) + 3 * (w + 1));
-    let held = 8.0 * (copies * (5 * n + 4 * q + 3 * w + 16) + states) as f64;
+    let held = copies * scenario.size_bytes() + 8.0 * states as f64;
     let samples = settings.max_samples();
     let pngs = if png {
         figures::png_bytes_max(loaded, samples)

@@ -1,8 +1,9 @@
 //! Numbers that may not be finite, in serde, for JSON as well as TOML: the optional numbers of
 //! `[simulation]`, the scenario's numbers ([`required`], [`list`]) and the values the errors
-//! report ([`plain`]). JSON has no infinity or NaN (`serde_json` writes them as `null`), so a number that is not finite is written as TOML spells
-//! it, a string (`"inf"`, `"-inf"`, `"nan"`), and read back from either form. `stall_window = inf`
-//! (stall detection off), or an error's `θ = NaN`, then survives a round trip through JSON.
+//! report ([`plain`]). JSON has no infinity or NaN (`serde_json` writes them as `null`), so a
+//! number that is not finite is written as TOML spells it, a string (`"inf"`, `"-inf"`,
+//! `"nan"`), and read back from either form. `stall_window = inf` (stall detection off), or an
+//! error's `θ = NaN`, then survives a round trip through JSON.
 
 use core::fmt;
 

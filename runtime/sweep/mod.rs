@@ -122,7 +122,11 @@ impl RunOptions {
     /// beyond them would only wait) and at least one. More than [`MAX_JOBS`] asked for is an
     /// error naming where the number came from, checked before any thread starts.
     pub fn threads(&self, points: usize) -> Result<usize, SweepError> {
-        let threads = match self.asked() {
+        let asked = match self.jobs {
+            Some(jobs) => Some(("RunOptions::jobs", jobs.get())),
+            None => environment_threads().map(|jobs| ("RAYON_NUM_THREADS", jobs)),
+        };
+        let threads = match asked {
             Some((field, jobs)) if jobs > MAX_JOBS => {
                 return Err(SweepError::TooManyJobs {
                     field,
@@ -137,15 +141,6 @@ impl RunOptions {
                 .min(MAX_JOBS),
         };
         Ok(threads.min(points).max(1))
-    }
-
-    /// The threads asked for, and where: `jobs`, else `RAYON_NUM_THREADS`; `None` for the
-    /// default of one per core.
-    fn asked(&self) -> Option<(&'static str, usize)> {
-        match self.jobs {
-            Some(jobs) => Some(("RunOptions::jobs", jobs.get())),
-            None => environment_threads().map(|jobs| ("RAYON_NUM_THREADS", jobs)),
-        }
     }
 }
 
@@ -277,9 +272,9 @@ impl Sweep {
     /// copied), the run's working memory and its recording ([`Settings::working_bytes`],
     /// [`Settings::recording_bytes`]).
     pub fn point_bytes(&self) -> f64 {
-        let base = &self.base;
-        let (n, q, w) = (base.links(), base.obstacles.len(), base.waypoints.len());
-        let scenario = 8.0 * (5 * n + 4 * q + 3 * w + 16 + self.axes.len()) as f64;
+        let (n, q) = (self.base.links(), self.base.obstacles.len());
+        let values = 8.0 * self.axes.len() as f64;
+        let scenario = self.base.size_bytes() + values;
         scenario + self.settings.working_bytes(n, q) + self.settings.recording_bytes(n, q)
     }
 

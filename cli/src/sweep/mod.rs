@@ -274,13 +274,12 @@ fn sweep_error(args: &SweepArgs, error: SweepError) -> CliError {
                  leave --jobs out for one per core"
             ))
         }
-        SweepError::MemoryLimit { fit, .. } if fit > 0 => match args.jobs {
+        // More jobs than fit: the flag that asked for them.
+        SweepError::MemoryLimit { fit, .. } => match args.jobs.filter(|_| fit > 0) {
             Some(jobs) => CliError::input(format!("--jobs {jobs}: {error}")),
             None => CliError::input(error.to_string()),
         },
-        SweepError::TooManyJobs { .. } | SweepError::MemoryLimit { .. } => {
-            CliError::input(error.to_string())
-        }
+        SweepError::TooManyJobs { .. } => CliError::input(error.to_string()),
         _ => CliError::internal(error.to_string()),
     }
 }
