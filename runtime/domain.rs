@@ -127,7 +127,8 @@ pub(crate) fn check_obstacles(
 /// Checks `W_i > 0` for obstacle `obstacle`: the one obstacle test, on the model's `W_i`
 /// ([`check_obstacles`]) or on a generated obstacle kernel's (the kernels' obstacle sums). A NaN
 /// `W_i` is a difference of two squares that overflowed (an obstacle too far for the precision),
-/// not a contact: [`DomainError::NotFinite`].
+/// not a contact: [`DomainError::NotFinite`]. The squares are rounded, so within a few ulp of
+/// `d²` of the edge the sign tested is the rounding's, not the exact geometry's.
 #[inline(always)]
 pub(crate) fn check_clearance<S: Precision>(obstacle: usize, w: S) -> Result<(), DomainError> {
     if w > S::ZERO {

@@ -130,8 +130,10 @@ impl Real for f64 {
 /// squares, `d² − ρ²`) are computed by subtraction; near a barrier or the target their relative
 /// error grows as `(r_k,max + r_k)/Q_k`, `(|x| + |a|)/|x − a|`, `(d² + ρ²)/(d² − ρ²)`. A link within
 /// `10⁻⁴·r_max` of its limit, or an arm within `10⁻³·ρ` of an obstacle's edge, keeps only two or
-/// three correct digits in `L` and its gradient: the domain checks (`Q, S, W > 0`) stay exact in
-/// sign, but an f32 controller should keep a margin of a few `10⁻³` from every barrier.
+/// three correct digits in `L` and its gradient. The link checks (`Q, S > 0`) stay exact in sign
+/// (a rounded difference of two numbers has the exact one's sign); `W > 0` is tested on rounded
+/// squares, so within a few ulp of `d²` of an obstacle's edge its sign is the rounding's. An f32
+/// controller should keep a margin of a few `10⁻³` from every barrier.
 /// A property test checks the f32 kernel against the f64 one within a bound derived from these
 /// conditions.
 impl Real for f32 {

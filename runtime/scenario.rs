@@ -430,6 +430,27 @@ impl Scenario {
         self.waypoints.iter().chain([&self.target])
     }
 
+    /// The leg of [`route`](Self::route) that a run starting at `(θ, r)` drives on: the closed
+    /// loop switches at once past every waypoint, in order, whose disk holds the end effector
+    /// there. The index of the first waypoint that does not, or `waypoints.len()` for the target.
+    ///
+    /// ```
+    /// let mut scenario = lbcs::builtin("paper-rp3").expect("a built-in scenario");
+    /// let (theta, r) = (scenario.initial.theta, scenario.initial.r.clone());
+    /// assert_eq!(scenario.starting_leg(theta, &r), 0); // no waypoints: the target's leg
+    /// let (x, y) = lbcs::Pose::new(theta, scenario.arm.base, &r).end_effector();
+    /// let start = lbcs::Target { a: x, b: y, radius: 0.1 };
+    /// scenario.waypoints = vec![start, scenario.target];
+    /// assert_eq!(scenario.starting_leg(theta, &r), 1); // past the waypoint at the start
+    /// ```
+    #[must_use]
+    pub fn starting_leg(&self, theta: f64, r: &[f64]) -> usize {
+        let base = self.arm.base;
+        (self.waypoints.iter())
+            .take_while(|w| crate::geometry::distance_to(w, base, theta, r) <= w.radius)
+            .count()
+    }
+
     /// The controller of this scenario's model, checking only what the model needs (its numbers
     /// and lengths), not the initial state or the task's feasibility: for evaluating `L` at any
     /// state in the domain.

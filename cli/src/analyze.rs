@@ -8,6 +8,7 @@ use lbcs::file::SimulationFile;
 use serde::Serialize;
 
 use crate::error::{CliError, Result};
+use crate::leg::{self, Leg};
 use crate::source::Loaded;
 use crate::stdout::outln;
 
@@ -55,36 +56,10 @@ struct Report {
     rates: Vec<f64>,
     /// For a local minimum, `1/(smallest rate)`.
     time_constant: Option<f64>,
-    /// Whether the start lies in the basin of the local minimum (see `lbcs::analysis::verdict`).
-    start_in_basin: bool,
+    /// For a local minimum, whether the start lies in its basin (see `lbcs::analysis::verdict`).
+    start_in_basin: Option<bool>,
     iterations: usize,
     converged: bool,
-}
-
-/// A leg of a route with waypoints: its index and where it drives to.
-#[derive(Debug, Serialize)]
-struct Leg {
-    /// The index of the waypoint, or the number of waypoints for the target.
-    index: usize,
-    /// `"waypoints[i]"` or `"target"`.
-    to: String,
-    a: f64,
-    b: f64,
-}
-
-impl Leg {
-    /// Leg `index` of the scenario's route, if it has waypoints.
-    fn of(loaded: &Loaded, index: usize) -> Option<Leg> {
-        let scenario = &loaded.scenario;
-        let target = scenario.route().nth(index)?;
-        let to = if index < scenario.waypoints.len() {
-            format!("waypoints[{index}]")
-        } else {
-            "target".to_string()
-        };
-        let (a, b) = (target.a, target.b);
-        (!scenario.waypoints.is_empty()).then_some(Leg { index, to, a, b })
-    }
 }
 
 fn class_name(class: Class) -> (&'static str, Option<usize>) {
@@ -99,18 +74,32 @@ fn class_name(class: Class) -> (&'static str, Option<usize>) {
     }
 }
 
-/// The state to start from, and the leg of the route whose `L` is analysed there: the leg a run
-/// ended on (a run trapped on its way to a waypoint is trapped in that leg's `L`), else the
-/// first, on which the closed loop starts.
-fn start_state(loaded: &Loaded, start: Start) -> Result<(Vec<f64>, usize)> {
-    let initial = &loaded.scenario.initial;
+/// The state to start from, and the leg of the route whose `L` is analysed there: `requested`
+/// (checked against the route), else the leg a run ended on (a run trapped on its way to a
+/// waypoint is trapped in that leg's `L`), else the leg a run starting at the state drives on.
+fn start_state(
+    loaded: &Loaded,
+    start: Start,
+    requested: Option<usize>,
+) -> Result<(Vec<f64>, usize)> {
+    let scenario = &loaded.scenario;
+    let requested = (requested.map(|leg| leg::checked(scenario, leg)).transpose())
+        .map_err(|e| CliError::input(format!("--{e}")))?;
+    let chosen =
+        |theta: f64, r: &[f64]| requested.unwrap_or_else(|| scenario.starting_leg(theta, r));
+    let initial = &scenario.initial;
     let (theta, r, leg) = match start {
-        Start::State { theta, r } => (
-            theta.unwrap_or(initial.theta),
-            r.unwrap_or_else(|| initial.r.clone()),
-            0,
+        Start::State { theta, r } => {
+            let theta = theta.unwrap_or(initial.theta);
+            let r = r.unwrap_or_else(|| initial.r.clone());
+            let leg = chosen(theta, &r);
+            (theta, r, leg)
+        }
+        Start::Initial => (
+            initial.theta,
+            initial.r.clone(),
+            chosen(initial.theta, &initial.r),
         ),
-        Start::Initial => (initial.theta, initial.r.clone(), 0),
         Start::EndOfRun => {
             // Only the end state is used: the run records nothing, so the file's recording (and
             // its memory estimate against `memory_limit`) neither costs nor refuses anything.
@@ -123,7 +112,7 @@ fn start_state(loaded: &Loaded, start: Start) -> Result<(Vec<f64>, usize)> {
             loaded.warn(&settings.warnings());
             let run = lbcs::simulation::simulate(&loaded.scenario, &settings)
                 .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
-            let leg = run.summary.waypoint_times.len();
+            let leg = requested.unwrap_or(run.summary.waypoint_times.len());
             let end = run.summary.final_state;
             (end.theta, end.r, leg)
         }
@@ -132,18 +121,17 @@ fn start_state(loaded: &Loaded, start: Start) -> Result<(Vec<f64>, usize)> {
 }
 
 /// Runs `lbcs analyze`.
-pub fn run(loaded: &Loaded, start: Start, json: bool) -> Result<ExitCode> {
+pub fn run(loaded: &Loaded, start: Start, leg: Option<usize>, json: bool) -> Result<ExitCode> {
     check(loaded, &start)?;
-    let (state, leg) = start_state(loaded, start)?;
-    let target = *(loaded.scenario.route().nth(leg)).expect("a run ends on a leg of its route");
-    let controller = (loaded.scenario.leg(target).controller())
+    let (state, leg) = start_state(loaded, start, leg)?;
+    let controller = leg::controller(&loaded.scenario, leg)
         .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
     let verdict =
         analysis::verdict(&controller, &state, &Tolerances::default()).map_err(|e| match e {
             analysis::AnalysisError::Domain(e) => CliError::state(state[0], &state[1..], &e),
             other => CliError::internal(other.to_string()),
         })?;
-    let report = to_report(state, Leg::of(loaded, leg), &verdict);
+    let report = to_report(state, Leg::of(&loaded.scenario, leg), &verdict);
     if json {
         let text = serde_json::to_string_pretty(&report)
             .map_err(|e| CliError::internal(format!("cannot write JSON: {e}")))?;
@@ -192,7 +180,7 @@ fn to_report(start: Vec<f64>, leg: Option<Leg>, verdict: &Verdict) -> Report {
             .collect(),
         rates: verdict.rates.iter().copied().collect(),
         time_constant: verdict.time_constant,
-        start_in_basin: verdict.in_basin,
+        start_in_basin: (verdict.class == Class::LocalMinimum).then_some(verdict.in_basin),
         iterations: critical.iterations,
         converged: critical.converged,
     }
@@ -247,7 +235,11 @@ fn print_text(report: &Report) {
         outln!("  time constant of the approach: {time_constant:.6e}");
         outln!(
             "  the start is {}in its basin",
-            if report.start_in_basin { "" } else { "not " }
+            if report.start_in_basin == Some(true) {
+                ""
+            } else {
+                "not "
+            }
         );
     }
 }

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use crate::error::{CliError, Result};
+use crate::leg::{self, Leg};
 use crate::source::Loaded;
 use crate::stdout::{self, outln};
 
@@ -21,6 +22,10 @@ const MAX_LINE: u64 = 1 << 20;
 struct StateLine {
     theta: f64,
     r: Vec<f64>,
+    /// The leg of the route to evaluate in (default: `--leg`, else the leg a run from the state
+    /// drives on).
+    #[serde(default)]
+    leg: Option<usize>,
 }
 
 /// Everything the controller computes at a state.
@@ -28,6 +33,9 @@ struct StateLine {
 struct Evaluation<'a> {
     theta: f64,
     r: &'a [f64],
+    /// With waypoints, the leg of the route whose `L` and controller these are.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    leg: Option<Leg>,
     #[serde(rename = "L")]
     value: f64,
     #[serde(rename = "dL_dtheta")]
@@ -66,20 +74,24 @@ pub fn run(
     loaded: &Loaded,
     theta: Option<f64>,
     r: Option<Vec<f64>>,
+    leg: Option<usize>,
     stdin: bool,
 ) -> Result<ExitCode> {
-    let controller = loaded
-        .scenario
-        .controller()
-        .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
-    loaded.warn(&loaded.scenario.check().warnings);
+    let scenario = &loaded.scenario;
+    let undefined = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
+    let controller = scenario.controller().map_err(undefined)?;
+    loaded.warn(&scenario.check().warnings);
+    let leg = (leg.map(|leg| leg::checked(scenario, leg)).transpose())
+        .map_err(|e| CliError::input(format!("--{e}")))?;
+    let mut legs = Legs::new(scenario, leg, controller);
     if stdin {
-        return batch(&loaded.scenario, &controller);
+        return batch(&mut legs);
     }
-    let theta = theta.unwrap_or(loaded.scenario.initial.theta);
-    let r = r.unwrap_or_else(|| loaded.scenario.initial.r.clone());
+    let theta = theta.unwrap_or(scenario.initial.theta);
+    let r = r.unwrap_or_else(|| scenario.initial.r.clone());
+    let (controller, leg) = legs.at(None, theta, &r).map_err(undefined)?;
     let mut out = controller.output();
-    let evaluation = evaluate(&loaded.scenario, &controller, &mut out, theta, &r)
+    let evaluation = evaluate(scenario, controller, leg, &mut out, theta, &r)
         .map_err(|e| CliError::state(theta, &r, &e))?;
     let text = serde_json::to_string_pretty(&evaluation)
         .map_err(|e| CliError::internal(format!("cannot write JSON: {e}")))?;
@@ -92,15 +104,15 @@ pub fn run(
 /// outside the domain, so that output line `i` always answers input line `i`. Exit 1 if any line
 /// failed. Reads bytes, one bounded line at a time, so memory stays constant however long the
 /// input and a bad line ends only itself.
-fn batch(scenario: &Scenario, controller: &DynController) -> Result<ExitCode> {
+fn batch(legs: &mut Legs) -> Result<ExitCode> {
     let stdin = std::io::stdin();
     let mut input = stdin.lock();
-    let mut control = controller.output();
+    let mut control = legs.controller.output();
     let (mut bytes, mut line_number, mut failed) = (Vec::new(), 0usize, false);
     while let Some(line) = next_line(&mut input, &mut bytes)? {
         line_number += 1;
         let (answer, ok) = match line {
-            Line::Text(text) => answer(scenario, controller, &mut control, line_number, text),
+            Line::Text(text) => answer(legs, &mut control, line_number, text),
             Line::TooLong => not_a_state(
                 line_number,
                 "too_long",
@@ -200,8 +212,7 @@ fn line_message(line_number: usize, reason: &impl std::fmt::Display) -> String {
 
 /// The JSON answer to one input line.
 fn answer(
-    scenario: &Scenario,
-    controller: &DynController,
+    legs: &mut Legs,
     control: &mut DynControl,
     line_number: usize,
     line: &str,
@@ -213,7 +224,20 @@ fn answer(
             return not_a_state(line_number, "parse", reason);
         }
     };
-    match evaluate(scenario, controller, control, state.theta, &state.r) {
+    let asked = match state
+        .leg
+        .map(|leg| leg::checked(legs.scenario, leg))
+        .transpose()
+    {
+        Ok(asked) => asked,
+        Err(reason) => return not_a_state(line_number, "leg", reason),
+    };
+    let scenario = legs.scenario;
+    let (controller, leg) = match legs.at(asked, state.theta, &state.r) {
+        Ok(found) => found,
+        Err(e) => return not_a_state(line_number, "leg", e.to_string()),
+    };
+    match evaluate(scenario, controller, leg, control, state.theta, &state.r) {
         Ok(evaluation) => match serde_json::to_string(&evaluation) {
             Ok(text) => (text, true),
             Err(e) => not_a_state(line_number, "internal", format!("cannot write JSON: {e}")),
@@ -281,6 +305,7 @@ fn domain_error_json(error: &DomainError, line_number: usize) -> serde_json::Val
 fn evaluate<'a>(
     scenario: &Scenario,
     controller: &DynController,
+    leg: Option<Leg>,
     control: &'a mut DynControl,
     theta: f64,
     r: &'a [f64],
@@ -307,6 +332,7 @@ fn evaluate<'a>(
     Ok(Evaluation {
         theta,
         r,
+        leg,
         value: control.scalars.value,
         d_theta: control.scalars.d_theta,
         d_r: &control.d_r,
@@ -318,4 +344,45 @@ fn evaluate<'a>(
         distance_to_target: distance_to_target(scenario, theta, r),
         obstacles,
     })
+}
+
+/// The controller of one leg of the route at a time: each state is evaluated in its own leg, and
+/// a stream of states on one leg builds its controller once.
+struct Legs<'a> {
+    scenario: &'a Scenario,
+    /// `--leg`, checked against the route.
+    requested: Option<usize>,
+    /// The leg whose controller [`controller`](Self::controller) is.
+    built: usize,
+    controller: DynController,
+}
+
+impl<'a> Legs<'a> {
+    /// From the controller of the scenario's target, the last leg.
+    fn new(scenario: &'a Scenario, requested: Option<usize>, target: DynController) -> Self {
+        let built = scenario.waypoints.len();
+        Legs {
+            scenario,
+            requested,
+            built,
+            controller: target,
+        }
+    }
+
+    /// The controller for `(θ, r)` and its leg's name: leg `asked` (checked), else `--leg`, else
+    /// the leg a run starting there drives on.
+    fn at(
+        &mut self,
+        asked: Option<usize>,
+        theta: f64,
+        r: &[f64],
+    ) -> std::result::Result<(&DynController, Option<Leg>), lbcs::ScenarioError> {
+        let scenario = self.scenario;
+        let leg = (asked.or(self.requested)).unwrap_or_else(|| scenario.starting_leg(theta, r));
+        if leg != self.built {
+            self.controller = leg::controller(scenario, leg)?;
+            self.built = leg;
+        }
+        Ok((&self.controller, Leg::of(scenario, leg)))
+    }
 }

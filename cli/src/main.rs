@@ -11,6 +11,7 @@ mod commands;
 mod error;
 mod eval;
 mod figures;
+mod leg;
 mod output;
 mod output_dir;
 mod simulate;
@@ -132,7 +133,12 @@ struct EvalArgs {
         conflicts_with = "stdin"
     )]
     r: Option<Vec<f64>>,
-    /// Read one JSON state per line ({"theta": .., "r": [..]}) and write one JSON result per line.
+    /// With waypoints, the leg of the route to evaluate in: i drives to waypoints[i], the last to
+    /// the target (default: the leg a run starting at the state drives on).
+    #[arg(long)]
+    leg: Option<usize>,
+    /// Read one JSON state per line ({"theta": .., "r": [..]}, optionally "leg": i) and write one
+    /// JSON result per line.
     #[arg(long)]
     stdin: bool,
 }
@@ -156,6 +162,11 @@ struct AnalyzeArgs {
     /// Start from the scenario's initial state instead of the end of a run.
     #[arg(long)]
     at_start: bool,
+    /// With waypoints, the leg of the route whose L is analysed: i drives to waypoints[i], the
+    /// last to the target (default: the leg the run ends on, or that a run from the given state
+    /// drives on).
+    #[arg(long)]
+    leg: Option<usize>,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -222,7 +233,7 @@ fn main() -> ExitCode {
             args.source.builtin.as_deref(),
             false,
         )
-        .and_then(|loaded| eval::run(&loaded, args.theta, args.r, args.stdin)),
+        .and_then(|loaded| eval::run(&loaded, args.theta, args.r, args.leg, args.stdin)),
         Command::Analyze(args) => source::load(
             args.source.file.as_deref(),
             args.source.builtin.as_deref(),
@@ -234,7 +245,7 @@ fn main() -> ExitCode {
                 (false, None, None) => analyze::Start::EndOfRun,
                 (false, theta, r) => analyze::Start::State { theta, r },
             };
-            analyze::run(&loaded, start, args.json)
+            analyze::run(&loaded, start, args.leg, args.json)
         }),
         Command::Codegen(args) => {
             commands::codegen(args.n, args.stats, args.obstacles, args.hessian)

@@ -236,14 +236,14 @@ pub fn summary_json(
     };
     let value = json!({
         "generator": format!("lbcs {}", env!("CARGO_PKG_VERSION")),
-        // Times on the clock of the whole escape; the headline's on the attempt's own.
+        // Times on the clock of the whole escape; the headline's on the attempt's own, and says so.
         "escape_attempts": attempts.iter().map(|a| json!({
             "waypoint": a.waypoint.map(|w| json!({"a": number(w.a), "b": number(w.b), "radius": number(w.radius)})),
             "start_time": number(a.start_time),
             "end_time": number(a.start_time + a.run.summary.final_time),
             "arrival_time": a.run.summary.arrival_time.map(|t| number(a.start_time + t)),
             "verdict": a.run.class().name(),
-            "headline": a.run.headline(),
+            "headline": format!("{} (on the attempt's own clock)", a.run.headline()),
         })).collect::<Vec<_>>(),
         // Why the escape made no further attempt (null without one).
         "escape_end": escaped.map(|e| json!({"name": e.end.name(), "message": e.end.to_string()})),

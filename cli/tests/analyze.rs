@@ -96,7 +96,10 @@ fn pointing_away_with_short_links_is_a_saddle() {
         "{eigenvalues:?}"
     );
     assert!(report["time_constant"].is_null());
-    assert_eq!(report["start_in_basin"], false);
+    assert!(
+        report["start_in_basin"].is_null(),
+        "only a minimum has a basin: {report}"
+    );
     let text = succeed(&args);
     assert!(text.contains("saddle (1 unstable direction)"), "{text}");
     assert!(!text.contains("time constant"), "{text}");
@@ -288,5 +291,41 @@ fn coordinates_print_so_that_they_read_back_exactly() {
     assert!(
         text.contains("θ = 0.9, r = [2.4999999999999996, 1.0, 1.0]"),
         "{text}"
+    );
+}
+
+/// From a given state, or the start, the analysis is of the leg a run from there drives on: past
+/// a waypoint around the start, the next leg. `--leg` chooses another, one the route has.
+#[test]
+fn a_start_inside_a_waypoint_is_analysed_on_the_next_leg() {
+    let builtin = lbcs::builtin("paper-rp3").unwrap();
+    let (theta, r) = (builtin.initial.theta, builtin.initial.r.clone());
+    let (x, y) = lbcs::Pose::new(theta, builtin.arm.base, &r).end_effector();
+    let text = succeed(&["scenarios", "--show", "paper-rp3"]);
+    let waypoints = format!("\n[[waypoints]]\na = {x:?}\nb = {y:?}\nradius = 0.1\n");
+    let path = temp_dir("start-waypoint").join("start.toml");
+    std::fs::write(
+        &path,
+        text + &waypoints + &waypoints.replace("radius = 0.1", "radius = 0.2"),
+    )
+    .unwrap();
+    let file = p(&path);
+    let report = json(&["analyze", file, "--at-start", "--json"]);
+    assert_eq!(report["leg"]["index"], 2, "{report}");
+    assert_eq!(report["leg"]["to"], "target", "{report}");
+    let state = r.iter().map(f64::to_string).collect::<Vec<_>>().join(",");
+    let report = json(&["analyze", file, "--r", &state, "--json"]);
+    assert_eq!(
+        report["leg"]["index"], 2,
+        "the initial θ with --r alone: {report}"
+    );
+    let report = json(&["analyze", file, "--at-start", "--leg", "1", "--json"]);
+    assert_eq!(report["leg"]["to"], "waypoints[1]", "{report}");
+    let output = lbcs(&["analyze", file, "--leg", "3"]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("--leg 3: the route has legs 0 to 2"),
+        "{}",
+        stderr(&output)
     );
 }

@@ -616,6 +616,84 @@ fn eval_reports_the_controller_at_the_initial_state() {
     assert_eq!(obstacle["regime"], "interior");
 }
 
+/// `small.toml` with two waypoints, the first around its start: a run switches past it at once.
+const SMALL_WITH_WAYPOINTS: &str = "[[waypoints]]\na = 2.0\nb = 0.05\nradius = 0.1\n\
+                                    [[waypoints]]\na = 1.5\nb = 0.8\nradius = 0.1\n";
+
+/// With waypoints, `eval` evaluates the `L` of the leg a run from the state drives on, the same
+/// `L` as the run's first row, and says which; `--leg` and a line's `"leg"` choose another.
+#[test]
+fn eval_with_waypoints_evaluates_the_leg_a_run_drives_on() {
+    let file = scenario_file("legs.toml", &(SMALL.to_owned() + SMALL_WITH_WAYPOINTS));
+    let v = eval_json(&["eval", p(&file)]);
+    assert_eq!(v["leg"]["index"], 1, "{v}");
+    assert_eq!(v["leg"]["to"], "waypoints[1]", "{v}");
+    let out = temp_dir("legs-run");
+    assert_exit(
+        &lbcs(&["simulate", p(&file), "--out", p(&out), "--force"]),
+        0,
+    );
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let (header, first) = (csv.lines().next().unwrap(), csv.lines().nth(1).unwrap());
+    let column = |name: &str| header.split(',').position(|c| c == name).unwrap();
+    let first: Vec<&str> = first.split(',').collect();
+    let recorded: f64 = first[column("L")].parse().unwrap();
+    assert_eq!(v["L"].as_f64().unwrap(), recorded, "{v}");
+    assert_eq!(first[column("leg")], "1");
+
+    let scenario: lbcs::Scenario =
+        toml::from_str(&std::fs::read_to_string(&file).unwrap()).expect("a scenario");
+    let (theta, r) = (scenario.initial.theta, scenario.initial.r.clone());
+    for leg in 0..3 {
+        let target = *scenario.route().nth(leg).unwrap();
+        let want = scenario
+            .leg(target)
+            .controller()
+            .unwrap()
+            .control(theta, &r)
+            .unwrap();
+        let v = eval_json(&["eval", p(&file), "--leg", &leg.to_string()]);
+        assert_eq!(v["leg"]["index"], leg, "{v}");
+        assert_eq!(
+            v["L"].as_f64().unwrap(),
+            want.scalars.value,
+            "leg {leg}: {v}"
+        );
+        assert_eq!(
+            v["omega"].as_f64().unwrap(),
+            want.scalars.omega,
+            "leg {leg}: {v}"
+        );
+    }
+    let output = lbcs(&["eval", p(&file), "--leg", "3"]);
+    assert_exit(&output, 1);
+    assert!(stderr(&output).contains("--leg 3: the route has legs 0 to 2"));
+
+    let lines = "{\"theta\":0,\"r\":[0.5,0.5],\"leg\":0}\n{\"theta\":0,\"r\":[0.5,0.5]}\n\
+                 {\"theta\":0,\"r\":[0.5,0.5],\"leg\":9}\n";
+    let output = with_stdin(command(&["eval", p(&file), "--stdin", "--leg", "2"]), lines);
+    let answers: Vec<serde_json::Value> = (stdout(&output).lines())
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(answers[0]["leg"]["index"], 0);
+    assert_eq!(answers[1]["leg"]["index"], 2, "--leg is the lines' default");
+    assert_eq!(answers[2]["error"]["kind"], "leg");
+}
+
+/// Without waypoints there is one leg, 0, and nothing to name.
+#[test]
+fn eval_without_waypoints_has_one_leg() {
+    let v = eval_json(&["eval", p(&data("small.toml")), "--leg", "0"]);
+    assert!(v.get("leg").is_none(), "{v}");
+    let output = lbcs(&["eval", p(&data("small.toml")), "--leg", "1"]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("no waypoints"),
+        "{}",
+        stderr(&output)
+    );
+}
+
 #[test]
 fn eval_at_a_given_state_reports_each_lambda_regime() {
     // Arm along +y: the obstacle at (1.9, 0.7) is behind the segment's base → clamp1.

@@ -378,6 +378,13 @@ fn escape_turns_a_trapped_run_into_an_arrival() {
         time(&attempts[1]["end_time"]),
         start + time(&json["final_time"])
     );
+    // The headline's times are the attempt's own, as the files' are, and it says so.
+    let headline = attempts[1]["headline"].as_str().unwrap();
+    let own = format!(
+        "{} (on the attempt's own clock)",
+        json["headline"].as_str().unwrap()
+    );
+    assert_eq!(headline, own);
     assert!(
         std::fs::read_to_string(dir.join("b/arm.svg"))
             .unwrap()

@@ -303,7 +303,8 @@ impl<'a> Engine<'a> {
             self.record(sample);
         }
         // A start inside waypoints' disks switches past them at once.
-        while self.on_waypoint() && self.inside_leg(&self.y0) {
+        let starting_leg = self.scenario.starting_leg(self.y0[0], &self.y0[1..]);
+        while self.leg < starting_leg {
             if let Err(error) = self.switch() {
                 return Some(Outcome::LeftDomain { time: 0.0, error });
             }
