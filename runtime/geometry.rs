@@ -39,11 +39,12 @@ impl ArmPart {
         }
     }
 
-    /// The inverse of [`from_index`](Self::from_index).
-    pub fn index(self) -> usize {
+    /// The inverse of [`from_index`](Self::from_index); `None` for `Link(usize::MAX)`, whose
+    /// position does not fit a `usize` (and which no arm has).
+    pub fn index(self) -> Option<usize> {
         match self {
-            ArmPart::Base => 0,
-            ArmPart::Link(k) => k + 1,
+            ArmPart::Base => Some(0),
+            ArmPart::Link(k) => k.checked_add(1),
         }
     }
 }

@@ -68,7 +68,7 @@ proptest! {
         let centre = [obstacle.ox, obstacle.oy];
         let mut independent_min = f64::INFINITY;
         for part in ArmPart::all(r.len()) {
-            let k = part.index();
+            let k = part.index().unwrap();
             let expected = segment_point_distance(points[k], points[k + 1], centre) - obstacle.ro;
             let got = span_clearance(&pose, part_span(base, &r, part).unwrap(), &obstacle);
             assert_relative_eq!(got, expected, epsilon = 1e-12, max_relative = 1e-12);
@@ -77,7 +77,7 @@ proptest! {
         let (whole, closest_part) = arm_clearance(&pose, &obstacle, &r);
         assert_relative_eq!(whole, independent_min, epsilon = 1e-12, max_relative = 1e-12);
         // The part named is one that comes closest.
-        let k = closest_part.index();
+        let k = closest_part.index().unwrap();
         let at_part = segment_point_distance(points[k], points[k + 1], centre) - obstacle.ro;
         assert_relative_eq!(at_part, independent_min, epsilon = 1e-9, max_relative = 1e-9);
     }
@@ -87,6 +87,14 @@ proptest! {
 fn parts_are_named_from_the_base_outwards() {
     let parts: Vec<ArmPart> = ArmPart::all(2).collect();
     assert_eq!(parts, [ArmPart::Base, ArmPart::Link(0), ArmPart::Link(1)]);
+    for (position, part) in parts.iter().enumerate() {
+        assert_eq!(part.index(), Some(position));
+    }
+    assert_eq!(
+        ArmPart::Link(usize::MAX).index(),
+        None,
+        "past usize, not wrapped to the base"
+    );
     assert_eq!(ArmPart::Link(1).to_string(), "link 1");
     assert_eq!(ArmPart::Base.to_string(), "the base link");
     assert_eq!(

@@ -1363,6 +1363,21 @@ fn escape_places_a_waypoint_past_the_blocking_obstacle_and_arrives() {
     assert!(w.b.atan2(w.a) > o.oy.atan2(o.ox));
     assert!(w.a.hypot(w.b) < o.ox.hypot(o.oy) - o.ro);
     assert_eq!(last.waypoint, Some(w));
+    // No waypoint (rather than a NaN one) past an obstacle that covers the base, or by a margin
+    // that is not a length.
+    let mut covers_base = at_minimum.clone();
+    covers_base.obstacles = vec![Obstacle {
+        ox: 0.0,
+        oy: 0.0,
+        ro: 0.3,
+        beta: 0.01,
+    }];
+    assert_eq!(escape_waypoint(&covers_base, margin), None);
+    covers_base.obstacles[0].ox = 0.2;
+    assert_eq!(escape_waypoint(&covers_base, margin), None);
+    for margin in [f64::INFINITY, f64::NAN, -0.1] {
+        assert_eq!(escape_waypoint(&at_minimum, margin), None, "{margin}");
+    }
     // A run that collided is not continued, though it ended trapped: a later arrival would hide
     // the collision.
     let mut collides = trapped.clone();

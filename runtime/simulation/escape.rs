@@ -55,7 +55,8 @@ pub enum EscapeEnd {
     LeftDomain,
     /// The attempts asked for were made, and the last still ended trapped.
     Attempts,
-    /// The scenario has no obstacle to place a waypoint past.
+    /// The scenario has no obstacle to place a waypoint past (none, or the blocking one covers
+    /// the base: [`escape_waypoint`]).
     NoObstacle,
     /// Every margin up to the cap was placed. `passed` waypoints (over the whole escape) were not
     /// tried: their disk held the end effector where the attempt would start, so it would have
@@ -231,7 +232,9 @@ fn place(aimed: &Scenario, doubling: &mut u32, passed: &mut usize) -> Result<Tar
 }
 
 /// The module's rule: a waypoint past the blocking obstacle's angular span, at a radius that lets
-/// the arm pass it; `None` without obstacles.
+/// the arm pass it. `None` without obstacles, where the blocking one covers the base (no side to
+/// pass it by: its bearing may not even be defined), or for a margin that is not finite and
+/// non-negative.
 pub fn escape_waypoint(scenario: &Scenario, margin: f64) -> Option<Target> {
     let state = &scenario.initial;
     let pose = crate::Pose::new(state.theta, scenario.arm.base, &state.r);
@@ -240,6 +243,9 @@ pub fn escape_waypoint(scenario: &Scenario, margin: f64) -> Option<Target> {
         clearance(a).total_cmp(&clearance(b))
     })?;
     let distance = blocking.ox.hypot(blocking.oy);
+    if !(distance > blocking.ro && margin.is_finite() && margin >= 0.0) {
+        return None;
+    }
     let bearing = blocking.oy.atan2(blocking.ox);
     let half_width = ((blocking.ro + margin) / distance).min(1.0).asin();
     let target = &scenario.target;
