@@ -6,8 +6,8 @@ use std::{env, fs, path::Path};
 /// Unrolled kernels exist for `1..=N_MAX` links; larger arms use the kernels for any `n`.
 const DEFAULT_N_MAX: usize = 16;
 
-/// Hessian kernels exist for `1..=HESSIAN_N_MAX` links (at most `N_MAX`); larger arms use the
-/// runtime's second-order num-dual fallback.
+/// Hessian kernels exist for `1..=HESSIAN_N_MAX` links (at most `N_MAX`); larger arms take the
+/// Hessian from `L`'s pose form and the generated kernels for any `n` (`runtime/hessian.rs`).
 const DEFAULT_HESSIAN_N_MAX: usize = 16;
 
 /// A bound from the environment variable `name`, or `default`.

@@ -215,6 +215,35 @@ fn invalid_points_are_results_with_their_error() {
     assert!(measured.gradient_evaluations > 0);
 }
 
+/// The first valid point is found without running any; a sweep whose every point is invalid
+/// (the base invalid in a field no axis sets) gives point 0's error.
+#[test]
+fn the_first_valid_point_is_found_and_a_sweep_of_none_is_an_error() {
+    let sweep = grid(vec![list("target.radius", &[0.0, -1.0, 0.1])]).unwrap();
+    assert_eq!(sweep.first_valid_point(), Ok(Some(2)));
+    let mut base = rp3();
+    base.gains.mu = f64::NAN;
+    let of = |base: Scenario, axis: Axis| {
+        Sweep::new(
+            base,
+            Settings::default(),
+            vec![axis],
+            Sampling::Grid,
+            MAX_POINTS,
+        )
+        .unwrap()
+    };
+    let error = of(base.clone(), list("target.a", &[3.0, 4.0]))
+        .first_valid_point()
+        .unwrap_err();
+    assert!(error.to_string().contains("gains.mu"), "{error}");
+    // An axis that mends the field makes its points valid.
+    assert_eq!(
+        of(base, list("gains.mu", &[1e-3])).first_valid_point(),
+        Ok(Some(0))
+    );
+}
+
 #[test]
 fn a_run_has_no_more_threads_than_points_and_refuses_more_than_max_jobs() {
     // Two invalid points (a target radius of 0 or below): each is a result at once.

@@ -253,6 +253,31 @@ fn bad_command_lines_are_rejected_before_running() {
     );
 }
 
+/// A base invalid in a field that no axis sets makes every point invalid: an input error of the
+/// sweep, refused before anything is written. An axis that sets the field makes it a sweep.
+#[test]
+fn a_sweep_with_no_valid_point_is_refused_before_anything_is_written() {
+    let dir = temp_dir("no-valid-point");
+    let text = stdout(&lbcs(&["scenarios", "--show", "paper-rp3"]));
+    let invalid = text.replacen("\nmu = ", "\nmu = \"nan\"\n# was ", 1);
+    assert_ne!(invalid, text);
+    let base = dir.join("nan.toml");
+    std::fs::write(&base, invalid).unwrap();
+    let out = dir.join("out");
+    let args = ["sweep", "--base-file", p(&base), "--out", p(&out), "-q"];
+    let output = lbcs(&[&args[..], &["--axis", "target.a=3,4"]].concat());
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("no point of the sweep is a valid scenario")
+            && stderr(&output).contains("gains.mu = NaN"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(!out.exists(), "a refused run writes nothing");
+    let output = lbcs(&[&args[..], &["--axis", "gains.mu=1e-3", "--t-final", "10"]].concat());
+    assert_exit(&output, 0);
+}
+
 #[test]
 fn too_many_threads_are_refused_before_anything_is_written() {
     let dir = temp_dir("jobs");

@@ -57,7 +57,7 @@ pub use outcome::{
 };
 pub use settings::{Integrator, MIN_RTOL, Recording, Settings};
 
-use crate::{Scenario, ScenarioError};
+use crate::{Scenario, ScenarioError, ScenarioWarning};
 
 /// Simulates the closed loop of `scenario`. Errors only for an invalid scenario or settings (and a
 /// recording that would exceed [`Settings::memory_limit`]); everything that happens during the
@@ -76,16 +76,26 @@ pub fn simulate(scenario: &Scenario, settings: &Settings) -> Result<Run, Scenari
     simulate_with(scenario, settings, |_| {})
 }
 
+/// What [`simulate`] checks before it starts: the settings, the scenario, and the memory its
+/// recording may take. A scenario and settings that pass start; the warnings of both are returned.
+pub fn check(
+    scenario: &Scenario,
+    settings: &Settings,
+) -> Result<Vec<ScenarioWarning>, ScenarioError> {
+    settings.validate()?;
+    let mut warnings = scenario.validate()?;
+    warnings.extend(settings.warnings());
+    settings.check_memory(scenario.links(), scenario.obstacles.len())?;
+    Ok(warnings)
+}
+
 /// [`simulate`], calling `progress(t)` every thousand accepted steps (for a progress bar).
 pub fn simulate_with(
     scenario: &Scenario,
     settings: &Settings,
     progress: impl FnMut(f64),
 ) -> Result<Run, ScenarioError> {
-    settings.validate()?;
-    let mut warnings = scenario.validate()?;
-    warnings.extend(settings.warnings());
-    settings.check_memory(scenario.links(), scenario.obstacles.len())?;
+    let warnings = check(scenario, settings)?;
     // The first leg's controller; each switch makes the next from it (one at a time, so that
     // memory stays O(n) however many waypoints).
     let first = scenario

@@ -229,6 +229,26 @@ impl Sweep {
         Ok(scenario)
     }
 
+    /// The first point that is a valid scenario with the settings (what [`simulation::check`]
+    /// checks), or `None` for a sweep of no points; if no point is valid, point 0's error. A
+    /// sweep with no valid point has nothing to map: its base is invalid in a field that no
+    /// axis value mends. The points are checked in order until one passes, which is usually the
+    /// first; none is simulated.
+    ///
+    /// [`simulation::check`]: crate::simulation::check
+    pub fn first_valid_point(&self) -> Result<Option<usize>, PointError> {
+        let check = |index: usize| -> Result<(), PointError> {
+            let scenario = self.scenario(&self.sampling.point(&self.axes, index))?;
+            crate::simulation::check(&scenario, &self.settings)?;
+            Ok(())
+        };
+        match (0..self.len).find(|&index| check(index).is_ok()) {
+            Some(index) => Ok(Some(index)),
+            None if self.len == 0 => Ok(None),
+            None => check(0).map(|()| None),
+        }
+    }
+
     /// Simulates point `index` on the calling thread, or `None` past the end.
     pub fn evaluate(&self, index: usize) -> Option<PointResult> {
         let started = Instant::now();

@@ -4,6 +4,7 @@
 
 use std::fmt::Write as _;
 
+use lbcs::simulation::Time;
 use lbcs::sweep::{PointClass, Sampling, Sweep, Values};
 
 use super::table::{Row, counts};
@@ -241,6 +242,21 @@ pub fn map_svg(sweep: &Sweep, rows: &[Row], title: &str) -> Option<String> {
     Some(svg)
 }
 
+/// The arrival times of the points that arrived, lowest and highest: the shade's scale. (A point
+/// that collided or left the domain may have arrived too; it is drawn in its class's colour.)
+fn arrival_range(rows: &[Row]) -> Option<(f64, f64)> {
+    let arrived = rows.iter().filter(|r| r.class == PointClass::Arrived);
+    (arrived.filter_map(|r| r.arrival_time)).fold(None, |range, t| match range {
+        None => Some((t, t)),
+        Some((lo, hi)) => Some((t.min(lo), t.max(hi))),
+    })
+}
+
+/// Where `t` lies in `range`, from 0 to 1 (the middle where every arrival took the same time).
+fn shade(t: f64, (lo, hi): (f64, f64)) -> f64 {
+    if hi > lo { (t - lo) / (hi - lo) } else { 0.5 }
+}
+
 /// One `<rect class="cell">` per finished grid point (a `<circle class="cell">` per random point).
 fn cells(
     svg: &mut String,
@@ -249,18 +265,15 @@ fn cells(
     x: (usize, &Scale),
     y: Option<(usize, &Scale)>,
 ) {
-    let arrivals = rows.iter().filter_map(|r| r.arrival_time);
-    let (t_min, t_max) = arrivals.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
-        (lo.min(t), hi.max(t))
-    });
+    let arrivals = arrival_range(rows);
     let x_edges = edges(sweep, x.0, x.1);
     let y_edges = y.map(|(yi, ys)| edges(sweep, yi, ys));
     let grid = sweep.sampling() == Sampling::Grid;
     let _ = writeln!(svg, r#"<g class="cells" shape-rendering="crispEdges">"#);
     for row in rows {
-        let fill = match (row.class, row.arrival_time) {
-            (PointClass::Arrived, Some(t)) => arrival_colour((t - t_min) / (t_max - t_min)),
-            (class, _) => colour(class).to_string(),
+        let fill = match (row.class, row.arrival_time, arrivals) {
+            (PointClass::Arrived, Some(t), Some(range)) => arrival_colour(shade(t, range)),
+            (class, ..) => colour(class).to_string(),
         };
         let data = format!(
             r#"data-point="{}" data-outcome="{}" fill="{fill}""#,
@@ -472,10 +485,6 @@ fn legend(svg: &mut String, rows: &[Row], left: f64, to_scale: bool, listed: boo
         );
         y += 20.0;
     }
-    let arrivals = rows.iter().filter_map(|r| r.arrival_time);
-    let (t_min, t_max) = arrivals.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
-        (lo.min(t), hi.max(t))
-    });
     y += 10.0;
     let _ = writeln!(
         svg,
@@ -490,10 +499,11 @@ fn legend(svg: &mut String, rows: &[Row], left: f64, to_scale: bool, listed: boo
             arrival_colour(k as f64 / 9.0)
         );
     }
-    if t_min <= t_max {
+    if let Some((t_min, t_max)) = arrival_range(rows) {
+        let (t_min, t_max) = (Time(t_min), Time(t_max));
         let _ = writeln!(
             svg,
-            r#"<text x="{left}" y="{:.1}" font-size="11">{t_min:.0}</text><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="end">{t_max:.0}</text>"#,
+            r#"<text x="{left}" y="{:.1}" font-size="11">{t_min}</text><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="end">{t_max}</text>"#,
             y + 26.0,
             left + 180.0,
             y + 26.0
@@ -525,4 +535,44 @@ fn legend(svg: &mut String, rows: &[Row], left: f64, to_scale: bool, listed: boo
         y += 17.0;
     }
     let _ = writeln!(svg, "</g>");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(class: PointClass, arrival_time: Option<f64>) -> Row {
+        Row {
+            index: 0,
+            values: vec![0.0],
+            class,
+            arrival_time,
+            final_distance: None,
+            min_clearance: None,
+            final_value: None,
+            gradient_evaluations: None,
+            wall_time: 0.0,
+            error: String::new(),
+        }
+    }
+
+    /// The shade spans the arrivals of the points that arrived: one that collided and went on
+    /// to arrive later is not on its scale.
+    #[test]
+    fn the_shade_spans_the_points_that_arrived() {
+        let rows = [
+            row(PointClass::Arrived, Some(70.0)),
+            row(PointClass::Collided, Some(13979.0)),
+            row(PointClass::Arrived, Some(5183.0)),
+            row(PointClass::Collided, Some(63.9)),
+        ];
+        assert_eq!(arrival_range(&rows), Some((70.0, 5183.0)));
+        assert_eq!(shade(5183.0, (70.0, 5183.0)), 1.0);
+        assert_eq!(
+            shade(3.0, (3.0, 3.0)),
+            0.5,
+            "one arrival time: the middle, not NaN"
+        );
+        assert_eq!(arrival_range(&rows[1..2]), None);
+    }
 }

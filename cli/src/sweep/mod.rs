@@ -82,17 +82,7 @@ pub struct SweepArgs {
 pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let resolved = definition::resolve(&args)?;
     // Before anything is written: a refused run leaves the folder as it was.
-    let (options, points) = (run_options(&args, Arc::default()), resolved.sweep.len());
-    let threads = (resolved.sweep.threads(points, &options)).map_err(|e| sweep_error(&args, e))?;
-    let default = options.threads(points).unwrap_or(threads);
-    if threads < default {
-        errln!(
-            "lbcs: note: {threads} at a time, not {default} (one point per thread): \
-             simulation.memory_limit = {} bytes holds {threads} runs of about {:.0} bytes",
-            resolved.sweep.settings().memory_limit,
-            resolved.sweep.point_bytes().ceil()
-        );
-    }
+    check_it_can_run(&args, &resolved)?;
     let fonts = if args.png {
         Some(figures::png_support()?)
     } else {
@@ -169,6 +159,30 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
         );
         Ok(ExitCode::from(INTERRUPTED))
     }
+}
+
+/// What refuses a sweep before anything is written: more points at once than the memory limit
+/// holds (a default that is only lowered gets a note), or no valid point at all.
+fn check_it_can_run(args: &SweepArgs, resolved: &definition::Resolved) -> Result<()> {
+    let (options, points) = (run_options(args, Arc::default()), resolved.sweep.len());
+    let threads = (resolved.sweep.threads(points, &options)).map_err(|e| sweep_error(args, e))?;
+    if let Err(error) = resolved.sweep.first_valid_point() {
+        return Err(CliError::input(format!(
+            "{}: no point of the sweep is a valid scenario (the base is invalid in a field no axis \
+             value mends); point 0: {error}",
+            resolved.base.name
+        )));
+    }
+    let default = options.threads(points).unwrap_or(threads);
+    if threads < default {
+        errln!(
+            "lbcs: note: {threads} at a time, not {default} (one point per thread): \
+             simulation.memory_limit = {} bytes holds {threads} runs of about {:.0} bytes",
+            resolved.sweep.settings().memory_limit,
+            resolved.sweep.point_bytes().ceil()
+        );
+    }
+    Ok(())
 }
 
 /// Writes the final summary and the map (and its PNG), records the journal as it stands, and
