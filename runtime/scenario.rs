@@ -295,6 +295,26 @@ pub enum ScenarioWarning {
         /// `simulation.t_final`.
         t_final: f64,
     },
+    /// The run recorded fewer than [`MIN_RECORDED_SAMPLES`](crate::simulation::MIN_RECORDED_SAMPLES)
+    /// samples over more accepted steps: `record_every` is long beside the run, and the recorded
+    /// trajectory (and a figure of it) joins the samples by straight lines where the path bends.
+    /// Known only after the run, in [`Run::warnings`](crate::simulation::Run::warnings).
+    #[error(
+        "simulation.record_every = {}: the run lasted {} and recorded {samples} samples over {steps} steps, joined by straight lines where the path bends; a record_every of {} or less records its path",
+        Number(*.record_every),
+        crate::simulation::Time(*.duration),
+        Number(power_of_ten_below(*.duration / 100.0))
+    )]
+    SparseRecording {
+        /// `simulation.record_every`.
+        record_every: f64,
+        /// The run's final time.
+        duration: f64,
+        /// The samples recorded.
+        samples: usize,
+        /// The accepted steps.
+        steps: u64,
+    },
     /// A waypoint's whole disk is outside the arm's reach: the arm cannot enter it, and stays on
     /// that leg.
     #[error(
@@ -338,6 +358,7 @@ impl ScenarioWarning {
             ScenarioWarning::CoarseAngle { .. } => "initial.theta".into(),
             ScenarioWarning::DiskBelowResolution { field, .. } => field.clone(),
             ScenarioWarning::StepLimitBeforeTFinal { .. } => "simulation.max_steps".into(),
+            ScenarioWarning::SparseRecording { .. } => "simulation.record_every".into(),
             ScenarioWarning::WaypointUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointPartlyUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointInsideObstacle { waypoint, .. }
@@ -346,6 +367,13 @@ impl ScenarioWarning {
             }
         }
     }
+}
+
+/// The largest power of ten at most `x > 0` (a spacing to suggest: a round number, and not more
+/// than the one asked for).
+fn power_of_ten_below(x: f64) -> f64 {
+    let ten = 10f64.powi(x.log10().floor() as i32);
+    if ten > x { ten / 10.0 } else { ten }
 }
 
 /// The outcome of [`Scenario::check`]: every error and every warning.

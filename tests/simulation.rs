@@ -1713,3 +1713,48 @@ fn a_path_beyond_a_links_travel_is_a_run_that_left_the_domain() {
     assert_eq!(tight.class(), OutcomeClass::Arrived, "{}", tight.headline());
     assert_eq!(tight.summary.beyond_travel, None);
 }
+
+/// A recording spaced far beyond the run's own time scale holds almost nothing of its path: the
+/// run says so, with the field. paper-rp3's dynamics 10⁶ times faster arrive by t ≈ 1.5e-3, and
+/// one sample every 1.0 records only the start and the end.
+#[test]
+fn a_recording_sparser_than_the_run_is_a_warning() {
+    use lbcs::ScenarioWarning;
+    let mut fast = paper("paper-rp3");
+    fast.gains.mu *= 1e6;
+    fast.gains.phi.iter_mut().for_each(|phi| *phi *= 1e6);
+    let sparse = run(&fast, Integrator::default(), Recording::Every(1.0));
+    let warning = sparse.warnings.iter().find_map(|w| match w {
+        ScenarioWarning::SparseRecording { samples, steps, .. } => Some((*samples, *steps, w)),
+        _ => None,
+    });
+    let (samples, steps, warning) = warning.expect("a sparse-recording warning");
+    assert_eq!(samples, sparse.trajectory.len());
+    assert!(
+        samples < lbcs::simulation::MIN_RECORDED_SAMPLES && steps > 100,
+        "{warning}"
+    );
+    assert_eq!(warning.field(), "simulation.record_every");
+    assert!(
+        warning
+            .to_string()
+            .contains("a record_every of 0.00001 or less"),
+        "{warning}"
+    );
+    // The same dynamics recorded at their own scale, and the paper's at 1.0: no warning.
+    let dense = Settings {
+        recording: Recording::Every(1e-5),
+        t_final: 0.01,
+        ..Settings::default()
+    };
+    let dense = simulate(&fast, &dense).expect("a valid scenario");
+    let paper_rate = run(
+        &paper("paper-rp3"),
+        Integrator::default(),
+        Recording::Every(1.0),
+    );
+    for run in [dense, paper_rate] {
+        let sparse = |w: &ScenarioWarning| matches!(w, ScenarioWarning::SparseRecording { .. });
+        assert!(!run.warnings.iter().any(sparse), "{:?}", run.warnings);
+    }
+}

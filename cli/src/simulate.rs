@@ -351,6 +351,9 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
         (with_progress(loaded, &settings, options.quiet)?, None)
     };
     let elapsed = started.elapsed();
+    // The warnings only the run could find (its recording), beside those printed before it.
+    let found = run.warnings.iter().filter(|w| !report.warnings.contains(w));
+    loaded.warn(&found.cloned().collect::<Vec<_>>());
     // After an escape the outputs show the last attempt: its start, its waypoint.
     let shown;
     let loaded = match &escaped {

@@ -57,6 +57,10 @@ pub use outcome::{
 };
 pub use settings::{Integrator, MIN_RTOL, Recording, Settings};
 
+/// A recording every `Δt` with fewer samples than this, of a run of more steps, comes with a
+/// [`ScenarioWarning::SparseRecording`]: a figure of ten points shows a path's shape at best.
+pub const MIN_RECORDED_SAMPLES: usize = 10;
+
 use crate::{Scenario, ScenarioError, ScenarioWarning};
 
 /// Simulates the closed loop of `scenario`. Errors only for an invalid scenario or settings (and a

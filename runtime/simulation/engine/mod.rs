@@ -8,8 +8,8 @@ mod steps;
 use crate::simulation::audit::Audit;
 use crate::simulation::interpolant::Interpolant;
 use crate::simulation::{
-    BeyondTravel, Integrator, Outcome, Recording, Run, Sample, Settings, StallReason, Stats,
-    Summary,
+    BeyondTravel, Integrator, MIN_RECORDED_SAMPLES, Outcome, Recording, Run, Sample, Settings,
+    StallReason, Stats, Summary,
 };
 use crate::{
     DomainError, DynControl, DynController, JointState, Pose, Scenario, ScenarioWarning, Target,
@@ -195,12 +195,31 @@ impl<'a> Engine<'a> {
         }
     }
 
+    /// A warning if the recording every `Δt` holds fewer than [`MIN_RECORDED_SAMPLES`] samples
+    /// of a run that took more steps than that: its path is not in the recording.
+    fn sparse_recording(&self) -> Option<ScenarioWarning> {
+        let (samples, steps) = (self.trajectory.len(), self.stats.accepted_steps);
+        match self.settings.recording {
+            Recording::Every(record_every)
+                if samples < MIN_RECORDED_SAMPLES && steps > samples as u64 =>
+            {
+                Some(ScenarioWarning::SparseRecording {
+                    record_every,
+                    duration: self.t,
+                    samples,
+                    steps,
+                })
+            }
+            _ => None,
+        }
+    }
+
     /// Whether `L` rose from `before` to `after` beyond rounding.
     fn rose(&self, before: f64, after: f64) -> bool {
         after > before + self.settings.value_rise_tolerance * before + self.rounding * before.sqrt()
     }
 
-    pub fn run(mut self, warnings: Vec<ScenarioWarning>, mut progress: impl FnMut(f64)) -> Run {
+    pub fn run(mut self, mut warnings: Vec<ScenarioWarning>, mut progress: impl FnMut(f64)) -> Run {
         let outcome = self.integrate(&mut progress);
         let (theta, r) = (self.y0[0], self.y0[1..].to_vec());
         self.audit.finish(self.t);
@@ -220,6 +239,7 @@ impl<'a> Engine<'a> {
         summary.collisions = std::mem::take(&mut self.audit.collisions);
         summary.collisions_dropped = self.audit.dropped;
         self.stats.audit_samples = self.audit.samples;
+        warnings.extend(self.sparse_recording());
         Run {
             outcome,
             stats: self.stats,
