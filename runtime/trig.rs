@@ -81,7 +81,8 @@ pub fn quarter_turn(x: f64) -> QuarterTurn<f64> {
 /// `sinf`/`cosf` polynomials: within 2 f32 ulp of `max(|value|, 1/16)` of the exact result (1.54
 /// measured; relative to the value itself it is coarser next to the zeros, where the reduction's
 /// absolute error shows), which property tests check against `f64::sin_cos`. Beyond, [`sin_cos`]
-/// in f64, rounded once (within 1 ulp).
+/// in f64, rounded once (within 1 ulp): on a unit without double precision that is software
+/// f64, tens of times the cost of a call, so a controller keeps its `θ` wrapped.
 #[inline(always)]
 #[must_use]
 pub fn sin_cos_f32(x: f32) -> (f32, f32) {
