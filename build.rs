@@ -54,8 +54,12 @@ fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-env-changed=LBCS_TRIG");
     let n_max = bound("LBCS_N_MAX", DEFAULT_N_MAX, N_MAX_LIMIT);
-    let hessian_n_max =
-        bound("LBCS_HESSIAN_N_MAX", DEFAULT_HESSIAN_N_MAX, HESSIAN_N_MAX_LIMIT).min(n_max);
+    let hessian_n_max = bound(
+        "LBCS_HESSIAN_N_MAX",
+        DEFAULT_HESSIAN_N_MAX,
+        HESSIAN_N_MAX_LIMIT,
+    )
+    .min(n_max);
     let out_dir = env::var_os("OUT_DIR").expect("cargo sets OUT_DIR for build scripts");
     let out_dir = Path::new(&out_dir);
     let options =

@@ -100,7 +100,12 @@ pub fn title_lines(text: &str, width: f64) -> usize {
 
 /// A number without float noise, with `−` for negatives.
 pub fn trim(x: f64) -> String {
-    let text = format!("{x:.6}");
+    trim_to(x, 6)
+}
+
+/// [`trim`] with `decimals` decimals.
+fn trim_to(x: f64, decimals: usize) -> String {
+    let text = format!("{x:.decimals$}");
     let text = text.trim_end_matches('0').trim_end_matches('.');
     match text {
         "-0" => "0".into(),
@@ -156,30 +161,40 @@ pub fn power_of_ten(v: f64) -> String {
     power_of_ten_to(v, 2)
 }
 
+/// `x / 10^exponent`, in two steps: 10^±324 alone is out of range at the ends of f64
+/// (subnormals, f64::MAX).
+fn in_units_of(x: f64, exponent: f64) -> f64 {
+    let half = (exponent / 2.0).trunc();
+    x / 10f64.powf(half) / 10f64.powf(exponent - half)
+}
+
+/// `|v| = mantissa·10^exponent`, the mantissa in `[1, 10)` rounded to `decimals` decimals.
+fn mantissa_exponent(v: f64, decimals: i32) -> (f64, f64) {
+    let a = v.abs();
+    let exponent = a.log10().floor();
+    let mantissa = in_units_of(a, exponent);
+    let unit = 10f64.powi(decimals);
+    let mantissa = (mantissa * unit).round() / unit;
+    // Mantissas such as 9.9999999 round to the next power.
+    if mantissa >= 10.0 {
+        (mantissa / 10.0, exponent + 1.0)
+    } else {
+        (mantissa, exponent)
+    }
+}
+
 /// `v` as a multiple of a power of ten, its mantissa rounded to `decimals` decimals.
 fn power_of_ten_to(v: f64, decimals: i32) -> String {
     if v == 0.0 || !v.is_finite() {
         return trim(v);
     }
     let sign = if v < 0.0 { "−" } else { "" };
-    let a = v.abs();
-    let exponent = a.log10().floor();
-    // In two steps: 10^±324 alone is out of range at the ends of f64 (subnormals, f64::MAX).
-    let half = (exponent / 2.0).trunc();
-    let mantissa = a / 10f64.powf(half) / 10f64.powf(exponent - half);
-    let unit = 10f64.powi(decimals);
-    let mantissa = (mantissa * unit).round() / unit;
-    // Mantissas such as 9.9999999 round to the next power.
-    let (mantissa, exponent) = if mantissa >= 10.0 {
-        (mantissa / 10.0, exponent + 1.0)
-    } else {
-        (mantissa, exponent)
-    };
+    let (mantissa, exponent) = mantissa_exponent(v, decimals);
     let power = format!("10{}", superscript(exponent as i32));
     if mantissa == 1.0 {
         format!("{sign}{power}")
     } else {
-        format!("{sign}{}·{power}", trim(mantissa))
+        format!("{sign}{}·{power}", trim_to(mantissa, decimals as usize))
     }
 }
 
@@ -187,8 +202,9 @@ fn power_of_ten_to(v: f64, decimals: i32) -> String {
 /// numbers when every tick reads plainly (as [`scientific`] writes them), else multiples of powers
 /// of ten for all, so that one axis does not mix `0.01` and `10⁻⁴` and a label stays a few
 /// characters long at any magnitude (a plain `1e40` has 41 digits, and the panel's margin is sized
-/// from its labels). Mantissas get the fewest decimals, from two up to six, that keep
-/// neighbouring ticks apart.
+/// from its labels). Mantissas get the fewest decimals, from two on, that put every label within
+/// a tenth of its gap to the next tick (ticks at `10⁶ + 0.25k` need eight; seventeen tell any
+/// two doubles apart).
 pub fn tick_labels(ticks: &[f64]) -> Vec<String> {
     let plain = ticks
         .iter()
@@ -202,10 +218,22 @@ pub fn tick_labels(ticks: &[f64]) -> Vec<String> {
             .map(|&v| power_of_ten_to(v, decimals))
             .collect()
     };
-    (2..6)
-        .map(labels)
-        .find(|l| l.windows(2).all(|w| w[0] != w[1]))
-        .unwrap_or_else(|| labels(6))
+    let gap = |i: usize| {
+        let next = ticks
+            .get(i + 1)
+            .or(i.checked_sub(1).and_then(|j| ticks.get(j)));
+        next.map_or(f64::INFINITY, |next| (next - ticks[i]).abs())
+    };
+    let close = |decimals: i32| {
+        ticks.iter().enumerate().all(|(i, &v)| {
+            let (mantissa, exponent) = mantissa_exponent(v, decimals);
+            let error = mantissa - in_units_of(v.abs(), exponent);
+            v == 0.0 || error.abs() <= 0.1 * in_units_of(gap(i), exponent)
+        })
+    };
+    (2..17)
+        .find(|&decimals| close(decimals))
+        .map_or_else(|| labels(17), labels)
 }
 
 /// `n` in subscript digits, for link names: `r₁`, `r₁₂`.
@@ -417,6 +445,11 @@ mod tests {
             tick_labels(&[1.2345e20, 1.2346e20]),
             ["1.2345·10²⁰", "1.2346·10²⁰"]
         );
+        // However many it takes: ticks 0.25 apart at 10⁶ need eight.
+        let close: Vec<f64> = (0..5).map(|k| 1e6 + 0.25 * f64::from(k)).collect();
+        let labels = tick_labels(&close);
+        assert_eq!(labels[1], "1.00000025·10⁶");
+        assert!(labels.windows(2).all(|w| w[0] != w[1]), "{labels:?}");
         for label in tick_labels(&[-1e300, 0.0, 1e300, f64::MAX]) {
             assert!(label.chars().count() <= 12, "{label}");
         }

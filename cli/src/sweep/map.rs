@@ -8,8 +8,8 @@ use lbcs::simulation::Time;
 use lbcs::sweep::{PointClass, Sampling, Sweep, Values};
 
 use super::table::{Row, counts};
-use crate::figures::axis::nice_step;
-use crate::figures::svg::{tick_labels, trim, xml};
+use crate::figures::axis::{linear_ticks, log_ticks};
+use crate::figures::svg::{tick_labels, xml};
 
 /// The colour of a class (arrivals are shaded by [`arrival_colour`] instead).
 fn colour(class: PointClass) -> &'static str {
@@ -362,35 +362,24 @@ fn scene(svg: &mut String, sweep: &Sweep, x: &Scale, y: &Scale) {
     let _ = writeln!(svg, "</g>");
 }
 
-/// Ticks at round values (powers of ten on a log axis); on a value list, one at each cell's
-/// centre labelled with its value.
+/// Ticks at round values, as the figures' axes place them (decades on a log axis, with their 2s
+/// and 5s, then every digit, under a few decades; within one digit's span, linear ticks); on a
+/// value list, one at each cell's centre labelled with its value.
 fn ticks(s: &Scale) -> Vec<(f64, String)> {
     if let Some(values) = &s.categories {
         let centres = (0..values.len()).map(|k| k as f64 + 0.5);
         return centres.zip(listed(values)).collect();
     }
-    let step = if s.log {
-        (s.hi - s.lo).ceil().max(1.0) / 8.0
+    let values = if s.log {
+        let (lo, hi) = (10f64.powf(s.lo), 10f64.powf(s.hi));
+        Some(log_ticks(lo, hi))
+            .filter(|ticks| ticks.len() >= 2)
+            .unwrap_or_else(|| linear_ticks(lo, hi))
     } else {
-        (s.hi - s.lo) / 8.0
+        linear_ticks(s.lo, s.hi)
     };
-    let step = if s.log {
-        step.ceil().max(1.0)
-    } else {
-        nice_step(step)
-    };
-    let mut t = (s.lo / step).ceil() * step;
-    let mut values = Vec::new();
-    while t <= s.hi && values.len() < 20 {
-        values.push(t);
-        t += step;
-    }
-    let labels = if s.log {
-        values.iter().map(|t| format!("1e{}", trim(*t))).collect()
-    } else {
-        tick_labels(&values)
-    };
-    values.into_iter().zip(labels).collect()
+    let labels = tick_labels(&values);
+    values.iter().map(|&v| s.t(v)).zip(labels).collect()
 }
 
 /// Listed values as a user would have typed them, in one form for the axis: exponent form
@@ -444,8 +433,14 @@ fn axes_svg(
         label(x.0)
     );
     if let Some((yi, ys)) = y {
+        let mut last_py = f64::NEG_INFINITY;
         for (t, text) in ticks(ys) {
             let py = ys.px(t);
+            // As on the x axis: a label that would overlap the previous one is left out.
+            if (py - last_py).abs() < 14.0 {
+                continue;
+            }
+            last_py = py;
             let _ = writeln!(
                 svg,
                 r##"<line x1="{:.1}" y1="{py:.1}" x2="{LEFT}" y2="{py:.1}"/><text x="{:.1}" y="{:.1}" stroke="none" fill="#333" text-anchor="end">{text}</text>"##,
@@ -574,5 +569,37 @@ mod tests {
             "one arrival time: the middle, not NaN"
         );
         assert_eq!(arrival_range(&rows[1..2]), None);
+    }
+
+    fn scale(log: bool, lo: f64, hi: f64) -> Scale {
+        Scale {
+            log,
+            categories: None,
+            lo,
+            hi,
+            px0: 0.0,
+            px_per_unit: 1.0,
+            flip: false,
+        }
+    }
+
+    /// A log axis under a decade gets ticks between its decades; a log axis within one digit's
+    /// span, and a linear one, get linear ticks: always at least two, each at its value.
+    #[test]
+    fn every_axis_gets_ticks_it_can_be_read_by() {
+        let log = |lo: f64, hi: f64| ticks(&scale(true, lo.log10(), hi.log10()));
+        let under_a_decade = log(2e-3, 8e-3);
+        let labels: Vec<&str> = under_a_decade.iter().map(|(_, l)| l.as_str()).collect();
+        assert_eq!(
+            labels,
+            [
+                "0.002", "0.003", "0.004", "0.005", "0.006", "0.007", "0.008"
+            ]
+        );
+        assert_eq!(under_a_decade[0].0, 2e-3f64.log10());
+        for (lo, hi) in [(2.1e-3, 2.4e-3), (0.3, 0.6), (1e-9, 1e9)] {
+            assert!(log(lo, hi).len() >= 2, "{lo}..{hi}: {:?}", log(lo, hi));
+        }
+        assert!(ticks(&scale(false, 1e6, 1e6 + 1.0)).len() >= 2);
     }
 }
