@@ -254,6 +254,13 @@ impl SimulationFile {
                 None => Recording::Nothing,
                 // Not −0, which is as negative a spacing as −1 (an error).
                 Some(dt) if dt == 0.0 && dt.is_sign_positive() => Recording::EveryStep,
+                Some(dt) if dt <= 0.0 => {
+                    return Err(ScenarioError::OutOfRange {
+                        field: "simulation.record_every".into(),
+                        value: dt,
+                        reason: "must be positive, or 0 to record every step",
+                    });
+                }
                 Some(dt) => Recording::Every(dt),
             },
             continue_after_arrival: self

@@ -215,11 +215,14 @@ fn a_negative_zero_spacing_is_no_spacing_of_zero() {
             ..SimulationFile::default()
         }
         .settings()
-        .unwrap()
     };
-    assert_eq!(every(0.0).recording, Recording::EveryStep);
-    let error = every(-0.0).validate().unwrap_err().to_string();
-    assert_eq!(error, "simulation.record_every = -0 must be positive");
+    assert_eq!(every(0.0).unwrap().recording, Recording::EveryStep);
+    // A negative spacing (−0 too) is refused with what the field takes, 0 included.
+    for dt in [-0.0, -1.0] {
+        let error = every(dt).unwrap_err().to_string();
+        let expected = "must be positive, or 0 to record every step";
+        assert!(error.starts_with("simulation.record_every = -") && error.ends_with(expected));
+    }
 }
 
 /// Errors from strings and files lead with the origin and position, and name the field.

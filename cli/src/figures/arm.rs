@@ -143,7 +143,7 @@ pub fn arm_svg(loaded: &Loaded, run: &Run, contacts: &[Contact]) -> String {
     let title = title(loaded, run);
     let top = svg::title_lines(&title, WIDTH - 16.0) as f64 * svg::LARGE * 1.25 + 8.0;
     let panel = layout(extent(loaded, &run.trajectory), top);
-    let caption = caption(loaded.scenario.arm.base);
+    let caption = caption(loaded.scenario.arm.base, !contacts.is_empty());
     let caption_lines = svg::wrap(&caption, WIDTH - 16.0, SMALL);
     let caption_top = panel.outer.top + panel.outer.height + 4.0;
     let height = caption_top + caption_lines.len() as f64 * SMALL * 1.25 + 6.0;
@@ -167,11 +167,18 @@ pub fn arm_svg(loaded: &Loaded, run: &Run, contacts: &[Contact]) -> String {
     out
 }
 
-fn caption(base: f64) -> String {
+/// What the drawing's marks mean; with `contacts`, the contact colour too.
+fn caption(base: f64, contacts: bool) -> String {
+    let contact = if contacts {
+        " Magenta: the arm while a part of it overlapped an obstacle (a collision, or one not \
+         ruled out), and that obstacle's outline."
+    } else {
+        ""
+    };
     format!(
         "Thick: base link to the revolute joint ○ at l = {}; thin: prismatic links, joints □, end \
          effector •; light to dark: early to late; dashed: end-effector path; Oi, Wi: \
-         obstacles[i], waypoints[i].",
+         obstacles[i], waypoints[i].{contact}",
         svg::scientific(base)
     )
 }
@@ -552,7 +559,7 @@ mod tests {
     fn contacts_mark_their_snapshots_and_obstacle() {
         let (loaded, run) = small();
         let plain = arm_svg(&loaded, &run, &[]);
-        assert!(!plain.contains("colliding"));
+        assert!(!plain.contains("colliding") && !plain.contains("Magenta"));
         // A hand-built contact with obstacle 0 over [4.5, 6.5]: the snapshot at its first sample
         // is drawn even though the arc-length spacing would not pick it.
         let contact = Contact {
@@ -561,6 +568,10 @@ mod tests {
             obstacle: 0,
         };
         let svg = arm_svg(&loaded, &run, &[contact]);
+        assert!(
+            svg.contains("Magenta:"),
+            "the caption says what the colour is"
+        );
         let doc = roxmltree::Document::parse(&svg).unwrap();
         let classes = |class: &str| {
             doc.descendants()

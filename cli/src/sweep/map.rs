@@ -121,7 +121,11 @@ fn edges(sweep: &Sweep, axis: usize, scale: &Scale) -> Vec<(f64, f64)> {
     let t = |x: f64| scale.t(x);
     let ts: Vec<f64> = match (sweep.sampling(), a.values()) {
         (Sampling::Grid, _) => (0..a.len()).map(|i| t(a.value(i))).collect(),
-        (Sampling::Random { .. }, Values::Range { start, stop, .. }) => vec![t(*start), t(*stop)],
+        // Random points fill the range itself: its ends are the edges.
+        (Sampling::Random { .. }, Values::Range { start, stop, .. }) => {
+            let (start, stop) = (t(*start), t(*stop));
+            return vec![(start.min(stop), start.max(stop))];
+        }
         (Sampling::Random { .. }, Values::List(list)) => list.iter().map(|&x| t(x)).collect(),
     };
     if scale.categories.is_some() {
@@ -459,6 +463,14 @@ fn axes_svg(
     let _ = writeln!(svg, "</g>");
 }
 
+/// A class as the legend names it: its name in words, and `time_limit` as what it covers.
+fn legend_name(class: PointClass) -> String {
+    match class {
+        PointClass::TimeLimit => "time or step limit".into(),
+        class => class.name().replace('_', " "),
+    }
+}
+
 /// The classes with their counts, the shade of arrival time, and (to scale) what the lines are.
 fn legend(svg: &mut String, rows: &[Row], left: f64, to_scale: bool, listed: bool) {
     let counts = counts(rows);
@@ -475,7 +487,7 @@ fn legend(svg: &mut String, rows: &[Row], left: f64, to_scale: bool, listed: boo
             y - 11.0,
             left + 20.0,
             y + 1.0,
-            class.name().replace('_', " "),
+            legend_name(class),
             counts.get(class.name()).copied().unwrap_or(0)
         );
         y += 20.0;
