@@ -583,6 +583,24 @@ mod tests {
         assert_eq!(arrival_range(&rows[1..2]), None);
     }
 
+    /// Random points fill their range: the map spans its ends, unpadded.
+    #[test]
+    fn a_map_of_random_points_spans_their_ranges() {
+        use lbcs::sweep::{Axis, MAX_POINTS};
+        let values = Values::Range {
+            start: 1e-4,
+            stop: 1e-2,
+            steps: 2,
+            log: true,
+        };
+        let axes = vec![Axis::new("gains.mu", values).unwrap()];
+        let (base, settings) = (lbcs::builtin("paper-rp3").unwrap(), Default::default());
+        let sampling = Sampling::Random { count: 5, seed: 1 };
+        let sweep = Sweep::new(base, settings, axes, sampling, MAX_POINTS).unwrap();
+        let scale = Scale::of(&sweep, 0, false);
+        assert_eq!((scale.lo, scale.hi), (-4.0, -2.0));
+    }
+
     fn scale(log: bool, lo: f64, hi: f64) -> Scale {
         Scale {
             log,
