@@ -278,6 +278,26 @@ fn a_sweep_with_no_valid_point_is_refused_before_anything_is_written() {
     assert_exit(&output, 0);
 }
 
+/// A value listed twice runs twice, and the map would draw both in one cell: a note says so.
+#[test]
+fn a_value_listed_twice_gets_a_note() {
+    let out = temp_dir("listed-twice");
+    let output = sweep_over(&out, &["gains.mu=1e-3,2e-3,1e-3"], "10");
+    assert_exit(&output, 0);
+    assert!(
+        stderr(&output).contains("note: gains.mu lists 0.001 more than once"),
+        "{}",
+        stderr(&output)
+    );
+    assert_eq!(rows(&out).len(), 3);
+    let once = sweep_over(&temp_dir("listed-once"), &["gains.mu=1e-3,2e-3"], "10");
+    assert!(
+        !stderr(&once).contains("more than once"),
+        "{}",
+        stderr(&once)
+    );
+}
+
 #[test]
 fn too_many_threads_are_refused_before_anything_is_written() {
     let dir = temp_dir("jobs");

@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use clap::Args;
-use lbcs::sweep::{MAX_POINTS, RunOptions, Sampling, Sweep, SweepError};
+use lbcs::sweep::{MAX_POINTS, RunOptions, Sampling, Sweep, SweepError, Values};
 
 use crate::error::{CliError, Result};
 use crate::figures;
@@ -173,6 +173,17 @@ fn check_it_can_run(args: &SweepArgs, resolved: &definition::Resolved) -> Result
             resolved.base.name
         )));
     }
+    for axis in resolved.sweep.axes() {
+        if let Values::List(list) = axis.values()
+            && let Some(twice) = repeated(list)
+        {
+            errln!(
+                "lbcs: note: {} lists {twice} more than once: each runs, as its own point, and the \
+                 map draws them in one cell",
+                axis.path()
+            );
+        }
+    }
     let default = options.threads(points).unwrap_or(threads);
     if threads < default {
         errln!(
@@ -183,6 +194,13 @@ fn check_it_can_run(args: &SweepArgs, resolved: &definition::Resolved) -> Result
         );
     }
     Ok(())
+}
+
+/// A value that `list` holds more than once, if any.
+fn repeated(list: &[f64]) -> Option<f64> {
+    let mut sorted = list.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted.windows(2).find(|w| w[0] == w[1]).map(|w| w[0])
 }
 
 /// Writes the final summary and the map (and its PNG), records the journal as it stands, and
