@@ -11,6 +11,7 @@ use crate::output;
 use crate::output_dir::{self, OutputDir};
 use crate::source::Loaded;
 use crate::stdout::{errln, outln};
+use lbcs::ScenarioWarning;
 use lbcs::file::{IntegratorName, SimulationFile};
 use lbcs::simulation::{Escape, Integrator, OutcomeClass, Run, Settings, Time};
 
@@ -351,8 +352,9 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
         (with_progress(loaded, &settings, options.quiet)?, None)
     };
     let elapsed = started.elapsed();
-    // The warnings only the run could find (its recording), beside those printed before it.
-    let found = run.warnings.iter().filter(|w| !report.warnings.contains(w));
+    // The warnings only the run could find (its recording); the rest were printed before it.
+    let found =
+        (run.warnings.iter()).filter(|w| matches!(w, ScenarioWarning::SparseRecording { .. }));
     loaded.warn(&found.cloned().collect::<Vec<_>>());
     // After an escape the outputs show the last attempt: its start, its waypoint.
     let shown;

@@ -463,3 +463,47 @@ fn the_verdict_is_the_summarys_first_line() {
             .starts_with("outcome:         COLLIDED")
     );
 }
+
+/// A warning only the run finds (a recording far sparser than the run) reaches stderr and
+/// summary.json; after an escape, the warnings printed before the run are not printed again
+/// from the last attempt, whose scenario numbers its waypoints differently.
+#[test]
+fn warnings_found_by_the_run_are_printed_once_and_recorded() {
+    let (dir, path) = rp3_file("sparse-recording", |f| {
+        f.replacen("\nmu = ", "\nmu = 1000.0\n# was ", 1).replacen(
+            "\nphi = ",
+            "\nphi = 200.0\n# was ",
+            1,
+        )
+    });
+    let path = path.to_str().unwrap();
+    let fast = lbcs_in(&dir, &["simulate", "-q", path, "--out", "fast"], None);
+    assert_eq!(code(&fast), 0, "{}", text(&fast.stderr));
+    let stderr = text(&fast.stderr);
+    assert_eq!(
+        stderr.matches("simulation.record_every = 1:").count(),
+        1,
+        "{stderr}"
+    );
+    let warnings = summary(&dir.join("fast"))["warnings"].clone();
+    assert_eq!(
+        warnings[0]["field"], "simulation.record_every",
+        "{warnings}"
+    );
+
+    // Trapped on the way to waypoints[0]; waypoints[1] is out of reach (a warning). The escape's
+    // attempt puts its own waypoint first, so its scenario's waypoints[2] is the file's [1].
+    let (dir, path) = rp3_file("escape-warnings", |f| {
+        f + "\n[[waypoints]]\na = 4.667\nb = 4.667\nradius = 0.1\n\
+             \n[[waypoints]]\na = 11.6\nb = 0.0\nradius = 0.2\n"
+    });
+    let path = path.to_str().unwrap();
+    let escaped = lbcs_in(
+        &dir,
+        &["simulate", "-q", path, "--out", "e", "--escape", "1"],
+        None,
+    );
+    let stderr = text(&escaped.stderr);
+    assert_eq!(stderr.matches("waypoints[1]").count(), 1, "{stderr}");
+    assert!(!stderr.contains("waypoints[2]"), "{stderr}");
+}

@@ -93,7 +93,9 @@ impl fmt::Display for EscapeEnd {
                 "the last attempt's path took a link beyond its travel, and is not continued",
             ),
             EscapeEnd::Attempts => f.write_str("the attempts asked for were made"),
-            EscapeEnd::NoObstacle => f.write_str("no obstacle to place a waypoint past"),
+            EscapeEnd::NoObstacle => f.write_str(
+                "no obstacle to place a waypoint past (none, or the blocking one covers the base)",
+            ),
             EscapeEnd::Margins { passed } => write!(
                 f,
                 "the margin reached its cap, 2^{MARGIN_DOUBLINGS} times the first ({passed} \

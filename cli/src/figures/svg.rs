@@ -190,7 +190,7 @@ fn power_of_ten_to(v: f64, decimals: i32) -> String {
     }
     let sign = if v < 0.0 { "−" } else { "" };
     let (mantissa, exponent) = mantissa_exponent(v, decimals);
-    let power = format!("10{}", superscript(exponent as i32));
+    let power = power_label(exponent as i32);
     if mantissa == 1.0 {
         format!("{sign}{power}")
     } else {
@@ -202,21 +202,34 @@ fn power_of_ten_to(v: f64, decimals: i32) -> String {
 /// numbers when every tick reads plainly (as [`scientific`] writes them), else multiples of powers
 /// of ten for all, so that one axis does not mix `0.01` and `10⁻⁴` and a label stays a few
 /// characters long at any magnitude (a plain `1e40` has 41 digits, and the panel's margin is sized
-/// from its labels). Mantissas get the fewest decimals, from two on, that put every label within
-/// a tenth of its gap to the next tick (ticks at `10⁶ + 0.25k` need eight; seventeen tell any
-/// two doubles apart).
+/// from its labels). Labels get the fewest decimals (of the plain number from six, of the
+/// mantissa from two, up to sixteen) that tell neighbours apart and put every label within a
+/// tenth of its gap to the next tick: ticks at `10⁶ + 0.25k` need eight.
 pub fn tick_labels(ticks: &[f64]) -> Vec<String> {
     let plain = ticks
         .iter()
         .all(|v| *v == 0.0 || (1e-3..1e4).contains(&v.abs()));
-    if plain {
-        return ticks.iter().map(|&v| scientific(v)).collect();
-    }
-    let labels = |decimals| -> Vec<String> {
-        ticks
-            .iter()
-            .map(|&v| power_of_ten_to(v, decimals))
-            .collect()
+    let label = |v: f64, decimals: i32| {
+        if plain {
+            if v == 0.0 {
+                "0".into()
+            } else {
+                trim_to(v, decimals as usize)
+            }
+        } else {
+            power_of_ten_to(v, decimals)
+        }
+    };
+    // The error of a label, in units of its own last place's scale (the mantissa's, or 1).
+    let error = |v: f64, decimals: i32| {
+        if plain {
+            let unit = 10f64.powi(decimals);
+            ((v * unit).round() / unit - v, 1.0)
+        } else {
+            let (mantissa, exponent) = mantissa_exponent(v, decimals);
+            let scale = in_units_of(1.0, exponent);
+            (mantissa - in_units_of(v.abs(), exponent), scale)
+        }
     };
     let gap = |i: usize| {
         let next = ticks
@@ -224,16 +237,23 @@ pub fn tick_labels(ticks: &[f64]) -> Vec<String> {
             .or(i.checked_sub(1).and_then(|j| ticks.get(j)));
         next.map_or(f64::INFINITY, |next| (next - ticks[i]).abs())
     };
-    let close = |decimals: i32| {
-        ticks.iter().enumerate().all(|(i, &v)| {
-            let (mantissa, exponent) = mantissa_exponent(v, decimals);
-            let error = mantissa - in_units_of(v.abs(), exponent);
-            v == 0.0 || error.abs() <= 0.1 * in_units_of(gap(i), exponent)
-        })
+    let labels = |decimals| -> Vec<String> { ticks.iter().map(|&v| label(v, decimals)).collect() };
+    let fits = |decimals: i32| {
+        let close = ticks.iter().enumerate().all(|(i, &v)| {
+            let (error, scale) = error(v, decimals);
+            v == 0.0 || error.abs() <= 0.1 * gap(i) * scale
+        });
+        close && labels(decimals).windows(2).all(|w| w[0] != w[1])
     };
-    (2..17)
-        .find(|&decimals| close(decimals))
-        .map_or_else(|| labels(17), labels)
+    let first = if plain { 6 } else { 2 };
+    (first..16)
+        .find(|&decimals| fits(decimals))
+        .map_or_else(|| labels(16), labels)
+}
+
+/// `10ᵏ`, a decade's label.
+pub fn power_label(exponent: i32) -> String {
+    format!("10{}", superscript(exponent))
 }
 
 /// `n` in subscript digits, for link names: `r₁`, `r₁₂`.
@@ -450,6 +470,9 @@ mod tests {
         let labels = tick_labels(&close);
         assert_eq!(labels[1], "1.00000025·10⁶");
         assert!(labels.windows(2).all(|w| w[0] != w[1]), "{labels:?}");
+        // Plain numbers too: 1 + 2.5·10⁻⁷k needs eight decimals, not the six of `trim`.
+        let plain: Vec<f64> = (0..3).map(|k| 1.0 + 2.5e-7 * f64::from(k)).collect();
+        assert_eq!(tick_labels(&plain), ["1", "1.00000025", "1.0000005"]);
         for label in tick_labels(&[-1e300, 0.0, 1e300, f64::MAX]) {
             assert!(label.chars().count() <= 12, "{label}");
         }

@@ -8,8 +8,8 @@ use lbcs::simulation::Time;
 use lbcs::sweep::{PointClass, Sampling, Sweep, Values};
 
 use super::table::{Row, counts};
-use crate::figures::axis::{linear_ticks, log_ticks};
-use crate::figures::svg::{tick_labels, xml};
+use crate::figures::axis::{linear_ticks, log_ticks, nice_step};
+use crate::figures::svg::{power_label, tick_labels, xml};
 
 /// The colour of a class (arrivals are shaded by [`arrival_colour`] instead).
 fn colour(class: PointClass) -> &'static str {
@@ -376,6 +376,9 @@ fn ticks(s: &Scale) -> Vec<(f64, String)> {
     }
     let values = if s.log {
         let (lo, hi) = (10f64.powf(s.lo), 10f64.powf(s.hi));
+        if !(lo.is_normal() && hi.is_finite()) {
+            return exponent_ticks(s);
+        }
         Some(log_ticks(lo, hi))
             .filter(|ticks| ticks.len() >= 2)
             .unwrap_or_else(|| linear_ticks(lo, hi))
@@ -384,6 +387,18 @@ fn ticks(s: &Scale) -> Vec<(f64, String)> {
     };
     let labels = tick_labels(&values);
     values.iter().map(|&v| s.t(v)).zip(labels).collect()
+}
+
+/// A log axis whose ends (padded by half a cell) pass the ends of f64: ticks at whole decades,
+/// in exponent space, where no value overflows.
+fn exponent_ticks(s: &Scale) -> Vec<(f64, String)> {
+    let step = nice_step((s.hi - s.lo) / 8.0).max(1.0);
+    let first = (s.lo / step).ceil() * step;
+    (0..20)
+        .map(|k| first + f64::from(k) * step)
+        .take_while(|&t| t <= s.hi)
+        .map(|t| (t, power_label(t as i32)))
+        .collect()
 }
 
 /// Listed values as a user would have typed them, in one form for the axis: exponent form
@@ -629,6 +644,17 @@ mod tests {
         assert_eq!(under_a_decade[0].0, 2e-3f64.log10());
         for (lo, hi) in [(2.1e-3, 2.4e-3), (0.3, 0.6), (1e-9, 1e9)] {
             assert!(log(lo, hi).len() >= 2, "{lo}..{hi}: {:?}", log(lo, hi));
+        }
+        // Ends padded past f64's range: decades, every position finite.
+        for (lo, hi) in [(-310.0, -100.0), (100.0, 310.0)] {
+            let ticks = ticks(&scale(true, lo, hi));
+            assert!(ticks.len() >= 2, "{ticks:?}");
+            assert!(
+                ticks
+                    .iter()
+                    .all(|(t, _)| t.is_finite() && (lo..=hi).contains(t))
+            );
+            assert_eq!(ticks[1].1, power_label(ticks[1].0 as i32));
         }
         assert!(ticks(&scale(false, 1e6, 1e6 + 1.0)).len() >= 2);
     }

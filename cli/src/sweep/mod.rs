@@ -168,8 +168,7 @@ fn check_it_can_run(args: &SweepArgs, resolved: &definition::Resolved) -> Result
     let threads = (resolved.sweep.threads(points, &options)).map_err(|e| sweep_error(args, e))?;
     if let Err(error) = resolved.sweep.first_valid_point() {
         return Err(CliError::input(format!(
-            "{}: no point of the sweep is a valid scenario (the base is invalid in a field no axis \
-             value mends); point 0: {error}",
+            "{}: no point of the sweep is a valid scenario; point 0: {error}",
             resolved.base.name
         )));
     }
