@@ -20,15 +20,16 @@ const N_MAX_LIMIT: usize = 256;
 /// `O(n² + q)` anyway.
 const HESSIAN_N_MAX_LIMIT: usize = 64;
 
-/// A bound from the environment variable `name`, or `default`; at most `limit`.
-fn bound(name: &str, default: usize, limit: usize) -> usize {
+/// A bound from the environment variable `name`, or `default`, lowered to `cap`; at most `limit`.
+fn bound(name: &str, default: usize, cap: usize, limit: usize) -> usize {
     println!("cargo:rerun-if-env-changed={name}");
     let Ok(value) = env::var(name) else {
-        return default;
+        return default.min(cap);
     };
     let bound = value.trim().parse::<usize>().unwrap_or_else(|_| {
         panic!("lbcs build.rs: {name} must be a non-negative integer, got {value:?}")
     });
+    let bound = bound.min(cap);
     if bound > limit {
         panic!(
             "lbcs build.rs: {name} = {bound} is above its limit of {limit}: every n up to it is \
@@ -53,13 +54,13 @@ fn write_if_changed(path: &Path, contents: &str) {
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-env-changed=LBCS_TRIG");
-    let n_max = bound("LBCS_N_MAX", DEFAULT_N_MAX, N_MAX_LIMIT);
+    let n_max = bound("LBCS_N_MAX", DEFAULT_N_MAX, usize::MAX, N_MAX_LIMIT);
     let hessian_n_max = bound(
         "LBCS_HESSIAN_N_MAX",
         DEFAULT_HESSIAN_N_MAX,
+        n_max,
         HESSIAN_N_MAX_LIMIT,
-    )
-    .min(n_max);
+    );
     let out_dir = env::var_os("OUT_DIR").expect("cargo sets OUT_DIR for build scripts");
     let out_dir = Path::new(&out_dir);
     let options =
