@@ -176,9 +176,12 @@ fn check_it_can_run(args: &SweepArgs, resolved: &definition::Resolved) -> Result
         if let Values::List(list) = axis.values()
             && let Some(twice) = repeated(list)
         {
+            let effect = match resolved.sweep.sampling() {
+                Sampling::Grid => "each runs, as its own point, and the map draws them in one cell",
+                Sampling::Random { .. } => "random points draw it more often than the others",
+            };
             errln!(
-                "lbcs: note: {} lists {twice} more than once: each runs, as its own point, and the \
-                 map draws them in one cell",
+                "lbcs: note: {} lists {twice} more than once: {effect}",
                 axis.path()
             );
         }
