@@ -83,8 +83,8 @@ fn start_state(
     requested: Option<usize>,
 ) -> Result<(Vec<f64>, usize)> {
     let scenario = &loaded.scenario;
-    let requested = (requested.map(|leg| leg::checked(scenario, leg)).transpose())
-        .map_err(|e| CliError::input(format!("--{e}")))?;
+    let requested =
+        leg::checked(scenario, requested).map_err(|e| CliError::input(format!("--{e}")))?;
     let chosen =
         |theta: f64, r: &[f64]| requested.unwrap_or_else(|| scenario.starting_leg(theta, r));
     let initial = &scenario.initial;

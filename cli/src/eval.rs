@@ -81,8 +81,7 @@ pub fn run(
     let undefined = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
     let controller = scenario.controller().map_err(undefined)?;
     loaded.warn(&scenario.check().warnings);
-    let leg = (leg.map(|leg| leg::checked(scenario, leg)).transpose())
-        .map_err(|e| CliError::input(format!("--{e}")))?;
+    let leg = leg::checked(scenario, leg).map_err(|e| CliError::input(format!("--{e}")))?;
     let mut legs = Legs::new(scenario, leg, controller);
     if stdin {
         return batch(&mut legs);
@@ -224,11 +223,7 @@ fn answer(
             return not_a_state(line_number, "parse", reason);
         }
     };
-    let asked = match state
-        .leg
-        .map(|leg| leg::checked(legs.scenario, leg))
-        .transpose()
-    {
+    let asked = match leg::checked(legs.scenario, state.leg) {
         Ok(asked) => asked,
         Err(reason) => return not_a_state(line_number, "leg", reason),
     };

@@ -30,13 +30,15 @@ impl Leg {
     }
 }
 
-/// `leg`, if the route has it; else an error that says what the route has. (Without a request,
-/// the callers evaluate the leg a run from the state drives on, [`Scenario::starting_leg`].)
-pub fn checked(scenario: &Scenario, leg: usize) -> Result<usize, String> {
+/// The leg asked for, if the route has it; else an error that says what the route has. (Without
+/// a request, the callers evaluate the leg a run from the state drives on,
+/// [`Scenario::starting_leg`].)
+pub fn checked(scenario: &Scenario, asked: Option<usize>) -> Result<Option<usize>, String> {
     let last = scenario.waypoints.len();
-    if leg <= last {
-        Ok(leg)
-    } else if last == 0 {
+    let Some(leg) = asked.filter(|&leg| leg > last) else {
+        return Ok(asked);
+    };
+    if last == 0 {
         Err(format!(
             "leg {leg}: the scenario has no waypoints, so its one leg is 0 (to the target)"
         ))
