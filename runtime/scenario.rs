@@ -75,6 +75,21 @@ pub struct Target {
     pub radius: f64,
 }
 
+impl Target {
+    /// Whether the end effector of the arm with base link `base` at `(θ, r)` is inside this closed
+    /// disk: the arrival test of a run, and of the switch past a waypoint.
+    ///
+    /// ```
+    /// let target = lbcs::Target { a: 2.0, b: 0.0, radius: 0.5 };
+    /// assert!(target.holds(1.0, 0.0, &[0.5])); // on the edge: x = 1.5
+    /// assert!(!target.holds(1.0, 0.0, &[0.25]));
+    /// ```
+    #[must_use]
+    pub fn holds(&self, base: f64, theta: f64, r: &[f64]) -> bool {
+        crate::geometry::distance_to(self, base, theta, r) <= self.radius
+    }
+}
+
 /// A joint state `q = (θ, r_1, …, r_n)` with `n` known at run time.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(
@@ -475,7 +490,7 @@ impl Scenario {
     pub fn starting_leg(&self, theta: f64, r: &[f64]) -> usize {
         let base = self.arm.base;
         (self.waypoints.iter())
-            .take_while(|w| crate::geometry::distance_to(w, base, theta, r) <= w.radius)
+            .take_while(|w| w.holds(base, theta, r))
             .count()
     }
 

@@ -216,16 +216,14 @@ pub fn escape(
 
 /// The waypoint of the next margin not used yet (advancing `doubling`) whose disk leaves out the
 /// end effector at `aimed`'s start; those whose disk holds it are counted in `passed`, since the
-/// run would switch past them at t = 0, by the engine's own test (distance ≤ radius).
+/// run would switch past them at t = 0, by the engine's own test ([`Target::holds`]).
 fn place(aimed: &Scenario, doubling: &mut u32, passed: &mut usize) -> Result<Target, EscapeEnd> {
     let start = &aimed.initial;
     while *doubling <= MARGIN_DOUBLINGS {
         let margin = aimed.arm.length() / LENGTHS_PER_MARGIN * f64::from(1u32 << *doubling);
         *doubling += 1;
         let waypoint = escape_waypoint(aimed, margin).ok_or(EscapeEnd::NoObstacle)?;
-        let distance =
-            crate::geometry::distance_to(&waypoint, aimed.arm.base, start.theta, &start.r);
-        if distance > waypoint.radius {
+        if !waypoint.holds(aimed.arm.base, start.theta, &start.r) {
             return Ok(waypoint);
         }
         *passed += 1;

@@ -401,7 +401,7 @@ impl<'a> Engine<'a> {
     /// Whether the end effector at `y` is inside the current leg's disk (a waypoint's while one
     /// is ahead, else the target's).
     fn inside_leg(&self, y: &[f64]) -> bool {
-        self.distance(y) <= self.target().radius
+        self.target().holds(self.scenario.arm.base, y[0], &y[1..])
     }
 
     /// Whether the end effector at `y` is in the target's disk, every waypoint reached.
