@@ -87,19 +87,33 @@ pub fn scenarios(show: Option<&str>) -> Result<ExitCode> {
 /// `lbcs check`: every error and warning, exit 1 on an error.
 pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
     let loaded = source::load(file, builtin, false)?;
-    let settings = crate::simulate::settings(&loaded.simulation, &Default::default())?;
     let mut report = loaded.scenario.check();
-    report.warnings.extend(settings.warnings());
-    for error in &report.errors {
+    let mut errors: Vec<String> = report.errors.iter().map(ToString::to_string).collect();
+    // The scenario's errors and the `[simulation]` table's, every one.
+    let settings = match crate::simulate::unvalidated(&loaded.simulation, &Default::default()) {
+        Ok(settings) => {
+            let invalid = settings.errors();
+            errors.extend(invalid.iter().map(ToString::to_string));
+            invalid.is_empty().then_some(settings)
+        }
+        Err(error) => {
+            errors.push(error.to_string());
+            None
+        }
+    };
+    if let Some(settings) = &settings {
+        report.warnings.extend(settings.warnings());
+    }
+    for error in &errors {
         outln!("error: {error}");
     }
     for warning in &report.warnings {
         outln!("warning: {warning}");
     }
     let n = loaded.scenario.links();
-    if report.errors.is_empty() {
+    if let (true, Some(settings)) = (errors.is_empty(), &settings) {
         // What `simulate` refuses before the run (without --png or --escape), `check` refuses too.
-        crate::simulate::check_memory(&loaded, &settings, false, 0)?;
+        crate::simulate::check_memory(&loaded, settings, false, 0)?;
         outln!(
             "{}: valid (n = {}, {}, {})",
             loaded.name,
@@ -112,7 +126,7 @@ pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
         errln!(
             "lbcs: error: {} is not a valid scenario ({})",
             loaded.name,
-            counted(report.errors.len(), "error")
+            counted(errors.len(), "error")
         );
         Ok(ExitCode::from(1))
     }

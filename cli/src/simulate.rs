@@ -95,11 +95,18 @@ impl From<IntegratorArg> for IntegratorName {
 /// ([`overridden`]). Unset fields keep the library's defaults, except that a run records a sample
 /// every [`DEFAULT_RECORD_EVERY`].
 pub fn settings(file: &SimulationFile, overrides: &SimulationOverrides) -> Result<Settings> {
+    let settings = unvalidated(file, overrides)?;
+    validated(settings)
+}
+
+/// [`settings`] before its numbers are checked ([`Settings::errors`]): the table read into
+/// settings, which fails only where the table contradicts itself or a field has no meaning.
+pub fn unvalidated(file: &SimulationFile, overrides: &SimulationOverrides) -> Result<Settings> {
     let mut table = overridden(file, overrides, "the file")?;
     // The figures and the CSV need samples (the library's default records none), and at one per
     // time unit the fast start and the path around obstacles are smooth.
     table.record_every = table.record_every.or(Some(DEFAULT_RECORD_EVERY));
-    checked(&table)
+    table.settings().map_err(|e| CliError::input(e.to_string()))
 }
 
 /// The file's `[simulation]` table with the command line's on top ([`layer`]), noting what the
@@ -298,6 +305,11 @@ pub fn checked(table: &SimulationFile) -> Result<Settings> {
     let settings = table
         .settings()
         .map_err(|e| CliError::input(e.to_string()))?;
+    validated(settings)
+}
+
+/// `settings` if every number is valid, else an input error naming the first invalid field.
+fn validated(settings: Settings) -> Result<Settings> {
     settings
         .validate()
         .map_err(|e| CliError::input(format!("invalid simulation settings: {e}")))?;

@@ -646,6 +646,28 @@ fn file_cases() -> Vec<Case> {
             1,
             &["@:1:1:"],
         ),
+        // Every error of the file, the scenario's and the settings' alike, not the first.
+        raw(
+            "every-error",
+            "toml",
+            &SMALL
+                .replacen("mu = 0.05", "mu = -1", 1)
+                .replacen("ro = 0.2", "ro = 0", 1)
+                .replacen(
+                    SIMULATION,
+                    "[simulation]\nrtol = 1\natol = 0\nt_final = -1\n",
+                    1,
+                ),
+            1,
+            &[
+                "gains.mu",
+                "obstacles[0].ro",
+                "simulation.rtol = 1",
+                "simulation.atol = 0",
+                "simulation.t_final = -1",
+                "(5 errors)",
+            ],
+        ),
         // Files that are not scenario files.
         raw("yaml", "yaml", SMALL, 1, &["@", ".toml or .json"]),
         raw("no-extension", "", SMALL, 1, &[".toml or .json"]),

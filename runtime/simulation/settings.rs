@@ -188,8 +188,9 @@ impl Settings {
     /// every 0.01 for the default `t_final` (10⁷ samples of a small arm).
     pub const DEFAULT_MEMORY_LIMIT: u64 = 4 << 30;
 
-    /// Checks every number. Errors name the field as in a scenario file's `[simulation]` table
-    /// (`simulation.rtol`, `simulation.record_every`, …).
+    /// Checks every number: the first of [`errors`](Self::errors), if any. Errors name the field
+    /// as in a scenario file's `[simulation]` table (`simulation.rtol`, `simulation.record_every`,
+    /// …).
     ///
     /// ```
     /// use lbcs::simulation::{Integrator, Settings};
@@ -199,38 +200,61 @@ impl Settings {
     /// assert_eq!(error.to_string(), "simulation.step = -1 must be positive");
     /// ```
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        self.validate_integrator()?;
-        positive("t_final", self.t_final)?;
+        self.errors().into_iter().next().map_or(Ok(()), Err)
+    }
+
+    /// Every invalid number, in the order of [`Settings`]' fields (for a report such as
+    /// `lbcs check`'s, which lists them all).
+    ///
+    /// ```
+    /// use lbcs::simulation::{Integrator, Settings};
+    ///
+    /// let settings = Settings { integrator: Integrator::Rk4 { step: -1.0 }, t_final: 0.0, ..Settings::default() };
+    /// let errors: Vec<String> = settings.errors().iter().map(ToString::to_string).collect();
+    /// assert_eq!(errors, ["simulation.step = -1 must be positive", "simulation.t_final = 0 must be positive"]);
+    /// assert!(Settings::default().errors().is_empty());
+    /// ```
+    #[must_use]
+    pub fn errors(&self) -> Vec<ScenarioError> {
+        let mut errors = Vec::new();
+        self.integrator_errors(&mut errors);
+        let mut check = |result: Result<(), ScenarioError>| errors.extend(result.err());
+        check(positive("t_final", self.t_final));
         if self.max_steps == 0 {
-            return Err(ScenarioError::NotPositive {
+            check(Err(ScenarioError::NotPositive {
                 field: "simulation.max_steps".into(),
                 value: 0.0,
-            });
+            }));
         }
         if let Recording::Every(dt) = self.recording {
-            positive("record_every", dt)?;
+            check(positive("record_every", dt));
         }
-        positive("converged_value", self.converged_value)?;
-        positive("converged_gradient", self.converged_gradient)?;
+        check(positive("converged_value", self.converged_value));
+        check(positive("converged_gradient", self.converged_gradient));
         if self.stall_window != f64::INFINITY {
-            positive("stall_window", self.stall_window)?;
+            check(positive("stall_window", self.stall_window));
         }
-        positive("stall_tolerance", self.stall_tolerance)?;
-        if self.stall_tolerance >= 1.0 {
+        check(positive("stall_tolerance", self.stall_tolerance).and_then(|()| {
+            if self.stall_tolerance < 1.0 {
+                return Ok(());
+            }
             let reason =
                 "must be below 1: L cannot decrease by 100 % or more, so every window would stall";
-            return Err(out_of_range(
-                "stall_tolerance",
-                self.stall_tolerance,
-                reason,
-            ));
-        }
-        crate::validation::require_finite(|| "simulation.verify_below".into(), self.verify_below)?;
-        if self.verify_below < 0.0 {
+            Err(out_of_range("stall_tolerance", self.stall_tolerance, reason))
+        }));
+        let verify_below = crate::validation::require_finite(
+            || "simulation.verify_below".into(),
+            self.verify_below,
+        );
+        check(verify_below.and_then(|()| {
+            if self.verify_below >= 0.0 {
+                return Ok(());
+            }
             let reason = "must be at least 0 (0 turns the verification off)";
-            return Err(out_of_range("verify_below", self.verify_below, reason));
-        }
-        positive("value_rise_tolerance", self.value_rise_tolerance)
+            Err(out_of_range("verify_below", self.verify_below, reason))
+        }));
+        check(positive("value_rise_tolerance", self.value_rise_tolerance));
+        errors
     }
 
     /// The feasibility problems of valid settings, which travel with a run's result: a step
@@ -273,46 +297,52 @@ impl Settings {
         }
     }
 
-    /// [`validate`](Self::validate)'s part for the integrator's own settings.
-    fn validate_integrator(&self) -> Result<(), ScenarioError> {
-        let unattainable = |field: &str, value: f64, reason: String| {
-            Err(ScenarioError::Unattainable {
-                field: format!("simulation.{field}"),
-                value,
-                reason,
-            })
+    /// [`errors`](Self::errors)' part for the integrator's own settings.
+    fn integrator_errors(&self, errors: &mut Vec<ScenarioError>) {
+        let unattainable = |field: &str, value: f64, reason: String| ScenarioError::Unattainable {
+            field: format!("simulation.{field}"),
+            value,
+            reason,
         };
         match self.integrator {
-            Integrator::Rk4 { step } => {
-                positive("step", step)?;
-                if step < self.t_final * f64::EPSILON {
-                    let near = Number(self.t_final);
-                    let reason =
-                        format!("it is below the resolution of the time near t_final = {near}");
-                    return unattainable("step", step, reason);
-                }
-                Ok(())
-            }
+            Integrator::Rk4 { step } => errors.extend(
+                positive("step", step)
+                    .and_then(|()| {
+                        if step >= self.t_final * f64::EPSILON {
+                            return Ok(());
+                        }
+                        let near = Number(self.t_final);
+                        let reason =
+                            format!("it is below the resolution of the time near t_final = {near}");
+                        Err(unattainable("step", step, reason))
+                    })
+                    .err(),
+            ),
             Integrator::DormandPrince {
                 rtol,
                 atol,
                 initial_step,
                 max_step,
             } => {
-                positive("rtol", rtol)?;
-                if rtol < MIN_RTOL {
-                    let reason = format!(
-                        "f64 arithmetic cannot meet a relative tolerance below {MIN_RTOL:e}"
-                    );
-                    return unattainable("rtol", rtol, reason);
-                }
-                if rtol >= 1.0 {
-                    let reason = "must be below 1: a relative error of 100 % accepts any step";
-                    return Err(out_of_range("rtol", rtol, reason));
-                }
-                positive("atol", atol)?;
-                positive("initial_step", initial_step)?;
-                positive("max_step", max_step)
+                let rtol = positive("rtol", rtol).and_then(|()| {
+                    if rtol < MIN_RTOL {
+                        let reason = format!(
+                            "f64 arithmetic cannot meet a relative tolerance below {MIN_RTOL:e}"
+                        );
+                        return Err(unattainable("rtol", rtol, reason));
+                    }
+                    if rtol >= 1.0 {
+                        let reason = "must be below 1: a relative error of 100 % accepts any step";
+                        return Err(out_of_range("rtol", rtol, reason));
+                    }
+                    Ok(())
+                });
+                let others = [
+                    positive("atol", atol),
+                    positive("initial_step", initial_step),
+                    positive("max_step", max_step),
+                ];
+                errors.extend(std::iter::once(rtol).chain(others).filter_map(Result::err));
             }
         }
     }
