@@ -75,11 +75,7 @@ impl Scale {
             px_per_unit: 1.0,
             flip: false,
         };
-        (scale.lo, scale.hi) = edges(sweep, axis, &scale)
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(l, h)| {
-                (lo.min(l), hi.max(h))
-            });
+        (scale.lo, scale.hi) = Cells::of(sweep, axis, &scale).extent(sweep, axis, &scale);
         scale
     }
 
@@ -114,24 +110,84 @@ fn sorted_distinct(list: &[f64]) -> Vec<f64> {
     sorted
 }
 
-/// Per grid value of `axis` (in index order), its cell's extent in plot coordinates: on a value
-/// list its category's unit cell, else halfway to its neighbours in value order.
-fn edges(sweep: &Sweep, axis: usize, scale: &Scale) -> Vec<(f64, f64)> {
-    let a = &sweep.axes()[axis];
-    let t = |x: f64| scale.t(x);
-    let ts: Vec<f64> = match (sweep.sampling(), a.values()) {
-        (Sampling::Grid, _) => (0..a.len()).map(|i| t(a.value(i))).collect(),
-        // Random points fill the range itself: its ends are the edges.
-        (Sampling::Random { .. }, Values::Range { start, stop, .. }) => {
-            let (start, stop) = (t(*start), t(*stop));
-            return vec![(start.min(stop), start.max(stop))];
+/// Where the cells of an axis's values lie in plot coordinates.
+enum Cells {
+    /// Per listed value (in index order): its category's unit cell, else halfway to its
+    /// neighbours in value order.
+    Listed(Vec<(f64, f64)>),
+    /// Per value of a range on the grid: `half` of the even spacing to each side of it (in plot
+    /// coordinates). Computed per index, as a range may have far more values than the map
+    /// draws: its finished points.
+    Spaced { half: f64 },
+    /// Random points of a range fill the range itself: its ends are the edges.
+    Span(f64, f64),
+}
+
+impl Cells {
+    /// The cells of `axis` on `scale`.
+    fn of(sweep: &Sweep, axis: usize, scale: &Scale) -> Cells {
+        let a = &sweep.axes()[axis];
+        let t = |x: f64| scale.t(x);
+        let list = match (sweep.sampling(), a.values()) {
+            (
+                Sampling::Grid,
+                Values::Range {
+                    start, stop, steps, ..
+                },
+            ) => {
+                // The spacing over `steps − 1` gaps, each end divided first: no overflow.
+                let gaps = (steps - 1) as f64;
+                let half = 0.5 * (t(*stop) / gaps - t(*start) / gaps).abs();
+                return Cells::Spaced { half };
+            }
+            (Sampling::Random { .. }, Values::Range { start, stop, .. }) => {
+                let (start, stop) = (t(*start), t(*stop));
+                return Cells::Span(start.min(stop), start.max(stop));
+            }
+            (_, Values::List(list)) => list,
+        };
+        let ts: Vec<f64> = list.iter().map(|&x| t(x)).collect();
+        if scale.categories.is_some() {
+            return Cells::Listed(ts.iter().map(|&c| (c - 0.5, c + 0.5)).collect());
         }
-        (Sampling::Random { .. }, Values::List(list)) => list.iter().map(|&x| t(x)).collect(),
-    };
-    if scale.categories.is_some() {
-        return ts.iter().map(|&c| (c - 0.5, c + 0.5)).collect();
+        Cells::Listed(halfway_to_neighbours(&ts))
     }
-    let sorted = sorted_distinct(&ts);
+
+    /// The extent of the cell of value `i` of `axis`.
+    fn cell(&self, sweep: &Sweep, axis: usize, scale: &Scale, i: usize) -> (f64, f64) {
+        match self {
+            Cells::Listed(cells) => cells[i.min(cells.len() - 1)],
+            Cells::Spaced { half } => {
+                let t = scale.t(sweep.axes()[axis].value(i));
+                (t - half, t + half)
+            }
+            Cells::Span(lo, hi) => (*lo, *hi),
+        }
+    }
+
+    /// The extent of every cell together.
+    fn extent(&self, sweep: &Sweep, axis: usize, scale: &Scale) -> (f64, f64) {
+        let join = |(lo, hi): (f64, f64), (l, h): (f64, f64)| (lo.min(l), hi.max(h));
+        match self {
+            Cells::Listed(cells) => {
+                (cells.iter().copied()).fold((f64::INFINITY, f64::NEG_INFINITY), join)
+            }
+            Cells::Spaced { .. } => {
+                let last = sweep.axes()[axis].len() - 1;
+                join(
+                    self.cell(sweep, axis, scale, 0),
+                    self.cell(sweep, axis, scale, last),
+                )
+            }
+            Cells::Span(lo, hi) => (*lo, *hi),
+        }
+    }
+}
+
+/// Per value of `ts` (in its order), halfway to its neighbours in value order; at the ends, as
+/// far as to the one neighbour (a tenth of the value's size for a single value).
+fn halfway_to_neighbours(ts: &[f64]) -> Vec<(f64, f64)> {
+    let sorted = sorted_distinct(ts);
     let gap = |j: usize| match sorted.len() {
         1 => sorted[0].abs().max(1.0) * 0.1,
         _ if j + 1 < sorted.len() => sorted[j + 1] - sorted[j],
@@ -270,9 +326,10 @@ fn cells(
     y: Option<(usize, &Scale)>,
 ) {
     let arrivals = arrival_range(rows);
-    let x_edges = edges(sweep, x.0, x.1);
-    let y_edges = y.map(|(yi, ys)| edges(sweep, yi, ys));
+    let x_cells = Cells::of(sweep, x.0, x.1);
+    let y_cells = y.map(|(yi, ys)| Cells::of(sweep, yi, ys));
     let grid = sweep.sampling() == Sampling::Grid;
+    let lens: Vec<usize> = sweep.axes().iter().map(|a| a.len()).collect();
     let _ = writeln!(svg, r#"<g class="cells" shape-rendering="crispEdges">"#);
     for row in rows {
         let fill = match (row.class, row.arrival_time, arrivals) {
@@ -294,14 +351,13 @@ fn cells(
             continue;
         }
         // The grid index of each axis, from the point index (the last axis fastest).
-        let lens: Vec<usize> = sweep.axes().iter().map(|a| a.len()).collect();
         let coordinate =
             |axis: usize| (row.index / lens[axis + 1..].iter().product::<usize>()) % lens[axis];
-        let (x0, x1) = x_edges[coordinate(x.0)];
+        let (x0, x1) = x_cells.cell(sweep, x.0, x.1, coordinate(x.0));
         let (px0, px1) = (x.1.px(x0), x.1.px(x1));
-        let (py0, py1) = match (y, &y_edges) {
-            (Some((yi, ys)), Some(ye)) => {
-                let (y0, y1) = ye[coordinate(yi)];
+        let (py0, py1) = match (y, &y_cells) {
+            (Some((yi, ys)), Some(cells)) => {
+                let (y0, y1) = cells.cell(sweep, yi, ys, coordinate(yi));
                 (ys.px(y1), ys.px(y0))
             }
             _ => (TOP, TOP + 60.0),
@@ -614,6 +670,33 @@ mod tests {
         let sweep = Sweep::new(base, settings, axes, sampling, MAX_POINTS).unwrap();
         let scale = Scale::of(&sweep, 0, false);
         assert_eq!((scale.lo, scale.hi), (-4.0, -2.0));
+    }
+
+    /// A grid axis of 10¹² values, of which the map draws two finished points: its cells are
+    /// computed per point, not for every value (which would take 16 TB), and each is the
+    /// spacing wide, centred on its value.
+    #[test]
+    fn a_map_reads_only_the_cells_of_its_points() {
+        use lbcs::sweep::{Axis, MAX_POINTS};
+        let values = Values::Range {
+            start: 1.0,
+            stop: 2.0,
+            steps: 1_000_000_000_001,
+            log: false,
+        };
+        let axes = vec![Axis::new("target.a", values).unwrap()];
+        let (base, settings) = (lbcs::builtin("paper-rp3").unwrap(), Default::default());
+        let limit = MAX_POINTS.max(1 << 41);
+        let sweep = Sweep::new(base, settings, axes, Sampling::Grid, limit).unwrap();
+        let scale = Scale::of(&sweep, 0, false);
+        assert_eq!((scale.lo, scale.hi), (1.0 - 0.5e-12, 2.0 + 0.5e-12));
+        let mut last = row(PointClass::Arrived, Some(1.0));
+        last.index = 1_000_000_000_000;
+        let cells = Cells::of(&sweep, 0, &scale);
+        let (lo, hi) = cells.cell(&sweep, 0, &scale, last.index);
+        assert_eq!((lo, hi), (2.0 - 0.5e-12, 2.0 + 0.5e-12));
+        let svg = map_svg(&sweep, &[row(PointClass::Arrived, Some(2.0)), last], "a").unwrap();
+        assert_eq!(svg.matches(r#"<rect class="cell""#).count(), 2);
     }
 
     fn scale(log: bool, lo: f64, hi: f64) -> Scale {
