@@ -10,16 +10,6 @@ const DEFAULT_N_MAX: usize = 16;
 /// Hessian from `L`'s pose form and the generated kernels for any `n` (`runtime/hessian.rs`).
 const DEFAULT_HESSIAN_N_MAX: usize = 16;
 
-/// The largest `LBCS_N_MAX`: every `n` up to it is compiled, so the build's time and memory grow
-/// with its square. At 256, 8 minutes and 8.1 GB of memory on two cores (Zen 5); beyond, the
-/// kernels for any `n` serve (within 2× of a generated kernel at n = 20).
-const N_MAX_LIMIT: usize = 256;
-
-/// The largest `LBCS_HESSIAN_N_MAX`: a Hessian kernel grows with `n²`, their sum with `n³`. At 64
-/// (and `LBCS_N_MAX = 64`), 2.6 minutes and 1.5 GB; beyond, the Hessian from `L`'s pose form is
-/// `O(n² + q)` anyway.
-const HESSIAN_N_MAX_LIMIT: usize = 64;
-
 /// A bound from the environment variable `name`, or `default`, lowered to `cap`; at most `limit`.
 fn bound(name: &str, default: usize, cap: usize, limit: usize) -> usize {
     println!("cargo:rerun-if-env-changed={name}");
@@ -33,8 +23,8 @@ fn bound(name: &str, default: usize, cap: usize, limit: usize) -> usize {
     if bound > limit {
         panic!(
             "lbcs build.rs: {name} = {bound} is above its limit of {limit}: every n up to it is \
-             compiled, and the build's time and memory grow faster than n (see build.rs); arms of \
-             more links run the kernels for any n"
+             compiled, and the build's time and memory grow faster than n (lbcs_codegen::LINKS_LIMIT); \
+             arms of more links run the kernels for any n"
         );
     }
     bound
@@ -54,12 +44,17 @@ fn write_if_changed(path: &Path, contents: &str) {
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-env-changed=LBCS_TRIG");
-    let n_max = bound("LBCS_N_MAX", DEFAULT_N_MAX, usize::MAX, N_MAX_LIMIT);
+    let n_max = bound(
+        "LBCS_N_MAX",
+        DEFAULT_N_MAX,
+        usize::MAX,
+        lbcs_codegen::LINKS_LIMIT,
+    );
     let hessian_n_max = bound(
         "LBCS_HESSIAN_N_MAX",
         DEFAULT_HESSIAN_N_MAX,
         n_max,
-        HESSIAN_N_MAX_LIMIT,
+        lbcs_codegen::HESSIAN_LINKS_LIMIT,
     );
     let out_dir = env::var_os("OUT_DIR").expect("cargo sets OUT_DIR for build scripts");
     let out_dir = Path::new(&out_dir);

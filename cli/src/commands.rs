@@ -7,9 +7,18 @@ use crate::error::{CliError, Result};
 use crate::source;
 use crate::stdout::{errln, out, outln};
 
-/// The most links `lbcs codegen --n` generates: at 256 the kernels are about 280 kB of source and
-/// take a fraction of a second; generation time and output grow faster than linearly beyond.
-pub const MAX_CODEGEN_LINKS: usize = 256;
+/// `--n` of `lbcs codegen`: a number of links that `build.rs` can generate kernels for.
+pub fn link_count(text: &str) -> Result<usize, String> {
+    let limit = lbcs_codegen::LINKS_LIMIT;
+    match text.parse::<usize>() {
+        Ok(n @ 1..) if n <= limit => Ok(n),
+        _ => Err(format!(
+            "give a number of links from 1 to {limit}, as build.rs generates (the library \
+             evaluates larger arms with its kernels for any n, one per link and one per pose, \
+             which `lbcs codegen` does not print)"
+        )),
+    }
+}
 
 /// `lbcs codegen`: the kernel source on stdout, exactly as `build.rs` writes it; `--stats` appends
 /// the op counts as comments, so that the output stays a Rust file; `--hessian` prints the
@@ -19,12 +28,11 @@ pub fn codegen(n: Option<usize>, stats: bool, obstacles: bool, hessian: bool) ->
     let options = lbcs_codegen::Options::from_env().map_err(failed_env)?;
     let failed =
         |e: lbcs_codegen::Error| CliError::input(format!("cannot generate the kernels: {e}"));
-    if let Some(n) = n.filter(|&n| n > MAX_CODEGEN_LINKS) {
-        return Err(CliError::input(format!(
-            "--n {n} is above the limit of {MAX_CODEGEN_LINKS} links for `lbcs codegen`; \
-             give --n {MAX_CODEGEN_LINKS} or fewer (the library evaluates larger arms with \
-             its kernels for any n, one per link and one per pose, which `lbcs codegen` does \
-             not print)"
+    let limit = lbcs_codegen::HESSIAN_LINKS_LIMIT;
+    if let Some(n) = n.filter(|&n| hessian && n > limit) {
+        return Err(CliError::usage(format!(
+            "--n {n} --hessian: build.rs generates Hessian kernels for 1 to {limit} links; give \
+             --n {limit} or fewer (the library takes larger arms' Hessians from L's pose form)"
         )));
     }
     let (source, kernel_stats) = match (obstacles, n, hessian) {

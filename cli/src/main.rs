@@ -174,8 +174,8 @@ struct AnalyzeArgs {
 
 #[derive(Debug, Args)]
 struct CodegenArgs {
-    /// The number of prismatic links, 1 to 256.
-    #[arg(long, short, required_unless_present = "obstacles")]
+    /// The number of prismatic links, 1 to 256 (1 to 64 with --hessian).
+    #[arg(long, short, required_unless_present = "obstacles", value_parser = commands::link_count)]
     n: Option<usize>,
     /// Also print the kernels' operation counts (as comments after the source).
     #[arg(long)]

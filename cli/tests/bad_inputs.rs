@@ -787,8 +787,18 @@ fn command_cases() -> Vec<(Vec<&'static str>, i32, &'static [&'static str])> {
         (vec!["eval", small, "--theta", "x"], 2, &["--theta"]),
         (
             vec!["codegen", "--n", "257"],
-            1,
-            &["--n 257", "--n 256 or fewer"],
+            2,
+            &["'257' for '--n <N>'", "from 1 to 256"],
+        ),
+        (
+            vec!["codegen", "--n", "99999999999999999999"],
+            2,
+            &["from 1 to 256"],
+        ),
+        (
+            vec!["codegen", "--n", "65", "--hessian"],
+            2,
+            &["--n 65 --hessian", "1 to 64 links"],
         ),
         (vec!["codegen", "--n", "-1"], 2, &["--n"]),
         (vec!["codegen"], 2, &["--n"]),

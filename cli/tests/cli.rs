@@ -855,29 +855,33 @@ fn codegen_obstacles_prints_the_obstacle_kernels() {
 
 #[test]
 fn codegen_follows_lbcs_trig_like_build_rs() {
-    let run = |trig: &str| {
+    let run = |trig: &std::ffi::OsStr| {
         command(&["codegen", "--n", "1"])
             .env("LBCS_TRIG", trig)
             .output()
             .expect("run lbcs")
     };
-    let library = run("library");
+    let library = run("library".as_ref());
     assert_exit(&library, 0);
     assert!(String::from_utf8_lossy(&library.stdout).contains("= theta.sin_cos();"));
-    let polynomial = run("polynomial");
+    let polynomial = run("polynomial".as_ref());
     assert!(
         String::from_utf8_lossy(&polynomial.stdout).contains("= theta.polynomial_quarter_turn();")
     );
-    let unknown = run("fast");
-    assert_exit(&unknown, 1);
-    assert_clean_error(&unknown);
-    assert!(String::from_utf8_lossy(&unknown.stderr).contains("LBCS_TRIG"));
+    // Not UTF-8 is as unknown as a misspelling: not the default.
+    use std::os::unix::ffi::OsStrExt as _;
+    for trig in ["fast".as_ref(), std::ffi::OsStr::from_bytes(b"\xff")] {
+        let unknown = run(trig);
+        assert_exit(&unknown, 1);
+        assert_clean_error(&unknown);
+        assert!(String::from_utf8_lossy(&unknown.stderr).contains("LBCS_TRIG"));
+    }
 }
 
 #[test]
 fn codegen_rejects_zero_links_and_missing_n() {
     let output = lbcs(&["codegen", "--n", "0"]);
-    assert_exit(&output, 1);
+    assert_exit(&output, 2);
     assert_clean_error(&output);
     assert_exit(&lbcs(&["codegen"]), 2);
 }
@@ -885,17 +889,21 @@ fn codegen_rejects_zero_links_and_missing_n() {
 #[test]
 fn codegen_caps_n_and_says_how() {
     assert_exit(&lbcs(&["codegen", "--n", "256"]), 0);
-    for n in ["257", "100000"] {
+    assert_exit(&lbcs(&["codegen", "--n", "64", "--hessian"]), 0);
+    // Every --n outside the range is the same usage error, however far outside.
+    for n in ["257", "100000", "99999999999999999999", "0", "-1"] {
         let output = lbcs(&["codegen", "--n", n]);
-        assert_exit(&output, 1);
+        assert_exit(&output, 2);
         assert_clean_error(&output);
         let err = stderr(&output);
-        assert!(err.contains(&format!("--n {n}")), "{err}");
-        assert!(err.contains("--n 256 or fewer"), "{err}");
+        assert!(err.contains("from 1 to 256"), "{err}");
         assert!(stdout(&output).is_empty());
     }
+    let output = lbcs(&["codegen", "--n", "65", "--hessian"]);
+    assert_exit(&output, 2);
+    assert!(stderr(&output).contains("--n 64 or fewer"));
     let help = stdout(&lbcs(&["codegen", "--help"]));
-    assert!(help.contains("1 to 256"), "{help}");
+    assert!(help.contains("1 to 256 (1 to 64 with --hessian)"), "{help}");
 }
 
 // ---- scenarios ----

@@ -120,10 +120,14 @@ impl Options {
     /// the default, or `library`): what `build.rs` generates, so that `lbcs codegen` can print the
     /// same. An unknown value is an error that names it.
     pub fn from_env() -> Result<Options, Error> {
-        let trig = match std::env::var("LBCS_TRIG").as_deref() {
-            Ok("polynomial") | Err(_) => Trig::Polynomial,
-            Ok("library") => Trig::Library,
-            Ok(other) => return Err(Error::UnknownTrig(other.to_string())),
+        let trig = match std::env::var("LBCS_TRIG") {
+            Err(std::env::VarError::NotPresent) => Trig::Polynomial,
+            Ok(value) if value == "polynomial" => Trig::Polynomial,
+            Ok(value) if value == "library" => Trig::Library,
+            Ok(other) => return Err(Error::UnknownTrig(other)),
+            Err(std::env::VarError::NotUnicode(other)) => {
+                return Err(Error::UnknownTrig(other.to_string_lossy().into_owned()));
+            }
         };
         Ok(Options {
             trig,
@@ -266,6 +270,18 @@ fn link_parts(
         vec![gradient_stats, value_stats],
     ))
 }
+
+/// The most links for which `build.rs` generates link kernels (`LBCS_N_MAX`), and `lbcs codegen`
+/// prints them: every `n` up to it is compiled, so a build's time and memory grow with its
+/// square. At 256, 8 minutes and 8.1 GB of memory on two cores (Zen 5); beyond, the kernels for
+/// any `n` serve (within 2× of a generated kernel at n = 20).
+pub const LINKS_LIMIT: usize = 256;
+
+/// The most links for which `build.rs` generates Hessian kernels (`LBCS_HESSIAN_N_MAX`), and
+/// `lbcs codegen --hessian` prints them: a Hessian kernel grows with `n²`, their sum with `n³`.
+/// At 64 (and `LBCS_N_MAX = 64`), 2.6 minutes and 1.5 GB; beyond, the Hessian from `L`'s pose
+/// form is `O(n² + q)` anyway.
+pub const HESSIAN_LINKS_LIMIT: usize = 64;
 
 /// The source of `value_gradient_{n}` and `value_{n}`, exactly as `build.rs` writes it.
 pub fn link_kernels(n: usize, options: &Options) -> Result<String, Error> {
