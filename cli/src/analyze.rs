@@ -111,7 +111,7 @@ fn start_state(
             // The run's end is the start: a step limit that stops it early is worth a warning.
             loaded.warn(&settings.warnings());
             let run = lbcs::simulation::simulate(&loaded.scenario, &settings)
-                .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
+                .map_err(|e| CliError::input(format!("{}: {e}", loaded.shown_name())))?;
             let leg = requested.unwrap_or(run.summary.waypoint_times.len());
             let end = run.summary.final_state;
             (end.theta, end.r, leg)
@@ -125,7 +125,7 @@ pub fn run(loaded: &Loaded, start: Start, leg: Option<usize>, json: bool) -> Res
     check(loaded, &start)?;
     let (state, leg) = start_state(loaded, start, leg)?;
     let controller = leg::controller(&loaded.scenario, leg)
-        .map_err(|e| CliError::input(format!("{}: {e}", loaded.name)))?;
+        .map_err(|e| CliError::input(format!("{}: {e}", loaded.shown_name())))?;
     let verdict =
         analysis::verdict(&controller, &state, &Tolerances::default()).map_err(|e| match e {
             analysis::AnalysisError::Domain(e) => CliError::state(state[0], &state[1..], &e),
@@ -149,7 +149,8 @@ pub fn run(loaded: &Loaded, start: Start, leg: Option<usize>, json: bool) -> Res
 /// that names the barrier).
 fn check(loaded: &Loaded, start: &Start) -> Result<()> {
     if let Start::State { .. } = start {
-        let undefined = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
+        let undefined =
+            |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.shown_name()));
         loaded.scenario.controller().map_err(undefined)?;
         loaded.warn(&loaded.scenario.check().warnings);
         return Ok(());

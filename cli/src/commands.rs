@@ -124,7 +124,7 @@ pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
         crate::simulate::check_memory(&loaded, settings, false, 0)?;
         outln!(
             "{}: valid (n = {}, {}, {})",
-            loaded.name,
+            loaded.shown_name(),
             counted(n, "link"),
             counted(loaded.scenario.obstacles.len(), "obstacle"),
             counted(report.warnings.len(), "warning")
@@ -133,7 +133,7 @@ pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
     } else {
         errln!(
             "lbcs: error: {} is not a valid scenario ({})",
-            loaded.name,
+            loaded.shown_name(),
             counted(errors.len(), "error")
         );
         Ok(ExitCode::from(1))

@@ -78,7 +78,8 @@ pub fn run(
     stdin: bool,
 ) -> Result<ExitCode> {
     let scenario = &loaded.scenario;
-    let undefined = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
+    let undefined =
+        |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.shown_name()));
     let controller = scenario.controller().map_err(undefined)?;
     loaded.warn(&scenario.check().warnings);
     let leg = leg::checked(scenario, leg).map_err(|e| CliError::input(format!("--{e}")))?;

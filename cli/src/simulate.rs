@@ -442,7 +442,7 @@ pub fn check_memory(
     settings
         .check_memory_beside(scenario.links(), scenario.obstacles.len(), beside)
         .map_err(|e| {
-            let name = &loaded.name;
+            let name = loaded.shown_name();
             CliError::input(format!(
                 "{name}: with the run's working memory, its figures and report{pngs}, {e}"
             ))
@@ -598,7 +598,7 @@ type Escaped = (lbcs::Scenario, Escape);
 
 /// The escape attempts: the last run, with what the escape adds.
 fn escape(loaded: &Loaded, settings: &Settings, attempts: usize) -> Result<(Run, Option<Escaped>)> {
-    let invalid = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
+    let invalid = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.shown_name()));
     let mut escaped =
         lbcs::simulation::escape(&loaded.scenario, settings, attempts).map_err(invalid)?;
     let mut scenario = loaded.scenario.clone();
@@ -653,7 +653,7 @@ fn contacts(run: &Run) -> Vec<figures::arm::Contact> {
 /// Runs the simulation, with a progress bar on stderr if it is a terminal and the run takes more
 /// than a moment.
 fn with_progress(loaded: &Loaded, settings: &Settings, quiet: bool) -> Result<Run> {
-    let invalid = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.name));
+    let invalid = |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.shown_name()));
     if quiet || !std::io::stderr().is_terminal() {
         return lbcs::simulation::simulate_with(&loaded.scenario, settings, |_| {})
             .map_err(invalid);
@@ -701,7 +701,7 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
     if let (Some(beyond), false) = (s.beyond_travel, s.collisions.is_empty()) {
         outln!("beyond travel:   {beyond}");
     }
-    outln!("scenario:        {}{geometry}", loaded.name);
+    outln!("scenario:        {}{geometry}", loaded.shown_name());
     outln!(
         "integrator:      {}",
         match settings.integrator {

@@ -1,5 +1,6 @@
 //! Loading a scenario from a file or a built-in, and validating it with the library.
 
+use std::fmt::Write as _;
 use std::path::Path;
 
 use lbcs::{Report, Scenario};
@@ -75,7 +76,30 @@ pub fn builtin_file(name: &str) -> Result<ScenarioFile> {
     })
 }
 
+/// Text as the terminal shows it: control characters (a newline, an escape sequence) as Rust
+/// escapes (`\n`, `\u{1b}`), so that a scenario's name cannot break a message's line, forge
+/// another one, or drive the terminal.
+pub struct Shown<'a>(pub &'a str);
+
+impl std::fmt::Display for Shown<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for c in self.0.chars() {
+            if c.is_control() {
+                write!(f, "{}", c.escape_default())?;
+            } else {
+                f.write_char(c)?;
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Loaded {
+    /// The name as the terminal shows it ([`Shown`]); the outputs' files keep it as it is.
+    pub fn shown_name(&self) -> Shown<'_> {
+        Shown(&self.name)
+    }
+
     /// Validates the scenario: its warnings, or every error in one paragraph.
     pub fn validate(&self) -> Result<Report> {
         let report = self.scenario.check();
@@ -85,7 +109,7 @@ impl Loaded {
             let errors: Vec<String> = report.errors.iter().map(|e| e.to_string()).collect();
             Err(CliError::input(format!(
                 "{} is not a valid scenario: {}.",
-                self.name,
+                self.shown_name(),
                 errors.join("; ")
             )))
         }
@@ -94,7 +118,7 @@ impl Loaded {
     /// Prints warnings about the scenario (and its settings) to stderr.
     pub fn warn(&self, warnings: &[lbcs::ScenarioWarning]) {
         for warning in warnings {
-            errln!("lbcs: warning: {}: {warning}", self.name);
+            errln!("lbcs: warning: {}: {warning}", self.shown_name());
         }
     }
 }

@@ -962,6 +962,33 @@ fn check_prints_every_error_and_fails() {
     assert!(text.contains("error: obstacles[0]"), "{text}");
 }
 
+/// A name's control characters are shown escaped: a newline in it cannot forge a message's line.
+#[test]
+fn a_scenario_name_cannot_forge_a_line() {
+    let forged = SMALL.replacen(
+        "name = \"small\"",
+        "name = \"x\\nlbcs: error: forged\\u001b[2J\"",
+        1,
+    );
+    let valid = scenario_file("forged.toml", &forged);
+    let invalid = scenario_file(
+        "forged-bad.toml",
+        &forged.replacen("mu = 0.05", "mu = -1", 1),
+    );
+    for path in [&valid, &invalid] {
+        let output = lbcs(&["check", p(path)]);
+        let text = format!("{}{}", stdout(&output), stderr(&output));
+        assert!(text.contains("x\\nlbcs: error: forged\\u{1b}[2J"), "{text}");
+        assert!(
+            !text
+                .lines()
+                .any(|line| line.starts_with("lbcs: error: forged")),
+            "{text}"
+        );
+        assert!(!text.contains('\u{1b}'), "{text}");
+    }
+}
+
 #[test]
 fn check_prints_warnings_without_failing() {
     // An obstacle on the line of sight from the base to the target, clear of the start pose.

@@ -146,7 +146,7 @@ pub fn resolve(args: &SweepArgs) -> Result<Resolved> {
         sampling,
         args.max_points,
     )
-    .map_err(|e| CliError::input(format!("{}: {}", base.name, sweep_error(e))))?;
+    .map_err(|e| CliError::input(format!("{}: {}", base.shown_name(), sweep_error(e))))?;
     // The path is a label in the record (the base scenario's contents are what a resumed sweep
     // is compared on), and JSON holds only UTF-8: a path that is not is recorded lossily.
     file.base_file = (file.base_file.take()).map(|p| PathBuf::from(p.to_string_lossy().as_ref()));

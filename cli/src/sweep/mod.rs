@@ -91,7 +91,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let sweep = &resolved.sweep;
     // The settings are the same at every point: their warnings, once, as `simulate` prints them.
     for warning in sweep.settings().warnings() {
-        errln!("lbcs: warning: {}: {warning}", resolved.base.name);
+        errln!("lbcs: warning: {}: {warning}", resolved.base.shown_name());
     }
     let csv_path = args.out.join(CSV);
     // sweep.csv is the sweep's own journal, appended as points finish (see `previous_rows`); it,
@@ -169,7 +169,7 @@ fn check_it_can_run(args: &SweepArgs, resolved: &definition::Resolved) -> Result
     if let Err(error) = resolved.sweep.first_valid_point() {
         return Err(CliError::input(format!(
             "{}: no point of the sweep is a valid scenario; point 0: {error}",
-            resolved.base.name
+            resolved.base.shown_name()
         )));
     }
     for axis in resolved.sweep.axes() {
