@@ -203,7 +203,8 @@ pub fn text_bytes_max(loaded: &Loaded) -> f64 {
     );
     let collisions = collisions_max(&loaded.scenario);
     let lines = 3 + 4 * q + 3 * w + collisions;
-    32.0 * loaded.name.len() as f64 + lines as f64 * LINE_BYTES
+    let texts = loaded.name.len() + loaded.description.as_ref().map_or(0, String::len);
+    32.0 * texts as f64 + lines as f64 * LINE_BYTES
 }
 
 /// An upper bound of the bytes [`summary_json`] holds for `loaded` after `attempts` escape
@@ -230,10 +231,7 @@ pub fn summary_json(
 ) -> Result<String> {
     let attempts = escaped.map_or(&[][..], |e| &e.attempts);
     let s = &run.summary;
-    let scenario_file = lbcs::file::ScenarioFile {
-        name: Some(loaded.name.clone()),
-        ..lbcs::file::ScenarioFile::new(loaded.scenario.clone())
-    };
+    let scenario_file = loaded.file(&loaded.scenario);
     let value = json!({
         "generator": format!("lbcs {}", env!("CARGO_PKG_VERSION")),
         // Times on the clock of the whole escape; the headline's on the attempt's own, and says so.

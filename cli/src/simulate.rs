@@ -383,6 +383,7 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
                     loaded.name,
                     escaped.attempts.len() - 1
                 ),
+                description: loaded.description.clone(),
                 builtin: loaded.builtin,
             };
             &shown
@@ -776,6 +777,7 @@ mod tests {
             scenario,
             simulation: SimulationFile::default(),
             name: "<a & \"b\"> ".repeat(20),
+            description: Some("a description\nof two lines, <&>".repeat(20)),
             builtin: false,
         }
     }

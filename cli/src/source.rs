@@ -18,6 +18,8 @@ pub struct Loaded {
     pub simulation: SimulationFile,
     /// A name for summaries: the file's `name`, the file name or the built-in's name.
     pub name: String,
+    /// The file's `description`, or the built-in's.
+    pub description: Option<String>,
     /// Whether it is a built-in, whose geometry is a reconstruction of the paper's.
     pub builtin: bool,
 }
@@ -34,6 +36,7 @@ pub fn load(file: Option<&Path>, builtin: Option<&str>, default: bool) -> Result
                     .name
                     .clone()
                     .unwrap_or_else(|| path.display().to_string()),
+                description: parsed.description,
                 simulation: parsed.simulation,
                 builtin: false,
             })
@@ -54,10 +57,12 @@ fn load_builtin(name: &str) -> Result<Loaded> {
             names.join(", ")
         ))
     })?;
+    let description = lbcs::BUILTINS.iter().find(|(n, _)| *n == name);
     Ok(Loaded {
         scenario,
         simulation: SimulationFile::default(),
         name: name.to_string(),
+        description: description.map(|(_, d)| d.to_string()),
         builtin: true,
     })
 }
@@ -65,15 +70,7 @@ fn load_builtin(name: &str) -> Result<Loaded> {
 /// A built-in as a scenario file.
 pub fn builtin_file(name: &str) -> Result<ScenarioFile> {
     let loaded = load_builtin(name)?;
-    let description = lbcs::BUILTINS
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, d)| *d);
-    Ok(ScenarioFile {
-        name: Some(name.to_string()),
-        description: description.map(str::to_string),
-        ..ScenarioFile::new(loaded.scenario)
-    })
+    Ok(loaded.file(&loaded.scenario))
 }
 
 /// Text as the terminal shows it: control characters (a newline, an escape sequence) as Rust
@@ -95,6 +92,16 @@ impl std::fmt::Display for Shown<'_> {
 }
 
 impl Loaded {
+    /// `scenario` as a file with this one's name and description (no `[simulation]` table): what
+    /// the outputs record of the scenario a run ran.
+    pub fn file(&self, scenario: &Scenario) -> ScenarioFile {
+        ScenarioFile {
+            name: Some(self.name.clone()),
+            description: self.description.clone(),
+            ..ScenarioFile::new(scenario.clone())
+        }
+    }
+
     /// The name as the terminal shows it ([`Shown`]); the outputs' files keep it as it is.
     pub fn shown_name(&self) -> Shown<'_> {
         Shown(&self.name)

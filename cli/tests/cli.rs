@@ -99,6 +99,27 @@ fn simulate_small_file_writes_data_and_figures() {
     }
 }
 
+/// The outputs record the scenario as the file has it: its description too.
+#[test]
+fn the_outputs_keep_the_scenarios_description() {
+    let described = SMALL.replacen(
+        "name = \"small\"",
+        "name = \"small\"\ndescription = \"two links, <one> obstacle\"",
+        1,
+    );
+    let file = scenario_file("described.toml", &described);
+    let out = temp_dir("described");
+    assert_exit(&lbcs(&["simulate", p(&file), "--out", p(&out)]), 0);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        summary["scenario"]["description"],
+        "two links, <one> obstacle"
+    );
+    let report = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(report.contains("description = &quot;two links, &lt;one&gt; obstacle&quot;"));
+}
+
 #[test]
 fn simulate_json_file_has_the_same_schema() {
     let (a, b) = (temp_dir("toml"), temp_dir("json"));

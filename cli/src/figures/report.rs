@@ -86,11 +86,7 @@ pub fn write_report(
     warnings: &[String],
     figures: &[String; 3],
 ) -> std::io::Result<()> {
-    let scenario = lbcs::file::ScenarioFile {
-        name: Some(loaded.name.clone()),
-        ..lbcs::file::ScenarioFile::new(loaded.scenario.clone())
-    }
-    .to_toml();
+    let scenario = loaded.file(&loaded.scenario).to_toml();
     write!(
         out,
         r#"<!DOCTYPE html>

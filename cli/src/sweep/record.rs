@@ -38,11 +38,7 @@ pub fn definition(resolved: &Resolved) -> Value {
 
 /// The base scenario as `summary.json` records it (`base_scenario`), named.
 pub fn base_scenario(resolved: &Resolved) -> Value {
-    serde_json::to_value(lbcs::file::ScenarioFile {
-        name: Some(resolved.base.name.clone()),
-        ..lbcs::file::ScenarioFile::new(resolved.sweep.base().clone())
-    })
-    .unwrap_or_default()
+    serde_json::to_value(resolved.base.file(resolved.sweep.base())).unwrap_or_default()
 }
 
 /// What the rows depend on, from a definition and a base scenario: the labels removed, and the
