@@ -213,6 +213,11 @@ impl Settings {
     /// let errors: Vec<String> = settings.errors().iter().map(ToString::to_string).collect();
     /// assert_eq!(errors, ["simulation.step = -1 must be positive", "simulation.t_final = 0 must be positive"]);
     /// assert!(Settings::default().errors().is_empty());
+    /// let no_window = Settings { stall_window: f64::NEG_INFINITY, ..Settings::default() };
+    /// assert_eq!(
+    ///     no_window.errors()[0].to_string(),
+    ///     "simulation.stall_window = -inf must be positive, or inf to turn the stall check off"
+    /// );
     /// ```
     #[must_use]
     pub fn errors(&self) -> Vec<ScenarioError> {
@@ -232,7 +237,11 @@ impl Settings {
         check(positive("converged_value", self.converged_value));
         check(positive("converged_gradient", self.converged_gradient));
         if self.stall_window != f64::INFINITY {
-            check(positive("stall_window", self.stall_window));
+            let reason = "must be positive, or inf to turn the stall check off";
+            check(
+                positive("stall_window", self.stall_window)
+                    .map_err(|_| out_of_range("stall_window", self.stall_window, reason)),
+            );
         }
         check(positive("stall_tolerance", self.stall_tolerance).and_then(|()| {
             if self.stall_tolerance < 1.0 {
