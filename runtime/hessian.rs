@@ -119,10 +119,11 @@ fn value_gradient_hessian(
 /// ∂²L/∂r_j∂r_k = P_RR + P_RΛ (ℓ_j' + ℓ_k') + P_ΛΛ ℓ_j' ℓ_k' + [j = k] P_Λ ℓ_k''
 /// ```
 ///
-/// (exactly symmetric as written). `P`'s second partials take one hyper-dual pass of the
-/// model's pose form each ([`pose_second_partials`], `O(q)`), and each link one pass of its
-/// barrier; num-dual on `L` itself would take `(n + 1)(n + 2)/2` passes of `O(n + q)`. The value
-/// and the gradient are the generated kernels' for any `n`, as the controllers compute them.
+/// (exactly symmetric as written). `P`'s second partials take one pass of the generated
+/// obstacle Hessian kernels and three hyper-dual passes of `H` ([`pose_second_partials`],
+/// `O(q)`), and each link one pass of its barrier; num-dual on `L` itself would take
+/// `(n + 1)(n + 2)/2` passes of `O(n + q)`. The value and the gradient are the generated
+/// kernels' for any `n`, as the controllers compute them.
 fn value_gradient_hessian_any_n(
     model: &Model<'_>,
     theta: f64,
@@ -143,7 +144,7 @@ fn value_gradient_hessian_any_n(
         link_sum += barrier.re;
         (d_theta_r[k], d_r_r[k * n + k]) = (barrier.eps1, barrier.eps1eps2);
     }
-    let p = pose_second_partials(model, theta, lbcs_model::sum(r), link_sum);
+    let p = pose_second_partials(model, theta, lbcs_model::sum(r), link_sum)?;
     for (j, row) in d_r_r.chunks_exact_mut(n).enumerate() {
         let slope_j = d_theta_r[j];
         for (k, entry) in row.iter_mut().enumerate() {
@@ -187,35 +188,50 @@ struct PoseSecondPartials {
     link: f64,
 }
 
-/// [`PoseSecondPartials`] at `(θ, R, Λ)`: one hyper-dual pass of the model's
-/// [`lbcs_model::lyapunov_with_sums`] per pair of coordinates, each `O(q)`.
+/// [`PoseSecondPartials`] at `(θ, R, Λ)`. `P = H·B` with the bracket `B = α + Λ + O(θ, R)`,
+/// `O = Σ β_i/W_i`; so, by the product rule (`B_Λ = 1`, and `B` is linear in `Λ`),
+///
+/// ```text
+/// P_ij = H_ij B + H_i O_j + H_j O_i + H O_ij   (i, j ∈ {θ, R})
+/// P_iΛ = H_i,   P_ΛΛ = 0,   P_Λ = H
+/// ```
+///
+/// `O` and its partials come from the generated obstacle Hessian kernels (`O(q)`, the per-`n`
+/// Hessian kernels' own input), which stay exact in scale: a hyper-dual pass through `β/W`
+/// squares `1/W`, which underflows once `W` passes 1e154. `H`'s partials take one hyper-dual
+/// pass each of the model's [`lbcs_model::attraction`], which divides by nothing.
 fn pose_second_partials(
     model: &Model<'_>,
     theta: f64,
     prismatic: f64,
     link_sum: f64,
-) -> PoseSecondPartials {
+) -> Result<PoseSecondPartials, DomainError> {
+    let pose = Pose::new(theta, model.globals.base, &[prismatic]);
+    let o = obstacle_hessian_sum(&pose, model.obstacles, model.coverage)?;
     let globals = model.globals.map(HyperDual64::from_re);
-    let pass = |i: usize, j: usize| {
-        let mut z = [theta, prismatic, link_sum].map(HyperDual64::from_re);
+    let attraction = |i: usize, j: usize| {
+        let mut z = [theta, prismatic].map(HyperDual64::from_re);
         z[i].eps1 = 1.0;
         z[j].eps2 = 1.0;
-        let pose = Pose::new(z[0], globals.base, &z[1..2]);
-        let obstacles = model.obstacles.iter().map(|o| o.map(HyperDual64::from_re));
-        let obstacle_sum = lbcs_model::obstacle_barriers(&pose, obstacles, model.coverage);
-        lbcs_model::lyapunov_with_sums(&pose, &globals, z[2], obstacle_sum)
+        lbcs_model::attraction(&Pose::new(z[0], globals.base, &z[1..]), &globals)
     };
-    let (theta, r, link) = (0, 1, 2);
-    let link_link = pass(link, link);
-    PoseSecondPartials {
-        theta_theta: pass(theta, theta).eps1eps2,
-        theta_r: pass(theta, r).eps1eps2,
-        theta_link: pass(theta, link).eps1eps2,
-        rr: pass(r, r).eps1eps2,
-        r_link: pass(r, link).eps1eps2,
-        link_link: link_link.eps1eps2,
-        link: link_link.eps1,
-    }
+    let (h_theta_theta, h_theta_r, h_r_r) = (attraction(0, 0), attraction(0, 1), attraction(1, 1));
+    let (h, h_theta, h_r) = (h_theta_r.re, h_theta_r.eps1, h_theta_r.eps2);
+    let bracket = model.globals.alpha + link_sum + o.value;
+    Ok(PoseSecondPartials {
+        theta_theta: h_theta_theta.eps1eps2 * bracket
+            + 2.0 * h_theta * o.d_theta
+            + h * o.d_theta_theta,
+        theta_r: h_theta_r.eps1eps2 * bracket
+            + h_theta * o.d_prismatic
+            + h_r * o.d_theta
+            + h * o.d_theta_prismatic,
+        theta_link: h_theta,
+        rr: h_r_r.eps1eps2 * bracket + 2.0 * h_r * o.d_prismatic + h * o.d_prismatic_prismatic,
+        r_link: h_r,
+        link_link: 0.0,
+        link: h,
+    })
 }
 
 /// The most links [`Controller::hessian`] takes, checked when it is compiled: its result holds

@@ -23,6 +23,8 @@
 
 use std::f64::consts::PI;
 
+mod common;
+
 use approx::abs_diff_eq;
 use lbcs::kernels::{self, HESSIAN_N_MAX, obstacle_hessian_sum};
 use lbcs::{
@@ -510,5 +512,55 @@ fn at_a_clamp_kink_every_n_takes_the_clamped_side() {
             (at - clamped).abs() < 1e-6 * at.abs() && (at - interior).abs() > 1e-3 * at.abs(),
             "n = {n}: {clamped} | {at} | {interior}"
         );
+    }
+}
+
+/// paper-rp3's trapped scene (the target at bearing 45°, distance 6.6) with its arm split into
+/// `n` links of the same total travel.
+fn trapped_with_links(n: usize) -> lbcs::Scenario {
+    let mut scenario = lbcs::builtin("paper-rp3").unwrap();
+    let bearing = std::f64::consts::FRAC_PI_4;
+    (scenario.target.a, scenario.target.b) = (6.6 * bearing.cos(), 6.6 * bearing.sin());
+    let split = |total: f64| vec![total / n as f64; n];
+    let (travel, start) = (scenario.arm.r_max.iter().sum(), 1.65);
+    scenario.arm.r_max = split(travel);
+    scenario.initial.r = split(start);
+    let gains = &mut scenario.gains;
+    for gain in [&mut gains.gamma, &mut gains.upsilon, &mut gains.phi] {
+        *gain = vec![gain[0]; n];
+    }
+    scenario
+}
+
+/// The same scene in any units has the same Hessian, scaled as `L` is (`∂²L/∂θ²` by `s²`,
+/// `∂²L/∂θ∂r_k` by `s`, `∂²L/∂r_j∂r_k` not at all), for lengths from 1e-100 to 1e100 times the
+/// paper's: the generated kernels (3 links) and the path for any `n` (17). (`(1/2W)²` underflowed
+/// to 0 past `2W ≈ 1e154`, which dropped the obstacle's second-order terms and flipped the sign
+/// of `∂²L/∂θ²`; the path for any `n` overflowed in num-dual's `β/W` there.)
+#[test]
+fn the_hessian_is_the_same_in_any_units() {
+    for n in [3, 17] {
+        let scene = trapped_with_links(n);
+        let at = |s: f64| {
+            let scaled = common::in_units(&scene, s);
+            let controller = DynController::new(&scaled).unwrap();
+            let r: Vec<f64> = scaled.initial.r.iter().map(|r| r * 0.9).collect();
+            let h = match controller.hessian(0.2, &r) {
+                Ok(h) => h.hessian,
+                Err(e) => panic!("n = {n}, s = {s}: {e:?}"),
+            };
+            DMatrix::from_fn(n + 1, n + 1, |i, j| {
+                h[(i, j)] / s.powi(2 - i32::from(i > 0) - i32::from(j > 0))
+            })
+        };
+        let reference = at(1.0);
+        for s in [1e-100, 1e-60, 1e-30, 1e30, 1e60, 1e90, 1e100] {
+            let scaled = at(s);
+            let error = max_norm(&(&scaled - &reference)) / max_norm(&reference);
+            assert!(
+                error < 1e-12,
+                "n = {n}, s = {s}: {error:e}\n{scaled}{reference}"
+            );
+        }
     }
 }

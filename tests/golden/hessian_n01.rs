@@ -2,7 +2,7 @@
 // Hessian, n = 1
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // value_gradient_hessian_1:
-//   before CSE: add 180, sub 113, mul 189, div 54, neg 7, sin 55, cos 54, clamp 0, le_indicator 0, call 1 (total 653)
+//   before CSE: add 180, sub 113, mul 187, div 54, neg 7, sin 55, cos 54, clamp 0, le_indicator 0, call 1 (total 651)
 //   after CSE:  add 32, sub 10, mul 68, div 1, neg 2, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 116)
 
 /// `L`, its gradient and its Hessian for 1 link(s); `obstacles` supplies the obstacle sum and its first and second partials at the pose (and may reject the state).
@@ -132,13 +132,13 @@ pub fn value_gradient_hessian_1<S: Real, E>(
     let t60 = bracket_bar_2 - upsilon_0_bar;
     let t61 = upsilon_0 * t60;
     let t62 = t54 + t61;
-    let t63 = inv_r_0 * inv_r_0;
-    let t64 = t62 * t63;
+    let t63 = inv_r_0 * t62;
+    let t64 = inv_r_0 * t63;
     let t65 = rho_bar_3 - t64;
     let t66 = gamma_0 * gamma_0_bar_bar_bar;
     let t67 = t51 + t66;
-    let t68 = inv_q_0 * inv_q_0;
-    let t69 = t67 * t68;
+    let t68 = inv_q_0 * t67;
+    let t69 = inv_q_0 * t68;
     let t70 = t65 + t69;
     let t71 = obstacle_sum.d_prismatic_prismatic * h;
     let t72 = t70 + t71;

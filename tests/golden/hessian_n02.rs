@@ -2,7 +2,7 @@
 // Hessian, n = 2
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // value_gradient_hessian_2:
-//   before CSE: add 507, sub 230, mul 321, div 160, neg 10, sin 96, cos 94, clamp 0, le_indicator 0, call 1 (total 1419)
+//   before CSE: add 507, sub 230, mul 317, div 160, neg 10, sin 96, cos 94, clamp 0, le_indicator 0, call 1 (total 1415)
 //   after CSE:  add 49, sub 11, mul 89, div 2, neg 2, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 156)
 
 /// `L`, its gradient and its Hessian for 2 link(s); `obstacles` supplies the obstacle sum and its first and second partials at the pose (and may reject the state).
@@ -148,12 +148,12 @@ pub fn value_gradient_hessian_2<S: Real, E>(
     let t69 = bracket_bar_2 + t61;
     let t70 = upsilon_0 * t69;
     let t71 = t60 + t70;
-    let t72 = inv_r_0 * inv_r_0;
-    let t73 = t71 * t72;
+    let t72 = inv_r_0 * t71;
+    let t73 = inv_r_0 * t72;
     let t74 = gamma_0 * t68;
     let t75 = t62 + t74;
-    let t76 = inv_q_0 * inv_q_0;
-    let t77 = t75 * t76;
+    let t76 = inv_q_0 * t75;
+    let t77 = inv_q_0 * t76;
     let t78 = t77 - t73;
     let t79 = obstacle_sum.d_prismatic_prismatic * h;
     let t80 = rho_bar_3 + t79;
@@ -176,12 +176,12 @@ pub fn value_gradient_hessian_2<S: Real, E>(
     let t90 = bracket_bar_2 + t83;
     let t91 = upsilon_1 * t90;
     let t92 = t82 + t91;
-    let t93 = inv_r_1 * inv_r_1;
-    let t94 = t92 * t93;
+    let t93 = inv_r_1 * t92;
+    let t94 = inv_r_1 * t93;
     let t95 = gamma_1 * t89;
     let t96 = t84 + t95;
-    let t97 = inv_q_1 * inv_q_1;
-    let t98 = t96 * t97;
+    let t97 = inv_q_1 * t96;
+    let t98 = inv_q_1 * t97;
     let t99 = t98 - t94;
     let t100 = t79 + rho_bar_4;
     let prismatic_bar_4 = t81 + t100;

@@ -2,7 +2,7 @@
 // Hessian, n = 3
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // value_gradient_hessian_3:
-//   before CSE: add 1066, sub 398, mul 493, div 330, neg 14, sin 150, cos 147, clamp 0, le_indicator 0, call 1 (total 2599)
+//   before CSE: add 1066, sub 398, mul 487, div 330, neg 14, sin 150, cos 147, clamp 0, le_indicator 0, call 1 (total 2593)
 //   after CSE:  add 67, sub 14, mul 114, div 3, neg 2, sin 1, cos 1, clamp 0, le_indicator 0, call 1 (total 203)
 
 /// `L`, its gradient and its Hessian for 3 link(s); `obstacles` supplies the obstacle sum and its first and second partials at the pose (and may reject the state).
@@ -170,12 +170,12 @@ pub fn value_gradient_hessian_3<S: Real, E>(
     let t81 = bracket_bar_2 + t72;
     let t82 = upsilon_0 * t81;
     let t83 = t71 + t82;
-    let t84 = inv_r_0 * inv_r_0;
-    let t85 = t83 * t84;
+    let t84 = inv_r_0 * t83;
+    let t85 = inv_r_0 * t84;
     let t86 = gamma_0 * t80;
     let t87 = t73 + t86;
-    let t88 = inv_q_0 * inv_q_0;
-    let t89 = t87 * t88;
+    let t88 = inv_q_0 * t87;
+    let t89 = inv_q_0 * t88;
     let t90 = t89 - t85;
     let t91 = obstacle_sum.d_prismatic_prismatic * h;
     let t92 = rho_bar_3 + t91;
@@ -199,12 +199,12 @@ pub fn value_gradient_hessian_3<S: Real, E>(
     let t102 = bracket_bar_2 + t95;
     let t103 = upsilon_1 * t102;
     let t104 = t94 + t103;
-    let t105 = inv_r_1 * inv_r_1;
-    let t106 = t104 * t105;
+    let t105 = inv_r_1 * t104;
+    let t106 = inv_r_1 * t105;
     let t107 = gamma_1 * t101;
     let t108 = t96 + t107;
-    let t109 = inv_q_1 * inv_q_1;
-    let t110 = t108 * t109;
+    let t109 = inv_q_1 * t108;
+    let t110 = inv_q_1 * t109;
     let t111 = t110 - t106;
     let t112 = t91 + rho_bar_4;
     let prismatic_bar_4 = t93 + t112;
@@ -225,12 +225,12 @@ pub fn value_gradient_hessian_3<S: Real, E>(
     let t121 = bracket_bar_2 + t114;
     let t122 = upsilon_2 * t121;
     let t123 = t113 + t122;
-    let t124 = inv_r_2 * inv_r_2;
-    let t125 = t123 * t124;
+    let t124 = inv_r_2 * t123;
+    let t125 = inv_r_2 * t124;
     let t126 = gamma_2 * t120;
     let t127 = t115 + t126;
-    let t128 = inv_q_2 * inv_q_2;
-    let t129 = t127 * t128;
+    let t128 = inv_q_2 * t127;
+    let t129 = inv_q_2 * t128;
     let t130 = t129 - t125;
     let t131 = t91 + rho_bar_5;
     let prismatic_bar_5 = t93 + t131;

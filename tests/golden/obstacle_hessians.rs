@@ -2,11 +2,11 @@
 // obstacle Hessian kernels
 // options: clamp = envelope, pair_reciprocals = true, trig = polynomial, reassociate_products = true
 // obstacle_hessian_prismatic:
-//   before CSE: add 322, sub 193, mul 667, div 33, neg 0, sin 0, cos 0, clamp 85, le_indicator 8, call 0 (total 1308)
-//   after CSE:  add 10, sub 6, mul 39, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 59)
+//   before CSE: add 322, sub 193, mul 662, div 33, neg 0, sin 0, cos 0, clamp 85, le_indicator 8, call 0 (total 1303)
+//   after CSE:  add 10, sub 6, mul 40, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 60)
 // obstacle_hessian_whole_arm:
-//   before CSE: add 322, sub 193, mul 667, div 33, neg 0, sin 0, cos 0, clamp 85, le_indicator 8, call 0 (total 1308)
-//   after CSE:  add 10, sub 6, mul 39, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 59)
+//   before CSE: add 322, sub 193, mul 662, div 33, neg 0, sin 0, cos 0, clamp 85, le_indicator 8, call 0 (total 1303)
+//   after CSE:  add 10, sub 6, mul 40, div 1, neg 0, sin 0, cos 0, clamp 1, le_indicator 2, call 0 (total 60)
 
 /// One obstacle's `β/W` with its first and second partials by θ and `R` (`prismatic` coverage); the caller checks `clearance > 0`.
 #[inline(always)]
@@ -52,8 +52,8 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     let t16 = t * t10;
     let t17 = twice_beta * t13;
     let t18 = t15 + t17;
-    let t19 = twice_beta_bar * twice_beta_bar;
-    let t20 = t18 * t19;
+    let t19 = twice_beta_bar * t18;
+    let t20 = twice_beta_bar * t19;
     let t21 = S::constant(-2.0_f64) * t20;
     let t22 = across * t21;
     let t23 = t16 + t22;
@@ -73,10 +73,11 @@ pub fn obstacle_hessian_prismatic<S: Real>(
     let t36 = S::constant(-2.0_f64) * t35;
     let t37 = twice_beta * barrier_bar;
     let twice_beta_bar_bar = t36 + t37;
-    let t38 = t19 * twice_beta_bar_bar;
-    let t39 = S::constant(-2.0_f64) * t38;
-    let t40 = gap * t39;
-    let gap_bar = t34 + t40;
+    let t38 = twice_beta_bar * twice_beta_bar_bar;
+    let t39 = twice_beta_bar * t38;
+    let t40 = S::constant(-2.0_f64) * t39;
+    let t41 = gap * t40;
+    let gap_bar = t34 + t41;
     let rho_bar_2 = at_end * gap_bar;
     ObstacleHessianTerm {
         clearance: w,
@@ -132,8 +133,8 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     let t16 = t * t10;
     let t17 = twice_beta * t13;
     let t18 = t15 + t17;
-    let t19 = twice_beta_bar * twice_beta_bar;
-    let t20 = t18 * t19;
+    let t19 = twice_beta_bar * t18;
+    let t20 = twice_beta_bar * t19;
     let t21 = S::constant(-2.0_f64) * t20;
     let t22 = across * t21;
     let t23 = t16 + t22;
@@ -153,10 +154,11 @@ pub fn obstacle_hessian_whole_arm<S: Real>(
     let t36 = S::constant(-2.0_f64) * t35;
     let t37 = twice_beta * barrier_bar;
     let twice_beta_bar_bar = t36 + t37;
-    let t38 = t19 * twice_beta_bar_bar;
-    let t39 = S::constant(-2.0_f64) * t38;
-    let t40 = gap * t39;
-    let gap_bar = t34 + t40;
+    let t38 = twice_beta_bar * twice_beta_bar_bar;
+    let t39 = twice_beta_bar * t38;
+    let t40 = S::constant(-2.0_f64) * t39;
+    let t41 = gap * t40;
+    let gap_bar = t34 + t41;
     let rho_bar_2 = at_end * gap_bar;
     ObstacleHessianTerm {
         clearance: w,

@@ -108,18 +108,16 @@ impl Graph {
             Op::Mul(a, b) => vec![(a, self.mul(bar, b)), (b, self.mul(bar, a))],
             Op::Neg(a) => vec![(a, self.neg(bar))],
             Op::Recip(a) => {
-                // d(1/a) = −(1/a)² da, reusing the reciprocal node itself: `(bar·(1/a))·(1/a)`
-                // where the graph has `bar·(1/a)` or can regroup it through a product it has
-                // (`γ·(1/Q)`, `(γ·H)·(1/Q)` as `(γ/Q)·H`), else `bar·(1/a)²`, which waits for
-                // `bar` one multiplication.
+                // d(1/a) = −(1/a)² da as `(bar·(1/a))·(1/a)`, reusing the reciprocal node itself
+                // and `bar·(1/a)` where the graph has it or can regroup it through a product it
+                // has (`γ·(1/Q)`, `(γ·H)·(1/Q)` as `(γ/Q)·H`). Never `bar·(1/a)²`: that square
+                // underflows to 0 once `|a|` passes 1e154 (an obstacle's `2W` in large units),
+                // where `bar·(1/a)` is still the size of the result's other factor.
                 let existing = self.existing_product(bar, id);
-                let scaled = match existing.or_else(|| self.through_existing_product(bar, id)) {
-                    Some(once) => self.mul(once, id),
-                    None => {
-                        let square = self.mul(id, id);
-                        self.mul(bar, square)
-                    }
-                };
+                let once = existing
+                    .or_else(|| self.through_existing_product(bar, id))
+                    .unwrap_or_else(|| self.mul(bar, id));
+                let scaled = self.mul(once, id);
                 vec![(a, self.neg(scaled))]
             }
             Op::Sin(a) => {
