@@ -1378,6 +1378,16 @@ fn escape_places_a_waypoint_past_the_blocking_obstacle_and_arrives() {
     for margin in [f64::INFINITY, f64::NAN, -0.1] {
         assert_eq!(escape_waypoint(&at_minimum, margin), None, "{margin}");
     }
+    // A finite margin whose angle past a near obstacle overflows.
+    let mut near = at_minimum.clone();
+    near.obstacles = vec![Obstacle {
+        ox: 0.3,
+        oy: 0.0,
+        ro: 0.1,
+        beta: 0.01,
+    }];
+    assert_eq!(escape_waypoint(&near, f64::MAX), None);
+    assert!(escape_waypoint(&near, 0.01).is_some());
     // A run that collided is not continued, though it ended trapped: a later arrival would hide
     // the collision.
     let mut collides = trapped.clone();

@@ -233,8 +233,8 @@ fn place(aimed: &Scenario, doubling: &mut u32, passed: &mut usize) -> Result<Tar
 
 /// The module's rule: a waypoint past the blocking obstacle's angular span, at a radius that lets
 /// the arm pass it. `None` without obstacles, where the blocking one covers the base (no side to
-/// pass it by: its bearing may not even be defined), or for a margin that is not finite and
-/// non-negative.
+/// pass it by: its bearing may not even be defined), for a margin that is not finite and
+/// non-negative, or one whose waypoint would not be (`f64::MAX` beside an obstacle at 0.3).
 pub fn escape_waypoint(scenario: &Scenario, margin: f64) -> Option<Target> {
     let state = &scenario.initial;
     let pose = crate::Pose::new(state.theta, scenario.arm.base, &state.r);
@@ -261,9 +261,14 @@ pub fn escape_waypoint(scenario: &Scenario, margin: f64) -> Option<Target> {
     } else {
         target.a.hypot(target.b)
     };
-    Some(Target {
+    let waypoint = Target {
         a: radius * past.cos(),
         b: radius * past.sin(),
         radius: target.radius.max(margin),
-    })
+    };
+    // A margin so large beside the obstacle's distance that the angle past it overflows.
+    [waypoint.a, waypoint.b]
+        .iter()
+        .all(|x| x.is_finite())
+        .then_some(waypoint)
 }
