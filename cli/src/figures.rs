@@ -15,7 +15,7 @@ pub(crate) mod svg;
 
 pub use arm::arm_svg;
 pub use charts::{joints_svg, lyapunov_svg};
-pub use report::{page_bytes_max, write_report};
+pub use report::{Page, page_bytes_max, write_report};
 
 use crate::error::{CliError, Result};
 use crate::source::Loaded;

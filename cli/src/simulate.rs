@@ -405,7 +405,7 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
     out.write_with(TRAJECTORY, |csv| {
         crate::output::write_trajectory_csv(csv, &loaded.scenario, &run)
     })?;
-    made.write(&mut out, loaded, &run, &contacts)?;
+    made.write(&mut out, loaded, &settings, &run, &contacts)?;
     let written = out.finish()?;
 
     if !options.quiet {
@@ -533,6 +533,7 @@ impl Made {
         &self,
         out: &mut OutputDir,
         loaded: &Loaded,
+        settings: &Settings,
         run: &Run,
         contacts: &[figures::arm::Contact],
     ) -> Result<()> {
@@ -542,16 +543,14 @@ impl Made {
         }
         let warnings: Vec<String> = run.warnings.iter().map(ToString::to_string).collect();
         let headline = run.headline();
+        let parts = figures::Page {
+            outcome: &headline,
+            warnings: &warnings,
+            figures: &self.figures,
+            settings,
+        };
         out.write_with(REPORT, |page| {
-            figures::write_report(
-                page,
-                loaded,
-                run,
-                contacts,
-                &headline,
-                &warnings,
-                &self.figures,
-            )
+            figures::write_report(page, loaded, run, contacts, &parts)
         })?;
         for (name, png) in &self.pngs {
             out.write(name, png)?;
@@ -822,16 +821,13 @@ mod tests {
             }
             let mut page = Vec::new();
             let headline = run.headline();
-            figures::write_report(
-                &mut page,
-                &loaded,
-                &run,
-                &contacts,
-                &headline,
-                &[],
-                &made.figures,
-            )
-            .unwrap();
+            let parts = figures::Page {
+                outcome: &headline,
+                warnings: &[],
+                figures: &made.figures,
+                settings: &settings,
+            };
+            figures::write_report(&mut page, &loaded, &run, &contacts, &parts).unwrap();
             let own = (page.len() - made.figures.iter().map(String::len).sum::<usize>()) as f64;
             let bound = figures::page_bytes_max(&loaded, samples);
             assert!(own <= bound, "n = {n}, page: {own} > {bound}");

@@ -120,6 +120,30 @@ fn the_outputs_keep_the_scenarios_description() {
     assert!(report.contains("description = &quot;two links, &lt;one&gt; obstacle&quot;"));
 }
 
+/// The report's scenario file reproduces the run: its `[simulation]` table is the settings the
+/// run ran with, the command line's included, not the file's table as written.
+#[test]
+fn the_reports_scenario_file_reproduces_the_run() {
+    let (out, small) = (temp_dir("reproduced"), data("small.toml"));
+    let args = ["simulate", p(&small), "--step", "0.5", "--out", p(&out)];
+    assert_exit(&lbcs(&args), 0);
+    let report = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let start = report.find(r#"<pre id="scenario">"#).unwrap() + r#"<pre id="scenario">"#.len();
+    let end = start + report[start..].find("</pre>").unwrap();
+    let file = (report[start..end].replace("&lt;", "<").replace("&gt;", ">"))
+        .replace("&quot;", "\"")
+        .replace("&amp;", "&");
+    assert!(
+        file.contains("[simulation]\nintegrator = \"rk4\"\nstep = 0.5\n"),
+        "{file}"
+    );
+    let again = temp_dir("reproduced");
+    let path = scenario_file("reproduced.toml", &file);
+    assert_exit(&lbcs(&["simulate", p(&path), "--out", p(&again)]), 0);
+    let csv = |dir: &Path| std::fs::read(dir.join("trajectory.csv")).unwrap();
+    assert_eq!(csv(&out), csv(&again));
+}
+
 #[test]
 fn simulate_json_file_has_the_same_schema() {
     let (a, b) = (temp_dir("toml"), temp_dir("json"));

@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 use std::io::Write;
 
-use lbcs::simulation::Run;
+use lbcs::simulation::{Run, Settings};
 use serde_json::json;
 
 use super::arm::Contact;
@@ -73,20 +73,33 @@ fn finite(x: f64) -> serde_json::Value {
     }
 }
 
-/// `report.html` for `run`, written to `out` piece by piece. `figures` are `arm.svg`,
-/// `lyapunov.svg` and `joints.svg` as made for their own files (the arm's with `contacts`),
-/// inlined rather than drawn again, so that the page is never whole in memory. `outcome` and
-/// `warnings` are shown as given.
+/// What `report.html` shows beside the run's own data, made before the page is written.
+pub struct Page<'a> {
+    /// The outcome line, shown as given.
+    pub outcome: &'a str,
+    /// The warnings, shown as given.
+    pub warnings: &'a [String],
+    /// `arm.svg`, `lyapunov.svg` and `joints.svg` as made for their own files (the arm's with
+    /// the contacts), inlined rather than drawn again, so that the page is never whole in memory.
+    pub figures: &'a [String; 3],
+    /// The settings the run ran with: the scenario file's `[simulation]` table on the page.
+    pub settings: &'a Settings,
+}
+
+/// `report.html` for `run`, written to `out` piece by piece: `page`'s parts, the frames of the
+/// run and the scenario file that reproduces it, `[simulation]` included.
 pub fn write_report(
     out: &mut dyn Write,
     loaded: &Loaded,
     run: &Run,
     contacts: &[Contact],
-    outcome: &str,
-    warnings: &[String],
-    figures: &[String; 3],
+    page: &Page<'_>,
 ) -> std::io::Result<()> {
-    let scenario = loaded.file(&loaded.scenario).to_toml();
+    let scenario = lbcs::file::ScenarioFile {
+        simulation: page.settings.into(),
+        ..loaded.file(&loaded.scenario)
+    }
+    .to_toml();
     write!(
         out,
         r#"<!DOCTYPE html>
@@ -104,10 +117,10 @@ pub fn write_report(
 "#,
         version = env!("CARGO_PKG_VERSION"),
         name = xml(&loaded.name),
-        outcome = xml(outcome),
+        outcome = xml(page.outcome),
     )?;
-    out.write_all(warnings_section(warnings).as_bytes())?;
-    let [arm, lyapunov, joints] = figures.each_ref().map(|svg| inline(svg));
+    out.write_all(warnings_section(page.warnings).as_bytes())?;
+    let [arm, lyapunov, joints] = page.figures.each_ref().map(|svg| inline(svg));
     write!(
         out,
         r#"<div class="controls"><button id="play" type="button">Play</button><input id="scrubber" type="range" min="0" max="0" step="1" value="0" aria-label="time"><span id="readout"></span></div>
@@ -131,14 +144,19 @@ pub fn write_report(
     )
 }
 
+/// The fields of a `[simulation]` table, every one written ([`lbcs::file::SimulationFile`] from
+/// the settings), with room to spare.
+const SIMULATION_NUMBERS: f64 = 24.0;
+
 /// An upper bound of the bytes [`write_report`] holds beside the figures for `loaded` and at most
-/// `samples` samples: the scenario as TOML (and escaped), the frames as JSON (at most
+/// `samples` samples: the scenario file as TOML (and escaped), `[simulation]` included, the frames as JSON (at most
 /// [`frames_max`] and the last sample, of `n + 4` numbers each), the contacts, the warnings.
 pub fn page_bytes_max(loaded: &Loaded, samples: f64) -> f64 {
     let scenario = &loaded.scenario;
     let frames = samples.min((frames_max(scenario.links()) + 1) as f64);
     let contacts = output::collisions_max(scenario) as f64;
     let numbers = output::scenario_numbers(scenario)
+        + SIMULATION_NUMBERS
         + frames * (scenario.links() + 4) as f64
         + 3.0 * contacts;
     numbers * output::BYTES_PER_NUMBER + output::text_bytes_max(loaded)
@@ -159,7 +177,7 @@ fn warnings_section(warnings: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lbcs::simulation::{Recording, Settings, simulate};
+    use lbcs::simulation::{Recording, simulate};
 
     /// The page, with its figures drawn as `simulate` draws them.
     fn report_html(
@@ -174,11 +192,14 @@ mod tests {
             super::super::lyapunov_svg(run),
             super::super::joints_svg(&loaded.scenario, run),
         ];
+        let parts = Page {
+            outcome,
+            warnings,
+            figures: &figures,
+            settings: &Settings::default(),
+        };
         let mut page = Vec::new();
-        write_report(
-            &mut page, loaded, run, contacts, outcome, warnings, &figures,
-        )
-        .unwrap();
+        write_report(&mut page, loaded, run, contacts, &parts).unwrap();
         String::from_utf8(page).unwrap()
     }
 
