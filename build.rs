@@ -23,8 +23,8 @@ fn bound(name: &str, default: usize, cap: usize, limit: usize) -> usize {
     if bound > limit {
         panic!(
             "lbcs build.rs: {name} = {bound} is above its limit of {limit}: every n up to it is \
-             compiled, and the build's time and memory grow faster than n (lbcs_codegen::LINKS_LIMIT); \
-             arms of more links run the kernels for any n"
+             compiled, and the build's time and memory grow faster than n (see lbcs_codegen's \
+             LINKS_LIMIT and HESSIAN_LINKS_LIMIT); arms of more links run the kernels for any n"
         );
     }
     bound

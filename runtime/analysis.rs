@@ -675,7 +675,7 @@ pub fn verdict(
     let at_minimum = evaluate(controller, &critical.point)?;
     // The controller's Hessian has the state's size, so the only failure left is an overflow.
     let rates =
-        linear_rates(controller, &at_minimum.hessian).map_err(|_| DomainError::NotFinite)?;
+        linear_rates(controller, &at_minimum.hessian).map_err(|_| DomainError::HessianNotFinite)?;
     // Rates ascending: the flow contracts when the slowest is positive beyond the rounding of
     // the eigen-decomposition (`(n + 1)·ε·max|rate|`, its absolute accuracy: below it the sign
     // is noise), and not so slow that its time constant overflows (gains of 2e-308 give a rate

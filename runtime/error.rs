@@ -131,6 +131,14 @@ pub enum DomainError {
         /// The most links the Hessian is computed for.
         max: usize,
     },
+    /// `L` and its gradient are finite but the Hessian overflowed `f64`: a hair's breadth from a
+    /// barrier, where the second partials grow a power faster than the first, or lengths so far
+    /// from the paper's units (beyond about 1e100 times them) that `L`'s second partials pass
+    /// `f64`'s range.
+    #[error(
+        "the Hessian of L overflowed f64, though L and its gradient did not (the state is a hair's breadth from a barrier, or the lengths are too large or too small for f64's range: rescale the units)"
+    )]
+    HessianNotFinite,
     /// The state's number of links differs from the arm's.
     #[error("the state has {got} link extensions, but the arm has {expected} links")]
     LinkCount {

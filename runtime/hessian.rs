@@ -96,16 +96,13 @@ fn value_gradient_hessian(
         Some(result) => result?,
         None => value_gradient_hessian_any_n(model, theta, r, d_r, d_theta_r, d_r_r)?,
     };
-    let all_finite = [scalars.0, scalars.1, scalars.2]
-        .iter()
-        .chain(d_r.iter())
-        .chain(d_theta_r.iter())
-        .chain(d_r_r.iter())
-        .all(|x| x.is_finite());
-    if all_finite {
-        Ok(scalars)
-    } else {
+    let finite = |values: &[f64]| values.iter().all(|x| x.is_finite());
+    if !(finite(&[scalars.0, scalars.1]) && finite(d_r)) {
         Err(DomainError::NotFinite)
+    } else if !(scalars.2.is_finite() && finite(d_theta_r) && finite(d_r_r)) {
+        Err(DomainError::HessianNotFinite)
+    } else {
+        Ok(scalars)
     }
 }
 
@@ -116,10 +113,10 @@ fn value_gradient_hessian(
 ///
 /// ```text
 /// ∂²L/∂θ∂r_k   = P_θR + P_θΛ ℓ_k'
-/// ∂²L/∂r_j∂r_k = P_RR + P_RΛ (ℓ_j' + ℓ_k') + P_ΛΛ ℓ_j' ℓ_k' + [j = k] P_Λ ℓ_k''
+/// ∂²L/∂r_j∂r_k = P_RR + P_RΛ (ℓ_j' + ℓ_k') + [j = k] P_Λ ℓ_k''
 /// ```
 ///
-/// (exactly symmetric as written). `P`'s second partials take one pass of the generated
+/// (exactly symmetric as written; `P_ΛΛ = 0`, as `P` is linear in `Λ`). `P`'s second partials take one pass of the generated
 /// obstacle Hessian kernels and three hyper-dual passes of `H` ([`pose_second_partials`],
 /// `O(q)`), and each link one pass of its barrier; num-dual on `L` itself would take
 /// `(n + 1)(n + 2)/2` passes of `O(n + q)`. The value and the gradient are the generated
@@ -150,10 +147,7 @@ fn value_gradient_hessian_any_n(
         for (k, entry) in row.iter_mut().enumerate() {
             let slope_k = d_theta_r[k];
             let curvature = if j == k { p.link * *entry } else { 0.0 };
-            *entry = p.rr
-                + p.r_link * (slope_j + slope_k)
-                + p.link_link * (slope_j * slope_k)
-                + curvature;
+            *entry = p.rr + p.r_link * (slope_j + slope_k) + curvature;
         }
     }
     for slope in d_theta_r.iter_mut() {
@@ -169,7 +163,7 @@ fn link_barrier_second_order(r: f64, link: &Link<f64>) -> HyperDual64 {
     lbcs_model::link_barrier(r, &link.map(HyperDual64::from_re))
 }
 
-/// The second partials of the pose form `P(θ, R, Λ)` of `L` (and `P_Λ = H`), which
+/// The second partials of the pose form `P(θ, R, Λ)` of `L` (and `P_Λ = H`; `P_ΛΛ = 0`), which
 /// [`value_gradient_hessian_any_n`] spreads over the links.
 struct PoseSecondPartials {
     /// `P_θθ`.
@@ -182,8 +176,6 @@ struct PoseSecondPartials {
     rr: f64,
     /// `P_RΛ`.
     r_link: f64,
-    /// `P_ΛΛ`.
-    link_link: f64,
     /// `P_Λ = H`.
     link: f64,
 }
@@ -229,7 +221,6 @@ fn pose_second_partials(
         theta_link: h_theta,
         rr: h_r_r.eps1eps2 * bracket + 2.0 * h_r * o.d_prismatic + h * o.d_prismatic_prismatic,
         r_link: h_r,
-        link_link: 0.0,
         link: h,
     })
 }

@@ -330,6 +330,18 @@ pub enum ScenarioWarning {
         /// The accepted steps.
         steps: u64,
     },
+    /// The Hessian overflowed `f64` where the run's progress slowed
+    /// ([`DomainError::HessianNotFinite`](crate::DomainError::HessianNotFinite)): the check
+    /// for a local minimum could not run there, so a run trapped in one ends as stalled instead.
+    /// Known only after the run, in [`Run::warnings`](crate::simulation::Run::warnings).
+    #[error(
+        "simulation.verify_below: from t = {}, the Hessian of L overflowed f64 where the run slowed (a state a hair's breadth from a barrier, or lengths too large or too small for f64: rescale the units), so a local minimum there could not be verified and the run would end as stalled",
+        crate::simulation::Time(*.time)
+    )]
+    MinimumNotVerifiable {
+        /// The run's time at the first check that could not run.
+        time: f64,
+    },
     /// A waypoint's whole disk is outside the arm's reach: the arm cannot enter it, and stays on
     /// that leg.
     #[error(
@@ -374,6 +386,7 @@ impl ScenarioWarning {
             ScenarioWarning::DiskBelowResolution { field, .. } => field.clone(),
             ScenarioWarning::StepLimitBeforeTFinal { .. } => "simulation.max_steps".into(),
             ScenarioWarning::SparseRecording { .. } => "simulation.record_every".into(),
+            ScenarioWarning::MinimumNotVerifiable { .. } => "simulation.verify_below".into(),
             ScenarioWarning::WaypointUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointPartlyUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointInsideObstacle { waypoint, .. }

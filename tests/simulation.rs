@@ -953,11 +953,38 @@ fn trapped() -> Scenario {
 fn the_same_run_in_other_units_has_the_same_outcome() {
     for scenario in [paper("paper-rp3"), trapped()] {
         let reference = simulate(&scenario, &Settings::default()).unwrap();
-        for s in [1e-13, 1e-6, 1e3, 1e9] {
+        for s in [1e-13, 1e-6, 1e3, 1e9, 1e90] {
             let run = simulate(&common::in_units(&scenario, s), &Settings::default()).unwrap();
             assert_same_outcome(&run, &reference, &format!("at scale {s:e}"));
         }
     }
+}
+
+/// In units so large that the Hessian overflows f64 (lengths 10¹¹⁰ times the paper's, where `L`
+/// and the control law do not), the trapped run cannot verify its minimum: it stalls, and a
+/// warning says why the verdict is not a local minimum.
+#[test]
+fn a_minimum_the_hessian_cannot_verify_is_not_claimed_and_says_why() {
+    let scaled = common::in_units(&trapped(), 1e110);
+    let controller = DynController::new(&scaled).unwrap();
+    let (theta, r) = (scaled.initial.theta, &scaled.initial.r);
+    assert!(controller.value(theta, r).is_ok());
+    assert_eq!(
+        controller.hessian(theta, r).unwrap_err(),
+        lbcs::DomainError::HessianNotFinite
+    );
+    let run = simulate(&scaled, &Settings::default()).unwrap();
+    assert_eq!(run.class(), OutcomeClass::Stalled, "{:?}", run.outcome);
+    let warning = (run.warnings.iter())
+        .find(|w| matches!(w, lbcs::ScenarioWarning::MinimumNotVerifiable { .. }))
+        .expect("a warning that the minimum could not be verified");
+    assert_eq!(warning.field(), "simulation.verify_below");
+    assert!(
+        warning.to_string().contains("could not be verified"),
+        "{warning}"
+    );
+    let plain = simulate(&trapped(), &Settings::default()).unwrap();
+    assert!(plain.warnings.is_empty(), "{:?}", plain.warnings);
 }
 
 /// An escape in other units places the same waypoints (its margins are fractions of the arm)

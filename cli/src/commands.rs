@@ -4,7 +4,7 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use crate::error::{CliError, Result};
-use crate::source;
+use crate::source::{self, Loaded};
 use crate::stdout::{errln, out, outln};
 
 /// `--n` of `lbcs codegen`: a number of links that `build.rs` can generate kernels for.
@@ -95,9 +95,37 @@ pub fn scenarios(show: Option<&str>) -> Result<ExitCode> {
 /// `lbcs check`: every error and warning, exit 1 on an error.
 pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
     let loaded = source::load(file, builtin, false)?;
+    let (errors, warnings) = report(&loaded);
+    for error in &errors {
+        outln!("error: {error}");
+    }
+    for warning in &warnings {
+        outln!("warning: {warning}");
+    }
+    if errors.is_empty() {
+        outln!(
+            "{}: valid (n = {}, {}, {})",
+            loaded.shown_name(),
+            counted(loaded.scenario.links(), "link"),
+            counted(loaded.scenario.obstacles.len(), "obstacle"),
+            counted(warnings.len(), "warning")
+        );
+        Ok(ExitCode::SUCCESS)
+    } else {
+        errln!(
+            "lbcs: error: {} is not a valid scenario ({})",
+            loaded.shown_name(),
+            counted(errors.len(), "error")
+        );
+        Ok(ExitCode::from(1))
+    }
+}
+
+/// `check`'s report: the errors of the scenario and of its `[simulation]` table, every one, and
+/// then what `simulate` refuses before a run (without --png or --escape), and the warnings.
+fn report(loaded: &Loaded) -> (Vec<String>, Vec<lbcs::ScenarioWarning>) {
     let mut report = loaded.scenario.check();
     let mut errors: Vec<String> = report.errors.iter().map(ToString::to_string).collect();
-    // The scenario's errors and the `[simulation]` table's, every one.
     let settings = match crate::simulate::unvalidated(&loaded.simulation, &Default::default()) {
         Ok(settings) => {
             let invalid = settings.errors();
@@ -111,33 +139,12 @@ pub fn check(file: Option<&Path>, builtin: Option<&str>) -> Result<ExitCode> {
     };
     if let Some(settings) = &settings {
         report.warnings.extend(settings.warnings());
+        if errors.is_empty() {
+            let memory = crate::simulate::check_memory(loaded, settings, false, 0);
+            errors.extend(memory.err().map(|e| e.to_string()));
+        }
     }
-    for error in &errors {
-        outln!("error: {error}");
-    }
-    for warning in &report.warnings {
-        outln!("warning: {warning}");
-    }
-    let n = loaded.scenario.links();
-    if let (true, Some(settings)) = (errors.is_empty(), &settings) {
-        // What `simulate` refuses before the run (without --png or --escape), `check` refuses too.
-        crate::simulate::check_memory(&loaded, settings, false, 0)?;
-        outln!(
-            "{}: valid (n = {}, {}, {})",
-            loaded.shown_name(),
-            counted(n, "link"),
-            counted(loaded.scenario.obstacles.len(), "obstacle"),
-            counted(report.warnings.len(), "warning")
-        );
-        Ok(ExitCode::SUCCESS)
-    } else {
-        errln!(
-            "lbcs: error: {} is not a valid scenario ({})",
-            loaded.shown_name(),
-            counted(errors.len(), "error")
-        );
-        Ok(ExitCode::from(1))
-    }
+    (errors, report.warnings)
 }
 
 /// `count` and `noun`, plural unless one: "1 error", "2 errors".

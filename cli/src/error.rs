@@ -35,14 +35,17 @@ impl CliError {
         if let lbcs::DomainError::HessianTooLarge { .. } = error {
             return CliError::input(error.to_string());
         }
+        let at = if let lbcs::DomainError::HessianNotFinite = error {
+            "inside the domain, but not analysable"
+        } else {
+            "outside the domain"
+        };
         let r = if r.len() > SHOWN {
             format!("{:?} … ({} values)", &r[..SHOWN], r.len())
         } else {
             format!("{r:?}")
         };
-        CliError::input(format!(
-            "the state θ = {theta}, r = {r} is outside the domain: {error}"
-        ))
+        CliError::input(format!("the state θ = {theta}, r = {r} is {at}: {error}"))
     }
 
     /// A command-line problem that clap's parser does not catch.

@@ -290,6 +290,7 @@ fn domain_error_json(error: &DomainError, line_number: usize) -> serde_json::Val
         DomainError::HessianTooLarge { links, max } => {
             json!({"kind": "hessian_too_large", "links": links, "max": max})
         }
+        DomainError::HessianNotFinite => json!({"kind": "hessian_not_finite"}),
         _ => json!({"kind": "not_finite"}),
     };
     if let Some(object) = value.as_object_mut() {

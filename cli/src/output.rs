@@ -192,9 +192,9 @@ pub fn collisions_max(scenario: &Scenario) -> usize {
     }
 }
 
-/// An upper bound of the bytes of the texts a document of the run holds: the name, escaped (six
-/// bytes for one at most) and a few times over, the warnings (at most three, four per obstacle
-/// and three per waypoint) and the collisions (at most
+/// An upper bound of the bytes of the texts a document of the run holds: the name and the
+/// description, escaped (six bytes for one at most) and a few times over, the warnings (at most
+/// six, four per obstacle and three per waypoint) and the collisions (at most
 /// [`MAX_COLLISIONS`](lbcs::simulation::MAX_COLLISIONS)).
 pub fn text_bytes_max(loaded: &Loaded) -> f64 {
     let (q, w) = (
@@ -202,7 +202,7 @@ pub fn text_bytes_max(loaded: &Loaded) -> f64 {
         loaded.scenario.waypoints.len(),
     );
     let collisions = collisions_max(&loaded.scenario);
-    let lines = 3 + 4 * q + 3 * w + collisions;
+    let lines = 6 + 4 * q + 3 * w + collisions;
     let texts = loaded.name.len() + loaded.description.as_ref().map_or(0, String::len);
     32.0 * texts as f64 + lines as f64 * LINE_BYTES
 }

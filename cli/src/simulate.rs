@@ -364,9 +364,14 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
         (with_progress(loaded, &settings, options.quiet)?, None)
     };
     let elapsed = started.elapsed();
-    // The warnings only the run could find (its recording); the rest were printed before it.
-    let found =
-        (run.warnings.iter()).filter(|w| matches!(w, ScenarioWarning::SparseRecording { .. }));
+    // The warnings only the run could find (its recording, its checks for a local minimum); the
+    // rest were printed before it.
+    let found = (run.warnings.iter()).filter(|w| {
+        matches!(
+            w,
+            ScenarioWarning::SparseRecording { .. } | ScenarioWarning::MinimumNotVerifiable { .. }
+        )
+    });
     loaded.warn(&found.cloned().collect::<Vec<_>>());
     // After an escape the outputs show the last attempt: its start, its waypoint.
     let shown;

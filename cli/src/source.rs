@@ -73,15 +73,18 @@ pub fn builtin_file(name: &str) -> Result<ScenarioFile> {
     Ok(loaded.file(&loaded.scenario))
 }
 
-/// Text as the terminal shows it: control characters (a newline, an escape sequence) as Rust
-/// escapes (`\n`, `\u{1b}`), so that a scenario's name cannot break a message's line, forge
-/// another one, or drive the terminal.
+/// Text as the terminal shows it: control characters (a newline, an escape sequence) and the
+/// marks that reorder or break a line as Rust escapes (`\n`, `\u{1b}`, `\u{202e}`), so that a
+/// scenario's name cannot break a message's line, forge another one, or drive the terminal.
 pub struct Shown<'a>(pub &'a str);
 
 impl std::fmt::Display for Shown<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Besides the controls, the marks that reorder a line as shown (bidirectional
+        // embeddings, overrides and isolates) and the line and paragraph separators.
+        let reorders = |c: char| matches!(c, '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}');
         for c in self.0.chars() {
-            if c.is_control() {
+            if c.is_control() || reorders(c) || matches!(c, '\u{2028}' | '\u{2029}') {
                 write!(f, "{}", c.escape_default())?;
             } else {
                 f.write_char(c)?;

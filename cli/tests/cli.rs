@@ -427,18 +427,20 @@ fn check_refuses_what_simulate_refuses_before_the_run() {
             "record_every = 0.001\nmemory_limit = 100000",
         ),
     );
-    for output in [
-        lbcs(&["check", p(&path)]),
-        lbcs(&["simulate", p(&path), "--out", p(&temp_dir("memory"))]),
-    ] {
-        assert_exit(&output, 1);
-        assert_clean_error(&output);
-        assert!(
-            stderr(&output).contains("simulation.memory_limit = 100000 bytes"),
-            "{}",
-            stderr(&output)
-        );
-    }
+    let simulate = lbcs(&["simulate", p(&path), "--out", p(&temp_dir("memory"))]);
+    assert_exit(&simulate, 1);
+    assert_clean_error(&simulate);
+    assert!(stderr(&simulate).contains("simulation.memory_limit = 100000 bytes"));
+    // `check` reports it as it reports every error: a line of its report, then the verdict.
+    let check = lbcs(&["check", p(&path)]);
+    assert_exit(&check, 1);
+    let report = stdout(&check);
+    assert!(
+        report.starts_with("error: small: with the run's working memory")
+            && report.contains("simulation.memory_limit = 100000 bytes"),
+        "{report}"
+    );
+    assert!(stderr(&check).contains("small is not a valid scenario (1 error)"));
 }
 
 /// The figures of a long arm grow with its links: an arm of 2·10⁴ links over 302 samples could
@@ -464,11 +466,12 @@ fn an_arm_whose_figures_could_exceed_memory_limit_is_refused_before_the_run() {
     ] {
         assert_exit(&output, 1);
         assert_clean_error(&output);
-        let err = stderr(&output);
-        assert!(err.contains("its figures and report"), "{err}");
+        // `check` reports it on stdout, `simulate` as its error on stderr.
+        let text = format!("{}{}", stdout(&output), stderr(&output));
+        assert!(text.contains("its figures and report"), "{text}");
         assert!(
-            err.contains("simulation.memory_limit = 200000000 bytes"),
-            "{err}"
+            text.contains("simulation.memory_limit = 200000000 bytes"),
+            "{text}"
         );
     }
 }
@@ -1012,7 +1015,7 @@ fn check_prints_every_error_and_fails() {
 fn a_scenario_name_cannot_forge_a_line() {
     let forged = SMALL.replacen(
         "name = \"small\"",
-        "name = \"x\\nlbcs: error: forged\\u001b[2J\"",
+        "name = \"x\\nlbcs: error: forged\\u001b[2J\\u202e\"",
         1,
     );
     let valid = scenario_file("forged.toml", &forged);
@@ -1023,7 +1026,11 @@ fn a_scenario_name_cannot_forge_a_line() {
     for path in [&valid, &invalid] {
         let output = lbcs(&["check", p(path)]);
         let text = format!("{}{}", stdout(&output), stderr(&output));
-        assert!(text.contains("x\\nlbcs: error: forged\\u{1b}[2J"), "{text}");
+        assert!(
+            text.contains("x\\nlbcs: error: forged\\u{1b}[2J\\u{202e}"),
+            "{text}"
+        );
+        assert!(!text.contains('\u{202e}'), "{text}");
         assert!(
             !text
                 .lines()

@@ -213,6 +213,13 @@ impl Settings {
     /// let errors: Vec<String> = settings.errors().iter().map(ToString::to_string).collect();
     /// assert_eq!(errors, ["simulation.step = -1 must be positive", "simulation.t_final = 0 must be positive"]);
     /// assert!(Settings::default().errors().is_empty());
+    /// // A t_final that is not a number is its own error, not the step's.
+    /// let rk4 = Integrator::Rk4 { step: 0.01 };
+    /// for t_final in [f64::NAN, f64::INFINITY] {
+    ///     let errors = Settings { integrator: rk4, t_final, ..Settings::default() }.errors();
+    ///     assert_eq!(errors.len(), 1, "{errors:?}");
+    ///     assert!(errors[0].to_string().starts_with("simulation.t_final"));
+    /// }
     /// let no_window = Settings { stall_window: f64::NEG_INFINITY, ..Settings::default() };
     /// assert_eq!(
     ///     no_window.errors()[0].to_string(),
@@ -317,10 +324,12 @@ impl Settings {
             Integrator::Rk4 { step } => errors.extend(
                 positive("step", step)
                     .and_then(|()| {
-                        if step >= self.t_final * f64::EPSILON {
+                        // Only against a valid t_final, whose own error comes next otherwise.
+                        let t_final = self.t_final;
+                        if !(t_final.is_finite() && step < t_final * f64::EPSILON) {
                             return Ok(());
                         }
-                        let near = Number(self.t_final);
+                        let near = Number(t_final);
                         let reason =
                             format!("it is below the resolution of the time near t_final = {near}");
                         Err(unattainable("step", step, reason))

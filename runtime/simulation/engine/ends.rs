@@ -2,9 +2,10 @@
 //! stall, the time and step limits.
 
 use super::Engine;
-use crate::JointState;
+use crate::analysis::AnalysisError;
 use crate::simulation::tableau::RK4_STABILITY;
 use crate::simulation::{Integrator, Outcome, StallReason};
+use crate::{DomainError, JointState};
 
 impl Engine<'_> {
     /// `Converged` when `L` or `|∇L|` is small inside the target's disk; `Stalled` when `|∇L|`
@@ -104,7 +105,14 @@ impl Engine<'_> {
     pub(super) fn minimum_here(&mut self) -> Option<Outcome> {
         let tolerances = crate::analysis::Tolerances::default();
         self.saddle = None;
-        let verdict = crate::analysis::verdict(&self.controller, &self.y0, &tolerances).ok()?;
+        let verdict = match crate::analysis::verdict(&self.controller, &self.y0, &tolerances) {
+            Ok(verdict) => verdict,
+            Err(AnalysisError::Domain(DomainError::HessianNotFinite)) => {
+                self.unverified_at.get_or_insert(self.t);
+                return None;
+            }
+            Err(_) => return None,
+        };
         self.stats.verifications += 1;
         if let crate::analysis::Class::Saddle {
             unstable_directions,

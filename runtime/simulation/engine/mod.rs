@@ -137,6 +137,9 @@ pub(super) struct Engine<'a> {
     /// A local minimum the Hessian verified at the last checkpoint, awaiting confirmation at the
     /// next: the outcome it would be, and `L − L*` then.
     candidate: Option<(Outcome, f64)>,
+    /// The first time the Hessian overflowed where a local minimum was to be verified: the run
+    /// cannot end as a verified one, and says so in a warning.
+    unverified_at: Option<f64>,
 }
 
 impl<'a> Engine<'a> {
@@ -191,6 +194,7 @@ impl<'a> Engine<'a> {
             checkpoint: (0.0, f64::NAN),
             saddle: None,
             candidate: None,
+            unverified_at: None,
             y0,
         }
     }
@@ -240,6 +244,9 @@ impl<'a> Engine<'a> {
         summary.collisions_dropped = self.audit.dropped;
         self.stats.audit_samples = self.audit.samples;
         warnings.extend(self.sparse_recording());
+        warnings.extend(
+            (self.unverified_at).map(|time| ScenarioWarning::MinimumNotVerifiable { time }),
+        );
         Run {
             outcome,
             stats: self.stats,
