@@ -228,7 +228,7 @@ fn print_text(report: &Report) {
     );
     outln!(
         "  eigenvalues of ∇²L by (θ, r/ℓ), ℓ = {}: {}",
-        report.length,
+        coordinate(report.length),
         eigenvalue_list(&report.eigenvalues)
     );
     outln!("  rates of K·∇²L:     {}", eigenvalue_list(&report.rates));

@@ -179,6 +179,15 @@ fn paper_rp3_reaches_the_target_set_and_starts_away_from_any_critical_point() {
     let at_start = json(&["analyze", "--builtin", "paper-rp3", "--at-start", "--json"]);
     let start = numbers(&at_start["start"]);
     assert_eq!(start, vec![0.0, 0.7, 0.6, 0.5]);
+    // The text gives ℓ as its coordinates, in the shortest form that reads back (exponent form
+    // far from 1: a 100-digit integer at lengths of 1e100).
+    let text = lbcs(&["analyze", "--builtin", "paper-rp3"]);
+    let length = report["length"].as_f64().unwrap();
+    let shown = format!("ℓ = {length:?}:");
+    assert!(
+        String::from_utf8_lossy(&text.stdout).contains(&shown),
+        "{shown}"
+    );
 }
 
 #[test]
