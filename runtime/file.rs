@@ -221,62 +221,6 @@ pub struct SimulationFile {
     pub memory_limit: Option<u64>,
 }
 
-impl From<&Settings> for SimulationFile {
-    /// The table that reads back into `settings` ([`SimulationFile::settings`]), every field
-    /// written: what a run ran, reproducible from the file alone whatever the defaults become.
-    ///
-    /// ```
-    /// use lbcs::file::SimulationFile;
-    /// use lbcs::simulation::{Integrator, Recording, Settings};
-    ///
-    /// for settings in [
-    ///     Settings::default(),
-    ///     Settings { integrator: Integrator::Rk4 { step: 0.25 }, recording: Recording::EveryStep, ..Settings::default() },
-    ///     Settings { recording: Recording::Every(0.5), stall_window: f64::INFINITY, ..Settings::default() },
-    /// ] {
-    ///     assert_eq!(SimulationFile::from(&settings).settings()?, settings);
-    /// }
-    /// # Ok::<(), lbcs::ScenarioError>(())
-    /// ```
-    fn from(settings: &Settings) -> Self {
-        let mut table = SimulationFile {
-            t_final: Some(settings.t_final),
-            max_steps: Some(settings.max_steps),
-            record_every: match settings.recording {
-                Recording::Nothing => None,
-                Recording::EveryStep => Some(0.0),
-                Recording::Every(dt) => Some(dt),
-            },
-            continue_after_arrival: Some(settings.continue_after_arrival),
-            converged_value: Some(settings.converged_value),
-            converged_gradient: Some(settings.converged_gradient),
-            stall_window: Some(settings.stall_window),
-            stall_tolerance: Some(settings.stall_tolerance),
-            value_rise_tolerance: Some(settings.value_rise_tolerance),
-            verify_below: Some(settings.verify_below),
-            memory_limit: Some(settings.memory_limit),
-            ..SimulationFile::default()
-        };
-        match settings.integrator {
-            Integrator::Rk4 { step } => {
-                table.integrator = Some(IntegratorName::Rk4);
-                table.step = Some(step);
-            }
-            Integrator::DormandPrince {
-                rtol,
-                atol,
-                initial_step,
-                max_step,
-            } => {
-                table.integrator = Some(IntegratorName::DormandPrince);
-                (table.rtol, table.atol) = (Some(rtol), Some(atol));
-                (table.initial_step, table.max_step) = (Some(initial_step), Some(max_step));
-            }
-        }
-        table
-    }
-}
-
 impl SimulationFile {
     /// No field set: the library's defaults throughout.
     pub fn is_empty(&self) -> bool {
@@ -417,8 +361,22 @@ impl SimulationFile {
     }
 }
 
-/// Every field set: the table that gives back these settings.
+/// Every field set: the table that gives back these settings ([`SimulationFile::settings`]),
+/// what a run ran, reproducible from the file alone whatever the defaults become.
 impl From<Settings> for SimulationFile {
+    /// ```
+    /// use lbcs::file::SimulationFile;
+    /// use lbcs::simulation::{Integrator, Recording, Settings};
+    ///
+    /// for settings in [
+    ///     Settings::default(),
+    ///     Settings { integrator: Integrator::Rk4 { step: 0.25 }, recording: Recording::EveryStep, ..Settings::default() },
+    ///     Settings { recording: Recording::Every(0.5), stall_window: f64::INFINITY, ..Settings::default() },
+    /// ] {
+    ///     assert_eq!(SimulationFile::from(settings).settings()?, settings);
+    /// }
+    /// # Ok::<(), lbcs::ScenarioError>(())
+    /// ```
     fn from(settings: Settings) -> Self {
         let mut table = SimulationFile {
             t_final: Some(settings.t_final),

@@ -96,7 +96,7 @@ pub fn write_report(
     page: &Page<'_>,
 ) -> std::io::Result<()> {
     let scenario = lbcs::file::ScenarioFile {
-        simulation: page.settings.into(),
+        simulation: (*page.settings).into(),
         ..loaded.file(&loaded.scenario)
     }
     .to_toml();
