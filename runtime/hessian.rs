@@ -116,11 +116,11 @@ fn value_gradient_hessian(
 /// ∂²L/∂r_j∂r_k = P_RR + P_RΛ (ℓ_j' + ℓ_k') + [j = k] P_Λ ℓ_k''
 /// ```
 ///
-/// (exactly symmetric as written; `P_ΛΛ = 0`, as `P` is linear in `Λ`). `P`'s second partials take one pass of the generated
-/// obstacle Hessian kernels and three hyper-dual passes of `H` ([`pose_second_partials`],
-/// `O(q)`), and each link one pass of its barrier; num-dual on `L` itself would take
-/// `(n + 1)(n + 2)/2` passes of `O(n + q)`. The value and the gradient are the generated
-/// kernels' for any `n`, as the controllers compute them.
+/// (exactly symmetric as written; `P_ΛΛ = 0`, as `P` is linear in `Λ`). `P`'s second partials
+/// take one pass of the generated obstacle Hessian kernels and three hyper-dual passes of `H`
+/// ([`pose_second_partials`], `O(q)`), and each link one pass of its barrier; num-dual on `L`
+/// itself would take `(n + 1)(n + 2)/2` passes of `O(n + q)`. The value and the gradient are the
+/// generated kernels' for any `n`, as the controllers compute them.
 fn value_gradient_hessian_any_n(
     model: &Model<'_>,
     theta: f64,

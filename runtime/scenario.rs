@@ -370,6 +370,16 @@ pub enum ScenarioWarning {
 }
 
 impl ScenarioWarning {
+    /// Whether only a run can find it (its recording, its checks for a local minimum), so that
+    /// [`Run::warnings`](crate::simulation::Run::warnings) holds it beside the scenario's own.
+    #[must_use]
+    pub fn found_by_run(&self) -> bool {
+        matches!(
+            self,
+            ScenarioWarning::SparseRecording { .. } | ScenarioWarning::MinimumNotVerifiable { .. }
+        )
+    }
+
     /// The field of the scenario file that the warning is about.
     pub fn field(&self) -> String {
         match self {

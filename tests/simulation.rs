@@ -979,6 +979,7 @@ fn a_minimum_the_hessian_cannot_verify_is_not_claimed_and_says_why() {
         .find(|w| matches!(w, lbcs::ScenarioWarning::MinimumNotVerifiable { .. }))
         .expect("a warning that the minimum could not be verified");
     assert_eq!(warning.field(), "simulation.verify_below");
+    assert!(warning.found_by_run());
     assert!(
         warning.to_string().contains("could not be verified"),
         "{warning}"

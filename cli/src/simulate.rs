@@ -11,7 +11,6 @@ use crate::output;
 use crate::output_dir::{self, OutputDir};
 use crate::source::Loaded;
 use crate::stdout::{errln, outln};
-use lbcs::ScenarioWarning;
 use lbcs::file::{IntegratorName, SimulationFile};
 use lbcs::simulation::{Escape, Integrator, OutcomeClass, Run, Settings, Time};
 
@@ -106,7 +105,7 @@ pub fn unvalidated(file: &SimulationFile, overrides: &SimulationOverrides) -> Re
     // The figures and the CSV need samples (the library's default records none), and at one per
     // time unit the fast start and the path around obstacles are smooth.
     table.record_every = table.record_every.or(Some(DEFAULT_RECORD_EVERY));
-    table.settings().map_err(|e| CliError::input(e.to_string()))
+    read(&table)
 }
 
 /// The file's `[simulation]` table with the command line's on top ([`layer`]), noting what the
@@ -302,10 +301,13 @@ fn integrator_name(integrator: IntegratorName) -> &'static str {
 /// The settings of a whole `[simulation]` table: the library checks which fields belong to which
 /// integrator and every number, and names the field (`simulation.rtol`).
 pub fn checked(table: &SimulationFile) -> Result<Settings> {
-    let settings = table
-        .settings()
-        .map_err(|e| CliError::input(e.to_string()))?;
-    validated(settings)
+    validated(read(table)?)
+}
+
+/// The settings a table holds, not yet checked: an input error where it contradicts itself or
+/// a field has no meaning.
+fn read(table: &SimulationFile) -> Result<Settings> {
+    table.settings().map_err(|e| CliError::input(e.to_string()))
 }
 
 /// `settings` if every number is valid, else an input error naming the first invalid field.
@@ -364,14 +366,8 @@ pub fn run(loaded: &Loaded, options: &Options) -> Result<ExitCode> {
         (with_progress(loaded, &settings, options.quiet)?, None)
     };
     let elapsed = started.elapsed();
-    // The warnings only the run could find (its recording, its checks for a local minimum); the
-    // rest were printed before it.
-    let found = (run.warnings.iter()).filter(|w| {
-        matches!(
-            w,
-            ScenarioWarning::SparseRecording { .. } | ScenarioWarning::MinimumNotVerifiable { .. }
-        )
-    });
+    // The warnings only the run could find; the rest were printed before it.
+    let found = (run.warnings.iter()).filter(|w| w.found_by_run());
     loaded.warn(&found.cloned().collect::<Vec<_>>());
     // After an escape the outputs show the last attempt: its start, its waypoint.
     let shown;

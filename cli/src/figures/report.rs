@@ -149,8 +149,9 @@ pub fn write_report(
 const SIMULATION_NUMBERS: f64 = 24.0;
 
 /// An upper bound of the bytes [`write_report`] holds beside the figures for `loaded` and at most
-/// `samples` samples: the scenario file as TOML (and escaped), `[simulation]` included, the frames as JSON (at most
-/// [`frames_max`] and the last sample, of `n + 4` numbers each), the contacts, the warnings.
+/// `samples` samples: the scenario file as TOML (and escaped), `[simulation]` included, the
+/// frames as JSON (at most [`frames_max`] and the last sample, of `n + 4` numbers each), the
+/// contacts, the warnings.
 pub fn page_bytes_max(loaded: &Loaded, samples: f64) -> f64 {
     let scenario = &loaded.scenario;
     let frames = samples.min((frames_max(scenario.links()) + 1) as f64);
