@@ -367,6 +367,13 @@ impl OutputDir {
         }
     }
 
+    /// Whether `name` held, when the folder was planned, a file that lbcs wrote and that has not
+    /// changed since. A file replaced because of `--force` does not: it may be overwritten, but
+    /// not trusted.
+    pub fn holds_ours(&self, name: &str) -> bool {
+        self.marker.files.contains_key(name)
+    }
+
     /// The folders the plan created, the innermost first.
     pub fn created(&self) -> &[PathBuf] {
         &self.created

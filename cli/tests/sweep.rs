@@ -818,6 +818,106 @@ fn rows_without_the_record_of_their_sweep_are_not_resumed() {
     assert_exit(&sweep(&out, &["--fresh"]), 0);
 }
 
+/// `--force` lets a sweep replace a `summary.json` that was edited, but not trust it: an edited
+/// record that now claims another `t_final` does not make the rows of this one that sweep's.
+#[test]
+fn an_edited_record_is_not_trusted_even_with_force() {
+    let out = temp_dir("edited-record");
+    assert_exit(&sweep(&out, &[]), 0);
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let mut record = summary(&out);
+    assert_eq!(record["definition"]["simulation"]["t_final"], 3000.0);
+    record["definition"]["simulation"]["t_final"] = 6000.0.into();
+    let edited = serde_json::to_string_pretty(&record).unwrap();
+    std::fs::write(out.join("summary.json"), &edited).unwrap();
+
+    let mut args = sweep_of_rp3(&out);
+    args.extend(&GRID[..4]);
+    args.extend(["--t-final", "6000", "--force"]);
+    let output = lbcs(&args);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("is not as lbcs wrote it")
+            && stderr(&output).contains("cannot tell whether they belong to this sweep"),
+        "{}",
+        stderr(&output)
+    );
+    assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap(), csv);
+    assert_eq!(
+        std::fs::read_to_string(out.join("summary.json")).unwrap(),
+        edited
+    );
+
+    args.push("--fresh");
+    let output = lbcs(&args);
+    assert_exit(&output, 0);
+    assert!(
+        stdout(&output).contains("ran:      9 points"),
+        "{}",
+        stdout(&output)
+    );
+}
+
+/// Rows a crashed run appended after the journal's record are read back only if each has the
+/// columns of its class, as lbcs writes them: a forged or damaged row is refused, naming its
+/// line, and the journal is left as it was.
+#[test]
+fn an_unrecorded_row_that_lbcs_could_not_have_written_is_refused() {
+    let out = temp_dir("malformed-row");
+    let args = slow_grid(&out);
+    killed(&args, &out, 3);
+    let csv = out.join("sweep.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let row: Vec<String> = text
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(String::from)
+        .collect();
+    assert!(row[column("error")].is_empty(), "a run: {row:?}");
+    let forged = |edits: &[(&str, &str)]| {
+        let mut row = row.clone();
+        for (name, value) in edits {
+            row[column(name)] = value.to_string();
+        }
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        lines[1] = row.join(",");
+        lines.join("\n") + "\n"
+    };
+    let cases: [(&str, &[(&str, &str)]); 5] = [
+        (
+            "an arrival without its time",
+            &[("outcome", "arrived"), ("arrival_time", "")],
+        ),
+        ("a NaN", &[("final_L", "NaN")]),
+        ("a run without its figures", &[("final_distance", "")]),
+        (
+            "an invalid point with figures",
+            &[("outcome", "invalid"), ("error", "made up")],
+        ),
+        ("a negative duration", &[("wall_time_s", "-1")]),
+    ];
+    for (case, edits) in cases {
+        let damaged = forged(edits);
+        std::fs::write(&csv, &damaged).unwrap();
+        let output = lbcs(&args);
+        assert_exit(&output, 1);
+        assert!(
+            stderr(&output).contains("is not from this sweep (line 2: its "),
+            "{case}: {}",
+            stderr(&output)
+        );
+        assert_eq!(std::fs::read_to_string(&csv).unwrap(), damaged, "{case}");
+    }
+    // The rows as lbcs wrote them resume.
+    std::fs::write(&csv, &text).unwrap();
+    assert_exit(&lbcs(&args), 0);
+    assert_eq!(rows(&out).len(), 400);
+}
+
 #[test]
 fn a_link_at_sweep_csv_is_never_followed_even_with_force() {
     let dir = temp_dir("link");

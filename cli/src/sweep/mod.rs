@@ -342,7 +342,7 @@ fn previous_rows(
     if !has_rows(&text) {
         return Ok(None);
     }
-    record::check(&args.out, resolved)?;
+    record::check(&args.out, out, resolved)?;
     let origin = args.out.join(CSV).display().to_string();
     let (rows, whole) = table::read(&text, &resolved.sweep, &origin)?;
     if !whole {

@@ -17,6 +17,7 @@ use serde_json::Value;
 
 use super::definition::Resolved;
 use crate::error::{CliError, Result};
+use crate::output_dir::OutputDir;
 
 /// The file that holds the record.
 pub const SUMMARY: &str = "summary.json";
@@ -89,9 +90,19 @@ fn with_defaults(table: &Value) -> Value {
 /// Refuses to resume into `dir` unless its `summary.json` records the sweep `resolved` is: the
 /// rows of `sweep.csv` are reused only if they were produced from the same base scenario,
 /// settings, axes and sampling. A missing record is refused too: nothing then shows where the
-/// rows came from.
-pub fn check(dir: &Path, resolved: &Resolved) -> Result<()> {
+/// rows came from; so is one that is not as lbcs wrote it (`out` knows), which `--force` may
+/// replace but which shows nothing either.
+pub fn check(dir: &Path, out: &OutputDir, resolved: &Resolved) -> Result<()> {
     let path = dir.join(SUMMARY);
+    if path.exists() && !out.holds_ours(SUMMARY) {
+        return Err(CliError::input(format!(
+            "{} has rows, but {} (the record of the sweep they came from) is not as lbcs wrote \
+             it (it changed since, or lbcs did not write it; --force lets lbcs replace it, not \
+             trust it): lbcs cannot tell whether they belong to this sweep; {START_OVER}",
+            dir.join("sweep.csv").display(),
+            path.display()
+        )));
+    }
     let text = std::fs::read_to_string(&path).map_err(|e| {
         CliError::input(format!(
             "{} has rows, but {} (the record of the sweep they came from) cannot be read ({e}): \

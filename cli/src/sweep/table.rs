@@ -193,7 +193,7 @@ fn parse_row(record: &csv::StringRecord, sweep: &Sweep) -> std::result::Result<R
                 .map_err(|_| format!("`{text}` is not a count"))?,
         ),
     };
-    Ok(Row {
+    let row = Row {
         index,
         values,
         class: field(c).parse().map_err(|e| format!("{e}"))?,
@@ -202,9 +202,56 @@ fn parse_row(record: &csv::StringRecord, sweep: &Sweep) -> std::result::Result<R
         min_clearance: number(c + 3)?,
         final_value: number(c + 4)?,
         gradient_evaluations,
-        wall_time: number(c + 6)?.unwrap_or(0.0),
+        wall_time: number(c + 6)?.ok_or("its wall_time_s is missing")?,
         error: field(c + 7).to_string(),
-    })
+    };
+    row.has_its_class_form()?;
+    Ok(row)
+}
+
+impl Row {
+    /// Whether the row has the columns [`Row::of`] gives its class: an invalid point its error
+    /// and no figures; a run its figures (an arrival its time) and no error; no NaN anywhere
+    /// (lbcs writes none). Rows appended after the journal's record (by a run that crashed) are
+    /// read only if they pass, as are the recorded ones.
+    fn has_its_class_form(&self) -> std::result::Result<(), String> {
+        let figures = [
+            ("arrival_time", self.arrival_time),
+            ("final_distance", self.final_distance),
+            ("min_clearance", self.min_clearance),
+            ("final_L", self.final_value),
+            ("wall_time_s", Some(self.wall_time)),
+        ];
+        if let Some((name, _)) = figures.iter().find(|(_, x)| x.is_some_and(f64::is_nan)) {
+            return Err(format!("its {name} is NaN"));
+        }
+        let class = self.class;
+        let ran = [self.final_distance, self.final_value]
+            .iter()
+            .all(Option::is_some)
+            && self.gradient_evaluations.is_some();
+        let none =
+            figures[..4].iter().all(|(_, x)| x.is_none()) && self.gradient_evaluations.is_none();
+        let formed = match class {
+            PointClass::Invalid => none && !self.error.is_empty(),
+            PointClass::Arrived => ran && self.error.is_empty() && self.arrival_time.is_some(),
+            _ => ran && self.error.is_empty(),
+        };
+        if !formed {
+            return Err(format!(
+                "its columns are not those of an `{class}` point (an invalid point has its error \
+                 and no figures; a run its final_distance, final_L and gradient_evaluations, an \
+                 arrival its time, and no error)"
+            ));
+        }
+        if !(self.wall_time >= 0.0 && self.wall_time.is_finite()) {
+            return Err(format!(
+                "its wall_time_s {} is not a duration",
+                self.wall_time
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// How many of the slowest points `summary.json` lists.
