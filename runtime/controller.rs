@@ -354,7 +354,9 @@ impl<const N: usize, S: Precision, O: ObstacleStorage<S>> Controller<N, S, O> {
     /// without allocating and without `std`. Every number is checked, in f64 and again after
     /// rounding (a gain that overflows or vanishes in `f32` is an error); the model must have
     /// `N` links and `O` must hold its obstacles. (With `std`, [`from_model`](Self::from_model)
-    /// does the same with the scenario validator's errors.)
+    /// does the same with the scenario validator's errors.) No state is checked: where `L`
+    /// overflows `S` (in f32, at a distance of about `10^19` from the target), `control` returns
+    /// [`DomainError::NotFinite`], so evaluate the start state once before driving the arm.
     ///
     /// ```
     /// use lbcs::{Controller, Coverage, Globals, Link, Model, Obstacle};

@@ -527,7 +527,7 @@ fn invalid_settings_and_scenarios_are_errors_naming_the_field() {
 
 /// Settings outside the range where they mean what they say are errors naming them: before,
 /// each was accepted and meant something else (a stall in every window, the verification off,
-/// any step accepted).
+/// any step accepted, a gradient ten times `L` per arm length "vanished").
 #[test]
 fn settings_that_mean_nothing_are_errors_naming_the_field() {
     let dp = |rtol: f64| Integrator::DormandPrince {
@@ -558,6 +558,14 @@ fn settings_that_mean_nothing_are_errors_naming_the_field() {
             },
             "simulation.rtol",
         ),
+        (
+            Settings {
+                converged_value: 1e300,
+                converged_gradient: 1e300,
+                ..Settings::default()
+            },
+            "simulation.converged_gradient",
+        ),
     ];
     for (settings, field) in cases {
         let error = settings.validate().unwrap_err();
@@ -571,6 +579,15 @@ fn settings_that_mean_nothing_are_errors_naming_the_field() {
         .validate()
         .is_ok()
     );
+    // Just below 1, a gradient is still "vanished" only where it is small against L: paper-rp3
+    // starts with |∇L|/L ≈ 10 per arm length and runs.
+    let loose = Settings {
+        converged_gradient: 0.999,
+        t_final: 10.0,
+        ..Settings::default()
+    };
+    let run = simulate(&paper("paper-rp3"), &loose).unwrap();
+    assert!(matches!(run.outcome, Outcome::TimeLimit { .. }), "{:?}", run.outcome);
 }
 
 #[test]

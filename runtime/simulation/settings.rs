@@ -120,7 +120,9 @@ pub struct Settings {
     pub converged_value: f64,
     /// The gradient by `(θ, r_1/ℓ, …, r_n/ℓ)` at or below this times `L`, so in the same units
     /// whatever the unit of length or the size of the gains, counts as converged inside the
-    /// target disk, and as a stall (the gradient vanished) outside it.
+    /// target disk, and as a stall (the gradient vanished) outside it. Below 1: far from the
+    /// target `|∇L|/L` is about `2ℓ/d` at a distance `d`, so a larger one calls a moving arm
+    /// stalled.
     pub converged_gradient: f64,
     /// The window (time) over which progress is judged; `f64::INFINITY` disables stall detection.
     pub stall_window: f64,
@@ -242,7 +244,15 @@ impl Settings {
             check(positive("record_every", dt));
         }
         check(positive("converged_value", self.converged_value));
-        check(positive("converged_gradient", self.converged_gradient));
+        check(positive("converged_gradient", self.converged_gradient).and_then(|()| {
+            if self.converged_gradient < 1.0 {
+                return Ok(());
+            }
+            let reason = "must be below 1: a gradient as large as L per arm length has not \
+                          vanished (far from the target |∇L|/L is about 2ℓ/d), so a run would \
+                          stop as stalled while still moving";
+            Err(out_of_range("converged_gradient", self.converged_gradient, reason))
+        }));
         if self.stall_window != f64::INFINITY {
             let reason = "must be positive, or inf to turn the stall check off";
             check(
