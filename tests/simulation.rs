@@ -587,7 +587,11 @@ fn settings_that_mean_nothing_are_errors_naming_the_field() {
         ..Settings::default()
     };
     let run = simulate(&paper("paper-rp3"), &loose).unwrap();
-    assert!(matches!(run.outcome, Outcome::TimeLimit { .. }), "{:?}", run.outcome);
+    assert!(
+        matches!(run.outcome, Outcome::TimeLimit { .. }),
+        "{:?}",
+        run.outcome
+    );
 }
 
 #[test]

@@ -244,15 +244,12 @@ impl Settings {
             check(positive("record_every", dt));
         }
         check(positive("converged_value", self.converged_value));
-        check(positive("converged_gradient", self.converged_gradient).and_then(|()| {
-            if self.converged_gradient < 1.0 {
-                return Ok(());
-            }
-            let reason = "must be below 1: a gradient as large as L per arm length has not \
-                          vanished (far from the target |∇L|/L is about 2ℓ/d), so a run would \
-                          stop as stalled while still moving";
-            Err(out_of_range("converged_gradient", self.converged_gradient, reason))
-        }));
+        check(below_one(
+            "converged_gradient",
+            self.converged_gradient,
+            "must be below 1: a gradient as large as L per arm length has not vanished (far from \
+             the target |∇L|/L is about 2ℓ/d), so a run would stop as stalled while still moving",
+        ));
         if self.stall_window != f64::INFINITY {
             let reason = "must be positive, or inf to turn the stall check off";
             check(
@@ -260,14 +257,11 @@ impl Settings {
                     .map_err(|_| out_of_range("stall_window", self.stall_window, reason)),
             );
         }
-        check(positive("stall_tolerance", self.stall_tolerance).and_then(|()| {
-            if self.stall_tolerance < 1.0 {
-                return Ok(());
-            }
-            let reason =
-                "must be below 1: L cannot decrease by 100 % or more, so every window would stall";
-            Err(out_of_range("stall_tolerance", self.stall_tolerance, reason))
-        }));
+        check(below_one(
+            "stall_tolerance",
+            self.stall_tolerance,
+            "must be below 1: L cannot decrease by 100 % or more, so every window would stall",
+        ));
         let verify_below = crate::validation::require_finite(
             || "simulation.verify_below".into(),
             self.verify_below,
@@ -457,6 +451,15 @@ impl Settings {
 /// `simulation.{field}` must be finite and positive.
 fn positive(field: &str, value: f64) -> Result<(), ScenarioError> {
     crate::validation::require_positive(|| format!("simulation.{field}"), value)
+}
+
+/// `simulation.{field}`, a fraction, is positive and below 1 (or outside its range: `reason`).
+fn below_one(field: &str, value: f64, reason: &'static str) -> Result<(), ScenarioError> {
+    positive(field, value)?;
+    if value < 1.0 {
+        return Ok(());
+    }
+    Err(out_of_range(field, value, reason))
 }
 
 /// `simulation.{field} = value` is outside its range: `reason`.
