@@ -1817,3 +1817,43 @@ fn a_recording_sparser_than_the_run_is_a_warning() {
         assert!(!run.warnings.iter().any(sparse), "{:?}", run.warnings);
     }
 }
+
+/// A path that enters the target's disk and leaves it inside one accepted step has arrived, at
+/// its first entry: a small disk (radius 0.01) and long loose steps (`atol` 1e-3, steps up to
+/// 1000) on paper-rp3 pass through the disk from t ≈ 4614 to 4802 within one step of 261, and
+/// before, the arrival was read only at steps' ends (at t = 4851.5, or not at all with
+/// `t_final` 4840).
+#[test]
+fn an_entry_inside_one_step_is_the_arrival() {
+    let mut scenario = paper("paper-rp3");
+    scenario.target.radius = 0.01;
+    let loose = |t_final, continue_after_arrival| Settings {
+        integrator: Integrator::DormandPrince {
+            rtol: 1e-8,
+            atol: 1e-3,
+            initial_step: 0.1,
+            max_step: 1000.0,
+        },
+        t_final,
+        continue_after_arrival,
+        recording: Recording::Every(1.0),
+        ..Settings::default()
+    };
+    let stopped = simulate(&scenario, &loose(4840.0, false)).unwrap();
+    let time = arrival(&stopped);
+    assert!(4600.0 < time && time < 4620.0, "{time}");
+    let end = &stopped.summary;
+    assert!(end.final_distance <= 0.01, "{}", end.final_distance);
+
+    // The first entry: no sample before it is inside the disk, and one just after it is.
+    let continued = simulate(&scenario, &loose(5000.0, true)).unwrap();
+    let first = continued.summary.arrival_time.expect("an arrival");
+    let inside = |s: &&Sample| scenario.target.holds(scenario.arm.base, s.theta, &s.r);
+    let samples = &continued.trajectory;
+    assert!(samples.iter().filter(|s| s.t < first).all(|s| !inside(&s)));
+    let entered = samples
+        .iter()
+        .find(inside)
+        .expect("samples inside the disk");
+    assert!(entered.t - first <= 1.0, "{} against {first}", entered.t);
+}

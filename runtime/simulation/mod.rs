@@ -15,8 +15,9 @@
 //! Every buffer is allocated before the loop; with [`Recording::Nothing`] a run allocates nothing
 //! per step (a collision allocates its record). Between accepted states the solution is
 //! interpolated: DP's own 4th-order dense output, or the cubic Hermite interpolant for RK4.
-//! Arrival (the first entry into the target disk, found by regula falsi on `distance² − r_τ²`
-//! along the interpolant), the recorded samples and the audit use it. A run that stops on arrival
+//! Arrival (the first entry into the target disk along the interpolant, also inside a step
+//! whose end is outside it: bracketed by bisection under the end effector's speed bound, then
+//! located by regula falsi on `distance² − r_τ²`), the recorded samples and the audit use it. A run that stops on arrival
 //! ends *at* the located arrival state.
 //!
 //! **The physical audit** checks every part of the real arm (the base link and each prismatic

@@ -1,8 +1,9 @@
 //! The explicit Runge–Kutta engine that both integrators share: steps, step control, arrival,
 //! recording, the physical audit and the end conditions. The step control is in [`steps`], the
-//! end conditions in [`ends`].
+//! end conditions in [`ends`], the entry into a leg's disk in [`entry`].
 
 mod ends;
+mod entry;
 mod steps;
 
 use crate::simulation::audit::Audit;
@@ -108,6 +109,8 @@ pub(super) struct Engine<'a> {
     scratch: Vec<f64>,
     /// DP's dense-output term (zero for RK4, which makes the interpolant cubic Hermite).
     dense: Vec<f64>,
+    /// The interpolant's speed bounds per coordinate, for the entry scan.
+    speeds: Vec<f64>,
     /// The (unused) derivative at an interpolated sample.
     sample_dy: Vec<f64>,
     /// The located arrival state, where a run that stops on arrival ends, and its derivative.
@@ -164,6 +167,7 @@ impl<'a> Engine<'a> {
             k: vec![vec![0.0; m]; 7],
             scratch: vec![0.0; m],
             dense: vec![0.0; m],
+            speeds: vec![0.0; m],
             sample_dy: vec![0.0; m],
             end_y: vec![0.0; m],
             end_dy: vec![0.0; m],
@@ -440,22 +444,6 @@ impl<'a> Engine<'a> {
         Ok(())
     }
 
-    /// The fraction of the step at which the end effector first enters the current target's
-    /// disk, if it does in this step; for the final target, only the first time (recorded as the
-    /// arrival time).
-    fn entry_in_step(&mut self, h: f64, last: usize) -> Option<f64> {
-        let inside = self.inside_leg(&self.y1);
-        let arrived = !self.on_waypoint() && self.summary.arrival_time.is_some();
-        if arrived || !inside {
-            return None;
-        }
-        let s = self.locate_entry(h, last);
-        if !self.on_waypoint() {
-            self.summary.arrival_time = Some(self.t + s * h);
-        }
-        Some(s)
-    }
-
     /// The state at fraction `s` of the step, into `end_y`, with its point; `None` (the step then
     /// ends at `y1`) should the interpolant be outside the domain there.
     fn evaluate_end(&mut self, h: f64, last: usize, s: f64) -> Option<(f64, Point)> {
@@ -493,47 +481,6 @@ impl<'a> Engine<'a> {
             self.record(sample);
             self.next_sample = dt * ((self.next_sample / dt).round() + 1.0);
         }
-    }
-
-    /// The fraction of the step at which the end effector first enters the current target's
-    /// disk, by the Illinois variant of regula falsi on `distance² − r_τ²` along the interpolant.
-    fn locate_entry(&mut self, h: f64, last: usize) -> f64 {
-        let radius = self.target().radius;
-        let g = |engine: &mut Self, s: f64| {
-            interpolant(&engine.y0, &engine.y1, &engine.k, &engine.dense, h, last)
-                .at(s, &mut engine.scratch);
-            engine.distance(&engine.scratch).powi(2) - radius * radius
-        };
-        let (mut a, mut b) = (0.0, 1.0);
-        let (mut ga, mut gb) = (g(self, a), g(self, b));
-        if ga <= 0.0 {
-            return 0.0;
-        }
-        let mut side = 0;
-        for _ in 0..100 {
-            if b - a <= 1e-15 {
-                break;
-            }
-            let c = ((a * gb - b * ga) / (gb - ga)).clamp(a, b);
-            let gc = g(self, c);
-            if gc > 0.0 {
-                (a, ga) = (c, gc);
-                if side == -1 {
-                    gb *= 0.5;
-                }
-                side = -1;
-            } else {
-                (b, gb) = (c, gc);
-                if side == 1 {
-                    ga *= 0.5;
-                }
-                side = 1;
-            }
-            if gc == 0.0 {
-                break;
-            }
-        }
-        b
     }
 
     /// Keeps `sample` in the trajectory, and folds it into the summary's minima, which so hold
