@@ -342,6 +342,27 @@ pub enum ScenarioWarning {
         /// The run's time at the first check that could not run.
         time: f64,
     },
+    /// A run that continued after its arrival (`simulation.continue_after_arrival`) ended with
+    /// the end effector outside the target's disk: the flow carried it out again (its outcome is
+    /// still the arrival). Known only after the run, in
+    /// [`Run::warnings`](crate::simulation::Run::warnings).
+    #[error(
+        "target: the end effector entered its disk at t = {} and left it again: the run ended at t = {} at distance {} from its centre, outside the radius {}",
+        crate::simulation::Time(*.arrival),
+        crate::simulation::Time(*.time),
+        Number(*.distance),
+        Number(*.radius)
+    )]
+    LeftTargetAfterArrival {
+        /// The arrival time.
+        arrival: f64,
+        /// The run's final time.
+        time: f64,
+        /// The end effector's final distance to the target centre.
+        distance: f64,
+        /// The target's radius.
+        radius: f64,
+    },
     /// A waypoint's whole disk is outside the arm's reach: the arm cannot enter it, and stays on
     /// that leg.
     #[error(
@@ -376,7 +397,9 @@ impl ScenarioWarning {
     pub fn found_by_run(&self) -> bool {
         matches!(
             self,
-            ScenarioWarning::SparseRecording { .. } | ScenarioWarning::MinimumNotVerifiable { .. }
+            ScenarioWarning::SparseRecording { .. }
+                | ScenarioWarning::MinimumNotVerifiable { .. }
+                | ScenarioWarning::LeftTargetAfterArrival { .. }
         )
     }
 
@@ -385,7 +408,8 @@ impl ScenarioWarning {
         match self {
             ScenarioWarning::TargetUnreachable { .. }
             | ScenarioWarning::TargetDiskPartlyUnreachable { .. }
-            | ScenarioWarning::TargetInsideObstacle { .. } => "target".into(),
+            | ScenarioWarning::TargetInsideObstacle { .. }
+            | ScenarioWarning::LeftTargetAfterArrival { .. } => "target".into(),
             ScenarioWarning::LineOfSight { obstacle }
             | ScenarioWarning::ObstacleOverBase { obstacle }
             | ScenarioWarning::UnprotectedBaseLink { obstacle, .. }

@@ -1857,3 +1857,54 @@ fn an_entry_inside_one_step_is_the_arrival() {
         .expect("samples inside the disk");
     assert!(entered.t - first <= 1.0, "{} against {first}", entered.t);
 }
+
+/// A run that continues after its arrival has arrived, whatever ends it later short of a
+/// failure; one whose end effector the flow carried out of the disk again says so in a warning.
+/// Here the arm starts inside the disk and a strong retraction barrier pushes it out, where it
+/// settles at a local minimum: before, that run ended `local_minimum` (exit 3) at the default
+/// `t_final`, and `arrived` when `t_final` came first.
+#[test]
+fn a_run_that_continues_after_arriving_has_arrived() {
+    let mut scenario = paper("paper-rp3");
+    scenario.arm.r_max = vec![2.5];
+    scenario.initial.theta = 0.0;
+    scenario.initial.r = vec![0.02];
+    scenario.obstacles.clear();
+    scenario.target = Target {
+        a: 3.95,
+        b: 0.0,
+        radius: 0.08,
+    };
+    scenario.gains.alpha = 0.5;
+    scenario.gains.mu = 1e-3;
+    scenario.gains.gamma = vec![4e-4];
+    scenario.gains.upsilon = vec![1.0];
+    scenario.gains.phi = vec![2e-4];
+    for t_final in [Settings::default().t_final, 1000.0] {
+        let settings = Settings {
+            continue_after_arrival: true,
+            t_final,
+            ..Settings::default()
+        };
+        let run = simulate(&scenario, &settings).unwrap();
+        assert_eq!(
+            run.outcome,
+            Outcome::Arrived { time: 0.0 },
+            "t_final {t_final}"
+        );
+        assert_eq!(run.class(), OutcomeClass::Arrived);
+        assert!(run.summary.final_distance > 0.08);
+        let left = run
+            .warnings
+            .iter()
+            .find(|w| w.field() == "target" && w.found_by_run());
+        let text = left.expect("a warning that it left the disk").to_string();
+        assert!(
+            text.contains("entered its disk at t = 0.00 and left it again"),
+            "{text}"
+        );
+    }
+    // Stopping on arrival, it stays where it arrived: no such warning.
+    let run = simulate(&scenario, &Settings::default()).unwrap();
+    assert!(run.warnings.iter().all(|w| !w.found_by_run()));
+}

@@ -66,7 +66,9 @@ impl fmt::Display for Time {
 pub enum Outcome {
     /// The end effector entered the target disk at `time` (located inside the step; the run's
     /// final state is the state at that instant). Also the outcome of a run that continued after
-    /// arrival and then hit its time or step limit.
+    /// arrival and then hit its time or step limit, stalled or settled at a local minimum (if
+    /// outside the disk, [`ScenarioWarning::LeftTargetAfterArrival`](crate::ScenarioWarning::LeftTargetAfterArrival)
+    /// says so).
     Arrived {
         /// The first entry into the disk.
         time: f64,

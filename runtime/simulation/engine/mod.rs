@@ -222,6 +222,30 @@ impl<'a> Engine<'a> {
         }
     }
 
+    /// A run that continued after its arrival has arrived, whatever ended it later short of a
+    /// failure: a stall or a local minimum outside the disk, as a time or step limit
+    /// ([`limit`](Self::limit)). That it left the disk is a warning ([`left_target`](Self::left_target)).
+    fn arrived_or(&self, outcome: Outcome) -> Outcome {
+        match (self.summary.arrival_time, &outcome) {
+            (Some(time), Outcome::Stalled { .. } | Outcome::LocalMinimum { .. }) => {
+                Outcome::Arrived { time }
+            }
+            _ => outcome,
+        }
+    }
+
+    /// A warning if the end effector, having arrived, ended the run outside the target's disk.
+    fn left_target(&self) -> Option<ScenarioWarning> {
+        let arrival = self.summary.arrival_time?;
+        let (distance, radius) = (self.summary.final_distance, self.scenario.target.radius);
+        (distance > radius).then_some(ScenarioWarning::LeftTargetAfterArrival {
+            arrival,
+            time: self.summary.final_time,
+            distance,
+            radius,
+        })
+    }
+
     /// Whether `L` rose from `before` to `after` beyond rounding.
     fn rose(&self, before: f64, after: f64) -> bool {
         after > before + self.settings.value_rise_tolerance * before + self.rounding * before.sqrt()
@@ -229,6 +253,7 @@ impl<'a> Engine<'a> {
 
     pub fn run(mut self, mut warnings: Vec<ScenarioWarning>, mut progress: impl FnMut(f64)) -> Run {
         let outcome = self.integrate(&mut progress);
+        let outcome = self.arrived_or(outcome);
         let (theta, r) = (self.y0[0], self.y0[1..].to_vec());
         self.audit.finish(self.t);
         // The final state is always recorded, unless it was the last sample.
@@ -251,6 +276,7 @@ impl<'a> Engine<'a> {
         warnings.extend(
             (self.unverified_at).map(|time| ScenarioWarning::MinimumNotVerifiable { time }),
         );
+        warnings.extend(self.left_target());
         Run {
             outcome,
             stats: self.stats,
