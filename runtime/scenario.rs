@@ -342,6 +342,22 @@ pub enum ScenarioWarning {
         /// The run's time at the first check that could not run.
         time: f64,
     },
+    /// `L` rose on accepted steps of the fixed-step integrator, which the closed loop cannot do
+    /// (`L̇ ≤ 0`): the step is too long for the flow there, and the run's path is the
+    /// integrator's rather than the arm's. Known only after the run, in
+    /// [`Run::warnings`](crate::simulation::Run::warnings).
+    #[error(
+        "simulation.step = {}: L rose on {rises} of {steps} accepted steps, which the closed loop cannot do (L̇ ≤ 0): the step is too long for this flow, and the path is the integrator's rather than the arm's; a shorter step, or dormand_prince, follows it",
+        Number(*.step)
+    )]
+    RisingSteps {
+        /// `simulation.step`.
+        step: f64,
+        /// The accepted steps on which `L` rose.
+        rises: u64,
+        /// The accepted steps.
+        steps: u64,
+    },
     /// A run that continued after its arrival (`simulation.continue_after_arrival`) ended with
     /// the end effector outside the target's disk: the flow carried it out again (its outcome is
     /// still the arrival). Known only after the run, in
@@ -400,6 +416,7 @@ impl ScenarioWarning {
             ScenarioWarning::SparseRecording { .. }
                 | ScenarioWarning::MinimumNotVerifiable { .. }
                 | ScenarioWarning::LeftTargetAfterArrival { .. }
+                | ScenarioWarning::RisingSteps { .. }
         )
     }
 
@@ -421,6 +438,7 @@ impl ScenarioWarning {
             ScenarioWarning::StepLimitBeforeTFinal { .. } => "simulation.max_steps".into(),
             ScenarioWarning::SparseRecording { .. } => "simulation.record_every".into(),
             ScenarioWarning::MinimumNotVerifiable { .. } => "simulation.verify_below".into(),
+            ScenarioWarning::RisingSteps { .. } => "simulation.step".into(),
             ScenarioWarning::WaypointUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointPartlyUnreachable { waypoint, .. }
             | ScenarioWarning::WaypointInsideObstacle { waypoint, .. }

@@ -1277,9 +1277,11 @@ mod waypoint_properties {
     }
 }
 
-/// A too-large RK4 step can stand still where the flow does not: a fixed point of the step's map,
-/// L 18 times above the minimum whose basin it is in, |∇L| = 3.25. That is a stall, not a
-/// verified local minimum (it read "trapped in a verified local minimum, L = 4.875e-3").
+/// A too-large RK4 step can stand still where the flow does not: a cycle of the step's map, L 18
+/// times above the minimum whose basin it is in, |∇L| = 3.25, and L a little higher at the second
+/// stall checkpoint than at the first. That is the integration's failure to follow the flow, not
+/// a verified local minimum (it read "trapped in a verified local minimum, L = 4.875e-3"), nor a
+/// stall of the arm (it read "stalled" while L rose).
 #[test]
 fn a_fixed_point_of_a_large_step_is_a_stall_not_a_minimum() {
     let mut scenario = paper("paper-rp3");
@@ -1298,9 +1300,10 @@ fn a_fixed_point_of_a_large_step_is_a_stall_not_a_minimum() {
     };
     let r = simulate(&scenario, &settings).unwrap();
     match r.outcome {
-        Outcome::Stalled { gradient_norm, .. } => assert!(gradient_norm > 1.0),
+        Outcome::ValueRose { from, to, .. } => assert!(from < to),
         other => panic!("{other}"),
     }
+    assert_eq!(r.class(), OutcomeClass::IntegrationFailed);
     // With a step that resolves the flow, the same arm is trapped in that minimum.
     let fine = Settings {
         integrator: Integrator::Rk4 { step: 2.0 },
@@ -1907,4 +1910,54 @@ fn a_run_that_continues_after_arriving_has_arrived() {
     // Stopping on arrival, it stays where it arrived: no such warning.
     let run = simulate(&scenario, &Settings::default()).unwrap();
     assert!(run.warnings.iter().all(|w| !w.found_by_run()));
+}
+
+/// A fixed step too long for the flow raises `L`, which the closed loop cannot do: the run says
+/// so in a warning, and when `L` rose over a whole stall window it ends as the integration's
+/// failure, not as a stall ("L stopped decreasing") or an arrival. A one-link arm with a fast
+/// base joint (μ ≈ 0.037) and RK4 steps of 200: θ spins to −108 and `L` rises on 9 of 20 steps.
+#[test]
+fn a_fixed_step_that_raises_l_is_an_integration_failure() {
+    let mut scenario = paper("paper-rp3");
+    scenario.arm.base = 2.0;
+    scenario.arm.r_max = vec![1.996];
+    scenario.initial.theta = -2.0856981238453685;
+    scenario.initial.r = vec![1.0121];
+    scenario.obstacles.clear();
+    scenario.target = Target {
+        a: 2.3476232799709513,
+        b: 2.6650853725270034,
+        radius: 1.0,
+    };
+    scenario.gains.mu = 0.037275175681522194;
+    scenario.gains.gamma = vec![4e-4];
+    scenario.gains.upsilon = vec![4e-4];
+    scenario.gains.phi = vec![1.1767431732530508e-05];
+    let settings = Settings {
+        integrator: Integrator::Rk4 { step: 200.0 },
+        t_final: 20000.0,
+        continue_after_arrival: true,
+        ..Settings::default()
+    };
+    let run = simulate(&scenario, &settings).unwrap();
+    let Outcome::ValueRose { from, to, .. } = run.outcome else {
+        panic!("{}", run.outcome);
+    };
+    assert!(to > from, "{from} → {to}");
+    assert_eq!(run.class(), OutcomeClass::IntegrationFailed);
+    let rising = run.warnings.iter().find(|w| w.field() == "simulation.step");
+    let text = rising.expect("a warning that L rose").to_string();
+    assert!(
+        text.contains(&format!("L rose on {} of", run.stats.value_rises)),
+        "{text}"
+    );
+
+    // A step that follows the flow raises no warning.
+    let short = Settings {
+        integrator: Integrator::Rk4 { step: 0.5 },
+        ..settings
+    };
+    let run = simulate(&scenario, &short).unwrap();
+    assert_eq!(run.stats.value_rises, 0);
+    assert!(run.warnings.iter().all(|w| w.field() != "simulation.step"));
 }

@@ -741,12 +741,6 @@ fn print_summary(loaded: &Loaded, settings: &Settings, run: &Run, elapsed: Durat
         run.stats.rejected_steps,
         elapsed.as_secs_f64()
     );
-    if run.stats.value_rises > 0 {
-        outln!(
-            "note:            L rose across {} accepted steps (integration error)",
-            run.stats.value_rises
-        );
-    }
 }
 
 #[cfg(test)]

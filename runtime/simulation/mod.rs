@@ -36,7 +36,8 @@
 //! After each accepted step the run ends, in this order, on: arrival (unless
 //! `continue_after_arrival`); `L ≤ converged_value·ℓ²`, or `|∇L| ≤ converged_gradient·L` by
 //! `(θ, r/ℓ)`, `ℓ` the arm's length (converged inside the disk, stalled outside it); a stall (outside the disk, `L` fell by less than
-//! `stall_tolerance`, relatively, over a window); `t_final`; `max_steps`. A run that continued
+//! `stall_tolerance`, relatively, over a window; `L` that rose over a window is
+//! [`Outcome::ValueRose`]); `t_final`; `max_steps`. A run that continued
 //! after arriving ends as [`Outcome::Arrived`] on any of them (a failure, such as a collision,
 //! still outranks it), with [`ScenarioWarning::LeftTargetAfterArrival`] if the end effector ended
 //! outside the disk.

@@ -137,6 +137,19 @@ pub enum Outcome {
         /// The last step tried.
         step: f64,
     },
+    /// `L` rose over a stall window, which the closed loop cannot do (`L̇ ≤ 0`): the integration
+    /// no longer follows the flow (a fixed step too long for it; Dormand–Prince rejects steps
+    /// that raise `L`), so the run's path from here is the integrator's, not the arm's.
+    ValueRose {
+        /// When it was found, at the end of the window.
+        time: f64,
+        /// The start of the window.
+        since: f64,
+        /// `L` at the start of the window.
+        from: f64,
+        /// `L` at its end.
+        to: f64,
+    },
     /// A stage of a fixed step left the domain or was not finite; the run stops at the last state
     /// inside it. The adaptive integrator reports it only when no step, however small, stays in.
     LeftDomain {
@@ -182,8 +195,8 @@ impl StallReason {
 }
 
 impl Outcome {
-    /// A short name: `arrived`, `converged`, `stalled`, `step_limit`, `time_limit`,
-    /// `step_size_underflow`, `left_domain`.
+    /// A short name: `arrived`, `converged`, `local_minimum`, `stalled`, `step_limit`,
+    /// `time_limit`, `step_size_underflow`, `value_rose`, `left_domain`.
     pub fn name(&self) -> &'static str {
         match self {
             Outcome::Arrived { .. } => "arrived",
@@ -193,6 +206,7 @@ impl Outcome {
             Outcome::StepLimit { .. } => "step_limit",
             Outcome::TimeLimit { .. } => "time_limit",
             Outcome::StepSizeUnderflow { .. } => "step_size_underflow",
+            Outcome::ValueRose { .. } => "value_rose",
             Outcome::LeftDomain { .. } => "left_domain",
         }
     }
@@ -207,6 +221,7 @@ impl Outcome {
             | Outcome::StepLimit { time, .. }
             | Outcome::TimeLimit { time }
             | Outcome::StepSizeUnderflow { time, .. }
+            | Outcome::ValueRose { time, .. }
             | Outcome::LeftDomain { time, .. } => time,
         }
     }
@@ -266,8 +281,21 @@ impl fmt::Display for Outcome {
                 "the step size underflowed at t = {at} (h = {step:.2e}): the dynamics are \
                  too stiff for these tolerances"
             ),
+            Outcome::ValueRose {
+                since, from, to, ..
+            } => write!(
+                f,
+                "the integration stopped following the closed loop by t = {at}: L rose from \
+                 {from:.3e} at t = {} to {to:.3e}, which the closed loop cannot do (L̇ ≤ 0); a \
+                 shorter step, or dormand_prince, follows it",
+                Time(*since)
+            ),
             Outcome::LeftDomain { error, .. } => {
-                write!(f, "left the domain at t = {at}: {error}")
+                write!(
+                    f,
+                    "left the domain after t = {at}, the last state inside it; a step from \
+                     there found: {error}"
+                )
             }
         }
     }
@@ -288,7 +316,8 @@ pub enum OutcomeClass {
     Stalled,
     /// The time or step limit came first.
     Limit,
-    /// The integrator could not continue (step-size underflow).
+    /// The integrator could not continue (step-size underflow), or stopped following the
+    /// closed loop (`L` rose).
     IntegrationFailed,
     /// A part of the physical arm touched or crossed an obstacle, or the audit could not rule
     /// that out ([`Collision::proven`]).
@@ -616,7 +645,9 @@ impl Run {
             Outcome::LocalMinimum { .. } => OutcomeClass::LocalMinimum,
             Outcome::Stalled { .. } => OutcomeClass::Stalled,
             Outcome::StepLimit { .. } | Outcome::TimeLimit { .. } => OutcomeClass::Limit,
-            Outcome::StepSizeUnderflow { .. } => OutcomeClass::IntegrationFailed,
+            Outcome::StepSizeUnderflow { .. } | Outcome::ValueRose { .. } => {
+                OutcomeClass::IntegrationFailed
+            }
             Outcome::LeftDomain { .. } => OutcomeClass::LeftDomain,
         }
     }

@@ -36,6 +36,7 @@ pub fn outcome_marker(outcome: &Outcome) -> (f64, String) {
         Outcome::StepLimit { .. } => "step limit",
         Outcome::TimeLimit { .. } => "time limit",
         Outcome::StepSizeUnderflow { .. } => "step size underflow",
+        Outcome::ValueRose { .. } => "L rose",
         Outcome::LeftDomain { .. } => "left the domain",
         _ => outcome.name(),
     };

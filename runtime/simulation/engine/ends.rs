@@ -22,7 +22,8 @@ impl Engine<'_> {
             .then(|| self.stationary(StallReason::GradientVanished))
     }
 
-    /// Outside the disk, progress is judged at checkpoints one window apart: slow progress asks
+    /// `L` that rose over the window ends the run ([`Outcome::ValueRose`]: the closed loop only
+    /// lowers it). Outside the disk, progress is judged at checkpoints one window apart: slow progress asks
     /// the Hessian for a verified local minimum (which ends the run at once), and `L` that hardly
     /// moved over the window is a stall, reported within two windows of its start, unless the
     /// Hessian verifies a local minimum there.
@@ -30,7 +31,15 @@ impl Engine<'_> {
         if self.t - self.checkpoint.0 < self.settings.stall_window {
             return None;
         }
-        let (_, before) = self.checkpoint;
+        let (since, before) = self.checkpoint;
+        if self.rose(before, self.p0.value) {
+            return Some(Outcome::ValueRose {
+                time: self.t,
+                since,
+                from: before,
+                to: self.p0.value,
+            });
+        }
         let outside = !self.inside_leg(&self.y0);
         let decrease = before - self.p0.value;
         let still = outside && decrease <= self.settings.stall_tolerance * before;

@@ -246,6 +246,17 @@ impl<'a> Engine<'a> {
         })
     }
 
+    /// A warning if `L` rose on accepted steps (RK4's: Dormand–Prince rejects such steps).
+    fn rising_steps(&self) -> Option<ScenarioWarning> {
+        let (rises, steps) = (self.stats.value_rises, self.stats.accepted_steps);
+        match self.settings.integrator {
+            Integrator::Rk4 { step } if rises > 0 => {
+                Some(ScenarioWarning::RisingSteps { step, rises, steps })
+            }
+            _ => None,
+        }
+    }
+
     /// Whether `L` rose from `before` to `after` beyond rounding.
     fn rose(&self, before: f64, after: f64) -> bool {
         after > before + self.settings.value_rise_tolerance * before + self.rounding * before.sqrt()
@@ -277,6 +288,7 @@ impl<'a> Engine<'a> {
             (self.unverified_at).map(|time| ScenarioWarning::MinimumNotVerifiable { time }),
         );
         warnings.extend(self.left_target());
+        warnings.extend(self.rising_steps());
         Run {
             outcome,
             stats: self.stats,
