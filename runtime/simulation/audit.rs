@@ -118,6 +118,8 @@ pub(super) struct Audit<'a> {
     spans: Vec<(f64, f64)>,
     /// Per coordinate, the interpolant's speed bound over the current step.
     speeds: Vec<f64>,
+    /// [`begin_step`](Self::begin_step) has bounded the current step's speeds.
+    begun: bool,
     /// Per (obstacle, part), the clearance at the last audited state.
     clearances: Vec<f64>,
     contact: Vec<Contact>,
@@ -173,6 +175,7 @@ impl<'a> Audit<'a> {
             scenario,
             spans: vec![(0.0, 0.0); parts],
             speeds: vec![0.0; y.len()],
+            begun: false,
             lipschitz: vec![0.0; parts],
             clearances: vec![f64::INFINITY; pairs],
             contact: vec![Contact::Clear; pairs],
@@ -211,12 +214,15 @@ impl<'a> Audit<'a> {
     }
 
     /// Audits the step from the last audited state (fraction 0 of `path`) to fraction `s_end`,
-    /// whose state is `y_end`; the step starts at time `t0`.
+    /// whose state is `y_end`; the step starts at time `t0`. Begins it
+    /// ([`begin_step`](Self::begin_step)) unless that was done already.
     pub fn step(&mut self, path: &Interpolant<'_>, t0: f64, s_end: f64, y_end: &[f64]) {
+        if !std::mem::take(&mut self.begun) {
+            self.begin_step(path);
+        }
         let scenario = self.scenario;
         let parts = self.spans.len();
         self.edge = path.h * (16.0 / f64::from(1u32 << MAX_DEPTH));
-        self.bound_speeds(path);
         self.track_ends(path);
         self.start_spans.copy_from_slice(&self.spans);
         spans_into(scenario.arm.base, &y_end[1..], &mut self.spans);
@@ -245,8 +251,17 @@ impl<'a> Audit<'a> {
         }
     }
 
-    /// Each part's Lipschitz constant over the step of `path`, from the spans at its start.
-    fn bound_speeds(&mut self, path: &Interpolant<'_>) {
+    /// The interpolant's speed bound per coordinate over the whole step, from
+    /// [`begin_step`](Self::begin_step): the entry scan bounds the end effector with them too.
+    pub fn speeds(&self) -> &[f64] {
+        &self.speeds
+    }
+
+    /// Begins auditing the step of `path`: each coordinate's speed bound over the step (an
+    /// expensive bound, computed once per step), and from them each part's Lipschitz constant,
+    /// from the spans at the step's start.
+    pub fn begin_step(&mut self, path: &Interpolant<'_>) {
+        self.begun = true;
         path.speed_bounds(&mut self.speeds);
         let (theta_speed, link_speeds) = (self.speeds[0], &self.speeds[1..]);
         let base = self.scenario.arm.base;

@@ -68,18 +68,17 @@ impl Engine<'_> {
         let mut scan = Scan {
             h,
             last,
-            lipschitz: self.end_effector_speed(h, last),
+            lipschitz: self.end_effector_speed(),
             budget: ENTRY_BUDGET,
         };
         self.first_inside(&mut scan, start, end, 0)
     }
 
-    /// A bound on the end effector's speed in `s` over the step: the links' speed bounds, and
-    /// the base angle's times the farthest the end effector can be from the base.
-    fn end_effector_speed(&mut self, h: f64, last: usize) -> f64 {
-        interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last)
-            .speed_bounds(&mut self.speeds);
-        let (theta, links) = self.speeds.split_first().expect("θ and the links");
+    /// A bound on the end effector's speed in `s` over the step: the links' speed bounds (the
+    /// audit's, [`Audit::speeds`](crate::simulation::audit::Audit::speeds)), and the base
+    /// angle's times the farthest the end effector can be from the base.
+    fn end_effector_speed(&self) -> f64 {
+        let (theta, links) = self.audit.speeds().split_first().expect("θ and the links");
         let extension: f64 = links.iter().sum();
         let start = self.scenario.arm.base + self.y0[1..].iter().sum::<f64>();
         extension + (start.abs() + extension) * theta

@@ -109,8 +109,6 @@ pub(super) struct Engine<'a> {
     scratch: Vec<f64>,
     /// DP's dense-output term (zero for RK4, which makes the interpolant cubic Hermite).
     dense: Vec<f64>,
-    /// The interpolant's speed bounds per coordinate, for the entry scan.
-    speeds: Vec<f64>,
     /// The (unused) derivative at an interpolated sample.
     sample_dy: Vec<f64>,
     /// The located arrival state, where a run that stops on arrival ends, and its derivative.
@@ -167,7 +165,6 @@ impl<'a> Engine<'a> {
             k: vec![vec![0.0; m]; 7],
             scratch: vec![0.0; m],
             dense: vec![0.0; m],
-            speeds: vec![0.0; m],
             sample_dy: vec![0.0; m],
             end_y: vec![0.0; m],
             end_dy: vec![0.0; m],
@@ -394,6 +391,14 @@ impl<'a> Engine<'a> {
     fn accept(&mut self, h: f64) -> Option<Outcome> {
         let last = self.last_stage();
         let t0 = self.t;
+        self.audit.begin_step(&interpolant(
+            &self.y0,
+            &self.y1,
+            &self.k,
+            &self.dense,
+            h,
+            last,
+        ));
         let entry = self.entry_in_step(h, last);
         let waypoint = self.on_waypoint();
         let stop = entry.filter(|_| !waypoint && !self.settings.continue_after_arrival);
