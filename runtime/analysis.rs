@@ -52,6 +52,8 @@
 //!   target centre (`ρ = l + Σ r_k`, the arm's reach): there the attraction `H`, and so `L`,
 //!   vanishes.
 
+use core::f64::consts::TAU;
+
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use num_dual::Dual64;
 
@@ -343,6 +345,11 @@ pub fn refine(
     let coordinates = Coordinates::of(controller);
     let mut z = coordinates.of_state(state);
     let mut second = coordinates.scaled(evaluate(controller, state)?)?;
+    // θ is an angle and `L` is 2π-periodic in it: Newton runs within half a turn of 0, where θ
+    // resolves steps finest (at θ = 6·10⁸ one ulp is 10⁻⁷, too coarse for a converged step), and
+    // the critical point is turned back by the same whole turns.
+    let turns = (z[0] / TAU).round();
+    z[0] = turned(z[0], -turns);
     let mut converged = stable_norm(second.gradient.as_slice()) == 0.0;
     let mut iterations = 0;
     while !converged && iterations < tolerances.max_iterations {
@@ -378,6 +385,7 @@ pub fn refine(
         (z, second) = (trial, next);
     }
     let (eigenvalues, eigenvectors) = sorted_eigen(second.hessian.clone());
+    z[0] = turned(z[0], turns);
     let point = coordinates.state(&z);
     Ok(CriticalPoint {
         relative_target_distance: relative_target_distance(controller, &point),
@@ -390,6 +398,13 @@ pub fn refine(
         iterations,
         converged,
     })
+}
+
+/// `θ + turns·2π` for a whole number of `turns`, with 2π as `TAU` and its tail: each product is
+/// exact inside its fused multiply-add, so the result is within about an ulp.
+fn turned(theta: f64, turns: f64) -> f64 {
+    const TAU_TAIL: f64 = 2.449_293_598_294_706_4e-16; // 2π − TAU
+    turns.mul_add(TAU_TAIL, turns.mul_add(TAU, theta))
 }
 
 /// How many ulp of a coordinate a converged Newton step may still move it: below that, rounding

@@ -380,10 +380,10 @@ fn a_state_beside_a_barrier_is_not_a_converged_point() {
 }
 
 /// `L` is 2π-periodic in θ, so the trapped arm's minimum found from `θ + 2πk` is the one found
-/// from θ, for any `k` short of the angles whose ulp is coarse (`CoarseAngle`, `|θ| ≥ 2²³`). From
-/// θ ≈ 10³ one ulp of θ is above `10⁻¹²·δ`, the step tolerance beside the obstacle: Newton's last
-/// step cannot be taken, and must count as converged rather than make the minimum read as no
-/// critical point.
+/// from θ, for any `k`. From θ ≈ 10³ one ulp of θ is above `10⁻¹²·δ`, the step tolerance beside
+/// the obstacle, and from θ ≈ 6·10⁸ (k = 10⁸) above the step that Newton's model allows: the
+/// angle is reduced by its whole turns first, and the minimum turned back. (Beyond `2²³` the
+/// angle itself is coarse, `CoarseAngle`: the state is the float's, to its ulp.)
 #[test]
 fn the_verdict_does_not_depend_on_whole_turns_of_the_base() {
     let scenario = trapped();
@@ -396,9 +396,10 @@ fn the_verdict_does_not_depend_on_whole_turns_of_the_base() {
         "{base:?}"
     );
     // The turns the testers reported, then every 97th up to `θ ≈ 2²³`.
-    let reported = [200, 300, 500, 1000, 10_000];
-    for k in reported.into_iter().chain((0..1_335_000).step_by(97)) {
-        let turned = 2.0 * std::f64::consts::PI * f64::from(k);
+    let reported = [200.0, 300.0, 500.0, 1000.0, 10_000.0, 1e7, 1e8, 1e10, 1e12];
+    let every_97th = (0..1_335_000).step_by(97).map(f64::from);
+    for k in reported.into_iter().chain(every_97th) {
+        let turned = 2.0 * std::f64::consts::PI * k;
         let mut from = start;
         from[0] += turned;
         let verdict = analysis::verdict(&controller, &from, &t).unwrap();
