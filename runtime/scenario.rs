@@ -360,7 +360,7 @@ pub enum ScenarioWarning {
     },
     /// A run that continued after its arrival (`simulation.continue_after_arrival`) ended with
     /// the end effector outside the target's disk: the flow carried it out again (its outcome is
-    /// still the arrival). Known only after the run, in
+    /// the arrival unless a failure outranks it). Known only after the run, in
     /// [`Run::warnings`](crate::simulation::Run::warnings).
     #[error(
         "target: the end effector entered its disk at t = {} and left it again: the run ended at t = {} at distance {} from its centre, outside the radius {}",
@@ -407,8 +407,9 @@ pub enum ScenarioWarning {
 }
 
 impl ScenarioWarning {
-    /// Whether only a run can find it (its recording, its checks for a local minimum), so that
-    /// [`Run::warnings`](crate::simulation::Run::warnings) holds it beside the scenario's own.
+    /// Whether only a run can find it (its recording, its checks for a local minimum, its path
+    /// and its steps), so that [`Run::warnings`](crate::simulation::Run::warnings) holds it
+    /// beside the scenario's own.
     #[must_use]
     pub fn found_by_run(&self) -> bool {
         matches!(

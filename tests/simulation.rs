@@ -1278,12 +1278,12 @@ mod waypoint_properties {
 }
 
 /// A too-large RK4 step can stand still where the flow does not: a cycle of the step's map, L 18
-/// times above the minimum whose basin it is in, |∇L| = 3.25, and L a little higher at the second
-/// stall checkpoint than at the first. That is the integration's failure to follow the flow, not
-/// a verified local minimum (it read "trapped in a verified local minimum, L = 4.875e-3"), nor a
-/// stall of the arm (it read "stalled" while L rose).
+/// times above the minimum whose basin it is in, |∇L| = 3.25, every other step raising L. That is
+/// the integration's failure to follow the flow: not a verified local minimum (it read "trapped
+/// in a verified local minimum, L = 4.875e-3"), nor a stall of the arm (it read "stalled"), and
+/// so whatever the stall window, that is where its ends fall in the cycle.
 #[test]
-fn a_fixed_point_of_a_large_step_is_a_stall_not_a_minimum() {
+fn a_cycle_of_a_large_step_is_the_integrations_failure_not_a_minimum() {
     let mut scenario = paper("paper-rp3");
     scenario.obstacles.clear();
     scenario.initial.theta = 1.4;
@@ -1295,15 +1295,21 @@ fn a_fixed_point_of_a_large_step_is_a_stall_not_a_minimum() {
     scenario.gains.phi = vec![0.002; 3];
     let settings = Settings {
         integrator: Integrator::Rk4 { step: 40.0 },
-        t_final: 5000.0,
+        t_final: 20000.0,
         ..Settings::default()
     };
-    let r = simulate(&scenario, &settings).unwrap();
-    match r.outcome {
-        Outcome::ValueRose { from, to, .. } => assert!(from < to),
-        other => panic!("{other}"),
+    for stall_window in [1960.0, 2000.0, 2020.0, 2080.0, 2400.0] {
+        let windowed = Settings {
+            stall_window,
+            ..settings
+        };
+        let r = simulate(&scenario, &windowed).unwrap();
+        match r.outcome {
+            Outcome::ValueRose { rises, .. } => assert!(rises > 0),
+            other => panic!("stall_window {stall_window}: {other}"),
+        }
+        assert_eq!(r.class(), OutcomeClass::IntegrationFailed);
     }
-    assert_eq!(r.class(), OutcomeClass::IntegrationFailed);
     // With a step that resolves the flow, the same arm is trapped in that minimum.
     let fine = Settings {
         integrator: Integrator::Rk4 { step: 2.0 },
@@ -1913,8 +1919,8 @@ fn a_run_that_continues_after_arriving_has_arrived() {
 }
 
 /// A fixed step too long for the flow raises `L`, which the closed loop cannot do: the run says
-/// so in a warning, and when `L` rose over a whole stall window it ends as the integration's
-/// failure, not as a stall ("L stopped decreasing") or an arrival. A one-link arm with a fast
+/// so in a warning, and when such steps leave `L` no lower over a stall window it ends as the
+/// integration's failure, not as a stall ("L stopped decreasing") or an arrival. A one-link arm with a fast
 /// base joint (μ ≈ 0.037) and RK4 steps of 200: θ spins to −108 and `L` rises on 9 of 20 steps.
 #[test]
 fn a_fixed_step_that_raises_l_is_an_integration_failure() {
@@ -1940,10 +1946,10 @@ fn a_fixed_step_that_raises_l_is_an_integration_failure() {
         ..Settings::default()
     };
     let run = simulate(&scenario, &settings).unwrap();
-    let Outcome::ValueRose { from, to, .. } = run.outcome else {
+    let Outcome::ValueRose { rises, .. } = run.outcome else {
         panic!("{}", run.outcome);
     };
-    assert!(to > from, "{from} → {to}");
+    assert!(0 < rises && rises <= run.stats.value_rises);
     assert_eq!(run.class(), OutcomeClass::IntegrationFailed);
     let rising = run.warnings.iter().find(|w| w.field() == "simulation.step");
     let text = rising.expect("a warning that L rose").to_string();
@@ -1960,4 +1966,117 @@ fn a_fixed_step_that_raises_l_is_an_integration_failure() {
     let run = simulate(&scenario, &short).unwrap();
     assert_eq!(run.stats.value_rises, 0);
     assert!(run.warnings.iter().all(|w| w.field() != "simulation.step"));
+}
+
+/// The arrival is the first entry: over loose tolerances and long steps, where paths enter and
+/// leave small disks inside one step, no recorded sample before the arrival time is inside the
+/// target's disk (the samples are read from the same interpolant).
+#[test]
+fn no_sample_before_the_arrival_is_inside_the_target() {
+    for name in ["paper-rp3", "paper-rp4"] {
+        for (radius, atol, max_step) in [
+            (0.01, 1e-3, 1000.0),
+            (0.03, 1e-2, 500.0),
+            (0.1, 1e-4, 2000.0),
+        ] {
+            let mut scenario = paper(name);
+            scenario.target.radius = radius;
+            let settings = Settings {
+                integrator: Integrator::DormandPrince {
+                    rtol: 1e-6,
+                    atol,
+                    initial_step: 0.1,
+                    max_step,
+                },
+                t_final: 20000.0,
+                continue_after_arrival: true,
+                recording: Recording::Every(0.25),
+                ..Settings::default()
+            };
+            let run = simulate(&scenario, &settings).unwrap();
+            let Some(first) = run.summary.arrival_time else {
+                continue;
+            };
+            let (target, base) = (&scenario.target, scenario.arm.base);
+            let early = run.trajectory.iter().filter(|s| s.t < first);
+            let inside: Vec<f64> = early
+                .filter(|s| target.holds(base, s.theta, &s.r))
+                .map(|s| s.t)
+                .collect();
+            assert!(
+                inside.is_empty(),
+                "{name} {radius}: inside at {inside:?} before {first}"
+            );
+        }
+    }
+}
+
+/// A step that ends inside the disk may have entered, left and entered again within it: the
+/// arrival (and a waypoint's switch) is the first entry. Here an RK4 step of 207.7 (below the
+/// step's stability limit at the target, about 218; no step raises `L`) crosses the disk's edge
+/// at t = 262.5, 334.0 and 378.6; both read 378.55 when the entry was looked for only from the
+/// step's end inside.
+#[test]
+fn the_first_of_several_entries_in_one_step_is_the_arrival() {
+    let mut scenario = paper("paper-rp3");
+    scenario.coverage = Coverage::Prismatic;
+    scenario.obstacles.clear();
+    scenario.arm.base = 4.0;
+    scenario.arm.r_max = vec![2.5; 3];
+    scenario.initial.theta = 0.6133474996785824;
+    scenario.initial.r = vec![0.2427497192650794, 0.1477376537222714, 0.1725314408917729];
+    let disk = Target {
+        a: 3.5,
+        b: 3.5,
+        radius: 0.4579974932615239,
+    };
+    scenario.target = disk;
+    (scenario.gains.alpha, scenario.gains.mu) = (0.5, 1e-3);
+    scenario.gains.gamma = vec![4e-4; 3];
+    scenario.gains.upsilon = vec![4e-4; 3];
+    scenario.gains.phi = vec![2e-4; 3];
+    let settings = Settings {
+        integrator: Integrator::Rk4 {
+            step: 207.73617909056247,
+        },
+        t_final: 1246.4170745433748,
+        ..Settings::default()
+    };
+    let run = simulate(&scenario, &settings).unwrap();
+    let time = arrival(&run);
+    assert!(262.0 < time && time < 263.0, "{time}");
+    assert_eq!(run.stats.value_rises, 0);
+
+    // The same disk as a waypoint: the switch is at the same first entry.
+    scenario.waypoints = vec![disk];
+    scenario.target = Target {
+        a: 0.5,
+        b: 5.5,
+        radius: 0.1,
+    };
+    let run = simulate(&scenario, &settings).unwrap();
+    let switched = run.summary.waypoint_times[0];
+    assert!(262.0 < switched && switched < 263.0, "{switched}");
+}
+
+/// A switch from the last waypoint to the target at a state already inside the target's disk is
+/// the arrival, with its time: a run that then converged at once read `converged` with no
+/// arrival time (and a sweep refused to resume its own row of it).
+#[test]
+fn a_switch_inside_the_target_disk_is_the_arrival() {
+    let mut scenario = paper("paper-rp3");
+    scenario.target.radius = 0.3;
+    scenario.waypoints = vec![Target {
+        a: 3.45,
+        b: 3.45,
+        radius: 0.1,
+    }];
+    let settings = Settings {
+        converged_value: 1.0,
+        ..Settings::default()
+    };
+    let run = simulate(&scenario, &settings).unwrap();
+    let switched = run.summary.waypoint_times[0];
+    assert_eq!(run.outcome, Outcome::Arrived { time: switched });
+    assert_eq!(run.summary.arrival_time, Some(switched));
 }

@@ -124,8 +124,14 @@ fn outcome_json(outcome: &Outcome) -> serde_json::Value {
         Outcome::StepLimit { steps, .. } => json!({"steps": steps}),
         Outcome::StepSizeUnderflow { step, .. } => json!({"step": number(*step)}),
         Outcome::ValueRose {
-            since, from, to, ..
-        } => json!({"since": number(*since), "from": number(*from), "to": number(*to)}),
+            since,
+            from,
+            to,
+            rises,
+            ..
+        } => json!({
+            "since": number(*since), "from": number(*from), "to": number(*to), "rises": rises,
+        }),
         Outcome::LeftDomain { error, .. } => json!({"error": error.to_string()}),
         _ => json!({}),
     };

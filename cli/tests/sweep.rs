@@ -887,7 +887,7 @@ fn an_unrecorded_row_that_lbcs_could_not_have_written_is_refused() {
         lines[1] = row.join(",");
         lines.join("\n") + "\n"
     };
-    let cases: [(&str, &[(&str, &str)]); 5] = [
+    let cases: [(&str, &[(&str, &str)]); 7] = [
         (
             "an arrival without its time",
             &[("outcome", "arrived"), ("arrival_time", "")],
@@ -899,6 +899,8 @@ fn an_unrecorded_row_that_lbcs_could_not_have_written_is_refused() {
             &[("outcome", "invalid"), ("error", "made up")],
         ),
         ("a negative duration", &[("wall_time_s", "-1")]),
+        ("a negative distance", &[("final_distance", "-1.0")]),
+        ("a negative L", &[("final_L", "-0.5")]),
     ];
     for (case, edits) in cases {
         let damaged = forged(edits);

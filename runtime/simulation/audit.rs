@@ -118,8 +118,6 @@ pub(super) struct Audit<'a> {
     spans: Vec<(f64, f64)>,
     /// Per coordinate, the interpolant's speed bound over the current step.
     speeds: Vec<f64>,
-    /// [`begin_step`](Self::begin_step) has bounded the current step's speeds.
-    begun: bool,
     /// Per (obstacle, part), the clearance at the last audited state.
     clearances: Vec<f64>,
     contact: Vec<Contact>,
@@ -175,7 +173,6 @@ impl<'a> Audit<'a> {
             scenario,
             spans: vec![(0.0, 0.0); parts],
             speeds: vec![0.0; y.len()],
-            begun: false,
             lipschitz: vec![0.0; parts],
             clearances: vec![f64::INFINITY; pairs],
             contact: vec![Contact::Clear; pairs],
@@ -214,12 +211,9 @@ impl<'a> Audit<'a> {
     }
 
     /// Audits the step from the last audited state (fraction 0 of `path`) to fraction `s_end`,
-    /// whose state is `y_end`; the step starts at time `t0`. Begins it
-    /// ([`begin_step`](Self::begin_step)) unless that was done already.
+    /// whose state is `y_end`; the step starts at time `t0`, and
+    /// [`begin_step`](Self::begin_step) has bounded its speeds.
     pub fn step(&mut self, path: &Interpolant<'_>, t0: f64, s_end: f64, y_end: &[f64]) {
-        if !std::mem::take(&mut self.begun) {
-            self.begin_step(path);
-        }
         let scenario = self.scenario;
         let parts = self.spans.len();
         self.edge = path.h * (16.0 / f64::from(1u32 << MAX_DEPTH));
@@ -261,7 +255,6 @@ impl<'a> Audit<'a> {
     /// expensive bound, computed once per step), and from them each part's Lipschitz constant,
     /// from the spans at the step's start.
     pub fn begin_step(&mut self, path: &Interpolant<'_>) {
-        self.begun = true;
         path.speed_bounds(&mut self.speeds);
         let (theta_speed, link_speeds) = (self.speeds[0], &self.speeds[1..]);
         let base = self.scenario.arm.base;
@@ -702,6 +695,7 @@ mod tests {
         };
         let mut audit = Audit::new(&scenario, &y0);
         audit.pair_budget = budget;
+        audit.begin_step(&path);
         audit.step(&path, 0.0, 1.0, &y1);
         audit.finish(1.0);
         (audit.collisions, audit.min[0], audit.samples)

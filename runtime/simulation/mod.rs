@@ -16,9 +16,9 @@
 //! per step (a collision allocates its record). Between accepted states the solution is
 //! interpolated: DP's own 4th-order dense output, or the cubic Hermite interpolant for RK4.
 //! Arrival (the first entry into the target disk along the interpolant, also inside a step
-//! whose end is outside it: bracketed by bisection under the end effector's speed bound, then
-//! located by regula falsi on `distance² − r_τ²`), the recorded samples and the audit use it. A run that stops on arrival
-//! ends *at* the located arrival state.
+//! whose end is outside it: found and located by bisection under the end effector's speed
+//! bound), the recorded samples and the audit use it. A run that stops on arrival ends *at* the
+//! located arrival state.
 //!
 //! **The physical audit** checks every part of the real arm (the base link and each prismatic
 //! link) against every obstacle at every accepted state and, by a displacement bound on the
@@ -37,10 +37,10 @@
 //! `continue_after_arrival`); `L ≤ converged_value·ℓ²`, or `|∇L| ≤ converged_gradient·L` by
 //! `(θ, r/ℓ)`, `ℓ` the arm's length (converged inside the disk, stalled outside it); a stall (outside the disk, `L` fell by less than
 //! `stall_tolerance`, relatively, over a window; `L` that rose over a window is
-//! [`Outcome::ValueRose`]); `t_final`; `max_steps`. A run that continued
-//! after arriving ends as [`Outcome::Arrived`] on any of them (a failure, such as a collision,
-//! still outranks it), with [`ScenarioWarning::LeftTargetAfterArrival`] if the end effector ended
-//! outside the disk.
+//! [`Outcome::ValueRose`]); `t_final`; `max_steps`. A run that continued after arriving ends as
+//! [`Outcome::Arrived`] on any of them (as [`Outcome::Converged`] inside the disk; a failure,
+//! such as a collision, still outranks it), with
+//! [`ScenarioWarning::LeftTargetAfterArrival`] if the end effector ended outside the disk.
 
 mod audit;
 mod engine;

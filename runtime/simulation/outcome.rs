@@ -67,8 +67,8 @@ pub enum Outcome {
     /// The end effector entered the target disk at `time` (located inside the step; the run's
     /// final state is the state at that instant). Also the outcome of a run that continued after
     /// arrival and then hit its time or step limit, stalled or settled at a local minimum (if
-    /// outside the disk, [`ScenarioWarning::LeftTargetAfterArrival`](crate::ScenarioWarning::LeftTargetAfterArrival)
-    /// says so).
+    /// outside the disk, a warning says so:
+    /// [`LeftTargetAfterArrival`](crate::ScenarioWarning::LeftTargetAfterArrival)).
     Arrived {
         /// The first entry into the disk.
         time: f64,
@@ -137,9 +137,10 @@ pub enum Outcome {
         /// The last step tried.
         step: f64,
     },
-    /// `L` rose over a stall window, which the closed loop cannot do (`L̇ ≤ 0`): the integration
-    /// no longer follows the flow (a fixed step too long for it; Dormand–Prince rejects steps
-    /// that raise `L`), so the run's path from here is the integrator's, not the arm's.
+    /// Outside the target disk, `L` fell by less than `stall_tolerance` over a stall window (or
+    /// rose) while accepted steps in it raised `L`, which the closed loop cannot do (`L̇ ≤ 0`):
+    /// the integration no longer follows the flow (a fixed step too long for it, which may cycle;
+    /// Dormand–Prince rejects steps that raise `L`), so this is no stall of the arm.
     ValueRose {
         /// When it was found, at the end of the window.
         time: f64,
@@ -149,6 +150,8 @@ pub enum Outcome {
         from: f64,
         /// `L` at its end.
         to: f64,
+        /// The accepted steps in the window that raised `L`.
+        rises: u64,
     },
     /// A stage of a fixed step left the domain or was not finite; the run stops at the last state
     /// inside it. The adaptive integrator reports it only when no step, however small, stays in.
@@ -282,20 +285,21 @@ impl fmt::Display for Outcome {
                  too stiff for these tolerances"
             ),
             Outcome::ValueRose {
-                since, from, to, ..
+                since,
+                from,
+                to,
+                rises,
+                ..
             } => write!(
                 f,
-                "the integration stopped following the closed loop by t = {at}: L rose from \
-                 {from:.3e} at t = {} to {to:.3e}, which the closed loop cannot do (L̇ ≤ 0); a \
-                 shorter step, or dormand_prince, follows it",
+                "the integration stopped following the closed loop by t = {at}: over the stall \
+                 window from t = {}, L went from {from:.3e} to {to:.3e} while {rises} accepted \
+                 steps raised it, which the closed loop cannot do (L̇ ≤ 0); a shorter step, or \
+                 dormand_prince, follows it",
                 Time(*since)
             ),
             Outcome::LeftDomain { error, .. } => {
-                write!(
-                    f,
-                    "left the domain after t = {at}, the last state inside it; a step from \
-                     there found: {error}"
-                )
+                write!(f, "the integration left the domain at t = {at}: {error}")
             }
         }
     }

@@ -135,7 +135,9 @@ pub struct Settings {
     /// `0` turns the verification off.
     pub verify_below: f64,
     /// A step "raises `L`" when `L` grows by more than this relative amount (plus a rounding floor
-    /// of a few ulps of the end-effector position). DP rejects such steps; RK4 counts them.
+    /// of a few ulps of the end-effector position). DP rejects such steps; RK4 counts them (a
+    /// warning), and ends as [`Outcome::ValueRose`](crate::simulation::Outcome::ValueRose) if they
+    /// leave `L` no lower over a stall window.
     pub value_rise_tolerance: f64,
     /// The most memory, in bytes, that the recorded trajectory may take (estimated before the run:
     /// a run whose recording could exceed it is refused, not started).

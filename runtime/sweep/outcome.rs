@@ -23,7 +23,8 @@ pub enum PointClass {
     LeftDomain,
     /// `t_final` or `max_steps` came before any of the above.
     TimeLimit,
-    /// The integrator could not continue (the step size underflowed).
+    /// The integrator could not continue (the step size underflowed), or stopped following the
+    /// closed loop (steps raised `L` over a stall window).
     IntegrationFailed,
     /// The point is not a valid scenario (a start pose inside an obstacle, a non-positive gain, …).
     Invalid,

@@ -212,7 +212,7 @@ fn parse_row(record: &csv::StringRecord, sweep: &Sweep) -> std::result::Result<R
 impl Row {
     /// Whether the row has the columns [`Row::of`] gives its class: an invalid point its error
     /// and no figures; a run its figures (an arrival its time) and no error; no NaN anywhere
-    /// (lbcs writes none). Rows appended after the journal's record (by a run that crashed) are
+    /// (lbcs writes none), and no negative time, distance, `L` or duration. Rows appended after the journal's record (by a run that crashed) are
     /// read only if they pass, as are the recorded ones.
     fn has_its_class_form(&self) -> std::result::Result<(), String> {
         let figures = [
@@ -224,6 +224,13 @@ impl Row {
         ];
         if let Some((name, _)) = figures.iter().find(|(_, x)| x.is_some_and(f64::is_nan)) {
             return Err(format!("its {name} is NaN"));
+        }
+        let signed = |name: &str| name == "min_clearance";
+        let negative = figures
+            .iter()
+            .find(|(name, x)| !signed(name) && x.is_some_and(|x| x < 0.0));
+        if let Some((name, Some(x))) = negative {
+            return Err(format!("its {name} {x} is negative"));
         }
         let class = self.class;
         let ran = [self.final_distance, self.final_value]
@@ -244,7 +251,7 @@ impl Row {
                  arrival its time, and no error)"
             ));
         }
-        if !(self.wall_time >= 0.0 && self.wall_time.is_finite()) {
+        if !self.wall_time.is_finite() {
             return Err(format!(
                 "its wall_time_s {} is not a duration",
                 self.wall_time

@@ -22,24 +22,17 @@ impl Engine<'_> {
             .then(|| self.stationary(StallReason::GradientVanished))
     }
 
-    /// `L` that rose over the window ends the run ([`Outcome::ValueRose`]: the closed loop only
-    /// lowers it). Outside the disk, progress is judged at checkpoints one window apart: slow progress asks
+    /// Outside the disk, progress is judged at checkpoints one window apart: slow progress asks
     /// the Hessian for a verified local minimum (which ends the run at once), and `L` that hardly
     /// moved over the window is a stall, reported within two windows of its start, unless the
-    /// Hessian verifies a local minimum there.
+    /// Hessian verifies a local minimum there; or, if accepted steps in the window raised `L`,
+    /// the integration's failure to follow the flow ([`Outcome::ValueRose`]), whatever the
+    /// window's ends show of a cycle of the steps.
     pub(super) fn stalled(&mut self) -> Option<Outcome> {
         if self.t - self.checkpoint.0 < self.settings.stall_window {
             return None;
         }
         let (since, before) = self.checkpoint;
-        if self.rose(before, self.p0.value) {
-            return Some(Outcome::ValueRose {
-                time: self.t,
-                since,
-                from: before,
-                to: self.p0.value,
-            });
-        }
         let outside = !self.inside_leg(&self.y0);
         let decrease = before - self.p0.value;
         let still = outside && decrease <= self.settings.stall_tolerance * before;
@@ -48,11 +41,21 @@ impl Engine<'_> {
         if verify && let Some(minimum) = self.verified_minimum(still) {
             return Some(minimum);
         }
+        let rises = self.stats.value_rises - self.checkpoint_rises;
+        if still && rises > 0 {
+            return Some(Outcome::ValueRose {
+                time: self.t,
+                since,
+                from: before,
+                to: self.p0.value,
+                rises,
+            });
+        }
         if still {
             let reason = self.saddle.unwrap_or(StallReason::NoProgress);
             return Some(self.stationary(reason));
         }
-        self.checkpoint = (self.t, self.p0.value);
+        self.start_window();
         None
     }
 

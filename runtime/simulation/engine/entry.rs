@@ -3,16 +3,19 @@
 //! at the step's end. A path that enters the disk and leaves it again inside one step has
 //! arrived, as the audit finds a collision inside a step.
 
-use super::{Engine, interpolant};
+use super::{Engine, Point, derivative, interpolant};
 use crate::simulation::audit::RELATIVE_RESOLUTION;
 
 /// The most interpolated states the scan for an entry examines per step. It splits only where
 /// the end effector's speed bound leaves an entry possible, so a step far from the disk costs
-/// none.
+/// none; a graze near tangent early in a step may spend it all, and an entry later in the same
+/// step is then not seen (the path is read as clear of the disk there).
 const ENTRY_BUDGET: u32 = 256;
 
-/// How many times an interval of a step may be halved: to 2⁻³⁰ of the step.
+/// How many times an interval of a step may be halved: to 2⁻³⁰ of the step, and to 2⁻⁶⁴ of it
+/// in the bisection that locates the entry.
 const ENTRY_DEPTH: u32 = 30;
+const LOCATE_DEPTH: u32 = 64;
 
 /// A state of the scan: its fraction `s` of the step and its gap, the end effector's distance
 /// to the disk's centre less the radius (`≤ 0` inside).
@@ -31,35 +34,61 @@ struct Scan {
     budget: u32,
 }
 
+/// How an accepted step ends: the fraction of its first entry into the leg's disk, if any, and
+/// the state there with its point if the step is cut at it.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct StepEnd {
+    pub entry: Option<f64>,
+    pub end: Option<(f64, Point)>,
+}
+
 impl Engine<'_> {
+    /// How the step of size `h` ends: at its first entry into the leg's disk if it is cut there
+    /// (a waypoint's entry, or the target's when the run stops on arrival), the state evaluated
+    /// into `end_y`; the target's first entry is recorded as the arrival time. An entry at which
+    /// the controller cannot be evaluated (the interpolant outside the domain there) counts only
+    /// if the step's end is inside the disk too; the step then ends there.
+    pub(super) fn step_end(&mut self, h: f64, last: usize) -> StepEnd {
+        let Some(s) = self.first_entry(h, last) else {
+            return StepEnd::default();
+        };
+        let waypoint = self.on_waypoint();
+        let cut = waypoint || !self.settings.continue_after_arrival;
+        let end = if cut {
+            self.evaluate_end(h, last, s)
+        } else {
+            None
+        };
+        if cut && end.is_none() && !self.inside_leg(&self.y1) {
+            return StepEnd::default();
+        }
+        if !waypoint {
+            self.summary.arrival_time = Some(self.t + s * h);
+        }
+        StepEnd {
+            entry: Some(s),
+            end,
+        }
+    }
+
     /// The fraction of the step at which the end effector first enters the current leg's disk,
-    /// if it does in this step; for the final target, only the first time (recorded as the
-    /// arrival time).
-    pub(super) fn entry_in_step(&mut self, h: f64, last: usize) -> Option<f64> {
+    /// if it does (for the final target, only before the arrival): a state inside is found by
+    /// bisecting, in time order, where the end effector's speed bound leaves an entry possible
+    /// (the step's end, if inside, is one); the entry before it is then located by bisection,
+    /// each outside midpoint searched for an earlier entry first. A graze that the bound cannot
+    /// rule out within the budget, the depth or the audit's resolution is no entry: an arrival
+    /// is a state found inside.
+    fn first_entry(&mut self, h: f64, last: usize) -> Option<f64> {
         if !self.on_waypoint() && self.summary.arrival_time.is_some() {
             return None;
         }
-        let (outside, inside) = self.entry_bracket(h, last)?;
-        let s = self.locate_entry(h, last, outside, inside);
-        if !self.on_waypoint() {
-            self.summary.arrival_time = Some(self.t + s * h);
-        }
-        Some(s)
-    }
-
-    /// The fractions of the step between which its first entry lies, outside the disk at the
-    /// first and inside at the second, if the path enters it: the step's end inside, or a state
-    /// inside found by bisecting, in time order, where the end effector's speed bound leaves an
-    /// entry possible. A graze that the bound cannot rule out within the budget, the depth or
-    /// the audit's resolution is no entry: an arrival is a state found inside.
-    fn entry_bracket(&mut self, h: f64, last: usize) -> Option<(f64, f64)> {
         let radius = self.target().radius;
         let start = Gap {
             s: 0.0,
             gap: self.distance(&self.y0) - radius,
         };
         if start.gap <= 0.0 {
-            return Some((0.0, 0.0));
+            return Some(0.0);
         }
         let end = Gap {
             s: 1.0,
@@ -71,7 +100,22 @@ impl Engine<'_> {
             lipschitz: self.end_effector_speed(),
             budget: ENTRY_BUDGET,
         };
-        self.first_inside(&mut scan, start, end, 0)
+        let (mut outside, mut inside) = self.first_inside(&mut scan, start, end, 0)?;
+        for _ in 0..LOCATE_DEPTH {
+            let s = 0.5 * (outside.s + inside.s);
+            if !(outside.s < s && s < inside.s) {
+                break;
+            }
+            let mid = self.gap_at(&scan, s);
+            if mid.gap <= 0.0 {
+                inside = mid;
+            } else if let Some(earlier) = self.first_inside(&mut scan, outside, mid, 0) {
+                (outside, inside) = earlier;
+            } else {
+                outside = mid;
+            }
+        }
+        Some(inside.s)
     }
 
     /// A bound on the end effector's speed in `s` over the step: the links' speed bounds (the
@@ -84,10 +128,11 @@ impl Engine<'_> {
         extension + (start.abs() + extension) * theta
     }
 
-    /// [`entry_bracket`](Self::entry_bracket)'s bisection of `a..b`, `a` outside.
-    fn first_inside(&mut self, scan: &mut Scan, a: Gap, b: Gap, depth: u32) -> Option<(f64, f64)> {
+    /// The first state inside the disk in `a..b` (`a` outside) with the last outside before it,
+    /// by [`first_entry`](Self::first_entry)'s bisection.
+    fn first_inside(&mut self, scan: &mut Scan, a: Gap, b: Gap, depth: u32) -> Option<(Gap, Gap)> {
         if b.gap <= 0.0 {
-            return Some((a.s, b.s));
+            return Some((a, b));
         }
         let moved = scan.lipschitz * (b.s - a.s);
         let possible = 0.5 * (a.gap + b.gap - moved) <= 0.0;
@@ -96,57 +141,33 @@ impl Engine<'_> {
             return None;
         }
         scan.budget -= 1;
-        let s = 0.5 * (a.s + b.s);
-        interpolant(&self.y0, &self.y1, &self.k, &self.dense, scan.h, scan.last)
-            .at(s, &mut self.scratch);
-        self.stats.sample_evaluations += 1;
-        let mid = Gap {
-            s,
-            gap: self.distance(&self.scratch) - self.target().radius,
-        };
+        let mid = self.gap_at(scan, 0.5 * (a.s + b.s));
         self.first_inside(scan, a, mid, depth + 1)
             .or_else(|| self.first_inside(scan, mid, b, depth + 1))
     }
 
-    /// The fraction of the step at which the end effector first enters the current leg's disk,
-    /// between `outside` and `inside` (a bracket of the first entry), by the Illinois variant of
-    /// regula falsi on `distance² − r_τ²` along the interpolant.
-    fn locate_entry(&mut self, h: f64, last: usize, outside: f64, inside: f64) -> f64 {
-        let radius = self.target().radius;
-        let g = |engine: &mut Self, s: f64| {
-            interpolant(&engine.y0, &engine.y1, &engine.k, &engine.dense, h, last)
-                .at(s, &mut engine.scratch);
-            engine.distance(&engine.scratch).powi(2) - radius * radius
-        };
-        let (mut a, mut b) = (outside, inside);
-        let (mut ga, mut gb) = (g(self, a), g(self, b));
-        if ga <= 0.0 {
-            return a;
+    /// The gap at fraction `s` of the scanned step.
+    fn gap_at(&mut self, scan: &Scan, s: f64) -> Gap {
+        interpolant(&self.y0, &self.y1, &self.k, &self.dense, scan.h, scan.last)
+            .at(s, &mut self.scratch);
+        Gap {
+            s,
+            gap: self.distance(&self.scratch) - self.target().radius,
         }
-        let mut side = 0;
-        for _ in 0..100 {
-            if b - a <= 1e-15 {
-                break;
-            }
-            let c = ((a * gb - b * ga) / (gb - ga)).clamp(a, b);
-            let gc = g(self, c);
-            if gc > 0.0 {
-                (a, ga) = (c, gc);
-                if side == -1 {
-                    gb *= 0.5;
-                }
-                side = -1;
-            } else {
-                (b, gb) = (c, gc);
-                if side == 1 {
-                    ga *= 0.5;
-                }
-                side = 1;
-            }
-            if gc == 0.0 {
-                break;
-            }
-        }
-        b
+    }
+
+    /// The state at fraction `s` of the step, into `end_y`, with its point; `None` should the
+    /// interpolant be outside the domain there.
+    fn evaluate_end(&mut self, h: f64, last: usize, s: f64) -> Option<(f64, Point)> {
+        interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last).at(s, &mut self.end_y);
+        self.stats.sample_evaluations += 1;
+        derivative(
+            &self.controller,
+            &self.end_y,
+            &mut self.out,
+            &mut self.end_dy,
+        )
+        .ok()
+        .map(|point| (s, point))
     }
 }

@@ -130,8 +130,10 @@ pub(super) struct Engine<'a> {
     /// was rejected (then the step may not grow).
     previous_error: f64,
     rejected_last: bool,
-    /// The time and `L` at the last stall checkpoint.
+    /// The time and `L` at the last stall checkpoint, and the accepted steps that had raised `L`
+    /// by then.
     checkpoint: (f64, f64),
+    checkpoint_rises: u64,
     /// A slow saddle the Hessian found at the last verification, as the reason a stall there
     /// would give.
     saddle: Option<StallReason>,
@@ -193,6 +195,7 @@ impl<'a> Engine<'a> {
             previous_error: 1e-4,
             rejected_last: false,
             checkpoint: (0.0, f64::NAN),
+            checkpoint_rises: 0,
             saddle: None,
             candidate: None,
             unverified_at: None,
@@ -219,9 +222,16 @@ impl<'a> Engine<'a> {
         }
     }
 
+    /// Starts a stall window at the current state.
+    fn start_window(&mut self) {
+        self.checkpoint = (self.t, self.p0.value);
+        self.checkpoint_rises = self.stats.value_rises;
+    }
+
     /// A run that continued after its arrival has arrived, whatever ended it later short of a
     /// failure: a stall or a local minimum outside the disk, as a time or step limit
-    /// ([`limit`](Self::limit)). That it left the disk is a warning ([`left_target`](Self::left_target)).
+    /// ([`limit`](Self::limit)). That it left the disk is a warning
+    /// ([`left_target`](Self::left_target)).
     fn arrived_or(&self, outcome: Outcome) -> Outcome {
         match (self.summary.arrival_time, &outcome) {
             (Some(time), Outcome::Stalled { .. } | Outcome::LocalMinimum { .. }) => {
@@ -233,7 +243,10 @@ impl<'a> Engine<'a> {
 
     /// A warning if the end effector, having arrived, ended the run outside the target's disk.
     fn left_target(&self) -> Option<ScenarioWarning> {
-        let arrival = self.summary.arrival_time?;
+        let arrival = self
+            .summary
+            .arrival_time
+            .filter(|_| self.settings.continue_after_arrival)?;
         let (distance, radius) = (self.summary.final_distance, self.scenario.target.radius);
         (distance > radius).then_some(ScenarioWarning::LeftTargetAfterArrival {
             arrival,
@@ -308,7 +321,7 @@ impl<'a> Engine<'a> {
                 ..
             } => (initial_step.min(max_step), max_step),
         };
-        self.checkpoint = (self.t, self.p0.value);
+        self.start_window();
         loop {
             let h_try = self.step_towards_final(h.min(max_step));
             let attempt = match settings.integrator {
@@ -375,13 +388,21 @@ impl<'a> Engine<'a> {
                 return Some(Outcome::LeftDomain { time: 0.0, error });
             }
         }
-        if self.at_target(&self.y0) {
-            self.summary.arrival_time = Some(0.0);
-            if !self.settings.continue_after_arrival {
-                return Some(Outcome::Arrived { time: 0.0 });
-            }
+        if let Some(arrived) = self.arrival_here() {
+            return Some(arrived);
         }
         self.converged()
+    }
+
+    /// The arrival at the accepted state, if it is in the target's disk with every waypoint
+    /// reached and the run has not arrived yet (a start there, or a switch to the last leg
+    /// inside it): recorded, and the outcome unless the run continues after arrival.
+    fn arrival_here(&mut self) -> Option<Outcome> {
+        if self.summary.arrival_time.is_some() || !self.at_target(&self.y0) {
+            return None;
+        }
+        self.summary.arrival_time = Some(self.t);
+        (!self.settings.continue_after_arrival).then_some(Outcome::Arrived { time: self.t })
     }
 
     /// Accepts the step `y0 → y1` of size `h`: arrival or a waypoint's entry, audit, recording,
@@ -399,11 +420,9 @@ impl<'a> Engine<'a> {
             h,
             last,
         ));
-        let entry = self.entry_in_step(h, last);
+        let entry::StepEnd { entry, end } = self.step_end(h, last);
         let waypoint = self.on_waypoint();
         let stop = entry.filter(|_| !waypoint && !self.settings.continue_after_arrival);
-        let cut = if waypoint { entry } else { stop };
-        let end = cut.and_then(|s| self.evaluate_end(h, last, s));
         let s_end = end.map_or(1.0, |(s, _)| s);
         let path = interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last);
         let y_end = if end.is_some() { &self.end_y } else { &self.y1 };
@@ -440,7 +459,7 @@ impl<'a> Engine<'a> {
                     error,
                 });
             }
-            return None;
+            return self.arrival_here();
         }
         stop.map(|_| Outcome::Arrived {
             time: self.summary.arrival_time.unwrap_or(self.t),
@@ -480,26 +499,11 @@ impl<'a> Engine<'a> {
         self.stats.gradient_evaluations += 1;
         let (k0, _) = self.k.split_first_mut().expect("seven stages");
         self.p0 = derivative(&self.controller, &self.y0, &mut self.out, k0)?;
-        self.checkpoint = (self.t, self.p0.value);
+        self.start_window();
         self.candidate = None;
         // The step controller's memory belongs to the old vector field.
         self.previous_error = 1e-4;
         Ok(())
-    }
-
-    /// The state at fraction `s` of the step, into `end_y`, with its point; `None` (the step then
-    /// ends at `y1`) should the interpolant be outside the domain there.
-    fn evaluate_end(&mut self, h: f64, last: usize, s: f64) -> Option<(f64, Point)> {
-        interpolant(&self.y0, &self.y1, &self.k, &self.dense, h, last).at(s, &mut self.end_y);
-        self.stats.sample_evaluations += 1;
-        derivative(
-            &self.controller,
-            &self.end_y,
-            &mut self.out,
-            &mut self.end_dy,
-        )
-        .ok()
-        .map(|point| (s, point))
     }
 
     /// Records the samples due in the step from `t` up to `t_end`, from the interpolant: each
