@@ -2080,3 +2080,33 @@ fn a_switch_inside_the_target_disk_is_the_arrival() {
     assert_eq!(run.outcome, Outcome::Arrived { time: switched });
     assert_eq!(run.summary.arrival_time, Some(switched));
 }
+
+/// Entering a waypoint's disk inside the next one's switches past both at once, as a start inside
+/// them does: the next leg took one step under its controller first, and with every step
+/// recorded, two samples had the same time.
+#[test]
+fn entering_overlapping_waypoints_switches_past_all_of_them_at_once() {
+    let mut scenario = paper("paper-rp3");
+    let inner = Target {
+        a: 3.45,
+        b: 3.45,
+        radius: 0.1,
+    };
+    scenario.waypoints = vec![
+        inner,
+        Target {
+            radius: 0.3,
+            ..inner
+        },
+    ];
+    let settings = Settings {
+        recording: Recording::EveryStep,
+        ..Settings::default()
+    };
+    let run = simulate(&scenario, &settings).unwrap();
+    let times = &run.summary.waypoint_times;
+    assert_eq!(times.len(), 2);
+    assert_eq!(times[0], times[1]);
+    arrival(&run);
+    assert!(run.trajectory.windows(2).all(|w| w[0].t < w[1].t));
+}

@@ -212,8 +212,9 @@ fn parse_row(record: &csv::StringRecord, sweep: &Sweep) -> std::result::Result<R
 impl Row {
     /// Whether the row has the columns [`Row::of`] gives its class: an invalid point its error
     /// and no figures; a run its figures (an arrival its time) and no error; no NaN anywhere
-    /// (lbcs writes none), and no negative time, distance, `L` or duration. Rows appended after the journal's record (by a run that crashed) are
-    /// read only if they pass, as are the recorded ones.
+    /// (lbcs writes none), and no negative time, distance, `L` or duration. Rows appended after
+    /// the journal's record (by a run that crashed) are read only if they pass, as are the
+    /// recorded ones.
     fn has_its_class_form(&self) -> std::result::Result<(), String> {
         let figures = [
             ("arrival_time", self.arrival_time),

@@ -45,23 +45,26 @@ pub(super) struct StepEnd {
 impl Engine<'_> {
     /// How the step of size `h` ends: at its first entry into the leg's disk if it is cut there
     /// (a waypoint's entry, or the target's when the run stops on arrival), the state evaluated
-    /// into `end_y`; the target's first entry is recorded as the arrival time. An entry at which
-    /// the controller cannot be evaluated (the interpolant outside the domain there) counts only
-    /// if the step's end is inside the disk too; the step then ends there.
+    /// into `end_y` (at the step's end, `y1` itself); the target's first entry is recorded as the
+    /// arrival time. A cut at a state where the controller cannot be evaluated (the interpolant
+    /// outside the domain there) moves to the step's end if that is inside the disk, and is no
+    /// entry otherwise.
     pub(super) fn step_end(&mut self, h: f64, last: usize) -> StepEnd {
         let Some(s) = self.first_entry(h, last) else {
             return StepEnd::default();
         };
         let waypoint = self.on_waypoint();
         let cut = waypoint || !self.settings.continue_after_arrival;
-        let end = if cut {
+        let end = if cut && s < 1.0 {
             self.evaluate_end(h, last, s)
         } else {
             None
         };
-        if cut && end.is_none() && !self.inside_leg(&self.y1) {
-            return StepEnd::default();
-        }
+        let s = match end {
+            None if cut && s < 1.0 && !self.inside_leg(&self.y1) => return StepEnd::default(),
+            None if cut => 1.0,
+            _ => s,
+        };
         if !waypoint {
             self.summary.arrival_time = Some(self.t + s * h);
         }

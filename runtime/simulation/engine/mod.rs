@@ -382,11 +382,8 @@ impl<'a> Engine<'a> {
             self.record(sample);
         }
         // A start inside waypoints' disks switches past them at once.
-        let starting_leg = self.scenario.starting_leg(self.y0[0], &self.y0[1..]);
-        while self.leg < starting_leg {
-            if let Err(error) = self.switch() {
-                return Some(Outcome::LeftDomain { time: 0.0, error });
-            }
+        if let Err(error) = self.switch_past_reached() {
+            return Some(Outcome::LeftDomain { time: 0.0, error });
         }
         if let Some(arrived) = self.arrival_here() {
             return Some(arrived);
@@ -453,7 +450,7 @@ impl<'a> Engine<'a> {
             self.record(sample);
         }
         if waypoint && entry.is_some() {
-            if let Err(error) = self.switch() {
+            if let Err(error) = self.switch().and_then(|()| self.switch_past_reached()) {
                 return Some(Outcome::LeftDomain {
                     time: self.t,
                     error,
@@ -488,6 +485,16 @@ impl<'a> Engine<'a> {
             .waypoints
             .get(self.leg)
             .unwrap_or(&self.scenario.target)
+    }
+
+    /// Switches past every waypoint ahead whose disk already holds the accepted state (overlapping
+    /// disks, or a start inside them), as [`Scenario::starting_leg`] counts them: each such leg
+    /// would otherwise take one step under its controller before its entry at the step's start.
+    fn switch_past_reached(&mut self) -> Result<(), DomainError> {
+        while self.on_waypoint() && self.inside_leg(&self.y0) {
+            self.switch()?;
+        }
+        Ok(())
     }
 
     /// Switches to the next leg at the accepted state `y0`: records the time, and evaluates the
