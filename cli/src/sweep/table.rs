@@ -234,9 +234,8 @@ impl Row {
             return Err(format!("its {name} {x} is negative"));
         }
         let class = self.class;
-        let ran = [self.final_distance, self.final_value]
-            .iter()
-            .all(Option::is_some)
+        let ran = self.final_distance.is_some()
+            && self.final_value.is_some()
             && self.gradient_evaluations.is_some();
         let none =
             figures[..4].iter().all(|(_, x)| x.is_none()) && self.gradient_evaluations.is_none();

@@ -159,20 +159,17 @@ impl Engine<'_> {
         })
     }
 
-    /// The time or step limit, if reached (an arrival already made is the outcome then).
+    /// The time or step limit, if reached (after an arrival, the run's outcome is the arrival:
+    /// [`arrived_or`](Self::arrived_or)).
     pub(super) fn limit(&self) -> Option<Outcome> {
-        let arrived = self
-            .summary
-            .arrival_time
-            .map(|time| Outcome::Arrived { time });
         if self.t >= self.settings.t_final {
-            return Some(arrived.unwrap_or(Outcome::TimeLimit { time: self.t }));
+            return Some(Outcome::TimeLimit { time: self.t });
         }
         if self.stats.accepted_steps >= self.settings.max_steps {
-            return Some(arrived.unwrap_or(Outcome::StepLimit {
+            return Some(Outcome::StepLimit {
                 steps: self.stats.accepted_steps,
                 time: self.t,
-            }));
+            });
         }
         None
     }

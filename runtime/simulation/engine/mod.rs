@@ -229,14 +229,17 @@ impl<'a> Engine<'a> {
     }
 
     /// A run that continued after its arrival has arrived, whatever ended it later short of a
-    /// failure: a stall or a local minimum outside the disk, as a time or step limit
-    /// ([`limit`](Self::limit)). That it left the disk is a warning
-    /// ([`left_target`](Self::left_target)).
+    /// failure: a stall or a local minimum outside the disk, a time or step limit. That it left
+    /// the disk is a warning ([`left_target`](Self::left_target)).
     fn arrived_or(&self, outcome: Outcome) -> Outcome {
         match (self.summary.arrival_time, &outcome) {
-            (Some(time), Outcome::Stalled { .. } | Outcome::LocalMinimum { .. }) => {
-                Outcome::Arrived { time }
-            }
+            (
+                Some(time),
+                Outcome::Stalled { .. }
+                | Outcome::LocalMinimum { .. }
+                | Outcome::TimeLimit { .. }
+                | Outcome::StepLimit { .. },
+            ) => Outcome::Arrived { time },
             _ => outcome,
         }
     }
