@@ -1968,6 +1968,34 @@ fn a_fixed_step_that_raises_l_is_an_integration_failure() {
     assert!(run.warnings.iter().all(|w| w.field() != "simulation.step"));
 }
 
+/// A long RK4 step that overshoots the target's disk ends at its entry: whether `L` rose is read
+/// on the step as cut, not on the overshoot the arm never travelled.
+#[test]
+fn a_step_cut_at_its_arrival_rose_only_if_its_cut_did() {
+    let mut scenario = paper("paper-rp3");
+    scenario.obstacles.clear();
+    scenario.target.radius = 0.6;
+    for step in [247.0, 303.0] {
+        let settings = Settings {
+            integrator: Integrator::Rk4 { step },
+            ..Settings::default()
+        };
+        let run = simulate(&scenario, &settings).unwrap();
+        let Outcome::Arrived { time } = run.outcome else {
+            panic!("{step}: {}", run.outcome);
+        };
+        assert!(
+            time < step * run.stats.accepted_steps as f64,
+            "{step}: not cut"
+        );
+        assert_eq!(run.stats.value_rises, 0, "{step}");
+        assert!(
+            run.warnings.iter().all(|w| w.field() != "simulation.step"),
+            "{step}"
+        );
+    }
+}
+
 /// The arrival is the first entry: over loose tolerances and long steps, where paths enter and
 /// leave small disks inside one step, no recorded sample before the arrival time is inside the
 /// target's disk (the samples are read from the same interpolant).

@@ -270,6 +270,16 @@ impl<'a> Engine<'a> {
         }
     }
 
+    /// Counts an accepted RK4 step that raised `L`, up to its cut at an entry: the rest of the
+    /// step was never the path. (Dormand–Prince rejects such steps.)
+    fn count_rise(&mut self) {
+        if matches!(self.settings.integrator, Integrator::Rk4 { .. })
+            && self.rose(self.p0.value, self.p1.value)
+        {
+            self.stats.value_rises += 1;
+        }
+    }
+
     /// Whether `L` rose from `before` to `after` beyond rounding.
     fn rose(&self, before: f64, after: f64) -> bool {
         after > before + self.settings.value_rise_tolerance * before + self.rounding * before.sqrt()
@@ -440,6 +450,7 @@ impl<'a> Engine<'a> {
             self.k[last].copy_from_slice(&self.end_dy);
             self.p1 = point;
         }
+        self.count_rise();
         std::mem::swap(&mut self.y0, &mut self.y1);
         let (first, rest) = self.k.split_first_mut().expect("seven stages");
         std::mem::swap(first, &mut rest[last - 1]);

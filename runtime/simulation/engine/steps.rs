@@ -14,9 +14,6 @@ impl Engine<'_> {
                 error,
             });
         }
-        if self.rose(self.p0.value, self.p1.value) {
-            self.stats.value_rises += 1;
-        }
         Attempt::Accepted(h)
     }
 
