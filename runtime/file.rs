@@ -57,7 +57,7 @@ use crate::{Arm, Coverage, Gains, JointState, Obstacle, Scenario, ScenarioError,
 pub(crate) mod number;
 mod parse;
 
-pub use parse::{FileError, Format, MAX_FILE_BYTES};
+pub use parse::{FileError, Format, MAX_FILE_BYTES, read_text};
 #[cfg(feature = "toml")]
 pub use parse::{parse_toml, to_toml};
 

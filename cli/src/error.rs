@@ -56,6 +56,18 @@ impl CliError {
         }
     }
 
+    /// The same error, as the input's: a name that is a usage error on the command line (an
+    /// unknown built-in) is the file's error when a file gives it.
+    pub fn in_file(self) -> Self {
+        CliError {
+            kind: match self.kind {
+                Kind::Usage => Kind::Input,
+                other => other,
+            },
+            message: self.message,
+        }
+    }
+
     /// Something that should not happen.
     pub fn internal(message: impl Into<String>) -> Self {
         CliError {

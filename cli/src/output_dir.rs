@@ -245,6 +245,8 @@ pub struct OutputDir {
     superseded: Vec<String>,
     /// The marker has been written (as incomplete).
     started: bool,
+    /// The previous run in the folder did not finish (its marker says incomplete).
+    interrupted: bool,
     written: Vec<String>,
 }
 
@@ -284,6 +286,7 @@ impl OutputDir {
             stale: Vec::new(),
             superseded: Vec::new(),
             started: false,
+            interrupted,
             written: Vec::new(),
         };
         let planned: Vec<&String> = names.iter().chain(journals).collect();
@@ -497,6 +500,9 @@ impl OutputDir {
             Err(reason) => return Existing::Refused(reason),
         };
         let versions = recorded.map_or(&[][..], Vec::as_slice);
+        // A journal may have grown past its record only if the run appending to it did not
+        // finish; a finished run recorded all it wrote, so what follows is not lbcs's.
+        let mut grown = false;
         for version in versions {
             let fits = match kind {
                 Kind::File => version.size == metadata.len(),
@@ -506,8 +512,15 @@ impl OutputDir {
                 continue;
             }
             match Fingerprint::of_prefix(&path, version.size) {
-                Ok(print) if print == *version => return Existing::Ours(print),
-                Ok(_) => {}
+                Ok(print) if print != *version => {}
+                Ok(_)
+                    if kind == Kind::Journal
+                        && !self.interrupted
+                        && version.size < metadata.len() =>
+                {
+                    grown = true;
+                }
+                Ok(print) => return Existing::Ours(print),
                 Err(e) => {
                     return Existing::Refused(format!("cannot read {}: {e}", path.display()));
                 }
@@ -518,6 +531,10 @@ impl OutputDir {
         }
         let why = match (versions.is_empty(), kind) {
             (true, _) => unrecorded,
+            (false, Kind::Journal) if grown => {
+                "holds more than lbcs wrote (it continues past the rows recorded in .lbcs-output, \
+                 and the run that wrote them finished: rows were added)"
+            }
             (false, Kind::File) => {
                 "was written by lbcs but has changed since (its size or SHA-256 differs from the \
                  record in .lbcs-output)"

@@ -216,11 +216,28 @@ fn a_sweep_file_gives_the_same_sweep_and_errors_are_located() {
             "base = \"paper-rp3\"\n[[axis]]\npath = \"obstacles[3].ox\"\nvalues = [1]\n",
             "`obstacles[3].ox`: index 3 is out of range (obstacles has 1 entries)",
         ),
+        (
+            "base = \"nope\"\n[[axis]]\npath = \"target.a\"\nvalues = [1]\n",
+            "no built-in scenario called `nope`",
+        ),
     ] {
         std::fs::write(&file, text).unwrap();
         let output = lbcs(&["sweep", p(&file), "--out", p(&dir.join("bad"))]);
         assert_exit(&output, 1);
         assert!(stderr(&output).contains(expected), "{}", stderr(&output));
+    }
+    // A file that never ends is refused by its size, as a scenario file is.
+    #[cfg(unix)]
+    {
+        let endless = dir.join("endless.toml");
+        std::os::unix::fs::symlink("/dev/zero", &endless).unwrap();
+        let output = lbcs(&["sweep", p(&endless), "--out", p(&dir.join("bad"))]);
+        assert_exit(&output, 1);
+        assert!(
+            stderr(&output).contains("is larger than 16 MiB"),
+            "{}",
+            stderr(&output)
+        );
     }
 }
 
@@ -623,6 +640,53 @@ fn sigterm_keeps_the_finished_rows_and_a_rerun_completes_the_sweep() {
     interrupted_sweep_resumes("-TERM");
 }
 
+/// Runs the sweep `args` into `out` and sends it `signal` once rows appear: its output.
+fn stopped(args: &[&str], out: &Path, signal: &str) -> Output {
+    let child = command(args).spawn().unwrap();
+    let started = Instant::now();
+    while std::fs::read_to_string(out.join("sweep.csv")).map_or(0, |t| t.lines().count()) < 4 {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no rows appeared"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let status = std::process::Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    child.wait_with_output().unwrap()
+}
+
+/// A sweep stopped cleanly recorded every row it wrote: a row added after them is not lbcs's,
+/// however well formed (here a finished point's figures under the values of the last point, not
+/// yet run), and is refused.
+#[test]
+fn a_row_added_after_a_clean_stop_is_refused() {
+    let out = temp_dir("added-after-stop");
+    let args = slow_grid(&out);
+    assert_exit(&stopped(&args, &out, "-INT"), 130);
+    let csv = out.join("sweep.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let last = text.lines().last().unwrap();
+    let fields: Vec<&str> = last.split(',').collect();
+    let added = format!("{text}399,8,8,{}\n", fields[3..].join(","));
+    std::fs::write(&csv, &added).unwrap();
+    let output = lbcs(&args);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("rows were added"),
+        "{}",
+        stderr(&output)
+    );
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), added);
+    // Without the added row, it resumes.
+    std::fs::write(&csv, &text).unwrap();
+    assert_exit(&lbcs(&args), 0);
+    assert_eq!(rows(&out).len(), 400);
+}
+
 /// Stops a sweep with `signal` once rows appear, then reruns it to completion.
 fn interrupted_sweep_resumes(signal: &str) {
     // 400 points, most of them trapped behind the obstacle (milliseconds each): the sweep is
@@ -639,22 +703,8 @@ fn interrupted_sweep_resumes(signal: &str) {
         "--axis",
         "target.b=4:8:20",
     ];
-    let child = command(&args).spawn().unwrap();
     let csv = out.join("sweep.csv");
-    let started = Instant::now();
-    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 4 {
-        assert!(
-            started.elapsed() < Duration::from_secs(60),
-            "no rows appeared"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let status = std::process::Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let output = child.wait_with_output().unwrap();
+    let output = stopped(&args, &out, signal);
     assert_exit(&output, 130);
     assert!(stderr(&output).contains("to resume"), "{}", stderr(&output));
     let before = rows(&out);

@@ -32,7 +32,7 @@ pub enum FileError {
     },
     /// The file is larger than [`MAX_FILE_BYTES`] (it is refused before it is read).
     #[error(
-        "{path} is larger than {} MiB, far beyond any scenario (a few kilobytes); is it the right file?",
+        "{path} is larger than {} MiB, far beyond any scenario or sweep (a few kilobytes); is it the right file?",
         MAX_FILE_BYTES >> 20
     )]
     TooLarge {
@@ -40,7 +40,7 @@ pub enum FileError {
         path: String,
     },
     /// The file is not UTF-8 text; the position is that of the first invalid byte.
-    #[error("{origin}:{line}:{column}: not UTF-8 text (a scenario file must be UTF-8)")]
+    #[error("{origin}:{line}:{column}: not UTF-8 text (an input file must be UTF-8)")]
     NotUtf8 {
         /// The file.
         origin: String,
@@ -106,36 +106,43 @@ impl Format {
 /// links peaked at 875 MB), so the cap also bounds what a file can make the parser allocate.
 pub const MAX_FILE_BYTES: u64 = 16 << 20;
 
+/// The text of an input file (a scenario or a sweep): at most [`MAX_FILE_BYTES`] are read, and
+/// a longer file (or a device that never ends) is refused; text that is not UTF-8 is refused at
+/// its first invalid byte.
+pub fn read_text(path: &Path) -> Result<String, FileError> {
+    use std::io::Read as _;
+    let origin = path.display().to_string();
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|file| file.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|source| FileError::Io {
+            path: origin.clone(),
+            source,
+        })?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(FileError::TooLarge { path: origin });
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let valid = e.utf8_error().valid_up_to();
+        let text = String::from_utf8_lossy(&e.as_bytes()[..valid]);
+        let (line, column) = line_column(&text, valid);
+        FileError::NotUtf8 {
+            origin,
+            line,
+            column,
+        }
+    })
+}
+
 impl ScenarioFile {
     /// Reads and parses a `.toml` or `.json` scenario file (no validation yet). A file larger
     /// than [`MAX_FILE_BYTES`] is refused before it is read.
     #[cfg(feature = "toml")]
     pub fn from_path(path: impl AsRef<Path>) -> Result<ScenarioFile, FileError> {
-        use std::io::Read as _;
         let path = path.as_ref();
         let format = Format::of(path)?;
-        let origin = path.display().to_string();
-        let mut bytes = Vec::new();
-        std::fs::File::open(path)
-            .and_then(|file| file.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
-            .map_err(|source| FileError::Io {
-                path: origin.clone(),
-                source,
-            })?;
-        if bytes.len() as u64 > MAX_FILE_BYTES {
-            return Err(FileError::TooLarge { path: origin });
-        }
-        let text = String::from_utf8(bytes).map_err(|e| {
-            let valid = e.utf8_error().valid_up_to();
-            let text = String::from_utf8_lossy(&e.as_bytes()[..valid]);
-            let (line, column) = line_column(&text, valid);
-            FileError::NotUtf8 {
-                origin: origin.clone(),
-                line,
-                column,
-            }
-        })?;
-        ScenarioFile::parse(&text, format, &origin)
+        let text = read_text(path)?;
+        ScenarioFile::parse(&text, format, &path.display().to_string())
     }
 
     /// Parses TOML text (no validation yet).

@@ -91,7 +91,7 @@ pub enum SweepError {
     /// More worker threads asked for than [`MAX_JOBS`](super::MAX_JOBS).
     #[error(
         "{field} = {jobs}: more than the {max} worker threads a sweep may run (MAX_JOBS); a \
-         point is CPU-bound, so threads beyond the cores only cost memory: ask for at most {max}, \
+         point is CPU-bound, so threads beyond the cores only cost memory and switching: ask for at most {max}, \
          or leave it unset for one per core"
     )]
     TooManyJobs {

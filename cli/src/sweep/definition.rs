@@ -91,7 +91,8 @@ pub fn resolve(args: &SweepArgs) -> Result<Resolved> {
         None => (from_flags(args)?, None),
     };
     let base = match (&file.base, &file.base_file) {
-        (Some(name), None) => source::load(None, Some(name), false)?,
+        (Some(name), None) => source::load(None, Some(name), false)
+            .map_err(|e| if args.file.is_some() { e.in_file() } else { e })?,
         (None, Some(path)) => {
             let path = folder.map_or(path.clone(), |folder| folder.join(path));
             source::load(Some(&path), None, false)?
@@ -174,8 +175,7 @@ fn read(path: &Path) -> Result<SweepFile> {
             path.display()
         )));
     }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::input(format!("cannot read {}: {e}", path.display())))?;
+    let text = lbcs::file::read_text(path).map_err(|e| CliError::input(e.to_string()))?;
     lbcs::file::parse_toml(&text, &path.display().to_string())
         .map_err(|e| CliError::input(e.to_string()))
 }

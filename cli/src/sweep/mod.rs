@@ -304,7 +304,8 @@ fn sweep_error(args: &SweepArgs, error: SweepError) -> CliError {
         SweepError::TooManyJobs { jobs, max, .. } if args.jobs.is_some() => {
             CliError::usage(format!(
                 "--jobs {jobs}: more than the {max} worker threads a sweep may run; a point is \
-                 CPU-bound, so threads beyond the cores only cost memory: give at most {max}, or \
+                 CPU-bound, so threads beyond the cores only cost memory and switching: give at \
+                 most {max}, or \
                  leave --jobs out for one per core"
             ))
         }
