@@ -901,9 +901,43 @@ fn a_recording_that_could_exhaust_memory_is_refused_before_the_run() {
     assert!(
         error
             .to_string()
-            .contains("record 1.84e21 samples, about 3.66e17 MiB"),
+            .contains("record 1.84e21 samples and hold about 3.66e17 MiB"),
         "{error}"
     );
+    // The working memory counts too: an arm of 1000 links beside 1000 obstacles holds about
+    // 48 MB while it runs, however little it records.
+    let mut wide = paper("paper-rp3");
+    wide.arm.r_max = vec![0.01; 1000];
+    wide.initial.r = vec![0.005; 1000];
+    for name in [
+        &mut wide.gains.gamma,
+        &mut wide.gains.upsilon,
+        &mut wide.gains.phi,
+    ] {
+        *name = vec![name[0]; 1000];
+    }
+    wide.obstacles = (0..1000)
+        .map(|i| Obstacle {
+            ox: 1e3 + f64::from(i),
+            oy: 1e3,
+            ro: 0.1,
+            beta: 0.01,
+        })
+        .collect();
+    let lean = Settings {
+        recording: Recording::Every(1e3),
+        memory_limit: 10 << 20,
+        ..Settings::default()
+    };
+    assert!(
+        lean.recording_bytes(1000, 1000) < 5e6,
+        "{}",
+        lean.recording_bytes(1000, 1000)
+    );
+    match simulate(&wide, &lean) {
+        Err(ScenarioError::MemoryLimit { estimate, .. }) => assert!(estimate > 4.8e7),
+        other => panic!("{:?}", other.map(|run| run.outcome)),
+    }
     // Raising the limit is the documented fix.
     let settings = Settings {
         recording: Recording::Every(1e-3),

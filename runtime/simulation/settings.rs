@@ -424,14 +424,15 @@ impl Settings {
         vectors + hessians
     }
 
-    /// Refuses a run whose recording could exceed [`memory_limit`](Self::memory_limit).
+    /// Refuses a run whose recording and [working memory](Self::working_bytes) could exceed
+    /// [`memory_limit`](Self::memory_limit): before anything is allocated.
     pub fn check_memory(&self, n: usize, q: usize) -> Result<(), ScenarioError> {
-        self.check_memory_beside(n, q, 0.0)
+        self.check_memory_beside(n, q, self.working_bytes(n, q))
     }
 
-    /// [`check_memory`](Self::check_memory) with `beside` more bytes that the caller keeps per
-    /// run, such as the run's [`working_bytes`](Self::working_bytes) and a report built from the
-    /// samples.
+    /// Refuses a run whose recording, with `beside` more bytes that the caller keeps per run
+    /// (such as the run's [`working_bytes`](Self::working_bytes) and a report built from the
+    /// samples), could exceed [`memory_limit`](Self::memory_limit).
     pub fn check_memory_beside(
         &self,
         n: usize,
