@@ -28,7 +28,7 @@
 //! assert!(point.converged);
 //! assert_eq!(analysis::classify(&point, &tolerances), Class::Saddle { unstable_directions: 1 });
 //! let verdict = analysis::verdict(&controller, &[away, 0.3, 0.3, 0.3], &tolerances)?;
-//! assert!(!verdict.in_basin && verdict.time_constant.is_none());
+//! assert!(!verdict.passes_basin_test && verdict.time_constant.is_none());
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
@@ -649,8 +649,12 @@ pub struct Verdict {
     pub class: Class,
     /// The eigenvalues of `K·∇²L` at the critical point, ascending ([`linear_rates`]).
     pub rates: DVector<f64>,
-    /// Whether the state is in the basin of a verified local minimum: see [`verdict`].
-    pub in_basin: bool,
+    /// Whether the state passes [`verdict`]'s test for the basin of a verified local minimum.
+    /// The test is local evidence, not a proof: a start that passes may still flow to another
+    /// critical point, and one that fails may flow to this one (only a run from it shows where
+    /// the flow goes). Near a stall the evidence is strong, and the simulation's verification of
+    /// a minimum asks for it at two checkpoints in a row.
+    pub passes_basin_test: bool,
     /// For a local minimum, `1/(smallest rate)`: the time constant of the final approach. None
     /// where the smallest rate is not resolved beside the largest (within the eigen-decomposition's
     /// rounding of zero), as its sign is then noise.
@@ -671,11 +675,12 @@ pub fn eigenvalue_resolution(values: &[f64]) -> f64 {
     values.len() as f64 * f64::EPSILON * largest
 }
 
-/// Refines and classifies from `state`, and tests whether the state is in the basin of a
-/// verified local minimum: Newton converges from the state to a [`Class::LocalMinimum`], the
+/// Refines and classifies from `state`, and tests whether the state looks to be in the basin of
+/// a verified local minimum: Newton converges from the state to a [`Class::LocalMinimum`], the
 /// linearised flow contracts there (every eigenvalue of `K·∇²L` positive), and the Hessian at the
-/// state itself is positive definite, so that the state lies in the convex neighbourhood of the
-/// minimum rather than merely passing near it. A saddle never passes: the flow leaves it.
+/// state itself is positive definite, as it is in the convex neighbourhood of the minimum rather
+/// than merely passing near it. A saddle never passes: the flow leaves it. Far from the
+/// minimum the test proves nothing ([`Verdict::passes_basin_test`]).
 ///
 /// Errors only when `state` is outside the domain (or has the wrong length), or when the Hessian
 /// at the critical point overflows f64 once scaled by the gains ([`DomainError::NotFinite`]); the
@@ -703,13 +708,13 @@ pub fn verdict(
     let (local, _) = sorted_eigen(here.hessian);
     let zero = tolerances.eigenvalue * local.amax();
     let convex_here = local.iter().all(|l| *l > zero);
-    let in_basin = class == Class::LocalMinimum && contracts && convex_here;
+    let passes_basin_test = class == Class::LocalMinimum && contracts && convex_here;
     let time_constant = (class == Class::LocalMinimum && contracts).then(|| 1.0 / slowest);
     Ok(Verdict {
         critical,
         class,
         rates,
-        in_basin,
+        passes_basin_test,
         time_constant,
     })
 }

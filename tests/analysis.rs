@@ -83,7 +83,10 @@ fn the_same_arm_in_other_units_has_the_same_critical_point() {
             Class::LocalMinimum,
             "at scale {s}: {verdict:?}"
         );
-        assert_eq!(verdict.in_basin, reference.in_basin, "at scale {s}");
+        assert_eq!(
+            verdict.passes_basin_test, reference.passes_basin_test,
+            "at scale {s}"
+        );
         let (got, want) = (&verdict.critical.point, &reference.critical.point);
         assert_abs_diff_eq!(got[0], want[0], epsilon = 1e-9);
         for (got, want) in got[1..].iter().zip(&want[1..]) {
@@ -111,7 +114,7 @@ fn rates_whose_time_constant_overflows_do_not_contract() {
     assert_eq!(verdict.class, Class::LocalMinimum);
     assert!(verdict.rates[0] > 0.0, "{:?}", verdict.rates);
     assert_eq!(verdict.time_constant, None);
-    assert!(!verdict.in_basin);
+    assert!(!verdict.passes_basin_test);
 }
 
 /// A rate within the eigen-decomposition's rounding of zero beside the others (μ = 1e-300
@@ -132,7 +135,7 @@ fn a_rate_within_rounding_of_zero_does_not_contract() {
         verdict.rates
     );
     assert_eq!(verdict.time_constant, None);
-    assert!(!verdict.in_basin);
+    assert!(!verdict.passes_basin_test);
 }
 
 #[test]
@@ -149,7 +152,7 @@ fn the_trapped_run_ends_at_a_verified_local_minimum() {
     let controller = DynController::new(&scenario).unwrap();
     let verdict = analysis::verdict(&controller, &state, &Tolerances::default()).unwrap();
     assert_eq!(verdict.class, Class::LocalMinimum, "{verdict:?}");
-    assert!(verdict.in_basin, "{verdict:?}");
+    assert!(verdict.passes_basin_test, "{verdict:?}");
     assert!(verdict.critical.value > 0.0);
     assert!(verdict.critical.eigenvalues.iter().all(|l| *l > 0.0));
     assert!(verdict.rates.iter().all(|l| *l > 0.0));
@@ -184,7 +187,7 @@ fn pointing_away_from_the_target_is_a_saddle() {
     // The unstable direction is the base rotation.
     assert!(point.eigenvectors[(0, 0)].abs() > 0.99, "{point:?}");
     let verdict = analysis::verdict(&controller, &away(&scenario), &Tolerances::default()).unwrap();
-    assert!(!verdict.in_basin && verdict.time_constant.is_none());
+    assert!(!verdict.passes_basin_test && verdict.time_constant.is_none());
 }
 
 #[test]
@@ -285,7 +288,7 @@ fn the_trapped_run_is_in_the_basin_long_before_the_stall() {
     let late = analysis::verdict(&controller, &stalled, &tolerances).unwrap();
     let soon = analysis::verdict(&controller, &early, &tolerances).unwrap();
     assert!(
-        soon.in_basin && soon.class == Class::LocalMinimum,
+        soon.passes_basin_test && soon.class == Class::LocalMinimum,
         "{soon:?}"
     );
     for (a, b) in soon.critical.point.iter().zip(&late.critical.point) {
@@ -392,7 +395,7 @@ fn the_verdict_does_not_depend_on_whole_turns_of_the_base() {
     let start = [0.2523909682808095, 0.56, 0.56, 0.56];
     let base = analysis::verdict(&controller, &start, &t).unwrap();
     assert!(
-        base.class == Class::LocalMinimum && base.in_basin,
+        base.class == Class::LocalMinimum && base.passes_basin_test,
         "{base:?}"
     );
     // The turns the testers reported, then every 97th up to `θ ≈ 2²³`.
@@ -404,8 +407,12 @@ fn the_verdict_does_not_depend_on_whole_turns_of_the_base() {
         from[0] += turned;
         let verdict = analysis::verdict(&controller, &from, &t).unwrap();
         assert_eq!(
-            (verdict.class, verdict.in_basin, verdict.critical.converged),
-            (base.class, base.in_basin, true),
+            (
+                verdict.class,
+                verdict.passes_basin_test,
+                verdict.critical.converged
+            ),
+            (base.class, base.passes_basin_test, true),
             "k = {k}: {verdict:?}"
         );
         let (theta, r) = verdict.critical.point.split_first().unwrap();

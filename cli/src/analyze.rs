@@ -56,8 +56,9 @@ struct Report {
     rates: Vec<f64>,
     /// For a local minimum, `1/(smallest rate)`.
     time_constant: Option<f64>,
-    /// For a local minimum, whether the start lies in its basin (see `lbcs::analysis::verdict`).
-    start_in_basin: Option<bool>,
+    /// For a local minimum, whether the start passes the basin test (`lbcs::analysis::verdict`):
+    /// evidence, not proof, that the flow from it ends there.
+    start_passes_basin_test: Option<bool>,
     iterations: usize,
     converged: bool,
 }
@@ -142,12 +143,21 @@ pub fn run(loaded: &Loaded, start: Start, leg: Option<usize>, json: bool) -> Res
     Ok(ExitCode::SUCCESS)
 }
 
-/// Checks that the scenario is fit for `start`. The initial state and a simulation from it need
-/// the whole scenario valid. A given state needs only the model defined, as for `eval`: the
-/// file's start pose may then touch an obstacle or pass a link limit, its problems are warnings,
-/// and the given state is checked by the analysis itself (a state outside the domain is an error
-/// that names the barrier).
+/// Checks that the scenario is fit for `start`: an arm the Hessian is computed for, and for the
+/// initial state and a simulation from it the whole scenario valid. A given state needs only the
+/// model defined, as for `eval`: the file's start pose may then touch an obstacle or pass a link
+/// limit, its problems are warnings, and the given state is checked by the analysis itself (a
+/// state outside the domain is an error that names the barrier).
 fn check(loaded: &Loaded, start: &Start) -> Result<()> {
+    // Before a run from the start, which would be wasted.
+    let links = loaded.scenario.links();
+    if links > lbcs::DYN_HESSIAN_N_MAX {
+        let error = lbcs::DomainError::HessianTooLarge {
+            links,
+            max: lbcs::DYN_HESSIAN_N_MAX,
+        };
+        return Err(CliError::input(format!("{}: {error}", loaded.shown_name())));
+    }
     if let Start::State { .. } = start {
         let undefined =
             |e: lbcs::ScenarioError| CliError::input(format!("{}: {e}", loaded.shown_name()));
@@ -181,7 +191,8 @@ fn to_report(start: Vec<f64>, leg: Option<Leg>, verdict: &Verdict) -> Report {
             .collect(),
         rates: verdict.rates.iter().copied().collect(),
         time_constant: verdict.time_constant,
-        start_in_basin: (verdict.class == Class::LocalMinimum).then_some(verdict.in_basin),
+        start_passes_basin_test: (verdict.class == Class::LocalMinimum)
+            .then_some(verdict.passes_basin_test),
         iterations: critical.iterations,
         converged: critical.converged,
     }
@@ -235,11 +246,12 @@ fn print_text(report: &Report) {
     if let Some(time_constant) = report.time_constant {
         outln!("  time constant of the approach: {time_constant:.6e}");
         outln!(
-            "  the start is {}in its basin",
-            if report.start_in_basin == Some(true) {
-                ""
+            "  basin test at the start: {}",
+            if report.start_passes_basin_test == Some(true) {
+                "passed (∇²L positive definite there, and Newton leads from it to this \
+                 minimum); evidence, not proof, that the flow from the start ends here"
             } else {
-                "not "
+                "not passed; the flow from the start may still end here (a run shows where it goes)"
             }
         );
     }

@@ -97,7 +97,7 @@ fn pointing_away_with_short_links_is_a_saddle() {
     );
     assert!(report["time_constant"].is_null());
     assert!(
-        report["start_in_basin"].is_null(),
+        report["start_passes_basin_test"].is_null(),
         "only a minimum has a basin: {report}"
     );
     let text = succeed(&args);
@@ -123,7 +123,13 @@ fn the_trapped_scenario_ends_at_a_verified_local_minimum() {
         1.0 / rates[0],
         epsilon = 1e-6 * time_constant
     );
-    assert_eq!(report["start_in_basin"], true);
+    assert_eq!(report["start_passes_basin_test"], true);
+    // The test is evidence, and the text says so rather than claiming the basin.
+    let text = succeed(&["analyze", file]);
+    assert!(
+        text.contains("basin test at the start: passed") && text.contains("evidence, not proof"),
+        "{text}"
+    );
 
     let point: Vec<f64> = std::iter::once(report["theta"].as_f64().unwrap())
         .chain(numbers(&report["r"]))
@@ -219,6 +225,33 @@ fn codegen_prints_the_hessian_kernels_as_build_rs_writes_them() {
     let obstacles = succeed(&["codegen", "--obstacles", "--hessian", "--stats"]);
     assert!(obstacles.contains("pub fn obstacle_hessian_whole_arm<S: Real>"));
     assert!(obstacles.contains("// obstacle_hessian_prismatic: before CSE:"));
+}
+
+/// An arm too long for the Hessian is refused at once, before the run from its start that
+/// would be wasted on it.
+#[test]
+fn an_arm_too_long_for_the_hessian_is_refused_before_any_run() {
+    let text = succeed(&["scenarios", "--show", "paper-rp3"]);
+    let list = |value: &str| format!("[{}]", vec![value; 1025].join(", "));
+    let long = text
+        .replacen(
+            "r_max = [2.5, 2.5, 2.5]",
+            &format!("r_max = {}", list("0.01")),
+            1,
+        )
+        .replacen("r = [0.7, 0.6, 0.5]", &format!("r = {}", list("0.005")), 1);
+    assert_ne!(long, text, "the arm's lines were found");
+    let path = temp_dir("too-long").join("long.toml");
+    std::fs::write(&path, long).unwrap();
+    let started = std::time::Instant::now();
+    let output = lbcs(&["analyze", p(&path)]);
+    assert_exit(&output, 1);
+    assert!(
+        stderr(&output).contains("an arm with 1025 links is not computed"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(started.elapsed() < std::time::Duration::from_secs(20));
 }
 
 /// paper-rp3 as a file whose initial pose points the arm into the obstacle at (5.2, 2.1): the

@@ -60,7 +60,7 @@ impl Engine<'_> {
     }
 
     /// [`Outcome::LocalMinimum`] once the Hessian has verified the same local minimum of the
-    /// current leg's `L` at two checkpoints in a row, with the state in its basin at both and
+    /// current leg's `L` at two checkpoints in a row, with the state passing the basin test at both and
     /// `L − L*` positive and shrinking between them (the flow approaching it, not passing by);
     /// or at one, when `L` stood still over the window before it (`still`): the flow has
     /// stopped in the basin. A quick approach (a time constant of 200 against a window of
@@ -142,8 +142,9 @@ impl Engine<'_> {
             Integrator::Rk4 { step } => step * fastest <= RK4_STABILITY,
             Integrator::DormandPrince { .. } => true,
         };
-        let minimum =
-            verdict.class == crate::analysis::Class::LocalMinimum && verdict.in_basin && resolved;
+        let minimum = verdict.class == crate::analysis::Class::LocalMinimum
+            && verdict.passes_basin_test
+            && resolved;
         let point = &verdict.critical.point;
         let mut eigenvalues: Vec<f64> = verdict.critical.eigenvalues.iter().copied().collect();
         eigenvalues.sort_by(f64::total_cmp);
