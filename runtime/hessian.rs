@@ -13,7 +13,7 @@ use num_dual::HyperDual64;
 
 use crate::domain::{Model, check_links};
 use crate::kernels::{self, obstacle_hessian_sum, obstacle_sum};
-use crate::{Controller, DomainError, DynController, Link, Pose};
+use crate::{Controller, DomainError, DynController, Globals, Link, Obstacle, Pose};
 
 /// `L`, its gradient and its Hessian at one state of an arm of `N` links.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,18 +74,120 @@ pub struct DynSecondOrder {
     pub hessian: DMatrix<f64>,
 }
 
-/// `(L, ∂L/∂θ, ∂²L/∂θ²)`, writing the rest into the slices (`d_r_r` is `n × n`): the generated
-/// kernel for `n = r.len()`, or [`value_gradient_hessian_any_n`] above `HESSIAN_N_MAX`. Every
-/// output is checked to be finite.
-///
-/// Always inlined, like the gradient's dispatch: for a compile-time `n` the `match` on `n` then
-/// folds to the one kernel, so that `Controller<N>` compiles one kernel, not all of them.
+/// Outputs of [`value_gradient_hessian`]: `∂L/∂r`, `∂²L/∂θ∂r` and `∂²L/∂r∂r` (`n × n`).
+type Slices<'s> = (&'s mut [f64], &'s mut [f64], &'s mut [f64]);
+
+/// The arm's lengths `l + Σ r_k,max` at which the Hessian is computed in the scenario's own
+/// units. The kernels form products of three lengths or their inverses (`γ_k·H/Q_k³`), which
+/// leave f64's normal range for lengths beyond about 10^±100 (wrong digits from 1e-105 times
+/// paper-rp3's); beyond `2^±64` the Hessian is computed with every length scaled by a power of
+/// two to near 1, which is exact, and the result scaled back.
+const OWN_UNITS: core::ops::RangeInclusive<f64> =
+    5.421_010_862_427_522e-20..=1.844_674_407_370_955_2e19;
+
+/// `(L, ∂L/∂θ, ∂²L/∂θ²)`, writing the rest into the slices: [`in_own_units`], or beyond
+/// [`OWN_UNITS`] [`rescaled`]. Every output is checked to be finite.
 #[inline(always)]
 fn value_gradient_hessian(
     model: &Model<'_>,
     theta: f64,
     r: &[f64],
-    (d_r, d_theta_r, d_r_r): (&mut [f64], &mut [f64], &mut [f64]),
+    slices: Slices<'_>,
+) -> Result<(f64, f64, f64), DomainError> {
+    let length = model.globals.base + model.links.iter().map(|link| link.r_max).sum::<f64>();
+    if OWN_UNITS.contains(&length) || !length.is_normal() {
+        in_own_units(model, theta, r, slices)
+    } else {
+        rescaled(model, theta, r, slices, length)
+    }
+}
+
+/// [`in_own_units`] for the model with every length divided by `2^k`, `2^k ≤ length < 2^(k+1)`
+/// (`γ_k`, `Υ_k` as lengths, `β_i` as an area): `L` scales as an area, so the outputs are
+/// scaled back by `4^k` (`L`, `∂L/∂θ`, `∂²L/∂θ²`), `2^k` (`∂L/∂r`, `∂²L/∂θ∂r`) or not at all
+/// (`∂²L/∂r∂r`). Powers of two scale exactly. Copies the parameters (it allocates).
+#[cold]
+fn rescaled(
+    model: &Model<'_>,
+    theta: f64,
+    r: &[f64],
+    (d_r, d_theta_r, d_r_r): Slices<'_>,
+    length: f64,
+) -> Result<(f64, f64, f64), DomainError> {
+    let k = ((length.to_bits() >> 52) as i32) - 1023;
+    let power = |k: i32| f64::from_bits(((k + 1023) as u64) << 52);
+    let (down, up) = (power(-k), power(k));
+    let links: Vec<Link<f64>> = (model.links.iter())
+        .map(|l| Link {
+            r_max: l.r_max * down,
+            gamma: l.gamma * down,
+            upsilon: l.upsilon * down,
+        })
+        .collect();
+    let g = model.globals;
+    let globals = Globals {
+        base: g.base * down,
+        alpha: g.alpha,
+        a: g.a * down,
+        b: g.b * down,
+    };
+    let obstacles: Vec<Obstacle<f64>> = (model.obstacles.iter())
+        .map(|o| Obstacle {
+            ox: o.ox * down,
+            oy: o.oy * down,
+            ro: o.ro * down,
+            beta: o.beta * down * down,
+        })
+        .collect();
+    let scaled = Model {
+        links: &links,
+        globals: &globals,
+        obstacles: &obstacles,
+        ..*model
+    };
+    let r: Vec<f64> = r.iter().map(|r| r * down).collect();
+    let (value, d_theta, theta_theta) = in_own_units(&scaled, theta, &r, (d_r, d_theta_r, d_r_r))?;
+    d_r.iter_mut()
+        .chain(d_theta_r.iter_mut())
+        .for_each(|x| *x *= up);
+    let area = |x: f64| x * up * up;
+    checked(
+        (area(value), area(d_theta), area(theta_theta)),
+        d_r,
+        d_theta_r,
+        d_r_r,
+    )
+}
+
+/// The outputs if every one is finite: [`DomainError::NotFinite`] for `L` or its gradient,
+/// [`DomainError::HessianNotFinite`] for a second partial.
+fn checked(
+    scalars: (f64, f64, f64),
+    d_r: &[f64],
+    d_theta_r: &[f64],
+    d_r_r: &[f64],
+) -> Result<(f64, f64, f64), DomainError> {
+    let finite = |values: &[f64]| values.iter().all(|x| x.is_finite());
+    if !(finite(&[scalars.0, scalars.1]) && finite(d_r)) {
+        Err(DomainError::NotFinite)
+    } else if !(scalars.2.is_finite() && finite(d_theta_r) && finite(d_r_r)) {
+        Err(DomainError::HessianNotFinite)
+    } else {
+        Ok(scalars)
+    }
+}
+
+/// [`value_gradient_hessian`] in the model's own units: the generated kernel for `n = r.len()`,
+/// or [`value_gradient_hessian_any_n`] above `HESSIAN_N_MAX`.
+///
+/// Always inlined, like the gradient's dispatch: for a compile-time `n` the `match` on `n` then
+/// folds to the one kernel, so that `Controller<N>` compiles one kernel, not all of them.
+#[inline(always)]
+fn in_own_units(
+    model: &Model<'_>,
+    theta: f64,
+    r: &[f64],
+    (d_r, d_theta_r, d_r_r): Slices<'_>,
 ) -> Result<(f64, f64, f64), DomainError> {
     check_links(theta, r, model.links)?;
     let obstacles = |pose: &Pose<f64>| obstacle_hessian_sum(pose, model.obstacles, model.coverage);
@@ -96,14 +198,7 @@ fn value_gradient_hessian(
         Some(result) => result?,
         None => value_gradient_hessian_any_n(model, theta, r, d_r, d_theta_r, d_r_r)?,
     };
-    let finite = |values: &[f64]| values.iter().all(|x| x.is_finite());
-    if !(finite(&[scalars.0, scalars.1]) && finite(d_r)) {
-        Err(DomainError::NotFinite)
-    } else if !(scalars.2.is_finite() && finite(d_theta_r) && finite(d_r_r)) {
-        Err(DomainError::HessianNotFinite)
-    } else {
-        Ok(scalars)
-    }
+    checked(scalars, d_r, d_theta_r, d_r_r)
 }
 
 /// [`value_gradient_hessian`] for any `n`, after the link checks, in `O(n² + q)`.
@@ -232,7 +327,8 @@ pub const FIXED_HESSIAN_N_MAX: usize = 128;
 
 impl<const N: usize> Controller<N> {
     /// `L`, its gradient and its Hessian at `(θ, r)`, or the barrier that the state crosses.
-    /// Does not allocate. `N` above [`FIXED_HESSIAN_N_MAX`] does not compile:
+    /// Does not allocate, but for an arm longer than `2^64` or shorter than `2^-64` (its
+    /// parameters are copied to be rescaled). `N` above [`FIXED_HESSIAN_N_MAX`] does not compile:
     ///
     /// ```compile_fail
     /// # let scenario = lbcs::builtin("paper-rp3").unwrap();

@@ -533,13 +533,15 @@ fn trapped_with_links(n: usize) -> lbcs::Scenario {
 }
 
 /// The same scene in any units has the same Hessian, scaled as `L` is (`∂²L/∂θ²` by `s²`,
-/// `∂²L/∂θ∂r_k` by `s`, `∂²L/∂r_j∂r_k` not at all), for lengths from 1e-100 to 1e100 times the
-/// paper's: the generated kernels (3 links) and the path for any `n` (17). (`(1/2W)²` underflowed
-/// to 0 past `2W ≈ 1e154`, which dropped the obstacle's second-order terms and flipped the sign
-/// of `∂²L/∂θ²`; the path for any `n` overflowed in num-dual's `β/W` there.)
+/// `∂²L/∂θ∂r_k` by `s`, `∂²L/∂r_j∂r_k` not at all), for lengths from 1e-150 to 1e140 times the
+/// paper's: the generated kernels (1, 3 and 16 links) and the path for any `n` (17). (`(1/2W)²`
+/// underflowed to 0 past `2W ≈ 1e154`, which dropped the obstacle's second-order terms and
+/// flipped the sign of `∂²L/∂θ²`; the path for any `n` overflowed in num-dual's `β/W` there;
+/// beyond 1e±100 a barrier's third power left f64's range, a wrong number from the generated
+/// kernels (5.45 for 5.53 at 1e-108) or an overflow, until the Hessian was rescaled there.)
 #[test]
 fn the_hessian_is_the_same_in_any_units() {
-    for n in [3, 17] {
+    for n in [1, 3, 16, 17] {
         let scene = trapped_with_links(n);
         let at = |s: f64| {
             let scaled = common::in_units(&scene, s);
@@ -554,7 +556,10 @@ fn the_hessian_is_the_same_in_any_units() {
             })
         };
         let reference = at(1.0);
-        for s in [1e-100, 1e-60, 1e-30, 1e30, 1e60, 1e90, 1e100] {
+        let scales = [
+            1e-150, 1e-120, 1e-108, 1e-100, 1e-60, 1e-30, 1e30, 1e60, 1e100, 1e110, 1e140,
+        ];
+        for s in scales {
             let scaled = at(s);
             let error = max_norm(&(&scaled - &reference)) / max_norm(&reference);
             assert!(
