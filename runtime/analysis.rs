@@ -103,7 +103,22 @@ pub enum AnalysisError {
         /// Its value.
         value: f64,
     },
+    /// `L`'s second partials at the start are so small (gains near f64's subnormal range) that
+    /// they, and the gradient beside them, lose their digits to underflow: a gradient rounded to
+    /// exactly 0 would read as a critical point, and the eigenvalues' signs as noise.
+    #[error(
+        "the second partials of L at the state are at most {largest:e} (by θ and r/ℓ), within 2^20 of f64's subnormal range, where they and the gradient lose their digits to underflow: scale the gains α, γ, Υ and β up by the same factor (the critical points do not move)"
+    )]
+    Underflow {
+        /// The largest second partial, by `ζ = (θ, r/ℓ)`.
+        largest: f64,
+    },
 }
+
+/// The largest second partial (by `ζ`) below which [`AnalysisError::Underflow`] refuses a start:
+/// `2^20` times the smallest normal number, so that the partials and the gradient's terms keep
+/// their digits.
+const SMALLEST_RESOLVED: f64 = f64::MIN_POSITIVE * 1_048_576.0;
 
 /// The tolerances of [`refine`] and [`classify`] (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -345,6 +360,10 @@ pub fn refine(
     let coordinates = Coordinates::of(controller);
     let mut z = coordinates.of_state(state);
     let mut second = coordinates.scaled(evaluate(controller, state)?)?;
+    let largest = second.hessian.abs().max();
+    if largest < SMALLEST_RESOLVED {
+        return Err(AnalysisError::Underflow { largest });
+    }
     // θ is an angle and `L` is 2π-periodic in it: Newton runs within half a turn of 0, where θ
     // resolves steps finest (at θ = 6·10⁸ one ulp is 10⁻⁷, too coarse for a converged step), and
     // the critical point is turned back by the same whole turns.

@@ -331,11 +331,12 @@ pub enum ScenarioWarning {
         steps: u64,
     },
     /// The Hessian overflowed `f64` where the run's progress slowed
-    /// ([`DomainError::HessianNotFinite`](crate::DomainError::HessianNotFinite)): the check
+    /// ([`DomainError::HessianNotFinite`](crate::DomainError::HessianNotFinite)), or underflowed
+    /// ([`AnalysisError::Underflow`](crate::analysis::AnalysisError::Underflow)): the check
     /// for a local minimum could not run there, so a run trapped in one ends as stalled instead.
     /// Known only after the run, in [`Run::warnings`](crate::simulation::Run::warnings).
     #[error(
-        "simulation.verify_below: from t = {}, the Hessian of L overflowed f64 where the run slowed (a state a hair's breadth from a barrier, or lengths too large or too small for f64: rescale the units), so a local minimum there could not be verified and the run would end as stalled",
+        "simulation.verify_below: from t = {}, the Hessian of L overflowed or underflowed f64 where the run slowed (a state a hair's breadth from a barrier, lengths too large or too small for f64, or gains near its subnormal range: rescale), so a local minimum there could not be verified and the run would end as stalled",
         crate::simulation::Time(*.time)
     )]
     MinimumNotVerifiable {

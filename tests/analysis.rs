@@ -2,7 +2,7 @@
 //! Newton solve.
 
 use approx::assert_abs_diff_eq;
-use lbcs::analysis::{self, Class, RatesError, Tolerances};
+use lbcs::analysis::{self, AnalysisError, Class, RatesError, Tolerances};
 use lbcs::simulation::{Outcome, Settings, simulate};
 use lbcs::{DynController, Scenario, Target, builtin};
 use nalgebra::{DMatrix, DVector};
@@ -21,6 +21,35 @@ fn trapped() -> Scenario {
         ..scenario.target
     };
     scenario
+}
+
+/// Gains in f64's subnormal range round the gradient to exactly 0 away from any critical point
+/// (such a start read as a converged saddle): the analysis refuses them, naming the underflow.
+#[test]
+fn subnormal_gains_are_refused_not_read_as_critical() {
+    let mut scenario = trapped();
+    scenario.gains.alpha = 1e-322;
+    scenario.gains.gamma = vec![5e-324; 3];
+    scenario.gains.upsilon = vec![5e-324; 3];
+    scenario.obstacles[0].beta = 5e-324;
+    let controller = DynController::new(&scenario).unwrap();
+    let state = [
+        1.041797157659942,
+        2.2066104720198223,
+        0.6967796041446279,
+        1.5690756627600833,
+    ];
+    match analysis::verdict(&controller, &state, &Tolerances::default()) {
+        Err(AnalysisError::Underflow { largest }) => assert!(largest < 1e-300),
+        other => panic!("{other:?}"),
+    }
+    // The same arm with its gains scaled up has the same critical points, and is analysed.
+    for gain in [&mut scenario.gains.gamma, &mut scenario.gains.upsilon] {
+        *gain = vec![1e-290; 3];
+    }
+    (scenario.gains.alpha, scenario.obstacles[0].beta) = (2e-290, 1e-290);
+    let controller = DynController::new(&scenario).unwrap();
+    assert!(analysis::verdict(&controller, &state, &Tolerances::default()).is_ok());
 }
 
 /// `∇L` and `∇²L` of the model itself by hyper-dual numbers (not through the runtime).

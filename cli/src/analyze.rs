@@ -130,6 +130,9 @@ pub fn run(loaded: &Loaded, start: Start, leg: Option<usize>, json: bool) -> Res
     let verdict =
         analysis::verdict(&controller, &state, &Tolerances::default()).map_err(|e| match e {
             analysis::AnalysisError::Domain(e) => CliError::state(state[0], &state[1..], &e),
+            e @ analysis::AnalysisError::Underflow { .. } => {
+                CliError::input(format!("{}: {e}", loaded.shown_name()))
+            }
             other => CliError::internal(other.to_string()),
         })?;
     let report = to_report(state, Leg::of(&loaded.scenario, leg), &verdict);

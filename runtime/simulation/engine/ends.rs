@@ -119,7 +119,10 @@ impl Engine<'_> {
         self.saddle = None;
         let verdict = match crate::analysis::verdict(&self.controller, &self.y0, &tolerances) {
             Ok(verdict) => verdict,
-            Err(AnalysisError::Domain(DomainError::HessianNotFinite)) => {
+            Err(
+                AnalysisError::Domain(DomainError::HessianNotFinite)
+                | AnalysisError::Underflow { .. },
+            ) => {
                 self.unverified_at.get_or_insert(self.t);
                 return None;
             }
