@@ -640,8 +640,9 @@ fn sigterm_keeps_the_finished_rows_and_a_rerun_completes_the_sweep() {
     interrupted_sweep_resumes("-TERM");
 }
 
-/// Runs the sweep `args` into `out` and sends it `signal` once rows appear: its output.
-fn stopped(args: &[&str], out: &Path, signal: &str) -> Output {
+/// Runs the sweep `args` into `out` and sends it `signal` once rows appear, `times` times in a
+/// row: its output.
+fn stopped(args: &[&str], out: &Path, signal: &str, times: usize) -> Output {
     let child = command(args).spawn().unwrap();
     let started = Instant::now();
     while std::fs::read_to_string(out.join("sweep.csv")).map_or(0, |t| t.lines().count()) < 4 {
@@ -651,12 +652,27 @@ fn stopped(args: &[&str], out: &Path, signal: &str) -> Output {
         );
         std::thread::sleep(Duration::from_millis(5));
     }
-    let status = std::process::Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    for _ in 0..times {
+        let status = std::process::Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+    }
     child.wait_with_output().unwrap()
+}
+
+/// `timeout` and schedulers signal the process and then its group: one stop that arrives twice
+/// at once still stops cleanly, with the summary and the map of the rows done.
+#[test]
+fn a_stop_that_arrives_twice_at_once_is_one_clean_stop() {
+    let out = temp_dir("stop-twice");
+    let args = slow_grid(&out);
+    let output = stopped(&args, &out, "-TERM", 2);
+    assert_exit(&output, 130);
+    let done = rows(&out).len();
+    assert_eq!(summary(&out)["done"], done, "{}", stderr(&output));
+    assert!(out.join("map.svg").exists(), "{}", stderr(&output));
 }
 
 /// A sweep stopped cleanly recorded every row it wrote: a row added after them is not lbcs's,
@@ -666,7 +682,7 @@ fn stopped(args: &[&str], out: &Path, signal: &str) -> Output {
 fn a_row_added_after_a_clean_stop_is_refused() {
     let out = temp_dir("added-after-stop");
     let args = slow_grid(&out);
-    assert_exit(&stopped(&args, &out, "-INT"), 130);
+    assert_exit(&stopped(&args, &out, "-INT", 1), 130);
     let csv = out.join("sweep.csv");
     let text = std::fs::read_to_string(&csv).unwrap();
     let last = text.lines().last().unwrap();
@@ -704,7 +720,7 @@ fn interrupted_sweep_resumes(signal: &str) {
         "target.b=4:8:20",
     ];
     let csv = out.join("sweep.csv");
-    let output = stopped(&args, &out, signal);
+    let output = stopped(&args, &out, signal, 1);
     assert_exit(&output, 130);
     assert!(stderr(&output).contains("to resume"), "{}", stderr(&output));
     let before = rows(&out);

@@ -361,11 +361,19 @@ fn has_rows(text: &str) -> bool {
 
 /// Ctrl-C (or SIGTERM, SIGHUP: a scheduler's stop) sets `cancel` (the runs in progress finish,
 /// and their rows are kept); a second one quits at once (every finished row is already on disk).
+/// A repeat within [`SAME_STOP`] of the first is the same stop: `timeout` and job schedulers
+/// signal the process and then its whole group, so one stop arrives twice.
 fn watch_ctrl_c(cancel: &Arc<AtomicBool>, quiet: bool) {
     let flag = cancel.clone();
+    let first = std::sync::OnceLock::new();
     let handler = move || {
+        let now = Instant::now();
+        let first = *first.get_or_init(|| now);
         if flag.swap(true, Ordering::SeqCst) {
-            std::process::exit(i32::from(INTERRUPTED));
+            if now.duration_since(first) >= SAME_STOP {
+                std::process::exit(i32::from(INTERRUPTED));
+            }
+            return;
         }
         if !quiet {
             errln!("\nlbcs: stopping after the runs in progress (Ctrl-C again to quit now)");
@@ -375,6 +383,10 @@ fn watch_ctrl_c(cancel: &Arc<AtomicBool>, quiet: bool) {
         errln!("lbcs: warning: Ctrl-C will not stop the sweep cleanly: {e}");
     }
 }
+
+/// How soon after a stop a second signal is still that stop, not a second Ctrl-C: far longer
+/// than a process group's signals take to arrive, far shorter than a person's second press.
+const SAME_STOP: std::time::Duration = std::time::Duration::from_millis(250);
 
 fn progress_bar(total: usize, done: usize, quiet: bool) -> Option<indicatif::ProgressBar> {
     if quiet || !std::io::stderr().is_terminal() {
