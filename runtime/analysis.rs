@@ -176,7 +176,9 @@ impl Default for Tolerances {
 /// What [`refine`] found.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CriticalPoint {
-    /// The state `(θ, r_1, …, r_n)` where Newton stopped.
+    /// The state `(θ, r_1, …, r_n)` where Newton stopped, θ in the start's turn; or within half
+    /// a turn of 0 (the same state) where the start's θ is so large that its ulp exceeds a
+    /// converged step ([`Tolerances::step`]), so that the point is the one found.
     pub point: Vec<f64>,
     /// `L` there.
     pub value: f64,
@@ -404,7 +406,12 @@ pub fn refine(
         (z, second) = (trial, next);
     }
     let (eigenvalues, eigenvectors) = sorted_eigen(second.hessian.clone());
-    z[0] = turned(z[0], turns);
+    // Turned back only where θ still resolves the point to a converged step: beyond, the
+    // turned-back θ would be a state the analysis did not find (at θ ≈ 6·10¹⁵ one ulp is 1).
+    let back = turned(z[0], turns);
+    if (turned(back, -turns) - z[0]).abs() <= tolerances.step {
+        z[0] = back;
+    }
     let point = coordinates.state(&z);
     Ok(CriticalPoint {
         relative_target_distance: relative_target_distance(controller, &point),

@@ -445,10 +445,23 @@ fn the_verdict_does_not_depend_on_whole_turns_of_the_base() {
             "k = {k}: {verdict:?}"
         );
         let (theta, r) = verdict.critical.point.split_first().unwrap();
-        // θ itself is resolved to its ulp (9·10⁻¹⁰ below 2²³).
+        // θ in the start's turn, resolved to its ulp; or, where that ulp exceeds a converged
+        // step, within half a turn of 0, where it is the point found.
         let ulp = theta.next_up() - theta;
+        let back = if theta.abs() <= std::f64::consts::PI {
+            *theta
+        } else {
+            theta - turned
+        };
+        // The point reported is the critical point found: ∂L/∂θ vanishes there (it read 1.73 at
+        // θ ≈ 6·10¹⁵, where the turned-back θ was another state).
+        let d_theta = controller.control(*theta, r).unwrap().scalars.d_theta;
+        assert!(
+            d_theta.abs() < 1e-6,
+            "k = {k}: θ = {theta}, ∂L/∂θ = {d_theta}"
+        );
         let epsilon = 1e-9 + 4.0 * ulp;
-        assert_abs_diff_eq!(theta - turned, base.critical.point[0], epsilon = epsilon);
+        assert_abs_diff_eq!(back, base.critical.point[0], epsilon = epsilon);
         for (got, want) in r.iter().zip(&base.critical.point[1..]) {
             assert_abs_diff_eq!(*got, *want, epsilon = 1e-9);
         }
