@@ -352,9 +352,13 @@ fn the_memory_limit_bounds_the_points_run_at_once() {
     let out = dir.join("out");
     let args = ["sweep", "--out", p(&out), "--axis", "target.a=2:8:5", "-q"];
     for (extra, wanted) in [
-        (&["--memory-limit", "1"][..], "one point alone does not fit"),
+        (&["--memory-limit", "1"][..], "in its table alone"),
         (
-            &["--memory-limit", "3000", "--jobs", "2"][..],
+            &["--memory-limit", "6000"][..],
+            "one point alone does not fit",
+        ),
+        (
+            &["--memory-limit", "8000", "--jobs", "2"][..],
             "run at most 1 at a time",
         ),
     ] {
@@ -367,8 +371,9 @@ fn the_memory_limit_bounds_the_points_run_at_once() {
         );
         assert!(!out.exists(), "a refused run writes nothing");
     }
-    // About 2.5 kB per point of paper-rp3 (lbcs::sweep::Sweep::point_bytes): one at a time.
-    let output = command(&[&args[..], &["--memory-limit", "3000"]].concat())
+    // About 2.5 kB per point of paper-rp3 (lbcs::sweep::Sweep::point_bytes) beside 1 kB per
+    // point of the table (Sweep::row_bytes): one at a time.
+    let output = command(&[&args[..], &["--memory-limit", "8000"]].concat())
         .env_remove("RAYON_NUM_THREADS")
         .output()
         .unwrap();
@@ -383,7 +388,7 @@ fn the_memory_limit_bounds_the_points_run_at_once() {
     }
     assert_eq!(rows(&out).len(), 5);
     // RAYON_NUM_THREADS is lowered as the default is; --jobs beyond the limit names the flag.
-    let fresh = [&args[..], &["--memory-limit", "3000", "--fresh"]].concat();
+    let fresh = [&args[..], &["--memory-limit", "8000", "--fresh"]].concat();
     let output = command(&fresh)
         .env("RAYON_NUM_THREADS", "2")
         .output()
@@ -1084,16 +1089,17 @@ fn a_sweep_too_large_for_memory_is_an_error_not_an_abort() {
     assert_exit(&output, 1);
     assert!(
         stderr(&output).contains("--max-points 4611686018427387904")
-            && stderr(&output).contains("18446744073709551616 bytes"),
+            && stderr(&output).contains("in its table alone"),
         "{}",
         stderr(&output)
     );
     assert!(!out.exists(), "a refused run writes nothing");
 
-    // 10⁹ points under a 4 GB address-space limit: 8 GB of indices do not fit.
+    // 10⁹ points under a 4 GB address-space limit, the memory limit lifted: 8 GB of indices do
+    // not fit, and the reservation says so rather than aborting.
     let script = format!(
         "ulimit -v 4000000 && exec \"$0\" sweep --out {} --axis target.a=1:2:1000000000 \
-         --max-points 2000000000",
+         --max-points 2000000000 --memory-limit 18446744073709551615",
         p(&out)
     );
     let output = std::process::Command::new("sh")

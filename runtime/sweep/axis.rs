@@ -120,6 +120,25 @@ pub enum SweepError {
         /// The most points that fit at once (0: not even one).
         fit: usize,
     },
+    /// What the caller keeps for every point of the sweep
+    /// ([`RunOptions::kept_per_point`](crate::sweep::RunOptions::kept_per_point): a table of
+    /// results, a map) could alone hold more than `simulation.memory_limit`.
+    #[error(
+        "the sweep's {points} points could hold about {} in its table alone ({} each: the row \
+         kept for the summary and the map, and the point's place in the list still to run), \
+         above simulation.memory_limit = {limit} bytes; make the sweep smaller (fewer steps or \
+         samples), or raise simulation.memory_limit",
+        Bytes(*.points as f64 * *.row_bytes),
+        Bytes(*.row_bytes)
+    )]
+    TableTooLarge {
+        /// The sweep's points.
+        points: usize,
+        /// The bytes kept per point.
+        row_bytes: f64,
+        /// The limit, in bytes.
+        limit: u64,
+    },
     /// The worker threads could not be started.
     #[error("cannot start the sweep's worker threads: {0}")]
     Threads(String),

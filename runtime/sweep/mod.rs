@@ -115,6 +115,10 @@ pub struct RunOptions {
     /// `2 × threads` results arrive after it is set: those queued (the queue holds one per
     /// thread) and those in progress.
     pub cancel: Arc<AtomicBool>,
+    /// Bytes the caller keeps per point of the whole sweep beside the runs (a table of its
+    /// results, a map): counted against `simulation.memory_limit` before the points that run at
+    /// once ([`Sweep::threads`]). 0 for a caller that keeps nothing.
+    pub kept_per_point: f64,
 }
 
 impl RunOptions {
@@ -300,16 +304,27 @@ impl Sweep {
 
     /// The threads a run of `points` of this sweep's points gets: [`RunOptions::threads`], as
     /// many points at once as fit within `simulation.memory_limit` ([`Sweep::point_bytes`]
-    /// each). A number of threads not asked for in [`RunOptions::jobs`] (one per core, or
-    /// `RAYON_NUM_THREADS`) is lowered to the points that fit; jobs asked for that do not fit,
-    /// or a point that does not fit alone, are an error. No points need no memory.
+    /// each) beside what the caller keeps for every point of the sweep
+    /// ([`RunOptions::kept_per_point`]). A number of threads not asked for in
+    /// [`RunOptions::jobs`] (one per core, or `RAYON_NUM_THREADS`) is lowered to the points that
+    /// fit; jobs asked for that do not fit, a point that does not fit alone, or what is kept
+    /// that does not fit, are an error. No points need no memory.
     pub fn threads(&self, points: usize, options: &RunOptions) -> Result<usize, SweepError> {
         let threads = options.threads(points)?;
         if points == 0 {
             return Ok(threads);
         }
         let (point_bytes, limit) = (self.point_bytes(), self.settings.memory_limit);
-        let fit = (limit as f64 / point_bytes).floor().min(threads as f64) as usize;
+        let table = self.len as f64 * options.kept_per_point;
+        if table >= limit as f64 {
+            return Err(SweepError::TableTooLarge {
+                points: self.len,
+                row_bytes: options.kept_per_point,
+                limit,
+            });
+        }
+        let room = limit as f64 - table;
+        let fit = (room / point_bytes).floor().min(threads as f64) as usize;
         if fit == threads || (fit > 0 && options.jobs.is_none()) {
             return Ok(fit);
         }

@@ -164,7 +164,8 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
 /// What refuses a sweep before anything is written: more points at once than the memory limit
 /// holds (a default that is only lowered gets a note), or no valid point at all.
 fn check_it_can_run(args: &SweepArgs, resolved: &definition::Resolved) -> Result<()> {
-    let (options, points) = (run_options(args, Arc::default()), resolved.sweep.len());
+    let sweep = &resolved.sweep;
+    let (options, points) = (run_options(args, sweep, Arc::default()), sweep.len());
     let threads = (resolved.sweep.threads(points, &options)).map_err(|e| sweep_error(args, e))?;
     if let Err(error) = resolved.sweep.first_valid_point() {
         return Err(CliError::input(format!(
@@ -264,7 +265,7 @@ fn evaluate(
     watch_ctrl_c(&cancel, args.quiet);
     let bar = progress_bar(sweep.len(), already, args.quiet);
     let results = sweep
-        .run_points(todo, run_options(args, cancel))
+        .run_points(todo, run_options(args, sweep, cancel))
         .map_err(|e| sweep_error(args, e))?;
     for result in results {
         let row = Row::of(&result);
@@ -288,10 +289,11 @@ fn evaluate(
     Ok(())
 }
 
-fn run_options(args: &SweepArgs, cancel: Arc<AtomicBool>) -> RunOptions {
+fn run_options(args: &SweepArgs, sweep: &Sweep, cancel: Arc<AtomicBool>) -> RunOptions {
     RunOptions {
         jobs: args.jobs,
         cancel,
+        kept_per_point: table::row_bytes(sweep),
     }
 }
 
@@ -315,6 +317,10 @@ fn sweep_error(args: &SweepArgs, error: SweepError) -> CliError {
             None => CliError::input(error.to_string()),
         },
         SweepError::TooManyJobs { .. } => CliError::input(error.to_string()),
+        SweepError::TableTooLarge { .. } => match args.max_points {
+            MAX_POINTS => CliError::input(error.to_string()),
+            raised => CliError::input(format!("--max-points {raised}: {error}")),
+        },
         _ => CliError::internal(error.to_string()),
     }
 }

@@ -47,6 +47,13 @@ pub struct Row {
     pub error: String,
 }
 
+/// An upper bound on the bytes the sweep keeps per point until it ends: its [`Row`] with the
+/// axis values and an invalid point's message (a few hundred), its map cell as text (about
+/// 200), and its index in the list of points still to run.
+pub fn row_bytes(sweep: &Sweep) -> f64 {
+    1024.0 + 16.0 * sweep.axes().len() as f64
+}
+
 impl Row {
     /// The row of a point just evaluated.
     pub fn of(result: &PointResult) -> Row {
