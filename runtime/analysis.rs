@@ -176,9 +176,9 @@ impl Default for Tolerances {
 /// What [`refine`] found.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CriticalPoint {
-    /// The state `(θ, r_1, …, r_n)` where Newton stopped, θ in the start's turn; or within half
-    /// a turn of 0 (the same state) where the start's θ is so large that its ulp exceeds a
-    /// converged step ([`Tolerances::step`]), so that the point is the one found.
+    /// The state `(θ, r_1, …, r_n)` where Newton stopped, θ in the start's turn below `|θ| = 2²²`;
+    /// beyond, within half a turn of 0 (the same state), where θ still resolves the point found
+    /// (an ulp of θ is 10⁻⁹ at 2²², 1 at 6·10¹⁵).
     pub point: Vec<f64>,
     /// `L` there.
     pub value: f64,
@@ -406,10 +406,11 @@ pub fn refine(
         (z, second) = (trial, next);
     }
     let (eigenvalues, eigenvectors) = sorted_eigen(second.hessian.clone());
-    // Turned back only where θ still resolves the point to a converged step: beyond, the
+    // Turned back only where θ resolves the point (an ulp below 10⁻⁹ rad): beyond, the
     // turned-back θ would be a state the analysis did not find (at θ ≈ 6·10¹⁵ one ulp is 1).
+    // Decided by the size alone, so that nearby starts report their points in one turn.
     let back = turned(z[0], turns);
-    if (turned(back, -turns) - z[0]).abs() <= tolerances.step {
+    if back.abs() < TURNED_BACK_MAX {
         z[0] = back;
     }
     let point = coordinates.state(&z);
@@ -425,6 +426,10 @@ pub fn refine(
         converged,
     })
 }
+
+/// `|θ|` below which a critical point is reported in its start's turn: `2²²`, where an ulp of
+/// θ is `9.3·10⁻¹⁰`.
+const TURNED_BACK_MAX: f64 = 4_194_304.0;
 
 /// `θ + turns·2π` for a whole number of `turns`, with 2π as `TAU` and its tail: each product is
 /// exact inside its fused multiply-add, so the result is within about an ulp.

@@ -354,7 +354,7 @@ pub enum ScenarioError {
     /// The recorded trajectory, with the run's working memory, could exceed
     /// `simulation.memory_limit`.
     #[error(
-        "the run could record {} samples and hold about {} MiB in all, above simulation.memory_limit = {limit} bytes; raise simulation.record_every, lower simulation.t_final or simulation.max_steps, or raise simulation.memory_limit",
+        "the run could record {} samples and hold about {} MiB in all, above simulation.memory_limit = {limit} bytes; raise simulation.record_every, lower simulation.t_final or simulation.max_steps, or raise simulation.memory_limit (the working memory grows with links × obstacles)",
         Estimate(*.samples),
         Estimate(*.estimate / 1_048_576.0)
     )]

@@ -216,7 +216,7 @@ pub struct SimulationFile {
     /// suspected local minimum (`0`: off).
     #[serde(default, skip_serializing_if = "Option::is_none", with = "number")]
     pub verify_below: Option<f64>,
-    /// The most bytes the recorded trajectory may take (estimated before the run).
+    /// The most bytes a run may hold, its recording and working memory (estimated before the run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub memory_limit: Option<u64>,
 }

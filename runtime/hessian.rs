@@ -11,7 +11,7 @@
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use num_dual::HyperDual64;
 
-use crate::domain::{Model, check_links};
+use crate::domain::{Model, check_links, check_obstacles};
 use crate::kernels::{self, obstacle_hessian_sum, obstacle_sum};
 use crate::{Controller, DomainError, DynController, Globals, Link, Obstacle, Pose};
 
@@ -95,11 +95,17 @@ fn value_gradient_hessian(
     slices: Slices<'_>,
 ) -> Result<(f64, f64, f64), DomainError> {
     let length = model.globals.base + model.links.iter().map(|link| link.r_max).sum::<f64>();
-    if OWN_UNITS.contains(&length) || !length.is_normal() {
-        in_own_units(model, theta, r, slices)
-    } else {
-        rescaled(model, theta, r, slices, length)
+    if OWN_UNITS.contains(&length) || !length.is_normal() || length >= 2f64.powi(1000) {
+        return in_own_units(model, theta, r, slices);
     }
+    // A state outside the domain is named in its own units.
+    check_links(theta, r, model.links)?;
+    check_obstacles(
+        &Pose::new(theta, model.globals.base, r),
+        model.obstacles,
+        model.coverage,
+    )?;
+    rescaled(model, theta, r, slices, length)
 }
 
 /// [`in_own_units`] for the model with every length divided by `2^k`, `2^k ≤ length < 2^(k+1)`

@@ -1008,26 +1008,37 @@ fn trapped() -> Scenario {
 fn the_same_run_in_other_units_has_the_same_outcome() {
     for scenario in [paper("paper-rp3"), trapped()] {
         let reference = simulate(&scenario, &Settings::default()).unwrap();
-        for s in [1e-13, 1e-6, 1e3, 1e9, 1e90] {
+        for s in [1e-13, 1e-6, 1e3, 1e9, 1e90, 1e110] {
             let run = simulate(&common::in_units(&scenario, s), &Settings::default()).unwrap();
             assert_same_outcome(&run, &reference, &format!("at scale {s:e}"));
         }
     }
 }
 
-/// In units so large that the Hessian overflows f64 (lengths 10¹¹⁰ times the paper's, where `L`
-/// and the control law do not), the trapped run cannot verify its minimum: it stalls, and a
-/// warning says why the verdict is not a local minimum.
+/// With the barrier gains and `α` so small that `L`'s second partials underflow f64 (10⁻³⁰⁶
+/// times the paper's, the rates `μ`, `φ_k` as much larger, so that the flow is the paper's), the
+/// trapped run cannot verify its minimum: it stalls, and a warning says why the verdict is not
+/// a local minimum.
 #[test]
 fn a_minimum_the_hessian_cannot_verify_is_not_claimed_and_says_why() {
-    let scaled = common::in_units(&trapped(), 1e110);
+    let mut scaled = trapped();
+    let (c, gains) = (1e-306, &mut scaled.gains);
+    gains.alpha *= c;
+    gains.mu /= c;
+    for gain in [&mut gains.gamma, &mut gains.upsilon] {
+        gain.iter_mut().for_each(|g| *g *= c);
+    }
+    gains.phi.iter_mut().for_each(|phi| *phi /= c);
+    scaled.obstacles.iter_mut().for_each(|o| o.beta *= c);
     let controller = DynController::new(&scaled).unwrap();
-    let (theta, r) = (scaled.initial.theta, &scaled.initial.r);
-    assert!(controller.value(theta, r).is_ok());
-    assert_eq!(
-        controller.hessian(theta, r).unwrap_err(),
-        lbcs::DomainError::HessianNotFinite
-    );
+    let state: Vec<f64> = std::iter::once(scaled.initial.theta)
+        .chain(scaled.initial.r.iter().copied())
+        .collect();
+    assert!(controller.value(state[0], &state[1..]).is_ok());
+    assert!(matches!(
+        lbcs::analysis::verdict(&controller, &state, &Default::default()),
+        Err(lbcs::analysis::AnalysisError::Underflow { .. })
+    ));
     let run = simulate(&scaled, &Settings::default()).unwrap();
     assert_eq!(run.class(), OutcomeClass::Stalled, "{:?}", run.outcome);
     let warning = (run.warnings.iter())

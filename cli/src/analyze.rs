@@ -251,8 +251,9 @@ fn print_text(report: &Report) {
         outln!(
             "  basin test at the start: {}",
             if report.start_passes_basin_test == Some(true) {
-                "passed (∇²L positive definite there, and Newton leads from it to this \
-                 minimum); evidence, not proof, that the flow from the start ends here"
+                "passed (∇²L positive definite there, Newton leads from it to this minimum, \
+                 and the flow contracts there); evidence, not proof, that the flow from the \
+                 start ends here"
             } else {
                 "not passed; the flow from the start may still end here (a run shows where it goes)"
             }

@@ -1283,10 +1283,13 @@ mod tests {
         out.record("rows.csv", &journal).unwrap();
         out.finish().unwrap();
 
-        // Rows appended after the record (a crash before the next) are still lbcs's, and a
-        // run that does not plan the journal keeps its record.
-        fs::write(dir.join("rows.csv"), "head\nrow 1\nrow 2\n").unwrap();
+        // A run that does not plan the journal keeps its record; rows appended after the
+        // record by a run that did not finish (a crash before the next record) are lbcs's.
         OutputDir::plan(&dir, &[], false).unwrap().finish().unwrap();
+        let mut out = OutputDir::plan_with_journals(&dir, &[], &journals, false).unwrap();
+        let mut journal = out.resume_journal("rows.csv", b"head\nrow 1\n").unwrap();
+        journal.append(b"row 2\n").unwrap();
+        drop(out);
         let mut out = OutputDir::plan_with_journals(&dir, &[], &journals, false).unwrap();
         let text = out.read_journal("rows.csv").unwrap().unwrap();
         assert_eq!(text, "head\nrow 1\nrow 2\n");

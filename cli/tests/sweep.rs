@@ -355,7 +355,7 @@ fn the_memory_limit_bounds_the_points_run_at_once() {
         (&["--memory-limit", "1"][..], "in its table alone"),
         (
             &["--memory-limit", "6000"][..],
-            "one point alone does not fit",
+            "less the 5.1 KiB kept for the sweep's table; one point alone does not fit",
         ),
         (
             &["--memory-limit", "8000", "--jobs", "2"][..],
@@ -372,7 +372,7 @@ fn the_memory_limit_bounds_the_points_run_at_once() {
         assert!(!out.exists(), "a refused run writes nothing");
     }
     // About 2.5 kB per point of paper-rp3 (lbcs::sweep::Sweep::point_bytes) beside 1 kB per
-    // point of the table (Sweep::row_bytes): one at a time.
+    // point of the table (the command's RunOptions::kept_per_point): one at a time.
     let output = command(&[&args[..], &["--memory-limit", "8000"]].concat())
         .env_remove("RAYON_NUM_THREADS")
         .output()
@@ -657,13 +657,14 @@ fn stopped(args: &[&str], out: &Path, signal: &str, times: usize) -> Output {
         );
         std::thread::sleep(Duration::from_millis(5));
     }
-    for _ in 0..times {
-        let status = std::process::Command::new("kill")
-            .args([signal, &child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(status.success());
-    }
+    // One `kill` for every signal: they arrive microseconds apart, as a process group's do.
+    let pid = child.id().to_string();
+    let status = std::process::Command::new("kill")
+        .arg(signal)
+        .args(std::iter::repeat_n(&pid, times))
+        .status()
+        .unwrap();
+    assert!(status.success());
     child.wait_with_output().unwrap()
 }
 

@@ -78,7 +78,7 @@ pub enum Outcome {
         /// When.
         time: f64,
     },
-    /// The arm is in the basin of a local minimum of `L` away from the target, verified by the
+    /// The arm is trapped at a local minimum of `L` away from the target, verified by the
     /// Hessian ([`crate::analysis::verdict`]) at two stall checkpoints in a row: each time Newton
     /// from the current state converges to the same critical point, whose Hessian is positive
     /// definite (every eigenvalue above the tolerance), the Hessian is positive definite at the

@@ -130,7 +130,7 @@ pub struct Settings {
     /// stall: the run ends in [`Outcome::Stalled`](crate::simulation::Outcome::Stalled).
     pub stall_tolerance: f64,
     /// At a stall checkpoint, a relative decrease of `L` below this over the window (outside the
-    /// target disk) asks the Hessian whether the arm is in the basin of a local minimum; a
+    /// target disk) asks the Hessian whether the arm is at a local minimum, in what passes its basin test; a
     /// verified one ends the run in [`Outcome::LocalMinimum`](crate::simulation::Outcome) at once.
     /// `0` turns the verification off.
     pub verify_below: f64,
@@ -139,8 +139,9 @@ pub struct Settings {
     /// warning), and ends as [`Outcome::ValueRose`](crate::simulation::Outcome::ValueRose) if they
     /// leave `L` no lower over a stall window.
     pub value_rise_tolerance: f64,
-    /// The most memory, in bytes, that the recorded trajectory may take (estimated before the run:
-    /// a run whose recording could exceed it is refused, not started).
+    /// The most memory, in bytes, that a run may hold: its recorded trajectory and its working
+    /// memory (estimated before the run: a run that could exceed it is refused, not started; a
+    /// sweep counts its table too).
     pub memory_limit: u64,
 }
 

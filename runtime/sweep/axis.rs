@@ -102,12 +102,14 @@ pub enum SweepError {
         /// The most allowed.
         max: usize,
     },
-    /// The points that would run at once could hold more than `simulation.memory_limit`.
+    /// The points that would run at once could hold more than `simulation.memory_limit`
+    /// leaves beside what the caller keeps for the sweep.
     #[error(
         "{threads} points at once could hold about {} ({} each: a run's scenario, working memory \
-         and recording), above simulation.memory_limit = {limit} bytes; {}",
+         and recording), above simulation.memory_limit = {limit} bytes{}; {}",
         Bytes(*.threads as f64 * *.point_bytes),
         Bytes(*.point_bytes),
+        beside_table(*.kept),
         memory_advice(*.fit)
     )]
     MemoryLimit {
@@ -117,6 +119,9 @@ pub enum SweepError {
         point_bytes: f64,
         /// The limit, in bytes.
         limit: u64,
+        /// The bytes the caller keeps for the whole sweep, counted first
+        /// ([`RunOptions::kept_per_point`](crate::sweep::RunOptions::kept_per_point)).
+        kept: f64,
         /// The most points that fit at once (0: not even one).
         fit: usize,
     },
@@ -155,6 +160,15 @@ impl core::fmt::Display for PointCount {
             u128::MAX => write!(f, "more than {:.1e}", u128::MAX as f64),
             points => write!(f, "{points}"),
         }
+    }
+}
+
+/// What a [`SweepError::MemoryLimit`] says of the bytes kept for the sweep, if any.
+fn beside_table(kept: f64) -> String {
+    if kept > 0.0 {
+        format!(" less the {} kept for the sweep's table", Bytes(kept))
+    } else {
+        String::new()
     }
 }
 

@@ -332,6 +332,7 @@ impl Sweep {
             threads,
             point_bytes,
             limit,
+            kept: table,
             fit,
         })
     }

@@ -191,9 +191,11 @@ fn check_it_can_run(args: &SweepArgs, resolved: &definition::Resolved) -> Result
     if threads < default {
         errln!(
             "lbcs: note: {threads} at a time, not {default} (one point per thread): \
-             simulation.memory_limit = {} bytes holds {threads} runs of about {:.0} bytes",
+             simulation.memory_limit = {} bytes holds {threads} runs of about {:.0} bytes \
+             beside the sweep's table (about {:.0} bytes)",
             resolved.sweep.settings().memory_limit,
-            resolved.sweep.point_bytes().ceil()
+            resolved.sweep.point_bytes().ceil(),
+            (points as f64 * options.kept_per_point).ceil()
         );
     }
     Ok(())
