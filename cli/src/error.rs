@@ -28,17 +28,17 @@ impl CliError {
         }
     }
 
-    /// A state that `error` refuses: outside the domain, or (the Hessian's size) too large to
-    /// analyse. Long states show their first links only.
+    /// A state that `error` refuses: outside the domain, not evaluable in f64 (an overflow), or
+    /// (the Hessian's size) too large to analyse. Long states show their first links only.
     pub fn state(theta: f64, r: &[f64], error: &lbcs::DomainError) -> Self {
         const SHOWN: usize = 8;
         if let lbcs::DomainError::HessianTooLarge { .. } = error {
             return CliError::input(error.to_string());
         }
-        let at = if let lbcs::DomainError::HessianNotFinite = error {
-            "inside the domain, but not analysable"
-        } else {
-            "outside the domain"
+        let at = match error {
+            lbcs::DomainError::HessianNotFinite => "inside the domain, but not analysable",
+            lbcs::DomainError::NotFinite => "not evaluable in f64",
+            _ => "outside the domain",
         };
         let r = if r.len() > SHOWN {
             format!("{:?} … ({} values)", &r[..SHOWN], r.len())

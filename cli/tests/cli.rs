@@ -821,6 +821,22 @@ fn eval_beyond_a_link_limit_names_the_barrier() {
         "{}",
         stderr(&output)
     );
+    // Inside the domain, a hair's breadth from a barrier, where the gradient overflows: the
+    // state is not called outside the domain.
+    let output = lbcs(&[
+        "eval",
+        p(&data("small.toml")),
+        "--theta",
+        "2",
+        "--r",
+        "1e-300,0.5",
+    ]);
+    assert_exit(&output, 1);
+    let text = stderr(&output);
+    assert!(
+        text.contains("is not evaluable in f64") && !text.contains("outside the domain"),
+        "{text}"
+    );
 }
 
 #[test]
