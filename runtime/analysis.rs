@@ -241,15 +241,8 @@ struct Coordinates {
 
 impl Coordinates {
     fn of(controller: &DynController) -> Self {
-        // Within the normal range: 2^1024 overflows, and a subnormal scale loses digits.
-        let exponent = controller
-            .model()
-            .length()
-            .log2()
-            .round()
-            .clamp(-1022.0, 1023.0);
         Coordinates {
-            length: 2.0_f64.powi(exponent as i32),
+            length: controller.model().unit_length(),
         }
     }
 

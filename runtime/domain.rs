@@ -150,6 +150,14 @@ impl Model<'_> {
         self.globals.base + self.links.iter().map(|link| link.r_max).sum::<f64>()
     }
 
+    /// The power of two nearest [`length`](Self::length), within the normal range (`2^1024`
+    /// overflows, and a subnormal scale loses digits): a unit of length that the model's lengths
+    /// divide by exactly.
+    pub fn unit_length(&self) -> f64 {
+        let exponent = self.length().log2().round().clamp(-1022.0, 1023.0);
+        2.0_f64.powi(exponent as i32)
+    }
+
     /// Checks that `(θ, r)` is in the domain of `L`, straight from the model: one `r_k` per link,
     /// θ finite, `0 < r_k < r_k,max` and `W_i > 0`.
     pub fn check_domain(&self, theta: f64, r: &[f64]) -> Result<(), DomainError> {

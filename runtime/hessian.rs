@@ -11,7 +11,7 @@
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use num_dual::HyperDual64;
 
-use crate::domain::{Model, check_links, check_obstacles};
+use crate::domain::{Model, check_links};
 use crate::kernels::{self, obstacle_hessian_sum, obstacle_sum};
 use crate::{Controller, DomainError, DynController, Globals, Link, Obstacle, Pose};
 
@@ -94,35 +94,29 @@ fn value_gradient_hessian(
     r: &[f64],
     slices: Slices<'_>,
 ) -> Result<(f64, f64, f64), DomainError> {
-    let length = model.globals.base + model.links.iter().map(|link| link.r_max).sum::<f64>();
+    let length = model.length();
     if OWN_UNITS.contains(&length) || !length.is_normal() || length >= 2f64.powi(1000) {
         return in_own_units(model, theta, r, slices);
     }
     // A state outside the domain is named in its own units.
-    check_links(theta, r, model.links)?;
-    check_obstacles(
-        &Pose::new(theta, model.globals.base, r),
-        model.obstacles,
-        model.coverage,
-    )?;
-    rescaled(model, theta, r, slices, length)
+    model.check_domain(theta, r)?;
+    rescaled(model, theta, r, slices)
 }
 
-/// [`in_own_units`] for the model with every length divided by `2^k`, `2^k ≤ length < 2^(k+1)`
-/// (`γ_k`, `Υ_k` as lengths, `β_i` as an area): `L` scales as an area, so the outputs are
-/// scaled back by `4^k` (`L`, `∂L/∂θ`, `∂²L/∂θ²`), `2^k` (`∂L/∂r`, `∂²L/∂θ∂r`) or not at all
-/// (`∂²L/∂r∂r`). Powers of two scale exactly. Copies the parameters (it allocates).
+/// [`in_own_units`] for the model with every length divided by its
+/// [`unit_length`](Model::unit_length) `u` (`γ_k`, `Υ_k` as lengths, `β_i` as an area): `L`
+/// scales as an area, so the outputs are scaled back by `u²` (`L`, `∂L/∂θ`, `∂²L/∂θ²`), `u`
+/// (`∂L/∂r`, `∂²L/∂θ∂r`) or not at all (`∂²L/∂r∂r`). Powers of two scale exactly. Copies the
+/// parameters (it allocates).
 #[cold]
 fn rescaled(
     model: &Model<'_>,
     theta: f64,
     r: &[f64],
     (d_r, d_theta_r, d_r_r): Slices<'_>,
-    length: f64,
 ) -> Result<(f64, f64, f64), DomainError> {
-    let k = ((length.to_bits() >> 52) as i32) - 1023;
-    let power = |k: i32| f64::from_bits(((k + 1023) as u64) << 52);
-    let (down, up) = (power(-k), power(k));
+    let up = model.unit_length();
+    let down = 1.0 / up;
     let links: Vec<Link<f64>> = (model.links.iter())
         .map(|l| Link {
             r_max: l.r_max * down,

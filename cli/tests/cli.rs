@@ -793,50 +793,19 @@ fn eval_inside_an_obstacle_names_the_barrier() {
 
 #[test]
 fn eval_beyond_a_link_limit_names_the_barrier() {
-    let output = lbcs(&[
-        "eval",
-        p(&data("small.toml")),
-        "--theta",
-        "2",
-        "--r",
-        "1.5,0.5",
-    ]);
-    assert_exit(&output, 1);
-    assert!(
-        stderr(&output).contains("extension barrier"),
-        "{}",
-        stderr(&output)
-    );
-    let output = lbcs(&[
-        "eval",
-        p(&data("small.toml")),
-        "--theta",
-        "2",
-        "--r",
-        "-0.1,0.5",
-    ]);
-    assert_exit(&output, 1);
-    assert!(
-        stderr(&output).contains("retraction barrier"),
-        "{}",
-        stderr(&output)
-    );
-    // Inside the domain, a hair's breadth from a barrier, where the gradient overflows: the
-    // state is not called outside the domain.
-    let output = lbcs(&[
-        "eval",
-        p(&data("small.toml")),
-        "--theta",
-        "2",
-        "--r",
-        "1e-300,0.5",
-    ]);
-    assert_exit(&output, 1);
-    let text = stderr(&output);
-    assert!(
-        text.contains("is not evaluable in f64") && !text.contains("outside the domain"),
-        "{text}"
-    );
+    // Inside the domain, a hair's breadth from a barrier, the gradient overflows: that state
+    // is not called outside the domain.
+    for (r, reason, outside) in [
+        ("1.5,0.5", "extension barrier", true),
+        ("-0.1,0.5", "retraction barrier", true),
+        ("1e-300,0.5", "is not evaluable in f64", false),
+    ] {
+        let output = lbcs(&["eval", p(&data("small.toml")), "--theta", "2", "--r", r]);
+        assert_exit(&output, 1);
+        let text = stderr(&output);
+        assert!(text.contains(reason), "{text}");
+        assert_eq!(text.contains("outside the domain"), outside, "{text}");
+    }
 }
 
 #[test]

@@ -302,6 +302,12 @@ impl Sweep {
         scenario + self.settings.working_bytes(n, q) + self.settings.recording_bytes(n, q)
     }
 
+    /// What the caller keeps for the whole sweep beside its runs, in bytes: every point's
+    /// [`RunOptions::kept_per_point`].
+    pub fn kept_bytes(&self, options: &RunOptions) -> f64 {
+        self.len as f64 * options.kept_per_point
+    }
+
     /// The threads a run of `points` of this sweep's points gets: [`RunOptions::threads`], as
     /// many points at once as fit within `simulation.memory_limit` ([`Sweep::point_bytes`]
     /// each) beside what the caller keeps for every point of the sweep
@@ -315,7 +321,7 @@ impl Sweep {
             return Ok(threads);
         }
         let (point_bytes, limit) = (self.point_bytes(), self.settings.memory_limit);
-        let table = self.len as f64 * options.kept_per_point;
+        let table = self.kept_bytes(options);
         if table >= limit as f64 {
             return Err(SweepError::TableTooLarge {
                 points: self.len,

@@ -166,18 +166,18 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
 fn check_it_can_run(args: &SweepArgs, resolved: &definition::Resolved) -> Result<()> {
     let sweep = &resolved.sweep;
     let (options, points) = (run_options(args, sweep, Arc::default()), sweep.len());
-    let threads = (resolved.sweep.threads(points, &options)).map_err(|e| sweep_error(args, e))?;
-    if let Err(error) = resolved.sweep.first_valid_point() {
+    let threads = (sweep.threads(points, &options)).map_err(|e| sweep_error(args, e))?;
+    if let Err(error) = sweep.first_valid_point() {
         return Err(CliError::input(format!(
             "{}: no point of the sweep is a valid scenario; point 0: {error}",
             resolved.base.shown_name()
         )));
     }
-    for axis in resolved.sweep.axes() {
+    for axis in sweep.axes() {
         if let Values::List(list) = axis.values()
             && let Some(twice) = repeated(list)
         {
-            let effect = match resolved.sweep.sampling() {
+            let effect = match sweep.sampling() {
                 Sampling::Grid => "each runs, as its own point, and the map draws them in one cell",
                 Sampling::Random { .. } => "random points draw it more often than the others",
             };
@@ -193,9 +193,9 @@ fn check_it_can_run(args: &SweepArgs, resolved: &definition::Resolved) -> Result
             "lbcs: note: {threads} at a time, not {default} (one point per thread): \
              simulation.memory_limit = {} bytes holds {threads} runs of about {:.0} bytes \
              beside the sweep's table (about {:.0} bytes)",
-            resolved.sweep.settings().memory_limit,
-            resolved.sweep.point_bytes().ceil(),
-            (points as f64 * options.kept_per_point).ceil()
+            sweep.settings().memory_limit,
+            sweep.point_bytes().ceil(),
+            sweep.kept_bytes(&options).ceil()
         );
     }
     Ok(())
